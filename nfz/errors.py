@@ -16,7 +16,9 @@ __all__ = [
     "InvalidZoneError",
     "NFZError",
     "NoPathError",
+    "ProjectionError",
     "RecursionDepthError",
+    "ZoneFileError",
 ]
 
 
@@ -48,3 +50,29 @@ class NoPathError(NFZError, RuntimeError):
 
 class RecursionDepthError(NoPathError):
     """A recursive planner exceeded its depth guard before every segment was clear."""
+
+
+class ZoneFileError(NFZError, ValueError):
+    """A zone file is malformed or holds a zone that cannot be used; ``.path``, ``.line`` and ``.feature``
+    say where (each ``None`` when not known)."""
+
+    def __init__(
+        self, message: str, *, path: str | None = None, line: int | None = None, feature: str | None = None
+    ) -> None:
+        where = ", ".join(
+            part
+            for part in (
+                path,
+                None if line is None else f"line {line}",
+                None if feature is None else f"feature {feature}",
+            )
+            if part
+        )
+        super().__init__(f"{where}: {message}" if where else message)
+        self.path = path
+        self.line = line
+        self.feature = feature
+
+
+class ProjectionError(NFZError, ValueError):
+    """Geometry cannot be projected to a local metric frame faithfully (too far from its centre)."""

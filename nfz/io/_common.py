@@ -1,0 +1,191 @@
+"""What every reader shares: the :class:`ZoneFile` result, its :class:`ReadIssue` reports, the one place
+where a geometry becomes a validated :class:`~nfz.Zone`, and altitude parsing."""
+
+from __future__ import annotations
+
+import math
+import re
+from collections.abc import Iterator, Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import shapely
+from shapely.geometry.base import BaseGeometry
+
+from ..errors import InvalidZoneError, ZoneFileError
+from ..zones import Zone
+
+__all__ = ["INVALID_POLICIES", "ReadIssue", "ZoneFile"]
+
+#: What a reader does with an invalid (self-intersecting) polygon.
+INVALID_POLICIES = ("raise", "repair", "skip")
+_FT = 0.3048
+
+
+@dataclass(frozen=True)
+class ReadIssue:
+    """One thing a reader did not take as it was.
+
+    ``kind`` is ``"repaired"`` (an invalid polygon repaired with ``shapely.make_valid``), ``"rejected"``
+    (an invalid polygon left out, by ``invalid="skip"``) or ``"not-an-area"`` (a record that is a line or a
+    point, such as an OpenAir cable obstacle, left out); ``where`` names the line or feature, ``name`` the
+    zone, ``reason`` says why (for invalid polygons, shapely's ``is_valid_reason``).
+    """
+
+    kind: str
+    where: str
+    name: str | None
+    reason: str
+
+    def __str__(self) -> str:
+        label = f" {self.name!r}" if self.name else ""
+        return f"{self.where}{label}: {self.kind}: {self.reason}"
+
+
+@dataclass(frozen=True)
+class ZoneFile:
+    """The zones read from a file (or string), in lon/lat degrees, with what the reader reported.
+
+    Iterating yields the zones, so a ``ZoneFile`` can be passed wherever zones are expected.
+
+    Attributes
+    ----------
+    zones : tuple of Zone
+        Validated zones; ``properties`` carry the file's attributes and the keys of :mod:`nfz.filters`.
+    issues : tuple of ReadIssue
+        Every record repaired, rejected or not read as an area.
+    format : str
+        ``"geojson"``, ``"openair"``, ``"ed269"``, ``"wkt"`` or ``"shapely"``.
+    path : str or None
+    """
+
+    zones: tuple[Zone, ...]
+    issues: tuple[ReadIssue, ...] = ()
+    format: str = ""
+    path: str | None = None
+    metadata: Mapping[str, Any] = field(default_factory=dict, repr=False)
+
+    def __iter__(self) -> Iterator[Zone]:
+        return iter(self.zones)
+
+    def __len__(self) -> int:
+        return len(self.zones)
+
+    def __getitem__(self, i: int) -> Zone:
+        return self.zones[i]
+
+    @property
+    def bounds(self) -> tuple[float, float, float, float] | None:
+        """``(min_lon, min_lat, max_lon, max_lat)`` of every zone, ``None`` when there are none."""
+        if not self.zones:
+            return None
+        return tuple(shapely.total_bounds([z.geometry for z in self.zones]).tolist())  # type: ignore[return-value]
+
+    def issues_of(self, kind: str) -> tuple[ReadIssue, ...]:
+        return tuple(i for i in self.issues if i.kind == kind)
+
+
+def check_policy(invalid: str) -> str:
+    if invalid not in INVALID_POLICIES:
+        raise ValueError(f"`invalid` must be one of {list(INVALID_POLICIES)}, but found {invalid!r}")
+    return invalid
+
+
+class ZoneBuilder:
+    """Turns geometries into zones under one ``invalid`` policy, collecting the issues (private)."""
+
+    def __init__(self, path: str | None, invalid: str) -> None:
+        self.path = path
+        self.invalid = check_policy(invalid)
+        self.zones: list[Zone] = []
+        self.issues: list[ReadIssue] = []
+
+    def error(self, message: str, *, line: int | None = None, feature: str | None = None) -> ZoneFileError:
+        return ZoneFileError(message, path=self.path, line=line, feature=feature)
+
+    def add(
+        self,
+        geom: BaseGeometry,
+        name: str | None,
+        properties: Mapping[str, Any],
+        *,
+        where: str,
+        line: int | None = None,
+        feature: str | None = None,
+    ) -> None:
+        """Validate ``geom`` and keep it as a zone, or raise / repair / reject it by the policy."""
+        coords = shapely.get_coordinates(geom)
+        if not np.all(np.isfinite(coords)):
+            raise self.error(f"zone {name!r} has non-finite coordinates", line=line, feature=feature)
+        if len(coords) and (np.any(np.abs(coords[:, 1]) > 90) or np.any(np.abs(coords[:, 0]) > 540)):
+            raise self.error(
+                f"zone {name!r} has coordinates outside longitude/latitude range, e.g. "
+                f"{tuple(coords[np.argmax(np.abs(coords[:, 1]))].tolist())}",
+                line=line,
+                feature=feature,
+            )
+        try:
+            self.zones.append(Zone(geom, name=name, properties=properties))
+            return
+        except InvalidZoneError as err:
+            if geom.is_empty or geom.geom_type not in ("Polygon", "MultiPolygon") or geom.is_valid:
+                raise self.error(str(err), line=line, feature=feature) from err
+        reason = shapely.is_valid_reason(geom)
+        if self.invalid == "raise":
+            raise self.error(
+                f"zone {name!r} is invalid: {reason}; read with invalid='repair' to repair it or "
+                "invalid='skip' to leave it out",
+                line=line,
+                feature=feature,
+            )
+        if self.invalid == "skip":
+            self.issues.append(ReadIssue("rejected", where, name, reason))
+            return
+        try:
+            self.zones.append(Zone(geom, name=name, properties=properties, repair=True))
+        except InvalidZoneError as err:
+            raise self.error(f"zone {name!r} could not be repaired: {err}", line=line, feature=feature) from err
+        self.issues.append(ReadIssue("repaired", where, name, reason))
+
+    def result(self, fmt: str, metadata: Mapping[str, Any] | None = None) -> ZoneFile:
+        return ZoneFile(tuple(self.zones), tuple(self.issues), fmt, self.path, dict(metadata or {}))
+
+
+_ALT = re.compile(
+    r"^\s*(?:(?P<fl>FL)\s*(?P<flv>\d+(?:\.\d+)?)|(?P<v>[-+]?\d+(?:\.\d+)?)\s*(?P<unit>FT|F|M)?)"
+    r"\s*(?P<ref>AGL|AMSL|MSL|ASFC|AAL|ALT|SFC|GND)?\s*$",
+    re.IGNORECASE,
+)
+
+
+def parse_altitude(text: str) -> tuple[float, str]:
+    """An altitude such as ``"GND"``, ``"12959 ft"``, ``"984 ft AGL"``, ``"FL95"``, ``"1500 m AMSL"``,
+    ``"UNL"`` as ``(metres, "AGL" | "AMSL")``.
+
+    A bare number without a reference is AMSL (OpenAir's convention), feet unless ``m`` is given.
+
+    Raises
+    ------
+    ValueError
+        For text that is not an altitude, naming it.
+
+    Examples
+    --------
+    >>> parse_altitude("GND"), parse_altitude("984 ft AGL"), parse_altitude("FL95")
+    ((0.0, 'AGL'), (299.9232, 'AGL'), (2895.6, 'AMSL'))
+    """
+    s = text.strip().upper()
+    if s in {"GND", "SFC", "SURFACE", "0"}:
+        return 0.0, "AGL"
+    if s in {"UNL", "UNLIM", "UNLIMITED"}:
+        return math.inf, "AMSL"
+    m = _ALT.match(s)
+    if not m:
+        raise ValueError(f"not an altitude: {text!r}")
+    if m["fl"]:
+        return round(float(m["flv"]) * 100 * _FT, 6), "AMSL"
+    value = float(m["v"])
+    metres = value if (m["unit"] or "FT").upper() == "M" else value * _FT
+    ref = (m["ref"] or "AMSL").upper()
+    return round(metres, 6), "AGL" if ref in {"AGL", "ASFC", "AAL", "SFC", "GND"} else "AMSL"

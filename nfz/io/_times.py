@@ -1,0 +1,114 @@
+"""ED-269 ``applicability`` (permanent, date ranges, weekly schedules) to and from
+:class:`nfz.filters.Applicability` (private; shared by the ED-269 and GeoJSON readers)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from datetime import UTC, datetime, time
+from typing import Any
+
+from ..filters import Applicability, DailyWindow
+
+__all__ = ["applicability_from_json", "applicability_to_json"]
+
+DAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
+
+
+def _datetime(text: Any, key: str) -> datetime:
+    if not isinstance(text, str):
+        raise ValueError(f"{key} must be an ISO 8601 date-time string, but found {text!r}")
+    try:
+        value = datetime.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError as err:
+        raise ValueError(f"{key} is not an ISO 8601 date-time: {text!r}") from err
+    return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
+
+
+def _time(text: Any, key: str) -> time:
+    if not isinstance(text, str):
+        raise ValueError(f"{key} must be a time string such as '17:00:00.00Z', but found {text!r}")
+    try:
+        value = time.fromisoformat(text.replace("Z", "+00:00"))
+    except ValueError as err:
+        raise ValueError(f"{key} is not a time: {text!r}") from err
+    if value.tzinfo is not None and value.utcoffset():
+        raise ValueError(f"{key} must be in UTC, but found {text!r}")
+    return value.replace(tzinfo=None)
+
+
+def _days(value: Any) -> frozenset[int]:
+    names = [value] if isinstance(value, str) else list(value or [])
+    if any(str(n).upper() == "ANY" for n in names):
+        return frozenset(range(7))
+    bad = [n for n in names if str(n).upper() not in DAYS]
+    if bad or not names:
+        raise ValueError(f"schedule day must be one of {[*DAYS, 'ANY']}, but found {names!r}")
+    return frozenset(DAYS.index(str(n).upper()) for n in names)
+
+
+def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
+    """Parse an ED-269 ``applicability`` list; an empty tuple means permanently active.
+
+    Raises
+    ------
+    ValueError
+        For a malformed entry, or one that uses events (``startEvent``/``endEvent``: sunrise, sunset),
+        which pavnav does not evaluate.
+    """
+    if not isinstance(items, list | tuple):
+        raise ValueError(f"applicability must be a list, but found {type(items).__name__}")
+    out = []
+    for entry in items:
+        if not isinstance(entry, dict):
+            raise ValueError(f"applicability entry must be an object, but found {entry!r}")
+        permanent = str(entry.get("permanent", "NO")).upper()
+        if permanent not in ("YES", "NO"):
+            raise ValueError(f"permanent must be 'YES' or 'NO', but found {entry.get('permanent')!r}")
+        if permanent == "YES":
+            return ()
+        windows = []
+        for sched in entry.get("schedule") or []:
+            events = sorted(k for k in ("startEvent", "endEvent") if k in sched)
+            if events:
+                raise ValueError(f"schedule {events} (sunrise/sunset events) are not supported")
+            windows.append(
+                DailyWindow(
+                    _days(sched.get("day")),
+                    _time(sched.get("startTime", "00:00:00Z"), "startTime"),
+                    _time(sched.get("endTime", "23:59:59.999999Z"), "endTime"),
+                )
+            )
+        start = entry.get("startDateTime")
+        end = entry.get("endDateTime")
+        out.append(
+            Applicability(
+                start=None if start is None else _datetime(start, "startDateTime"),
+                end=None if end is None else _datetime(end, "endDateTime"),
+                schedule=tuple(windows),
+            )
+        )
+    return tuple(out)
+
+
+def applicability_to_json(periods: Sequence[Applicability]) -> list[dict[str, Any]]:
+    """The inverse of :func:`applicability_from_json` (times written in UTC with a ``Z``)."""
+    if not periods:
+        return [{"permanent": "YES"}]
+    out = []
+    for p in periods:
+        entry: dict[str, Any] = {"permanent": "NO"}
+        if p.start is not None:
+            entry["startDateTime"] = p.start.isoformat().replace("+00:00", "Z")
+        if p.end is not None:
+            entry["endDateTime"] = p.end.isoformat().replace("+00:00", "Z")
+        if p.schedule:
+            entry["schedule"] = [
+                {
+                    "day": [DAYS[d] for d in sorted(w.days)],
+                    "startTime": w.start.isoformat() + "Z",
+                    "endTime": w.end.isoformat() + "Z",
+                }
+                for w in p.schedule
+            ]
+        out.append(entry)
+    return out

@@ -1,0 +1,137 @@
+"""ED-269 (EUROCAE UAS geographical zones) JSON to zones in lon/lat.
+
+Each element of a feature's ``geometry`` list becomes one zone (they differ in vertical limits), with the
+feature's ``restriction``, ``applicability`` and other attributes as properties.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pyproj import Geod
+from shapely.geometry import Polygon
+
+from ._common import ZoneBuilder, ZoneFile
+from ._times import applicability_from_json
+from .geojson import load_json
+
+__all__ = ["read_ed269"]
+
+_GEOD = Geod(ellps="WGS84")
+_UNITS = {"M": 1.0, "FT": 0.3048}
+_REFS = ("AGL", "AMSL")
+
+
+def _circle(centre: Any, radius: float, n: int) -> Polygon:
+    az = np.arange(n) * (360.0 / n)
+    lon, lat, _ = _GEOD.fwd(np.full(n, float(centre[0])), np.full(n, float(centre[1])), az, np.full(n, radius))
+    return Polygon(np.column_stack([lon, lat]))
+
+
+def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
+    """One ED-269 geometry element as (polygon, vertical-limit properties); raises ValueError."""
+    if not isinstance(item, dict):
+        raise ValueError(f"geometry element must be an object, but found {item!r}")
+    uom = str(item.get("uomDimensions", "M")).upper()
+    if uom not in _UNITS:
+        raise ValueError(f"uomDimensions must be one of {list(_UNITS)}, but found {item.get('uomDimensions')!r}")
+    props: dict[str, Any] = {"uomDimensions": uom}
+    for which, key in (("lower", "lowerLimit"), ("upper", "upperLimit")):
+        ref = str(item.get(f"{which}VerticalReference", "")).upper()
+        if key not in item or ref not in _REFS:
+            raise ValueError(f"{key} and {which}VerticalReference (one of {list(_REFS)}) are required")
+        value = float(item[key])
+        props.update({which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref})
+    hp = item.get("horizontalProjection")
+    kind = hp.get("type") if isinstance(hp, dict) else None
+    if kind == "Polygon":
+        rings = hp.get("coordinates")
+        if not isinstance(rings, list) or not rings:
+            raise ValueError("Polygon horizontalProjection has no coordinates")
+        shell = np.asarray(rings[0], dtype=np.float64)
+        if shell.ndim != 2 or shell.shape[1] != 2:
+            raise ValueError(f"Polygon coordinates must be [lon, lat] pairs, but found shape {shell.shape}")
+        distinct = len(np.unique(shell, axis=0))
+        if distinct < 3 and np.all(np.isfinite(shell)):
+            raise ValueError(f"a polygon ring has {distinct} distinct points, but needs at least 3")
+        return Polygon(shell, [np.asarray(r, dtype=np.float64) for r in rings[1:]]), props
+    if kind == "Circle":
+        centre, radius = hp.get("center"), float(hp.get("radius", "nan")) * _UNITS[uom]
+        if not (isinstance(centre, list) and len(centre) == 2) or not radius > 0:
+            raise ValueError(f"Circle needs a [lon, lat] center and a positive radius, but found {hp!r}")
+        props.update({"circle_center": [float(centre[0]), float(centre[1])], "circle_radius_m": radius})
+        return _circle(centre, radius, n), props
+    raise ValueError(f"horizontalProjection type must be 'Polygon' or 'Circle', but found {kind!r}")
+
+
+def read_ed269(
+    source: str | Path, /, *, invalid: str = "raise", circle_vertices: int = 64, text: bool = False
+) -> ZoneFile:
+    """Read ED-269 UAS-zone JSON as zones in lon/lat degrees.
+
+    Parameters
+    ----------
+    source : str or Path
+        The file, or the JSON text when ``text`` is true.
+    invalid : {"raise", "repair", "skip"}, default "raise"
+        What to do with an invalid polygon (see :func:`nfz.io.read_openair`).
+    circle_vertices : int, default 64
+        Vertices of the geodesic polygon drawn for a ``Circle`` projection.
+    text : bool, default False
+
+    Returns
+    -------
+    ZoneFile
+        One zone per element of each feature's ``geometry`` list, named ``identifier`` (with ``[k]`` when
+        the feature has several), with properties: the feature's attributes (``identifier``, ``name``,
+        ``type``, ``restriction``, ``reason``, ``message``, ...), ``applicability`` as a tuple of
+        :class:`nfz.filters.Applicability` (empty when permanent), the :mod:`nfz.filters` limit keys
+        (``uomDimensions`` ``M`` or ``FT`` converted to metres; the unit also applies to a circle's
+        radius), and ``part``.
+
+    Raises
+    ------
+    ZoneFileError
+        For malformed JSON, a missing or malformed feature, limit, unit, reference, projection or
+        schedule (sunrise/sunset events are not supported), naming the feature; or an invalid polygon
+        under ``invalid="raise"``.
+
+    Examples
+    --------
+    >>> doc = '''{"features": [{"identifier": "Z1", "restriction": "PROHIBITED",
+    ...   "applicability": [{"permanent": "YES"}], "geometry": [{"uomDimensions": "FT",
+    ...   "lowerLimit": 0, "lowerVerticalReference": "AGL", "upperLimit": 400, "upperVerticalReference": "AGL",
+    ...   "horizontalProjection": {"type": "Circle", "center": [6.6, 46.5], "radius": 1000}}]}]}'''
+    >>> z = read_ed269(doc, text=True).zones[0]
+    >>> z.name, z.properties["restriction"], round(z.properties["circle_radius_m"], 1)
+    ('Z1', 'PROHIBITED', 304.8)
+    """
+    if not isinstance(circle_vertices, int) or circle_vertices < 8:
+        raise ValueError(f"`circle_vertices` must be an integer >= 8, but found {circle_vertices!r}")
+    builder = ZoneBuilder(None if text else str(source), invalid)
+    data = load_json(source, text, builder)
+    features = data.get("features", data.get("UASZoneList")) if isinstance(data, dict) else data
+    if not isinstance(features, list):
+        raise builder.error("expected an ED-269 document with a 'features' (or 'UASZoneList') list")
+    for i, feat in enumerate(features):
+        ident = feat.get("identifier") if isinstance(feat, dict) else None
+        label = f"#{i}" + (f" {ident!r}" if ident else "")
+        try:
+            if not isinstance(feat, dict) or not isinstance(feat.get("geometry"), list) or not feat["geometry"]:
+                raise ValueError("a feature needs a non-empty 'geometry' list")
+            base = {k: v for k, v in feat.items() if k not in ("geometry", "applicability")}
+            if "restriction" in base:
+                base["restriction"] = str(base["restriction"]).upper()
+            base["applicability"] = applicability_from_json(feat.get("applicability") or [])
+            parts = [_part(item, circle_vertices) for item in feat["geometry"]]
+        except (ValueError, TypeError) as err:
+            raise builder.error(str(err), feature=label) from err
+        many = len(parts) > 1
+        for k, (poly, limits) in enumerate(parts):
+            name = f"{ident}[{k}]" if many else ident
+            props = {**base, **limits, "part": k}
+            builder.add(poly, name, props, where=f"feature {label} geometry[{k}]", feature=label)
+    meta = {k: v for k, v in data.items() if k != "features"} if isinstance(data, dict) else {}
+    return builder.result("ed269", meta)

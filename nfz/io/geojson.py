@@ -1,0 +1,183 @@
+"""GeoJSON (RFC 7946) zones in and out: FeatureCollections of Polygons and MultiPolygons in lon/lat, and
+routes written as LineString features."""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable, Mapping
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import shapely
+from shapely.errors import GEOSException
+from shapely.geometry import mapping, shape
+
+from ..zones import Zone
+from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude
+from ._times import applicability_from_json, applicability_to_json
+
+if TYPE_CHECKING:
+    from ..geo import GeoRoute
+
+__all__ = ["read_geojson", "route_to_geojson", "write_geojson", "zones_to_geojson"]
+
+_WGS84 = {"urn:ogc:def:crs:OGC:1.3:CRS84", "urn:ogc:def:crs:OGC::CRS84", "EPSG:4326", "urn:ogc:def:crs:EPSG::4326"}
+
+
+def load_json(source: str | Path, text: bool, builder: ZoneBuilder) -> Any:
+    """Parse JSON, turning a syntax error (a truncated file, say) into a ZoneFileError with its line."""
+    content = str(source) if text else Path(source).read_text(encoding="utf-8-sig")
+    try:
+        return json.loads(content)
+    except json.JSONDecodeError as err:
+        raise builder.error(f"malformed JSON: {err.msg} (column {err.colno})", line=err.lineno) from err
+
+
+def _normalise(props: dict[str, Any]) -> dict[str, Any]:
+    """Add the :mod:`nfz.filters` keys from what the feature has (metres and refs, or raw strings)."""
+    out = dict(props)
+    for which in ("lower", "upper"):
+        value, ref = out.get(f"{which}_m"), out.get(f"{which}_ref")
+        if value is None and isinstance(out.get(which), str):
+            try:
+                value, ref = parse_altitude(out[which])
+            except ValueError:
+                value, ref = None, None
+        if value is None:
+            out.pop(f"{which}_m", None)
+            out.pop(f"{which}_ref", None)
+            continue
+        ref = str(ref).upper() if ref is not None else "AMSL"
+        out[f"{which}_m"] = float(value)
+        out[f"{which}_ref"] = "AGL" if ref in ("GND", "SFC", "AGL") else "AMSL"  # FL, MSL, AMSL
+    for key in ("restriction", "type", "class"):
+        if out.get(key) is not None:
+            out["restriction"] = str(out[key]).upper()
+            break
+    if isinstance(out.get("applicability"), list):
+        out["applicability"] = applicability_from_json(out["applicability"])
+    return out
+
+
+def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
+    if not isinstance(data, dict) or data.get("type") not in ("FeatureCollection", "Feature"):
+        found = data.get("type") if isinstance(data, dict) else type(data).__name__
+        raise builder.error(f"expected a GeoJSON FeatureCollection or Feature, but found {found!r}")
+    crs = (data.get("crs") or {}).get("properties", {}).get("name")
+    if crs is not None and crs not in _WGS84:
+        raise builder.error(f"coordinates must be WGS84 lon/lat (RFC 7946), but the file's crs is {crs!r}")
+    features = [data] if data["type"] == "Feature" else data.get("features")
+    if not isinstance(features, list):
+        raise builder.error("the FeatureCollection has no 'features' list")
+    for i, feat in enumerate(features):
+        if not isinstance(feat, dict) or feat.get("type") != "Feature":
+            raise builder.error("not a GeoJSON Feature", feature=f"#{i}")
+        props = feat.get("properties") or {}
+        name = props.get("name") if isinstance(props, dict) else None
+        label = f"#{i}" + (f" {name!r}" if name else "")
+        geom = feat.get("geometry")
+        kind = geom.get("type") if isinstance(geom, dict) else None
+        if kind not in ("Polygon", "MultiPolygon"):
+            builder.issues.append(ReadIssue("not-an-area", f"feature #{i}", name, f"geometry is {kind}"))
+            continue
+        try:
+            poly = shape(geom)
+        except (ValueError, TypeError, AttributeError, IndexError, GEOSException) as err:
+            raise builder.error(f"malformed {kind} coordinates: {err}", feature=label) from err
+        for part in getattr(poly, "geoms", [poly]):
+            rings = [part.exterior, *part.interiors]
+            few = [len(np.unique(np.asarray(r.coords), axis=0)) for r in rings]
+            if min(few, default=0) < 3 and np.all(np.isfinite(shapely.get_coordinates(part))):
+                raise builder.error(
+                    f"a polygon ring has {min(few)} distinct points, but needs at least 3", feature=label
+                )
+        builder.add(poly, name, _normalise(props), where=f"feature #{i}", feature=label)
+    meta = {k: v for k, v in data.items() if k not in ("features", "type")}
+    return builder.result("geojson", meta)
+
+
+def read_geojson(source: str | Path, /, *, invalid: str = "raise", text: bool = False) -> ZoneFile:
+    """Read a GeoJSON FeatureCollection (or one Feature) of Polygons/MultiPolygons as zones.
+
+    Parameters
+    ----------
+    source : str or Path
+        The file, or the JSON text when ``text`` is true.
+    invalid : {"raise", "repair", "skip"}, default "raise"
+        What to do with an invalid polygon (see :func:`nfz.io.read_openair`).
+    text : bool, default False
+
+    Returns
+    -------
+    ZoneFile
+        One zone per Polygon/MultiPolygon feature, named by its ``name`` property, with every property
+        kept and the :mod:`nfz.filters` keys added (from ``lower_m``/``lower_ref``... or parsed from
+        ``lower``/``upper`` strings; ``restriction`` from ``restriction``, ``type`` or ``class``).  Features
+        of other geometry types are listed as ``"not-an-area"`` issues.
+
+    Raises
+    ------
+    ZoneFileError
+        For malformed JSON (with its line), a document that is not GeoJSON, a non-WGS84 ``crs``, bad or
+        non-finite coordinates, a ring with fewer than 3 distinct points, or an invalid polygon under
+        ``invalid="raise"`` (naming the feature).
+
+    Examples
+    --------
+    >>> doc = '{"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"name": "A",'
+    >>> doc += ' "upper": "400 ft AGL"}, "geometry": {"type": "Polygon", "coordinates": [[[0, 0], [1, 0],'
+    >>> doc += ' [1, 1], [0, 0]]]}}]}'
+    >>> z = read_geojson(doc, text=True).zones[0]
+    >>> z.name, z.properties["upper_m"], z.properties["upper_ref"]
+    ('A', 121.92, 'AGL')
+    """
+    builder = ZoneBuilder(None if text else str(source), invalid)
+    return features_to_zones(load_json(source, text, builder), builder)
+
+
+def _json_value(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, tuple) and value and type(value[0]).__name__ == "Applicability":
+        return applicability_to_json(value)
+    if isinstance(value, Mapping):
+        return {str(k): _json_value(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_json_value(v) for v in value]
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def zones_to_geojson(zones: Iterable[Zone], /) -> dict[str, Any]:
+    """Zones in lon/lat as a GeoJSON FeatureCollection (``name`` and every property kept; infinite
+    limits written as ``null``, schedules in ED-269's ``applicability`` form)."""
+    feats = []
+    for z in zones:
+        props = {"name": z.name, **_json_value(dict(z.properties))}
+        if not z.properties.get("applicability"):
+            props.pop("applicability", None)
+        feats.append({"type": "Feature", "properties": props, "geometry": mapping(z.geometry)})
+    return {"type": "FeatureCollection", "features": feats}
+
+
+def route_to_geojson(route: GeoRoute, /, *, properties: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    """A lon/lat route as a GeoJSON Feature: a LineString with ``length_m`` (in the local metric frame),
+    ``geodesic_length_m`` (on WGS84), ``planner``, ``margin_m`` and ``waypoints`` in its properties."""
+    props = {
+        "planner": route.planner,
+        "length_m": round(route.length, 3),
+        "geodesic_length_m": round(route.geodesic_length, 3),
+        "margin_m": route.margin,
+        "waypoints": len(route.waypoints),
+        **_json_value(dict(properties or {})),
+    }
+    coords = [[float(x), float(y)] for x, y in route.waypoints]
+    return {"type": "Feature", "properties": props, "geometry": {"type": "LineString", "coordinates": coords}}
+
+
+def write_geojson(obj: Mapping[str, Any], path: str | Path, /) -> None:
+    """Write a GeoJSON mapping (from :func:`zones_to_geojson` or :func:`route_to_geojson`) to ``path``."""
+    Path(path).write_text(json.dumps(obj, indent=1, allow_nan=False) + "\n", encoding="utf-8")

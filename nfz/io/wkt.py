@@ -1,0 +1,82 @@
+"""Zones from WKT text (one geometry per line) and from shapely geometries."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import shapely
+from shapely.errors import GEOSException
+from shapely.geometry.base import BaseGeometry
+
+from ._common import ReadIssue, ZoneBuilder, ZoneFile
+
+__all__ = ["from_shapely", "read_wkt"]
+
+
+def read_wkt(source: str | Path, /, *, invalid: str = "raise", text: bool = False) -> ZoneFile:
+    """Read zones from WKT, one ``POLYGON``/``MULTIPOLYGON`` per line, in lon/lat degrees.
+
+    Blank lines and lines starting with ``#`` are skipped; zones are named ``"line n"``.  Other geometry
+    types are listed as ``"not-an-area"`` issues.
+
+    Raises
+    ------
+    ZoneFileError
+        For a line that is not WKT, non-finite coordinates, or an invalid polygon under ``invalid="raise"``
+        (naming the line).
+
+    Examples
+    --------
+    >>> zf = read_wkt("POLYGON ((0 0, 1 0, 1 1, 0 0))\\nLINESTRING (0 0, 1 1)", text=True)
+    >>> len(zf), [i.kind for i in zf.issues]
+    (1, ['not-an-area'])
+    """
+    builder = ZoneBuilder(None if text else str(source), invalid)
+    content = str(source) if text else Path(source).read_text(encoding="utf-8-sig")
+    for number, raw in enumerate(content.splitlines(), start=1):
+        line = raw.strip()
+        if not line or line.startswith("#"):
+            continue
+        try:
+            geom = shapely.from_wkt(line)
+        except (GEOSException, ValueError) as err:
+            raise builder.error(f"not WKT: {err}", line=number) from err
+        name = f"line {number}"
+        if geom.geom_type not in ("Polygon", "MultiPolygon"):
+            builder.issues.append(ReadIssue("not-an-area", name, name, f"geometry is {geom.geom_type}"))
+            continue
+        builder.add(geom, name, {}, where=name, line=number)
+    return builder.result("wkt")
+
+
+def from_shapely(
+    geoms: BaseGeometry | Iterable[BaseGeometry],
+    /,
+    *,
+    names: Sequence[str | None] | None = None,
+    properties: Sequence[Mapping[str, Any]] | None = None,
+    invalid: str = "raise",
+) -> ZoneFile:
+    """Zones from shapely Polygons/MultiPolygons in lon/lat, validated like the file readers.
+
+    Examples
+    --------
+    >>> from shapely.geometry import Polygon
+    >>> zf = from_shapely([Polygon([(0, 0), (2, 2), (2, 0), (0, 2)])], names=["bow"], invalid="repair")
+    >>> zf.issues[0].kind, zf.issues[0].reason
+    ('repaired', 'Self-intersection[1 1]')
+    """
+    items = [geoms] if isinstance(geoms, BaseGeometry) else list(geoms)
+    builder = ZoneBuilder(None, invalid)
+    for i, geom in enumerate(items):
+        name = names[i] if names is not None else f"geometry {i}"
+        props = dict(properties[i]) if properties is not None else {}
+        if not isinstance(geom, BaseGeometry):
+            raise TypeError(f"`geoms[{i}]` must be a shapely geometry, but found {type(geom).__name__}")
+        if geom.geom_type not in ("Polygon", "MultiPolygon"):
+            builder.issues.append(ReadIssue("not-an-area", f"geometry {i}", name, f"geometry is {geom.geom_type}"))
+            continue
+        builder.add(geom, name, props, where=f"geometry {i}", feature=str(i))
+    return builder.result("shapely")
