@@ -1,8 +1,8 @@
 """Visibility-graph shortest paths among zones: the optimal baseline the heuristics are measured against.
 
-:class:`VisibilityGraph` prepares a map once (nodes, exact mutual visibility, all-pairs distances) and
-then answers many shortest-route queries; :func:`shortest_path_brute` is the one-off form kept for the
-roadmap's fallback.
+:class:`VisibilityGraph` prepares a map once (nodes and their exact mutual visibility) and then answers
+many shortest-route queries; :func:`shortest_path_brute` is the one-off form kept for the roadmap's
+fallback.
 """
 
 from __future__ import annotations
@@ -20,27 +20,37 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import NoPathError
-from .predicates import _CCW_ERRBOUND, _HUGE, _TINY, orient2d_many, point_in_rings
+from .predicates import _CCW_ERRBOUND, _TINY, orient2d_many
 from .route import Route
 from .validation import ZoneIndex, _as_point, _check_endpoints, leaves_boundary
 from .zones import Zone, _check_margin, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute"]
 
-#: Pairs (or pair x edge candidates) handled per vectorised chunk, bounding the memory in use.
+#: Array elements handled per vectorised chunk, bounding the memory in use.
 _CHUNK = 1 << 20
+#: Relative slack of the float filters that drop or block a (segment, ring) pair without an exact test.
+#: It exceeds the rounding error of the few float operations involved a millionfold, so the filters'
+#: decisions are certain; it only costs a few more exact tests near the filters' thresholds.
+_SLACK = 1e-9
+#: The float filters are used only for coordinates (relative to the map's centre) and segment lengths
+#: within these magnitudes, where nothing they compute can under- or overflow.
+_FILTER_LO, _FILTER_HI = 1e-100, 1e100
+
+
+def _sure_signs(left: NDArray[np.float64], right: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """``det = left - right`` and whether its float sign is certain (Shewchuk's bound; the added
+    ``_TINY`` leaves values that may have underflowed undecided, and overflow gives NaN or inf, which
+    fail the test too)."""
+    det = left - right
+    return det, np.abs(det) > _CCW_ERRBOUND * (np.abs(left) + np.abs(right)) + _TINY
 
 
 def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy: NDArray) -> NDArray[np.int8]:
     """Exact orientation signs from separate coordinate arrays: the float filter of
     :func:`nfz.orient2d_many` inline, and ``orient2d_many`` itself for the triples it cannot decide."""
-    with np.errstate(over="ignore", invalid="ignore"):
-        d1x, d1y, d2x, d2y = bx - ax, by - ay, cx - ax, cy - ay
-        left = d1x * d2y
-        right = d1y * d2x
-        det = left - right
-        detsum = np.abs(left) + np.abs(right)
-        sure = (np.abs(det) > _CCW_ERRBOUND * detsum) & (detsum > _TINY) & (detsum < _HUGE)
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        det, sure = _sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
     out = np.sign(det).astype(np.int8)
     unsure = np.flatnonzero(~sure)
     if unsure.size:  # c coinciding with a or b is collinear: common here (shared vertices), and exact
@@ -70,14 +80,22 @@ def _point_segments_distance(
     return np.hypot(e[:, 0], e[:, 1])
 
 
+def _expand(starts: NDArray[np.intp], counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """For runs ``starts[t] .. starts[t] + counts[t] - 1``: the run of each element and the element."""
+    run = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    return run, np.arange(int(counts.sum())) - first[run] + starts[run]
+
+
 class VisibilityGraph:
     """A map of zones prepared once for exact shortest routes between many start/goal pairs.
 
     The shortest route among polygonal obstacles bends only at convex vertices of the obstacles and
     reflex vertices of the flying boundary, and each of its segments is tangent to the obstacle at both
     ends.  Preparation keeps exactly those vertices as nodes (dropping any inside another zone or outside
-    the boundary), joins the pairs that see each other along a bitangent, and precomputes all-pairs
-    distances; a query then connects ``start`` and ``goal`` to the nodes they see and picks the best pair.
+    the boundary) and joins the pairs that see each other along a bitangent; a query connects ``start``
+    and ``goal`` to the nodes they see along tangents and runs Dijkstra (scipy.sparse.csgraph) from
+    ``start`` over the prepared graph.
 
     Parameters
     ----------
@@ -100,7 +118,7 @@ class VisibilityGraph:
     nodes : (n, 2) float64 ndarray
         The graph's vertices.
     timings : dict of str to float
-        Seconds spent preparing: ``"nodes"``, ``"edges"``, ``"distances"``.
+        Seconds spent preparing: ``"nodes"`` (zones, rings and nodes), ``"edges"`` (visibility).
 
     Raises
     ------
@@ -111,18 +129,24 @@ class VisibilityGraph:
 
     Notes
     -----
-    Every visibility decision is exact.  Candidate edges of the zones are found with an STR-tree on
-    envelopes (an exact filter); a proper crossing of an edge (strict orientations, vectorised) blocks
-    a segment; a segment leaving a node is checked against that node's own wedge by the tangency test;
-    the rare degenerate contacts (a vertex strictly inside the segment, a segment along an edge, an
-    endpoint on another zone's boundary) are decided by the exact scalar
-    :func:`nfz.predicates.segment_sides`.  Zones are open sets: routes may run along edges and through a
-    vertex shared by two zones.  No tolerance is used anywhere, so the result does not depend on the
-    coordinate scale.
+    Every visibility decision is exact.  Tangency at both ends is decided for all node pairs at once by
+    orientation signs behind Shewchuk's float filter (exact fallback for the undecided ones).  A segment
+    is then compared with each zone ring through the ring's bounding circle and an inner disk: float
+    tests with a relative slack far above rounding drop the rings it certainly misses and block the
+    segments that certainly pass through a ring's interior.  Against the remaining rings, a proper
+    crossing of an edge (strict orientations, exact) blocks a segment; a segment leaving a node is
+    checked against that node's own wedge by the tangency test; the rare degenerate contacts (a vertex
+    strictly inside the segment, a segment along an edge, an endpoint on another zone's boundary) are
+    decided by the exact scalar :func:`nfz.predicates.segment_sides`.  Zones are open sets: routes may
+    run along edges and through a vertex shared by two zones.  No tolerance decides anything, so the
+    result does not depend on the coordinate scale.
 
-    Time complexity: preparation O(n^2 + c) vectorised for n nodes and c (pair, edge) envelope candidates,
-    plus O(n (e + n) log n) for the all-pairs Dijkstra over e graph edges; a query O(n + c_q + s g) for
-    its c_q candidates and the s, g nodes seen from start and goal.
+    All-pairs distances are not precomputed: at 1,166 nodes they cost about 0.3 s (more than the rest of
+    the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
+
+    Time complexity: preparation O(n^2 + m r + c) vectorised for n nodes, m bitangent pairs, r rings and
+    c (pair, vertex) candidates near them; a query O(n + s r + c_q + (n + e) log n) for the s nodes
+    tangent from the endpoints, their c_q candidates and the graph's e edges.
 
     Examples
     --------
@@ -144,112 +168,97 @@ class VisibilityGraph:
         self.inflated = tuple(inflate(z, margin, quad_segs=quad_segs) for z in self.zones)
         self.boundary = None if boundary is None else as_zones([boundary], argument="boundary")[0]
         self._index = ZoneIndex(self.inflated)
-        self._zone_tree = shapely.STRtree([z.geometry for z in self.inflated])
+        self._zone_tree = self._index.tree
         self._scalar_checks = 0
-        self._prepare_edges()
+        self._prepare_rings()
         self._prepare_nodes()
         t1 = time.perf_counter()
         self._pairs, self._weights = self._visible_pairs()
+        self._prepare_csr()
         t2 = time.perf_counter()
         self.timings = {"nodes": t1 - t0, "edges": t2 - t1}
 
     # ----------------------------------------------------------------------------------------------
     # Preparation
 
-    def _prepare_edges(self) -> None:
-        """Edge arrays of every ring (zone rings first, then the boundary's), ring offsets, a tree of the
-        zone rings with bounding circles (for the filter in :meth:`_candidates`), a tree of boundary edges."""
+    def _prepare_rings(self) -> None:
+        """Flat vertex arrays of every ring (zone rings first, then the boundary's) with each vertex's
+        ring, neighbours and exact turn; per zone ring its bounding circle and inner disk (in coordinates
+        relative to the map's centre, for the filters of :meth:`_near_rings`); a tree of boundary edges."""
         rings = [r for z in self.inflated for r in z.rings]
-        self._zone_rings = rings
         brings = list(self.boundary.rings) if self.boundary is not None else []
-        allr = rings + brings
-        a = np.concatenate(allr) if allr else np.empty((0, 2))
-        b = np.concatenate([np.roll(r, -1, axis=0) for r in allr]) if allr else np.empty((0, 2))
-        self._ea, self._eb = a, b
-        lens = np.array([len(r) for r in rings], dtype=np.intp)
-        self._ring_len = lens
-        self._ring_off = np.concatenate(([0], np.cumsum(lens)[:-1])).astype(np.intp)
-        self._n_zone_edges = int(lens.sum())
-        self._ring_tree = shapely.STRtree([shapely.Polygon(r) for r in rings]) if rings else None
-        centre = np.array([r.mean(axis=0) for r in rings]).reshape(-1, 2)
-        self._ring_centre = centre
-        self._ring_radius = np.array([np.hypot(*(r - c).T).max() for r, c in zip(rings, centre, strict=True)])
-        # An inner disk about the centre, strictly inside the ring (when the centre is inside): a segment
-        # passing well within it certainly meets the interior.
-        inner = np.zeros(len(rings))
-        for t, (r, c) in enumerate(zip(rings, centre, strict=True)):
-            if point_in_rings(c, [r]) > 0:
-                inner[t] = (1 - 1e-9) * _point_segments_distance(c, r, np.roll(r, -1, axis=0)).min()
-        self._ring_inner = inner
-        turns = [orient2d_many(np.roll(r, 1, axis=0), r, np.roll(r, -1, axis=0)) for r in rings]
-        self._ring_convex = np.array([bool(np.all(t >= 0)) for t in turns], dtype=bool)
-        nb = self._n_zone_edges
+        self._n_rings, allr = len(rings), rings + brings
+        lens = np.array([len(r) for r in allr], dtype=np.intp)
+        off = (np.cumsum(lens) - lens).astype(np.intp)
+        v = np.concatenate(allr) if allr else np.empty((0, 2))
+        nv = len(v)
+        nxt, prv = np.arange(1, nv + 1), np.arange(-1, nv - 1)
+        nxt[off + lens - 1], prv[off] = off, off + lens - 1
+        self._verts, self._vnext, self._vprev = v, nxt, prv
+        self._vring = np.repeat(np.arange(len(allr)), lens)
+        self._zone_rings, self._ring_len_all, self._ring_off_all = rings, lens, off
+        self._turn = orient2d_many(v[prv], v, v[nxt]) if nv else np.empty(0, np.int8)
+        nr, nze = self._n_rings, int(lens[: self._n_rings].sum())
+        self._ring_len, self._ring_off, self._n_zone_edges = lens[:nr], off[:nr], nze
+        self._ring_convex = np.minimum.reduceat(self._turn[:nze], off[:nr]) >= 0 if nr else np.empty(0, bool)
+        if nr:
+            zv = v[:nze]
+            self._origin = 0.5 * (zv.min(axis=0) + zv.max(axis=0))
+            sv = zv - self._origin
+            self._extent = float(np.abs(sv).max())
+            centre = np.add.reduceat(sv, off[:nr], axis=0) / lens[:nr, None]
+            c_of = centre[self._vring[:nze]]
+            self._ring_radius = np.maximum.reduceat(np.hypot(*(sv - c_of).T), off[:nr])
+            dist = np.minimum.reduceat(_point_segments_distance(c_of, sv, sv[nxt[:nze]]), off[:nr])
+            inside = self._locate(np.arange(nr), np.arange(nr), points=centre, verts=sv) > 0
+            # A disk strictly inside the ring when the centre is (else none): a segment passing well
+            # within it certainly meets the interior.
+            self._ring_inner = np.where(inside, (1 - _SLACK) * dist, 0.0)
+            self._ring_centre = centre
+        nb = nze
         self._bnd_tree = (
-            shapely.STRtree(shapely.linestrings(np.stack((a[nb:], b[nb:]), axis=1))) if brings else None
+            shapely.STRtree(shapely.linestrings(np.stack((v[nb:], v[nxt[nb:]]), axis=1))) if brings else None
         )
 
-    def _candidates(
-        self, p: NDArray[np.float64], q: NDArray[np.float64], p_own: NDArray[np.intp], q_own: NDArray[np.intp]
-    ) -> tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.bool_]]:
-        """``(segment, edge)`` index pairs that may touch, and the segments certainly blocked.
-
-        The pairs are a superset of every edge meeting each closed segment that is not already known to
-        be blocked, except the edges of a convex ring ``p_own[k]`` / ``q_own[k]`` the segment leaves
-        tangentially from one of its simple nodes (they cannot reach its interior).  A segment is known to
-        be blocked when it passes within a ring's inner disk by a relative margin of 1e-9, far above
-        rounding (so the decision is certain)."""
-        lines = shapely.linestrings(np.stack((p, q), axis=1))
-        blocked = np.zeros(len(p), bool)
-        segs, edges = [], []
-        if self._ring_tree is not None:
-            k, r = self._ring_tree.query(lines)  # envelopes: exact
-            pk, qk, c = p[k], q[k], self._ring_centre[r]
-            d, w = qk - pk, c - pk
-            cross = np.abs(d[:, 0] * w[:, 1] - d[:, 1] * w[:, 0])
-            dl, wl, rad = np.hypot(d[:, 0], d[:, 1]), np.hypot(w[:, 0], w[:, 1]), self._ring_radius[r]
-            # The line misses the ring's bounding circle, with a relative slack far above rounding.
-            far = cross > dl * (rad * (1 + 1e-12) + 1e-12 * wl)
-            dist = _point_segments_distance(c, pk, qk)
-            inside = dist < self._ring_inner[r] * (1 - 1e-9) - 1e-12 * (wl + dl)
-            blocked[k[inside]] = True
-            own = ((p_own[k] == r) | (q_own[k] == r)) & self._ring_convex[r]
-            drop = far | own | blocked[k]
-            k, r = k[~drop], r[~drop]
-            lens = self._ring_len[r]
-            total = int(lens.sum())
-            starts = np.cumsum(lens) - lens
-            segs.append(np.repeat(k, lens))
-            edges.append(np.repeat(self._ring_off[r] - starts, lens) + np.arange(total))
-        if self._bnd_tree is not None:
-            k, e = self._bnd_tree.query(lines)
-            segs.append(k[~blocked[k]])
-            edges.append(e[~blocked[k]] + self._n_zone_edges)
-        if not segs:
-            return np.empty(0, np.intp), np.empty(0, np.intp), blocked
-        return np.concatenate(segs), np.concatenate(edges), blocked
+    def _locate(
+        self,
+        point_idx: NDArray[np.intp],
+        ring_idx: NDArray[np.intp],
+        *,
+        points: NDArray[np.float64],
+        verts: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.int8]:
+        """Exact location of ``points[point_idx[k]]`` against ring ``ring_idx[k]``: ``1`` strictly
+        inside, ``0`` on its boundary, ``-1`` outside (the vectorised :func:`nfz.point_in_rings` for
+        one ring).  ``verts`` replaces the ring vertices (same layout), e.g. shifted ones."""
+        v = self._verts if verts is None else verts
+        out = np.full(len(point_idx), -1, np.int8)
+        if not len(point_idx):
+            return out
+        pair, e = _expand(self._ring_off_all[ring_idx], self._ring_len_all[ring_idx])
+        u, w, p = v[e], v[self._vnext[e]], points[point_idx[pair]]
+        o = _orient(u[:, 0], u[:, 1], w[:, 0], w[:, 1], p[:, 0], p[:, 1])
+        box = np.all((np.minimum(u, w) <= p) & (p <= np.maximum(u, w)), axis=1)
+        on = np.bincount(pair[(o == 0) & box], minlength=len(point_idx)) > 0
+        up = (u[:, 1] <= p[:, 1]) & (w[:, 1] > p[:, 1]) & (o > 0)
+        down = (w[:, 1] <= p[:, 1]) & (u[:, 1] > p[:, 1]) & (o < 0)
+        winding = np.bincount(pair, weights=up.astype(float) - down, minlength=len(point_idx))
+        out[winding != 0] = 1
+        out[on] = 0
+        return out
 
     def _prepare_nodes(self) -> None:
         """Nodes, and for each whether it is *simple*: the vertex of exactly one ring and off every other
         boundary, so that its two ring neighbours decide both tangency and its own wedge."""
-        zone_rings = self._zone_rings
-        brings = list(self.boundary.rings) if self.boundary is not None else []
-        verts, prev, nxt, ring_id, eligible = [], [], [], [], []
-        for k, r in enumerate(zone_rings + brings):
-            pv, nx_ = np.roll(r, 1, axis=0), np.roll(r, -1, axis=0)
-            turn = orient2d_many(pv, r, nx_)
-            verts.append(r)
-            prev.append(pv)
-            nxt.append(nx_)
-            ring_id.append(np.full(len(r), k))
-            eligible.append(turn == (1 if k < len(zone_rings) else -1))
-        if not verts:
+        v, nr = self._verts, self._n_rings
+        if not len(v):
             self.nodes = np.empty((0, 2))
             self._simple = np.empty(0, bool)
             self._prev = self._next = np.empty((0, 2))
             self._owner = np.empty(0, np.intp)
             return
-        v, pv, nx_ = np.concatenate(verts), np.concatenate(prev), np.concatenate(nxt)
-        rid, elig = np.concatenate(ring_id), np.concatenate(eligible)
+        rid = self._vring
+        elig = np.where(rid < nr, self._turn == 1, self._turn == -1)
         uniq, inverse, counts = np.unique(v, axis=0, return_inverse=True, return_counts=True)
         inverse = inverse.ravel()
         keep_u = np.zeros(len(uniq), bool)
@@ -261,32 +270,27 @@ class VisibilityGraph:
         nodes, simple = uniq[ids], counts[ids] == 1
         owner = rid[occ]
         keep = np.ones(len(ids), bool)
-        # Locate each node against the zones' rings (envelope candidates, then exact).
-        ring_tree = shapely.STRtree([shapely.Polygon(r) for r in zone_rings]) if zone_rings else None
-        if ring_tree is not None:
+        # Locate each node against the zones' rings (envelope candidates, then exact, vectorised).
+        if nr:
+            ring_tree = shapely.STRtree([shapely.Polygon(r) for r in self._zone_rings])
             ni, ri = ring_tree.query(shapely.points(nodes))
-            for a, k in zip(ni.tolist(), ri.tolist(), strict=True):
-                if k == owner[a] and simple[a]:
-                    continue
-                loc = point_in_rings(nodes[a], [zone_rings[k]])
-                if loc > 0:
-                    keep[a] = False
-                elif loc == 0 and k != owner[a]:
-                    simple[a] = False
+            need = ~((ri == owner[ni]) & simple[ni])
+            ni, ri = ni[need], ri[need]
+            loc = self._locate(ni, ri, points=nodes)
+            keep[ni[loc > 0]] = False
+            simple[ni[(loc == 0) & (ri != owner[ni])]] = False
         if self.boundary is not None:
-            nb = len(zone_rings)
-            for a in range(len(ids)):
-                if owner[a] >= nb or not keep[a]:
-                    continue
-                loc = point_in_rings(nodes[a], brings)
-                if loc < 0:
-                    keep[a] = False
-                elif loc == 0:
-                    simple[a] = False
+            nb = len(self.boundary.rings)
+            cand = np.flatnonzero((owner < nr) & keep)
+            pi, bi = np.repeat(cand, nb), np.tile(np.arange(nr, nr + nb), len(cand))
+            loc = self._locate(pi, bi, points=nodes).reshape(len(cand), nb)
+            # Rings of a zone do not nest: a point is inside the boundary when inside one of its rings.
+            keep[cand[np.all(loc < 0, axis=1)]] = False
+            simple[cand[np.any(loc == 0, axis=1) & ~np.any(loc > 0, axis=1)]] = False
         self.nodes = nodes[keep]
         self._simple = simple[keep]
-        self._prev = pv[occ][keep]
-        self._next = nx_[occ][keep]
+        self._prev = v[self._vprev[occ]][keep]
+        self._next = v[self._vnext[occ]][keep]
         self._owner = np.where(self._simple, owner[keep], -1)
 
     def _tangent_at(self, src: NDArray, dst: NDArray) -> NDArray[np.bool_]:
@@ -297,25 +301,130 @@ class VisibilityGraph:
         s2 = _orient(src[:, 0], src[:, 1], v[:, 0], v[:, 1], nx_[:, 0], nx_[:, 1])
         return (s1.astype(np.int16) * s2 >= 0) | ~self._simple[dst]
 
+    def _tangent_matrix(self) -> NDArray[np.bool_]:
+        """(n, n) bool: ``[i, j]`` whether the line from node ``i`` is tangent at node ``j`` (as
+        :meth:`_tangent_at`), by rows of orientations ``orient(v_j, neighbour_j, v_i)`` (the same sign
+        as ``orient(v_i, v_j, neighbour_j)``), with Shewchuk's filter and an exact fallback."""
+        v = self.nodes
+        n = len(v)
+        e1, e2 = self._prev - v, self._next - v  # the very differences the filter's formula rounds
+        out = np.empty((n, n), bool)
+        rows = max(1, (_CHUNK // 4) // max(n, 1))
+        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+            for s in range(0, n, rows):
+                src = v[s : s + rows]
+                dx = src[:, 0, None] - v[:, 0]
+                dy = src[:, 1, None] - v[:, 1]
+                det1, sure1 = _sure_signs(e1[:, 0] * dy, e1[:, 1] * dx)
+                det2, sure2 = _sure_signs(e2[:, 0] * dy, e2[:, 1] * dx)
+                block = out[s : s + rows]
+                np.equal(det1 > 0, det2 > 0, out=block)
+                unsure = ~(sure1 & sure2)
+                unsure[np.arange(len(src)), np.arange(s, s + len(src))] = False  # the diagonal: unused
+                ii, jj = np.nonzero(unsure)
+                if ii.size:
+                    block[ii, jj] = self._tangent_at(src[ii], jj)
+        out[:, ~self._simple] = True
+        return out
+
     def _visible_pairs(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
         n = len(self.nodes)
-        out_i, out_j = [], []
         if n >= 2:
-            iu, ju = np.triu_indices(n, 1)
-            for s in range(0, len(iu), _CHUNK):
-                i, j = iu[s : s + _CHUNK], ju[s : s + _CHUNK]
-                ok = self._tangent_at(self.nodes[i], j) & self._tangent_at(self.nodes[j], i)
-                i, j = i[ok], j[ok]
-                seen = self._visible(self.nodes[i], self.nodes[j], self._owner[i], self._owner[j])
-                out_i.append(i[seen])
-                out_j.append(j[seen])
-        i = np.concatenate(out_i) if out_i else np.empty(0, np.intp)
-        j = np.concatenate(out_j) if out_j else np.empty(0, np.intp)
+            t = self._tangent_matrix()
+            t &= t.T
+            i, j = np.nonzero(np.triu(t, 1))
+            seen = self._visible(self.nodes[i], self.nodes[j], self._owner[i], self._owner[j])
+            i, j = i[seen], j[seen]
+        else:
+            i = j = np.empty(0, np.intp)
         w = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
         return (i, j), w
 
+    def _prepare_csr(self) -> None:
+        """The graph as CSR arrays (both directions) with one extra, empty row for a query's start."""
+        n = len(self.nodes)
+        i, j = self._pairs
+        sym = scipy.sparse.csr_matrix(
+            (
+                np.concatenate((self._weights, self._weights)),
+                (np.concatenate((i, j)), np.concatenate((j, i))),
+            ),
+            shape=(n + 1, n + 1),
+        )
+        self._csr = (sym.data, sym.indices.astype(np.int32), sym.indptr.astype(np.int32))
+
     # ----------------------------------------------------------------------------------------------
     # The exact, vectorised visibility test
+
+    def _near_rings(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        p_own: NDArray[np.intp],
+        q_own: NDArray[np.intp],
+        blocked: NDArray[np.bool_],
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(segment, ring)`` pairs that may touch, marking in ``blocked`` the segments certainly blocked.
+
+        The pairs are a superset of every zone ring meeting each closed segment not marked blocked,
+        except a convex ring ``p_own[k]`` / ``q_own[k]`` the segment leaves tangentially from one of its
+        simple nodes (it cannot reach that ring's interior).  A segment is certainly blocked when it
+        passes within a ring's inner disk, and a ring certainly missed when the segment stays out of
+        its bounding circle, both by the slack ``_SLACK`` relative to the coordinates' magnitude.
+        """
+        m, nr = len(p), self._n_rings
+        o = self._origin
+        sp, sq = p - o, q - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
+        ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self._extent < _FILTER_HI)
+        slack = _SLACK * dl * (self._extent + mag)  # in units of the cross and dot products below
+        # cross[k, r] = d_k x (c_r - sp_k) and dot[k, r] = d_k . (c_r - sp_k), as small matrix products.
+        c = self._ring_centre
+        lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
+        rhs_cross = np.vstack((c[:, 1], c[:, 0], np.ones(nr)))
+        radius, inner = self._ring_radius, self._ring_inner
+        convex = self._ring_convex
+        out_k, out_r = [], []
+        rows = max(1, _CHUNK // max(nr, 1))
+        for s in range(0, m, rows):
+            sl = slice(s, s + rows)
+            idx = np.flatnonzero(ok[sl]) + s
+            bad = np.flatnonzero(~ok[sl]) + s
+            if bad.size:  # no float filter: every ring is a candidate
+                out_k.append(np.repeat(bad, nr))
+                out_r.append(np.tile(np.arange(nr), bad.size))
+            if not idx.size:
+                continue
+            cross = np.abs(lhs_cross[idx] @ rhs_cross)
+            dli, sli = dl[idx, None], slack[idx, None]
+            # Through an inner disk: the line passes within it and the foot of the centre lies on the
+            # segment, both with the slack.
+            kk, rr = np.nonzero(cross < dli * inner - sli)
+            if kk.size:
+                g = idx[kk]
+                dot = np.einsum("ij,ij->i", d[g], c[rr] - sp[g])
+                through = (dot > slack[g]) & (dot < dl2[g] - slack[g])
+                blocked[g[through]] = True
+            live = ~blocked[idx]
+            idx, cross, dli, sli = idx[live], cross[live], dli[live], sli[live]
+            # Near the bounding circle: the line meets it (with the slack), then the projection too.
+            kk, rr = np.nonzero(~(cross > dli * radius + sli))
+            g = idx[kk]
+            dot = np.einsum("ij,ij->i", d[g], c[rr] - sp[g])
+            reach = dl[g] * radius[rr] + slack[g]
+            near = ~((dot < -reach) | (dot > dl2[g] + reach))
+            own = ((p_own[g] == rr) | (q_own[g] == rr)) & convex[rr]
+            keep = near & ~own
+            out_k.append(g[keep])
+            out_r.append(rr[keep])
+        if not out_k:
+            return np.empty(0, np.intp), np.empty(0, np.intp)
+        k, r = np.concatenate(out_k), np.concatenate(out_r)
+        live = ~blocked[k]
+        return k[live], r[live]
 
     def _visible(
         self, p: NDArray[np.float64], q: NDArray[np.float64], p_own: NDArray[np.intp], q_own: NDArray[np.intp]
@@ -325,30 +434,54 @@ class VisibilityGraph:
         so contacts with its own two edges at ``p[k]`` are harmless; ``-2`` marks a free point strictly
         outside every zone and inside the boundary; ``-1`` anything else (likewise for ``q``)."""
         m = len(p)
-        if m == 0 or len(self._ea) == 0:
+        if m == 0 or len(self._verts) == 0:
             return np.ones(m, bool)
         p_simple, q_simple = p_own != -1, q_own != -1
         degenerate = ~(p_simple & q_simple)
-        seg, edge, blocked = self._candidates(p, q, p_own, q_own)
-        for s in range(0, len(seg), _CHUNK):
-            k, e = seg[s : s + _CHUNK], edge[s : s + _CHUNK]
-            pk, qk, a, b = p[k], q[k], self._ea[e], self._eb[e]
-            px, py, qx, qy = pk[:, 0], pk[:, 1], qk[:, 0], qk[:, 1]
-            ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
-            oa = _orient(px, py, qx, qy, ax, ay).astype(np.int16)
-            ob = _orient(px, py, qx, qy, bx, by).astype(np.int16)
+        blocked = np.zeros(m, bool)
+        parts = []  # (segment, edge start vertex, orientation of edge start, of edge end)
+        if self._n_rings:
+            k, r = self._near_rings(p, q, p_own, q_own, blocked)
+            # Orientation of every vertex of each near ring once; an edge takes those of its two ends.
+            pair, vert = _expand(self._ring_off[r], self._ring_len[r])
+            seg = k[pair]
+            vx, vy = self._verts[vert, 0], self._verts[vert, 1]
+            o_v = _orient(p[seg, 0], p[seg, 1], q[seg, 0], q[seg, 1], vx, vy)
+            nxt = np.arange(1, len(vert) + 1)
+            ends = np.cumsum(self._ring_len[r]) - 1
+            nxt[ends] = ends - self._ring_len[r] + 1
+            parts.append((seg, vert, o_v, o_v[nxt]))
+        if self._bnd_tree is not None:
+            alive = np.flatnonzero(~blocked)
+            lines = shapely.linestrings(np.stack((p[alive], q[alive]), axis=1))
+            kk, e = self._bnd_tree.query(lines)
+            seg, vert = alive[kk], e + self._n_zone_edges
+            a, b = self._verts[vert], self._verts[self._vnext[vert]]
+            px, py, qx, qy = p[seg, 0], p[seg, 1], q[seg, 0], q[seg, 1]
+            parts.append(
+                (
+                    seg,
+                    vert,
+                    _orient(px, py, qx, qy, a[:, 0], a[:, 1]),
+                    _orient(px, py, qx, qy, b[:, 0], b[:, 1]),
+                )
+            )
+        for seg, vert, oa, ob in parts:
+            oa, ob = oa.astype(np.int16), ob.astype(np.int16)
             side = oa * ob
             # The other two orientations are needed only where the edge's ends are not strictly on
             # one side of the segment's line.
             live = np.flatnonzero(side <= 0)
-            k, oa, ob, side = k[live], oa[live], ob[live], side[live]
-            ax, ay, bx, by = ax[live], ay[live], bx[live], by[live]
-            px, py, qx, qy = px[live], py[live], qx[live], qy[live]
+            k, oa, ob, side, vert = seg[live], oa[live], ob[live], side[live], vert[live]
+            a, b = self._verts[vert], self._verts[self._vnext[vert]]
+            ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
+            px, py, qx, qy = p[k, 0], p[k, 1], q[k, 0], q[k, 1]
             op = _orient(ax, ay, bx, by, px, py).astype(np.int16)
             oq = _orient(ax, ay, bx, by, qx, qy).astype(np.int16)
             ends = op * oq
-            blocked[k[(side < 0) & (ends < 0)]] = True
-            touch = (ends <= 0) & ~((side < 0) & (ends < 0))
+            crossing = (side < 0) & (ends < 0)
+            blocked[k[crossing]] = True
+            touch = (ends <= 0) & ~crossing
             a_is_p = (ax == px) & (ay == py)
             b_is_p = (bx == px) & (by == py)
             a_is_q = (ax == qx) & (ay == qy)
@@ -366,25 +499,21 @@ class VisibilityGraph:
             blocked[k] = bool(self._index.crossed(p[k], q[k])) or leaves_boundary(p[k], q[k], self.boundary)
         return ~blocked
 
-    def _seen_from(self, point: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.float64]]:
-        """Nodes visible from a point along a line tangent at the node, with their distances (a node at
-        the point itself is left out: the point stands for it)."""
-        n = len(self.nodes)
-        if n == 0:
-            return np.empty(0, np.intp), np.empty(0)
-        src = np.broadcast_to(point, (n, 2))
-        cand = np.flatnonzero(self._tangent_at(src, np.arange(n)) & ~np.all(self.nodes == point, axis=1))
-        own = np.full(len(cand), -2 if self._is_simple_point(point) else -1)
-        seen = self._visible(src[cand], self.nodes[cand], own, self._owner[cand])
-        idx = cand[seen]
-        return idx, np.hypot(*(self.nodes[idx] - point).T)
-
     def _is_simple_point(self, point: NDArray[np.float64]) -> bool:
         """``point`` lies strictly outside every zone and strictly inside the boundary (no edge meets it)."""
-        for k in self._zone_tree.query(shapely.Point(point)):
-            if point_in_rings(point, list(self.inflated[int(k)].rings)) >= 0:
-                return False
-        return self.boundary is None or point_in_rings(point, list(self.boundary.rings)) > 0
+        rings = np.flatnonzero(np.isin(self._vring_zone, self._zone_tree.query(shapely.Point(point))))
+        if self.boundary is not None:
+            rings = np.concatenate(
+                (rings, np.arange(self._n_rings, self._n_rings + len(self.boundary.rings)))
+            )
+        loc = self._locate(np.zeros(len(rings), np.intp), rings, points=point[None])
+        inside_boundary = self.boundary is None or bool(np.any(loc[rings >= self._n_rings] > 0))
+        return bool(np.all(loc[rings < self._n_rings] < 0)) and inside_boundary
+
+    @cached_property
+    def _vring_zone(self) -> NDArray[np.intp]:
+        """The zone of each zone ring."""
+        return np.repeat(np.arange(len(self.inflated)), [len(z.rings) for z in self.inflated])
 
     # ----------------------------------------------------------------------------------------------
     # Queries
@@ -392,30 +521,46 @@ class VisibilityGraph:
     def _waypoints(self, start: NDArray[np.float64], goal: NDArray[np.float64]) -> NDArray[np.float64]:
         """The shortest route's waypoints between two points already known to lie in free space.
 
-        Dijkstra (scipy.sparse.csgraph) runs per query on the graph plus the two endpoints: at this
-        size that costs about a millisecond, against seconds of preparation for all-pairs distances.
+        One vectorised visibility test decides the direct segment and the tangent segments from both
+        endpoints to the nodes; Dijkstra (scipy.sparse.csgraph) then runs from ``start`` over the
+        prepared graph plus its visible nodes, and the goal is joined through the nodes it sees.
         """
         if np.array_equal(start, goal):
             return np.array([start, goal])
-        own = [np.array([-2 if self._is_simple_point(x) else -1]) for x in (start, goal)]
-        if self._visible(start[None], goal[None], *own)[0]:
-            return np.array([start, goal])
-        s_idx, s_dist = self._seen_from(start)
-        g_idx, g_dist = self._seen_from(goal)
         n = len(self.nodes)
+        own_s, own_g = (-2 if self._is_simple_point(x) else -1 for x in (start, goal))
+        ends = np.concatenate((np.broadcast_to(start, (n, 2)), np.broadcast_to(goal, (n, 2))))
+        nodes2 = np.concatenate((np.arange(n), np.arange(n)))
+        cand = self._tangent_at(ends, nodes2) & ~np.all(self.nodes[nodes2] == ends, axis=1)
+        cs, cg = np.flatnonzero(cand[:n]), np.flatnonzero(cand[n:])
+        p = np.concatenate((start[None], ends[cs], ends[n + cg]))
+        q = np.concatenate((goal[None], self.nodes[cs], self.nodes[cg]))
+        p_own = np.concatenate(([own_s], np.full(len(cs), own_s), np.full(len(cg), own_g)))
+        q_own = np.concatenate(([own_g], self._owner[cs], self._owner[cg]))
+        seen = self._visible(p, q, p_own, q_own)
+        if seen[0]:
+            return np.array([start, goal])
+        s_idx, g_idx = cs[seen[1 : 1 + len(cs)]], cg[seen[1 + len(cs) :]]
         if s_idx.size and g_idx.size:
-            i = np.concatenate((self._pairs[0], np.full(len(s_idx), n), g_idx))
-            j = np.concatenate((self._pairs[1], s_idx, np.full(len(g_idx), n + 1)))
-            w = np.concatenate((self._weights, s_dist, g_dist))
-            csr = scipy.sparse.csr_matrix((w, (i, j)), shape=(n + 2, n + 2))
-            dist, pred = scipy.sparse.csgraph.dijkstra(
-                csr, directed=False, indices=n, return_predecessors=True
+            s_dist = np.hypot(*(self.nodes[s_idx] - start).T)
+            g_dist = np.hypot(*(self.nodes[g_idx] - goal).T)
+            data, indices, indptr = self._csr
+            indptr = indptr.copy()
+            indptr[-1] += len(s_idx)
+            csr = scipy.sparse.csr_matrix(
+                (np.concatenate((data, s_dist)), np.concatenate((indices, s_idx.astype(np.int32))), indptr),
+                shape=(n + 1, n + 1),
             )
-            if np.isfinite(dist[n + 1]):
-                chain = [int(pred[n + 1])]
-                while chain[-1] != n:
+            dist, pred = scipy.sparse.csgraph.dijkstra(
+                csr, directed=True, indices=n, return_predecessors=True
+            )
+            total = dist[g_idx] + g_dist
+            best = int(np.argmin(total))
+            if np.isfinite(total[best]):
+                chain = [int(g_idx[best])]
+                while pred[chain[-1]] != n:
                     chain.append(int(pred[chain[-1]]))
-                return np.concatenate((start[None], self.nodes[chain[-2::-1]], goal[None]))
+                return np.concatenate((start[None], self.nodes[chain[::-1]], goal[None]))
         raise NoPathError(
             f"goal {tuple(goal.tolist())} is not reachable from start {tuple(start.tolist())}: "
             "zones or the boundary separate them"
@@ -443,7 +588,7 @@ class VisibilityGraph:
         NoPathError
             If zones or the boundary separate ``goal`` from ``start``.
 
-        Time complexity: O(n + c_q + s g), see the class.
+        Time complexity: O(n + s r + c_q + (n + e) log n), see the class.
         """
 
         t0 = time.perf_counter()
