@@ -3,8 +3,20 @@
 Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, ``nfz.graham_scan``.
 """
 
-from .errors import EndpointInZoneError, InvalidZoneError, NFZError, NoPathError, RecursionDepthError
+from . import io
+from .errors import (
+    EndpointInZoneError,
+    InvalidZoneError,
+    NFZError,
+    NoPathError,
+    ProjectionError,
+    RecursionDepthError,
+    ZoneFileError,
+)
+from .filters import Applicability, DailyWindow, active_at, applies_at_altitude, filter_zones, has_restriction
+from .geo import GeoRoute, LocalFrame, plan_lonlat
 from .hull import GrahamStep, GrahamTrace, graham_scan, graham_scan_trace
+from .io import ReadIssue, ZoneFile, read_zones
 from .planning import plan, planners
 from .predicates import (
     orient2d,
@@ -21,12 +33,18 @@ from .visibility import VisibilityGraph
 from .zones import Zone, as_zones, inflate
 
 __all__ = [
+    "Applicability",
+    "DailyWindow",
     "EndpointInZoneError",
+    "GeoRoute",
     "GrahamStep",
     "GrahamTrace",
     "InvalidZoneError",
+    "LocalFrame",
     "NFZError",
     "NoPathError",
+    "ProjectionError",
+    "ReadIssue",
     "RecursionDepthError",
     "RoadmapStep",
     "RoadmapTrace",
@@ -34,17 +52,26 @@ __all__ = [
     "Violation",
     "VisibilityGraph",
     "Zone",
+    "ZoneFile",
+    "ZoneFileError",
+    "active_at",
+    "applies_at_altitude",
     "as_zones",
+    "filter_zones",
     "furthest_vertex",
     "furthest_vertex_robust",
     "graham_scan",
     "graham_scan_trace",
+    "has_restriction",
     "inflate",
+    "io",
     "orient2d",
     "orient2d_many",
     "plan",
+    "plan_lonlat",
     "planners",
     "point_in_rings",
+    "read_zones",
     "segment_crosses_convex_interior",
     "segment_sides",
     "segments_intersect",

@@ -93,7 +93,7 @@ class Applicability:
 
     Examples
     --------
-    >>> a = Applicability(start=datetime(2022, 6, 15, 9, tzinfo=UTC), end=datetime(2023, 6, 15, 9, tzinfo=UTC))
+    >>> a = Applicability(start=datetime(2022, 6, 15, tzinfo=UTC), end=datetime(2023, 6, 15, tzinfo=UTC))
     >>> a.contains(datetime(2022, 12, 1, tzinfo=UTC)), a.contains(datetime(2024, 1, 1, tzinfo=UTC))
     (True, False)
     """
@@ -138,7 +138,8 @@ def active_at(zone: Zone, when: datetime, /) -> bool:
     --------
     >>> z = Zone([(0, 0), (1, 0), (1, 1)], properties={"applicability": (Applicability(
     ...     schedule=(DailyWindow(frozenset({5, 6}), time(17), time(23, 59, 59)),)),)})
-    >>> active_at(z, datetime(2026, 12, 12, 17, 30, tzinfo=UTC)), active_at(z, datetime(2026, 12, 14, tzinfo=UTC))
+    >>> saturday, monday = datetime(2026, 12, 12, 17, 30, tzinfo=UTC), datetime(2026, 12, 14, tzinfo=UTC)
+    >>> active_at(z, saturday), active_at(z, monday)
     (True, False)
     """
     periods = zone.properties.get("applicability") or ()
@@ -151,7 +152,9 @@ def _band(value: Any, argument: str) -> tuple[float, float]:
     except (TypeError, ValueError) as err:
         raise ValueError(f"`{argument}` must be a number or a (low, high) pair, but found {value!r}") from err
     if math.isnan(lo) or math.isnan(hi) or hi < lo:
-        raise ValueError(f"`{argument}` must be a number or a (low, high) pair with low <= high, but found {value!r}")
+        raise ValueError(
+            f"`{argument}` must be a number or a (low, high) pair with low <= high, but found {value!r}"
+        )
     return lo, hi
 
 
@@ -254,7 +257,7 @@ def filter_zones(
     Examples
     --------
     >>> low = Zone([(0, 0), (1, 0), (1, 1)], name="low", properties={"upper_m": 100.0, "upper_ref": "AGL"})
-    >>> [z.name for z in filter_zones([low], altitude=120)], [z.name for z in filter_zones([low], altitude=90)]
+    >>> [z.name for z in filter_zones([low], altitude=120)], [z.name for z in filter_zones([low], altitude=9)]
     ([], ['low'])
     """
     zs = as_zones(zones)

@@ -145,7 +145,9 @@ class ZoneBuilder:
         try:
             self.zones.append(Zone(geom, name=name, properties=properties, repair=True))
         except InvalidZoneError as err:
-            raise self.error(f"zone {name!r} could not be repaired: {err}", line=line, feature=feature) from err
+            raise self.error(
+                f"zone {name!r} could not be repaired: {err}", line=line, feature=feature
+            ) from err
         self.issues.append(ReadIssue("repaired", where, name, reason))
 
     def result(self, fmt: str, metadata: Mapping[str, Any] | None = None) -> ZoneFile:

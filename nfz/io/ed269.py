@@ -26,7 +26,9 @@ _REFS = ("AGL", "AMSL")
 
 def _circle(centre: Any, radius: float, n: int) -> Polygon:
     az = np.arange(n) * (360.0 / n)
-    lon, lat, _ = _GEOD.fwd(np.full(n, float(centre[0])), np.full(n, float(centre[1])), az, np.full(n, radius))
+    lon, lat, _ = _GEOD.fwd(
+        np.full(n, float(centre[0])), np.full(n, float(centre[1])), az, np.full(n, radius)
+    )
     return Polygon(np.column_stack([lon, lat]))
 
 
@@ -36,14 +38,18 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
         raise ValueError(f"geometry element must be an object, but found {item!r}")
     uom = str(item.get("uomDimensions", "M")).upper()
     if uom not in _UNITS:
-        raise ValueError(f"uomDimensions must be one of {list(_UNITS)}, but found {item.get('uomDimensions')!r}")
+        raise ValueError(
+            f"uomDimensions must be one of {list(_UNITS)}, but found {item.get('uomDimensions')!r}"
+        )
     props: dict[str, Any] = {"uomDimensions": uom}
     for which, key in (("lower", "lowerLimit"), ("upper", "upperLimit")):
         ref = str(item.get(f"{which}VerticalReference", "")).upper()
         if key not in item or ref not in _REFS:
             raise ValueError(f"{key} and {which}VerticalReference (one of {list(_REFS)}) are required")
         value = float(item[key])
-        props.update({which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref})
+        props.update(
+            {which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref}
+        )
     hp = item.get("horizontalProjection")
     kind = hp.get("type") if isinstance(hp, dict) else None
     if kind == "Polygon":
@@ -102,7 +108,8 @@ def read_ed269(
     --------
     >>> doc = '''{"features": [{"identifier": "Z1", "restriction": "PROHIBITED",
     ...   "applicability": [{"permanent": "YES"}], "geometry": [{"uomDimensions": "FT",
-    ...   "lowerLimit": 0, "lowerVerticalReference": "AGL", "upperLimit": 400, "upperVerticalReference": "AGL",
+    ...   "lowerLimit": 0, "lowerVerticalReference": "AGL",
+    ...   "upperLimit": 400, "upperVerticalReference": "AGL",
     ...   "horizontalProjection": {"type": "Circle", "center": [6.6, 46.5], "radius": 1000}}]}]}'''
     >>> z = read_ed269(doc, text=True).zones[0]
     >>> z.name, z.properties["restriction"], round(z.properties["circle_radius_m"], 1)
@@ -119,7 +126,11 @@ def read_ed269(
         ident = feat.get("identifier") if isinstance(feat, dict) else None
         label = f"#{i}" + (f" {ident!r}" if ident else "")
         try:
-            if not isinstance(feat, dict) or not isinstance(feat.get("geometry"), list) or not feat["geometry"]:
+            if (
+                not isinstance(feat, dict)
+                or not isinstance(feat.get("geometry"), list)
+                or not feat["geometry"]
+            ):
                 raise ValueError("a feature needs a non-empty 'geometry' list")
             base = {k: v for k, v in feat.items() if k not in ("geometry", "applicability")}
             if "restriction" in base:

@@ -23,7 +23,12 @@ if TYPE_CHECKING:
 
 __all__ = ["read_geojson", "route_to_geojson", "write_geojson", "zones_to_geojson"]
 
-_WGS84 = {"urn:ogc:def:crs:OGC:1.3:CRS84", "urn:ogc:def:crs:OGC::CRS84", "EPSG:4326", "urn:ogc:def:crs:EPSG::4326"}
+_WGS84 = {
+    "urn:ogc:def:crs:OGC:1.3:CRS84",
+    "urn:ogc:def:crs:OGC::CRS84",
+    "EPSG:4326",
+    "urn:ogc:def:crs:EPSG::4326",
+}
 
 
 def load_json(source: str | Path, text: bool, builder: ZoneBuilder) -> Any:

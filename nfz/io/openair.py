@@ -49,7 +49,12 @@ def _parse_coord(text: str) -> tuple[float, float]:
 
 
 def _arc(
-    centre: tuple[float, float], radius0: float, radius1: float, az0: float, az1: float, clockwise: bool,
+    centre: tuple[float, float],
+    radius0: float,
+    radius1: float,
+    az0: float,
+    az1: float,
+    clockwise: bool,
     step: float,
 ) -> list[tuple[float, float]]:
     """Points on a geodesic arc from azimuth ``az0`` to ``az1`` (degrees clockwise from north)."""
@@ -67,7 +72,12 @@ def _arc(
 class _Airspace:
     def __init__(self, line: int, index: int, cls: str) -> None:
         self.line, self.index = line, index
-        self.props: dict[str, Any] = {"class": cls, "restriction": cls.upper(), "line": line, "src_index": index}
+        self.props: dict[str, Any] = {
+            "class": cls,
+            "restriction": cls.upper(),
+            "line": line,
+            "src_index": index,
+        }
         self.name: str | None = None
         self.points: list[tuple[float, float]] = []
         self.circle: tuple[tuple[float, float], float] | None = None
@@ -140,7 +150,9 @@ def read_openair(
         distinct = len(dict.fromkeys(a.points))
         if distinct < 3:
             what = "no geometry" if not distinct else f"{distinct} point{'s' if distinct > 1 else ''}"
-            builder.issues.append(ReadIssue("not-an-area", where, a.name, f"{what}: a line or point, not an area"))
+            builder.issues.append(
+                ReadIssue("not-an-area", where, a.name, f"{what}: a line or point, not an area")
+            )
             return
         builder.add(Polygon(a.points), a.name, a.props, where=where, line=a.line)
 

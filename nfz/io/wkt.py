@@ -76,7 +76,9 @@ def from_shapely(
         if not isinstance(geom, BaseGeometry):
             raise TypeError(f"`geoms[{i}]` must be a shapely geometry, but found {type(geom).__name__}")
         if geom.geom_type not in ("Polygon", "MultiPolygon"):
-            builder.issues.append(ReadIssue("not-an-area", f"geometry {i}", name, f"geometry is {geom.geom_type}"))
+            builder.issues.append(
+                ReadIssue("not-an-area", f"geometry {i}", name, f"geometry is {geom.geom_type}")
+            )
             continue
         builder.add(geom, name, props, where=f"geometry {i}", feature=str(i))
     return builder.result("shapely")

@@ -1,0 +1,342 @@
+"""Planning in longitude/latitude: a local metric frame (azimuthal equidistant on WGS84, pyproj) centred
+on the query, so that margins and lengths are metres while zones and routes stay in lon/lat.
+
+Why this is faithful: the azimuthal equidistant projection keeps distances from its centre exactly and
+stretches the perpendicular direction by ``s / (R sin(s / R))`` at distance ``s`` (on the sphere; within
+1e-3 of that on the ellipsoid), so planar distances are never shorter than true ones by more than that
+factor ``k``.  :func:`plan_lonlat` plans inside a disk of radius ``r`` around the centre and asks the
+planar planner for a clearance of ``margin * k(r)`` plus the largest sag of a zone edge (the
+lon/lat-straight edge against its projected chord; edges longer than 0.05 degrees are split first so that
+it stays small), so the true clearance is at least ``margin``.  Lon/lat output is unwrapped around the
+centre, so a route over the antimeridian has continuous longitudes (some beyond +-180); past
+``max_radius`` (default 1,000 km, where ``k - 1 = 4e-3``) it refuses with :class:`~nfz.ProjectionError`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+from pyproj import CRS, Geod, Transformer
+from shapely.geometry import LineString, Polygon
+from shapely.geometry.base import BaseGeometry
+
+from .errors import EndpointInZoneError, NoPathError, ProjectionError
+from .planning import plan
+from .route import Route
+from .zones import Zone, _check_margin, as_zones
+
+__all__ = ["GeoRoute", "LocalFrame", "plan_lonlat"]
+
+_GEOD = Geod(ellps="WGS84")
+_R = 6_371_008.8
+#: Default upper bound on the planning region's radius, metres.
+MAX_RADIUS = 1_000_000.0
+#: Zone edges longer than this (degrees) are split before projecting, which keeps their sag small.
+_SEGMENT_DEG = 0.05
+
+
+def _as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"`{argument}` must be a (lon, lat) point, but found {value!r}") from err
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or abs(arr[1]) > 90:
+        raise ValueError(f"`{argument}` must be a finite (lon, lat) with |lat| <= 90, but found {value!r}")
+    return arr
+
+
+class LocalFrame:
+    """An azimuthal equidistant projection on WGS84 centred at ``(lon, lat)``: metres east and north.
+
+    Parameters
+    ----------
+    lon, lat : float
+        The centre, degrees.
+
+    Examples
+    --------
+    >>> f = LocalFrame(6.57, 46.52)
+    >>> xy = f.forward([(6.57, 46.52), (6.57, 46.53)])
+    >>> xy.round(1).tolist()
+    [[0.0, 0.0], [0.0, 1111.6]]
+    >>> f.inverse(xy).round(6).tolist()
+    [[6.57, 46.52], [6.57, 46.53]]
+    """
+
+    def __init__(self, lon: float, lat: float) -> None:
+        self.centre = _as_lonlat((lon, lat), "centre")
+        lon0, lat0 = (float(v) for v in self.centre)
+        crs = CRS.from_proj4(f"+proj=aeqd +lat_0={lat0!r} +lon_0={lon0!r} +datum=WGS84 +units=m +no_defs")
+        self.crs = crs
+        self._fwd = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+        self._inv = Transformer.from_crs(crs, "EPSG:4326", always_xy=True)
+
+    @classmethod
+    def between(cls, a: ArrayLike, b: ArrayLike, /) -> LocalFrame:
+        """The frame centred at the geodesic midpoint of two (lon, lat) points."""
+        p, q = _as_lonlat(a, "a"), _as_lonlat(b, "b")
+        az, _, dist = _GEOD.inv(p[0], p[1], q[0], q[1])
+        lon, lat, _ = _GEOD.fwd(p[0], p[1], az, dist / 2)
+        return cls(lon, lat)
+
+    def __repr__(self) -> str:
+        return f"LocalFrame({self.centre[0]:.6f}, {self.centre[1]:.6f})"
+
+    def forward(self, lonlat: ArrayLike, /) -> NDArray[np.float64]:
+        """(n, 2) lon/lat degrees to (n, 2) metres."""
+        arr = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+        x, y = self._fwd.transform(arr[:, 0], arr[:, 1])
+        return np.column_stack([x, y])
+
+    def inverse(self, xy: ArrayLike, /) -> NDArray[np.float64]:
+        """(n, 2) metres to (n, 2) lon/lat, longitudes within 180 degrees of the centre's."""
+        arr = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        lon, lat = self._inv.transform(arr[:, 0], arr[:, 1])
+        lon0 = self.centre[0]
+        return np.column_stack([lon0 + (np.asarray(lon) - lon0 + 180.0) % 360.0 - 180.0, lat])
+
+    def project(self, geom: BaseGeometry, /) -> BaseGeometry:
+        """A lon/lat shapely geometry in this frame's metres (vertices projected)."""
+        return shapely.transform(geom, self.forward)
+
+    def unproject(self, geom: BaseGeometry, /) -> BaseGeometry:
+        return shapely.transform(geom, self.inverse)
+
+    def distance(self, lonlat: ArrayLike, /) -> NDArray[np.float64]:
+        """Geodesic distances (metres) from the centre to (n, 2) lon/lat points."""
+        arr = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+        n = len(arr)
+        _, _, d = _GEOD.inv(np.full(n, self.centre[0]), np.full(n, self.centre[1]), arr[:, 0], arr[:, 1])
+        return np.asarray(d, dtype=np.float64)
+
+    @staticmethod
+    def scale_bound(radius: float, /) -> float:
+        """An upper bound of the planar/true distance ratio within ``radius`` metres of the centre."""
+        x = min(radius / _R, math.pi / 2)
+        return (x / math.sin(x) if x > 0 else 1.0) * (1 + 2e-3 * x * x) + 1e-9
+
+    def edge_sag(self, geom: BaseGeometry, /) -> float:
+        """The largest distance (metres) between a lon/lat polygon edge's midpoint, projected, and the
+        projected edge's chord: how far straight lines in degrees bend in this frame."""
+        rings = [
+            np.asarray(r.coords) for p in getattr(geom, "geoms", [geom]) for r in [p.exterior, *p.interiors]
+        ]
+        worst = 0.0
+        for ring in rings:
+            a, b = ring[:-1], ring[1:]
+            mid = (a + b) / 2
+            mid[:, 0] = a[:, 0] + ((b[:, 0] - a[:, 0] + 180.0) % 360.0 - 180.0) / 2  # across 180 too
+            pa, pb, pm = self.forward(a), self.forward(b), self.forward(mid)
+            d = pb - pa
+            cross = np.abs(d[:, 0] * (pm - pa)[:, 1] - d[:, 1] * (pm - pa)[:, 0])
+            norm = np.hypot(d[:, 0], d[:, 1])
+            with np.errstate(invalid="ignore", divide="ignore"):
+                sag = np.where(norm > 0, cross / norm, 0.0)
+            if sag.size:
+                worst = max(worst, float(np.max(sag)))
+        return worst
+
+
+@dataclass(frozen=True, eq=False)
+class GeoRoute:
+    """A route in lon/lat planned in a :class:`LocalFrame`.
+
+    Attributes
+    ----------
+    waypoints : (m, 2) float64 ndarray
+        Lon/lat, start first and goal last (exactly as given, up to 360 degrees of longitude), densified
+        so that no segment is longer than the ``densify`` step of :func:`plan_lonlat`; longitudes are
+        continuous (unwrapped).
+    metric : Route
+        The planner's route in the frame's metres (its ``waypoints`` are the turns).
+    frame : LocalFrame
+    margin : float
+        The clearance asked for, metres (the planar planner used ``info["planar_margin"]``).
+    zones : tuple of Zone
+        The lon/lat zones that were obstacles (those meeting the planning region).
+    region : shapely Polygon
+        The planning region in metres: the route stays inside it.
+    """
+
+    waypoints: NDArray[np.float64]
+    metric: Route
+    frame: LocalFrame
+    margin: float
+    zones: tuple[Zone, ...] = ()
+    region: Polygon | None = None
+    info: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        wp = np.array(self.waypoints, dtype=np.float64)
+        wp.setflags(write=False)
+        object.__setattr__(self, "waypoints", wp)
+
+    @property
+    def planner(self) -> str:
+        return self.metric.planner
+
+    @property
+    def timings(self) -> Mapping[str, float]:
+        return self.metric.timings
+
+    @property
+    def length(self) -> float:
+        """Length in metres in the local frame (the planar route's length)."""
+        return self.metric.length
+
+    @cached_property
+    def geodesic_length(self) -> float:
+        """Length in metres on the WGS84 ellipsoid of the lon/lat polyline."""
+        return float(_GEOD.line_length(self.waypoints[:, 0], self.waypoints[:, 1]))
+
+    @property
+    def linestring(self) -> LineString:
+        return LineString(self.waypoints)
+
+
+def _densify(xy: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    out = [xy[:1]]
+    for p, q in itertools.pairwise(xy):
+        n = max(1, math.ceil(float(np.hypot(*(q - p))) / step))
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        out.append(p + t * (q - p))
+    return np.concatenate(out)
+
+
+def plan_lonlat(
+    start: ArrayLike,
+    goal: ArrayLike,
+    zones: Any,
+    /,
+    *,
+    margin: float = 0.0,
+    planner: str = "visibility",
+    region: float | None = None,
+    max_radius: float = MAX_RADIUS,
+    densify: float = 1000.0,
+    options: Mapping[str, Any] | None = None,
+) -> GeoRoute:
+    """Plan a route between two lon/lat points around lon/lat zones, with margins in metres.
+
+    Parameters
+    ----------
+    start, goal : (lon, lat)
+    zones : iterable of Zone (for example a :class:`nfz.io.ZoneFile`), in lon/lat degrees
+    margin : float, default 0.0
+        Clearance in metres.
+    planner : str, default "visibility"
+        Any of :func:`nfz.planners`.
+    region : float, optional
+        Radius in metres of the disk (around the geodesic midpoint) the route must stay in; zones
+        outside it are not considered.  Default: half the distance plus ``max(half the distance, 20 km)``.
+    max_radius : float, default 1,000 km
+        Refuse a larger region (the frame's scale error grows as ``(r/R)^2 / 6``).
+    densify : float, default 1000.0
+        Longest segment (metres) of the lon/lat output: the turns are kept and straight runs split.
+    options : mapping, optional
+        Planner options (for example ``{"time_limit": 1.0}`` for the OMPL planners).
+
+    Returns
+    -------
+    GeoRoute
+        ``info`` holds ``planar_margin``, ``scale_bound``, ``edge_sag``, ``region_radius`` and the number of
+        zones used.
+
+    Raises
+    ------
+    ValueError
+        For bad endpoints, margin, planner or region.
+    ProjectionError
+        If the region is larger than ``max_radius``.
+    EndpointInZoneError
+        If an endpoint lies in a zone or within the margin of one (named, in lon/lat).
+    NoPathError
+        If no route exists inside the region, with the reason.
+
+    Examples
+    --------
+    >>> box = Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52), (6.60, 46.52)], name="box")
+    >>> r = plan_lonlat((6.59, 46.51), (6.63, 46.51), [box], margin=100)
+    >>> round(r.geodesic_length) > 3100, r.planner
+    (True, 'visibility')
+    """
+    p0, p1 = _as_lonlat(start, "start"), _as_lonlat(goal, "goal")
+    margin = _check_margin(margin)
+    if not (isinstance(densify, int | float) and densify > 0):
+        raise ValueError(f"`densify` must be a positive number of metres, but found {densify!r}")
+    frame = LocalFrame.between(p0, p1)
+    half = float(frame.distance(p0)[0])
+    radius = half + max(half, 20_000.0) if region is None else float(region)
+    if not (math.isfinite(radius) and radius > half):
+        raise ValueError(f"`region` must be a radius in metres larger than {half:.0f}, but found {region!r}")
+    if radius > max_radius:
+        raise ProjectionError(
+            f"the planning region needs a radius of {radius / 1e3:.0f} km around "
+            f"({frame.centre[0]:.4f}, {frame.centre[1]:.4f}), more than `max_radius` "
+            f"{max_radius / 1e3:.0f} km: one local metric frame would distort it too much; plan shorter legs"
+        )
+    zs = as_zones(zones)
+    disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
+    used: list[Zone] = []
+    projected: list[Zone] = []
+    sag = 0.0
+    for z in zs:
+        verts = shapely.get_coordinates(z.geometry)
+        edges = np.diff(verts, axis=0)
+        reach = float(
+            np.max(np.hypot(edges[:, 0] * 111_320 * np.cos(np.radians(verts[:-1, 1])), edges[:, 1] * 111_320))
+        )
+        if float(np.min(frame.distance(verts))) > radius + reach * 1.01 + 1.0:
+            continue
+        fine = shapely.segmentize(z.geometry, _SEGMENT_DEG)  # long edges bend: split them first
+        geom = frame.project(fine)
+        if not geom.intersects(disk):
+            continue
+        sag = max(sag, frame.edge_sag(fine))
+        used.append(z)
+        projected.append(Zone(geom, name=z.name, properties=z.properties))
+    k = frame.scale_bound(radius * 1.01)
+    planar_margin = margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
+    s, g = frame.forward(p0)[0], frame.forward(p1)[0]
+    try:
+        metric = plan(s, g, projected, margin=planar_margin, planner=planner, boundary=disk, options=options)
+    except EndpointInZoneError as err:
+        which = err.endpoint or "endpoint"
+        where = tuple((p0 if which == "start" else p1).tolist())
+        zone = used[projected.index(err.zone)] if err.zone in projected else err.zone
+        within = "lies inside" if "inside" in str(err) else f"lies within the {margin:g} m margin of"
+        label = zone.label if zone is not None else "the planning region"
+        raise EndpointInZoneError(
+            f"`{which}` {where} {within} zone {label}", zone=zone, endpoint=which
+        ) from err
+    except NoPathError as err:
+        raise NoPathError(
+            f"no route inside the {radius / 1e3:.1f} km planning region with margin {margin:g} m "
+            f"({len(projected)} zones): {err}",
+            route=err.route,
+            zones=err.zones,
+        ) from err
+    dense = _densify(metric.waypoints, float(densify))
+    lonlat = frame.inverse(dense)
+    lon0 = frame.centre[0]
+    for i, p in ((0, p0), (-1, p1)):  # the endpoints bit for bit (longitude unwrapped like the rest)
+        lonlat[i] = p
+        if abs(p[0] - lon0) > 180.0:
+            lonlat[i, 0] = lon0 + (p[0] - lon0 + 180.0) % 360.0 - 180.0
+    info = {
+        "planar_margin": planar_margin,
+        "scale_bound": k,
+        "edge_sag": sag,
+        "region_radius": radius,
+        "zones": len(projected),
+        "metric_zones": tuple(projected),
+    }
+    return GeoRoute(lonlat, metric, frame, margin, tuple(used), disk, info)
