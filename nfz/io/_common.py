@@ -134,8 +134,8 @@ class ZoneBuilder:
         reason = shapely.is_valid_reason(geom)
         if self.invalid == "raise":
             raise self.error(
-                f"zone {name!r} is invalid: {reason}; read with invalid='repair' to repair it or "
-                "invalid='skip' to leave it out",
+                f"zone {name!r} is invalid: {reason}; repair it (invalid='repair', pavnav --invalid repair) "
+                "or leave it out (invalid='skip')",
                 line=line,
                 feature=feature,
             )

@@ -1,0 +1,7 @@
+"""``python -m nfz``: the ``pavnav`` command line (:mod:`nfz.cli`)."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,325 @@
+"""The ``pavnav`` command line: plan a route on a published airspace file, or summarise the file.
+
+``pavnav plan ZONES --from LON,LAT --to LON,LAT [--margin 150] [--planner visibility] [--altitude 120]
+[--ground M|MIN,MAX] [--time 2026-12-12T17:00Z] [-o route.geojson] [--plot route.png]`` and
+``pavnav zones ZONES``.  Exit status: 0 ok, 2 bad arguments or input, 1 no route (the reason is printed).
+"""
+
+from __future__ import annotations
+
+import argparse
+import collections
+import math
+import sys
+import time
+from collections.abc import Sequence
+from datetime import UTC, datetime
+from pathlib import Path
+from typing import Any
+
+from .errors import EndpointInZoneError, NFZError, NoPathError
+from .filters import filter_zones
+from .geo import GeoRoute, plan_lonlat
+from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
+from .planning import planners
+from .zones import Zone
+
+__all__ = ["main"]
+
+
+class UsageError(Exception):
+    """A bad argument value (exit status 2)."""
+
+
+def _pair(text: str, what: str) -> tuple[float, float]:
+    parts = text.replace(" ", "").split(",")
+    try:
+        a, b = (float(p) for p in parts)
+    except ValueError:
+        raise UsageError(f"{what} must be two numbers separated by a comma, but found {text!r}") from None
+    if not (math.isfinite(a) and math.isfinite(b)):
+        raise UsageError(f"{what} must be finite, but found {text!r}")
+    return a, b
+
+
+def _lonlat(text: str, what: str) -> tuple[float, float]:
+    lon, lat = _pair(text, f"{what} (LON,LAT)")
+    if abs(lat) > 90 or abs(lon) > 360:
+        raise UsageError(f"{what} must be LON,LAT in degrees (|lat| <= 90), but found {text!r}")
+    return lon, lat
+
+
+def _band(text: str | None, what: str) -> float | tuple[float, float] | None:
+    if text is None:
+        return None
+    if "," in text:
+        lo, hi = _pair(text, what)
+        if hi < lo:
+            raise UsageError(f"{what} must be LOW,HIGH with LOW <= HIGH, but found {text!r}")
+        return lo, hi
+    try:
+        value = float(text)
+    except ValueError:
+        raise UsageError(f"{what} must be metres (a number, or LOW,HIGH), but found {text!r}") from None
+    if not math.isfinite(value):
+        raise UsageError(f"{what} must be finite, but found {text!r}")
+    return value
+
+
+def _when(text: str | None) -> datetime | None:
+    if text is None:
+        return None
+    try:
+        value = datetime.fromisoformat(text.strip().replace("Z", "+00:00").replace("z", "+00:00"))
+    except ValueError:
+        raise UsageError(f"--time must be ISO 8601 such as 2026-12-12T17:00Z, but found {text!r}") from None
+    return value.replace(tzinfo=UTC) if value.tzinfo is None else value
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="pavnav",
+        description="Route drones and PAVs around no-fly zones from GeoJSON, OpenAir, ED-269 or WKT files.",
+    )
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument(
+        "zones", metavar="ZONES", help="zone file (.geojson, OpenAir .txt/.air, ED-269 .json, .wkt)"
+    )
+    common.add_argument("--format", choices=FORMATS, help="the file's format (default: guessed)")
+    common.add_argument(
+        "--invalid",
+        choices=INVALID_POLICIES,
+        help="invalid (self-intersecting) zones: refuse the file, repair them, or leave them out "
+        "(default: raise for plan, repair for zones)",
+    )
+
+    p = sub.add_parser("plan", parents=[common], help="plan a route; writes GeoJSON and a map if asked")
+    p.add_argument("--from", dest="start", required=True, metavar="LON,LAT", help="start, degrees")
+    p.add_argument("--to", dest="goal", required=True, metavar="LON,LAT", help="goal, degrees")
+    p.add_argument("--margin", type=float, default=150.0, help="clearance from every zone, metres (150)")
+    p.add_argument("--planner", default="visibility", choices=sorted(planners()), help="planner (visibility)")
+    p.add_argument(
+        "--altitude",
+        metavar="M|LOW,HIGH",
+        help="flight altitude or band in metres (AGL unless --altitude-ref AMSL); zones whose floor-ceiling "
+        "it cannot overlap are not obstacles (default: every zone is, at any altitude)",
+    )
+    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], default="AGL", help="reference of --altitude")
+    p.add_argument(
+        "--ground",
+        metavar="M|MIN,MAX",
+        help="ground elevation in metres AMSL under the route (a range is safest); without it, a zone "
+        "whose limits are on the other reference than --altitude is assumed to apply",
+    )
+    p.add_argument(
+        "--time", metavar="ISO", help="keep zones active then, e.g. 2026-12-12T17:00Z (UTC if no zone)"
+    )
+    p.add_argument(
+        "--restrictions",
+        metavar="T1,T2",
+        help="only zones of these restriction types are obstacles (default: all but NO_RESTRICTION)",
+    )
+    p.add_argument(
+        "--region", type=float, metavar="KM", help="radius of the planning disk, km (default: auto)"
+    )
+    p.add_argument("--time-limit", type=float, default=1.0, help="seconds for the OMPL planners (1.0)")
+    p.add_argument("-o", "--output", metavar="ROUTE.geojson", help="write the route as a GeoJSON Feature")
+    p.add_argument("--plot", metavar="MAP.png", help="draw the zones and the route")
+
+    sub.add_parser(
+        "zones", parents=[common], help="summarise a zone file: counts by type, invalid ones, bbox"
+    )
+    sub.add_parser("planners", help="list the planners")
+    return parser
+
+
+def _read(args: argparse.Namespace, default_invalid: str) -> ZoneFile:
+    return read_zones(args.zones, format=args.format, invalid=args.invalid or default_invalid)
+
+
+def _cmd_zones(args: argparse.Namespace) -> int:
+    zf = _read(args, "repair")
+    bad = {i.name for i in zf.issues if i.kind in ("repaired", "rejected")}
+    rows: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0, 0])
+    for z in zf:
+        row = rows[str(z.properties.get("restriction", "-"))]
+        row[0] += 1
+        row[1] += z.properties.get("lower_m") == 0.0 and z.properties.get("lower_ref") == "AGL"
+        row[2] += z.name in bad
+    print(f"{zf.path}: {zf.format}, {len(zf)} zones")
+    width = max([11, *(len(k) for k in rows)])
+    print(f"{'restriction':<{width}}  {'zones':>5}  {'from-ground':>11}  {'invalid':>7}")
+    for key, (n, ground, invalid) in sorted(rows.items(), key=lambda kv: (-kv[1][0], kv[0])):
+        print(f"{key:<{width}}  {n:>5}  {ground:>11}  {invalid:>7}")
+    print(f"{'total':<{width}}  {len(zf):>5}  {sum(r[1] for r in rows.values()):>11}  {len(bad):>7}")
+    if zf.bounds is not None:
+        x0, y0, x1, y1 = zf.bounds
+        print(f"bbox: lon {x0:.4f} .. {x1:.4f}, lat {y0:.4f} .. {y1:.4f}")
+    for issue in zf.issues:
+        print(f"  {issue}")
+    return 0
+
+
+def _notes(zf: ZoneFile) -> None:
+    """One line per kind of read issue on stderr, naming the first few."""
+    what = {
+        "repaired": "invalid zones repaired",
+        "rejected": "invalid zones left out",
+        "not-an-area": "records that are not areas left out",
+    }
+    for kind, text in what.items():
+        found = zf.issues_of(kind)
+        if found:
+            first = "; ".join(str(i) for i in found[:2])
+            more = f"; and {len(found) - 2} more (`pavnav zones` lists them)" if len(found) > 2 else ""
+            print(f"pavnav: note: {len(found)} {text}: {first}{more}", file=sys.stderr)
+
+
+def _hint(zone: Zone | None, args: argparse.Namespace) -> str:
+    if zone is None or args.ground is not None or args.altitude is None:
+        return ""
+    refs = {zone.properties.get("lower_ref"), zone.properties.get("upper_ref")}
+    if refs - {args.altitude_ref, None}:
+        lo, hi = zone.properties.get("lower", "?"), zone.properties.get("upper", "?")
+        return (
+            f" (limits {lo} - {hi}: without --ground the ground elevation is unknown, so it may apply at "
+            f"{args.altitude} m {args.altitude_ref}; give --ground M or MIN,MAX in metres AMSL)"
+        )
+    return ""
+
+
+def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+    import shapely
+
+    fig, ax = plt.subplots(figsize=(9, 5.6), dpi=110)
+    region = route.frame.unproject(route.region)
+    x0, y0, x1, y1 = region.bounds
+    w = route.waypoints
+    pad = 0.15 * max(float(np.ptp(w[:, 0])), float(np.ptp(w[:, 1])), 0.02)
+    bx0, bx1 = w[:, 0].min() - pad, w[:, 0].max() + pad
+    by0, by1 = w[:, 1].min() - pad, w[:, 1].max() + pad
+    for z in zones:
+        for part in getattr(z.geometry, "geoms", [z.geometry]):
+            xy = shapely.get_coordinates(part.exterior)
+            ax.fill(xy[:, 0], xy[:, 1], facecolor="#d62728", alpha=0.25, edgecolor="#a01010", lw=0.7)
+    ax.plot(w[[0, -1], 0], w[[0, -1], 1], ls="--", color="#777777", lw=1.0, label="straight line")
+    ax.plot(w[:, 0], w[:, 1], color="#1f3fbf", lw=2.0, label=f"{route.planner}: {route.length / 1e3:.2f} km")
+    ax.plot(*w[0], "o", color="#2ca02c", ms=8, label="start")
+    ax.plot(*w[-1], "s", color="#111111", ms=7, label="goal")
+    ax.set_xlim(max(bx0, x0), min(bx1, x1))
+    ax.set_ylim(max(by0, y0), min(by1, y1))
+    ax.set_aspect(1.0 / math.cos(math.radians(float(route.frame.centre[1]))))
+    ax.set_xlabel("longitude (deg)")
+    ax.set_ylabel("latitude (deg)")
+    ax.set_title(title, fontsize=9)
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _cmd_plan(args: argparse.Namespace) -> int:
+    start, goal = _lonlat(args.start, "--from"), _lonlat(args.goal, "--to")
+    altitude = _band(args.altitude, "--altitude")
+    ground = _band(args.ground, "--ground")
+    when = _when(args.time)
+    restrictions = None if args.restrictions is None else [r for r in args.restrictions.split(",") if r]
+    if args.region is not None and not args.region > 0:
+        raise UsageError(f"--region must be a positive number of km, but found {args.region!r}")
+    if args.planner.startswith("ompl-") and not args.time_limit > 0:
+        raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
+    t0 = time.perf_counter()
+    zf = _read(args, "raise")
+    _notes(zf)
+    zones = filter_zones(
+        zf,
+        altitude=altitude,
+        altitude_ref=args.altitude_ref,
+        ground=ground,
+        when=when,
+        restrictions=restrictions,
+    )
+    options = {"time_limit": args.time_limit} if args.planner.startswith("ompl-") else None
+    try:
+        route = plan_lonlat(
+            start,
+            goal,
+            zones,
+            margin=args.margin,
+            planner=args.planner,
+            region=None if args.region is None else args.region * 1e3,
+            options=options,
+        )
+    except EndpointInZoneError as err:
+        raise EndpointInZoneError(
+            f"{err}{_hint(err.zone, args)}", zone=err.zone, endpoint=err.endpoint
+        ) from err
+    elapsed = time.perf_counter() - t0
+    summary = (
+        f"{route.planner}: {route.length / 1e3:.2f} km (geodesic {route.geodesic_length / 1e3:.2f} km), "
+        f"{len(route.metric)} waypoints, {len(route.zones)} obstacles (of {len(zf)} zones read), "
+        f"margin {args.margin:g} m, {elapsed:.2f} s"
+    )
+    if args.output:
+        props: dict[str, Any] = {
+            "from": list(start),
+            "to": list(goal),
+            "zones_file": str(args.zones),
+            "obstacles": len(route.zones),
+            "altitude_m": altitude,
+            "altitude_ref": args.altitude_ref if altitude is not None else None,
+            "ground_m": ground,
+            "time": when.isoformat() if when else None,
+        }
+        write_geojson(route_to_geojson(route, properties=props), args.output)
+        summary += f" -> {args.output}"
+    if args.plot:
+        head = f"{Path(args.zones).name}, margin {args.margin:g} m" + (
+            f", altitude {args.altitude} m {args.altitude_ref}" if altitude is not None else ""
+        )
+        _plot(args.plot, route, route.zones, f"{head}\n{summary.split(', margin')[0]}")
+        summary += f", map {args.plot}"
+    print(summary)
+    return 0
+
+
+def _merge_signed(argv: Sequence[str]) -> list[str]:
+    """``--from -0.51,51.43``: argparse would take the value for an option; join it as ``--from=...``."""
+    out: list[str] = []
+    it = iter(argv)
+    for token in it:
+        if token in ("--from", "--to", "--altitude", "--ground"):
+            value = next(it, None)
+            out.append(token if value is None else f"{token}={value}")
+        else:
+            out.append(token)
+    return out
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 ok, 1 no route, 2 bad arguments or input)."""
+    parser = _parser()
+    args = parser.parse_args(_merge_signed(sys.argv[1:] if argv is None else argv))
+    try:
+        if args.command == "planners":
+            for name, description in planners().items():
+                print(f"{name:<24} {description}")
+            return 0
+        return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
+    except NoPathError as err:
+        print(f"pavnav: no route: {err}", file=sys.stderr)
+        return 1
+    except (UsageError, NFZError, ValueError, ImportError, OSError) as err:
+        print(f"pavnav: error: {err}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
