@@ -1,0 +1,258 @@
+"""nfz.io.openair: records, arcs and circles, altitudes, reports of what is not an area, errors, and the real
+Swiss file against its GeoJSON conversion."""
+
+from __future__ import annotations
+
+import collections
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+from pyproj import Geod
+from shapely.geometry import Polygon
+
+from nfz import ZoneFileError
+from nfz.io import parse_altitude, read_geojson, read_openair
+
+GEOD = Geod(ellps="WGS84")
+NM = 1852.0
+
+
+def dms(value: float, pos: str, neg: str, width: int) -> str:
+    """Degrees as OpenAir's DDD:MM:SS.ss H (the fixture writer: the project makes its own files)."""
+    hemi = pos if value >= 0 else neg
+    v = abs(value) * 3600.0
+    d, rest = divmod(v, 3600.0)
+    m, s = divmod(rest, 60.0)
+    return f"{int(d):0{width}d}:{int(m):02d}:{s:05.2f} {hemi}"
+
+
+def coord(lon: float, lat: float) -> str:
+    return f"{dms(lat, 'N', 'S', 2)} {dms(lon, 'E', 'W', 3)}"
+
+
+def openair_polygon(name: str, points, cls: str = "R", lower: str = "GND", upper: str = "3000 ft") -> str:
+    lines = [f"AC {cls}", f"AN {name}", f"AL {lower}", f"AH {upper}"]
+    lines += [f"DP {coord(lon, lat)}" for lon, lat in points]
+    return "\n".join(lines) + "\n"
+
+
+FIXTURE = """\
+* A small OpenAir file written for the tests
+AC R
+AN SQUARE R1
+AL GND
+AH 984 ft AGL
+SP 0,1,0,0,255
+SB -1,-1,-1
+DP 46:30:00 N 006:30:00 E
+DP 46:30:00 N 006:40:00 E
+DP 46:36:00 N 006:40:00 E
+DP 46:36:00 N 006:30:00 E
+AT 46:33:00 N 006:35:00 E
+
+AC Q
+AN AIRFIELD CIRCLE
+AL 1500 m
+AH FL95
+V X=46:45:00 N 007:00:00 E
+DC 2.7
+
+AC D
+AN HALF DISK
+AL FL 50
+AH UNL
+V X=46:00:00 N 007:00:00 E
+V D=-
+DA 3, 270, 90
+DP 46:00:00 N 007:00:00 E
+
+AC CTR
+AN ARC BETWEEN POINTS
+AL 2000 ft
+AH 5000 ft
+V X=46:10:00 N 006:10:00 E
+V D=+
+DB 46:12:00 N 006:10:00 E, 46:10:00 N 006:12:53.3 E
+DP 46:10:00 N 006:10:00 E
+
+AC P
+AN KABEL Hinderniss
+AL GND
+AH 300 ft AGL
+DP 46:50:00 N 007:10:00 E
+DP 46:51:00 N 007:11:00 E
+"""
+
+
+def test_fixture_zones_and_report():
+    zf = read_openair(FIXTURE, text=True)
+    names = [z.name for z in zf]
+    assert names == ["SQUARE R1", "AIRFIELD CIRCLE", "HALF DISK", "ARC BETWEEN POINTS"]
+    assert [(i.kind, i.name) for i in zf.issues] == [("not-an-area", "KABEL Hinderniss")]
+    assert "2 points" in zf.issues[0].reason and zf.issues[0].where.startswith("line ")
+    square = zf.zones[0]
+    assert square.properties["restriction"] == "R"
+    assert (square.properties["lower_m"], square.properties["lower_ref"]) == (0.0, "AGL")
+    assert square.properties["upper_m"] == pytest.approx(984 * 0.3048) and square.properties["upper_ref"] == "AGL"
+    assert shapely.equals(square.geometry, shapely.box(6.5, 46.5, 6.5 + 1 / 6, 46.6))
+
+
+def test_circle_is_geodesic_with_64_vertices():
+    circle = read_openair(FIXTURE, text=True).zones[1]
+    ring = np.asarray(circle.geometry.exterior.coords)[:-1]
+    assert len(ring) == 64
+    _, _, dist = GEOD.inv(np.full(64, 7.0), np.full(64, 46.75), ring[:, 0], ring[:, 1])
+    np.testing.assert_allclose(dist, 2.7 * NM, rtol=0, atol=1e-6)
+    assert circle.properties["lower_m"] == 1500.0 and circle.properties["upper_m"] == pytest.approx(2895.6)
+
+
+def test_arc_direction_and_radius():
+    """V D=- runs counter-clockwise: from azimuth 270 (west) through 180 (south) to 90 (east)."""
+    half = read_openair(FIXTURE, text=True).zones[2]
+    ring = np.asarray(half.geometry.exterior.coords)[:-1]
+    arc = ring[np.abs(ring[:, 1] - 46.0) + np.abs(ring[:, 0] - 7.0) > 1e-9]
+    _, _, dist = GEOD.inv(np.full(len(arc), 7.0), np.full(len(arc), 46.0), arc[:, 0], arc[:, 1])
+    np.testing.assert_allclose(dist, 3 * NM, atol=1e-6)
+    assert ring[:, 1].max() <= 46.0 + 1e-9 and ring[:, 1].min() < 45.951  # 3 NM south of the centre
+    assert half.area == pytest.approx(np.pi * (3 / 60) ** 2 / 2 / np.cos(np.radians(46)), rel=0.01)
+    assert half.properties["upper_m"] == np.inf and half.properties["lower_m"] == pytest.approx(1524.0)
+
+
+def test_db_arc_keeps_its_endpoints():
+    zone = read_openair(FIXTURE, text=True).zones[3]
+    ring = [tuple(p) for p in np.asarray(zone.geometry.exterior.coords)]
+    assert (6 + 10 / 60, 46 + 12 / 60) in ring and (6 + 12 / 60 + 53.3 / 3600, 46 + 10 / 60) in ring
+    # Clockwise from north to east: the quarter disk's vertices lie north-east of the centre.
+    assert all(x >= 6 + 10 / 60 - 1e-12 and y >= 46 + 10 / 60 - 1e-12 for x, y in ring)
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        ("GND", (0.0, "AGL")),
+        ("SFC", (0.0, "AGL")),
+        ("12959 ft", (12959 * 0.3048, "AMSL")),
+        ("984 ft AGL", (984 * 0.3048, "AGL")),
+        ("1000ft ASFC", (304.8, "AGL")),
+        ("FL95", (9500 * 0.3048, "AMSL")),
+        ("FL 125", (12500 * 0.3048, "AMSL")),
+        ("1500 m", (1500.0, "AMSL")),
+        ("600m AGL", (600.0, "AGL")),
+        ("2500 ft MSL", (762.0, "AMSL")),
+        ("3000 AMSL", (914.4, "AMSL")),
+        ("UNL", (np.inf, "AMSL")),
+    ],
+)
+def test_parse_altitude(text, expected):
+    value, ref = parse_altitude(text)
+    assert ref == expected[1] and value == pytest.approx(expected[0])
+
+
+@pytest.mark.parametrize("text", ["", "high", "12 parsecs", "FL", "ft 300"])
+def test_parse_altitude_rejects(text):
+    with pytest.raises(ValueError, match="not an altitude"):
+        parse_altitude(text)
+
+
+@given(
+    st.lists(
+        st.tuples(st.floats(-179.0, 179.0), st.floats(-80.0, 80.0)),
+        min_size=3,
+        max_size=12,
+        unique=True,
+    )
+)
+def test_round_trip_through_openair_text(points):
+    """A polygon written as DP records (to 1/100 arc-second) reads back to within that rounding."""
+    hull = Polygon(points).convex_hull
+    if not isinstance(hull, Polygon) or hull.area < 1e-4:
+        return
+    pts = np.asarray(hull.exterior.coords)[:-1]
+    zf = read_openair(openair_polygon("P", pts), text=True)
+    got = zf.zones[0].geometry
+    assert shapely.hausdorff_distance(got, hull) <= 0.006 / 3600 * np.sqrt(2)
+
+
+@pytest.mark.parametrize(
+    ("text", "line", "match"),
+    [
+        ("AC R\nAN X\nXX what\n", 3, "unknown record 'XX'"),
+        ("AC R\nAN X\nDP 46:30 N 6:30\n", 3, "not a coordinate"),
+        ("AC R\nAN X\nAL high\n", 3, "not an altitude"),
+        ("AC R\nAN X\nDC 2.7\n", 3, r"without a centre \(V X=\)"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC two\n", 4, "could not convert"),
+        ("AC R\nAN X\nV D=*\n", 3, "V D= must be"),
+        ("AC R\nAN X\nV Q=1\n", 3, "unknown variable"),
+        ("AN X\nAC R\n", 1, "before the first AC"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDA 3, 10\n", 4, "DA"),
+        ("AC R\nAN X\nDY 46:00:00 N 007:00:00 E\n", 3, "airway"),
+    ],
+)
+def test_malformed_records_name_the_line(text, line, match):
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_openair(text, text=True)
+    assert info.value.line == line and f"line {line}" in str(info.value)
+    assert isinstance(info.value, ValueError)
+
+
+BOW_TIE = [(6.0, 46.0), (6.1, 46.1), (6.1, 46.0), (6.0, 46.1)]
+
+
+def test_invalid_polygon_raise_repair_skip():
+    text = openair_polygon("BOW", BOW_TIE) + openair_polygon("OK", [(7, 46), (7.1, 46), (7.1, 46.1)])
+    with pytest.raises(ZoneFileError, match=r"zone 'BOW' is invalid: Self-intersection") as info:
+        read_openair(text, text=True)
+    assert info.value.line == 1
+    repaired = read_openair(text, text=True, invalid="repair")
+    assert [z.name for z in repaired] == ["BOW", "OK"]
+    assert [(i.kind, i.name) for i in repaired.issues] == [("repaired", "BOW")]
+    assert "Self-intersection" in repaired.issues[0].reason and repaired.zones[0].geometry.is_valid
+    skipped = read_openair(text, text=True, invalid="skip")
+    assert [z.name for z in skipped] == ["OK"] and [(i.kind, i.name) for i in skipped.issues] == [("rejected", "BOW")]
+    with pytest.raises(ValueError, match=r"`invalid` must be one of \['raise', 'repair', 'skip'\]"):
+        read_openair(text, text=True, invalid="ignore")
+
+
+# ---------------------------------------------------------------------------------------------------
+# The real Swiss file (skipped when ../shared/data is absent)
+
+
+def test_swiss_openair_report(shared_data):
+    path = shared_data / "ch_flyland2016.openair.txt"
+    with pytest.raises(ZoneFileError, match="BALE PART 0 TMA 118.3.*invalid") as info:
+        read_openair(path)
+    assert info.value.path == str(path) and info.value.line == 1502
+    zf = read_openair(path, invalid="repair")
+    kinds = collections.Counter(i.kind for i in zf.issues)
+    assert len(zf) == 315 and kinds == {"repaired": 7, "not-an-area": 19}
+    assert all(i.name.startswith("KABEL") for i in zf.issues_of("not-an-area"))
+    assert collections.Counter(z.properties["restriction"] for z in zf)["R"] == 22
+
+
+def test_swiss_openair_equals_its_geojson_conversion(shared_data):
+    """Same names, limits and shapes.  Tolerance: the conversion rounded coordinates to 1e-7 degrees (at most
+    0.8 cm) and drew DC circles as 64-vertex geodesic polygons starting north, as the reader does, so
+    shapes agree to 2 cm (a 64-gon phased differently would differ by up to r(1 - cos(pi/64)) = 6 m at the
+    airfields' 5 km); limits were rounded to 0.1 m."""
+    ours = read_openair(shared_data / "ch_flyland2016.openair.txt", invalid="repair")
+    theirs = read_geojson(shared_data / "ch_flyland2016_openair.geojson", invalid="repair")
+    assert sorted(z.name for z in ours) == sorted(z.name for z in theirs)
+    by_name = collections.defaultdict(list)
+    for z in theirs:
+        by_name[z.name].append(z)
+    for z in ours:
+        candidates = by_name[z.name]
+        dist = [shapely.hausdorff_distance(z.geometry, w.geometry) for w in candidates]
+        match = candidates.pop(int(np.argmin(dist)))
+        assert min(dist) * 111_320 <= 0.02, z.name  # degrees to metres (an upper bound at these latitudes)
+        for key in ("lower_m", "upper_m"):
+            assert z.properties[key] == pytest.approx(match.properties[key], abs=0.06), (z.name, key)
+        assert (z.properties["lower_ref"], z.properties["upper_ref"]) == (
+            match.properties["lower_ref"],
+            match.properties["upper_ref"],
+        )
+        assert (match.properties["lower_m"] == 0.0) == match.properties["ground_level"]
+    assert {i.name for i in ours.issues_of("repaired")} == {i.name for i in theirs.issues_of("repaired")}
