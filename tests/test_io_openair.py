@@ -96,7 +96,8 @@ def test_fixture_zones_and_report():
     square = zf.zones[0]
     assert square.properties["restriction"] == "R"
     assert (square.properties["lower_m"], square.properties["lower_ref"]) == (0.0, "AGL")
-    assert square.properties["upper_m"] == pytest.approx(984 * 0.3048) and square.properties["upper_ref"] == "AGL"
+    assert square.properties["upper_m"] == pytest.approx(984 * 0.3048)
+    assert square.properties["upper_ref"] == "AGL"
     assert shapely.equals(square.geometry, shapely.box(6.5, 46.5, 6.5 + 1 / 6, 46.6))
 
 
@@ -211,7 +212,8 @@ def test_invalid_polygon_raise_repair_skip():
     assert [(i.kind, i.name) for i in repaired.issues] == [("repaired", "BOW")]
     assert "Self-intersection" in repaired.issues[0].reason and repaired.zones[0].geometry.is_valid
     skipped = read_openair(text, text=True, invalid="skip")
-    assert [z.name for z in skipped] == ["OK"] and [(i.kind, i.name) for i in skipped.issues] == [("rejected", "BOW")]
+    assert [z.name for z in skipped] == ["OK"]
+    assert [(i.kind, i.name) for i in skipped.issues] == [("rejected", "BOW")]
     with pytest.raises(ValueError, match=r"`invalid` must be one of \['raise', 'repair', 'skip'\]"):
         read_openair(text, text=True, invalid="ignore")
 
@@ -222,7 +224,7 @@ def test_invalid_polygon_raise_repair_skip():
 
 def test_swiss_openair_report(shared_data):
     path = shared_data / "ch_flyland2016.openair.txt"
-    with pytest.raises(ZoneFileError, match="BALE PART 0 TMA 118.3.*invalid") as info:
+    with pytest.raises(ZoneFileError, match=r"BALE PART 0 TMA 118\.3.*invalid") as info:
         read_openair(path)
     assert info.value.path == str(path) and info.value.line == 1502
     zf = read_openair(path, invalid="repair")
