@@ -75,6 +75,9 @@ def main(argv: list[str] | None = None) -> int:
     if not args.resume:  # a fresh run: old results of these experiments would mix into the tables
         for name in names:
             shutil.rmtree(out / name, ignore_errors=True)
+        if set(names) == set(EXPERIMENTS):
+            (out / "commands.txt").unlink(missing_ok=True)
+    out.mkdir(parents=True, exist_ok=True)
     executor = (
         "dask"
         if args.scheduler
@@ -94,8 +97,12 @@ def main(argv: list[str] | None = None) -> int:
         resume=args.resume,
         progress=args.progress,
     )
-    command = "python -m evaluation " + shlex.join(argv if argv is not None else sys.argv[1:])
-    text = build(out, names, command=command.strip(), publish=ROOT if args.publish else None)
+    command = ("python -m evaluation " + shlex.join(argv if argv is not None else sys.argv[1:])).strip()
+    with (out / "commands.txt").open("a") as f:
+        f.write(command + "\n")
+    # the report covers every experiment with results in `out`, from this run or an earlier one
+    present = [n for n in EXPERIMENTS if (out / n).is_dir()]
+    text = build(out, present, command=command, publish=ROOT if args.publish else None)
     print(text)
     print(
         f"{len(summary.finished)} finished, {len(summary.skipped)} resumed, {len(summary.failed)} failed "
