@@ -6,6 +6,7 @@ feature's ``restriction``, ``applicability`` and other attributes as properties.
 
 from __future__ import annotations
 
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -62,7 +63,9 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
         distinct = len(np.unique(shell, axis=0))
         if distinct < 3 and np.all(np.isfinite(shell)):
             raise ValueError(f"a polygon ring has {distinct} distinct points, but needs at least 3")
-        return Polygon(shell, [np.asarray(r, dtype=np.float64) for r in rings[1:]]), props
+        with warnings.catch_warnings():  # NaN coordinates are reported by the builder, by feature
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return Polygon(shell, [np.asarray(r, dtype=np.float64) for r in rings[1:]]), props
     if kind == "Circle":
         centre, radius = hp.get("center"), float(hp.get("radius", "nan")) * _UNITS[uom]
         if not (isinstance(centre, list) and len(centre) == 2) or not radius > 0:

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections.abc import Iterable, Mapping
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -88,7 +89,9 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
             builder.issues.append(ReadIssue("not-an-area", f"feature #{i}", name, f"geometry is {kind}"))
             continue
         try:
-            poly = shape(geom)
+            with warnings.catch_warnings():  # NaN coordinates are reported below, by name
+                warnings.simplefilter("ignore", RuntimeWarning)
+                poly = shape(geom)
         except (ValueError, TypeError, AttributeError, IndexError, GEOSException) as err:
             raise builder.error(f"malformed {kind} coordinates: {err}", feature=label) from err
         for part in getattr(poly, "geoms", [poly]):
@@ -157,11 +160,15 @@ def _json_value(value: Any) -> Any:
 
 
 def zones_to_geojson(zones: Iterable[Zone], /) -> dict[str, Any]:
-    """Zones in lon/lat as a GeoJSON FeatureCollection (``name`` and every property kept; infinite
-    limits written as ``null``, schedules in ED-269's ``applicability`` form)."""
+    """Zones in lon/lat as a GeoJSON FeatureCollection: ``name`` is the zone's name (a different ``name``
+    property is kept as ``source_name``), every property is kept, infinite limits are written as ``null``
+    and schedules in ED-269's ``applicability`` form."""
     feats = []
     for z in zones:
-        props = {"name": z.name, **_json_value(dict(z.properties))}
+        props = _json_value(dict(z.properties))
+        if props.get("name") not in (None, z.name):
+            props["source_name"] = props["name"]  # e.g. ED-269's "name" beside its "identifier"
+        props["name"] = z.name
         if not z.properties.get("applicability"):
             props.pop("applicability", None)
         feats.append({"type": "Feature", "properties": props, "geometry": mapping(z.geometry)})

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
@@ -40,7 +41,9 @@ def read_wkt(source: str | Path, /, *, invalid: str = "raise", text: bool = Fals
         if not line or line.startswith("#"):
             continue
         try:
-            geom = shapely.from_wkt(line)
+            with warnings.catch_warnings():  # NaN coordinates are reported by the builder, by line
+                warnings.simplefilter("ignore", RuntimeWarning)
+                geom = shapely.from_wkt(line)
         except (GEOSException, ValueError) as err:
             raise builder.error(f"not WKT: {err}", line=number) from err
         name = f"line {number}"

@@ -1,0 +1,190 @@
+"""nfz.io.geojson: round trips, properties, what is not an area, malformed documents, and the real files."""
+
+from __future__ import annotations
+
+import json
+from datetime import UTC, datetime, time
+
+import numpy as np
+import pytest
+import shapely
+from shapely.geometry import MultiPolygon, Polygon
+
+from nfz import Applicability, DailyWindow, Zone, ZoneFileError
+from nfz.io import read_geojson, write_geojson, zones_to_geojson
+
+
+def feature(coords, kind="Polygon", **props):
+    return {"type": "Feature", "properties": props, "geometry": {"type": kind, "coordinates": coords}}
+
+
+def collection(*features):
+    return {"type": "FeatureCollection", "features": list(features)}
+
+
+SQUARE = [[[6.0, 46.0], [6.1, 46.0], [6.1, 46.1], [6.0, 46.1], [6.0, 46.0]]]
+
+
+def test_round_trip_keeps_geometry_and_properties(tmp_path):
+    weekend = DailyWindow(frozenset({5, 6}), time(17), time(23, 59, 59))
+    zones = [
+        Zone(
+            Polygon(SQUARE[0]),
+            name="square",
+            properties={
+                "type": "R",
+                "lower_m": 0.0,
+                "lower_ref": "AGL",
+                "upper_m": 120.0,
+                "upper_ref": "AGL",
+                "note": [1, 2],
+            },
+        ),
+        Zone(
+            MultiPolygon(
+                [Polygon([(7, 46), (7.1, 46), (7.05, 46.1)]), Polygon([(7.2, 46), (7.3, 46), (7.25, 46.1)])]
+            ),
+            name="two parts",
+            properties={
+                "restriction": "PROHIBITED",
+                "upper_m": np.inf,
+                "upper_ref": "AMSL",
+                "applicability": (
+                    Applicability(start=datetime(2026, 1, 1, tzinfo=UTC), schedule=(weekend,)),
+                ),
+            },
+        ),
+    ]
+    path = tmp_path / "zones.geojson"
+    write_geojson(zones_to_geojson(zones), path)
+    back = read_geojson(path)
+    assert [z.name for z in back] == ["square", "two parts"] and back.format == "geojson"
+    for a, b in zip(zones, back, strict=True):
+        assert shapely.equals_exact(a.geometry, b.geometry, tolerance=0.0)
+    assert back[0].properties["note"] == [1, 2] and back[0].properties["restriction"] == "R"
+    assert back[0].properties["upper_m"] == 120.0 and back[0].properties["upper_ref"] == "AGL"
+    assert "upper_m" not in back[1].properties  # unlimited is written as null: no ceiling
+    assert back[1].properties["applicability"] == zones[1].properties["applicability"]
+
+
+def test_limits_parsed_from_strings_and_refs_normalised():
+    doc = collection(
+        feature(SQUARE, name="a", lower="SFC", upper="400 ft AGL"),
+        feature(
+            SQUARE, name="b", lower_m=0.0, lower_ref="GND", upper_m=2895.6, upper_ref="FL", **{"class": "C"}
+        ),
+    )
+    a, b = read_geojson(json.dumps(doc), text=True)
+    assert (a.properties["lower_m"], a.properties["lower_ref"]) == (0.0, "AGL")
+    assert a.properties["upper_m"] == pytest.approx(121.92) and a.properties["upper_ref"] == "AGL"
+    assert (b.properties["lower_ref"], b.properties["upper_ref"], b.properties["restriction"]) == (
+        "AGL",
+        "AMSL",
+        "C",
+    )
+
+
+def test_other_geometries_are_reported_not_dropped():
+    doc = collection(
+        feature(SQUARE, name="zone"),
+        feature([6.0, 46.0], "Point", name="mast"),
+        {"type": "Feature", "properties": {"name": "nothing"}, "geometry": None},
+    )
+    zf = read_geojson(json.dumps(doc), text=True)
+    assert [z.name for z in zf] == ["zone"]
+    assert [(i.kind, i.name, i.reason) for i in zf.issues] == [
+        ("not-an-area", "mast", "geometry is Point"),
+        ("not-an-area", "nothing", "geometry is None"),
+    ]
+
+
+def test_single_feature_and_invalid_policy():
+    bow = feature([[[0, 0], [2, 2], [2, 0], [0, 2], [0, 0]]], name="bow")
+    with pytest.raises(ZoneFileError, match=r"feature #0 'bow'.*Self-intersection\[1 1\]") as info:
+        read_geojson(json.dumps(bow), text=True)
+    assert info.value.feature == "#0 'bow'"
+    zf = read_geojson(json.dumps(bow), text=True, invalid="repair")
+    assert zf.zones[0].area == pytest.approx(2.0) and zf.issues[0].kind == "repaired"
+    assert len(read_geojson(json.dumps(bow), text=True, invalid="skip")) == 0
+
+
+@pytest.mark.parametrize(
+    ("text", "match", "where"),
+    [
+        (json.dumps(collection(feature(SQUARE)))[:-25], "malformed JSON", {"line": 1}),
+        ('{"type": "FeatureCollection",\n "features": [\n', "malformed JSON", {"line": 3}),
+        (json.dumps({"type": "Topology"}), "expected a GeoJSON FeatureCollection", {}),
+        (json.dumps([1, 2]), "expected a GeoJSON FeatureCollection", {}),
+        (json.dumps({"type": "FeatureCollection"}), "no 'features' list", {}),
+        (json.dumps(collection({"type": "Polygon"})), "not a GeoJSON Feature", {"feature": "#0"}),
+        (
+            json.dumps(collection(feature([[[0, 0], [1, 1], [0, 0]]], name="two"))),
+            "2 distinct points, but needs at least 3",
+            {"feature": "#0 'two'"},
+        ),
+        (
+            json.dumps(collection(feature([[[0, 0], [1, 1], [1, 1], [0, 0]]], name="two"))),
+            "2 distinct points",
+            {"feature": "#0 'two'"},
+        ),
+        (
+            json.dumps(collection(feature(SQUARE), feature([[[0, 0], [float("nan"), 1], [1, 0], [0, 0]]]))),
+            "non-finite",
+            {"feature": "#1"},
+        ),
+        (
+            json.dumps(collection(feature([[[0, 0], [1], [1, 0], [0, 0]]]))),
+            "malformed Polygon",
+            {"feature": "#0"},
+        ),
+        (
+            json.dumps(collection(feature([[[0, 0], [0, 95], [1, 0], [0, 0]]]))),
+            "outside longitude/latitude",
+            {},
+        ),
+        (
+            json.dumps({**collection(), "crs": {"type": "name", "properties": {"name": "EPSG:2056"}}}),
+            "WGS84",
+            {},
+        ),
+    ],
+)
+def test_malformed_documents_raise_zone_file_error(text, match, where):
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_geojson(text, text=True)
+    for key, value in where.items():
+        assert getattr(info.value, key) == value
+
+
+def test_file_path_in_error(tmp_path):
+    path = tmp_path / "cut.geojson"
+    path.write_text(json.dumps(collection(feature(SQUARE)))[:40])
+    with pytest.raises(ZoneFileError, match=r"cut\.geojson, line 1: malformed JSON") as info:
+        read_geojson(path)
+    assert info.value.path == str(path)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Real files (skipped when ../shared/data is absent)
+
+
+@pytest.mark.parametrize(
+    ("filename", "count", "invalid"),
+    [
+        ("uk_london_nats_eaip_20221229.geojson", 39, 0),
+        ("uk_nats_eaip_20221229.geojson", 924, 0),
+        ("ch_lake_geneva_flyland2016.geojson", 22, 1),
+        ("ch_flyland2016_openair.geojson", 315, 7),
+    ],
+)
+def test_real_files(shared_data, filename, count, invalid):
+    path = shared_data / filename
+    if invalid:
+        with pytest.raises(ZoneFileError, match="is invalid"):
+            read_geojson(path)
+    zf = read_geojson(path, invalid="repair")
+    assert len(zf) == count and len(zf.issues_of("repaired")) == invalid and len(zf.issues) == invalid
+    assert all(z.properties["lower_ref"] in ("AGL", "AMSL") for z in zf)
+    ground = [z for z in zf if z.properties["ground_level"]]
+    assert all(z.properties["lower_m"] == 0.0 and z.properties["lower_ref"] == "AGL" for z in ground)
+    assert zf.metadata["metadata"]["source_repo"]
