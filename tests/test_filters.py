@@ -1,0 +1,132 @@
+"""nfz.filters: altitude bands against an oracle trying every ground elevation, schedules, restrictions."""
+
+from __future__ import annotations
+
+import math
+from datetime import UTC, datetime, time, timedelta, timezone
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nfz import Applicability, DailyWindow, Zone, active_at, applies_at_altitude, filter_zones
+
+TRI = [(0, 0), (1, 0), (1, 1)]
+REF = st.sampled_from(["AGL", "AMSL"])
+HEIGHT = st.integers(-100, 3000).map(float)
+
+
+def zone(lower=None, lower_ref="AGL", upper=None, upper_ref="AGL", **props):
+    if lower is not None:
+        props |= {"lower_m": lower, "lower_ref": lower_ref}
+    if upper is not None:
+        props |= {"upper_m": upper, "upper_ref": upper_ref}
+    return Zone(TRI, name="z", properties=props)
+
+
+def _in_ref(value, value_ref, ref, g):
+    if value_ref == ref:
+        return value
+    return value - g if value_ref == "AMSL" else value + g
+
+
+def oracle_applies(z, band, ref, grounds):
+    """Closed-interval overlap, tried at each ground elevation in a fine sample of the range."""
+    for g in grounds:
+        lo = _in_ref(z.properties["lower_m"], z.properties["lower_ref"], ref, g)
+        hi = _in_ref(z.properties["upper_m"], z.properties["upper_ref"], ref, g)
+        if band[0] <= hi and lo <= band[1]:
+            return True
+    return False
+
+
+@given(HEIGHT, REF, HEIGHT, REF, HEIGHT, HEIGHT, REF, st.integers(0, 2000), st.integers(0, 1500))
+def test_altitude_matches_the_ground_oracle(lo, lo_ref, span, hi_ref, f0, fspan, ref, g0, gspan):
+    """The interval arithmetic keeps a zone exactly when some ground elevation in the range makes the
+    closed bands overlap (the oracle tries every metre of the range; all limits are whole metres)."""
+    z = zone(lo, lo_ref, lo + abs(span), hi_ref)
+    band = (f0, f0 + abs(fspan))
+    grounds = np.arange(g0, g0 + gspan + 1, 1.0)
+    assert applies_at_altitude(z, band, ref=ref, ground=(g0, g0 + gspan)) == oracle_applies(
+        z, band, ref, grounds
+    )
+
+
+def test_unknown_ground_keeps_zones_on_the_other_reference():
+    tma = zone(1700.0, "AMSL", 3950.0, "AMSL")
+    assert applies_at_altitude(tma, 120)  # ground unknown: it may apply
+    assert not applies_at_altitude(tma, 120, ground=(300, 1500))
+    assert applies_at_altitude(tma, 120, ground=(300, 1600))  # 1600 + 120 reaches the floor
+    assert not applies_at_altitude(tma, (0, 1000), ref="AMSL")  # same reference: no ground needed
+    low = zone(0.0, "AGL", 120.0, "AGL")
+    assert applies_at_altitude(low, 120) and not applies_at_altitude(low, 121)
+    assert applies_at_altitude(low, 500, ref="AMSL")  # could be 0-120 m above unknown ground
+    assert not applies_at_altitude(low, 500, ref="AMSL", ground=372)
+    assert applies_at_altitude(zone(), 1e6)  # no limits: every altitude
+    assert applies_at_altitude(zone(upper=math.inf, upper_ref="AMSL", lower=100.0), 1e6)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"band": (10, 5)}, "band"),
+        ({"band": "high"}, "band"),
+        ({"band": 10, "ref": "MSL"}, r"`ref` must be one of \['AGL', 'AMSL'\]"),
+        ({"band": 10, "ground": (1, float("nan"))}, "ground"),
+    ],
+)
+def test_altitude_bad_arguments(kwargs, match):
+    band = kwargs.pop("band")
+    with pytest.raises(ValueError, match=match):
+        applies_at_altitude(zone(0.0), band, **kwargs)
+
+
+def test_daily_window_overnight():
+    friday_night = DailyWindow(frozenset({4}), time(22), time(2))
+    assert friday_night.contains(datetime(2026, 12, 11, 23, tzinfo=UTC))  # Friday 23:00
+    assert friday_night.contains(datetime(2026, 12, 12, 1, 59, tzinfo=UTC))  # Saturday 01:59
+    assert not friday_night.contains(datetime(2026, 12, 12, 23, tzinfo=UTC))  # Saturday 23:00
+    assert not friday_night.contains(datetime(2026, 12, 11, 1, tzinfo=UTC))  # Friday 01:00 (Thursday's night)
+    cet = timezone(timedelta(hours=1))
+    assert friday_night.contains(datetime(2026, 12, 12, 0, 30, tzinfo=cet))  # = Friday 23:30 UTC
+    with pytest.raises(ValueError, match="weekdays"):
+        DailyWindow(frozenset({7}), time(1), time(2))
+
+
+def test_applicability_and_errors():
+    start, end = datetime(2026, 1, 1, tzinfo=UTC), datetime(2026, 2, 1, tzinfo=UTC)
+    period = Applicability(start=start, end=end)
+    assert period.contains(start) and not period.contains(end) and not period.permanent
+    assert Applicability().permanent
+    with pytest.raises(ValueError, match="must be after"):
+        Applicability(start=end, end=start)
+    with pytest.raises(ValueError, match="timezone-aware"):
+        period.contains(datetime(2026, 1, 5))
+    with pytest.raises(TypeError, match="datetime"):
+        period.contains("2026-01-05")
+
+
+def test_filter_zones_combines_filters():
+    weekend = (Applicability(schedule=(DailyWindow(frozenset({5, 6}), time(0), time(23, 59, 59)),)),)
+    zones = [
+        Zone(TRI, name="low", properties={"upper_m": 100.0, "upper_ref": "AGL", "restriction": "PROHIBITED"}),
+        Zone(TRI, name="weekend", properties={"applicability": weekend, "restriction": "PROHIBITED"}),
+        Zone(TRI, name="free", properties={"restriction": "NO_RESTRICTION"}),
+        Zone(TRI, name="auth", properties={"restriction": "REQ_AUTHORISATION"}),
+        Zone(TRI, name="plain"),
+    ]
+    saturday, monday = datetime(2026, 12, 12, 12, tzinfo=UTC), datetime(2026, 12, 14, 12, tzinfo=UTC)
+    names = lambda zs: [z.name for z in zs]  # noqa: E731
+    assert names(filter_zones(zones)) == ["low", "weekend", "auth", "plain"]
+    assert names(filter_zones(zones, altitude=120, when=monday)) == ["auth", "plain"]
+    assert names(filter_zones(zones, altitude=50, when=saturday)) == ["low", "weekend", "auth", "plain"]
+    assert names(filter_zones(zones, restrictions=["prohibited", "no_restriction"])) == [
+        "low",
+        "weekend",
+        "free",
+    ]
+    assert names(filter_zones(zones, exclude_restrictions=())) == ["low", "weekend", "free", "auth", "plain"]
+    with pytest.raises(ValueError, match="timezone-aware"):
+        filter_zones(zones, when=datetime(2026, 12, 12))
+    assert active_at(zones[4], monday)
