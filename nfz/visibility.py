@@ -27,8 +27,9 @@ from .zones import Zone, _check_margin, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute"]
 
-#: Array elements handled per vectorised chunk, bounding the memory in use.
-_CHUNK = 1 << 20
+#: Array elements handled per vectorised chunk of the dense filters: small enough for the temporaries to
+#: stay in cache (much faster than fresh megabyte arrays), large enough to amortise the calls.
+_CHUNK = 1 << 16
 #: Relative slack of the float filters that drop or block a (segment, ring) pair without an exact test.
 #: It exceeds the rounding error of the few float operations involved a millionfold, so the filters'
 #: decisions are certain; it only costs a few more exact tests near the filters' thresholds.
@@ -251,11 +252,12 @@ class VisibilityGraph:
         """Nodes, and for each whether it is *simple*: the vertex of exactly one ring and off every other
         boundary, so that its two ring neighbours decide both tangency and its own wedge."""
         v, nr = self._verts, self._n_rings
+        self._ring_tree = shapely.STRtree([shapely.Polygon(r) for r in self._zone_rings]) if nr else None
         if not len(v):
             self.nodes = np.empty((0, 2))
             self._simple = np.empty(0, bool)
             self._prev = self._next = np.empty((0, 2))
-            self._owner = np.empty(0, np.intp)
+            self._owner = self._not_simple = np.empty(0, np.intp)
             return
         rid = self._vring
         elig = np.where(rid < nr, self._turn == 1, self._turn == -1)
@@ -272,8 +274,7 @@ class VisibilityGraph:
         keep = np.ones(len(ids), bool)
         # Locate each node against the zones' rings (envelope candidates, then exact, vectorised).
         if nr:
-            ring_tree = shapely.STRtree([shapely.Polygon(r) for r in self._zone_rings])
-            ni, ri = ring_tree.query(shapely.points(nodes))
+            ni, ri = self._ring_tree.query(shapely.points(nodes))
             need = ~((ri == owner[ni]) & simple[ni])
             ni, ri = ni[need], ri[need]
             loc = self._locate(ni, ri, points=nodes)
@@ -292,6 +293,7 @@ class VisibilityGraph:
         self._prev = v[self._vprev[occ]][keep]
         self._next = v[self._vnext[occ]][keep]
         self._owner = np.where(self._simple, owner[keep], -1)
+        self._not_simple = np.flatnonzero(~self._simple)
 
     def _tangent_at(self, src: NDArray, dst: NDArray) -> NDArray[np.bool_]:
         """For segments ``src[k] -> nodes[dst[k]]``: whether the line is tangent at the node (its two ring
@@ -301,36 +303,48 @@ class VisibilityGraph:
         s2 = _orient(src[:, 0], src[:, 1], v[:, 0], v[:, 1], nx_[:, 0], nx_[:, 1])
         return (s1.astype(np.int16) * s2 >= 0) | ~self._simple[dst]
 
-    def _tangent_matrix(self) -> NDArray[np.bool_]:
-        """(n, n) bool: ``[i, j]`` whether the line from node ``i`` is tangent at node ``j`` (as
-        :meth:`_tangent_at`), by rows of orientations ``orient(v_j, neighbour_j, v_i)`` (the same sign
-        as ``orient(v_i, v_j, neighbour_j)``), with Shewchuk's filter and an exact fallback."""
-        v = self.nodes
-        n = len(v)
-        e1, e2 = self._prev - v, self._next - v  # the very differences the filter's formula rounds
-        out = np.empty((n, n), bool)
-        rows = max(1, (_CHUNK // 4) // max(n, 1))
+    def _tangent_rows(self, src: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(m, n) bool: ``[i, j]`` whether the line from ``src[i]`` is tangent at node ``j`` (as
+        :meth:`_tangent_at`; true where ``src[i]`` is the node), by orientations ``orient(v_j, w_j,
+        src_i)`` for the node's ring neighbours ``w_j`` (the same signs as ``orient(src_i, v_j, w_j)``)
+        behind Shewchuk's filter, with the exact :meth:`_tangent_at` for the undecided entries."""
+        n = len(self.nodes)
+        vx, vy, e1x, e1y, e2x, e2y = self._tangent_data
+        out = np.empty((len(src), n), bool)
+        rows = max(1, _CHUNK // max(n, 1))
         with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-            for s in range(0, n, rows):
-                src = v[s : s + rows]
-                dx = src[:, 0, None] - v[:, 0]
-                dy = src[:, 1, None] - v[:, 1]
-                det1, sure1 = _sure_signs(e1[:, 0] * dy, e1[:, 1] * dx)
-                det2, sure2 = _sure_signs(e2[:, 0] * dy, e2[:, 1] * dx)
+            for s in range(0, len(src), rows):
+                block_src = src[s : s + rows]
+                dx = block_src[:, 0, None] - vx
+                dy = block_src[:, 1, None] - vy
+                det1, sure1 = _sure_signs(e1x * dy, e1y * dx)
+                det2, sure2 = _sure_signs(e2x * dy, e2y * dx)
                 block = out[s : s + rows]
                 np.equal(det1 > 0, det2 > 0, out=block)
-                unsure = ~(sure1 & sure2)
-                unsure[np.arange(len(src)), np.arange(s, s + len(src))] = False  # the diagonal: unused
-                ii, jj = np.nonzero(unsure)
-                if ii.size:
-                    block[ii, jj] = self._tangent_at(src[ii], jj)
-        out[:, ~self._simple] = True
+                flat = np.flatnonzero(~(sure1 & sure2))
+                if flat.size:
+                    ii, jj = np.divmod(flat, n)
+                    same = (dx.ravel()[flat] == 0) & (dy.ravel()[flat] == 0)
+                    block[ii[same], jj[same]] = True
+                    ii, jj = ii[~same], jj[~same]
+                    block[ii, jj] = self._tangent_at(block_src[ii], jj)
+        out[:, self._not_simple] = True
         return out
+
+    @cached_property
+    def _tangent_data(self) -> tuple[NDArray[np.float64], ...]:
+        """Contiguous node coordinates and the differences to their ring neighbours (the very
+        differences the filter's formula rounds)."""
+        v = self.nodes
+        e1, e2 = self._prev - v, self._next - v
+        return tuple(
+            np.ascontiguousarray(a) for a in (v[:, 0], v[:, 1], e1[:, 0], e1[:, 1], e2[:, 0], e2[:, 1])
+        )
 
     def _visible_pairs(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
         n = len(self.nodes)
         if n >= 2:
-            t = self._tangent_matrix()
+            t = self._tangent_rows(self.nodes)
             t &= t.T
             i, j = np.nonzero(np.triu(t, 1))
             seen = self._visible(self.nodes[i], self.nodes[j], self._owner[i], self._owner[j])
@@ -378,15 +392,16 @@ class VisibilityGraph:
         d = sq - sp
         dl2 = np.einsum("ij,ij->i", d, d)
         dl = np.sqrt(dl2)
-        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
+        mag = np.maximum(
+            np.maximum(np.abs(sp[:, 0]), np.abs(sp[:, 1])), np.maximum(np.abs(sq[:, 0]), np.abs(sq[:, 1]))
+        )
         ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self._extent < _FILTER_HI)
         slack = _SLACK * dl * (self._extent + mag)  # in units of the cross and dot products below
         # cross[k, r] = d_k x (c_r - sp_k) and dot[k, r] = d_k . (c_r - sp_k), as small matrix products.
-        c = self._ring_centre
         lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
-        rhs_cross = np.vstack((c[:, 1], c[:, 0], np.ones(nr)))
-        radius, inner = self._ring_radius, self._ring_inner
-        convex = self._ring_convex
+        lhs_dot = np.column_stack((d[:, 0], d[:, 1], -(d[:, 0] * sp[:, 0] + d[:, 1] * sp[:, 1])))
+        rhs_cross, rhs_dot = self._ring_rhs
+        radius, inner, convex = self._ring_radius, self._ring_inner, self._ring_convex
         out_k, out_r = [], []
         rows = max(1, _CHUNK // max(nr, 1))
         for s in range(0, m, rows):
@@ -399,32 +414,41 @@ class VisibilityGraph:
             if not idx.size:
                 continue
             cross = np.abs(lhs_cross[idx] @ rhs_cross)
-            dli, sli = dl[idx, None], slack[idx, None]
+            dot = lhs_dot[idx] @ rhs_dot
+            dli, sli, dl2i = dl[idx, None], slack[idx, None], dl2[idx, None]
             # Through an inner disk: the line passes within it and the foot of the centre lies on the
             # segment, both with the slack.
-            kk, rr = np.nonzero(cross < dli * inner - sli)
-            if kk.size:
-                g = idx[kk]
-                dot = np.einsum("ij,ij->i", d[g], c[rr] - sp[g])
-                through = (dot > slack[g]) & (dot < dl2[g] - slack[g])
-                blocked[g[through]] = True
-            live = ~blocked[idx]
-            idx, cross, dli, sli = idx[live], cross[live], dli[live], sli[live]
-            # Near the bounding circle: the line meets it (with the slack), then the projection too.
-            kk, rr = np.nonzero(~(cross > dli * radius + sli))
+            through = (cross < dli * inner - sli) & (dot > sli) & (dot < dl2i - sli)
+            hit = through.any(axis=1)
+            blocked[idx[hit]] = True
+            live = ~hit
+            idx, cross, dot, dli, sli, dl2i = (
+                idx[live],
+                cross[live],
+                dot[live],
+                dli[live],
+                sli[live],
+                dl2i[live],
+            )
+            # Near the bounding circle: the line meets it and the projection reaches it (with the slack).
+            reach = dli * radius + sli
+            far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
+            kk, rr = np.divmod(np.flatnonzero(~far), nr)
             g = idx[kk]
-            dot = np.einsum("ij,ij->i", d[g], c[rr] - sp[g])
-            reach = dl[g] * radius[rr] + slack[g]
-            near = ~((dot < -reach) | (dot > dl2[g] + reach))
             own = ((p_own[g] == rr) | (q_own[g] == rr)) & convex[rr]
-            keep = near & ~own
-            out_k.append(g[keep])
-            out_r.append(rr[keep])
+            out_k.append(g[~own])
+            out_r.append(rr[~own])
         if not out_k:
             return np.empty(0, np.intp), np.empty(0, np.intp)
         k, r = np.concatenate(out_k), np.concatenate(out_r)
         live = ~blocked[k]
         return k[live], r[live]
+
+    @cached_property
+    def _ring_rhs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The (3, r) right-hand factors of the cross and dot products in :meth:`_near_rings`."""
+        c, one = self._ring_centre, np.ones(self._n_rings)
+        return np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
 
     def _visible(
         self, p: NDArray[np.float64], q: NDArray[np.float64], p_own: NDArray[np.intp], q_own: NDArray[np.intp]
@@ -499,21 +523,19 @@ class VisibilityGraph:
             blocked[k] = bool(self._index.crossed(p[k], q[k])) or leaves_boundary(p[k], q[k], self.boundary)
         return ~blocked
 
-    def _is_simple_point(self, point: NDArray[np.float64]) -> bool:
-        """``point`` lies strictly outside every zone and strictly inside the boundary (no edge meets it)."""
-        rings = np.flatnonzero(np.isin(self._vring_zone, self._zone_tree.query(shapely.Point(point))))
+    def _simple_points(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(m,) bool: whether each point lies strictly outside every zone and strictly inside the
+        boundary (so that no edge meets it)."""
+        simple = np.ones(len(points), bool)
+        if self._ring_tree is not None:
+            pi, ri = self._ring_tree.query(shapely.points(points))
+            simple[pi[self._locate(pi, ri, points=points) >= 0]] = False
         if self.boundary is not None:
-            rings = np.concatenate(
-                (rings, np.arange(self._n_rings, self._n_rings + len(self.boundary.rings)))
-            )
-        loc = self._locate(np.zeros(len(rings), np.intp), rings, points=point[None])
-        inside_boundary = self.boundary is None or bool(np.any(loc[rings >= self._n_rings] > 0))
-        return bool(np.all(loc[rings < self._n_rings] < 0)) and inside_boundary
-
-    @cached_property
-    def _vring_zone(self) -> NDArray[np.intp]:
-        """The zone of each zone ring."""
-        return np.repeat(np.arange(len(self.inflated)), [len(z.rings) for z in self.inflated])
+            nb = len(self.boundary.rings)
+            pi = np.repeat(np.arange(len(points)), nb)
+            ri = np.tile(np.arange(self._n_rings, self._n_rings + nb), len(points))
+            simple &= np.any(self._locate(pi, ri, points=points).reshape(len(points), nb) > 0, axis=1)
+        return simple
 
     # ----------------------------------------------------------------------------------------------
     # Queries
@@ -528,12 +550,14 @@ class VisibilityGraph:
         if np.array_equal(start, goal):
             return np.array([start, goal])
         n = len(self.nodes)
-        own_s, own_g = (-2 if self._is_simple_point(x) else -1 for x in (start, goal))
-        ends = np.concatenate((np.broadcast_to(start, (n, 2)), np.broadcast_to(goal, (n, 2))))
-        nodes2 = np.concatenate((np.arange(n), np.arange(n)))
-        cand = self._tangent_at(ends, nodes2) & ~np.all(self.nodes[nodes2] == ends, axis=1)
-        cs, cg = np.flatnonzero(cand[:n]), np.flatnonzero(cand[n:])
-        p = np.concatenate((start[None], ends[cs], ends[n + cg]))
+        own_s, own_g = np.where(self._simple_points(np.stack((start, goal))), -2, -1)
+        cand = self._tangent_rows(np.stack((start, goal)))
+        cand[0, np.all(self.nodes == start, axis=1)] = False
+        cand[1, np.all(self.nodes == goal, axis=1)] = False
+        cs, cg = np.flatnonzero(cand[0]), np.flatnonzero(cand[1])
+        p = np.concatenate(
+            (start[None], np.broadcast_to(start, (len(cs), 2)), np.broadcast_to(goal, (len(cg), 2)))
+        )
         q = np.concatenate((goal[None], self.nodes[cs], self.nodes[cg]))
         p_own = np.concatenate(([own_s], np.full(len(cs), own_s), np.full(len(cg), own_g)))
         q_own = np.concatenate(([own_g], self._owner[cs], self._owner[cg]))
