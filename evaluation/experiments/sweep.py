@@ -1,0 +1,234 @@
+"""Flocking sweep: a grid over the model's parameters x seeds on the many-PAV scenarios, with bootstrap CIs.
+
+Scenarios (:mod:`flocking.scenarios`):
+
+- ``fig18``: PAVs with random origins and destinations among four random no-fly zones in a square of
+  600-800 m, dense enough that they meet, flying the exact shortest routes around the zones (the
+  report's Fig 18, :func:`flocking.scenarios.random_traffic`);
+- ``opposite-streams``: two streams flying a shared leg in opposite directions
+  (:func:`flocking.scenarios.two_streams` with ``opposite=True``), where the direction coefficient
+  ``c_d`` is meant to keep opposite traffic from flocking together.
+
+Variants: the full grid of the ``c_d`` reading (``heading``, ``bearing``, ``none`` = ablated) by the
+lattice distance ``d`` (``r = 1.2 d``), plus one-at-a-time changes from the baseline (heading, ``d = 7``
+m): a longer range ``r = 1.5 d``, twice the density (twice the PAVs on the same map), speed bounds of 4
+and 8 m/s, and noisy sensors (0.5 m on relative positions, 0.2 m/s on relative velocities).
+
+Each task is one (scenario, variant, seed) run; its row holds :meth:`flocking.scenarios.Scenario.summary`.
+:func:`summarise` gives the mean of each metric over seeds with a 95 % bootstrap confidence interval
+(:func:`scipy.stats.bootstrap`, BCa; an interval of zero width when every seed agrees).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..runner import Task
+
+__all__ = ["METRICS", "SCENARIOS", "report", "run", "summarise", "tasks", "variants"]
+
+SCENARIOS = ("fig18", "opposite-streams")
+
+#: The metrics reported, with the direction that is better (+1 higher, -1 lower).
+METRICS = {
+    "min_separation": +1,
+    "los_events": -1,
+    "incursions": -1,
+    "arrival_rate": +1,
+    "efficiency_mean": +1,
+    "flocks_max": 0,
+    "polarisation_mean": 0,
+    "correlation_mean": 0,
+    "accel_rms": -1,
+    "jerk_rms": -1,
+}
+
+_SIZES = {
+    "tiny": {"seeds": 2, "agents": 6, "per_stream": 3, "d": (7.0,), "oat": ("noise",)},
+    "quick": {
+        "seeds": 3,
+        "agents": 16,
+        "per_stream": 5,
+        "d": (7.0,),
+        "oat": ("r=1.5d", "density=2", "noise"),
+    },
+    "full": {
+        "seeds": 8,
+        "agents": 24,
+        "per_stream": 6,
+        "d": (5.0, 7.0, 9.0),
+        "oat": ("r=1.5d", "density=2", "speed=4", "speed=8", "noise"),
+    },
+}
+
+
+def variants(size: str) -> dict[str, dict[str, Any]]:
+    """Variant name -> settings ``{direction, d, r_factor, density, max_speed, noise}`` at ``size``."""
+    cfg = _SIZES[size]
+    base = {
+        "direction": "heading",
+        "d": 7.0,
+        "r_factor": 1.2,
+        "density": 1,
+        "max_speed": None,
+        "noise": False,
+    }
+    out = {}
+    for direction in ("heading", "bearing", "none"):
+        for d in cfg["d"]:
+            out[f"{direction}-d={d:g}"] = {**base, "direction": direction, "d": d}
+    changes = {
+        "r=1.5d": {"r_factor": 1.5},
+        "density=2": {"density": 2},
+        "speed=4": {"max_speed": 4.0},
+        "speed=8": {"max_speed": 8.0},
+        "noise": {"noise": True},
+    }
+    for name in cfg["oat"]:
+        out[name] = {**base, **changes[name]}
+    return out
+
+
+def tasks(size: str) -> list[Task]:
+    """A task per (scenario, variant, seed)."""
+    cfg = _SIZES[size]
+    return [
+        Task(
+            "sweep",
+            f"{scenario}-{name}-s{seed}",
+            f"{__name__}:run",
+            {"scenario": scenario, "variant": name, "seed": seed, "size": size},
+        )
+        for scenario in SCENARIOS
+        for name in variants(size)
+        for seed in range(cfg["seeds"])
+    ]
+
+
+def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dict[str, Any]]:
+    """One run: the scenario's metrics summary with the variant's settings."""
+    import flocking
+    from flocking import scenarios
+
+    if scenario not in SCENARIOS:
+        raise ValueError(f"`scenario` must be one of {SCENARIOS}, but found {scenario!r}")
+    cfg, v = _SIZES[size], variants(size)[variant]
+    if scenario == "fig18":
+        sc = scenarios.random_traffic(
+            cfg["agents"] * v["density"], extent=cfg["extent"], n_zones=4, seed=seed
+        )
+    else:
+        sc = scenarios.two_streams(per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed)
+    params = replace(
+        sc.params,
+        direction=v["direction"],
+        d=v["d"],
+        r=v["r_factor"] * v["d"],
+        max_speed=sc.params.max_speed if v["max_speed"] is None else v["max_speed"],
+        position_noise=0.5 if v["noise"] else 0.0,
+        velocity_noise=0.2 if v["noise"] else 0.0,
+    )
+    sc = replace(sc, params=params)
+    traj = flocking.simulate(
+        sc.start(), params, steps=sc.steps_for(), pipeline=sc.pipeline, save_every=5,
+        rng=np.random.default_rng([seed, 99]),
+    )  # fmt: skip
+    summary = sc.summary(traj)
+    return [{"scenario": scenario, "variant": variant, "seed": seed, **v, **summary}]
+
+
+def _interval(values: np.ndarray) -> tuple[float, float, float]:
+    """(mean, low, high): the mean over seeds with its 95 % bootstrap (BCa) confidence interval."""
+    from scipy.stats import bootstrap
+
+    x = values[np.isfinite(values)]
+    if len(x) == 0:
+        return math.nan, math.nan, math.nan
+    mean = float(x.mean())
+    if len(x) < 2 or np.ptp(x) == 0:
+        return mean, mean, mean
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # BCa warns on tiny, near-degenerate samples; we fall back below
+        res = bootstrap((x,), np.mean, confidence_level=0.95, n_resamples=2000, method="BCa", random_state=0)
+    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        lo, hi = float(x.min()), float(x.max())
+    return mean, lo, hi
+
+
+def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """A row per (scenario, variant): runs, and for every metric its mean, ``_lo`` and ``_hi`` (95 % CI)."""
+    out = []
+    for scenario in dict.fromkeys(r["scenario"] for r in rows):
+        for variant in dict.fromkeys(r["variant"] for r in rows if r["scenario"] == scenario):
+            sel = [r for r in rows if r["scenario"] == scenario and r["variant"] == variant]
+            row: dict[str, Any] = {"scenario": scenario, "variant": variant, "runs": len(sel)}
+            for m in METRICS:
+                mean, lo, hi = _interval(np.array([r.get(m, math.nan) for r in sel], dtype=float))
+                row[m], row[f"{m}_lo"], row[f"{m}_hi"] = mean, lo, hi
+            out.append(row)
+    return out
+
+
+def _ci(row: dict[str, Any], m: str) -> str:
+    mean, lo, hi = row[m], row[f"{m}_lo"], row[f"{m}_hi"]
+    if not math.isfinite(mean):
+        return "-"
+    digits = 3 if abs(mean) < 10 else 1
+    if lo == hi:
+        return f"{mean:.{digits}f}"
+    return f"{mean:.{digits}f} [{lo:.{digits}f}, {hi:.{digits}f}]"
+
+
+def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
+    """Markdown tables (mean [95 % CI] per metric) and heatmaps of the direction x d grid."""
+    import matplotlib.pyplot as plt
+
+    from ..report import markdown_table
+
+    table = summarise(rows)
+    parts = [
+        "Mean over seeds with a 95 % bootstrap confidence interval. Variants named `<c_d reading>-d=<d>` "
+        "form the grid (`none` is c_d ablated, i.e. c_d = 1); the others change one setting of "
+        "`heading-d=7`.\n"
+    ]
+    for scenario in dict.fromkeys(t["scenario"] for t in table):
+        sel = [t for t in table if t["scenario"] == scenario]
+        shown = [{"variant": t["variant"], "runs": t["runs"], **{m: _ci(t, m) for m in METRICS}} for t in sel]
+        parts.append(f"\n**{scenario}**\n\n" + markdown_table(shown))
+    files = []
+    grid = [t for t in table if "-d=" in t["variant"]]
+    if grid:
+        ds = sorted({float(t["variant"].split("-d=")[1]) for t in grid})
+        dirs = ["heading", "bearing", "none"]
+        scen = list(dict.fromkeys(t["scenario"] for t in grid))
+        shown_metrics = ["min_separation", "efficiency_mean", "correlation_mean"]
+        fig, axes = plt.subplots(len(scen), 3, figsize=(11, 2.4 * len(scen) + 0.6), squeeze=False)
+        for i, s in enumerate(scen):
+            for j, m in enumerate(shown_metrics):
+                ax = axes[i][j]
+                z = np.full((len(dirs), len(ds)), np.nan)
+                for t in grid:
+                    if t["scenario"] == s:
+                        name, d = t["variant"].split("-d=")
+                        z[dirs.index(name), ds.index(float(d))] = t[m]
+                im = ax.imshow(z, cmap="viridis", aspect="auto")
+                for (a, b), val in np.ndenumerate(z):
+                    ax.text(b, a, "-" if np.isnan(val) else f"{val:.2f}", ha="center", va="center",
+                            color="w", fontsize=8)  # fmt: skip
+                ax.set_xticks(range(len(ds)), [f"d={d:g}" for d in ds], fontsize=8)
+                ax.set_yticks(range(len(dirs)), [f"c_d {x}" for x in dirs], fontsize=8)
+                ax.set_title(f"{s}: {m}", fontsize=8)
+                fig.colorbar(im, ax=ax, fraction=0.04)
+        fig.tight_layout()
+        png = plots / "sweep_heatmaps.png"
+        fig.savefig(png, dpi=110)
+        plt.close(fig)
+        files.append(png)
+    return "".join(parts), files
