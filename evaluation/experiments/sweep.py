@@ -50,10 +50,11 @@ METRICS = {
 }
 
 _SIZES = {
-    "tiny": {"seeds": 2, "agents": 6, "per_stream": 3, "d": (7.0,), "oat": ("noise",)},
+    "tiny": {"seeds": 2, "agents": 8, "extent": 600.0, "per_stream": 3, "d": (7.0,), "oat": ("noise",)},
     "quick": {
         "seeds": 3,
         "agents": 16,
+        "extent": 800.0,
         "per_stream": 5,
         "d": (7.0,),
         "oat": ("r=1.5d", "density=2", "noise"),
@@ -61,6 +62,7 @@ _SIZES = {
     "full": {
         "seeds": 8,
         "agents": 24,
+        "extent": 800.0,
         "per_stream": 6,
         "d": (5.0, 7.0, 9.0),
         "oat": ("r=1.5d", "density=2", "speed=4", "speed=8", "noise"),
