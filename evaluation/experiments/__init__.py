@@ -32,9 +32,9 @@ def _planner_tasks(size: str, options: dict[str, Any]) -> list[Task]:
     from . import planners
 
     cfg = {
-        "tiny": {"seeds": 1, "k": 4, "pairs": 2, "ompl_pairs": 1, "ompl_time": 0.05},
-        "quick": {"seeds": 3, "k": 12, "pairs": 8, "ompl_pairs": 2, "ompl_time": 0.2},
-        "full": {"seeds": 10, "k": 20, "pairs": 20, "ompl_pairs": 4, "ompl_time": 1.0},
+        "tiny": {"seeds": 1, "real_seeds": 1, "k": 4, "pairs": 2, "ompl_pairs": 1, "ompl_time": 0.05},
+        "quick": {"seeds": 3, "real_seeds": 2, "k": 12, "pairs": 8, "ompl_pairs": 2, "ompl_time": 0.2},
+        "full": {"seeds": 8, "real_seeds": 3, "k": 20, "pairs": 20, "ompl_pairs": 3, "ompl_time": 1.0},
     }[size]
     families = list(FAMILIES)
     if options.get("real_maps", True):
@@ -44,7 +44,7 @@ def _planner_tasks(size: str, options: dict[str, Any]) -> list[Task]:
     out = []
     for fam in families:
         real = fam.startswith("real-")
-        for seed in range(1 if real and size == "tiny" else cfg["seeds"]):
+        for seed in range(cfg["real_seeds"] if real else cfg["seeds"]):
             kwargs = {k: cfg[k] for k in ("k", "pairs", "ompl_pairs", "ompl_time")}
             out.append(
                 Task("planners", f"{fam}-s{seed}", f"{planners.__name__}:run_scene",
