@@ -74,11 +74,4 @@ def scene(family: str, seed: int, *, pairs: int = 10) -> dict[str, Any]:
     region = box(*shapely.union_all(zones).bounds)
     rng = np.random.default_rng([seed, 7])
     ends += scenes._free_points(rng, 2 * (pairs - 1), zones, clearance=3 * MARGIN, region=region)
-    return {
-        "family": family,
-        "seed": seed,
-        "margin": MARGIN,
-        "zones": [np.asarray(z.exterior.coords)[:-1].tolist() for z in zones],
-        "boundary": None,
-        "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(len(ends) // 2)],
-    }
+    return scenes.as_scene(family, seed, MARGIN, zones, None, ends)

@@ -26,7 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-__all__ = ["FAMILIES", "random_polygon", "scene"]
+__all__ = ["FAMILIES", "as_scene", "random_polygon", "scene"]
 
 #: Scene families and their one-line descriptions.
 FAMILIES = {
@@ -201,27 +201,22 @@ def scene(family: str, seed: int, *, k: int = 20, pairs: int = 10) -> dict[str, 
         a, b = np.asarray(spine.coords[0]), np.asarray(spine.coords[-1])
         ends = []
         for _ in range(pairs):  # from one end of the corridor to the other
-            pa = _free_points(
-                rng,
-                1,
-                zones,
-                clearance=clearance,
-                region=corridor,
-                sampler=lambda rng, a=a: a + rng.normal(0, 2e3, 2),
-            )
-            pb = _free_points(
-                rng,
-                1,
-                zones,
-                clearance=clearance,
-                region=corridor,
-                sampler=lambda rng, b=b: b + rng.normal(0, 2e3, 2),
-            )
-            ends.extend(pa + pb)
+            for end in (a, b):
+                ends += _free_points(
+                    rng, 1, zones, clearance=clearance, region=corridor,
+                    sampler=lambda rng, end=end: end + rng.normal(0, 2e3, 2),
+                )  # fmt: skip
+    return as_scene(family, seed, MARGIN, zones, boundary, ends)
+
+
+def as_scene(
+    family: str, seed: int, margin: float, zones: list[Polygon], boundary: Any, ends: list[list[float]]
+) -> dict[str, Any]:
+    """The JSON-ready scene dict: zones as vertex lists, consecutive ``ends`` paired as start and goal."""
     return {
         "family": family,
         "seed": seed,
-        "margin": MARGIN,
+        "margin": margin,
         "zones": [np.asarray(z.exterior.coords)[:-1].tolist() for z in zones],
         "boundary": boundary,
         "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(len(ends) // 2)],
