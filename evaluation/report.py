@@ -21,7 +21,7 @@ import numpy as np
 
 from .runner import load_failures, load_rows
 
-__all__ = ["build", "machine", "markdown_table", "write_csv"]
+__all__ = ["build", "machine", "markdown_table", "save_figure", "write_csv"]
 
 
 def machine() -> dict[str, str]:
@@ -136,7 +136,7 @@ def _planners(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
     for row in axes:
         row[0].set_ylabel("length / optimum")
     fig.suptitle("Length of valid routes relative to the visibility-graph optimum")
-    ratio_png = _save(fig, plots / "planners_ratio.png")
+    ratio_png = save_figure(fig, plots / "planners_ratio.png")
 
     fig, ax = plt.subplots(figsize=(1.0 * len(names) + 3, 0.45 * len(fams) + 1.5))
     grid = np.array(
@@ -150,7 +150,7 @@ def _planners(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
     ax.set_yticks(range(len(fams)), fams, fontsize=8)
     ax.set_title("Exactly valid routes, % of runs")
     fig.colorbar(im, ax=ax, fraction=0.03)
-    valid_png = _save(fig, plots / "planners_valid.png")
+    valid_png = save_figure(fig, plots / "planners_valid.png")
     text = (
         "Every planner on every scene family; a route is *valid* when it passes the exact verification of "
         "`nfz.plan` (no zone interior entered, margin and boundary held); ratios are over valid routes.\n\n"
@@ -159,7 +159,7 @@ def _planners(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
     return text, [ratio_png, valid_png]
 
 
-def _save(fig: Any, path: Path) -> Path:
+def save_figure(fig: Any, path: Path) -> Path:
     """Lay out, write as PNG and close ``fig``; return ``path``."""
     import matplotlib.pyplot as plt
 
@@ -207,7 +207,7 @@ def _hull(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
             sel = sorted((r["n"], r["seconds"]) for r in rows if r["case"] == case and r["impl"] == impl)
             groups[impl] = ([s[0] for s in sel], [s[1] for s in sel])
         _loglog(ax, groups, "points n", "seconds (best of 3)", f"convex hull, {case} points")
-    png = _save(fig, plots / "hull_scaling.png")
+    png = save_figure(fig, plots / "hull_scaling.png")
     return "Ratios above 1: `nfz.graham_scan` is faster.\n\n" + markdown_table(table), [png]
 
 
@@ -228,7 +228,7 @@ def _maps(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
         query[impl] = ([s[0] for s in sel], [s[2] for s in sel])
     a = _loglog(axes[0], prep, "visibility-graph nodes", "seconds", "preparation")
     b = _loglog(axes[1], query, "visibility-graph nodes", "seconds (median)", "one query")
-    png = _save(fig, plots / "maps_scaling.png")
+    png = save_figure(fig, plots / "maps_scaling.png")
     slopes = [{"impl": i, "prepare_slope": a.get(i, math.nan), "query_slope": b[i]} for i in impls]
     ratio = []
     vis = {r["k"]: r for r in rows if r["impl"] == "visibility"}
@@ -273,7 +273,7 @@ def _flock(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
             groups[f"{impl} {d}-D"] = ([s[0] for s in sel], [s[1] for s in sel])
     _loglog(ax, groups, "agents N", "agent-steps per second", "flocking throughput (dt = 0.1 s)")
     ax.axhline(1e6, color="grey", ls=":", lw=1)
-    png = _save(fig, plots / "flocking_scaling.png")
+    png = save_figure(fig, plots / "flocking_scaling.png")
     text = (
         "About 10 neighbours per agent at every N. *real_time_factor* > 1 is faster than real time at "
         "dt = 0.1 s. The dense reference's time above its largest run is extrapolated as N^2.\n\n"

@@ -192,7 +192,7 @@ def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
     """Markdown tables (mean [95 % CI] per metric) and heatmaps of the direction x d grid."""
     import matplotlib.pyplot as plt
 
-    from ..report import _save, markdown_table
+    from ..report import markdown_table, save_figure
 
     table = summarise(rows)
     parts = [
@@ -228,5 +228,5 @@ def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
                 ax.set_yticks(range(len(dirs)), [f"c_d {x}" for x in dirs], fontsize=8)
                 ax.set_title(f"{s}: {m}", fontsize=8)
                 fig.colorbar(im, ax=ax, fraction=0.04)
-        files.append(_save(fig, plots / "sweep_heatmaps.png"))
+        files.append(save_figure(fig, plots / "sweep_heatmaps.png"))
     return "".join(parts), files
