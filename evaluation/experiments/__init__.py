@@ -61,6 +61,8 @@ _SCALING = {
              "flocks": [100, 1_000, 10_000, 100_000], "budget": 3.0},
 }  # fmt: skip
 _SCALING_FN = "evaluation.experiments.scaling"
+#: The largest map the peers are timed on (extremitypathfinder takes about 30 s to prepare 80 zones).
+PEERS_MAX_K = 80
 
 
 def _hull_tasks(size: str, options: dict[str, Any]) -> list[Task]:
@@ -77,7 +79,7 @@ def _map_tasks(size: str, options: dict[str, Any]) -> list[Task]:
             "maps",
             f"k={k}",
             f"{_SCALING_FN}:map_size",
-            {"k": k, "pairs": cfg["pairs"], "peers": peers},
+            {"k": k, "pairs": cfg["pairs"], "peers": peers and k <= PEERS_MAX_K},
             serial=True,
         )
         for k in cfg["maps"]
