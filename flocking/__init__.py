@@ -5,6 +5,7 @@ agents with their own static goals; the simulator (:mod:`flocking.sim`) runs it 
 stages over whole arrays of agents. Everything public is re-exported here.
 """
 
+from . import metrics
 from .errors import FlockingError, InvalidParameterError, InvalidStateError
 from .model import (
     bump,
@@ -17,7 +18,9 @@ from .model import (
     sigma_norm,
 )
 from .neighbours import dense_neighbours, select_neighbours
+from .obstacles import BoundaryPoints, Obstacles, ZoneRepulsion
 from .params import Direction, Params
+from .routes import Migration, Routes
 from .sim import (
     DEFAULT_PIPELINE,
     ControlTerm,
@@ -36,16 +39,21 @@ from .state import State, Trajectory
 
 __all__ = [
     "DEFAULT_PIPELINE",
+    "BoundaryPoints",
     "ControlTerm",
     "Direction",
     "FlockingError",
     "InvalidParameterError",
     "InvalidStateError",
+    "Migration",
     "Observations",
+    "Obstacles",
     "Params",
     "Pipeline",
+    "Routes",
     "State",
     "Trajectory",
+    "ZoneRepulsion",
     "actuate",
     "arrive",
     "autopilot",
@@ -54,6 +62,7 @@ __all__ = [
     "direction_coefficient",
     "flocking_control",
     "integrate",
+    "metrics",
     "phi",
     "phi_alpha",
     "psi_alpha",

@@ -1,0 +1,438 @@
+"""No-fly zones as obstacles in flight: nearest boundary points, containment and Olfati-Saber's beta-agents.
+
+Routes planned by :mod:`nfz` keep a margin from every zone, but flocking forces can push an agent off its
+route. :class:`ZoneRepulsion` is a :class:`~flocking.ControlTerm` that pushes agents away from the zones'
+boundaries through Olfati-Saber's (2006, §VII) beta-agents: for each zone closer than a range, the agent
+sees one virtual agent at the projection of its position onto the zone's boundary.
+
+:class:`Obstacles` holds the zones' boundaries as edge arrays with a spatial index (a k-d tree over short
+pieces of the edges), so that the agents near a boundary are found without a loop over agents. It accepts
+:class:`nfz.Zone` objects, shapely polygons or plain ``(m, 2)`` vertex arrays, and needs neither shapely nor
+:mod:`nfz` at import (containment uses :func:`nfz.orient2d_many`, imported when first needed).
+
+Zones are planar: in three dimensions they are vertical prisms, and only the first two coordinates of the
+agents are used; the repulsion is horizontal.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.spatial import cKDTree
+
+from .errors import InvalidParameterError, InvalidStateError
+from .params import Params
+
+__all__ = [
+    "BoundaryPoints",
+    "Obstacles",
+    "ZoneRepulsion",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+#: Points times edges per block of the containment test.
+_BLOCK = 1 << 21
+
+
+def _rings_of(zone: Any, index: int) -> list[FloatArray]:
+    """The shells of one zone: an :class:`nfz.Zone` (``.rings``), a shapely (Multi)Polygon or an (m, 2)
+    vertex array; holes are ignored (a hole does not make a zone passable)."""
+    if hasattr(zone, "rings"):
+        rings = [np.asarray(r, dtype=np.float64) for r in zone.rings]
+    elif hasattr(zone, "geoms"):
+        rings = [np.asarray(g.exterior.coords, dtype=np.float64) for g in zone.geoms]
+    elif hasattr(zone, "exterior"):
+        rings = [np.asarray(zone.exterior.coords, dtype=np.float64)]
+    else:
+        try:
+            rings = [np.asarray(zone, dtype=np.float64)]
+        except (TypeError, ValueError) as err:
+            raise InvalidStateError(
+                f"`zones[{index}]` must be a Zone, a polygon or an (m, 2) array, but found {zone!r}."
+            ) from err
+    out = []
+    for ring in rings:
+        if ring.ndim != 2 or ring.shape[1] != 2 or not np.isfinite(ring).all():
+            raise InvalidStateError(
+                f"`zones[{index}]` must have finite (m, 2) vertices, but found shape {ring.shape}."
+            )
+        if len(ring) > 1 and np.array_equal(ring[0], ring[-1]):
+            ring = ring[:-1]
+        if len(np.unique(ring, axis=0)) < 3:
+            raise InvalidStateError(f"`zones[{index}]` must have at least 3 distinct vertices.")
+        out.append(ring)
+    return out
+
+
+@dataclass(frozen=True)
+class BoundaryPoints:
+    """Nearest boundary points of zones to agents: one row per (agent, zone) pair found.
+
+    Attributes
+    ----------
+    agent, zone : (k,) int ndarray
+        The agent (row of the queried points) and the zone (index in :attr:`Obstacles.rings` order).
+    points : (k, 2) ndarray
+        The projection of the agent onto the zone's boundary (the beta-agent's position).
+    distance : (k,) ndarray
+        Euclidean distance from the agent to that point.
+    outward : (k, 2) ndarray
+        Unit vector pointing out of the zone at the agent: from the boundary point to the agent when
+        the agent is outside, the reverse when it is inside (the edge's outward normal at distance 0).
+    inside : (k,) bool ndarray
+        Whether the agent is strictly inside the zone.
+    """
+
+    agent: IntArray
+    zone: IntArray
+    points: FloatArray
+    distance: FloatArray
+    outward: FloatArray
+    inside: NDArray[np.bool_]
+
+
+class Obstacles:
+    """The boundaries of no-fly zones, prepared for many nearest-point and containment queries.
+
+    Parameters
+    ----------
+    zones : iterable of nfz.Zone, shapely Polygon/MultiPolygon or (m, 2) array_like
+        The zones (not inflated: flight is checked against their true shapes).
+    piece : float or None, keyword-only
+        Edges are cut into pieces at most this long, whose midpoints a k-d tree indexes. ``None`` picks
+        one twentieth of the median edge length, at least 1 m. Any value gives the same answers; it only
+        trades index size against candidate pairs.
+
+    Attributes
+    ----------
+    rings : tuple of (m_k, 2) ndarray
+        Every shell, counter-clockwise, without repeated closing vertex.
+    ring_zone : (r,) int ndarray
+        The zone each ring belongs to.
+    n_zones : int
+        Number of zones.
+
+    Raises
+    ------
+    InvalidStateError
+        If a zone is not polygonal, has non-finite or fewer than 3 distinct vertices.
+
+    Examples
+    --------
+    >>> obs = Obstacles([[(0, 0), (10, 0), (10, 10), (0, 10)]])
+    >>> obs.contains([[5.0, 5.0], [12.0, 5.0], [10.0, 5.0]])[:, 0].tolist()
+    [True, False, False]
+    >>> b = obs.nearest([[12.0, 5.0]], within=5.0)
+    >>> b.points.tolist(), b.distance.tolist(), b.outward.tolist()
+    ([[10.0, 5.0]], [2.0], [[1.0, 0.0]])
+    """
+
+    def __init__(self, zones: Iterable[Any], /, *, piece: float | None = None) -> None:
+        rings: list[FloatArray] = []
+        ring_zone: list[int] = []
+        n_zones = 0
+        for index, zone in enumerate(zones):
+            for ring in _rings_of(zone, index):
+                x, y = ring[:, 0], ring[:, 1]
+                area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+                rings.append(np.ascontiguousarray(ring if area2 > 0 else ring[::-1]))
+                ring_zone.append(index)
+            n_zones = index + 1
+        self.rings: tuple[FloatArray, ...] = tuple(rings)
+        self.ring_zone = np.asarray(ring_zone, dtype=np.intp)
+        self.n_zones = n_zones
+        if rings:
+            self._a = np.concatenate(rings)
+            self._b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
+            self._edge_zone = np.repeat(self.ring_zone, [len(r) for r in rings])
+        else:
+            self._a = self._b = np.zeros((0, 2))
+            self._edge_zone = np.zeros(0, dtype=np.intp)
+        d = self._b - self._a
+        self._len_sq = np.einsum("ij,ij->i", d, d)
+        lengths = np.sqrt(self._len_sq)
+        self._normal = np.divide(
+            np.column_stack([d[:, 1], -d[:, 0]]),
+            lengths[:, None],
+            out=np.zeros_like(d),
+            where=lengths[:, None] > 0,
+        )
+        if piece is None:
+            piece = max(1.0, float(np.median(lengths)) / 20.0) if len(lengths) else 1.0
+        if not (isinstance(piece, int | float) and math.isfinite(piece) and piece > 0):
+            raise InvalidParameterError(f"`piece` must be a positive real, but found {piece!r}.")
+        self.piece = float(piece)
+        counts = np.maximum(1, np.ceil(lengths / self.piece)).astype(np.intp)
+        self._piece_edge = np.repeat(np.arange(len(lengths)), counts)
+        offset = np.arange(len(self._piece_edge)) - np.repeat(np.cumsum(counts) - counts, counts)
+        t = (offset + 0.5) / counts[self._piece_edge]
+        mid = self._a[self._piece_edge] + t[:, None] * d[self._piece_edge]
+        self._half = float((lengths / counts).max()) / 2.0 if len(lengths) else 0.0
+        self._tree = cKDTree(mid) if len(mid) else None
+        self._bbox = np.array(
+            [[*r.min(axis=0), *r.max(axis=0)] for r in rings] if rings else np.zeros((0, 4))
+        )
+
+    def __repr__(self) -> str:
+        return f"Obstacles({self.n_zones} zones, {len(self._a)} edges)"
+
+    @staticmethod
+    def _as_points(points: ArrayLike) -> FloatArray:
+        q = np.asarray(points, dtype=np.float64)
+        if q.ndim != 2 or q.shape[1] < 2:
+            raise InvalidStateError(f"`points` must be an (n, dim >= 2) array, but found shape {q.shape}.")
+        return np.ascontiguousarray(q[:, :2])
+
+    def _project(self, q: FloatArray, agent: IntArray, edge: IntArray) -> tuple[FloatArray, FloatArray]:
+        a = self._a[edge]
+        d = self._b[edge] - a
+        t = np.einsum("ij,ij->i", q[agent] - a, d)
+        t = np.clip(
+            np.divide(t, self._len_sq[edge], out=np.zeros_like(t), where=self._len_sq[edge] > 0), 0, 1
+        )
+        foot = a + t[:, None] * d
+        gap = q[agent] - foot
+        return foot, np.sqrt(np.einsum("ij,ij->i", gap, gap))
+
+    def nearest(self, points: ArrayLike, /, *, within: float) -> BoundaryPoints:
+        """For every point and every zone whose boundary is closer than `within`, the nearest boundary point.
+
+        Parameters
+        ----------
+        points : (n, dim) array_like
+            Agent positions; only the first two coordinates are used.
+        within : float, keyword-only
+            Search radius, > 0.
+
+        Returns
+        -------
+        BoundaryPoints
+            One row per (point, zone) pair closer than `within`, sorted by point then zone.
+
+        Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
+        """
+        q = self._as_points(points)
+        if not (math.isfinite(within) and within > 0):
+            raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
+        empty_i = np.zeros(0, dtype=np.intp)
+        if self._tree is None or len(q) == 0:
+            z2 = np.zeros((0, 2))
+            return BoundaryPoints(empty_i, empty_i, z2, np.zeros(0), z2, np.zeros(0, dtype=bool))
+        found = cKDTree(q).sparse_distance_matrix(self._tree, within + self._half, output_type="ndarray")
+        agent = found["i"].astype(np.intp)
+        edge = self._piece_edge[found["j"]]
+        # several pieces of one edge: keep one
+        key = np.unique(agent * len(self._a) + edge)
+        agent, edge = key // len(self._a), key % len(self._a)
+        foot, dist = self._project(q, agent, edge)
+        zone = self._edge_zone[edge]
+        order = np.lexsort((dist, zone, agent))
+        agent, zone, edge, foot, dist = agent[order], zone[order], edge[order], foot[order], dist[order]
+        first = np.ones(len(agent), dtype=bool)
+        first[1:] = (agent[1:] != agent[:-1]) | (zone[1:] != zone[:-1])
+        keep = first & (dist < within)
+        agent, zone, edge, foot, dist = agent[keep], zone[keep], edge[keep], foot[keep], dist[keep]
+        inside = self._inside_pairs(q[agent], zone)
+        gap = q[agent] - foot
+        outward = np.divide(gap, dist[:, None], out=self._normal[edge].copy(), where=dist[:, None] > 0)
+        outward[inside] *= -1.0
+        return BoundaryPoints(agent, zone, foot, dist, outward, inside)
+
+    def _inside_pairs(self, q: FloatArray, zone: IntArray) -> NDArray[np.bool_]:
+        """Whether point ``q[k]`` is strictly inside zone ``zone[k]``, for each k."""
+        out = np.zeros(len(q), dtype=bool)
+        for z in np.unique(zone):
+            rows = np.flatnonzero(zone == z)
+            out[rows] = self._contains_zone(q[rows], int(z))
+        return out
+
+    def _contains_zone(self, q: FloatArray, z: int) -> NDArray[np.bool_]:
+        """Even-odd crossing test of points against the rings of zone `z`, with exact orientations
+        (:func:`nfz.orient2d_many`); points on the boundary are outside."""
+        from nfz.predicates import orient2d_many  # lazy: flocking imports without nfz
+
+        inside = np.zeros(len(q), dtype=bool)
+        for r in np.flatnonzero(self.ring_zone == z):
+            ring = self.rings[r]
+            x0, y0, x1, y1 = self._bbox[r]
+            cand = np.flatnonzero((q[:, 0] >= x0) & (q[:, 0] <= x1) & (q[:, 1] >= y0) & (q[:, 1] <= y1))
+            if not len(cand):
+                continue
+            a, b = ring, np.roll(ring, -1, axis=0)
+            step = max(1, _BLOCK // len(ring))
+            for lo in range(0, len(cand), step):
+                rows = cand[lo : lo + step]
+                p = q[rows]
+                py = p[:, None, 1]
+                up = (a[None, :, 1] <= py) & (b[None, :, 1] > py)
+                down = (b[None, :, 1] <= py) & (a[None, :, 1] > py)
+                flat = (a[None, :, 1] == py) & (b[None, :, 1] == py)
+                pi, ei = np.nonzero(up | down | flat)
+                side = orient2d_many(a[ei], b[ei], p[pi])
+                crossing = up[pi, ei] | down[pi, ei]
+                cross = crossing & np.where(up[pi, ei], side > 0, side < 0)
+                parity = np.bincount(pi[cross], minlength=len(rows)) % 2 == 1
+                # on an edge: collinear with it, within its y-span (straddling or flat) and its x-span
+                on = side == 0
+                lo_x = np.minimum(a[ei, 0], b[ei, 0]) <= p[pi, 0]
+                hi_x = p[pi, 0] <= np.maximum(a[ei, 0], b[ei, 0])
+                boundary = np.bincount(pi[on & lo_x & hi_x], minlength=len(rows)) > 0
+                inside[rows] ^= parity & ~boundary
+        return inside
+
+    def contains(self, points: ArrayLike, /) -> NDArray[np.bool_]:
+        """Which points are strictly inside which zone (the boundary is outside, as for routes).
+
+        Parameters
+        ----------
+        points : (n, dim) array_like
+            Positions; only the first two coordinates are used.
+
+        Returns
+        -------
+        (n, n_zones) bool ndarray
+
+        Time complexity: O(n v) in the worst case for v vertices, O(v) per point inside a zone's bounding
+        box otherwise.
+        """
+        q = self._as_points(points)
+        out = np.zeros((len(q), self.n_zones), dtype=bool)
+        for z in range(self.n_zones):
+            out[:, z] = self._contains_zone(q, z)
+        return out
+
+    def depth(self, points: ArrayLike, zone: ArrayLike, /) -> FloatArray:
+        """Distance from each point to the boundary of its zone (the depth of an incursion when inside).
+
+        Parameters
+        ----------
+        points : (k, dim) array_like
+            Positions.
+        zone : (k,) int array_like
+            The zone of each point.
+
+        Returns
+        -------
+        (k,) ndarray
+            Euclidean distances to the zones' boundaries.
+        """
+        q = self._as_points(points)
+        zone = np.asarray(zone, dtype=np.intp)
+        out = np.full(len(q), np.inf)
+        for z in np.unique(zone):
+            rows = np.flatnonzero(zone == z)
+            edges = np.flatnonzero(self._edge_zone == z)
+            for lo in range(0, len(rows), max(1, _BLOCK // len(edges))):
+                block = rows[lo : lo + max(1, _BLOCK // len(edges))]
+                agent = np.repeat(np.arange(len(block)), len(edges))
+                _, dist = self._project(q[block], agent, np.tile(edges, len(block)))
+                out[block] = dist.reshape(len(block), len(edges)).min(axis=1)
+        return out
+
+
+def _check_gain(name: str, value: float, *, positive: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
+    value = float(value)
+    if not math.isfinite(value) or value < 0 or (positive and value == 0):
+        kind = "positive" if positive else "non-negative"
+        raise InvalidParameterError(f"`{name}` must be {kind} and finite, but found {value!r}.")
+    return value
+
+
+class ZoneRepulsion:
+    """Olfati-Saber's beta-agent repulsion from no-fly zones, as a :class:`~flocking.ControlTerm`.
+
+    For each agent ``i`` and each zone ``k`` whose boundary is closer than `range`, a beta-agent sits at
+    the projection ``q_ik`` of ``q_i`` onto the boundary, and the term adds::
+
+        u_beta_i = sum_k  -c1 phi_beta(||q_ik - q_i||_sigma) a_ik  +  c2 b_ik (p_ik - p_i)
+
+    with ``phi_beta(z) = rho_h(z / d_beta) (sigma_1(z - d_beta) - 1) <= 0`` (zero beyond ``d_beta``, the
+    sigma-norm of `range`), ``b_ik = rho_h(||q_ik - q_i||_sigma / d_beta)`` and ``a_ik`` the unit vector
+    out of the zone at the agent. Two documented changes to Olfati-Saber's Algorithm 3, both so that
+    the push is strongest at the boundary and always points out of the zone:
+
+    - the direction is the unit ``a_ik`` rather than ``sigma_eps(q_ik - q_i)``, whose norm vanishes at the
+      boundary, and an agent inside a zone is pushed outwards at full strength (``z = 0``);
+    - the beta-agent's velocity ``p_ik`` is ``p_i`` without its component *into* the zone (Olfati-Saber
+      removes the whole normal component, which would also slow an agent leaving the zone).
+
+    Parameters
+    ----------
+    zones : Obstacles or iterable of zones
+        The zones (see :class:`Obstacles`).
+    range : float, keyword-only
+        Euclidean distance from a boundary within which it repels, > 0. Choose it below the planning
+        margin so that an agent on its route feels nothing.
+    c1 : float, keyword-only
+        Gain of the position term, >= 0 (default 20: up to about 40 m/s^2 at the boundary).
+    c2 : float, keyword-only
+        Gain of the velocity term, >= 0 (default 2).
+    h : float, keyword-only
+        Bump parameter of ``rho_h``, in ``[0, 1)`` (Olfati-Saber: 0.9 for beta-agents).
+
+    Examples
+    --------
+    >>> from flocking import Observations
+    >>> term = ZoneRepulsion([[(0, 0), (10, 0), (10, 10), (0, 10)]], range=5.0)
+    >>> q = np.array([[12.0, 5.0], [30.0, 5.0]])
+    >>> none = np.zeros(0, dtype=np.intp)
+    >>> obs = Observations(q, np.zeros_like(q), q, none, none, np.zeros((0, 2)), np.zeros((0, 2)), True)
+    >>> u = term(obs, Params())
+    >>> bool(u[0, 0] > 0.0), u[1].tolist()
+    (True, [0.0, 0.0])
+    """
+
+    def __init__(
+        self,
+        zones: Obstacles | Iterable[Any],
+        /,
+        *,
+        range: float,
+        c1: float = 20.0,
+        c2: float = 2.0,
+        h: float = 0.9,
+    ) -> None:
+        self.obstacles = zones if isinstance(zones, Obstacles) else Obstacles(zones)
+        self.range = _check_gain("range", range, positive=True)
+        self.c1 = _check_gain("c1", c1)
+        self.c2 = _check_gain("c2", c2)
+        self.h = _check_gain("h", h)
+        if self.h >= 1.0:
+            raise InvalidParameterError(f"`h` must satisfy 0 <= h < 1, but found {h!r}.")
+
+    def __repr__(self) -> str:
+        return f"ZoneRepulsion({self.obstacles!r}, range={self.range}, c1={self.c1}, c2={self.c2})"
+
+    def __call__(self, observations: Any, params: Params, /) -> FloatArray:
+        """The accelerations (n, dim) away from the zones, for the agents' observed positions."""
+        q, p = observations.positions, observations.velocities
+        u = np.zeros_like(q, dtype=np.float64)
+        if len(q) == 0 or self.obstacles.n_zones == 0:
+            return u
+        found = self.obstacles.nearest(q, within=self.range)
+        if not len(found.agent):
+            return u
+        eps = params.eps
+        sig = lambda x: x * x / (np.sqrt(1.0 + eps * x * x) + 1.0)  # noqa: E731  sigma-norm of a distance
+        d_beta = float(sig(np.float64(self.range)))
+        z = np.where(found.inside, 0.0, sig(found.distance))
+        t = np.clip(z / d_beta, self.h, 1.0)
+        bump = 0.5 * (1.0 + np.cos(np.pi * (t - self.h) / (1.0 - self.h)))
+        s = z - d_beta
+        push = self.c1 * bump * (1.0 - s / np.sqrt(1.0 + s * s))  # -c1 phi_beta >= 0
+        v = p[found.agent, :2]
+        into = np.minimum(np.einsum("ij,ij->i", v, found.outward), 0.0)  # normal speed into the zone
+        push -= self.c2 * bump * into
+        force = push[:, None] * found.outward
+        for k in range(2):
+            u[:, k] = np.bincount(found.agent, weights=force[:, k], minlength=len(q))
+        return u

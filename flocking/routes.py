@@ -1,0 +1,447 @@
+"""Route following: every agent flies its own list of waypoints (from :func:`nfz.plan` or any planner).
+
+A :class:`Routes` holds the waypoints of many agents padded into one ``(k, w, dim)`` array, keyed by agent
+id, so they stay attached to the agents when arrived ones leave or :func:`~flocking.simulate` reorders
+rows. The only per-agent route state in flight is :attr:`State.goals <flocking.State.goals>`: it holds the
+waypoint each agent currently flies to, so the migration term ``-c1 (q_i - q_goal_i)`` and the direction
+coefficient's ``v_opt`` (the report's "direction of its goal (or its next waypoint)", §3.1.3) both target
+it with no change to the model. :meth:`Routes.arrive` replaces the simulator's arrival stage: it advances
+waypoints, then removes the agents that reached the last one.
+
+The advance rule: an agent flying to waypoint ``w_k`` (not the last) switches to ``w_{k+1}`` when, during
+the step, it came within `capture_radius` of ``w_k`` (the swept test of :func:`~flocking.arrive`), **or**
+it is past ``w_k``'s bisector plane: the plane through ``w_k`` normal to ``u_in + u_out``, the sum of the
+unit directions of the legs in and out (normal to ``u_in`` at a U-turn). An agent pushed aside by its flock
+therefore turns the corner instead of orbiting the waypoint; the start of a leg is never past the plane
+of its end. It may advance over several waypoints in one step. The last waypoint is the goal: an agent
+arrives, and leaves, as in :func:`~flocking.arrive` (within ``params.arrival_radius``).
+
+Damping: with the report's ``c2 = 0`` nothing damps a lone agent, and one with a sideways velocity orbits
+its waypoint. Route following therefore needs ``c2 > 0``. The report's migration term is also linear in
+the distance to the goal, so with waypoints hundreds of metres away it dwarfs the flocking repulsion
+(``c1 = 0.05`` pulls at 10 m/s^2 from 200 m) and agents fly through each other. :class:`Migration` is
+Olfati-Saber's (2006, Algorithm 2) bounded form ``-c1 sigma_1(q_i - q_goal_i) - c2 p_i`` as a control
+term: the pull never exceeds ``c1``, the cruise speed is ``c1 / c2``, and the repulsion stays in charge at
+close range. Use it with ``Params(c1=0.0, c2=0.0)`` (it refuses to run on top of the linear term).
+
+Routes should be planned with a margin wider than the capture radius plus the flock's spread, since a
+captured corner is cut by up to the capture radius.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidParameterError, InvalidStateError
+from .params import Params
+from .sim import DEFAULT_PIPELINE, ControlTerm, Pipeline
+from .state import State
+
+__all__ = [
+    "Migration",
+    "Routes",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+
+def _swept_gap_sq(start: FloatArray, end: FloatArray, target: FloatArray) -> FloatArray:
+    """Squared distance from each `target` to the segment ``start -> end`` (rows)."""
+    flown = end - start
+    rel = target - start
+    length_sq = np.einsum("ij,ij->i", flown, flown)
+    along = np.divide(
+        np.einsum("ij,ij->i", rel, flown), length_sq, out=np.zeros(len(rel)), where=length_sq > 0
+    )
+    np.clip(along, 0.0, 1.0, out=along)
+    gap = rel - along[:, None] * flown
+    return np.einsum("ij,ij->i", gap, gap)
+
+
+class Routes:
+    """The waypoint lists of many agents, padded into arrays and keyed by agent id.
+
+    Parameters
+    ----------
+    routes : sequence of nfz.Route or (m_k, dim) array_like
+        One route per agent, start first and goal last (``m_k >= 1``; consecutive repeated waypoints are
+        dropped). All routes have the same dimension.
+    ids : (k,) array_like of int or None, keyword-only
+        The agents' ids; ``None`` means ``0, ..., k - 1`` (the ids of :meth:`start`).
+    capture_radius : float, keyword-only
+        An agent within this distance of its current waypoint moves on to the next one, >= 0.
+
+    Attributes
+    ----------
+    ids : (k,) int ndarray
+        The agents' ids.
+    waypoints : (k, w, dim) ndarray
+        The waypoints, each route padded with copies of its goal up to the longest one's ``w``.
+    counts : (k,) int ndarray
+        Number of waypoints of each route.
+    lengths : (k,) ndarray
+        Planned length of each route.
+    capture_radius : float
+
+    Raises
+    ------
+    InvalidStateError
+        If a route is empty, not finite, of another dimension, or revisits a waypoint other than its
+        start (the current waypoint is found from ``State.goals``, so it must be unique), or the ids are
+        not distinct integers.
+    InvalidParameterError
+        If `capture_radius` is negative or not finite.
+
+    Examples
+    --------
+    >>> import flocking
+    >>> routes = Routes([[(0, 0), (100, 0), (100, 100)]], capture_radius=5.0)
+    >>> state = routes.start()
+    >>> state.goals.tolist(), routes.legs(state).tolist()
+    ([[100.0, 0.0]], [1])
+    >>> params = flocking.Params(c1=0.0, c2=0.0, max_speed=6.0)
+    >>> pipeline = routes.pipeline(terms=[Migration(c1=1.0, c2=0.2)])  # cruise at 5 m/s
+    >>> traj = flocking.simulate(state, params, steps=600, pipeline=pipeline)
+    >>> traj.all_arrived, float(np.nanmax(traj.positions[:, 0, 0])) < 101.0
+    (True, True)
+    """
+
+    def __init__(
+        self, routes: Sequence[Any], /, *, ids: ArrayLike | None = None, capture_radius: float = 10.0
+    ) -> None:
+        if isinstance(capture_radius, bool) or not isinstance(capture_radius, int | float | np.number):
+            raise InvalidParameterError(
+                f"`capture_radius` must be a real number, but found {capture_radius!r}."
+            )
+        if not (math.isfinite(capture_radius) and capture_radius >= 0):
+            raise InvalidParameterError(
+                f"`capture_radius` must be non-negative and finite, but found {capture_radius!r}."
+            )
+        self.capture_radius = float(capture_radius)
+        lists: list[FloatArray] = []
+        dim = None
+        for index, route in enumerate(routes):
+            w = np.asarray(getattr(route, "waypoints", route), dtype=np.float64)
+            if w.ndim != 2 or len(w) == 0 or w.shape[1] < 1:
+                raise InvalidStateError(
+                    f"`routes[{index}]` must be an (m, dim) array, but found shape {w.shape}."
+                )
+            if not np.isfinite(w).all():
+                raise InvalidStateError(f"`routes[{index}]` must be finite.")
+            if dim is not None and w.shape[1] != dim:
+                raise InvalidStateError(
+                    f"`routes[{index}]` must have dimension {dim} like `routes[0]`, but found {w.shape[1]}."
+                )
+            dim = w.shape[1]
+            keep = np.ones(len(w), dtype=bool)
+            keep[1:] = (w[1:] != w[:-1]).any(axis=1)
+            w = w[keep]
+            if len(w) == 1:
+                w = np.vstack([w, w])  # start == goal: one zero-length leg
+            if len(np.unique(w[1:], axis=0)) != len(w) - 1:
+                raise InvalidStateError(
+                    f"`routes[{index}]` revisits a waypoint; split it into routes that do not."
+                )
+            lists.append(w)
+        k = len(lists)
+        dim = dim or 2
+        self.counts = np.array([len(w) for w in lists], dtype=np.intp)
+        width = int(self.counts.max()) if k else 2
+        self.waypoints = np.empty((k, width, dim))
+        for row, w in enumerate(lists):
+            self.waypoints[row, : len(w)] = w
+            self.waypoints[row, len(w) :] = w[-1]
+        legs = np.diff(self.waypoints, axis=1)  # (k, w - 1, dim), zero on the padding
+        norm = np.linalg.norm(legs, axis=2, keepdims=True)
+        unit = np.divide(legs, norm, out=np.zeros_like(legs), where=norm > 0)
+        self.lengths = norm[..., 0].sum(axis=1)
+        # bisector normals of the interior waypoints 1 .. count - 2; zero elsewhere (never tested)
+        self._normals = np.zeros_like(self.waypoints)
+        bis = unit[:, :-1] + unit[:, 1:]
+        uturn = np.linalg.norm(bis, axis=2) < 1e-9
+        bis[uturn] = unit[:, :-1][uturn]
+        self._normals[:, 1:-1] = bis
+        if ids is None:
+            self.ids = np.arange(k, dtype=np.int64)
+        else:
+            self.ids = np.asarray(ids)
+            if self.ids.shape != (k,) or (k and not np.issubdtype(self.ids.dtype, np.integer)):
+                raise InvalidStateError(
+                    f"`ids` must be a ({k},) array of integers, but found {self.ids.dtype} {self.ids.shape}."
+                )
+            self.ids = self.ids.astype(np.int64)
+            if len(np.unique(self.ids)) != k:
+                raise InvalidStateError(f"`ids` must be distinct, but found {self.ids.tolist()[:20]!r}.")
+        self._order = np.argsort(self.ids)
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def __repr__(self) -> str:
+        return f"Routes({len(self)} routes, up to {self.waypoints.shape[1]} waypoints)"
+
+    @classmethod
+    def plan(
+        cls,
+        origins: ArrayLike,
+        destinations: ArrayLike,
+        zones: Any,
+        /,
+        *,
+        margin: float,
+        planner: str = "visibility",
+        capture_radius: float = 10.0,
+        ids: ArrayLike | None = None,
+    ) -> Routes:
+        """Plan one route per origin/destination pair around `zones` with :mod:`nfz`, then wrap them.
+
+        With ``planner="visibility"`` the map is prepared once (:class:`nfz.VisibilityGraph`) and every
+        route is the exact shortest path; any other name goes through :func:`nfz.plan`.
+
+        Parameters
+        ----------
+        origins, destinations : (k, 2) array_like
+            Start and goal of each agent.
+        zones : iterable of nfz.Zone or polygon
+            The no-fly zones.
+        margin : float, keyword-only
+            Clearance the routes keep from the zones.
+        planner : str, keyword-only
+            An :func:`nfz.planners` name.
+        capture_radius, ids : keyword-only
+            As for :class:`Routes`.
+
+        Returns
+        -------
+        Routes
+
+        Raises
+        ------
+        nfz.NFZError
+            As :func:`nfz.plan` (an endpoint in a zone, no path, ...).
+        """
+        import nfz  # lazy: flocking imports without nfz
+
+        starts = np.asarray(origins, dtype=np.float64)
+        goals = np.asarray(destinations, dtype=np.float64)
+        if starts.shape != goals.shape or starts.ndim != 2:
+            raise InvalidStateError(
+                f"`origins` and `destinations` must be (k, 2) arrays of one shape, "
+                f"but found {starts.shape} and {goals.shape}."
+            )
+        zones = nfz.as_zones(zones)
+        if planner == "visibility":
+            graph = nfz.VisibilityGraph(zones, margin=margin)
+            found = [graph.shortest_path(s, g) for s, g in zip(starts, goals, strict=True)]
+        else:
+            found = [
+                nfz.plan(s, g, zones, margin=margin, planner=planner)
+                for s, g in zip(starts, goals, strict=True)
+            ]
+        return cls(found, ids=ids, capture_radius=capture_radius)
+
+    def rows(self, ids: ArrayLike, /) -> IntArray:
+        """Rows of :attr:`waypoints` of the agents with these ids.
+
+        Raises
+        ------
+        InvalidStateError
+            If an id has no route.
+        """
+        ids = np.asarray(ids, dtype=np.int64)
+        if not len(self.ids):
+            if len(ids):
+                raise InvalidStateError(f"agent id {int(ids[0])} has no route.")
+            return np.zeros(0, dtype=np.intp)
+        at = np.minimum(np.searchsorted(self.ids, ids, sorter=self._order), len(self.ids) - 1)
+        rows = self._order[at]
+        bad = self.ids[rows] != ids
+        if bad.any():
+            raise InvalidStateError(f"agent id {int(ids[bad][0])} has no route.")
+        return rows
+
+    def start(self, *, speed: float = 0.0, time: float = 0.0) -> State:
+        """The agents at the start of their routes, flying to their second waypoint.
+
+        Parameters
+        ----------
+        speed : float, keyword-only
+            Initial speed along the first leg (default at rest).
+        time : float, keyword-only
+            Initial time.
+
+        Returns
+        -------
+        State
+            Rows in the order of the routes, ids :attr:`ids`.
+        """
+        q = self.waypoints[:, 0].copy()
+        goals = self.waypoints[:, 1].copy()
+        leg = goals - q
+        norm = np.linalg.norm(leg, axis=1, keepdims=True)
+        p = speed * np.divide(leg, norm, out=np.zeros_like(leg), where=norm > 0)
+        return State(q, p, goals, self.ids.copy(), time)
+
+    def legs(self, state: State, /) -> IntArray:
+        """Index of the waypoint each agent of `state` flies to (>= 1), found from ``state.goals``.
+
+        Raises
+        ------
+        InvalidStateError
+            If an agent has no route or its goal is none of its route's waypoints.
+        """
+        return self._legs(self.rows(state.ids), state)
+
+    def _legs(self, rows: IntArray, state: State) -> IntArray:
+        if not len(rows):
+            return np.zeros(0, dtype=np.intp)
+        match = (self.waypoints[rows, 1:] == state.goals[:, None, :]).all(axis=2)
+        legs = match.argmax(axis=1) + 1
+        bad = ~match[np.arange(len(rows)), legs - 1]
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise InvalidStateError(
+                f"agent id {int(state.ids[k])} flies to {state.goals[k].tolist()}, which is not on its route."
+            )
+        return legs
+
+    def advance(self, state: State, params: Params, /) -> State:
+        """Move each agent's goal on along its route by the advance rule (see the module docstring).
+
+        Parameters
+        ----------
+        state : State
+            The agents after the dynamics stage (``positions - dt * velocities`` is where they started
+            the step).
+        params : Params
+            Supplies ``dt``.
+
+        Returns
+        -------
+        State
+            The same agents, with ``goals`` at their current waypoints.
+
+        Time complexity: O(n w dim) for n agents and routes of up to w waypoints.
+        """
+        return self._advance(state, params)[0]
+
+    def _advance(self, state: State, params: Params) -> tuple[State, IntArray, IntArray]:
+        rows = self.rows(state.ids)
+        legs = self._legs(rows, state)
+        last = self.counts[rows] - 1
+        q = state.positions
+        before = q - params.dt * state.velocities
+        moved = False
+        for _ in range(self.waypoints.shape[1]):
+            active = np.flatnonzero(legs < last)
+            if not len(active):
+                break
+            r, k = rows[active], legs[active]
+            target = self.waypoints[r, k]
+            passed = np.einsum("ij,ij->i", q[active] - target, self._normals[r, k]) >= 0.0
+            passed |= _swept_gap_sq(before[active], q[active], target) <= self.capture_radius**2
+            if not passed.any():
+                break
+            legs[active[passed]] += 1
+            moved = True
+        if moved:
+            state = State._trusted(q, state.velocities, self.waypoints[rows, legs], state.ids, state.time)
+        return state, rows, legs
+
+    def arrive(self, state: State, params: Params, /) -> State:
+        """Arrival stage for route following: :meth:`advance`, then remove the agents that came within
+        ``params.arrival_radius`` of their last waypoint during the step (swept, as :func:`~flocking.arrive`).
+
+        Parameters
+        ----------
+        state : State
+            The agents after the dynamics stage.
+        params : Params
+            Supplies ``dt`` and ``arrival_radius``.
+
+        Returns
+        -------
+        State
+            The agents still flying, goals moved on.
+        """
+        if state.n == 0:
+            return state
+        state, rows, legs = self._advance(state, params)
+        final = legs == self.counts[rows] - 1
+        before = state.positions - params.dt * state.velocities
+        arrived = final & (_swept_gap_sq(before, state.positions, state.goals) <= params.arrival_radius**2)
+        return state.take(~arrived) if arrived.any() else state
+
+    def pipeline(
+        self, base: Pipeline = DEFAULT_PIPELINE, /, *, terms: Sequence[ControlTerm] = ()
+    ) -> Pipeline:
+        """`base` (default :data:`~flocking.DEFAULT_PIPELINE`) with :meth:`arrive` as its arrival stage and
+        `terms` added to its control terms.
+
+        Returns
+        -------
+        Pipeline
+        """
+        return replace(base, arrive=self.arrive, terms=(*base.terms, *terms))
+
+
+class Migration:
+    """Olfati-Saber's bounded navigational feedback towards each agent's current goal, a control term.
+
+    ``u_i = -c1 sigma_1(q_i - q_goal_i) - c2 p_i`` with ``sigma_1(z) = z / sqrt(1 + ||z||^2)``: a pull of
+    at most `c1` towards the goal (linear within about 1 m of it) and a velocity damping `c2`, so that a
+    lone agent cruises at ``c1 / c2`` and settles on its leg instead of orbiting. It replaces the model's
+    linear term, which must be off (``Params.c1 == 0``).
+
+    Parameters
+    ----------
+    c1 : float, keyword-only
+        Largest pull in m/s^2, >= 0.
+    c2 : float, keyword-only
+        Velocity damping in 1/s, > 0.
+
+    Raises
+    ------
+    InvalidParameterError
+        If a gain is out of range, or (when called) ``params.c1`` is not 0.
+
+    Examples
+    --------
+    >>> term = Migration(c1=1.0, c2=0.2)
+    >>> term.cruise_speed
+    5.0
+    """
+
+    def __init__(self, *, c1: float, c2: float) -> None:
+        for name, value in (("c1", c1), ("c2", c2)):
+            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
+                raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
+            if not math.isfinite(value) or value < 0 or (name == "c2" and value == 0):
+                kind = "positive" if name == "c2" else "non-negative"
+                raise InvalidParameterError(f"`{name}` must be {kind} and finite, but found {value!r}.")
+        self.c1, self.c2 = float(c1), float(c2)
+
+    def __repr__(self) -> str:
+        return f"Migration(c1={self.c1}, c2={self.c2})"
+
+    @property
+    def cruise_speed(self) -> float:
+        """Speed of a lone agent far from its goal, ``c1 / c2``."""
+        return self.c1 / self.c2
+
+    def __call__(self, observations: Any, params: Params, /) -> FloatArray:
+        """The accelerations (n, dim) towards the agents' current goals."""
+        if params.c1 != 0.0:
+            raise InvalidParameterError(
+                f"Migration replaces the linear migration term: use Params(c1=0.0), but found c1={params.c1!r}."
+            )
+        z = observations.positions - observations.targets
+        scale = self.c1 / np.sqrt(1.0 + np.einsum("ij,ij->i", z, z))
+        return -scale[:, None] * z - self.c2 * observations.velocities

@@ -1,0 +1,347 @@
+"""Ready-made multi-PAV scenarios (report D5.5 §3.2 and §4.5): routes, parameters and pipeline together.
+
+A :class:`Scenario` bundles what a run needs: the agents' :class:`~flocking.Routes`, the
+:class:`~flocking.Params`, the :class:`~flocking.Pipeline` (route following, bounded migration, zone
+repulsion) and the zones. The builders make the report's cases:
+
+- :func:`two_streams`: two streams of PAVs whose routes share a leg (§3.2, joining and leaving flocks), the
+  second flying it in the same or in the opposite direction;
+- :func:`encounter`: two PAVs whose straight routes cross at an angle (180 degrees is head-on);
+- :func:`random_traffic`: PAVs with random origins and destinations among no-fly zones (Fig. 18), on
+  random zones or on a given map.
+
+The default physics, :data:`PAV_PARAMS` and :data:`PAV_MIGRATION`, keep Olfati-Saber's lattice
+(``d = 7`` m, ``r = 8.4`` m) and fly at a cruise speed of 5 m/s with the bounded migration term
+(:class:`~flocking.Migration`, 1 m/s^2 pull, 0.2 1/s damping) and a 6 m/s speed bound; faster flight
+with this lattice loses separation in head-on encounters (the repulsion acts only within ``d``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from . import metrics
+from .errors import InvalidParameterError
+from .obstacles import Obstacles, ZoneRepulsion
+from .params import Params
+from .routes import Migration, Routes
+from .sim import DEFAULT_PIPELINE, Pipeline, simulate
+from .state import State, Trajectory
+
+__all__ = [
+    "PAV_MIGRATION",
+    "PAV_PARAMS",
+    "Scenario",
+    "encounter",
+    "random_traffic",
+    "random_zones",
+    "two_streams",
+]
+
+FloatArray = NDArray[np.float64]
+
+#: The model's parameters for route following: Olfati-Saber's lattice, no linear migration (see
+#: :class:`~flocking.Migration`), a 6 m/s speed bound.
+PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
+
+#: Bounded migration towards the current waypoint: cruise at 5 m/s.
+PAV_MIGRATION = Migration(c1=1.0, c2=0.2)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A multi-PAV run, ready to simulate.
+
+    Attributes
+    ----------
+    name : str
+    routes : Routes
+        One route per agent.
+    params : Params
+    pipeline : Pipeline
+        Route following (:meth:`Routes.arrive`), migration and, with zones, :class:`ZoneRepulsion`.
+    zones : tuple
+        The zones as given (for drawing), possibly empty.
+    obstacles : Obstacles or None
+        The zones prepared for the metrics and the repulsion.
+    margin : float
+        Planning margin of the routes.
+    protected_radius : float
+        The radius whose intrusion counts as a loss of separation.
+    groups : (k,) int ndarray
+        A group label per agent (for example the stream it belongs to).
+    """
+
+    name: str
+    routes: Routes
+    params: Params = PAV_PARAMS
+    pipeline: Pipeline = DEFAULT_PIPELINE
+    zones: tuple[Any, ...] = ()
+    obstacles: Obstacles | None = None
+    margin: float = 0.0
+    protected_radius: float = 3.0
+    groups: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+
+    def start(self) -> State:
+        """The agents at their origins, at cruise speed along their first legs."""
+        speed = min(PAV_MIGRATION.cruise_speed, self.params.max_speed)
+        return self.routes.start(speed=speed)
+
+    def steps_for(self, slack: float = 3.0) -> int:
+        """Steps enough for the longest route at cruise speed, times `slack`."""
+        speed = min(PAV_MIGRATION.cruise_speed, self.params.max_speed)
+        longest = float(self.routes.lengths.max()) if len(self.routes) else 0.0
+        return int(math.ceil(slack * longest / speed / self.params.dt)) + 100
+
+    def run(self, *, steps: int | None = None, save_every: int = 1, alone: bool = False) -> Trajectory:
+        """Simulate the scenario (every agent as if alone with `alone`, the baseline of extra time)."""
+        pipeline = metrics.alone(self.pipeline) if alone else self.pipeline
+        return simulate(
+            self.start(),
+            self.params,
+            steps=self.steps_for() if steps is None else steps,
+            pipeline=pipeline,
+            save_every=save_every,
+        )
+
+    def summary(self, traj: Trajectory, /, *, baseline: Trajectory | None = None) -> dict[str, float]:
+        """:func:`flocking.metrics.summary` with the scenario's radii, zones and routes."""
+        assert self.params.r is not None
+        return metrics.summary(
+            traj,
+            protected_radius=self.protected_radius,
+            flock_radius=self.params.r,
+            zones=self.obstacles,
+            routes=self.routes,
+            baseline=baseline,
+            d=self.params.d,
+        )
+
+
+def _pipeline(
+    routes: Routes, obstacles: Obstacles | None, repulsion_range: float, migration: Migration
+) -> Pipeline:
+    terms: list[Any] = [migration]
+    if obstacles is not None and obstacles.n_zones:
+        terms.append(ZoneRepulsion(obstacles, range=repulsion_range))
+    return routes.pipeline(DEFAULT_PIPELINE, terms=terms)
+
+
+def _block(n: int, spacing: float, rng: np.random.Generator) -> FloatArray:
+    """`n` offsets in a compact hexagonal patch of the given spacing, slightly jittered, centred."""
+    side = math.ceil(math.sqrt(n))
+    cells = np.array([(i + 0.5 * (j % 2), j * math.sqrt(3) / 2) for j in range(side) for i in range(side)])
+    cells = cells[np.argsort(np.hypot(*(cells - cells.mean(axis=0)).T))][:n] * spacing
+    return cells - cells.mean(axis=0) + rng.uniform(-0.3, 0.3, cells.shape)
+
+
+def two_streams(
+    *,
+    per_stream: int = 5,
+    opposite: bool = False,
+    direction: str = "heading",
+    shared: float = 600.0,
+    approach: float = 300.0,
+    lane: float = 0.0,
+    seed: int = 0,
+) -> Scenario:
+    """Two streams of PAVs whose routes share a leg (§3.2).
+
+    Stream 0 flies from the south-west onto the shared leg ``(0, 0) -> (shared, 0)`` and leaves it to the
+    south-east. Stream 1 comes from the north-west and leaves to the north-east (``opposite=False``: it
+    joins stream 0 on the leg), or flies the whole thing backwards (``opposite=True``: the streams meet
+    head-on on the leg). Each stream starts as one compact flock at lattice spacing.
+
+    Parameters
+    ----------
+    per_stream : int, keyword-only
+        Agents per stream, >= 1.
+    opposite : bool, keyword-only
+        Stream 1 flies the shared leg in the opposite direction.
+    direction : str, keyword-only
+        The direction coefficient's reading (``"none"`` ablates ``c_d``: ``c_d = 1``).
+    shared, approach : float, keyword-only
+        Length of the shared leg and of the legs to and from it, in metres.
+    lane : float, keyword-only
+        With `opposite`, stream 1 flies its leg this far to the side (a parallel lane), in metres.
+    seed : int, keyword-only
+        Jitter of the start positions.
+
+    Returns
+    -------
+    Scenario
+        ``groups`` is the stream of each agent.
+    """
+    if isinstance(per_stream, bool) or not isinstance(per_stream, int) or per_stream < 1:
+        raise InvalidParameterError(f"`per_stream` must be a positive integer, but found {per_stream!r}.")
+    rng = np.random.default_rng(seed)
+    params = replace(PAV_PARAMS, direction=direction)
+    a = approach / math.sqrt(2.0)
+    ends = {
+        0: [(-a, -a), (0.0, 0.0), (shared, 0.0), (shared + a, -a)],
+        1: [(-a, a), (0.0, 0.0), (shared, 0.0), (shared + a, a)],
+    }
+    if opposite:
+        ends[1] = [(shared + a, a + lane), (shared, lane), (0.0, lane), (-a, a + lane)]
+    routes, groups = [], []
+    for stream in (0, 1):
+        w = np.array(ends[stream])
+        first = (w[1] - w[0]) / np.linalg.norm(w[1] - w[0])
+        back = -first * 2.0 * params.d  # the patch sits behind the origin, along the first leg
+        last = (w[-1] - w[-2]) / np.linalg.norm(w[-1] - w[-2])
+        for offset in _block(per_stream, params.d, rng):
+            # origins in a lattice patch, destinations in a patch three times wider, waypoints in common
+            routes.append(np.vstack([w[0] + back + offset, w[1:-1], w[-1] + 3.0 * (params.d * last + offset)]))
+            groups.append(stream)
+    routes_ = Routes(routes, capture_radius=10.0)
+    return Scenario(
+        name=f"two streams ({'opposite' if opposite else 'same way'}, c_d {direction})",
+        routes=routes_,
+        params=params,
+        pipeline=_pipeline(routes_, None, 0.0, PAV_MIGRATION),
+        protected_radius=3.0,
+        groups=np.array(groups, dtype=np.intp),
+    )
+
+
+def encounter(angle: float, *, offset: float = 0.5, length: float = 150.0) -> Scenario:
+    """Two PAVs on straight routes of equal length whose midpoints meet (up to `offset`) at `angle` degrees.
+
+    ``angle = 180`` is head-on, 90 a right-angle crossing, small angles a converging encounter. Exact
+    symmetry (``offset = 0``) is a potential-field deadlock: the pair stops face to face, so the default
+    offsets the second route sideways by half a metre.
+    """
+    a = math.radians(angle)
+    heading = np.array([math.cos(a), math.sin(a)])
+    side = np.array([-heading[1], heading[0]])
+    r0 = np.array([(-length, 0.0), (length, 0.0)])
+    r1 = np.array([-length * heading + offset * side, length * heading + offset * side])
+    routes = Routes([r0, r1], capture_radius=10.0)
+    return Scenario(
+        name=f"encounter at {angle:g} degrees",
+        routes=routes,
+        pipeline=_pipeline(routes, None, 0.0, PAV_MIGRATION),
+        groups=np.array([0, 1], dtype=np.intp),
+    )
+
+
+def random_zones(
+    count: int, *, extent: float = 1600.0, radius: tuple[float, float] = (90.0, 170.0), seed: int = 0
+) -> list[FloatArray]:
+    """`count` disjoint star-shaped zones (5-9 vertices) on a jittered grid inside ``[0, extent]^2``.
+
+    Returns
+    -------
+    list of (m, 2) ndarray
+        Counter-clockwise vertex arrays.
+    """
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(count))
+    cell = extent / (side + 1)
+    centres = [((i + 1) * cell, (j + 1) * cell) for j in range(side) for i in range(side)]
+    chosen = rng.permutation(len(centres))[:count]
+    zones = []
+    for k in chosen:
+        cx, cy = centres[k] + rng.uniform(-0.15, 0.15, 2) * cell
+        m = int(rng.integers(5, 10))
+        angles = np.sort(rng.uniform(0, 2 * np.pi, m))
+        r = rng.uniform(*radius) * rng.uniform(0.6, 1.0, m)
+        r = np.minimum(r, 0.4 * cell)
+        zones.append(np.column_stack([cx + r * np.cos(angles), cy + r * np.sin(angles)]))
+    return zones
+
+
+def _spaced_points(
+    n: int, bounds: tuple[float, float, float, float], far_from: Obstacles | None, clearance: float,
+    spacing: float, rng: np.random.Generator,
+) -> FloatArray:
+    """`n` random points in `bounds`, at least `clearance` from the zones and `spacing` from each other."""
+    x0, y0, x1, y1 = bounds
+    chosen: list[FloatArray] = []
+    for _ in range(200):
+        cand = rng.uniform([x0, y0], [x1, y1], (4 * n, 2))
+        if far_from is not None and far_from.n_zones:
+            near = far_from.nearest(cand, within=clearance)
+            bad = np.zeros(len(cand), dtype=bool)
+            bad[near.agent] = True
+            bad |= far_from.contains(cand).any(axis=1)
+            cand = cand[~bad]
+        for c in cand:
+            if all(np.hypot(*(c - p)) >= spacing for p in chosen):
+                chosen.append(c)
+                if len(chosen) == n:
+                    return np.array(chosen)
+    raise InvalidParameterError(f"could not place {n} points {spacing} m apart outside the zones.")
+
+
+def random_traffic(
+    n: int,
+    *,
+    zones: Sequence[Any] | None = None,
+    n_zones: int = 6,
+    extent: float = 1600.0,
+    bounds: ArrayLike | None = None,
+    margin: float = 30.0,
+    repulsion_range: float = 20.0,
+    min_trip: float = 0.0,
+    seed: int = 0,
+) -> Scenario:
+    """`n` PAVs with random origins and destinations among no-fly zones (the report's Fig. 18).
+
+    Origins and destinations are uniform in the area, outside the zones inflated by ``margin + d``, and
+    at least ``3 d`` from each other; routes are the exact shortest paths around the zones inflated by
+    `margin` (:class:`nfz.VisibilityGraph`); the zone repulsion acts within `repulsion_range` of a zone.
+
+    Parameters
+    ----------
+    n : int
+        Number of PAVs.
+    zones : sequence of zones or None, keyword-only
+        The map; ``None`` draws `n_zones` :func:`random_zones` in ``[0, extent]^2``.
+    bounds : (4,) array_like or None, keyword-only
+        ``(xmin, ymin, xmax, ymax)`` of the origins and destinations; default the square of `extent`.
+    margin, repulsion_range : float, keyword-only
+        Planning margin and range of the repulsion (below the margin), in metres.
+    min_trip : float, keyword-only
+        Smallest straight-line distance between an origin and its destination.
+    seed : int, keyword-only
+        Seed of the zones, origins and destinations.
+
+    Returns
+    -------
+    Scenario
+    """
+    rng = np.random.default_rng(seed)
+    if zones is None:
+        zones = random_zones(n_zones, extent=extent, seed=seed)
+    zones = tuple(zones)
+    obstacles = Obstacles(zones)
+    box = (0.0, 0.0, extent, extent) if bounds is None else tuple(float(b) for b in np.asarray(bounds))
+    clearance = margin + PAV_PARAMS.d
+    spacing = 3.0 * PAV_PARAMS.d
+    origins = _spaced_points(n, box, obstacles, clearance, spacing, rng)  # type: ignore[arg-type]
+    destinations = _spaced_points(n, box, obstacles, clearance, spacing, rng)  # type: ignore[arg-type]
+    if min_trip > 0:
+        for _ in range(100):
+            short = np.flatnonzero(np.hypot(*(destinations - origins).T) < min_trip)
+            if not len(short):
+                break
+            for i in short:  # swap with a random other destination: the set stays spaced
+                j = int(rng.integers(n))
+                destinations[[i, j]] = destinations[[j, i]]
+    routes = Routes.plan(origins, destinations, zones, margin=margin, capture_radius=10.0)
+    return Scenario(
+        name=f"{n} PAVs among {obstacles.n_zones} zones",
+        routes=routes,
+        pipeline=_pipeline(routes, obstacles, repulsion_range, PAV_MIGRATION),
+        zones=zones,
+        obstacles=obstacles,
+        margin=margin,
+        groups=np.zeros(n, dtype=np.intp),
+    )
