@@ -222,6 +222,7 @@ def plan_lonlat(
     region: float | None = None,
     max_radius: float = MAX_RADIUS,
     densify: float = 1000.0,
+    max_depth: int = 64,
     options: Mapping[str, Any] | None = None,
 ) -> GeoRoute:
     """Plan a route between two lon/lat points around lon/lat zones, with margins in metres.
@@ -241,6 +242,8 @@ def plan_lonlat(
         Refuse a larger region (the frame's scale error grows as ``(r/R)^2 / 6``).
     densify : float, default 1000.0
         Longest segment (metres) of the lon/lat output: the turns are kept and straight runs split.
+    max_depth : int, default 64
+        Recursion guard of the furthest-vertex planners (see :func:`nfz.plan`).
     options : mapping, optional
         Planner options (for example ``{"time_limit": 1.0}`` for the OMPL planners).
 
@@ -307,7 +310,16 @@ def plan_lonlat(
     planar_margin = margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
     s, g = frame.forward(p0)[0], frame.forward(p1)[0]
     try:
-        metric = plan(s, g, projected, margin=planar_margin, planner=planner, boundary=disk, options=options)
+        metric = plan(
+            s,
+            g,
+            projected,
+            margin=planar_margin,
+            planner=planner,
+            boundary=disk,
+            max_depth=max_depth,
+            options=options,
+        )
     except EndpointInZoneError as err:
         which = err.endpoint or "endpoint"
         where = tuple((p0 if which == "start" else p1).tolist())

@@ -1,0 +1,249 @@
+"""nfz.geo: the local frame against pyproj's geodesics, planning in lon/lat (margins in metres, the
+antimeridian, refusals), and the real routes with every planner, checked in lon/lat, in the planning frame
+and in an independent UTM projection."""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given
+from hypothesis import strategies as st
+from pyproj import Geod, Transformer
+from shapely.geometry import LineString
+
+import nfz
+from nfz import (
+    EndpointInZoneError,
+    LocalFrame,
+    NoPathError,
+    ProjectionError,
+    Zone,
+    filter_zones,
+    plan_lonlat,
+    read_zones,
+    validate_route,
+)
+
+GEOD = Geod(ellps="WGS84")
+#: Centres where projections go wrong (the antimeridian, the equator, near a pole) and the two test maps;
+#: a frame costs ~50 ms to build, so hypothesis draws among these and varies the points around them.
+CENTRES = st.sampled_from(
+    [(6.57, 46.52), (-0.2, 51.5), (180.0, -17.0), (-179.99, 0.0), (0.0, 0.0), (45.0, 85.0)]
+)
+frame_at = functools.cache(lambda centre: LocalFrame(*centre))
+
+
+def offsets(max_km):
+    return st.tuples(st.floats(0, 360), st.floats(0, max_km * 1e3))
+
+
+def moved(centre, azimuth, dist):
+    lon, lat, _ = GEOD.fwd(centre[0], centre[1], azimuth, dist)
+    return float(lon), float(lat)
+
+
+@given(CENTRES, st.lists(offsets(1000), min_size=1, max_size=5))
+def test_forward_inverse_round_trip(centre, offs):
+    frame = frame_at(centre)
+    pts = np.array([moved(centre, a, d) for a, d in offs])
+    back = frame.inverse(frame.forward(pts))
+    dlon = (back[:, 0] - pts[:, 0] + 180) % 360 - 180
+    assert np.all(np.abs(dlon) < 1e-8) and np.all(np.abs(back[:, 1] - pts[:, 1]) < 1e-8)
+    assert np.all(np.abs(back[:, 0] - frame.centre[0]) <= 180)  # unwrapped around the centre
+
+
+@given(CENTRES, offsets(1000))
+def test_distances_from_the_centre_are_exact(centre, off):
+    frame = frame_at(centre)
+    p = moved(centre, *off)
+    assert math.hypot(*frame.forward(p)[0]) == pytest.approx(off[1], rel=1e-9, abs=1e-5)
+
+
+@given(CENTRES, offsets(900), offsets(900))
+def test_planar_distances_are_bounded_by_the_scale_bound(centre, a, b):
+    """1 <= planar / geodesic <= scale_bound(r) for any two points within r of the centre: the reason a
+    planar clearance of margin * k is a true clearance of at least margin."""
+    frame = frame_at(centre)
+    p, q = moved(centre, *a), moved(centre, *b)
+    true = GEOD.inv(p[0], p[1], q[0], q[1])[2]
+    if true < 1.0:
+        return
+    planar = float(np.hypot(*(frame.forward(p)[0] - frame.forward(q)[0])))
+    r = max(a[1], b[1])
+    slack = 1e-5  # metres: pyproj's round-off near the centre
+    assert true * (1 - 1e-9) - slack <= planar <= true * LocalFrame.scale_bound(r) + slack
+
+
+def box(lon0, lat0, lon1, lat1, name):
+    return Zone(shapely.box(lon0, lat0, lon1, lat1), name=name)
+
+
+def utm_clearance(route, zones):
+    """Smallest distance from the lon/lat route to the zones, in a UTM projection (scale error < 1e-3 within
+    3 degrees of its central meridian), computed independently of the planning frame."""
+    lon, lat = route.waypoints.mean(axis=0)
+    zone = int((lon + 180) // 6) + 1
+    utm = Transformer.from_crs(
+        "EPSG:4326", f"EPSG:{32600 + zone if lat >= 0 else 32700 + zone}", always_xy=True
+    )
+    project = functools.partial(
+        shapely.transform, transformation=lambda c: np.column_stack(utm.transform(*c.T))
+    )
+    line = project(LineString(route.waypoints))
+    return min(float(shapely.distance(line, project(shapely.segmentize(z.geometry, 0.01)))) for z in zones)
+
+
+def test_plan_lonlat_keeps_the_margin_in_metres():
+    zones = [box(6.60, 46.50, 6.62, 46.52, "box"), box(6.64, 46.49, 6.65, 46.53, "wall")]
+    route = plan_lonlat((6.59, 46.51), (6.67, 46.51), zones, margin=200.0)
+    assert isinstance(route, nfz.GeoRoute) and route.planner == "visibility"
+    assert tuple(route.waypoints[0]) == (6.59, 46.51) and tuple(route.waypoints[-1]) == (6.67, 46.51)
+    assert validate_route(route.waypoints, zones) == []
+    assert validate_route(route.metric, route.info["metric_zones"], margin=200.0) == []
+    assert utm_clearance(route, zones) >= 200.0 * (1 - 1e-3)
+    straight = GEOD.inv(6.59, 46.51, 6.67, 46.51)[2]
+    assert straight < route.geodesic_length == pytest.approx(route.length, rel=1e-4)
+    assert np.all(np.hypot(*np.diff(route.frame.forward(route.waypoints), axis=0).T) <= 1000.0 + 1e-6)
+
+
+def test_antimeridian():
+    """Fiji: a zone split at 180 degrees, as RFC 7946 asks, and a route across it."""
+    east = box(179.9, -17.1, 180.0, -16.9, "east half")
+    west = box(-180.0, -17.1, -179.9, -16.9, "west half")
+    route = plan_lonlat((179.8, -17.0), (-179.8, -17.0), [east, west], margin=500.0)
+    lon = route.waypoints[:, 0]
+    assert np.all(np.abs(np.diff(lon)) < 0.1) and lon.max() > 180.0  # continuous, over the line
+    assert route.waypoints[-1, 0] == pytest.approx(180.2) and route.waypoints[-1, 1] == -17.0
+    assert validate_route(route.metric, route.info["metric_zones"], margin=500.0) == []
+    shifted = [east, Zone(shapely.affinity.translate(west.geometry, 360.0), name="west half")]
+    assert validate_route(route.waypoints, shifted) == []
+    straight = GEOD.inv(179.8, -17.0, -179.8, -17.0)[2]
+    assert straight < route.geodesic_length < straight * 1.3  # up and over the 22 km tall box
+
+
+def test_long_routes_are_refused_clearly():
+    with pytest.raises(ProjectionError, match=r"radius of \d+ km .* more than `max_radius` 1000 km"):
+        plan_lonlat((-0.1, 51.5), (151.2, -33.9), [])
+    with pytest.raises(ProjectionError, match="max_radius"):
+        plan_lonlat((6.0, 46.0), (8.0, 46.0), [], max_radius=50_000.0)
+    route = plan_lonlat((6.0, 46.0), (8.0, 46.0), [])  # 155 km: fine
+    assert route.length == pytest.approx(GEOD.inv(6.0, 46.0, 8.0, 46.0)[2], rel=1e-6)
+
+
+def test_endpoint_errors_speak_lon_lat():
+    zone = box(6.60, 46.50, 6.62, 46.52, "airfield")
+    with pytest.raises(
+        EndpointInZoneError, match=r"`start` \(6.61, 46.51\) lies inside zone 'airfield'"
+    ) as info:
+        plan_lonlat((6.61, 46.51), (6.7, 46.51), [zone])
+    assert info.value.zone is zone and info.value.endpoint == "start"
+    with pytest.raises(EndpointInZoneError, match=r"`goal` \(6.623, 46.51\) lies within the 500 m margin"):
+        plan_lonlat((6.5, 46.51), (6.623, 46.51), [zone], margin=500)
+
+
+def test_enclosed_goal_reports_the_region():
+    """Two half-annuli enclose the goal (a zone's hole is filled, so one annulus would cover it)."""
+    annulus = shapely.difference(shapely.Point(6.6, 46.5).buffer(0.1), shapely.Point(6.6, 46.5).buffer(0.05))
+    halves = [
+        Zone(annulus.intersection(shapely.box(6.4, y0, 6.8, y1)), name=name)
+        for y0, y1, name in [(46.3, 46.5, "south"), (46.5, 46.7, "north")]
+    ]
+    with pytest.raises(NoPathError, match=r"no route inside the .* km planning region with margin 0 m"):
+        plan_lonlat((6.3, 46.5), (6.6, 46.5), halves, planner="furthest-vertex-robust")
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"start": (0, 91)}, "start"),
+        ({"goal": (np.nan, 0)}, "goal"),
+        ({"margin": -1}, "margin"),
+        ({"region": 10.0}, "region"),
+        ({"densify": 0}, "densify"),
+        ({"planner": "a*"}, "planner"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    args = {"start": (6.0, 46.0), "goal": (6.1, 46.0)} | kwargs
+    with pytest.raises(ValueError, match=match):
+        plan_lonlat(args.pop("start"), args.pop("goal"), [], **args)
+
+
+# ---------------------------------------------------------------------------------------------------
+# The real routes of ../shared/data/README.md with every planner (skipped when the data is absent)
+
+ROUTES = {
+    "montreux-le-sentier": (
+        "ch_flyland2016.openair.txt",
+        (6.9106, 46.4312),
+        (6.2300, 46.6100),
+        (370.0, 1700.0),
+    ),
+    "staines-barking": ("uk_london_nats_eaip_20221229.geojson", (-0.5100, 51.4340), (0.0810, 51.5360), None),
+}
+MARGIN = 150.0
+
+
+@functools.cache
+def _obstacles(filename, ground):
+    from tests.conftest import SHARED_DATA
+
+    return filter_zones(read_zones(SHARED_DATA / filename, invalid="repair"), altitude=120.0, ground=ground)
+
+
+@functools.cache
+def _visibility_route(name):
+    filename, start, goal, ground = ROUTES[name]
+    return plan_lonlat(start, goal, _obstacles(filename, ground), margin=MARGIN, planner="visibility")
+
+
+def _check(route, start, goal):
+    assert validate_route(route.waypoints, route.zones) == [], "not valid in lon/lat"
+    assert validate_route(route.metric, route.info["metric_zones"], margin=MARGIN) == [], "margin not held"
+    assert utm_clearance(route, route.zones) >= MARGIN * (1 - 1e-3)
+    assert route.length >= GEOD.inv(*start, *goal)[2]  # the straight line crosses zones on both maps
+    assert route.geodesic_length == pytest.approx(route.length, rel=1e-3)
+
+
+@pytest.mark.parametrize("name", sorted(ROUTES))
+@pytest.mark.parametrize("planner", sorted(nfz.planners()))
+def test_real_route_with_every_planner(shared_data, name, planner):
+    filename, start, goal, ground = ROUTES[name]
+    zones = _obstacles(filename, ground)
+    options = None
+    if planner.startswith("ompl-"):
+        pytest.importorskip("ompl")
+        options = {"time_limit": 1.0}
+    try:
+        if planner == "visibility":
+            route = _visibility_route(name)
+        else:
+            route = plan_lonlat(
+                start, goal, zones, margin=MARGIN, planner=planner, max_depth=16, options=options
+            )
+    except NoPathError as err:
+        if planner == "furthest-vertex":  # the report's method as published: it may fail, and says why
+            assert "max_depth=16" in str(err) or err.route is not None
+            return
+        if options is None or "time_limit" not in str(err):
+            raise
+        # A sampling planner that found nothing in its short time gets one longer try.
+        route = plan_lonlat(start, goal, zones, margin=MARGIN, planner=planner, options={"time_limit": 3.0})
+    _check(route, start, goal)
+    assert (
+        route.length >= _visibility_route(name).length - 1e-6
+    )  # the visibility graph is the exact optimum in the frame
+    print(f"{name} {planner}: {route.length / 1e3:.2f} km, {len(route.metric)} turns, {route.timings}")
+
+
+def test_openair_and_geojson_give_the_same_route(shared_data):
+    _, start, goal, ground = ROUTES["montreux-le-sentier"]
+    a, b = (
+        plan_lonlat(start, goal, _obstacles(f, ground), margin=MARGIN, planner="furthest-vertex-robust")
+        for f in ("ch_flyland2016.openair.txt", "ch_flyland2016_openair.geojson")
+    )
+    assert a.length == pytest.approx(b.length, abs=0.5) and len(a.zones) == len(b.zones)
