@@ -1,12 +1,14 @@
 """Neighbour selection, the first stage of a simulation step: which agents are within range of each other.
 
-:func:`select_neighbours` uses a k-d tree (:class:`scipy.spatial.cKDTree`) so that its cost grows with the
-number of agents and pairs, never with its square; :func:`dense_neighbours` is the O(n^2) brute force,
-kept for checking and benchmarking.
+:func:`select_neighbours` uses a cell list with sorted agents (or, where a cell grid would be too large, a
+k-d tree, :class:`scipy.spatial.cKDTree`) so that its cost grows with the number of agents and pairs, never
+with its square; :func:`dense_neighbours` is the O(n^2) brute force, kept for checking and benchmarking.
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
@@ -25,6 +27,18 @@ IntArray = NDArray[np.intp]
 #: Below this many agents the selection runs in one thread: splitting costs more than it saves.
 _SPLIT_MIN = 20_000
 
+#: Cell list: cells are ``radius / _X_CELLS`` long along the first axis and ``radius`` wide across it,
+#: enlarged by a relative ``_GROW`` so that rounding in the cell coordinates can never hide a pair.
+_X_CELLS = 4
+_GROW = 1.0 + 1e-6
+
+#: The cell list is used while its table has at most this many cells per agent (plus a constant), in
+#: 1 to 3 dimensions; sparser or higher-dimensional populations use the k-d tree. Memory stays O(n).
+_CELLS_PER_AGENT = 16
+
+#: Agents per block of the cell-list search: its per-candidate temporaries then stay in the cache.
+_GRID_BLOCK = 8_192
+
 
 def _check_radius(radius: float) -> float:
     radius = float(radius)
@@ -38,14 +52,135 @@ def _tree_pairs(positions: NDArray[np.float64], radius: float) -> NDArray[np.int
     return tree.query_pairs(radius, output_type="ndarray")
 
 
+def _cell_keys(columns: list[NDArray[np.float64]], radius: float) -> tuple[IntArray, list[int], int] | None:
+    """Each agent's cell number in the cell list, the strides of the cross axes and the number of cells;
+    ``None`` when the table would be too large for the number of agents (or its keys could overflow).
+
+    Cell coordinates are offset from the border so that every cell of the search stencil of an occupied
+    cell exists: the stencil never wraps around to another row of cells."""
+    n, dim = len(columns[0]), len(columns)
+    width = (radius / _X_CELLS * _GROW, radius * _GROW)
+    lows = [float(c.min()) for c in columns]
+    spans = [float(c.max()) - low for c, low in zip(columns, lows, strict=True)]
+    if not 1 <= dim <= 3 or not all(math.isfinite(x) for x in spans):
+        return None
+    extents = [
+        math.floor(span / width[k > 0]) + 1 + 2 * (_X_CELLS if k == 0 else 1) for k, span in enumerate(spans)
+    ]
+    if math.prod(extents) > _CELLS_PER_AGENT * n + 4_096:
+        return None
+    key = ((columns[0] - lows[0]) / width[0]).astype(np.intp)
+    key += _X_CELLS
+    strides, stride = [], extents[0]
+    for k in range(1, dim):
+        cell = ((columns[k] - lows[k]) / width[1]).astype(np.intp)
+        cell += 1
+        cell *= stride
+        key += cell
+        strides.append(stride)
+        stride *= extents[k]
+    return key, strides, stride
+
+
+def _stencil(strides: list[int]) -> IntArray:
+    """The half stencil of the cell list: the shifts of the 3^(dim - 1) rows of cells around a cell (along
+    the first axis) that come at or after it in cell order, its own row first.
+
+    Partners are at most `radius` apart on every axis, so at most one cell apart across the first axis
+    and at most ``_X_CELLS`` cells apart along it: the partners of an agent in cell ``c`` lie in the runs
+    of cells ``c + shift - _X_CELLS ... c + shift + _X_CELLS``. Taking only the rows at or after the own
+    row (and, in it, the agents after this one) finds each unordered pair once."""
+    shifts = [
+        sum(d * s for d, s in zip(delta, strides, strict=True))
+        for delta in itertools.product((-1, 0, 1), repeat=len(strides))
+    ]
+    return np.array(sorted(s for s in shifts if s >= 0), dtype=np.intp)
+
+
+def _grid_pairs(
+    positions: NDArray[np.float64], radius: float, *, workers: int = 1
+) -> tuple[IntArray, IntArray] | None:
+    """The pairs within `radius` by a cell list with sorted agents, or ``None`` if the grid would be too
+    large (see :data:`_CELLS_PER_AGENT`).
+
+    Agents are sorted by cell, the first axis varying fastest, so that for each agent and each of the
+    3^(dim - 1) rows of cells around it (half of them, by symmetry) the candidates are one contiguous run
+    of sorted agents, read from a table of where each cell starts. The candidates are then filtered by
+    their exact squared distance, ``<= radius^2``: the same test as the k-d tree and the brute force.
+    With the agents already in cell order (as :func:`flocking.simulate` keeps them) no sort is needed and
+    the pairs come out sorted by ``i``.
+    """
+    n = len(positions)
+    if n < 2:
+        empty = np.empty(0, dtype=np.intp)
+        return empty, empty.copy()
+    columns = [np.ascontiguousarray(positions[:, k]) for k in range(positions.shape[1])]
+    cells = _cell_keys(columns, radius)
+    if cells is None:
+        return None
+    key, strides, ncells = cells
+    order: IntArray | None = None
+    if not bool((key[1:] >= key[:-1]).all()):
+        order = np.argsort(key, kind="stable")
+        key = np.take(key, order)
+        columns = [np.take(c, order) for c in columns]
+    start = np.zeros(ncells + 1, dtype=np.intp)
+    np.cumsum(np.bincount(key, minlength=ncells), out=start[1:])
+    stencil = _stencil(strides)
+    first, last = stencil - _X_CELLS, stencil + (_X_CELLS + 1)
+    limit = radius * radius
+
+    def block(lo: int, hi: int) -> tuple[IntArray, IntArray]:
+        own = key[lo:hi, None]
+        begin = np.take(start, own + first)  # (agents, stencil): where each run of candidates begins
+        begin[:, 0] = np.arange(lo + 1, hi + 1)  # own row: only the agents after this one
+        length = np.take(start, own + last)
+        length -= begin
+        per_agent = length[:, 0].copy()
+        for k in range(1, length.shape[1]):
+            per_agent += length[:, k]
+        begin, length = begin.ravel(), length.ravel()
+        # candidate k of run r is agent begin[r] + k: one repeat and one arange for all runs
+        j = np.repeat(begin - (np.cumsum(length) - length), length)
+        j += np.arange(len(j))
+        sq = np.zeros(len(j))
+        for column in columns:
+            diff = np.take(column, j)
+            diff -= np.repeat(column[lo:hi], per_agent)
+            diff *= diff
+            sq += diff
+        keep = np.flatnonzero(sq <= limit)
+        return np.repeat(np.arange(lo, hi), per_agent)[keep], np.take(j, keep)
+
+    bounds = [(lo, min(lo + _GRID_BLOCK, n)) for lo in range(0, n, _GRID_BLOCK)]
+    if workers == 2 and len(bounds) > 1:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            found = list(pool.map(lambda b: block(*b), bounds))
+    else:
+        found = [block(lo, hi) for lo, hi in bounds]
+    i = np.concatenate([f[0] for f in found]) if found else np.empty(0, dtype=np.intp)
+    j = np.concatenate([f[1] for f in found]) if found else np.empty(0, dtype=np.intp)
+    if order is None:
+        return i, j  # sorted agents: i < j already
+    i, j = np.take(order, i), np.take(order, j)
+    return np.minimum(i, j), np.maximum(i, j)
+
+
 def select_neighbours(
     positions: NDArray[np.float64], radius: float, /, *, workers: int = 1
 ) -> tuple[IntArray, IntArray]:
-    """Every unordered pair of agents at Euclidean distance ``<= radius``, found with a k-d tree.
+    """Every unordered pair of agents at Euclidean distance ``<= radius``, found with a cell list.
 
-    With ``workers=2`` the agents are split at the median of the first coordinate into two halves that
-    are searched in parallel threads (scipy releases the GIL), each half including the agents within
-    `radius` of the cut; a pair is kept by exactly one half, so the result is the same set of pairs.
+    The agents are sorted into cells (``radius / 4`` along the first axis, ``radius`` across it) and each
+    agent's candidates, read as contiguous runs of sorted agents, are filtered by their exact distance.
+    When the cell table would need more than 16 cells per agent (a sparse population) or in more than
+    three dimensions, a k-d tree (:class:`scipy.spatial.cKDTree`) is used instead. Both find exactly the
+    pairs of :func:`dense_neighbours`.
+
+    With ``workers=2`` the work is shared by two threads (numpy and scipy release the GIL): the cell list
+    shares its blocks of agents; the k-d tree splits the agents at the median of the first coordinate
+    into two halves, each including the agents within `radius` of the cut, and a pair is kept by exactly
+    one half.
 
     Parameters
     ----------
@@ -59,14 +194,16 @@ def select_neighbours(
     Returns
     -------
     i, j : (m,) int ndarray
-        The pairs, with ``i < j``, in no particular order.
+        The pairs, with ``i < j``, in no particular order (sorted by ``i`` when the rows are already in
+        the cell order that :func:`flocking.simulate` keeps).
 
     Raises
     ------
     InvalidParameterError
         If `radius` is not positive or `workers` is not 1 or 2.
 
-    Time complexity: O(n log n + m) for n agents and m pairs.
+    Time complexity: O(n log n + m) for n agents and m pairs (O(n + m) when already in cell order, at
+    a fixed density); memory O(n + m).
 
     Examples
     --------
@@ -83,6 +220,9 @@ def select_neighbours(
         return empty, empty.copy()
     if not np.isfinite(radius):
         return dense_neighbours(positions, radius)
+    found = _grid_pairs(positions, radius, workers=workers)
+    if found is not None:
+        return found
     if workers == 1 or n < _SPLIT_MIN:
         pairs = _tree_pairs(positions, radius)
         # contiguous columns: every later gather and scatter indexes with them

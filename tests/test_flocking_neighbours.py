@@ -1,6 +1,9 @@
-"""Neighbour selection with the k-d tree against the brute-force pairs."""
+"""Neighbour selection with the cell list and the k-d tree against the brute-force pairs."""
 
 from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
 
 import numpy as np
 import pytest
@@ -13,10 +16,32 @@ from flocking import InvalidParameterError
 from flocking import neighbours as neighbours_module
 
 
-def point_sets(max_n: int = 40) -> st.SearchStrategy[np.ndarray]:
+def point_sets(max_n: int = 40, dims: tuple[int, ...] = (2, 3)) -> st.SearchStrategy[np.ndarray]:
     """Points on a coarse grid, so duplicates and pairs at exactly the radius are common."""
-    return st.tuples(st.integers(0, max_n), st.sampled_from([2, 3])).flatmap(
+    return st.tuples(st.integers(0, max_n), st.sampled_from(dims)).flatmap(
         lambda shape: arrays(np.float64, shape, elements=st.integers(-6, 6).map(float))
+    )
+
+
+def scaled_point_sets() -> st.SearchStrategy[tuple[np.ndarray, float]]:
+    """Either coarse-grid points scaled by a power of two (exact), with a radius that is often exactly a
+    distance between two of them or a multiple of the cell length, or points anywhere in a box of side
+    about ten radii (drawn by hypothesis, or uniformly, many); in cell order or not."""
+    grid = st.tuples(
+        point_sets(60, dims=(1, 2, 3)),
+        st.sampled_from([0.5, 1.0, 2.0, 3.0, 4.0, 6.0, 13.0]),
+        st.sampled_from([2.0**-3, 1.0, 2.0**20]),
+    ).map(lambda t: (t[0] * t[2], t[1] * t[2]))
+    anywhere = st.tuples(st.integers(0, 80), st.sampled_from([1, 2, 3])).flatmap(
+        lambda shape: st.tuples(
+            arrays(np.float64, shape, elements=st.floats(-30.0, 30.0)), st.floats(0.5, 12.0)
+        )
+    )
+    uniform = st.tuples(
+        st.integers(0, 2**32 - 1), st.integers(2, 1_500), st.sampled_from([1, 2, 3]), st.floats(0.5, 12.0)
+    ).map(lambda t: (np.random.default_rng(t[0]).uniform(-40.0, 40.0, (t[1], t[2])), t[3]))
+    return st.tuples(st.one_of(grid, anywhere, uniform), st.booleans()).map(
+        lambda t: (_in_cell_order(*t[0]) if t[1] else t[0][0], t[0][1])
     )
 
 
@@ -28,22 +53,89 @@ def as_set(pairs: tuple[np.ndarray, np.ndarray]) -> set[tuple[int, int]]:
     return found
 
 
+@contextlib.contextmanager
+def any_table_size() -> Iterator[None]:
+    """Let the cell list take any table size (it otherwise leaves sparse sets to the tree)."""
+    original = neighbours_module._CELLS_PER_AGENT
+    neighbours_module._CELLS_PER_AGENT = 10**9
+    try:
+        yield
+    finally:
+        neighbours_module._CELLS_PER_AGENT = original
+
+
+def _in_cell_order(points: np.ndarray, radius: float) -> np.ndarray:
+    if len(points) < 2:
+        return points
+    with any_table_size():
+        cells = neighbours_module._cell_keys([points[:, k].copy() for k in range(points.shape[1])], radius)
+    assert cells is not None
+    return points[np.argsort(cells[0], kind="stable")]
+
+
+def grid_pairs(points: np.ndarray, radius: float, workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
+    with any_table_size():
+        found = neighbours_module._grid_pairs(points, radius, workers=workers)
+    assert found is not None
+    return found
+
+
 @given(point_sets(), st.sampled_from([0.5, 1.0, 2.0, 3.5]))
-def test_tree_selection_equals_brute_force(points: np.ndarray, radius: float) -> None:
+def test_selection_equals_brute_force(points: np.ndarray, radius: float) -> None:
     assert as_set(flocking.select_neighbours(points, radius)) == as_set(
         flocking.dense_neighbours(points, radius)
     )
 
 
+@given(scaled_point_sets())
+def test_cell_list_equals_brute_force(points_radius: tuple[np.ndarray, float]) -> None:
+    points, radius = points_radius
+    assert as_set(grid_pairs(points, radius)) == as_set(flocking.dense_neighbours(points, radius))
+
+
+@given(scaled_point_sets())
+def test_cell_list_in_cell_order_gives_pairs_sorted_by_i(points_radius: tuple[np.ndarray, float]) -> None:
+    points, radius = points_radius
+    i, _ = grid_pairs(_in_cell_order(points, radius), radius)
+    assert (np.diff(i) >= 0).all()
+
+
+@given(scaled_point_sets())
+def test_two_worker_cell_list_equals_one_worker(points_radius: tuple[np.ndarray, float]) -> None:
+    points, radius = points_radius
+    original = neighbours_module._GRID_BLOCK
+    neighbours_module._GRID_BLOCK = 5  # many blocks, shared by two threads
+    try:
+        split = grid_pairs(points, radius, workers=2)
+    finally:
+        neighbours_module._GRID_BLOCK = original
+    assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
+
+
+def test_sparse_or_high_dimensional_populations_use_the_tree() -> None:
+    sparse = np.array([[0.0, 0.0], [1.0, 0.0], [1e6, 1e6]])
+    assert neighbours_module._cell_keys([sparse[:, 0].copy(), sparse[:, 1].copy()], 2.0) is None
+    assert as_set(flocking.select_neighbours(sparse, 2.0)) == {(0, 1)}
+    four = np.random.default_rng(0).integers(-3, 3, (60, 4)).astype(float)
+    assert neighbours_module._grid_pairs(four, 2.0) is None
+    assert as_set(flocking.select_neighbours(four, 2.0)) == as_set(flocking.dense_neighbours(four, 2.0))
+
+
+@given(point_sets(), st.sampled_from([0.5, 1.0, 2.0, 3.5]))
+def test_tree_equals_brute_force(points: np.ndarray, radius: float) -> None:
+    pairs = neighbours_module._tree_pairs(points, radius) if len(points) > 1 else np.empty((0, 2), int)
+    assert as_set((pairs[:, 0], pairs[:, 1])) == as_set(flocking.dense_neighbours(points, radius))
+
+
 @given(point_sets(), st.sampled_from([1.0, 2.0]))
-def test_two_worker_selection_equals_one_worker(points: np.ndarray, radius: float) -> None:
-    original = neighbours_module._SPLIT_MIN
-    neighbours_module._SPLIT_MIN = 0
+def test_two_worker_tree_equals_one_worker(points: np.ndarray, radius: float) -> None:
+    original = neighbours_module._SPLIT_MIN, neighbours_module._CELLS_PER_AGENT
+    neighbours_module._SPLIT_MIN, neighbours_module._CELLS_PER_AGENT = 0, -1_000  # the tree, split
     try:
         split = flocking.select_neighbours(points, radius, workers=2)
     finally:
-        neighbours_module._SPLIT_MIN = original
-    assert as_set(split) == as_set(flocking.select_neighbours(points, radius))
+        neighbours_module._SPLIT_MIN, neighbours_module._CELLS_PER_AGENT = original
+    assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
 
 
 def test_infinite_radius_selects_every_pair() -> None:
