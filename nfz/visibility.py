@@ -108,6 +108,12 @@ class VisibilityGraph:
         A flying corridor every route must stay inside (running along its edge is allowed).
     quad_segs : int, default 8
         Chords per quarter circle of the inflated zones' rounded corners.
+    all_pairs : bool, default False
+        Also precompute all-pairs shortest distances among the nodes (12 n^2 bytes), so that a query
+        only combines the nodes seen from ``start`` and from ``goal`` instead of running Dijkstra.  It
+        costs about as much as one Dijkstra run per node (0.3 s at 1,166 nodes) and saves about 0.3 ms
+        per query there, so it pays off beyond about a thousand queries.  Ignored above
+        ``ALL_PAIRS_MAX_NODES`` (8,000) nodes.
 
     Attributes
     ----------
@@ -119,7 +125,10 @@ class VisibilityGraph:
     nodes : (n, 2) float64 ndarray
         The graph's vertices.
     timings : dict of str to float
-        Seconds spent preparing: ``"nodes"`` (zones, rings and nodes), ``"edges"`` (visibility).
+        Seconds spent preparing: ``"nodes"`` (zones, rings and nodes), ``"edges"`` (visibility) and,
+        with ``all_pairs``, ``"distances"``.
+    all_pairs : bool
+        Whether queries use the precomputed all-pairs distances.
 
     Raises
     ------
@@ -142,8 +151,8 @@ class VisibilityGraph:
     run along edges and through a vertex shared by two zones.  No tolerance decides anything, so the
     result does not depend on the coordinate scale.
 
-    All-pairs distances are not precomputed: at 1,166 nodes they cost about 0.3 s (more than the rest of
-    the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
+    All-pairs distances are not precomputed by default: at 1,166 nodes they cost about 0.3 s (more than
+    the rest of the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
 
     Time complexity: preparation O(n^2 + m r + c) vectorised for n nodes, m bitangent pairs, r rings and
     c (pair, vertex) candidates near them; a query O(n + s r + c_q + (n + e) log n) for the s nodes
@@ -159,8 +168,18 @@ class VisibilityGraph:
     (4, 4)
     """
 
+    #: Above this many nodes ``all_pairs`` is ignored (the tables would take 12 n^2 bytes: 768 MB).
+    ALL_PAIRS_MAX_NODES = 8000
+
     def __init__(
-        self, zones: Any, /, *, margin: float = 0.0, boundary: Any = None, quad_segs: int = 8
+        self,
+        zones: Any,
+        /,
+        *,
+        margin: float = 0.0,
+        boundary: Any = None,
+        quad_segs: int = 8,
+        all_pairs: bool = False,
     ) -> None:
         t0 = time.perf_counter()
         margin = _check_margin(margin)
@@ -178,6 +197,15 @@ class VisibilityGraph:
         self._prepare_csr()
         t2 = time.perf_counter()
         self.timings = {"nodes": t1 - t0, "edges": t2 - t1}
+        self.all_pairs = bool(all_pairs) and len(self.nodes) <= self.ALL_PAIRS_MAX_NODES
+        if self.all_pairs:
+            n = len(self.nodes)
+            data, indices, indptr = self._csr
+            csr = scipy.sparse.csr_matrix((data, indices, indptr[:-1]), shape=(n, n))
+            self._dist, self._pred = scipy.sparse.csgraph.shortest_path(
+                csr, method="D", directed=True, return_predecessors=True
+            )
+            self.timings["distances"] = time.perf_counter() - t2
 
     # ----------------------------------------------------------------------------------------------
     # Preparation
@@ -568,6 +596,15 @@ class VisibilityGraph:
         if s_idx.size and g_idx.size:
             s_dist = np.hypot(*(self.nodes[s_idx] - start).T)
             g_dist = np.hypot(*(self.nodes[g_idx] - goal).T)
+            if self.all_pairs:
+                total = s_dist[:, None] + self._dist[np.ix_(s_idx, g_idx)] + g_dist
+                a, b = np.unravel_index(int(np.argmin(total)), total.shape)
+                if np.isfinite(total[a, b]):
+                    first, chain = int(s_idx[a]), [int(g_idx[b])]
+                    while chain[-1] != first:
+                        chain.append(int(self._pred[first, chain[-1]]))
+                    return np.concatenate((start[None], self.nodes[chain[::-1]], goal[None]))
+                raise self._no_path(start, goal)
             data, indices, indptr = self._csr
             indptr = indptr.copy()
             indptr[-1] += len(s_idx)
@@ -585,7 +622,11 @@ class VisibilityGraph:
                 while pred[chain[-1]] != n:
                     chain.append(int(pred[chain[-1]]))
                 return np.concatenate((start[None], self.nodes[chain[::-1]], goal[None]))
-        raise NoPathError(
+        raise self._no_path(start, goal)
+
+    @staticmethod
+    def _no_path(start: NDArray[np.float64], goal: NDArray[np.float64]) -> NoPathError:
+        return NoPathError(
             f"goal {tuple(goal.tolist())} is not reachable from start {tuple(start.tolist())}: "
             "zones or the boundary separate them"
         )

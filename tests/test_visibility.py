@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Polygon
 
 import nfz
-from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, plan
+from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, orient2d, plan
 from nfz.visibility import shortest_path_brute
 
 from .strategies import scenes, star_polygons
@@ -92,6 +92,25 @@ def test_scale_invariance(scene, scale):
     scaled = VisibilityGraph(scaled_polys).shortest_path(start * scale, goal * scale)
     assert scaled.length == pytest.approx(base.length * scale, rel=1e-9)
     assert oracle_route_ok(scaled.waypoints, scaled_polys)
+
+
+@settings(max_examples=20)
+@given(
+    scenes(max_zones=3, overlapping=False),
+    st.sampled_from([2.0**-400, 2.0**-30, 2.0**40, 2.0**390]),
+    st.sampled_from([0, 10**6]),
+)
+def test_exact_rescaling_and_shift_give_the_same_route(scene, scale, offset):
+    """Scaling by a power of two and shifting integer coordinates change no float decision, so the route
+    is the same: also where the float filters switch off (coordinates near 1e-120 or 1e117) and where a
+    large offset leaves them little precision."""
+    start, goal, polys = scene
+    base = VisibilityGraph(polys).shortest_path(start, goal)
+    moved = [Polygon((np.asarray(p.exterior.coords) + offset) * scale) for p in polys]
+    route = VisibilityGraph(moved).shortest_path((start + offset) * scale, (goal + offset) * scale)
+    assert route.length == pytest.approx(base.length * scale, rel=1e-12)
+    assert np.array_equal(route.waypoints[0], (start + offset) * scale)
+    assert oracle_route_ok(route.waypoints / scale - offset, polys)
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -217,3 +236,114 @@ def test_planner_registry_lists_every_planner():
     assert expected <= set(reg) and all(reg.values())
     with pytest.raises(ValueError, match="ompl-rrtstar"):
         plan((-1, 1), (3, 1), [SQUARE], planner="rrt")
+
+
+# ---------------------------------------------------------------------------------------------------
+# The fast paths against exact scalar predicates and GEOS
+
+
+def _oracle_simple(v, polys) -> bool:
+    """A node is simple when exactly one zone's boundary passes through it (GEOS)."""
+    return sum(bool(p.exterior.intersects(shapely.Point(v))) for p in polys) == 1
+
+
+@settings(max_examples=25)
+@given(scenes(max_zones=4))
+def test_tangency_matrix_matches_exact_orientations(scene):
+    """The filtered dense tangency matrix equals the one from exact scalar orientations."""
+    _, _, polys = scene
+    vg = VisibilityGraph(polys)
+    v, pv, nv = vg.nodes, vg._prev, vg._next
+    got = vg._tangent_rows(v)
+    for j in range(len(v)):
+        assert vg._simple[j] == _oracle_simple(v[j], polys)
+        for i in range(len(v)):
+            want = not vg._simple[j] or orient2d(v[i], v[j], pv[j]) * orient2d(v[i], v[j], nv[j]) >= 0
+            assert got[i, j] == want, (i, j)
+
+
+@settings(max_examples=25)
+@given(scenes(max_zones=4))
+def test_graph_is_every_visible_bitangent(scene):
+    """The prepared edges are exactly the node pairs tangent at both (simple) ends whose segment meets
+    no zone interior (GEOS relate), so the filters drop nothing they should keep."""
+    _, _, polys = scene
+    vg = VisibilityGraph(polys)
+    v, pv, nv = vg.nodes, vg._prev, vg._next
+    simple = [_oracle_simple(x, polys) for x in v]
+
+    def tangent(i, j):
+        return not simple[j] or orient2d(v[i], v[j], pv[j]) * orient2d(v[i], v[j], nv[j]) >= 0
+
+    want = set()
+    for i in range(len(v)):
+        for j in range(i + 1, len(v)):
+            if tangent(i, j) and tangent(j, i):
+                seg = LineString([v[i], v[j]])
+                if not any(seg.relate_pattern(p, "T********") for p in polys):
+                    want.add((i, j))
+    assert {tuple(e) for e in vg.edges.tolist()} == want
+
+
+@settings(max_examples=25)
+@given(
+    scenes(max_zones=5),
+    st.sampled_from([1.0, 1e-3, 1e5, 2.0**-400, 2.0**390]),
+    st.sampled_from([0, 10**6]),
+)
+def test_ring_filter_is_sound(scene, scale, offset):
+    """A ring the float filter drops is missed by the segment, and a segment it blocks meets a zone
+    interior (GEOS relate), at every magnitude and offset."""
+    start, goal, polys = scene
+    polys = [Polygon((np.asarray(p.exterior.coords) + offset) * scale) for p in polys]
+    start, goal = (start + offset) * scale, (goal + offset) * scale
+    vg = VisibilityGraph(polys)
+    n = len(vg.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = np.concatenate((vg.nodes[i], np.broadcast_to(start, (n, 2)), start[None]))
+    q = np.concatenate((vg.nodes[j], vg.nodes, goal[None]))
+    p_own = np.concatenate((vg._owner[i], np.full(n + 1, -1)))
+    q_own = np.concatenate((vg._owner[j], vg._owner, [-1]))
+    blocked = np.zeros(len(p), bool)
+    k, r = vg._near_rings(p, q, p_own, q_own, blocked)
+    near = set(zip(k.tolist(), r.tolist(), strict=True))
+    rings = [Polygon(x) for x in vg._zone_rings]
+    for s in range(len(p)):
+        seg = LineString([p[s], q[s]])
+        if blocked[s]:
+            assert any(seg.relate_pattern(z, "T********") for z in rings), s
+            continue
+        for t, z in enumerate(rings):
+            own = (p_own[s] == t or q_own[s] == t) and vg._ring_convex[t]
+            if (s, t) not in near and not own:
+                assert not seg.relate_pattern(z, "T********"), (s, t)
+
+
+@settings(max_examples=15)
+@given(
+    scenes(min_zones=2, max_zones=5),
+    st.lists(st.tuples(st.integers(-80, 80), st.integers(-80, 80)), max_size=6),
+)
+def test_all_pairs_table_answers_as_dijkstra(scene, points):
+    """Queries through the precomputed all-pairs table give Dijkstra's lengths and valid routes."""
+    start, goal, polys = scene
+    union = shapely.union_all(polys)
+    free = [np.array(x, float) for x in points if not union.contains(shapely.Point(x))]
+    vg, table = VisibilityGraph(polys), VisibilityGraph(polys, all_pairs=True)
+    assert table.all_pairs and not vg.all_pairs and "distances" in table.timings
+    for a, b in zip([start, *free], [goal, *free[::-1]], strict=True):
+        try:
+            want = vg.shortest_path(a, b)
+        except NoPathError:
+            with pytest.raises(NoPathError):
+                table.shortest_path(a, b)
+            continue
+        got = table.shortest_path(a, b)
+        validate_path(got, a, b)
+        assert got.length == pytest.approx(want.length, rel=1e-12)
+        assert oracle_route_ok(got.waypoints, polys)
+
+
+def test_all_pairs_table_reports_unreachable_goals():
+    with pytest.raises(NoPathError, match="not reachable"):
+        VisibilityGraph(WALLS, all_pairs=True).shortest_path((-10, 0), (0, 0))
