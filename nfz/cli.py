@@ -140,13 +140,13 @@ def _read(args: argparse.Namespace, default_invalid: str) -> ZoneFile:
 
 def _cmd_zones(args: argparse.Namespace) -> int:
     zf = _read(args, "repair")
-    bad = {i.name for i in zf.issues if i.kind in ("repaired", "rejected")}
+    bad = {i.index for i in zf.issues_of("repaired")}
     rows: dict[str, list[int]] = collections.defaultdict(lambda: [0, 0, 0])
-    for z in zf:
+    for k, z in enumerate(zf):
         row = rows[str(z.properties.get("restriction", "-"))]
         row[0] += 1
         row[1] += z.properties.get("lower_m") == 0.0 and z.properties.get("lower_ref") == "AGL"
-        row[2] += z.name in bad
+        row[2] += k in bad
     print(f"{zf.path}: {zf.format}, {len(zf)} zones")
     width = max([11, *(len(k) for k in rows)])
     print(f"{'restriction':<{width}}  {'zones':>5}  {'from-ground':>11}  {'invalid':>7}")

@@ -64,6 +64,8 @@ def test_plan_writes_route_and_map(small_map, tmp_path, capsys):
     coords = np.array(feature["geometry"]["coordinates"])
     assert coords[0].tolist() == [-0.35, 51.48] and coords[-1].tolist() == [-0.2, 51.48]
     assert f"{feature['properties']['length_m'] / 1e3:.2f} km" in out
+    assert f"{feature['properties']['waypoints']} waypoints" in out
+    assert feature["properties"]["points"] == len(coords) >= feature["properties"]["waypoints"]
     assert validate_route(coords, read_geojson(small_map)) == []
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -182,6 +184,7 @@ def test_zones_summary(tmp_path, capsys):
         ("a", shapely.box(6.0, 46.0, 6.1, 46.1), {"type": "R", "lower": "GND", "upper": "1000 ft"}),
         ("b", shapely.box(6.2, 46.0, 6.3, 46.1), {"type": "R", "lower": "2000 ft", "upper": "3000 ft"}),
         ("c", shapely.Polygon([(7, 47), (7.1, 47.1), (7.1, 47), (7, 47.1)]), {"type": "TMA"}),
+        ("c", shapely.box(7.0, 46.0, 7.1, 46.1), {"type": "TMA"}),  # same name, valid: counted apart
     ]
     write_zones(path, feats)
     data = json.loads(path.read_text())
@@ -192,9 +195,9 @@ def test_zones_summary(tmp_path, capsys):
     code, out, _ = run(capsys, "zones", str(path))
     assert code == 0
     lines = out.splitlines()
-    assert lines[0].endswith("geojson, 3 zones")
-    assert lines[2].split() == ["R", "2", "1", "0"] and lines[3].split() == ["TMA", "1", "0", "1"]
-    assert lines[4].split() == ["total", "3", "1", "1"]
+    assert lines[0].endswith("geojson, 4 zones")
+    assert lines[2].split() == ["R", "2", "1", "0"] and lines[3].split() == ["TMA", "2", "0", "1"]
+    assert lines[4].split() == ["total", "4", "1", "1"]
     assert lines[5] == "bbox: lon 6.0000 .. 7.1000, lat 46.0000 .. 47.1000"
     assert "repaired: Self-intersection" in out and "mast" in out and "not-an-area" in out
 

@@ -30,13 +30,15 @@ class ReadIssue:
     ``kind`` is ``"repaired"`` (an invalid polygon repaired with ``shapely.make_valid``), ``"rejected"``
     (an invalid polygon left out, by ``invalid="skip"``) or ``"not-an-area"`` (a record that is a line or a
     point, such as an OpenAir cable obstacle, left out); ``where`` names the line or feature, ``name`` the
-    zone, ``reason`` says why (for invalid polygons, shapely's ``is_valid_reason``).
+    zone, ``reason`` says why (for invalid polygons, shapely's ``is_valid_reason``); ``index`` is the
+    repaired zone's position in :attr:`ZoneFile.zones` (``None`` for the other kinds).
     """
 
     kind: str
     where: str
     name: str | None
     reason: str
+    index: int | None = None
 
     def __str__(self) -> str:
         label = f" {self.name!r}" if self.name else ""
@@ -148,7 +150,7 @@ class ZoneBuilder:
             raise self.error(
                 f"zone {name!r} could not be repaired: {err}", line=line, feature=feature
             ) from err
-        self.issues.append(ReadIssue("repaired", where, name, reason))
+        self.issues.append(ReadIssue("repaired", where, name, reason, len(self.zones) - 1))
 
     def result(self, fmt: str, metadata: Mapping[str, Any] | None = None) -> ZoneFile:
         return ZoneFile(tuple(self.zones), tuple(self.issues), fmt, self.path, dict(metadata or {}))

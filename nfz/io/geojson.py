@@ -177,13 +177,15 @@ def zones_to_geojson(zones: Iterable[Zone], /) -> dict[str, Any]:
 
 def route_to_geojson(route: GeoRoute, /, *, properties: Mapping[str, Any] | None = None) -> dict[str, Any]:
     """A lon/lat route as a GeoJSON Feature: a LineString with ``length_m`` (in the local metric frame),
-    ``geodesic_length_m`` (on WGS84), ``planner``, ``margin_m`` and ``waypoints`` in its properties."""
+    ``geodesic_length_m`` (on WGS84), ``planner``, ``margin_m``, ``waypoints`` (the planner's turns, with
+    the endpoints) and ``points`` (after densifying) in its properties."""
     props = {
         "planner": route.planner,
         "length_m": round(route.length, 3),
         "geodesic_length_m": round(route.geodesic_length, 3),
         "margin_m": route.margin,
-        "waypoints": len(route.waypoints),
+        "waypoints": len(route.metric.waypoints),
+        "points": len(route.waypoints),
         **_json_value(dict(properties or {})),
     }
     coords = [[float(x), float(y)] for x, y in route.waypoints]
