@@ -5,7 +5,7 @@ agents with their own static goals; the simulator (:mod:`flocking.sim`) runs it 
 stages over whole arrays of agents. Everything public is re-exported here.
 """
 
-from . import metrics
+from . import metrics, scenarios
 from .errors import FlockingError, InvalidParameterError, InvalidStateError
 from .model import (
     bump,
@@ -66,6 +66,7 @@ __all__ = [
     "phi",
     "phi_alpha",
     "psi_alpha",
+    "scenarios",
     "select_neighbours",
     "select_stage",
     "sense",

@@ -273,13 +273,16 @@ class Obstacles:
                 py = p[:, None, 1]
                 up = (a[None, :, 1] <= py) & (b[None, :, 1] > py)
                 down = (b[None, :, 1] <= py) & (a[None, :, 1] > py)
-                flat = (a[None, :, 1] == py) & (b[None, :, 1] == py)
-                pi, ei = np.nonzero(up | down | flat)
+                # every edge whose closed y-span holds the point: the crossings, and the edges it may lie on
+                span = (np.minimum(a[:, 1], b[:, 1])[None, :] <= py) & (
+                    py <= np.maximum(a[:, 1], b[:, 1])[None, :]
+                )
+                pi, ei = np.nonzero(span)
                 side = orient2d_many(a[ei], b[ei], p[pi])
                 crossing = up[pi, ei] | down[pi, ei]
                 cross = crossing & np.where(up[pi, ei], side > 0, side < 0)
                 parity = np.bincount(pi[cross], minlength=len(rows)) % 2 == 1
-                # on an edge: collinear with it, within its y-span (straddling or flat) and its x-span
+                # on an edge: collinear with it, within its y-span and its x-span
                 on = side == 0
                 lo_x = np.minimum(a[ei, 0], b[ei, 0]) <= p[pi, 0]
                 hi_x = p[pi, 0] <= np.maximum(a[ei, 0], b[ei, 0])

@@ -25,7 +25,9 @@ term: the pull never exceeds ``c1``, the cruise speed is ``c1 / c2``, and the re
 close range. Use it with ``Params(c1=0.0, c2=0.0)`` (it refuses to run on top of the linear term).
 
 Routes should be planned with a margin wider than the capture radius plus the flock's spread, since a
-captured corner is cut by up to the capture radius.
+captured corner is cut by up to the capture radius. A turn also overshoots, on its outer side (away from
+the zone a route wraps around): with a pull of 1 m/s^2 at 5 m/s a right-angle corner overshoots by about
+15 m with a 5 m capture radius, 5 m with a 20 m one.
 """
 
 from __future__ import annotations
@@ -102,14 +104,14 @@ class Routes:
     Examples
     --------
     >>> import flocking
-    >>> routes = Routes([[(0, 0), (100, 0), (100, 100)]], capture_radius=5.0)
+    >>> routes = Routes([[(0, 0), (100, 0), (100, 100)]], capture_radius=20.0)
     >>> state = routes.start()
     >>> state.goals.tolist(), routes.legs(state).tolist()
     ([[100.0, 0.0]], [1])
     >>> params = flocking.Params(c1=0.0, c2=0.0, max_speed=6.0)
     >>> pipeline = routes.pipeline(terms=[Migration(c1=1.0, c2=0.2)])  # cruise at 5 m/s
     >>> traj = flocking.simulate(state, params, steps=600, pipeline=pipeline)
-    >>> traj.all_arrived, float(np.nanmax(traj.positions[:, 0, 0])) < 101.0
+    >>> traj.all_arrived, float(np.nanmax(traj.positions[:, 0, 0])) < 106.0  # overshoots the corner by < 6 m
     (True, True)
     """
 
@@ -440,7 +442,8 @@ class Migration:
         """The accelerations (n, dim) towards the agents' current goals."""
         if params.c1 != 0.0:
             raise InvalidParameterError(
-                f"Migration replaces the linear migration term: use Params(c1=0.0), but found c1={params.c1!r}."
+                "Migration replaces the linear migration term: use Params(c1=0.0), "
+                f"but found c1={params.c1!r}."
             )
         z = observations.positions - observations.targets
         scale = self.c1 / np.sqrt(1.0 + np.einsum("ij,ij->i", z, z))

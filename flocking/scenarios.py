@@ -97,7 +97,7 @@ class Scenario:
         """Steps enough for the longest route at cruise speed, times `slack`."""
         speed = min(PAV_MIGRATION.cruise_speed, self.params.max_speed)
         longest = float(self.routes.lengths.max()) if len(self.routes) else 0.0
-        return int(math.ceil(slack * longest / speed / self.params.dt)) + 100
+        return math.ceil(slack * longest / speed / self.params.dt) + 100
 
     def run(self, *, steps: int | None = None, save_every: int = 1, alone: bool = False) -> Trajectory:
         """Simulate the scenario (every agent as if alone with `alone`, the baseline of extra time)."""
@@ -197,7 +197,8 @@ def two_streams(
         last = (w[-1] - w[-2]) / np.linalg.norm(w[-1] - w[-2])
         for offset in _block(per_stream, params.d, rng):
             # origins in a lattice patch, destinations in a patch three times wider, waypoints in common
-            routes.append(np.vstack([w[0] + back + offset, w[1:-1], w[-1] + 3.0 * (params.d * last + offset)]))
+            goal = w[-1] + 3.0 * (params.d * last + offset)
+            routes.append(np.vstack([w[0] + back + offset, w[1:-1], goal]))
             groups.append(stream)
     routes_ = Routes(routes, capture_radius=10.0)
     return Scenario(
@@ -258,8 +259,12 @@ def random_zones(
 
 
 def _spaced_points(
-    n: int, bounds: tuple[float, float, float, float], far_from: Obstacles | None, clearance: float,
-    spacing: float, rng: np.random.Generator,
+    n: int,
+    bounds: tuple[float, float, float, float],
+    far_from: Obstacles | None,
+    clearance: float,
+    spacing: float,
+    rng: np.random.Generator,
 ) -> FloatArray:
     """`n` random points in `bounds`, at least `clearance` from the zones and `spacing` from each other."""
     x0, y0, x1, y1 = bounds
