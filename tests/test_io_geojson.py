@@ -143,6 +143,11 @@ def test_single_feature_and_invalid_policy():
             {},
         ),
         (
+            json.dumps(collection(feature(SQUARE, name="when", applicability=[{"permanent": "SOMETIMES"}]))),
+            "permanent must be",
+            {"feature": "#0 'when'"},
+        ),
+        (
             json.dumps({**collection(), "crs": {"type": "name", "properties": {"name": "EPSG:2056"}}}),
             "WGS84",
             {},

@@ -101,7 +101,11 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
                 raise builder.error(
                     f"a polygon ring has {min(few)} distinct points, but needs at least 3", feature=label
                 )
-        builder.add(poly, name, _normalise(props), where=f"feature #{i}", feature=label)
+        try:
+            normalised = _normalise(props)
+        except ValueError as err:  # a malformed ``applicability`` property
+            raise builder.error(str(err), feature=label) from err
+        builder.add(poly, name, normalised, where=f"feature #{i}", feature=label)
     meta = {k: v for k, v in data.items() if k not in ("features", "type")}
     return builder.result("geojson", meta)
 
