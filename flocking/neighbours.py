@@ -82,6 +82,15 @@ def _cell_keys(columns: list[NDArray[np.float64]], radius: float) -> tuple[IntAr
     return key, strides, stride
 
 
+def _cell_order(positions: NDArray[np.float64], radius: float) -> IntArray | None:
+    """The row order that sorts agents into the cell order of the cell list (so that a later selection
+    within `radius` needs no sort and returns pairs sorted by ``i``), or ``None`` where the tree is used."""
+    if len(positions) < 2:
+        return None
+    cells = _cell_keys([np.ascontiguousarray(positions[:, k]) for k in range(positions.shape[1])], radius)
+    return None if cells is None else np.argsort(cells[0], kind="stable")
+
+
 def _stencil(strides: list[int]) -> IntArray:
     """The half stencil of the cell list: the shifts of the 3^(dim - 1) rows of cells around a cell (along
     the first axis) that come at or after it in cell order, its own row first.

@@ -26,7 +26,7 @@ from numpy.typing import NDArray
 
 from .errors import InvalidParameterError
 from .model import flocking_control
-from .neighbours import select_neighbours
+from .neighbours import _cell_order, select_neighbours
 from .params import Params
 from .state import State, Trajectory
 
@@ -379,8 +379,13 @@ DEFAULT_PIPELINE = Pipeline()
 
 
 def _spatial_order(positions: FloatArray, cell: float) -> NDArray[np.intp]:
-    """Row order that sorts agents by the grid cell (of side `cell`) they are in, so that neighbours are
-    near each other in memory: the k-d tree, the gathers and the scatters then hit the cache."""
+    """Row order that sorts agents by the grid cell they are in, so that neighbours are near each other in
+    memory: the neighbour search, the gathers and the scatters then hit the cache. It is the cell order
+    of the cell list within `cell` (which then needs no sort of its own), or where the k-d tree is used,
+    the order of cells of side `cell`."""
+    order = _cell_order(positions, cell)
+    if order is not None:
+        return order
     cells = np.floor((positions - positions.min(axis=0)) / cell).astype(np.int64)
     key = np.zeros(len(positions), dtype=np.int64)
     for k in range(positions.shape[1]):
