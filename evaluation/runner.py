@@ -290,7 +290,9 @@ def run_tasks(
             batches = [[t for t in todo if not t.serial]] + [[t] for t in todo if t.serial]
             for batch in batches:
                 futures = {submit(execute, t): t for t in batch}
-                for future in as_completed(futures):
+                pending = set(futures)
+                for future in _interruptible(as_completed(futures), pending):
+                    pending.discard(future)
                     task = futures[future]
                     try:
                         status, payload, seconds = future.result()
@@ -308,6 +310,17 @@ def run_tasks(
         tuple(failed),
         time.perf_counter() - t0,
     )
+
+
+def _interruptible(completed: Iterator[Any], pending: set[Any]) -> Iterator[Any]:
+    """``completed``, cancelling the ``pending`` futures when the run is interrupted (Ctrl-C), so the
+    pool's shutdown does not run them; what finished is already on disk."""
+    try:
+        yield from completed
+    except BaseException:
+        for future in pending:
+            future.cancel()
+        raise
 
 
 def _progress(total: int, enabled: bool | None) -> Any:

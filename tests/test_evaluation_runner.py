@@ -106,3 +106,24 @@ def test_bad_tasks_raise(tmp_path):
         Task("sq", "a", "square")
     with pytest.raises(EvaluationError, match="duplicate task key 'x=0'"):
         run_tasks(_squares(1) + _squares(1), tmp_path)
+
+
+def test_interrupt_cancels_pending_futures():
+    import concurrent.futures as cf
+
+    from evaluation.runner import _interruptible
+
+    done, waiting = cf.Future(), cf.Future()
+    done.set_result(("ok", [], 0.0))
+
+    def completed():
+        yield done
+        raise KeyboardInterrupt
+
+    pending = {done, waiting}
+    seen = []
+    with pytest.raises(KeyboardInterrupt):
+        for f in _interruptible(completed(), pending):
+            pending.discard(f)
+            seen.append(f)
+    assert seen == [done] and waiting.cancelled() and not done.cancelled()
