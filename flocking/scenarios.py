@@ -39,6 +39,7 @@ __all__ = [
     "PAV_PARAMS",
     "Scenario",
     "encounter",
+    "pav_physics",
     "random_traffic",
     "random_zones",
     "two_streams",
@@ -52,6 +53,29 @@ PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
 
 #: Bounded migration towards the current waypoint: cruise at 5 m/s.
 PAV_MIGRATION = Migration(c1=1.0, c2=0.2)
+
+
+def pav_physics(scale: float = 1.0, *, dt: float = 0.1) -> tuple[Params, Migration]:
+    """:data:`PAV_PARAMS` and :data:`PAV_MIGRATION` with lengths and speeds scaled by `scale`.
+
+    Lengths (``d``, ``r``), speeds and accelerations grow by `scale` at the same time scale, and ``eps``
+    shrinks by ``scale^2`` so that the sigma-norm scales like a squared length and ``n_ij`` like a
+    length: the gradient and velocity terms then scale like accelerations (the sigmoid ``phi`` is not
+    scale-invariant, so this is close to, not exactly, the same flight). ``scale=5`` flies at 25 m/s with
+    a 35 m lattice, a PAV's cruise on a real map.
+    """
+    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
+        raise InvalidParameterError(f"`scale` must be a positive real, but found {scale!r}.")
+    p = PAV_PARAMS
+    params = replace(
+        p,
+        eps=p.eps / scale**2,
+        d=p.d * scale,
+        r=p.r * scale,
+        max_speed=p.max_speed * scale,
+        dt=dt,  # type: ignore[operator]
+    )
+    return params, Migration(c1=PAV_MIGRATION.c1 * scale, c2=PAV_MIGRATION.c2)
 
 
 @dataclass(frozen=True)
@@ -76,6 +100,8 @@ class Scenario:
         The radius whose intrusion counts as a loss of separation.
     groups : (k,) int ndarray
         A group label per agent (for example the stream it belongs to).
+    migration : Migration
+        The migration term in the pipeline (its cruise speed sets the initial speed).
     """
 
     name: str
@@ -87,15 +113,16 @@ class Scenario:
     margin: float = 0.0
     protected_radius: float = 3.0
     groups: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    migration: Migration = PAV_MIGRATION
 
     def start(self) -> State:
         """The agents at their origins, at cruise speed along their first legs."""
-        speed = min(PAV_MIGRATION.cruise_speed, self.params.max_speed)
+        speed = min(self.migration.cruise_speed, self.params.max_speed)
         return self.routes.start(speed=speed)
 
     def steps_for(self, slack: float = 3.0) -> int:
         """Steps enough for the longest route at cruise speed, times `slack`."""
-        speed = min(PAV_MIGRATION.cruise_speed, self.params.max_speed)
+        speed = min(self.migration.cruise_speed, self.params.max_speed)
         longest = float(self.routes.lengths.max()) if len(self.routes) else 0.0
         return math.ceil(slack * longest / speed / self.params.dt) + 100
 
@@ -295,6 +322,8 @@ def random_traffic(
     margin: float = 30.0,
     repulsion_range: float = 20.0,
     min_trip: float = 0.0,
+    max_trip: float = math.inf,
+    scale: float = 1.0,
     seed: int = 0,
 ) -> Scenario:
     """`n` PAVs with random origins and destinations among no-fly zones (the report's Fig. 18).
@@ -313,8 +342,11 @@ def random_traffic(
         ``(xmin, ymin, xmax, ymax)`` of the origins and destinations; default the square of `extent`.
     margin, repulsion_range : float, keyword-only
         Planning margin and range of the repulsion (below the margin), in metres.
-    min_trip : float, keyword-only
-        Smallest straight-line distance between an origin and its destination.
+    min_trip, max_trip : float, keyword-only
+        Bounds on the straight-line distance between an origin and its destination.
+    scale : float, keyword-only
+        Physics of :func:`pav_physics` (``scale=5``: 25 m/s, 35 m lattice); the protected radius scales
+        with it (3 m at scale 1).
     seed : int, keyword-only
         Seed of the zones, origins and destinations.
 
@@ -323,18 +355,20 @@ def random_traffic(
     Scenario
     """
     rng = np.random.default_rng(seed)
+    params, migration = pav_physics(scale, dt=PAV_PARAMS.dt)
     if zones is None:
         zones = random_zones(n_zones, extent=extent, seed=seed)
     zones = tuple(zones)
     obstacles = Obstacles(zones)
     box = (0.0, 0.0, extent, extent) if bounds is None else tuple(float(b) for b in np.asarray(bounds))
-    clearance = margin + PAV_PARAMS.d
-    spacing = 3.0 * PAV_PARAMS.d
+    clearance = margin + params.d
+    spacing = 3.0 * params.d
     origins = _spaced_points(n, box, obstacles, clearance, spacing, rng)  # type: ignore[arg-type]
     destinations = _spaced_points(n, box, obstacles, clearance, spacing, rng)  # type: ignore[arg-type]
-    if min_trip > 0:
-        for _ in range(100):
-            short = np.flatnonzero(np.hypot(*(destinations - origins).T) < min_trip)
+    if min_trip > 0 or max_trip < math.inf:
+        for _ in range(1000):
+            trip = np.hypot(*(destinations - origins).T)
+            short = np.flatnonzero((trip < min_trip) | (trip > max_trip))
             if not len(short):
                 break
             for i in short:  # swap with a random other destination: the set stays spaced
@@ -344,9 +378,12 @@ def random_traffic(
     return Scenario(
         name=f"{n} PAVs among {obstacles.n_zones} zones",
         routes=routes,
-        pipeline=_pipeline(routes, obstacles, repulsion_range, PAV_MIGRATION),
+        params=params,
+        pipeline=_pipeline(routes, obstacles, repulsion_range, migration),
         zones=zones,
         obstacles=obstacles,
         margin=margin,
+        protected_radius=3.0 * scale,
         groups=np.zeros(n, dtype=np.intp),
+        migration=migration,
     )

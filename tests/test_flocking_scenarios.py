@@ -1,0 +1,117 @@
+"""Scenario tests of many PAVs flying routes together (report D5.5 §3.2, §4.5 and Fig. 18).
+
+Each test runs a whole simulation and asserts on its metrics (:mod:`flocking.metrics`); the inputs that
+vary (encounter angles and offsets, seeds) are drawn by hypothesis or parametrised.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from flocking import metrics, scenarios
+
+from .test_planning import _load_zones, _local_metres
+
+APPROACH, SHARED = 300.0, 600.0
+
+
+@cache
+def streams(opposite: bool, direction: str):
+    sc = scenarios.two_streams(opposite=opposite, direction=direction, approach=APPROACH, shared=SHARED)
+    return sc, sc.run(steps=int(1.7 * (2 * APPROACH + SHARED) / 5.0 / sc.params.dt))
+
+
+def median_flocks(sc, traj, windows):
+    fl = metrics.flocks(traj, radius=1.5 * sc.params.r, heading_tolerance=30.0)
+    out = []
+    for lo, hi in windows:
+        inside = (traj.times >= lo) & (traj.times <= hi)
+        out.append(float(np.median(fl.count[inside])))
+    return out
+
+
+def cross_stream_time(sc, traj, radius):
+    """Time pairs of agents from different streams spend closer than `radius` to each other."""
+    near = metrics.losses_of_separation(traj, radius=radius)
+    cross = sc.groups[near.first] != sc.groups[near.second]
+    return float(near.duration[cross].sum())
+
+
+def test_two_streams_join_on_the_shared_leg_and_split():
+    sc, traj = streams(False, "heading")
+    v = sc.migration.cruise_speed
+    t_join, t_split = APPROACH / v, (APPROACH + SHARED) / v
+    windows = [(0.0, 15.0), (t_join + 25.0, t_split - 15.0), (t_split + 25.0, t_split + 40.0)]
+    assert median_flocks(sc, traj, windows) == [2.0, 1.0, 2.0]
+    assert metrics.arrival_rate(traj) == 1.0
+    assert np.nanmin(metrics.min_separation(traj)) > sc.protected_radius
+    # on the shared leg the flock is ordered
+    leg = (traj.times > t_join + 25.0) & (traj.times < t_split - 15.0)
+    assert np.nanmean(metrics.polarisation(traj)[leg]) > 0.95
+
+
+def test_direction_coefficient_keeps_opposite_traffic_apart():
+    """With c_d = 1 (ablated) streams meeting head-on on the shared leg are pulled together and held; c_d
+    lets them pass."""
+    sc, with_cd = streams(True, "heading")
+    _, without_cd = streams(True, "none")
+    assert sc.params.direction == "heading"
+    near = 1.5 * sc.params.r
+    pulled, passed = cross_stream_time(sc, without_cd, near), cross_stream_time(sc, with_cd, near)
+    assert pulled > 1.5 * passed
+    limit = 1.5 * (2 * APPROACH + SHARED) / sc.migration.cruise_speed
+    assert metrics.arrival_rate(with_cd, time_limit=limit) == 1.0
+    assert metrics.arrival_rate(without_cd, time_limit=limit) < 1.0
+    assert np.nanmin(metrics.min_separation(with_cd)) > sc.protected_radius
+
+
+def test_same_way_streams_do_not_need_the_direction_coefficient_to_merge():
+    sc, traj = streams(False, "none")
+    v = sc.migration.cruise_speed
+    t_join, t_split = APPROACH / v, (APPROACH + SHARED) / v
+    assert median_flocks(sc, traj, [(t_join + 25.0, t_split - 15.0)]) == [1.0]
+
+
+@settings(max_examples=8, deadline=None)
+@given(st.sampled_from([180.0, 165.0, 135.0, 90.0, 60.0, 30.0]), st.floats(0.3, 3.0))
+def test_encounters_keep_the_protected_radius(angle, offset):
+    sc = scenarios.encounter(angle, offset=offset, length=80.0)
+    traj = sc.run()
+    assert traj.all_arrived
+    los = metrics.losses_of_separation(traj, radius=sc.protected_radius)
+    assert los.count == 0, (np.nanmin(metrics.min_separation(traj)), los)
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_fig18_random_traffic_among_zones(seed):
+    sc = scenarios.random_traffic(12, n_zones=5, extent=1000.0, min_trip=400.0, seed=seed)
+    traj = sc.run()
+    assert traj.all_arrived
+    assert metrics.zone_incursions(traj, sc.obstacles).count == 0
+    assert np.nanmin(metrics.min_separation(traj)) > sc.protected_radius
+    assert np.all(metrics.route_efficiency(traj, sc.routes) < 1.2)
+
+
+def test_real_map_commuters_lake_geneva(shared_data):
+    project = _local_metres(6.37, 46.32)
+    zones = _load_zones(shared_data / "ch_lake_geneva_flyland2016.geojson", project)
+    sc = scenarios.random_traffic(
+        16,
+        zones=zones,
+        bounds=(-18_000.0, 0.0, 0.0, 18_000.0),
+        margin=150.0,
+        repulsion_range=100.0,
+        scale=5.0,
+        min_trip=4_000.0,
+        max_trip=9_000.0,
+        seed=1,
+    )
+    traj = sc.run(save_every=5)
+    assert traj.all_arrived
+    assert metrics.zone_incursions(traj, sc.obstacles).count == 0
+    assert np.nanmin(metrics.min_separation(traj)) > sc.protected_radius
