@@ -6,10 +6,11 @@ stretches the perpendicular direction by ``s / (R sin(s / R))`` at distance ``s`
 1e-3 of that on the ellipsoid), so planar distances are never shorter than true ones by more than that
 factor ``k``.  :func:`plan_lonlat` plans inside a disk of radius ``r`` around the centre and asks the
 planar planner for a clearance of ``margin * k(r)`` plus the largest sag of a zone edge (the
-lon/lat-straight edge against its projected chord; edges longer than 0.05 degrees are split first so that
-it stays small), so the true clearance is at least ``margin``.  Lon/lat output is unwrapped around the
-centre, so a route over the antimeridian has continuous longitudes (some beyond +-180); past
-``max_radius`` (default 1,000 km, where ``k - 1 = 4e-3``) it refuses with :class:`~nfz.ProjectionError`.
+lon/lat-straight edge against its projected chord; edges bending more than 1 m are split first, see
+:meth:`LocalFrame.straighten`), so the true clearance is at least ``margin``.  Lon/lat output is
+unwrapped around the centre, so a route over the antimeridian has continuous longitudes (some beyond
++-180); past ``max_radius`` (default 1,000 km, where ``k - 1 = 4e-3``) it refuses with
+:class:`~nfz.ProjectionError`.
 """
 
 from __future__ import annotations
@@ -39,8 +40,9 @@ _GEOD = Geod(ellps="WGS84")
 _R = 6_371_008.8
 #: Default upper bound on the planning region's radius, metres.
 MAX_RADIUS = 1_000_000.0
-#: Zone edges longer than this (degrees) are split before projecting, which keeps their sag small.
-_SEGMENT_DEG = 0.05
+#: Zone edges that bend more than this (metres) in the frame are split before projecting
+#: (:meth:`LocalFrame.straighten`), which keeps the sag added to the margin small.
+_SAG_TOLERANCE = 1.0
 
 
 def _as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
@@ -123,26 +125,47 @@ class LocalFrame:
         x = min(radius / _R, math.pi / 2)
         return (x / math.sin(x) if x > 0 else 1.0) * (1 + 2e-3 * x * x) + 1e-9
 
+    def _ring_sags(self, ring: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Per edge of a closed lon/lat ring: the distance (metres) from its projected midpoint to the
+        chord between its projected ends."""
+        a, b = ring[:-1], ring[1:]
+        mid = (a + b) / 2
+        mid[:, 0] = a[:, 0] + ((b[:, 0] - a[:, 0] + 180.0) % 360.0 - 180.0) / 2  # across 180 too
+        pa, pb, pm = self.forward(a), self.forward(b), self.forward(mid)
+        d = pb - pa
+        cross = np.abs(d[:, 0] * (pm - pa)[:, 1] - d[:, 1] * (pm - pa)[:, 0])
+        norm = np.hypot(d[:, 0], d[:, 1])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(norm > 0, cross / norm, 0.0)
+
     def edge_sag(self, geom: BaseGeometry, /) -> float:
         """The largest distance (metres) between a lon/lat polygon edge's midpoint, projected, and the
         projected edge's chord: how far straight lines in degrees bend in this frame."""
-        rings = [
-            np.asarray(r.coords) for p in getattr(geom, "geoms", [geom]) for r in [p.exterior, *p.interiors]
-        ]
-        worst = 0.0
-        for ring in rings:
-            a, b = ring[:-1], ring[1:]
-            mid = (a + b) / 2
-            mid[:, 0] = a[:, 0] + ((b[:, 0] - a[:, 0] + 180.0) % 360.0 - 180.0) / 2  # across 180 too
-            pa, pb, pm = self.forward(a), self.forward(b), self.forward(mid)
-            d = pb - pa
-            cross = np.abs(d[:, 0] * (pm - pa)[:, 1] - d[:, 1] * (pm - pa)[:, 0])
-            norm = np.hypot(d[:, 0], d[:, 1])
-            with np.errstate(invalid="ignore", divide="ignore"):
-                sag = np.where(norm > 0, cross / norm, 0.0)
-            if sag.size:
-                worst = max(worst, float(np.max(sag)))
-        return worst
+        sags = [self._ring_sags(np.asarray(r.coords)) for r in _rings(geom)]
+        return max((float(np.max(x)) for x in sags if x.size), default=0.0)
+
+    def straighten(self, geom: BaseGeometry, /, *, tolerance: float = 1.0) -> BaseGeometry:
+        """A lon/lat polygon with every edge that bends more than ``tolerance`` metres in this frame split
+        evenly (in degrees) into enough parts that none does (the sag falls with the square of the length).
+        """
+        parts = []
+        for poly in getattr(geom, "geoms", [geom]):
+            rings = []
+            for r in [poly.exterior, *poly.interiors]:
+                ring = np.asarray(r.coords)
+                sags = self._ring_sags(ring)
+                pieces = np.maximum(1, np.ceil(np.sqrt(sags / tolerance) * 1.05)).astype(int)
+                out = [ring[:1]]
+                for k, n in enumerate(pieces):
+                    t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+                    out.append(ring[k] + t * (ring[k + 1] - ring[k]))
+                rings.append(np.concatenate(out))
+            parts.append(Polygon(rings[0], rings[1:]))
+        return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
+
+
+def _rings(geom: BaseGeometry) -> list[Any]:
+    return [r for p in getattr(geom, "geoms", [geom]) for r in [p.exterior, *p.interiors]]
 
 
 @dataclass(frozen=True, eq=False)
@@ -299,11 +322,14 @@ def plan_lonlat(
         )
         if float(np.min(frame.distance(verts))) > radius + reach * 1.01 + 1.0:
             continue
-        fine = shapely.segmentize(z.geometry, _SEGMENT_DEG)  # long edges bend: split them first
+        fine, bend = z.geometry, frame.edge_sag(z.geometry)
+        if bend > _SAG_TOLERANCE:  # long edges bend in the frame: split those first
+            fine = frame.straighten(z.geometry, tolerance=_SAG_TOLERANCE)
+            bend = frame.edge_sag(fine)
         geom = frame.project(fine)
         if not geom.intersects(disk):
             continue
-        sag = max(sag, frame.edge_sag(fine))
+        sag = max(sag, bend)
         used.append(z)
         projected.append(Zone(geom, name=z.name, properties=z.properties))
     k = frame.scale_bound(radius * 1.01)
