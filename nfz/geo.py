@@ -157,8 +157,8 @@ class LocalFrame:
                 pieces = np.maximum(1, np.ceil(np.sqrt(sags / tolerance) * 1.05)).astype(int)
                 out = [ring[:1]]
                 for k, n in enumerate(pieces):
-                    t = np.linspace(0.0, 1.0, n + 1)[1:, None]
-                    out.append(ring[k] + t * (ring[k + 1] - ring[k]))
+                    t = np.linspace(0.0, 1.0, n + 1)[1:-1, None]
+                    out += [ring[k] + t * (ring[k + 1] - ring[k]), ring[k + 1 : k + 2]]  # ends exact
                 rings.append(np.concatenate(out))
             parts.append(Polygon(rings[0], rings[1:]))
         return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)

@@ -110,6 +110,21 @@ def test_plan_lonlat_keeps_the_margin_in_metres():
     assert np.all(np.hypot(*np.diff(route.frame.forward(route.waypoints), axis=0).T) <= 1000.0 + 1e-6)
 
 
+@given(CENTRES, st.floats(0.01, 3.0), st.floats(0.01, 1.0), st.floats(-2, 2), st.floats(-2, 2))
+def test_straighten_bounds_the_sag_and_keeps_the_shape(centre, width, height, dx, dy):
+    """Splitting bent edges keeps the lon/lat polygon (same area, every old vertex, valid) and its sag
+    within the tolerance; a 0.8 degree edge at 51 N bends by 76 m in a frame 20 km away."""
+    frame = frame_at(centre)
+    lon, lat = centre[0] + dx, max(-85.0, min(85.0 - height, centre[1] + dy))
+    poly = shapely.box(lon, lat, lon + width, lat + height)
+    fine = frame.straighten(poly, tolerance=1.0)
+    assert fine.is_valid and fine.area == pytest.approx(poly.area, rel=1e-12)
+    assert set(map(tuple, np.asarray(poly.exterior.coords))) <= set(
+        map(tuple, np.asarray(fine.exterior.coords))
+    )
+    assert frame.edge_sag(fine) <= 1.0
+
+
 def test_antimeridian():
     """Fiji: a zone split at 180 degrees, as RFC 7946 asks, and a route across it."""
     east = box(179.9, -17.1, 180.0, -16.9, "east half")
