@@ -293,54 +293,71 @@ class _PairInputs:
     j: IntArray
     dq: list[FloatArray]  # dim columns of length m
     dp: list[FloatArray]
+    sq: FloatArray | None  # squared distances ||q_j - q_i||^2, if already computed
     scale: FloatArray | None  # 1 / card(N_i) per agent, or None
     goal_dir: list[FloatArray] | None  # unit vectors towards the goals, per agent
     heading: list[FloatArray] | None  # unit velocity vectors per agent (mutual heading) or velocities
     mutual: bool
 
 
-def _pair_block(x: _PairInputs, lo: int, hi: int, fwd: list[FloatArray], bwd: list[FloatArray]) -> None:
-    """Write the per-pair contributions of pairs ``lo:hi`` to ``u_i`` (`fwd`) and, if mutual, to ``u_j``
-    (`bwd`, to be subtracted): ``c_ij phi_alpha n_ij / card(N_i) + c_d a_ij (p_j - p_i)``.
+def _pair_block(x: _PairInputs, lo: int, hi: int, sums: list[FloatArray]) -> None:
+    """Add the per-pair contributions of pairs ``lo:hi`` to the coordinate columns `sums` of ``u``: to
+    ``u_i`` and, if mutual, the opposite to ``u_j``: ``c_ij phi_alpha n_ij / card(N_i) + c_d a_ij (p_j -
+    p_i)``.
 
     Pairs are processed in blocks that fit in the cache, on contiguous 1-D columns with ``np.take``, which
-    is several times faster than whole-array passes with fancy indexing or ``einsum``.
+    is several times faster than whole-array passes with fancy indexing or ``einsum``; every temporary is
+    reused in place where the formula allows, and the block's contributions go straight into `sums`
+    (``np.add.at``, in pair order), so no array of the size of all pairs is written.
     """
     prm = x.params
     dim = len(x.dq)
     i, j = x.i[lo:hi], x.j[lo:hi]
     dq = [col[lo:hi] for col in x.dq]
     dp = [col[lo:hi] for col in x.dp]
-    sq = dq[0] * dq[0]
-    for col in dq[1:]:
-        sq += col * col
-    root = np.sqrt(1.0 + prm.eps * sq)
-    z = sq / (root + 1.0)  # sigma-norm, without cancellation
-    # a_ij = rho_h(z / r_alpha): clipping to [h, 1] gives exactly 1 below h and exactly 0 from 1 on
-    t = np.clip(z * (1.0 / prm.r_alpha), prm.h, 1.0)
-    t -= prm.h
-    t *= np.pi / (1.0 - prm.h)
+    if x.sq is not None:
+        sq = x.sq[lo:hi]
+    else:
+        sq = dq[0] * dq[0]
+        for col in dq[1:]:
+            sq += col * col
+    root = sq * prm.eps
+    root += 1.0
+    np.sqrt(root, out=root)  # sqrt(1 + eps ||q_j - q_i||^2)
+    z = root + 1.0
+    np.divide(sq, z, out=z)  # the sigma-norm (sqrt(1 + eps s) - 1) / eps = s / (sqrt(1 + eps s) + 1)
+    # a_ij = rho_h(z / r_alpha) = (1 + cos t) / 2 with t = pi (z / r_alpha - h) / (1 - h) clipped to
+    # [0, pi]: exactly 1 below h and exactly 0 from 1 on (cos(pi) rounds to -1.0)
+    t = z * (np.pi / ((1.0 - prm.h) * prm.r_alpha))
+    t -= np.pi * prm.h / (1.0 - prm.h)
+    np.clip(t, 0.0, np.pi, out=t)
     a_ij = np.cos(t, out=t)
     a_ij *= 0.5
     a_ij += 0.5
     s = z + (prm.c - prm.d_alpha)
-    g = s / np.sqrt(1.0 + s * s)
+    g = s * s
+    g += 1.0
+    np.sqrt(g, out=g)
+    np.divide(s, g, out=g)  # sigma_1(z - d_alpha + c)
     g *= 0.5 * (prm.a + prm.b)
-    g += 0.5 * (prm.a - prm.b)
+    if prm.a != prm.b:
+        g += 0.5 * (prm.a - prm.b)
     g *= a_ij
     g /= root  # phi_alpha(z) n_ij = g (q_j - q_i)
-    repulsive = z < prm.d_alpha  # where c_ij = 1
 
     def cosines(observer: IntArray, other: list[FloatArray], neighbour: IntArray | None = None) -> FloatArray:
         """cos(goal direction of `observer`, `other`): `other` holds unit vectors per agent, taken at
         `neighbour`, or (if `neighbour` is None) one vector per pair."""
         assert x.goal_dir is not None
-        u = [np.take(x.goal_dir[k], observer) for k in range(dim)]
         if neighbour is not None:
-            dot = u[0] * np.take(other[0], neighbour)
+            dot = np.take(x.goal_dir[0], observer)
+            dot *= np.take(other[0], neighbour)
             for k in range(1, dim):
-                dot += u[k] * np.take(other[k], neighbour)
+                term = np.take(x.goal_dir[k], observer)
+                term *= np.take(other[k], neighbour)
+                dot += term
             return dot
+        u = [np.take(x.goal_dir[k], observer) for k in range(dim)]
         dot, nv = u[0] * other[0], other[0] * other[0]
         for k in range(1, dim):
             dot += u[k] * other[k]
@@ -360,21 +377,26 @@ def _pair_block(x: _PairInputs, lo: int, hi: int, fwd: list[FloatArray], bwd: li
     else:  # bearing: cos(v_opt_i, q_j - q_i) and cos(v_opt_j, q_i - q_j)
         c_fwd = cosines(i, dq)
         c_bwd = -cosines(j, dq) if x.mutual else c_fwd
-    sides = [(i, c_fwd, fwd), (j, c_bwd, bwd)] if x.mutual else [(i, c_fwd, fwd)]
-    for observer, cos, out in sides:
+    sides = [(i, c_fwd, np.add), (j, c_bwd, np.subtract)] if x.mutual else [(i, c_fwd, np.add)]
+    for observer, cos, accumulate in sides:
         if cos is None:  # c_d = 1
-            w_grad, w_match = g.copy(), a_ij
+            w_grad, w_match = g, a_ij
         else:
-            c_d = np.clip(cos, -1.0, 1.0)
+            # The cosines are within rounding of [-1, 1], so c_d of [0, 1]. c_ij = 1 inside d_alpha, where
+            # phi_alpha and so g are <= 0, and c_ij = c_d outside, where g >= 0: c_ij g = min(c_d g, g).
+            c_d = cos  # a fresh array, used in place
             c_d *= 0.5
             c_d += 0.5
-            w_grad = np.where(repulsive, g, g * c_d)
-            w_match = c_d * a_ij
+            w_grad = g * c_d
+            np.minimum(w_grad, g, out=w_grad)
+            w_match = c_d
+            w_match *= a_ij
         if x.scale is not None:
-            w_grad *= np.take(x.scale, observer)
+            w_grad = w_grad * np.take(x.scale, observer)
         for k in range(dim):
-            np.multiply(w_grad, dq[k], out=out[k][lo:hi])
-            out[k][lo:hi] += w_match * dp[k]
+            term = w_grad * dq[k]
+            term += w_match * dp[k]
+            accumulate.at(sums[k], observer, term.astype(np.float64, copy=False))  # fast path: same dtype
 
 
 def _check_control_arrays(
@@ -485,7 +507,7 @@ def flocking_control(
     if m:
         real = np.dtype(params.precision)
         dq_cols = [np.ascontiguousarray(dq[:, k], dtype=real) for k in range(dim)]
-        scale = None
+        scale = sq = None
         if params.normalise:  # 1 / card(N_i), N_i by Euclidean distance < r, strictly
             sq = dq_cols[0] * dq_cols[0]
             for col in dq_cols[1:]:
@@ -514,33 +536,29 @@ def flocking_control(
             j,
             dq_cols,
             [np.ascontiguousarray(dp[:, k], dtype=real) for k in range(dim)],
+            sq,
             scale,
             goal_dir,
             heading,
             mutual,
         )
-        fwd = [np.empty(m, dtype=real) for _ in range(dim)]
-        bwd = [np.empty(m, dtype=real) for _ in range(dim)] if mutual else []
         blocks = [(lo, min(lo + _BLOCK, m)) for lo in range(0, m, _BLOCK)]
 
-        def run(share: list[tuple[int, int]]) -> None:
+        def run(share: list[tuple[int, int]]) -> list[FloatArray]:
+            sums = [np.zeros(n) for _ in range(dim)]  # in double precision whatever `real`
             for lo, hi in share:
-                _pair_block(inputs, lo, hi, fwd, bwd)
-
-        def scatter(index: IntArray, weights: list[FloatArray]) -> list[FloatArray]:
-            return [np.bincount(index, weights=w, minlength=n) for w in weights]
+                _pair_block(inputs, lo, hi, sums)
+            return sums
 
         if workers == 1 or len(blocks) < 2:
-            run(blocks)
-            sums = [scatter(i, fwd), scatter(j, bwd) if mutual else []]
-        else:  # every other block per thread, then the two scatters side by side
+            shares = [run(blocks)]
+        else:  # every other block per thread, each into its own sums
             with ThreadPoolExecutor(max_workers=2) as pool:
-                list(pool.map(run, [blocks[0::2], blocks[1::2]]))
-                sums = list(pool.map(scatter, [i, j], [fwd, bwd])) if mutual else [scatter(i, fwd), []]
+                shares = list(pool.map(run, [blocks[0::2], blocks[1::2]]))
         for k in range(dim):
-            u[:, k] = sums[0][k]
-            if mutual:
-                u[:, k] -= sums[1][k]
+            u[:, k] = shares[0][k]
+            for share in shares[1:]:
+                u[:, k] += share[k]
     u -= params.c1 * (positions - targets)
     if params.c2:
         u -= params.c2 * velocities
