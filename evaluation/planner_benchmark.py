@@ -7,7 +7,9 @@ Scenes: K = 5, 20 and 80 random non-overlapping zones (half convex, half star-sh
 process; the peers run in a venv of their own (``evaluation/peers/.venv``, created on demand, because
 extremitypathfinder pins numpy<2) on the same scenes passed by a JSON file, and their routes come back
 the same way.  Every route of every planner is checked exactly with :func:`nfz.validate_route`; lengths
-are compared with the visibility planner's optimum.
+are compared with the visibility planner's optimum.  pavnav's visibility graph is prepared ``--repeat``
+times (the median is shown), with and without its all-pairs table; the machine's load average is printed
+at the start and the end, since the machine may be shared.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import subprocess
 import sys
 import tempfile
@@ -88,19 +91,27 @@ def run_peers(scenes: list[dict]) -> list[dict]:
         return json.loads(dst.read_text())
 
 
-def run_pavnav(scene: dict, planner: str, pairs: list, options: dict | None = None) -> dict:
-    """Preparation time, per-query times and routes (None when unsolved) of one pavnav planner."""
+def run_pavnav(
+    scene: dict, planner: str, pairs: list, options: dict | None = None, *, repeat: int = 1
+) -> dict:
+    """Preparation time (median of ``repeat`` preparations), per-query times and routes (None when
+    unsolved) of one pavnav planner; ``"visibility-all-pairs"`` is the visibility graph with its
+    all-pairs table."""
     zones = scene["zones"]
     times, routes = [], []
     prep = float("nan")
-    if planner == "visibility":
-        t = time.perf_counter()
-        graph = nfz.VisibilityGraph(zones)
-        prep = time.perf_counter() - t
+    prepared = planner in ("visibility", "visibility-all-pairs")
+    if prepared:
+        preps = []
+        for _ in range(repeat):
+            t = time.perf_counter()
+            graph = nfz.VisibilityGraph(zones, all_pairs=planner == "visibility-all-pairs")
+            preps.append(time.perf_counter() - t)
+        prep = float(np.median(preps))
     for s, g in pairs:
         t = time.perf_counter()
         try:
-            if planner == "visibility":
+            if prepared:
                 route = graph.shortest_path(s, g).waypoints
             else:
                 route = nfz.plan(s, g, zones, planner=planner, options=options).waypoints
@@ -135,19 +146,20 @@ def summarise(name: str, result: dict, zones: list, optimum: list[float], pairs:
         "valid": f"{valid}/{len(result['routes'])}",
         "ratio_med": float(np.median(ratios)) if ratios else float("nan"),
         "ratio_max": float(np.max(ratios)) if ratios else float("nan"),
+        "ratio_dev": float(np.max(np.abs(np.asarray(ratios) - 1.0))) if ratios else float("nan"),
     }
 
 
 def print_table(k: int, n_nodes: int, rows: list[dict]) -> None:
     print(f"\nK = {k} zones ({n_nodes} graph nodes)")
-    head = f"{'planner':<24}{'prepare s':>10}{'query ms':>10}{'solved':>8}{'valid':>8}"
+    head = f"{'planner':<32}{'prepare s':>10}{'query ms':>10}{'solved':>8}{'valid':>8}"
     head += f"{'len med':>9}{'len max':>9}"
     print(head)
     print("-" * len(head))
     for r in rows:
         prep = "-" if math.isnan(r["prepare"]) else f"{r['prepare']:.3f}"
         print(
-            f"{r['planner']:<24}{prep:>10}{1e3 * r['query']:>10.2f}{r['solved']:>8}{r['valid']:>8}"
+            f"{r['planner']:<32}{prep:>10}{1e3 * r['query']:>10.2f}{r['solved']:>8}{r['valid']:>8}"
             f"{r['ratio_med']:>9.4f}{r['ratio_max']:>9.4f}"
         )
     vis = rows[0]
@@ -156,7 +168,8 @@ def print_table(k: int, n_nodes: int, rows: list[dict]) -> None:
         if p is not None:
             print(
                 f"visibility vs {peer}: preparation {p['prepare'] / vis['prepare']:.0f}x faster, "
-                f"median query {p['query'] / vis['query']:.1f}x faster"
+                f"median query {p['query'] / vis['query']:.1f}x faster; "
+                f"its lengths differ from the optimum by at most {p['ratio_dev']:.1e} (relative)"
             )
 
 
@@ -168,7 +181,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--ompl-time", type=float, default=1.0, help="OMPL time limit per query, seconds")
     parser.add_argument("--no-peers", action="store_true", help="skip extremitypathfinder and pyvisgraph")
     parser.add_argument("--no-ompl", action="store_true", help="skip the OMPL planners")
+    parser.add_argument(
+        "--repeat", type=int, default=5, help="preparations of pavnav's visibility graph (median reported)"
+    )
     args = parser.parse_args(argv)
+    print(f"load average at start (1, 5, 15 min): {os.getloadavg()} on {os.cpu_count()} cpus")
     scenes = [random_scene(k, args.pairs, seed=k) for k in args.zones]
     for sc in scenes:
         sc["box"] = [-0.01 * SIDE, 1.01 * SIDE]
@@ -182,9 +199,11 @@ def main(argv: list[str] | None = None) -> int:
             ompl = []
     for sc, peer in zip(scenes, peers, strict=True):
         pairs = sc["pairs"]
-        vis = run_pavnav(sc, "visibility", pairs)
+        vis = run_pavnav(sc, "visibility", pairs, repeat=args.repeat)
         optimum = [float(np.sum(np.hypot(*np.diff(np.asarray(r), axis=0).T))) for r in vis["routes"]]
         rows = [summarise("visibility", vis, sc["zones"], optimum, pairs)]
+        table = run_pavnav(sc, "visibility-all-pairs", pairs, repeat=args.repeat)
+        rows.append(summarise("visibility (all-pairs)", table, sc["zones"], optimum, pairs))
         for name in ("furthest-vertex", "furthest-vertex-robust"):
             rows.append(summarise(name, run_pavnav(sc, name, pairs), sc["zones"], optimum, pairs))
         for name, result in peer.items():
@@ -194,6 +213,7 @@ def main(argv: list[str] | None = None) -> int:
             res = run_pavnav(sc, name, few, options={"time_limit": args.ompl_time, "seed": 1})
             rows.append(summarise(f"{name} ({len(few)} pairs)", res, sc["zones"], optimum, few))
         print_table(sc["k"], len(nfz.VisibilityGraph(sc["zones"]).nodes), rows)
+    print(f"\nload average at end (1, 5, 15 min): {os.getloadavg()}")
     return 0
 
 

@@ -441,8 +441,8 @@ class VisibilityGraph:
                 out_r.append(np.tile(np.arange(nr), bad.size))
             if not idx.size:
                 continue
-            cross = np.abs(lhs_cross[idx] @ rhs_cross)
-            dot = lhs_dot[idx] @ rhs_dot
+            cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
+            dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
             dli, sli, dl2i = dl[idx, None], slack[idx, None], dl2[idx, None]
             # Through an inner disk: the line passes within it and the foot of the centre lies on the
             # segment, both with the slack.
@@ -478,6 +478,11 @@ class VisibilityGraph:
         c, one = self._ring_centre, np.ones(self._n_rings)
         return np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
 
+    @cached_property
+    def _vert_cols(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Contiguous x and y coordinates of every ring vertex."""
+        return np.ascontiguousarray(self._verts[:, 0]), np.ascontiguousarray(self._verts[:, 1])
+
     def _visible(
         self, p: NDArray[np.float64], q: NDArray[np.float64], p_own: NDArray[np.intp], q_own: NDArray[np.intp]
     ) -> NDArray[np.bool_]:
@@ -491,14 +496,16 @@ class VisibilityGraph:
         p_simple, q_simple = p_own != -1, q_own != -1
         degenerate = ~(p_simple & q_simple)
         blocked = np.zeros(m, bool)
+        cols = [np.ascontiguousarray(x) for x in (p[:, 0], p[:, 1], q[:, 0], q[:, 1])]
+        vx_all, vy_all = self._vert_cols
         parts = []  # (segment, edge start vertex, orientation of edge start, of edge end)
         if self._n_rings:
             k, r = self._near_rings(p, q, p_own, q_own, blocked)
             # Orientation of every vertex of each near ring once; an edge takes those of its two ends.
             pair, vert = _expand(self._ring_off[r], self._ring_len[r])
             seg = k[pair]
-            vx, vy = self._verts[vert, 0], self._verts[vert, 1]
-            o_v = _orient(p[seg, 0], p[seg, 1], q[seg, 0], q[seg, 1], vx, vy)
+            px, py, qx, qy = (c[seg] for c in cols)
+            o_v = _orient(px, py, qx, qy, vx_all[vert], vy_all[vert])
             nxt = np.arange(1, len(vert) + 1)
             ends = np.cumsum(self._ring_len[r]) - 1
             nxt[ends] = ends - self._ring_len[r] + 1
@@ -508,14 +515,14 @@ class VisibilityGraph:
             lines = shapely.linestrings(np.stack((p[alive], q[alive]), axis=1))
             kk, e = self._bnd_tree.query(lines)
             seg, vert = alive[kk], e + self._n_zone_edges
-            a, b = self._verts[vert], self._verts[self._vnext[vert]]
-            px, py, qx, qy = p[seg, 0], p[seg, 1], q[seg, 0], q[seg, 1]
+            px, py, qx, qy = (c[seg] for c in cols)
+            a, b = vert, self._vnext[vert]
             parts.append(
                 (
                     seg,
                     vert,
-                    _orient(px, py, qx, qy, a[:, 0], a[:, 1]),
-                    _orient(px, py, qx, qy, b[:, 0], b[:, 1]),
+                    _orient(px, py, qx, qy, vx_all[a], vy_all[a]),
+                    _orient(px, py, qx, qy, vx_all[b], vy_all[b]),
                 )
             )
         for seg, vert, oa, ob in parts:
@@ -525,9 +532,9 @@ class VisibilityGraph:
             # one side of the segment's line.
             live = np.flatnonzero(side <= 0)
             k, oa, ob, side, vert = seg[live], oa[live], ob[live], side[live], vert[live]
-            a, b = self._verts[vert], self._verts[self._vnext[vert]]
-            ax, ay, bx, by = a[:, 0], a[:, 1], b[:, 0], b[:, 1]
-            px, py, qx, qy = p[k, 0], p[k, 1], q[k, 0], q[k, 1]
+            b = self._vnext[vert]
+            ax, ay, bx, by = vx_all[vert], vy_all[vert], vx_all[b], vy_all[b]
+            px, py, qx, qy = (c[k] for c in cols)
             op = _orient(ax, ay, bx, by, px, py).astype(np.int16)
             oq = _orient(ax, ay, bx, by, qx, qy).astype(np.int16)
             ends = op * oq
