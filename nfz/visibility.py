@@ -562,8 +562,17 @@ class VisibilityGraph:
         """(m,) bool: whether each point lies strictly outside every zone and strictly inside the
         boundary (so that no edge meets it)."""
         simple = np.ones(len(points), bool)
-        if self._ring_tree is not None:
-            pi, ri = self._ring_tree.query(shapely.points(points))
+        if self._n_rings:
+            # Rings whose bounding circle may hold the point (float filter with the slack), then exact.
+            sp = points - self._origin
+            mag = np.abs(sp).max(axis=1, keepdims=True)
+            c = self._ring_centre
+            dist = np.hypot(sp[:, :1] - c[:, 0], sp[:, 1:] - c[:, 1])
+            far = dist > self._ring_radius + _SLACK * (self._extent + mag)
+            if not (_FILTER_LO < self._extent < _FILTER_HI):
+                far[:] = False
+            far &= mag < _FILTER_HI
+            pi, ri = np.nonzero(~far)
             simple[pi[self._locate(pi, ri, points=points) >= 0]] = False
         if self.boundary is not None:
             nb = len(self.boundary.rings)
@@ -575,8 +584,11 @@ class VisibilityGraph:
     # ----------------------------------------------------------------------------------------------
     # Queries
 
-    def _waypoints(self, start: NDArray[np.float64], goal: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The shortest route's waypoints between two points already known to lie in free space.
+    def _waypoints(
+        self, start: NDArray[np.float64], goal: NDArray[np.float64], simple: NDArray[np.bool_] | None = None
+    ) -> NDArray[np.float64]:
+        """The shortest route's waypoints between two points already known to lie in free space
+        (``simple``: the two points' :meth:`_simple_points`, when known).
 
         One vectorised visibility test decides the direct segment and the tangent segments from both
         endpoints to the nodes; Dijkstra (scipy.sparse.csgraph) then runs from ``start`` over the
@@ -585,7 +597,9 @@ class VisibilityGraph:
         if np.array_equal(start, goal):
             return np.array([start, goal])
         n = len(self.nodes)
-        own_s, own_g = np.where(self._simple_points(np.stack((start, goal))), -2, -1)
+        if simple is None:
+            simple = self._simple_points(np.stack((start, goal)))
+        own_s, own_g = np.where(simple, -2, -1)
         cand = self._tangent_rows(np.stack((start, goal)))
         cand[0, np.all(self.nodes == start, axis=1)] = False
         cand[1, np.all(self.nodes == goal, axis=1)] = False
@@ -665,12 +679,15 @@ class VisibilityGraph:
 
         t0 = time.perf_counter()
         points = {"start": _as_point(start, "start"), "goal": _as_point(goal, "goal")}
-        for which, p in points.items():
+        simple = self._simple_points(np.stack(list(points.values())))
+        for (which, p), free in zip(points.items(), simple, strict=True):
+            if free:  # strictly outside every grown zone and inside the boundary: nothing to report
+                continue
             near = self._zone_tree.query(shapely.Point(p))
             zs = tuple(self.zones[int(k)] for k in np.sort(near))
             big = tuple(self.inflated[int(k)] for k in np.sort(near))
             _check_endpoints({which: p}, zs, big, self.margin, self.boundary)
-        waypoints = self._waypoints(points["start"], points["goal"])
+        waypoints = self._waypoints(points["start"], points["goal"], simple)
         info = {"nodes": len(self.nodes), "edges": len(self._weights), "scalar_checks": self._scalar_checks}
         return Route(waypoints, planner="visibility", timings={"plan": time.perf_counter() - t0}, info=info)
 
