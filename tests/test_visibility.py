@@ -347,3 +347,20 @@ def test_all_pairs_table_answers_as_dijkstra(scene, points):
 def test_all_pairs_table_reports_unreachable_goals():
     with pytest.raises(NoPathError, match="not reachable"):
         VisibilityGraph(WALLS, all_pairs=True).shortest_path((-10, 0), (0, 0))
+
+
+@settings(max_examples=25)
+@given(
+    scenes(max_zones=5),
+    st.lists(st.tuples(st.integers(-80, 80), st.integers(-80, 80)), max_size=20),
+    st.sampled_from([1.0, 2.0**-400, 1e5]),
+)
+def test_simple_points_are_off_every_zone(scene, points, scale):
+    """A query point counts as simple exactly when no zone (boundary included) holds it (GEOS)."""
+    _, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    vertices = [tuple(c) for p in polys for c in np.asarray(p.exterior.coords)[:3]]
+    pts = np.array([(x * scale, y * scale) for x, y in points] + vertices, float)
+    got = VisibilityGraph(polys)._simple_points(pts)
+    want = [not any(p.intersects(shapely.Point(x)) for p in polys) for x in pts]
+    assert got.tolist() == want
