@@ -5,7 +5,7 @@ agents with their own static goals; the simulator (:mod:`flocking.sim`) runs it 
 stages over whole arrays of agents. Everything public is re-exported here.
 """
 
-from . import metrics, scenarios
+from . import animation, metrics, scenarios
 from .errors import FlockingError, InvalidParameterError, InvalidStateError
 from .model import (
     bump,
@@ -55,6 +55,7 @@ __all__ = [
     "Trajectory",
     "ZoneRepulsion",
     "actuate",
+    "animation",
     "arrive",
     "autopilot",
     "bump",

@@ -1,0 +1,129 @@
+"""Figure 18 of the report D5.5 (§4.5): many PAVs flying their routes among no-fly zones, and the §3.2
+two-stream scenario (joining and leaving flocks, with and without the direction coefficient c_d).
+
+``python -m figures fig18_many_pavs`` writes the still and, beside it, the animation
+``fig18_many_pavs.gif`` (and ``fig18_follow.gif``, following one PAV); ``fig18_streams`` also writes
+``fig18_streams.gif`` (agents coloured by flock).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from functools import cache
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+
+import matplotlib.pyplot as plt
+
+from flocking import Trajectory, animation, scenarios
+from flocking.scenarios import Scenario
+
+__all__ = ["FIGURES"]
+
+#: The Fig. 18 scenario: 30 PAVs with random origins and destinations among 6 zones.
+FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0, "min_trip": 800.0, "seed": 3}
+
+
+@cache
+def _fig18() -> tuple[Scenario, Trajectory]:
+    sc = scenarios.random_traffic(FIG18["n"], n_zones=FIG18["n_zones"], extent=FIG18["extent"],
+                                  min_trip=FIG18["min_trip"], seed=FIG18["seed"])  # fmt: skip
+    return sc, sc.run(save_every=5)
+
+
+@cache
+def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
+    sc = scenarios.two_streams(opposite=opposite, direction=direction)
+    return sc, sc.run(steps=int(1.7 * 1200.0 / sc.migration.cruise_speed / sc.params.dt), save_every=2)
+
+
+def fig18_many_pavs(path: Path) -> None:
+    """Fig. 18: paths of 30 PAVs among 6 zones (margins dashed, routes thin, flocked stretches coloured);
+    also writes the animation of the run and one following a single PAV."""
+    sc, traj = _fig18()
+    assert sc.params.r is not None
+    fig, ax = plt.subplots(figsize=(7.5, 7.5))
+    animation.draw_paths(
+        traj, ax, zones=sc.zones, margin=sc.margin, routes=sc.routes, flock_radius=1.5 * sc.params.r
+    )
+    summary = sc.summary(traj)
+    ax.set_title(
+        f"Fig. 18 - {sc.name}: all arrived {summary['arrival_rate'] == 1.0}, "
+        f"{summary['incursions']:.0f} incursions,\nmin separation {summary['min_separation']:.1f} m "
+        f"(protected {sc.protected_radius:g} m), route efficiency {summary['efficiency_mean']:.3f}",
+        fontsize=9,
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    common = {"zones": sc.zones, "margin": sc.margin, "routes": sc.routes, "flock_radius": 1.5 * sc.params.r}
+    animation.animate(traj, path.with_suffix(".gif"), every=6, fps=12, title="Fig. 18", dpi=60, **common)  # type: ignore[arg-type]
+    animation.animate(
+        traj, path.with_name("fig18_follow.gif"), every=6, fps=12, follow=int(traj.ids[0]), view=250.0,
+        title="following PAV 0", dpi=60, **common,  # type: ignore[arg-type]
+    )  # fmt: skip
+
+
+def fig18_metrics(path: Path) -> None:
+    """Metrics over time of the Fig. 18 run: flocks, minimum separation, order, agents flying."""
+    sc, traj = _fig18()
+    assert sc.params.r is not None
+    animation.plot_metrics(
+        traj, path, protected_radius=sc.protected_radius, flock_radius=1.5 * sc.params.r, title=sc.name
+    )
+
+
+def fig18_streams(path: Path) -> None:
+    """§3.2: two streams sharing a leg, the same way (top) and opposite ways (bottom), with the direction
+    coefficient c_d (left) and without it (c_d = 1, right); flocked stretches coloured by flock."""
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True, sharey=True)
+    for row, opposite in enumerate((False, True)):
+        for col, direction in enumerate(("heading", "none")):
+            sc, traj = _streams(opposite, direction)
+            assert sc.params.r is not None
+            ax = axes[row, col]
+            animation.draw_paths(traj, ax, routes=sc.routes, flock_radius=1.5 * sc.params.r)
+            s = sc.summary(traj)
+            cd = "on" if direction == "heading" else "off (= 1)"
+            ax.set_title(
+                f"{'opposite' if opposite else 'same way'}, c_d {cd}: "
+                f"arrived {s['arrival_rate']:.0%}, min sep {s['min_separation']:.1f} m",
+                fontsize=9,
+            )
+    fig.suptitle("Two streams on a shared leg (flocks coloured, alone grey)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    sc, traj = _streams(True, "heading")
+    assert sc.params.r is not None
+    animation.animate(
+        traj, path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r, every=10, fps=12,
+        title="opposite streams, c_d on", dpi=60,
+    )  # fmt: skip
+
+
+def fig18_streams_metrics(path: Path) -> None:
+    """Flock count and separation over time of the two opposite streams, c_d on (solid) and off (dashed)."""
+    sc, on = _streams(True, "heading")
+    _, off = _streams(True, "none")
+    _, same = _streams(False, "heading")
+    assert sc.params.r is not None
+    animation.plot_metrics(
+        same,
+        path,
+        protected_radius=sc.protected_radius,
+        flock_radius=1.5 * sc.params.r,
+        title="two streams: same way (c_d on), opposite (c_d on), opposite (c_d off)",
+        compare={"opposite, c_d on": on, "opposite, c_d off": off},
+    )
+
+
+FIGURES: dict[str, Callable[[Path], None]] = {
+    "fig18_many_pavs": fig18_many_pavs,
+    "fig18_metrics": fig18_metrics,
+    "fig18_streams": fig18_streams,
+    "fig18_streams_metrics": fig18_streams_metrics,
+}
