@@ -32,8 +32,9 @@ _SPLIT_MIN = 20_000
 _X_CELLS = 4
 _GROW = 1.0 + 1e-6
 
-#: The cell list is used while its table has at most this many cells per agent (plus a constant), in
-#: 1 to 3 dimensions; sparser or higher-dimensional populations use the k-d tree. Memory stays O(n).
+#: The cell list reads where each cell starts from a table while it has at most this many cells per agent
+#: (plus a constant); sparser populations find the same runs by binary search in the sorted cell numbers,
+#: so memory stays O(n) whatever the spread. More than 3 dimensions use the k-d tree.
 _CELLS_PER_AGENT = 16
 
 #: Agents per block of the cell-list search: its per-candidate temporaries then stay in the cache.
@@ -54,21 +55,20 @@ def _tree_pairs(positions: NDArray[np.float64], radius: float) -> NDArray[np.int
 
 def _cell_keys(columns: list[NDArray[np.float64]], radius: float) -> tuple[IntArray, list[int], int] | None:
     """Each agent's cell number in the cell list, the strides of the cross axes and the number of cells;
-    ``None`` when the table would be too large for the number of agents (or its keys could overflow).
+    ``None`` in more than three dimensions or when the cell numbers could overflow.
 
     Cell coordinates are offset from the border so that every cell of the search stencil of an occupied
     cell exists: the stencil never wraps around to another row of cells."""
-    n, dim = len(columns[0]), len(columns)
+    dim = len(columns)
     width = (radius / _X_CELLS * _GROW, radius * _GROW)
     lows = [float(c.min()) for c in columns]
     spans = [float(c.max()) - low for c, low in zip(columns, lows, strict=True)]
     if not 1 <= dim <= 3 or not all(math.isfinite(x) for x in spans):
         return None
-    extents = [
-        math.floor(span / width[k > 0]) + 1 + 2 * (_X_CELLS if k == 0 else 1) for k, span in enumerate(spans)
-    ]
-    if math.prod(extents) > _CELLS_PER_AGENT * n + 4_096:
+    reach = [span / width[k > 0] for k, span in enumerate(spans)]
+    if math.prod(x + 10.0 for x in reach) >= 2.0**62:
         return None
+    extents = [math.floor(x) + 1 + 2 * (_X_CELLS if k == 0 else 1) for k, x in enumerate(reach)]
     key = ((columns[0] - lows[0]) / width[0]).astype(np.intp)
     key += _X_CELLS
     strides, stride = [], extents[0]
@@ -109,8 +109,8 @@ def _stencil(strides: list[int]) -> IntArray:
 def _grid_pairs(
     positions: NDArray[np.float64], radius: float, *, workers: int = 1
 ) -> tuple[IntArray, IntArray] | None:
-    """The pairs within `radius` by a cell list with sorted agents, or ``None`` if the grid would be too
-    large (see :data:`_CELLS_PER_AGENT`).
+    """The pairs within `radius` by a cell list with sorted agents, or ``None`` in more than three
+    dimensions (or if the cell numbers could overflow).
 
     Agents are sorted by cell, the first axis varying fastest, so that for each agent and each of the
     3^(dim - 1) rows of cells around it (half of them, by symmetry) the candidates are one contiguous run
@@ -133,17 +133,28 @@ def _grid_pairs(
         order = np.argsort(key, kind="stable")
         key = np.take(key, order)
         columns = [np.take(c, order) for c in columns]
-    start = np.zeros(ncells + 1, dtype=np.intp)
-    np.cumsum(np.bincount(key, minlength=ncells), out=start[1:])
     stencil = _stencil(strides)
     first, last = stencil - _X_CELLS, stencil + (_X_CELLS + 1)
     limit = radius * radius
+    if ncells <= _CELLS_PER_AGENT * n + 4_096:
+        start = np.zeros(ncells + 1, dtype=np.intp)
+        np.cumsum(np.bincount(key, minlength=ncells), out=start[1:])
+
+        def starts(cells: IntArray) -> IntArray:  # (agents, stencil) -> first sorted agent in each cell
+            return np.take(start, cells)
+    else:
+
+        def starts(cells: IntArray) -> IntArray:
+            found = np.empty_like(cells)
+            for k in range(cells.shape[1]):  # column by column: sorted queries search faster
+                found[:, k] = np.searchsorted(key, cells[:, k])
+            return found
 
     def block(lo: int, hi: int) -> tuple[IntArray, IntArray]:
         own = key[lo:hi, None]
-        begin = np.take(start, own + first)  # (agents, stencil): where each run of candidates begins
+        begin = starts(own + first)  # (agents, stencil): where each run of candidates begins
         begin[:, 0] = np.arange(lo + 1, hi + 1)  # own row: only the agents after this one
-        length = np.take(start, own + last)
+        length = starts(own + last)
         length -= begin
         per_agent = length[:, 0].copy()
         for k in range(1, length.shape[1]):
@@ -182,9 +193,9 @@ def select_neighbours(
 
     The agents are sorted into cells (``radius / 4`` along the first axis, ``radius`` across it) and each
     agent's candidates, read as contiguous runs of sorted agents, are filtered by their exact distance.
-    When the cell table would need more than 16 cells per agent (a sparse population) or in more than
-    three dimensions, a k-d tree (:class:`scipy.spatial.cKDTree`) is used instead. Both find exactly the
-    pairs of :func:`dense_neighbours`.
+    Where the cells start is read from a table, or for a sparse population (more than 16 cells per agent)
+    found by binary search. In more than three dimensions a k-d tree (:class:`scipy.spatial.cKDTree`) is
+    used instead. Both find exactly the pairs of :func:`dense_neighbours`.
 
     With ``workers=2`` the work is shared by two threads (numpy and scipy release the GIL): the cell list
     shares its blocks of agents; the k-d tree splits the agents at the median of the first coordinate
@@ -230,8 +241,15 @@ def select_neighbours(
     if not np.isfinite(radius):
         return dense_neighbours(positions, radius)
     found = _grid_pairs(positions, radius, workers=workers)
-    if found is not None:
-        return found
+    return found if found is not None else _tree_neighbours(positions, radius, workers=workers)
+
+
+def _tree_neighbours(
+    positions: NDArray[np.float64], radius: float, *, workers: int = 1
+) -> tuple[IntArray, IntArray]:
+    """The pairs within `radius` by a k-d tree, split at the median of the first coordinate into two halves
+    searched in parallel threads if ``workers=2``."""
+    n = len(positions)
     if workers == 1 or n < _SPLIT_MIN:
         pairs = _tree_pairs(positions, radius)
         # contiguous columns: every later gather and scatter indexes with them

@@ -54,10 +54,10 @@ def as_set(pairs: tuple[np.ndarray, np.ndarray]) -> set[tuple[int, int]]:
 
 
 @contextlib.contextmanager
-def any_table_size() -> Iterator[None]:
-    """Let the cell list take any table size (it otherwise leaves sparse sets to the tree)."""
+def cells_per_agent(limit: int) -> Iterator[None]:
+    """Set the table size up to which the cell list reads cell starts from a table (beyond: binary search)."""
     original = neighbours_module._CELLS_PER_AGENT
-    neighbours_module._CELLS_PER_AGENT = 10**9
+    neighbours_module._CELLS_PER_AGENT = limit
     try:
         yield
     finally:
@@ -67,14 +67,15 @@ def any_table_size() -> Iterator[None]:
 def _in_cell_order(points: np.ndarray, radius: float) -> np.ndarray:
     if len(points) < 2:
         return points
-    with any_table_size():
-        cells = neighbours_module._cell_keys([points[:, k].copy() for k in range(points.shape[1])], radius)
+    cells = neighbours_module._cell_keys([points[:, k].copy() for k in range(points.shape[1])], radius)
     assert cells is not None
     return points[np.argsort(cells[0], kind="stable")]
 
 
-def grid_pairs(points: np.ndarray, radius: float, workers: int = 1) -> tuple[np.ndarray, np.ndarray]:
-    with any_table_size():
+def grid_pairs(
+    points: np.ndarray, radius: float, workers: int = 1, *, table: bool = True
+) -> tuple[np.ndarray, np.ndarray]:
+    with cells_per_agent(10**9 if table else -(10**9)):
         found = neighbours_module._grid_pairs(points, radius, workers=workers)
     assert found is not None
     return found
@@ -87,10 +88,11 @@ def test_selection_equals_brute_force(points: np.ndarray, radius: float) -> None
     )
 
 
-@given(scaled_point_sets())
-def test_cell_list_equals_brute_force(points_radius: tuple[np.ndarray, float]) -> None:
+@given(scaled_point_sets(), st.booleans())
+def test_cell_list_equals_brute_force(points_radius: tuple[np.ndarray, float], table: bool) -> None:
     points, radius = points_radius
-    assert as_set(grid_pairs(points, radius)) == as_set(flocking.dense_neighbours(points, radius))
+    expected = as_set(flocking.dense_neighbours(points, radius))
+    assert as_set(grid_pairs(points, radius, table=table)) == expected
 
 
 @given(scaled_point_sets())
@@ -112,10 +114,10 @@ def test_two_worker_cell_list_equals_one_worker(points_radius: tuple[np.ndarray,
     assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
 
 
-def test_sparse_or_high_dimensional_populations_use_the_tree() -> None:
-    sparse = np.array([[0.0, 0.0], [1.0, 0.0], [1e6, 1e6]])
-    assert neighbours_module._cell_keys([sparse[:, 0].copy(), sparse[:, 1].copy()], 2.0) is None
-    assert as_set(flocking.select_neighbours(sparse, 2.0)) == {(0, 1)}
+def test_sparse_populations_use_binary_search_and_high_dimensional_ones_the_tree() -> None:
+    sparse = np.array([[0.0, 0.0], [1.0, 0.0], [1e9, 1e9], [1e9 + 1.5, 1e9]])
+    assert as_set(flocking.select_neighbours(sparse, 2.0)) == {(0, 1), (2, 3)}
+    assert neighbours_module._cell_keys([sparse[:, 0].copy(), sparse[:, 1].copy()], 1e-300) is None
     four = np.random.default_rng(0).integers(-3, 3, (60, 4)).astype(float)
     assert neighbours_module._grid_pairs(four, 2.0) is None
     assert as_set(flocking.select_neighbours(four, 2.0)) == as_set(flocking.dense_neighbours(four, 2.0))
@@ -129,13 +131,14 @@ def test_tree_equals_brute_force(points: np.ndarray, radius: float) -> None:
 
 @given(point_sets(), st.sampled_from([1.0, 2.0]))
 def test_two_worker_tree_equals_one_worker(points: np.ndarray, radius: float) -> None:
-    original = neighbours_module._SPLIT_MIN, neighbours_module._CELLS_PER_AGENT
-    neighbours_module._SPLIT_MIN, neighbours_module._CELLS_PER_AGENT = 0, -1_000  # the tree, split
+    original = neighbours_module._SPLIT_MIN
+    neighbours_module._SPLIT_MIN = 0
     try:
-        split = flocking.select_neighbours(points, radius, workers=2)
+        split = neighbours_module._tree_neighbours(points, radius, workers=2) if len(points) > 1 else None
     finally:
-        neighbours_module._SPLIT_MIN, neighbours_module._CELLS_PER_AGENT = original
-    assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
+        neighbours_module._SPLIT_MIN = original
+    if split is not None:
+        assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
 
 
 def test_infinite_radius_selects_every_pair() -> None:
