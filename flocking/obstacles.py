@@ -152,9 +152,14 @@ class Obstacles:
             self._a = np.concatenate(rings)
             self._b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
             self._edge_zone = np.repeat(self.ring_zone, [len(r) for r in rings])
+            sizes = np.array([len(r) for r in rings])
+            first = np.repeat(np.cumsum(sizes) - sizes, sizes)
+            local = np.arange(len(self._a)) - first
+            self._prev = first + (local - 1) % np.repeat(sizes, sizes)
+            self._next = first + (local + 1) % np.repeat(sizes, sizes)
         else:
             self._a = self._b = np.zeros((0, 2))
-            self._edge_zone = np.zeros(0, dtype=np.intp)
+            self._edge_zone = self._prev = self._next = np.zeros(0, dtype=np.intp)
         d = self._b - self._a
         self._len_sq = np.einsum("ij,ij->i", d, d)
         lengths = np.sqrt(self._len_sq)
@@ -190,7 +195,9 @@ class Obstacles:
             raise InvalidStateError(f"`points` must be an (n, dim >= 2) array, but found shape {q.shape}.")
         return np.ascontiguousarray(q[:, :2])
 
-    def _project(self, q: FloatArray, agent: IntArray, edge: IntArray) -> tuple[FloatArray, FloatArray]:
+    def _project(
+        self, q: FloatArray, agent: IntArray, edge: IntArray, *, with_t: bool = False
+    ) -> tuple[FloatArray, ...]:
         a = self._a[edge]
         d = self._b[edge] - a
         t = np.einsum("ij,ij->i", q[agent] - a, d)
@@ -199,7 +206,29 @@ class Obstacles:
         )
         foot = a + t[:, None] * d
         gap = q[agent] - foot
-        return foot, np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        dist = np.sqrt(np.einsum("ij,ij->i", gap, gap))
+        return (foot, dist, t) if with_t else (foot, dist)
+
+    def _inside_nearest(self, p: FloatArray, edge: IntArray, t: FloatArray) -> NDArray[np.bool_]:
+        """Whether each point is strictly inside the zone of its nearest edge, from that nearest feature:
+        left of the edge (rings are counter-clockwise) when the nearest point is inside the edge; at a
+        vertex, left of both edges meeting there when the vertex is convex, of either when it is reflex.
+        The signs are exact (:func:`nfz.orient2d_many`); which feature is nearest is decided in floats."""
+        from nfz.predicates import orient2d_many  # lazy: flocking imports without nfz
+
+        a, b = self._a, self._b
+        at_start, at_end = t <= 0.0, t >= 1.0
+        e1 = np.where(at_start, self._prev[edge], edge)  # edge into the vertex (or the edge itself)
+        e2 = np.where(at_end, self._next[edge], edge)  # edge out of the vertex
+        left1 = orient2d_many(a[e1], b[e1], p) > 0
+        left2 = orient2d_many(a[e2], b[e2], p) > 0
+        vertex = at_start | at_end
+        inside = left1.copy()
+        if vertex.any():
+            v = np.flatnonzero(vertex)
+            convex = orient2d_many(a[e1[v]], b[e1[v]], b[e2[v]]) >= 0
+            inside[v] = np.where(convex, left1[v] & left2[v], left1[v] | left2[v])
+        return inside
 
     def nearest(self, points: ArrayLike, /, *, within: float) -> BoundaryPoints:
         """For every point and every zone whose boundary is closer than `within`, the nearest boundary point.
@@ -231,27 +260,25 @@ class Obstacles:
         # several pieces of one edge: keep one
         key = np.unique(agent * len(self._a) + edge)
         agent, edge = key // len(self._a), key % len(self._a)
-        foot, dist = self._project(q, agent, edge)
+        foot, dist, t = self._project(q, agent, edge, with_t=True)
         zone = self._edge_zone[edge]
         order = np.lexsort((dist, zone, agent))
-        agent, zone, edge, foot, dist = agent[order], zone[order], edge[order], foot[order], dist[order]
         first = np.ones(len(agent), dtype=bool)
-        first[1:] = (agent[1:] != agent[:-1]) | (zone[1:] != zone[:-1])
-        keep = first & (dist < within)
-        agent, zone, edge, foot, dist = agent[keep], zone[keep], edge[keep], foot[keep], dist[keep]
-        inside = self._inside_pairs(q[agent], zone)
+        first[1:] = (agent[order][1:] != agent[order][:-1]) | (zone[order][1:] != zone[order][:-1])
+        keep = order[first & (dist[order] < within)]
+        agent, zone, edge, foot, dist, t = (
+            agent[keep],
+            zone[keep],
+            edge[keep],
+            foot[keep],
+            dist[keep],
+            t[keep],
+        )
+        inside = self._inside_nearest(q[agent], edge, t)
         gap = q[agent] - foot
         outward = np.divide(gap, dist[:, None], out=self._normal[edge].copy(), where=dist[:, None] > 0)
         outward[inside] *= -1.0
         return BoundaryPoints(agent, zone, foot, dist, outward, inside)
-
-    def _inside_pairs(self, q: FloatArray, zone: IntArray) -> NDArray[np.bool_]:
-        """Whether point ``q[k]`` is strictly inside zone ``zone[k]``, for each k."""
-        out = np.zeros(len(q), dtype=bool)
-        for z in np.unique(zone):
-            rows = np.flatnonzero(zone == z)
-            out[rows] = self._contains_zone(q[rows], int(z))
-        return out
 
     def _contains_zone(self, q: FloatArray, z: int) -> NDArray[np.bool_]:
         """Even-odd crossing test of points against the rings of zone `z`, with exact orientations
