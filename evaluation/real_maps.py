@@ -1,9 +1,10 @@
 """Real published no-fly-zone maps from ``../shared/data/`` as planner scenes, in metres.
 
 The ground-level zones (``ground_level`` true: a drone flying low must avoid them) of the Lake Geneva
-and London GeoJSON subsets, projected with pyproj to an azimuthal equidistant frame centred on the map
-(distances from the centre exact, others within 0.1 % over these few tens of km), invalid rings repaired
-with shapely's ``make_valid`` (the Swiss data has one self-intersecting zone), margin 150 m. The first
+and London GeoJSON subsets, read by :func:`nfz.read_zones` (invalid ones repaired: the Swiss data has
+one self-intersecting zone) and projected to an :class:`nfz.LocalFrame` (azimuthal equidistant, centred
+on the map: distances from the centre exact, others within 0.1 % over these few tens of km); margin
+150 m. The first
 start/goal pair of each is the route the data's README suggests; the others are random free points
 over the map. The folder is looked up beside the repository (``PAVNAV_SHARED_DATA`` overrides it);
 :func:`available` lists only the maps whose files are present.
@@ -11,14 +12,15 @@ over the map. The folder is looked up beside the repository (``PAVNAV_SHARED_DAT
 
 from __future__ import annotations
 
-import json
 import os
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import shapely
-from shapely.geometry import Polygon, box, shape
+from shapely.geometry import box
+
+import nfz
 
 from . import scenes
 
@@ -43,34 +45,18 @@ def available() -> list[str]:
     return [name for name, (file, _, _) in MAPS.items() if (data_dir() / file).is_file()]
 
 
-def _polygons(geom: Any) -> list[Polygon]:
-    if isinstance(geom, Polygon):
-        return [geom] if not geom.is_empty else []
-    return [p for g in getattr(geom, "geoms", []) for p in _polygons(g)]
-
-
 def scene(family: str, seed: int, *, pairs: int = 10) -> dict[str, Any]:
     """The real map ``family`` as a scene dict (see :func:`evaluation.scenes.scene`), in metres."""
-    import pyproj
-
     if family not in MAPS:
         raise ValueError(f"`family` must be one of {sorted(MAPS)}, but found {family!r}")
     file, start, goal = MAPS[family]
     path = data_dir() / file
     if not path.is_file():
         raise FileNotFoundError(f"real map {family!r} needs {path}, which is absent")
-    features = json.loads(path.read_text())["features"]
-    lonlat = [shape(f["geometry"]) for f in features if f["properties"].get("ground_level")]
-    lon0, lat0 = np.mean([g.centroid.x for g in lonlat]), np.mean([g.centroid.y for g in lonlat])
-    proj = pyproj.Transformer.from_crs(
-        "EPSG:4326", f"+proj=aeqd +lat_0={lat0} +lon_0={lon0} +datum=WGS84 +units=m", always_xy=True
-    )
-
-    def to_m(geom: Any) -> Any:
-        return shapely.transform(geom, lambda c: np.column_stack(proj.transform(c[:, 0], c[:, 1])))
-
-    zones = [p for g in lonlat for p in _polygons(shapely.make_valid(to_m(g))) if p.area > 0]
-    ends = [list(map(float, proj.transform(*start))), list(map(float, proj.transform(*goal)))]
+    lonlat = [z for z in nfz.read_zones(path, invalid="repair") if z.properties.get("ground_level")]
+    frame = nfz.LocalFrame(*shapely.union_all([z.geometry for z in lonlat]).centroid.coords[0])
+    zones = [frame.project(z.geometry) for z in lonlat]
+    ends = frame.forward([start, goal]).tolist()
     region = box(*shapely.union_all(zones).bounds)
     rng = np.random.default_rng([seed, 7])
     ends += scenes._free_points(rng, 2 * (pairs - 1), zones, clearance=3 * MARGIN, region=region)
