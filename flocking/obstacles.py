@@ -27,6 +27,7 @@ from scipy.spatial import cKDTree
 
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
+from .sim import Observations
 
 __all__ = [
     "BoundaryPoints",
@@ -442,7 +443,7 @@ class ZoneRepulsion:
     def __repr__(self) -> str:
         return f"ZoneRepulsion({self.obstacles!r}, range={self.range}, c1={self.c1}, c2={self.c2})"
 
-    def __call__(self, observations: Any, params: Params, /) -> FloatArray:
+    def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
         """The accelerations (n, dim) away from the zones, for the agents' observed positions."""
         q, p = observations.positions, observations.velocities
         u = np.zeros_like(q, dtype=np.float64)

@@ -42,7 +42,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
-from .sim import DEFAULT_PIPELINE, ControlTerm, Pipeline
+from .sim import DEFAULT_PIPELINE, ControlTerm, Observations, Pipeline
 from .state import State
 
 __all__ = [
@@ -438,7 +438,7 @@ class Migration:
         """Speed of a lone agent far from its goal, ``c1 / c2``."""
         return self.c1 / self.c2
 
-    def __call__(self, observations: Any, params: Params, /) -> FloatArray:
+    def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
         """The accelerations (n, dim) towards the agents' current goals."""
         if params.c1 != 0.0:
             raise InvalidParameterError(

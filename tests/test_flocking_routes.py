@@ -192,3 +192,22 @@ def test_three_dimensional_routes():
     routes = Routes([[(0, 0, 0), (50, 0, 20), (50, 50, 20)]], capture_radius=10.0)
     traj, _ = fly(routes, steps=1000)
     assert traj.all_arrived
+
+
+def test_direction_coefficient_aims_at_the_current_waypoint():
+    """The autopilot sees the current waypoint as the target: c_d compares neighbours with v_opt towards it,
+    not towards the destination."""
+    # agent 0 flies north to its first waypoint, then east; agent 1 beside it flies north
+    routes = Routes([[(0, 0), (0, 100), (100, 100)], [(7.5, 0), (7.5, 200)]], capture_radius=5.0)
+    s = routes.start(speed=5.0)
+    obs = flocking.sense(s, flocking.select_stage(s, PARAMS), PARAMS)
+    assert obs.targets[0].tolist() == [0.0, 100.0]
+    u_route = flocking.flocking_control(
+        obs.positions, obs.velocities, obs.targets, obs.i, obs.j, obs.dq, obs.dp, params=PARAMS, mutual=True
+    )
+    destination = np.array([[100.0, 100.0], [7.5, 200.0]])
+    u_goal = flocking.flocking_control(
+        obs.positions, obs.velocities, destination, obs.i, obs.j, obs.dq, obs.dp, params=PARAMS, mutual=True
+    )
+    # towards the waypoint the neighbour flies the same way (c_d = 1): stronger attraction towards it (+x)
+    assert u_route[0, 0] > u_goal[0, 0] > 0.0
