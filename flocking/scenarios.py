@@ -12,8 +12,19 @@ repulsion) and the zones. The builders make the report's cases:
 
 The default physics, :data:`PAV_PARAMS` and :data:`PAV_MIGRATION`, keep Olfati-Saber's lattice
 (``d = 7`` m, ``r = 8.4`` m) and fly at a cruise speed of 5 m/s with the bounded migration term
-(:class:`~flocking.Migration`, 1 m/s^2 pull, 0.2 1/s damping) and a 6 m/s speed bound; faster flight
-with this lattice loses separation in head-on encounters (the repulsion acts only within ``d``).
+(:class:`~flocking.Migration`, 1 m/s^2 pull, 0.2 1/s damping) and a 6 m/s speed bound. Two choices depart
+from the report, both for mid-air safety, and were measured on :func:`two_streams` (10 PAVs):
+
+- ``b = 20`` (repulsion four times the attraction, which Olfati-Saber's ``0 < a <= b`` allows; the report
+  uses ``a = b = 5``);
+- ``normalise=False``: the report's optional division of the gradient term by ``card(N_i)`` also divides
+  the *repulsion*, so a PAV in a flock is pushed away from an intruder the weaker the more neighbours it
+  has. With ``a = b = 5`` and the normalisation, two opposite flocks meeting head-on came within 0.49 m
+  (and two merging streams within 2.1 m); with both changes the minimum separation stayed above 5.6 m.
+
+Faster flight with this lattice loses separation in head-on encounters (the repulsion acts only within
+``d``): at 10 m/s two PAVs met head-on came within 0.4 m (``a = b = 5``). :func:`pav_physics` scales it to
+a larger lattice for faster PAVs.
 """
 
 from __future__ import annotations
@@ -47,8 +58,9 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 
-#: The model's parameters for route following: Olfati-Saber's lattice, no linear migration (see
-#: :class:`~flocking.Migration`), a 6 m/s speed bound.
+#: The model's parameters for route following: Olfati-Saber's lattice, repulsion ``b = 20``, no
+#: normalisation by the neighbour count, no linear migration (see :class:`~flocking.Migration`), a 6 m/s
+#: speed bound.
 PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
 
 #: Bounded migration towards the current waypoint: cruise at 5 m/s.

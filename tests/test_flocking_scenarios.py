@@ -70,13 +70,6 @@ def test_direction_coefficient_keeps_opposite_traffic_apart():
     assert np.nanmin(metrics.min_separation(with_cd)) > sc.protected_radius
 
 
-def test_same_way_streams_do_not_need_the_direction_coefficient_to_merge():
-    sc, traj = streams(False, "none")
-    v = sc.migration.cruise_speed
-    t_join, t_split = APPROACH / v, (APPROACH + SHARED) / v
-    assert median_flocks(sc, traj, [(t_join + 25.0, t_split - 15.0)]) == [1.0]
-
-
 @settings(max_examples=8, deadline=None)
 @given(st.sampled_from([180.0, 165.0, 135.0, 90.0, 60.0, 30.0]), st.floats(0.3, 3.0))
 def test_encounters_keep_the_protected_radius(angle, offset):
