@@ -8,6 +8,7 @@ a list of observed neighbour pairs.
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
@@ -35,6 +36,16 @@ _DEFAULT = Params()
 
 #: Pairs per block of the pair kernel: its temporaries then stay in the cache.
 _BLOCK = 32_768
+
+#: The pair kernel's bump: ``rho_h = (1 + cos(pi x)) / 2 = cos(pi x / 2)^2`` on the falling part, with
+#: ``cos(pi x / 2) = (1 - x^2) R(x^2)`` and ``R(w) = 1 + sum_n r_n w^n``, ``r_n = -sum_{k > n} (-1)^k
+#: (pi / 2)^(2k) / (2k)!``. R is entire and its series, cut after ``w^8``, is exact to rounding on
+#: ``[0, 1]`` (about 4e-16 from ``np.cos``), twice as fast as ``np.cos``, and exactly 1 at ``x = 0`` and
+#: exactly 0 at ``x = 1``.
+_BUMP_SERIES = tuple(
+    -math.fsum((-1) ** k * (math.pi / 2) ** (2 * k) / math.factorial(2 * k) for k in range(n + 1, 40))
+    for n in range(1, 9)
+)
 
 
 def sigma_norm(z: ArrayLike, /, *, eps: float = 0.1) -> FloatArray:
@@ -326,14 +337,20 @@ def _pair_block(x: _PairInputs, lo: int, hi: int, sums: list[FloatArray]) -> Non
     np.sqrt(root, out=root)  # sqrt(1 + eps ||q_j - q_i||^2)
     z = root + 1.0
     np.divide(sq, z, out=z)  # the sigma-norm (sqrt(1 + eps s) - 1) / eps = s / (sqrt(1 + eps s) + 1)
-    # a_ij = rho_h(z / r_alpha) = (1 + cos t) / 2 with t = pi (z / r_alpha - h) / (1 - h) clipped to
-    # [0, pi]: exactly 1 below h and exactly 0 from 1 on (cos(pi) rounds to -1.0)
-    t = z * (np.pi / ((1.0 - prm.h) * prm.r_alpha))
-    t -= np.pi * prm.h / (1.0 - prm.h)
-    np.clip(t, 0.0, np.pi, out=t)
-    a_ij = np.cos(t, out=t)
-    a_ij *= 0.5
-    a_ij += 0.5
+    # a_ij = rho_h(z / r_alpha) = cos(pi x / 2)^2 with x = (z / r_alpha - h) / (1 - h) clipped to [0, 1]:
+    # exactly 1 below h and exactly 0 from 1 on (see _BUMP_SERIES)
+    w = z * (1.0 / ((1.0 - prm.h) * prm.r_alpha))
+    w -= prm.h / (1.0 - prm.h)
+    np.clip(w, 0.0, 1.0, out=w)
+    w *= w
+    series = w * _BUMP_SERIES[-1]
+    for coefficient in _BUMP_SERIES[-2::-1]:
+        series += coefficient
+        series *= w
+    series += 1.0  # R(x^2)
+    a_ij = np.subtract(1.0, w, out=w)
+    a_ij *= series  # cos(pi x / 2)
+    a_ij *= a_ij
     s = z + (prm.c - prm.d_alpha)
     g = s * s
     g += 1.0

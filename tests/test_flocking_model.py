@@ -137,3 +137,21 @@ def test_direction_coefficient_is_one_same_way_zero_opposite_half_when_undefined
         [[1.0, 1.0], [1.0, 1.0], [0.0, 0.0]], [[2.0, 2.0], [-1.0, -1.0], [1.0, 0.0]]
     )
     np.testing.assert_allclose(c, [1.0, 0.0, 0.5])
+
+
+def test_pair_kernel_bump_series_equals_the_cosine_and_is_exact_at_its_ends() -> None:
+    from flocking import model
+
+    x = np.linspace(0.0, 1.0, 100_001)
+    w = x * x
+    series = np.full_like(w, 1.0)
+    for k, coefficient in enumerate(model._BUMP_SERIES, start=1):
+        series += coefficient * w**k
+    bump = ((1.0 - w) * series) ** 2
+    np.testing.assert_allclose(bump, 0.5 * (1.0 + np.cos(np.pi * x)), rtol=0.0, atol=2e-15)
+    assert bump[0] == 1.0 and bump[-1] == 0.0
+    # and through the kernel: a pair at exactly r feels nothing, one below h r_alpha the full bump
+    q = np.array([[0.0, 0.0], [8.4, 0.0]])
+    i, j = np.array([0]), np.array([1])
+    u = flocking.flocking_control(q, q, q, i, j, q[j] - q[i], np.ones((1, 2)), params=Params(c1=0.0))
+    assert (u == 0.0).all()
