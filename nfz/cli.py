@@ -197,13 +197,13 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     import numpy as np
     import shapely
 
-    fig, ax = plt.subplots(figsize=(9, 5.6), dpi=110)
-    region = route.frame.unproject(route.region)
-    x0, y0, x1, y1 = region.bounds
     w = route.waypoints
-    pad = 0.15 * max(float(np.ptp(w[:, 0])), float(np.ptp(w[:, 1])), 0.02)
+    pad = 0.2 * max(float(np.ptp(w[:, 0])), float(np.ptp(w[:, 1])), 0.02)
     bx0, bx1 = w[:, 0].min() - pad, w[:, 0].max() + pad
     by0, by1 = w[:, 1].min() - pad, w[:, 1].max() + pad
+    aspect = 1.0 / math.cos(math.radians(float(route.frame.centre[1])))
+    height = min(9.0, max(4.0, 8.0 * (by1 - by0) * aspect / (bx1 - bx0) + 1.3))
+    fig, ax = plt.subplots(figsize=(9, height), dpi=110)
     for z in zones:
         for part in getattr(z.geometry, "geoms", [z.geometry]):
             xy = shapely.get_coordinates(part.exterior)
@@ -212,9 +212,9 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     ax.plot(w[:, 0], w[:, 1], color="#1f3fbf", lw=2.0, label=f"{route.planner}: {route.length / 1e3:.2f} km")
     ax.plot(*w[0], "o", color="#2ca02c", ms=8, label="start")
     ax.plot(*w[-1], "s", color="#111111", ms=7, label="goal")
-    ax.set_xlim(max(bx0, x0), min(bx1, x1))
-    ax.set_ylim(max(by0, y0), min(by1, y1))
-    ax.set_aspect(1.0 / math.cos(math.radians(float(route.frame.centre[1]))))
+    ax.set_xlim(bx0, bx1)
+    ax.set_ylim(by0, by1)
+    ax.set_aspect(aspect)
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     ax.set_title(title, fontsize=9)
@@ -264,15 +264,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     summary = (
         f"{route.planner}: {route.length / 1e3:.2f} km (geodesic {route.geodesic_length / 1e3:.2f} km), "
-        f"{len(route.metric)} waypoints, {len(route.zones)} obstacles (of {len(zf)} zones read), "
-        f"margin {args.margin:g} m, {elapsed:.2f} s"
+        f"{len(route.metric)} waypoints, {len(zones)} obstacles of {len(zf)} zones "
+        f"({len(route.zones)} near), margin {args.margin:g} m, {elapsed:.2f} s"
     )
     if args.output:
         props: dict[str, Any] = {
             "from": list(start),
             "to": list(goal),
             "zones_file": str(args.zones),
-            "obstacles": len(route.zones),
+            "obstacles": len(zones),
+            "obstacles_near": len(route.zones),
             "altitude_m": altitude,
             "altitude_ref": args.altitude_ref if altitude is not None else None,
             "ground_m": ground,
@@ -284,7 +285,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         head = f"{Path(args.zones).name}, margin {args.margin:g} m" + (
             f", altitude {args.altitude} m {args.altitude_ref}" if altitude is not None else ""
         )
-        _plot(args.plot, route, route.zones, f"{head}\n{summary.split(', margin')[0]}")
+        _plot(args.plot, route, zones, f"{head}\n{summary.split(', margin')[0]}")
         summary += f", map {args.plot}"
     print(summary)
     return 0

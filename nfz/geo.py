@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import itertools
 import math
+import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -225,6 +226,21 @@ class GeoRoute:
         return LineString(self.waypoints)
 
 
+def _ellipse(f0: NDArray[np.float64], f1: NDArray[np.float64], major: float, n: int = 64) -> Polygon:
+    """A polygon containing the ellipse with foci ``f0``, ``f1`` and major axis ``major`` (the affine image
+    of a regular n-gon circumscribing the unit circle)."""
+    centre, d = (f0 + f1) / 2, f1 - f0
+    c = float(np.hypot(*d)) / 2
+    a = major / 2
+    b = math.sqrt(max(a * a - c * c, 0.0))
+    t = np.arange(n) * (2 * math.pi / n)
+    r = 1.0 / math.cos(math.pi / n) * (1 + 1e-9)
+    u = d / (2 * c) if c > 0 else np.array([1.0, 0.0])
+    v = np.array([-u[1], u[0]])
+    pts = centre + np.outer(a * r * np.cos(t), u) + np.outer(b * r * np.sin(t), v)
+    return Polygon(pts)
+
+
 def _densify(xy: NDArray[np.float64], step: float) -> NDArray[np.float64]:
     out = [xy[:1]]
     for p, q in itertools.pairwise(xy):
@@ -260,7 +276,10 @@ def plan_lonlat(
         Any of :func:`nfz.planners`.
     region : float, optional
         Radius in metres of the disk (around the geodesic midpoint) the route must stay in; zones
-        outside it are not considered.  Default: half the distance plus ``max(half the distance, 20 km)``.
+        farther than the margin from it are not considered.  Default: half the distance plus
+        ``max(half the distance, 20 km)``; then for ``planner="visibility"`` the region shrinks, exactly, to
+        the part of that disk in the ellipse with foci start and goal whose major axis is the length of a
+        quick ``"furthest-vertex-robust"`` route (``timings["prune"]``): the shortest route lies inside it.
     max_radius : float, default 1,000 km
         Refuse a larger region (the frame's scale error grows as ``(r/R)^2 / 6``).
     densify : float, default 1000.0
@@ -273,8 +292,8 @@ def plan_lonlat(
     Returns
     -------
     GeoRoute
-        ``info`` holds ``planar_margin``, ``scale_bound``, ``edge_sag``, ``region_radius`` and the number of
-        zones used.
+        ``info`` holds ``planar_margin``, ``scale_bound``, ``edge_sag``, ``region_radius``, the number of
+        zones used and the projected zones (``metric_zones``); ``region`` is the region planned in.
 
     Raises
     ------
@@ -311,8 +330,8 @@ def plan_lonlat(
         )
     zs = as_zones(zones)
     disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
-    used: list[Zone] = []
-    projected: list[Zone] = []
+    k = frame.scale_bound(radius * 1.01)
+    candidates: list[tuple[Zone, BaseGeometry]] = []
     sag = 0.0
     for z in zs:
         verts = shapely.get_coordinates(z.geometry)
@@ -320,48 +339,74 @@ def plan_lonlat(
         reach = float(
             np.max(np.hypot(edges[:, 0] * 111_320 * np.cos(np.radians(verts[:-1, 1])), edges[:, 1] * 111_320))
         )
-        if float(np.min(frame.distance(verts))) > radius + reach * 1.01 + 1.0:
+        if float(np.min(frame.distance(verts))) > radius + margin * k * 1.01 + reach * 1.01 + 1_000.0:
             continue
         fine, bend = z.geometry, frame.edge_sag(z.geometry)
         if bend > _SAG_TOLERANCE:  # long edges bend in the frame: split those first
             fine = frame.straighten(z.geometry, tolerance=_SAG_TOLERANCE)
             bend = frame.edge_sag(fine)
-        geom = frame.project(fine)
-        if not geom.intersects(disk):
-            continue
         sag = max(sag, bend)
-        used.append(z)
-        projected.append(Zone(geom, name=z.name, properties=z.properties))
-    k = frame.scale_bound(radius * 1.01)
+        candidates.append((z, frame.project(fine)))
     planar_margin = margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
     s, g = frame.forward(p0)[0], frame.forward(p1)[0]
-    try:
-        metric = plan(
-            s,
-            g,
-            projected,
-            margin=planar_margin,
-            planner=planner,
-            boundary=disk,
-            max_depth=max_depth,
-            options=options,
+
+    def select(boundary: BaseGeometry) -> tuple[list[Zone], list[Zone]]:
+        """The zones a route inside ``boundary`` could enter or come within the margin of."""
+        reach = planar_margin * 1.01 + 1e-6 * radius
+        used, projected = [], []
+        for z, geom in candidates:
+            if shapely.dwithin(geom, boundary, reach):
+                used.append(z)
+                projected.append(Zone(geom, name=z.name, properties=z.properties))
+        return used, projected
+
+    def run(name: str, boundary: BaseGeometry, projected: list[Zone], used: list[Zone], what: str) -> Route:
+        try:
+            return plan(
+                s,
+                g,
+                projected,
+                margin=planar_margin,
+                planner=name,
+                boundary=boundary,
+                max_depth=max_depth,
+                options=options if name == planner else None,
+            )
+        except EndpointInZoneError as err:
+            which = err.endpoint or "endpoint"
+            where = tuple((p0 if which == "start" else p1).tolist())
+            zone = used[projected.index(err.zone)] if err.zone in projected else err.zone
+            within = "lies inside" if "inside" in str(err) else f"lies within the {margin:g} m margin of"
+            label = zone.label if zone is not None else "the planning region"
+            raise EndpointInZoneError(
+                f"`{which}` {where} {within} zone {label}", zone=zone, endpoint=which
+            ) from err
+        except NoPathError as err:
+            raise NoPathError(
+                f"no route inside {what} with margin {margin:g} m ({len(projected)} zones): {err}",
+                route=err.route,
+                zones=err.zones,
+            ) from err
+
+    region_text = f"the {radius / 1e3:.1f} km planning region"
+    boundary: BaseGeometry = disk
+    used, projected = select(disk)
+    timings = {}
+    if region is None and planner == "visibility" and not np.array_equal(s, g):
+        # The shortest route is no longer than a valid one, so it lies in the ellipse with foci start and
+        # goal whose major axis is that length: plan a quick valid route, then only zones near that ellipse
+        # matter (exact pruning; not for the sampling planners, whose longer routes would not fit).
+        t0 = time.perf_counter()
+        quick = run("furthest-vertex-robust", disk, projected, used, region_text)
+        boundary = shapely.intersection(disk, _ellipse(s, g, quick.length * (1 + 1e-9) + 1e-6 * radius))
+        used, projected = select(boundary)
+        region_text = f"the ellipse of a {quick.length / 1e3:.1f} km route"
+        timings["prune"] = time.perf_counter() - t0
+    metric = run(planner, boundary, projected, used, region_text)
+    if timings:
+        metric = Route(
+            metric.waypoints, planner=metric.planner, timings={**timings, **metric.timings}, info=metric.info
         )
-    except EndpointInZoneError as err:
-        which = err.endpoint or "endpoint"
-        where = tuple((p0 if which == "start" else p1).tolist())
-        zone = used[projected.index(err.zone)] if err.zone in projected else err.zone
-        within = "lies inside" if "inside" in str(err) else f"lies within the {margin:g} m margin of"
-        label = zone.label if zone is not None else "the planning region"
-        raise EndpointInZoneError(
-            f"`{which}` {where} {within} zone {label}", zone=zone, endpoint=which
-        ) from err
-    except NoPathError as err:
-        raise NoPathError(
-            f"no route inside the {radius / 1e3:.1f} km planning region with margin {margin:g} m "
-            f"({len(projected)} zones): {err}",
-            route=err.route,
-            zones=err.zones,
-        ) from err
     dense = _densify(metric.waypoints, float(densify))
     lonlat = frame.inverse(dense)
     lon0 = frame.centre[0]
@@ -377,4 +422,4 @@ def plan_lonlat(
         "zones": len(projected),
         "metric_zones": tuple(projected),
     }
-    return GeoRoute(lonlat, metric, frame, margin, tuple(used), disk, info)
+    return GeoRoute(lonlat, metric, frame, margin, tuple(used), boundary, info)

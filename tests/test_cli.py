@@ -75,7 +75,7 @@ def test_plan_altitude_ground_and_restrictions(small_map, capsys):
     code, _, err = run(capsys, *base, "--altitude", "120")
     assert code == 2 and "lies inside zone 'tma'" in err and "give --ground" in err
     code, out, _ = run(capsys, *base, "--altitude", "120", "--ground", "0,200")
-    assert code == 0 and "1 obstacles (of 2 zones read)" in out  # 2500 ft floor is above 200 + 120 m
+    assert code == 0 and "1 obstacles of 2 zones" in out  # 2500 ft floor is above 200 + 120 m
     code, out, _ = run(capsys, *base, "--restrictions", "R")
     assert code == 0
 
@@ -212,7 +212,7 @@ def test_real_london_route(shared_data, tmp_path, capsys):
     line = LineString(json.loads(out_path.read_text())["geometry"]["coordinates"])
     zones = read_geojson(shared_data / "uk_london_nats_eaip_20221229.geojson")
     assert validate_route(np.asarray(line.coords), zones) == []
-    assert "39 obstacles (of 39 zones read)" in out
+    assert "39 obstacles of 39 zones" in out
 
 
 def test_module_and_entry_point(small_map):

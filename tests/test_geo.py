@@ -216,10 +216,12 @@ def _visibility_route(name):
     return plan_lonlat(start, goal, _obstacles(filename, ground), margin=MARGIN, planner="visibility")
 
 
-def _check(route, start, goal):
-    assert validate_route(route.waypoints, route.zones) == [], "not valid in lon/lat"
+def _check(route, start, goal, obstacles):
+    """Against every obstacle of the map, not only those the planner was given after pruning."""
+    assert set(map(id, route.zones)) <= set(map(id, obstacles))
+    assert validate_route(route.waypoints, obstacles) == [], "not valid in lon/lat"
     assert validate_route(route.metric, route.info["metric_zones"], margin=MARGIN) == [], "margin not held"
-    assert utm_clearance(route, route.zones) >= MARGIN * (1 - 1e-3)
+    assert utm_clearance(route, obstacles) >= MARGIN * (1 - 1e-3)
     assert route.length >= GEOD.inv(*start, *goal)[2]  # the straight line crosses zones on both maps
     assert route.geodesic_length == pytest.approx(route.length, rel=1e-3)
 
@@ -248,7 +250,7 @@ def test_real_route_with_every_planner(shared_data, name, planner):
             raise
         # A sampling planner that found nothing in its short time gets one longer try.
         route = plan_lonlat(start, goal, zones, margin=MARGIN, planner=planner, options={"time_limit": 3.0})
-    _check(route, start, goal)
+    _check(route, start, goal, zones)
     assert (
         route.length >= _visibility_route(name).length - 1e-6
     )  # the visibility graph is the exact optimum in the frame
