@@ -6,10 +6,11 @@ Scenes: K = 5, 20 and 80 random non-overlapping zones (half convex, half star-sh
 100 x 100 km square in metres, 50 start/goal pairs each, fixed seeds.  pavnav's planners run in this
 process; the peers run in a venv of their own (``evaluation/peers/.venv``, created on demand, because
 extremitypathfinder pins numpy<2) on the same scenes passed by a JSON file, and their routes come back
-the same way.  Every route of every planner is checked exactly with :func:`nfz.validate_route`; lengths
-are compared with the visibility planner's optimum.  pavnav's visibility graph is prepared ``--repeat``
-times (the median is shown), with and without its all-pairs table; the machine's load average is printed
-at the start and the end, since the machine may be shared.
+the same way; they run on each scene just before pavnav's planners, so both see similar machine load.
+Every route of every planner is checked exactly with :func:`nfz.validate_route`; lengths are compared
+with the visibility planner's optimum.  pavnav's visibility graph is prepared ``--repeat`` times (the
+median is shown), with and without its all-pairs table; the machine's load average is printed for each
+scene, since the machine may be shared.
 """
 
 from __future__ import annotations
@@ -189,7 +190,6 @@ def main(argv: list[str] | None = None) -> int:
     scenes = [random_scene(k, args.pairs, seed=k) for k in args.zones]
     for sc in scenes:
         sc["box"] = [-0.01 * SIDE, 1.01 * SIDE]
-    peers = [{} for _ in scenes] if args.no_peers else run_peers(scenes)
     ompl = [] if args.no_ompl else [n for n in nfz.planners() if n.startswith("ompl-")]
     if ompl:
         try:
@@ -197,7 +197,10 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError:
             print("ompl is not installed (pip install pavnav[ompl]): skipping the OMPL planners")
             ompl = []
-    for sc, peer in zip(scenes, peers, strict=True):
+    for sc in scenes:
+        # The peers run on each scene just before pavnav does, so both see about the same machine load.
+        load = os.getloadavg()[0]
+        peer = {} if args.no_peers else run_peers([sc])[0]
         pairs = sc["pairs"]
         vis = run_pavnav(sc, "visibility", pairs, repeat=args.repeat)
         optimum = [float(np.sum(np.hypot(*np.diff(np.asarray(r), axis=0).T))) for r in vis["routes"]]
@@ -213,6 +216,7 @@ def main(argv: list[str] | None = None) -> int:
             res = run_pavnav(sc, name, few, options={"time_limit": args.ompl_time, "seed": 1})
             rows.append(summarise(f"{name} ({len(few)} pairs)", res, sc["zones"], optimum, few))
         print_table(sc["k"], len(nfz.VisibilityGraph(sc["zones"]).nodes), rows)
+        print(f"load average (1 min): {load:.2f} before the peers, {os.getloadavg()[0]:.2f} at the end")
     print(f"\nload average at end (1, 5, 15 min): {os.getloadavg()}")
     return 0
 
