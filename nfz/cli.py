@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import collections
 import math
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -317,6 +318,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except NoPathError as err:
         print(f"pavnav: no route: {err}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # `pavnav zones FILE | head`: stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except (UsageError, NFZError, ValueError, ImportError, OSError) as err:
         print(f"pavnav: error: {err}", file=sys.stderr)
         return 2

@@ -264,3 +264,26 @@ def test_openair_and_geojson_give_the_same_route(shared_data):
         for f in ("ch_flyland2016.openair.txt", "ch_flyland2016_openair.geojson")
     )
     assert a.length == pytest.approx(b.length, abs=0.5) and len(a.zones) == len(b.zones)
+
+
+def test_ellipse_pruning_is_exact(shared_data):
+    """The visibility route inside the ellipse bound equals the one planned on the whole disk."""
+    filename, start, goal, ground = ROUTES["staines-barking"]
+    zones = _obstacles(filename, ground)
+    pruned = _visibility_route("staines-barking")
+    radius = pruned.info["region_radius"]
+    whole = plan_lonlat(start, goal, zones, margin=MARGIN, planner="visibility", region=radius)
+    assert "prune" in pruned.timings and "prune" not in whole.timings
+    assert len(pruned.zones) < len(whole.zones) == len(zones)
+    assert pruned.length == pytest.approx(whole.length, rel=1e-12, abs=1e-6)
+
+
+def test_hundreds_of_km_on_the_whole_uk_map(shared_data):
+    """Staines to the Peak District, 230 km across the 924-zone UK map (ground 0-700 m AMSL)."""
+    zones = filter_zones(
+        read_zones(shared_data / "uk_nats_eaip_20221229.geojson"), altitude=120.0, ground=(0, 700)
+    )
+    start, goal = (-0.5100, 51.4340), (-2.0, 53.3)
+    route = plan_lonlat(start, goal, zones, margin=MARGIN, planner="visibility")
+    _check(route, start, goal, zones)
+    assert route.info["region_radius"] > 200_000 and len(route.zones) < len(zones) / 10
