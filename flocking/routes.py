@@ -182,6 +182,11 @@ class Routes:
             if len(np.unique(self.ids)) != k:
                 raise InvalidStateError(f"`ids` must be distinct, but found {self.ids.tolist()[:20]!r}.")
         self._order = np.argsort(self.ids)
+        # id -> row table when the ids are dense enough (the usual 0..k-1): a gather instead of a search
+        self._lookup: IntArray | None = None
+        if k and int(self.ids.max()) - int(self.ids.min()) < 4 * k + 16:
+            self._lookup = np.full(int(self.ids.max()) - int(self.ids.min()) + 1, -1, dtype=np.intp)
+            self._lookup[self.ids - self.ids.min()] = np.arange(k)
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -262,6 +267,14 @@ class Routes:
             if len(ids):
                 raise InvalidStateError(f"agent id {int(ids[0])} has no route.")
             return np.zeros(0, dtype=np.intp)
+        if self._lookup is not None:
+            offset = ids - self.ids.min()
+            inside = (offset >= 0) & (offset < len(self._lookup))
+            rows = self._lookup[np.where(inside, offset, 0)]
+            bad = ~inside | (rows < 0)
+            if bad.any():
+                raise InvalidStateError(f"agent id {int(ids[bad][0])} has no route.")
+            return rows
         at = np.minimum(np.searchsorted(self.ids, ids, sorter=self._order), len(self.ids) - 1)
         rows = self._order[at]
         bad = self.ids[rows] != ids

@@ -211,3 +211,11 @@ def test_direction_coefficient_aims_at_the_current_waypoint():
     )
     # towards the waypoint the neighbour flies the same way (c_d = 1): stronger attraction towards it (+x)
     assert u_route[0, 0] > u_goal[0, 0] > 0.0
+
+
+@pytest.mark.parametrize("ids", [[2, 0, 1], [10**12, 5, -7]])
+def test_rows_by_id_dense_and_sparse(ids):
+    routes = Routes([[(0, 0), (1, 0)], [(0, 5), (1, 5)], [(0, 9), (1, 9)]], ids=ids)
+    assert routes.rows(ids[::-1]).tolist() == [2, 1, 0]
+    with pytest.raises(InvalidStateError, match="agent id 3 has no route"):
+        routes.rows([ids[0], 3])
