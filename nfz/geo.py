@@ -332,6 +332,7 @@ def plan_lonlat(
     disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
     k = frame.scale_bound(radius * 1.01)
     candidates: list[tuple[Zone, BaseGeometry]] = []
+    centres = [(frame.centre[0] + turn, frame.centre[1]) for turn in (-360.0, 0.0, 360.0)]
     sag = 0.0
     for z in zs:
         verts = shapely.get_coordinates(z.geometry)
@@ -339,7 +340,10 @@ def plan_lonlat(
         reach = float(
             np.max(np.hypot(edges[:, 0] * 111_320 * np.cos(np.radians(verts[:-1, 1])), edges[:, 1] * 111_320))
         )
-        if float(np.min(frame.distance(verts))) > radius + margin * k * 1.01 + reach * 1.01 + 1_000.0:
+        # Every vertex farther than radius + longest edge: the boundary stays outside the region, so the
+        # zone misses it unless it holds the whole region (then it holds the centre).
+        far = float(np.min(frame.distance(verts))) > radius + margin * k * 1.01 + reach * 1.01 + 1_000.0
+        if far and not any(z.geometry.covers(shapely.Point(lon, lat)) for lon, lat in centres):
             continue
         fine, bend = z.geometry, frame.edge_sag(z.geometry)
         if bend > _SAG_TOLERANCE:  # long edges bend in the frame: split those first

@@ -140,6 +140,15 @@ def test_antimeridian():
     assert straight < route.geodesic_length < straight * 1.3  # up and over the 22 km tall box
 
 
+def test_a_zone_around_the_whole_region_is_kept():
+    """A 12-gon of 300 km circumradius: every vertex far outside the planning region, edges shorter than
+    that distance, the trip inside it."""
+    centre = (6.6, 46.5)
+    ring = [moved(centre, az, 300_000.0) for az in range(0, 360, 30)]
+    with pytest.raises(EndpointInZoneError, match="lies inside zone 'huge'"):
+        plan_lonlat((6.5, 46.5), (6.7, 46.5), [Zone(ring, name="huge")])
+
+
 def test_long_routes_are_refused_clearly():
     with pytest.raises(ProjectionError, match=r"radius of \d+ km .* more than `max_radius` 1000 km"):
         plan_lonlat((-0.1, 51.5), (151.2, -33.9), [])
