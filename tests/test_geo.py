@@ -60,7 +60,8 @@ def test_forward_inverse_round_trip(centre, offs):
 def test_distances_from_the_centre_are_exact(centre, off):
     frame = frame_at(centre)
     p = moved(centre, *off)
-    assert math.hypot(*frame.forward(p)[0]) == pytest.approx(off[1], rel=1e-9, abs=1e-5)
+    # PROJ's aeqd snaps points within 1e-10 rad (0.6 mm) of the centre onto it.
+    assert math.hypot(*frame.forward(p)[0]) == pytest.approx(off[1], rel=1e-9, abs=1e-3)
 
 
 @given(CENTRES, offsets(900), offsets(900))
@@ -74,7 +75,7 @@ def test_planar_distances_are_bounded_by_the_scale_bound(centre, a, b):
         return
     planar = float(np.hypot(*(frame.forward(p)[0] - frame.forward(q)[0])))
     r = max(a[1], b[1])
-    slack = 1e-5  # metres: pyproj's round-off near the centre
+    slack = 1e-3  # metres: PROJ snaps points within 0.6 mm of the centre onto it
     assert true * (1 - 1e-9) - slack <= planar <= true * LocalFrame.scale_bound(r) + slack
 
 
