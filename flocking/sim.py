@@ -241,7 +241,16 @@ def autopilot(
     """
     o = observations
     u = flocking_control(
-        o.positions, o.velocities, o.targets, o.i, o.j, o.dq, o.dp, params=params, mutual=o.mutual
+        o.positions,
+        o.velocities,
+        o.targets,
+        o.i,
+        o.j,
+        o.dq,
+        o.dp,
+        params=params,
+        mutual=o.mutual,
+        workers=workers,
     )
     for term in terms:
         u += term(o, params)
