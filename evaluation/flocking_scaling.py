@@ -5,6 +5,7 @@ For N = 10^2 ... 10^5 agents at a fixed density (about 10 neighbours within ``r`
 process, a dense O(N^2) numpy reference of the same model, and prints agent-steps per second, the ratio
 between them, the real-time factor at ``dt = 0.1`` s and the peak memory traced during a step. The dense
 reference is skipped (and its time extrapolated as N^2, marked ``~``) where a step would take too long.
+With ``--profile`` it also prints, for the largest N, the time of each stage of one step (best of a few).
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ import argparse
 import time
 import tracemalloc
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -86,6 +88,29 @@ def rate(run: Callable[[State, int], State], state: State, budget: float) -> tup
     return best, peak
 
 
+def stage_profile(state: State, params: Params, repeats: int = 5) -> dict[str, float]:
+    """Milliseconds of each stage of :func:`flocking.step` on `state` (best of `repeats`), rows first put
+    in the spatial order that :func:`flocking.simulate` keeps and advanced by one step."""
+    state = flocking.simulate(state, params, steps=1, save_every=1).final
+    best: dict[str, float] = {}
+
+    def timed(name: str, stage: Callable[..., Any], *args: Any) -> Any:
+        t0 = time.perf_counter()
+        out = stage(*args)
+        best[name] = min(best.get(name, np.inf), 1e3 * (time.perf_counter() - t0))
+        return out
+
+    for _ in range(repeats):
+        pairs = timed("select", flocking.select_stage, state, params)
+        seen = timed("sense", flocking.sense, state, pairs, params)
+        commands = timed("autopilot", flocking.autopilot, seen, params)
+        accel = timed("actuate", flocking.actuate, commands, state, params)
+        moved = timed("integrate", flocking.integrate, state, accel, params)
+        timed("arrive", flocking.arrive, moved, params)
+        timed("step", flocking.step, state, params)
+    return best
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m evaluation.flocking_scaling", description=__doc__.splitlines()[0]
@@ -95,6 +120,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--precision", choices=("float64", "float32"), default="float64")
     parser.add_argument("--sizes", type=int, nargs="*", default=[100, 1_000, 10_000, 100_000])
     parser.add_argument("--budget", type=float, default=3.0, help="seconds of timing per measurement")
+    parser.add_argument("--profile", action="store_true", help="time each stage of a step at the largest N")
     args = parser.parse_args(argv)
     params = Params(dt=0.1, precision=args.precision)
     pipeline = flocking.Pipeline(workers=args.workers)
@@ -140,6 +166,10 @@ def main(argv: list[str] | None = None) -> int:
             f"{n:>8} {pairs:>11.1f} {n / seconds:>21.3g} {mark}{n / dense_seconds:>21.3g} "
             f"{mark}{dense_seconds / seconds:>7.3g} {params.dt / seconds:>11.2f} {peak:>9.1f}"
         )
+    if args.profile and args.sizes:
+        n = max(args.sizes)
+        stages = stage_profile(scenario(n, args.dim, params), params)
+        print(f"stages of one step at N={n} [ms]: " + ", ".join(f"{k} {v:.1f}" for k, v in stages.items()))
     return 0
 
 
