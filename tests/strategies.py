@@ -7,7 +7,10 @@ import math
 import numpy as np
 from hypothesis import assume
 from hypothesis import strategies as st
+from hypothesis.extra.numpy import arrays
 from shapely.geometry import Point, Polygon
+
+from flocking import Params, State
 
 # --------------------------------------------------------------------------------------------------
 # Zones and scenes (test_zones, test_planning)
@@ -113,4 +116,36 @@ def point_sets(**kwargs):
         circle_points(),
         nearly_collinear_points(),
         offset_points(),
+    )
+
+
+# --------------------------------------------------------------------------------------------------
+# Flocking (test_flocking_sim)
+
+
+@st.composite
+def flocking_states(draw, max_n=10, spread=12.0):
+    """A ``flocking.State`` of up to `max_n` agents in 2-D or 3-D within `spread` of the origin, with speeds
+    of 0 or well above rounding and goals within 100."""
+    n = draw(st.integers(0, max_n))
+    dim = draw(st.sampled_from([2, 3]))
+    coords = st.floats(-spread, spread, allow_nan=False)
+    q = draw(arrays(np.float64, (n, dim), elements=coords))
+    # c_d is ill-conditioned for a speed of a few ulps of another's: keep speeds 0 or well above that
+    speeds = st.floats(-3.0, 3.0).filter(lambda x: x == 0.0 or abs(x) > 1e-6)
+    p = draw(arrays(np.float64, (n, dim), elements=speeds))
+    g = draw(arrays(np.float64, (n, dim), elements=st.floats(-100.0, 100.0)))
+    return State(q, p, g)
+
+
+def flocking_params():
+    """``flocking.Params`` over the model's options: every reading of c_d, normalised or not, any gains."""
+    return st.builds(
+        Params,
+        direction=st.sampled_from(["heading", "bearing", "none"]),
+        normalise=st.booleans(),
+        c1=st.floats(0.0, 1.0),
+        c2=st.floats(0.0, 1.0),
+        a=st.floats(1.0, 5.0),
+        b=st.just(5.0),
     )

@@ -16,6 +16,11 @@ import flocking
 from flocking import InvalidParameterError, InvalidStateError, Params, State
 from flocking import model as model_module
 
+from .strategies import flocking_params
+from .strategies import flocking_states as states
+
+model_params = flocking_params()
+
 # --- independent references ------------------------------------------------------------------------------
 
 
@@ -101,33 +106,6 @@ def fast_control(state: State, prm: Params, *, mutual: bool = True, workers: int
     return flocking.flocking_control(
         q, p, state.goals, i, j, q[j] - q[i], p[j] - p[i], params=prm, mutual=mutual, workers=workers
     )
-
-
-# --- strategies ------------------------------------------------------------------------------------------
-
-
-@st.composite
-def states(draw: st.DrawFn, max_n: int = 10, spread: float = 12.0) -> State:
-    n = draw(st.integers(0, max_n))
-    dim = draw(st.sampled_from([2, 3]))
-    coords = st.floats(-spread, spread, allow_nan=False)
-    q = draw(arrays(np.float64, (n, dim), elements=coords))
-    # c_d is ill-conditioned for a speed of a few ulps of another's: keep speeds 0 or well above that
-    speeds = st.floats(-3.0, 3.0).filter(lambda x: x == 0.0 or abs(x) > 1e-6)
-    p = draw(arrays(np.float64, (n, dim), elements=speeds))
-    g = draw(arrays(np.float64, (n, dim), elements=st.floats(-100.0, 100.0)))
-    return State(q, p, g)
-
-
-model_params = st.builds(
-    Params,
-    direction=st.sampled_from(["heading", "bearing", "none"]),
-    normalise=st.booleans(),
-    c1=st.floats(0.0, 1.0),
-    c2=st.floats(0.0, 1.0),
-    a=st.floats(1.0, 5.0),
-    b=st.just(5.0),
-)
 
 
 # --- the fast forces equal the references ----------------------------------------------------------------
