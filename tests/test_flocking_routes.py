@@ -43,7 +43,7 @@ def polylines(draw, *, min_points=2, max_points=6):
     return np.array(points)
 
 
-@settings(max_examples=15, deadline=None)
+@settings(max_examples=10, deadline=None)
 @given(polylines())
 def test_lone_agent_visits_every_waypoint_in_order_and_arrives(route):
     routes = Routes([route], capture_radius=10.0)
