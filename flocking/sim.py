@@ -535,15 +535,22 @@ def simulate(
             f"`resort_every` must be a non-negative integer, but found {resort_every!r}."
         )
     ids = state.ids
-    order = np.argsort(ids)
     n0, dim = state.n, state.dim
     times: list[float] = []
     frames_q: list[FloatArray] = []
     frames_p: list[FloatArray] = []
     arrival = np.full(n0, np.nan)
+    if n0 and 0 <= int(ids.min()) and int(ids.max()) < 4 * n0 + 64:  # small ids: a lookup table
+        table = np.zeros(int(ids.max()) + 1, dtype=np.intp)
+        table[ids] = np.arange(n0)
 
-    def rows_of(current: State) -> NDArray[np.intp]:
-        return order[np.searchsorted(ids[order], current.ids)]
+        def rows_of(current: State) -> NDArray[np.intp]:
+            return np.take(table, current.ids)
+    else:
+        order = np.argsort(ids)
+
+        def rows_of(current: State) -> NDArray[np.intp]:
+            return order[np.searchsorted(ids[order], current.ids)]
 
     def record(current: State) -> None:
         q = np.full((n0, dim), np.nan)

@@ -403,6 +403,19 @@ def test_spatial_resorting_does_not_change_the_trajectory(state: State, resort_e
     np.testing.assert_array_equal(resorted.arrival_times, plain.arrival_times)
 
 
+@pytest.mark.parametrize("ids", [[2, 0, 1], [-5, 10**12, 7]])
+def test_trajectory_rows_follow_the_ids_whatever_their_values(ids: list[int]) -> None:
+    q = np.array([[0.0, 0.0], [5.0, 0.0], [0.0, 5.0]])
+    goals = q + np.array([[30.0, 0.0], [60.0, 0.0], [0.0, 90.0]])
+    prm = Params(c1=0.1, c2=0.5, max_speed=10.0)
+    plain = flocking.simulate(State(q, goals=goals), prm, steps=300, save_every=7)
+    named = flocking.simulate(State(q, goals=goals, ids=ids), prm, steps=300, save_every=7)
+    assert named.ids.tolist() == ids
+    np.testing.assert_array_equal(named.positions, plain.positions)
+    np.testing.assert_array_equal(named.arrival_times, plain.arrival_times)
+    assert np.isfinite(plain.arrival_times).sum() >= 1
+
+
 def test_empty_simulation_stops_at_once() -> None:
     traj = flocking.simulate(State(np.zeros((0, 2))), Params(), steps=100)
     assert traj.steps == 0 and traj.all_arrived
