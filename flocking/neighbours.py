@@ -40,6 +40,9 @@ _CELLS_PER_AGENT = 16
 #: Agents per block of the cell-list search: its per-candidate temporaries then stay in the cache.
 _GRID_BLOCK = 8_192
 
+#: Below this many agents the k-d tree is faster than the cell list (whose cost is then its set-up).
+_GRID_MIN = 1_000
+
 
 def _check_radius(radius: float) -> float:
     radius = float(radius)
@@ -194,8 +197,9 @@ def select_neighbours(
     The agents are sorted into cells (``radius / 4`` along the first axis, ``radius`` across it) and each
     agent's candidates, read as contiguous runs of sorted agents, are filtered by their exact distance.
     Where the cells start is read from a table, or for a sparse population (more than 16 cells per agent)
-    found by binary search. In more than three dimensions a k-d tree (:class:`scipy.spatial.cKDTree`) is
-    used instead. Both find exactly the pairs of :func:`dense_neighbours`.
+    found by binary search. Below 1,000 agents or in more than three dimensions a k-d tree
+    (:class:`scipy.spatial.cKDTree`) is used instead. Both find exactly the pairs of
+    :func:`dense_neighbours`.
 
     With ``workers=2`` the work is shared by two threads (numpy and scipy release the GIL): the cell list
     shares its blocks of agents; the k-d tree splits the agents at the median of the first coordinate
@@ -240,7 +244,7 @@ def select_neighbours(
         return empty, empty.copy()
     if not np.isfinite(radius):
         return dense_neighbours(positions, radius)
-    found = _grid_pairs(positions, radius, workers=workers)
+    found = _grid_pairs(positions, radius, workers=workers) if n >= _GRID_MIN else None
     return found if found is not None else _tree_neighbours(positions, radius, workers=workers)
 
 

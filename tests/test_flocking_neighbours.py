@@ -114,9 +114,16 @@ def test_two_worker_cell_list_equals_one_worker(points_radius: tuple[np.ndarray,
     assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
 
 
+def test_large_populations_use_the_cell_list() -> None:
+    points = np.random.default_rng(1).uniform(0.0, 100.0, (neighbours_module._GRID_MIN, 2))
+    i, j = flocking.select_neighbours(points[np.argsort(points[:, 1])], 3.0)
+    assert as_set((i, j)) == as_set(flocking.dense_neighbours(points[np.argsort(points[:, 1])], 3.0))
+    assert len(i) and (np.diff(flocking.select_neighbours(_in_cell_order(points, 3.0), 3.0)[0]) >= 0).all()
+
+
 def test_sparse_populations_use_binary_search_and_high_dimensional_ones_the_tree() -> None:
     sparse = np.array([[0.0, 0.0], [1.0, 0.0], [1e9, 1e9], [1e9 + 1.5, 1e9]])
-    assert as_set(flocking.select_neighbours(sparse, 2.0)) == {(0, 1), (2, 3)}
+    assert as_set(grid_pairs(sparse, 2.0, table=False)) == {(0, 1), (2, 3)}
     assert neighbours_module._cell_keys([sparse[:, 0].copy(), sparse[:, 1].copy()], 1e-300) is None
     four = np.random.default_rng(0).integers(-3, 3, (60, 4)).astype(float)
     assert neighbours_module._grid_pairs(four, 2.0) is None
