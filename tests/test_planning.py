@@ -258,29 +258,19 @@ def test_route_object():
 
 
 def _local_metres(lon0, lat0):
-    """A local equirectangular projection to metres (enough for a test; issue 6 brings pyproj)."""
-    kx, ky = np.cos(np.radians(lat0)) * 111_320.0, 110_540.0
+    """The project's local metric frame (azimuthal equidistant, pyproj) centred at ``(lon0, lat0)``."""
+    import nfz
 
-    def project(geom):
-        return shapely.transform(
-            geom, lambda c: np.column_stack([(c[:, 0] - lon0) * kx, (c[:, 1] - lat0) * ky])
-        )
-
-    return project
+    return nfz.LocalFrame(lon0, lat0).project
 
 
 def _load_zones(path, project, *, ground_only=True):
-    import json
+    """A GeoJSON file's zones (by default the ``ground_level`` ones), repaired, in ``project``'s frame."""
+    import nfz
 
-    from shapely.geometry import shape
-
-    features = json.loads(path.read_text())["features"]
-    polys = [
-        project(shape(f["geometry"]))
-        for f in features
-        if not ground_only or f["properties"].get("ground_level")
-    ]
-    return [Zone(p, name=f"zone {i}", repair=True) for i, p in enumerate(polys)]
+    zones = nfz.read_zones(path, invalid="repair")
+    keep = [z for z in zones if not ground_only or z.properties.get("ground_level")]
+    return [Zone(project(z.geometry), name=z.name, repair=True) for z in keep]
 
 
 @pytest.mark.parametrize(
