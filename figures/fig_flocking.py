@@ -11,6 +11,8 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
 
 import flocking
 from flocking import Params, State
@@ -40,6 +42,18 @@ def _pair_distance(traj: flocking.Trajectory) -> np.ndarray:
     return np.linalg.norm(traj.positions[:, 1] - traj.positions[:, 0], axis=1)
 
 
+def _finish(fig: Figure, right: Axes, path: Path, *, ylabel: str, title: str, legend: bool = True) -> None:
+    """Label the time axis of the right panel, add the title, write ``path`` and close the figure."""
+    right.set_xlabel("time [s]")
+    right.set_ylabel(ylabel)
+    if legend:
+        right.legend()
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def fig03_separation(path: Path) -> None:
     """Two agents closer than the lattice distance d push each other apart.
 
@@ -60,13 +74,7 @@ def fig03_separation(path: Path) -> None:
     right.axhline(report.d, color="tab:green", ls="--", label="lattice distance d")
     right.axhline(report.r, color="tab:gray", ls=":", label="range r")  # type: ignore[arg-type]
     right.set_ylim(0.0, 30.0)
-    right.set_xlabel("time [s]")
-    right.set_ylabel("distance between the agents [m]")
-    right.legend()
-    fig.suptitle("Fig. 3 - separation principle")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, right, path, ylabel="distance between the agents [m]", title="Fig. 3 - separation principle")
 
 
 def fig04_cohesion(path: Path) -> None:
@@ -86,13 +94,7 @@ def fig04_cohesion(path: Path) -> None:
     right.plot(traj.times, gap, color="tab:red", label="newcomer to nearest flock member")
     right.axhline(prm.d, color="tab:green", ls="--", label="d")
     right.axhline(prm.r, color="tab:gray", ls=":", label="r")  # type: ignore[arg-type]
-    right.set_xlabel("time [s]")
-    right.set_ylabel("distance [m]")
-    right.legend()
-    fig.suptitle("Fig. 4 - cohesion principle")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, right, path, ylabel="distance [m]", title="Fig. 4 - cohesion principle")
 
 
 def fig05_alignment(path: Path) -> None:
@@ -108,12 +110,14 @@ def fig05_alignment(path: Path) -> None:
     left.set_title("Alignment: paths and velocities")
     for k in range(len(traj.ids)):
         right.plot(traj.times, np.degrees(np.arctan2(traj.velocities[:, k, 1], traj.velocities[:, k, 0])))
-    right.set_xlabel("time [s]")
-    right.set_ylabel("heading of each agent [deg]")
-    fig.suptitle("Fig. 5 - velocity alignment principle")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(
+        fig,
+        right,
+        path,
+        ylabel="heading of each agent [deg]",
+        title="Fig. 5 - velocity alignment principle",
+        legend=False,
+    )
 
 
 def fig06_migration(path: Path) -> None:
@@ -141,13 +145,7 @@ def fig06_migration(path: Path) -> None:
     left.set_ylabel("y [m]")
     left.legend()
     left.set_title("Migration: start with a sideways velocity")
-    right.set_xlabel("time [s]")
-    right.set_ylabel("speed [m/s]")
-    right.legend()
-    fig.suptitle("Fig. 6 - migration principle")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
+    _finish(fig, right, path, ylabel="speed [m/s]", title="Fig. 6 - migration principle")
 
 
 def fig07_amplitude(path: Path) -> None:
