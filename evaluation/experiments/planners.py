@@ -11,6 +11,10 @@ with a time limit).  A row per (pair, planner) records
 - ``ratio``: its length over the optimum (valid routes only; ``>= 1 - 1e-9`` by construction);
 - ``seconds``: planning time (for the visibility planner, the query on the prepared graph; its
   preparation time is in ``prepare_s``), and the error class when it failed.
+
+The roadmap planners run with ``max_depth=16`` (the library's default is 64): on 36 pairs of the
+hardest families (hull pockets, corridors, overlapping zones, both real maps) the faithful planner solved
+the same 18 at either depth, and failed five times faster at 16.
 """
 
 from __future__ import annotations
@@ -55,6 +59,7 @@ def run_scene(
     ompl_pairs: int = 2,
     ompl_time: float = 0.25,
     planners: list[str] | None = None,
+    max_depth: int = 16,
 ) -> list[dict[str, Any]]:
     """Rows of one scene: a row per (pair, planner). See the module docstring for the columns."""
     if family.startswith("real-"):
@@ -98,16 +103,25 @@ def run_scene(
             if ompl and i >= ompl_pairs:
                 continue
             options = {"time_limit": ompl_time, "seed": seed * 1000 + i + 1} if ompl else None
-            rows.append({**base, "pair": i, **_one(name, s, g, sc, options, optimum.length)})
+            rows.append({**base, "pair": i, **_one(name, s, g, sc, options, optimum.length, max_depth)})
     return rows
 
 
-def _one(name: str, s: Any, g: Any, sc: dict, options: dict | None, best: float) -> dict[str, Any]:
+def _one(
+    name: str, s: Any, g: Any, sc: dict, options: dict | None, best: float, max_depth: int
+) -> dict[str, Any]:
     t = time.perf_counter()
     route, error = None, ""
     try:
         route = nfz.plan(
-            s, g, sc["zones"], margin=sc["margin"], boundary=sc["boundary"], planner=name, options=options
+            s,
+            g,
+            sc["zones"],
+            margin=sc["margin"],
+            boundary=sc["boundary"],
+            planner=name,
+            options=options,
+            max_depth=max_depth,
         )
         valid = True
     except nfz.NoPathError as err:

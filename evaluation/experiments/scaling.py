@@ -6,7 +6,8 @@ ratios between the implementations it times are fair:
 - :func:`hull_size`: :func:`nfz.graham_scan` against Qhull (scipy) and GEOS (shapely) on ``n`` uniform
   points and ``n`` points on a circle;
 - :func:`map_size`: visibility-graph preparation and median query time, and the furthest-vertex
-  planners' median planning time, on a map of ``K`` random zones; with ``peers=True`` also
+  planners' median planning time (``max_depth=16``, as in the planners experiment), on a map of ``K`` random
+  zones; with ``peers=True`` also
   extremitypathfinder and pyvisgraph (in their own venv, see :mod:`evaluation.planner_benchmark`);
 - :func:`flock_size`: :func:`flocking.simulate` agent-steps per second at ``N`` agents against the dense
   O(N^2) reference (:mod:`evaluation.flocking_scaling`; above ``dense_max`` the reference's time is
@@ -79,7 +80,7 @@ def map_size(k: int, pairs: int = 20, seed: int | None = None, peers: bool = Fal
         for s, g in ends:
             t = time.perf_counter()
             try:
-                nfz.plan(s, g, zones, planner=name)
+                nfz.plan(s, g, zones, planner=name, max_depth=16)
                 valid += 1
             except nfz.NoPathError:
                 pass
