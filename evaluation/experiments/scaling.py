@@ -6,9 +6,9 @@ ratios between the implementations it times are fair:
 - :func:`hull_size`: :func:`nfz.graham_scan` against Qhull (scipy) and GEOS (shapely) on ``n`` uniform
   points and ``n`` points on a circle;
 - :func:`map_size`: visibility-graph preparation and median query time, and the furthest-vertex
-  planners' median planning time (``max_depth=16``, as in the planners experiment), on a map of ``K`` random
-  zones; with ``peers=True`` also
-  extremitypathfinder and pyvisgraph (in their own venv, see :mod:`evaluation.planner_benchmark`);
+  planners' median planning time (``max_depth=16``, as in the planners experiment), on a map of ``K``
+  random zones; with ``peers=True`` also extremitypathfinder and pyvisgraph (in their own venv, see
+  :mod:`evaluation.planner_benchmark`);
 - :func:`flock_size`: :func:`flocking.simulate` agent-steps per second at ``N`` agents against the dense
   O(N^2) reference (:mod:`evaluation.flocking_scaling`; above ``dense_max`` the reference's time is
   extrapolated as N^2 from a smaller run, and marked so).
