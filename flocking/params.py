@@ -109,8 +109,9 @@ class Params:
         velocity they measure, >= 0 (default 0: perfect sensors).
     precision : str
         Floating-point type of the per-pair computations of the autopilot, ``"float64"`` (default) or
-        ``"float32"``. Single precision makes the pair kernel about 1.7 times faster at a relative error
-        of about 1e-6 in ``u``; states, sums over neighbours and integration stay in double precision.
+        ``"float32"``. Single precision makes the autopilot stage about 1.3 times faster (measured at
+        N = 1e5) at a relative error of about 1e-6 in ``u``; states, sums over neighbours and integration
+        stay in double precision.
 
     Raises
     ------
