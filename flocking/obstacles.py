@@ -153,6 +153,7 @@ class Obstacles:
             self._a = np.concatenate(rings)
             self._b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
             self._edge_zone = np.repeat(self.ring_zone, [len(r) for r in rings])
+            self._edge_ring = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
             sizes = np.array([len(r) for r in rings])
             first = np.repeat(np.cumsum(sizes) - sizes, sizes)
             local = np.arange(len(self._a)) - first
@@ -160,7 +161,7 @@ class Obstacles:
             self._next = first + (local + 1) % np.repeat(sizes, sizes)
         else:
             self._a = self._b = np.zeros((0, 2))
-            self._edge_zone = self._prev = self._next = np.zeros(0, dtype=np.intp)
+            self._edge_zone = self._edge_ring = self._prev = self._next = np.zeros(0, dtype=np.intp)
         d = self._b - self._a
         self._len_sq = np.einsum("ij,ij->i", d, d)
         lengths = np.sqrt(self._len_sq)
@@ -185,16 +186,25 @@ class Obstacles:
         self._bbox = np.array(
             [[*r.min(axis=0), *r.max(axis=0)] for r in rings] if rings else np.zeros((0, 4))
         )
+        # no point is deeper inside a ring than half the smaller side of the ring's bounding box
+        self._reach = float((self._bbox[:, 2:] - self._bbox[:, :2]).min(axis=1).max()) / 2 if rings else 0.0
 
     def __repr__(self) -> str:
         return f"Obstacles({self.n_zones} zones, {len(self._a)} edges)"
 
     @staticmethod
     def _as_points(points: ArrayLike) -> FloatArray:
-        q = np.asarray(points, dtype=np.float64)
+        try:
+            q = np.asarray(points, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InvalidStateError(f"`points` must be an (n, dim >= 2) array of reals: {err}") from err
         if q.ndim != 2 or q.shape[1] < 2:
             raise InvalidStateError(f"`points` must be an (n, dim >= 2) array, but found shape {q.shape}.")
-        return np.ascontiguousarray(q[:, :2])
+        q = np.ascontiguousarray(q[:, :2])
+        if not np.isfinite(q).all():
+            row = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
+            raise InvalidStateError(f"`points` must be finite, but found {q[row].tolist()} at row {row}.")
+        return q
 
     def _project(
         self, q: FloatArray, agent: IntArray, edge: IntArray, *, with_t: bool = False
@@ -249,6 +259,8 @@ class Obstacles:
         Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
         """
         q = self._as_points(points)
+        if isinstance(within, bool) or not isinstance(within, int | float | np.floating | np.integer):
+            raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
         if not (math.isfinite(within) and within > 0):
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
         empty_i = np.zeros(0, dtype=np.intp)
@@ -280,6 +292,42 @@ class Obstacles:
         outward = np.divide(gap, dist[:, None], out=self._normal[edge].copy(), where=dist[:, None] > 0)
         outward[inside] *= -1.0
         return BoundaryPoints(agent, zone, foot, dist, outward, inside)
+
+    def _deep_inside(
+        self, q: FloatArray, rows: IntArray
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
+        """The points ``q[rows]`` (all farther than any search radius from every boundary) that are strictly
+        inside a zone: (row, zone, nearest boundary point, distance to it).
+
+        Candidates are the points whose nearest edge piece is within :attr:`_reach` (the deepest a point
+        can be) and which lie in the bounding box of that piece's ring and inside its edge by the
+        nearest-feature test; each candidate is then confirmed by the exact crossing test of that zone. A
+        point of overlapping zones whose nearest edge belongs to a zone that does not hold it is not found.
+        """
+        empty = np.zeros(0, dtype=np.intp)
+        if self._tree is None or not len(rows):
+            return empty, empty, np.zeros((0, 2)), np.zeros(0)
+        bound = (self._reach + self._half) * (1 + 1e-9) + 1e-9
+        gap, piece = self._tree.query(q[rows], distance_upper_bound=bound)
+        near = np.isfinite(gap)
+        rows, edge = rows[near], self._piece_edge[piece[near]]
+        box, p = self._bbox[self._edge_ring[edge]], q[rows]  # inside a ring is inside its bounding box
+        boxed = (
+            (box[:, 0] <= p[:, 0]) & (p[:, 0] <= box[:, 2]) & (box[:, 1] <= p[:, 1]) & (p[:, 1] <= box[:, 3])
+        )
+        rows, edge = rows[boxed], edge[boxed]
+        if not len(rows):
+            return empty, empty, np.zeros((0, 2)), np.zeros(0)
+        _, _, t = self._project(q, rows, edge, with_t=True)
+        maybe = self._inside_nearest(q[rows], edge, t)
+        rows, zone = rows[maybe], self._edge_zone[edge[maybe]]
+        keep = np.zeros(len(rows), dtype=bool)
+        for z in np.unique(zone):
+            hit = np.flatnonzero(zone == z)
+            keep[hit] = self._contains_zone(q[rows[hit]], int(z))
+        rows, zone = rows[keep], zone[keep]
+        foot, dist = self._foot(q[rows], zone)
+        return rows, zone, foot, dist
 
     def _contains_zone(self, q: FloatArray, z: int) -> NDArray[np.bool_]:
         """Even-odd crossing test of points against the rings of zone `z`, with exact orientations
@@ -355,7 +403,21 @@ class Obstacles:
             Euclidean distances to the zones' boundaries.
         """
         q = self._as_points(points)
-        zone = np.asarray(zone, dtype=np.intp)
+        zone = np.asarray(zone)
+        if zone.shape != (len(q),) or (len(zone) and not np.issubdtype(zone.dtype, np.integer)):
+            raise InvalidStateError(
+                f"`zone` must be a ({len(q)},) array of zone indices, but found {zone.dtype} {zone.shape}."
+            )
+        bad = (zone < 0) | (zone >= self.n_zones)
+        if bad.any():
+            raise InvalidStateError(
+                f"`zone` must hold indices in [0, {self.n_zones}), but found {int(zone[bad][0])}."
+            )
+        return self._foot(q, zone.astype(np.intp))[1]
+
+    def _foot(self, q: FloatArray, zone: IntArray) -> tuple[FloatArray, FloatArray]:
+        """Nearest point of the boundary of zone ``zone[k]`` to each point ``q[k]``, and the distance."""
+        foot = np.zeros((len(q), 2))
         out = np.full(len(q), np.inf)
         for z in np.unique(zone):
             rows = np.flatnonzero(zone == z)
@@ -363,9 +425,12 @@ class Obstacles:
             for lo in range(0, len(rows), max(1, _BLOCK // len(edges))):
                 block = rows[lo : lo + max(1, _BLOCK // len(edges))]
                 agent = np.repeat(np.arange(len(block)), len(edges))
-                _, dist = self._project(q[block], agent, np.tile(edges, len(block)))
-                out[block] = dist.reshape(len(block), len(edges)).min(axis=1)
-        return out
+                points, dist = self._project(q[block], agent, np.tile(edges, len(block)))
+                dist = dist.reshape(len(block), len(edges))
+                best = dist.argmin(axis=1)
+                out[block] = dist[np.arange(len(block)), best]
+                foot[block] = points.reshape(len(block), len(edges), 2)[np.arange(len(block)), best]
+        return foot, out
 
 
 def _check_gain(name: str, value: float, *, positive: bool = False) -> float:
@@ -392,7 +457,8 @@ class ZoneRepulsion:
     the push is strongest at the boundary and always points out of the zone:
 
     - the direction is the unit ``a_ik`` rather than ``sigma_eps(q_ik - q_i)``, whose norm vanishes at the
-      boundary, and an agent inside a zone is pushed outwards at full strength (``z = 0``);
+      boundary, and an agent inside a zone is pushed outwards at full strength (``z = 0``), towards the
+      nearest boundary point however deep it is (even beyond `range`);
     - the beta-agent's velocity ``p_ik`` is ``p_i`` without its component *into* the zone (Olfati-Saber
       removes the whole normal component, which would also slow an agent leaving the zone).
 
@@ -450,20 +516,35 @@ class ZoneRepulsion:
         if len(q) == 0 or self.obstacles.n_zones == 0:
             return u
         found = self.obstacles.nearest(q, within=self.range)
-        if not len(found.agent):
+        agent, inside, outward = found.agent, found.inside, found.outward
+        if self.obstacles._reach >= self.range:
+            # agents deeper inside a zone than `range` see no boundary: push them out to the nearest one
+            rest = np.ones(len(q), dtype=bool)
+            rest[agent] = False
+            deep, _, foot, dist = self.obstacles._deep_inside(q[:, :2], np.flatnonzero(rest))
+            if len(deep):
+                out = (foot - q[deep, :2]) / dist[:, None]  # dist > range > 0
+                agent, outward = np.concatenate([agent, deep]), np.concatenate([outward, out])
+                inside = np.concatenate([inside, np.ones(len(deep), dtype=bool)])
+                dist = np.concatenate([found.distance, dist])
+            else:
+                dist = found.distance
+        else:
+            dist = found.distance
+        if not len(agent):
             return u
         eps = params.eps
         sig = lambda x: x * x / (np.sqrt(1.0 + eps * x * x) + 1.0)  # noqa: E731  sigma-norm of a distance
         d_beta = float(sig(np.float64(self.range)))
-        z = np.where(found.inside, 0.0, sig(found.distance))
+        z = np.where(inside, 0.0, sig(dist))
         t = np.clip(z / d_beta, self.h, 1.0)
         bump = 0.5 * (1.0 + np.cos(np.pi * (t - self.h) / (1.0 - self.h)))
         s = z - d_beta
         push = self.c1 * bump * (1.0 - s / np.sqrt(1.0 + s * s))  # -c1 phi_beta >= 0
-        v = p[found.agent, :2]
-        into = np.minimum(np.einsum("ij,ij->i", v, found.outward), 0.0)  # normal speed into the zone
+        v = p[agent, :2]
+        into = np.minimum(np.einsum("ij,ij->i", v, outward), 0.0)  # normal speed into the zone
         push -= self.c2 * bump * into
-        force = push[:, None] * found.outward
+        force = push[:, None] * outward
         for k in range(2):
-            u[:, k] = np.bincount(found.agent, weights=force[:, k], minlength=len(q))
+            u[:, k] = np.bincount(agent, weights=force[:, k], minlength=len(q))
         return u

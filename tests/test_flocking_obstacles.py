@@ -178,3 +178,50 @@ def test_flocking_imports_without_shapely_or_nfz():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "Obstacles(1 zones, 4 edges) True"
+
+
+@settings(max_examples=25, deadline=None)
+@given(star_polygons(), points_near)
+def test_repulsion_pushes_every_agent_inside_a_zone_out_however_deep(poly, points):
+    """Regression: agents deeper inside a zone than `range` saw no boundary and felt no push."""
+    term = ZoneRepulsion([poly], range=2.0)
+    q = np.array(points)
+    u = term(observe(q), Params())
+    assert np.isfinite(u).all()
+    for k in np.flatnonzero([poly.contains(Point(x)) for x in q]):
+        assert np.linalg.norm(u[k]) > 1.0
+        probe = Point(q[k] + 1e-4 * u[k] / np.linalg.norm(u[k]))
+        assert poly.exterior.distance(probe) < poly.exterior.distance(Point(q[k])) + 1e-9
+
+
+def test_deep_inside_holes_and_centres_are_pushed_out():
+    square = [(0, 0), (100, 0), (100, 100), (0, 100)]
+    ring = Polygon(square, [[(40, 40), (60, 40), (60, 60), (40, 60)]])  # a hole does not make it passable
+    u = ZoneRepulsion([square], range=5.0)(observe([[30.0, 50.0], [50.0, 50.0], [10.0, 50.0]]), Params())
+    assert u[0, 0] < 0 and u[0, 1] == 0 and u[2, 0] < 0 and np.linalg.norm(u[1]) > 0
+    assert np.linalg.norm(ZoneRepulsion([ring], range=5.0)(observe([[50.0, 50.0]]), Params())) > 0
+    small = ZoneRepulsion([[(0, 0), (10, 0), (10, 10), (0, 10)]], range=5.0)  # centre exactly `range` deep
+    assert np.linalg.norm(small(observe([[5.0, 5.0]]), Params())) > 0
+
+
+def test_agent_deep_inside_a_zone_flies_out():
+    square = [(0, 0), (100, 0), (100, 100), (0, 100)]
+    routes = flocking.Routes([[(30, 50), (30, 300)]], capture_radius=5.0)
+    pipeline = routes.pipeline(
+        terms=[flocking.Migration(c1=1.0, c2=0.2), ZoneRepulsion([square], range=20.0)]
+    )
+    traj = flocking.simulate(routes.start(), Params(c1=0.0, max_speed=6.0), steps=300, pipeline=pipeline)
+    inc = flocking.metrics.zone_incursions(traj, [square])
+    assert inc.count == 1 and inc.end[0] < 10.0  # out within 10 s, not after flying 50 m up the inside
+
+
+def test_bad_points_and_zone_indices_raise_typed_errors():
+    obs = Obstacles([[(0, 0), (10, 0), (10, 10), (0, 10)]])
+    with pytest.raises(InvalidStateError, match="finite"):
+        obs.nearest([[np.nan, 1.0]], within=1.0)
+    with pytest.raises(InvalidStateError, match="finite"):
+        obs.contains([[np.inf, 1.0]])
+    with pytest.raises(InvalidParameterError, match="within"):
+        obs.nearest([[1.0, 1.0]], within="1")
+    with pytest.raises(InvalidStateError, match=r"zone.*3"):
+        obs.depth([[1.0, 1.0]], [3])
