@@ -142,6 +142,11 @@ def test_single_feature_and_invalid_policy():
             "outside longitude/latitude",
             {},
         ),
+        (  # the example shown is the coordinate out of range (it was the one of largest |lat|)
+            json.dumps(collection(feature([[[0, 0], [600, 1], [1, 80], [0, 0]]]))),
+            r"outside longitude/latitude range, e.g. \(600.0, 1.0\)",
+            {"feature": "#0"},
+        ),
         (
             json.dumps(collection(feature(SQUARE, name="when", applicability=[{"permanent": "SOMETIMES"}]))),
             "permanent must be",

@@ -145,6 +145,7 @@ def test_db_arc_keeps_its_endpoints():
         ("2500 ft MSL", (762.0, "AMSL")),
         ("3000 AMSL", (914.4, "AMSL")),
         ("UNL", (np.inf, "AMSL")),
+        ("3500 ft ASL", (3500 * 0.3048, "AMSL")),
     ],
 )
 def test_parse_altitude(text, expected):
@@ -190,6 +191,20 @@ def test_round_trip_through_openair_text(points):
         ("AN X\nAC R\n", 1, "before the first AC"),
         ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDA 3, 10\n", 4, "DA"),
         ("AC R\nAN X\nDY 46:00:00 N 007:00:00 E\n", 3, "airway"),
+        # Radii must be positive and finite (a negative one drew a circle; NaN, inf crashed in shapely).
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC -1\n", 4, "positive number of nautical miles.*'-1'"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC 0\n", 4, "positive number of nautical miles"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC nan\n", 4, "positive number of nautical miles"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC inf\n", 4, "positive number of nautical miles"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDA -2, 0, 90\n", 4, "positive number of nautical"),
+        # Coordinates out of range (a centre at 95 N crashed in shapely; 75 minutes was read as 1.25 deg).
+        ("AC R\nAN X\nV X=95:00:00 N 007:00:00 E\nDC 1\n", 3, "out of range.*95:00:00 N"),
+        ("AC R\nAN X\nDP 46:00:00 N 540:00:00 E\n", 3, "out of range"),
+        ("AC R\nAN X\nDP 46:75:00 N 007:00:00 E\n", 3, "at most 60.*46:75:00"),
+        # One shape per airspace: a circle with points was dropped silently, and so was a first circle.
+        ("AC R\nAN X\nDP 46:00:00 N 007:00:00 E\nV X=46:00:00 N 007:00:00 E\nDC 1\n", 5, "DC circle after"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC 1\nDC 2\n", 5, "DC after a DC circle"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC 1\nDP 46:00:00 N 007:00:00 E\n", 5, "DP after a DC"),
     ],
 )
 def test_malformed_records_name_the_line(text, line, match):
@@ -197,6 +212,20 @@ def test_malformed_records_name_the_line(text, line, match):
         read_openair(text, text=True)
     assert info.value.line == line and f"line {line}" in str(info.value)
     assert isinstance(info.value, ValueError)
+
+
+def test_circle_and_arc_over_the_antimeridian_stay_small():
+    """Geodesic points near 180 E came back wrapped to -180, making a 2 NM circle span the globe."""
+    zf = read_openair(
+        "AC R\nAN C\nV X=00:00:00 N 179:59:00 E\nDC 2\n"
+        "AC R\nAN A\nV X=10:00:00 S 179:59:00 W\nDA 2,0,180\nDP 10:00:00 S 179:59:00 W\n",
+        text=True,
+    )
+    for z in zf:
+        x0, _, x1, _ = z.geometry.bounds
+        assert x1 - x0 < 0.1
+    assert zf.zones[0].geometry.bounds[2] > 180.0  # continuous longitudes around the centre
+    assert zf.zones[0].geometry.area == pytest.approx(np.pi * (2 * 1852 / 111_320) ** 2, rel=0.02)
 
 
 BOW_TIE = [(6.0, 46.0), (6.1, 46.1), (6.1, 46.0), (6.0, 46.1)]

@@ -120,10 +120,11 @@ class ZoneBuilder:
         coords = shapely.get_coordinates(geom)
         if not np.all(np.isfinite(coords)):
             raise self.error(f"zone {name!r} has non-finite coordinates", line=line, feature=feature)
-        if len(coords) and (np.any(np.abs(coords[:, 1]) > 90) or np.any(np.abs(coords[:, 0]) > 540)):
+        outside = (np.abs(coords[:, 1]) > 90) | (np.abs(coords[:, 0]) > 540)
+        if np.any(outside):
             raise self.error(
                 f"zone {name!r} has coordinates outside longitude/latitude range, e.g. "
-                f"{tuple(coords[np.argmax(np.abs(coords[:, 1]))].tolist())}",
+                f"{tuple(coords[np.argmax(outside)].tolist())}",
                 line=line,
                 feature=feature,
             )
@@ -158,7 +159,7 @@ class ZoneBuilder:
 
 _ALT = re.compile(
     r"^\s*(?:(?P<fl>FL)\s*(?P<flv>\d+(?:\.\d+)?)|(?P<v>[-+]?\d+(?:\.\d+)?)\s*(?P<unit>FT|F|M)?)"
-    r"\s*(?P<ref>AGL|AMSL|MSL|ASFC|AAL|ALT|SFC|GND)?\s*$",
+    r"\s*(?P<ref>AGL|AMSL|MSL|ASL|ASFC|AAL|ALT|SFC|GND)?\s*$",
     re.IGNORECASE,
 )
 

@@ -36,6 +36,8 @@ _KEPT = {"AY": "type", "AF": "frequency", "AG": "station"}
 
 def _angle(text: str) -> float:
     parts = [float(p) for p in text.split(":")]
+    if any(p > 60 for p in parts[1:]):  # 60 itself: a writer's rounding of 59.996
+        raise ValueError(f"minutes and seconds must be at most 60, but found {text!r}")
     return sum(p / 60**k for k, p in enumerate(parts))
 
 
@@ -45,7 +47,17 @@ def _parse_coord(text: str) -> tuple[float, float]:
         raise ValueError(f"not a coordinate: {text.strip()!r}")
     lat = _angle(m["lat"]) * (-1 if m["ns"].upper() == "S" else 1)
     lon = _angle(m["lon"]) * (-1 if m["ew"].upper() == "W" else 1)
+    if abs(lat) > 90 or abs(lon) > 180:
+        raise ValueError(f"coordinate out of range (|lat| <= 90, |lon| <= 180): {text.strip()!r}")
     return lon, lat
+
+
+def _radius(text: str) -> float:
+    """A radius in nautical miles, as metres; raises ValueError unless finite and positive."""
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise ValueError(f"radius must be a positive number of nautical miles, but found {text.strip()!r}")
+    return value * _NM
 
 
 def _arc(
@@ -66,7 +78,8 @@ def _arc(
     az = az0 + sweep * t
     r = radius0 + (radius1 - radius0) * t
     lon, lat, _ = _GEOD.fwd(np.full(n + 1, centre[0]), np.full(n + 1, centre[1]), az, r)
-    return list(zip(np.asarray(lon).tolist(), np.asarray(lat).tolist(), strict=True))
+    lon = centre[0] + (np.asarray(lon) - centre[0] + 180.0) % 360.0 - 180.0  # no wrap at +-180
+    return list(zip(lon.tolist(), np.asarray(lat).tolist(), strict=True))
 
 
 class _Airspace:
@@ -196,19 +209,26 @@ def read_openair(
                     state["clockwise"] = value.strip() == "+"
                 elif key not in ("W", "Z"):
                     raise ValueError(f"unknown variable V {key}=")
+            elif record in ("DP", "DA", "DB", "DC") and current.circle is not None:
+                raise ValueError(f"{record} after a DC circle in the same airspace (one shape per AC record)")
             elif record == "DP":
                 current.points.append(_parse_coord(rest))
             elif record == "DC":
                 if state["centre"] is None:
                     raise ValueError("DC circle without a centre (V X=)")
-                current.circle = (state["centre"], float(rest) * _NM)
+                if current.points:
+                    raise ValueError(
+                        "DC circle after DP/DA/DB points in the same airspace (one shape per AC)"
+                    )
+                current.circle = (state["centre"], _radius(rest))
             elif record in ("DA", "DB"):
                 centre = state["centre"]
                 if centre is None:
                     raise ValueError(f"{record} arc without a centre (V X=)")
                 if record == "DA":
-                    r, a0, a1 = (float(v) for v in rest.split(","))
-                    current.points += _arc(centre, r * _NM, r * _NM, a0, a1, state["clockwise"], step)
+                    r_text, a0, a1 = rest.split(",")
+                    r = _radius(r_text)
+                    current.points += _arc(centre, r, r, float(a0), float(a1), state["clockwise"], step)
                 else:
                     first, sep, second = rest.partition(",")
                     if not sep:
