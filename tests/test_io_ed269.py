@@ -212,6 +212,24 @@ def broken(path, value):
         ),
         (broken(["features", 0, "applicability", 0, "endDateTime"], "soon"), "endDateTime", "#0 'CONCERT'"),
         (broken(["features", 0, "applicability", 0, "permanent"], "MAYBE"), "permanent", "#0 'CONCERT'"),
+        # These crashed in shapely (centre off the globe, infinite radius) or were kept silently (NaN
+        # limit: the zone then applied at no altitude; floor above ceiling).
+        (
+            broken(["features", 0, "geometry", 0, "horizontalProjection", "center"], [6.6, 95.0]),
+            r"\|lat\| <= 90.*95.0",
+            "#0 'CONCERT'",
+        ),
+        (
+            broken(["features", 0, "geometry", 0, "horizontalProjection", "radius"], float("inf")),
+            "positive radius",
+            "#0 'CONCERT'",
+        ),
+        (
+            broken(["features", 1, "geometry", 0, "lowerLimit"], float("nan")),
+            "lowerLimit must be",
+            "#1 'AIRPORT'",
+        ),
+        (broken(["features", 1, "geometry", 0, "lowerLimit"], 5000), "is above upperLimit", "#1 'AIRPORT'"),
     ],
 )
 def test_malformed_documents_name_the_feature(text, match, feature):
@@ -232,3 +250,11 @@ def test_real_interuss_file(shared_data):
     # The airport's three layers: only the 0-120 m one applies to a flight at 20 m AGL.
     low = filter_zones([z for z in zf if z.name.startswith("Lausanne")], altitude=20)
     assert [z.name for z in low] == ["Lausanne Airport[0]"]
+
+
+def test_circle_over_the_antimeridian_stays_small():
+    """Geodesic points past 180 came back wrapped to -180: a 1 km circle spanned the globe."""
+    doc = broken(["features", 0, "geometry", 0, "horizontalProjection", "center"], [179.999, -17.0])
+    z = read_ed269(doc, text=True).zones[0]
+    x0, _, x1, _ = z.geometry.bounds
+    assert x1 - x0 < 0.1 and x1 > 180.0

@@ -6,6 +6,7 @@ feature's ``restriction``, ``applicability`` and other attributes as properties.
 
 from __future__ import annotations
 
+import math
 import warnings
 from pathlib import Path
 from typing import Any
@@ -30,6 +31,7 @@ def _circle(centre: Any, radius: float, n: int) -> Polygon:
     lon, lat, _ = _GEOD.fwd(
         np.full(n, float(centre[0])), np.full(n, float(centre[1])), az, np.full(n, radius)
     )
+    lon = float(centre[0]) + (np.asarray(lon) - float(centre[0]) + 180.0) % 360.0 - 180.0  # no wrap at 180
     return Polygon(np.column_stack([lon, lat]))
 
 
@@ -48,9 +50,13 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
         if key not in item or ref not in _REFS:
             raise ValueError(f"{key} and {which}VerticalReference (one of {list(_REFS)}) are required")
         value = float(item[key])
+        if math.isnan(value):
+            raise ValueError(f"{key} must be a number, but found {item[key]!r}")
         props.update(
             {which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref}
         )
+    if props["lower_m"] > props["upper_m"]:
+        raise ValueError(f"lowerLimit {props['lower']!r} is above upperLimit {props['upper']!r}")
     hp = item.get("horizontalProjection")
     kind = hp.get("type") if isinstance(hp, dict) else None
     if kind == "Polygon":
@@ -68,8 +74,13 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
             return Polygon(shell, [np.asarray(r, dtype=np.float64) for r in rings[1:]]), props
     if kind == "Circle":
         centre, radius = hp.get("center"), float(hp.get("radius", "nan")) * _UNITS[uom]
-        if not (isinstance(centre, list) and len(centre) == 2) or not radius > 0:
+        if not (isinstance(centre, list) and len(centre) == 2) or not (radius > 0 and math.isfinite(radius)):
             raise ValueError(f"Circle needs a [lon, lat] center and a positive radius, but found {hp!r}")
+        lon, lat = float(centre[0]), float(centre[1])
+        if not (math.isfinite(lon) and math.isfinite(lat) and abs(lat) <= 90):
+            raise ValueError(
+                f"Circle center must be a finite [lon, lat] with |lat| <= 90, but found {centre!r}"
+            )
         props.update({"circle_center": [float(centre[0]), float(centre[1])], "circle_radius_m": radius})
         return _circle(centre, radius, n), props
     raise ValueError(f"horizontalProjection type must be 'Polygon' or 'Circle', but found {kind!r}")
