@@ -161,7 +161,7 @@ def _band(value: Any, argument: str) -> tuple[float, float]:
 def _limit(zone: Zone, which: str, default: float) -> tuple[float, str | None]:
     value = zone.properties.get(f"{which}_m")
     ref = zone.properties.get(f"{which}_ref")
-    if value is None or ref not in _REFS:
+    if value is None or ref not in _REFS or math.isnan(float(value)):  # NaN: unknown, so open
         return default, None
     return float(value), str(ref)
 

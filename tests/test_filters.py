@@ -67,6 +67,14 @@ def test_unknown_ground_keeps_zones_on_the_other_reference():
     assert applies_at_altitude(zone(upper=math.inf, upper_ref="AMSL", lower=100.0), 1e6)
 
 
+def test_nan_limits_are_unknown_not_never():
+    """A NaN limit (a GeoJSON ``lower_m: NaN``) made every comparison false: the zone applied nowhere."""
+    assert applies_at_altitude(zone(math.nan, "AGL", 500.0, "AGL"), 100)
+    assert applies_at_altitude(zone(0.0, "AGL", math.nan, "AGL"), 100)
+    assert not applies_at_altitude(zone(math.nan, "AGL", 50.0, "AGL"), 100)  # the known ceiling still counts
+    assert [z.name for z in filter_zones([zone(math.nan, "AGL", 500.0, "AGL")], altitude=100)] == ["z"]
+
+
 @pytest.mark.parametrize(
     ("kwargs", "match"),
     [
