@@ -26,7 +26,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, InvalidStateError
 from .obstacles import Obstacles
 from .sim import Pipeline
 from .state import Trajectory
@@ -222,8 +222,8 @@ def zone_incursions(traj: Trajectory, zones: Obstacles | Iterable[Any], /) -> Ev
     cost nothing for it.
     """
     obstacles = zones if isinstance(zones, Obstacles) else Obstacles(zones)
-    t, n = traj.positions.shape[:2]
-    flat = traj.positions.reshape(t * n, -1)
+    t, n, dim = traj.positions.shape
+    flat = traj.positions.reshape(t * n, dim)
     alive = np.flatnonzero(~np.isnan(flat[:, 0]))
     inside = obstacles.contains(flat[alive])
     row, zone = np.nonzero(inside)
@@ -264,6 +264,10 @@ def route_efficiency(traj: Trajectory, lengths: Any, /) -> FloatArray:
     if hasattr(lengths, "rows"):
         lengths = lengths.lengths[lengths.rows(traj.ids)]
     lengths = np.asarray(lengths, dtype=np.float64)
+    if lengths.shape != traj.ids.shape:
+        raise InvalidStateError(
+            f"`lengths` must have shape {traj.ids.shape} (one per agent), but found {lengths.shape}."
+        )
     flown = distance_flown(traj)
     return np.divide(flown, lengths, out=np.full(len(flown), np.nan), where=lengths > 0)
 
@@ -289,18 +293,30 @@ def extra_time(traj: Trajectory, baseline: Trajectory, /) -> FloatArray:
     -------
     (n0,) ndarray
         In the column order of `traj`; NaN where either run did not arrive.
+
+    Raises
+    ------
+    InvalidStateError
+        If an agent of `traj` is not in `baseline`.
     """
-    rows = np.searchsorted(baseline.ids, traj.ids, sorter=np.argsort(baseline.ids))
-    rows = np.argsort(baseline.ids)[np.minimum(rows, len(baseline.ids) - 1)]
+    missing = ~np.isin(traj.ids, baseline.ids)
+    if missing.any():
+        raise InvalidStateError(f"agent id {int(traj.ids[missing][0])} is not in `baseline`.")
+    order = np.argsort(baseline.ids)
+    rows = order[np.searchsorted(baseline.ids, traj.ids, sorter=order)]
     start = traj.times[0]
     return (traj.arrival_times - start) - (baseline.arrival_times[rows] - baseline.times[0])
 
 
 def arrival_rate(traj: Trajectory, /, *, time_limit: float = math.inf) -> float:
-    """Fraction of the agents that arrived within `time_limit` seconds of the start."""
+    """Fraction of the agents that arrived within `time_limit` seconds of the start (NaN without agents)."""
+    if isinstance(time_limit, bool) or not isinstance(time_limit, int | float | np.floating | np.integer):
+        raise InvalidParameterError(f"`time_limit` must be a real number, but found {time_limit!r}.")
+    if math.isnan(time_limit) or time_limit < 0:
+        raise InvalidParameterError(f"`time_limit` must be non-negative, but found {time_limit!r}.")
     if not len(traj.ids):
         return math.nan
-    flown = traj.arrival_times - traj.times[0]
+    flown = traj.arrival_times - (traj.times[0] if len(traj.times) else 0.0)
     return float(np.mean(np.isfinite(flown) & (flown <= time_limit)))
 
 
@@ -353,7 +369,11 @@ def flocks(traj: Trajectory, /, *, radius: float, heading_tolerance: float = 30.
     Time complexity: O(t (n log n + m)) for m linked pairs per frame.
     """
     radius = _check_positive("radius", radius)
-    if not 0.0 <= heading_tolerance <= 180.0:
+    if (
+        isinstance(heading_tolerance, bool)
+        or not isinstance(heading_tolerance, int | float | np.floating | np.integer)
+        or not 0.0 <= heading_tolerance <= 180.0
+    ):
         raise InvalidParameterError(
             f"`heading_tolerance` must be in [0, 180], but found {heading_tolerance!r}."
         )
@@ -458,6 +478,8 @@ def comfort(traj: Trajectory, /) -> Comfort:
     Comfort
     """
     dt = np.diff(traj.times)[:, None, None]
+    if not (dt > 0).all():
+        raise InvalidStateError(f"`traj.times` must be increasing, but found {traj.times.tolist()[:20]!r}.")
     if not len(dt):
         nan = np.full(len(traj.ids), np.nan)
         return Comfort(nan, nan, nan, nan)
@@ -469,7 +491,7 @@ def comfort(traj: Trajectory, /) -> Comfort:
         valid = ~np.isnan(norm)
         count = valid.sum(axis=0)
         filled = np.where(valid, norm, 0.0)
-        peak = np.where(count > 0, filled.max(axis=0), np.nan)
+        peak = np.where(count > 0, filled.max(axis=0, initial=0.0), np.nan)
         rms = np.sqrt(
             np.divide((filled**2).sum(axis=0), count, out=np.full(len(count), np.nan), where=count > 0)
         )
@@ -515,24 +537,28 @@ def summary(
         out["incursion_max_depth"] = float(inc.extreme.max()) if inc.count else 0.0
     if routes is not None:
         eff = route_efficiency(traj, routes)
-        out["efficiency_mean"] = float(np.nanmean(eff))
-        out["efficiency_max"] = float(np.nanmax(eff))
+        out["efficiency_mean"] = _nan_reduce(np.nanmean, eff)
+        out["efficiency_max"] = _nan_reduce(np.nanmax, eff)
     if baseline is not None:
         extra = extra_time(traj, baseline)
-        out["extra_time_mean"] = float(np.nanmean(extra)) if np.isfinite(extra).any() else math.nan
-        out["extra_time_max"] = float(np.nanmax(extra)) if np.isfinite(extra).any() else math.nan
+        out["extra_time_mean"] = _nan_reduce(np.nanmean, extra)
+        out["extra_time_max"] = _nan_reduce(np.nanmax, extra)
     fl = flocks(traj, radius=flock_radius, heading_tolerance=heading_tolerance)
     out["flocks_max"] = float(fl.count.max()) if len(fl.count) else 0.0
     out["flocks_final"] = float(fl.count[-1]) if len(fl.count) else 0.0
     out["isolated_mean"] = float(fl.isolated.mean()) if len(fl.isolated) else 0.0
-    out["polarisation_mean"] = float(np.nanmean(polarisation(traj)))
-    corr = velocity_correlation(traj, radius=flock_radius)
-    out["correlation_mean"] = float(np.nanmean(corr)) if np.isfinite(corr).any() else math.nan
+    out["polarisation_mean"] = _nan_reduce(np.nanmean, polarisation(traj))
+    out["correlation_mean"] = _nan_reduce(np.nanmean, velocity_correlation(traj, radius=flock_radius))
     if d is not None:
-        out["deviation_energy_mean"] = float(np.mean(deviation_energy(traj, d=d, r=flock_radius)))
+        out["deviation_energy_mean"] = _nan_reduce(np.nanmean, deviation_energy(traj, d=d, r=flock_radius))
     c = comfort(traj)
-    out["accel_max"] = float(np.nanmax(c.accel_max))
-    out["accel_rms"] = float(np.nanmean(c.accel_rms))
-    out["jerk_max"] = float(np.nanmax(c.jerk_max))
-    out["jerk_rms"] = float(np.nanmean(c.jerk_rms))
+    out["accel_max"] = _nan_reduce(np.nanmax, c.accel_max)
+    out["accel_rms"] = _nan_reduce(np.nanmean, c.accel_rms)
+    out["jerk_max"] = _nan_reduce(np.nanmax, c.jerk_max)
+    out["jerk_rms"] = _nan_reduce(np.nanmean, c.jerk_rms)
     return out
+
+
+def _nan_reduce(reduce: Any, values: FloatArray) -> float:
+    """`reduce` (np.nanmean, np.nanmax) over the non-NaN values; NaN, without a warning, if there are none."""
+    return float(reduce(values)) if np.isfinite(values).any() else math.nan

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import flocking
-from flocking import InvalidParameterError, State, Trajectory, metrics
+from flocking import InvalidParameterError, InvalidStateError, State, Trajectory, metrics
 
 
 def trajectory(positions, velocities=None, *, dt=1.0, arrival=None) -> Trajectory:
@@ -199,3 +199,61 @@ def test_summary_of_a_simulation_and_bad_arguments():
         metrics.losses_of_separation(traj, radius=0.0)
     with pytest.raises(InvalidParameterError, match="heading_tolerance"):
         metrics.flocks(traj, radius=1.0, heading_tolerance=200.0)
+
+
+SQUARE = [(0, 0), (10, 0), (10, 10), (0, 10)]
+
+
+def everything(traj: Trajectory) -> dict[str, float]:
+    return metrics.summary(traj, protected_radius=3.0, flock_radius=8.4, zones=[SQUARE], d=7.0)
+
+
+@pytest.mark.filterwarnings("error")
+@pytest.mark.parametrize("shape", [(0, 0), (3, 0), (1, 2), (2, 1)])
+def test_summary_of_degenerate_trajectories_without_warnings(shape):
+    """Regression: no frames or no agents crashed zone_incursions; a single frame warned (all-NaN)."""
+    t, n = shape
+    s = everything(trajectory(np.arange(t * n * 2, dtype=float).reshape(t, n, 2) * 20.0))
+    assert s["agents"] == n and s["los_events"] == 0.0 and s["incursions"] == 0.0
+    assert np.isnan(s["accel_max"]) == (t < 2 or n == 0)
+    assert np.isnan(s["arrival_rate"]) == (n == 0)
+
+
+@pytest.mark.filterwarnings("error")
+def test_everyone_arriving_at_the_first_step_is_measured():
+    """Regression: with two frames comfort's jerk (no rows) crashed in numpy's max."""
+    routes = flocking.Routes([[(0, 0), (0.5, 0)], [(20, 0), (20.5, 0)]])
+    pipeline = routes.pipeline(terms=[flocking.Migration(c1=1.0, c2=0.2)])
+    traj = flocking.simulate(
+        routes.start(), flocking.Params(c1=0.0, max_speed=6.0), steps=5, pipeline=pipeline
+    )
+    assert traj.all_arrived and len(traj.times) == 2
+    s = metrics.summary(traj, protected_radius=3.0, flock_radius=8.4, routes=routes, baseline=traj, d=7.0)
+    assert s["arrival_rate"] == 1.0 and s["extra_time_max"] == 0.0 and np.isnan(s["jerk_max"])
+
+
+def test_bad_metric_arguments_raise_typed_errors():
+    traj = trajectory(np.zeros((3, 2, 2)), arrival=[1.0, np.nan])
+    with pytest.raises(InvalidParameterError, match="time_limit"):
+        metrics.arrival_rate(traj, time_limit=float("nan"))
+    with pytest.raises(InvalidParameterError, match="time_limit"):
+        metrics.arrival_rate(traj, time_limit=-1.0)
+    with pytest.raises(InvalidParameterError, match="heading_tolerance"):
+        metrics.flocks(traj, radius=1.0, heading_tolerance="wide")
+    with pytest.raises(InvalidStateError, match="lengths"):
+        metrics.route_efficiency(traj, [1.0])  # was broadcast silently
+    with pytest.raises(InvalidStateError, match="agent id 1"):
+        metrics.extra_time(traj, trajectory(np.zeros((3, 1, 2))))  # was matched to agent 0's row
+    with pytest.raises(InvalidStateError, match="agent id 0"):
+        metrics.extra_time(traj, trajectory(np.zeros((3, 0, 2))))
+    stalled = Trajectory(
+        np.array([0.0, 0.0, 1.0]),
+        traj.ids,
+        traj.positions,
+        traj.velocities,
+        traj.arrival_times,
+        traj.final,
+        2,
+    )
+    with pytest.raises(InvalidStateError, match="increasing"):
+        metrics.comfort(stalled)
