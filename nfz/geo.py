@@ -350,7 +350,14 @@ def plan_lonlat(
             fine = frame.straighten(z.geometry, tolerance=_SAG_TOLERANCE)
             bend = frame.edge_sag(fine)
         sag = max(sag, bend)
-        candidates.append((z, frame.project(fine)))
+        metric = frame.project(fine)
+        if (
+            not metric.is_valid
+            and metric.geom_type == "MultiPolygon"
+            and all(p.is_valid for p in metric.geoms)
+        ):
+            metric = shapely.union_all(list(metric.geoms))  # parts split at 180 deg (RFC 7946) meet here
+        candidates.append((z, metric))
     planar_margin = margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
     s, g = frame.forward(p0)[0], frame.forward(p1)[0]
 

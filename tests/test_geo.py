@@ -141,6 +141,21 @@ def test_antimeridian():
     assert straight < route.geodesic_length < straight * 1.3  # up and over the 22 km tall box
 
 
+def test_antimeridian_multipolygon_zone():
+    """One zone whose MultiPolygon parts meet at 180 degrees (a GeoJSON feature split as RFC 7946 asks):
+    projected, the parts share an edge, which made the zone invalid and the plan fail."""
+    both = Zone(
+        shapely.MultiPolygon(
+            [shapely.box(179.9, -17.1, 180.0, -16.9), shapely.box(-180.0, -17.1, -179.9, -16.9)]
+        ),
+        name="split",
+    )
+    route = plan_lonlat((179.8, -17.0), (-179.8, -17.0), [both], margin=0.0)
+    assert validate_route(route.metric, route.info["metric_zones"]) == []
+    shifted = Zone(shapely.box(179.9, -17.1, 180.1, -16.9), name="whole")
+    assert validate_route(route.waypoints, [shifted]) == []
+
+
 def test_a_zone_around_the_whole_region_is_kept():
     """A 12-gon of 300 km circumradius: every vertex far outside the planning region, edges shorter than
     that distance, the trip inside it."""
