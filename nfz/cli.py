@@ -77,6 +77,29 @@ def _when(text: str | None) -> datetime | None:
     return value.replace(tzinfo=UTC) if value.tzinfo is None else value
 
 
+def _output(path: str | None, what: str) -> None:
+    """Refuse, before planning, an output path that cannot be written (a directory, a missing folder, or
+    for ``--plot`` an extension matplotlib cannot write: it would append ``.png`` to the name)."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise UsageError(f"{what} must be a file name, but {path!r} is a directory")
+    if not p.parent.is_dir():
+        raise UsageError(f"{what} {path!r}: the folder {str(p.parent)!r} does not exist")
+    if not os.access(p.parent, os.W_OK):
+        raise UsageError(f"{what} {path!r}: the folder {str(p.parent)!r} is not writable")
+    if what == "--plot":
+        from matplotlib.backend_bases import FigureCanvasBase
+
+        kinds = FigureCanvasBase.get_supported_filetypes()
+        if p.suffix.lower().lstrip(".") not in kinds:
+            raise UsageError(
+                f"--plot must name an image file ending in one of {sorted('.' + k for k in kinds)}, "
+                f"but found {path!r}"
+            )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pavnav",
@@ -232,6 +255,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     ground = _band(args.ground, "--ground")
     when = _when(args.time)
     restrictions = None if args.restrictions is None else [r for r in args.restrictions.split(",") if r]
+    if restrictions == []:
+        raise UsageError(f"--restrictions must name at least one type, but found {args.restrictions!r}")
+    if not (math.isfinite(args.margin) and args.margin >= 0):
+        raise UsageError(f"--margin must be a non-negative number of metres, but found {args.margin!r}")
+    _output(args.output, "-o/--output")
+    _output(args.plot, "--plot")
     if args.region is not None and not args.region > 0:
         raise UsageError(f"--region must be a positive number of km, but found {args.region!r}")
     if args.planner.startswith("ompl-") and not args.time_limit > 0:
@@ -239,6 +268,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     zf = _read(args, "raise")
     _notes(zf)
+    if restrictions is not None:
+        found = {str(z.properties.get("restriction")).upper() for z in zf}
+        missing = [r for r in restrictions if r.upper() not in found]
+        if zf.zones and len(missing) == len(restrictions):
+            raise UsageError(
+                f"--restrictions {args.restrictions!r}: no zone in the file has these types; "
+                f"its types are {sorted(found - {'NONE'})}"
+            )
+        if missing:
+            print(f"pavnav: note: no zone in the file has restriction type {missing}", file=sys.stderr)
     zones = filter_zones(
         zf,
         altitude=altitude,
@@ -280,7 +319,10 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "ground_m": ground,
             "time": when.isoformat() if when else None,
         }
-        write_geojson(route_to_geojson(route, properties=props), args.output)
+        try:
+            write_geojson(route_to_geojson(route, properties=props), args.output)
+        except OSError as err:
+            raise UsageError(f"-o/--output {args.output!r}: cannot write: {err.strerror or err}") from err
         summary += f" -> {args.output}"
     if args.plot:
         head = f"{Path(args.zones).name}, margin {args.margin:g} m" + (

@@ -142,6 +142,41 @@ def test_bad_input_exits_2(small_map, capsys, args, match):
     assert re.search(match, err), err
 
 
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        # matplotlib appended ".png" to these and the summary named a map that was not there
+        (["--plot", "TMP"], r"--plot must be a file name, but '.*' is a directory"),
+        (["--plot", "TMP/map"], r"--plot must name an image file ending in one of \[.*'\.png'"),
+        (["-o", "TMP"], r"-o/--output must be a file name"),
+        (
+            ["-o", "TMP/absent/route.geojson"],
+            r"-o/--output '.*route.geojson': the folder '.*absent' does not",
+        ),
+        (["--margin", "-1"], r"--margin must be a non-negative number of metres, but found -1.0"),
+        (["--margin", "nan"], r"--margin must be"),
+        # a mistyped type left every zone out, and the route went straight through them with exit 0
+        (
+            ["--restrictions", "RR"],
+            r"--restrictions 'RR': no zone in the file has these types; .*\['R', 'TMA'\]",
+        ),
+        (["--restrictions", ","], r"--restrictions must name at least one type"),
+    ],
+)
+def test_bad_outputs_and_filters_exit_2_before_planning(small_map, tmp_path, capsys, args, match):
+    args = [a.replace("TMP", str(tmp_path)) for a in args]
+    code, out, err = run(capsys, "plan", small_map, "--from", "-0.35,51.48", "--to", "-0.20,51.48", *args)
+    assert code == 2 and out == "" and re.search(match, err), err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small.geojson"]  # nothing written
+
+
+def test_unmatched_restriction_type_is_noted(small_map, capsys):
+    code, out, err = run(
+        capsys, "plan", small_map, "--from", "-0.35,51.48", "--to", "-0.20,51.48", "--restrictions", "R,RR"
+    )
+    assert code == 0 and "no zone in the file has restriction type ['RR']" in err and "1 obstacles" in out
+
+
 def test_bad_files_exit_2(tmp_path, capsys):
     cut = tmp_path / "cut.geojson"
     cut.write_text('{"type": "FeatureCollection", "features": [\n{"type": "Feature", ')
