@@ -152,6 +152,22 @@ def test_single_feature_and_invalid_policy():
             "permanent must be",
             {"feature": "#0 'when'"},
         ),
+        # These raised TypeError / AttributeError (a traceback from pavnav) when read or filtered.
+        (
+            json.dumps(collection({**feature(SQUARE), "properties": [1]})),
+            r"properties must be an object or null, but found \[1\]",
+            {"feature": "#0"},
+        ),
+        (
+            json.dumps(collection(feature(SQUARE, name="m", lower_m=[1], lower_ref="AGL"))),
+            r"lower_m must be a number of metres, but found \[1\]",
+            {"feature": "#0 'm'"},
+        ),
+        (
+            json.dumps(collection(feature(SQUARE, name="a", applicability={"permanent": "NO"}))),
+            "applicability must be a list",
+            {"feature": "#0 'a'"},
+        ),
         (
             json.dumps({**collection(), "crs": {"type": "name", "properties": {"name": "EPSG:2056"}}}),
             "WGS84",

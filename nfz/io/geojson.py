@@ -56,7 +56,10 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
             out.pop(f"{which}_ref", None)
             continue
         ref = str(ref).upper() if ref is not None else "AMSL"
-        out[f"{which}_m"] = float(value)
+        try:
+            out[f"{which}_m"] = float(value)
+        except (TypeError, ValueError):
+            raise ValueError(f"{which}_m must be a number of metres, but found {value!r}") from None
         out[f"{which}_ref"] = "AGL" if ref in ("GND", "SFC", "AGL") else "AMSL"  # FL, MSL, AMSL
     for key in ("restriction", "type", "class"):
         if out.get(key) is not None:
@@ -64,6 +67,8 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
             break
     if isinstance(out.get("applicability"), list):
         out["applicability"] = applicability_from_json(out["applicability"])
+    elif out.get("applicability") is not None:  # the filters would fail on it later, with a traceback
+        raise ValueError(f"applicability must be a list, but found {out['applicability']!r}")
     return out
 
 
@@ -81,7 +86,9 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
         if not isinstance(feat, dict) or feat.get("type") != "Feature":
             raise builder.error("not a GeoJSON Feature", feature=f"#{i}")
         props = feat.get("properties") or {}
-        name = props.get("name") if isinstance(props, dict) else None
+        if not isinstance(props, dict):
+            raise builder.error(f"properties must be an object or null, but found {props!r}", feature=f"#{i}")
+        name = props.get("name")
         label = f"#{i}" + (f" {name!r}" if name else "")
         geom = feat.get("geometry")
         kind = geom.get("type") if isinstance(geom, dict) else None
@@ -103,7 +110,7 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
                 )
         try:
             normalised = _normalise(props)
-        except ValueError as err:  # a malformed ``applicability`` property
+        except ValueError as err:  # a malformed ``applicability`` or limit property
             raise builder.error(str(err), feature=label) from err
         builder.add(poly, name, normalised, where=f"feature #{i}", feature=label)
     meta = {k: v for k, v in data.items() if k not in ("features", "type")}
