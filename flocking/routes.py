@@ -11,10 +11,13 @@ waypoints, then removes the agents that reached the last one.
 The advance rule: an agent flying to waypoint ``w_k`` (not the last) switches to ``w_{k+1}`` when, during
 the step, it came within `capture_radius` of ``w_k`` (the swept test of :func:`~flocking.arrive`), **or**
 it is past ``w_k``'s bisector plane: the plane through ``w_k`` normal to ``u_in + u_out``, the sum of the
-unit directions of the legs in and out (normal to ``u_in`` at a U-turn). An agent pushed aside by its flock
-therefore turns the corner instead of orbiting the waypoint; the start of a leg is never past the plane
-of its end. It may advance over several waypoints in one step. The last waypoint is the goal: an agent
-arrives, and leaves, as in :func:`~flocking.arrive` (within ``params.arrival_radius``).
+unit directions of the legs in and out (normal to ``u_in`` at a U-turn), and no more than `capture_radius`
+short of ``w_k`` along ``u_in``. An agent pushed aside by its flock therefore turns the corner instead of
+orbiting the waypoint; the start of a leg is never past the plane of its end; and at a sharp turn, whose
+bisector plane is nearly parallel to the leg in, an agent a little to the outer side of the leg does not
+skip the corner from far before it. It may advance over several waypoints in one step. The last
+waypoint is the goal: an agent arrives, and leaves, as in :func:`~flocking.arrive` (within
+``params.arrival_radius``).
 
 Damping: with the report's ``c2 = 0`` nothing damps a lone agent, and one with a sideways velocity orbits
 its waypoint. Route following therefore needs ``c2 > 0``. The report's migration term is also linear in
@@ -130,7 +133,12 @@ class Routes:
         lists: list[FloatArray] = []
         dim = None
         for index, route in enumerate(routes):
-            w = np.asarray(getattr(route, "waypoints", route), dtype=np.float64)
+            try:
+                w = np.asarray(getattr(route, "waypoints", route), dtype=np.float64)
+            except (TypeError, ValueError) as err:
+                raise InvalidStateError(
+                    f"`routes[{index}]` must be an (m, dim) array of reals: {err}"
+                ) from err
             if w.ndim != 2 or len(w) == 0 or w.shape[1] < 1:
                 raise InvalidStateError(
                     f"`routes[{index}]` must be an (m, dim) array, but found shape {w.shape}."
@@ -170,6 +178,8 @@ class Routes:
         uturn = np.linalg.norm(bis, axis=2) < 1e-9
         bis[uturn] = unit[:, :-1][uturn]
         self._normals[:, 1:-1] = bis
+        self._incoming = np.zeros_like(self.waypoints)  # u_in of each waypoint 1 .. count - 1
+        self._incoming[:, 1:] = unit
         if ids is None:
             self.ids = np.arange(k, dtype=np.int64)
         else:
@@ -231,6 +241,10 @@ class Routes:
 
         Raises
         ------
+        InvalidStateError
+            If `origins` and `destinations` are not finite (k, 2) arrays of one shape.
+        InvalidParameterError
+            If `margin` is negative or not finite, or `planner` is not an :func:`nfz.planners` name.
         nfz.NFZError
             As :func:`nfz.plan` (an endpoint in a zone, no path, ...).
         """
@@ -238,10 +252,24 @@ class Routes:
 
         starts = np.asarray(origins, dtype=np.float64)
         goals = np.asarray(destinations, dtype=np.float64)
-        if starts.shape != goals.shape or starts.ndim != 2:
+        if starts.shape != goals.shape or starts.ndim != 2 or starts.shape[1] != 2:
             raise InvalidStateError(
                 f"`origins` and `destinations` must be (k, 2) arrays of one shape, "
                 f"but found {starts.shape} and {goals.shape}."
+            )
+        for name, points in (("origins", starts), ("destinations", goals)):
+            if not np.isfinite(points).all():
+                row = int(np.flatnonzero(~np.isfinite(points).all(axis=1))[0])
+                raise InvalidStateError(
+                    f"`{name}` must be finite, but found {points[row].tolist()} at row {row}."
+                )
+        if isinstance(margin, bool) or not isinstance(margin, int | float | np.floating | np.integer):
+            raise InvalidParameterError(f"`margin` must be a real number, but found {margin!r}.")
+        if not (math.isfinite(margin) and margin >= 0):
+            raise InvalidParameterError(f"`margin` must be non-negative and finite, but found {margin!r}.")
+        if planner not in nfz.planners():
+            raise InvalidParameterError(
+                f"`planner` must be one of {sorted(nfz.planners())}, but found {planner!r}."
             )
         zones = nfz.as_zones(zones)
         if planner == "visibility":
@@ -296,7 +324,18 @@ class Routes:
         -------
         State
             Rows in the order of the routes, ids :attr:`ids`.
+
+        Raises
+        ------
+        InvalidParameterError
+            If `speed` is negative or not finite, or `time` not finite.
         """
+        for name, value, low in (("speed", speed, 0.0), ("time", time, -math.inf)):
+            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+                raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
+            if not (math.isfinite(value) and value >= low):
+                kind = "non-negative and finite" if name == "speed" else "finite"
+                raise InvalidParameterError(f"`{name}` must be {kind}, but found {value!r}.")
         q = self.waypoints[:, 0].copy()
         goals = self.waypoints[:, 1].copy()
         leg = goals - q
@@ -360,7 +399,9 @@ class Routes:
                 break
             r, k = rows[active], legs[active]
             target = self.waypoints[r, k]
-            passed = np.einsum("ij,ij->i", q[active] - target, self._normals[r, k]) >= 0.0
+            rel = q[active] - target
+            passed = np.einsum("ij,ij->i", rel, self._normals[r, k]) >= 0.0
+            passed &= np.einsum("ij,ij->i", rel, self._incoming[r, k]) >= -self.capture_radius
             passed |= _swept_gap_sq(before[active], q[active], target) <= self.capture_radius**2
             if not passed.any():
                 break

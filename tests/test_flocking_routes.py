@@ -173,6 +173,19 @@ def test_migration_refuses_the_linear_term():
         (lambda: Routes([[(0, 0), (1, 0)]], capture_radius=-1.0), InvalidParameterError, "capture_radius"),
         (lambda: Routes([[(0, 0), (1, 0)]] * 2, ids=[1, 1]), InvalidStateError, "distinct"),
         (lambda: Migration(c1=1.0, c2=0.0), InvalidParameterError, "c2"),
+        # regressions: these raised numpy's ValueError, or flew backwards / failed deep in nfz
+        (lambda: Routes([[(0, 0), (1,)]]), InvalidStateError, r"routes\[0\]"),
+        (lambda: Routes([["a", "b"]]), InvalidStateError, r"routes\[0\]"),
+        (lambda: Routes([[(0, 0), (1, 0)]]).start(speed=-1.0), InvalidParameterError, "speed"),
+        (lambda: Routes([[(0, 0), (1, 0)]]).start(speed=np.nan), InvalidParameterError, "speed"),
+        (lambda: Routes.plan([(0, 0, 0)], [(9, 0, 0)], [], margin=1.0), InvalidStateError, r"\(k, 2\)"),
+        (lambda: Routes.plan([(np.nan, 0)], [(9, 0)], [], margin=1.0), InvalidStateError, "origins"),
+        (lambda: Routes.plan([(0, 0)], [(9, 0)], [], margin=-1.0), InvalidParameterError, "margin"),
+        (
+            lambda: Routes.plan([(0, 0)], [(9, 0)], [], margin=1.0, planner="nope"),
+            InvalidParameterError,
+            "nope",
+        ),
     ],
 )
 def test_bad_arguments_raise(build, error, match):
@@ -219,3 +232,14 @@ def test_rows_by_id_dense_and_sparse(ids):
     assert routes.rows(ids[::-1]).tolist() == [2, 1, 0]
     with pytest.raises(InvalidStateError, match="agent id 3 has no route"):
         routes.rows([ids[0], 3])
+
+
+def test_sharp_turn_is_not_skipped_from_the_outer_side():
+    """Regression (found by hypothesis): at a 172-degree turn the bisector plane is nearly parallel to the
+    leg in, and an agent 2.4 m to its outer side counted as past the corner 32 m before it."""
+    route = [(0.0, 0.0), (21.61209223, 33.65883939), (61.61209223, 33.65883939), (22.01239237, 39.30363971)]
+    routes = Routes([route], capture_radius=10.0)
+    traj, _ = fly(routes, steps=2000)
+    path = traj.positions[:, 0][~np.isnan(traj.positions[:, 0, 0])]
+    assert traj.all_arrived
+    assert np.linalg.norm(path - route[2], axis=1).min() < 10.0  # was 28 m
