@@ -228,9 +228,11 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     aspect = 1.0 / math.cos(math.radians(float(route.frame.centre[1])))
     height = min(9.0, max(4.0, 8.0 * (by1 - by0) * aspect / (bx1 - bx0) + 1.3))
     fig, ax = plt.subplots(figsize=(9, height), dpi=110)
+    lon0 = float(route.frame.centre[0])
     for z in zones:
         for part in getattr(z.geometry, "geoms", [z.geometry]):
             xy = shapely.get_coordinates(part.exterior)
+            xy[:, 0] = lon0 + (xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0  # beside the (unwrapped) route
             ax.fill(xy[:, 0], xy[:, 1], facecolor="#d62728", alpha=0.25, edgecolor="#a01010", lw=0.7)
     ax.plot(w[[0, -1], 0], w[[0, -1], 1], ls="--", color="#777777", lw=1.0, label="straight line")
     ax.plot(w[:, 0], w[:, 1], color="#1f3fbf", lw=2.0, label=f"{route.planner}: {route.length / 1e3:.2f} km")

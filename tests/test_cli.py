@@ -262,3 +262,22 @@ def test_module_and_entry_point(small_map):
         pytest.skip("the pavnav entry point is not installed (pip install -e .)")
     listed = subprocess.run([exe, "planners"], capture_output=True, text=True)
     assert listed.returncode == 0 and "visibility" in listed.stdout
+
+
+def test_map_draws_zones_split_at_180_beside_the_route(tmp_path, capsys, monkeypatch):
+    """The route's longitudes are unwrapped (180.2); the zone's west half at -180 was drawn off the map."""
+    import matplotlib.axes
+
+    drawn = []
+    fill = matplotlib.axes.Axes.fill
+    monkeypatch.setattr(
+        matplotlib.axes.Axes, "fill", lambda ax, x, y, **kw: drawn.append(x) or fill(ax, x, y, **kw)
+    )
+    split = shapely.MultiPolygon([shapely.box(179.9, 0.0, 180.0, 0.1), shapely.box(-180.0, 0.0, -179.9, 0.1)])
+    path = write_zones(tmp_path / "split.geojson", [("split", split, {})])
+    png = tmp_path / "map.png"
+    code, _, err = run(
+        capsys, "plan", path, "--from", "179.8,0.05", "--to", "-179.8,0.05", "--plot", str(png)
+    )
+    assert code == 0 and png.is_file(), err
+    assert len(drawn) == 2 and all(179.8 < float(np.min(x)) and float(np.max(x)) < 180.2 for x in drawn)
