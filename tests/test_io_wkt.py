@@ -84,6 +84,8 @@ def test_read_zones_errors(tmp_path):
     with pytest.raises(ZoneFileError, match="no such file") as info:
         read_zones(tmp_path / "missing.geojson")
     assert info.value.path.endswith("missing.geojson")
+    with pytest.raises(ZoneFileError, match="a directory, not a file"):  # it said "no such file"
+        read_zones(tmp_path)
     unknown = tmp_path / "notes.txt"
     unknown.write_text("hello\n")
     with pytest.raises(ZoneFileError, match="cannot tell the format"):

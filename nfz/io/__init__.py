@@ -98,7 +98,9 @@ def read_zones(path: str | Path, /, *, format: str | None = None, invalid: str =
     if format is not None and format not in _READERS:
         raise ValueError(f"`format` must be one of {list(FORMATS)}, but found {format!r}")
     if not Path(path).is_file():
-        raise ZoneFileError("no such file", path=str(path))
+        raise ZoneFileError(
+            "a directory, not a file" if Path(path).is_dir() else "no such file", path=str(path)
+        )
     fmt = format or guess_format(path)
     try:
         return _READERS[fmt](path, invalid=invalid)
