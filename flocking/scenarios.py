@@ -67,6 +67,22 @@ PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
 PAV_MIGRATION = Migration(c1=1.0, c2=0.2)
 
 
+def _real(name: str, value: Any, *, low: float = -math.inf, strict: bool = False) -> float:
+    """`value` as a finite float above `low` (strictly with `strict`), or an error naming it."""
+    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
+        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
+    if not math.isfinite(value) or value < low or (strict and value == low):
+        bound = "" if low == -math.inf else f" {'>' if strict else '>='} {low:g}"
+        raise InvalidParameterError(f"`{name}` must be finite{bound}, but found {value!r}.")
+    return float(value)
+
+
+def _count(name: str, value: Any, *, low: int = 0) -> int:
+    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+        raise InvalidParameterError(f"`{name}` must be an integer >= {low}, but found {value!r}.")
+    return int(value)
+
+
 def pav_physics(scale: float = 1.0, *, dt: float = 0.1) -> tuple[Params, Migration]:
     """:data:`PAV_PARAMS` and :data:`PAV_MIGRATION` with lengths and speeds scaled by `scale`.
 
@@ -219,6 +235,9 @@ def two_streams(
     """
     if isinstance(per_stream, bool) or not isinstance(per_stream, int) or per_stream < 1:
         raise InvalidParameterError(f"`per_stream` must be a positive integer, but found {per_stream!r}.")
+    shared = _real("shared", shared, low=0.0, strict=True)
+    approach = _real("approach", approach, low=0.0, strict=True)
+    lane = _real("lane", lane)
     rng = np.random.default_rng(seed)
     params = replace(PAV_PARAMS, direction=direction)
     a = approach / math.sqrt(2.0)
@@ -257,7 +276,9 @@ def encounter(angle: float, *, offset: float = 0.5, length: float = 150.0) -> Sc
     symmetry (``offset = 0``) is a potential-field deadlock: the pair stops face to face, so the default
     offsets the second route sideways by half a metre.
     """
-    a = math.radians(angle)
+    a = math.radians(_real("angle", angle))
+    offset = _real("offset", offset)
+    length = _real("length", length, low=0.0, strict=True)
     heading = np.array([math.cos(a), math.sin(a)])
     side = np.array([-heading[1], heading[0]])
     r0 = np.array([(-length, 0.0), (length, 0.0)])
@@ -281,6 +302,12 @@ def random_zones(
     list of (m, 2) ndarray
         Counter-clockwise vertex arrays.
     """
+    count = _count("count", count)
+    extent = _real("extent", extent, low=0.0, strict=True)
+    if len(radius) != 2 or not 0 < _real("radius[0]", radius[0]) <= _real("radius[1]", radius[1]):
+        raise InvalidParameterError(
+            f"`radius` must be (low, high) with 0 < low <= high, but found {radius!r}."
+        )
     rng = np.random.default_rng(seed)
     side = math.ceil(math.sqrt(count))
     cell = extent / (side + 1)
@@ -307,6 +334,8 @@ def _spaced_points(
 ) -> FloatArray:
     """`n` random points in `bounds`, at least `clearance` from the zones and `spacing` from each other."""
     x0, y0, x1, y1 = bounds
+    if n == 0:
+        return np.zeros((0, 2))
     chosen: list[FloatArray] = []
     for _ in range(200):
         cand = rng.uniform([x0, y0], [x1, y1], (4 * n, 2))
@@ -366,6 +395,20 @@ def random_traffic(
     -------
     Scenario
     """
+    n = _count("n", n)
+    extent = _real("extent", extent, low=0.0, strict=True)
+    margin = _real("margin", margin, low=0.0)
+    min_trip = _real("min_trip", min_trip, low=0.0)
+    if isinstance(max_trip, bool) or not isinstance(max_trip, int | float | np.floating | np.integer):
+        raise InvalidParameterError(f"`max_trip` must be a real number, but found {max_trip!r}.")
+    if not max_trip >= min_trip:  # also NaN
+        raise InvalidParameterError(f"`max_trip` must be >= min_trip={min_trip!r}, but found {max_trip!r}.")
+    if bounds is not None:
+        b = np.asarray(bounds, dtype=np.float64)
+        if b.shape != (4,) or not np.isfinite(b).all() or not (b[0] < b[2] and b[1] < b[3]):
+            raise InvalidParameterError(
+                f"`bounds` must be finite (xmin, ymin, xmax, ymax) with min < max, but found {bounds!r}."
+            )
     rng = np.random.default_rng(seed)
     params, migration = pav_physics(scale, dt=PAV_PARAMS.dt)
     if zones is None:
@@ -386,6 +429,11 @@ def random_traffic(
             for i in short:  # swap with a random other destination: the set stays spaced
                 j = int(rng.integers(n))
                 destinations[[i, j]] = destinations[[j, i]]
+        else:
+            raise InvalidParameterError(
+                f"could not pair the origins and destinations with trips between min_trip={min_trip!r} and "
+                f"max_trip={max_trip!r} m ({len(short)} of {n} out of range after 1000 rounds of swaps)."
+            )
     routes = Routes.plan(origins, destinations, zones, margin=margin, capture_radius=10.0)
     return Scenario(
         name=f"{n} PAVs among {obstacles.n_zones} zones",

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flocking import metrics, scenarios
+from flocking import InvalidParameterError, metrics, scenarios
 
 from .test_planning import _load_zones, _local_metres
 
@@ -108,3 +108,32 @@ def test_real_map_commuters_lake_geneva(shared_data):
     assert traj.all_arrived
     assert metrics.zone_incursions(traj, sc.obstacles).count == 0
     assert np.nanmin(metrics.min_separation(traj)) > sc.protected_radius
+
+
+@pytest.mark.parametrize(
+    ("build", "match"),
+    [
+        (lambda: scenarios.two_streams(approach=0.0), "approach"),  # was a numpy divide warning
+        (lambda: scenarios.two_streams(shared=float("nan")), "shared"),  # was `routes[0]`
+        (lambda: scenarios.encounter(float("nan")), "angle"),
+        (lambda: scenarios.encounter(90.0, length=-5.0), "length"),  # was silently flipped
+        (lambda: scenarios.random_zones(-1), "count"),  # was a math domain error
+        (lambda: scenarios.random_zones(3, extent=float("nan")), "extent"),  # was NaN zones
+        (lambda: scenarios.random_traffic(-3), "`n`"),  # was numpy's negative dimensions
+        (lambda: scenarios.random_traffic(3, margin=-1.0), "margin"),
+        (lambda: scenarios.random_traffic(3, bounds=(0.0, 0.0, 1.0)), "bounds"),
+        (lambda: scenarios.random_traffic(3, bounds=(0.0, 0.0, float("nan"), 5.0)), "bounds"),
+        (lambda: scenarios.random_traffic(4, min_trip=500.0, max_trip=100.0), "max_trip"),  # was ignored
+        (lambda: scenarios.random_traffic(1, extent=200.0, n_zones=0, min_trip=1e4), "min_trip"),  # ditto
+    ],
+)
+def test_bad_scenario_arguments_raise_typed_errors(build, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        build()
+
+
+def test_one_and_zero_agent_scenarios():
+    """Regression: random_traffic(0) looped 200 rounds and raised "could not place 0 points"."""
+    empty = scenarios.random_traffic(0, n_zones=2)
+    assert len(empty.routes) == 0 and empty.run(steps=5).positions.shape[1:] == (0, 2)
+    assert scenarios.two_streams(per_stream=1).run(steps=5).positions.shape[1] == 2
