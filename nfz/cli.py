@@ -265,6 +265,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     _output(args.plot, "--plot")
     if args.region is not None and not args.region > 0:
         raise UsageError(f"--region must be a positive number of km, but found {args.region!r}")
+    if args.region is not None:  # plan_lonlat would say it in metres, of a `region` the user did not type
+        from pyproj import Geod
+
+        half = Geod(ellps="WGS84").inv(start[0], start[1], goal[0], goal[1])[2] / 2e3
+        if not args.region > half:
+            raise UsageError(
+                f"--region must be more than half the distance, {half:.1f} km, but found {args.region!r}"
+            )
     if args.planner.startswith("ompl-") and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
     t0 = time.perf_counter()

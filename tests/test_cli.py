@@ -155,6 +155,7 @@ def test_bad_input_exits_2(small_map, capsys, args, match):
         ),
         (["--margin", "-1"], r"--margin must be a non-negative number of metres, but found -1.0"),
         (["--margin", "nan"], r"--margin must be"),
+        (["--region", "0.001"], r"--region must be more than half the distance, 5.2 km, but found 0.001"),
         # a mistyped type left every zone out, and the route went straight through them with exit 0
         (
             ["--restrictions", "RR"],
