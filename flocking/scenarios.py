@@ -430,9 +430,28 @@ def random_traffic(
                 j = int(rng.integers(n))
                 destinations[[i, j]] = destinations[[j, i]]
         else:
+            # the random swaps did not converge: swap each agent out of range with a partner for which
+            # both trips fit (only then, so that scenarios whose random swaps converge are unchanged)
+            for _ in range(100):
+                trip = np.hypot(*(destinations - origins).T)
+                short = np.flatnonzero((trip < min_trip) | (trip > max_trip))
+                if not len(short):
+                    break
+                for i in short:
+                    mine = np.hypot(*(destinations - origins[i]).T)  # i takes j's destination
+                    theirs = np.hypot(*(destinations[i] - origins).T)  # j takes i's destination
+                    fits = (
+                        (mine >= min_trip) & (mine <= max_trip) & (theirs >= min_trip) & (theirs <= max_trip)
+                    )
+                    good = np.flatnonzero(fits)
+                    j = int(rng.choice(good)) if len(good) else int(rng.integers(n))
+                    destinations[[i, j]] = destinations[[j, i]]
+        trip = np.hypot(*(destinations - origins).T)
+        short = np.flatnonzero((trip < min_trip) | (trip > max_trip))
+        if len(short):
             raise InvalidParameterError(
                 f"could not pair the origins and destinations with trips between min_trip={min_trip!r} and "
-                f"max_trip={max_trip!r} m ({len(short)} of {n} out of range after 1000 rounds of swaps)."
+                f"max_trip={max_trip!r} m ({len(short)} of {n} out of range after 1100 rounds of swaps)."
             )
     routes = Routes.plan(origins, destinations, zones, margin=margin, capture_radius=10.0)
     return Scenario(
