@@ -169,6 +169,14 @@ def test_single_feature_and_invalid_policy():
             {"feature": "#0 'a'"},
         ),
         (
+            json.dumps(collection({"type": "Feature", "properties": {}, "geometry": {"type": "Polygon"}})),
+            "the Polygon geometry has no 'coordinates'",
+            {"feature": "#0"},
+        ),
+        ({**collection(), "crs": "EPSG:2056"}, r"WGS84 .* crs is 'EPSG:2056'", {}),
+        ({**collection(), "crs": {"properties": "x"}}, r"WGS84 .* crs is \{'properties': 'x'\}", {}),
+        ({**collection(), "crs": [1]}, r"WGS84 .* crs is \[1\]", {}),
+        (
             json.dumps({**collection(), "crs": {"type": "name", "properties": {"name": "EPSG:2056"}}}),
             "WGS84",
             {},
@@ -176,6 +184,7 @@ def test_single_feature_and_invalid_policy():
     ],
 )
 def test_malformed_documents_raise_zone_file_error(text, match, where):
+    text = text if isinstance(text, str) else json.dumps(text)
     with pytest.raises(ZoneFileError, match=match) as info:
         read_geojson(text, text=True)
     for key, value in where.items():
@@ -214,3 +223,7 @@ def test_real_files(shared_data, filename, count, invalid):
     ground = [z for z in zf if z.properties["ground_level"]]
     assert all(z.properties["lower_m"] == 0.0 and z.properties["lower_ref"] == "AGL" for z in ground)
     assert zf.metadata["metadata"]["source_repo"]
+
+
+def test_crs_as_a_plain_wgs84_name_is_accepted():
+    assert len(read_geojson(json.dumps({**collection(feature(SQUARE)), "crs": "EPSG:4326"}), text=True)) == 1

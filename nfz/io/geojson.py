@@ -76,8 +76,10 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
     if not isinstance(data, dict) or data.get("type") not in ("FeatureCollection", "Feature"):
         found = data.get("type") if isinstance(data, dict) else type(data).__name__
         raise builder.error(f"expected a GeoJSON FeatureCollection or Feature, but found {found!r}")
-    crs = (data.get("crs") or {}).get("properties", {}).get("name")
-    if crs is not None and crs not in _WGS84:
+    crs = data.get("crs")
+    if isinstance(crs, dict):  # the 2008 GeoJSON form {"type": "name", "properties": {"name": ...}}
+        crs = crs["properties"].get("name", crs) if isinstance(crs.get("properties"), dict) else crs
+    if crs is not None and (not isinstance(crs, str) or crs not in _WGS84):
         raise builder.error(f"coordinates must be WGS84 lon/lat (RFC 7946), but the file's crs is {crs!r}")
     features = [data] if data["type"] == "Feature" else data.get("features")
     if not isinstance(features, list):
@@ -95,6 +97,8 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
         if kind not in ("Polygon", "MultiPolygon"):
             builder.issues.append(ReadIssue("not-an-area", f"feature #{i}", name, f"geometry is {kind}"))
             continue
+        if "coordinates" not in geom:  # shapely's shape() raised KeyError
+            raise builder.error(f"the {kind} geometry has no 'coordinates'", feature=label)
         try:
             with warnings.catch_warnings():  # NaN coordinates are reported below, by name
                 warnings.simplefilter("ignore", RuntimeWarning)
