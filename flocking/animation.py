@@ -17,7 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import metrics
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, InvalidStateError
 from .obstacles import Obstacles
 from .state import Trajectory
 
@@ -96,7 +96,14 @@ def draw_paths(
     ax : matplotlib Axes
     zones, margin, routes, flock_radius, heading_tolerance : keyword-only
         As for :func:`animate`.
+
+    Raises
+    ------
+    InvalidStateError
+        If `traj` has no frame.
     """
+    if not len(traj.times):
+        raise InvalidStateError("`traj` must have at least one frame to draw, but found none.")
     _draw_map(ax, zones, margin, routes, route_alpha=0.25)
     labels = _flock_labels(traj, flock_radius, heading_tolerance)
     q = traj.positions
@@ -241,15 +248,24 @@ def animate(
     Raises
     ------
     InvalidParameterError
-        If `follow` is not an id of the trajectory, or `every`, `fps` are not positive, or the suffix is
-        neither ``.gif`` nor ``.mp4``.
+        If `follow` is not an id of the trajectory, or `every`, `fps`, `dpi`, `view` are not positive, or
+        `trail` is negative, or the suffix is neither ``.gif`` nor ``.mp4``.
+    InvalidStateError
+        If `traj` has no frame.
     """
     path = Path(path)
     if path.suffix not in (".gif", ".mp4"):
         raise InvalidParameterError(f"`path` must end in .gif or .mp4, but found {str(path)!r}.")
-    for name, value in (("every", every), ("fps", fps)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-            raise InvalidParameterError(f"`{name}` must be a positive integer, but found {value!r}.")
+    for name, value, low in (("every", every, 1), ("fps", fps, 1), ("dpi", dpi, 1), ("trail", trail, 0)):
+        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
+            kind = "a positive integer" if low else "a non-negative integer"
+            raise InvalidParameterError(f"`{name}` must be {kind}, but found {value!r}.")
+    if isinstance(view, bool) or not isinstance(view, int | float | np.floating | np.integer):
+        raise InvalidParameterError(f"`view` must be a real number, but found {view!r}.")
+    if not (np.isfinite(view) and view > 0):
+        raise InvalidParameterError(f"`view` must be positive and finite, but found {view!r}.")
+    if not len(traj.times):
+        raise InvalidStateError("`traj` must have at least one frame to animate, but found none.")
     column = None
     if follow is not None:
         hit = np.flatnonzero(traj.ids == follow)

@@ -14,7 +14,7 @@ import pytest
 from PIL import Image
 
 import flocking
-from flocking import InvalidParameterError, animation
+from flocking import InvalidParameterError, InvalidStateError, animation
 
 
 @pytest.fixture(scope="module")
@@ -69,3 +69,24 @@ def test_fig18_figures_are_registered():
     from figures.__main__ import collect
 
     assert {"fig18_many_pavs", "fig18_metrics", "fig18_streams", "fig18_streams_metrics"} <= set(collect())
+
+
+def test_degenerate_runs_and_arguments(run, tmp_path: Path):
+    """Regressions: trail < 0, view <= 0 or NaN, and an empty trajectory failed deep in matplotlib."""
+    traj, _, _ = run
+    for kwargs, match in [({"trail": -1}, "trail"), ({"follow": 0, "view": 0.0}, "view"),
+                          ({"follow": 0, "view": float("nan")}, "view"), ({"dpi": 0}, "dpi")]:  # fmt: skip
+        with pytest.raises(InvalidParameterError, match=match):
+            animation.animate(traj, tmp_path / "x.gif", **kwargs)
+    empty = flocking.Trajectory(np.zeros(0), traj.ids, traj.positions[:0], traj.velocities[:0],
+                                traj.arrival_times, traj.final, 0)  # fmt: skip
+    with pytest.raises(InvalidStateError, match="frame"):
+        animation.animate(empty, tmp_path / "x.gif")
+    fig, ax = plt.subplots()
+    with pytest.raises(InvalidStateError, match="frame"):
+        animation.draw_paths(empty, ax)
+    plt.close(fig)
+    single = flocking.Trajectory(traj.times[:1], traj.ids, traj.positions[:1], traj.velocities[:1],
+                                 traj.arrival_times, traj.final, 0)  # fmt: skip
+    with Image.open(animation.animate(single, tmp_path / "one.gif", follow=0, trail=0, dpi=30)) as gif:
+        assert gif.n_frames == 1
