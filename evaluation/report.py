@@ -55,6 +55,7 @@ def machine() -> dict[str, str]:
             f"(GEOS {shapely.geos_version_string}), networkx {networkx.__version__}, "
             f"matplotlib {matplotlib.__version__}"
         ),
+        "load average (1, 5, 15 min) at report time": ", ".join(f"{x:.2f}" for x in os.getloadavg()),
         "date": _dt.datetime.now(_dt.UTC).strftime("%Y-%m-%d %H:%M UTC"),
     }
 
