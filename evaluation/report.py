@@ -199,7 +199,8 @@ def _hull(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
             table.append(
                 {"case": case, "n": n, "pavnav_ms": 1e3 * t["pavnav"], "qhull_ms": 1e3 * t["qhull"],
                  "geos_ms": 1e3 * t["geos"], "speedup_vs_qhull": t["qhull"] / t["pavnav"],
-                 "speedup_vs_geos": t["geos"] / t["pavnav"]}
+                 "speedup_vs_geos": t["geos"] / t["pavnav"],
+                 "load": max(r["load"] for r in rows if r["case"] == case and r["n"] == n)}
             )  # fmt: skip
     fig, axes = plt.subplots(1, len(cases), figsize=(5 * len(cases), 3.8), squeeze=False)
     for ax, case in zip(axes[0], cases, strict=True):
@@ -217,7 +218,7 @@ def _maps(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
 
     impls = list(dict.fromkeys(r["impl"] for r in rows))
     table = sorted(rows, key=lambda r: (r["k"], impls.index(r["impl"])))
-    cols = ["k", "nodes", "impl", "prepare_s", "query_s", "runs", "valid"]
+    cols = ["k", "nodes", "impl", "prepare_s", "query_s", "runs", "valid", "load"]
     if any("optimal" in r for r in rows):
         cols.append("optimal")
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
@@ -262,7 +263,7 @@ def _flock(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
                 {"dim": d, "n": n, "agent_steps_per_s": f["agent_steps_per_s"],
                  "dense_agent_steps_per_s": g["agent_steps_per_s"], "dense_extrapolated": g["extrapolated"],
                  "speedup": f["agent_steps_per_s"] / g["agent_steps_per_s"],
-                 "real_time_factor": f["real_time_factor"], "peak_mib": f["peak_mib"]}
+                 "real_time_factor": f["real_time_factor"], "peak_mib": f["peak_mib"], "load": f["load"]}
             )  # fmt: skip
     fig, ax = plt.subplots(figsize=(5.5, 3.8))
     groups = {}

@@ -19,6 +19,7 @@ ratios between the implementations it times are fair:
 from __future__ import annotations
 
 import math
+import os
 import time
 from typing import Any
 
@@ -41,7 +42,7 @@ def hull_size(n: int, seed: int = 0, repeat: int = 3) -> list[dict[str, Any]]:
     cases = {"uniform": rng.random((n, 2)), "circle": np.column_stack((np.cos(t), np.sin(t)))}
     rows = []
     for case, pts in cases.items():
-        ours = nfz.graham_scan(pts)
+        ours, qhull = nfz.graham_scan(pts), scipy.spatial.ConvexHull(pts).vertices
         impls = {
             "pavnav": lambda pts=pts: nfz.graham_scan(pts),
             "qhull": lambda pts=pts: scipy.spatial.ConvexHull(pts),
@@ -54,9 +55,8 @@ def hull_size(n: int, seed: int = 0, repeat: int = 3) -> list[dict[str, Any]]:
                     "n": n,
                     "impl": impl,
                     "seconds": hull_benchmark.best_time(fn, repeat),
-                    "vertices": len(ours)
-                    if impl == "pavnav"
-                    else len(scipy.spatial.ConvexHull(pts).vertices),
+                    "vertices": len(ours) if impl == "pavnav" else len(qhull),
+                    "load": os.getloadavg()[0],
                 }
             )
     return rows
@@ -114,6 +114,7 @@ def _map_row(k: int, graph: Any, impl: str, prepare: float, times: list, runs: i
         "query_s": float(np.median(times)),
         "runs": runs,
         "valid": valid,
+        "load": os.getloadavg()[0],
     }
 
 
@@ -135,7 +136,7 @@ def flock_size(
     t0 = time.perf_counter()
     flocking_scaling.dense_step(small, params)
     dense_seconds = (time.perf_counter() - t0) * (n / m) ** 2
-    base = {"n": n, "dim": dim, "precision": precision}
+    base = {"n": n, "dim": dim, "precision": precision, "load": os.getloadavg()[0]}
     return [
         {**base, "impl": "pavnav", "step_s": seconds, "agent_steps_per_s": n / seconds,
          "real_time_factor": params.dt / seconds, "peak_mib": peak, "extrapolated": False},
