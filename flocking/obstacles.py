@@ -301,8 +301,10 @@ class Obstacles:
 
         Candidates are the points whose nearest edge piece is within :attr:`_reach` (the deepest a point
         can be) and which lie in the bounding box of that piece's ring and inside its edge by the
-        nearest-feature test; each candidate is then confirmed by the exact crossing test of that zone. A
-        point of overlapping zones whose nearest edge belongs to a zone that does not hold it is not found.
+        nearest-feature test; each candidate is then decided exactly, as in :meth:`nearest`, from its
+        nearest boundary feature over all zones (which, for disjoint zones, belongs to the zone holding
+        it). A point of overlapping zones whose nearest edge belongs to a zone that does not hold it is
+        not found.
         """
         empty = np.zeros(0, dtype=np.intp)
         if self._tree is None or not len(rows):
@@ -320,14 +322,21 @@ class Obstacles:
             return empty, empty, np.zeros((0, 2)), np.zeros(0)
         _, _, t = self._project(q, rows, edge, with_t=True)
         maybe = self._inside_nearest(q[rows], edge, t)
-        rows, zone = rows[maybe], self._edge_zone[edge[maybe]]
-        keep = np.zeros(len(rows), dtype=bool)
-        for z in np.unique(zone):
-            hit = np.flatnonzero(zone == z)
-            keep[hit] = self._contains_zone(q[rows[hit]], int(z))
-        rows, zone = rows[keep], zone[keep]
-        foot, dist = self._foot(q[rows], zone)
-        return rows, zone, foot, dist
+        rows, gap = rows[maybe], gap[near][boxed][maybe]
+        if not len(rows):
+            return empty, empty, np.zeros((0, 2)), np.zeros(0)
+        # the exact nearest edge: its nearest point is within gap + half, so a piece of it within gap + 2 half
+        reach = gap + 2.0 * self._half
+        pairs = cKDTree(q[rows]).sparse_distance_matrix(self._tree, float(reach.max()), output_type="ndarray")
+        close = pairs["v"] <= reach[pairs["i"]]
+        key = np.unique(pairs["i"][close] * len(self._a) + self._piece_edge[pairs["j"][close]])
+        agent, edge = key // len(self._a), key % len(self._a)
+        foot, dist, t = self._project(q[rows], agent, edge, with_t=True)
+        order = np.lexsort((dist, agent))
+        first = order[np.r_[True, agent[order][1:] != agent[order][:-1]]]
+        agent, edge, foot, dist, t = agent[first], edge[first], foot[first], dist[first], t[first]
+        inside = self._inside_nearest(q[rows[agent]], edge, t)
+        return rows[agent[inside]], self._edge_zone[edge[inside]], foot[inside], dist[inside]
 
     def _contains_zone(self, q: FloatArray, z: int) -> NDArray[np.bool_]:
         """Even-odd crossing test of points against the rings of zone `z`, with exact orientations
