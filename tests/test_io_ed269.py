@@ -230,6 +230,24 @@ def broken(path, value):
             "#1 'AIRPORT'",
         ),
         (broken(["features", 1, "geometry", 0, "lowerLimit"], 5000), "is above upperLimit", "#1 'AIRPORT'"),
+        # AttributeError and GEOSException (tracebacks) before: a schedule entry that is not an object, and
+        # a hole whose first vertex is NaN (GEOS: not a closed ring).
+        (
+            broken(["features", 0, "applicability", 0, "schedule"], ["SAT"]),
+            "schedule must be a list",
+            "#0 'CONCERT'",
+        ),
+        (
+            broken(
+                ["features", 1, "geometry", 0, "horizontalProjection", "coordinates"],
+                [
+                    [[6.6, 46.5], [6.7, 46.5], [6.7, 46.6], [6.6, 46.5]],
+                    [[float("nan"), 46.51], [6.62, 46.51], [6.62, 46.52], [6.61, 46.52]],
+                ],
+            ),
+            "LinearRing",
+            "#1 'AIRPORT'",
+        ),
     ],
 )
 def test_malformed_documents_name_the_feature(text, match, feature):

@@ -173,6 +173,7 @@ def test_single_feature_and_invalid_policy():
             "the Polygon geometry has no 'coordinates'",
             {"feature": "#0"},
         ),
+        (collection(feature([{"a": 1}], kind="MultiPolygon")), "malformed MultiPolygon", {"feature": "#0"}),
         ({**collection(), "crs": "EPSG:2056"}, r"WGS84 .* crs is 'EPSG:2056'", {}),
         ({**collection(), "crs": {"properties": "x"}}, r"WGS84 .* crs is \{'properties': 'x'\}", {}),
         ({**collection(), "crs": [1]}, r"WGS84 .* crs is \[1\]", {}),

@@ -67,7 +67,10 @@ def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
         if permanent == "YES":
             return ()
         windows = []
-        for sched in entry.get("schedule") or []:
+        schedule = entry.get("schedule") or []
+        if not isinstance(schedule, list) or not all(isinstance(x, dict) for x in schedule):
+            raise ValueError(f"schedule must be a list of objects, but found {schedule!r}")
+        for sched in schedule:
             events = sorted(k for k in ("startEvent", "endEvent") if k in sched)
             if events:
                 raise ValueError(f"schedule {events} (sunrise/sunset events) are not supported")

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 from pyproj import Geod
+from shapely.errors import GEOSException
 from shapely.geometry import Polygon
 
 from ._common import ZoneBuilder, ZoneFile
@@ -151,7 +152,7 @@ def read_ed269(
                 base["restriction"] = str(base["restriction"]).upper()
             base["applicability"] = applicability_from_json(feat.get("applicability") or [])
             parts = [_part(item, circle_vertices) for item in feat["geometry"]]
-        except (ValueError, TypeError) as err:
+        except (ValueError, TypeError, GEOSException) as err:  # GEOS: a hole that is not a ring
             raise builder.error(str(err), feature=label) from err
         many = len(parts) > 1
         for k, (poly, limits) in enumerate(parts):

@@ -103,7 +103,7 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
             with warnings.catch_warnings():  # NaN coordinates are reported below, by name
                 warnings.simplefilter("ignore", RuntimeWarning)
                 poly = shape(geom)
-        except (ValueError, TypeError, AttributeError, IndexError, GEOSException) as err:
+        except (ValueError, TypeError, AttributeError, IndexError, KeyError, GEOSException) as err:
             raise builder.error(f"malformed {kind} coordinates: {err}", feature=label) from err
         for part in getattr(poly, "geoms", [poly]):
             rings = [part.exterior, *part.interiors]
