@@ -214,6 +214,12 @@ def test_malformed_records_name_the_line(text, line, match):
     assert isinstance(info.value, ValueError)
 
 
+def test_tabs_separate_records_from_values():
+    """``AC<tab>R`` was read as a record named 'AC\tR' ("before the first AC record")."""
+    zf = read_openair("AC\tR\nAN\tTAB ZONE\nAL\tGND\nV X=46:30:00 N 006:30:00 E\nDC\t1\n", text=True)
+    assert [z.name for z in zf] == ["TAB ZONE"] and zf.zones[0].properties["lower_ref"] == "AGL"
+
+
 def test_circle_and_arc_over_the_antimeridian_stay_small():
     """Geodesic points near 180 E came back wrapped to -180, making a 2 NM circle span the globe."""
     zf = read_openair(

@@ -173,7 +173,7 @@ def read_openair(
         line = raw.strip().lstrip("\ufeff")
         if not line or line.startswith("*") or line.startswith("#"):
             continue
-        record, _, rest = line.partition(" ")
+        record, rest = [*line.split(None, 1), ""][:2]  # a tab after the record, too
         record = record.upper()
         rest = rest.strip()
         try:
