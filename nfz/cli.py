@@ -308,8 +308,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             options=options,
         )
     except EndpointInZoneError as err:
+        text = str(err).replace("`start`", "--from", 1).replace("`goal`", "--to", 1)  # the shell's names
         raise EndpointInZoneError(
-            f"{err}{_hint(err.zone, args)}", zone=err.zone, endpoint=err.endpoint
+            f"{text}{_hint(err.zone, args)}", zone=err.zone, endpoint=err.endpoint
         ) from err
     elapsed = time.perf_counter() - t0
     summary = (

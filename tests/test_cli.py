@@ -132,7 +132,8 @@ def test_no_route_exits_1(tmp_path, capsys):
         (["--from", "6.9,46.4", "--to", "6.2,46.6", "--time", "teatime"], "--time"),
         (["--from", "6.9,46.4", "--to", "6.2,46.6", "--margin", "-5"], "margin"),
         (["--from", "6.9,46.4", "--to", "50.0,10.0"], "max_radius"),
-        (["--from", "-0.27,51.48", "--to", "-0.2,51.48"], "lies inside zone 'park'"),
+        (["--from", "-0.27,51.48", "--to", "-0.2,51.48"], r"--from \(-0.27, 51.48\) lies inside zone 'park'"),
+        (["--from", "-0.2,51.48", "--to", "-0.27,51.48"], r"--to \(-0.27, 51.48\) lies inside zone 'park'"),
     ],
 )
 def test_bad_input_exits_2(small_map, capsys, args, match):
