@@ -188,6 +188,12 @@ class Routes:
                 raise InvalidStateError(
                     f"`ids` must be a ({k},) array of integers, but found {self.ids.dtype} {self.ids.shape}."
                 )
+            if (
+                k
+                and np.issubdtype(self.ids.dtype, np.unsignedinteger)
+                and self.ids.max() > np.iinfo(np.int64).max
+            ):
+                raise InvalidStateError(f"`ids` must fit in int64, but found {int(self.ids.max())}.")
             self.ids = self.ids.astype(np.int64)
             if len(np.unique(self.ids)) != k:
                 raise InvalidStateError(f"`ids` must be distinct, but found {self.ids.tolist()[:20]!r}.")

@@ -172,6 +172,11 @@ def test_migration_refuses_the_linear_term():
         (lambda: Routes([[(0, 0), (1, 0)], [(0, 0, 0), (1, 0, 0)]]), InvalidStateError, "dimension 2"),
         (lambda: Routes([[(0, 0), (1, 0)]], capture_radius=-1.0), InvalidParameterError, "capture_radius"),
         (lambda: Routes([[(0, 0), (1, 0)]] * 2, ids=[1, 1]), InvalidStateError, "distinct"),
+        (
+            lambda: Routes([[(0, 0), (1, 0)]], ids=np.array([2**63 + 5], dtype=np.uint64)),
+            InvalidStateError,
+            "int64",
+        ),
         (lambda: Migration(c1=1.0, c2=0.0), InvalidParameterError, "c2"),
         # regressions: these raised numpy's ValueError, or flew backwards / failed deep in nfz
         (lambda: Routes([[(0, 0), (1,)]]), InvalidStateError, r"routes\[0\]"),
