@@ -263,6 +263,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         raise UsageError(f"--margin must be a non-negative number of metres, but found {args.margin!r}")
     _output(args.output, "-o/--output")
     _output(args.plot, "--plot")
+    for what, path in (("-o/--output", args.output), ("--plot", args.plot)):
+        if path is not None and Path(path).resolve() == Path(args.zones).resolve():
+            raise UsageError(f"{what} {path!r} is the zone file itself: it would be overwritten")
     if args.region is not None and not args.region > 0:
         raise UsageError(f"--region must be a positive number of km, but found {args.region!r}")
     if args.region is not None:  # plan_lonlat would say it in metres, of a `region` the user did not type

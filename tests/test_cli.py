@@ -154,6 +154,7 @@ def test_bad_input_exits_2(small_map, capsys, args, match):
             ["-o", "TMP/absent/route.geojson"],
             r"-o/--output '.*route.geojson': the folder '.*absent' does not",
         ),
+        (["-o", "TMP/small.geojson"], r"-o/--output '.*small.geojson' is the zone file itself"),
         (["--margin", "-1"], r"--margin must be a non-negative number of metres, but found -1.0"),
         (["--margin", "nan"], r"--margin must be"),
         (["--region", "0.001"], r"--region must be more than half the distance, 5.2 km, but found 0.001"),
