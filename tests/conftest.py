@@ -14,6 +14,7 @@ settings.register_profile(
     max_examples=200,
     suppress_health_check=[HealthCheck.too_slow],
     print_blob=True,
+    derandomize=True,  # CI runs the same examples every time: a red run is reproducible, never flaky
 )
 settings.register_profile("dev", deadline=None, max_examples=50)
 settings.load_profile("ci" if os.environ.get("CI", "").lower() in {"1", "true", "yes"} else "dev")
