@@ -100,6 +100,12 @@ class State:
                     f"`ids` must be an ({shape[0]},) array of integers, "
                     f"but found dtype {ids.dtype} and shape {ids.shape}."
                 )
+            if (
+                ids.size
+                and np.issubdtype(ids.dtype, np.unsignedinteger)
+                and ids.max() > np.iinfo(np.int64).max
+            ):
+                raise InvalidStateError(f"`ids` must fit in int64, but found {int(ids.max())}.")
             ids = ids.astype(np.int64)
             if len(np.unique(ids)) != len(ids):
                 raise InvalidStateError(f"`ids` must be distinct, but found {ids.tolist()[:20]!r}.")

@@ -434,6 +434,7 @@ def test_empty_simulation_stops_at_once() -> None:
         ({"positions": [[0.0, 0.0]], "goals": "here"}, "`goals` must be an"),
         ({"positions": [[0.0, 0.0], [1.0, 1.0]], "ids": [3, 3]}, "`ids` must be distinct"),
         ({"positions": [[0.0, 0.0]], "ids": [0.5]}, "`ids` must be an"),
+        ({"positions": [[0.0, 0.0]], "ids": np.array([2**63], dtype=np.uint64)}, "`ids` must fit in int64"),
         ({"positions": [[0.0, 0.0]], "time": np.nan}, "`time` must be finite"),
     ],
 )
