@@ -174,6 +174,11 @@ def test_single_feature_and_invalid_policy():
             {"feature": "#0"},
         ),
         (collection(feature([{"a": 1}], kind="MultiPolygon")), "malformed MultiPolygon", {"feature": "#0"}),
+        (
+            collection(feature(SQUARE, name="up", lower="400 ft AGL", upper="100 ft AGL")),
+            "floor '400 ft AGL' above its ceiling '100 ft AGL'",
+            {"feature": "#0 'up'"},
+        ),
         ({**collection(), "crs": "EPSG:2056"}, r"WGS84 .* crs is 'EPSG:2056'", {}),
         ({**collection(), "crs": {"properties": "x"}}, r"WGS84 .* crs is \{'properties': 'x'\}", {}),
         ({**collection(), "crs": [1]}, r"WGS84 .* crs is \[1\]", {}),

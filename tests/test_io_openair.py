@@ -201,6 +201,12 @@ def test_round_trip_through_openair_text(points):
         ("AC R\nAN X\nV X=95:00:00 N 007:00:00 E\nDC 1\n", 3, "out of range.*95:00:00 N"),
         ("AC R\nAN X\nDP 46:00:00 N 540:00:00 E\n", 3, "out of range"),
         ("AC R\nAN X\nDP 46:75:00 N 007:00:00 E\n", 3, "at most 60.*46:75:00"),
+        # A floor above the ceiling (same reference) made a zone that applied at no altitude.
+        (
+            "AC R\nAN X\nAL FL100\nAH 5000ft\nV X=46:00:00 N 007:00:00 E\nDC 1\n",
+            1,
+            "floor 'FL100' above its ceiling",
+        ),
         # One shape per airspace: a circle with points was dropped silently, and so was a first circle.
         ("AC R\nAN X\nDP 46:00:00 N 007:00:00 E\nV X=46:00:00 N 007:00:00 E\nDC 1\n", 5, "DC circle after"),
         ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC 1\nDC 2\n", 5, "DC after a DC circle"),

@@ -128,6 +128,16 @@ class ZoneBuilder:
                 line=line,
                 feature=feature,
             )
+        lo, hi = properties.get("lower_m"), properties.get("upper_m")
+        same_ref = properties.get("lower_ref") == properties.get("upper_ref") is not None
+        numbers = isinstance(lo, int | float) and isinstance(hi, int | float)
+        if same_ref and numbers and lo > hi:  # it would apply at no altitude
+            raise self.error(
+                f"zone {name!r} has its floor {properties.get('lower', lo)!r} above its ceiling "
+                f"{properties.get('upper', hi)!r}",
+                line=line,
+                feature=feature,
+            )
         try:
             self.zones.append(Zone(geom, name=name, properties=properties))
             return

@@ -56,7 +56,7 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
         props.update(
             {which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref}
         )
-    if props["lower_m"] > props["upper_m"]:
+    if props["lower_ref"] == props["upper_ref"] and props["lower_m"] > props["upper_m"]:
         raise ValueError(f"lowerLimit {props['lower']!r} is above upperLimit {props['upper']!r}")
     hp = item.get("horizontalProjection")
     kind = hp.get("type") if isinstance(hp, dict) else None
