@@ -154,7 +154,10 @@ def _planners(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
     valid_png = save_figure(fig, plots / "planners_valid.png")
     text = (
         "Every planner on every scene family; a route is *valid* when it passes the exact verification of "
-        "`nfz.plan` (no zone interior entered, margin and boundary held); ratios are over valid routes.\n\n"
+        "`nfz.plan` (no zone interior entered, margin and boundary held); ratios are over valid routes. "
+        "*fallback*: the share of runs where `furthest-vertex-robust` handed over to the visibility graph. "
+        "Times include the exact verification (for `visibility`: a query on the graph prepared once per "
+        "scene, then the same verification).\n\n"
         "**All families**\n\n" + markdown_table(overall) + "\n**Per family**\n\n" + markdown_table(table)
     )
     return text, [ratio_png, valid_png]
@@ -234,7 +237,7 @@ def _maps(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
     slopes = [{"impl": i, "prepare_slope": a.get(i, math.nan), "query_slope": b[i]} for i in impls]
     ratio = []
     vis = {r["k"]: r for r in rows if r["impl"] == "visibility"}
-    for r in rows:
+    for r in sorted(rows, key=lambda r: (r["k"], r["impl"])):
         if r["impl"] in ("extremitypathfinder", "pyvisgraph"):
             v = vis[r["k"]]
             ratio.append({"k": r["k"], "peer": r["impl"], "prepare_speedup": r["prepare_s"] / v["prepare_s"],

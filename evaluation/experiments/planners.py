@@ -9,8 +9,9 @@ with a time limit).  A row per (pair, planner) records
 - ``valid``: the route passed :func:`nfz.plan`'s exact verification (no zone interior entered, margin and
   boundary held);
 - ``ratio``: its length over the optimum (valid routes only; ``>= 1 - 1e-9`` by construction);
-- ``seconds``: planning time (for the visibility planner, the query on the prepared graph; its
-  preparation time is in ``prepare_s``), and the error class when it failed.
+- ``seconds``: planning time including :func:`nfz.plan`'s exact verification (for the visibility
+  planner, the query on the prepared graph plus the same verification; its preparation time is in
+  ``prepare_s``), and the error class when it failed.
 
 The roadmap planners run with ``max_depth=16`` (the library's default is 64): on 36 pairs of the
 hardest families (hull pockets, corridors, overlapping zones, both real maps) the faithful planner solved

@@ -210,7 +210,7 @@ def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
         ds = sorted({float(t["variant"].split("-d=")[1]) for t in grid})
         dirs = ["heading", "bearing", "none"]
         scen = list(dict.fromkeys(t["scenario"] for t in grid))
-        shown_metrics = ["min_separation", "efficiency_mean", "correlation_mean"]
+        shown_metrics = ["min_separation", "arrival_rate", "correlation_mean"]
         fig, axes = plt.subplots(len(scen), 3, figsize=(11, 2.4 * len(scen) + 0.6), squeeze=False)
         for i, s in enumerate(scen):
             for j, m in enumerate(shown_metrics):
