@@ -7,6 +7,7 @@ import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -260,7 +261,7 @@ def test_module_and_entry_point(small_map):
         [sys.executable, "-m", "nfz", "zones", small_map + ".nope"], capture_output=True, text=True
     )
     assert bad.returncode == 2 and "Traceback" not in bad.stderr and "no such file" in bad.stderr
-    exe = shutil.which("pavnav")
+    exe = shutil.which("pavnav", path=str(Path(sys.executable).parent)) or shutil.which("pavnav")
     if exe is None:
         pytest.skip("the pavnav entry point is not installed (pip install -e .)")
     listed = subprocess.run([exe, "planners"], capture_output=True, text=True)
