@@ -154,8 +154,16 @@ class Scenario:
         longest = float(self.routes.lengths.max()) if len(self.routes) else 0.0
         return math.ceil(slack * longest / speed / self.params.dt) + 100
 
-    def run(self, *, steps: int | None = None, save_every: int = 1, alone: bool = False) -> Trajectory:
-        """Simulate the scenario (every agent as if alone with `alone`, the baseline of extra time)."""
+    def run(
+        self,
+        *,
+        steps: int | None = None,
+        save_every: int = 1,
+        alone: bool = False,
+        rng: np.random.Generator | None = None,
+    ) -> Trajectory:
+        """Simulate the scenario (every agent as if alone with `alone`, the baseline of extra time); `rng`
+        drives the sensors' noise and is needed only when ``params`` has some."""
         pipeline = metrics.alone(self.pipeline) if alone else self.pipeline
         return simulate(
             self.start(),
@@ -163,6 +171,7 @@ class Scenario:
             steps=self.steps_for() if steps is None else steps,
             pipeline=pipeline,
             save_every=save_every,
+            rng=rng,
         )
 
     def summary(self, traj: Trajectory, /, *, baseline: Trajectory | None = None) -> dict[str, float]:

@@ -115,7 +115,6 @@ def tasks(size: str) -> list[Task]:
 
 def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dict[str, Any]]:
     """One run: the scenario's metrics summary with the variant's settings."""
-    import flocking
     from flocking import scenarios
 
     if scenario not in SCENARIOS:
@@ -137,10 +136,7 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
         velocity_noise=0.2 if v["noise"] else 0.0,
     )
     sc = replace(sc, params=params)
-    traj = flocking.simulate(
-        sc.start(), params, steps=sc.steps_for(), pipeline=sc.pipeline, save_every=5,
-        rng=np.random.default_rng([seed, 99]),
-    )  # fmt: skip
+    traj = sc.run(save_every=5, rng=np.random.default_rng([seed, 99]))
     summary = sc.summary(traj)
     return [{"scenario": scenario, "variant": variant, "seed": seed, **v, **summary}]
 
