@@ -60,13 +60,14 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    cli = parser()
+    args = cli.parse_args(argv)
     names = args.experiments or list(EXPERIMENTS)
     unknown = [n for n in names if n not in EXPERIMENTS]
     if unknown:
-        parser().error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(EXPERIMENTS)}")
+        cli.error(f"unknown experiment {unknown[0]!r}; choose from {', '.join(EXPERIMENTS)}")
     if args.workers is not None and args.workers < 1:
-        parser().error(f"--workers must be a positive integer, but found {args.workers}")
+        cli.error(f"--workers must be a positive integer, but found {args.workers}")
     out = args.out or ROOT / "results" / args.size
     options = {"real_maps": not args.no_real_maps}
     if args.peers is not None:

@@ -59,5 +59,5 @@ def scene(family: str, seed: int, *, pairs: int = 10) -> dict[str, Any]:
     ends = frame.forward([start, goal]).tolist()
     region = box(*shapely.union_all(zones).bounds)
     rng = np.random.default_rng([seed, 7])
-    ends += scenes._free_points(rng, 2 * (pairs - 1), zones, clearance=3 * MARGIN, region=region)
+    ends += scenes.free_points(rng, 2 * (pairs - 1), zones, clearance=3 * MARGIN, region=region)
     return scenes.as_scene(family, seed, MARGIN, zones, None, ends)

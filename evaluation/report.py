@@ -104,21 +104,8 @@ def _planners(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
     table = summarise(rows)
     fams = list(dict.fromkeys(r["family"] for r in rows))
     names = [p for p in PLANNER_ORDER if any(r["planner"] == p for r in rows)]
-    overall = []
-    for p in names:
-        sel = [r for r in rows if r["planner"] == p]
-        ratios = np.array([r["ratio"] for r in sel if r["valid"]], dtype=float)
-        overall.append(
-            {
-                "planner": p,
-                "runs": len(sel),
-                "valid": sum(r["valid"] for r in sel) / len(sel),
-                "ratio_median": float(np.median(ratios)) if len(ratios) else math.nan,
-                "ratio_p95": float(np.percentile(ratios, 95)) if len(ratios) else math.nan,
-                "ratio_max": float(ratios.max()) if len(ratios) else math.nan,
-                "time_median_ms": 1e3 * float(np.median([r["seconds"] for r in sel])),
-            }
-        )
+    overall = summarise([{**r, "family": "all"} for r in rows])
+    overall_columns = ["planner", "runs", "valid", "ratio_median", "ratio_p95", "ratio_max", "time_median_ms"]
     ncols = min(3, len(fams))
     nrows = -(-len(fams) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.2 * nrows), sharey=True, squeeze=False)
@@ -158,7 +145,10 @@ def _planners(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
         "*fallback*: the share of runs where `furthest-vertex-robust` handed over to the visibility graph. "
         "Times include the exact verification (for `visibility`: a query on the graph prepared once per "
         "scene, then the same verification).\n\n"
-        "**All families**\n\n" + markdown_table(overall) + "\n**Per family**\n\n" + markdown_table(table)
+        "**All families**\n\n"
+        + markdown_table(overall, overall_columns)
+        + "\n**Per family**\n\n"
+        + markdown_table(table)
     )
     return text, [ratio_png, valid_png]
 

@@ -26,7 +26,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-__all__ = ["FAMILIES", "as_scene", "random_polygon", "scene"]
+__all__ = ["FAMILIES", "as_scene", "free_points", "random_polygon", "scene"]
 
 #: Scene families and their one-line descriptions.
 FAMILIES = {
@@ -66,7 +66,7 @@ def _c_shape(centre: np.ndarray, radius: float, opening: float, angle: float) ->
     return Polygon(np.vstack((outer, inner)) + centre)
 
 
-def _free_points(
+def free_points(
     rng: np.random.Generator,
     count: int,
     obstacles: Any,
@@ -148,10 +148,10 @@ def scene(family: str, seed: int, *, k: int = 20, pairs: int = 10) -> dict[str, 
             x = rng.uniform(0, 0.15 * SIDE)
             return np.array([x if left[0] else SIDE - x, rng.uniform(0.2 * SIDE, 0.8 * SIDE)])
 
-        ends = _free_points(rng, 2 * pairs, zones, clearance=clearance, region=square, sampler=side_point)
+        ends = free_points(rng, 2 * pairs, zones, clearance=clearance, region=square, sampler=side_point)
     elif family in ("many-convex", "many-nonconvex"):
         zones = _disjoint(rng, k, convex=family == "many-convex", radius=(2e3, 7e3), gap=3 * MARGIN)
-        ends = _free_points(rng, 2 * pairs, zones, clearance=clearance, region=square)
+        ends = free_points(rng, 2 * pairs, zones, clearance=clearance, region=square)
     elif family == "overlapping":
         zones = []
         for _ in range(k):
@@ -161,7 +161,7 @@ def scene(family: str, seed: int, *, k: int = 20, pairs: int = 10) -> dict[str, 
                     rng, rng.uniform(r, SIDE - r, 2), r, convex=bool(rng.integers(2)), vertices=(6, 30)
                 )
             )
-        ends = _free_points(rng, 2 * pairs, zones, clearance=clearance, region=square)
+        ends = free_points(rng, 2 * pairs, zones, clearance=clearance, region=square)
     elif family == "hull-pocket":
         zones, ends = [], []
         while len(zones) < pairs:
@@ -173,7 +173,7 @@ def scene(family: str, seed: int, *, k: int = 20, pairs: int = 10) -> dict[str, 
         for z in zones:  # one endpoint in each zone's pocket, the other anywhere free
             hull = z.convex_hull.buffer(-clearance)
             ctr = np.asarray(z.centroid.coords[0])
-            pocket = _free_points(
+            pocket = free_points(
                 rng,
                 1,
                 zones,
@@ -181,7 +181,7 @@ def scene(family: str, seed: int, *, k: int = 20, pairs: int = 10) -> dict[str, 
                 region=square,
                 sampler=lambda rng, ctr=ctr, hull=hull: _in(rng, hull, ctr),
             )
-            other = _free_points(rng, 1, zones, clearance=clearance, region=square)
+            other = free_points(rng, 1, zones, clearance=clearance, region=square)
             ends.extend(pocket + other if rng.integers(2) else other + pocket)
     else:  # corridor
         t = np.linspace(0.05, 0.95, 40) * SIDE
@@ -202,7 +202,7 @@ def scene(family: str, seed: int, *, k: int = 20, pairs: int = 10) -> dict[str, 
         ends = []
         for _ in range(pairs):  # from one end of the corridor to the other
             for end in (a, b):
-                ends += _free_points(
+                ends += free_points(
                     rng, 1, zones, clearance=clearance, region=corridor,
                     sampler=lambda rng, end=end: end + rng.normal(0, 2e3, 2),
                 )  # fmt: skip
