@@ -117,6 +117,14 @@ class ZoneBuilder:
         feature: str | None = None,
     ) -> None:
         """Validate ``geom`` and keep it as a zone, or raise / repair / reject it by the policy."""
+        if name is not None and not isinstance(name, str):
+            raise self.error(
+                f"a zone's name must be a string, but found {name!r}", line=line, feature=feature
+            )
+        try:
+            geom, properties = planar(geom, properties)
+        except ValueError as err:
+            raise self.error(f"zone {name!r} has a {err}", line=line, feature=feature) from err
         coords = shapely.get_coordinates(geom)
         if not np.all(np.isfinite(coords)):
             raise self.error(f"zone {name!r} has non-finite coordinates", line=line, feature=feature)
@@ -165,6 +173,63 @@ class ZoneBuilder:
 
     def result(self, fmt: str, metadata: Mapping[str, Any] | None = None) -> ZoneFile:
         return ZoneFile(tuple(self.zones), tuple(self.issues), fmt, self.path, dict(metadata or {}))
+
+
+def planar(geom: BaseGeometry, properties: Mapping[str, Any]) -> tuple[BaseGeometry, Mapping[str, Any]]:
+    """``geom`` in 2-D (lon/lat only), with what its Z values said kept in the properties.
+
+    M values (measures) are dropped.  Z values are never taken as vertical limits: a zone with Z gets
+    ``z_range_m`` ``(min, max)``, and ``z_values_m`` (the distinct Z values, sorted) when every ring has
+    one constant Z and the zone has no ``lower_m``/``upper_m`` limits.  Raises ValueError for a
+    non-finite Z.
+    """
+    if not (geom.has_z or getattr(geom, "has_m", False)):
+        return geom, properties
+    flat = shapely.force_2d(geom)
+    if not geom.has_z:
+        return flat, properties
+    rings = [
+        ring
+        for part in getattr(geom, "geoms", [geom])
+        for ring in (part.exterior, *part.interiors)
+        if not part.is_empty
+    ]
+    zs = [shapely.get_coordinates(r, include_z=True)[:, 2] for r in rings]
+    every = np.concatenate(zs) if zs else np.empty(0)
+    if every.size == 0:
+        return flat, properties
+    if not np.all(np.isfinite(every)):
+        raise ValueError(f"non-finite Z coordinate {every[~np.isfinite(every)][0]!r}")
+    out = {**properties, "z_range_m": (float(every.min()), float(every.max()))}
+    constant = all(np.all(z == z[0]) for z in zs)
+    limits = properties.get("lower_m") is not None or properties.get("upper_m") is not None
+    if constant and not limits:
+        out["z_values_m"] = tuple(sorted({float(z[0]) for z in zs}))
+    return flat, out
+
+
+def positions(value: Any, what: str) -> np.ndarray:
+    """A JSON list of positions ``[x, y, ...]`` as an ``(n, d)`` float array, ``d`` 2 or 3 (a third
+    coordinate is Z; further ones are dropped); raises ValueError naming ``what`` unless every position is
+    a list of at least two numbers and all have the same length."""
+    if not isinstance(value, list):
+        raise ValueError(f"{what} must be a list of positions, but found {value!r}")
+    dims = set()
+    for p in value:
+        if (
+            not isinstance(p, list)
+            or len(p) < 2
+            or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in p)
+        ):
+            raise ValueError(f"{what}: a position must be a list of at least 2 numbers, but found {p!r}")
+        dims.add(len(p))
+    if len(dims) > 1:
+        raise ValueError(f"{what} mixes positions of {sorted(dims)} coordinates")
+    d = min(3, dims.pop()) if dims else 2
+    try:
+        return np.array([p[:d] for p in value], dtype=np.float64).reshape(-1, d)
+    except OverflowError as err:  # an integer too large for a float
+        raise ValueError(f"{what}: a coordinate is too large: {err}") from None
 
 
 _ALT = re.compile(

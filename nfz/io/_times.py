@@ -37,13 +37,15 @@ def _time(text: Any, key: str) -> time:
 
 
 def _days(value: Any) -> frozenset[int]:
-    names = [value] if isinstance(value, str) else list(value or [])
-    if any(str(n).upper() == "ANY" for n in names):
+    names = [value] if isinstance(value, str) else value
+    if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
+        raise ValueError(f"schedule day must be a day name or a list of them, but found {value!r}")
+    if any(n.upper() == "ANY" for n in names):
         return frozenset(range(7))
-    bad = [n for n in names if str(n).upper() not in DAYS]
+    bad = [n for n in names if n.upper() not in DAYS]
     if bad or not names:
         raise ValueError(f"schedule day must be one of {[*DAYS, 'ANY']}, but found {names!r}")
-    return frozenset(DAYS.index(str(n).upper()) for n in names)
+    return frozenset(DAYS.index(n.upper()) for n in names)
 
 
 def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
@@ -61,13 +63,15 @@ def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
     for entry in items:
         if not isinstance(entry, dict):
             raise ValueError(f"applicability entry must be an object, but found {entry!r}")
-        permanent = str(entry.get("permanent", "NO")).upper()
+        permanent = entry.get("permanent", "NO")
+        permanent = permanent.upper() if isinstance(permanent, str) else permanent
         if permanent not in ("YES", "NO"):
             raise ValueError(f"permanent must be 'YES' or 'NO', but found {entry.get('permanent')!r}")
         if permanent == "YES":
             return ()
         windows = []
-        schedule = entry.get("schedule") or []
+        schedule = entry.get("schedule")
+        schedule = [] if schedule is None else schedule
         if not isinstance(schedule, list) or not all(isinstance(x, dict) for x in schedule):
             raise ValueError(f"schedule must be a list of objects, but found {schedule!r}")
         for sched in schedule:

@@ -16,7 +16,7 @@ from pyproj import Geod
 from shapely.errors import GEOSException
 from shapely.geometry import Polygon
 
-from ._common import ZoneBuilder, ZoneFile
+from ._common import ZoneBuilder, ZoneFile, positions
 from ._times import applicability_from_json
 from .geojson import load_json
 
@@ -36,6 +36,18 @@ def _circle(centre: Any, radius: float, n: int) -> Polygon:
     return Polygon(np.column_stack([lon, lat]))
 
 
+def _number(value: Any, key: str) -> float:
+    """A JSON number (or numeric string) as a float; raises ValueError naming ``key`` otherwise."""
+    if isinstance(value, str):
+        try:
+            value = float(value)
+        except ValueError:
+            pass
+    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+        raise ValueError(f"{key} must be a number, but found {value!r}")
+    return float(value)
+
+
 def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
     """One ED-269 geometry element as (polygon, vertical-limit properties); raises ValueError."""
     if not isinstance(item, dict):
@@ -50,9 +62,7 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
         ref = str(item.get(f"{which}VerticalReference", "")).upper()
         if key not in item or ref not in _REFS:
             raise ValueError(f"{key} and {which}VerticalReference (one of {list(_REFS)}) are required")
-        value = float(item[key])
-        if math.isnan(value):
-            raise ValueError(f"{key} must be a number, but found {item[key]!r}")
+        value = _number(item[key], key)
         props.update(
             {which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref}
         )
@@ -64,26 +74,31 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
         rings = hp.get("coordinates")
         if not isinstance(rings, list) or not rings:
             raise ValueError("Polygon horizontalProjection has no coordinates")
-        shell = np.asarray(rings[0], dtype=np.float64)
-        if shell.ndim != 2 or shell.shape[1] != 2:
-            raise ValueError(f"Polygon coordinates must be [lon, lat] pairs, but found shape {shell.shape}")
-        distinct = len(np.unique(shell, axis=0))
-        if distinct < 3 and np.all(np.isfinite(shell)):
+        arrays = [positions(r, "Polygon coordinates") for r in rings]
+        if len({a.shape[1] for a in arrays}) > 1:
+            raise ValueError("Polygon coordinates mix positions with and without an altitude")
+        distinct = len(np.unique(arrays[0][:, :2], axis=0))
+        if distinct < 3 and np.all(np.isfinite(arrays[0])):
             raise ValueError(f"a polygon ring has {distinct} distinct points, but needs at least 3")
         with warnings.catch_warnings():  # NaN coordinates are reported by the builder, by feature
             warnings.simplefilter("ignore", RuntimeWarning)
-            return Polygon(shell, [np.asarray(r, dtype=np.float64) for r in rings[1:]]), props
+            return Polygon(arrays[0], arrays[1:]), props
     if kind == "Circle":
-        centre, radius = hp.get("center"), float(hp.get("radius", "nan")) * _UNITS[uom]
-        if not (isinstance(centre, list) and len(centre) == 2) or not (radius > 0 and math.isfinite(radius)):
-            raise ValueError(f"Circle needs a [lon, lat] center and a positive radius, but found {hp!r}")
-        lon, lat = float(centre[0]), float(centre[1])
+        centre, radius = hp.get("center"), _number(hp.get("radius"), "Circle radius") * _UNITS[uom]
+        if not (radius > 0 and math.isfinite(radius)):
+            raise ValueError(f"Circle needs a positive radius (finite), but found {hp.get('radius')!r}")
+        (position,) = positions([centre], "Circle center")
+        lon, lat = float(position[0]), float(position[1])
         if not (math.isfinite(lon) and math.isfinite(lat) and abs(lat) <= 90):
             raise ValueError(
                 f"Circle center must be a finite [lon, lat] with |lat| <= 90, but found {centre!r}"
             )
-        props.update({"circle_center": [float(centre[0]), float(centre[1])], "circle_radius_m": radius})
-        return _circle(centre, radius, n), props
+        props.update({"circle_center": [lon, lat], "circle_radius_m": radius})
+        if len(position) > 2:
+            if not math.isfinite(position[2]):
+                raise ValueError(f"Circle center has a non-finite altitude: {centre!r}")
+            props["z_range_m"] = (float(position[2]), float(position[2]))
+        return _circle((lon, lat), radius, n), props
     raise ValueError(f"horizontalProjection type must be 'Polygon' or 'Circle', but found {kind!r}")
 
 
@@ -150,7 +165,9 @@ def read_ed269(
             base = {k: v for k, v in feat.items() if k not in ("geometry", "applicability")}
             if "restriction" in base:
                 base["restriction"] = str(base["restriction"]).upper()
-            base["applicability"] = applicability_from_json(feat.get("applicability") or [])
+            base["applicability"] = applicability_from_json(
+                [] if feat.get("applicability") is None else feat["applicability"]
+            )
             parts = [_part(item, circle_vertices) for item in feat["geometry"]]
         except (ValueError, TypeError, GEOSException) as err:  # GEOS: a hole that is not a ring
             raise builder.error(str(err), feature=label) from err

@@ -11,12 +11,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import shapely
 from shapely.errors import GEOSException
-from shapely.geometry import mapping, shape
+from shapely.geometry import MultiPolygon, Polygon, mapping
 
 from ..zones import Zone
-from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude
+from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude, positions
 from ._times import applicability_from_json, applicability_to_json
 
 if TYPE_CHECKING:
@@ -30,6 +29,10 @@ _WGS84 = {
     "EPSG:4326",
     "urn:ogc:def:crs:EPSG::4326",
 }
+
+
+#: The ``lower_ref``/``upper_ref`` values read (the first three mean above ground).
+_REFS = frozenset({"AGL", "GND", "SFC", "AMSL", "MSL", "FL", "UNL"})
 
 
 def load_json(source: str | Path, text: bool, builder: ZoneBuilder) -> Any:
@@ -49,27 +52,57 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
         if value is None and isinstance(out.get(which), str):
             try:
                 value, ref = parse_altitude(out[which])
-            except ValueError:
+            except ValueError:  # a description such as "see NOTAM": the zone is kept without this limit
                 value, ref = None, None
         if value is None:
             out.pop(f"{which}_m", None)
             out.pop(f"{which}_ref", None)
             continue
-        ref = str(ref).upper() if ref is not None else "AMSL"
-        try:
-            out[f"{which}_m"] = float(value)
-        except (TypeError, ValueError):
-            raise ValueError(f"{which}_m must be a number of metres, but found {value!r}") from None
-        out[f"{which}_ref"] = "AGL" if ref in ("GND", "SFC", "AGL") else "AMSL"  # FL, MSL, AMSL
+        if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+            raise ValueError(f"{which}_m must be a number of metres, but found {value!r}")
+        if ref is None:
+            ref = "AMSL"
+        if not isinstance(ref, str) or ref.upper() not in _REFS:
+            raise ValueError(f"{which}_ref must be one of {sorted(_REFS)}, but found {ref!r}")
+        out[f"{which}_m"] = float(value)
+        out[f"{which}_ref"] = "AGL" if ref.upper() in ("GND", "SFC", "AGL") else "AMSL"  # FL, MSL, AMSL
     for key in ("restriction", "type", "class"):
         if out.get(key) is not None:
-            out["restriction"] = str(out[key]).upper()
+            if not isinstance(out[key], str):
+                raise ValueError(f"{key} must be a string, but found {out[key]!r}")
+            out["restriction"] = out[key].upper()
             break
     if isinstance(out.get("applicability"), list):
         out["applicability"] = applicability_from_json(out["applicability"])
     elif out.get("applicability") is not None:  # the filters would fail on it later, with a traceback
         raise ValueError(f"applicability must be a list, but found {out['applicability']!r}")
     return out
+
+
+def _polygon(kind: str, coords: Any) -> Polygon | MultiPolygon:
+    """A GeoJSON Polygon's or MultiPolygon's ``coordinates`` as a shapely geometry (with Z when the
+    positions have it); raises ValueError for anything but lists of rings of numeric positions of one
+    dimension, each ring with at least 3 distinct points."""
+    polys = [coords] if kind == "Polygon" else coords
+    if not isinstance(polys, list) or not polys:
+        raise ValueError(f"expected a non-empty list, but found {coords!r}")
+    parts, dims = [], set()
+    for rings in polys:
+        if not isinstance(rings, list) or not rings:
+            raise ValueError(f"a polygon must be a non-empty list of rings, but found {rings!r}")
+        arrays = [positions(r, "a ring") for r in rings]
+        for a in arrays:
+            dims.add(a.shape[1])
+            few = len(np.unique(a[:, :2], axis=0))
+            if few < 3 and np.all(np.isfinite(a)):
+                raise ValueError(f"a polygon ring has {few} distinct points, but needs at least 3")
+        parts.append(arrays)
+    if len(dims) > 1:
+        raise ValueError("it mixes positions with and without Z (2 and 3 or more coordinates)")
+    with warnings.catch_warnings():  # NaN coordinates are reported by the builder, by feature
+        warnings.simplefilter("ignore", RuntimeWarning)
+        made = [Polygon(a[0], a[1:]) for a in parts]
+    return made[0] if kind == "Polygon" else MultiPolygon(made)
 
 
 def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
@@ -100,18 +133,9 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
         if "coordinates" not in geom:  # shapely's shape() raised KeyError
             raise builder.error(f"the {kind} geometry has no 'coordinates'", feature=label)
         try:
-            with warnings.catch_warnings():  # NaN coordinates are reported below, by name
-                warnings.simplefilter("ignore", RuntimeWarning)
-                poly = shape(geom)
-        except (ValueError, TypeError, AttributeError, IndexError, KeyError, GEOSException) as err:
+            poly = _polygon(kind, geom["coordinates"])
+        except (ValueError, GEOSException) as err:
             raise builder.error(f"malformed {kind} coordinates: {err}", feature=label) from err
-        for part in getattr(poly, "geoms", [poly]):
-            rings = [part.exterior, *part.interiors]
-            few = [len(np.unique(np.asarray(r.coords), axis=0)) for r in rings]
-            if min(few, default=0) < 3 and np.all(np.isfinite(shapely.get_coordinates(part))):
-                raise builder.error(
-                    f"a polygon ring has {min(few)} distinct points, but needs at least 3", feature=label
-                )
         try:
             normalised = _normalise(props)
         except ValueError as err:  # a malformed ``applicability`` or limit property
