@@ -23,10 +23,10 @@ NM = 1852.0
 def dms(value: float, pos: str, neg: str, width: int) -> str:
     """Degrees as OpenAir's DDD:MM:SS.ss H (the fixture writer: the project makes its own files)."""
     hemi = pos if value >= 0 else neg
-    v = abs(value) * 3600.0
-    d, rest = divmod(v, 3600.0)
-    m, s = divmod(rest, 60.0)
-    return f"{int(d):0{width}d}:{int(m):02d}:{s:05.2f} {hemi}"
+    hundredths = round(abs(value) * 360_000)  # rounded before splitting, so seconds never print as 60.00
+    d, rest = divmod(hundredths, 360_000)
+    m, s = divmod(rest, 6000)
+    return f"{d:0{width}d}:{m:02d}:{s // 100:02d}.{s % 100:02d} {hemi}"
 
 
 def coord(lon: float, lat: float) -> str:
@@ -185,7 +185,7 @@ def test_round_trip_through_openair_text(points):
         ("AC R\nAN X\nDP 46:30 N 6:30\n", 3, "not a coordinate"),
         ("AC R\nAN X\nAL high\n", 3, "not an altitude"),
         ("AC R\nAN X\nDC 2.7\n", 3, r"without a centre \(V X=\)"),
-        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC two\n", 4, "could not convert"),
+        ("AC R\nAN X\nV X=46:00:00 N 007:00:00 E\nDC two\n", 4, "positive number of nautical miles.*'two'"),
         ("AC R\nAN X\nV D=*\n", 3, "V D= must be"),
         ("AC R\nAN X\nV Q=1\n", 3, "unknown variable"),
         ("AN X\nAC R\n", 1, "before the first AC"),
@@ -200,7 +200,7 @@ def test_round_trip_through_openair_text(points):
         # Coordinates out of range (a centre at 95 N crashed in shapely; 75 minutes was read as 1.25 deg).
         ("AC R\nAN X\nV X=95:00:00 N 007:00:00 E\nDC 1\n", 3, "out of range.*95:00:00 N"),
         ("AC R\nAN X\nDP 46:00:00 N 540:00:00 E\n", 3, "out of range"),
-        ("AC R\nAN X\nDP 46:75:00 N 007:00:00 E\n", 3, "at most 60.*46:75:00"),
+        ("AC R\nAN X\nDP 46:75:00 N 007:00:00 E\n", 3, "less than 60.*46:75:00"),
         # A floor above the ceiling (same reference) made a zone that applied at no altitude.
         (
             "AC R\nAN X\nAL FL100\nAH 5000ft\nV X=46:00:00 N 007:00:00 E\nDC 1\n",

@@ -25,36 +25,62 @@ __all__ = ["read_openair"]
 
 _NM = 1852.0
 _GEOD = Geod(ellps="WGS84")
-_COORD = re.compile(
-    r"(?P<lat>\d+(?:\.\d+)?(?::\d+(?:\.\d+)?){0,2})\s*(?P<ns>[NS])\s*,?\s*"
-    r"(?P<lon>\d+(?:\.\d+)?(?::\d+(?:\.\d+)?){0,2})\s*(?P<ew>[EW])",
-    re.IGNORECASE,
-)
+# OpenAir coordinates: D:M:S[.s] or D:M[.m], each with its hemisphere letter, latitude first, the two
+# separated by blanks or a comma.  Records are matched in full (``re.fullmatch``): nothing before, between or
+# after the parts.
+_ANGLE = r"\d{1,3}:\d{1,2}(?::\d{1,2}(?:\.\d+)?|\.\d+)?"
+
+
+def _pair_pattern(k: int) -> str:
+    return (
+        rf"(?P<lat{k}>{_ANGLE})\s*(?P<ns{k}>[NS])\s*(?:,\s*|\s+|(?<=[NS]))"
+        rf"(?P<lon{k}>{_ANGLE})\s*(?P<ew{k}>[EW])"
+    )
+
+
+_COORD = re.compile(_pair_pattern(0), re.IGNORECASE)
+_TWO_COORDS = re.compile(rf"{_pair_pattern(0)}\s*,\s*{_pair_pattern(1)}", re.IGNORECASE)
+_NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)"
+_POSITIVE = re.compile(r"\+?(?:\d+(?:\.\d*)?|\.\d+)")
+_DA = re.compile(rf"(?P<r>{_NUMBER})\s*,\s*(?P<a0>{_NUMBER})\s*,\s*(?P<a1>{_NUMBER})")
 _IGNORED = {"AT", "SP", "SB"}
 _KEPT = {"AY": "type", "AF": "frequency", "AG": "station"}
 
 
 def _angle(text: str) -> float:
     parts = [float(p) for p in text.split(":")]
-    if any(p > 60 for p in parts[1:]):  # 60 itself: a writer's rounding of 59.996
-        raise ValueError(f"minutes and seconds must be at most 60, but found {text!r}")
+    if any(p >= 60 for p in parts[1:]):
+        raise ValueError(f"minutes and seconds must be less than 60, but found {text!r}")
     return sum(p / 60**k for k, p in enumerate(parts))
 
 
-def _parse_coord(text: str) -> tuple[float, float]:
-    m = _COORD.search(text)
-    if not m:
-        raise ValueError(f"not a coordinate: {text.strip()!r}")
-    lat = _angle(m["lat"]) * (-1 if m["ns"].upper() == "S" else 1)
-    lon = _angle(m["lon"]) * (-1 if m["ew"].upper() == "W" else 1)
+def _pair(m: re.Match[str], k: int, text: str) -> tuple[float, float]:
+    lat = _angle(m[f"lat{k}"]) * (-1 if m[f"ns{k}"].upper() == "S" else 1)
+    lon = _angle(m[f"lon{k}"]) * (-1 if m[f"ew{k}"].upper() == "W" else 1)
     if abs(lat) > 90 or abs(lon) > 180:
         raise ValueError(f"coordinate out of range (|lat| <= 90, |lon| <= 180): {text.strip()!r}")
     return lon, lat
 
 
+def _parse_coord(text: str) -> tuple[float, float]:
+    """One OpenAir coordinate, such as ``46:35:00.5 N 006:35:00 E``, as ``(lon, lat)``; the whole text must
+    be that coordinate, else ValueError."""
+    m = _COORD.fullmatch(text.strip())
+    if not m:
+        raise ValueError(f"not a coordinate (D:M:S[.s] or D:M[.m] with N/S, then E/W): {text.strip()!r}")
+    return _pair(m, 0, text)
+
+
+def _parse_two_coords(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
+    m = _TWO_COORDS.fullmatch(text.strip())
+    if not m:
+        raise ValueError(f"DB needs two coordinates separated by a comma, but found {text.strip()!r}")
+    return _pair(m, 0, text), _pair(m, 1, text)
+
+
 def _radius(text: str) -> float:
-    """A radius in nautical miles, as metres; raises ValueError unless finite and positive."""
-    value = float(text)
+    """A radius in nautical miles, as metres; raises ValueError unless a finite positive decimal."""
+    value = float(text) if _POSITIVE.fullmatch(text.strip()) else math.nan
     if not (math.isfinite(value) and value > 0):
         raise ValueError(f"radius must be a positive number of nautical miles, but found {text.strip()!r}")
     return value * _NM
@@ -226,14 +252,15 @@ def read_openair(
                 if centre is None:
                     raise ValueError(f"{record} arc without a centre (V X=)")
                 if record == "DA":
-                    r_text, a0, a1 = rest.split(",")
-                    r = _radius(r_text)
-                    current.points += _arc(centre, r, r, float(a0), float(a1), state["clockwise"], step)
+                    m = _DA.fullmatch(rest)
+                    if not m:
+                        raise ValueError(
+                            f"DA needs a radius and two angles separated by commas, but found {rest!r}"
+                        )
+                    r, a0, a1 = _radius(m["r"]), float(m["a0"]), float(m["a1"])
+                    current.points += _arc(centre, r, r, a0, a1, state["clockwise"], step)
                 else:
-                    first, sep, second = rest.partition(",")
-                    if not sep:
-                        raise ValueError(f"DB needs two coordinates separated by a comma, but found {rest!r}")
-                    p0, p1 = _parse_coord(first), _parse_coord(second)
+                    p0, p1 = _parse_two_coords(rest)
                     az0, _, r0 = _GEOD.inv(centre[0], centre[1], p0[0], p0[1])
                     az1, _, r1 = _GEOD.inv(centre[0], centre[1], p1[0], p1[1])
                     arc = _arc(centre, r0, r1, az0, az1, state["clockwise"], step)
