@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import copy
 import json
 from datetime import UTC, datetime, time
 
 import numpy as np
 import pytest
 import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from shapely.geometry import MultiPolygon, Polygon
 
 from nfz import Applicability, DailyWindow, Zone, ZoneFileError
@@ -233,3 +236,181 @@ def test_real_files(shared_data, filename, count, invalid):
 
 def test_crs_as_a_plain_wgs84_name_is_accepted():
     assert len(read_geojson(json.dumps({**collection(feature(SQUARE)), "crs": "EPSG:4326"}), text=True)) == 1
+
+
+# ---------------------------------------------------------------------------------------------------
+# Malformed JSON values (issue 11 item 4): every one a ZoneFileError naming the feature, never a TypeError
+
+
+@pytest.mark.parametrize(
+    ("props", "match"),
+    [
+        ({"applicability": [{"permanent": "NO", "schedule": [{"day": 5}]}]}, r"schedule day .* found 5"),
+        ({"applicability": [{"permanent": "NO", "schedule": [{"day": [5]}]}]}, r"schedule day .*\[5\]"),
+        ({"applicability": [{"permanent": "NO", "schedule": [{"day": None}]}]}, "schedule day"),
+        ({"applicability": [{"permanent": "NO", "schedule": "MON"}]}, "schedule must be a list"),
+        ({"applicability": [{"permanent": "NO", "schedule": 0}]}, "schedule must be a list"),
+        ({"applicability": [{"permanent": True}]}, "permanent must be 'YES' or 'NO'"),
+        ({"applicability": [{"permanent": "NO", "startDateTime": 5}]}, "startDateTime must be"),
+        ({"applicability": [5]}, "applicability entry must be an object"),
+        ({"applicability": {"permanent": "YES"}}, "applicability must be a list"),
+        ({"lower_m": True}, r"lower_m must be a number of metres, but found True"),
+        ({"upper_m": "high"}, r"upper_m must be a number of metres, but found 'high'"),
+        ({"upper_m": [1]}, r"upper_m must be a number"),
+        ({"upper_m": float("nan")}, r"upper_m must be a number"),
+        ({"upper_m": 120, "upper_ref": 5}, r"upper_ref must be one of .* found 5"),
+        ({"upper_m": 120, "upper_ref": "ABOVE"}, r"upper_ref must be one of .* found 'ABOVE'"),
+        ({"type": ["R"]}, r"type must be a string, but found \['R'\]"),
+        ({"restriction": {"x": 1}}, r"restriction must be a string"),
+        ({"name": 5}, r"name must be a string, but found 5"),
+    ],
+)
+def test_malformed_property_values_name_the_feature(props, match):
+    doc = json.dumps(collection(feature(SQUARE), feature(SQUARE, **props)))
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_geojson(doc, text=True)
+    assert info.value.feature is not None and info.value.feature.startswith("#1")
+
+
+def test_schedule_with_a_non_list_day_is_a_usage_error_in_the_cli(tmp_path, capsys):
+    """The issue's reproducer: ``pavnav zones`` printed a TypeError traceback."""
+    from nfz.cli import main
+
+    path = tmp_path / "s.geojson"
+    props = {"name": "A", "applicability": [{"permanent": "NO", "schedule": [{"day": 5}]}]}
+    path.write_text(json.dumps(collection(feature(SQUARE, **props))))
+    code = main(["zones", str(path)])
+    err = capsys.readouterr().err
+    assert code != 0 and "schedule day" in err and "feature #0 'A'" in err and "Traceback" not in err
+
+
+@pytest.mark.parametrize(
+    ("coords", "match"),
+    [
+        ([[[6.0, 46.0], [6.1, 46.0], [6.1], [6.0, 46.0]]], r"at least 2 numbers, but found \[6.1\]"),
+        ([[[6.0, 46.0], [6.1, 46.0], [6.1, True], [6.0, 46.0]]], "at least 2 numbers"),
+        ([[[6.0, 46.0], [6.1, 46.0], ["6.1", "46.1"], [6.0, 46.0]]], "at least 2 numbers"),
+        ([[[6.0, 46.0], [6.1, 46.0], [6.1, 46.1, 5.0], [6.0, 46.0]]], r"mixes positions of \[2, 3\]"),
+        ([[6.0, 46.0, 6.1, 46.0]], "at least 2 numbers"),
+        ([[[6.0, 46.0, 1.0], [6.1, 46.0, 1.0], [6.1, 46.1, 1.0], [6.0, 46.0, 1.0]], SQUARE[0]], "mixes"),
+        ([], "non-empty list"),
+        ({"a": 1}, "non-empty list"),
+        ([[]], "distinct points"),
+        ([[[6.0, 46.0], [6.1, 46.0], [6.1, 46.1], [6.0, 46.0]], 5], "a ring must be a list of positions"),
+    ],
+)
+def test_malformed_positions_name_the_feature(coords, match):
+    doc = json.dumps(collection(feature(coords, name="bad")))
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_geojson(doc, text=True)
+    assert info.value.feature == "#0 'bad'"
+
+
+def _json_values():
+    scalars = st.none() | st.booleans() | st.integers(-(10**20), 10**20) | st.floats() | st.text(max_size=5)
+    return st.recursive(
+        scalars,
+        lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=3),
+        max_leaves=8,
+    )
+
+
+def _paths(value, prefix=()):
+    """Every path into a JSON value, the value itself first."""
+    yield prefix
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, child in items:
+        yield from _paths(child, (*prefix, key))
+
+
+def replaced(doc, path, value):
+    if not path:
+        return value
+    out = copy.deepcopy(doc)
+    target = out
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+    return out
+
+
+RICH = collection(
+    feature(
+        [[[6.0, 46.0, 5.0], [6.1, 46.0, 5.0], [6.1, 46.1, 5.0], [6.0, 46.0, 5.0]]],
+        name="rich",
+        type="R",
+        lower="GND",
+        upper_m=120.0,
+        upper_ref="AGL",
+        applicability=[
+            {
+                "permanent": "NO",
+                "startDateTime": "2026-01-01T00:00:00Z",
+                "schedule": [{"day": ["MON"], "startTime": "08:00:00Z", "endTime": "17:00:00Z"}],
+            }
+        ],
+    ),
+    feature([SQUARE, SQUARE], kind="MultiPolygon"),
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_any_value_anywhere_reads_or_is_a_zone_file_error(data):
+    """Each value of a rich document replaced by any JSON value: the reader returns zones or raises a
+    ZoneFileError (never a TypeError, AttributeError, KeyError or a numpy/shapely error)."""
+    path = data.draw(st.sampled_from(list(_paths(RICH))))
+    doc = replaced(RICH, path, data.draw(_json_values()))
+    try:
+        zf = read_geojson(json.dumps(doc), text=True)
+    except ZoneFileError as err:
+        assert isinstance(err, ValueError) and str(err)
+    else:
+        for z in zf:
+            assert not z.geometry.has_z and (z.name is None or isinstance(z.name, str))
+
+
+# ---------------------------------------------------------------------------------------------------
+# Z coordinates
+
+
+def test_constant_z_is_recorded_not_taken_as_a_limit():
+    ring = [[6.0, 46.0, 1000], [6.1, 46.0, 1000], [6.1, 46.1, 1000], [6.0, 46.0, 1000]]
+    zf = read_geojson(json.dumps(collection(feature([ring], name="flat"))), text=True)
+    z = zf.zones[0]
+    assert not z.geometry.has_z
+    assert z.geometry.equals(Polygon([p[:2] for p in ring]))
+    assert z.properties["z_values_m"] == (1000.0,) and z.properties["z_range_m"] == (1000.0, 1000.0)
+    assert "lower_m" not in z.properties and "upper_m" not in z.properties
+    assert zf.issues == ()
+
+
+def test_varying_z_or_limits_keep_only_the_range():
+    sloped = [[6.0, 46.0, 1], [6.1, 46.0, 2], [6.1, 46.1, 3], [6.0, 46.0, 1]]
+    flat = [[6.0, 46.0, 7], [6.1, 46.0, 7], [6.1, 46.1, 7], [6.0, 46.0, 7]]
+    zf = read_geojson(
+        json.dumps(collection(feature([sloped], name="s"), feature([flat], name="l", upper="400 ft AGL"))),
+        text=True,
+    )
+    s, limited = zf.zones
+    assert s.properties["z_range_m"] == (1.0, 3.0) and "z_values_m" not in s.properties
+    assert limited.properties["z_range_m"] == (7.0, 7.0) and "z_values_m" not in limited.properties
+    assert limited.properties["upper_m"] == pytest.approx(121.92)
+
+
+def test_multipolygon_z_and_extra_coordinates():
+    """A MultiPolygon with one Z per part gives both values; a 4th coordinate (GeoJSON allows more) is
+    dropped and the 3rd still read as Z."""
+    a = [[6.0, 46.0, 10, 99], [6.1, 46.0, 10, 99], [6.1, 46.1, 10, 99], [6.0, 46.0, 10, 99]]
+    b = [[7.0, 46.0, 20, 99], [7.1, 46.0, 20, 99], [7.1, 46.1, 20, 99], [7.0, 46.0, 20, 99]]
+    z = read_geojson(json.dumps(collection(feature([[a], [b]], kind="MultiPolygon"))), text=True).zones[0]
+    assert isinstance(z.geometry, MultiPolygon) and not z.geometry.has_z
+    assert z.properties["z_values_m"] == (10.0, 20.0)
+    assert np.array_equal(np.sort(shapely.get_coordinates(z.geometry), axis=0)[0], [6.0, 46.0])
+
+
+def test_non_finite_z_names_the_feature():
+    ring = [[6.0, 46.0, 1], [6.1, 46.0, float("nan")], [6.1, 46.1, 1], [6.0, 46.0, 1]]
+    with pytest.raises(ZoneFileError, match="non-finite Z") as info:
+        read_geojson(json.dumps(collection(feature([ring], name="n"))), text=True)
+    assert info.value.feature == "#0 'n'"

@@ -199,7 +199,7 @@ def planar(geom: BaseGeometry, properties: Mapping[str, Any]) -> tuple[BaseGeome
     if every.size == 0:
         return flat, properties
     if not np.all(np.isfinite(every)):
-        raise ValueError(f"non-finite Z coordinate {every[~np.isfinite(every)][0]!r}")
+        raise ValueError(f"non-finite Z coordinate {float(every[~np.isfinite(every)][0])!r}")
     out = {**properties, "z_range_m": (float(every.min()), float(every.max()))}
     constant = all(np.all(z == z[0]) for z in zs)
     limits = properties.get("lower_m") is not None or properties.get("upper_m") is not None
