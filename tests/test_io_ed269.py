@@ -9,6 +9,8 @@ from datetime import UTC, datetime, time
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pyproj import Geod
 
 from nfz import Applicability, DailyWindow, ZoneFileError, active_at, filter_zones
@@ -248,6 +250,54 @@ def broken(path, value):
             "LinearRing",
             "#1 'AIRPORT'",
         ),
+        # Unchecked JSON types (issue 11 item 4): a TypeError or a silent True == 1 before.
+        (
+            broken(["features", 0, "applicability", 0, "schedule", 0, "day"], 5),
+            "schedule day",
+            "#0 'CONCERT'",
+        ),
+        (broken(["features", 0, "applicability"], {"permanent": "YES"}), "must be a list", "#0 'CONCERT'"),
+        (
+            broken(["features", 1, "geometry", 0, "upperLimit"], True),
+            "upperLimit must be a number",
+            "#1 'AIRPORT'",
+        ),
+        (
+            broken(["features", 1, "geometry", 0, "upperLimit"], [400]),
+            "upperLimit must be a number",
+            "#1 'AIRPORT'",
+        ),
+        (
+            broken(["features", 0, "geometry", 0, "horizontalProjection", "radius"], True),
+            "radius must be a number",
+            "#0 'CONCERT'",
+        ),
+        (
+            broken(["features", 0, "geometry", 0, "horizontalProjection", "center"], [6.6]),
+            "Circle center: a position must be a list of at least 2 numbers",
+            "#0 'CONCERT'",
+        ),
+        (broken(["features", 1, "identifier"], 7), "identifier .* must be a string, but found 7", "#1 7"),
+        # Positions of mixed dimension (with and without an altitude).
+        (
+            broken(
+                ["features", 1, "geometry", 0, "horizontalProjection", "coordinates"],
+                [[[6.6, 46.5], [6.7, 46.5, 10.0], [6.7, 46.6], [6.6, 46.5]]],
+            ),
+            r"mixes positions of \[2, 3\]",
+            "#1 'AIRPORT'",
+        ),
+        (
+            broken(
+                ["features", 1, "geometry", 0, "horizontalProjection", "coordinates"],
+                [
+                    [[6.6, 46.5, 1.0], [6.7, 46.5, 1.0], [6.7, 46.6, 1.0], [6.6, 46.5, 1.0]],
+                    [[6.61, 46.51]] * 4,
+                ],
+            ),
+            "mix positions with and without an altitude",
+            "#1 'AIRPORT'",
+        ),
     ],
 )
 def test_malformed_documents_name_the_feature(text, match, feature):
@@ -276,3 +326,59 @@ def test_circle_over_the_antimeridian_stays_small():
     z = read_ed269(doc, text=True).zones[0]
     x0, _, x1, _ = z.geometry.bounds
     assert x1 - x0 < 0.1 and x1 > 180.0
+
+
+def test_altitudes_in_the_geometry_are_dropped_not_taken_as_limits():
+    """ED-269 limits come from lowerLimit/upperLimit; a third coordinate is kept only as ``z_range_m``."""
+    ring = [
+        [6.60, 46.53, 500],
+        [6.62, 46.53, 500],
+        [6.62, 46.55, 510],
+        [6.60, 46.55, 500],
+        [6.60, 46.53, 500],
+    ]
+    doc = json.loads(broken(["features", 1, "geometry", 0, "horizontalProjection", "coordinates"], [ring]))
+    doc["features"][0]["geometry"][0]["horizontalProjection"]["center"] = [6.913, 46.431, 372.0]
+    zf = read_ed269(json.dumps(doc), text=True)
+    plain = read_ed269(json.dumps(DOC), text=True)
+    for z, p in zip(zf, plain, strict=True):
+        assert not z.geometry.has_z and z.geometry.equals_exact(p.geometry, 0.0)
+        assert (z.properties["lower_m"], z.properties["upper_m"]) == (
+            p.properties["lower_m"],
+            p.properties["upper_m"],
+        )
+        assert "z_values_m" not in z.properties  # ED-269 zones always have limits
+    assert zf.zones[0].properties["z_range_m"] == (372.0, 372.0)
+    assert zf.zones[1].properties["z_range_m"] == (500.0, 510.0)
+    assert "z_range_m" not in zf.zones[2].properties
+
+
+def _paths(value, prefix=()):
+    yield prefix
+    items = value.items() if isinstance(value, dict) else enumerate(value) if isinstance(value, list) else ()
+    for key, child in items:
+        yield from _paths(child, (*prefix, key))
+
+
+JSON_VALUES = st.recursive(
+    st.none() | st.booleans() | st.integers(-(10**20), 10**20) | st.floats() | st.text(max_size=5),
+    lambda inner: st.lists(inner, max_size=4) | st.dictionaries(st.text(max_size=4), inner, max_size=3),
+    max_leaves=8,
+)
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.sampled_from(list(_paths(DOC))[1:]), JSON_VALUES)
+def test_any_value_anywhere_reads_or_is_a_zone_file_error(path, value):
+    """Each value of the fixture replaced by any JSON value: zones, or a ZoneFileError, nothing else."""
+    doc = copy.deepcopy(DOC)
+    target = doc
+    for key in path[:-1]:
+        target = target[key]
+    target[path[-1]] = value
+    try:
+        zf = read_ed269(json.dumps(doc), text=True)
+    except ZoneFileError as err:
+        assert isinstance(err, ValueError) and str(err)
+    else:
+        assert all(not z.geometry.has_z for z in zf)

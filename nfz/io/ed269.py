@@ -162,6 +162,8 @@ def read_ed269(
                 or not feat["geometry"]
             ):
                 raise ValueError("a feature needs a non-empty 'geometry' list")
+            if ident is not None and not isinstance(ident, str):
+                raise ValueError(f"identifier (the zone's name) must be a string, but found {ident!r}")
             base = {k: v for k, v in feat.items() if k not in ("geometry", "applicability")}
             if "restriction" in base:
                 base["restriction"] = str(base["restriction"]).upper()
