@@ -112,3 +112,64 @@ def test_read_zones_errors(tmp_path):
 )
 def test_real_files_are_recognised(shared_data, filename, fmt):
     assert guess_format(shared_data / filename) == fmt
+
+
+# ---------------------------------------------------------------------------------------------------
+# Z and M coordinates (issue 11 item 1: a POLYGON Z was scrambled and flown through)
+
+
+def test_polygon_z_reads_as_its_lon_lat_polygon():
+    """The issue's zone: the 50.0-50.05 band, with its constant altitude recorded, not taken as a limit."""
+    text = "POLYGON Z ((0 50 1000, 2 50 1000, 2 50.05 1000, 0 50.05 1000, 0 50 1000))"
+    z = read_wkt(text, text=True).zones[0]
+    assert not z.geometry.has_z and z.geometry.bounds == (0.0, 50.0, 2.0, 50.05)
+    assert z.geometry.equals(shapely.box(0, 50, 2, 50.05))
+    assert z.properties == {"z_range_m": (1000.0, 1000.0), "z_values_m": (1000.0,)}
+
+
+@pytest.mark.parametrize(
+    ("text", "props"),
+    [
+        ("POLYGON M ((0 0 7, 1 0 7, 1 1 7, 0 0 7))", {}),  # M is a measure, not a height: dropped
+        (
+            "POLYGON ZM ((0 0 5 7, 1 0 5 8, 1 1 5 9, 0 0 5 7))",
+            {"z_range_m": (5.0, 5.0), "z_values_m": (5.0,)},
+        ),
+        ("POLYGON Z ((0 0 1, 1 0 2, 1 1 3, 0 0 1))", {"z_range_m": (1.0, 3.0)}),
+        (
+            "POLYGON Z ((0 0 1, 4 0 1, 4 4 1, 0 4 1, 0 0 1), (1 1 2, 2 1 2, 2 2 2, 1 1 2))",
+            {"z_range_m": (1.0, 2.0), "z_values_m": (1.0, 2.0)},
+        ),
+        (
+            "MULTIPOLYGON Z (((0 0 1, 1 0 1, 1 1 1, 0 0 1)), ((5 5 2, 6 5 2, 6 6 2, 5 5 2)))",
+            {"z_range_m": (1.0, 2.0), "z_values_m": (1.0, 2.0)},
+        ),
+    ],
+)
+def test_z_and_m_are_dropped_from_the_geometry(text, props):
+    """Read as the same zone as the geometry written without Z/M (zones fill holes, so compare zones)."""
+    z = read_wkt(text, text=True).zones[0]
+    flat = read_wkt(shapely.force_2d(shapely.from_wkt(text)).wkt, text=True).zones[0]
+    assert not z.geometry.has_z and z.geometry.equals_exact(flat.geometry, 0.0) and z.properties == props
+
+
+def test_z_beside_limits_is_not_a_value():
+    z = from_shapely(
+        shapely.from_wkt("POLYGON Z ((0 0 9, 1 0 9, 1 1 9, 0 0 9))"), properties=[{"upper_m": 120.0}]
+    ).zones[0]
+    assert z.properties == {"upper_m": 120.0, "z_range_m": (9.0, 9.0)}
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("POLYGON Z ((0 0 NaN, 1 0 1, 1 1 1, 0 0 1))", "non-finite Z coordinate nan"),
+        ("POLYGON ((0 0, 1 0 5, 1 1, 0 0))", "not WKT"),  # mixed dimensions
+        ("POLYGON ((0, 1 0, 1 1, 0 0))", "not WKT"),  # a position with one coordinate
+        ("POLYGON Z ((0 0, 1 0, 1 1, 0 0))", "not WKT"),  # Z declared, positions without it
+    ],
+)
+def test_bad_z_names_the_line(text, match):
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_wkt("POLYGON ((0 0, 1 0, 1 1, 0 0))\n" + text, text=True)
+    assert info.value.line == 2
