@@ -299,3 +299,131 @@ def test_swiss_openair_equals_its_geojson_conversion(shared_data):
         )
         assert (match.properties["lower_m"] == 0.0) == match.properties["ground_level"]
     assert {i.name for i in ours.issues_of("repaired")} == {i.name for i in theirs.issues_of("repaired")}
+
+
+# ---------------------------------------------------------------------------------------------------
+# Coordinates parsed by their grammar, not searched for (issue 11 item 5)
+
+CENTRE = "V X=46:00:00 N 007:00:00 E\n"
+
+
+@pytest.mark.parametrize(
+    ("record", "match"),
+    [
+        ("DP 46:35:00.5.5 N 006:35:00 E", "not a coordinate"),  # was read as latitude 5.5
+        ("DP 46:30:00 N 006:30:00 E 46:31:00 N 006:31:00 E", "not a coordinate"),  # second pair dropped
+        ("DP x46:30:00 N 006:30:00 E", "not a coordinate"),
+        ("DP 46:30:00 N 006:30:00 E garbage", "not a coordinate"),
+        ("DP 46:30:00 N 006:30:00 E,", "not a coordinate"),
+        ("DP 46:30:00 N 006:30:00", "not a coordinate"),
+        ("DP 46:30:00 E 006:30:00 N", "not a coordinate"),
+        ("DP 46 N 6 E", "not a coordinate"),  # degrees alone are not OpenAir
+        ("DP 46:30:00:00 N 006:30:00 E", "not a coordinate"),
+        ("DP 46:30.5:00 N 006:30:00 E", "not a coordinate"),
+        ("DP -46:30:00 N 006:30:00 E", "not a coordinate"),
+        ("DP 46:30:60 N 006:30:00 E", "less than 60.*'46:30:60'"),
+        ("DP 46:60 N 006:30 E", "less than 60.*'46:60'"),
+        ("DP 46:30:00 N 006:59:60.0 E", "less than 60"),
+        ("DP 90:00:01 N 006:30:00 E", "out of range"),
+        ("DP 46:30:00 N 180:00:00.1 E", "out of range"),
+        ("V X=46:00:00 N 007:00:00 E extra", "not a coordinate"),
+        ("V X=46:00:00 N", "not a coordinate"),
+        ("DB 46:30:00 N 006:30:00 E, 46:31:00 N 006:31:00 E, 46:32:00 N 006:32:00 E", "DB needs two"),
+        ("DB 46:30:00 N 006:30:00 E", "DB needs two"),
+        ("DB 46:30:00 N 006:30:00 E 46:31:00 N 006:31:00 E", "DB needs two"),
+        ("DB 46:30:00 N 006:30:00 E, 46:31:00 N 006:31:60 E", "less than 60"),
+        ("DA 2, 0, 90 x", "DA needs a radius and two angles"),
+        ("DA 2, 0, 90, 180", "DA needs a radius and two angles"),
+        ("DA 2, nan, 90", "DA needs a radius and two angles"),
+        ("DA 1e1, 0, 90", "DA needs a radius and two angles"),
+        ("DC 1 NM", "positive number of nautical miles"),
+        ("DC 1e1", "positive number of nautical miles"),
+        ("DC 1_0", "positive number of nautical miles"),
+    ],
+)
+def test_coordinate_records_must_match_their_grammar(record, match):
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_openair(f"AC R\nAN X\n{CENTRE}{record}\n", text=True)
+    assert info.value.line == 4 and record in str(info.value)
+
+
+@pytest.mark.parametrize(
+    "spelling",
+    [
+        "46:30:00 N 006:30:00 E",
+        "46:30:00N 006:30:00E",
+        "46:30:00N006:30:00E",
+        "46:30:00 N, 006:30:00 E",
+        "46:30:00 N,006:30:00 E",
+        "46:30 N 6:30 E",
+        "46:30.0 N 006:30.00 E",
+        "46:30:00.000 n 006:30:00 e",
+        "46:30:00\tN\t006:30:00\tE",
+    ],
+)
+def test_coordinate_spellings_read_the_same_vertex(spelling):
+    text = f"AC R\nAN X\nDP {spelling}\nDP 46:30:00 N 006:40:00 E\nDP 46:35:00 N 006:35:00 E\n"
+    ring = shapely.get_coordinates(read_openair(text, text=True).zones[0].geometry)
+    assert (6.5, 46.5) in [tuple(p) for p in ring.tolist()]
+
+
+@given(
+    st.integers(0, 89),
+    st.integers(0, 59),
+    st.integers(0, 5999),
+    st.integers(0, 179),
+    st.integers(0, 59),
+    st.integers(0, 5999),
+    st.sampled_from("NS"),
+    st.sampled_from("EW"),
+)
+def test_coordinates_equal_an_exact_oracle(lat_d, lat_m, lat_s, lon_d, lon_m, lon_s, ns, ew):
+    """D:M:S.ss against Fraction arithmetic (the reader's float sum is within 2 ulp of degrees < 180)."""
+    from fractions import Fraction
+
+    def exact(d, m, hundredths, neg):
+        return (-1 if neg else 1) * (d + Fraction(m, 60) + Fraction(hundredths, 360_000))
+
+    lat = f"{lat_d:02d}:{lat_m:02d}:{lat_s // 100:02d}.{lat_s % 100:02d} {ns}"
+    lon = f"{lon_d:03d}:{lon_m:02d}:{lon_s // 100:02d}.{lon_s % 100:02d} {ew}"
+    from nfz.io.openair import _parse_coord, _parse_two_coords  # the parsers every record uses
+
+    got = _parse_coord(f"{lat} {lon}")
+    assert _parse_two_coords(f"{lat} {lon}, {lat} {lon}") == (got, got)
+    want = (exact(lon_d, lon_m, lon_s, ew == "W"), exact(lat_d, lat_m, lat_s, ns == "S"))
+    for g, w in zip(got, want, strict=True):
+        assert abs(Fraction(g) - w) <= 2 * Fraction(np.spacing(180.0))
+
+
+def test_swiss_openair_reads_as_before(shared_data):
+    """The bundled real file reads exactly as before the grammar check.  The stored numbers were computed
+    with the searching reader (commit 3238028): 315 zones, 7 repairs, 19 cables, its bbox and vertex count;
+    and every DP vertex, parsed here independently (split on blanks, integers, Fraction), is a vertex of
+    its zone or of a reported cable."""
+    from fractions import Fraction
+
+    path = shared_data / "ch_flyland2016.openair.txt"
+    zf = read_openair(path, invalid="repair")
+    kinds = collections.Counter(i.kind for i in zf.issues)
+    assert len(zf) == 315 and kinds == {"repaired": 7, "not-an-area": 19}
+    assert zf.bounds == (5.466388888888889, 45.620555555555555, 10.078333333333333, 47.86611111111111)
+    coords = np.concatenate([shapely.get_coordinates(z.geometry) for z in zf])
+    assert coords.shape == (10428, 2)
+    assert coords.sum(axis=0).tolist() == pytest.approx([86025.65672164984, 488320.48417514167], rel=1e-13)
+
+    def angle(text):
+        d, m, s = (int(p) for p in text.split(":"))
+        return Fraction(d) + Fraction(m, 60) + Fraction(s, 3600)
+
+    ours = {tuple(np.round(p, 9)) for p in coords.tolist()}
+    names, cables = [], {i.name for i in zf.issues_of("not-an-area")}
+    missing = 0
+    for raw in path.read_text(encoding="utf-8-sig").splitlines():
+        parts = raw.split()
+        if parts[:1] == ["AN"]:
+            names.append(raw[3:].strip())
+        if parts[:1] == ["DP"] and names[-1] not in cables:
+            lat, ns, lon, ew = parts[1:]
+            assert (ns, ew) == ("N", "E")
+            missing += (round(float(angle(lon)), 9), round(float(angle(lat)), 9)) not in ours
+    assert len(names) == 334 and missing == 0
