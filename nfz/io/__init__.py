@@ -66,7 +66,7 @@ def guess_format(path: str | Path, /) -> str:
     if stripped.startswith(("{", "[")):
         try:
             data = json.loads(p.read_text(encoding="utf-8-sig"))
-        except json.JSONDecodeError:
+        except (ValueError, RecursionError):  # JSONDecodeError is a ValueError
             return "geojson"  # the reader reports the syntax error with its line
         if isinstance(data, dict) and data.get("type") in ("FeatureCollection", "Feature"):
             return "geojson"

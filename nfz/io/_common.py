@@ -7,6 +7,7 @@ import math
 import re
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -86,6 +87,18 @@ class ZoneFile:
 
     def issues_of(self, kind: str) -> tuple[ReadIssue, ...]:
         return tuple(i for i in self.issues if i.kind == kind)
+
+
+def read_source(source: str | Path, text: bool, builder: ZoneBuilder, errors: str = "strict") -> str:
+    """The text itself (``text`` true) or the file's content; an unreadable file is a ZoneFileError."""
+    if text:
+        return str(source)
+    try:
+        return Path(source).read_text(encoding="utf-8-sig", errors=errors)
+    except OSError as err:
+        raise builder.error(f"cannot read the file: {err.strerror or err}") from err
+    except UnicodeDecodeError as err:
+        raise builder.error(f"not a text file: {err.reason}") from err
 
 
 def check_policy(invalid: str) -> str:
@@ -206,6 +219,14 @@ def planar(geom: BaseGeometry, properties: Mapping[str, Any]) -> tuple[BaseGeome
     if constant and not limits:
         out["z_values_m"] = tuple(sorted({float(z[0]) for z in zs}))
     return flat, out
+
+
+def float_or_nan(value: int | float) -> float:
+    """``float(value)``, or NaN for an integer too large for a float (so callers reject it)."""
+    try:
+        return float(value)
+    except OverflowError:
+        return math.nan
 
 
 def positions(value: Any, what: str) -> np.ndarray:

@@ -16,7 +16,7 @@ from pyproj import Geod
 from shapely.errors import GEOSException
 from shapely.geometry import Polygon
 
-from ._common import ZoneBuilder, ZoneFile, positions
+from ._common import ZoneBuilder, ZoneFile, float_or_nan, positions
 from ._times import applicability_from_json
 from .geojson import load_json
 
@@ -25,6 +25,9 @@ __all__ = ["read_ed269"]
 _GEOD = Geod(ellps="WGS84")
 _UNITS = {"M": 1.0, "FT": 0.3048}
 _REFS = ("AGL", "AMSL")
+#: The largest circle radius read (10,000 km, a quarter meridian): a larger "circle" is drawn around the
+#: antipode, with no meaningful inside.
+MAX_RADIUS_M = 1e7
 
 
 def _circle(centre: Any, radius: float, n: int) -> Polygon:
@@ -43,7 +46,7 @@ def _number(value: Any, key: str) -> float:
             value = float(value)
         except ValueError:
             pass
-    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+    if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(float_or_nan(value)):
         raise ValueError(f"{key} must be a number, but found {value!r}")
     return float(value)
 
@@ -85,7 +88,7 @@ def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
             return Polygon(arrays[0], arrays[1:]), props
     if kind == "Circle":
         centre, radius = hp.get("center"), _number(hp.get("radius"), "Circle radius") * _UNITS[uom]
-        if not (radius > 0 and math.isfinite(radius)):
+        if not (0 < radius <= MAX_RADIUS_M):
             raise ValueError(f"Circle needs a positive radius (finite), but found {hp.get('radius')!r}")
         (position,) = positions([centre], "Circle center")
         lon, lat = float(position[0]), float(position[1])

@@ -15,7 +15,7 @@ from shapely.errors import GEOSException
 from shapely.geometry import MultiPolygon, Polygon, mapping
 
 from ..zones import Zone
-from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude, positions
+from ._common import ReadIssue, ZoneBuilder, ZoneFile, float_or_nan, parse_altitude, positions, read_source
 from ._times import applicability_from_json, applicability_to_json
 
 if TYPE_CHECKING:
@@ -37,11 +37,15 @@ _REFS = frozenset({"AGL", "GND", "SFC", "AMSL", "MSL", "FL", "UNL"})
 
 def load_json(source: str | Path, text: bool, builder: ZoneBuilder) -> Any:
     """Parse JSON, turning a syntax error (a truncated file, say) into a ZoneFileError with its line."""
-    content = str(source) if text else Path(source).read_text(encoding="utf-8-sig")
+    content = read_source(source, text, builder)
     try:
         return json.loads(content)
     except json.JSONDecodeError as err:
         raise builder.error(f"malformed JSON: {err.msg} (column {err.colno})", line=err.lineno) from err
+    except RecursionError as err:
+        raise builder.error("malformed JSON: nested too deeply") from err
+    except ValueError as err:  # an integer of more digits than Python converts
+        raise builder.error(f"malformed JSON: {err}") from err
 
 
 def _normalise(props: dict[str, Any]) -> dict[str, Any]:
@@ -58,7 +62,7 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
             out.pop(f"{which}_m", None)
             out.pop(f"{which}_ref", None)
             continue
-        if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(value):
+        if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(float_or_nan(value)):
             raise ValueError(f"{which}_m must be a number of metres, but found {value!r}")
         if ref is None:
             ref = "AMSL"

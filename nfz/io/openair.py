@@ -19,7 +19,7 @@ from pyproj import Geod
 from shapely.geometry import Polygon
 
 from ..errors import ZoneFileError
-from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude
+from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude, read_source
 
 __all__ = ["read_openair"]
 
@@ -43,6 +43,9 @@ _TWO_COORDS = re.compile(rf"{_pair_pattern(0)}\s*,\s*{_pair_pattern(1)}", re.IGN
 _NUMBER = r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)"
 _POSITIVE = re.compile(r"\+?(?:\d+(?:\.\d*)?|\.\d+)")
 _DA = re.compile(rf"(?P<r>{_NUMBER})\s*,\s*(?P<a0>{_NUMBER})\s*,\s*(?P<a1>{_NUMBER})")
+#: The largest radius read, 5,400 NM (10,000 km, a quarter meridian): a larger circle is drawn around the
+#: antipode, with no meaningful inside.
+_MAX_RADIUS_NM = 5400.0
 _IGNORED = {"AT", "SP", "SB"}
 _KEPT = {"AY": "type", "AF": "frequency", "AG": "station"}
 
@@ -81,8 +84,11 @@ def _parse_two_coords(text: str) -> tuple[tuple[float, float], tuple[float, floa
 def _radius(text: str) -> float:
     """A radius in nautical miles, as metres; raises ValueError unless a finite positive decimal."""
     value = float(text) if _POSITIVE.fullmatch(text.strip()) else math.nan
-    if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"radius must be a positive number of nautical miles, but found {text.strip()!r}")
+    if not (0 < value <= _MAX_RADIUS_NM):
+        raise ValueError(
+            f"radius must be a positive number of nautical miles up to {_MAX_RADIUS_NM}, but found "
+            f"{text.strip()!r}"
+        )
     return value * _NM
 
 
@@ -170,8 +176,8 @@ def read_openair(
     if not isinstance(circle_vertices, int) or circle_vertices < 8:
         raise ValueError(f"`circle_vertices` must be an integer >= 8, but found {circle_vertices!r}")
     path = None if text else str(source)
-    content = str(source) if text else Path(source).read_text(encoding="utf-8-sig", errors="replace")
     builder = ZoneBuilder(path, invalid)
+    content = read_source(source, text, builder, errors="replace")
     step = 360.0 / circle_vertices
     state: dict[str, Any] = {"centre": None, "clockwise": True}
     current: _Airspace | None = None
@@ -258,6 +264,8 @@ def read_openair(
                             f"DA needs a radius and two angles separated by commas, but found {rest!r}"
                         )
                     r, a0, a1 = _radius(m["r"]), float(m["a0"]), float(m["a1"])
+                    if not (math.isfinite(a0) and math.isfinite(a1)):
+                        raise ValueError(f"DA angles must be finite, but found {rest!r}")
                     current.points += _arc(centre, r, r, a0, a1, state["clockwise"], step)
                 else:
                     p0, p1 = _parse_two_coords(rest)

@@ -11,7 +11,7 @@ import shapely
 from shapely.errors import GEOSException
 from shapely.geometry.base import BaseGeometry
 
-from ._common import ReadIssue, ZoneBuilder, ZoneFile
+from ._common import ReadIssue, ZoneBuilder, ZoneFile, read_source
 
 __all__ = ["from_shapely", "read_wkt"]
 
@@ -35,7 +35,7 @@ def read_wkt(source: str | Path, /, *, invalid: str = "raise", text: bool = Fals
     (1, ['not-an-area'])
     """
     builder = ZoneBuilder(None if text else str(source), invalid)
-    content = str(source) if text else Path(source).read_text(encoding="utf-8-sig")
+    content = read_source(source, text, builder)
     for number, raw in enumerate(content.splitlines(), start=1):
         line = raw.strip()
         if not line or line.startswith("#"):
