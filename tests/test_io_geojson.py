@@ -414,3 +414,28 @@ def test_non_finite_z_names_the_feature():
     with pytest.raises(ZoneFileError, match="non-finite Z") as info:
         read_geojson(json.dumps(collection(feature([ring], name="n"))), text=True)
     assert info.value.feature == "#0 'n'"
+
+
+@pytest.mark.parametrize(
+    ("text", "match"),
+    [
+        ("[" * 100_000, "nested too deeply"),  # a RecursionError before
+        ('{"type": "FeatureCollection", "features": [' + "1" * 5000 + "]}", "4300 digits"),  # a ValueError
+        (
+            json.dumps(collection(feature(SQUARE, lower_m=10**400))),
+            "lower_m must be a number",  # an OverflowError
+        ),
+        (
+            json.dumps(collection(feature([[[6.0, 46.0], [10**400, 46.0], [6.1, 46.1], [6.0, 46.0]]]))),
+            "too large",
+        ),
+    ],
+)
+def test_json_beyond_python_limits_is_a_zone_file_error(text, match):
+    with pytest.raises(ZoneFileError, match=match):
+        read_geojson(text, text=True)
+
+
+def test_unreadable_file_is_a_zone_file_error(tmp_path):
+    with pytest.raises(ZoneFileError, match="cannot read the file"):
+        read_geojson(tmp_path)

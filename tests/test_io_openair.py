@@ -8,7 +8,7 @@ import collections
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from pyproj import Geod
 from shapely.geometry import Polygon
@@ -427,3 +427,50 @@ def test_swiss_openair_reads_as_before(shared_data):
             assert (ns, ew) == ("N", "E")
             missing += (round(float(angle(lon)), 9), round(float(angle(lat)), 9)) not in ours
     assert len(names) == 334 and missing == 0
+
+
+@pytest.mark.parametrize(
+    ("record", "match"),
+    [
+        ("DC 99999999999999", "up to 5400.0"),  # drew a self-intersecting 'circle' around the antipode
+        ("DA 1, 1" + "0" * 400 + ", 5", "DA angles must be finite"),  # a NaN sweep: 'cannot convert'
+    ],
+)
+def test_numbers_out_of_range_name_the_line(record, match):
+    with pytest.raises(ZoneFileError, match=match) as info:
+        read_openair(f"AC R\nAN X\n{CENTRE}{record}\n", text=True)
+    assert info.value.line == 4
+
+
+def test_unreadable_file_is_a_zone_file_error(tmp_path):
+    with pytest.raises(ZoneFileError, match="cannot read the file") as info:
+        read_openair(tmp_path / "absent.txt")
+    assert info.value.path == str(tmp_path / "absent.txt")
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_mutated_lines_read_or_name_the_line(data):
+    """A character inserted, deleted or replaced anywhere in the fixture: zones (never a vertex of a
+    malformed coordinate: each DP that still reads is a coordinate of the grammar), or a ZoneFileError
+    naming a line of the file."""
+    lines = FIXTURE.splitlines()
+    i = data.draw(st.integers(0, len(lines) - 1))
+    line = lines[i]
+    j = data.draw(st.integers(0, len(line)))
+    char = data.draw(st.sampled_from(list("0123456789:.,NSEW -+*x\t")))
+    how = data.draw(st.sampled_from(["insert", "delete", "replace"]))
+    mutated = line[:j] + ("" if how == "delete" else char) + line[j + (how != "insert") :]
+    text = "\n".join([*lines[:i], mutated, *lines[i + 1 :]]) + "\n"
+    try:
+        zf = read_openair(text, text=True)
+    except ZoneFileError as err:
+        assert err.line is not None and 1 <= err.line <= len(lines)
+    else:
+        from nfz.io.openair import _COORD
+
+        for raw in text.splitlines():
+            record, _, rest = raw.strip().partition(" ")
+            if record.upper() == "DP":
+                assert _COORD.fullmatch(rest.strip())
+        assert all(-90 <= y <= 90 for z in zf for _, y in shapely.get_coordinates(z.geometry))
