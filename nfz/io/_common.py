@@ -55,7 +55,8 @@ class ZoneFile:
     Attributes
     ----------
     zones : tuple of Zone
-        Validated zones; ``properties`` carry the file's attributes and the keys of :mod:`nfz.filters`.
+        Validated 2-D zones; ``properties`` carry the file's attributes and the keys of :mod:`nfz.filters`,
+        and ``z_range_m``/``z_values_m`` when the geometry had Z (see the readers; never a limit).
     issues : tuple of ReadIssue
         Every record repaired, rejected or not read as an area.
     format : str

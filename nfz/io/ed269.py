@@ -130,10 +130,18 @@ def read_ed269(
         (``uomDimensions`` ``M`` or ``FT`` converted to metres; the unit also applies to a circle's
         radius), and ``part``.
 
+    Notes
+    -----
+    Positions (polygon vertices, a circle's ``center``) may carry an altitude as a third coordinate.  The
+    zones are 2-D and their limits are ``lowerLimit``/``upperLimit`` only: the altitude is kept as
+    ``z_range_m`` ``(min, max)``, never as a limit (``z_values_m`` is not set, since every ED-269 zone has
+    limits).  Every position of a polygon must have the same number of coordinates, at least two.
+
     Raises
     ------
     ZoneFileError
-        For malformed JSON, a missing or malformed feature, limit, unit, reference, projection or
+        For an unreadable file, malformed JSON, a missing or malformed (or wrongly typed) feature,
+        identifier, limit, unit, reference, projection (a radius up to 10,000 km), position or
         schedule (sunrise/sunset events are not supported), naming the feature; or an invalid polygon
         under ``invalid="raise"``.
 

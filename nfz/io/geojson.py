@@ -168,11 +168,22 @@ def read_geojson(source: str | Path, /, *, invalid: str = "raise", text: bool = 
         ``lower``/``upper`` strings; ``restriction`` from ``restriction``, ``type`` or ``class``).  Features
         of other geometry types are listed as ``"not-an-area"`` issues.
 
+    Notes
+    -----
+    Positions may carry a third coordinate (Z, RFC 7946's altitude) and more (ignored).  The zones are 2-D
+    (lon/lat): Z is never taken as a vertical limit.  It is kept in the properties as ``z_range_m``
+    ``(min, max)``, and as ``z_values_m`` (the distinct values, sorted) when each ring has one constant Z
+    and the feature has no ``lower``/``upper`` limit, so that a flat zone drawn at an altitude keeps it.
+    Every position of a geometry must have the same number of coordinates, at least two.
+
     Raises
     ------
     ZoneFileError
-        For malformed JSON (with its line), a document that is not GeoJSON, a non-WGS84 ``crs``, bad or
-        non-finite coordinates, a ring with fewer than 3 distinct points, or an invalid polygon under
+        For an unreadable file, malformed JSON (with its line), a document that is not GeoJSON, a non-WGS84
+        ``crs``, bad or non-finite coordinates (positions of fewer than 2 or of mixed dimensions included),
+        a ring with fewer than 3 distinct points, a property of the wrong type (a ``name`` or ``type`` that
+        is not a string, a limit that is not a number or a reference that is not one of AGL, GND, SFC,
+        AMSL, MSL, FL, UNL, a malformed ``applicability``), or an invalid polygon under
         ``invalid="raise"`` (naming the feature).
 
     Examples

@@ -5,6 +5,12 @@ AMSL), ``AY`` type, ``AF``/``AG`` frequency and station (kept as properties), ``
 (labels and styles, ignored), ``V X=`` centre, ``V D=`` arc direction, ``V W=``/``V Z=`` (ignored),
 ``DP`` points, ``DA`` arcs by radius and angles, ``DB`` arcs between two points, ``DC`` circles.
 Distances are nautical miles, as the format says; arcs and circles are drawn geodesically on WGS84.
+
+Coordinates follow the OpenAir grammar exactly: latitude then longitude, each ``D:M:S[.s]`` or ``D:M[.m]``
+followed by its hemisphere (``N``/``S``, ``E``/``W``), separated by blanks or a comma, with minutes and
+seconds below 60, ``|lat| <= 90`` and ``|lon| <= 180``.  ``DP`` and ``V X=`` hold one coordinate, ``DB``
+two separated by a comma, ``DA`` a radius and two angles; anything before, between or after is an error.
+OpenAir has no third coordinate: the limits are ``AL``/``AH``.
 """
 
 from __future__ import annotations
@@ -157,8 +163,9 @@ def read_openair(
     Raises
     ------
     ZoneFileError
-        For an unknown record, a bad coordinate, altitude or number, or an invalid polygon under
-        ``invalid="raise"``; the message and ``.line`` give the line.
+        For an unreadable file, an unknown record, a coordinate that does not match the grammar above (or
+        is out of range), a bad altitude or number (a radius must be positive and at most 5,400 NM), or an
+        invalid polygon under ``invalid="raise"``; the message and ``.line`` give the line.
 
     Examples
     --------

@@ -22,11 +22,15 @@ def read_wkt(source: str | Path, /, *, invalid: str = "raise", text: bool = Fals
     Blank lines and lines starting with ``#`` are skipped; zones are named ``"line n"``.  Other geometry
     types are listed as ``"not-an-area"`` issues.
 
+    ``POLYGON Z``, ``POLYGON M``, ``POLYGON ZM`` (and the ``MULTIPOLYGON`` forms) are read as 2-D zones.
+    M (a measure) is dropped; Z is never taken as a vertical limit but kept as ``z_range_m`` ``(min, max)``
+    and, when every ring has one constant Z, ``z_values_m`` (the distinct values, sorted).
+
     Raises
     ------
     ZoneFileError
-        For a line that is not WKT, non-finite coordinates, or an invalid polygon under ``invalid="raise"``
-        (naming the line).
+        For an unreadable file, a line that is not WKT (positions of mixed dimensions included), non-finite
+        coordinates (Z too), or an invalid polygon under ``invalid="raise"`` (naming the line).
 
     Examples
     --------
@@ -63,6 +67,9 @@ def from_shapely(
     invalid: str = "raise",
 ) -> ZoneFile:
     """Zones from shapely Polygons/MultiPolygons in lon/lat, validated like the file readers.
+
+    Geometries with Z or M are made 2-D as :func:`read_wkt` does (Z kept as ``z_range_m`` and, when
+    constant per ring and the properties have no ``lower_m``/``upper_m``, ``z_values_m``).
 
     Examples
     --------
