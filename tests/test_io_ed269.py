@@ -277,6 +277,7 @@ def broken(path, value):
             "Circle center: a position must be a list of at least 2 numbers",
             "#0 'CONCERT'",
         ),
+        (broken(["features", 1, "restriction"], ["NO"]), r"restriction must be a string", "#1 'AIRPORT'"),
         (broken(["features", 1, "identifier"], 7), "identifier .* must be a string, but found 7", "#1 7"),
         # Positions of mixed dimension (with and without an altitude).
         (

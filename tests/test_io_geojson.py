@@ -263,10 +263,13 @@ def test_crs_as_a_plain_wgs84_name_is_accepted():
         ({"type": ["R"]}, r"type must be a string, but found \['R'\]"),
         ({"restriction": {"x": 1}}, r"restriction must be a string"),
         ({"name": 5}, r"name must be a string, but found 5"),
+        ([], r"properties must be an object or null, but found \[\]"),  # read as no properties before
+        (0, r"properties must be an object or null, but found 0"),
     ],
 )
 def test_malformed_property_values_name_the_feature(props, match):
-    doc = json.dumps(collection(feature(SQUARE), feature(SQUARE, **props)))
+    bad = feature(SQUARE, **props) if isinstance(props, dict) else {**feature(SQUARE), "properties": props}
+    doc = json.dumps(collection(feature(SQUARE), bad))
     with pytest.raises(ZoneFileError, match=match) as info:
         read_geojson(doc, text=True)
     assert info.value.feature is not None and info.value.feature.startswith("#1")

@@ -177,7 +177,9 @@ def read_ed269(
                 raise ValueError(f"identifier (the zone's name) must be a string, but found {ident!r}")
             base = {k: v for k, v in feat.items() if k not in ("geometry", "applicability")}
             if "restriction" in base:
-                base["restriction"] = str(base["restriction"]).upper()
+                if not isinstance(base["restriction"], str):
+                    raise ValueError(f"restriction must be a string, but found {base['restriction']!r}")
+                base["restriction"] = base["restriction"].upper()
             base["applicability"] = applicability_from_json(
                 [] if feat.get("applicability") is None else feat["applicability"]
             )

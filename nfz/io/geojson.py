@@ -124,7 +124,7 @@ def features_to_zones(data: Any, builder: ZoneBuilder) -> ZoneFile:
     for i, feat in enumerate(features):
         if not isinstance(feat, dict) or feat.get("type") != "Feature":
             raise builder.error("not a GeoJSON Feature", feature=f"#{i}")
-        props = feat.get("properties") or {}
+        props = {} if feat.get("properties") is None else feat["properties"]
         if not isinstance(props, dict):
             raise builder.error(f"properties must be an object or null, but found {props!r}", feature=f"#{i}")
         name = props.get("name")
