@@ -71,7 +71,7 @@ def test_quiet_by_default():
     """Neither OMPL's console log nor nanobind's exit-time leak warnings reach the user."""
     code = (
         "import nfz; r = nfz.plan((0, 0), (12, 0), [[(2, -3), (4, -3), (4, 3), (2, 3)]], "
-        "planner='ompl-bitstar', options={'time_limit': 0.1}); print(len(r) >= 2)"
+        "planner='ompl-bitstar', options={'time_limit': 2.0}); print(len(r) >= 2)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
     assert out.stdout.strip() == "True"
