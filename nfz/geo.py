@@ -56,6 +56,20 @@ def _as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
     return arr
 
 
+def _as_points(value: Any, argument: str) -> NDArray[np.float64]:
+    """One point ``(2,)`` or points ``(n, 2)`` as an ``(n, 2)`` float64 array; anything else (three
+    columns in particular) is refused rather than reshaped into wrong pairs."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise ValueError(f"`{argument}` must be an (n, 2) array of points, but found {value!r}") from err
+    if arr.shape == (2,):
+        return arr.reshape(1, 2)
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise ValueError(f"`{argument}` must be an (n, 2) array of points, but found shape {arr.shape}")
+    return arr
+
+
 class LocalFrame:
     """An azimuthal equidistant projection on WGS84 centred at ``(lon, lat)``: metres east and north.
 
@@ -95,19 +109,20 @@ class LocalFrame:
 
     def forward(self, lonlat: ArrayLike, /) -> NDArray[np.float64]:
         """(n, 2) lon/lat degrees to (n, 2) metres."""
-        arr = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+        arr = _as_points(lonlat, "lonlat")
         x, y = self._fwd.transform(arr[:, 0], arr[:, 1])
         return np.column_stack([x, y])
 
     def inverse(self, xy: ArrayLike, /) -> NDArray[np.float64]:
         """(n, 2) metres to (n, 2) lon/lat, longitudes within 180 degrees of the centre's."""
-        arr = np.asarray(xy, dtype=np.float64).reshape(-1, 2)
+        arr = _as_points(xy, "xy")
         lon, lat = self._inv.transform(arr[:, 0], arr[:, 1])
         lon0 = self.centre[0]
         return np.column_stack([lon0 + (np.asarray(lon) - lon0 + 180.0) % 360.0 - 180.0, lat])
 
     def project(self, geom: BaseGeometry, /) -> BaseGeometry:
-        """A lon/lat shapely geometry in this frame's metres (vertices projected)."""
+        """A lon/lat shapely geometry in this frame's metres (vertices projected; a third coordinate is
+        dropped)."""
         return shapely.transform(geom, self.forward)
 
     def unproject(self, geom: BaseGeometry, /) -> BaseGeometry:
@@ -115,7 +130,7 @@ class LocalFrame:
 
     def distance(self, lonlat: ArrayLike, /) -> NDArray[np.float64]:
         """Geodesic distances (metres) from the centre to (n, 2) lon/lat points."""
-        arr = np.asarray(lonlat, dtype=np.float64).reshape(-1, 2)
+        arr = _as_points(lonlat, "lonlat")
         n = len(arr)
         _, _, d = _GEOD.inv(np.full(n, self.centre[0]), np.full(n, self.centre[1]), arr[:, 0], arr[:, 1])
         return np.asarray(d, dtype=np.float64)
@@ -142,18 +157,19 @@ class LocalFrame:
     def edge_sag(self, geom: BaseGeometry, /) -> float:
         """The largest distance (metres) between a lon/lat polygon edge's midpoint, projected, and the
         projected edge's chord: how far straight lines in degrees bend in this frame."""
-        sags = [self._ring_sags(np.asarray(r.coords)) for r in _rings(geom)]
+        sags = [self._ring_sags(shapely.get_coordinates(r)) for r in _rings(geom)]
         return max((float(np.max(x)) for x in sags if x.size), default=0.0)
 
     def straighten(self, geom: BaseGeometry, /, *, tolerance: float = 1.0) -> BaseGeometry:
         """A lon/lat polygon with every edge that bends more than ``tolerance`` metres in this frame split
         evenly (in degrees) into enough parts that none does (the sag falls with the square of the length).
+        The result is two-dimensional: a third coordinate (altitude) is dropped, never paired up.
         """
         parts = []
         for poly in getattr(geom, "geoms", [geom]):
             rings = []
             for r in [poly.exterior, *poly.interiors]:
-                ring = np.asarray(r.coords)
+                ring = shapely.get_coordinates(r)
                 sags = self._ring_sags(ring)
                 pieces = np.maximum(1, np.ceil(np.sqrt(sags / tolerance) * 1.05)).astype(int)
                 out = [ring[:1]]

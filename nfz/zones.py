@@ -40,14 +40,46 @@ def _fill_holes(geom: BaseGeometry) -> Polygon | MultiPolygon:
     return MultiPolygon(parts)
 
 
+def _as_planar(geom: Any, label: str) -> BaseGeometry:
+    """The one converter where zone geometry enters: a shapely geometry or an ``(n, 2)`` / ``(n, 3)``
+    vertex array, as a two-dimensional shapely geometry.
+
+    A third coordinate (GeoJSON's and WKT's altitude, ``POLYGON Z``) is not a planar coordinate: it is
+    dropped here, before any other step, so that every later step sees ``(x, y)`` pairs only.
+    """
+    if isinstance(geom, BaseGeometry):
+        return shapely.force_2d(geom) if shapely.has_z(geom) else geom
+    try:
+        coords = np.asarray(geom, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InvalidZoneError(
+            f"zone {label} must be a shapely Polygon/MultiPolygon or an (n, 2) or (n, 3) array of "
+            f"vertices, but found {type(geom).__name__}"
+        ) from err
+    if coords.ndim != 2 or coords.shape[1] not in (2, 3):
+        raise InvalidZoneError(
+            f"zone {label} vertices must have shape (n, 2), or (n, 3) with altitudes, but found shape "
+            f"{coords.shape}"
+        )
+    coords = coords[:, :2]
+    if not np.all(np.isfinite(coords)):
+        raise InvalidZoneError(f"zone {label} has non-finite vertex coordinates")
+    distinct = len(np.unique(coords, axis=0))
+    if distinct < 3:
+        raise InvalidZoneError(f"zone {label} needs at least 3 distinct vertices, but found {distinct}")
+    return Polygon(coords)
+
+
 @dataclass(frozen=True, eq=False)
 class Zone:
     """A no-fly zone: an open polygonal region that no route may enter.
 
     Parameters
     ----------
-    geometry : shapely Polygon or MultiPolygon, or (n, 2) array_like
-        The zone's shape; an array is read as the vertices of one polygon's shell.
+    geometry : shapely Polygon or MultiPolygon, or (n, 2) or (n, 3) array_like
+        The zone's shape; an array is read as the vertices of one polygon's shell.  A third coordinate
+        (an altitude, as in GeoJSON ``[lon, lat, alt]`` or WKT ``POLYGON Z``) is dropped: zones are
+        planar, and their vertical limits belong in ``properties``.
     name : str, optional
         A label used in error messages and plots.
     repair : bool, default False
@@ -58,7 +90,7 @@ class Zone:
     Attributes
     ----------
     geometry : shapely Polygon or MultiPolygon
-        The validated shape with its holes filled: a hole does not make a zone passable.
+        The validated two-dimensional shape with its holes filled: a hole does not make a zone passable.
     rings : tuple of (n_k, 2) float64 ndarray
         The counter-clockwise shells, without repeated closing vertex, used by the exact predicates.
     hull : (h, 2) float64 ndarray
@@ -91,26 +123,7 @@ class Zone:
         geom = self.geometry
         if isinstance(geom, Zone):
             geom = geom.geometry
-        if not isinstance(geom, BaseGeometry):
-            try:
-                coords = np.asarray(geom, dtype=np.float64)
-            except (TypeError, ValueError) as err:
-                raise InvalidZoneError(
-                    f"zone {label} must be a shapely Polygon/MultiPolygon or an (n, 2) array of vertices, "
-                    f"but found {type(geom).__name__}"
-                ) from err
-            if coords.ndim != 2 or coords.shape[1] != 2:
-                raise InvalidZoneError(
-                    f"zone {label} vertices must have shape (n, 2), but found shape {coords.shape}"
-                )
-            if not np.all(np.isfinite(coords)):
-                raise InvalidZoneError(f"zone {label} has non-finite vertex coordinates")
-            distinct = len(np.unique(coords, axis=0))
-            if distinct < 3:
-                raise InvalidZoneError(
-                    f"zone {label} needs at least 3 distinct vertices, but found {distinct}"
-                )
-            geom = Polygon(coords)
+        geom = _as_planar(geom, label)
         if not isinstance(geom, Polygon | MultiPolygon):
             raise InvalidZoneError(f"zone {label} must be polygonal, but found a {geom.geom_type}")
         if geom.is_empty:
