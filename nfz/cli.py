@@ -2,7 +2,9 @@
 
 ``pavnav plan ZONES --from LON,LAT --to LON,LAT [--margin 150] [--planner visibility] [--altitude 120]
 [--ground M|MIN,MAX] [--time 2026-12-12T17:00Z] [-o route.geojson] [--plot route.png]`` and
-``pavnav zones ZONES``.  Exit status: 0 ok, 2 bad arguments or input, 1 no route (the reason is printed).
+``pavnav zones ZONES``.  Exit status: 0 ok, 2 bad arguments or input, 1 no route (the reason is printed),
+including a planned route that fails the independent check of :func:`nfz.geo.check_lonlat_route` (it is
+never written).
 """
 
 from __future__ import annotations
@@ -20,7 +22,7 @@ from typing import Any
 
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
-from .geo import GeoRoute, plan_lonlat
+from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
 from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
 from .planning import planners
 from .zones import Zone
@@ -373,6 +375,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
     except NoPathError as err:
         print(f"pavnav: no route: {err}", file=sys.stderr)
+        return 1
+    except UnsafeRouteError as err:  # a defect caught by the second line of defence: nothing is written
+        print(f"pavnav: error: no safe route: {err}", file=sys.stderr)
         return 1
     except BrokenPipeError:  # `pavnav zones FILE | head`: stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())

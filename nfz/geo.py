@@ -30,12 +30,12 @@ from pyproj import CRS, Geod, Transformer
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from .errors import EndpointInZoneError, NoPathError, ProjectionError
+from .errors import EndpointInZoneError, NFZError, NoPathError, ProjectionError
 from .planning import plan
 from .route import Route
 from .zones import Zone, _check_margin, as_zones
 
-__all__ = ["GeoRoute", "LocalFrame", "plan_lonlat"]
+__all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
 
 _GEOD = Geod(ellps="WGS84")
 _R = 6_371_008.8
@@ -44,6 +44,27 @@ MAX_RADIUS = 1_000_000.0
 #: Zone edges that bend more than this (metres) in the frame are split before projecting
 #: (:meth:`LocalFrame.straighten`), which keeps the sag added to the margin small.
 _SAG_TOLERANCE = 1.0
+#: The independent check of :func:`check_lonlat_route`: depth (metres) a route may reach inside a zone,
+#: the geodesic step (metres) that densifies the route, and the step (degrees) that densifies zone edges.
+CHECK_TOLERANCE = 0.5
+_CHECK_STEP = 100.0
+_CHECK_ZONE_STEP = 0.01
+
+
+class UnsafeRouteError(NFZError, RuntimeError):
+    """A planned lon/lat route enters a zone: the independent check of :func:`check_lonlat_route` failed.
+
+    ``.zone`` is the zone entered, ``.point`` the (lon, lat) deepest inside it and ``.depth`` that depth
+    in metres.
+    """
+
+    def __init__(
+        self, message: str, *, zone: Any = None, point: tuple[float, float] | None = None, depth: float = 0.0
+    ) -> None:
+        super().__init__(message)
+        self.zone = zone
+        self.point = point
+        self.depth = depth
 
 
 def _as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
@@ -266,6 +287,134 @@ def _densify(xy: NDArray[np.float64], step: float) -> NDArray[np.float64]:
     return np.concatenate(out)
 
 
+def _geodesic_densify(lonlat: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    """Points every ``step`` metres or less along the geodesics between consecutive (lon, lat) points,
+    longitudes unwrapped to stay continuous with the first point of each segment."""
+    out = [lonlat[:1]]
+    for a, b in itertools.pairwise(lonlat):
+        dist = float(_GEOD.inv(a[0], a[1], b[0], b[1])[2])
+        n = math.ceil(dist / step) - 1
+        if n > 0:
+            mid = np.array(_GEOD.npts(a[0], a[1], b[0], b[1], n), dtype=np.float64).reshape(-1, 2)
+            mid[:, 0] = a[0] + (mid[:, 0] - a[0] + 180.0) % 360.0 - 180.0
+            out.append(mid)
+        out.append(b[None])
+    return np.concatenate(out)
+
+
+def _as_lonlat_polygon(zone: Any) -> BaseGeometry:
+    """The lon/lat polygon of a zone as the caller gave it, without :class:`Zone`'s conversion (an
+    independent reading for the check): a Zone's geometry, a shapely geometry, or the first two columns
+    of a vertex array."""
+    if isinstance(zone, Zone):
+        return zone.geometry
+    if isinstance(zone, BaseGeometry):
+        return zone
+    return Polygon(np.asarray(zone, dtype=np.float64)[:, :2])
+
+
+def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float = CHECK_TOLERANCE) -> None:
+    """Check a lon/lat route against lon/lat zones in a frame of its own: the second line of defence of
+    :func:`plan_lonlat`.
+
+    The route is the sequence of geodesics between consecutive waypoints (densified every 100 m with
+    pyproj's :meth:`~pyproj.Geod.npts`); a zone's edges are straight in lon/lat degrees, as the planner
+    reads them (densified every 0.01 degree).  Both are projected to a transverse Mercator frame on WGS84
+    centred on the route, a projection independent of the planner's azimuthal-equidistant
+    :class:`LocalFrame` (no code or frame shared with projection, zone selection or edge bending), and
+    the route must not meet the zone shrunk by ``tolerance`` (a GEOS negative buffer, whose chords lie
+    inside the exact shrunk zone, so the test errs towards passing only within 2 % of ``tolerance``).
+
+    What is guaranteed: no point of the route is more than ``tolerance`` (times the transverse Mercator
+    scale, within 1.3 % of 1 inside 1,000 km) inside any zone's interior.  Why ``tolerance`` is needed:
+    the planner's segments are straight in its own frame, not geodesics (with the default 1 km
+    ``densify`` of :func:`plan_lonlat` they differ by at most 2 mm within 1,000 km of the frame's centre;
+    a 50 km ``densify`` would allow 5 m), and the densified zone edges bend by centimetres in the check
+    frame; so a valid route with ``margin=0``, which may touch a zone's
+    boundary, passes with the default 0.5 m, and with a margin ``m > 0`` it keeps ``m`` from every zone,
+    far from the 0.5 m this check allows.  The margin itself is not re-checked here (the planner's exact
+    predicates hold it in the planning frame): this check is about never entering a zone.
+
+    Parameters
+    ----------
+    waypoints : (m, 2) array_like
+        Lon/lat degrees; longitudes may be unwrapped beyond +-180.
+    zones : iterable of Zone, shapely polygons or vertex arrays, in lon/lat degrees
+    tolerance : float, default 0.5
+        Metres.  With ``tolerance=0`` any meeting of the route with a zone's open interior (GEOS) fails.
+
+    Raises
+    ------
+    UnsafeRouteError
+        If the route goes deeper than ``tolerance`` into a zone; it names the zone, the depth (at the
+        deepest of the route points 100 m apart) and the length inside (metres), and that (lon, lat).
+    ValueError
+        For waypoints that are not finite (m >= 1, 2) lon/lat or a negative ``tolerance``.
+
+    Time complexity: O(p log p + v) for p route points and v densified vertices of the zones whose
+    bounding box meets the route's.
+
+    Examples
+    --------
+    >>> box = Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52), (6.60, 46.52)], name="box")
+    >>> check_lonlat_route([(6.59, 46.49), (6.63, 46.49)], [box])  # 1 km south of it: passes
+    >>> check_lonlat_route([(6.59, 46.51), (6.63, 46.51)], [box])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    nfz.geo.UnsafeRouteError: the route enters zone 'box' by 718.0 m (1535 m of it inside) near (6.610645, ...
+    """
+    wp = _as_points(waypoints, "waypoints")
+    if len(wp) == 0 or not np.all(np.isfinite(wp)) or np.any(np.abs(wp[:, 1]) > 90):
+        raise ValueError(
+            f"`waypoints` must be one or more finite (lon, lat) with |lat| <= 90, but found {waypoints!r}"
+        )
+    if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance >= 0):
+        raise ValueError(f"`tolerance` must be a non-negative number of metres, but found {tolerance!r}")
+    if isinstance(zones, Zone | BaseGeometry):
+        zones = [zones]
+    items = [(z, _as_lonlat_polygon(z)) for z in zones]
+    dense = _geodesic_densify(wp, _CHECK_STEP)
+    pad = 1e-3  # degrees: more than the geodesics bulge between points 100 m apart
+    (x0, y0), (x1, y1) = dense.min(axis=0) - pad, dense.max(axis=0) + pad
+    lon0 = (float(dense[:, 0].mean()) + 180.0) % 360.0 - 180.0
+    lat0 = float(y0 + y1) / 2
+    crs = CRS.from_proj4(f"+proj=tmerc +lat_0={lat0!r} +lon_0={lon0!r} +k=1 +datum=WGS84 +units=m +no_defs")
+    tm = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+
+    def to_tm(c: NDArray[np.float64]) -> NDArray[np.float64]:
+        return np.column_stack(tm.transform(c[:, 0], c[:, 1]))
+
+    points = to_tm(dense)
+    line = LineString(points) if len(points) > 1 else shapely.Point(points[0])
+    shapely.prepare(line)
+    for zone, geom in items:
+        bx0, by0, bx1, by1 = shapely.bounds(geom)
+        if by1 < y0 or by0 > y1 or not any(bx0 + t <= x1 and bx1 + t >= x0 for t in (-360.0, 0.0, 360.0)):
+            continue  # the zone's edges are straight in degrees: it lies within its lon/lat box
+        for part in getattr(geom, "geoms", [geom]):
+            metric = shapely.transform(shapely.segmentize(part, _CHECK_ZONE_STEP), to_tm)
+            if tolerance > 0:
+                hit = shapely.intersects(line, shapely.buffer(metric, -tolerance))
+            else:
+                hit = shapely.relate_pattern(line, metric, "T********")
+            if not hit:
+                continue
+            inside = shapely.contains_xy(metric, points[:, 0], points[:, 1])
+            depths = np.where(inside, shapely.distance(shapely.points(points), metric.exterior), 0.0)
+            k = int(np.argmax(depths))
+            length = float(shapely.intersection(line, metric).length)
+            label = zone.label if isinstance(zone, Zone) else repr(zone)[:60]
+            where = (round(float(dense[k, 0]), 6), round(float(dense[k, 1]), 6))
+            raise UnsafeRouteError(
+                f"the route enters zone {label} by {depths[k]:.1f} m ({length:.0f} m of it inside) near "
+                f"{where}, beyond the {tolerance:g} m tolerance of the independent check: a defect, please "
+                "report it",
+                zone=zone,
+                point=where,
+                depth=float(depths[k]),
+            )
+
+
 def plan_lonlat(
     start: ArrayLike,
     goal: ArrayLike,
@@ -317,6 +466,8 @@ def plan_lonlat(
         For bad endpoints, margin, planner or region.
     ProjectionError
         If the region is larger than ``max_radius``.
+    UnsafeRouteError
+        If the final lon/lat route fails :func:`check_lonlat_route` against ``zones`` (a defect).
     EndpointInZoneError
         If an endpoint lies in a zone or within the margin of one (named, in lon/lat).
     NoPathError
@@ -441,7 +592,10 @@ def plan_lonlat(
         lonlat[i] = p
         if abs(p[0] - lon0) > 180.0:
             lonlat[i, 0] = lon0 + (p[0] - lon0 + 180.0) % 360.0 - 180.0
+    t0 = time.perf_counter()
+    check_lonlat_route(lonlat, zs)  # the second line of defence, against the zones as given
     info = {
+        "check_seconds": time.perf_counter() - t0,
         "planar_margin": planar_margin,
         "scale_bound": k,
         "edge_sag": sag,
