@@ -372,7 +372,7 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
         raise ValueError(f"`tolerance` must be a non-negative number of metres, but found {tolerance!r}")
     if isinstance(zones, Zone | BaseGeometry):
         zones = [zones]
-    items = [(z, _as_lonlat_polygon(z)) for z in zones]
+    items = [(z, _as_lonlat_polygon(z)) for z in zones]  # labelled as `as_zones` would: "zones[3]"
     dense = _geodesic_densify(wp, _CHECK_STEP)
     pad = 1e-3  # degrees: more than the geodesics bulge between points 100 m apart
     (x0, y0), (x1, y1) = dense.min(axis=0) - pad, dense.max(axis=0) + pad
@@ -387,7 +387,7 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
     points = to_tm(dense)
     line = LineString(points) if len(points) > 1 else shapely.Point(points[0])
     shapely.prepare(line)
-    for zone, geom in items:
+    for i, (zone, geom) in enumerate(items):
         bx0, by0, bx1, by1 = shapely.bounds(geom)
         if by1 < y0 or by0 > y1 or not any(bx0 + t <= x1 and bx1 + t >= x0 for t in (-360.0, 0.0, 360.0)):
             continue  # the zone's edges are straight in degrees: it lies within its lon/lat box
@@ -403,7 +403,7 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
             depths = np.where(inside, shapely.distance(shapely.points(points), metric.exterior), 0.0)
             k = int(np.argmax(depths))
             length = float(shapely.intersection(line, metric).length)
-            label = zone.label if isinstance(zone, Zone) else repr(zone)[:60]
+            label = zone.label if isinstance(zone, Zone) else repr(f"zones[{i}]")
             where = (round(float(dense[k, 0]), 6), round(float(dense[k, 1]), 6))
             raise UnsafeRouteError(
                 f"the route enters zone {label} by {depths[k]:.1f} m ({length:.0f} m of it inside) near "

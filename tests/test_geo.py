@@ -312,3 +312,163 @@ def test_hundreds_of_km_on_the_whole_uk_map(shared_data):
     route = plan_lonlat(start, goal, zones, margin=MARGIN, planner="visibility")
     _check(route, start, goal, zones)
     assert route.info["region_radius"] > 200_000 and len(route.zones) < len(zones) / 10
+
+
+# ---------------------------------------------------------------------------------------------------
+# Zones with altitudes (issue 11, item 1): the edge-bending step reshaped 3-column rings into pairs
+
+#: The issue's band 0-2 E, 50-50.05 N, with 4, 5 or 6 vertices (extra ones on the long edges).
+BAND = {
+    4: [(0, 50), (2, 50), (2, 50.05), (0, 50.05)],
+    5: [(0, 50), (2, 50), (2, 50.05), (1, 50.05), (0, 50.05)],
+    6: [(0, 50), (1, 50), (2, 50), (2, 50.05), (1, 50.05), (0, 50.05)],
+}
+
+
+@pytest.mark.parametrize("n", sorted(BAND))
+@pytest.mark.parametrize("altitudes", ["1000", "0-100"])
+def test_zones_with_altitudes_plan_like_their_planar_zones(n, altitudes):
+    """The issue's run gave a route 118 km inside the zone (4 vertices, alt 1000), an IndexError (5) or a
+    reshape ValueError (4, 6 with alt 0-100); each now plans the planar zone's route, clear of the zone."""
+    flat = BAND[n]
+    alt = [1000.0] * n if altitudes == "1000" else np.linspace(0.0, 100.0, n).tolist()
+    xyz = shapely.Polygon([(x, y, a) for (x, y), a in zip(flat, alt, strict=True)])
+    start, goal = (-0.3, 49.999), (2.3, 49.999)
+    reference = plan_lonlat(start, goal, [Zone(flat)], margin=150.0)
+    for zone in (xyz, shapely.MultiPolygon([xyz])):
+        route = plan_lonlat(start, goal, [zone], margin=150.0)
+        assert np.array_equal(route.waypoints, reference.waypoints)
+        assert utm_clearance(route, [Zone(flat)]) >= 150.0 * (1 - 1e-3)
+        assert route.waypoints[:, 1].min() < 50.0 - 0.0013  # around the south side, 150 m below 50 N
+
+
+def test_frame_reads_rings_in_two_dimensions():
+    """`edge_sag` and `straighten` of a Polygon Z equal those of its planar polygon; points with three
+    columns are refused, naming the shape, instead of being reshaped into wrong pairs."""
+    frame = frame_at((-0.2, 51.5))
+    flat = [(-1.0, 51.0), (0.5, 51.0), (0.5, 51.8), (-0.3, 51.9), (-1.0, 51.8)]
+    xyz = shapely.Polygon([(x, y, 10.0 * i) for i, (x, y) in enumerate(flat)])
+    assert frame.edge_sag(xyz) == frame.edge_sag(shapely.Polygon(flat)) > 1.0
+    fine = frame.straighten(xyz)
+    assert not fine.has_z and shapely.equals_exact(fine, frame.straighten(shapely.Polygon(flat)), 0.0)
+    assert not frame.project(xyz).has_z
+    for method in (frame.forward, frame.inverse, frame.distance):
+        with pytest.raises(
+            ValueError, match=r"must be an \(n, 2\) array of points, but found shape \(5, 3\)"
+        ):
+            method(np.zeros((5, 3)))
+
+
+# ---------------------------------------------------------------------------------------------------
+# The second line of defence: the final lon/lat route against the zones, in a frame of its own
+
+AIRFIELD = ((6.60, 46.50, 6.62, 46.52), "airfield")
+
+
+def _metres_east(lon, lat, metres):
+    return moved((lon, lat), 90.0, metres)[0] if metres >= 0 else moved((lon, lat), 270.0, -metres)[0]
+
+
+@given(st.floats(-3.0, 3.0), st.sampled_from([0.0, 0.1, 0.5, 1.0]))
+def test_check_fails_exactly_beyond_the_tolerance(depth, tolerance):
+    """A meridian (a geodesic) ``depth`` metres inside the airfield's west edge (outside if negative)
+    fails the check exactly when ``depth`` exceeds the tolerance (up to the 2 % of the buffer's chords and
+    1 cm of projection)."""
+    zone = box(*AIRFIELD[0], AIRFIELD[1])
+    if abs(depth - tolerance) < 0.02 * tolerance + 0.01:
+        return
+    lon = _metres_east(6.60, 46.51, depth)
+    route = [(lon, 46.49), (lon, 46.53)]
+    if depth > tolerance:
+        with pytest.raises(nfz.geo.UnsafeRouteError, match="enters zone 'airfield'") as info:
+            nfz.geo.check_lonlat_route(route, [zone], tolerance=tolerance)
+        assert info.value.zone is zone and info.value.depth == pytest.approx(depth, abs=0.01)
+        assert 2200 < float(str(info.value).split("m of it inside")[0].split("(")[-1]) < 2250
+    else:
+        nfz.geo.check_lonlat_route(route, [zone], tolerance=tolerance)
+
+
+def test_check_reads_zones_as_given_and_over_the_antimeridian():
+    """Polygon Z, (n, 3) arrays and a zone split at 180 degrees against an unwrapped route."""
+    flat = [(6.60, 46.50), (6.62, 46.50), (6.62, 46.52), (6.60, 46.52)]
+    through = [(6.59, 46.51), (6.63, 46.51)]
+    for zone in ([(x, y, 120.0) for x, y in flat], shapely.Polygon([(x, y, 5.0) for x, y in flat])):
+        with pytest.raises(nfz.geo.UnsafeRouteError):
+            nfz.geo.check_lonlat_route(through, [zone])
+        nfz.geo.check_lonlat_route([(6.59, 46.49), (6.63, 46.49)], [zone])
+    split = shapely.MultiPolygon(
+        [shapely.box(179.9, -17.1, 180.0, -16.9), shapely.box(-180.0, -17.1, -179.9, -16.9)]
+    )
+    with pytest.raises(nfz.geo.UnsafeRouteError, match=r"zone 'zones\[1\]' by 5\d\d\d\.\d m"):
+        nfz.geo.check_lonlat_route([(180.05, -17.0), (180.3, -17.0)], [box(0, 0, 1, 1, "far"), split])
+    nfz.geo.check_lonlat_route([(179.8, -17.2), (180.2, -17.2)], [split])
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"waypoints": np.zeros((3, 3))}, r"`waypoints` must be an \(n, 2\) array of points"),
+        ({"waypoints": [(0.0, 95.0)]}, "`waypoints` must be one or more finite"),
+        ({"waypoints": np.zeros((0, 2))}, "`waypoints` must be one or more finite"),
+        ({"tolerance": -1.0}, "`tolerance` must be a non-negative number of metres, but found -1.0"),
+        ({"tolerance": float("nan")}, "`tolerance`"),
+    ],
+)
+def test_check_bad_arguments(kwargs, match):
+    args = {"waypoints": [(6.0, 46.0), (6.1, 46.0)], "tolerance": 0.5} | kwargs
+    with pytest.raises(ValueError, match=match):
+        nfz.geo.check_lonlat_route(args["waypoints"], [], tolerance=args["tolerance"])
+
+
+def _through_the_airfield():
+    zones = [box(*AIRFIELD[0], AIRFIELD[1])]
+    return (6.59, 46.51), (6.67, 46.51), zones  # the frame's centre, 6.63 E, is outside the airfield
+
+
+def test_check_catches_a_projection_fault(monkeypatch):
+    """A frame that projects zones 3 km north of where they are: the planner flies the straight line
+    through the real airfield, and the check refuses it."""
+    start, goal, zones = _through_the_airfield()
+    project = LocalFrame.project
+    monkeypatch.setattr(
+        LocalFrame, "project", lambda self, g: shapely.affinity.translate(project(self, g), 0.0, 3000.0)
+    )
+    with pytest.raises(nfz.geo.UnsafeRouteError, match=r"enters zone 'airfield' by \d+\.\d m") as info:
+        plan_lonlat(start, goal, zones, margin=100.0)
+    assert isinstance(info.value, nfz.NFZError) and info.value.depth > 500.0
+
+
+def test_check_catches_a_bending_fault(monkeypatch):
+    """Edge bending that shrinks the zone (as the reshape of 3-column rings scrambled it)."""
+    start, goal, zones = _through_the_airfield()
+    monkeypatch.setattr(LocalFrame, "edge_sag", lambda self, g: 0.0 if g is not zones[0].geometry else 2.0)
+    monkeypatch.setattr(
+        LocalFrame, "straighten", lambda self, g, tolerance=1.0: shapely.affinity.scale(g, 0.3, 0.3)
+    )
+    with pytest.raises(nfz.geo.UnsafeRouteError, match="airfield"):
+        plan_lonlat(start, goal, zones, margin=0.0)
+
+
+def test_check_catches_a_filtering_fault(monkeypatch):
+    """Zone selection that wrongly judges every zone far from the region: none is an obstacle."""
+    start, goal, zones = _through_the_airfield()
+    distance = LocalFrame.distance
+    monkeypatch.setattr(
+        LocalFrame,
+        "distance",
+        lambda self, p: distance(self, p) + (1e7 if len(np.atleast_2d(p)) > 1 else 0.0),
+    )
+    with pytest.raises(nfz.geo.UnsafeRouteError, match="airfield"):
+        plan_lonlat(start, goal, zones, margin=150.0)
+
+
+@pytest.mark.parametrize("name", sorted(ROUTES))
+def test_check_passes_the_real_routes_at_margin_0(shared_data, name):
+    """With margin 0 the routes touch zones; the check (run inside plan_lonlat) passes them, and even a
+    1 cm tolerance does."""
+    filename, start, goal, ground = ROUTES[name]
+    zones = _obstacles(filename, ground)
+    route = plan_lonlat(start, goal, zones, margin=0.0)
+    nfz.geo.check_lonlat_route(route.waypoints, zones, tolerance=0.01)
+    assert validate_route(route.waypoints, zones) == []
+    assert route.info["check_seconds"] < route.timings.get("prune", 0.0) + 10.0  # recorded, not timed
