@@ -285,3 +285,73 @@ def test_map_draws_zones_split_at_180_beside_the_route(tmp_path, capsys, monkeyp
     )
     assert code == 0 and png.is_file(), err
     assert len(drawn) == 2 and all(179.8 < float(np.min(x)) and float(np.max(x)) < 180.2 for x in drawn)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Zones with altitudes (issue 11, item 1): `POLYGON Z` was flown through with exit 0
+
+
+def _band_wkt(n, altitudes):
+    """The issue's band 0-2 E, 50-50.05 N as WKT POLYGON Z with n vertices."""
+    xy = {
+        4: [(0, 50), (2, 50), (2, 50.05), (0, 50.05)],
+        5: [(0, 50), (2, 50), (2, 50.05), (1, 50.05), (0, 50.05)],
+        6: [(0, 50), (1, 50), (2, 50), (2, 50.05), (1, 50.05), (0, 50.05)],
+    }[n]
+    alt = [1000.0] * n if altitudes == "1000" else np.linspace(0, 100, n).tolist()
+    ring = [*zip(xy, alt, strict=True), (xy[0], alt[0])]
+    return xy, "POLYGON Z ((" + ", ".join(f"{x} {y} {a}" for (x, y), a in ring) + "))"
+
+
+@pytest.mark.parametrize(
+    ("n", "altitudes", "fmt"),
+    [
+        (4, "1000", "wkt"),
+        (5, "0-100", "wkt"),
+        (4, "0-100", "wkt"),
+        (6, "0-100", "wkt"),
+        (5, "0-100", "geojson"),
+    ],
+)
+def test_zones_with_altitudes_are_avoided(tmp_path, capsys, n, altitudes, fmt):
+    """Exit 0 with a route 118 km inside the zone (4 vertices, alt 1000), an IndexError (5 vertices, alt
+    0-100) or a reshape ValueError (4, 6): now the route keeps the margin, checked in UTM 31N."""
+    from pyproj import Transformer
+
+    xy, wkt = _band_wkt(n, altitudes)
+    if fmt == "wkt":
+        path = tmp_path / "z.wkt"
+        path.write_text(wkt + "\n")
+    else:
+        path = write_zones(tmp_path / "z.geojson", [("band", shapely.from_wkt(wkt), {})])
+    out_path = tmp_path / "route.geojson"
+    code, _, err = run(
+        capsys, "plan", str(path), "--from", "-0.3,49.999", "--to", "2.3,49.999", "--margin", "150",
+        "-o", str(out_path),
+    )  # fmt: skip
+    assert code == 0, err
+    utm = Transformer.from_crs("EPSG:4326", "EPSG:32631", always_xy=True)
+    to_utm = lambda c: np.column_stack(utm.transform(c[:, 0], c[:, 1]))  # noqa: E731
+    route = shapely.transform(LineString(json.loads(out_path.read_text())["geometry"]["coordinates"]), to_utm)
+    zone = shapely.transform(shapely.segmentize(shapely.Polygon(xy), 0.005), to_utm)
+    assert shapely.intersection(route, zone).length == 0.0
+    assert shapely.distance(route, zone) >= 150.0 * (1 - 1e-3)
+
+
+def test_a_route_failing_the_independent_check_exits_1_and_is_not_written(
+    small_map, tmp_path, capsys, monkeypatch
+):
+    """A projection fault (zones projected 20 km south) makes the planner fly through the park; the
+    second line of defence refuses the route."""
+    from nfz.geo import LocalFrame
+
+    project = LocalFrame.project
+    monkeypatch.setattr(
+        LocalFrame, "project", lambda self, g: shapely.affinity.translate(project(self, g), 0.0, -20_000.0)
+    )
+    out_path = tmp_path / "route.geojson"
+    code, out, err = run(
+        capsys, "plan", small_map, "--from", "-0.35,51.48", "--to", "-0.2,51.48", "-o", str(out_path)
+    )
+    assert code == 1 and out == "" and not out_path.exists()
+    assert err.startswith("pavnav: error: no safe route: the route enters zone 'park' by ")
