@@ -11,6 +11,12 @@ lon/lat-straight edge against its projected chord; edges bending more than 1 m a
 unwrapped around the centre, so a route over the antimeridian has continuous longitudes (some beyond
 +-180); past ``max_radius`` (default 1,000 km, where ``k - 1 = 4e-3``) it refuses with
 :class:`~nfz.ProjectionError`.
+
+A second line of defence: before returning, :func:`plan_lonlat` checks the final lon/lat route against
+every zone it was given, as given, in a transverse Mercator frame of its own (:func:`check_lonlat_route`),
+and raises :class:`UnsafeRouteError` rather than return a route that enters one.  Zones reach this module
+two-dimensional (:class:`~nfz.Zone` drops an altitude coordinate), and rings are always read as ``(x, y)``
+pairs, never reshaped.
 """
 
 from __future__ import annotations
@@ -458,7 +464,8 @@ def plan_lonlat(
     -------
     GeoRoute
         ``info`` holds ``planar_margin``, ``scale_bound``, ``edge_sag``, ``region_radius``, the number of
-        zones used and the projected zones (``metric_zones``); ``region`` is the region planned in.
+        zones used, the projected zones (``metric_zones``) and ``check_seconds``, the time of the final
+        :func:`check_lonlat_route`; ``region`` is the region planned in.
 
     Raises
     ------
