@@ -208,6 +208,13 @@ class LocalFrame:
         return parts[0] if len(parts) == 1 else shapely.MultiPolygon(parts)
 
 
+def _polygons(geom: BaseGeometry) -> list[Polygon]:
+    """The non-empty polygons of a (multi)polygon or collection (such as a clipped zone)."""
+    if isinstance(geom, Polygon):
+        return [] if geom.is_empty else [geom]
+    return [p for g in getattr(geom, "geoms", []) for p in _polygons(g)]
+
+
 def _rings(geom: BaseGeometry) -> list[Any]:
     return [r for p in getattr(geom, "geoms", [geom]) for r in [p.exterior, *p.interiors]]
 
@@ -393,28 +400,52 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
     points = to_tm(dense)
     line = LineString(points) if len(points) > 1 else shapely.Point(points[0])
     shapely.prepare(line)
+    # Zones are clipped (in degrees, where their edges are straight) to the route's box grown by `clip`,
+    # more than 1 km and than the tolerance: the cut edges are too far from the route to matter.
+    clip = 0.01 + 2.0 * tolerance / (111_000.0 * max(math.cos(math.radians(max(abs(y0), abs(y1)))), 1e-3))
     for i, (zone, geom) in enumerate(items):
         bx0, by0, bx1, by1 = shapely.bounds(geom)
-        if by1 < y0 or by0 > y1 or not any(bx0 + t <= x1 and bx1 + t >= x0 for t in (-360.0, 0.0, 360.0)):
+        if by1 < y0 or by0 > y1:
             continue  # the zone's edges are straight in degrees: it lies within its lon/lat box
-        for part in getattr(geom, "geoms", [geom]):
-            metric = shapely.transform(shapely.segmentize(part, _CHECK_ZONE_STEP), to_tm)
+        shifts = [t for t in (-360.0, 0.0, 360.0) if bx0 + t <= x1 and bx1 + t >= x0]
+
+        def projected(pad: float, geom: BaseGeometry = geom, shifts: list[float] = shifts) -> list[Polygon]:
+            pieces = [
+                shapely.clip_by_rect(geom, x0 - t - pad, y0 - pad, x1 - t + pad, y1 + pad) for t in shifts
+            ]
+            return [
+                shapely.transform(shapely.segmentize(p, _CHECK_ZONE_STEP), to_tm)
+                for piece in pieces
+                for p in _polygons(piece)
+            ]
+
+        for metric in projected(clip):
             if tolerance > 0:
                 hit = shapely.intersects(line, shapely.buffer(metric, -tolerance))
             else:
                 hit = shapely.relate_pattern(line, metric, "T********")
             if not hit:
                 continue
-            inside = shapely.contains_xy(metric, points[:, 0], points[:, 1])
-            depths = np.where(inside, shapely.distance(shapely.points(points), metric.exterior), 0.0)
+            # The report: depth below the boundary of the whole zone (its parts joined, clipped 1 degree
+            # around the route: "at least" when the cut is nearer than the zone's edge), the length inside.
+            whole = shapely.union_all(projected(1.0))
+            inside = shapely.contains_xy(whole, points[:, 0], points[:, 1])
+            depths = np.where(inside, shapely.distance(shapely.points(points), whole.boundary), 0.0)
             k = int(np.argmax(depths))
-            length = float(shapely.intersection(line, metric).length)
+            frame = shapely.box(x0 - 1.0, max(y0 - 1.0, -90.0), x1 + 1.0, min(y1 + 1.0, 90.0))
+            cut = shapely.transform(shapely.segmentize(frame.exterior, _CHECK_ZONE_STEP), to_tm)
+            bound = (
+                ""
+                if depths[k] < shapely.distance(shapely.Point(points[k]), cut) * (1 - 1e-6)
+                else " at least"
+            )
+            length = float(shapely.intersection(line, whole).length)
             label = zone.label if isinstance(zone, Zone) else repr(f"zones[{i}]")
             where = (round(float(dense[k, 0]), 6), round(float(dense[k, 1]), 6))
             raise UnsafeRouteError(
-                f"the route enters zone {label} by {depths[k]:.1f} m ({length:.0f} m of it inside) near "
-                f"{where}, beyond the {tolerance:g} m tolerance of the independent check: a defect, please "
-                "report it",
+                f"the route enters zone {label} by{bound} {depths[k]:.1f} m ({length:.0f} m of it inside) "
+                f"near {where}, beyond the {tolerance:g} m tolerance of the independent check: a defect, "
+                "please report it",
                 zone=zone,
                 point=where,
                 depth=float(depths[k]),

@@ -402,6 +402,10 @@ def test_check_reads_zones_as_given_and_over_the_antimeridian():
     with pytest.raises(nfz.geo.UnsafeRouteError, match=r"zone 'zones\[1\]' by 5\d\d\d\.\d m"):
         nfz.geo.check_lonlat_route([(180.05, -17.0), (180.3, -17.0)], [box(0, 0, 1, 1, "far"), split])
     nfz.geo.check_lonlat_route([(179.8, -17.2), (180.2, -17.2)], [split])
+    huge = box(-60.0, 40.0, 60.0, 60.0, "huge")  # beyond a transverse Mercator's reach: clipped first
+    with pytest.raises(nfz.geo.UnsafeRouteError, match=r"zone 'huge' by at least 7\d\d\d\d\.\d m"):
+        nfz.geo.check_lonlat_route([(6.0, 50.0), (6.1, 50.0)], [huge])
+    nfz.geo.check_lonlat_route([(6.0, 39.9), (6.1, 39.8)], [huge])
 
 
 @pytest.mark.parametrize(
