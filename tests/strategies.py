@@ -149,3 +149,28 @@ def flocking_params():
         a=st.floats(1.0, 5.0),
         b=st.just(5.0),
     )
+
+
+@st.composite
+def small_scenes(draw, *, max_zones=3, max_vertices=6, span=30):
+    """``(start, goal, polygons)`` small enough for the brute-force oracle (tests/oracle.py): up to
+    `max_zones` star-shaped zones of at most `max_vertices` vertices on an integer grid (overlapping,
+    touching or apart), endpoints outside every zone."""
+    k = draw(st.integers(1, max_zones))
+    polys = [
+        draw(
+            star_polygons(
+                center=(draw(st.integers(-span // 2, span // 2)), draw(st.integers(-span // 2, span // 2))),
+                radius=draw(st.integers(3, 10)),
+                min_vertices=3,
+                max_vertices=max_vertices,
+                convex=draw(st.booleans()),
+            )
+        )
+        for _ in range(k)
+    ]
+    coord = st.integers(-span, span)
+    start = (float(draw(coord)), float(draw(coord)))
+    goal = (float(draw(coord)), float(draw(coord)))
+    assume(not any(p.intersects(Point(e)) for p in polys for e in (start, goal)))
+    return start, goal, polys
