@@ -14,6 +14,7 @@ to every zone (its closed region) is at least ``margin**2``.
 from __future__ import annotations
 
 import heapq
+import itertools
 import math
 from collections.abc import Iterable, Sequence
 from fractions import Fraction
@@ -146,7 +147,7 @@ def segment_enters_interior(p: FPoint, q: FPoint, shell: Shell) -> bool:
     for i in range(n):
         ts.update(_breaks(p, q, shell[i], shell[(i + 1) % n]))
     cuts = sorted(ts)
-    for t0, t1 in zip(cuts, cuts[1:], strict=False):
+    for t0, t1 in itertools.pairwise(cuts):
         t = (t0 + t1) / 2
         m = (p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]))
         if point_in_shell(m, shell) == 1:
@@ -207,7 +208,7 @@ def route_enters(route: Iterable[Sequence[float]], zones: Iterable[Any]) -> list
     A one-point route is checked as that point.
     """
     pts, zs = _route(route), _zones(zones)
-    segs = list(zip(pts, pts[1:], strict=False)) or [(pts[0], pts[0])]
+    segs = list(itertools.pairwise(pts)) or [(pts[0], pts[0])]
     return [
         (i, k)
         for i, (p, q) in enumerate(segs)
@@ -219,7 +220,7 @@ def route_enters(route: Iterable[Sequence[float]], zones: Iterable[Any]) -> list
 def route_min_dist2(route: Iterable[Sequence[float]], zones: Iterable[Any]) -> Fraction | None:
     """Exact squared distance of the route (all its segments) to the nearest zone; ``None`` without zones."""
     pts, zs = _route(route), _zones(zones)
-    segs = list(zip(pts, pts[1:], strict=False)) or [(pts[0], pts[0])]
+    segs = list(itertools.pairwise(pts)) or [(pts[0], pts[0])]
     dists = [segment_zone_dist2(p, q, shells) for p, q in segs for shells in zs]
     return min(dists) if dists else None
 
@@ -257,7 +258,7 @@ def shortest_path_length(start: Sequence[float], goal: Sequence[float], zones: I
     Time complexity: O(V^2 E) exact tests for V vertices and E zone edges (small scenes only).
     """
     zs = _zones(zones)
-    nodes = [_fp(start), _fp(goal)] + list(dict.fromkeys(p for shells in zs for s in shells for p in s))
+    nodes = [_fp(start), _fp(goal), *dict.fromkeys(p for shells in zs for s in shells for p in s)]
     flat = [s for shells in zs for s in shells]
     free = [not any(point_in_shell(v, s) == 1 for s in flat) for v in nodes]
 

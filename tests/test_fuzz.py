@@ -58,7 +58,9 @@ def count_json_zones(fmt: str, data: object) -> int | None:
     feats = data.get("features", data.get("UASZoneList")) if isinstance(data, dict) else data
     if not isinstance(feats, list):
         return None
-    return sum(len(f["geometry"]) for f in feats if isinstance(f, dict) and isinstance(f.get("geometry"), list))
+    return sum(
+        len(f["geometry"]) for f in feats if isinstance(f, dict) and isinstance(f.get("geometry"), list)
+    )
 
 
 def count_text_zones(fmt: str, text: str) -> int:
@@ -318,7 +320,9 @@ def test_cli_plan_on_mutants_exits_cleanly_with_a_valid_route(seed, tmp_path):
     text = mutant("geojson", random.Random(100 + seed))
     path, out = tmp_path / "m.geojson", tmp_path / "route.geojson"
     path.write_text(text)
-    done = pavnav("plan", str(path), "--from", "6.10,46.20", "--to", "6.60,46.45", "--margin", "150", "-o", str(out))
+    done = pavnav(
+        "plan", str(path), "--from", "6.10,46.20", "--to", "6.60,46.45", "--margin", "150", "-o", str(out)
+    )
     check_exit(done)
     if done.returncode == 0:
         route = json.loads(out.read_text())["geometry"]["coordinates"]
@@ -353,7 +357,12 @@ def zone_file_text(fmt, ring):
     coords = [list(p) for p in closed]
     if fmt == "geojson":
         geom = {"type": "Polygon", "coordinates": [coords]}
-        return json.dumps({"type": "FeatureCollection", "features": [{"type": "Feature", "properties": {"name": "z"}, "geometry": geom}]})
+        return json.dumps(
+            {
+                "type": "FeatureCollection",
+                "features": [{"type": "Feature", "properties": {"name": "z"}, "geometry": geom}],
+            }
+        )
     part = {
         "uomDimensions": "M", "lowerLimit": 0, "lowerVerticalReference": "AGL", "upperLimit": 120,
         "upperVerticalReference": "AGL", "horizontalProjection": {"type": "Polygon", "coordinates": [coords]},
@@ -388,7 +397,9 @@ def test_cli_plans_around_a_polygon_z_or_refuses_it(tmp_path):
     """Issue 11 item 1 through the CLI: exit 0 with a route through the zone."""
     path, out = tmp_path / "z.wkt", tmp_path / "z.geojson"
     path.write_text(zone_file_text("wkt", with_z(LONLAT_BAND, 1000.0)))
-    done = pavnav("plan", str(path), "--from", "-0.3,49.999", "--to", "2.3,49.999", "--margin", "150", "-o", str(out))
+    done = pavnav(
+        "plan", str(path), "--from", "-0.3,49.999", "--to", "2.3,49.999", "--margin", "150", "-o", str(out)
+    )
     check_exit(done)
     assert done.returncode in (0, 2)
     if done.returncode == 0:
@@ -451,6 +462,13 @@ def _with_bad(arr, bad):
     return a
 
 
+SQ = [nfz.Zone(SQUARE)]
+
+
+def _lonlat(**kw):
+    return nfz.plan_lonlat((6.4, 46.51), (6.6, 46.51), [LL_ZONE], **kw)
+
+
 P = flocking.Params
 NAN_CASES = {
     # name: (the argument the message must name, call with the bad value)
@@ -474,12 +492,12 @@ NAN_CASES = {
     "crosses_convex": ("p", lambda b: nfz.segment_crosses_convex_interior(_pt(b), (3, 1), np.array(SQUARE))),
     "visibility-graph": ("zone", lambda b: nfz.VisibilityGraph([_with_bad(SQUARE, b)])),
     "shortest_path": ("start", lambda b: nfz.VisibilityGraph([SQUARE]).shortest_path(_pt(b), (3, 1))),
-    "furthest_vertex": ("start", lambda b: nfz.furthest_vertex(np.array(_pt(b)), np.array((3.0, 1)), [nfz.Zone(SQUARE)])),
+    "furthest_vertex": ("start", lambda b: nfz.furthest_vertex(np.array(_pt(b)), np.array((3.0, 1.0)), SQ)),
     "lonlat-start": ("start", lambda b: nfz.plan_lonlat((b, 46.51), (6.6, 46.51), [LL_ZONE])),
-    "lonlat-margin": ("margin", lambda b: nfz.plan_lonlat((6.4, 46.51), (6.6, 46.51), [LL_ZONE], margin=b)),
-    "lonlat-region": ("region", lambda b: nfz.plan_lonlat((6.4, 46.51), (6.6, 46.51), [LL_ZONE], region=b)),
-    "lonlat-densify": ("densify", lambda b: nfz.plan_lonlat((6.4, 46.51), (6.6, 46.51), [LL_ZONE], densify=b)),
-    "lonlat-max_radius": ("max_radius", lambda b: nfz.plan_lonlat((6.4, 46.51), (6.6, 46.51), [LL_ZONE], max_radius=b)),
+    "lonlat-margin": ("margin", lambda b: _lonlat(margin=b)),
+    "lonlat-region": ("region", lambda b: _lonlat(region=b)),
+    "lonlat-densify": ("densify", lambda b: _lonlat(densify=b)),
+    "lonlat-max_radius": ("max_radius", lambda b: _lonlat(max_radius=b)),
     "frame": ("a", lambda b: nfz.LocalFrame.between((b, 46.5), (6.6, 46.5))),
     "altitude": ("band", lambda b: nfz.applies_at_altitude(nfz.Zone(SQUARE), b)),
     **{f"params-{f}": (f, lambda b, f=f: P(**{f: b})) for f in (
@@ -497,8 +515,12 @@ NAN_CASES = {
     "simulate-steps": ("steps", lambda b: flocking.simulate(_state(), P(), steps=b)),
     "obstacles": ("zone", lambda b: flocking.Obstacles([_with_bad(SQUARE, b)])),
 }  # fmt: skip
-#: Fields documented to accept infinity.
-INF_OK = {"params-max_speed", "params-max_accel", "params-sensor_range", "lonlat-max_radius", "lonlat-region"}
+#: Arguments documented to accept infinity (and ``densify``/``dense_neighbours``, where inf reads as "no
+#: split" and "every pair" like ``select_neighbours``'s documented inf).
+INF_OK = {
+    "params-max_speed", "params-max_accel", "params-sensor_range", "lonlat-max_radius", "lonlat-region",
+    "select_neighbours", "dense_neighbours", "lonlat-densify",
+}  # fmt: skip
 
 
 def assert_typed_error(err: BaseException, name: str) -> None:
@@ -526,12 +548,14 @@ def test_non_finite_arguments_are_typed_errors_naming_the_argument(case, bad):
 
 
 @pytest.mark.parametrize("bad", [1e308, -1e308, 1e300], ids=["1e308", "-1e308", "1e300"])
-@pytest.mark.parametrize("case", [c for c in NAN_CASES if not c.startswith(("simulate", "plan-max", "plan-quad"))])
+@pytest.mark.parametrize(
+    "case", [c for c in NAN_CASES if not c.startswith(("simulate", "plan-max", "plan-quad"))]
+)
 def test_huge_arguments_give_a_result_or_a_typed_error(case, bad):
     name, call = NAN_CASES[case]
     try:
         call(bad)
-    except Exception as err:  # noqa: BLE001 - what kind of exception is the property under test
+    except Exception as err:  # what kind it is is the property
         assert_typed_error(err, name)
 
 
@@ -582,7 +606,7 @@ def test_flocking_extreme_parameters_are_refused_or_step(make):
     try:
         params, state = make()
         out = flocking.step(state, params, rng=np.random.default_rng(0))
-    except Exception as err:  # noqa: BLE001 - the property is what kind it is
+    except Exception as err:  # what kind it is is the property
         assert isinstance(err, flocking.FlockingError), f"{type(err).__module__}.{type(err).__name__}: {err}"
     else:
         assert np.all(np.isfinite(out.positions)) and np.all(np.isfinite(out.velocities))
