@@ -571,25 +571,38 @@ def test_validate_route_refuses_broken_routes_and_margins():
         assert_typed_error(info.value, "margin")
 
 
-def test_numeric_edges_of_issue_11_item_7():
-    """An endpoint 0.505 from a square plans at margin 0.5; margin 1e308 and huge squares are typed errors
-    or valid routes; complex hull input is refused."""
+def test_an_endpoint_just_outside_the_margin_is_accepted():
+    """Issue 11 item 7: 0.505 from a square was refused as "within the safety margin" 0.5 (the check used the
+    inflated polygon, which reaches 1.011 x margin, not the true distance)."""
     route = nfz.plan((-0.505, 1.0), (2.505, 1.0), [SQUARE], margin=0.5, planner="visibility")
+    assert not oracle.route_enters(route.waypoints, [SQUARE])
     assert oracle.route_min_dist2(route.waypoints, [SQUARE]) >= Fraction(0.5) ** 2
-    big = [(-1e308, -1e308), (1e308, -1e308), (1e308, 1e308), (-1e308, 1e308)]
-    for call, name in (
+
+
+@pytest.mark.parametrize(
+    ("call", "name"),
+    [
         (lambda: nfz.plan((-1, 3), (3, 3), [SQUARE], margin=1e308), "margin"),
         (lambda: nfz.graham_scan(np.array(SQUARE) + 1j), "points"),
-    ):
-        with pytest.raises(Exception) as info:
-            call()
-        assert_typed_error(info.value, name)
+    ],
+    ids=["margin-1e308", "complex-points"],
+)
+def test_numeric_edges_are_typed_errors(call, name):
+    """Issue 11 item 7: ``margin=1e308`` raised a GEOSException; complex points lost their imaginary part."""
+    with pytest.raises(Exception) as info:
+        call()
+    assert_typed_error(info.value, name)
+
+
+def test_a_square_spanning_1e308_is_not_a_false_no_path():
+    """Issue 11 item 7: the route's length overflows, which must not read as "no path"."""
+    big = [(-1e308, -1e308), (1e308, -1e308), (1e308, 1e308), (-1e308, 1e308)]
     try:
-        r = nfz.plan((-1.5e308, 0.0), (1.5e308, 0.0), [big], planner="visibility")
+        route = nfz.plan((-1.5e308, 0.0), (1.5e308, 0.0), [big], planner="visibility")
     except nfz.NFZError as err:
         assert not isinstance(err, nfz.NoPathError), f"a false NoPathError: {err}"
     else:
-        assert not oracle.route_enters(r.waypoints, [big])
+        assert not oracle.route_enters(route.waypoints, [big])
 
 
 @pytest.mark.parametrize(
