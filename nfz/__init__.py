@@ -6,6 +6,7 @@ Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, `
 from . import io
 from .errors import (
     EndpointInZoneError,
+    InvalidArgumentError,
     InvalidZoneError,
     NFZError,
     NoPathError,
@@ -39,6 +40,7 @@ __all__ = [
     "GeoRoute",
     "GrahamStep",
     "GrahamTrace",
+    "InvalidArgumentError",
     "InvalidZoneError",
     "LocalFrame",
     "NFZError",

@@ -13,6 +13,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "EndpointInZoneError",
+    "InvalidArgumentError",
     "InvalidZoneError",
     "NFZError",
     "NoPathError",
@@ -24,6 +25,10 @@ __all__ = [
 
 class NFZError(Exception):
     """Base class of every exception raised by :mod:`nfz`."""
+
+
+class InvalidArgumentError(NFZError, ValueError):
+    """An argument (a point, a route, a margin, an option) is malformed, non-finite or out of range."""
 
 
 class InvalidZoneError(NFZError, ValueError):

@@ -6,6 +6,10 @@ rational arithmetic (:class:`fractions.Fraction`, which represents every float e
 one of Shewchuk, "Adaptive precision floating-point arithmetic and fast robust geometric predicates"
 (1997): ``|det| > (3 + 16 eps) eps (|l| + |r|)`` with ``eps = 2**-53``.  Results whose magnitude may have
 under- or overflowed are always recomputed exactly, so the bound's no-underflow assumption is never relied on.
+
+A predicate has no meaningful answer for a NaN or infinite coordinate, so every function here raises
+:class:`nfz.InvalidArgumentError` naming the argument instead (the check costs nothing on the fast path:
+a non-finite input never passes the float filter).
 """
 
 from __future__ import annotations
@@ -13,9 +17,12 @@ from __future__ import annotations
 import itertools
 import math
 from fractions import Fraction
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+from .errors import InvalidArgumentError
 
 __all__ = [
     "orient2d",
@@ -31,6 +38,19 @@ _CCW_ERRBOUND = (3.0 + 16.0 * _EPS) * _EPS
 # Below this the float terms may have lost precision to underflow; above it they may overflow.
 _TINY = 2.0**-900
 _HUGE = 2.0**900
+
+
+def _not_finite(value: Any, argument: str) -> InvalidArgumentError:
+    shown = np.asarray(value, dtype=np.float64)
+    bad = shown if shown.ndim <= 1 else shown[~np.all(np.isfinite(shown), axis=-1)][0]
+    return InvalidArgumentError(f"`{argument}` must have finite coordinates, but found {tuple(bad.tolist())}.")
+
+
+def _check_finite(**arrays: NDArray[np.float64]) -> None:
+    """Raise :class:`InvalidArgumentError` naming the first argument holding a NaN or infinity."""
+    for argument, arr in arrays.items():
+        if not np.all(np.isfinite(arr)):
+            raise _not_finite(arr, argument)
 
 
 def _orient_exact(ax: float, ay: float, bx: float, by: float, cx: float, cy: float) -> int:
@@ -53,6 +73,11 @@ def orient2d(a: ArrayLike, b: ArrayLike, c: ArrayLike, /) -> int:
         ``1`` if ``c`` lies strictly left of the directed line ``a -> b`` (counter-clockwise turn),
         ``-1`` if strictly right, ``0`` if the three points are collinear (or any two coincide).
 
+    Raises
+    ------
+    InvalidArgumentError
+        If a coordinate is NaN or infinite.
+
     Time complexity: O(1); the exact fallback runs only when the float filter cannot decide.
 
     Examples
@@ -74,6 +99,9 @@ def orient2d(a: ArrayLike, b: ArrayLike, c: ArrayLike, /) -> int:
     detsum = abs(left) + abs(right)
     if _TINY < detsum < _HUGE and abs(det) > _CCW_ERRBOUND * detsum:
         return 1 if det > 0 else -1
+    for argument, x, y in (("a", ax, ay), ("b", bx, by), ("c", cx, cy)):
+        if not (math.isfinite(x) and math.isfinite(y)):
+            raise _not_finite((x, y), argument)
     # The sign of a rounded difference of floats is exact, so the signs of both products are known
     # exactly; when they differ (or one is exactly zero) the determinant's sign follows without rounding.
     sl = _sign(d1x) * _sign(d2y)
@@ -112,6 +140,11 @@ def orient2d_many(a: ArrayLike, b: ArrayLike, c: ArrayLike, /) -> NDArray[np.int
         The sign of ``orient2d`` for each broadcast triple: ``1`` left turn, ``-1`` right turn, ``0``
         collinear.
 
+    Raises
+    ------
+    InvalidArgumentError
+        If a coordinate is NaN or infinite.
+
     Time complexity: O(n) vectorised, plus an exact rational evaluation for each triple the float filter
     cannot decide (only nearly collinear triples).
 
@@ -134,6 +167,7 @@ def orient2d_many(a: ArrayLike, b: ArrayLike, c: ArrayLike, /) -> NDArray[np.int
     out = np.where(sure, np.sign(det), 0).astype(np.int8)
     if sure.all():
         return out
+    _check_finite(a=a, b=b, c=c)
     # Exact signs of the two products (see orient2d): decisive when they differ or one is zero.
     sl = (np.sign(d1x) * np.sign(d2y)).astype(np.int8)
     sr = (np.sign(d1y) * np.sign(d2x)).astype(np.int8)
@@ -207,6 +241,11 @@ def segments_intersect(p: ArrayLike, q: ArrayLike, a: ArrayLike, b: ArrayLike, /
 
     Touching at an endpoint and collinear overlap count as intersecting.
 
+    Raises
+    ------
+    InvalidArgumentError
+        If a coordinate is NaN or infinite.
+
     Examples
     --------
     >>> segments_intersect((0, 0), (2, 2), (0, 2), (2, 0))
@@ -216,6 +255,8 @@ def segments_intersect(p: ArrayLike, q: ArrayLike, a: ArrayLike, b: ArrayLike, /
     >>> segments_intersect((0, 0), (1, 0), (2, 0), (3, 0))
     False
     """
+    _check_finite(p=np.asarray(p, np.float64), q=np.asarray(q, np.float64))
+    _check_finite(a=np.asarray(a, np.float64), b=np.asarray(b, np.float64))
     o1, o2 = orient2d(p, q, a), orient2d(p, q, b)
     o3, o4 = orient2d(a, b, p), orient2d(a, b, q)
     if o1 * o2 < 0 and o3 * o4 < 0:
@@ -246,6 +287,11 @@ def segment_crosses_convex_interior(p: ArrayLike, q: ArrayLike, hull: ArrayLike,
     -------
     bool
 
+    Raises
+    ------
+    InvalidArgumentError
+        If a coordinate is NaN or infinite.
+
     Notes
     -----
     By the separating-axis theorem for a closed convex set and an open convex polygon, the two are
@@ -265,10 +311,11 @@ def segment_crosses_convex_interior(p: ArrayLike, q: ArrayLike, hull: ArrayLike,
     True
     """
     h = np.asarray(hull, dtype=np.float64)
-    if len(h) < 3:
-        return False
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
+    _check_finite(p=p, q=q, hull=h)
+    if len(h) < 3:
+        return False
     nxt = np.roll(h, -1, axis=0)
     op = orient2d_many(h, nxt, p)
     oq = orient2d_many(h, nxt, q)
@@ -301,6 +348,11 @@ def point_in_rings(point: ArrayLike, rings: list[NDArray[np.float64]], /) -> int
         ``1`` strictly inside some ring, ``0`` on the boundary of some ring (and inside none),
         ``-1`` outside all of them.
 
+    Raises
+    ------
+    InvalidArgumentError
+        If a coordinate of ``point`` or of a ring is NaN or infinite.
+
     Time complexity: O(n) in the total number of vertices.
 
     Examples
@@ -311,8 +363,10 @@ def point_in_rings(point: ArrayLike, rings: list[NDArray[np.float64]], /) -> int
     (1, 0, -1)
     """
     p = np.asarray(point, dtype=np.float64)
+    _check_finite(point=p)
     on_boundary = False
     for ring in rings:
+        _check_finite(rings=ring)
         u, v = ring, np.roll(ring, -1, axis=0)
         o = orient2d_many(u, v, p)
         box = (
@@ -369,6 +423,11 @@ def segment_sides(p: ArrayLike, q: ArrayLike, rings: list[NDArray[np.float64]], 
         whether some point lies strictly outside all of them.  Points on a boundary count for neither,
         so a segment along an edge, through a vertex or touching the boundary meets neither side there.
 
+    Raises
+    ------
+    InvalidArgumentError
+        If a coordinate is NaN or infinite.
+
     Notes
     -----
     A proper crossing of an edge (strict orientations on both segments) meets both sides.  Otherwise
@@ -392,6 +451,9 @@ def segment_sides(p: ArrayLike, q: ArrayLike, rings: list[NDArray[np.float64]], 
     """
     p = np.asarray(p, dtype=np.float64)
     q = np.asarray(q, dtype=np.float64)
+    _check_finite(p=p, q=q)
+    for ring in rings:
+        _check_finite(rings=ring)
     if np.array_equal(p, q):
         loc = point_in_rings(p, rings)
         return loc > 0, loc < 0

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Sequence
+from fractions import Fraction
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -11,10 +12,10 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString
 
-from .errors import EndpointInZoneError
-from .predicates import point_in_rings, segment_sides
+from .errors import EndpointInZoneError, InvalidArgumentError
+from .predicates import orient2d_many, point_in_rings, segment_sides
 from .route import Route
-from .zones import Zone, as_zones
+from .zones import MAX_COORDINATE, Zone, _check_margin, as_zones
 
 __all__ = ["Violation", "validate_route"]
 
@@ -59,6 +60,102 @@ def leaves_boundary(p: NDArray[np.float64], q: NDArray[np.float64], boundary: Zo
     return boundary is not None and segment_sides(p, q, list(boundary.rings))[1]
 
 
+def _as_waypoints(route: Any) -> NDArray[np.float64]:
+    """The ``route`` argument as an (m >= 2, 2) array of finite floats, or a typed error naming it."""
+    if isinstance(route, Route):
+        wp = route.waypoints
+    else:
+        try:
+            wp = np.asarray(route, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InvalidArgumentError(
+                f"`route` must be a Route or an (m, 2) array of waypoints, but found {route!r}."
+            ) from err
+    if wp.ndim != 2 or wp.shape[1] != 2:
+        raise InvalidArgumentError(f"`route` must have shape (m, 2), but found shape {wp.shape}.")
+    if len(wp) < 2:
+        raise InvalidArgumentError(
+            f"`route` must have at least 2 waypoints (a start and a goal; repeat the point for a "
+            f"zero-length route), but found {len(wp)}."
+        )
+    bad = ~np.all(np.isfinite(wp), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InvalidArgumentError(
+            f"`route` must have finite coordinates, but waypoint {k} is {tuple(wp[k].tolist())}."
+        )
+    return wp
+
+
+def _dist2_exact(p: Sequence[float], a: Sequence[float], b: Sequence[float]) -> Fraction:
+    """Exact squared distance from point ``p`` to the closed segment ``a b``."""
+    px, py, ax, ay, bx, by = (Fraction(float(v)) for v in (*p, *a, *b))
+    dx, dy, wx, wy = bx - ax, by - ay, px - ax, py - ay
+    dd, t = dx * dx + dy * dy, wx * dx + wy * dy
+    if dd == 0 or t <= 0:
+        return wx * wx + wy * wy
+    if t >= dd:
+        return (px - bx) ** 2 + (py - by) ** 2
+    return wx * wx + wy * wy - t * t / dd
+
+
+def _dist_float(
+    p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Float distances from points ``p`` to segments ``a b`` (broadcast; may be inf or nan on overflow)."""
+    d, w = b - a, p - a
+    dd = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum(w * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.hypot(*np.moveaxis(w - t[..., None] * d, -1, 0))
+
+
+def _closest_approach(
+    p: NDArray[np.float64], q: NDArray[np.float64], rings: Sequence[NDArray[np.float64]], margin: float
+) -> float | None:
+    """``None`` if the closed segment ``p q`` keeps at least ``margin`` from every edge of ``rings``
+    (decided exactly), else an estimate of its smallest distance.
+
+    A float filter with a generous error allowance settles all but the near-ties, which are decided with
+    exact rational squared distances: the distance of two closed segments is zero if they cross properly,
+    and otherwise the least of the four endpoint-to-segment distances.
+    """
+    a = np.concatenate(list(rings))
+    b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
+    with np.errstate(all="ignore"):
+        dist = np.minimum.reduce(
+            [_dist_float(p, a, b), _dist_float(q, a, b), _dist_float(a, p, q), _dist_float(b, p, q)]
+        )
+        scale = max(float(np.max(np.abs(a))), float(np.max(np.abs(p))), float(np.max(np.abs(q))))
+        tol = 1e-10 * (margin + scale)
+        safe = np.isfinite(dist) & (dist > margin + tol)
+    if safe.all():
+        return None
+    if not np.array_equal(p, q):
+        o1, o2 = orient2d_many(p, q, a), orient2d_many(p, q, b)
+        o3, o4 = orient2d_many(a, b, p), orient2d_many(a, b, q)
+        if np.any(~safe & (o1 * o2 < 0) & (o3 * o4 < 0)):
+            return 0.0
+    m2 = Fraction(margin) ** 2
+    for i in np.nonzero(~safe)[0]:
+        ai, bi = a[i].tolist(), b[i].tolist()
+        pl, ql = p.tolist(), q.tolist()
+        d2 = min(_dist2_exact(pl, ai, bi), _dist2_exact(ql, ai, bi), _dist2_exact(ai, pl, ql))
+        d2 = min(d2, _dist2_exact(bi, pl, ql))
+        if d2 < m2:
+            return float(np.sqrt(float(d2))) if np.isfinite(dist[i]) else float(dist[i])
+    return None
+
+
+def _check_extent(argument: str, coords: NDArray[np.float64]) -> None:
+    """Refuse coordinates so large that differences, squares or predicate products could overflow."""
+    worst = float(np.max(np.abs(coords))) if coords.size else 0.0
+    if worst > MAX_COORDINATE:
+        raise InvalidArgumentError(
+            f"`{argument}` coordinates must be at most {MAX_COORDINATE:.3g} (2**500) in magnitude for "
+            f"planning, so that differences and lengths cannot overflow, but found {worst!r}."
+        )
+
+
 def validate_route(
     route: Route | ArrayLike,
     zones: Any,
@@ -83,14 +180,24 @@ def validate_route(
     Returns
     -------
     list of Violation
-        Empty when the route is valid.
+        Empty when the route is valid.  A margin violation is reported once per zone, at the first
+        segment that comes too close.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If ``route`` is not an (m, 2) array of finite coordinates with ``m >= 2`` (a route needs a start
+        and a goal: a one-point route is an error, a zero-length route repeats its point), or ``margin``
+        is not a non-negative finite number.
+    InvalidZoneError
+        For an invalid zone or boundary, naming it.
 
     Notes
     -----
-    Interior and boundary checks use the exact predicates of :mod:`nfz.predicates`: a route that runs
-    along an edge or through a shared vertex is valid, one that crosses an interior is not, whatever the
-    rounding.  The margin is checked with GEOS distances (a route touching an inflated zone made by
-    :func:`nfz.inflate` keeps at least the margin by construction, with room for rounding).
+    Every check is exact: interior and boundary checks use the exact predicates of
+    :mod:`nfz.predicates` (a route that runs along an edge or through a shared vertex is valid, one that
+    crosses an interior is not, whatever the rounding), and a distance is compared with the margin in
+    exact rational arithmetic whenever a float estimate is not clearly on one side of it.
 
     Time complexity: O(m log k + m n) for m segments, k zones and n vertices of the zones each segment
     may meet.
@@ -105,7 +212,8 @@ def validate_route(
     >>> [v.kind for v in validate_route([(-1, 0), (3, 0)], [square], margin=0.5)]
     ['margin']
     """
-    wp = route.waypoints if isinstance(route, Route) else np.asarray(route, dtype=np.float64)
+    wp = _as_waypoints(route)
+    margin = _check_margin(margin)
     zs = as_zones(zones)
     index = ZoneIndex(zs)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
@@ -116,13 +224,20 @@ def validate_route(
         if leaves_boundary(p, q, bnd):
             out.append(Violation("boundary", "boundary", k, f"segment {k} leaves the boundary"))
     if margin > 0 and zs:
-        line = LineString(wp) if len(np.unique(wp, axis=0)) > 1 else shapely.Point(wp[0])
-        for i in index.tree.query(line, predicate="dwithin", distance=margin):
-            d = float(shapely.distance(line, zs[i].geometry))
-            if d < margin:
-                out.append(
-                    Violation("margin", zs[i].label, -1, f"route comes within {d:.6g} of zone {zs[i].label}")
-                )
+        reported: set[int] = set()
+        reach = margin * (1 + 1e-6)
+        for k, (p, q) in enumerate(itertools.pairwise(wp)):
+            lo, hi = np.minimum(p, q) - reach, np.maximum(p, q) + reach
+            box = shapely.box(*lo, *hi) if np.all(np.isfinite([lo, hi])) else None
+            near = range(len(zs)) if box is None else np.sort(index.tree.query(box)).tolist()
+            for i in near:
+                if i in reported:
+                    continue
+                d = _closest_approach(p, q, index.rings[i], margin)
+                if d is not None:
+                    reported.add(i)
+                    label = zs[i].label
+                    out.append(Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}"))
     return out
 
 
@@ -130,11 +245,15 @@ def _as_point(value: Any, argument: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be a point (x, y), but found {value!r}") from err
+        raise InvalidArgumentError(f"`{argument}` must be a point (x, y), but found {value!r}.") from err
     if arr.shape != (2,):
-        raise ValueError(f"`{argument}` must be a point (x, y) of shape (2,), but found shape {arr.shape}")
+        raise InvalidArgumentError(
+            f"`{argument}` must be a point (x, y) of shape (2,), but found shape {arr.shape}."
+        )
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"`{argument}` must have finite coordinates, but found {tuple(arr.tolist())}")
+        raise InvalidArgumentError(
+            f"`{argument}` must have finite coordinates, but found {tuple(arr.tolist())}."
+        )
     return arr
 
 
@@ -144,19 +263,34 @@ def _check_endpoints(
     inflated: tuple[Zone, ...],
     margin: float,
     boundary: Zone | None,
-) -> None:
+) -> dict[str, list[int]]:
+    """Refuse an endpoint inside a zone, closer than ``margin`` to one (true distance, exactly) or
+    outside the boundary.
+
+    Returns, per endpoint, the indices of the inflated zones whose interior holds it although its true
+    distance is at least ``margin`` (it lies in the outer approximation's sliver; see
+    :func:`nfz.plan`).
+    """
+    slivers: dict[str, list[int]] = {}
     for which, p in points.items():
         where = tuple(p.tolist())
-        for z, big in zip(zones, inflated, strict=True):
+        slivers[which] = []
+        for i, (z, big) in enumerate(zip(zones, inflated, strict=True)):
             if point_in_rings(p, list(z.rings)) > 0:
                 raise EndpointInZoneError(
                     f"`{which}` {where} lies inside zone {z.label}", zone=z, endpoint=which
                 )
-            if margin > 0 and point_in_rings(p, list(big.rings)) > 0:
-                raise EndpointInZoneError(
-                    f"`{which}` {where} lies within the safety margin {margin:g} of zone {z.label}",
-                    zone=z,
-                    endpoint=which,
-                )
+            if margin > 0 and point_in_rings(p, list(big.rings)) >= 0:
+                d = _closest_approach(p, p, z.rings, margin)
+                if d is not None:
+                    raise EndpointInZoneError(
+                        f"`{which}` {where} lies within the safety margin {margin:g} of zone {z.label} "
+                        f"(at distance {d:.6g})",
+                        zone=z,
+                        endpoint=which,
+                    )
+                if point_in_rings(p, list(big.rings)) > 0:
+                    slivers[which].append(i)
         if boundary is not None and point_in_rings(p, list(boundary.rings)) < 0:
             raise EndpointInZoneError(f"`{which}` {where} lies outside the boundary", endpoint=which)
+    return slivers

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -14,7 +15,7 @@ from numpy.typing import NDArray
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InvalidZoneError
+from .errors import InvalidArgumentError, InvalidZoneError
 from .hull import graham_scan
 
 __all__ = ["Zone", "as_zones", "inflate"]
@@ -173,14 +174,38 @@ class Zone:
         return inflate(self, margin, quad_segs=quad_segs)
 
 
+#: Largest coordinate magnitude the planners accept: differences, their squares and the products of the
+#: exact predicates stay far from overflow (GEOS squares differences; 2**500 squared is 2**1000).
+MAX_COORDINATE = 2.0**500
+#: Largest ``quad_segs`` accepted by :func:`inflate`: the chord error is then below 1e-5 of the margin, and a
+#: corner already costs up to 4 * 256 vertices.
+MAX_QUAD_SEGS = 256
+#: The inflation's allowance for rounding, in units of the zone's coordinate magnitude (64 ulps) ...
+_COORD_SLACK = 64 * 2.0**-52
+#: ... may be at most this fraction of the margin: a smaller margin cannot be represented faithfully.
+_MAX_SLACK_RATIO = 1e-3
+
+
 def _check_margin(margin: Any) -> float:
-    try:
-        value = float(margin)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"`margin` must be a non-negative number, but found {margin!r}") from err
+    """``margin`` as a non-negative finite float, or :class:`InvalidArgumentError` naming it."""
+    if isinstance(margin, bool) or not isinstance(margin, numbers.Real):
+        raise InvalidArgumentError(f"`margin` must be a non-negative real number, but found {margin!r}.")
+    value = float(margin)
     if not math.isfinite(value) or value < 0:
-        raise ValueError(f"`margin` must be non-negative and finite, but found {margin!r}")
+        raise InvalidArgumentError(f"`margin` must be non-negative and finite, but found {margin!r}.")
     return value
+
+
+def _check_quad_segs(quad_segs: Any) -> int:
+    if (
+        isinstance(quad_segs, bool)
+        or not isinstance(quad_segs, numbers.Integral)
+        or not 1 <= quad_segs <= MAX_QUAD_SEGS
+    ):
+        raise InvalidArgumentError(
+            f"`quad_segs` must be an integer in [1, {MAX_QUAD_SEGS}], but found {quad_segs!r}."
+        )
+    return int(quad_segs)
 
 
 def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
@@ -194,6 +219,11 @@ def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
     suffices.  The result is then verified with GEOS distances (and grown further in the unlikely event
     that rounding breaks the bound), so every point on or outside the returned zone is at distance
     ``>= margin`` from the original.
+
+    The allowance for rounding is relative to the margin: the radius exceeds the chord bound by
+    ``1e-9 margin`` plus 64 units in the last place of the zone's coordinates, and a margin for which that
+    last term would exceed ``1e-3 margin`` (a margin below the float resolution at the zone's position)
+    is refused rather than silently inflated by many times itself.
 
     Parameters
     ----------
@@ -210,8 +240,10 @@ def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
 
     Raises
     ------
-    ValueError
-        If ``margin`` is negative or not finite, or ``quad_segs`` is below 1.
+    InvalidArgumentError
+        If ``margin`` is not a number, negative, not finite, too small for the float resolution at the
+        zone's coordinates, or so large that the inflated zone's coordinates would exceed
+        :data:`MAX_COORDINATE`; or if ``quad_segs`` is not an integer in ``[1, MAX_QUAD_SEGS]``.
 
     Time complexity: O(n log n) for n vertices (the GEOS buffer).
 
@@ -224,18 +256,29 @@ def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
     True
     """
     margin = _check_margin(margin)
-    if not isinstance(quad_segs, int) or quad_segs < 1:
-        raise ValueError(f"`quad_segs` must be an integer >= 1, but found {quad_segs!r}")
+    quad_segs = _check_quad_segs(quad_segs)
     if margin == 0.0:
         return zone
     quantum = math.pi / (2 * quad_segs)
     scale = float(np.max(np.abs(zone.vertices)))
-    radius = margin / math.cos(0.75 * quantum) * (1 + 1e-9) + 1e-12 * scale
+    slack = _COORD_SLACK * scale
+    if slack > _MAX_SLACK_RATIO * margin:
+        raise InvalidArgumentError(
+            f"`margin` must be at least {slack / _MAX_SLACK_RATIO:.3g} for zone {zone.label}, whose "
+            f"coordinates reach {scale:.3g} (a smaller margin is below the float resolution there), "
+            f"but found {margin!r}."
+        )
+    radius = margin / math.cos(0.75 * quantum) * (1 + 1e-9) + slack
+    if scale + 2 * radius > MAX_COORDINATE:
+        raise InvalidArgumentError(
+            f"`margin` must keep the inflated zone {zone.label} within coordinates of magnitude "
+            f"{MAX_COORDINATE:.3g} (2**500), but found {margin!r}."
+        )
     for _ in range(8):
         grown = shapely.buffer(zone.geometry, radius, quad_segs=quad_segs)
         if float(shapely.distance(grown.boundary, zone.geometry)) >= margin:
             return Zone(grown, name=zone.name, properties=zone.properties)
-        radius = radius * (1 + 1e-6) + 1e-9 * scale
+        radius = radius * (1 + 1e-6) + slack
     raise RuntimeError(f"could not inflate zone {zone.label} by {margin} with guaranteed clearance")
 
 
