@@ -7,15 +7,24 @@ from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
+import shapely
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import NoPathError
+from .errors import InvalidArgumentError, NoPathError
 from .ompl_planners import OMPL_PLANNERS, ompl_path
+from .predicates import point_in_rings
 from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
-from .validation import _as_point, _check_endpoints, validate_route
+from .validation import (
+    _as_point,
+    _check_endpoints,
+    _check_extent,
+    _closest_approach,
+    leaves_boundary,
+    validate_route,
+)
 from .visibility import VisibilityGraph
-from .zones import _check_margin, as_zones
+from .zones import Zone, _check_margin, _check_quad_segs, as_zones
 
 __all__ = ["plan", "planners"]
 
@@ -88,6 +97,41 @@ def planners() -> dict[str, str]:
     return {name: p.description for name, p in _PLANNERS.items()}
 
 
+def _exit(
+    which: str,
+    p: NDArray[np.float64],
+    zones: tuple[Zone, ...],
+    inflated: tuple[Zone, ...],
+    sliver: list[int],
+    margin: float,
+    boundary: Zone | None,
+) -> NDArray[np.float64]:
+    """A point strictly outside every inflated zone, joined to the endpoint ``p`` by a straight segment
+    that keeps the margin from every zone (checked exactly); ``p`` lies in the sliver between the true
+    margin and its outer polygonal approximation, inside the inflated zones ``sliver``."""
+    nearest = [
+        np.asarray(shapely.shortest_line(zones[i].geometry.boundary, shapely.Point(p)).coords[0])
+        for i in sliver
+    ]
+    away = p - min(nearest, key=lambda z: float(np.hypot(*(p - z))))
+    away = away / np.hypot(*away)
+    step = margin * 1e-3
+    for _ in range(40):
+        e = p + step * away
+        if all(point_in_rings(e, list(big.rings)) < 0 for big in inflated):
+            if not leaves_boundary(p, e, boundary) and all(
+                _closest_approach(p, e, z.rings, margin) is None for z in zones
+            ):
+                return e
+            break
+        step *= 2
+    raise NoPathError(
+        f"`{which}` {tuple(p.tolist())} keeps the margin {margin:g}, but lies inside its polygonal "
+        f"approximation around zone {zones[sliver[0]].label} and no straight exit from there keeps the "
+        f"margin; a larger `quad_segs` makes the approximation tighter"
+    )
+
+
 def plan(
     start: ArrayLike,
     goal: ArrayLike,
@@ -114,6 +158,10 @@ def plan(
     zones : iterable of Zone, shapely polygons or (n, 2) vertex arrays
     margin : float, default 0.0
         Safety margin (§4.3): zones are inflated by an outer polygonal approximation of this offset.
+        An endpoint is refused only if its true distance to a zone is below the margin (decided
+        exactly); an endpoint in the thin sliver between the true offset and its polygonal
+        approximation is joined to the planned route by a short straight exit, checked exactly, so
+        the route may then be slightly longer than the planner's optimum.
     planner : str, default "furthest-vertex"
         One of :func:`planners`.
     boundary : Zone or polygon, optional
@@ -134,9 +182,13 @@ def plan(
 
     Raises
     ------
+    InvalidArgumentError
+        For non-finite or misshapen endpoints, a margin that is not a non-negative finite number (or is
+        too small for the float resolution at the zones' coordinates), ``quad_segs`` outside
+        ``[1, nfz.zones.MAX_QUAD_SEGS]``, a bad ``max_depth``, or coordinates beyond
+        ``nfz.zones.MAX_COORDINATE`` (2**500), where differences and lengths could overflow.
     ValueError
-        For non-finite or misshapen endpoints, a negative margin or an unknown planner (the message lists
-        the valid names).
+        For an unknown planner (the message lists the valid names) or bad planner options.
     InvalidZoneError
         For an invalid zone, naming it.
     EndpointInZoneError
@@ -161,22 +213,46 @@ def plan(
     p0 = _as_point(start, "start")
     p1 = _as_point(goal, "goal")
     margin = _check_margin(margin)
-    if not isinstance(max_depth, int) or max_depth < 1:
-        raise ValueError(f"`max_depth` must be a positive integer, but found {max_depth!r}")
+    quad_segs = _check_quad_segs(quad_segs)
+    if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
+        raise InvalidArgumentError(f"`max_depth` must be a positive integer, but found {max_depth!r}.")
+    _check_extent("start", p0)
+    _check_extent("goal", p1)
     t0 = time.perf_counter()
     zs = as_zones(zones)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
+    for z in zs:
+        _check_extent("zones", z.vertices)
+    if bnd is not None:
+        _check_extent("boundary", bnd.vertices)
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)
-    _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
+    slivers = _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
     t1 = time.perf_counter()
     info: dict[str, Any] = {}
     if np.array_equal(p0, p1):
         waypoints = np.array([p0, p1])
     else:
+        ends = {
+            which: _exit(which, p, zs, inflated, slivers[which], margin, bnd) if slivers[which] else p
+            for which, p in (("start", p0), ("goal", p1))
+        }
+        if any(slivers.values()):
+            info["exits"] = [which for which in ends if slivers[which]]
         waypoints = _PLANNERS[planner].run(
-            p0, p1, inflated, boundary=bnd, max_depth=max_depth, info=info, options=dict(options or {})
+            ends["start"],
+            ends["goal"],
+            inflated,
+            boundary=bnd,
+            max_depth=max_depth,
+            info=info,
+            options=dict(options or {}),
         )
+        head = [p0] if slivers["start"] else []
+        tail = [p1] if slivers["goal"] else []
+        waypoints = np.concatenate([np.reshape(head, (-1, 2)), waypoints, np.reshape(tail, (-1, 2))])
     t2 = time.perf_counter()
+    if not np.all(np.isfinite(waypoints)):
+        raise NoPathError(f"planner {planner!r} returned non-finite waypoints")
     violations = validate_route(waypoints, zs, margin=margin, boundary=bnd)
     t3 = time.perf_counter()
     info["violations"] = violations

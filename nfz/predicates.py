@@ -43,7 +43,9 @@ _HUGE = 2.0**900
 def _not_finite(value: Any, argument: str) -> InvalidArgumentError:
     shown = np.asarray(value, dtype=np.float64)
     bad = shown if shown.ndim <= 1 else shown[~np.all(np.isfinite(shown), axis=-1)][0]
-    return InvalidArgumentError(f"`{argument}` must have finite coordinates, but found {tuple(bad.tolist())}.")
+    return InvalidArgumentError(
+        f"`{argument}` must have finite coordinates, but found {tuple(bad.tolist())}."
+    )
 
 
 def _check_finite(**arrays: NDArray[np.float64]) -> None:

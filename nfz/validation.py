@@ -237,7 +237,9 @@ def validate_route(
                 if d is not None:
                     reported.add(i)
                     label = zs[i].label
-                    out.append(Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}"))
+                    out.append(
+                        Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}")
+                    )
     return out
 
 
