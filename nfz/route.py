@@ -11,6 +11,8 @@ import numpy as np
 from numpy.typing import NDArray
 from shapely.geometry import LineString
 
+from .errors import InvalidArgumentError
+
 __all__ = ["Route"]
 
 
@@ -46,7 +48,14 @@ class Route:
     def __post_init__(self) -> None:
         wp = np.array(self.waypoints, dtype=np.float64)
         if wp.ndim != 2 or wp.shape[1] != 2 or len(wp) < 2:
-            raise ValueError(f"`waypoints` must have shape (m >= 2, 2), but found shape {wp.shape}")
+            raise InvalidArgumentError(
+                f"`waypoints` must have shape (m >= 2, 2), but found shape {wp.shape}."
+            )
+        if not np.all(np.isfinite(wp)):
+            k = int(np.argmax(~np.all(np.isfinite(wp), axis=1)))
+            raise InvalidArgumentError(
+                f"`waypoints` must have finite coordinates, but waypoint {k} is {tuple(wp[k].tolist())}."
+            )
         wp.setflags(write=False)
         object.__setattr__(self, "waypoints", wp)
         object.__setattr__(self, "timings", dict(self.timings))
@@ -62,8 +71,18 @@ class Route:
 
     @cached_property
     def length(self) -> float:
-        """Euclidean length of the polyline."""
-        return float(np.sum(np.hypot(*np.diff(self.waypoints, axis=0).T)))
+        """Euclidean length of the polyline.
+
+        A segment whose coordinate differences overflow is measured from the halved coordinates (exact
+        scaling by a power of two), so the length is ``inf`` only when it truly exceeds the float range.
+        """
+        with np.errstate(over="ignore", invalid="ignore"):
+            seg = np.hypot(*np.diff(self.waypoints, axis=0).T)
+            big = ~np.isfinite(seg)
+            if big.any():
+                half = np.diff(self.waypoints * 0.5, axis=0)[big]
+                seg[big] = 2.0 * np.hypot(half[:, 0], half[:, 1])
+            return float(np.sum(seg))
 
     @property
     def linestring(self) -> LineString:

@@ -218,28 +218,29 @@ def validate_route(
     index = ZoneIndex(zs)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
     out: list[Violation] = []
+    entered: dict[int, int] = {}
     for k, (p, q) in enumerate(itertools.pairwise(wp)):
         for i in index.crossed(p, q):
+            entered.setdefault(i, k)
             out.append(Violation("interior", zs[i].label, k, f"segment {k} enters zone {zs[i].label}"))
         if leaves_boundary(p, q, bnd):
             out.append(Violation("boundary", "boundary", k, f"segment {k} leaves the boundary"))
     if margin > 0 and zs:
-        reported: set[int] = set()
+        margins = {i: (k, 0.0) for i, k in entered.items()}  # inside a zone: at distance 0 from it
         reach = margin * (1 + 1e-6)
         for k, (p, q) in enumerate(itertools.pairwise(wp)):
-            lo, hi = np.minimum(p, q) - reach, np.maximum(p, q) + reach
+            with np.errstate(over="ignore"):
+                lo, hi = np.minimum(p, q) - reach, np.maximum(p, q) + reach
             box = shapely.box(*lo, *hi) if np.all(np.isfinite([lo, hi])) else None
             near = range(len(zs)) if box is None else np.sort(index.tree.query(box)).tolist()
             for i in near:
-                if i in reported:
-                    continue
-                d = _closest_approach(p, q, index.rings[i], margin)
-                if d is not None:
-                    reported.add(i)
-                    label = zs[i].label
-                    out.append(
-                        Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}")
-                    )
+                if i not in margins or margins[i][0] > k:
+                    d = _closest_approach(p, q, index.rings[i], margin)
+                    if d is not None:
+                        margins[i] = (k, d)
+        for i, (k, d) in sorted(margins.items(), key=lambda item: (item[1][0], item[0])):
+            label = zs[i].label
+            out.append(Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}"))
     return out
 
 

@@ -1,0 +1,153 @@
+"""validate_route: typed errors for broken input, and exact margin checks against a Fraction oracle."""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nfz import InvalidArgumentError, NFZError, Route, validate_route
+
+SQUARE = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]
+
+
+# ---------------------------------------------------------------------------------------------------
+# An oracle sharing no code with nfz: exact rational distances between closed segments.
+
+
+def _point_segment_d2(p, a, b) -> Fraction:
+    (px, py), (ax, ay), (bx, by) = ((Fraction(x), Fraction(y)) for x, y in (p, a, b))
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    t = Fraction(0) if dd == 0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, Fraction(0)), Fraction(1))
+    ex, ey = px - ax - t * dx, py - ay - t * dy
+    return ex * ex + ey * ey
+
+
+def _cross(o, a, b) -> Fraction:
+    (ox, oy), (ax, ay), (bx, by) = ((Fraction(x), Fraction(y)) for x, y in (o, a, b))
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+
+def oracle_d2(route, polygon) -> Fraction:
+    """Exact squared distance between a polyline and a polygon's boundary (0 when they cross)."""
+    best = None
+    ring = list(polygon)
+    for p, q in zip(route[:-1], route[1:], strict=True):
+        for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
+            c1, c2, c3, c4 = _cross(p, q, a), _cross(p, q, b), _cross(a, b, p), _cross(a, b, q)
+            if c1 * c2 < 0 and c3 * c4 < 0:
+                return Fraction(0)
+            d = min(_point_segment_d2(p, a, b), _point_segment_d2(q, a, b))
+            d = min(d, _point_segment_d2(a, p, q), _point_segment_d2(b, p, q))
+            best = d if best is None else min(best, d)
+    return best
+
+
+# ---------------------------------------------------------------------------------------------------
+# Broken input is refused, naming the argument and the value
+
+
+@pytest.mark.parametrize(
+    ("route", "margin", "match"),
+    [
+        (
+            [(np.nan, 1.0), (3.0, 1.0)],
+            0.0,
+            r"`route` must have finite coordinates, but waypoint 0 is \(nan, 1.0\)",
+        ),
+        ([(-1.0, 1.0), (np.inf, 1.0)], 0.0, r"`route`.*waypoint 1 is \(-?inf, 1.0\)"),
+        (np.empty((0, 2)), 0.0, r"`route` must have at least 2 waypoints.*found 0"),
+        ([(5.0, 5.0)], 0.0, r"`route` must have at least 2 waypoints.*found 1"),
+        ([(5.0, 5.0, 1.0), (6.0, 6.0, 1.0)], 0.0, r"`route` must have shape \(m, 2\)"),
+        ("a route", 0.0, "`route`"),
+        ([(-1.0, 1.0), (-1.0, 3.0)], float("nan"), "`margin`.*nan"),
+        ([(-1.0, 1.0), (-1.0, 3.0)], -1.0, r"`margin` must be non-negative.*-1.0"),
+        ([(-1.0, 1.0), (-1.0, 3.0)], "1", r"`margin` must be a non-negative real number, but found '1'"),
+        ([(-1.0, 1.0), (-1.0, 3.0)], True, "`margin`"),
+    ],
+)
+def test_degenerate_raises(route, margin, match):
+    with pytest.raises(InvalidArgumentError, match=match) as info:
+        validate_route(route, [SQUARE], margin=margin)
+    assert isinstance(info.value, NFZError) and isinstance(info.value, ValueError)
+
+
+def test_route_object_with_nan_is_refused_at_construction():
+    with pytest.raises(InvalidArgumentError, match="waypoints"):
+        Route(np.array([[0.0, np.nan], [1.0, 1.0]]), planner="demo")
+
+
+def test_route_inside_a_zone_breaks_the_margin():
+    kinds = [v.kind for v in validate_route([(0.9, 0.9), (1.1, 1.1)], [SQUARE], margin=0.5)]
+    assert kinds == ["interior", "margin"]
+
+
+def test_zero_length_route_is_a_point():
+    assert validate_route([(5.0, 5.0), (5.0, 5.0)], [SQUARE], margin=1.0) == []
+    assert [v.kind for v in validate_route([(1.0, 1.0), (1.0, 1.0)], [SQUARE])] == ["interior"]
+    assert [v.kind for v in validate_route([(2.5, 1.0), (2.5, 1.0)], [SQUARE], margin=1.0)] == ["margin"]
+
+
+def test_margin_violation_names_its_segment():
+    (v,) = validate_route([(-3.0, -3.0), (-3.0, 5.0), (-0.5, 5.0), (-0.5, 1.0)], [SQUARE], margin=1.0)
+    assert (v.kind, v.segment) == ("margin", 2)
+    assert "0.5" in v.detail
+
+
+def test_route_along_an_edge_violates_any_positive_margin():
+    assert [v.kind for v in validate_route([(-1.0, 0.0), (3.0, 0.0)], [SQUARE], margin=1e-300)] == ["margin"]
+
+
+def test_huge_coordinates_do_not_overflow_the_margin_check():
+    big = 1e300
+    zone = [(-big, -big), (big, -big), (big, big), (-big, big)]
+    assert validate_route([(-1.7e308, -1.5e308), (1.7e308, -1.5e308)], [zone], margin=1e307) == []
+    assert [
+        v.kind for v in validate_route([(-1.7e308, -1.5e300), (1.7e308, -1.5e300)], [zone], margin=1e300)
+    ] == ["margin"]
+
+
+# ---------------------------------------------------------------------------------------------------
+# Properties: the margin check is exact
+
+
+ulps = st.integers(-6, 6)
+margins = st.sampled_from([0.5, 1.0, 1e-3, 3.0, 0.1])
+
+
+@given(margins, ulps, st.floats(-1.0, 3.0))
+def test_margin_along_a_side_is_exact(margin, k, y):
+    x = -margin * (1 + k * 2.0**-52)
+    route = [(x, y), (x, y + 0.25)]
+    flagged = bool(validate_route(route, [SQUARE], margin=margin))
+    assert flagged == (oracle_d2(route, SQUARE) < Fraction(margin) ** 2)
+
+
+@given(margins, ulps, st.floats(0.01, 1.56), st.floats(0.01, 1.56))
+def test_margin_at_a_corner_is_exact(margin, k, theta, phi):
+    r = margin * (1 + k * 2.0**-52)
+    p = (-r * np.cos(theta / 1.57 * np.pi / 2), -r * np.sin(theta / 1.57 * np.pi / 2))
+    q = (p[0] - np.cos(phi), p[1] - np.sin(phi) * 0.3)
+    route = [(float(p[0]), float(p[1])), (float(q[0]), float(q[1]))]
+    flagged = bool(validate_route(route, [SQUARE], margin=margin))
+    assert flagged == (oracle_d2(route, SQUARE) < Fraction(margin) ** 2)
+
+
+coord = st.floats(-4.0, 6.0, allow_nan=False)
+
+
+@given(st.lists(st.tuples(coord, coord), min_size=2, max_size=4), st.sampled_from([0.25, 1.0, 2.0]))
+def test_margin_matches_the_oracle_on_random_routes(route, margin):
+    """Also routes wholly inside the zone: they come within 0 of it."""
+    out = validate_route(route, [SQUARE], margin=margin)
+    d2 = oracle_d2(route, SQUARE)
+    assert any(v.kind == "margin" for v in out) == (d2 < Fraction(margin) ** 2 or _inside(route))
+
+
+def _inside(route) -> bool:
+    """Some waypoint strictly inside the square: the route meets the zone, so its distance is 0."""
+    return any(0 < x < 2 and 0 < y < 2 for x, y in route)
