@@ -5,11 +5,13 @@ from __future__ import annotations
 from fractions import Fraction
 
 import numpy as np
+import pytest
 import shapely
 from hypothesis import given
 from hypothesis import strategies as st
 from shapely.geometry import LineString, Point
 
+from nfz import InvalidArgumentError
 from nfz.predicates import (
     orient2d,
     orient2d_many,
@@ -158,3 +160,56 @@ def test_orient_terms_sum_to_the_determinant():
             Fraction(b[1]) - Fraction(a[1])
         ) * (Fraction(c[0]) - Fraction(a[0]))
         assert total == det
+
+
+# ---------------------------------------------------------------------------------------------------
+# Non-finite input has no orientation: a typed error naming the argument, never a silent sign
+
+
+SQ = [np.array([(0, 0), (2, 0), (2, 2), (0, 2)], dtype=float)]
+BAD = [float("nan"), float("inf"), float("-inf")]
+
+
+@pytest.mark.parametrize("bad", BAD)
+@pytest.mark.parametrize("which", ["a", "b", "c"])
+def test_orient2d_non_finite_raises(bad, which):
+    pts = {"a": (0.0, 0.0), "b": (1.0, 0.0), "c": (0.0, 1.0)} | {which: (bad, 1.0)}
+    with pytest.raises(InvalidArgumentError, match=f"`{which}` must have finite coordinates"):
+        orient2d(pts["a"], pts["b"], pts["c"])
+    with pytest.raises(InvalidArgumentError, match=f"`{which}` must have finite coordinates"):
+        orient2d_many(pts["a"], pts["b"], [(5.0, 5.0), pts["c"]] if which == "c" else pts["c"])
+
+
+@pytest.mark.parametrize("bad", BAD)
+def test_point_in_rings_non_finite_raises(bad):
+    with pytest.raises(InvalidArgumentError, match="`point` must have finite coordinates"):
+        point_in_rings((bad, 1.0), SQ)
+    with pytest.raises(InvalidArgumentError, match="`rings`"):
+        point_in_rings((1.0, 1.0), [np.array([(0, 0), (bad, 0), (2, 2)], dtype=float)])
+
+
+@pytest.mark.parametrize("bad", BAD)
+def test_segment_predicates_non_finite_raise(bad):
+    with pytest.raises(InvalidArgumentError, match="`q`"):
+        segments_intersect((0, 0), (bad, 1), (0, 1), (1, 0))
+    with pytest.raises(InvalidArgumentError, match="`b`"):
+        segments_intersect((0, 0), (1, 1), (0, 1), (1, bad))
+    with pytest.raises(InvalidArgumentError, match="`p`"):
+        segment_crosses_convex_interior((bad, 0), (1, 1), SQ[0])
+    with pytest.raises(InvalidArgumentError, match="`hull`"):
+        segment_crosses_convex_interior((0, 0), (1, 1), [(0, 0), (1, 0), (bad, 1)])
+    with pytest.raises(InvalidArgumentError, match="`p`"):
+        segment_sides((bad, 0), (1, 1), SQ)
+    with pytest.raises(InvalidArgumentError, match="`rings`"):
+        segment_sides((0, 0), (1, 1), [np.array([(0, 0), (bad, 0), (2, 2)], dtype=float)])
+
+
+@given(points, points, points, st.integers(0, 5), st.sampled_from(BAD))
+def test_orient2d_many_never_signs_a_non_finite_triple(a, b, c, k, bad):
+    coords = [*a, *b, *c]
+    coords[k] = bad
+    arr = np.array(coords).reshape(3, 2)
+    with pytest.raises(InvalidArgumentError):
+        orient2d_many(arr[0], arr[1], arr[2])
+    with pytest.raises(InvalidArgumentError):
+        orient2d(arr[0], arr[1], arr[2])

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 from fractions import Fraction
 
 import numpy as np
@@ -36,7 +37,7 @@ def oracle_d2(route, polygon) -> Fraction:
     """Exact squared distance between a polyline and a polygon's boundary (0 when they cross)."""
     best = None
     ring = list(polygon)
-    for p, q in zip(route[:-1], route[1:], strict=True):
+    for p, q in itertools.pairwise(route):
         for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
             c1, c2, c3, c4 = _cross(p, q, a), _cross(p, q, b), _cross(a, b, p), _cross(a, b, q)
             if c1 * c2 < 0 and c3 * c4 < 0:
