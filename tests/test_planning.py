@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import itertools
+import math
+from fractions import Fraction
 
 import networkx as nx
 import numpy as np
@@ -13,9 +15,20 @@ from hypothesis import strategies as st
 from shapely.geometry import LineString, Point, Polygon
 
 import nfz
-from nfz import EndpointInZoneError, NFZError, NoPathError, RecursionDepthError, Route, Zone, plan
+from nfz import (
+    EndpointInZoneError,
+    InvalidArgumentError,
+    NFZError,
+    NoPathError,
+    RecursionDepthError,
+    Route,
+    Zone,
+    plan,
+)
+from nfz.zones import MAX_QUAD_SEGS
 
 from .strategies import scenes, star_polygons
+from .test_validation import oracle_d2
 
 # ---------------------------------------------------------------------------------------------------
 # Independent oracles: shapely relations and a networkx visibility graph over every vertex.
@@ -211,13 +224,21 @@ def test_endpoint_outside_boundary():
         ({"margin": -1}, "margin"),
         ({"planner": "rrt"}, r"planner.*furthest-vertex.*visibility"),
         ({"max_depth": 0}, "max_depth"),
+        ({"max_depth": True}, "max_depth"),
+        ({"margin": float("nan")}, "`margin`.*nan"),
+        ({"margin": "1"}, "`margin` must be a non-negative real number, but found '1'"),
+        ({"quad_segs": 0}, "`quad_segs`"),
+        ({"quad_segs": 2.5}, "`quad_segs`"),
+        ({"start": (np.inf, 0)}, "`start` must have finite coordinates"),
+        ({"goal": (1e300, 0)}, r"`goal` coordinates must be at most 3.27e\+150"),
     ],
 )
 def test_bad_arguments_raise_value_error(kwargs, match):
     args = {"start": (-1, 1), "goal": (3, 1)} | kwargs
     start, goal = args.pop("start"), args.pop("goal")
-    with pytest.raises(ValueError, match=match):
+    with pytest.raises(ValueError, match=match) as info:
         plan(start, goal, [SQUARE], **args)
+    assert isinstance(info.value, NFZError) or "planner" in kwargs
 
 
 def test_enclosed_goal_has_no_path():
@@ -290,3 +311,113 @@ def test_real_map_robust_route(shared_data, filename, origin, start, goal):
     assert oracle_route_ok(route.waypoints, polys, margin=150.0)
     assert route.length > np.hypot(*(g - s))  # the straight line crosses zones on both maps
     print(f"{filename}: {route.length / 1e3:.2f} km, {len(route)} waypoints, {route.info}")
+
+
+# ---------------------------------------------------------------------------------------------------
+# Numeric edges (issue 11, item 7)
+
+PLANNERS = ["furthest-vertex", "furthest-vertex-robust", "visibility"]
+
+
+def exact_route_keeps(route, polygon, margin) -> bool:
+    """Fraction oracle: no point of the route strictly inside the square and none closer than margin."""
+    inside = any(0 < x < 2 and 0 < y < 2 for x, y in route)
+    return not inside and oracle_d2([tuple(w) for w in route], polygon) >= Fraction(margin) ** 2
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+@pytest.mark.parametrize(
+    ("start", "goal"),
+    [((-0.505, 1.0), (-0.505, 3.0)), ((-0.505, 1.0), (2.505, 1.0)), ((-0.5, 1.0), (2.5, 1.0))],
+)
+def test_endpoint_beyond_the_margin_is_accepted(planner, start, goal):
+    """0.505 from the square is farther than the margin 0.5, though inside its polygonal approximation."""
+    route = plan(start, goal, [SQUARE], margin=0.5, planner=planner)
+    assert np.array_equal(route.start, start) and np.array_equal(route.goal, goal)
+    assert exact_route_keeps(route.waypoints, SQUARE, 0.5)
+    assert route.info["exits"]
+
+
+def _endpoint_case(margin, k, theta):
+    """A point at ``margin (1 + k eps)`` from the square, beside its left side or its lower-left corner."""
+    r = margin * (1 + k * 2.0**-52)
+    if theta is None:
+        return (-r, 1.0)
+    return (float(-r * math.cos(theta)), float(-r * math.sin(theta)))
+
+
+@settings(max_examples=40)
+@given(
+    st.sampled_from([0.5, 1.0, 1e-3, 7.0]),
+    st.integers(-4, 4),
+    st.one_of(st.none(), st.floats(0.0, math.pi / 2)),
+    st.sampled_from(PLANNERS),
+)
+def test_endpoint_is_accepted_iff_its_true_distance_keeps_the_margin(margin, k, theta, planner):
+    start = _endpoint_case(margin, k, theta)
+    keeps = oracle_d2([start, start], SQUARE) >= Fraction(margin) ** 2
+    note(f"start={start} keeps={keeps}")
+    goal = (2.0 + 3 * margin, 2.0 + 3 * margin)
+    if not keeps:
+        with pytest.raises(EndpointInZoneError, match="within the safety margin"):
+            plan(start, goal, [SQUARE], margin=margin, planner=planner)
+        return
+    route = plan(start, goal, [SQUARE], margin=margin, planner=planner)
+    assert exact_route_keeps(route.waypoints, SQUARE, margin)
+
+
+def test_margin_below_the_float_resolution_is_refused():
+    c = 7.7e6
+    zone = [(c, c), (c + 1, c), (c + 1, c + 1), (c, c + 1)]
+    with pytest.raises(InvalidArgumentError, match=r"`margin` must be at least .* float resolution.*3.2e-08"):
+        plan((c - 1, c), (c + 2, c + 2), [zone], margin=3.2e-8)
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e3, 7.7e6, 1e9])
+@pytest.mark.parametrize("quad_segs", [1, 8, 64])
+def test_inflation_slack_is_relative_to_the_margin(scale, quad_segs):
+    """The inflated zone exceeds the chord bound by at most 1e-3 of the margin, whatever the position."""
+    zone = Zone([(scale, scale), (scale + 1, scale), (scale + 1, scale + 1), (scale, scale + 1)])
+    margin = 2e-10 * scale if scale > 1e3 else 1e-3
+    big = nfz.inflate(zone, margin, quad_segs=quad_segs)
+    chord = margin / math.cos(0.75 * math.pi / (2 * quad_segs))
+    reach = max(zone.bounds[0] - big.bounds[0], big.bounds[2] - zone.bounds[2])
+    assert reach <= chord * (1 + 1e-8) + 1e-3 * margin
+    assert shapely.distance(big.geometry.exterior, zone.geometry) >= margin
+
+
+def test_huge_square_is_refused_not_a_false_no_path():
+    h = 1e308
+    zone = [(-h / 2, -h / 2), (h / 2, -h / 2), (h / 2, h / 2), (-h / 2, h / 2)]
+    for planner in PLANNERS:
+        with pytest.raises(InvalidArgumentError, match=r"`start` coordinates must be at most"):
+            plan((-h, 0.0), (h, 0.0), [zone], planner=planner)
+        with pytest.raises(InvalidArgumentError, match=r"`zones` coordinates must be at most"):
+            plan((-1.0, 0.0), (1.0, 0.0), [zone], planner=planner)
+
+
+@pytest.mark.parametrize("planner", PLANNERS)
+def test_large_coordinates_plan_with_a_finite_length(planner):
+    s = 1e150
+    zone = [(-s, -s), (s, -s), (s, s), (-s, s)]
+    route = plan((-3 * s, 0.0), (3 * s, 0.0), [zone], margin=s / 10, planner=planner)
+    assert math.isfinite(route.length) and route.length > 6 * s
+    assert shapely.distance(route.linestring, Polygon(zone)) >= s / 10
+
+
+def test_route_length_does_not_overflow():
+    assert Route(np.array([[-8e307, 0.0], [8e307, 0.0]]), planner="demo").length == 1.6e308
+    assert Route(np.array([[-1e308, 0.0], [1e308, 0.0]]), planner="demo").length == math.inf
+
+
+def test_huge_margin_is_a_typed_error():
+    with pytest.raises(InvalidArgumentError, match=r"`margin` must keep the inflated zone .*1e\+308"):
+        plan((-3.0, 1.0), (-3.0, 5.0), [SQUARE], margin=1e308)
+
+
+def test_quad_segs_is_bounded():
+    with pytest.raises(
+        InvalidArgumentError, match=rf"`quad_segs` must be an integer in \[1, {MAX_QUAD_SEGS}\].*1000000"
+    ):
+        plan((-3.0, 1.0), (-3.0, 5.0), [SQUARE], margin=0.5, quad_segs=10**6)
+    assert plan((-3.0, 1.0), (-3.0, 5.0), [SQUARE], margin=0.5, quad_segs=MAX_QUAD_SEGS).length > 0
