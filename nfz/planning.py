@@ -7,24 +7,21 @@ from collections.abc import Callable, Mapping
 from typing import Any, NamedTuple
 
 import numpy as np
-import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from .errors import InvalidArgumentError, NoPathError
 from .ompl_planners import OMPL_PLANNERS, ompl_path
-from .predicates import point_in_rings
 from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
 from .validation import (
     _as_point,
     _check_endpoints,
     _check_extent,
-    _closest_approach,
-    leaves_boundary,
+    _sliver_exit,
     validate_route,
 )
 from .visibility import VisibilityGraph
-from .zones import Zone, _check_margin, _check_quad_segs, as_zones
+from .zones import _check_margin, _check_quad_segs, as_zones
 
 __all__ = ["plan", "planners"]
 
@@ -95,41 +92,6 @@ def planners() -> dict[str, str]:
      'ompl-rrtstar', 'visibility']
     """
     return {name: p.description for name, p in _PLANNERS.items()}
-
-
-def _exit(
-    which: str,
-    p: NDArray[np.float64],
-    zones: tuple[Zone, ...],
-    inflated: tuple[Zone, ...],
-    sliver: list[int],
-    margin: float,
-    boundary: Zone | None,
-) -> NDArray[np.float64]:
-    """A point strictly outside every inflated zone, joined to the endpoint ``p`` by a straight segment
-    that keeps the margin from every zone (checked exactly); ``p`` lies in the sliver between the true
-    margin and its outer polygonal approximation, inside the inflated zones ``sliver``."""
-    nearest = [
-        np.asarray(shapely.shortest_line(zones[i].geometry.boundary, shapely.Point(p)).coords[0])
-        for i in sliver
-    ]
-    away = p - min(nearest, key=lambda z: float(np.hypot(*(p - z))))
-    away = away / np.hypot(*away)
-    step = margin * 1e-3
-    for _ in range(40):
-        e = p + step * away
-        if all(point_in_rings(e, list(big.rings)) < 0 for big in inflated):
-            if not leaves_boundary(p, e, boundary) and all(
-                _closest_approach(p, e, z.rings, margin) is None for z in zones
-            ):
-                return e
-            break
-        step *= 2
-    raise NoPathError(
-        f"`{which}` {tuple(p.tolist())} keeps the margin {margin:g}, but lies inside its polygonal "
-        f"approximation around zone {zones[sliver[0]].label} and no straight exit from there keeps the "
-        f"margin; a larger `quad_segs` makes the approximation tighter"
-    )
 
 
 def plan(
@@ -233,7 +195,9 @@ def plan(
         waypoints = np.array([p0, p1])
     else:
         ends = {
-            which: _exit(which, p, zs, inflated, slivers[which], margin, bnd) if slivers[which] else p
+            which: _sliver_exit(which, p, [zs[i] for i in slivers[which]], zs, inflated, margin, bnd)
+            if slivers[which]
+            else p
             for which, p in (("start", p0), ("goal", p1))
         }
         if any(slivers.values()):

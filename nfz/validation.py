@@ -12,7 +12,7 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString
 
-from .errors import EndpointInZoneError, InvalidArgumentError
+from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError
 from .predicates import orient2d_many, point_in_rings, segment_sides
 from .route import Route
 from .zones import MAX_COORDINATE, Zone, _check_margin, as_zones
@@ -297,3 +297,45 @@ def _check_endpoints(
         if boundary is not None and point_in_rings(p, list(boundary.rings)) < 0:
             raise EndpointInZoneError(f"`{which}` {where} lies outside the boundary", endpoint=which)
     return slivers
+
+
+def _sliver_exit(
+    which: str,
+    p: NDArray[np.float64],
+    around: Sequence[Zone],
+    zones: Sequence[Zone],
+    inflated: Sequence[Zone],
+    margin: float,
+    boundary: Zone | None,
+) -> NDArray[np.float64]:
+    """A point strictly outside every inflated zone, joined to the endpoint ``p`` by a straight segment
+    that keeps the margin from every zone and stays in the boundary (both checked exactly).
+
+    ``p`` keeps the margin from the zones ``around`` but lies in the sliver between their true offset
+    and its outer polygonal approximation; the exit leads straight away from the nearest of them.
+
+    Raises
+    ------
+    NoPathError
+        If no such exit is found.
+    """
+    nearest = [
+        np.asarray(shapely.shortest_line(z.geometry.boundary, shapely.Point(p)).coords[0]) for z in around
+    ]
+    away = p - min(nearest, key=lambda z: float(np.hypot(*(p - z))))
+    away = away / np.hypot(*away)
+    step = margin * 1e-3
+    for _ in range(40):
+        e = p + step * away
+        if all(point_in_rings(e, list(big.rings)) < 0 for big in inflated):
+            if not leaves_boundary(p, e, boundary) and all(
+                _closest_approach(p, e, z.rings, margin) is None for z in zones
+            ):
+                return e
+            break
+        step *= 2
+    raise NoPathError(
+        f"`{which}` {tuple(p.tolist())} keeps the margin {margin:g}, but lies inside its polygonal "
+        f"approximation around zone {around[0].label} and no straight exit from there keeps the "
+        f"margin; a larger `quad_segs` makes the approximation tighter"
+    )

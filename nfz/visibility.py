@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import NoPathError
 from .predicates import _CCW_ERRBOUND, _TINY, orient2d_many
 from .route import Route
-from .validation import ZoneIndex, _as_point, _check_endpoints, leaves_boundary
+from .validation import ZoneIndex, _as_point, _check_endpoints, _sliver_exit, leaves_boundary
 from .zones import Zone, _check_margin, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute"]
@@ -680,14 +680,25 @@ class VisibilityGraph:
         t0 = time.perf_counter()
         points = {"start": _as_point(start, "start"), "goal": _as_point(goal, "goal")}
         simple = self._simple_points(np.stack(list(points.values())))
+        ends = dict(points)
         for (which, p), free in zip(points.items(), simple, strict=True):
             if free:  # strictly outside every grown zone and inside the boundary: nothing to report
                 continue
             near = self._zone_tree.query(shapely.Point(p))
             zs = tuple(self.zones[int(k)] for k in np.sort(near))
             big = tuple(self.inflated[int(k)] for k in np.sort(near))
-            _check_endpoints({which: p}, zs, big, self.margin, self.boundary)
-        waypoints = self._waypoints(points["start"], points["goal"], simple)
+            sliver = _check_endpoints({which: p}, zs, big, self.margin, self.boundary)[which]
+            if sliver:  # keeps the true margin, inside its polygonal approximation: exit straight out
+                around = [zs[i] for i in sliver]
+                ends[which] = _sliver_exit(
+                    which, p, around, self.zones, self.inflated, self.margin, self.boundary
+                )
+        if any(ends[w] is not points[w] for w in ends):
+            simple = self._simple_points(np.stack(list(ends.values())))
+        waypoints = self._waypoints(ends["start"], ends["goal"], simple)
+        head = [points["start"]] if ends["start"] is not points["start"] else []
+        tail = [points["goal"]] if ends["goal"] is not points["goal"] else []
+        waypoints = np.concatenate([np.reshape(head, (-1, 2)), waypoints, np.reshape(tail, (-1, 2))])
         info = {"nodes": len(self.nodes), "edges": len(self._weights), "scalar_checks": self._scalar_checks}
         return Route(waypoints, planner="visibility", timings={"plan": time.perf_counter() - t0}, info=info)
 

@@ -421,3 +421,12 @@ def test_quad_segs_is_bounded():
     ):
         plan((-3.0, 1.0), (-3.0, 5.0), [SQUARE], margin=0.5, quad_segs=10**6)
     assert plan((-3.0, 1.0), (-3.0, 5.0), [SQUARE], margin=0.5, quad_segs=MAX_QUAD_SEGS).length > 0
+
+
+def test_visibility_graph_query_from_beyond_the_margin():
+    """A prepared graph answers the same endpoint (0.505 from the square, margin 0.5) with an exit."""
+    graph = nfz.VisibilityGraph([SQUARE], margin=0.5)
+    route = graph.shortest_path((-0.505, 1.0), (2.505, 1.0))
+    assert exact_route_keeps(route.waypoints, SQUARE, 0.5)
+    with pytest.raises(EndpointInZoneError, match=r"within the safety margin 0.5 .*at distance 0.499"):
+        graph.shortest_path((-0.499, 1.0), (2.505, 1.0))
