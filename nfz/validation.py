@@ -127,7 +127,10 @@ def _closest_approach(
         )
         scale = max(float(np.max(np.abs(a))), float(np.max(np.abs(p))), float(np.max(np.abs(q))))
         tol = 1e-10 * (margin + scale)
-        safe = np.isfinite(dist) & (dist > margin + tol)
+        # The float distances' error is a few ulps of the coordinates while nothing under- or overflows
+        # (squared differences are used): outside that range every edge is decided exactly.
+        in_range = 2.0**-400 < scale < 2.0**400
+        safe = np.isfinite(dist) & (dist > margin + tol) & in_range
     if safe.all():
         return None
     if not np.array_equal(p, q):

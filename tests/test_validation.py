@@ -152,3 +152,16 @@ def test_margin_matches_the_oracle_on_random_routes(route, margin):
 def _inside(route) -> bool:
     """Some waypoint strictly inside the square: the route meets the zone, so its distance is 0."""
     return any(0 < x < 2 and 0 < y < 2 for x, y in route)
+
+
+@pytest.mark.parametrize("scale", [2.0**-450, 1e-150, 1.0, 1e150, 1e300])
+@pytest.mark.parametrize("k", [-1, 0, 1])
+def test_margin_is_exact_at_every_scale(scale, k):
+    """A segment at distance margin (1 + k eps) from the square, the scene scaled; below 2**-400 and
+    above 2**400 every edge is decided exactly."""
+    square = [(0.0, 0.0), (2 * scale, 0.0), (2 * scale, 2 * scale), (0.0, 2 * scale)]
+    margin = 0.5 * scale
+    x = -margin * (1 + k * 2.0**-52)
+    route = [(x, 0.5 * scale), (x - 3e-3 * scale, 1.5 * scale)]
+    flagged = bool(validate_route(route, [square], margin=margin))
+    assert flagged == (oracle_d2(route, square) < Fraction(margin) ** 2)
