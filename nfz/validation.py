@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from fractions import Fraction
 from typing import Any, NamedTuple
@@ -145,7 +146,8 @@ def _closest_approach(
         d2 = min(_dist2_exact(pl, ai, bi), _dist2_exact(ql, ai, bi), _dist2_exact(ai, pl, ql))
         d2 = min(d2, _dist2_exact(bi, pl, ql))
         if d2 < m2:
-            return float(np.sqrt(float(d2))) if np.isfinite(dist[i]) else float(dist[i])
+            # log of the big integers: float(d2) itself may overflow (or underflow) at extreme scales
+            return 0.0 if d2 == 0 else math.exp((math.log(d2.numerator) - math.log(d2.denominator)) / 2)
     return None
 
 

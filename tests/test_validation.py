@@ -165,3 +165,10 @@ def test_margin_is_exact_at_every_scale(scale, k):
     route = [(x, 0.5 * scale), (x - 3e-3 * scale, 1.5 * scale)]
     flagged = bool(validate_route(route, [square], margin=margin))
     assert flagged == (oracle_d2(route, square) < Fraction(margin) ** 2)
+
+
+def test_margin_violation_detail_at_extreme_distances():
+    big = 1e300
+    zone = [(-big, -big), (big, -big), (big, big), (-big, big)]
+    (v,) = validate_route([(-1.9 * big, 0.0), (-1.9 * big, big)], [zone], margin=big)
+    assert v.kind == "margin" and "9e+299" in v.detail
