@@ -184,7 +184,7 @@ def plan(
     zs = as_zones(zones)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
     for z in zs:
-        _check_extent("zones", z.vertices)
+        _check_extent("zones", z.vertices, zone=z)
     if bnd is not None:
         _check_extent("boundary", bnd.vertices)
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)

@@ -151,13 +151,14 @@ def _closest_approach(
     return None
 
 
-def _check_extent(argument: str, coords: NDArray[np.float64]) -> None:
+def _check_extent(argument: str, coords: NDArray[np.float64], *, zone: Zone | None = None) -> None:
     """Refuse coordinates so large that differences, squares or predicate products could overflow."""
     worst = float(np.max(np.abs(coords))) if coords.size else 0.0
     if worst > MAX_COORDINATE:
+        where = "" if zone is None else f" in zone {zone.label}"
         raise InvalidArgumentError(
             f"`{argument}` coordinates must be at most {MAX_COORDINATE:.3g} (2**500) in magnitude for "
-            f"planning, so that differences and lengths cannot overflow, but found {worst!r}."
+            f"planning, so that differences and lengths cannot overflow, but found {worst!r}{where}."
         )
 
 

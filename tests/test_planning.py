@@ -392,7 +392,9 @@ def test_huge_square_is_refused_not_a_false_no_path():
     for planner in PLANNERS:
         with pytest.raises(InvalidArgumentError, match=r"`start` coordinates must be at most"):
             plan((-h, 0.0), (h, 0.0), [zone], planner=planner)
-        with pytest.raises(InvalidArgumentError, match=r"`zones` coordinates must be at most"):
+        with pytest.raises(
+            InvalidArgumentError, match=r"`zones` coordinates must be at most .*5e\+307 in zone 'zones\[0\]'"
+        ):
             plan((-1.0, 0.0), (1.0, 0.0), [zone], planner=planner)
 
 
