@@ -9,13 +9,19 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import NoPathError
+from .errors import InvalidArgumentError, NoPathError
 from .ompl_planners import OMPL_PLANNERS, ompl_path
 from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
-from .validation import _as_point, _check_endpoints, validate_route
+from .validation import (
+    _as_point,
+    _check_endpoints,
+    _check_extent,
+    _sliver_exit,
+    validate_route,
+)
 from .visibility import VisibilityGraph
-from .zones import _check_margin, as_zones
+from .zones import _check_margin, _check_quad_segs, as_zones
 
 __all__ = ["plan", "planners"]
 
@@ -114,6 +120,10 @@ def plan(
     zones : iterable of Zone, shapely polygons or (n, 2) vertex arrays
     margin : float, default 0.0
         Safety margin (§4.3): zones are inflated by an outer polygonal approximation of this offset.
+        An endpoint is refused only if its true distance to a zone is below the margin (decided
+        exactly); an endpoint in the thin sliver between the true offset and its polygonal
+        approximation is joined to the planned route by a short straight exit, checked exactly, so
+        the route may then be slightly longer than the planner's optimum.
     planner : str, default "furthest-vertex"
         One of :func:`planners`.
     boundary : Zone or polygon, optional
@@ -134,9 +144,13 @@ def plan(
 
     Raises
     ------
+    InvalidArgumentError
+        For non-finite or misshapen endpoints, a margin that is not a non-negative finite number (or is
+        too small for the float resolution at the zones' coordinates), ``quad_segs`` outside
+        ``[1, nfz.zones.MAX_QUAD_SEGS]``, a bad ``max_depth``, or coordinates beyond
+        ``nfz.zones.MAX_COORDINATE`` (2**500), where differences and lengths could overflow.
     ValueError
-        For non-finite or misshapen endpoints, a negative margin or an unknown planner (the message lists
-        the valid names).
+        For an unknown planner (the message lists the valid names) or bad planner options.
     InvalidZoneError
         For an invalid zone, naming it.
     EndpointInZoneError
@@ -161,22 +175,48 @@ def plan(
     p0 = _as_point(start, "start")
     p1 = _as_point(goal, "goal")
     margin = _check_margin(margin)
-    if not isinstance(max_depth, int) or max_depth < 1:
-        raise ValueError(f"`max_depth` must be a positive integer, but found {max_depth!r}")
+    quad_segs = _check_quad_segs(quad_segs)
+    if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
+        raise InvalidArgumentError(f"`max_depth` must be a positive integer, but found {max_depth!r}.")
+    _check_extent("start", p0)
+    _check_extent("goal", p1)
     t0 = time.perf_counter()
     zs = as_zones(zones)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
+    for z in zs:
+        _check_extent("zones", z.vertices, zone=z)
+    if bnd is not None:
+        _check_extent("boundary", bnd.vertices)
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)
-    _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
+    slivers = _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
     t1 = time.perf_counter()
     info: dict[str, Any] = {}
     if np.array_equal(p0, p1):
         waypoints = np.array([p0, p1])
     else:
+        ends = {
+            which: _sliver_exit(which, p, [zs[i] for i in slivers[which]], zs, inflated, margin, bnd)
+            if slivers[which]
+            else p
+            for which, p in (("start", p0), ("goal", p1))
+        }
+        if any(slivers.values()):
+            info["exits"] = [which for which in ends if slivers[which]]
         waypoints = _PLANNERS[planner].run(
-            p0, p1, inflated, boundary=bnd, max_depth=max_depth, info=info, options=dict(options or {})
+            ends["start"],
+            ends["goal"],
+            inflated,
+            boundary=bnd,
+            max_depth=max_depth,
+            info=info,
+            options=dict(options or {}),
         )
+        head = [p0] if slivers["start"] else []
+        tail = [p1] if slivers["goal"] else []
+        waypoints = np.concatenate([np.reshape(head, (-1, 2)), waypoints, np.reshape(tail, (-1, 2))])
     t2 = time.perf_counter()
+    if not np.all(np.isfinite(waypoints)):
+        raise NoPathError(f"planner {planner!r} returned non-finite waypoints")
     violations = validate_route(waypoints, zs, margin=margin, boundary=bnd)
     t3 = time.perf_counter()
     info["violations"] = violations

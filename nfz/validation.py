@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
+from fractions import Fraction
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -11,10 +13,10 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString
 
-from .errors import EndpointInZoneError
-from .predicates import point_in_rings, segment_sides
+from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError
+from .predicates import orient2d_many, point_in_rings, segment_sides
 from .route import Route
-from .zones import Zone, as_zones
+from .zones import MAX_COORDINATE, Zone, _check_margin, as_zones
 
 __all__ = ["Violation", "validate_route"]
 
@@ -59,6 +61,107 @@ def leaves_boundary(p: NDArray[np.float64], q: NDArray[np.float64], boundary: Zo
     return boundary is not None and segment_sides(p, q, list(boundary.rings))[1]
 
 
+def _as_waypoints(route: Any) -> NDArray[np.float64]:
+    """The ``route`` argument as an (m >= 2, 2) array of finite floats, or a typed error naming it."""
+    if isinstance(route, Route):
+        wp = route.waypoints
+    else:
+        try:
+            wp = np.asarray(route, dtype=np.float64)
+        except (TypeError, ValueError) as err:
+            raise InvalidArgumentError(
+                f"`route` must be a Route or an (m, 2) array of waypoints, but found {route!r}."
+            ) from err
+    if wp.ndim != 2 or wp.shape[1] != 2:
+        raise InvalidArgumentError(f"`route` must have shape (m, 2), but found shape {wp.shape}.")
+    if len(wp) < 2:
+        raise InvalidArgumentError(
+            f"`route` must have at least 2 waypoints (a start and a goal; repeat the point for a "
+            f"zero-length route), but found {len(wp)}."
+        )
+    bad = ~np.all(np.isfinite(wp), axis=1)
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise InvalidArgumentError(
+            f"`route` must have finite coordinates, but waypoint {k} is {tuple(wp[k].tolist())}."
+        )
+    return wp
+
+
+def _dist2_exact(p: Sequence[float], a: Sequence[float], b: Sequence[float]) -> Fraction:
+    """Exact squared distance from point ``p`` to the closed segment ``a b``."""
+    px, py, ax, ay, bx, by = (Fraction(float(v)) for v in (*p, *a, *b))
+    dx, dy, wx, wy = bx - ax, by - ay, px - ax, py - ay
+    dd, t = dx * dx + dy * dy, wx * dx + wy * dy
+    if dd == 0 or t <= 0:
+        return wx * wx + wy * wy
+    if t >= dd:
+        return (px - bx) ** 2 + (py - by) ** 2
+    return wx * wx + wy * wy - t * t / dd
+
+
+def _dist_float(
+    p: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Float distances from points ``p`` to segments ``a b`` (broadcast; may be inf or nan on overflow)."""
+    d, w = b - a, p - a
+    dd = np.sum(d * d, axis=-1)
+    t = np.clip(np.sum(w * d, axis=-1) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    return np.hypot(*np.moveaxis(w - t[..., None] * d, -1, 0))
+
+
+def _closest_approach(
+    p: NDArray[np.float64], q: NDArray[np.float64], rings: Sequence[NDArray[np.float64]], margin: float
+) -> float | None:
+    """``None`` if the closed segment ``p q`` keeps at least ``margin`` from every edge of ``rings``
+    (decided exactly), else an estimate of its smallest distance.
+
+    A float filter with a generous error allowance settles all but the near-ties, which are decided with
+    exact rational squared distances: the distance of two closed segments is zero if they cross properly,
+    and otherwise the least of the four endpoint-to-segment distances.
+    """
+    a = np.concatenate(list(rings))
+    b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
+    with np.errstate(all="ignore"):
+        dist = np.minimum.reduce(
+            [_dist_float(p, a, b), _dist_float(q, a, b), _dist_float(a, p, q), _dist_float(b, p, q)]
+        )
+        scale = max(float(np.max(np.abs(a))), float(np.max(np.abs(p))), float(np.max(np.abs(q))))
+        tol = 1e-10 * (margin + scale)
+        # The float distances' error is a few ulps of the coordinates while nothing under- or overflows
+        # (squared differences are used): outside that range every edge is decided exactly.
+        in_range = 2.0**-400 < scale < 2.0**400
+        safe = np.isfinite(dist) & (dist > margin + tol) & in_range
+    if safe.all():
+        return None
+    if not np.array_equal(p, q):
+        o1, o2 = orient2d_many(p, q, a), orient2d_many(p, q, b)
+        o3, o4 = orient2d_many(a, b, p), orient2d_many(a, b, q)
+        if np.any(~safe & (o1 * o2 < 0) & (o3 * o4 < 0)):
+            return 0.0
+    m2 = Fraction(margin) ** 2
+    for i in np.nonzero(~safe)[0]:
+        ai, bi = a[i].tolist(), b[i].tolist()
+        pl, ql = p.tolist(), q.tolist()
+        d2 = min(_dist2_exact(pl, ai, bi), _dist2_exact(ql, ai, bi), _dist2_exact(ai, pl, ql))
+        d2 = min(d2, _dist2_exact(bi, pl, ql))
+        if d2 < m2:
+            # log of the big integers: float(d2) itself may overflow (or underflow) at extreme scales
+            return 0.0 if d2 == 0 else math.exp((math.log(d2.numerator) - math.log(d2.denominator)) / 2)
+    return None
+
+
+def _check_extent(argument: str, coords: NDArray[np.float64], *, zone: Zone | None = None) -> None:
+    """Refuse coordinates so large that differences, squares or predicate products could overflow."""
+    worst = float(np.max(np.abs(coords))) if coords.size else 0.0
+    if worst > MAX_COORDINATE:
+        where = "" if zone is None else f" in zone {zone.label}"
+        raise InvalidArgumentError(
+            f"`{argument}` coordinates must be at most {MAX_COORDINATE:.3g} (2**500) in magnitude for "
+            f"planning, so that differences and lengths cannot overflow, but found {worst!r}{where}."
+        )
+
+
 def validate_route(
     route: Route | ArrayLike,
     zones: Any,
@@ -83,14 +186,24 @@ def validate_route(
     Returns
     -------
     list of Violation
-        Empty when the route is valid.
+        Empty when the route is valid.  A margin violation is reported once per zone, at the first
+        segment that comes too close.
+
+    Raises
+    ------
+    InvalidArgumentError
+        If ``route`` is not an (m, 2) array of finite coordinates with ``m >= 2`` (a route needs a start
+        and a goal: a one-point route is an error, a zero-length route repeats its point), or ``margin``
+        is not a non-negative finite number.
+    InvalidZoneError
+        For an invalid zone or boundary, naming it.
 
     Notes
     -----
-    Interior and boundary checks use the exact predicates of :mod:`nfz.predicates`: a route that runs
-    along an edge or through a shared vertex is valid, one that crosses an interior is not, whatever the
-    rounding.  The margin is checked with GEOS distances (a route touching an inflated zone made by
-    :func:`nfz.inflate` keeps at least the margin by construction, with room for rounding).
+    Every check is exact: interior and boundary checks use the exact predicates of
+    :mod:`nfz.predicates` (a route that runs along an edge or through a shared vertex is valid, one that
+    crosses an interior is not, whatever the rounding), and a distance is compared with the margin in
+    exact rational arithmetic whenever a float estimate is not clearly on one side of it.
 
     Time complexity: O(m log k + m n) for m segments, k zones and n vertices of the zones each segment
     may meet.
@@ -105,24 +218,35 @@ def validate_route(
     >>> [v.kind for v in validate_route([(-1, 0), (3, 0)], [square], margin=0.5)]
     ['margin']
     """
-    wp = route.waypoints if isinstance(route, Route) else np.asarray(route, dtype=np.float64)
+    wp = _as_waypoints(route)
+    margin = _check_margin(margin)
     zs = as_zones(zones)
     index = ZoneIndex(zs)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
     out: list[Violation] = []
+    entered: dict[int, int] = {}
     for k, (p, q) in enumerate(itertools.pairwise(wp)):
         for i in index.crossed(p, q):
+            entered.setdefault(i, k)
             out.append(Violation("interior", zs[i].label, k, f"segment {k} enters zone {zs[i].label}"))
         if leaves_boundary(p, q, bnd):
             out.append(Violation("boundary", "boundary", k, f"segment {k} leaves the boundary"))
     if margin > 0 and zs:
-        line = LineString(wp) if len(np.unique(wp, axis=0)) > 1 else shapely.Point(wp[0])
-        for i in index.tree.query(line, predicate="dwithin", distance=margin):
-            d = float(shapely.distance(line, zs[i].geometry))
-            if d < margin:
-                out.append(
-                    Violation("margin", zs[i].label, -1, f"route comes within {d:.6g} of zone {zs[i].label}")
-                )
+        margins = {i: (k, 0.0) for i, k in entered.items()}  # inside a zone: at distance 0 from it
+        reach = margin * (1 + 1e-6)
+        for k, (p, q) in enumerate(itertools.pairwise(wp)):
+            with np.errstate(over="ignore"):
+                lo, hi = np.minimum(p, q) - reach, np.maximum(p, q) + reach
+            box = shapely.box(*lo, *hi) if np.all(np.isfinite([lo, hi])) else None
+            near = range(len(zs)) if box is None else np.sort(index.tree.query(box)).tolist()
+            for i in near:
+                if i not in margins or margins[i][0] > k:
+                    d = _closest_approach(p, q, index.rings[i], margin)
+                    if d is not None:
+                        margins[i] = (k, d)
+        for i, (k, d) in sorted(margins.items(), key=lambda item: (item[1][0], item[0])):
+            label = zs[i].label
+            out.append(Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}"))
     return out
 
 
@@ -130,11 +254,15 @@ def _as_point(value: Any, argument: str) -> NDArray[np.float64]:
     try:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be a point (x, y), but found {value!r}") from err
+        raise InvalidArgumentError(f"`{argument}` must be a point (x, y), but found {value!r}.") from err
     if arr.shape != (2,):
-        raise ValueError(f"`{argument}` must be a point (x, y) of shape (2,), but found shape {arr.shape}")
+        raise InvalidArgumentError(
+            f"`{argument}` must be a point (x, y) of shape (2,), but found shape {arr.shape}."
+        )
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"`{argument}` must have finite coordinates, but found {tuple(arr.tolist())}")
+        raise InvalidArgumentError(
+            f"`{argument}` must have finite coordinates, but found {tuple(arr.tolist())}."
+        )
     return arr
 
 
@@ -144,19 +272,76 @@ def _check_endpoints(
     inflated: tuple[Zone, ...],
     margin: float,
     boundary: Zone | None,
-) -> None:
+) -> dict[str, list[int]]:
+    """Refuse an endpoint inside a zone, closer than ``margin`` to one (true distance, exactly) or
+    outside the boundary.
+
+    Returns, per endpoint, the indices of the inflated zones whose interior holds it although its true
+    distance is at least ``margin`` (it lies in the outer approximation's sliver; see
+    :func:`nfz.plan`).
+    """
+    slivers: dict[str, list[int]] = {}
     for which, p in points.items():
         where = tuple(p.tolist())
-        for z, big in zip(zones, inflated, strict=True):
+        slivers[which] = []
+        for i, (z, big) in enumerate(zip(zones, inflated, strict=True)):
             if point_in_rings(p, list(z.rings)) > 0:
                 raise EndpointInZoneError(
                     f"`{which}` {where} lies inside zone {z.label}", zone=z, endpoint=which
                 )
-            if margin > 0 and point_in_rings(p, list(big.rings)) > 0:
-                raise EndpointInZoneError(
-                    f"`{which}` {where} lies within the safety margin {margin:g} of zone {z.label}",
-                    zone=z,
-                    endpoint=which,
-                )
+            if margin > 0 and point_in_rings(p, list(big.rings)) >= 0:
+                d = _closest_approach(p, p, z.rings, margin)
+                if d is not None:
+                    raise EndpointInZoneError(
+                        f"`{which}` {where} lies within the safety margin {margin:g} of zone {z.label} "
+                        f"(at distance {d:.6g})",
+                        zone=z,
+                        endpoint=which,
+                    )
+                if point_in_rings(p, list(big.rings)) > 0:
+                    slivers[which].append(i)
         if boundary is not None and point_in_rings(p, list(boundary.rings)) < 0:
             raise EndpointInZoneError(f"`{which}` {where} lies outside the boundary", endpoint=which)
+    return slivers
+
+
+def _sliver_exit(
+    which: str,
+    p: NDArray[np.float64],
+    around: Sequence[Zone],
+    zones: Sequence[Zone],
+    inflated: Sequence[Zone],
+    margin: float,
+    boundary: Zone | None,
+) -> NDArray[np.float64]:
+    """A point strictly outside every inflated zone, joined to the endpoint ``p`` by a straight segment
+    that keeps the margin from every zone and stays in the boundary (both checked exactly).
+
+    ``p`` keeps the margin from the zones ``around`` but lies in the sliver between their true offset
+    and its outer polygonal approximation; the exit leads straight away from the nearest of them.
+
+    Raises
+    ------
+    NoPathError
+        If no such exit is found.
+    """
+    nearest = [
+        np.asarray(shapely.shortest_line(z.geometry.boundary, shapely.Point(p)).coords[0]) for z in around
+    ]
+    away = p - min(nearest, key=lambda z: float(np.hypot(*(p - z))))
+    away = away / np.hypot(*away)
+    step = margin * 1e-3
+    for _ in range(40):
+        e = p + step * away
+        if all(point_in_rings(e, list(big.rings)) < 0 for big in inflated):
+            if not leaves_boundary(p, e, boundary) and all(
+                _closest_approach(p, e, z.rings, margin) is None for z in zones
+            ):
+                return e
+            break
+        step *= 2
+    raise NoPathError(
+        f"`{which}` {tuple(p.tolist())} keeps the margin {margin:g}, but lies inside its polygonal "
+        f"approximation around zone {around[0].label} and no straight exit from there keeps the "
+        f"margin; a larger `quad_segs` makes the approximation tighter"
+    )
