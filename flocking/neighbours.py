@@ -9,13 +9,16 @@ from __future__ import annotations
 
 import itertools
 import math
+import numbers
+import threading
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, InvalidStateError
+from .state import _bounded, _too_large
 
 __all__ = [
     "dense_neighbours",
@@ -49,6 +52,43 @@ def _check_radius(radius: float) -> float:
     if not radius > 0.0:
         raise InvalidParameterError(f"`radius` must be positive, but found {radius!r}.")
     return radius
+
+
+def _check_max_pairs(max_pairs: float | None) -> float:
+    if max_pairs is None:
+        return math.inf
+    if isinstance(max_pairs, bool) or not isinstance(max_pairs, numbers.Real) or not max_pairs >= 0:
+        raise InvalidParameterError(
+            f"`max_pairs` must be None or a non-negative number, but found {max_pairs!r}."
+        )
+    return float(max_pairs)
+
+
+def _check_positions(positions: NDArray[np.float64]) -> NDArray[np.float64]:
+    if not isinstance(positions, np.ndarray) or positions.dtype != np.float64:
+        positions = np.asarray(positions, dtype=np.float64)
+    if positions.ndim != 2:
+        raise InvalidStateError(f"`positions` must be an (n, dim) array, but found shape {positions.shape}.")
+    if not _bounded(positions):
+        raise _too_large("positions", positions)
+    return positions
+
+
+def _crowded(
+    positions: NDArray[np.float64], radius: float, count: int, max_pairs: float
+) -> InvalidStateError:
+    """The error for more than `max_pairs` candidate pairs, naming the densest cube of side `radius`."""
+    low = positions.min(axis=0)
+    cells, counts = np.unique(np.floor((positions - low) / radius), axis=0, return_counts=True)
+    densest = int(np.argmax(counts))
+    corner = tuple(float(x) for x in low + cells[densest] * radius)
+    return InvalidStateError(
+        f"`positions` are too crowded to select neighbours within {radius:g}: at least {count} "
+        f"candidate pairs "
+        f"exceed `max_pairs` = {max_pairs:g} for {len(positions)} agents; the densest cube of side "
+        f"{radius:g}, at {corner}, holds {int(counts[densest])} agents. Raise `max_pairs` (in a "
+        f"simulation, `Params.max_crowding`) to allow it."
+    )
 
 
 def _tree_pairs(positions: NDArray[np.float64], radius: float) -> NDArray[np.intp]:
@@ -110,7 +150,7 @@ def _stencil(strides: list[int]) -> IntArray:
 
 
 def _grid_pairs(
-    positions: NDArray[np.float64], radius: float, *, workers: int = 1
+    positions: NDArray[np.float64], radius: float, *, workers: int = 1, max_pairs: float = math.inf
 ) -> tuple[IntArray, IntArray] | None:
     """The pairs within `radius` by a cell list with sorted agents, or ``None`` in more than three
     dimensions (or if the cell numbers could overflow).
@@ -121,6 +161,9 @@ def _grid_pairs(
     their exact squared distance, ``<= radius^2``: the same test as the k-d tree and the brute force.
     With the agents already in cell order (as :func:`flocking.simulate` keeps them) no sort is needed and
     the pairs come out sorted by ``i``.
+
+    Each block counts its candidates (from the cell counts) before it builds any; once the candidates
+    of all blocks so far exceed `max_pairs` the search stops with :class:`InvalidStateError`.
     """
     n = len(positions)
     if n < 2:
@@ -153,6 +196,8 @@ def _grid_pairs(
                 found[:, k] = np.searchsorted(key, cells[:, k])
             return found
 
+    seen, lock = [0], threading.Lock()  # candidates counted so far, over the blocks of both threads
+
     def block(lo: int, hi: int) -> tuple[IntArray, IntArray]:
         own = key[lo:hi, None]
         begin = starts(own + first)  # (agents, stencil): where each run of candidates begins
@@ -162,6 +207,12 @@ def _grid_pairs(
         per_agent = length[:, 0].copy()
         for k in range(1, length.shape[1]):
             per_agent += length[:, k]
+        if max_pairs != math.inf:
+            with lock:
+                seen[0] += int(per_agent.sum())
+                total = seen[0]
+            if total > max_pairs:
+                raise _crowded(positions, radius, total, max_pairs)
         begin, length = begin.ravel(), length.ravel()
         # candidate k of run r is agent begin[r] + k: one repeat and one arange for all runs
         j = np.repeat(begin - (np.cumsum(length) - length), length)
@@ -190,7 +241,7 @@ def _grid_pairs(
 
 
 def select_neighbours(
-    positions: NDArray[np.float64], radius: float, /, *, workers: int = 1
+    positions: NDArray[np.float64], radius: float, /, *, workers: int = 1, max_pairs: float | None = None
 ) -> tuple[IntArray, IntArray]:
     """Every unordered pair of agents at Euclidean distance ``<= radius``, found with a cell list.
 
@@ -206,14 +257,24 @@ def select_neighbours(
     into two halves, each including the agents within `radius` of the cut, and a pair is kept by exactly
     one half.
 
+    With `max_pairs` the search refuses a pathological density instead of growing with the square of
+    the agents in one spot: it counts its candidate pairs before building them (the cell list from its
+    cell counts, block by block; the k-d tree with :meth:`scipy.spatial.cKDTree.count_neighbors`, or
+    below 1,000 agents after the search) and raises once they exceed `max_pairs`. Candidates are the
+    pairs of agents in nearby cells for the cell list (for evenly spread agents about 1.1 (2-D) or 2.4
+    (3-D) times the pairs within `radius`), the pairs within `radius` for the tree.
+
     Parameters
     ----------
     positions : (n, dim) ndarray
-        Agent positions, finite.
+        Agent positions, finite and at most :data:`flocking.state.MAX_MAGNITUDE` in magnitude.
     radius : float
         Selection radius, > 0 (infinite selects every pair).
     workers : int, keyword-only
         1 or 2 threads.
+    max_pairs : float or None, keyword-only
+        Most candidate pairs to examine, >= 0; ``None`` (the default) means no bound.
+        :func:`flocking.select_stage` passes :meth:`flocking.Params.max_pairs`.
 
     Returns
     -------
@@ -224,7 +285,10 @@ def select_neighbours(
     Raises
     ------
     InvalidParameterError
-        If `radius` is not positive or `workers` is not 1 or 2.
+        If `radius` is not positive, `workers` is not 1 or 2 or `max_pairs` is not a non-negative number.
+    InvalidStateError
+        If `positions` is not an (n, dim) array of coordinates within ``MAX_MAGNITUDE``, or there are more
+        than `max_pairs` candidate pairs (the message gives their number and the densest spot).
 
     Time complexity: O(n log n + m) for n agents and m pairs (O(n + m) when already in cell order, at
     a fixed density); memory O(n + m).
@@ -238,14 +302,30 @@ def select_neighbours(
     radius = _check_radius(radius)
     if workers not in (1, 2):
         raise InvalidParameterError(f"`workers` must be 1 or 2, but found {workers!r}.")
+    bound = _check_max_pairs(max_pairs)
+    positions = _check_positions(positions)
     n = len(positions)
     if n < 2:
         empty = np.empty(0, dtype=np.intp)
         return empty, empty.copy()
+    if n * (n - 1) // 2 <= bound:
+        bound = math.inf  # cannot be exceeded: nothing to count
     if not np.isfinite(radius):
+        if bound != math.inf:
+            raise _crowded(positions, radius, n * (n - 1) // 2, bound)
         return dense_neighbours(positions, radius)
-    found = _grid_pairs(positions, radius, workers=workers) if n >= _GRID_MIN else None
-    return found if found is not None else _tree_neighbours(positions, radius, workers=workers)
+    found = _grid_pairs(positions, radius, workers=workers, max_pairs=bound) if n >= _GRID_MIN else None
+    if found is not None:
+        return found
+    if bound != math.inf and n >= _GRID_MIN:
+        tree = cKDTree(positions, balanced_tree=False, compact_nodes=False)
+        count = (int(tree.count_neighbors(tree, radius)) - n) // 2  # ordered pairs, each agent with itself
+        if count > bound:
+            raise _crowded(positions, radius, count, bound)
+    found = _tree_neighbours(positions, radius, workers=workers)
+    if len(found[0]) > bound:
+        raise _crowded(positions, radius, len(found[0]), bound)
+    return found
 
 
 def _tree_neighbours(

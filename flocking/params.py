@@ -15,6 +15,7 @@ from enum import StrEnum
 import numpy as np
 
 from .errors import InvalidParameterError
+from .state import MAX_MAGNITUDE
 
 __all__ = [
     "Direction",
@@ -44,6 +45,15 @@ class Direction(StrEnum):
     HEADING = "heading"
     BEARING = "bearing"
     NONE = "none"
+
+
+#: Smallest magnitude of a positive parameter or of a derived quantity: the model divides by some of them,
+#: and ``1 / _TINY`` times a coordinate must stay finite.
+_TINY = 1e-150
+
+#: Fewest candidate pairs that neighbour selection ever refuses (see :meth:`Params.max_pairs`): below this a
+#: step is fast whatever the density.
+_MIN_PAIRS = 1_000_000
 
 
 def _check_real(name: str, value: object, *, allow_inf: bool = False) -> float:
@@ -112,12 +122,27 @@ class Params:
         ``"float32"``. Single precision makes the autopilot stage about 1.3 times faster (measured at
         N = 1e5) at a relative error of about 1e-6 in ``u``; states, sums over neighbours and integration
         stay in double precision.
+    max_crowding : float
+        How crowded the agents may be before neighbour selection refuses them, >= 1, may be ``inf`` (no
+        bound; default 32). At a pathological density (thousands of agents in one spot) the pairs, and so
+        the time and memory of a step, grow with the square of the agents; instead, selection raises
+        :class:`~flocking.InvalidStateError`, naming the densest spot, when it would examine more
+        candidate pairs than :meth:`max_pairs`, about ``max_crowding`` times what the same agents evenly
+        spread at the lattice distance ``d`` would have. Evenly spread agents are refused only beyond
+        about 30 (2-D) or 13 (3-D) times the lattice density with the default.
+
+    Every positive parameter (``a``, ``b``, ``d``, ``r``, ``dt`` and the finite ``max_speed``,
+    ``max_accel`` and ``sensor_range``) must lie within ``[1e-150, 1e150]`` and every non-negative one
+    within ``[0, 1e150]``; the derived ``d_alpha`` and ``r_alpha`` within ``[1e-150, 1e150]`` with
+    ``d_alpha < r_alpha``, ``c <= 1e150`` and ``eps r^2 <= 1e300``. Within these bounds the squares and
+    quotients the model forms are finite (as with coordinates within :data:`flocking.state.MAX_MAGNITUDE`).
 
     Raises
     ------
     InvalidParameterError
         If a field is not a real number (or ``bool``/:class:`Direction` where one is expected), is out of
-        its range, or if ``a > b`` or ``r <= d``. The message names the field and shows its value.
+        its range, or if ``a > b`` or ``r <= d``, or a derived quantity is out of its range. The message
+        names the field (and the fields it derives from) and shows the values.
 
     Examples
     --------
@@ -149,6 +174,7 @@ class Params:
     position_noise: float = 0.0
     velocity_noise: float = 0.0
     precision: str = "float64"
+    max_crowding: float = 32.0
     _derived: tuple[float, float, float] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -161,6 +187,7 @@ class Params:
             put(name, _check_real(name, getattr(self, name), allow_inf=True))
         for name in ("position_noise", "velocity_noise"):
             put(name, _check_real(name, getattr(self, name)))
+        put("max_crowding", _check_real("max_crowding", self.max_crowding, allow_inf=True))
         put("r", 1.2 * self.d if self.r is None else _check_real("r", self.r))
         for name in ("eps", "a", "b", "d", "dt", "max_speed", "max_accel", "sensor_range"):
             if getattr(self, name) <= 0.0:
@@ -169,6 +196,21 @@ class Params:
             if getattr(self, name) < 0.0:
                 raise InvalidParameterError(
                     f"`{name}` must be non-negative, but found {getattr(self, name)!r}."
+                )
+        if not self.max_crowding >= 1.0:
+            raise InvalidParameterError(
+                f"`max_crowding` must be at least 1, but found {self.max_crowding!r}."
+            )
+        for name in ("a", "b", "d", "r", "dt", "max_speed", "max_accel", "sensor_range"):
+            value = getattr(self, name)
+            if not (_TINY <= value <= MAX_MAGNITUDE or value == math.inf):
+                raise InvalidParameterError(
+                    f"`{name}` must be between {_TINY:g} and {MAX_MAGNITUDE:g}, but found {value!r}."
+                )
+        for name in ("c1", "c2", "arrival_radius", "tau", "position_noise", "velocity_noise"):
+            if getattr(self, name) > MAX_MAGNITUDE:
+                raise InvalidParameterError(
+                    f"`{name}` must be at most {MAX_MAGNITUDE:g}, but found {getattr(self, name)!r}."
                 )
         if not 0.0 <= self.h < 1.0:
             raise InvalidParameterError(f"`h` must satisfy 0 <= h < 1, but found {self.h!r}.")
@@ -194,11 +236,66 @@ class Params:
             raise InvalidParameterError(
                 f"`direction` must be one of {valid}, but found {self.direction!r}."
             ) from err
-        sigma = lambda x: (math.sqrt(1.0 + self.eps * x * x) - 1.0) / self.eps  # noqa: E731
-        put(
-            "_derived",
-            (abs(self.a - self.b) / math.sqrt(4.0 * self.a * self.b), sigma(self.d), sigma(self.r)),
-        )
+        self._check_derived()
+
+    def _check_derived(self) -> None:
+        """Compute ``c``, ``d_alpha`` and ``r_alpha`` and check that the model's arithmetic on them (and on
+        the squared distances up to ``r``) stays finite and non-degenerate."""
+        assert self.r is not None
+        if self.eps * self.r * self.r > MAX_MAGNITUDE**2:
+            raise InvalidParameterError(
+                f"`eps` and `r` must satisfy eps * r**2 <= {MAX_MAGNITUDE**2:g} (the sigma-norm would "
+                f"overflow), but found eps={self.eps!r}, r={self.r!r}."
+            )
+        # (sqrt(1 + eps x^2) - 1) / eps written without cancellation: exact to rounding however small eps
+        sigma = lambda x: x * x / (math.sqrt(1.0 + self.eps * x * x) + 1.0)  # noqa: E731
+        c = abs(self.a - self.b) / math.sqrt(4.0 * self.a * self.b)
+        d_alpha, r_alpha = sigma(self.d), sigma(self.r)
+        for name, value, source in (
+            ("c", c, f"a={self.a!r}, b={self.b!r}"),
+            ("d_alpha", d_alpha, f"d={self.d!r}, eps={self.eps!r}"),
+            ("r_alpha", r_alpha, f"r={self.r!r}, eps={self.eps!r}"),
+        ):
+            if value > MAX_MAGNITUDE or (value < _TINY and name != "c"):
+                raise InvalidParameterError(
+                    f"the derived `{name}` must be between {_TINY:g} and {MAX_MAGNITUDE:g}, but found "
+                    f"{name}={value!r} from {source}."
+                )
+        if not r_alpha > d_alpha:
+            raise InvalidParameterError(
+                f"the derived `r_alpha` must be greater than `d_alpha` (r too close to d), but found "
+                f"r_alpha={r_alpha!r}, d_alpha={d_alpha!r} from r={self.r!r}, d={self.d!r}, eps={self.eps!r}."
+            )
+        object.__setattr__(self, "_derived", (c, d_alpha, r_alpha))
+
+    def max_pairs(self, n: int, dim: int) -> float:
+        """The most candidate pairs that neighbour selection examines for `n` agents in `dim` dimensions
+        before it refuses them as too crowded: ``max(10**6, max_crowding * n * k)``.
+
+        ``k = max(1, V_dim (R / d)^dim)`` is about the number of neighbours of an agent when the agents are
+        evenly spread at the lattice density ``d^-dim`` (``V_dim`` the volume of the unit ball, ``R`` the
+        selection radius): 4.5 in 2-D and 7.2 in 3-D with the defaults.
+
+        Parameters
+        ----------
+        n : int
+            Number of agents.
+        dim : int
+            Dimension of space.
+
+        Returns
+        -------
+        float
+            The bound (``inf`` if ``max_crowding`` is).
+
+        Examples
+        --------
+        >>> Params().max_pairs(100_000, 2)  # 32 * 1e5 * pi * 1.2^2
+        14476458.947741767
+        """
+        unit_ball = math.pi ** (dim / 2.0) / math.gamma(dim / 2.0 + 1.0)
+        k = max(1.0, unit_ball * (self.selection_radius / self.d) ** dim)
+        return max(float(_MIN_PAIRS), self.max_crowding * n * k)
 
     @property
     def c(self) -> float:

@@ -147,9 +147,20 @@ def select_stage(state: State, params: Params, /, *, workers: int = 1) -> tuple[
     i, j : (m,) int ndarray
         The pairs, ``i < j``.
 
+    Raises
+    ------
+    InvalidStateError
+        If the agents are too crowded: more candidate pairs than ``params.max_pairs(n, dim)`` (see
+        ``Params.max_crowding``).
+
     Time complexity: O(n log n + m).
     """
-    return select_neighbours(state.positions, params.selection_radius, workers=workers)
+    return select_neighbours(
+        state.positions,
+        params.selection_radius,
+        workers=workers,
+        max_pairs=params.max_pairs(state.n, state.dim),
+    )
 
 
 def sense(

@@ -14,6 +14,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InvalidStateError
 
 __all__ = [
+    "MAX_MAGNITUDE",
     "State",
     "Trajectory",
 ]
@@ -21,9 +22,33 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
+#: Largest magnitude of a coordinate of a position, velocity or goal (and of a length or rate parameter,
+#: see :class:`~flocking.Params`): the model squares differences of coordinates and sums the squares over
+#: the dimensions, which must stay finite (``(2e150)^2 = 4e300``). Beyond it the arithmetic would overflow
+#: and silently turn forces into 0 or NaN. (Far below it, coordinates much larger than ``2^52 d`` already
+#: cannot resolve the lattice distance ``d``.)
+MAX_MAGNITUDE = 1e150
+
+
+def _too_large(name: str, array: FloatArray) -> InvalidStateError:
+    bad = np.argwhere(~(np.abs(array) <= MAX_MAGNITUDE))[0]
+    value = array[tuple(bad)]
+    index = tuple(bad.tolist())
+    if not np.isfinite(value):
+        return InvalidStateError(f"`{name}` must be finite, but found {value!r} at index {index}.")
+    return InvalidStateError(
+        f"`{name}` must be at most {MAX_MAGNITUDE:g} in magnitude, but found {value!r} at index {index}."
+    )
+
+
+def _bounded(array: FloatArray) -> bool:
+    """Whether every entry is within ``MAX_MAGNITUDE`` (False for NaN): two reductions, no temporary."""
+    return array.size == 0 or bool(array.max() <= MAX_MAGNITUDE and array.min() >= -MAX_MAGNITUDE)
+
 
 def _as_vectors(name: str, value: ArrayLike, shape: tuple[int, ...] | None = None) -> FloatArray:
-    """`value` as a finite (n, dim) float64 array, or an error naming `name`."""
+    """`value` as an (n, dim) float64 array of finite entries within ``MAX_MAGNITUDE``, or an error
+    naming `name`."""
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
@@ -34,11 +59,8 @@ def _as_vectors(name: str, value: ArrayLike, shape: tuple[int, ...] | None = Non
         raise InvalidStateError(
             f"`{name}` must have shape {shape} like `positions`, but found {array.shape}."
         )
-    if not np.isfinite(array).all():
-        bad = np.argwhere(~np.isfinite(array))[0]
-        raise InvalidStateError(
-            f"`{name}` must be finite, but found {array[tuple(bad)]!r} at index {tuple(bad.tolist())}."
-        )
+    if not _bounded(array):
+        raise _too_large(name, array)
     return array
 
 
@@ -51,12 +73,12 @@ class State:
     Parameters
     ----------
     positions : (n, dim) array_like
-        Positions ``q_i``, finite.
+        Positions ``q_i``, finite and at most :data:`MAX_MAGNITUDE` (1e150) in magnitude.
     velocities : (n, dim) array_like or None
-        Velocities ``p_i``, finite; ``None`` means all zero.
+        Velocities ``p_i``, likewise; ``None`` means all zero.
     goals : (n, dim) array_like or None
         Each agent's current goal ``q_goal_i``: its destination, or the next waypoint of a route (a later
-        stage may move it). ``None`` means the agents' own positions.
+        stage may move it), likewise bounded. ``None`` means the agents' own positions.
     ids : (n,) array_like of int or None
         Distinct ids that follow the agents when arrived ones leave; ``None`` means ``0, ..., n - 1``.
     time : float
@@ -65,7 +87,8 @@ class State:
     Raises
     ------
     InvalidStateError
-        If an array has the wrong shape or a non-finite entry, or the ids are not distinct integers.
+        If an array has the wrong shape or an entry that is not finite or exceeds :data:`MAX_MAGNITUDE`,
+        or the ids are not distinct integers.
 
     Examples
     --------
@@ -76,6 +99,10 @@ class State:
     Traceback (most recent call last):
     ...
     flocking.errors.InvalidStateError: `positions` must be finite, but found np.float64(nan) at index (0, 1).
+    >>> State([[1e300, 0.0]])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    flocking.errors.InvalidStateError: `positions` must be at most 1e+150 in magnitude, but found ...
     """
 
     positions: FloatArray
@@ -136,10 +163,11 @@ class State:
         cls, positions: FloatArray, velocities: FloatArray, goals: FloatArray, ids: IntArray, time: float
     ) -> State:
         """A state from arrays already of the right shapes and dtypes and ids already distinct (the
-        simulator's own results): only finiteness is checked, so a diverging simulation still fails loudly."""
+        simulator's own results): only that positions and velocities are finite and within
+        ``MAX_MAGNITUDE`` is checked, so a diverging simulation still fails loudly."""
         for name, value in (("positions", positions), ("velocities", velocities)):
-            if not np.isfinite(value).all():
-                _as_vectors(name, value)  # raises with the offending entry
+            if not _bounded(value):
+                raise _too_large(name, value)
         new = object.__new__(cls)
         for name, value in (
             ("positions", positions),

@@ -455,11 +455,10 @@ def test_invalid_simulate_arguments_raise() -> None:
         flocking.Pipeline(workers=0)
 
 
-@pytest.mark.filterwarnings("ignore:overflow encountered:RuntimeWarning")
 def test_simulation_that_diverges_fails_loudly() -> None:
-    state = State([[1.7e308, 0.0]], [[1e308, 0.0]], [[0.0, 0.0]])
-    with pytest.raises(InvalidStateError, match="must be finite"):
-        flocking.step(state, Params())
+    state = State([[9.9e149, 0.0]], [[1e150, 0.0]], [[0.0, 0.0]])
+    with pytest.raises(InvalidStateError, match="`positions` must be at most 1e"):
+        flocking.step(state, Params(c1=1.0))
 
 
 def test_flocking_control_rejects_inconsistent_shapes() -> None:
