@@ -79,14 +79,17 @@ def _crowded(
 ) -> InvalidStateError:
     """The error for more than `max_pairs` candidate pairs, naming the densest cube of side `radius`."""
     low = positions.min(axis=0)
-    cells, counts = np.unique(np.floor((positions - low) / radius), axis=0, return_counts=True)
-    densest = int(np.argmax(counts))
-    corner = tuple(float(x) for x in low + cells[densest] * radius)
+    if math.isinf(radius):  # a single cube holds everyone
+        corner, most = tuple(float(x) for x in low), len(positions)
+    else:
+        cells, counts = np.unique(np.floor((positions - low) / radius), axis=0, return_counts=True)
+        densest = int(np.argmax(counts))
+        corner, most = tuple(float(x) for x in low + cells[densest] * radius), int(counts[densest])
     return InvalidStateError(
         f"`positions` are too crowded to select neighbours within {radius:g}: at least {count} "
         f"candidate pairs "
         f"exceed `max_pairs` = {max_pairs:g} for {len(positions)} agents; the densest cube of side "
-        f"{radius:g}, at {corner}, holds {int(counts[densest])} agents. Raise `max_pairs` (in a "
+        f"{radius:g}, at {corner}, holds {most} agents. Raise `max_pairs` (in a "
         f"simulation, `Params.max_crowding`) to allow it."
     )
 

@@ -3,16 +3,18 @@
 from __future__ import annotations
 
 import contextlib
+import math
+import re
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 import flocking
-from flocking import InvalidParameterError
+from flocking import InvalidParameterError, InvalidStateError
 from flocking import neighbours as neighbours_module
 
 
@@ -167,3 +169,97 @@ def test_non_positive_radius_raises(radius: float) -> None:
 def test_bad_workers_raises() -> None:
     with pytest.raises(InvalidParameterError, match="`workers` must be 1 or 2, but found 3"):
         flocking.select_neighbours(np.zeros((3, 2)), 1.0, workers=3)
+
+
+# --- pathological density and magnitudes (issue 11, item 8) ----------------------------------------------
+
+
+def box_pairs(points: np.ndarray, radius: float) -> int:
+    """Pairs closer than the cell list's stencil reaches, ``1.25 radius`` along the first axis and
+    ``2 radius`` across (with slack): a brute-force upper bound on the cell list's candidate pairs."""
+    diff = np.abs(points[:, None, :] - points[None, :, :])
+    reach = np.array([1.25] + [2.0] * (points.shape[1] - 1)) * radius * 1.0001
+    close = (diff <= reach).all(axis=-1)
+    return int(np.triu(close, k=1).sum())
+
+
+@settings(max_examples=150, deadline=None)
+@given(scaled_point_sets(), st.floats(0.0, 1.0), st.sampled_from(["tree", "grid", "grid2"]))
+def test_max_pairs_refuses_exactly_the_crowded_populations(
+    points_radius: tuple[np.ndarray, float], fraction: float, path: str
+) -> None:
+    points, radius = points_radius
+    n = len(points)
+    max_pairs = math.floor(fraction * (n * (n - 1) // 2 + 1))
+    pairs = as_set(flocking.dense_neighbours(points, radius))
+    patched = {"_GRID_MIN": 2 if path != "tree" else 10**9, "_GRID_BLOCK": 7}
+    original = {name: getattr(neighbours_module, name) for name in patched}
+    try:
+        for name, value in patched.items():
+            setattr(neighbours_module, name, value)
+        found = flocking.select_neighbours(
+            points, radius, max_pairs=max_pairs, workers=2 if path == "grid2" else 1
+        )
+    except InvalidStateError as err:
+        assert "too crowded" in str(err) and f"for {n} agents" in str(err)
+        upper = len(pairs) if path == "tree" or points.shape[1] > 3 else box_pairs(points, radius)
+        assert upper > max_pairs  # refused only when there are more than max_pairs candidates
+    else:
+        assert as_set(found) == pairs
+        assert len(pairs) <= max_pairs  # returned only when the pairs are within the bound
+    finally:
+        for name, value in original.items():
+            setattr(neighbours_module, name, value)
+
+
+@pytest.mark.parametrize(("dim", "workers"), [(2, 1), (2, 2), (3, 1), (5, 1)])
+def test_twenty_thousand_agents_at_one_point_are_refused_at_once(dim: int, workers: int) -> None:
+    # was 117 s for two steps of a simulation, pairs growing with n^2 and no warning
+    points = np.zeros((20_000, dim))
+    points[-1] = 50.0  # the densest cube is not the only one
+    with pytest.raises(InvalidStateError, match="too crowded") as info:
+        flocking.select_neighbours(points, 8.4, max_pairs=10**6, workers=workers)
+    message = str(info.value)
+    assert "exceed `max_pairs` = 1e+06 for 20000 agents" in message
+    assert f"at {(0.0,) * dim}, holds 19999 agents" in message
+    count = int(message.split("at least ")[1].split()[0])
+    assert 10**6 < count <= 20_000 * 19_999 // 2
+
+
+def test_max_pairs_at_least_all_pairs_never_refuses() -> None:
+    points = np.zeros((1_500, 2))
+    assert len(flocking.select_neighbours(points, 1.0, max_pairs=1_500 * 1_499 // 2)[0]) == 1_500 * 1_499 // 2
+    with pytest.raises(InvalidStateError, match="too crowded"):
+        flocking.select_neighbours(points, np.inf, max_pairs=10)
+
+
+@pytest.mark.parametrize("max_pairs", [-1, math.nan, "10", True])
+def test_bad_max_pairs_raises(max_pairs: object) -> None:
+    with pytest.raises(InvalidParameterError, match="`max_pairs` must be None or a non-negative number"):
+        flocking.select_neighbours(np.zeros((3, 2)), 1.0, max_pairs=max_pairs)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("points", "fragment"),
+    [
+        (np.array([[1e300, 0.0], [-1e300, 1.0]] * 600), "`positions` must be at most 1e+150 in magnitude"),
+        (np.array([[1e300, 0.0], [-1e300, 1.0]]), "`positions` must be at most 1e+150 in magnitude"),
+        (np.array([[0.0, np.nan], [1.0, 1.0]]), "`positions` must be finite, but found"),
+        (np.zeros(4), "`positions` must be an (n, dim) array, but found shape (4,)"),
+    ],
+)
+def test_positions_the_search_cannot_handle_raise_naming_them(points: np.ndarray, fragment: str) -> None:
+    # near 1e300 this was a scipy ValueError ("floating point overflow") from the k-d tree
+    with pytest.raises(InvalidStateError, match=re.escape(fragment)):
+        flocking.select_neighbours(points, 8.4)
+
+
+def test_coordinates_at_the_bound_are_searched_exactly() -> None:
+    rng = np.random.default_rng(3)
+    for n in (50, 1_200):
+        points = rng.uniform(-1e150, 1e150, (n, 3))
+        points[1] = points[0] + np.array([5e149, 0.0, 0.0])
+        for radius in (8.4, 6e149):
+            assert as_set(flocking.select_neighbours(points, radius)) == as_set(
+                flocking.dense_neighbours(points, radius)
+            )
