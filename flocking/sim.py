@@ -16,6 +16,7 @@ of arrays; a :class:`Pipeline` names the six, so any of them can be replaced, an
 
 from __future__ import annotations
 
+import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,11 +25,11 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InvalidParameterError
+from .errors import InvalidParameterError, InvalidStateError
 from .model import flocking_control
 from .neighbours import _cell_order, select_neighbours
 from .params import Params
-from .state import State, Trajectory
+from .state import State, Trajectory, _bounded, _too_large
 
 __all__ = [
     "DEFAULT_PIPELINE",
@@ -249,6 +250,12 @@ def autopilot(
     -------
     (n, dim) ndarray
         Commanded velocities.
+
+    Raises
+    ------
+    InvalidStateError
+        If a term returns other than an (n, dim) array of finite reals within
+        :data:`flocking.state.MAX_MAGNITUDE`.
     """
     o = observations
     u = flocking_control(
@@ -264,8 +271,26 @@ def autopilot(
         workers=workers,
     )
     for term in terms:
-        u += term(o, params)
+        u += _term_output(term, term(o, params), u.shape)
     return o.velocities + params.dt * u
+
+
+def _term_output(term: ControlTerm, extra: object, shape: tuple[int, ...]) -> FloatArray:
+    """A control term's accelerations, checked: an (n, dim) array of finite reals within the bound of
+    :data:`flocking.state.MAX_MAGNITUDE`."""
+    try:
+        array = np.asarray(extra, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InvalidStateError(
+            f"control term {term!r} must return an {shape} array of reals, but found {type(extra).__name__}."
+        ) from err
+    if array.shape != shape:
+        raise InvalidStateError(
+            f"control term {term!r} must return an {shape} array, but found {array.shape}."
+        )
+    if not _bounded(array):
+        raise _too_large(f"the output of control term {term!r}", array)
+    return array
 
 
 def _clip_norm(vectors: FloatArray, bound: float) -> FloatArray:
@@ -374,6 +399,13 @@ class Pipeline:
         Extra accelerations the autopilot adds to the flocking control, for example a no-fly-zone repulsion.
     workers : int
         Threads for neighbour selection and the autopilot's pair computations, 1 or 2.
+
+    Raises
+    ------
+    InvalidParameterError
+        If `workers` is not 1 or 2.
+    TypeError
+        If a stage or a term is not callable, or `terms` is not iterable.
     """
 
     select: SelectStage = select_stage
@@ -388,7 +420,17 @@ class Pipeline:
     def __post_init__(self) -> None:
         if self.workers not in (1, 2):
             raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
-        object.__setattr__(self, "terms", tuple(self.terms))
+        for name in ("select", "sense", "autopilot", "actuate", "integrate", "arrive"):
+            if not callable(getattr(self, name)):
+                raise TypeError(f"`{name}` must be a callable stage, but found {getattr(self, name)!r}.")
+        try:
+            terms = tuple(self.terms)
+        except TypeError as err:
+            raise TypeError(f"`terms` must be a tuple of control terms, but found {self.terms!r}.") from err
+        for term in terms:
+            if not callable(term):
+                raise TypeError(f"`terms` must hold callable control terms, but found {term!r}.")
+        object.__setattr__(self, "terms", terms)
 
 
 #: Below this many agents :func:`simulate` never reorders rows: everything fits in the cache anyway.
@@ -406,7 +448,10 @@ def _spatial_order(positions: FloatArray, cell: float) -> NDArray[np.intp]:
     order = _cell_order(positions, cell)
     if order is not None:
         return order
-    cells = np.floor((positions - positions.min(axis=0)) / cell).astype(np.int64)
+    cells = np.floor((positions - positions.min(axis=0)) / cell)
+    if math.prod(float(x) + 1.0 for x in cells.max(axis=0)) >= 2.0**62:  # one int64 key would overflow
+        return np.lexsort(cells.T[::-1])
+    cells = cells.astype(np.int64)
     key = np.zeros(len(positions), dtype=np.int64)
     for k in range(positions.shape[1]):
         key = key * (int(cells[:, k].max()) + 1) + cells[:, k]
@@ -452,6 +497,10 @@ def step(
 
     Raises
     ------
+    InvalidStateError
+        If the agents are too crowded (see ``Params.max_crowding``), a control term returns other than
+        finite (n, dim) accelerations, or the step takes a position or velocity beyond
+        :data:`flocking.state.MAX_MAGNITUDE` (a diverging simulation).
     TypeError
         If an argument is of the wrong type, or the sensors are noisy and `rng` is missing.
 
@@ -524,8 +573,11 @@ def simulate(
     ------
     InvalidParameterError
         If `steps` is negative or `save_every` is not positive.
-    TypeError
+    InvalidStateError
         As :func:`step`.
+    TypeError
+        As :func:`step`, or if `stop_when_arrived` or `realtime` is not a bool or `callback` is not
+        callable.
 
     Examples
     --------
@@ -545,6 +597,11 @@ def simulate(
         raise InvalidParameterError(
             f"`resort_every` must be a non-negative integer, but found {resort_every!r}."
         )
+    for name, flag in (("stop_when_arrived", stop_when_arrived), ("realtime", realtime)):
+        if not isinstance(flag, bool | np.bool_):
+            raise TypeError(f"`{name}` must be a bool, but found {flag!r}.")
+    if callback is not None and not callable(callback):
+        raise TypeError(f"`callback` must be callable or None, but found {callback!r}.")
     ids = state.ids
     n0, dim = state.n, state.dim
     times: list[float] = []

@@ -4,7 +4,9 @@
 from __future__ import annotations
 
 import math
+import re
 import time
+import warnings
 
 import numpy as np
 import pytest
@@ -29,8 +31,8 @@ def reference_control(q: np.ndarray, p: np.ndarray, goals: np.ndarray, prm: Para
     assert prm.r is not None
     n, dim = q.shape
 
-    def sigma(v: list[float]) -> float:
-        return (math.sqrt(1.0 + prm.eps * sum(x * x for x in v)) - 1.0) / prm.eps
+    def sigma(v: list[float]) -> float:  # (sqrt(1 + eps s) - 1) / eps, accurate however small eps s
+        return math.expm1(0.5 * math.log1p(prm.eps * sum(x * x for x in v))) / prm.eps
 
     def rho(x: float) -> float:
         if 0.0 <= x < prm.h:
@@ -506,3 +508,130 @@ def test_single_precision_forces_match_dense_reference_to_1e_5(state: State, prm
 def test_single_precision_keeps_the_exact_cut_off_at_r() -> None:
     state = pair_state(8.4, 2, 0)
     np.testing.assert_array_equal(fast_control(state, Params(c1=0.0, precision="float32")), 0.0)
+
+
+# --- numeric edges (issue 11, item 8) ---------------------------------------------------------------------
+
+
+@settings(max_examples=30)
+@given(states(max_n=12), st.sampled_from([1e-18, 1e-30, 1e-8]), st.sampled_from(["heading", "none"]))
+def test_tiny_eps_forces_match_the_reference(state: State, eps: float, mode: str) -> None:
+    # Params(eps=1e-18) was a ZeroDivisionError in the model (r_alpha computed as 0)
+    prm = Params(eps=eps, direction=mode)
+    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    np.testing.assert_allclose(fast_control(state, prm), expected, rtol=1e-9, atol=1e-9)
+    assert np.isfinite(flocking.step(state, prm).positions).all()
+
+
+@pytest.mark.parametrize("name", ["positions", "velocities", "goals"])
+@pytest.mark.parametrize("value", [1e300, -1e151, 1.0000000000000002e150])
+def test_coordinates_beyond_the_bound_raise_naming_the_argument(name: str, value: float) -> None:
+    # positions near 1e300 were a scipy ValueError from the k-d tree (and silently wrong forces below it)
+    arrays_ = {"positions": np.zeros((3, 2)), "velocities": np.zeros((3, 2)), "goals": np.zeros((3, 2))}
+    arrays_[name][1, 1] = value
+    with pytest.raises(
+        InvalidStateError, match=f"^`{name}` must be at most 1e\\+150 in magnitude.*index \\(1, 1\\)"
+    ):
+        State(**arrays_)
+    arrays_[name][1, 1] = 1e150  # the bound itself is accepted
+    State(**arrays_)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.integers(1, 8),
+    st.sampled_from([2, 3]),
+    st.integers(0, 2**32 - 1),
+    st.floats(0.0, 150.0),
+    st.floats(0.0, 150.0),
+)
+def test_any_state_within_the_bound_steps_without_overflow(
+    n: int, dim: int, seed: int, position_exponent: float, velocity_exponent: float
+) -> None:
+    """At any magnitude up to 1e150 a step gives finite agents or a typed error, never a numpy warning."""
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-1.0, 1.0, (n, dim)) * 10.0**position_exponent
+    p = rng.uniform(-1.0, 1.0, (n, dim)) * 10.0**velocity_exponent
+    q[: n // 2] = q[0] + rng.uniform(-5.0, 5.0, (n // 2, dim))  # some neighbours, wherever they are
+    state = State(q, p, goals=-q)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        try:
+            new = flocking.step(state, Params(c2=0.5, max_speed=1e150))
+        except InvalidStateError as err:
+            assert re.match(r"^`(positions|velocities)` must be at most 1e\+150", str(err))
+        else:
+            assert _within(new.positions) and _within(new.velocities)
+
+
+def _within(x: np.ndarray) -> bool:
+    return bool((np.abs(x) <= 1e150).all())
+
+
+def test_pathological_density_in_a_simulation_is_refused_with_the_knob_named() -> None:
+    # 20,000 agents at one point took 117 s for two steps; now any crowd beyond the bound is refused
+    crowd = State(np.zeros((20_000, 2)), goals=np.ones((20_000, 2)))
+    start = time.perf_counter()
+    with pytest.raises(InvalidStateError, match=r"too crowded.*20000 agents.*`Params\.max_crowding`"):
+        flocking.simulate(crowd, Params(), steps=2)
+    assert time.perf_counter() - start < 60.0  # generous: the refusal itself takes milliseconds
+    small = State(np.zeros((1_500, 2)), goals=np.ones((1_500, 2)))
+    with pytest.raises(InvalidStateError, match="too crowded"):
+        flocking.step(small, Params())
+    assert flocking.step(small, Params(max_crowding=math.inf)).n == 1_500  # the knob lifts the bound
+
+
+def test_normal_density_is_never_refused() -> None:
+    # the benchmark's density (about 10 neighbours within r) at N = 20,000, in 2-D and 3-D
+    rng = np.random.default_rng(5)
+    for dim in (2, 3):
+        ball = math.pi * 8.4**2 if dim == 2 else 4.0 / 3.0 * math.pi * 8.4**3
+        side = (20_000 * ball / 10.0) ** (1.0 / dim)
+        q = rng.uniform(0.0, side, (20_000, dim))
+        assert flocking.step(State(q, goals=q + 100.0), Params()).n == 20_000
+
+
+def test_bad_simulate_flags_and_pipeline_members_raise_naming_them() -> None:
+    state = State([[0.0, 0.0]], goals=[[10.0, 0.0]])
+    with pytest.raises(TypeError, match="`callback` must be callable or None, but found 5"):
+        flocking.simulate(state, Params(), steps=1, callback=5)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="`realtime` must be a bool, but found 'no'"):
+        flocking.simulate(state, Params(), steps=1, realtime="no")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="`stop_when_arrived` must be a bool"):
+        flocking.simulate(state, Params(), steps=1, stop_when_arrived=None)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="`terms` must hold callable control terms, but found 5"):
+        flocking.Pipeline(terms=(5,))  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="`terms` must be a tuple of control terms"):
+        flocking.Pipeline(terms=5)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="`select` must be a callable stage, but found None"):
+        flocking.Pipeline(select=None)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize(
+    ("output", "fragment"),
+    [
+        (np.zeros(2), r"must return an \(3, 2\) array, but found \(2,\)"),
+        (np.zeros((2, 2)), r"must return an \(3, 2\) array, but found \(2, 2\)"),
+        (np.full((3, 2), np.nan), "must be finite, but found"),
+        (np.full((3, 2), 1e200), "must be at most 1e\\+150"),
+        ("push", "must return an \\(3, 2\\) array of reals, but found str"),
+    ],
+)
+def test_bad_control_term_output_raises_naming_the_term(output: object, fragment: str) -> None:
+    def term(observations: flocking.Observations, params: Params) -> object:
+        return output
+
+    state = State(np.arange(6.0).reshape(3, 2), goals=np.zeros((3, 2)))
+    with pytest.raises(InvalidStateError, match="control term <function .*term.*" + fragment):
+        flocking.step(state, Params(), pipeline=flocking.Pipeline(terms=(term,)))  # type: ignore[arg-type]
+
+
+def test_spatial_order_of_an_enormous_spread_does_not_overflow() -> None:
+    rng = np.random.default_rng(2)
+    q = rng.uniform(-1e150, 1e150, (6_000, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        traj = flocking.simulate(State(q, goals=-q), Params(), steps=2)
+    assert traj.steps == 2 and _within(traj.final.positions)
+    plain = flocking.simulate(State(q, goals=-q), Params(), steps=2, resort_every=0)
+    np.testing.assert_array_equal(traj.positions, plain.positions)
