@@ -16,7 +16,6 @@ agents are used; the repulsion is horizontal.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from typing import Any
@@ -28,6 +27,7 @@ from scipy.spatial import cKDTree
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
 from .sim import Observations
+from .state import MAX_MAGNITUDE, _bounded
 
 __all__ = [
     "BoundaryPoints",
@@ -60,9 +60,10 @@ def _rings_of(zone: Any, index: int) -> list[FloatArray]:
             ) from err
     out = []
     for ring in rings:
-        if ring.ndim != 2 or ring.shape[1] != 2 or not np.isfinite(ring).all():
+        if ring.ndim != 2 or ring.shape[1] != 2 or not _bounded(ring):
             raise InvalidStateError(
-                f"`zones[{index}]` must have finite (m, 2) vertices, but found shape {ring.shape}."
+                f"`zones[{index}]` must have finite (m, 2) vertices within {MAX_MAGNITUDE:g}, but found "
+                f"shape {ring.shape}" + (f" and a coordinate {np.abs(ring).max()!r}." if ring.size else ".")
             )
         if len(ring) > 1 and np.array_equal(ring[0], ring[-1]):
             ring = ring[:-1]
@@ -173,7 +174,7 @@ class Obstacles:
         )
         if piece is None:
             piece = max(1.0, float(np.median(lengths)) / 20.0) if len(lengths) else 1.0
-        if not (isinstance(piece, int | float) and math.isfinite(piece) and piece > 0):
+        if not (isinstance(piece, int | float) and 0 < piece <= MAX_MAGNITUDE):
             raise InvalidParameterError(f"`piece` must be a positive real, but found {piece!r}.")
         self.piece = float(piece)
         counts = np.maximum(1, np.ceil(lengths / self.piece)).astype(np.intp)
@@ -201,9 +202,12 @@ class Obstacles:
         if q.ndim != 2 or q.shape[1] < 2:
             raise InvalidStateError(f"`points` must be an (n, dim >= 2) array, but found shape {q.shape}.")
         q = np.ascontiguousarray(q[:, :2])
-        if not np.isfinite(q).all():
-            row = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
-            raise InvalidStateError(f"`points` must be finite, but found {q[row].tolist()} at row {row}.")
+        if not _bounded(q):
+            row = int(np.flatnonzero(~(np.abs(q) <= MAX_MAGNITUDE).all(axis=1))[0])
+            raise InvalidStateError(
+                f"`points` must be finite and within {MAX_MAGNITUDE:g}, but found {q[row].tolist()} "
+                f"at row {row}."
+            )
         return q
 
     def _project(
@@ -261,7 +265,7 @@ class Obstacles:
         q = self._as_points(points)
         if isinstance(within, bool) or not isinstance(within, int | float | np.floating | np.integer):
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
-        if not (math.isfinite(within) and within > 0):
+        if not 0 < within <= MAX_MAGNITUDE:
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
         empty_i = np.zeros(0, dtype=np.intp)
         if self._tree is None or len(q) == 0:
@@ -446,9 +450,11 @@ def _check_gain(name: str, value: float, *, positive: bool = False) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
         raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
     value = float(value)
-    if not math.isfinite(value) or value < 0 or (positive and value == 0):
+    if not value <= MAX_MAGNITUDE or value < 0 or (positive and value == 0):
         kind = "positive" if positive else "non-negative"
-        raise InvalidParameterError(f"`{name}` must be {kind} and finite, but found {value!r}.")
+        raise InvalidParameterError(
+            f"`{name}` must be {kind} and finite (at most {MAX_MAGNITUDE:g}), but found {value!r}."
+        )
     return value
 
 

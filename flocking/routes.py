@@ -46,7 +46,7 @@ from numpy.typing import ArrayLike, NDArray
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
 from .sim import DEFAULT_PIPELINE, ControlTerm, Observations, Pipeline
-from .state import State
+from .state import MAX_MAGNITUDE, State, _bounded
 
 __all__ = [
     "Migration",
@@ -125,9 +125,10 @@ class Routes:
             raise InvalidParameterError(
                 f"`capture_radius` must be a real number, but found {capture_radius!r}."
             )
-        if not (math.isfinite(capture_radius) and capture_radius >= 0):
+        if not 0 <= capture_radius <= MAX_MAGNITUDE:
             raise InvalidParameterError(
-                f"`capture_radius` must be non-negative and finite, but found {capture_radius!r}."
+                f"`capture_radius` must be non-negative and finite (at most {MAX_MAGNITUDE:g}), "
+                f"but found {capture_radius!r}."
             )
         self.capture_radius = float(capture_radius)
         lists: list[FloatArray] = []
@@ -143,8 +144,11 @@ class Routes:
                 raise InvalidStateError(
                     f"`routes[{index}]` must be an (m, dim) array, but found shape {w.shape}."
                 )
-            if not np.isfinite(w).all():
-                raise InvalidStateError(f"`routes[{index}]` must be finite.")
+            if not _bounded(w):
+                raise InvalidStateError(
+                    f"`routes[{index}]` must be finite and within {MAX_MAGNITUDE:g}, but found "
+                    f"{np.abs(w).max()!r}."
+                )
             if dim is not None and w.shape[1] != dim:
                 raise InvalidStateError(
                     f"`routes[{index}]` must have dimension {dim} like `routes[0]`, but found {w.shape[1]}."
@@ -485,9 +489,11 @@ class Migration:
         for name, value in (("c1", c1), ("c2", c2)):
             if isinstance(value, bool) or not isinstance(value, int | float | np.number):
                 raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-            if not math.isfinite(value) or value < 0 or (name == "c2" and value == 0):
+            if not value <= MAX_MAGNITUDE or value < 0 or (name == "c2" and value == 0):
                 kind = "positive" if name == "c2" else "non-negative"
-                raise InvalidParameterError(f"`{name}` must be {kind} and finite, but found {value!r}.")
+                raise InvalidParameterError(
+                    f"`{name}` must be {kind} and finite (at most {MAX_MAGNITUDE:g}), but found {value!r}."
+                )
         self.c1, self.c2 = float(c1), float(c2)
 
     def __repr__(self) -> str:

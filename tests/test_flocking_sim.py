@@ -635,3 +635,66 @@ def test_spatial_order_of_an_enormous_spread_does_not_overflow() -> None:
     assert traj.steps == 2 and _within(traj.final.positions)
     plain = flocking.simulate(State(q, goals=-q), Params(), steps=2, resort_every=0)
     np.testing.assert_array_equal(traj.positions, plain.positions)
+
+
+SQUARE = np.array([[0.0, 0.0], [10.0, 0.0], [10.0, 10.0], [0.0, 10.0]])
+
+
+@pytest.mark.parametrize(
+    ("make", "error", "fragment"),
+    [
+        # each overflowed inside numpy (RuntimeWarning, then wrong or non-finite numbers) or raised deep in it
+        (
+            lambda: flocking.Routes([[(0.0, 0.0), (1e300, 0.0)]]),
+            InvalidStateError,
+            "`routes[0]` must be finite and within 1e+150",
+        ),
+        (
+            lambda: flocking.Routes([[(0.0, 0.0), (1.0, 0.0)]], capture_radius=1e200),
+            InvalidParameterError,
+            "`capture_radius` must be non-negative and finite (at most 1e+150)",
+        ),
+        (
+            lambda: flocking.Obstacles([SQUARE * 1e300]),
+            InvalidStateError,
+            "`zones[0]` must have finite (m, 2) vertices within 1e+150",
+        ),
+        (
+            lambda: flocking.Obstacles([SQUARE], piece=1e300),
+            InvalidParameterError,
+            "`piece` must be a positive real",
+        ),
+        (
+            lambda: flocking.Obstacles([SQUARE]).nearest([[1e300, 0.0]], within=5.0),
+            InvalidStateError,
+            "`points` must be finite and within 1e+150",
+        ),
+        (
+            lambda: flocking.Obstacles([SQUARE]).nearest([[0.0, 0.0]], within=1e300),
+            InvalidParameterError,
+            "`within` must be a positive real",
+        ),
+        (
+            lambda: flocking.ZoneRepulsion([SQUARE], range=1e300),
+            InvalidParameterError,
+            "`range` must be positive and finite (at most 1e+150)",
+        ),
+        (
+            lambda: flocking.ZoneRepulsion([SQUARE], range=30.0, c1=1e300),
+            InvalidParameterError,
+            "`c1` must be non-negative and finite (at most 1e+150)",
+        ),
+        (
+            lambda: flocking.Migration(c1=1.0, c2=1e300),
+            InvalidParameterError,
+            "`c2` must be positive and finite (at most 1e+150)",
+        ),
+    ],
+)
+def test_other_constructors_refuse_magnitudes_that_overflow(
+    make: object, error: type[Exception], fragment: str
+) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        with pytest.raises(error, match=re.escape(fragment)):
+            make()  # type: ignore[operator]
