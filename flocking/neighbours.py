@@ -94,6 +94,18 @@ def _crowded(
     )
 
 
+def _sure_pairs(positions: NDArray[np.float64], radius: float) -> int:
+    """A lower bound on the pairs within `radius`, in O(n log n): the pairs sharing a cube of side
+    ``radius / sqrt(dim)`` (shrunk a little for rounding), which are all within `radius`; 0 where the cube
+    numbers would not be exact integers."""
+    side = radius / math.sqrt(positions.shape[1]) / (1.0 + 1e-9)
+    cells = (positions - positions.min(axis=0)) / side
+    if not float(cells.max()) < 2.0**52:
+        return 0
+    counts = np.unique(np.floor(cells), axis=0, return_counts=True)[1]
+    return int((counts * (counts - 1) // 2).sum())
+
+
 def _tree_pairs(positions: NDArray[np.float64], radius: float) -> NDArray[np.intp]:
     tree = cKDTree(positions, balanced_tree=False, compact_nodes=False)
     return tree.query_pairs(radius, output_type="ndarray")
@@ -262,10 +274,11 @@ def select_neighbours(
 
     With `max_pairs` the search refuses a pathological density instead of growing with the square of
     the agents in one spot: it counts its candidate pairs before building them (the cell list from its
-    cell counts, block by block; the k-d tree with :meth:`scipy.spatial.cKDTree.count_neighbors`, or
-    below 1,000 agents after the search) and raises once they exceed `max_pairs`. Candidates are the
-    pairs of agents in nearby cells for the cell list (for evenly spread agents about 1.1 (2-D) or 2.4
-    (3-D) times the pairs within `radius`), the pairs within `radius` for the tree.
+    cell counts, block by block; the k-d tree from the agents sharing small cubes, then with
+    :meth:`scipy.spatial.cKDTree.count_neighbors`, or below 1,000 agents after the search) and raises
+    once they exceed `max_pairs`. Candidates are the pairs of agents in nearby cells for the cell list
+    (for evenly spread agents about 1.1 (2-D) or 2.4 (3-D) times the pairs within `radius`), the pairs
+    within `radius` for the tree.
 
     Parameters
     ----------
@@ -321,6 +334,9 @@ def select_neighbours(
     if found is not None:
         return found
     if bound != math.inf and n >= _GRID_MIN:
+        close = _sure_pairs(positions, radius)
+        if close > bound:
+            raise _crowded(positions, radius, close, bound)
         tree = cKDTree(positions, balanced_tree=False, compact_nodes=False)
         count = (int(tree.count_neighbors(tree, radius)) - n) // 2  # ordered pairs, each agent with itself
         if count > bound:

@@ -263,3 +263,16 @@ def test_coordinates_at_the_bound_are_searched_exactly() -> None:
             assert as_set(flocking.select_neighbours(points, radius)) == as_set(
                 flocking.dense_neighbours(points, radius)
             )
+
+
+@settings(max_examples=100, deadline=None)
+@given(scaled_point_sets(), st.sampled_from([1, 2, 3, 5]))
+def test_sure_pairs_is_a_lower_bound_on_the_pairs(points_radius: tuple[np.ndarray, float], dim: int) -> None:
+    points, radius = points_radius
+    points = np.resize(points, (len(points), dim)) if len(points) else np.zeros((0, dim))
+    if len(points) < 2:
+        return
+    sure = neighbours_module._sure_pairs(points, radius)
+    assert sure <= len(as_set(flocking.dense_neighbours(points, radius)))
+    coincident = np.repeat(points[:1], len(points), axis=0)
+    assert neighbours_module._sure_pairs(coincident, radius) == len(points) * (len(points) - 1) // 2
