@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Polygon
 
@@ -264,6 +264,8 @@ GOOD_DP = "46:35:00 N 006:35:00 E"
 @FAST
 def test_openair_coordinate_lines_match_their_grammar(garbage, where):
     """A DP line that is not exactly ``lat N/S lon E/W`` is an error naming the line (issue 11 item 5)."""
+    # "46:35:00.5" (fractional seconds) and "46:35:005" are still the D:M:S grammar: not garbage there.
+    assume(not (where in ("lat", "lon") and garbage in (".5", "5")))
     if where == "lat":
         dp = GOOD_DP.replace("46:35:00", "46:35:00" + garbage, 1)
     elif where == "lon":
