@@ -151,9 +151,9 @@ def _band(value: Any, argument: str) -> tuple[float, float]:
         lo, hi = (float(value), float(value)) if not isinstance(value, Iterable) else map(float, value)
     except (TypeError, ValueError) as err:
         raise ValueError(f"`{argument}` must be a number or a (low, high) pair, but found {value!r}") from err
-    if math.isnan(lo) or math.isnan(hi) or hi < lo:
+    if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
         raise ValueError(
-            f"`{argument}` must be a number or a (low, high) pair with low <= high, but found {value!r}"
+            f"`{argument}` must be a finite number or a (low, high) pair with low <= high, but found {value!r}"
         )
     return lo, hi
 

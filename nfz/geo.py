@@ -78,8 +78,10 @@ def _as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
         arr = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as err:
         raise ValueError(f"`{argument}` must be a (lon, lat) point, but found {value!r}") from err
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or abs(arr[1]) > 90:
-        raise ValueError(f"`{argument}` must be a finite (lon, lat) with |lat| <= 90, but found {value!r}")
+    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or abs(arr[1]) > 90 or abs(arr[0]) > 360:
+        raise ValueError(
+            f"`{argument}` must be a finite (lon, lat) with |lon| <= 360 and |lat| <= 90, but found {value!r}"
+        )
     return arr
 
 
@@ -519,6 +521,8 @@ def plan_lonlat(
     (True, 'visibility')
     """
     p0, p1 = _as_lonlat(start, "start"), _as_lonlat(goal, "goal")
+    if not (isinstance(max_radius, int | float) and max_radius > 0):  # NaN fails the comparison
+        raise ValueError(f"`max_radius` must be a positive number of metres, but found {max_radius!r}")
     margin = _check_margin(margin)
     if not (isinstance(densify, int | float) and densify > 0):
         raise ValueError(f"`densify` must be a positive number of metres, but found {densify!r}")
