@@ -8,7 +8,7 @@ chain does not turn left.  Every decision is exact for finite float input:
   float filter with an exact rational fallback);
 * the polar sort is exact too (see :func:`_polar_order`): a float pre-sort by a pseudo-angle whose
   rounding error is rigorously bounded, after which every run of keys that are too close to call is
-  re-sorted by an exact comparator (orientation about ``p0``, then distance along the ray).
+  re-sorted by exact integer keys (the pseudo-angle in exact arithmetic, then distance along the ray).
 
 Because a convex hull's vertex sequence is unique (its extreme points, counter-clockwise from ``p0``), the
 step-by-step scan, the vectorised fast path and any exact oracle must agree element for element.
@@ -109,12 +109,20 @@ class GrahamTrace:
 def _as_points(points: ArrayLike) -> NDArray[np.float64]:
     """Validate ``points`` into an ``(n, 2)`` float64 array with ``n >= 1`` (a view when possible)."""
     try:
-        arr = np.asarray(points, dtype=np.float64)
+        arr = np.asarray(points)
+        if arr.dtype.kind != "c":  # casting complex would silently drop the imaginary parts
+            arr = arr.astype(np.float64, copy=False)
     except (TypeError, ValueError) as err:
         raise ValueError(
             "`points` must be an (n, 2) array of finite floats, "
             f"but found {type(points).__name__} {points!r:.80}."
         ) from err
+    if arr.dtype.kind == "c":
+        bad = arr.ravel()[np.flatnonzero(arr.imag)]
+        raise ValueError(
+            f"`points` must be real, but found complex values of dtype {arr.dtype}"
+            + (f" (e.g. {complex(bad[0])!r})." if len(bad) else ".")
+        )
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
         raise ValueError(f"`points` must be an (n, 2) array with n >= 1, but found shape {arr.shape}.")
     if not (np.isfinite(arr.min()) and np.isfinite(arr.max())):  # two fast reductions; NaN propagates
@@ -146,34 +154,46 @@ def _pseudo_angle(dx: NDArray[np.float64], dy: NDArray[np.float64]) -> NDArray[n
         return -dx / s
 
 
+def _exact_ints(v: NDArray[np.float64], scale: int) -> list[int]:
+    """The finite floats ``v`` times ``2**scale``, as exact Python integers (``scale`` must make them so).
+
+    ``frexp`` writes ``v = m 2^e`` with ``|m|`` in ``[1/2, 1)``, so ``M = m 2^53`` is an integer (53
+    significant bits, also for subnormals) and ``v 2^scale = M 2^(e - 53 + scale)``.
+    """
+    m, e = np.frexp(v)
+    mant = (m * 2.0**53).astype(np.int64).tolist()
+    return [k << s for k, s in zip(mant, (e.astype(np.int64) - 53 + scale).tolist(), strict=True)]
+
+
 def _exact_sort(
     x: NDArray[np.float64], y: NDArray[np.float64], x0: float, y0: float, idx: NDArray[np.intp]
 ) -> NDArray[np.intp]:
-    """Sort ``idx`` exactly by polar angle about ``(x0, y0)``, ties by distance (vectorised 3-way quicksort).
+    """Sort ``idx`` exactly by polar angle about ``(x0, y0)``, ties by distance, by exact integer keys.
 
-    The pivot splits a piece with one exact :func:`orient2d_many` call into: smaller angle, same ray, greater
-    angle.  All points lie at angles in ``[0, pi)`` about ``p0``, where the sign of ``orient2d(p0, a, b)`` is
-    the sign of ``angle(b) - angle(a)``.  Along one such ray the distance from ``p0`` orders the points as the
-    lexicographic order of ``(y, x)`` does (y grows strictly, or the ray is horizontal and x grows), which is
-    an exact float comparison.  The partitions are stable, so equal points keep their relative order in
-    ``idx``.
+    Every float is an integer multiple of ``2^-1074``, so after scaling all coordinates by one power of two
+    (the smallest that makes them integers) the differences ``DX, DY`` from ``p0`` are exact integers.  The
+    pseudo-angle ``-DX / (|DX| + DY)`` (see :func:`_pseudo_angle`) is strictly increasing with the angle in
+    ``[0, pi)``.  Its denominators are at most ``2^B``, so two different values differ by at least
+    ``2^-2B`` and the integer ``floor(-DX 2^P / (|DX| + DY))`` with ``P = 2B + 1`` orders the points
+    exactly as the pseudo-angle does, equal keys meaning the same ray.  Along one ray the distance from
+    ``p0`` orders the points as the lexicographic order of ``(y, x)`` does (y grows strictly, or the ray is
+    horizontal and x grows), an exact float comparison.  The final index key keeps equal points in index
+    order.  The keys are sorted by Python's library sort (Timsort).
+
+    Time complexity: O(n log n) comparisons of O(b)-bit integers in the worst case, for any input order
+    (``b`` <= about 4,300 bits: the span of float exponents).
     """
-    p0 = np.array([x0, y0])
-    out: list[NDArray[np.intp]] = []
-    # a stack of (piece, already sorted) whose top is the leftmost piece
-    todo: list[tuple[NDArray[np.intp], bool]] = [(idx, False)]
-    while todo:
-        piece, done = todo.pop()
-        if done or len(piece) <= 1:
-            out.append(piece)
-            continue
-        pivot = piece[len(piece) // 2]  # the input is nearly sorted, so this is nearly the median
-        side = orient2d_many(p0, np.array([x[pivot], y[pivot]]), np.column_stack((x[piece], y[piece])))
-        ray = piece[side == 0]
-        todo.append((piece[side > 0], False))  # left of p0 -> pivot: greater angle, after the pivot
-        todo.append((ray[np.lexsort((x[ray], y[ray]))], True))
-        todo.append((piece[side < 0], False))  # right of it: smaller angle, before
-    return np.concatenate(out)
+    xs, ys = x[idx], y[idx]
+    _, ex = np.frexp(np.concatenate((xs, ys, [x0, y0])))
+    scale = int(53 - ex.min())  # the largest 53 - e: every coordinate times 2^scale is an integer
+    xi, yi = _exact_ints(xs, scale), _exact_ints(ys, scale)
+    x0i, y0i = _exact_ints(np.array([x0, y0]), scale)
+    dx = [v - x0i for v in xi]
+    den = [abs(u) + v - y0i for u, v in zip(dx, yi, strict=True)]
+    bits = 2 * max(d.bit_length() for d in den) + 1
+    keys = [(-u << bits) // d for u, d in zip(dx, den, strict=True)]
+    rows = sorted(zip(keys, ys.tolist(), xs.tolist(), idx.tolist(), strict=True))
+    return np.array([row[3] for row in rows], dtype=np.intp)
 
 
 def _polar_order(x: NDArray[np.float64], y: NDArray[np.float64], i0: int) -> NDArray[np.intp]:
@@ -188,12 +208,13 @@ def _polar_order(x: NDArray[np.float64], y: NDArray[np.float64], i0: int) -> NDA
     sequence wherever consecutive ``k'`` differ by more than ``2e``.  If ``a`` precedes ``b`` in the true
     order but not in the pre-sort, then ``k'(b) <= k'(a) <= k'(b) + 2e``, every key between them lies in that
     interval and no cut separates them.  Across a cut, ``k'(b) - k'(a) > 2e`` forces ``k(b) > k(a)``.  So the
-    runs are in the right order, and re-sorting every run of two or more with the exact comparator
+    runs are in the right order, and re-sorting every run of two or more by exact keys
     (:func:`_exact_sort`) yields the exact order.  (The float gap test errs only towards joining runs:
     rounding is monotone and ``2e`` is a float.)  When the differences overflow no bound holds, and the whole
     set is sorted exactly.
 
-    Time complexity: O(n log n) vectorised; only nearly tied angles reach the exact re-sort.
+    Time complexity: O(n log n) in the worst case, for any input order: a vectorised float sort, then an
+    O(r log r) exact re-sort of each run of r nearly tied angles.
     """
     x0, y0 = float(x[i0]), float(y[i0])
     others = np.flatnonzero((x != x0) | (y != y0))
@@ -395,8 +416,8 @@ def graham_scan(points: ArrayLike, /, *, method: HullMethod = "auto") -> NDArray
     Raises
     ------
     ValueError
-        If ``points`` is not an ``(n, 2)`` array with ``n >= 1``, contains NaN or infinity, or if ``method``
-        is not one of the valid names.
+        If ``points`` is not a real ``(n, 2)`` array with ``n >= 1`` (complex input is refused, not cast),
+        contains NaN or infinity, or if ``method`` is not one of the valid names.
 
     Notes
     -----

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 from contextlib import contextmanager
 from fractions import Fraction
 from unittest import mock
@@ -251,6 +252,9 @@ def test_degenerate_circle_large() -> None:
         ([(0.0, np.inf)], r"finite.*\[0.0, inf\] at row 0"),
         ([(0, 0), (1, 2, 3)], r"`points`"),
         ("abc", r"`points`"),
+        (np.array([(0, 0), (1 + 1j, 0), (0, 1)]), r"`points` must be real.*complex128 \(e\.g\. \(1\+1j\)\)"),
+        ([(0, 0), (1, 2j), (0, 1)], r"`points` must be real.*\(e\.g\. 2j\)"),
+        (np.zeros((3, 2), dtype=complex), r"`points` must be real, but found complex values"),
     ],
 )
 def test_degenerate_raises(points, match) -> None:
@@ -266,3 +270,70 @@ def test_bad_method_raises() -> None:
         ValueError, match=r"`method` must be one of 'auto', 'fast', 'stepwise', but found 'qhull'"
     ):
         graham_scan([(0, 0), (1, 0), (0, 1)], method="qhull")  # type: ignore[arg-type]
+
+
+def killer(n: int) -> NDArray[np.float64]:
+    """The order that makes a middle-element-pivot quicksort quadratic (issue 11, item 3)."""
+    s, r = list(range(n)), [0] * n
+    for k in range(n):
+        r[s.pop(len(s) // 2)] = k
+    return np.array(r, dtype=float)
+
+
+def adversarial(n: int, scale: float = 1.0) -> NDArray[np.float64]:
+    """``p0 = (0, 0)`` and n points whose polar keys all fall in one run of near ties, in killer order.
+
+    The x offsets of a few ulps make the hull more than a segment (a fan of nearly parallel rays).
+    """
+    k = killer(n)
+    x = 1.0 + (k.astype(np.int64) % 5) * 2.0**-52
+    return np.vstack(([[0.0, 0.0]], np.column_stack((x, k * 2.0**-52)))) * scale
+
+
+@pytest.mark.parametrize("scale", [1.0, 1e200, 1e-200])
+def test_adversarial_order_matches_oracle(scale: float) -> None:
+    pts = adversarial(20_000, scale)
+    expected = oracle_hull(pts)
+    assert len(expected) >= 3
+    for method in ("fast", "stepwise"):
+        assert as_list(graham_scan(pts, method=method)) == expected
+    rng = np.random.default_rng(11)
+    assert as_list(graham_scan(rng.permutation(pts))) == expected
+
+
+def exact_polar_order(points: NDArray[np.float64], i0: int) -> list[int]:
+    """Oracle: indices of the points other than ``i0`` sorted by an exact Fraction comparator (cross
+    product about ``p0``, then squared distance, then index), keeping the first of equal points."""
+    x0, y0 = (Fraction(v) for v in points[i0])
+    rel = {i: (Fraction(x) - x0, Fraction(y) - y0) for i, (x, y) in enumerate(points.tolist()) if i != i0}
+    rel = {i: d for i, d in rel.items() if d != (0, 0)}
+
+    def cmp(i: int, j: int) -> int:
+        (ax, ay), (bx, by) = rel[i], rel[j]
+        cross = ax * by - ay * bx
+        if cross:
+            return -1 if cross > 0 else 1
+        da, db = ax * ax + ay * ay, bx * bx + by * by
+        return (da > db) - (da < db) or (i > j) - (i < j)
+
+    order = sorted(rel, key=functools.cmp_to_key(cmp))
+    return [i for k, i in enumerate(order) if k == 0 or rel[i] != rel[order[k - 1]]]
+
+
+@given(
+    st.lists(st.tuples(st.integers(-3, 3), st.integers(0, 6), st.integers(0, 4)), min_size=1, max_size=60),
+    st.sampled_from([1.0, 2.0**-1000, 2.0**600, 3.0e-310]),
+    st.floats(0.25, 4.0),
+)
+def test_exact_sort_matches_fraction_comparator(cells, scale: float, base: float) -> None:
+    # nearly tied angles: rays a few ulps apart, points repeated along and on each ray
+    pts = np.array([(base + a * 2.0**-52, b * 2.0**-50 + c) for a, b, c in cells] + [(0.0, 0.0)])
+    pts = pts * scale
+    pts[:, 1] = np.abs(pts[:, 1])  # p0 = (0, 0) stays the lowest point
+    i0 = hull._lowest(pts[:, 0], pts[:, 1])
+    others = np.flatnonzero((pts[:, 0] != pts[i0, 0]) | (pts[:, 1] != pts[i0, 1]))
+    got = hull._exact_sort(pts[:, 0], pts[:, 1], *pts[i0], others[::-1].copy()).tolist()
+    # _exact_sort keeps equal points (in index order); dedupe like _polar_order does
+    got = [i for k, i in enumerate(got) if k == 0 or tuple(pts[i]) != tuple(pts[got[k - 1]])]
+    assert got == exact_polar_order(pts, i0)
+    assert hull._polar_order(pts[:, 0], pts[:, 1], i0).tolist() == exact_polar_order(pts, i0)
