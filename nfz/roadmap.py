@@ -7,8 +7,10 @@ Both planners work on zones already inflated by the safety margin (see :func:`nf
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from fractions import Fraction
 
 import numpy as np
 import shapely
@@ -71,13 +73,25 @@ def _split_vertex(a: Point, b: Point, hull: NDArray[np.float64]) -> tuple[Point,
     first vertex in counter-clockwise hull order (the choice is a heuristic, not a topological decision).
     """
     side = orient2d_many(a, b, hull)
-    d = b - a
-    dist = np.abs(d[0] * (hull[:, 1] - a[1]) - d[1] * (hull[:, 0] - a[0]))
+    k = _unit_scale(a, b, hull)  # distances are only compared: scale them so that they cannot overflow
+    sa, sb, sh = a * k, b * k, hull * k
+    d = sb - sa
+    dist = np.abs(d[0] * (sh[:, 1] - sa[1]) - d[1] * (sh[:, 0] - sa[0]))
     left_i = int(np.argmax(np.where(side > 0, dist, -1.0)))
     right_i = int(np.argmax(np.where(side < 0, dist, -1.0)))
     left, right = hull[left_i], hull[right_i]
     chosen = left if dist[left_i] <= dist[right_i] else right
     return left, right, chosen
+
+
+def _unit_scale(*arrays: NDArray[np.float64]) -> float:
+    """A power of two ``k`` that brings ``k * max|coordinate|`` near 1 (into ``[1/2, 1)`` unless extreme).
+
+    Multiplying by ``k`` is exact except where it underflows tiny coordinates, so it only serves float
+    *comparisons* (of distances and lengths, heuristic choices), which it keeps finite.
+    """
+    top = max(float(np.max(np.abs(x))) for x in arrays)
+    return 1.0 if top == 0.0 else math.ldexp(1.0, min(1000, max(-1000, -math.frexp(top)[1])))
 
 
 def furthest_vertex(
@@ -325,7 +339,8 @@ def furthest_vertex_robust(
         if c.pocket:
             return list(shortest_path_brute(a, b, [zones[i] for i in c.members]))
         chains = [_side_chain(a, b, c.hull, s) for s in (1, -1)]
-        return min(chains, key=_path_length)
+        k = _unit_scale(a, b, c.hull)  # lengths of the scaled chains cannot overflow; same comparison
+        return min(chains, key=lambda chain: _path_length(np.asarray(chain) * k))
 
     def solve(a: Point, b: Point, depth: int) -> list[Point]:
         hits = crossed_clusters(a, b)
@@ -333,8 +348,7 @@ def furthest_vertex_robust(
             return [a, b]
         if depth >= max_depth or int(info["detours"]) >= budget:  # type: ignore[call-overload]
             raise RecursionDepthError(f"robust roadmap exceeded max_depth={max_depth} or {budget} detours")
-        line = LineString([a, b])
-        first = min(hits, key=lambda ci: _entry(line, clusters[ci].hull))
+        first = hits[0] if len(hits) == 1 else min(hits, key=lambda ci: _entry(a, b, clusters[ci].hull))
         path = detour(a, b, clusters[first])
         info["detours"] = int(info["detours"]) + 1  # type: ignore[call-overload]
         out: list[Point] = [a]
@@ -353,7 +367,32 @@ def furthest_vertex_robust(
     return route
 
 
-def _entry(line: LineString, hull: NDArray[np.float64]) -> float:
-    """Distance along ``line`` at which it first meets the convex polygon ``hull``."""
-    pts = shapely.get_coordinates(line.intersection(Polygon(hull)))
-    return float(np.min(shapely.line_locate_point(line, shapely.points(pts))))
+def _entry(a: Point, b: Point, hull: NDArray[np.float64]) -> Fraction:
+    """Exact parameter ``t`` in ``[0, 1]`` at which the segment ``a + t (b - a)`` enters the convex ``hull``.
+
+    The segment must meet the open interior of ``hull`` (counter-clockwise, >= 3 vertices), as decided by
+    :func:`~nfz.predicates.segment_crosses_convex_interior`.  With ``f_i(p)`` the orientation determinant of
+    hull edge ``i`` and ``p`` (positive inside), ``f_i`` is affine along the segment and the interior is
+    where every ``f_i > 0``; its closure on the segment starts at the largest root ``-f_i(a) / (f_i(b) -
+    f_i(a))`` over the edges with ``f_i(a) <= 0`` (then ``f_i(b) > 0``, or the segment would miss the
+    interior), or at ``0`` when ``a`` is inside.  Those edges are found by exact orientations and the roots
+    computed in exact rational arithmetic, so the result agrees with the crossing decision; no rounded
+    intersection point (which can be empty, or raise, where the exact test says the segment crosses) is
+    involved.  Two interior-disjoint hulls crossed by one segment have different entries.
+
+    Time complexity: O(h).
+    """
+    nxt = np.roll(hull, -1, axis=0)
+    outside = np.flatnonzero(orient2d_many(hull, nxt, a) <= 0)
+    if len(outside) == 0:
+        return Fraction(0)
+    ax, ay, bx, by = (Fraction(v) for v in (*a.tolist(), *b.tolist()))
+    best = Fraction(0)
+    for (ux, uy), (vx, vy) in zip(hull[outside].tolist(), nxt[outside].tolist(), strict=True):
+        ex, ey = Fraction(vx) - Fraction(ux), Fraction(vy) - Fraction(uy)
+        fa = ex * (ay - Fraction(uy)) - ey * (ax - Fraction(ux))
+        fb = ex * (by - Fraction(uy)) - ey * (bx - Fraction(ux))
+        if fb <= 0:
+            raise AssertionError("_entry: the segment does not cross the hull's interior")
+        best = max(best, -fa / (fb - fa))
+    return best

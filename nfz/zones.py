@@ -16,6 +16,7 @@ from shapely.geometry.base import BaseGeometry
 
 from .errors import InvalidZoneError
 from .hull import graham_scan
+from .predicates import orient2d
 
 __all__ = ["Zone", "as_zones", "inflate"]
 
@@ -138,7 +139,10 @@ class Zone:
         out = []
         for poly in _polygonal_parts(self.geometry):
             ring = np.asarray(poly.exterior.coords, dtype=np.float64)[:-1]
-            if not poly.exterior.is_ccw:
+            # Orientation decided exactly (GEOS's is_ccw overflows near 1e300): the lowest, then leftmost
+            # vertex of a valid ring is strictly convex, so its turn is the ring's orientation.
+            k = int(np.lexsort((ring[:, 0], ring[:, 1]))[0])
+            if orient2d(ring[k - 1], ring[k], ring[(k + 1) % len(ring)]) < 0:
                 ring = ring[::-1].copy()
             out.append(ring)
         return tuple(out)
