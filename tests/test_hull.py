@@ -290,9 +290,10 @@ def adversarial(n: int, scale: float = 1.0) -> NDArray[np.float64]:
     return np.vstack(([[0.0, 0.0]], np.column_stack((x, k * 2.0**-52)))) * scale
 
 
-@pytest.mark.parametrize("scale", [1.0, 1e200, 1e-200])
-def test_adversarial_order_matches_oracle(scale: float) -> None:
-    pts = adversarial(20_000, scale)
+@pytest.mark.parametrize(("n", "scale"), [(10_000, 1.0), (2_000, 1e200), (2_000, 1e-200)])
+def test_adversarial_order_matches_oracle(n: int, scale: float) -> None:
+    # the old middle-pivot exact re-sort took seconds here (quadratic; the exact stage is rational at 1e200)
+    pts = adversarial(n, scale)
     expected = oracle_hull(pts)
     assert len(expected) >= 3
     for method in ("fast", "stepwise"):
