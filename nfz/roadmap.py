@@ -214,6 +214,7 @@ def _clusters(zones: Sequence[Zone]) -> list[_Cluster]:
     """
     clusters = [_Cluster([i], z.hull) for i, z in enumerate(zones)]
     while len(clusters) > 1:
+        # GEOS only filters by envelope (exact float min/max comparisons); the decision is _hulls_overlap's
         tree = shapely.STRtree([Polygon(c.hull) for c in clusters])
         left, right = tree.query([Polygon(c.hull) for c in clusters])
         pairs = [
@@ -320,6 +321,7 @@ def furthest_vertex_robust(
     info.update(clusters=len(clusters), pockets=sum(c.pocket for c in clusters), detours=0, fallback=None)
     index = ZoneIndex(zones)
     budget = 4 * max_depth * (1 + len(clusters))
+    # envelope candidates only (exact comparisons); every crossing and the entry order are exact predicates
     hull_tree = shapely.STRtree([Polygon(c.hull) for c in clusters])
 
     def crossed_clusters(a: Point, b: Point) -> list[int]:
