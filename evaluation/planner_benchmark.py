@@ -22,54 +22,42 @@ import os
 import subprocess
 import sys
 import tempfile
-import time
 import venv
+import warnings
 from pathlib import Path
 
 import numpy as np
-import shapely
-from shapely.geometry import Point, Polygon
+from shapely.geometry import Polygon
 
 import nfz
+
+from . import scenes
+from .batch import plan_pairs
 
 PEERS_DIR = Path(__file__).resolve().parent / "peers"
 PEERS_VENV = PEERS_DIR / ".venv"
 PEER_PACKAGES = ["extremitypathfinder==2.7.2", "pyvisgraph==0.2.1", "tqdm"]
-SIDE = 100_000.0  # metres
+SIDE = scenes.SIDE  # metres
 
 
 def random_zone(rng: np.random.Generator, convex: bool) -> Polygon:
-    """One zone of 6-30 vertices: a convex polygon, or a star-shaped one about its centre."""
-    n = int(rng.integers(6, 31))
-    r = float(rng.uniform(2_000, 7_000))
-    c = rng.uniform(r, SIDE - r, size=2)
-    t = np.sort(rng.uniform(0, 2 * np.pi, n))
-    radii = np.full(n, r) if convex else rng.uniform(0.35 * r, r, n)
-    poly = Polygon(np.column_stack((c[0] + radii * np.cos(t), c[1] + radii * np.sin(t))))
-    if convex:
-        poly = poly.convex_hull
-    return poly if poly.is_valid and len(poly.exterior.coords) >= 4 else random_zone(rng, convex)
+    """Deprecated: :func:`evaluation.scenes.random_zone` (the same zone from the same ``rng``)."""
+    warnings.warn(
+        "evaluation.planner_benchmark.random_zone is deprecated; use evaluation.scenes.random_zone",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return scenes.random_zone(rng, convex=convex)
 
 
 def random_scene(k: int, pairs: int, seed: int) -> dict:
-    """``k`` pairwise disjoint zones (alternately convex and star-shaped) and ``pairs`` free endpoints."""
-    rng = np.random.default_rng(seed)
-    zones: list[Polygon] = []
-    while len(zones) < k:
-        z = random_zone(rng, convex=len(zones) % 2 == 0)
-        if not any(z.intersects(o) for o in zones):
-            zones.append(z)
-    union = shapely.union_all(zones)
-    ends = []
-    while len(ends) < 2 * pairs:
-        p = rng.uniform(0, SIDE, size=2)
-        if not union.intersects(Point(p)):
-            ends.append(p.tolist())
-    return {
-        "k": k,
-        "zones": [np.asarray(z.exterior.coords)[:-1].tolist() for z in zones],
-        "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(pairs)],
-    }
+    """Deprecated: :func:`evaluation.scenes.random_map` (the same scene)."""
+    warnings.warn(
+        "evaluation.planner_benchmark.random_scene is deprecated; use evaluation.scenes.random_map",
+        DeprecationWarning,
+        stacklevel=2,
+    )
+    return scenes.random_map(k, pairs, seed)
 
 
 def ensure_peers_venv() -> Path:
@@ -98,29 +86,17 @@ def run_pavnav(
     """Preparation time (median of ``repeat`` preparations), per-query times and routes (None when
     unsolved) of one pavnav planner; ``"visibility-all-pairs"`` is the visibility graph with its
     all-pairs table."""
-    zones = scene["zones"]
-    times, routes = [], []
-    prep = float("nan")
     prepared = planner in ("visibility", "visibility-all-pairs")
-    if prepared:
-        preps = []
-        for _ in range(repeat):
-            t = time.perf_counter()
-            graph = nfz.VisibilityGraph(zones, all_pairs=planner == "visibility-all-pairs")
-            preps.append(time.perf_counter() - t)
-        prep = float(np.median(preps))
-    for s, g in pairs:
-        t = time.perf_counter()
-        try:
-            if prepared:
-                route = graph.shortest_path(s, g).waypoints
-            else:
-                route = nfz.plan(s, g, zones, planner=planner, options=options).waypoints
-        except nfz.NoPathError:
-            route = None
-        times.append(time.perf_counter() - t)
-        routes.append(None if route is None else np.asarray(route).tolist())
-    return {"prepare": prep, "queries": times, "routes": routes}
+    batch = plan_pairs(
+        scene["zones"],
+        pairs,
+        planner="visibility" if prepared else planner,
+        options=options,
+        all_pairs=planner == "visibility-all-pairs",
+        repeat=repeat,
+    )
+    routes = [None if p.error is not None else p.route.waypoints.tolist() for p in batch.results]
+    return {"prepare": batch.prepare_s, "queries": batch.seconds, "routes": routes}
 
 
 def summarise(name: str, result: dict, zones: list, optimum: list[float], pairs: list) -> dict:
@@ -187,8 +163,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     args = parser.parse_args(argv)
     print(f"load average at start (1, 5, 15 min): {os.getloadavg()} on {os.cpu_count()} cpus")
-    scenes = [random_scene(k, args.pairs, seed=k) for k in args.zones]
-    for sc in scenes:
+    maps = [scenes.random_map(k, args.pairs, seed=k) for k in args.zones]
+    for sc in maps:
         sc["box"] = [-0.01 * SIDE, 1.01 * SIDE]
     ompl = [] if args.no_ompl else [n for n in nfz.planners() if n.startswith("ompl-")]
     if ompl:
@@ -197,7 +173,7 @@ def main(argv: list[str] | None = None) -> int:
         except ImportError:
             print("ompl is not installed (pip install pavnav[ompl]): skipping the OMPL planners")
             ompl = []
-    for sc in scenes:
+    for sc in maps:
         # The peers run on each scene just before pavnav does, so both see about the same machine load.
         load = os.getloadavg()[0]
         peer = {} if args.no_peers else run_peers([sc])[0]

@@ -16,6 +16,8 @@ With ``resume=True`` the tasks that already have a ``done`` file are skipped.  T
 Executors: ``"process"`` (a local :class:`concurrent.futures.ProcessPoolExecutor`, the default),
 ``"dask"`` with a scheduler address (``tcp://host:8786``) or ``"dask-local"`` (a
 :class:`distributed.LocalCluster` started for the run), and ``"inline"`` (this process, for debugging).
+Workers import the task functions by name, so the modules must be importable there: on a cluster of
+your own, install pavnav on every worker (``pip install -e .`` installs ``evaluation`` too).
 """
 
 from __future__ import annotations
@@ -212,10 +214,10 @@ def _executor(kind: str, workers: int, scheduler: str | None) -> Iterator[tuple[
         else:
             address = scheduler
         try:
+            # the workers import the tasks' modules as installed packages (``pip install -e .`` puts
+            # ``evaluation`` beside ``nfz`` and ``flocking``); a LocalCluster's spawned workers also
+            # start with this process's import path
             with distributed.Client(address) as client:
-                # workers import the tasks' modules from the repository root
-                root = str(Path(__file__).resolve().parent.parent)
-                client.run(lambda: sys.path.insert(0, root) if root not in sys.path else None)
 
                 def submit(fn: Callable[..., Any], arg: Any) -> Any:
                     return client.submit(fn, arg, pure=False)

@@ -14,8 +14,11 @@ hull-pocket       C-shaped zones with one endpoint inside the opening: inside th
 corridor          zones inside a winding flying corridor (``boundary``, §4.5)
 ================  ==========================================================================================
 
-:func:`scene` builds one; every scene is a plain dict of lists (JSON-ready), so tasks can be shipped to
-other processes and recorded with their results. Real maps come from :mod:`evaluation.real_maps`.
+:func:`scene` builds one; :func:`random_map` is the plain map of the ``maps`` experiment (``K`` disjoint
+:func:`random_zone` zones).  This module is the one home of the suite's random zones (``flocking``'s
+scenario maps, :func:`flocking.scenarios.random_zones`, belong to that package, which cannot import the
+suite).  Every scene is a plain dict of lists (JSON-ready), so tasks can be shipped to other processes
+and recorded with their results. Real maps come from :mod:`evaluation.real_maps`.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ import numpy as np
 import shapely
 from shapely.geometry import LineString, Point, Polygon
 
-__all__ = ["FAMILIES", "as_scene", "free_points", "random_polygon", "scene"]
+__all__ = ["FAMILIES", "as_scene", "free_points", "random_map", "random_polygon", "random_zone", "scene"]
 
 #: Scene families and their one-line descriptions.
 FAMILIES = {
@@ -43,19 +46,89 @@ SIDE = 100_000.0  # metres
 MARGIN = 100.0  # metres, the safety margin of the synthetic scenes
 
 
+def _star(rng: np.random.Generator, centre: Any, radius: float, n: int, convex: bool) -> Polygon | None:
+    """``n`` sorted random angles about ``centre`` at ``radius`` (convex: the hull of those points), or at
+    radii drawn from ``[0.35 radius, radius]`` (star-shaped); None when the polygon is degenerate."""
+    t = np.sort(rng.uniform(0.0, 2.0 * np.pi, n))
+    radii = np.full(n, radius) if convex else rng.uniform(0.35 * radius, radius, n)
+    poly = Polygon(np.column_stack((centre[0] + radii * np.cos(t), centre[1] + radii * np.sin(t))))
+    if convex:
+        poly = poly.convex_hull
+    if poly.is_valid and isinstance(poly, Polygon) and len(poly.exterior.coords) >= 4:
+        return poly
+    return None
+
+
 def random_polygon(
     rng: np.random.Generator, centre: np.ndarray, radius: float, *, convex: bool, vertices: tuple[int, int]
 ) -> Polygon:
-    """A convex polygon or a star-shaped one about ``centre``, with a vertex count drawn from ``vertices``."""
+    """A convex polygon or a star-shaped one about ``centre``, with a vertex count drawn from ``vertices``.
+
+    Draws the vertex count, then the angles and radii; a degenerate polygon is drawn again (same
+    ``centre`` and ``radius``).
+    """
     while True:
         n = int(rng.integers(vertices[0], vertices[1] + 1))
-        t = np.sort(rng.uniform(0.0, 2.0 * np.pi, n))
-        radii = np.full(n, radius) if convex else rng.uniform(0.35 * radius, radius, n)
-        poly = Polygon(np.column_stack((centre[0] + radii * np.cos(t), centre[1] + radii * np.sin(t))))
-        if convex:
-            poly = poly.convex_hull
-        if poly.is_valid and isinstance(poly, Polygon) and len(poly.exterior.coords) >= 4:
+        poly = _star(rng, centre, radius, n, convex)
+        if poly is not None:
             return poly
+
+
+def random_zone(
+    rng: np.random.Generator,
+    *,
+    convex: bool,
+    radius: tuple[float, float] = (2e3, 7e3),
+    vertices: tuple[int, int] = (6, 30),
+    side: float = SIDE,
+) -> Polygon:
+    """A :func:`random_polygon` anywhere in the square ``[0, side]^2``, with its radius drawn too.
+
+    Draws the vertex count, the radius, the centre (the polygon stays inside the square), then the
+    angles and radii; a degenerate polygon is drawn again from the vertex count on.  This is the zone of
+    :func:`random_map` (and of ``evaluation.planner_benchmark``, whose scenes it keeps unchanged).
+    """
+    while True:
+        n = int(rng.integers(vertices[0], vertices[1] + 1))
+        r = float(rng.uniform(*radius))
+        c = rng.uniform(r, side - r, size=2)
+        poly = _star(rng, c, r, n, convex)
+        if poly is not None:
+            return poly
+
+
+def random_map(k: int, pairs: int, seed: int) -> dict[str, Any]:
+    """``k`` pairwise disjoint :func:`random_zone` zones (alternately convex and star-shaped) in the
+    100 km square and ``pairs`` start/goal pairs outside every zone, margin 0.
+
+    The scene of the ``maps`` experiment and of ``python -m evaluation.planner_benchmark``:
+    ``{"k", "zones", "pairs"}`` (no margin, no boundary).
+
+    Raises
+    ------
+    ValueError
+        For a negative or non-integer ``k`` or ``pairs``.
+    """
+    for name, value in (("k", k), ("pairs", pairs)):
+        if not isinstance(value, int) or isinstance(value, bool) or value < 0:
+            raise ValueError(f"`{name}` must be a non-negative integer, but found {value!r}")
+    rng = np.random.default_rng(seed)
+    zones: list[Polygon] = []
+    while len(zones) < k:
+        z = random_zone(rng, convex=len(zones) % 2 == 0)
+        if not any(z.intersects(o) for o in zones):
+            zones.append(z)
+    union = shapely.union_all(zones)
+    ends = []
+    while len(ends) < 2 * pairs:
+        p = rng.uniform(0, SIDE, size=2)
+        if not union.intersects(Point(p)):
+            ends.append(p.tolist())
+    return {
+        "k": k,
+        "zones": [np.asarray(z.exterior.coords)[:-1].tolist() for z in zones],
+        "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(pairs)],
+    }
 
 
 def _c_shape(centre: np.ndarray, radius: float, opening: float, angle: float) -> Polygon:

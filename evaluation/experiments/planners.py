@@ -21,7 +21,7 @@ the same 18 at either depth, and failed five times faster at 16.
 from __future__ import annotations
 
 import math
-import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,8 +29,12 @@ import numpy as np
 import nfz
 
 from .. import scenes
+from ..batch import Planned, plan_pairs
+from ..runner import Task
+from ..tables import markdown_table, save_figure
+from .base import Experiment
 
-__all__ = ["run_scene", "summarise"]
+__all__ = ["EXPERIMENT", "PLANNER_ORDER", "report", "run_scene", "summarise", "tasks"]
 
 PLANNER_ORDER = [
     "visibility",
@@ -43,12 +47,40 @@ PLANNER_ORDER = [
 ]
 
 
+_SIZES = {
+    "tiny": {"seeds": 1, "real_seeds": 1, "k": 4, "pairs": 2, "ompl_pairs": 1, "ompl_time": 0.05},
+    "quick": {"seeds": 3, "real_seeds": 2, "k": 12, "pairs": 8, "ompl_pairs": 2, "ompl_time": 0.2},
+    "full": {"seeds": 8, "real_seeds": 3, "k": 20, "pairs": 20, "ompl_pairs": 3, "ompl_time": 1.0},
+}
+
+
 def _ompl_available() -> bool:
     try:
         import ompl  # noqa: F401
     except ImportError:
         return False
     return True
+
+
+def tasks(size: str, options: dict[str, Any]) -> list[Task]:
+    """A task per scene: every family of :data:`evaluation.scenes.FAMILIES` at a few seeds, and the real
+    maps when ``options["real_maps"]`` (default True) and their data are present."""
+    cfg = _SIZES[size]
+    families = list(scenes.FAMILIES)
+    if options.get("real_maps", True):
+        from .. import real_maps
+
+        families += real_maps.available()
+    out = []
+    for fam in families:
+        real = fam.startswith("real-")
+        for seed in range(cfg["real_seeds"] if real else cfg["seeds"]):
+            kwargs = {k: cfg[k] for k in ("k", "pairs", "ompl_pairs", "ompl_time")}
+            out.append(
+                Task("planners", f"{fam}-s{seed}", f"{__name__}:run_scene",
+                     {"family": fam, "seed": seed, **kwargs})
+            )  # fmt: skip
+    return out
 
 
 def run_scene(
@@ -72,62 +104,55 @@ def run_scene(
     names = planners or [n for n in PLANNER_ORDER if n in nfz.planners()]
     if not _ompl_available():
         names = [n for n in names if not n.startswith("ompl-")]
-    zones, margin, boundary = sc["zones"], sc["margin"], sc["boundary"]
-    t0 = time.perf_counter()
-    graph = nfz.VisibilityGraph(zones, margin=margin, boundary=boundary)
-    prepare = time.perf_counter() - t0
-    base = {"family": family, "seed": seed, "zones": len(zones), "nodes": len(graph.nodes)}
+    zones, margin, boundary, ends = sc["zones"], sc["margin"], sc["boundary"], sc["pairs"]
+    vis = plan_pairs(zones, ends, planner="visibility", margin=margin, boundary=boundary, verify=True)
+    for found in vis.results:
+        if found.error is not None:  # the scenes' endpoints are free: the optimum always exists
+            raise found.error
+    assert vis.graph is not None
+    others = {}
+    for name in names:
+        if name == "visibility":
+            continue
+        if name.startswith("ompl-"):
+            few = ends[:ompl_pairs]
+            opts = [{"time_limit": ompl_time, "seed": seed * 1000 + i + 1} for i in range(len(few))]
+            others[name] = plan_pairs(
+                zones, few, planner=name, margin=margin, boundary=boundary, options=opts, max_depth=max_depth
+            ).results
+        else:
+            others[name] = plan_pairs(
+                zones, ends, planner=name, margin=margin, boundary=boundary, max_depth=max_depth
+            ).results
+    base = {"family": family, "seed": seed, "zones": len(zones), "nodes": len(vis.graph.nodes)}
     rows: list[dict[str, Any]] = []
-    for i, (s, g) in enumerate(sc["pairs"]):
-        t = time.perf_counter()
-        optimum = graph.shortest_path(s, g)
+    for i, optimum in enumerate(vis.results):
+        assert optimum.route is not None
+        best = optimum.route.length
         rows.append(
             {
                 **base,
                 "pair": i,
                 "planner": "visibility",
                 "solved": True,
-                "valid": not nfz.validate_route(optimum.waypoints, zones, margin=margin, boundary=boundary),
-                "length": optimum.length,
-                "optimum": optimum.length,
+                "valid": optimum.valid,
+                "length": best,
+                "optimum": best,
                 "ratio": 1.0,
-                "seconds": time.perf_counter() - t,
-                "prepare_s": prepare,
+                "seconds": optimum.seconds,
+                "prepare_s": vis.prepare_s,
                 "error": "",
                 "fallback": False,
             }
         )
-        for name in names:
-            if name == "visibility":
-                continue
-            ompl = name.startswith("ompl-")
-            if ompl and i >= ompl_pairs:
-                continue
-            options = {"time_limit": ompl_time, "seed": seed * 1000 + i + 1} if ompl else None
-            rows.append({**base, "pair": i, **_one(name, s, g, sc, options, optimum.length, max_depth)})
+        for name, results in others.items():
+            if i < len(results):
+                rows.append({**base, "pair": i, **_row(name, results[i], best)})
     return rows
 
 
-def _one(
-    name: str, s: Any, g: Any, sc: dict, options: dict | None, best: float, max_depth: int
-) -> dict[str, Any]:
-    t = time.perf_counter()
-    route, error = None, ""
-    try:
-        route = nfz.plan(
-            s,
-            g,
-            sc["zones"],
-            margin=sc["margin"],
-            boundary=sc["boundary"],
-            planner=name,
-            options=options,
-            max_depth=max_depth,
-        )
-        valid = True
-    except nfz.NoPathError as err:
-        route, valid, error = err.route, False, type(err).__name__
-    seconds = time.perf_counter() - t
+def _row(name: str, found: Planned, best: float) -> dict[str, Any]:
+    route, valid = found.route, found.valid
     length = route.length if route is not None else math.nan
     return {
         "planner": name,
@@ -136,9 +161,9 @@ def _one(
         "length": length,
         "optimum": best,
         "ratio": length / best if valid and best > 0 else (1.0 if valid else math.nan),
-        "seconds": seconds,
+        "seconds": found.seconds,
         "prepare_s": math.nan,
-        "error": error,
+        "error": "" if found.error is None else type(found.error).__name__,
         "fallback": bool(route is not None and route.info.get("fallback")),
     }
 
@@ -170,3 +195,68 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 }
             )
     return out
+
+
+def report(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
+    """The section: overall and per-family tables, box plots of the ratios and a validity heat map."""
+    import matplotlib.pyplot as plt
+
+    table = summarise(rows)
+    fams = list(dict.fromkeys(r["family"] for r in rows))
+    names = [p for p in PLANNER_ORDER if any(r["planner"] == p for r in rows)]
+    overall = summarise([{**r, "family": "all"} for r in rows])
+    overall_columns = ["planner", "runs", "valid", "ratio_median", "ratio_p95", "ratio_max", "time_median_ms"]
+    ncols = min(3, len(fams))
+    nrows = -(-len(fams) // ncols)
+    fig, axes = plt.subplots(nrows, ncols, figsize=(3.6 * ncols, 3.2 * nrows), sharey=True, squeeze=False)
+    for ax in axes.flat[len(fams) :]:
+        ax.set_visible(False)
+    for ax, fam in zip(axes.flat, fams, strict=False):
+        data = [
+            [r["ratio"] for r in rows if r["family"] == fam and r["planner"] == p and r["valid"]] or [np.nan]
+            for p in names
+        ]
+        ax.boxplot(data, whis=(0, 100), widths=0.6)
+        short = [n.replace("furthest-vertex", "fv").replace("ompl-", "") for n in names]
+        ax.set_xticks(range(1, len(names) + 1), short, rotation=70, fontsize=7)
+        ax.set_title(fam, fontsize=8)
+        ax.grid(alpha=0.3)
+    for row in axes:
+        row[0].set_ylabel("length / optimum")
+    fig.suptitle("Length of valid routes relative to the visibility-graph optimum")
+    ratio_png = save_figure(fig, plots / "planners_ratio.png")
+
+    fig, ax = plt.subplots(figsize=(1.0 * len(names) + 3, 0.45 * len(fams) + 1.5))
+    grid = np.array(
+        [[next((t["valid"] for t in table if t["family"] == f and t["planner"] == p), np.nan) for p in names]
+         for f in fams]
+    )  # fmt: skip
+    im = ax.imshow(grid, cmap="RdYlGn", vmin=0, vmax=1, aspect="auto")
+    for (i, j), v in np.ndenumerate(grid):
+        ax.text(j, i, "-" if np.isnan(v) else f"{100 * v:.0f}", ha="center", va="center", fontsize=8)
+    ax.set_xticks(range(len(names)), names, rotation=40, ha="right", fontsize=8)
+    ax.set_yticks(range(len(fams)), fams, fontsize=8)
+    ax.set_title("Exactly valid routes, % of runs")
+    fig.colorbar(im, ax=ax, fraction=0.03)
+    valid_png = save_figure(fig, plots / "planners_valid.png")
+    text = (
+        "Every planner on every scene family; a route is *valid* when it passes the exact verification of "
+        "`nfz.plan` (no zone interior entered, margin and boundary held); ratios are over valid routes. "
+        "*fallback*: the share of runs where `furthest-vertex-robust` handed over to the visibility graph. "
+        "Times include the exact verification (for `visibility`: a query on the graph prepared once per "
+        "scene, then the same verification).\n\n"
+        "**All families**\n\n"
+        + markdown_table(overall, overall_columns)
+        + "\n**Per family**\n\n"
+        + markdown_table(table)
+    )
+    return text, [ratio_png, valid_png]
+
+
+EXPERIMENT = Experiment(
+    "planners",
+    "every planner on every scene family: solved, exactly valid, length ratio to the optimum, time",
+    tasks,
+    title="Planners against the optimum",
+    report=report,
+)

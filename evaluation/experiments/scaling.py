@@ -21,6 +21,7 @@ from __future__ import annotations
 import math
 import os
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -30,9 +31,73 @@ import shapely
 import flocking
 import nfz
 
-from .. import flocking_scaling, hull_benchmark, planner_benchmark
+from .. import flocking_scaling, hull_benchmark, planner_benchmark, scenes
+from ..batch import plan_pairs
+from ..runner import Task
+from ..tables import fit_exponent, loglog, markdown_table, save_figure
+from .base import Experiment
 
-__all__ = ["fit_exponent", "flock_size", "hull_size", "map_size"]
+__all__ = [
+    "FLOCKING",
+    "HULL",
+    "MAPS",
+    "PEERS_MAX_K",
+    "fit_exponent",
+    "flock_report",
+    "flock_size",
+    "flock_tasks",
+    "hull_report",
+    "hull_size",
+    "hull_tasks",
+    "map_size",
+    "map_tasks",
+    "maps_report",
+]
+
+_SCALING = {
+    "tiny": {"hull": [1_000, 4_000], "maps": [3, 6], "pairs": 3, "flocks": [100, 400], "budget": 0.2},
+    "quick": {"hull": [10**3, 10**4, 10**5], "maps": [5, 10, 20, 40], "pairs": 10,
+              "flocks": [100, 1_000, 10_000], "budget": 1.0},
+    "full": {"hull": [10**3, 10**4, 10**5, 10**6], "maps": [5, 10, 20, 40, 80, 160], "pairs": 30,
+             "flocks": [100, 1_000, 10_000, 100_000], "budget": 3.0},
+}  # fmt: skip
+#: The largest map the peers are timed on (extremitypathfinder takes about 30 s to prepare 80 zones).
+PEERS_MAX_K = 80
+
+
+def hull_tasks(size: str, options: dict[str, Any]) -> list[Task]:
+    """A serial task per point count."""
+    return [
+        Task("hull", f"n={n}", f"{__name__}:hull_size", {"n": n}, serial=True) for n in _SCALING[size]["hull"]
+    ]
+
+
+def map_tasks(size: str, options: dict[str, Any]) -> list[Task]:
+    """A serial task per zone count; the peers (``options["peers"]``, default at the full size only) up to
+    :data:`PEERS_MAX_K` zones."""
+    cfg, peers = _SCALING[size], bool(options.get("peers", size == "full"))
+    return [
+        Task(
+            "maps",
+            f"k={k}",
+            f"{__name__}:map_size",
+            {"k": k, "pairs": cfg["pairs"], "peers": peers and k <= PEERS_MAX_K},
+            serial=True,
+        )
+        for k in cfg["maps"]
+    ]
+
+
+def flock_tasks(size: str, options: dict[str, Any]) -> list[Task]:
+    """A serial task per (dimension, population); 3-D at the full size only."""
+    cfg = _SCALING[size]
+    dims = (2, 3) if size == "full" else (2,)
+    return [
+        Task("flocking-scaling", f"n={n}-d{d}", f"{__name__}:flock_size",
+             {"n": n, "dim": d, "budget": cfg["budget"]}, serial=True)
+        for d in dims
+        for n in cfg["flocks"]
+    ]  # fmt: skip
 
 
 def hull_size(n: int, seed: int = 0, repeat: int = 3) -> list[dict[str, Any]]:
@@ -64,30 +129,21 @@ def hull_size(n: int, seed: int = 0, repeat: int = 3) -> list[dict[str, Any]]:
 
 def map_size(k: int, pairs: int = 20, seed: int | None = None, peers: bool = False) -> list[dict[str, Any]]:
     """Rows ``{k, nodes, impl, prepare_s, query_s, solved, valid}`` for each planner on one map size."""
-    sc = planner_benchmark.random_scene(k, pairs, seed=k if seed is None else seed)
+    sc = scenes.random_map(k, pairs, seed=k if seed is None else seed)
     zones, ends = sc["zones"], sc["pairs"]
-    t0 = time.perf_counter()
-    graph = nfz.VisibilityGraph(zones)
-    prepare = time.perf_counter() - t0
-    optimum, times = [], []
-    for s, g in ends:
-        t = time.perf_counter()
-        optimum.append(graph.shortest_path(s, g).length)
-        times.append(time.perf_counter() - t)
-    rows = [_map_row(k, graph, "visibility", prepare, times, len(ends), len(ends))]
+    vis = plan_pairs(zones, ends, planner="visibility")
+    for found in vis.results:
+        if found.error is not None:  # the map's endpoints are free: the optimum always exists
+            raise found.error
+    graph = vis.graph
+    optimum = [found.route.length for found in vis.results if found.route is not None]
+    rows = [_map_row(k, graph, "visibility", vis.prepare_s, vis.seconds, len(ends), len(ends))]
     for name in ("furthest-vertex", "furthest-vertex-robust"):
-        times, valid = [], 0
-        for s, g in ends:
-            t = time.perf_counter()
-            try:
-                nfz.plan(s, g, zones, planner=name, max_depth=16)
-                valid += 1
-            except nfz.NoPathError:
-                pass
-            times.append(time.perf_counter() - t)
-        rows.append(_map_row(k, graph, name, math.nan, times, len(ends), valid))
+        batch = plan_pairs(zones, ends, planner=name, max_depth=16)
+        valid = sum(found.valid for found in batch.results)
+        rows.append(_map_row(k, graph, name, math.nan, batch.seconds, len(ends), valid))
     if peers:
-        sc["box"] = [-0.01 * planner_benchmark.SIDE, 1.01 * planner_benchmark.SIDE]
+        sc["box"] = [-0.01 * scenes.SIDE, 1.01 * scenes.SIDE]
         zs = nfz.as_zones(zones)
         for name, result in planner_benchmark.run_peers([sc])[0].items():
             valid, lengths_ok = 0, 0
@@ -145,10 +201,122 @@ def flock_size(
     ]  # fmt: skip
 
 
-def fit_exponent(sizes: Any, seconds: Any) -> float:
-    """The least-squares slope ``alpha`` of ``log(seconds)`` against ``log(sizes)`` (NaN for < 2 points)."""
-    x, y = np.asarray(sizes, dtype=float), np.asarray(seconds, dtype=float)
-    ok = np.isfinite(x) & np.isfinite(y) & (x > 0) & (y > 0)
-    if ok.sum() < 2:
-        return math.nan
-    return float(np.polyfit(np.log(x[ok]), np.log(y[ok]), 1)[0])
+def hull_report(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
+    """The hull section: times and speed-ups per size, and the log-log plot."""
+    import matplotlib.pyplot as plt
+
+    cases = list(dict.fromkeys(r["case"] for r in rows))
+    table = []
+    for case in cases:
+        for n in sorted({r["n"] for r in rows if r["case"] == case}):
+            t = {r["impl"]: r["seconds"] for r in rows if r["case"] == case and r["n"] == n}
+            table.append(
+                {"case": case, "n": n, "pavnav_ms": 1e3 * t["pavnav"], "qhull_ms": 1e3 * t["qhull"],
+                 "geos_ms": 1e3 * t["geos"], "speedup_vs_qhull": t["qhull"] / t["pavnav"],
+                 "speedup_vs_geos": t["geos"] / t["pavnav"],
+                 "load": max(r["load"] for r in rows if r["case"] == case and r["n"] == n)}
+            )  # fmt: skip
+    fig, axes = plt.subplots(1, len(cases), figsize=(5 * len(cases), 3.8), squeeze=False)
+    for ax, case in zip(axes[0], cases, strict=True):
+        groups = {}
+        for impl in ("pavnav", "qhull", "geos"):
+            sel = sorted((r["n"], r["seconds"]) for r in rows if r["case"] == case and r["impl"] == impl)
+            groups[impl] = ([s[0] for s in sel], [s[1] for s in sel])
+        loglog(ax, groups, "points n", "seconds (best of 3)", f"convex hull, {case} points")
+    png = save_figure(fig, plots / "hull_scaling.png")
+    return "Ratios above 1: `nfz.graham_scan` is faster.\n\n" + markdown_table(table), [png]
+
+
+def maps_report(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
+    """The maps section: times per map size, fitted exponents, and the speed-ups against the peers."""
+    import matplotlib.pyplot as plt
+
+    impls = list(dict.fromkeys(r["impl"] for r in rows))
+    table = sorted(rows, key=lambda r: (r["k"], impls.index(r["impl"])))
+    cols = ["k", "nodes", "impl", "prepare_s", "query_s", "runs", "valid", "load"]
+    if any("optimal" in r for r in rows):
+        cols.append("optimal")
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8))
+    prep, query = {}, {}
+    for impl in impls:
+        sel = sorted((r["nodes"], r["prepare_s"], r["query_s"]) for r in rows if r["impl"] == impl)
+        if not all(math.isnan(s[1]) for s in sel):
+            prep[impl] = ([s[0] for s in sel], [s[1] for s in sel])
+        query[impl] = ([s[0] for s in sel], [s[2] for s in sel])
+    a = loglog(axes[0], prep, "visibility-graph nodes", "seconds", "preparation")
+    b = loglog(axes[1], query, "visibility-graph nodes", "seconds (median)", "one query")
+    png = save_figure(fig, plots / "maps_scaling.png")
+    slopes = [{"impl": i, "prepare_slope": a.get(i, math.nan), "query_slope": b[i]} for i in impls]
+    ratio = []
+    vis = {r["k"]: r for r in rows if r["impl"] == "visibility"}
+    for r in sorted(rows, key=lambda r: (r["k"], r["impl"])):
+        if r["impl"] in ("extremitypathfinder", "pyvisgraph"):
+            v = vis[r["k"]]
+            ratio.append({"k": r["k"], "peer": r["impl"], "prepare_speedup": r["prepare_s"] / v["prepare_s"],
+                          "query_speedup": r["query_s"] / v["query_s"], "peer_valid": r["valid"],
+                          "peer_optimal": r.get("optimal", math.nan)})  # fmt: skip
+    text = (
+        markdown_table(table, cols)
+        + "\n**Fitted exponents** (time ~ nodes^slope)\n\n"
+        + markdown_table(slopes)
+    )
+    if ratio:
+        text += "\n**pavnav's visibility planner against the peers** (speed-ups above 1: pavnav faster)\n\n"
+        text += markdown_table(ratio)
+    return text, [png]
+
+
+def flock_report(rows: list[dict], plots: Path) -> tuple[str, list[Path]]:
+    """The flocking section: throughput against N beside the dense reference, and the log-log plot."""
+    import matplotlib.pyplot as plt
+
+    table = []
+    for d in sorted({r["dim"] for r in rows}):
+        for n in sorted({r["n"] for r in rows if r["dim"] == d}):
+            f = next(r for r in rows if r["dim"] == d and r["n"] == n and r["impl"] == "pavnav")
+            g = next(r for r in rows if r["dim"] == d and r["n"] == n and r["impl"] == "dense")
+            table.append(
+                {"dim": d, "n": n, "agent_steps_per_s": f["agent_steps_per_s"],
+                 "dense_agent_steps_per_s": g["agent_steps_per_s"], "dense_extrapolated": g["extrapolated"],
+                 "speedup": f["agent_steps_per_s"] / g["agent_steps_per_s"],
+                 "real_time_factor": f["real_time_factor"], "peak_mib": f["peak_mib"], "load": f["load"]}
+            )  # fmt: skip
+    fig, ax = plt.subplots(figsize=(5.5, 3.8))
+    groups = {}
+    for d in sorted({r["dim"] for r in rows}):
+        for impl in ("pavnav", "dense"):
+            sel = sorted(
+                (r["n"], r["agent_steps_per_s"]) for r in rows if r["dim"] == d and r["impl"] == impl
+            )
+            groups[f"{impl} {d}-D"] = ([s[0] for s in sel], [s[1] for s in sel])
+    loglog(ax, groups, "agents N", "agent-steps per second", "flocking throughput (dt = 0.1 s)")
+    ax.axhline(1e6, color="grey", ls=":", lw=1)
+    png = save_figure(fig, plots / "flocking_scaling.png")
+    text = (
+        "About 10 neighbours per agent at every N. *real_time_factor* > 1 is faster than real time at "
+        "dt = 0.1 s. The dense reference's time above its largest run is extrapolated as N^2.\n\n"
+    )
+    return text + markdown_table(table), [png]
+
+
+HULL = Experiment(
+    "hull",
+    "convex hull time against n: Graham scan vs Qhull and GEOS",
+    hull_tasks,
+    title="Convex hull against Qhull and GEOS",
+    report=hull_report,
+)
+MAPS = Experiment(
+    "maps",
+    "planner preparation and query time against map size, with extremitypathfinder and pyvisgraph",
+    map_tasks,
+    title="Planner time against map size",
+    report=maps_report,
+)
+FLOCKING = Experiment(
+    "flocking-scaling",
+    "flocking agent-steps/s against N versus the dense O(N^2) reference",
+    flock_tasks,
+    title="Flocking throughput against N",
+    report=flock_report,
+)

@@ -30,8 +30,10 @@ from typing import Any
 import numpy as np
 
 from ..runner import Task
+from ..tables import markdown_table, save_figure
+from .base import Experiment
 
-__all__ = ["METRICS", "SCENARIOS", "report", "run", "summarise", "tasks", "variants"]
+__all__ = ["EXPERIMENT", "METRICS", "SCENARIOS", "report", "run", "summarise", "tasks", "variants"]
 
 SCENARIOS = ("fig18", "opposite-streams")
 
@@ -188,8 +190,6 @@ def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
     """Markdown tables (mean [95 % CI] per metric) and heatmaps of the direction x d grid."""
     import matplotlib.pyplot as plt
 
-    from ..report import markdown_table, save_figure
-
     table = summarise(rows)
     parts = [
         "Mean over seeds with a 95 % bootstrap confidence interval. Variants named `<c_d reading>-d=<d>` "
@@ -226,3 +226,12 @@ def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
                 fig.colorbar(im, ax=ax, fraction=0.04)
         files.append(save_figure(fig, plots / "sweep_heatmaps.png"))
     return "".join(parts), files
+
+
+EXPERIMENT = Experiment(
+    "sweep",
+    "flocking parameter grid x seeds on the many-PAV scenarios, metrics with bootstrap intervals",
+    lambda size, options: tasks(size),
+    title="Flocking parameter sweep on the many-PAV scenarios",
+    report=report,
+)
