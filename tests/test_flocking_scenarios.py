@@ -15,7 +15,8 @@ from hypothesis import strategies as st
 
 from flocking import InvalidParameterError, metrics, scenarios
 
-from .test_planning import _load_zones, _local_metres
+from .helpers import load_zones as _load_zones
+from .helpers import local_metres as _local_metres
 
 APPROACH, SHARED = 300.0, 600.0
 

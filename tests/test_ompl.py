@@ -14,7 +14,7 @@ from nfz import NoPathError, plan
 
 ompl = pytest.importorskip("ompl", reason="the optional `ompl` extra is not installed")
 
-from .test_planning import oracle_route_ok, oracle_shortest_length  # noqa: E402
+from .helpers import oracle_route_ok, oracle_shortest_length  # noqa: E402
 
 OMPL = [name for name in nfz.planners() if name.startswith("ompl-")]
 ZONES = [

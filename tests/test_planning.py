@@ -2,55 +2,20 @@
 
 from __future__ import annotations
 
-import itertools
-
-import networkx as nx
 import numpy as np
 import pytest
 import shapely
 from hypothesis import given, note, settings
 from hypothesis import strategies as st
-from shapely.geometry import LineString, Point, Polygon
+from shapely.geometry import Point, Polygon
 
 import nfz
-from nfz import EndpointInZoneError, NFZError, NoPathError, RecursionDepthError, Route, Zone, plan
+from nfz import EndpointInZoneError, NFZError, NoPathError, RecursionDepthError, Zone, plan
 
+from .helpers import load_zones as _load_zones
+from .helpers import local_metres as _local_metres
+from .helpers import oracle_route_ok, oracle_shortest_length, validate_path
 from .strategies import scenes, star_polygons
-
-# ---------------------------------------------------------------------------------------------------
-# Independent oracles: shapely relations and a networkx visibility graph over every vertex.
-
-
-def oracle_route_ok(waypoints, polygons, margin=0.0, boundary=None) -> bool:
-    """No segment's interior meets a zone interior (GEOS relate) and the margin holds (GEOS distance)."""
-    line = LineString(waypoints)
-    for poly in polygons:
-        if line.relate_pattern(poly, "T********"):
-            return False
-        if margin > 0 and shapely.distance(line, poly) < margin:
-            return False
-    return boundary is None or boundary.covers(line)
-
-
-def oracle_shortest_length(start, goal, polygons) -> float:
-    """Shortest path among polygons (margin 0) by brute force over *all* vertices, checked by GEOS."""
-    nodes = [tuple(start), tuple(goal)]
-    for p in polygons:
-        nodes += [tuple(c) for c in np.asarray(p.exterior.coords)[:-1]]
-    nodes = list(dict.fromkeys(nodes))
-    g = nx.Graph()
-    for a, b in itertools.combinations(nodes, 2):
-        seg = LineString([a, b])
-        if not any(seg.relate_pattern(p, "T********") for p in polygons):
-            g.add_edge(a, b, weight=float(np.hypot(b[0] - a[0], b[1] - a[1])))
-    return nx.dijkstra_path_length(g, tuple(start), tuple(goal))
-
-
-def validate_path(route: Route, start, goal) -> None:
-    """The route's endpoints are exact and its length is its polyline's length."""
-    assert np.array_equal(route.waypoints[0], start) and np.array_equal(route.waypoints[-1], goal)
-    assert route.length == pytest.approx(LineString(route.waypoints).length, rel=1e-12, abs=1e-12)
-
 
 # ---------------------------------------------------------------------------------------------------
 # Properties
@@ -255,22 +220,6 @@ def test_route_object():
 
 # ---------------------------------------------------------------------------------------------------
 # Real maps (skipped when ../shared/data is absent)
-
-
-def _local_metres(lon0, lat0):
-    """The project's local metric frame (azimuthal equidistant, pyproj) centred at ``(lon0, lat0)``."""
-    import nfz
-
-    return nfz.LocalFrame(lon0, lat0).project
-
-
-def _load_zones(path, project, *, ground_only=True):
-    """A GeoJSON file's zones (by default the ``ground_level`` ones), repaired, in ``project``'s frame."""
-    import nfz
-
-    zones = nfz.read_zones(path, invalid="repair")
-    keep = [z for z in zones if not ground_only or z.properties.get("ground_level")]
-    return [Zone(project(z.geometry), name=z.name, repair=True) for z in keep]
 
 
 @pytest.mark.parametrize(

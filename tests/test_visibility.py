@@ -14,8 +14,8 @@ import nfz
 from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, orient2d, plan
 from nfz.visibility import shortest_path_brute
 
+from .helpers import oracle_route_ok, oracle_shortest_length, validate_path
 from .strategies import scenes, star_polygons
-from .test_planning import oracle_route_ok, oracle_shortest_length, validate_path
 
 SQUARE = [(0, 0), (2, 0), (2, 2), (0, 2)]
 COORD = st.integers(-80, 80)
