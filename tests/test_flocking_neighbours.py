@@ -56,12 +56,9 @@ def as_set(pairs: tuple[np.ndarray, np.ndarray]) -> set[tuple[int, int]]:
 @contextlib.contextmanager
 def cells_per_agent(limit: int) -> Iterator[None]:
     """Set the table size up to which the cell list reads cell starts from a table (beyond: binary search)."""
-    original = neighbours_module._CELLS_PER_AGENT
-    neighbours_module._CELLS_PER_AGENT = limit
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(neighbours_module, "_CELLS_PER_AGENT", limit)
         yield
-    finally:
-        neighbours_module._CELLS_PER_AGENT = original
 
 
 def _in_cell_order(points: np.ndarray, radius: float) -> np.ndarray:
@@ -105,12 +102,9 @@ def test_cell_list_in_cell_order_gives_pairs_sorted_by_i(points_radius: tuple[np
 @given(scaled_point_sets())
 def test_two_worker_cell_list_equals_one_worker(points_radius: tuple[np.ndarray, float]) -> None:
     points, radius = points_radius
-    original = neighbours_module._GRID_BLOCK
-    neighbours_module._GRID_BLOCK = 5  # many blocks, shared by two threads
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(neighbours_module, "_GRID_BLOCK", 5)  # many blocks, shared by two threads
         split = grid_pairs(points, radius, workers=2)
-    finally:
-        neighbours_module._GRID_BLOCK = original
     assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
 
 
@@ -138,12 +132,9 @@ def test_tree_equals_brute_force(points: np.ndarray, radius: float) -> None:
 
 @given(point_sets(), st.sampled_from([1.0, 2.0]))
 def test_two_worker_tree_equals_one_worker(points: np.ndarray, radius: float) -> None:
-    original = neighbours_module._SPLIT_MIN
-    neighbours_module._SPLIT_MIN = 0
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(neighbours_module, "_SPLIT_MIN", 0)
         split = neighbours_module._tree_neighbours(points, radius, workers=2) if len(points) > 1 else None
-    finally:
-        neighbours_module._SPLIT_MIN = original
     if split is not None:
         assert as_set(split) == as_set(flocking.dense_neighbours(points, radius))
 

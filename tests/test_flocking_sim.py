@@ -120,12 +120,9 @@ def test_fast_forces_match_dense_reference(state: State, prm: Params, mutual: bo
 @settings(max_examples=10)
 @given(states(max_n=60, spread=20.0), model_params)
 def test_threaded_forces_match_dense_reference(state: State, prm: Params) -> None:
-    original = model_module._BLOCK
-    model_module._BLOCK = 7  # many blocks, shared by two threads
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(model_module, "_BLOCK", 7)  # many blocks, shared by two threads
         fast = fast_control(state, prm, workers=2)
-    finally:
-        model_module._BLOCK = original
     expected = reference_control(state.positions, state.velocities, state.goals, prm)
     np.testing.assert_allclose(fast, expected, rtol=1e-9, atol=1e-9)
 
@@ -393,12 +390,9 @@ def test_spatial_resorting_does_not_change_the_trajectory(state: State, resort_e
 
     prm = Params(arrival_radius=3.0)
     plain = flocking.simulate(state, prm, steps=12, resort_every=0)
-    original = sim_module._RESORT_MIN
-    sim_module._RESORT_MIN = 0
-    try:
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(sim_module, "_RESORT_MIN", 0)
         resorted = flocking.simulate(state, prm, steps=12, resort_every=resort_every)
-    finally:
-        sim_module._RESORT_MIN = original
     np.testing.assert_allclose(resorted.positions, plain.positions, rtol=1e-9, atol=1e-9)
     np.testing.assert_array_equal(resorted.arrival_times, plain.arrival_times)
 
