@@ -285,3 +285,35 @@ def shortest_path_length(start: Sequence[float], goal: Sequence[float], zones: I
                 dist[j] = nd
                 heapq.heappush(heap, (nd, j))
     return math.inf
+
+
+# Exact squared distance between a polyline and a polygon's boundary (used by the margin tests).
+
+
+def _point_segment_d2_f(p, a, b) -> Fraction:
+    (px, py), (ax, ay), (bx, by) = ((Fraction(x), Fraction(y)) for x, y in (p, a, b))
+    dx, dy = bx - ax, by - ay
+    dd = dx * dx + dy * dy
+    t = Fraction(0) if dd == 0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, Fraction(0)), Fraction(1))
+    ex, ey = px - ax - t * dx, py - ay - t * dy
+    return ex * ex + ey * ey
+
+
+def _cross_f(o, a, b) -> Fraction:
+    (ox, oy), (ax, ay), (bx, by) = ((Fraction(x), Fraction(y)) for x, y in (o, a, b))
+    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
+
+
+def polyline_boundary_dist2(route, polygon) -> Fraction:
+    """Exact squared distance between a polyline and a polygon's boundary (0 when they cross)."""
+    best = None
+    ring = list(polygon)
+    for p, q in itertools.pairwise(route):
+        for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
+            c1, c2, c3, c4 = _cross_f(p, q, a), _cross_f(p, q, b), _cross_f(a, b, p), _cross_f(a, b, q)
+            if c1 * c2 < 0 and c3 * c4 < 0:
+                return Fraction(0)
+            d = min(_point_segment_d2_f(p, a, b), _point_segment_d2_f(q, a, b))
+            d = min(d, _point_segment_d2_f(a, p, q), _point_segment_d2_f(b, p, q))
+            best = d if best is None else min(best, d)
+    return best

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import itertools
 from fractions import Fraction
 
 import numpy as np
@@ -12,40 +11,9 @@ from hypothesis import strategies as st
 
 from nfz import InvalidArgumentError, NFZError, Route, validate_route
 
+from .oracle import polyline_boundary_dist2 as oracle_d2
+
 SQUARE = [(0.0, 0.0), (2.0, 0.0), (2.0, 2.0), (0.0, 2.0)]
-
-
-# ---------------------------------------------------------------------------------------------------
-# An oracle sharing no code with nfz: exact rational distances between closed segments.
-
-
-def _point_segment_d2(p, a, b) -> Fraction:
-    (px, py), (ax, ay), (bx, by) = ((Fraction(x), Fraction(y)) for x, y in (p, a, b))
-    dx, dy = bx - ax, by - ay
-    dd = dx * dx + dy * dy
-    t = Fraction(0) if dd == 0 else min(max(((px - ax) * dx + (py - ay) * dy) / dd, Fraction(0)), Fraction(1))
-    ex, ey = px - ax - t * dx, py - ay - t * dy
-    return ex * ex + ey * ey
-
-
-def _cross(o, a, b) -> Fraction:
-    (ox, oy), (ax, ay), (bx, by) = ((Fraction(x), Fraction(y)) for x, y in (o, a, b))
-    return (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
-
-
-def oracle_d2(route, polygon) -> Fraction:
-    """Exact squared distance between a polyline and a polygon's boundary (0 when they cross)."""
-    best = None
-    ring = list(polygon)
-    for p, q in itertools.pairwise(route):
-        for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
-            c1, c2, c3, c4 = _cross(p, q, a), _cross(p, q, b), _cross(a, b, p), _cross(a, b, q)
-            if c1 * c2 < 0 and c3 * c4 < 0:
-                return Fraction(0)
-            d = min(_point_segment_d2(p, a, b), _point_segment_d2(q, a, b))
-            d = min(d, _point_segment_d2(a, p, q), _point_segment_d2(b, p, q))
-            best = d if best is None else min(best, d)
-    return best
 
 
 # ---------------------------------------------------------------------------------------------------
