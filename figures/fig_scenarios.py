@@ -3,7 +3,8 @@ two-stream scenario (joining and leaving flocks, with and without the direction 
 
 ``python -m figures fig18_many_pavs`` writes the still and, beside it, the animation
 ``fig18_many_pavs.gif`` (and ``fig18_follow.gif``, following one PAV); ``fig18_streams`` also writes
-``fig18_streams.gif`` (agents coloured by flock).
+``fig18_streams.gif`` (agents coloured by flock). Every run flies the PAV preset
+(:data:`flocking.vehicles.PAV`: 30 m/s, 0.3 g), on the report's geometry stretched by its length scale.
 """
 
 from __future__ import annotations
@@ -20,11 +21,14 @@ import matplotlib.pyplot as plt
 
 from flocking import Trajectory, animation, scenarios
 from flocking.scenarios import Scenario
+from flocking.vehicles import PAV
 
 __all__ = ["FIGURES"]
 
-#: The Fig. 18 scenario: 30 PAVs with random origins and destinations among 6 zones.
-FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0, "min_trip": 800.0, "seed": 3}
+#: The Fig. 18 scenario: 30 PAVs with random origins and destinations among 6 zones (the report-scale
+#: extent and trips, 1600 m and 800 m, stretched by the PAV's length scale).
+FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip": 800.0 * PAV.length_scale,
+         "seed": 3}  # fmt: skip
 
 
 @cache
@@ -37,7 +41,8 @@ def _fig18() -> tuple[Scenario, Trajectory]:
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
     sc = scenarios.two_streams(opposite=opposite, direction=direction)
-    return sc, sc.run(steps=int(1.7 * 1200.0 / sc.migration.cruise_speed / sc.params.dt), save_every=2)
+    longest = float(sc.routes.lengths.max())
+    return sc, sc.run(steps=int(1.7 * longest / sc.migration.cruise_speed / sc.params.dt), save_every=2)
 
 
 def fig18_many_pavs(path: Path) -> None:
@@ -62,8 +67,8 @@ def fig18_many_pavs(path: Path) -> None:
     common = {"zones": sc.zones, "margin": sc.margin, "routes": sc.routes, "flock_radius": 1.5 * sc.params.r}
     animation.animate(traj, path.with_suffix(".gif"), every=6, fps=12, title="Fig. 18", dpi=60, **common)  # type: ignore[arg-type]
     animation.animate(
-        traj, path.with_name("fig18_follow.gif"), every=6, fps=12, follow=int(traj.ids[0]), view=250.0,
-        title="following PAV 0", dpi=60, **common,  # type: ignore[arg-type]
+        traj, path.with_name("fig18_follow.gif"), every=6, fps=12, follow=int(traj.ids[0]),
+        view=250.0 * PAV.length_scale, title="following PAV 0", dpi=60, **common,  # type: ignore[arg-type]
     )  # fmt: skip
 
 

@@ -8,9 +8,19 @@ repulsion) and the zones. The builders make the report's cases:
   second flying it in the same or in the opposite direction;
 - :func:`encounter`: two PAVs whose straight routes cross at an angle (180 degrees is head-on);
 - :func:`random_traffic`: PAVs with random origins and destinations among no-fly zones (Fig. 18), on
-  random zones or on a given map.
+  random zones or on a given map;
+- :func:`circle_swap`: PAVs evenly spaced on a circle swapping with their antipodes (the dense symmetric
+  encounter of the collision-avoidance literature);
+- :func:`crossing_streams`: two single-file streams crossing at an angle.
 
-The default physics, :data:`PAV_PARAMS` and :data:`PAV_MIGRATION`, keep Olfati-Saber's lattice
+Every builder flies a :class:`~flocking.vehicles.Vehicle`, by default :data:`~flocking.vehicles.PAV`
+(30 m/s cruise, 0.3 g, 153 m lattice, 50 m protected radius; :func:`flocking.vehicles.physics`), and
+its default lengths (legs, extents, margins, capture radii) are the report-scale ones below stretched by
+the vehicle's :attr:`~flocking.vehicles.Vehicle.length_scale`. ``vehicle=None`` asks explicitly for the
+report-scale model described next, with unbounded acceleration; a :class:`Scenario` whose parameters
+leave the acceleration unbounded without that request warns (:class:`UnboundedDynamicsWarning`) when run.
+
+The report-scale physics, :data:`PAV_PARAMS` and :data:`PAV_MIGRATION`, keep Olfati-Saber's lattice
 (``d = 7`` m, ``r = 8.4`` m) and fly at a cruise speed of 5 m/s with the bounded migration term
 (:class:`~flocking.Migration`, 1 m/s^2 pull, 0.2 1/s damping) and a 6 m/s speed bound. Two choices depart
 from the report, both for mid-air safety, and were measured on :func:`two_streams` (10 PAVs):
@@ -24,12 +34,14 @@ from the report, both for mid-air safety, and were measured on :func:`two_stream
 
 Faster flight with this lattice loses separation in head-on encounters (the repulsion acts only within
 ``d``): at 10 m/s two PAVs met head-on came within 0.4 m (``a = b = 5``). :func:`pav_physics` scales it to
-a larger lattice for faster PAVs.
+a larger lattice for faster PAVs (without acceleration bounds; :func:`flocking.vehicles.physics`
+supersedes it).
 """
 
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -44,11 +56,15 @@ from .params import Params
 from .routes import Migration, Routes
 from .sim import DEFAULT_PIPELINE, Pipeline, simulate
 from .state import State, Trajectory
+from .vehicles import PAV, Vehicle, physics
 
 __all__ = [
     "PAV_MIGRATION",
     "PAV_PARAMS",
     "Scenario",
+    "UnboundedDynamicsWarning",
+    "circle_swap",
+    "crossing_streams",
     "encounter",
     "pav_physics",
     "random_traffic",
@@ -65,6 +81,10 @@ PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
 
 #: Bounded migration towards the current waypoint: cruise at 5 m/s.
 PAV_MIGRATION = Migration(c1=1.0, c2=0.2)
+
+
+class UnboundedDynamicsWarning(UserWarning):
+    """A many-PAV scenario runs with unbounded acceleration without having asked for it."""
 
 
 def _real(name: str, value: Any, *, low: float = -math.inf, strict: bool = False) -> float:
@@ -130,6 +150,11 @@ class Scenario:
         A group label per agent (for example the stream it belongs to).
     migration : Migration
         The migration term in the pipeline (its cruise speed sets the initial speed).
+    vehicle : Vehicle or None
+        The vehicle whose physics the scenario flies (``None``: the report-scale model).
+    unbounded : bool
+        The caller asked for unbounded acceleration (``vehicle=None`` in a builder); otherwise running
+        with ``params.max_accel = inf`` warns with :class:`UnboundedDynamicsWarning`.
     """
 
     name: str
@@ -142,6 +167,8 @@ class Scenario:
     protected_radius: float = 3.0
     groups: NDArray[np.intp] = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
     migration: Migration = PAV_MIGRATION
+    vehicle: Vehicle | None = None
+    unbounded: bool = False
 
     def start(self) -> State:
         """The agents at their origins, at cruise speed along their first legs."""
@@ -164,6 +191,13 @@ class Scenario:
     ) -> Trajectory:
         """Simulate the scenario (every agent as if alone with `alone`, the baseline of extra time); `rng`
         drives the sensors' noise and is needed only when ``params`` has some."""
+        if not self.unbounded and not math.isfinite(self.params.max_accel):
+            warnings.warn(
+                f"scenario {self.name!r} runs with unbounded acceleration (params.max_accel=inf): build it "
+                "with a vehicle (flocking.vehicles.PAV) or ask for the report-scale model with vehicle=None.",
+                UnboundedDynamicsWarning,
+                stacklevel=2,
+            )
         pipeline = metrics.alone(self.pipeline) if alone else self.pipeline
         return simulate(
             self.start(),
@@ -188,6 +222,25 @@ class Scenario:
         )
 
 
+def _vehicle_physics(vehicle: Vehicle | None) -> tuple[Params, Migration, float, float]:
+    """Params, migration, length scale and protected radius of `vehicle` (``None``: report scale)."""
+    if vehicle is None:
+        return PAV_PARAMS, PAV_MIGRATION, 1.0, 3.0
+    if not isinstance(vehicle, Vehicle):
+        raise InvalidParameterError(
+            f"`vehicle` must be a flocking.vehicles.Vehicle or None, but found {vehicle!r}."
+        )
+    params, migration = physics(vehicle, dt=min(0.25, vehicle.tau or 0.25))
+    return params, migration, vehicle.length_scale, vehicle.protected_radius
+
+
+def _length(
+    name: str, value: float | None, default: float, *, low: float = 0.0, strict: bool = True
+) -> float:
+    """`value` checked, or `default` (already scaled) when it is ``None``."""
+    return default if value is None else _real(name, value, low=low, strict=strict)
+
+
 def _pipeline(
     routes: Routes, obstacles: Obstacles | None, repulsion_range: float, migration: Migration
 ) -> Pipeline:
@@ -197,12 +250,12 @@ def _pipeline(
     return routes.pipeline(DEFAULT_PIPELINE, terms=terms)
 
 
-def _block(n: int, spacing: float, rng: np.random.Generator) -> FloatArray:
-    """`n` offsets in a compact hexagonal patch of the given spacing, slightly jittered, centred."""
+def _block(n: int, spacing: float, rng: np.random.Generator, *, jitter: float = 0.3) -> FloatArray:
+    """`n` offsets in a compact hexagonal patch of the given spacing, jittered by up to `jitter`, centred."""
     side = math.ceil(math.sqrt(n))
     cells = np.array([(i + 0.5 * (j % 2), j * math.sqrt(3) / 2) for j in range(side) for i in range(side)])
     cells = cells[np.argsort(np.hypot(*(cells - cells.mean(axis=0)).T))][:n] * spacing
-    return cells - cells.mean(axis=0) + rng.uniform(-0.3, 0.3, cells.shape)
+    return cells - cells.mean(axis=0) + rng.uniform(-jitter, jitter, cells.shape)
 
 
 def two_streams(
@@ -210,10 +263,11 @@ def two_streams(
     per_stream: int = 5,
     opposite: bool = False,
     direction: str = "heading",
-    shared: float = 600.0,
-    approach: float = 300.0,
+    shared: float | None = None,
+    approach: float | None = None,
     lane: float = 0.0,
     seed: int = 0,
+    vehicle: Vehicle | None = PAV,
 ) -> Scenario:
     """Two streams of PAVs whose routes share a leg (§3.2).
 
@@ -230,12 +284,15 @@ def two_streams(
         Stream 1 flies the shared leg in the opposite direction.
     direction : str, keyword-only
         The direction coefficient's reading (``"none"`` ablates ``c_d``: ``c_d = 1``).
-    shared, approach : float, keyword-only
-        Length of the shared leg and of the legs to and from it, in metres.
+    shared, approach : float or None, keyword-only
+        Length of the shared leg and of the legs to and from it, in metres (default 600 and 300 m times
+        the vehicle's length scale).
     lane : float, keyword-only
         With `opposite`, stream 1 flies its leg this far to the side (a parallel lane), in metres.
     seed : int, keyword-only
         Jitter of the start positions.
+    vehicle : Vehicle or None, keyword-only
+        The vehicle (default :data:`~flocking.vehicles.PAV`); ``None``: the report-scale model.
 
     Returns
     -------
@@ -244,11 +301,12 @@ def two_streams(
     """
     if isinstance(per_stream, bool) or not isinstance(per_stream, int) or per_stream < 1:
         raise InvalidParameterError(f"`per_stream` must be a positive integer, but found {per_stream!r}.")
-    shared = _real("shared", shared, low=0.0, strict=True)
-    approach = _real("approach", approach, low=0.0, strict=True)
+    base, migration, scale, protected = _vehicle_physics(vehicle)
+    shared = _length("shared", shared, 600.0 * scale)
+    approach = _length("approach", approach, 300.0 * scale)
     lane = _real("lane", lane)
     rng = np.random.default_rng(seed)
-    params = replace(PAV_PARAMS, direction=direction)
+    params = replace(base, direction=direction)
     a = approach / math.sqrt(2.0)
     ends = {
         0: [(-a, -a), (0.0, 0.0), (shared, 0.0), (shared + a, -a)],
@@ -262,43 +320,251 @@ def two_streams(
         first = (w[1] - w[0]) / np.linalg.norm(w[1] - w[0])
         back = -first * 2.0 * params.d  # the patch sits behind the origin, along the first leg
         last = (w[-1] - w[-2]) / np.linalg.norm(w[-1] - w[-2])
-        for offset in _block(per_stream, params.d, rng):
+        for offset in _block(per_stream, params.d, rng, jitter=0.3 * scale):
             # origins in a lattice patch, destinations in a patch three times wider, waypoints in common
             goal = w[-1] + 3.0 * (params.d * last + offset)
             routes.append(np.vstack([w[0] + back + offset, w[1:-1], goal]))
             groups.append(stream)
-    routes_ = Routes(routes, capture_radius=10.0)
+    routes_ = Routes(routes, capture_radius=10.0 * scale)
     return Scenario(
         name=f"two streams ({'opposite' if opposite else 'same way'}, c_d {direction})",
         routes=routes_,
         params=params,
-        pipeline=_pipeline(routes_, None, 0.0, PAV_MIGRATION),
-        protected_radius=3.0,
+        pipeline=_pipeline(routes_, None, 0.0, migration),
+        protected_radius=protected,
         groups=np.array(groups, dtype=np.intp),
+        migration=migration,
+        vehicle=vehicle,
+        unbounded=vehicle is None,
     )
 
 
-def encounter(angle: float, *, offset: float = 0.5, length: float = 150.0) -> Scenario:
+def encounter(
+    angle: float,
+    *,
+    offset: float | None = None,
+    length: float | None = None,
+    vehicle: Vehicle | None = PAV,
+) -> Scenario:
     """Two PAVs on straight routes of equal length whose midpoints meet (up to `offset`) at `angle` degrees.
 
     ``angle = 180`` is head-on, 90 a right-angle crossing, small angles a converging encounter. Exact
     symmetry (``offset = 0``) is a potential-field deadlock: the pair stops face to face, so the default
-    offsets the second route sideways by half a metre.
+    offsets the second route sideways by half a metre times the vehicle's length scale.
+
+    Parameters
+    ----------
+    angle : float
+        Angle between the two routes, degrees.
+    offset, length : float or None, keyword-only
+        Sideways offset of the second route and half the length of each route, in metres (default 0.5
+        and 150 m times the vehicle's length scale).
+    vehicle : Vehicle or None, keyword-only
+        The vehicle (default :data:`~flocking.vehicles.PAV`); ``None``: the report-scale model.
+
+    Returns
+    -------
+    Scenario
     """
     a = math.radians(_real("angle", angle))
-    offset = _real("offset", offset)
-    length = _real("length", length, low=0.0, strict=True)
+    params, migration, scale, protected = _vehicle_physics(vehicle)
+    offset = _length("offset", offset, 0.5 * scale, low=-math.inf)
+    length = _length("length", length, 150.0 * scale)
     heading = np.array([math.cos(a), math.sin(a)])
     side = np.array([-heading[1], heading[0]])
     r0 = np.array([(-length, 0.0), (length, 0.0)])
     r1 = np.array([-length * heading + offset * side, length * heading + offset * side])
-    routes = Routes([r0, r1], capture_radius=10.0)
+    routes = Routes([r0, r1], capture_radius=10.0 * scale)
     return Scenario(
         name=f"encounter at {angle:g} degrees",
         routes=routes,
-        pipeline=_pipeline(routes, None, 0.0, PAV_MIGRATION),
+        params=params,
+        pipeline=_pipeline(routes, None, 0.0, migration),
+        protected_radius=protected,
         groups=np.array([0, 1], dtype=np.intp),
+        migration=migration,
+        vehicle=vehicle,
+        unbounded=vehicle is None,
     )
+
+
+def _straight_or_planned(
+    origins: FloatArray,
+    destinations: FloatArray,
+    zones: Sequence[Any] | None,
+    margin: float,
+    capture_radius: float,
+) -> tuple[Routes, tuple[Any, ...], Obstacles | None]:
+    """Straight routes without zones, else exact shortest paths around them (after checking the ends)."""
+    if zones is None:
+        routes = Routes([np.array([o, g]) for o, g in zip(origins, destinations, strict=True)],
+                        capture_radius=capture_radius)  # fmt: skip
+        return routes, (), None
+    zones = tuple(zones)
+    obstacles = Obstacles(zones)
+    ends = np.vstack([origins, destinations])
+    bad = np.zeros(len(ends), dtype=bool)
+    if obstacles.n_zones:
+        bad |= obstacles.contains(ends).any(axis=1)
+        if margin > 0:
+            bad[obstacles.nearest(ends, within=margin).agent] = True
+    if bad.any():
+        k = int(np.flatnonzero(bad)[0])
+        raise InvalidParameterError(
+            f"`zones` must leave every origin and destination outside the zones and their margin={margin:g} "
+            f"m, but found {ends[k].tolist()!r} inside."
+        )
+    routes = Routes.plan(origins, destinations, zones, margin=margin, capture_radius=capture_radius)
+    return routes, zones, obstacles
+
+
+def _scenario(
+    name: str,
+    origins: FloatArray,
+    destinations: FloatArray,
+    groups: NDArray[np.intp],
+    vehicle: Vehicle | None,
+    zones: Sequence[Any] | None,
+    margin: float | None,
+    repulsion_range: float | None,
+) -> Scenario:
+    params, migration, scale, protected = _vehicle_physics(vehicle)
+    margin = _length("margin", margin, 30.0 * scale, strict=False)
+    repulsion_range = _length("repulsion_range", repulsion_range, 20.0 * scale)
+    routes, zones_, obstacles = _straight_or_planned(origins, destinations, zones, margin, 10.0 * scale)
+    return Scenario(
+        name=name,
+        routes=routes,
+        params=params,
+        pipeline=_pipeline(routes, obstacles, repulsion_range, migration),
+        zones=zones_,
+        obstacles=obstacles,
+        margin=margin if zones is not None else 0.0,
+        protected_radius=protected,
+        groups=groups,
+        migration=migration,
+        vehicle=vehicle,
+        unbounded=vehicle is None,
+    )
+
+
+def circle_swap(
+    n: int,
+    radius: float | None = None,
+    /,
+    *,
+    center: tuple[float, float] = (0.0, 0.0),
+    rotation: float = 0.0,
+    zones: Sequence[Any] | None = None,
+    margin: float | None = None,
+    repulsion_range: float | None = None,
+    vehicle: Vehicle | None = PAV,
+) -> Scenario:
+    """`n` PAVs evenly spaced on a circle, each flying to the antipodal point: a symmetric swap.
+
+    Without zones every route is the diameter through the centre, so all `n` PAVs meet there at once
+    (the dense symmetric encounter of the collision-avoidance literature); with `zones` the routes are the
+    shortest paths around them (:meth:`Routes.plan`) and the zone repulsion acts.
+
+    Parameters
+    ----------
+    n : int
+        Number of PAVs, >= 1.
+    radius : float or None
+        Radius of the circle in metres; default ``max(5, n / pi) * d`` (neighbours on the circle start at
+        least two lattice distances apart).
+    center : (2,) tuple of float, keyword-only
+    rotation : float, keyword-only
+        Angle of the first PAV on the circle, degrees.
+    zones : sequence of zones or None, keyword-only
+        Optional no-fly zones; no origin or destination may be inside one.
+    margin, repulsion_range : float or None, keyword-only
+        Planning margin and range of the repulsion, as for :func:`random_traffic`.
+    vehicle : Vehicle or None, keyword-only
+        The vehicle (default :data:`~flocking.vehicles.PAV`); ``None``: the report-scale model.
+
+    Returns
+    -------
+    Scenario
+        ``groups`` is each PAV's index on the circle.
+
+    Raises
+    ------
+    InvalidParameterError
+        If `n` or `radius` is out of range, or an end lies in a zone.
+
+    Examples
+    --------
+    >>> sc = circle_swap(4)
+    >>> len(sc.routes), round(float(sc.routes.lengths[0]) / sc.params.d, 6)
+    (4, 10.0)
+    """
+    n = _count("n", n, low=1)
+    params, _, _, _ = _vehicle_physics(vehicle)
+    radius = _length("radius", radius, max(5.0, n / math.pi) * params.d)
+    c = np.array([_real("center[0]", center[0]), _real("center[1]", center[1])])
+    theta = math.radians(_real("rotation", rotation)) + 2.0 * np.pi * np.arange(n) / n
+    unit = np.column_stack([np.cos(theta), np.sin(theta)])
+    return _scenario(
+        f"circle swap of {n}", c + radius * unit, c - radius * unit, np.arange(n, dtype=np.intp),
+        vehicle, zones, margin, repulsion_range,
+    )  # fmt: skip
+
+
+def crossing_streams(
+    per_stream: int = 5,
+    /,
+    *,
+    angle: float = 90.0,
+    spacing: float | None = None,
+    length: float | None = None,
+    zones: Sequence[Any] | None = None,
+    margin: float | None = None,
+    repulsion_range: float | None = None,
+    vehicle: Vehicle | None = PAV,
+) -> Scenario:
+    """Two single-file streams of PAVs whose straight tracks cross at the origin at `angle` degrees.
+
+    Stream 0 flies along +x, stream 1 along the direction `angle` degrees from it. In each stream the
+    PAVs fly in file `spacing` apart, the first starting `length` before the crossing; every PAV flies
+    ``2 length`` plus the file's length, so the file keeps its order and spacing when alone.
+
+    Parameters
+    ----------
+    per_stream : int
+        PAVs per stream, >= 1.
+    angle : float, keyword-only
+        Angle between the tracks, degrees (180 is head-on).
+    spacing : float or None, keyword-only
+        Along-track spacing in metres; default two lattice distances.
+    length : float or None, keyword-only
+        Distance of each stream's first PAV from the crossing, metres; default ``10 d``.
+    zones, margin, repulsion_range, vehicle : keyword-only
+        As for :func:`circle_swap`.
+
+    Returns
+    -------
+    Scenario
+        ``groups`` is the stream of each PAV.
+    """
+    per_stream = _count("per_stream", per_stream, low=1)
+    params, _, _, _ = _vehicle_physics(vehicle)
+    a = math.radians(_real("angle", angle))
+    spacing = _length("spacing", spacing, 2.0 * params.d)
+    length = _length("length", length, 10.0 * params.d)
+    trip = 2.0 * length + per_stream * spacing
+    origins, destinations, groups = [], [], []
+    for stream, heading in enumerate((0.0, a)):
+        u = np.array([math.cos(heading), math.sin(heading)])
+        for k in range(per_stream):
+            start = -(length + k * spacing) * u
+            origins.append(start)
+            destinations.append(start + trip * u)
+            groups.append(stream)
+    return _scenario(
+        f"crossing streams at {angle:g} degrees", np.array(origins), np.array(destinations),
+        np.array(groups, dtype=np.intp), vehicle, zones, margin, repulsion_range,
+    )  # fmt: skip
 
 
 def random_zones(
@@ -367,14 +633,15 @@ def random_traffic(
     *,
     zones: Sequence[Any] | None = None,
     n_zones: int = 6,
-    extent: float = 1600.0,
+    extent: float | None = None,
     bounds: ArrayLike | None = None,
-    margin: float = 30.0,
-    repulsion_range: float = 20.0,
+    margin: float | None = None,
+    repulsion_range: float | None = None,
     min_trip: float = 0.0,
     max_trip: float = math.inf,
-    scale: float = 1.0,
+    scale: float | None = None,
     seed: int = 0,
+    vehicle: Vehicle | None = PAV,
 ) -> Scenario:
     """`n` PAVs with random origins and destinations among no-fly zones (the report's Fig. 18).
 
@@ -387,26 +654,40 @@ def random_traffic(
     n : int
         Number of PAVs.
     zones : sequence of zones or None, keyword-only
-        The map; ``None`` draws `n_zones` :func:`random_zones` in ``[0, extent]^2``.
+        The map; ``None`` draws `n_zones` :func:`random_zones` in ``[0, extent]^2`` (their radii, 90-170 m
+        at report scale, stretched by the vehicle's length scale).
+    extent : float or None, keyword-only
+        Side of the square area in metres (default 1600 m times the vehicle's length scale).
     bounds : (4,) array_like or None, keyword-only
         ``(xmin, ymin, xmax, ymax)`` of the origins and destinations; default the square of `extent`.
-    margin, repulsion_range : float, keyword-only
-        Planning margin and range of the repulsion (below the margin), in metres.
+    margin, repulsion_range : float or None, keyword-only
+        Planning margin and range of the repulsion (below the margin), in metres (default 30 and 20 m
+        times the vehicle's length scale).
     min_trip, max_trip : float, keyword-only
         Bounds on the straight-line distance between an origin and its destination.
-    scale : float, keyword-only
-        Physics of :func:`pav_physics` (``scale=5``: 25 m/s, 35 m lattice); the protected radius scales
-        with it (3 m at scale 1).
+    scale : float or None, keyword-only
+        Legacy: the unbounded physics of :func:`pav_physics` (``scale=5``: 25 m/s, 35 m lattice) instead
+        of `vehicle`; the protected radius and the default lengths scale with it (3 m at scale 1).
     seed : int, keyword-only
         Seed of the zones, origins and destinations.
+    vehicle : Vehicle or None, keyword-only
+        The vehicle (default :data:`~flocking.vehicles.PAV`); ``None``: the report-scale model.
 
     Returns
     -------
     Scenario
     """
     n = _count("n", n)
-    extent = _real("extent", extent, low=0.0, strict=True)
-    margin = _real("margin", margin, low=0.0)
+    if scale is not None:
+        params, migration = pav_physics(scale, dt=PAV_PARAMS.dt)
+        # the legacy path keeps the report's default lengths and capture radius, as it always did
+        length, protected, vehicle, unbounded = 1.0, 3.0 * scale, None, True
+    else:
+        params, migration, length, protected = _vehicle_physics(vehicle)
+        unbounded = vehicle is None
+    extent = _length("extent", extent, 1600.0 * length)
+    margin = _length("margin", margin, 30.0 * length, strict=False)
+    repulsion_range = _length("repulsion_range", repulsion_range, 20.0 * length)
     min_trip = _real("min_trip", min_trip, low=0.0)
     if isinstance(max_trip, bool) or not isinstance(max_trip, int | float | np.floating | np.integer):
         raise InvalidParameterError(f"`max_trip` must be a real number, but found {max_trip!r}.")
@@ -419,9 +700,8 @@ def random_traffic(
                 f"`bounds` must be finite (xmin, ymin, xmax, ymax) with min < max, but found {bounds!r}."
             )
     rng = np.random.default_rng(seed)
-    params, migration = pav_physics(scale, dt=PAV_PARAMS.dt)
     if zones is None:
-        zones = random_zones(n_zones, extent=extent, seed=seed)
+        zones = random_zones(n_zones, extent=extent, radius=(90.0 * length, 170.0 * length), seed=seed)
     zones = tuple(zones)
     obstacles = Obstacles(zones)
     box = (0.0, 0.0, extent, extent) if bounds is None else tuple(float(b) for b in np.asarray(bounds))
@@ -462,7 +742,7 @@ def random_traffic(
                 f"could not pair the origins and destinations with trips between min_trip={min_trip!r} and "
                 f"max_trip={max_trip!r} m ({len(short)} of {n} out of range after 1100 rounds of swaps)."
             )
-    routes = Routes.plan(origins, destinations, zones, margin=margin, capture_radius=10.0)
+    routes = Routes.plan(origins, destinations, zones, margin=margin, capture_radius=10.0 * length)
     return Scenario(
         name=f"{n} PAVs among {obstacles.n_zones} zones",
         routes=routes,
@@ -471,7 +751,9 @@ def random_traffic(
         zones=zones,
         obstacles=obstacles,
         margin=margin,
-        protected_radius=3.0 * scale,
+        protected_radius=protected,
         groups=np.zeros(n, dtype=np.intp),
         migration=migration,
+        vehicle=vehicle,
+        unbounded=unbounded,
     )

@@ -1,11 +1,14 @@
 """Scenario tests of many PAVs flying routes together (report D5.5 §3.2, §4.5 and Fig. 18).
 
 Each test runs a whole simulation and asserts on its metrics (:mod:`flocking.metrics`); the inputs that
-vary (encounter angles and offsets, seeds) are drawn by hypothesis or parametrised.
+vary (encounter angles and offsets, seeds) are drawn by hypothesis or parametrised. The report's own
+findings are checked on the report-scale model (``vehicle=None``, asked for explicitly); the builders'
+default, the PAV preset, is checked for its scales and its limits.
 """
 
 from __future__ import annotations
 
+import warnings
 from functools import cache
 
 import numpy as np
@@ -13,7 +16,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flocking import InvalidParameterError, metrics, scenarios
+from flocking import InvalidParameterError, Routes, metrics, scenarios
+from flocking.scenarios import UnboundedDynamicsWarning
+from flocking.vehicles import PAV, SMALL_DRONE
 
 from .test_planning import _load_zones, _local_metres
 
@@ -22,7 +27,9 @@ APPROACH, SHARED = 300.0, 600.0
 
 @cache
 def streams(opposite: bool, direction: str):
-    sc = scenarios.two_streams(opposite=opposite, direction=direction, approach=APPROACH, shared=SHARED)
+    sc = scenarios.two_streams(
+        opposite=opposite, direction=direction, approach=APPROACH, shared=SHARED, vehicle=None
+    )
     return sc, sc.run(steps=int(1.7 * (2 * APPROACH + SHARED) / 5.0 / sc.params.dt))
 
 
@@ -73,7 +80,7 @@ def test_direction_coefficient_keeps_opposite_traffic_apart():
 @settings(max_examples=8, deadline=None)
 @given(st.sampled_from([180.0, 165.0, 135.0, 90.0, 60.0, 30.0]), st.floats(0.3, 3.0))
 def test_encounters_keep_the_protected_radius(angle, offset):
-    sc = scenarios.encounter(angle, offset=offset, length=80.0)
+    sc = scenarios.encounter(angle, offset=offset, length=80.0, vehicle=None)
     traj = sc.run()
     assert traj.all_arrived
     los = metrics.losses_of_separation(traj, radius=sc.protected_radius)
@@ -82,7 +89,7 @@ def test_encounters_keep_the_protected_radius(angle, offset):
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_fig18_random_traffic_among_zones(seed):
-    sc = scenarios.random_traffic(12, n_zones=5, extent=1000.0, min_trip=400.0, seed=seed)
+    sc = scenarios.random_traffic(12, n_zones=5, extent=1000.0, min_trip=400.0, seed=seed, vehicle=None)
     traj = sc.run()
     assert traj.all_arrived
     assert metrics.zone_incursions(traj, sc.obstacles).count == 0
@@ -125,6 +132,13 @@ def test_real_map_commuters_lake_geneva(shared_data):
         (lambda: scenarios.random_traffic(3, bounds=(0.0, 0.0, float("nan"), 5.0)), "bounds"),
         (lambda: scenarios.random_traffic(4, min_trip=500.0, max_trip=100.0), "max_trip"),  # was ignored
         (lambda: scenarios.random_traffic(1, extent=200.0, n_zones=0, min_trip=1e4), "min_trip"),  # ditto
+        (lambda: scenarios.encounter(90.0, vehicle="PAV"), "`vehicle`"),
+        (lambda: scenarios.circle_swap(0), "`n`"),
+        (lambda: scenarios.circle_swap(4, -10.0), "`radius`"),
+        (lambda: scenarios.circle_swap(4, 1e4, zones=[[(-1e4, -9), (-9e3, -9), (-9e3, 9)]]), "`zones`"),
+        (lambda: scenarios.crossing_streams(1, zones=[[(5600, 900), (5700, 900), (5650, 999)]]), "margin=20"),
+        (lambda: scenarios.crossing_streams(3, angle=float("nan")), "`angle`"),
+        (lambda: scenarios.crossing_streams(3, spacing=0.0), "`spacing`"),
     ],
 )
 def test_bad_scenario_arguments_raise_typed_errors(build, match):
@@ -134,6 +148,95 @@ def test_bad_scenario_arguments_raise_typed_errors(build, match):
 
 def test_one_and_zero_agent_scenarios():
     """Regression: random_traffic(0) looped 200 rounds and raised "could not place 0 points"."""
-    empty = scenarios.random_traffic(0, n_zones=2)
+    empty = scenarios.random_traffic(0, n_zones=2, vehicle=None)
     assert len(empty.routes) == 0 and empty.run(steps=5).positions.shape[1:] == (0, 2)
-    assert scenarios.two_streams(per_stream=1).run(steps=5).positions.shape[1] == 2
+    assert scenarios.two_streams(per_stream=1, vehicle=None).run(steps=5).positions.shape[1] == 2
+
+
+def builders(vehicle):
+    return [
+        scenarios.two_streams(per_stream=2, vehicle=vehicle),
+        scenarios.encounter(90.0, vehicle=vehicle),
+        scenarios.random_traffic(3, n_zones=2, vehicle=vehicle),
+        scenarios.circle_swap(4, vehicle=vehicle),
+        scenarios.crossing_streams(2, vehicle=vehicle),
+    ]
+
+
+def test_builders_default_to_the_pav_preset():
+    for sc in builders(PAV):
+        assert sc.vehicle is PAV and not sc.unbounded, sc.name
+        assert sc.params.max_accel == PAV.max_accel and sc.params.max_speed == PAV.max_speed
+        assert (
+            sc.params.d == pytest.approx(PAV.lattice_distance) and sc.protected_radius == PAV.protected_radius
+        )
+        assert sc.migration.cruise_speed == pytest.approx(PAV.cruise_speed)
+    defaults = [
+        scenarios.two_streams(per_stream=2),
+        scenarios.encounter(90.0),
+        scenarios.random_traffic(3, n_zones=2),
+        scenarios.circle_swap(4),
+        scenarios.crossing_streams(2),
+    ]
+    for sc, explicit in zip(defaults, builders(PAV), strict=True):
+        assert sc.params == explicit.params and np.array_equal(sc.routes.waypoints, explicit.routes.waypoints)
+    # the geometry scales with the vehicle: the report-scale two streams, stretched by the length scale
+    small, big = scenarios.two_streams(per_stream=1, vehicle=None), scenarios.two_streams(per_stream=1)
+    assert big.routes.lengths == pytest.approx(small.routes.lengths * PAV.length_scale, rel=1e-3)
+
+
+def test_unbounded_dynamics_only_when_asked():
+    sc = scenarios.encounter(90.0, vehicle=None)
+    assert sc.unbounded and sc.params.max_accel == np.inf
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        sc.run(steps=2)  # asked for explicitly: no warning
+    silent = scenarios.Scenario(name="bare", routes=sc.routes, pipeline=sc.pipeline)
+    with pytest.warns(UnboundedDynamicsWarning, match="unbounded acceleration"):
+        silent.run(steps=2)
+
+
+@pytest.mark.parametrize(("vehicle", "angle"), [(PAV, 180.0), (PAV, 90.0), (SMALL_DRONE, 135.0)])
+def test_preset_encounters_stay_within_the_acceleration_bound(vehicle, angle):
+    sc = scenarios.encounter(angle, vehicle=vehicle, length=20.0 * vehicle.lattice_distance)
+    traj = sc.run()
+    assert traj.all_arrived
+    peak = np.nanmax(metrics.comfort(traj).accel_max)
+    assert peak <= vehicle.max_accel * (1 + 1e-9)
+    assert metrics.losses_of_separation(traj, radius=sc.protected_radius).count == 0
+
+
+def test_circle_swap_is_antipodal():
+    sc = scenarios.circle_swap(8, 5_000.0, center=(100.0, -50.0))
+    w = sc.routes.waypoints
+    origins, goals = w[:, 0], w[:, -1]
+    centre = np.array([100.0, -50.0])
+    assert np.allclose(np.hypot(*(origins - centre).T), 5_000.0)
+    assert np.allclose(origins + goals, 2 * centre)  # each goal is its origin's antipode
+    gaps = np.hypot(*(origins - np.roll(origins, 1, axis=0)).T)
+    assert np.allclose(gaps, 2 * 5_000.0 * np.sin(np.pi / 8))
+    # default radius: neighbours start at least two lattice distances apart
+    big = scenarios.circle_swap(64).routes.waypoints[:, 0]
+    assert np.min(np.hypot(*(big - np.roll(big, 1, axis=0)).T)) >= 1.99 * PAV.lattice_distance
+
+
+def test_circle_swap_with_a_zone_plans_around_it():
+    zone = [(-800.0, -800.0), (800.0, -800.0), (800.0, 800.0), (-800.0, 800.0)]
+    sc = scenarios.circle_swap(6, 6_000.0, zones=[zone], margin=100.0)
+    assert sc.obstacles is not None and sc.obstacles.n_zones == 1
+    assert np.all(sc.routes.lengths > 12_000.0)  # no route goes straight through the centre
+    expected = Routes.plan(sc.routes.waypoints[:, 0], sc.routes.waypoints[:, -1], [zone], margin=100.0)
+    assert sc.routes.lengths == pytest.approx(expected.lengths)
+
+
+def test_crossing_streams_geometry():
+    sc = scenarios.crossing_streams(3, angle=60.0, spacing=500.0, length=4_000.0)
+    w = sc.routes.waypoints
+    assert sc.groups.tolist() == [0, 0, 0, 1, 1, 1]
+    assert np.allclose(sc.routes.lengths, 2 * 4_000.0 + 3 * 500.0)
+    heading = (w[:, -1] - w[:, 0]) / sc.routes.lengths[:, None]
+    assert np.allclose(heading[:3], [1.0, 0.0])
+    assert np.allclose(heading[3:], [np.cos(np.pi / 3), np.sin(np.pi / 3)])
+    # every track passes through the origin: the cross product of start and heading vanishes
+    cross = w[:, 0, 0] * heading[:, 1] - w[:, 0, 1] * heading[:, 0]
+    assert np.allclose(cross, 0.0, atol=1e-9)

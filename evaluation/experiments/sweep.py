@@ -122,10 +122,12 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
     cfg, v = _SIZES[size], variants(size)[variant]
     if scenario == "fig18":
         sc = scenarios.random_traffic(
-            cfg["agents"] * v["density"], extent=cfg["extent"], n_zones=4, seed=seed
+            cfg["agents"] * v["density"], extent=cfg["extent"], n_zones=4, seed=seed, vehicle=None
         )
     else:
-        sc = scenarios.two_streams(per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed)
+        sc = scenarios.two_streams(
+            per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed, vehicle=None
+        )
     params = replace(
         sc.params,
         direction=v["direction"],

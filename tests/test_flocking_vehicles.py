@@ -1,0 +1,124 @@
+"""Tests of flocking.vehicles: the presets' values, the derived lengths and the physics they fly."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from flocking import InvalidParameterError, Routes, metrics, simulate
+from flocking.scenarios import PAV_MIGRATION, PAV_PARAMS
+from flocking.vehicles import PAV, SMALL_DRONE, G, Vehicle, physics
+
+vehicles = st.builds(
+    lambda cruise, extra, accel, tau, radius: Vehicle(
+        name="drawn",
+        cruise_speed=cruise,
+        max_speed=cruise + extra,
+        max_accel=accel,
+        tau=tau,
+        max_jerk=5.0,
+        max_climb_rate=3.0,
+        max_vertical_accel=2.0,
+        protected_radius=radius,
+    ),
+    st.floats(2.0, 60.0),
+    st.floats(0.0, 20.0),
+    st.floats(0.5, 10.0),
+    st.floats(0.0, 2.0),
+    st.floats(1.0, 100.0),
+)
+
+
+def test_presets_are_in_the_issue_ranges():
+    assert 25.0 <= PAV.cruise_speed <= 40.0 and PAV.max_accel == pytest.approx(0.3 * G)
+    assert 10.0 <= SMALL_DRONE.cruise_speed <= 15.0 and SMALL_DRONE.max_accel == pytest.approx(0.5 * G)
+    for v in (PAV, SMALL_DRONE):
+        assert v.max_speed >= v.cruise_speed and v.tau > 0 and v.max_jerk > 0
+    # "a 7 m lattice at 30 m/s is not a PAV": the lattice covers the braking distance, many times over 7 m
+    assert PAV.lattice_distance > PAV.braking_distance > 100.0
+
+
+def closing_gap(v: Vehicle, start: float) -> float:
+    """Independent oracle: two vehicles head-on at max speed, both braking at max_accel after tau (a fine
+    explicit Euler integration of the 1-D relative motion); the gap when both have stopped."""
+    dt = 1e-3
+    gap, speed, t = start, v.max_speed, 0.0
+    while speed > 0.0:
+        gap -= 2.0 * speed * dt
+        if t >= v.tau:
+            speed -= v.max_accel * dt
+        t += dt
+    return gap
+
+
+@settings(max_examples=20, deadline=None)
+@given(vehicles)
+def test_sensing_range_covers_a_closing_pair(v):
+    """Two vehicles first sensing each other at r and both braking keep the protected radius."""
+    assert closing_gap(v, v.sensing_range) >= v.protected_radius - 2.0 * v.max_speed * 2e-3
+    assert v.sensing_range == pytest.approx(1.2 * v.lattice_distance)
+    assert v.lattice_distance >= max(3.0 * v.protected_radius, v.braking_distance)
+    assert v.braking_distance == pytest.approx(v.cruise_speed**2 / (2.0 * v.max_accel))
+
+
+def test_report_scale_vehicle_recovers_the_report_physics():
+    """A vehicle with lattice 7 m and cruise 5 m/s is the report-scale model, gains unchanged."""
+    # r = R + v^2 / a = 2 + 25 / a = 8.4 -> a = 25 / 6.4
+    v = Vehicle(name="report", cruise_speed=5.0, max_speed=5.0, max_accel=25.0 / 6.4, tau=0.0,
+                max_jerk=1.0, max_climb_rate=1.0, max_vertical_accel=1.0, protected_radius=2.0)  # fmt: skip
+    assert v.length_scale == pytest.approx(1.0) and v.time_scale == pytest.approx(1.0)
+    params, migration = physics(v, dt=0.1)
+    for name in ("eps", "a", "b", "d", "r", "normalise", "c1", "c2"):
+        assert getattr(params, name) == pytest.approx(getattr(PAV_PARAMS, name)), name
+    assert (migration.c1, migration.c2) == pytest.approx((PAV_MIGRATION.c1, PAV_MIGRATION.c2))
+
+
+@pytest.mark.parametrize("vehicle", [PAV, SMALL_DRONE])
+def test_lone_vehicle_cruises_within_its_limits(vehicle):
+    params, migration = physics(vehicle)
+    assert params.max_accel == vehicle.max_accel and params.max_speed == vehicle.max_speed
+    assert params.tau == vehicle.tau and params.r == pytest.approx(vehicle.sensing_range)
+    leg = 40.0 * vehicle.lattice_distance
+    routes = Routes([[(0.0, 0.0), (leg, 0.0)]], capture_radius=10.0)
+    traj = simulate(routes.start(speed=0.0), params, steps=int(1.5 * leg / vehicle.cruise_speed / params.dt),
+                    pipeline=routes.pipeline(terms=[migration]))  # fmt: skip
+    assert traj.all_arrived
+    speed = np.hypot(*traj.velocities[:, 0].T)
+    assert np.nanmax(speed) == pytest.approx(vehicle.cruise_speed, rel=0.04)  # from rest, damping 1/c2
+    assert np.nanmax(metrics.comfort(traj).accel_max) <= vehicle.max_accel * (1 + 1e-9)
+
+
+@pytest.mark.parametrize(
+    ("change", "match"),
+    [
+        ({"max_accel": -1.0}, "`max_accel` must be positive"),
+        ({"max_accel": 0.0}, "`max_accel`"),
+        ({"cruise_speed": float("nan")}, "`cruise_speed`"),
+        ({"tau": -0.1}, "`tau` must be non-negative"),
+        ({"protected_radius": True}, "`protected_radius` must be a real number"),
+        ({"max_speed": 20.0}, "`max_speed` must be >= cruise_speed=30.0, but found 20.0"),
+        ({"max_jerk": math.inf}, "`max_jerk`"),
+    ],
+)
+def test_bad_vehicle_values_raise_typed_errors(change, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        dataclasses.replace(PAV, **change)
+
+
+def test_physics_bad_arguments():
+    with pytest.raises(InvalidParameterError, match="`vehicle`"):
+        physics("PAV")  # type: ignore[arg-type]
+    with pytest.raises(InvalidParameterError, match=r"`dt` must be at most the vehicle's tau=1\.0"):
+        physics(PAV, dt=2.0)
+    with pytest.raises(InvalidParameterError, match="`dt`"):
+        physics(PAV, dt=-0.1)
+
+
+def test_vehicle_is_frozen():
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        PAV.max_accel = 100.0  # type: ignore[misc]
