@@ -1,0 +1,272 @@
+"""Dense encounters at PAV scale, safety layer off and on, and BlueSky's MVP on the same scenarios.
+
+Run ``python -m evaluation.encounters [--quick] [--no-bluesky] [--safety off on]`` from the repository
+root; it prints one table and writes ``results/encounters.csv``.
+
+Scenarios, all flying the PAV preset (:data:`flocking.vehicles.PAV`: 30 m/s cruise, 0.3 g, 50 m
+protected radius, 469 m lattice):
+
+- ``circle-N``: N = 8, 16, 32, 64 PAVs swapping with their antipodes on a circle
+  (:func:`flocking.scenarios.circle_swap`, default radius);
+- ``cross-90``, ``cross-45``: two files of 8 PAVs crossing at 90 and 45 degrees
+  (:func:`flocking.scenarios.crossing_streams`);
+- ``lake-geneva``, ``london``: Fig. 18-style random traffic (:func:`flocking.scenarios.random_traffic`,
+  16 PAVs, trips of 10-40 km) among the ground-level zones of the real maps (read as in
+  :mod:`evaluation.real_maps`), planning margin 300 m (about the PAV's turn radius at 0.3 g,
+  ``v^2 / a = 306`` m) and zone repulsion within 200 m.
+
+Safety ``off`` is the flocking pipeline with the preset's acceleration bound; ``on`` adds
+``flocking.SafetyFilter`` (when this checkout has it) as the pipeline's safety stage. Each pavnav row
+also runs every PAV alone (:func:`flocking.metrics.alone`) for the extra time. The metrics are those of
+:meth:`flocking.scenarios.Scenario.summary` (``save_every=1``, so accelerations and jerks resolve single
+steps). BlueSky 1.1.1 runs in a venv of its own (``evaluation/peers/bluesky/.venv``, created on demand)
+through ``evaluation/peers/run_bluesky.py`` on the same routes and speeds: MVP resolution in the
+horizontal plane, protected zone = the preset's radius, conflict look-ahead 60 s (BlueSky's default,
+300 s, is made for airliners at 5 NM), no zones (MVP does not know them; the routes already avoid them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+import venv
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import shapely
+
+import flocking
+import nfz
+from flocking import scenarios
+from flocking.scenarios import Scenario
+from flocking.vehicles import PAV, Vehicle
+
+from . import real_maps
+
+__all__ = ["COLUMNS", "build", "main", "run_bluesky", "run_pavnav", "scenario_names"]
+
+ROOT = Path(__file__).resolve().parent.parent
+BLUESKY_DIR = Path(__file__).resolve().parent / "peers" / "bluesky"
+BLUESKY_VENV = BLUESKY_DIR / ".venv"
+BLUESKY_PACKAGES = ["bluesky-simulator==1.1.1"]
+LOOKAHEAD = 60.0  # s
+MAP_MARGIN, MAP_REPULSION = 300.0, 200.0  # m
+MAP_FAMILIES = {"lake-geneva": "real-lake-geneva", "london": "real-london"}
+
+COLUMNS = [
+    "scenario",
+    "method",
+    "agents",
+    "los_events",
+    "min_separation",
+    "incursions",
+    "arrival_rate",
+    "efficiency_mean",
+    "extra_time_mean",
+    "accel_max",
+    "jerk_max",
+    "wall_s",
+]
+
+
+def scenario_names(quick: bool = False) -> list[str]:
+    """The scenarios in table order (``quick``: the small ones)."""
+    circles = ["circle-8", "circle-16"] if quick else ["circle-8", "circle-16", "circle-32", "circle-64"]
+    maps = [] if quick else ["lake-geneva", "london"]
+    return [*circles, "cross-90", "cross-45", *maps]
+
+
+def _map(family: str) -> tuple[list[Any], tuple[float, float]]:
+    """The ground-level zones of a real map in metres (LocalFrame at their centroid) and that centre
+    as (lat, lon)."""
+    file, _, _ = real_maps.MAPS[family]
+    path = real_maps.data_dir() / file
+    if not path.is_file():
+        raise FileNotFoundError(f"real map {family!r} needs {path}, which is absent")
+    lonlat = [z for z in nfz.read_zones(path, invalid="repair") if z.properties.get("ground_level")]
+    lon, lat = shapely.union_all([z.geometry for z in lonlat]).centroid.coords[0]
+    frame = nfz.LocalFrame(lon, lat)
+    return [frame.project(z.geometry) for z in lonlat], (lat, lon)
+
+
+def build(name: str, *, vehicle: Vehicle = PAV) -> tuple[Scenario, tuple[float, float]]:
+    """The scenario `name` (see :func:`scenario_names`) and the (lat, lon) its metres are relative to."""
+    ref = (46.5, 6.6)  # synthetic scenarios: anywhere, BlueSky only needs a tangent point
+    if name.startswith("circle-"):
+        sc = scenarios.circle_swap(int(name.split("-")[1]), vehicle=vehicle)
+        return replace(sc, name=name), ref
+    if name.startswith("cross-"):
+        sc = scenarios.crossing_streams(8, angle=float(name.split("-")[1]), vehicle=vehicle)
+        return replace(sc, name=name), ref
+    family = MAP_FAMILIES.get(name)
+    if family is None:
+        raise ValueError(f"`name` must be one of {scenario_names()}, but found {name!r}")
+    zones, ref = _map(family)
+    bounds = shapely.union_all(zones).bounds
+    sc = scenarios.random_traffic(
+        16,
+        zones=zones,
+        bounds=bounds,
+        margin=MAP_MARGIN,
+        repulsion_range=MAP_REPULSION,
+        min_trip=10_000.0,
+        max_trip=40_000.0,
+        seed=1,
+        vehicle=vehicle,
+    )
+    return replace(sc, name=name), ref
+
+
+def _safety_filter(sc: Scenario) -> Any:
+    """``flocking.SafetyFilter`` for the scenario, or None when this checkout has none."""
+    cls = getattr(flocking, "SafetyFilter", None)
+    if cls is None:
+        return None
+    if sc.obstacles is not None and sc.obstacles.n_zones:
+        return cls(sc.protected_radius, zones=sc.obstacles)
+    return cls(sc.protected_radius)
+
+
+def run_pavnav(sc: Scenario, safety: str) -> dict[str, Any]:
+    """One table row of pavnav's run of `sc` with the safety layer ``"off"`` or ``"on"``."""
+    if safety == "on":
+        layer = _safety_filter(sc)
+        if layer is None:
+            raise RuntimeError("flocking.SafetyFilter is not in this checkout: run with --safety off")
+        sc = replace(sc, pipeline=replace(sc.pipeline, safety=layer))
+    t = time.perf_counter()
+    traj = sc.run()
+    wall = time.perf_counter() - t
+    baseline = sc.run(alone=True)
+    s = sc.summary(traj, baseline=baseline)
+    row = {"scenario": sc.name, "method": f"pavnav safety {safety}", "wall_s": wall}
+    for key in COLUMNS[2:-1]:
+        row[key] = s.get(key, math.nan)
+    return row
+
+
+def _bluesky_python() -> Path:
+    """BlueSky's venv, created with its pinned package on first use; returns its python."""
+    python = BLUESKY_VENV / "bin" / "python"
+    if not python.exists():
+        print(f"creating {BLUESKY_VENV} for {', '.join(BLUESKY_PACKAGES)} ...", file=sys.stderr)
+        venv.create(BLUESKY_VENV, with_pip=True)
+        subprocess.run([python, "-m", "pip", "install", "-q", *BLUESKY_PACKAGES], check=True)
+    return python
+
+
+def bluesky_input(sc: Scenario, ref: tuple[float, float], *, actype: str = "EC35") -> dict[str, Any]:
+    """The JSON scenario of ``run_bluesky.py`` for `sc`: its routes, cruise speed and radii.
+
+    ``EC35`` (OpenAP's Eurocopter EC135 rotorcraft, up to 72 m/s) stands in for a PAV: BlueSky's
+    fixed-wing types cannot fly at 30 m/s."""
+    routes = [sc.routes.waypoints[k, : sc.routes.counts[k]].tolist() for k in range(len(sc.routes))]
+    return {
+        "name": sc.name,
+        "ref": list(ref),
+        "routes": routes,
+        "speed": min(sc.migration.cruise_speed, sc.params.max_speed),
+        "protected_radius": sc.protected_radius,
+        "arrival_radius": sc.params.arrival_radius,
+        "dt": sc.params.dt,
+        "max_time": sc.steps_for() * sc.params.dt,
+        "lookahead": LOOKAHEAD,
+        "actype": actype,
+        "alone": True,
+    }
+
+
+def run_bluesky(items: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
+    """BlueSky's results on the JSON scenarios, from its own venv."""
+    python = _bluesky_python()
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "scenarios.json", Path(tmp) / "out.json"
+        src.write_text(json.dumps(items))
+        subprocess.run([python, BLUESKY_DIR.parent / "run_bluesky.py", src, dst], check=True, cwd=tmp)
+        return json.loads(dst.read_text())
+
+
+def _bluesky_row(name: str, agents: int, result: dict[str, Any]) -> dict[str, Any]:
+    row = dict.fromkeys(COLUMNS, math.nan)
+    row.update(
+        scenario=name,
+        method="bluesky mvp",
+        agents=float(agents),
+        los_events=float(result["los_events"]),
+        min_separation=math.nan if result["min_separation"] is None else result["min_separation"],
+        arrival_rate=result["arrived"],
+        extra_time_mean=math.nan if result.get("extra_time_mean") is None else result["extra_time_mean"],
+        wall_s=result["wall"],
+    )
+    return row
+
+
+def print_table(rows: list[dict[str, Any]]) -> None:
+    head = (
+        f"{'scenario':<13}{'method':<19}{'n':>4}{'LoS':>6}{'min sep':>9}{'incur':>6}{'arrived':>8}"
+        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'wall s':>8}"
+    )
+    print(head)
+    print("-" * len(head))
+    for r in rows:
+        print(
+            f"{r['scenario']:<13}{r['method']:<19}{r['agents']:>4.0f}{r['los_events']:>6.0f}"
+            f"{r['min_separation']:>9.1f}{r['incursions']:>6.0f}{r['arrival_rate']:>8.2f}"
+            f"{r['efficiency_mean']:>9.3f}{r['extra_time_mean']:>9.1f}{r['accel_max']:>8.2f}"
+            f"{r['jerk_max']:>9.2f}{r['wall_s']:>8.1f}"
+        )
+
+
+def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with path.open("w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=COLUMNS)
+        writer.writeheader()
+        writer.writerows(rows)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m evaluation.encounters", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="the small scenarios only")
+    parser.add_argument("--scenarios", nargs="*", help="a subset of the scenarios, by name")
+    parser.add_argument("--safety", nargs="*", default=None, choices=["off", "on"])
+    parser.add_argument("--no-bluesky", action="store_true", help="skip BlueSky")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "encounters.csv")
+    args = parser.parse_args(argv)
+    names = args.scenarios or scenario_names(args.quick)
+    safety = args.safety or (["off", "on"] if hasattr(flocking, "SafetyFilter") else ["off"])
+    missing = [n for n in names if n in MAP_FAMILIES and MAP_FAMILIES[n] not in real_maps.available()]
+    if missing:
+        print(f"skipping {missing}: their map files are absent from {real_maps.data_dir()}")
+    names = [n for n in names if n not in missing]
+    print(f"load average at start: {os.getloadavg()} on {os.cpu_count()} cpus; safety {safety}")
+    print(f"vehicle {PAV}")
+    rows, inputs = [], []
+    for name in names:
+        sc, ref = build(name)
+        for mode in safety:
+            rows.append(run_pavnav(sc, mode))
+            print(f"  {name} safety {mode}: done in {rows[-1]['wall_s']:.1f} s", file=sys.stderr, flush=True)
+        inputs.append(bluesky_input(sc, ref))
+    if not args.no_bluesky:
+        results = run_bluesky(inputs)
+        for item in inputs:
+            rows.append(_bluesky_row(item["name"], len(item["routes"]), results[item["name"]]))
+    order = {n: k for k, n in enumerate(names)}
+    rows.sort(key=lambda r: (order.get(r["scenario"], len(order)), r["method"]))
+    print_table(rows)
+    write_csv(rows, args.out)
+    print(f"wrote {args.out}; load average at end: {os.getloadavg()}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

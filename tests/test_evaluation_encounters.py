@@ -1,0 +1,83 @@
+"""Tests of evaluation/encounters.py and of the BlueSky peer's pure parts (no BlueSky needed)."""
+
+from __future__ import annotations
+
+import csv
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from evaluation import encounters
+from flocking import scenarios
+from flocking.vehicles import PAV
+
+RUN_BLUESKY = Path(encounters.__file__).resolve().parent / "peers" / "run_bluesky.py"
+
+
+def _run_bluesky_module():
+    spec = importlib.util.spec_from_file_location("run_bluesky", RUN_BLUESKY)
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_scenarios_fly_the_pav_preset():
+    names = encounters.scenario_names()
+    assert names[:4] == ["circle-8", "circle-16", "circle-32", "circle-64"]
+    for name in ("circle-8", "cross-90"):
+        sc, _ = encounters.build(name)
+        assert sc.vehicle is PAV and sc.params.max_accel == PAV.max_accel
+    with pytest.raises(ValueError, match="`name` must be one of"):
+        encounters.build("circle")
+
+
+def test_pavnav_row_and_csv(tmp_path):
+    sc = scenarios.circle_swap(3, 1_500.0)
+    row = encounters.run_pavnav(sc, "off")
+    assert set(row) == set(encounters.COLUMNS)
+    assert row["agents"] == 3.0 and row["method"] == "pavnav safety off"
+    # the row is the scenario's own summary
+    traj = sc.run()
+    s = sc.summary(traj, baseline=sc.run(alone=True))
+    for key in ("los_events", "min_separation", "arrival_rate", "accel_max", "jerk_max", "extra_time_mean"):
+        assert row[key] == pytest.approx(s[key], nan_ok=True), key
+    assert row["accel_max"] <= PAV.max_accel * (1 + 1e-9)
+    path = tmp_path / "enc.csv"
+    encounters.write_csv([row], path)
+    (back,) = csv.DictReader(path.open())
+    assert float(back["min_separation"]) == pytest.approx(row["min_separation"])
+
+
+def test_bluesky_input_keeps_routes_speed_and_radii():
+    sc = scenarios.crossing_streams(2, angle=60.0)
+    item = encounters.bluesky_input(sc, (46.5, 6.6))
+    assert item["speed"] == pytest.approx(PAV.cruise_speed)
+    assert item["protected_radius"] == PAV.protected_radius
+    assert len(item["routes"]) == 4
+    for k, route in enumerate(item["routes"]):
+        assert np.allclose(route, sc.routes.waypoints[k, : sc.routes.counts[k]])
+    assert item["max_time"] == pytest.approx(sc.steps_for() * sc.params.dt)
+
+
+def test_bluesky_frame_round_trip():
+    """The peer's local frame: metres -> lat/lon -> metres is the identity, and 1 km north is 1 km."""
+    rb = _run_bluesky_module()
+    ref = (51.48, -0.24)
+    xy = np.array([[0.0, 0.0], [1_000.0, 0.0], [0.0, 1_000.0], [-30_000.0, 25_000.0]])
+    lat, lon = zip(*(rb.to_latlon(ref, p) for p in xy), strict=True)
+    assert np.allclose(rb.to_xy(ref, np.array(lat), np.array(lon)), xy, atol=1e-6)
+    assert (lat[2] - ref[0]) * math.pi / 180 * rb.R_EARTH == pytest.approx(1_000.0)
+
+
+def test_bluesky_head_on(tmp_path):
+    """Only where BlueSky's venv exists (it is created by ``python -m evaluation.encounters``)."""
+    if not (encounters.BLUESKY_VENV / "bin" / "python").exists():
+        pytest.skip("BlueSky's venv is absent (evaluation/peers/bluesky/.venv)")
+    sc = scenarios.encounter(180.0, length=1_500.0)
+    (result,) = encounters.run_bluesky([encounters.bluesky_input(sc, (46.5, 6.6))]).values()
+    assert result["arrived"] == 1.0
+    assert result["los_events"] == 0 and result["min_separation"] > 0.9 * PAV.protected_radius
