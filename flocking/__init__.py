@@ -21,6 +21,7 @@ from .neighbours import dense_neighbours, select_neighbours
 from .obstacles import BoundaryPoints, Obstacles, ZoneRepulsion
 from .params import Direction, Params
 from .routes import Migration, Routes
+from .safety import Feasibility, InfeasibleStartError, SafetyFilter, SafetyOutput, SafetyRecord
 from .sim import (
     DEFAULT_PIPELINE,
     ControlTerm,
@@ -42,7 +43,9 @@ __all__ = [
     "BoundaryPoints",
     "ControlTerm",
     "Direction",
+    "Feasibility",
     "FlockingError",
+    "InfeasibleStartError",
     "InvalidParameterError",
     "InvalidStateError",
     "Migration",
@@ -51,6 +54,9 @@ __all__ = [
     "Params",
     "Pipeline",
     "Routes",
+    "SafetyFilter",
+    "SafetyOutput",
+    "SafetyRecord",
     "State",
     "Trajectory",
     "ZoneRepulsion",

@@ -19,7 +19,7 @@ from __future__ import annotations
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +29,9 @@ from .model import flocking_control
 from .neighbours import _cell_order, select_neighbours
 from .params import Params
 from .state import State, Trajectory
+
+if TYPE_CHECKING:
+    from .safety import SafetyFilter
 
 __all__ = [
     "DEFAULT_PIPELINE",
@@ -363,6 +366,11 @@ class Pipeline:
         Extra accelerations the autopilot adds to the flocking control, for example a no-fly-zone repulsion.
     workers : int
         Threads for neighbour selection and the autopilot's pair computations, 1 or 2.
+    safety : SafetyFilter or None
+        A safety filter applied in the autopilot stage: it changes the nominal accelerations (flocking
+        control plus terms) as little as possible so that, within ``max_accel``, pairs keep the protected
+        radius and agents the zones' margin (:class:`~flocking.SafetyFilter`); ``None`` (default) leaves
+        the commands as they are.
     """
 
     select: SelectStage = select_stage
@@ -373,10 +381,15 @@ class Pipeline:
     arrive: ArriveStage = arrive
     terms: tuple[ControlTerm, ...] = ()
     workers: int = 1
+    safety: SafetyFilter | None = None
 
     def __post_init__(self) -> None:
         if self.workers not in (1, 2):
             raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
+        if self.safety is not None and not callable(getattr(self.safety, "commands", None)):
+            raise TypeError(
+                f"`safety` must be a flocking.SafetyFilter or None, but found {type(self.safety).__name__}."
+            )
         object.__setattr__(self, "terms", tuple(self.terms))
 
 
@@ -457,6 +470,8 @@ def step(
     pairs = pipeline.select(state, params, workers=pipeline.workers)
     observations = pipeline.sense(state, pairs, params, rng=rng)
     commands = pipeline.autopilot(observations, params, terms=pipeline.terms, workers=pipeline.workers)
+    if pipeline.safety is not None:
+        commands = pipeline.safety.commands(observations, commands, params)
     accelerations = pipeline.actuate(commands, state, params)
     return pipeline.arrive(pipeline.integrate(state, accelerations, params), params)
 

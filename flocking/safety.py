@@ -1,0 +1,716 @@
+"""A decentralised safety filter for the autopilot: discrete-time braking barriers and a batched small QP.
+
+The flocking command stays the nominal control. :class:`SafetyFilter` changes each agent's acceleration
+as little as possible (least squares) so that, within the acceleration bound ``a_max`` (``params.max_accel``),
+no pair comes closer than the protected radius ``Ds`` and no agent enters a zone inflated by its margin.
+It follows the safety barrier certificates of Wang, Ames and Egerstedt (IEEE T-RO 2017): double
+integrators, braking-distance-aware pairwise constraints, responsibility shared half and half between the
+two agents of a pair (a static zone boundary leaves all of it to the agent), one small QP per agent::
+
+    minimise ||a_i - a_nom_i||^2   subject to   G_i a_i <= b_i,   ||a_i|| <= a_max.
+
+Each agent uses only what it senses: its own state, the positions and velocities of the agents within
+sensor range and the zone edges near it.
+
+Discrete-time barrier
+---------------------
+The simulator integrates ``v+ = v + a dt``, ``q+ = q + v+ dt`` (semi-implicit Euler), so the continuous
+condition ``hdot >= -gamma(h)`` does not carry over as is. The filter uses instead a set that is invariant
+for these discrete dynamics. Let ``f`` be a convex distance function (``||q_i - q_j||`` for a pair; the
+distance from ``q_i`` to one zone edge, a segment, for a zone), ``n = grad f`` (the unit vector away from
+the other agent or the edge), ``c = -n . v`` the closing speed (``v`` the relative velocity) and ``A`` the
+braking capability along ``n`` (``2 a_b`` for a pair, ``a_b`` for a static edge, ``a_b`` slightly below
+``a_max``). The safe set is::
+
+    S = { f - Ds >= max(c, 0)^2 / (2 A) }           (Ds the protected radius, or the zone margin)
+
+and the constraint imposed for the step is ``c+ <= c*`` with ``c+ = -n . v+`` (``n`` the current one)
+and ``c*`` the root of ``c^2 / (2A) + dt c = f - Ds``: linear in the accelerations, ``-n . (a_i - a_j) <=
+(c* - c) / dt``, of which agent ``i`` takes half (all of it for an edge). It is
+
+- *invariant*: ``f(q+) >= n . (q+ - q) + f(q) = f - dt c+`` (convexity), so ``f(q+) - Ds >= c+^2 / (2A)``
+  when ``c+ <= c*``; and convexity again gives ``-grad f(q+) . v+ <= c+``: the closing speed along the new
+  direction is no larger, so the state after the step is in ``S``;
+- *feasible* from ``S``: braking at full capability along ``n`` (``a_i = a_b n``) gives ``c+ = c - A dt``,
+  and ``(c - A dt)^2 / (2A) + dt (c - A dt) = c^2 / (2A) - A dt^2 / 2 <= f - Ds``;
+- *safe*: ``S`` lies in ``f >= Ds``.
+
+So a pair whose two QPs are feasible at every step never comes closer than ``Ds``, and an agent never gets
+closer than the margin to any zone edge, hence (starting outside) never enters a zone's margin; both hold
+exactly on whole trajectories, up to the guard bands below. Several constraints of one agent can be jointly
+infeasible (an agent squeezed between two others); the filter then brakes at full capability along its
+most demanding constraint and counts the event (:attr:`SafetyRecord.fallbacks`): the guarantee then
+rests on the other agents' halves and is not proved.
+
+A pair or an edge farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
+possible closing speed (twice the fastest agent's speed plus ``a_max dt`` each), cannot violate its
+constraint in the step, so agents only need to see that far: the filter finds its own neighbours within
+``min(sensor_range, that radius)`` and records in :attr:`SafetyRecord.short_range` the steps where the
+sensors do not reach it (the guarantee is then void).
+
+Actuators: :func:`~flocking.actuate` scales the commanded change of velocity by ``k = 1 - exp(-dt/tau)``
+(``k = 1`` without lag) and clips the acceleration to ``max_accel`` and the speed to ``max_speed``. The
+filter predicts that (the nominal acceleration is ``clip(k u_nom)``) and inverts it (the command for an
+acceleration ``a`` is ``v + dt a / k``). For agents with constraints it adds a speed constraint
+``v^ . (v + a dt) <= sqrt(vmax^2 - (a_max dt)^2)``, which with ``||a|| <= a_max`` keeps the speed within
+``max_speed`` so that the actuator's speed clip never undoes the filter. There is no jerk bound.
+
+Guard bands: braking uses ``a_b = (1 - 1e-3) a_max`` while the QP allows ``(1 - 1e-9) a_max``, and the
+barrier keeps ``Ds (1 + 1e-6) + 1e-9``, so that rounding cannot push a state out of ``S`` by more than the
+slack.
+
+Deadlocks: when a pair constraint is violated by the nominal and the approach is within 15 degrees of
+head-on (relative velocity, or for agents nearly at rest the nominal itself, pointing at the neighbour),
+the nominal gets a lateral bias to the right of the direction to the neighbour (``bias * a_max`` in the
+horizontal plane): both agents of a head-on pair turn right, and symmetric swaps turn into a roundabout.
+The flocking terms are otherwise untouched: a safe nominal is returned exactly.
+
+Solver: each agent keeps its ``k`` most demanding constraints (smallest bound ``b``; constraints with
+``b >= a_max`` can never bind and are dropped first; the count of others dropped is recorded) plus the speed
+constraint. The QP is solved exactly by enumerating its active sets (at most ``dim`` planes, or the disk
+and at most ``dim - 1`` planes) in a batch over all agents whose nominal is not safe; the candidate
+closest to the nominal among the feasible ones is the optimum (the problem is strictly convex).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from .errors import FlockingError, InvalidParameterError
+from .neighbours import select_neighbours
+from .obstacles import Obstacles
+from .params import Params
+from .sim import Observations
+from .state import State
+
+__all__ = [
+    "Feasibility",
+    "InfeasibleStartError",
+    "SafetyFilter",
+    "SafetyOutput",
+    "SafetyRecord",
+    "solve_qp",
+]
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+_BRAKE = 1.0 - 1e-3  # braking capability assumed by the barrier, as a fraction of max_accel
+_DISK = 1.0 - 1e-9  # radius of the QP's acceleration disk, as a fraction of max_accel
+_HEAD_ON = math.cos(math.radians(15.0))
+_ON_CHOICES = ("record", "raise")
+
+
+class InfeasibleStartError(FlockingError, ValueError):
+    """Agents start where the acceleration bound cannot keep them safe (and ``on_infeasible="raise"``)."""
+
+
+@dataclass
+class SafetyRecord:
+    """Counts that a :class:`SafetyFilter` accumulates over the steps it filters (reset with :meth:`reset`).
+
+    Attributes
+    ----------
+    steps : int
+        Steps filtered.
+    changed : int
+        Agent-steps whose command was changed.
+    fallbacks : int
+        Agent-steps whose QP was infeasible (full braking along the most demanding constraint).
+    infeasible_pairs, infeasible_zones : int
+        Constraint-steps of a pair (counted once per agent) or an agent and a zone edge found outside the
+        safe set: inside each other's braking distance, or within braking distance of a zone's margin.
+    dropped : int
+        Constraints beyond the cap ``k`` of an agent that could bind and were left out.
+    short_range : int
+        Steps where the sensor range was shorter than the distance the guarantee needs.
+    """
+
+    steps: int = 0
+    changed: int = 0
+    fallbacks: int = 0
+    infeasible_pairs: int = 0
+    infeasible_zones: int = 0
+    dropped: int = 0
+    short_range: int = 0
+
+    def reset(self) -> None:
+        """Set every count to zero."""
+        for name in self.__dataclass_fields__:
+            setattr(self, name, 0)
+
+
+@dataclass(frozen=True)
+class SafetyOutput:
+    """The result of :meth:`SafetyFilter.filter` for one step.
+
+    Attributes
+    ----------
+    accelerations : (n, dim) ndarray
+        The accelerations to apply, ``||a|| <= max_accel``.
+    changed : (n,) bool ndarray
+        Agents whose nominal acceleration was not safe and was changed.
+    fallback : (n,) bool ndarray
+        Agents whose QP was infeasible.
+    infeasible_pairs, infeasible_zones, dropped : int
+        As in :class:`SafetyRecord`, for this step.
+    short_range : bool
+        Whether the sensors did not reach as far as the guarantee needs.
+    """
+
+    accelerations: FloatArray
+    changed: NDArray[np.bool_]
+    fallback: NDArray[np.bool_]
+    infeasible_pairs: int
+    infeasible_zones: int
+    dropped: int
+    short_range: bool
+
+
+@dataclass(frozen=True)
+class Feasibility:
+    """Where a state lies outside the filter's safe set (:meth:`SafetyFilter.check`).
+
+    Attributes
+    ----------
+    pairs : (p, 2) int ndarray
+        Rows ``(i, j)``, ``i < j``, of the pairs inside each other's braking distance (or closer than the
+        protected radius).
+    zone_agents : (z,) int ndarray
+        Rows of the agents inside a zone, or within braking distance of its margin.
+    """
+
+    pairs: IntArray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.intp))
+    zone_agents: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+
+    @property
+    def count(self) -> int:
+        """Number of infeasible pairs plus infeasible agents near zones."""
+        return len(self.pairs) + len(self.zone_agents)
+
+
+def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
+    value = float(value)
+    if not math.isfinite(value) or value < 0.0 or (value == 0.0 and not allow_zero):
+        kind = "non-negative" if allow_zero else "positive"
+        raise InvalidParameterError(f"`{name}` must be finite and {kind}, but found {value!r}.")
+    return value
+
+
+def _norms(x: FloatArray) -> FloatArray:
+    return np.sqrt(np.einsum("...i,...i->...", x, x))
+
+
+def _clip(x: FloatArray, bound: float) -> FloatArray:
+    norms = _norms(x)
+    scale = np.divide(bound, norms, out=np.ones_like(norms), where=norms > bound)
+    return x * scale[..., None]
+
+
+def _closing_bound(gap: FloatArray, brake: float, dt: float) -> FloatArray:
+    """``c*``: the root of ``c^2 / (2 brake) + dt c = gap`` (0 where ``gap <= 0``), computed stably."""
+    gap = np.maximum(gap, 0.0)
+    return 2.0 * gap / (dt + np.sqrt(dt * dt + 2.0 * gap / brake))
+
+
+def _reach(closing: float, protected: float, brake: float, dt: float) -> float:
+    """Distance beyond which a constraint of braking capability `brake` cannot bind within a step at a
+    closing speed of at most `closing` (after the step)."""
+    return protected + closing * closing / (2.0 * brake) + dt * closing
+
+
+def solve_qp(
+    nominal: FloatArray, g: FloatArray, b: FloatArray, radius: float, /
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Batched exact least-squares projection: ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= radius``.
+
+    The optimum of this strictly convex problem is the projection of `nominal` onto the face of one active
+    set: at most ``dim`` planes, or the sphere and at most ``dim - 1`` planes. Every such candidate is
+    computed for every problem at once; the feasible one nearest to `nominal` is returned.
+
+    Parameters
+    ----------
+    nominal : (m, dim) ndarray
+        The points to project.
+    g : (m, k, dim) ndarray
+        Constraint normals; rows of zeros with ``b = inf`` are padding.
+    b : (m, k) ndarray
+        Constraint bounds.
+    radius : float
+        Radius of the disk, > 0.
+
+    Returns
+    -------
+    u : (m, dim) ndarray
+        The solutions (where infeasible, `nominal` clipped to the disk).
+    feasible : (m,) bool ndarray
+        Whether each problem had a feasible point (to a relative tolerance of 1e-9).
+
+    Time complexity: O(m C(k, dim) dim^3).
+    """
+    m, k, dim = g.shape
+    scale = max(radius, 1e-300)
+    tol = 1e-9 * scale
+    best = np.full(m, np.inf)
+    out = _clip(nominal, radius)
+    found = np.zeros(m, dtype=bool)
+
+    def consider(x: FloatArray, valid: NDArray[np.bool_]) -> None:
+        ok = valid & np.isfinite(x).all(axis=1)
+        ok &= _norms(x) <= radius + tol
+        ok &= (np.einsum("mkd,md->mk", g, np.where(ok[:, None], x, 0.0)) <= b + tol).all(axis=1)
+        cost = np.einsum("md,md->m", x - nominal, x - nominal)
+        take = ok & (cost < best)
+        best[take] = cost[take]
+        out[take] = x[take]
+        found[take] = True
+
+    every = np.ones(m, dtype=bool)
+    consider(nominal, every)
+    consider(_clip(nominal, radius), every)
+    for size in range(1, min(k, dim) + 1):
+        for rows in itertools.combinations(range(k), size):
+            gs = g[:, rows, :]  # (m, s, d)
+            hs = b[:, rows]
+            valid = np.isfinite(hs).all(axis=1)
+            gram = np.einsum("msd,mtd->mst", gs, gs)
+            det = np.linalg.det(gram)
+            valid &= np.abs(det) > 1e-12
+            gram[~valid] = np.eye(size)
+            hs = np.where(valid[:, None], hs, 0.0)
+            # the affine set {gs x = hs}: its point nearest to the origin and the projection of nominal
+            centre = np.einsum("msd,ms->md", gs, np.linalg.solve(gram, hs[..., None])[..., 0])
+            resid = np.einsum("msd,md->ms", gs, nominal) - hs
+            proj = nominal - np.einsum("msd,ms->md", gs, np.linalg.solve(gram, resid[..., None])[..., 0])
+            consider(proj, valid)
+            if size < dim:  # the sphere within the affine set
+                rho_sq = radius * radius - np.einsum("md,md->m", centre, centre)
+                w = proj - centre
+                wn = _norms(w)
+                sphere_ok = valid & (rho_sq >= 0.0) & (wn > 0.0)
+                x = centre + np.sqrt(np.maximum(rho_sq, 0.0))[:, None] * np.divide(
+                    w, wn[:, None], out=np.zeros_like(w), where=wn[:, None] > 0.0
+                )
+                consider(x, sphere_ok)
+    # candidates may sit on the sphere up to rounding: put them within it exactly
+    return _clip(out, radius), found
+
+
+class SafetyFilter:
+    """Decentralised safety filter of the autopilot (see the module docstring for the argument).
+
+    Parameters
+    ----------
+    protected_radius : float
+        No two agents may come closer than this, > 0.
+    zones : Obstacles, iterable of zones or None, keyword-only
+        The no-fly zones (see :class:`~flocking.Obstacles`); ``None`` means none.
+    zone_margin : float, keyword-only
+        Agents keep at least this distance from every zone, >= 0.
+    k : int, keyword-only
+        Most constraints kept per agent (the most demanding ones), >= 1 (default 6).
+    bias : float, keyword-only
+        Strength of the right-hand tie-break as a fraction of ``max_accel``, in ``[0, 1]`` (default 0.5).
+    on_infeasible : str, keyword-only
+        ``"record"`` (default): count states outside the safe set in :attr:`record`; ``"raise"``: raise
+        :class:`InfeasibleStartError` as well.
+
+    Attributes
+    ----------
+    record : SafetyRecord
+        Counts accumulated over the filtered steps.
+
+    Raises
+    ------
+    InvalidParameterError
+        If an option is out of range.
+
+    Examples
+    --------
+    Two agents 10 m apart closing at 8 m/s with a 2 m protected radius and 2 m/s^2 (a braking distance of
+    8 m): the filter brakes.
+
+    >>> from flocking import Params
+    >>> f = SafetyFilter(2.0)
+    >>> q = np.array([[0.0, 0.0], [10.0, 0.0]])
+    >>> v = np.array([[4.0, 0.0], [-4.0, 0.0]])
+    >>> pairs = np.array([0]), np.array([1])
+    >>> obs = Observations(q, v, q, *pairs, q[[1]] - q[[0]], v[[1]] - v[[0]], True)
+    >>> out = f.filter(obs, np.zeros((2, 2)), Params(max_accel=2.0))
+    >>> out.changed.tolist(), bool(out.accelerations[0, 0] < 0.0)
+    ([True, True], True)
+    """
+
+    def __init__(
+        self,
+        protected_radius: float,
+        /,
+        *,
+        zones: Obstacles | Iterable[Any] | None = None,
+        zone_margin: float = 0.0,
+        k: int = 6,
+        bias: float = 0.5,
+        on_infeasible: str = "record",
+    ) -> None:
+        self.protected_radius = _positive("protected_radius", protected_radius)
+        self.zone_margin = _positive("zone_margin", zone_margin, allow_zero=True)
+        if zones is None or isinstance(zones, Obstacles):
+            self.obstacles = zones
+        else:
+            self.obstacles = Obstacles(zones)
+        if self.obstacles is not None and self.obstacles.n_zones == 0:
+            self.obstacles = None
+        if isinstance(k, bool) or not isinstance(k, int | np.integer) or k < 1:
+            raise InvalidParameterError(f"`k` must be a positive integer, but found {k!r}.")
+        self.k = int(k)
+        self.bias = _positive("bias", bias, allow_zero=True)
+        if self.bias > 1.0:
+            raise InvalidParameterError(f"`bias` must be in [0, 1], but found {bias!r}.")
+        if on_infeasible not in _ON_CHOICES:
+            valid = ", ".join(repr(c) for c in _ON_CHOICES)
+            raise InvalidParameterError(f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}.")
+        self.on_infeasible = on_infeasible
+        self.record = SafetyRecord()
+        # guard bands (module docstring)
+        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-9
+        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-9
+
+    def __repr__(self) -> str:
+        return (
+            f"SafetyFilter({self.protected_radius}, zones={self.obstacles!r}, "
+            f"zone_margin={self.zone_margin}, k={self.k})"
+        )
+
+    # ------------------------------------------------------------------------------------------------
+    # constraints
+
+    @staticmethod
+    def _limits(params: Params) -> tuple[float, float, float]:
+        a_max = params.max_accel
+        if not math.isfinite(a_max):
+            raise InvalidParameterError(
+                f"A SafetyFilter needs a finite `max_accel` in `params`, but found {a_max!r}."
+            )
+        return a_max, _BRAKE * a_max, _DISK * a_max
+
+    def _pairs(
+        self, o: Observations, params: Params, vmax: float
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, bool]:
+        """Directed observations (agent, neighbour, q_agent - q_neighbour, v_agent - v_neighbour) within the
+        distance the guarantee needs, and whether the sensors fall short of it."""
+        a_max, brake, _ = self._limits(params)
+        closing = 2.0 * (vmax + a_max * params.dt)
+        need = _reach(closing, self._ds, 2.0 * brake, params.dt)
+        radius = min(params.sensor_range, need)
+        short = params.sensor_range < need
+        if o.mutual and radius > params.selection_radius:
+            i, j = select_neighbours(o.positions, radius)
+            dq = o.positions[i] - o.positions[j]
+            dv = o.velocities[i] - o.velocities[j]
+        else:  # what the autopilot's sensors report (noisy ones report both directions)
+            i, j, dq, dv = o.i, o.j, -o.dq, -o.dp
+            keep = _norms(dq) <= radius
+            i, j, dq, dv = i[keep], j[keep], dq[keep], dv[keep]
+        if o.mutual:
+            i, j = np.concatenate([i, j]), np.concatenate([j, i])
+            dq, dv = np.concatenate([dq, -dq]), np.concatenate([dv, -dv])
+        return i, j, dq, dv, short
+
+    def _pair_rows(
+        self, o: Observations, params: Params, vmax: float
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_], bool]:
+        """Rows ``g . a_agent <= b`` of the pair constraints: (agent, g, b, relative velocity and distance
+        for the tie-break, outside-the-safe-set flags, short range)."""
+        _, brake, _ = self._limits(params)
+        agent, _, dq, dv, short = self._pairs(o, params, vmax)
+        dist = _norms(dq)
+        n = np.divide(dq, dist[:, None], out=np.zeros_like(dq), where=dist[:, None] > 0.0)
+        coincident = dist == 0.0
+        if coincident.any():  # no direction: any unit vector, deterministically
+            n[coincident, 0] = 1.0
+        c = -np.einsum("md,md->m", n, dv)
+        gap = dist - self._ds
+        big = 2.0 * brake
+        outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * big) - 1e-9 * max(1.0, self.protected_radius)
+        b = (_closing_bound(gap, big, params.dt) - c) / (2.0 * params.dt)
+        return agent, -n, b, dv, dist, outside, short
+
+    def _tie_break(
+        self,
+        o: Observations,
+        params: Params,
+        a0: FloatArray,
+        agent: IntArray,
+        towards: FloatArray,
+        violated: NDArray[np.bool_],
+        dv: FloatArray,
+        dist: FloatArray,
+    ) -> FloatArray:
+        """The right-hand bias (n, dim) of the nominal accelerations, from the pair rows (`towards` is the
+        unit vector to the neighbour): where the constraint is violated and the approach (relative
+        velocity, or the nominal when at relative rest) is within 15 degrees of head-on, or where a slow
+        agent (speed below ``max_accel`` times 1 s) has its goal beyond a neighbour within the flocking
+        range ``r`` within 15 degrees (the flocking potential's own head-on equilibrium)."""
+        n, dim = a0.shape
+        push = np.zeros((n, dim))
+        if self.bias == 0.0 or not len(agent) or dim < 2:
+            return push
+        a_max = params.max_accel
+        speed = _norms(dv)
+        ref = np.where((speed > 1e-9 * max(1.0, a_max))[:, None], dv, a0[agent])
+        refn = _norms(ref)
+        cos = np.divide(np.einsum("md,md->m", ref, towards), refn, out=np.zeros(len(agent)), where=refn > 0)
+        active = violated & (cos > _HEAD_ON)
+        goal = o.targets[agent] - o.positions[agent]
+        goal_dist = _norms(goal)
+        cos_goal = np.divide(
+            np.einsum("md,md->m", goal, towards), goal_dist, out=np.zeros(len(agent)), where=goal_dist > 0
+        )
+        assert params.r is not None
+        slow = _norms(o.velocities[agent]) < a_max * 1.0
+        stuck = slow & (dist < params.r) & (goal_dist > dist) & (cos_goal > _HEAD_ON)
+        rows = np.flatnonzero(active | stuck)
+        if not len(rows):
+            return push
+        t = towards[rows]
+        right = np.zeros_like(t)
+        right[:, 0], right[:, 1] = t[:, 1], -t[:, 0]
+        rn = _norms(right)
+        vertical = rn == 0.0
+        right[vertical, 0], rn[vertical] = 1.0, 1.0
+        right /= rn[:, None]
+        for d in range(dim):
+            push[:, d] = np.bincount(agent[rows], weights=right[:, d], minlength=n)
+        return _clip(push * (self.bias * a_max), self.bias * a_max)
+
+    def _zone_rows(
+        self, q: FloatArray, v: FloatArray, params: Params, vmax: float
+    ) -> tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+        """Rows of the zone constraints, one per (agent, edge) closer than the distance needed."""
+        obs = self.obstacles
+        dim = q.shape[1]
+        empty = np.zeros(0, dtype=np.intp)
+        if obs is None or obs._tree is None or len(q) == 0:
+            return empty, np.zeros((0, dim)), np.zeros(0), np.zeros(0, dtype=bool)
+        a_max, brake, _ = self._limits(params)
+        closing = vmax + a_max * params.dt
+        within = _reach(closing, self._margin, brake, params.dt)
+        q2 = np.ascontiguousarray(q[:, :2])
+        found = cKDTree(q2).sparse_distance_matrix(obs._tree, within + obs._half, output_type="ndarray")
+        agent = found["i"].astype(np.intp)
+        edge = obs._piece_edge[found["j"]]
+        key = np.unique(agent * len(obs._a) + edge)  # one row per (agent, edge)
+        agent, edge = key // len(obs._a), key % len(obs._a)
+        foot, dist = obs._project(q2, agent, edge)
+        near = dist < within
+        agent, edge, foot, dist = agent[near], edge[near], foot[near], dist[near]
+        gap2 = q2[agent] - foot
+        n2 = np.divide(gap2, dist[:, None], out=obs._normal[edge].copy(), where=dist[:, None] > 0.0)
+        n = np.zeros((len(agent), dim))
+        n[:, :2] = n2
+        c = -np.einsum("md,md->m", n, v[agent])
+        gap = dist - self._margin
+        outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * brake) - 1e-9 * max(1.0, self.zone_margin)
+        b = (_closing_bound(gap, brake, params.dt) - c) / params.dt
+        return agent, -n, b, outside
+
+    # ------------------------------------------------------------------------------------------------
+    # the filter
+
+    def filter(self, observations: Observations, nominal: FloatArray, params: Params, /) -> SafetyOutput:
+        """The safe accelerations nearest to the `nominal` ones (the accelerations the actuators would apply).
+
+        Parameters
+        ----------
+        observations : Observations
+            What the sensors report (stage 2).
+        nominal : (n, dim) ndarray
+            The nominal accelerations; those beyond ``max_accel`` are first clipped as the actuators would.
+        params : Params
+            Supplies ``dt``, ``max_accel`` (must be finite), ``max_speed`` and the sensor range.
+
+        Returns
+        -------
+        SafetyOutput
+            The accelerations and what the filter did.
+
+        Raises
+        ------
+        InvalidParameterError
+            If ``params.max_accel`` is infinite.
+        InfeasibleStartError
+            With ``on_infeasible="raise"``, if a pair or an agent near a zone is outside the safe set.
+
+        Time complexity: O(n log n + m) for the constraints, O(n' C(k + 1, dim)) for the n' agents whose
+        nominal is not safe.
+        """
+        a_max, _, disk = self._limits(params)
+        o = observations
+        q, v = o.positions, o.velocities
+        n, dim = q.shape
+        nominal = np.asarray(nominal, dtype=np.float64)
+        a0 = _clip(nominal, a_max)
+        vmax = float(_norms(v).max()) if n else 0.0
+        agent, g, b, dv, dist, outside, short = self._pair_rows(o, params, vmax)
+        n_pairs = len(agent)
+        infeasible_pairs = int(outside.sum())
+        za, zg, zb, zout = self._zone_rows(q, v, params, vmax)
+        infeasible_zones = int(zout.sum())
+        if self.on_infeasible == "raise" and (infeasible_pairs or infeasible_zones):
+            raise InfeasibleStartError(
+                f"{infeasible_pairs} pair observations and {infeasible_zones} agent-edge pairs are inside "
+                f"their braking distance (`protected_radius` {self.protected_radius}, `zone_margin` "
+                f"{self.zone_margin}, `max_accel` {a_max})."
+            )
+        agent = np.concatenate([agent, za])
+        g = np.concatenate([g, zg])
+        b = np.concatenate([b, zb])
+        # constraints that can never bind are dropped
+        binding = b < a_max
+        agent, g, b = agent[binding], g[binding], b[binding]
+        pair_row = np.flatnonzero(binding[:n_pairs])
+        n_pairs = len(pair_row)
+        dv, dist = dv[pair_row], dist[pair_row]
+        violated = np.einsum("md,md->m", g, a0[agent]) > b
+        push = self._tie_break(o, params, a0, agent[:n_pairs], g[:n_pairs], violated[:n_pairs], dv, dist)
+        pushed = push.any(axis=1)
+        nominal_b = a0
+        if pushed.any():
+            nominal_b = _clip(a0 + push, a_max)
+            violated = np.einsum("md,md->m", g, nominal_b[agent]) > b
+        need = np.zeros(n, dtype=bool)
+        need[agent[violated]] = True
+        result = a0.copy()
+        fallback = np.zeros(n, dtype=bool)
+        dropped = 0
+        rows = np.flatnonzero(need)
+        if len(rows):
+            mine = need[agent]
+            agent, g, b = agent[mine], g[mine], b[mine]
+            order = np.lexsort((b, agent))
+            agent, g, b = agent[order], g[order], b[order]
+            start = np.searchsorted(agent, agent, side="left")
+            rank = np.arange(len(agent)) - start
+            keep = rank < self.k
+            dropped = int((~keep).sum())
+            agent, g, b, rank = agent[keep], g[keep], b[keep], rank[keep]
+            slot = np.full(n, -1, dtype=np.intp)
+            slot[rows] = np.arange(len(rows))
+            gk = np.zeros((len(rows), self.k + 1, dim))
+            bk = np.full((len(rows), self.k + 1), np.inf)
+            gk[slot[agent], rank] = g
+            bk[slot[agent], rank] = b
+            vmax_p = params.max_speed
+            if math.isfinite(vmax_p) and vmax_p > 2.0 * a_max * params.dt:
+                vr = v[rows]
+                speed = _norms(vr)
+                moving = speed > 0.0
+                limit = math.sqrt(vmax_p**2 - (a_max * params.dt) ** 2)
+                gk[moving, self.k] = vr[moving] / speed[moving, None]
+                bk[moving, self.k] = (limit - speed[moving]) / params.dt
+            u, ok = solve_qp(nominal_b[rows], gk, bk, disk)
+            bad = np.flatnonzero(~ok)
+            if len(bad):  # brake at full capability along the most demanding constraint
+                first = np.argmin(bk[bad, : self.k], axis=1)
+                u[bad] = -gk[bad, first] * disk
+                fallback[rows[bad]] = True
+            result[rows] = u
+        result[pushed & ~need] = nominal_b[pushed & ~need]
+        changed = need | pushed
+        out = SafetyOutput(
+            result, changed, fallback, infeasible_pairs, infeasible_zones, dropped, bool(short)
+        )
+        rec = self.record
+        rec.steps += 1
+        rec.changed += int(changed.sum())
+        rec.fallbacks += int(fallback.sum())
+        rec.infeasible_pairs += infeasible_pairs
+        rec.infeasible_zones += infeasible_zones
+        rec.dropped += dropped
+        rec.short_range += int(short)
+        return out
+
+    def commands(self, observations: Observations, commands: FloatArray, params: Params, /) -> FloatArray:
+        """The pipeline hook: velocity commands whose accelerations, through :func:`~flocking.actuate`, are
+        the filter's safe ones; commands whose nominal is safe are returned unchanged.
+
+        Parameters
+        ----------
+        observations : Observations
+            What the sensors report.
+        commands : (n, dim) ndarray
+            The autopilot's velocity commands ``v + dt u_nom``.
+        params : Params
+            As :meth:`filter`.
+
+        Returns
+        -------
+        (n, dim) ndarray
+            Velocity commands.
+        """
+        v = observations.velocities
+        dt = params.dt
+        lag = -math.expm1(-dt / params.tau) if params.tau > 0.0 else 1.0
+        nominal = (commands - v) * (lag / dt)  # what the actuators would apply, before the clip
+        out = self.filter(observations, nominal, params)
+        if not out.changed.any():
+            return commands
+        result = commands.copy()
+        rows = out.changed
+        result[rows] = v[rows] + out.accelerations[rows] * (dt / lag)
+        return result
+
+    def check(self, state: State, params: Params, /) -> Feasibility:
+        """The pairs and the agents that start outside the safe set, including agents inside a zone.
+
+        Parameters
+        ----------
+        state : State
+            The agents.
+        params : Params
+            Supplies ``max_accel`` and ``dt``.
+
+        Returns
+        -------
+        Feasibility
+            The pairs inside each other's braking distance and the agents inside a zone or within braking
+            distance of its margin.
+
+        Raises
+        ------
+        InfeasibleStartError
+            With ``on_infeasible="raise"``, if any.
+        """
+        _, brake, _ = self._limits(params)
+        q, v = state.positions, state.velocities
+        vmax = float(_norms(v).max()) if state.n else 0.0
+        need = _reach(2.0 * vmax, self._ds, 2.0 * brake, 0.0) * (1.0 + 1e-9)
+        i, j = select_neighbours(q, need) if state.n else (np.zeros(0, np.intp),) * 2
+        dq, dv = q[i] - q[j], v[i] - v[j]
+        dist = _norms(dq)
+        c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
+        bad = dist - self._ds < np.maximum(c, 0.0) ** 2 / (4.0 * brake)
+        pairs = np.column_stack([i[bad], j[bad]]).astype(np.intp)
+        zone_agents = np.zeros(0, dtype=np.intp)
+        if self.obstacles is not None and state.n:
+            inside = self.obstacles.contains(q).any(axis=1)
+            za, _, _, zout = self._zone_rows(q, v, params, vmax)
+            zone_agents = np.union1d(np.flatnonzero(inside), za[zout]).astype(np.intp)
+        result = Feasibility(pairs, zone_agents)
+        if self.on_infeasible == "raise" and result.count:
+            raise InfeasibleStartError(
+                f"{len(pairs)} pairs start inside each other's braking distance and {len(zone_agents)} "
+                f"agents inside a zone or its margin's braking distance (first pairs "
+                f"{pairs[:5].tolist()}, agents {zone_agents[:5].tolist()})."
+            )
+        return result
