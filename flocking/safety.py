@@ -38,8 +38,8 @@ and ``c*`` the root of ``c^2 / (2A) + dt c = f - Ds``: linear in the acceleratio
 So a pair whose two QPs are feasible at every step never comes closer than ``Ds``, and an agent never gets
 closer than the margin to any zone edge, hence (starting outside) never enters a zone's margin; both hold
 exactly on whole trajectories, up to the guard bands below. Several constraints of one agent can be jointly
-infeasible (an agent squeezed between two others); the filter then brakes at full capability along its
-most demanding constraint and counts the event (:attr:`SafetyRecord.fallbacks`): the guarantee then
+infeasible (an agent squeezed between two others); the filter then applies the full acceleration in the
+direction that least violates the worst of them and counts the event (:attr:`SafetyRecord.fallbacks`): the guarantee then
 rests on the other agents' halves and is not proved.
 
 A pair or an edge farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
@@ -124,7 +124,7 @@ class SafetyRecord:
     changed : int
         Agent-steps whose command was changed.
     fallbacks : int
-        Agent-steps whose QP was infeasible (full braking along the most demanding constraint).
+        Agent-steps whose QP was infeasible (the full acceleration that least violates the worst constraint).
     infeasible_pairs, infeasible_zones : int
         Constraint-steps of a pair (counted once per agent) or an agent and a zone edge found outside the
         safe set: inside each other's braking distance, or within braking distance of a zone's margin.
@@ -306,6 +306,22 @@ def solve_qp(
     return _clip(out, radius), found
 
 
+def _least_violation(g: FloatArray, b: FloatArray, radius: float) -> FloatArray:
+    """The fallback of infeasible QPs: the acceleration of norm `radius` that minimises the largest
+    violation ``max_k (g_k . u - b_k)``, among 72 directions in the plane of the first two axes and the
+    directions ``-g_k`` of full braking along each constraint (a discrete minimax, for (m, k, dim) rows)."""
+    m, k, dim = g.shape
+    angles = np.linspace(0.0, 2.0 * np.pi, 72, endpoint=False)
+    ring = np.zeros((72, dim))
+    ring[:, 0], ring[:, 1] = np.cos(angles), np.sin(angles)
+    dirs = np.concatenate([np.broadcast_to(ring, (m, 72, dim)), -g], axis=1) * radius  # (m, 72 + k, dim)
+    finite = np.isfinite(b)
+    excess = np.einsum("mcd,mkd->mck", dirs, g) - np.where(finite, b, 0.0)[:, None, :]
+    worst = np.where(finite[:, None, :], excess, -np.inf).max(axis=2)
+    pick = np.argmin(worst, axis=1)
+    return dirs[np.arange(m), pick]
+
+
 class SafetyFilter:
     """Decentralised safety filter of the autopilot (see the module docstring for the argument).
 
@@ -360,6 +376,7 @@ class SafetyFilter:
         zone_margin: float = 0.0,
         k: int = 6,
         bias: float = 0.5,
+        share: float = 0.5,
         on_infeasible: str = "record",
     ) -> None:
         self.protected_radius = _positive("protected_radius", protected_radius)
@@ -376,6 +393,9 @@ class SafetyFilter:
         self.bias = _positive("bias", bias, allow_zero=True)
         if self.bias > 1.0:
             raise InvalidParameterError(f"`bias` must be in [0, 1], but found {bias!r}.")
+        self.share = _positive("share", share)
+        if self.share > 1.0:
+            raise InvalidParameterError(f"`share` must be in (0, 1], but found {share!r}.")
         if on_infeasible not in _ON_CHOICES:
             valid = ", ".join(repr(c) for c in _ON_CHOICES)
             raise InvalidParameterError(f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}.")
@@ -410,7 +430,7 @@ class SafetyFilter:
         distance the guarantee needs, and whether the sensors fall short of it."""
         a_max, brake, _ = self._limits(params)
         closing = 2.0 * (vmax + a_max * params.dt)
-        need = _reach(closing, self._ds, 2.0 * brake, params.dt)
+        need = _reach(closing, self._ds, 2.0 * brake * self.share, params.dt)
         radius = min(params.sensor_range, need)
         short = params.sensor_range < need
         if o.mutual and radius > params.selection_radius:
@@ -440,7 +460,7 @@ class SafetyFilter:
             n[coincident, 0] = 1.0
         c = -np.einsum("md,md->m", n, dv)
         gap = dist - self._ds
-        big = 2.0 * brake
+        big = 2.0 * brake * self.share
         outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * big) - 1e-9 * max(1.0, self.protected_radius)
         b = (_closing_bound(gap, big, params.dt) - c) / (2.0 * params.dt)
         return agent, -n, b, dv, dist, outside, short
@@ -620,9 +640,8 @@ class SafetyFilter:
                 bk[moving, self.k] = (limit - speed[moving]) / params.dt
             u, ok = solve_qp(nominal_b[rows], gk, bk, disk)
             bad = np.flatnonzero(~ok)
-            if len(bad):  # brake at full capability along the most demanding constraint
-                first = np.argmin(bk[bad, : self.k], axis=1)
-                u[bad] = -gk[bad, first] * disk
+            if len(bad):
+                u[bad] = _least_violation(gk[bad], bk[bad], disk)
                 fallback[rows[bad]] = True
             result[rows] = u
         result[pushed & ~need] = nominal_b[pushed & ~need]
@@ -694,12 +713,12 @@ class SafetyFilter:
         _, brake, _ = self._limits(params)
         q, v = state.positions, state.velocities
         vmax = float(_norms(v).max()) if state.n else 0.0
-        need = _reach(2.0 * vmax, self._ds, 2.0 * brake, 0.0) * (1.0 + 1e-9)
+        need = _reach(2.0 * vmax, self._ds, 2.0 * brake * self.share, 0.0) * (1.0 + 1e-9)
         i, j = select_neighbours(q, need) if state.n else (np.zeros(0, np.intp),) * 2
         dq, dv = q[i] - q[j], v[i] - v[j]
         dist = _norms(dq)
         c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
-        bad = dist - self._ds < np.maximum(c, 0.0) ** 2 / (4.0 * brake)
+        bad = dist - self._ds < np.maximum(c, 0.0) ** 2 / (4.0 * brake * self.share)
         pairs = np.column_stack([i[bad], j[bad]]).astype(np.intp)
         zone_agents = np.zeros(0, dtype=np.intp)
         if self.obstacles is not None and state.n:
