@@ -56,7 +56,8 @@ acceleration ``a`` is ``v + dt a / k``). For agents with constraints it adds a s
 ``max_speed`` so that the actuator's speed clip never undoes the filter. There is no jerk bound.
 
 Guard bands: braking uses ``a_b = (1 - 1e-3) a_max`` while the QP allows ``(1 - 1e-9) a_max``, and the
-barrier keeps ``Ds (1 + 1e-6) + 1e-9``, so that rounding cannot push a state out of ``S`` by more than the
+barrier keeps ``Ds (1 + 1e-6) + 1e-6`` (the same for the margin: at least a micrometre, so that the
+direction to a vertex is well conditioned), so that rounding cannot push a state out of ``S`` by more than the
 slack.
 
 Deadlocks: when a pair constraint is violated by the nominal and the approach is within 15 degrees of
@@ -401,9 +402,10 @@ class SafetyFilter:
             raise InvalidParameterError(f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}.")
         self.on_infeasible = on_infeasible
         self.record = SafetyRecord()
+        self._convex_start: NDArray[np.bool_] | None = None
         # guard bands (module docstring)
-        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-9
-        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-9
+        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6
+        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6
 
     def __repr__(self) -> str:
         return (
@@ -531,11 +533,17 @@ class SafetyFilter:
         edge = obs._piece_edge[found["j"]]
         key = np.unique(agent * len(obs._a) + edge)  # one row per (agent, edge)
         agent, edge = key // len(obs._a), key % len(obs._a)
-        foot, dist = obs._project(q2, agent, edge)
+        foot, dist, t = obs._project(q2, agent, edge, with_t=True)
         near = dist < within
-        agent, edge, foot, dist = agent[near], edge[near], foot[near], dist[near]
+        agent, edge, foot, dist, t = agent[near], edge[near], foot[near], dist[near], t[near]
+        keep = self._not_shadowed(agent, edge, t)
+        agent, edge, foot, dist, t = agent[keep], edge[keep], foot[keep], dist[keep], t[keep]
         gap2 = q2[agent] - foot
         n2 = np.divide(gap2, dist[:, None], out=obs._normal[edge].copy(), where=dist[:, None] > 0.0)
+        # nearest inside the edge: the edge's normal is the exact direction (up to the side)
+        inner = (t > 0.0) & (t < 1.0)
+        side = np.where(np.einsum("md,md->m", gap2, obs._normal[edge]) < 0.0, -1.0, 1.0)
+        n2[inner] = obs._normal[edge[inner]] * side[inner, None]
         n = np.zeros((len(agent), dim))
         n[:, :2] = n2
         c = -np.einsum("md,md->m", n, v[agent])
@@ -543,6 +551,40 @@ class SafetyFilter:
         outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * brake) - 1e-9 * max(1.0, self.zone_margin)
         b = (_closing_bound(gap, brake, params.dt) - c) / params.dt
         return agent, -n, b, outside
+
+    def _not_shadowed(self, agent: IntArray, edge: IntArray, t: FloatArray) -> NDArray[np.bool_]:
+        """Which (agent, edge) rows to keep: a row whose nearest point is an end ``V`` of its edge is
+        dropped when ``V`` is a convex vertex and the agent's nearest point on the other edge at ``V`` is
+        inside that edge (the other edge contains ``V``, so its constraint implies this one until the
+        agent enters the normal cone of ``V``, where both rows coincide); of two rows both nearest at a
+        convex ``V``, the one of the lower edge index is kept. At reflex vertices every row is kept."""
+        obs = self.obstacles
+        assert obs is not None
+        if self._convex_start is None:
+            from nfz.predicates import orient2d_many  # lazy: flocking imports without nfz
+
+            # vertex a[e] lies between edge prev[e] and edge e (rings are counter-clockwise)
+            self._convex_start = orient2d_many(obs._a[obs._prev], obs._a, obs._b) > 0
+        at_start, at_end = t <= 0.0, t >= 1.0
+        other = np.where(at_start, obs._prev[edge], obs._next[edge])
+        convex = np.where(at_start, self._convex_start[edge], self._convex_start[obs._next[edge]])
+        candidate = (at_start | at_end) & convex
+        keep = np.ones(len(agent), dtype=bool)
+        if not candidate.any():
+            return keep
+        n_edges = len(obs._a)
+        key = agent * n_edges + edge  # sorted (rows come from np.unique)
+        rows = np.flatnonzero(candidate)
+        wanted = agent[rows] * n_edges + other[rows]
+        at = np.searchsorted(key, wanted)
+        at_c = np.minimum(at, len(key) - 1)
+        present = key[at_c] == wanted
+        t_other = t[at_c]
+        interior = (t_other > 0.0) & (t_other < 1.0)
+        shared = np.where(at_start[rows], t_other >= 1.0, t_other <= 0.0)  # the other is nearest at V too
+        same_vertex = shared & (edge[rows] > other[rows])
+        keep[rows] = ~(present & (interior | same_vertex))
+        return keep
 
     # ------------------------------------------------------------------------------------------------
     # the filter

@@ -1,0 +1,302 @@
+"""Tests of flocking.safety: the safety filter keeps the protected radius and the zones' margin exactly on
+whole trajectories within the acceleration bound, leaves safe commands alone, and resolves deadlocks."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+from scipy.optimize import minimize
+from shapely.geometry import Point, Polygon
+
+from flocking import (
+    InfeasibleStartError,
+    InvalidParameterError,
+    Observations,
+    Params,
+    Pipeline,
+    Routes,
+    SafetyFilter,
+    State,
+    scenarios,
+    simulate,
+    step,
+)
+from flocking.safety import solve_qp
+from flocking.sim import select_stage, sense
+
+from .strategies import star_polygons
+
+EXAMPLES = settings(max_examples=15, deadline=None)
+
+
+def _observe(state: State, params: Params) -> Observations:
+    return sense(state, select_stage(state, params), params)
+
+
+def _min_pair_distance(positions: np.ndarray) -> float:
+    """Smallest distance between two agents over all frames (NaN rows of arrived agents ignored)."""
+    n = positions.shape[1]
+    i, j = np.triu_indices(n, 1)
+    d = np.linalg.norm(positions[:, i] - positions[:, j], axis=2)
+    return float(np.nanmin(d)) if np.isfinite(d).any() else math.inf
+
+
+def _peak_accel(traj, dt: float) -> float:
+    a = np.linalg.norm(np.diff(traj.velocities, axis=0), axis=2) / dt
+    return float(np.nanmax(a)) if np.isfinite(a).any() else 0.0
+
+
+@st.composite
+def encounters(draw, n: int):
+    """`n` agents in a 200 m box with random velocities and goals, a random acceleration bound, lag and
+    protected radius, starting inside the filter's safe set."""
+    a_max = draw(st.floats(1.0, 5.0))
+    ds = draw(st.floats(1.0, 8.0))
+    tau = draw(st.sampled_from([0.0, 0.0, 0.3]))
+    coords = st.floats(-100.0, 100.0)
+    q = np.array([[draw(coords), draw(coords)] for _ in range(n)])
+    goals = np.array([[draw(coords), draw(coords)] for _ in range(n)])
+    speed = st.floats(-8.0, 8.0)
+    v = np.array([[draw(speed), draw(speed)] for _ in range(n)])
+    params = Params(max_accel=a_max, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3)
+    state = State(q, v, goals)
+    filt = SafetyFilter(ds)
+    assume(filt.check(state, params).count == 0)
+    return state, params, filt
+
+
+def _run(state, params, filt, steps=150):
+    return simulate(state, params, steps=steps, pipeline=Pipeline(safety=filt), stop_when_arrived=True)
+
+
+@EXAMPLES
+@given(encounters(2))
+def test_pairs_keep_protected_radius(case):
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+
+
+@EXAMPLES
+@given(encounters(3))
+def test_three_agents_keep_protected_radius(case):
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+
+
+@EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+)
+def test_zones_margin_never_entered(zone, margin, angle, speed, a_max):
+    poly = Polygon(zone.exterior.coords)
+    direction = np.array([math.cos(angle), math.sin(angle)])
+    # start outside the zone, flying straight at it, goal on the far side
+    start = direction * 80.0
+    params = Params(max_accel=a_max, c1=0.2, c2=0.5, sensor_range=1e4)
+    state = State([start], [-speed * direction], [-start])
+    filt = SafetyFilter(1.0, zones=[np.asarray(zone.exterior.coords)], zone_margin=margin)
+    assume(filt.check(state, params).count == 0)
+    traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt))
+    points = traj.positions[:, 0]
+    points = points[np.isfinite(points).all(axis=1)]
+    assert filt.record.fallbacks == 0
+    assert min(poly.distance(Point(p)) for p in points) >= margin
+    assert not any(poly.contains(Point(p)) for p in points)
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+
+
+@EXAMPLES
+@given(
+    st.lists(st.tuples(st.floats(-1e3, 1e3), st.floats(-1e3, 1e3)), min_size=1, max_size=6),
+    st.floats(0.0, 1.5),
+)
+def test_safe_command_unchanged(points, fraction):
+    # agents far apart (more than the filter's reach) and any nominal within the bound: untouched
+    q = np.array(points)
+    keep = [0]
+    for k in range(1, len(q)):
+        if all(np.linalg.norm(q[k] - q[m]) > 60.0 for m in keep):
+            keep.append(k)
+    q = q[keep]
+    rng = np.random.default_rng(len(q))
+    v = rng.uniform(-3, 3, q.shape)
+    params = Params(max_accel=2.0, sensor_range=1e4)
+    state = State(q, v, q + 10.0)
+    obs = _observe(state, params)
+    nominal = rng.normal(size=q.shape)
+    nominal *= fraction * params.max_accel / np.linalg.norm(nominal, axis=1)[:, None]
+    filt = SafetyFilter(2.0)
+    out = filt.filter(obs, nominal, params)
+    expected = nominal * np.minimum(1.0, params.max_accel / np.linalg.norm(nominal, axis=1))[:, None]
+    assert not out.changed.any()
+    np.testing.assert_allclose(out.accelerations, expected, rtol=0, atol=1e-12)
+    commands = v + params.dt * nominal
+    assert filt.commands(obs, commands, params) is commands
+
+
+def test_hook_absent_is_bit_identical():
+    s = State([[0.0, 0.0], [3.0, 0.0], [1.0, 4.0]], [[1.0, 0.0], [-1.0, 0.0], [0.0, -1.0]], [[30.0, 0.0]] * 3)
+    a = step(s, Params())
+    b = step(s, Params(), pipeline=Pipeline(safety=None))
+    assert np.array_equal(a.positions, b.positions) and np.array_equal(a.velocities, b.velocities)
+
+
+@EXAMPLES
+@given(st.integers(0, 10_000), st.integers(2, 7))
+def test_permutations(seed, n):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-15, 15, (n, 2))
+    v = rng.uniform(-4, 4, (n, 2))
+    goals = rng.uniform(-50, 50, (n, 2))
+    nominal = rng.uniform(-3, 3, (n, 2))
+    params = Params(max_accel=2.5, sensor_range=1e4)
+    perm = rng.permutation(n)
+    filt = SafetyFilter(1.0, k=8)
+    a = filt.filter(_observe(State(q, v, goals), params), nominal, params)
+    b = filt.filter(_observe(State(q[perm], v[perm], goals[perm]), params), nominal[perm], params)
+    np.testing.assert_allclose(b.accelerations, a.accelerations[perm], rtol=0, atol=1e-9)
+    assert np.array_equal(b.changed, a.changed[perm])
+
+
+def _route_run(routes_xy, scale, a_max, ds, steps):
+    params, migration = scenarios.pav_physics(scale)
+    params = replace(params, max_accel=a_max, sensor_range=1e4)
+    routes = Routes(routes_xy, capture_radius=10.0 * scale)
+    filt = SafetyFilter(ds)
+    pipeline = routes.pipeline(Pipeline(safety=filt), terms=[migration])
+    traj = simulate(routes.start(speed=migration.cruise_speed), params, steps=steps, pipeline=pipeline)
+    return traj, filt
+
+
+@pytest.mark.parametrize("scale", [1.0, 5.0])
+def test_head_on_resolves(scale):
+    length = 80.0 * scale
+    routes = [np.array([[-length, 0.0], [length, 0.0]]), np.array([[length, 0.0], [-length, 0.0]])]
+    traj, filt = _route_run(routes, scale, 2.5, 3.0 * scale, 2000)
+    assert traj.all_arrived
+    assert traj.steps < 1000  # bounded: about twice the undisturbed flight
+    assert _min_pair_distance(traj.positions) >= 3.0 * scale
+    assert filt.record.fallbacks == 0
+
+
+def test_circle_swap_resolves():
+    n, scale = 8, 5.0
+    angles = 2 * np.pi * np.arange(n) / n
+    ends = 300.0 * np.column_stack([np.cos(angles), np.sin(angles)])
+    traj, filt = _route_run([np.vstack([e, -e]) for e in ends], scale, 2.5, 15.0, 3000)
+    assert traj.all_arrived
+    assert traj.steps < 1500
+    assert _min_pair_distance(traj.positions) >= 15.0
+    assert filt.record.fallbacks == 0
+    assert _peak_accel(traj, 0.1) <= 2.5 * (1 + 1e-9)
+
+
+def test_stopped_head_on_pair_resolves():
+    # the flocking potential's own equilibrium: two agents at rest face to face, goals behind each other
+    params = Params(max_accel=2.0, c1=0.1, c2=0.4, sensor_range=1e4)
+    state = State([[0.0, 0.0], [6.0, 0.0]], goals=[[40.0, 0.0], [-34.0, 0.0]])
+    plain = simulate(state, params, steps=1500)
+    filt = SafetyFilter(2.0)
+    traj = simulate(state, params, steps=1500, pipeline=Pipeline(safety=filt))
+    assert not plain.all_arrived
+    assert traj.all_arrived
+    assert _min_pair_distance(traj.positions) >= 2.0
+
+
+def _oracle(nominal, g, b, radius):
+    cons = [{"type": "ineq", "fun": lambda u, r=r: b[r] - g[r] @ u} for r in range(len(b))]
+    cons.append({"type": "ineq", "fun": lambda u: radius**2 - u @ u})
+    best = None
+    for x0 in (np.zeros_like(nominal), nominal, -g.sum(axis=0)):
+        res = minimize(lambda u: (u - nominal) @ (u - nominal), x0, constraints=cons, method="SLSQP",
+                       options={"ftol": 1e-14, "maxiter": 500})
+        ok = (g @ res.x <= b + 1e-7).all() and res.x @ res.x <= radius**2 + 1e-7
+        if ok and (best is None or res.fun < best):
+            best = res.fun
+    return best
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 100_000), st.integers(1, 4), st.sampled_from([2, 3]))
+def test_solver_matches_oracle(seed, k, dim):
+    rng = np.random.default_rng(seed)
+    g = rng.normal(size=(1, k, dim))
+    g /= np.linalg.norm(g, axis=2, keepdims=True)
+    b = rng.uniform(-1.2, 1.0, (1, k))
+    nominal = rng.uniform(-2, 2, (1, dim))
+    u, ok = solve_qp(nominal, g, b, 1.0)
+    cost = float(((u[0] - nominal[0]) ** 2).sum())
+    best = _oracle(nominal[0], g[0], b[0], 1.0)
+    if ok[0]:
+        assert np.linalg.norm(u[0]) <= 1.0
+        assert (g[0] @ u[0] <= b[0] + 1e-9).all()
+        if best is not None:
+            assert cost <= best + 1e-6
+            assert best <= cost + 1e-6
+    else:
+        assert best is None
+
+
+def test_infeasible_start_recorded_and_raises():
+    params = Params(max_accel=1.0, sensor_range=1e4)
+    # closing at 10 m/s from 12 m: far inside the braking distance
+    state = State([[0.0, 0.0], [12.0, 0.0]], [[5.0, 0.0], [-5.0, 0.0]], [[50.0, 0.0], [-50.0, 0.0]])
+    filt = SafetyFilter(2.0)
+    found = filt.check(state, params)
+    assert found.pairs.tolist() == [[0, 1]]
+    step(state, params, pipeline=Pipeline(safety=filt))
+    assert filt.record.infeasible_pairs == 2  # once per agent
+    strict = SafetyFilter(2.0, on_infeasible="raise")
+    with pytest.raises(InfeasibleStartError):
+        strict.check(state, params)
+    with pytest.raises(InfeasibleStartError):
+        step(state, params, pipeline=Pipeline(safety=strict))
+
+
+def test_start_inside_zone_recorded():
+    square = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)]
+    state = State([[50.0, 50.0], [200.0, 50.0]])
+    found = SafetyFilter(1.0, zones=[square], zone_margin=5.0).check(state, Params(max_accel=2.0))
+    assert found.zone_agents.tolist() == [0]
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"protected_radius": -1.0}, "`protected_radius` must be finite and positive, but found -1.0."),
+        ({"zone_margin": -2.0}, "`zone_margin` must be finite and non-negative, but found -2.0."),
+        ({"k": 0}, "`k` must be a positive integer, but found 0."),
+        ({"bias": 2.0}, "`bias` must be in [0, 1], but found 2.0."),
+        ({"share": 0.0}, "`share` must be finite and positive, but found 0.0."),
+        ({"on_infeasible": "x"}, "`on_infeasible` must be one of 'record', 'raise', but found 'x'."),
+    ],
+)
+def test_bad_arguments_raise(kwargs, message):
+    radius = kwargs.pop("protected_radius", 1.0)
+    with pytest.raises(InvalidParameterError) as err:
+        SafetyFilter(radius, **kwargs)
+    assert str(err.value) == message
+
+
+def test_unbounded_acceleration_raises():
+    state = State([[0.0, 0.0]])
+    with pytest.raises(InvalidParameterError, match="finite `max_accel`"):
+        step(state, Params(), pipeline=Pipeline(safety=SafetyFilter(1.0)))
+    with pytest.raises(TypeError, match="`safety` must be"):
+        Pipeline(safety=3.0)  # type: ignore[arg-type]
