@@ -73,6 +73,8 @@ COLUMNS = [
     "extra_time_mean",
     "accel_max",
     "jerk_max",
+    "fallbacks",
+    "infeasible",
     "wall_s",
 ]
 
@@ -131,12 +133,13 @@ def _safety_filter(sc: Scenario) -> Any:
     if cls is None:
         return None
     if sc.obstacles is not None and sc.obstacles.n_zones:
-        return cls(sc.protected_radius, zones=sc.obstacles)
+        return cls(sc.protected_radius, zones=sc.obstacles, zone_margin=sc.protected_radius)
     return cls(sc.protected_radius)
 
 
 def run_pavnav(sc: Scenario, safety: str) -> dict[str, Any]:
     """One table row of pavnav's run of `sc` with the safety layer ``"off"`` or ``"on"``."""
+    layer = None
     if safety == "on":
         layer = _safety_filter(sc)
         if layer is None:
@@ -148,8 +151,13 @@ def run_pavnav(sc: Scenario, safety: str) -> dict[str, Any]:
     baseline = sc.run(alone=True)
     s = sc.summary(traj, baseline=baseline)
     row = {"scenario": sc.name, "method": f"pavnav safety {safety}", "wall_s": wall}
-    for key in COLUMNS[2:-1]:
+    for key in COLUMNS[2:-3]:
         row[key] = s.get(key, math.nan)
+    if layer is not None:  # the record covers both runs; the alone run has no pairs, only zones
+        row["fallbacks"] = float(layer.record.fallbacks)
+        row["infeasible"] = float(layer.record.infeasible_pairs + layer.record.infeasible_zones)
+    else:
+        row["fallbacks"] = row["infeasible"] = math.nan
     return row
 
 
@@ -212,7 +220,7 @@ def _bluesky_row(name: str, agents: int, result: dict[str, Any]) -> dict[str, An
 def print_table(rows: list[dict[str, Any]]) -> None:
     head = (
         f"{'scenario':<13}{'method':<19}{'n':>4}{'LoS':>6}{'min sep':>9}{'incur':>6}{'arrived':>8}"
-        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'wall s':>8}"
+        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}{'wall s':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -221,7 +229,7 @@ def print_table(rows: list[dict[str, Any]]) -> None:
             f"{r['scenario']:<13}{r['method']:<19}{r['agents']:>4.0f}{r['los_events']:>6.0f}"
             f"{r['min_separation']:>9.1f}{r['incursions']:>6.0f}{r['arrival_rate']:>8.2f}"
             f"{r['efficiency_mean']:>9.3f}{r['extra_time_mean']:>9.1f}{r['accel_max']:>8.2f}"
-            f"{r['jerk_max']:>9.2f}{r['wall_s']:>8.1f}"
+            f"{r['jerk_max']:>9.2f}{r['fallbacks']:>7.0f}{r['infeasible']:>7.0f}{r['wall_s']:>8.1f}"
         )
 
 

@@ -31,6 +31,11 @@ FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip":
          "seed": 3}  # fmt: skip
 
 
+#: The PAV-scale runs take about four times the steps of the report-scale ones (dynamics 11 times slower
+#: at a 2.5 times longer step): the animations keep every fourth of the frames they kept then.
+STRIDE = 4
+
+
 @cache
 def _fig18() -> tuple[Scenario, Trajectory]:
     sc = scenarios.random_traffic(FIG18["n"], n_zones=FIG18["n_zones"], extent=FIG18["extent"],
@@ -65,9 +70,12 @@ def fig18_many_pavs(path: Path) -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     common = {"zones": sc.zones, "margin": sc.margin, "routes": sc.routes, "flock_radius": 1.5 * sc.params.r}
-    animation.animate(traj, path.with_suffix(".gif"), every=6, fps=12, title="Fig. 18", dpi=60, **common)  # type: ignore[arg-type]
     animation.animate(
-        traj, path.with_name("fig18_follow.gif"), every=6, fps=12, follow=int(traj.ids[0]),
+        traj, path.with_suffix(".gif"), every=6 * STRIDE, fps=12, title="Fig. 18", dpi=60,
+        **common,  # type: ignore[arg-type]
+    )  # fmt: skip
+    animation.animate(
+        traj, path.with_name("fig18_follow.gif"), every=6 * STRIDE, fps=12, follow=int(traj.ids[0]),
         view=250.0 * PAV.length_scale, title="following PAV 0", dpi=60, **common,  # type: ignore[arg-type]
     )  # fmt: skip
 
@@ -105,8 +113,8 @@ def fig18_streams(path: Path) -> None:
     sc, traj = _streams(True, "heading")
     assert sc.params.r is not None
     animation.animate(
-        traj, path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r, every=10, fps=12,
-        title="opposite streams, c_d on", dpi=60,
+        traj, path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r, every=10 * STRIDE,
+        fps=12, title="opposite streams, c_d on", dpi=60,
     )  # fmt: skip
 
 
