@@ -10,23 +10,23 @@ two agents of a pair (a static zone boundary leaves all of it to the agent), one
     minimise ||a_i - a_nom_i||^2   subject to   G_i a_i <= b_i,   ||a_i|| <= a_max.
 
 Each agent uses only what it senses: its own state, the positions and velocities of the agents within
-sensor range and the zone edges near it.
+sensor range and the nearest boundary points of the zones near it.
 
 Discrete-time barrier
 ---------------------
 The simulator integrates ``v+ = v + a dt``, ``q+ = q + v+ dt`` (semi-implicit Euler), so the continuous
 condition ``hdot >= -gamma(h)`` does not carry over as is. The filter uses instead a set that is invariant
 for these discrete dynamics. Let ``f`` be a convex distance function (``||q_i - q_j||`` for a pair; the
-distance from ``q_i`` to one zone edge, a segment, for a zone), ``n = grad f`` (the unit vector away from
-the other agent or the edge), ``c = -n . v`` the closing speed (``v`` the relative velocity) and ``A`` the
-braking capability along ``n`` (``2 a_b`` for a pair, ``a_b`` for a static edge, ``a_b`` slightly below
+distance from ``q_i`` to a convex zone), ``n = grad f`` (the unit vector away from the other agent or from
+the zone's nearest boundary point), ``c = -n . v`` the closing speed (``v`` the relative velocity) and ``A``
+the braking capability along ``n`` (``2 s a_b`` for a pair, ``a_b`` for a static zone, ``a_b`` slightly below
 ``a_max``). The safe set is::
 
     S = { f - Ds >= max(c, 0)^2 / (2 A) }           (Ds the protected radius, or the zone margin)
 
 and the constraint imposed for the step is ``c+ <= c*`` with ``c+ = -n . v+`` (``n`` the current one)
 and ``c*`` the root of ``c^2 / (2A) + dt c = f - Ds``: linear in the accelerations, ``-n . (a_i - a_j) <=
-(c* - c) / dt``, of which agent ``i`` takes half (all of it for an edge). It is
+(c* - c) / dt``, of which agent ``i`` takes half (all of it for a zone). It is
 
 - *invariant*: ``f(q+) >= n . (q+ - q) + f(q) = f - dt c+`` (convexity), so ``f(q+) - Ds >= c+^2 / (2A)``
   when ``c+ <= c*``; and convexity again gives ``-grad f(q+) . v+ <= c+``: the closing speed along the new
@@ -36,13 +36,21 @@ and ``c*`` the root of ``c^2 / (2A) + dt c = f - Ds``: linear in the acceleratio
 - *safe*: ``S`` lies in ``f >= Ds``.
 
 So a pair whose two QPs are feasible at every step never comes closer than ``Ds``, and an agent never gets
-closer than the margin to any zone edge, hence (starting outside) never enters a zone's margin; both hold
+closer than the margin to a convex zone, hence (starting outside) never enters its margin; both hold
 exactly on whole trajectories, up to the guard bands below. Several constraints of one agent can be jointly
 infeasible (an agent squeezed between two others); the filter then applies the full acceleration in the
 direction that least violates the worst of them and counts the event (:attr:`SafetyRecord.fallbacks`): the guarantee then
-rests on the other agents' halves and is not proved.
+rests on the other agents' halves and is not proved. The pair constraints plan with a share
+``s = 1/2`` of the braking (option ``share``), which leaves each agent capability for a second
+constraint at the same time: measured on antipodal swaps at 25 m/s and 2.5 m/s^2, ``s = 1`` lost
+feasibility in 32-agent swaps, ``s = 1/2`` kept it up to 32 (not at 64).
 
-A pair or an edge farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
+Zones: the distance to a non-convex zone is not convex (in a notch its nearest point jumps from one
+edge to another), so the argument holds for convex zones only; for others the constraint from the
+nearest boundary point is a heuristic, and an agent can be cornered where two edges meet at a reflex
+vertex (counted as infeasible and as fallbacks when it happens).
+
+A pair or a zone farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
 possible closing speed (twice the fastest agent's speed plus ``a_max dt`` each), cannot violate its
 constraint in the step, so agents only need to see that far: the filter finds its own neighbours within
 ``min(sensor_range, that radius)`` and records in :attr:`SafetyRecord.short_range` the steps where the
@@ -83,7 +91,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from .errors import FlockingError, InvalidParameterError
 from .neighbours import select_neighbours
@@ -127,7 +134,7 @@ class SafetyRecord:
     fallbacks : int
         Agent-steps whose QP was infeasible (the full acceleration that least violates the worst constraint).
     infeasible_pairs, infeasible_zones : int
-        Constraint-steps of a pair (counted once per agent) or an agent and a zone edge found outside the
+        Constraint-steps of a pair (counted once per agent) or an agent and a zone found outside the
         safe set: inside each other's braking distance, or within braking distance of a zone's margin.
     dropped : int
         Constraints beyond the cap ``k`` of an agent that could bind and were left out.
@@ -402,7 +409,6 @@ class SafetyFilter:
             raise InvalidParameterError(f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}.")
         self.on_infeasible = on_infeasible
         self.record = SafetyRecord()
-        self._convex_start: NDArray[np.bool_] | None = None
         # guard bands (module docstring)
         self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6
         self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6
@@ -518,73 +524,24 @@ class SafetyFilter:
     def _zone_rows(
         self, q: FloatArray, v: FloatArray, params: Params, vmax: float
     ) -> tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]:
-        """Rows of the zone constraints, one per (agent, edge) closer than the distance needed."""
+        """Rows of the zone constraints, one per (agent, zone) whose boundary is closer than the distance
+        needed, from the nearest boundary point (:meth:`Obstacles.nearest`); agents inside a zone are
+        outside the safe set."""
         obs = self.obstacles
         dim = q.shape[1]
-        empty = np.zeros(0, dtype=np.intp)
-        if obs is None or obs._tree is None or len(q) == 0:
-            return empty, np.zeros((0, dim)), np.zeros(0), np.zeros(0, dtype=bool)
+        if obs is None or len(q) == 0:
+            return np.zeros(0, dtype=np.intp), np.zeros((0, dim)), np.zeros(0), np.zeros(0, dtype=bool)
         a_max, brake, _ = self._limits(params)
-        closing = vmax + a_max * params.dt
-        within = _reach(closing, self._margin, brake, params.dt)
-        q2 = np.ascontiguousarray(q[:, :2])
-        found = cKDTree(q2).sparse_distance_matrix(obs._tree, within + obs._half, output_type="ndarray")
-        agent = found["i"].astype(np.intp)
-        edge = obs._piece_edge[found["j"]]
-        key = np.unique(agent * len(obs._a) + edge)  # one row per (agent, edge)
-        agent, edge = key // len(obs._a), key % len(obs._a)
-        foot, dist, t = obs._project(q2, agent, edge, with_t=True)
-        near = dist < within
-        agent, edge, foot, dist, t = agent[near], edge[near], foot[near], dist[near], t[near]
-        keep = self._not_shadowed(agent, edge, t)
-        agent, edge, foot, dist, t = agent[keep], edge[keep], foot[keep], dist[keep], t[keep]
-        gap2 = q2[agent] - foot
-        n2 = np.divide(gap2, dist[:, None], out=obs._normal[edge].copy(), where=dist[:, None] > 0.0)
-        # nearest inside the edge: the edge's normal is the exact direction (up to the side)
-        inner = (t > 0.0) & (t < 1.0)
-        side = np.where(np.einsum("md,md->m", gap2, obs._normal[edge]) < 0.0, -1.0, 1.0)
-        n2[inner] = obs._normal[edge[inner]] * side[inner, None]
+        within = _reach(vmax + a_max * params.dt, self._margin, brake, params.dt)
+        found = obs.nearest(q, within=within)
+        agent = found.agent
         n = np.zeros((len(agent), dim))
-        n[:, :2] = n2
+        n[:, :2] = found.outward
         c = -np.einsum("md,md->m", n, v[agent])
-        gap = dist - self._margin
+        gap = np.where(found.inside, -found.distance, found.distance) - self._margin
         outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * brake) - 1e-9 * max(1.0, self.zone_margin)
         b = (_closing_bound(gap, brake, params.dt) - c) / params.dt
         return agent, -n, b, outside
-
-    def _not_shadowed(self, agent: IntArray, edge: IntArray, t: FloatArray) -> NDArray[np.bool_]:
-        """Which (agent, edge) rows to keep: a row whose nearest point is an end ``V`` of its edge is
-        dropped when ``V`` is a convex vertex and the agent's nearest point on the other edge at ``V`` is
-        inside that edge (the other edge contains ``V``, so its constraint implies this one until the
-        agent enters the normal cone of ``V``, where both rows coincide); of two rows both nearest at a
-        convex ``V``, the one of the lower edge index is kept. At reflex vertices every row is kept."""
-        obs = self.obstacles
-        assert obs is not None
-        if self._convex_start is None:
-            from nfz.predicates import orient2d_many  # lazy: flocking imports without nfz
-
-            # vertex a[e] lies between edge prev[e] and edge e (rings are counter-clockwise)
-            self._convex_start = orient2d_many(obs._a[obs._prev], obs._a, obs._b) > 0
-        at_start, at_end = t <= 0.0, t >= 1.0
-        other = np.where(at_start, obs._prev[edge], obs._next[edge])
-        convex = np.where(at_start, self._convex_start[edge], self._convex_start[obs._next[edge]])
-        candidate = (at_start | at_end) & convex
-        keep = np.ones(len(agent), dtype=bool)
-        if not candidate.any():
-            return keep
-        n_edges = len(obs._a)
-        key = agent * n_edges + edge  # sorted (rows come from np.unique)
-        rows = np.flatnonzero(candidate)
-        wanted = agent[rows] * n_edges + other[rows]
-        at = np.searchsorted(key, wanted)
-        at_c = np.minimum(at, len(key) - 1)
-        present = key[at_c] == wanted
-        t_other = t[at_c]
-        interior = (t_other > 0.0) & (t_other < 1.0)
-        shared = np.where(at_start[rows], t_other >= 1.0, t_other <= 0.0)  # the other is nearest at V too
-        same_vertex = shared & (edge[rows] > other[rows])
-        keep[rows] = ~(present & (interior | same_vertex))
-        return keep
 
     # ------------------------------------------------------------------------------------------------
     # the filter
@@ -630,7 +587,7 @@ class SafetyFilter:
         infeasible_zones = int(zout.sum())
         if self.on_infeasible == "raise" and (infeasible_pairs or infeasible_zones):
             raise InfeasibleStartError(
-                f"{infeasible_pairs} pair observations and {infeasible_zones} agent-edge pairs are inside "
+                f"{infeasible_pairs} pair observations and {infeasible_zones} agent-zone pairs are inside "
                 f"their braking distance (`protected_radius` {self.protected_radius}, `zone_margin` "
                 f"{self.zone_margin}, `max_accel` {a_max})."
             )

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import Phase, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 from shapely.geometry import Point, Polygon
@@ -31,7 +31,8 @@ from flocking.sim import select_stage, sense
 
 from .strategies import star_polygons
 
-EXAMPLES = settings(max_examples=15, deadline=None)
+# whole simulations: no shrinking (minutes per failing example); a failure prints its example
+EXAMPLES = settings(max_examples=15, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
 
 
 def _observe(state: State, params: Params) -> Observations:
@@ -97,7 +98,7 @@ def test_three_agents_keep_protected_radius(case):
 
 @EXAMPLES
 @given(
-    star_polygons(center=(0, 0), radius=30),
+    star_polygons(center=(0, 0), radius=30, convex=True),
     st.floats(0.0, 5.0),
     st.floats(0.0, 2 * math.pi),
     st.floats(1.0, 10.0),
