@@ -445,10 +445,8 @@ class SafetyFilter:
             i, j = select_neighbours(o.positions, radius)
             dq = o.positions[i] - o.positions[j]
             dv = o.velocities[i] - o.velocities[j]
-        else:  # what the autopilot's sensors report (noisy ones report both directions)
+        else:  # what the autopilot's sensors report (noisy ones report both directions), all kept
             i, j, dq, dv = o.i, o.j, -o.dq, -o.dp
-            keep = _norms(dq) <= radius
-            i, j, dq, dv = i[keep], j[keep], dq[keep], dv[keep]
         if o.mutual:
             i, j = np.concatenate([i, j]), np.concatenate([j, i])
             dq, dv = np.concatenate([dq, -dq]), np.concatenate([dv, -dv])
@@ -594,14 +592,11 @@ class SafetyFilter:
         agent = np.concatenate([agent, za])
         g = np.concatenate([g, zg])
         b = np.concatenate([b, zb])
-        # constraints that can never bind are dropped
-        binding = b < a_max
-        agent, g, b = agent[binding], g[binding], b[binding]
-        pair_row = np.flatnonzero(binding[:n_pairs])
-        n_pairs = len(pair_row)
-        dv, dist = dv[pair_row], dist[pair_row]
         violated = np.einsum("md,md->m", g, a0[agent]) > b
         push = self._tie_break(o, params, a0, agent[:n_pairs], g[:n_pairs], violated[:n_pairs], dv, dist)
+        # constraints that can never bind are dropped
+        binding = b < a_max
+        agent, g, b, violated = agent[binding], g[binding], b[binding], violated[binding]
         pushed = push.any(axis=1)
         nominal_b = a0
         if pushed.any():

@@ -144,7 +144,8 @@ def test_safe_command_unchanged(points, fraction):
     nominal *= fraction * params.max_accel / np.linalg.norm(nominal, axis=1)[:, None]
     filt = SafetyFilter(2.0)
     out = filt.filter(obs, nominal, params)
-    expected = nominal * np.minimum(1.0, params.max_accel / np.linalg.norm(nominal, axis=1))[:, None]
+    norms = np.linalg.norm(nominal, axis=1)
+    expected = nominal * np.minimum(1.0, params.max_accel / np.maximum(norms, 1e-300))[:, None]
     assert not out.changed.any()
     np.testing.assert_allclose(out.accelerations, expected, rtol=0, atol=1e-12)
     commands = v + params.dt * nominal
