@@ -51,8 +51,10 @@ nearest boundary point is a heuristic, and an agent can be cornered where two ed
 vertex (counted as infeasible and as fallbacks when it happens).
 
 A pair or a zone farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
-possible closing speed (twice the fastest agent's speed plus ``a_max dt`` each), cannot violate its
-constraint in the step, so agents only need to see that far: the filter finds its own neighbours within
+possible closing speed after the step (``2 (w + a_max dt)`` with ``w`` the largest deviation of an
+agent's velocity from the mean velocity, since ``|v_i - v_j| <= |v_i - vbar| + |v_j - vbar|``), cannot
+violate its constraint in the step, so agents only need to see that far (a flock flying together need not
+look far; crossing traffic must): the filter finds its own neighbours within
 ``min(sensor_range, that radius)`` and records in :attr:`SafetyRecord.short_range` the steps where the
 sensors do not reach it (the guarantee is then void).
 
@@ -431,45 +433,53 @@ class SafetyFilter:
             )
         return a_max, _BRAKE * a_max, _DISK * a_max
 
-    def _pairs(
-        self, o: Observations, params: Params, vmax: float
-    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, bool]:
-        """Directed observations (agent, neighbour, q_agent - q_neighbour, v_agent - v_neighbour) within the
-        distance the guarantee needs, and whether the sensors fall short of it."""
+    def _pair_rows(
+        self, o: Observations, params: Params
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
+        """Rows ``g . a_agent <= b`` of the pair constraints that can bind (``b < max_accel``) or take part in
+        the tie-break: (agent, g, b, relative velocity and distance for the tie-break, number of rows
+        outside the safe set, whether the sensors fall short of the distance the guarantee needs).
+
+        The pairs are those within ``min(sensor_range, Ds + (c + A dt)^2 / (2A) + dt c)`` with ``c = 2 (w +
+        a_max dt)`` and ``w`` the largest deviation of an agent's velocity from the mean velocity: a bound on
+        any relative speed after the step, so that farther pairs cannot bind (and flocks flying together
+        need not look far)."""
         a_max, brake, _ = self._limits(params)
-        closing = 2.0 * (vmax + a_max * params.dt)
-        need = _reach(closing, self._ds, 2.0 * brake * self.share, params.dt)
+        q, v = o.positions, o.velocities
+        n, dim = q.shape
+        big = 2.0 * brake * self.share
+        spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
+        need = _reach(2.0 * (spread + a_max * params.dt), self._ds, big, params.dt)
         radius = min(params.sensor_range, need)
         short = params.sensor_range < need
         if o.mutual and radius > params.selection_radius:
-            i, j = select_neighbours(o.positions, radius)
-            dq = o.positions[i] - o.positions[j]
-            dv = o.velocities[i] - o.velocities[j]
-        else:  # what the autopilot's sensors report (noisy ones report both directions), all kept
-            i, j, dq, dv = o.i, o.j, -o.dq, -o.dp
-        if o.mutual:
-            i, j = np.concatenate([i, j]), np.concatenate([j, i])
-            dq, dv = np.concatenate([dq, -dq]), np.concatenate([dv, -dv])
-        return i, j, dq, dv, short
-
-    def _pair_rows(
-        self, o: Observations, params: Params, vmax: float
-    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, NDArray[np.bool_], bool]:
-        """Rows ``g . a_agent <= b`` of the pair constraints: (agent, g, b, relative velocity and distance
-        for the tie-break, outside-the-safe-set flags, short range)."""
-        _, brake, _ = self._limits(params)
-        agent, _, dq, dv, short = self._pairs(o, params, vmax)
-        dist = _norms(dq)
-        n = np.divide(dq, dist[:, None], out=np.zeros_like(dq), where=dist[:, None] > 0.0)
-        coincident = dist == 0.0
-        if coincident.any():  # no direction: any unit vector, deterministically
-            n[coincident, 0] = 1.0
-        c = -np.einsum("md,md->m", n, dv)
+            i, j = select_neighbours(q, radius)
+            dq = [np.take(q[:, d], i) - np.take(q[:, d], j) for d in range(dim)]
+            dv = [np.take(v[:, d], i) - np.take(v[:, d], j) for d in range(dim)]
+        else:  # what the autopilot's sensors report (noisy ones report both directions)
+            i, j = o.i, o.j
+            dq = [-o.dq[:, d] for d in range(dim)]
+            dv = [-o.dp[:, d] for d in range(dim)]
+        dist = np.sqrt(sum(x * x for x in dq))
+        safe_dist = np.where(dist > 0.0, dist, 1.0)
+        c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist
         gap = dist - self._ds
-        big = 2.0 * brake * self.share
-        outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * big) - 1e-9 * max(1.0, self.protected_radius)
         b = (_closing_bound(gap, big, params.dt) - c) / (2.0 * params.dt)
-        return agent, -n, b, dv, dist, outside, short
+        assert params.r is not None
+        slow = _norms(v) < a_max * 1.0
+        keep = (b < a_max) | ((dist < params.r) & (slow[i] | slow[j]))
+        outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * big) - 1e-9 * max(1.0, self.protected_radius)
+        n_outside = int(outside.sum()) * (2 if o.mutual else 1)
+        rows = np.flatnonzero(keep)
+        i, j, dist, b = i[rows], j[rows], dist[rows], b[rows]
+        unit = np.column_stack([x[rows] for x in dq]) / np.where(dist > 0.0, dist, 1.0)[:, None]
+        unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
+        rel = np.column_stack([x[rows] for x in dv])
+        if o.mutual:  # the reverse observation of each pair
+            i = np.concatenate([i, j])
+            unit, rel = np.concatenate([unit, -unit]), np.concatenate([rel, -rel])
+            b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
+        return i, -unit, b, rel, dist, n_outside, short
 
     def _tie_break(
         self,
@@ -578,9 +588,8 @@ class SafetyFilter:
         nominal = np.asarray(nominal, dtype=np.float64)
         a0 = _clip(nominal, a_max)
         vmax = float(_norms(v).max()) if n else 0.0
-        agent, g, b, dv, dist, outside, short = self._pair_rows(o, params, vmax)
+        agent, g, b, dv, dist, infeasible_pairs, short = self._pair_rows(o, params)
         n_pairs = len(agent)
-        infeasible_pairs = int(outside.sum())
         za, zg, zb, zout = self._zone_rows(q, v, params, vmax)
         infeasible_zones = int(zout.sum())
         if self.on_infeasible == "raise" and (infeasible_pairs or infeasible_zones):
