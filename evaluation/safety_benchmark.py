@@ -61,8 +61,10 @@ def main(argv: list[str] | None = None) -> int:
         f"{params.max_accel:g} m/s^2, sensor range {params.sensor_range:.1f} m, protected radius "
         f"{filt.protected_radius:g} m"
     )
-    print(f"{'N':>8} {'off (agent-steps/s)':>20} {'on (agent-steps/s)':>20} {'on/off cost':>12} "
-          f"{'changed':>8} {'fallbacks':>9} {'infeasible':>10}")
+    print(
+        f"{'N':>8} {'off (agent-steps/s)':>20} {'on (agent-steps/s)':>20} {'on/off cost':>12} "
+        f"{'changed':>8} {'fallbacks':>9} {'infeasible':>10}"
+    )
     for n in args.sizes:
         state = lattice(n, params, migration.cruise_speed)
         pipelines = {

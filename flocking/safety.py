@@ -39,8 +39,8 @@ So a pair whose two QPs are feasible at every step never comes closer than ``Ds`
 closer than the margin to a convex zone, hence (starting outside) never enters its margin; both hold
 exactly on whole trajectories, up to the guard bands below. Several constraints of one agent can be jointly
 infeasible (an agent squeezed between two others); the filter then applies the full acceleration in the
-direction that least violates the worst of them and counts the event (:attr:`SafetyRecord.fallbacks`): the guarantee then
-rests on the other agents' halves and is not proved. The pair constraints plan with a share
+direction that least violates the worst of them and counts the event (:attr:`SafetyRecord.fallbacks`):
+the guarantee then rests on the other agents' halves and is not proved. The pair constraints plan with a share
 ``s = 1/2`` of the braking (option ``share``), which leaves each agent capability for a second
 constraint at the same time: measured on antipodal swaps at 25 m/s and 2.5 m/s^2, ``s = 1`` lost
 feasibility in 32-agent swaps, ``s = 1/2`` kept it up to 32 (not at 64).
@@ -242,7 +242,7 @@ def _reach(closing: float, protected: float, brake: float, dt: float) -> float:
 def solve_qp(
     nominal: FloatArray, g: FloatArray, b: FloatArray, radius: float, /
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Batched exact least-squares projection: ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= radius``.
+    """Batched exact least-squares projection, ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= r``.
 
     The optimum of this strictly convex problem is the projection of `nominal` onto the face of one active
     set: at most ``dim`` planes, or the sphere and at most ``dim - 1`` planes. Every such candidate is
@@ -320,7 +320,7 @@ def _least_violation(g: FloatArray, b: FloatArray, radius: float) -> FloatArray:
     """The fallback of infeasible QPs: the acceleration of norm `radius` that minimises the largest
     violation ``max_k (g_k . u - b_k)``, among 72 directions in the plane of the first two axes and the
     directions ``-g_k`` of full braking along each constraint (a discrete minimax, for (m, k, dim) rows)."""
-    m, k, dim = g.shape
+    m, _, dim = g.shape
     angles = np.linspace(0.0, 2.0 * np.pi, 72, endpoint=False)
     ring = np.zeros((72, dim))
     ring[:, 0], ring[:, 1] = np.cos(angles), np.sin(angles)
@@ -408,7 +408,9 @@ class SafetyFilter:
             raise InvalidParameterError(f"`share` must be in (0, 1], but found {share!r}.")
         if on_infeasible not in _ON_CHOICES:
             valid = ", ".join(repr(c) for c in _ON_CHOICES)
-            raise InvalidParameterError(f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}.")
+            raise InvalidParameterError(
+                f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}."
+            )
         self.on_infeasible = on_infeasible
         self.record = SafetyRecord()
         # guard bands (module docstring)

@@ -226,8 +226,13 @@ def _oracle(nominal, g, b, radius):
     cons.append({"type": "ineq", "fun": lambda u: radius**2 - u @ u})
     best = None
     for x0 in (np.zeros_like(nominal), nominal, -g.sum(axis=0)):
-        res = minimize(lambda u: (u - nominal) @ (u - nominal), x0, constraints=cons, method="SLSQP",
-                       options={"ftol": 1e-14, "maxiter": 500})
+        res = minimize(
+            lambda u: (u - nominal) @ (u - nominal),
+            x0,
+            constraints=cons,
+            method="SLSQP",
+            options={"ftol": 1e-14, "maxiter": 500},
+        )
         ok = (g @ res.x <= b + 1e-7).all() and res.x @ res.x <= radius**2 + 1e-7
         if ok and (best is None or res.fun < best):
             best = res.fun
@@ -302,3 +307,21 @@ def test_unbounded_acceleration_raises():
         step(state, Params(), pipeline=Pipeline(safety=SafetyFilter(1.0)))
     with pytest.raises(TypeError, match="`safety` must be"):
         Pipeline(safety=3.0)  # type: ignore[arg-type]
+
+
+@EXAMPLES
+@given(st.integers(0, 10_000))
+def test_pairs_keep_protected_radius_in_3d(seed):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-60, 60, (2, 3))
+    v = rng.uniform(-6, 6, (2, 3))
+    params = Params(max_accel=2.0, sensor_range=1e4, c1=0.1, c2=0.3, max_speed=9.0)
+    state = State(q, v, q[::-1].copy())
+    filt = SafetyFilter(3.0)
+    assume(filt.check(state, params).count == 0)
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert _min_pair_distance(traj.positions) >= 3.0
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    speeds = np.linalg.norm(traj.velocities, axis=2)
+    assert np.nanmax(speeds[1:]) <= params.max_speed * (1 + 1e-12)
