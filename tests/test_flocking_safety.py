@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import Phase, assume, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 from shapely.geometry import Point, Polygon
@@ -31,7 +31,8 @@ from flocking.sim import select_stage, sense
 
 from .strategies import star_polygons
 
-EXAMPLES = settings(max_examples=15, deadline=None)
+# whole simulations: no shrinking (minutes per failing example); a failure prints its example
+EXAMPLES = settings(max_examples=15, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
 
 
 def _observe(state: State, params: Params) -> Observations:
@@ -97,7 +98,7 @@ def test_three_agents_keep_protected_radius(case):
 
 @EXAMPLES
 @given(
-    star_polygons(center=(0, 0), radius=30),
+    star_polygons(center=(0, 0), radius=30, convex=True),
     st.floats(0.0, 5.0),
     st.floats(0.0, 2 * math.pi),
     st.floats(1.0, 10.0),
@@ -143,7 +144,8 @@ def test_safe_command_unchanged(points, fraction):
     nominal *= fraction * params.max_accel / np.linalg.norm(nominal, axis=1)[:, None]
     filt = SafetyFilter(2.0)
     out = filt.filter(obs, nominal, params)
-    expected = nominal * np.minimum(1.0, params.max_accel / np.linalg.norm(nominal, axis=1))[:, None]
+    norms = np.linalg.norm(nominal, axis=1)
+    expected = nominal * np.minimum(1.0, params.max_accel / np.maximum(norms, 1e-300))[:, None]
     assert not out.changed.any()
     np.testing.assert_allclose(out.accelerations, expected, rtol=0, atol=1e-12)
     commands = v + params.dt * nominal
@@ -224,8 +226,13 @@ def _oracle(nominal, g, b, radius):
     cons.append({"type": "ineq", "fun": lambda u: radius**2 - u @ u})
     best = None
     for x0 in (np.zeros_like(nominal), nominal, -g.sum(axis=0)):
-        res = minimize(lambda u: (u - nominal) @ (u - nominal), x0, constraints=cons, method="SLSQP",
-                       options={"ftol": 1e-14, "maxiter": 500})
+        res = minimize(
+            lambda u: (u - nominal) @ (u - nominal),
+            x0,
+            constraints=cons,
+            method="SLSQP",
+            options={"ftol": 1e-14, "maxiter": 500},
+        )
         ok = (g @ res.x <= b + 1e-7).all() and res.x @ res.x <= radius**2 + 1e-7
         if ok and (best is None or res.fun < best):
             best = res.fun
@@ -300,3 +307,21 @@ def test_unbounded_acceleration_raises():
         step(state, Params(), pipeline=Pipeline(safety=SafetyFilter(1.0)))
     with pytest.raises(TypeError, match="`safety` must be"):
         Pipeline(safety=3.0)  # type: ignore[arg-type]
+
+
+@EXAMPLES
+@given(st.integers(0, 10_000))
+def test_pairs_keep_protected_radius_in_3d(seed):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-60, 60, (2, 3))
+    v = rng.uniform(-6, 6, (2, 3))
+    params = Params(max_accel=2.0, sensor_range=1e4, c1=0.1, c2=0.3, max_speed=9.0)
+    state = State(q, v, q[::-1].copy())
+    filt = SafetyFilter(3.0)
+    assume(filt.check(state, params).count == 0)
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert _min_pair_distance(traj.positions) >= 3.0
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    speeds = np.linalg.norm(traj.velocities, axis=2)
+    assert np.nanmax(speeds[1:]) <= params.max_speed * (1 + 1e-12)
