@@ -17,7 +17,8 @@ protected radius, 469 m lattice):
 
 Safety ``off`` is the flocking pipeline with the preset's acceleration bound; ``on`` adds
 ``flocking.SafetyFilter`` (when this checkout has it) as the pipeline's safety stage. Each pavnav row
-also runs every PAV alone (:func:`flocking.metrics.alone`) for the extra time. The metrics are those of
+also uses the run of every PAV alone without the safety layer (:func:`flocking.metrics.alone`) for the
+extra time. The metrics are those of
 :meth:`flocking.scenarios.Scenario.summary` (``save_every=1``, so accelerations and jerks resolve single
 steps). BlueSky 1.1.1 runs in a venv of its own (``evaluation/peers/bluesky/.venv``, created on demand)
 through ``evaluation/peers/run_bluesky.py`` on the same routes and speeds: MVP resolution in the
@@ -45,7 +46,7 @@ import shapely
 
 import flocking
 import nfz
-from flocking import scenarios
+from flocking import Trajectory, scenarios
 from flocking.scenarios import Scenario
 from flocking.vehicles import PAV, Vehicle
 
@@ -137,23 +138,28 @@ def _safety_filter(sc: Scenario) -> Any:
     return cls(sc.protected_radius)
 
 
-def run_pavnav(sc: Scenario, safety: str) -> dict[str, Any]:
-    """One table row of pavnav's run of `sc` with the safety layer ``"off"`` or ``"on"``."""
-    layer = None
+def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None) -> dict[str, Any]:
+    """One table row of pavnav's run of `sc` with the safety layer ``"off"`` or ``"on"``.
+
+    The extra time is against `baseline`, by default every PAV of `sc` flying alone without the safety
+    layer (which finds its own neighbours, so with it :func:`flocking.metrics.alone` would not be alone).
+    """
+    layer, base = None, sc
     if safety == "on":
         layer = _safety_filter(sc)
         if layer is None:
             raise RuntimeError("flocking.SafetyFilter is not in this checkout: run with --safety off")
         sc = replace(sc, pipeline=replace(sc.pipeline, safety=layer))
+    if baseline is None:
+        baseline = base.run(alone=True)
     t = time.perf_counter()
     traj = sc.run()
     wall = time.perf_counter() - t
-    baseline = sc.run(alone=True)
     s = sc.summary(traj, baseline=baseline)
     row = {"scenario": sc.name, "method": f"pavnav safety {safety}", "wall_s": wall}
     for key in COLUMNS[2:-3]:
         row[key] = s.get(key, math.nan)
-    if layer is not None:  # the record covers both runs; the alone run has no pairs, only zones
+    if layer is not None:
         row["fallbacks"] = float(layer.record.fallbacks)
         row["infeasible"] = float(layer.record.infeasible_pairs + layer.record.infeasible_zones)
     else:
@@ -260,8 +266,9 @@ def main(argv: list[str] | None = None) -> int:
     rows, inputs = [], []
     for name in names:
         sc, ref = build(name)
+        baseline = sc.run(alone=True)
         for mode in safety:
-            rows.append(run_pavnav(sc, mode))
+            rows.append(run_pavnav(sc, mode, baseline=baseline))
             print(f"  {name} safety {mode}: done in {rows[-1]['wall_s']:.1f} s", file=sys.stderr, flush=True)
         inputs.append(bluesky_input(sc, ref))
     if not args.no_bluesky:
