@@ -3,7 +3,8 @@ two-stream scenario (joining and leaving flocks, with and without the direction 
 
 ``python -m figures fig18_many_pavs`` writes the still and, beside it, the animation
 ``fig18_many_pavs.gif`` (and ``fig18_follow.gif``, following one PAV); ``fig18_streams`` also writes
-``fig18_streams.gif`` (agents coloured by flock).
+``fig18_streams.gif`` (agents coloured by flock). Every run flies the PAV preset
+(:data:`flocking.vehicles.PAV`: 30 m/s, 0.3 g), on the report's geometry stretched by its length scale.
 """
 
 from __future__ import annotations
@@ -20,11 +21,19 @@ import matplotlib.pyplot as plt
 
 from flocking import Trajectory, animation, scenarios
 from flocking.scenarios import Scenario
+from flocking.vehicles import PAV
 
 __all__ = ["FIGURES"]
 
-#: The Fig. 18 scenario: 30 PAVs with random origins and destinations among 6 zones.
-FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0, "min_trip": 800.0, "seed": 3}
+#: The Fig. 18 scenario: 30 PAVs with random origins and destinations among 6 zones (the report-scale
+#: extent and trips, 1600 m and 800 m, stretched by the PAV's length scale).
+FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip": 800.0 * PAV.length_scale,
+         "seed": 3}  # fmt: skip
+
+
+#: The PAV-scale runs take about four times the steps of the report-scale ones (dynamics 11 times slower
+#: at a 2.5 times longer step): the animations keep every fourth of the frames they kept then.
+STRIDE = 4
 
 
 @cache
@@ -37,7 +46,8 @@ def _fig18() -> tuple[Scenario, Trajectory]:
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
     sc = scenarios.two_streams(opposite=opposite, direction=direction)
-    return sc, sc.run(steps=int(1.7 * 1200.0 / sc.migration.cruise_speed / sc.params.dt), save_every=2)
+    longest = float(sc.routes.lengths.max())
+    return sc, sc.run(steps=int(1.7 * longest / sc.migration.cruise_speed / sc.params.dt), save_every=2)
 
 
 def fig18_many_pavs(path: Path) -> None:
@@ -60,10 +70,13 @@ def fig18_many_pavs(path: Path) -> None:
     fig.savefig(path, dpi=120)
     plt.close(fig)
     common = {"zones": sc.zones, "margin": sc.margin, "routes": sc.routes, "flock_radius": 1.5 * sc.params.r}
-    animation.animate(traj, path.with_suffix(".gif"), every=6, fps=12, title="Fig. 18", dpi=60, **common)  # type: ignore[arg-type]
     animation.animate(
-        traj, path.with_name("fig18_follow.gif"), every=6, fps=12, follow=int(traj.ids[0]), view=250.0,
-        title="following PAV 0", dpi=60, **common,  # type: ignore[arg-type]
+        traj, path.with_suffix(".gif"), every=6 * STRIDE, fps=12, title="Fig. 18", dpi=60,
+        **common,  # type: ignore[arg-type]
+    )  # fmt: skip
+    animation.animate(
+        traj, path.with_name("fig18_follow.gif"), every=6 * STRIDE, fps=12, follow=int(traj.ids[0]),
+        view=250.0 * PAV.length_scale, title="following PAV 0", dpi=60, **common,  # type: ignore[arg-type]
     )  # fmt: skip
 
 
@@ -100,8 +113,8 @@ def fig18_streams(path: Path) -> None:
     sc, traj = _streams(True, "heading")
     assert sc.params.r is not None
     animation.animate(
-        traj, path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r, every=10, fps=12,
-        title="opposite streams, c_d on", dpi=60,
+        traj, path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r, every=10 * STRIDE,
+        fps=12, title="opposite streams, c_d on", dpi=60,
     )  # fmt: skip
 
 

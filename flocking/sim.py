@@ -20,7 +20,7 @@ import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Protocol
+from typing import TYPE_CHECKING, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +30,9 @@ from .model import flocking_control
 from .neighbours import _cell_order, select_neighbours
 from .params import Params
 from .state import State, Trajectory, _bounded, _too_large
+
+if TYPE_CHECKING:
+    from .safety import SafetyFilter
 
 __all__ = [
     "DEFAULT_PIPELINE",
@@ -399,13 +402,18 @@ class Pipeline:
         Extra accelerations the autopilot adds to the flocking control, for example a no-fly-zone repulsion.
     workers : int
         Threads for neighbour selection and the autopilot's pair computations, 1 or 2.
+    safety : SafetyFilter or None
+        A safety filter applied in the autopilot stage: it changes the nominal accelerations (flocking
+        control plus terms) as little as possible so that, within ``max_accel``, pairs keep the protected
+        radius and agents the zones' margin (:class:`~flocking.SafetyFilter`); ``None`` (default) leaves
+        the commands as they are.
 
     Raises
     ------
     InvalidParameterError
         If `workers` is not 1 or 2.
     TypeError
-        If a stage or a term is not callable, or `terms` is not iterable.
+        If a stage or a term is not callable, `terms` is not iterable, or `safety` is not a filter.
     """
 
     select: SelectStage = select_stage
@@ -416,6 +424,7 @@ class Pipeline:
     arrive: ArriveStage = arrive
     terms: tuple[ControlTerm, ...] = ()
     workers: int = 1
+    safety: SafetyFilter | None = None
 
     def __post_init__(self) -> None:
         if self.workers not in (1, 2):
@@ -430,6 +439,10 @@ class Pipeline:
         for term in terms:
             if not callable(term):
                 raise TypeError(f"`terms` must hold callable control terms, but found {term!r}.")
+        if self.safety is not None and not callable(getattr(self.safety, "commands", None)):
+            raise TypeError(
+                f"`safety` must be a flocking.SafetyFilter or None, but found {type(self.safety).__name__}."
+            )
         object.__setattr__(self, "terms", terms)
 
 
@@ -517,6 +530,8 @@ def step(
     pairs = pipeline.select(state, params, workers=pipeline.workers)
     observations = pipeline.sense(state, pairs, params, rng=rng)
     commands = pipeline.autopilot(observations, params, terms=pipeline.terms, workers=pipeline.workers)
+    if pipeline.safety is not None:
+        commands = pipeline.safety.commands(observations, commands, params)
     accelerations = pipeline.actuate(commands, state, params)
     return pipeline.arrive(pipeline.integrate(state, accelerations, params), params)
 
