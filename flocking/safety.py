@@ -312,8 +312,12 @@ def solve_qp(
                     w, wn[:, None], out=np.zeros_like(w), where=wn[:, None] > 0.0
                 )
                 consider(x, sphere_ok)
-    # candidates may sit on the sphere up to rounding: put them within it exactly
-    return _clip(out, radius), found
+    # candidates may sit on the sphere up to rounding: put them within it (a few ulps inside)
+    out = _clip(out, radius)
+    norms = _norms(out)
+    over = norms > radius * (1.0 - 2.0**-50)
+    out[over] *= (radius * (1.0 - 2.0**-49) / norms[over])[:, None]
+    return out, found
 
 
 def _least_violation(g: FloatArray, b: FloatArray, radius: float) -> FloatArray:
@@ -454,14 +458,15 @@ class SafetyFilter:
         need = _reach(2.0 * (spread + a_max * params.dt), self._ds, big, params.dt)
         radius = min(params.sensor_range, need)
         short = params.sensor_range < need
-        if o.mutual and radius > params.selection_radius:
-            i, j = select_neighbours(q, radius)
-            dq = [np.take(q[:, d], i) - np.take(q[:, d], j) for d in range(dim)]
-            dv = [np.take(v[:, d], i) - np.take(v[:, d], j) for d in range(dim)]
-        else:  # what the autopilot's sensors report (noisy ones report both directions)
-            i, j = o.i, o.j
-            dq = [-o.dq[:, d] for d in range(dim)]
-            dv = [-o.dp[:, d] for d in range(dim)]
+        # what the autopilot's sensors report (noisy ones report both directions)
+        i, j = o.i, o.j
+        dq = [-o.dq[:, d] for d in range(dim)]
+        dv = [-o.dp[:, d] for d in range(dim)]
+        if o.mutual and radius > params.selection_radius:  # and the farther pairs that could bind
+            fi, fj = self._far_pairs(o, params, radius, big)
+            i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
+            dq = [np.concatenate([x, q[fi, d] - q[fj, d]]) for d, x in enumerate(dq)]
+            dv = [np.concatenate([x, v[fi, d] - v[fj, d]]) for d, x in enumerate(dv)]
         dist = np.sqrt(sum(x * x for x in dq))
         safe_dist = np.where(dist > 0.0, dist, 1.0)
         c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist
@@ -482,6 +487,44 @@ class SafetyFilter:
             unit, rel = np.concatenate([unit, -unit]), np.concatenate([rel, -rel])
             b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
         return i, -unit, b, rel, dist, n_outside, short
+
+    def _far_pairs(
+        self, o: Observations, params: Params, radius: float, big: float
+    ) -> tuple[IntArray, IntArray]:
+        """The unordered pairs farther than the selection radius (whose pairs are observed) and within
+        `radius` that could bind: those of the agents whose velocity deviates from the mean by more than
+        ``w0``, half the
+        relative speed that a pair at the selection radius needs to bind (a pair farther away can only bind
+        if one of its agents deviates that much), found among the agents in a slab around each.
+
+        Time complexity: O(n log n + c) for c candidates in the slabs.
+        """
+        q, v = o.positions, o.velocities
+        a_max, dt = params.max_accel, params.dt
+        sel = params.selection_radius
+        w0 = 0.5 * (float(_closing_bound(np.float64(sel - self._ds), big, dt)) - 2.0 * a_max * dt)
+        fast = np.flatnonzero(_norms(v - v.mean(axis=0)) > w0)
+        if w0 <= 0.0 or 4 * len(fast) > len(q):
+            i, j = select_neighbours(q, radius)
+            far = _norms(q[i] - q[j]) > sel
+            return i[far], j[far]
+        if not len(fast):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        # candidates in the slab |x - x_f| <= radius of each fast agent, from the agents sorted by x
+        order = np.argsort(q[:, 0], kind="stable")
+        xs = q[order, 0]
+        lo = np.searchsorted(xs, q[fast, 0] - radius, side="left")
+        hi = np.searchsorted(xs, q[fast, 0] + radius, side="right")
+        counts = hi - lo
+        f = np.repeat(fast, counts)
+        j = order[np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))]
+        d = _norms(q[f] - q[j])
+        inside = d <= radius
+        f, j, d = f[inside], j[inside], d[inside]
+        is_fast = np.zeros(len(q), dtype=bool)
+        is_fast[fast] = True
+        extra = (d > sel) & (~is_fast[j] | (f < j))  # not observed, each pair once
+        return f[extra], j[extra]
 
     def _tie_break(
         self,
