@@ -3,10 +3,11 @@
 N agents at PAV density (a jittered hexagonal lattice at the lattice distance ``d`` of
 :func:`flocking.scenarios.pav_physics`, flying east at its cruise speed with a velocity spread of
 ``--spread`` times it, default 0.1) with the acceleration bounded at 0.25 g times the scale and a sensor
-range covering the filter's reach at a closing speed of three times the cruise. The same run is timed with and without :class:`flocking.SafetyFilter` in one
-process (pipelines interleaved, best of `repeat` rounds of :func:`evaluation.flocking_scaling.rate`); it
-prints agent-steps per second of both, their ratio, and what the filter did (the share of agent-steps it
-changed, its fallbacks and the pairs found outside the safe set).
+range covering the filter's reach at a closing speed of three times the cruise. The same run is timed
+with and without :class:`flocking.SafetyFilter` in one process (pipelines interleaved, best of `repeat`
+rounds of :func:`evaluation.flocking_scaling.rate`); it prints agent-steps per second of both, their
+ratio, and what the filter did (the share of agent-steps it changed, its fallbacks and the pair rows found
+outside the safe set).
 """
 
 from __future__ import annotations
