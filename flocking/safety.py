@@ -19,8 +19,8 @@ condition ``hdot >= -gamma(h)`` does not carry over as is. The filter uses inste
 for these discrete dynamics. Let ``f`` be a convex distance function (``||q_i - q_j||`` for a pair; the
 distance from ``q_i`` to a convex zone), ``n = grad f`` (the unit vector away from the other agent or from
 the zone's nearest boundary point), ``c = -n . v`` the closing speed (``v`` the relative velocity) and ``A``
-the braking capability along ``n`` (``2 s a_b`` for a pair, ``a_b`` for a static zone, ``a_b`` slightly below
-``a_max``). The safe set is::
+the braking capability along ``n`` that the barrier plans with (``2 s a_b`` for a pair, with the share
+``s <= 1`` below; ``a_b`` for a static zone; ``a_b`` slightly below ``a_max``). The safe set is::
 
     S = { f - Ds >= max(c, 0)^2 / (2 A) }           (Ds the protected radius, or the zone margin)
 
@@ -31,7 +31,7 @@ and ``c*`` the root of ``c^2 / (2A) + dt c = f - Ds``: linear in the acceleratio
 - *invariant*: ``f(q+) >= n . (q+ - q) + f(q) = f - dt c+`` (convexity), so ``f(q+) - Ds >= c+^2 / (2A)``
   when ``c+ <= c*``; and convexity again gives ``-grad f(q+) . v+ <= c+``: the closing speed along the new
   direction is no larger, so the state after the step is in ``S``;
-- *feasible* from ``S``: braking at full capability along ``n`` (``a_i = a_b n``) gives ``c+ = c - A dt``,
+- *feasible* from ``S``: braking at full capability along ``n`` (``a_i = a_b n``) gives ``c+ <= c - A dt``,
   and ``(c - A dt)^2 / (2A) + dt (c - A dt) = c^2 / (2A) - A dt^2 / 2 <= f - Ds``;
 - *safe*: ``S`` lies in ``f >= Ds``.
 
@@ -72,9 +72,12 @@ slack.
 
 Deadlocks: when a pair constraint is violated by the nominal and the approach is within 15 degrees of
 head-on (relative velocity, or for agents nearly at rest the nominal itself, pointing at the neighbour),
-the nominal gets a lateral bias to the right of the direction to the neighbour (``bias * a_max`` in the
-horizontal plane): both agents of a head-on pair turn right, and symmetric swaps turn into a roundabout.
-The flocking terms are otherwise untouched: a safe nominal is returned exactly.
+and also when a slow agent (speed below ``a_max`` times 1 s) has its goal beyond a neighbour closer than
+the flocking range ``r``, within 15 degrees (the flocking potential's own face-to-face equilibrium, which
+the barrier never sees), the nominal gets a lateral bias to the right of the direction to the neighbour
+(``bias * a_max`` in the horizontal plane): both agents of a head-on pair turn right, and symmetric swaps
+turn into a roundabout. The flocking terms (and so ``c_d``'s joining and leaving of flocks) are otherwise
+untouched: a safe nominal is returned exactly.
 
 Solver: each agent keeps its ``k`` most demanding constraints (smallest bound ``b``; constraints with
 ``b >= a_max`` can never bind and are dropped first; the count of others dropped is recorded) plus the speed
