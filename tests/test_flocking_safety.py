@@ -314,7 +314,7 @@ def test_unbounded_acceleration_raises():
 def test_pairs_keep_protected_radius_in_3d(seed):
     rng = np.random.default_rng(seed)
     q = rng.uniform(-60, 60, (2, 3))
-    v = rng.uniform(-6, 6, (2, 3))
+    v = rng.uniform(-5, 5, (2, 3))  # within max_speed: the actuator would otherwise clip it in one step
     params = Params(max_accel=2.0, sensor_range=1e4, c1=0.1, c2=0.3, max_speed=9.0)
     state = State(q, v, q[::-1].copy())
     filt = SafetyFilter(3.0)
