@@ -46,9 +46,11 @@ constraint at the same time: measured on antipodal swaps at 25 m/s and 2.5 m/s^2
 feasibility in 32-agent swaps, ``s = 1/2`` kept it up to 32 (not at 64).
 
 Zones: the distance to a non-convex zone is not convex (in a notch its nearest point jumps from one
-edge to another), so the argument holds for convex zones only; for others the constraint from the
-nearest boundary point is a heuristic, and an agent can be cornered where two edges meet at a reflex
-vertex (counted as infeasible and as fallbacks when it happens).
+edge to another), so the argument holds for convex zones only. For non-convex ones the filter adds a
+constraint for every edge the agent faces (each edge's distance is convex), but the walls of a notch can
+still demand more than ``a_max`` together: measured on 79 random star-shaped zones with an agent pulled
+straight through them by its goal, 29 runs entered the margin (31 with fallbacks, which are counted).
+Convex zones (or a convex decomposition of the zones) are safe.
 
 A pair or a zone farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
 possible closing speed after the step (``2 (w + a_max dt)`` with ``w`` the largest deviation of an
@@ -96,6 +98,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from .errors import FlockingError, InvalidParameterError
 from .neighbours import select_neighbours
@@ -590,14 +593,37 @@ class SafetyFilter:
         a_max, brake, _ = self._limits(params)
         within = _reach(vmax + a_max * params.dt, self._margin, brake, params.dt)
         found = obs.nearest(q, within=within)
-        agent = found.agent
+        walls, normal, wall_dist = self._facing_walls(q, within)
+        agent = np.concatenate([found.agent, walls])
         n = np.zeros((len(agent), dim))
-        n[:, :2] = found.outward
+        n[:, :2] = np.concatenate([found.outward, normal])
+        dist = np.concatenate([found.distance, wall_dist])
+        inside = np.concatenate([found.inside, np.zeros(len(walls), dtype=bool)])
         c = -np.einsum("md,md->m", n, v[agent])
-        gap = np.where(found.inside, -found.distance, found.distance) - self._margin
+        gap = np.where(inside, -dist, dist) - self._margin
         outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * brake) - 1e-9 * max(1.0, self.zone_margin)
         b = (_closing_bound(gap, brake, params.dt) - c) / params.dt
         return agent, -n, b, outside
+
+    def _facing_walls(self, q: FloatArray, within: float) -> tuple[IntArray, FloatArray, FloatArray]:
+        """(agent, outward normal, distance) of every edge closer than `within` that the agent faces: on the
+        outer side of its line, with its projection inside the edge. The distance to an edge is convex, so
+        each is a valid constraint; for a convex zone the only one is the nearest point's, for a non-convex
+        one they let an agent see the far wall of a notch before its nearest point jumps there."""
+        obs = self.obstacles
+        assert obs is not None
+        if obs._tree is None:
+            return np.zeros(0, dtype=np.intp), np.zeros((0, 2)), np.zeros(0)
+        q2 = np.ascontiguousarray(q[:, :2])
+        found = cKDTree(q2).sparse_distance_matrix(obs._tree, within + obs._half, output_type="ndarray")
+        n_edges = len(obs._a)
+        key = np.unique(found["i"].astype(np.intp) * n_edges + obs._piece_edge[found["j"]])
+        agent, edge = key // n_edges, key % n_edges
+        foot, dist, t = obs._project(q2, agent, edge, with_t=True)
+        normal = obs._normal[edge]
+        facing = (dist < within) & (t > 0.0) & (t < 1.0)
+        facing &= np.einsum("md,md->m", q2[agent] - foot, normal) > 0.0
+        return agent[facing], normal[facing], dist[facing]
 
     # ------------------------------------------------------------------------------------------------
     # the filter
