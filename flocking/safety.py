@@ -19,8 +19,8 @@ condition ``hdot >= -gamma(h)`` does not carry over as is. The filter uses inste
 for these discrete dynamics. Let ``f`` be a convex distance function (``||q_i - q_j||`` for a pair; the
 distance from ``q_i`` to a convex zone), ``n = grad f`` (the unit vector away from the other agent or from
 the zone's nearest boundary point), ``c = -n . v`` the closing speed (``v`` the relative velocity) and ``A``
-the braking capability along ``n`` (``2 s a_b`` for a pair, ``a_b`` for a static zone, ``a_b`` slightly below
-``a_max``). The safe set is::
+the braking capability along ``n`` that the barrier plans with (``2 s a_b`` for a pair, with the share
+``s <= 1`` below; ``a_b`` for a static zone; ``a_b`` slightly below ``a_max``). The safe set is::
 
     S = { f - Ds >= max(c, 0)^2 / (2 A) }           (Ds the protected radius, or the zone margin)
 
@@ -31,7 +31,7 @@ and ``c*`` the root of ``c^2 / (2A) + dt c = f - Ds``: linear in the acceleratio
 - *invariant*: ``f(q+) >= n . (q+ - q) + f(q) = f - dt c+`` (convexity), so ``f(q+) - Ds >= c+^2 / (2A)``
   when ``c+ <= c*``; and convexity again gives ``-grad f(q+) . v+ <= c+``: the closing speed along the new
   direction is no larger, so the state after the step is in ``S``;
-- *feasible* from ``S``: braking at full capability along ``n`` (``a_i = a_b n``) gives ``c+ = c - A dt``,
+- *feasible* from ``S``: braking at full capability along ``n`` (``a_i = a_b n``) gives ``c+ <= c - A dt``,
   and ``(c - A dt)^2 / (2A) + dt (c - A dt) = c^2 / (2A) - A dt^2 / 2 <= f - Ds``;
 - *safe*: ``S`` lies in ``f >= Ds``.
 
@@ -46,9 +46,11 @@ constraint at the same time: measured on antipodal swaps at 25 m/s and 2.5 m/s^2
 feasibility in 32-agent swaps, ``s = 1/2`` kept it up to 32 (not at 64).
 
 Zones: the distance to a non-convex zone is not convex (in a notch its nearest point jumps from one
-edge to another), so the argument holds for convex zones only; for others the constraint from the
-nearest boundary point is a heuristic, and an agent can be cornered where two edges meet at a reflex
-vertex (counted as infeasible and as fallbacks when it happens).
+edge to another), so the argument holds for convex zones only. For non-convex ones the filter adds a
+constraint for every edge the agent faces (each edge's distance is convex), but the walls of a notch can
+still demand more than ``a_max`` together: measured on 79 random star-shaped zones with an agent pulled
+straight through them by its goal, 29 runs entered the margin (31 with fallbacks, which are counted).
+Convex zones (or a convex decomposition of the zones) are safe.
 
 A pair or a zone farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
 possible closing speed after the step (``2 (w + a_max dt)`` with ``w`` the largest deviation of an
@@ -72,9 +74,12 @@ slack.
 
 Deadlocks: when a pair constraint is violated by the nominal and the approach is within 15 degrees of
 head-on (relative velocity, or for agents nearly at rest the nominal itself, pointing at the neighbour),
-the nominal gets a lateral bias to the right of the direction to the neighbour (``bias * a_max`` in the
-horizontal plane): both agents of a head-on pair turn right, and symmetric swaps turn into a roundabout.
-The flocking terms are otherwise untouched: a safe nominal is returned exactly.
+and also when a slow agent (speed below ``a_max`` times 1 s) has its goal beyond a neighbour closer than
+the flocking range ``r``, within 15 degrees (the flocking potential's own face-to-face equilibrium, which
+the barrier never sees), the nominal gets a lateral bias to the right of the direction to the neighbour
+(``bias * a_max`` in the horizontal plane): both agents of a head-on pair turn right, and symmetric swaps
+turn into a roundabout. The flocking terms (and so ``c_d``'s joining and leaving of flocks) are otherwise
+untouched: a safe nominal is returned exactly.
 
 Solver: each agent keeps its ``k`` most demanding constraints (smallest bound ``b``; constraints with
 ``b >= a_max`` can never bind and are dropped first; the count of others dropped is recorded) plus the speed
@@ -93,6 +98,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from .errors import FlockingError, InvalidParameterError
 from .neighbours import select_neighbours
@@ -312,8 +318,12 @@ def solve_qp(
                     w, wn[:, None], out=np.zeros_like(w), where=wn[:, None] > 0.0
                 )
                 consider(x, sphere_ok)
-    # candidates may sit on the sphere up to rounding: put them within it exactly
-    return _clip(out, radius), found
+    # candidates may sit on the sphere up to rounding: put them within it (a few ulps inside)
+    out = _clip(out, radius)
+    norms = _norms(out)
+    over = norms > radius * (1.0 - 2.0**-50)
+    out[over] *= (radius * (1.0 - 2.0**-49) / norms[over])[:, None]
+    return out, found
 
 
 def _least_violation(g: FloatArray, b: FloatArray, radius: float) -> FloatArray:
@@ -454,14 +464,15 @@ class SafetyFilter:
         need = _reach(2.0 * (spread + a_max * params.dt), self._ds, big, params.dt)
         radius = min(params.sensor_range, need)
         short = params.sensor_range < need
-        if o.mutual and radius > params.selection_radius:
-            i, j = select_neighbours(q, radius)
-            dq = [np.take(q[:, d], i) - np.take(q[:, d], j) for d in range(dim)]
-            dv = [np.take(v[:, d], i) - np.take(v[:, d], j) for d in range(dim)]
-        else:  # what the autopilot's sensors report (noisy ones report both directions)
-            i, j = o.i, o.j
-            dq = [-o.dq[:, d] for d in range(dim)]
-            dv = [-o.dp[:, d] for d in range(dim)]
+        # what the autopilot's sensors report (noisy ones report both directions)
+        i, j = o.i, o.j
+        dq = [-o.dq[:, d] for d in range(dim)]
+        dv = [-o.dp[:, d] for d in range(dim)]
+        if o.mutual and radius > params.selection_radius:  # and the farther pairs that could bind
+            fi, fj = self._far_pairs(o, params, radius, big)
+            i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
+            dq = [np.concatenate([x, q[fi, d] - q[fj, d]]) for d, x in enumerate(dq)]
+            dv = [np.concatenate([x, v[fi, d] - v[fj, d]]) for d, x in enumerate(dv)]
         dist = np.sqrt(sum(x * x for x in dq))
         safe_dist = np.where(dist > 0.0, dist, 1.0)
         c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist
@@ -482,6 +493,44 @@ class SafetyFilter:
             unit, rel = np.concatenate([unit, -unit]), np.concatenate([rel, -rel])
             b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
         return i, -unit, b, rel, dist, n_outside, short
+
+    def _far_pairs(
+        self, o: Observations, params: Params, radius: float, big: float
+    ) -> tuple[IntArray, IntArray]:
+        """The unordered pairs farther than the selection radius (whose pairs are observed) and within
+        `radius` that could bind: those of the agents whose velocity deviates from the mean by more than
+        ``w0``, half the
+        relative speed that a pair at the selection radius needs to bind (a pair farther away can only bind
+        if one of its agents deviates that much), found among the agents in a slab around each.
+
+        Time complexity: O(n log n + c) for c candidates in the slabs.
+        """
+        q, v = o.positions, o.velocities
+        a_max, dt = params.max_accel, params.dt
+        sel = params.selection_radius
+        w0 = 0.5 * (float(_closing_bound(np.float64(sel - self._ds), big, dt)) - 2.0 * a_max * dt)
+        fast = np.flatnonzero(_norms(v - v.mean(axis=0)) > w0)
+        if w0 <= 0.0 or 4 * len(fast) > len(q):
+            i, j = select_neighbours(q, radius)
+            far = _norms(q[i] - q[j]) > sel
+            return i[far], j[far]
+        if not len(fast):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        # candidates in the slab |x - x_f| <= radius of each fast agent, from the agents sorted by x
+        order = np.argsort(q[:, 0], kind="stable")
+        xs = q[order, 0]
+        lo = np.searchsorted(xs, q[fast, 0] - radius, side="left")
+        hi = np.searchsorted(xs, q[fast, 0] + radius, side="right")
+        counts = hi - lo
+        f = np.repeat(fast, counts)
+        j = order[np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))]
+        d = _norms(q[f] - q[j])
+        inside = d <= radius
+        f, j, d = f[inside], j[inside], d[inside]
+        is_fast = np.zeros(len(q), dtype=bool)
+        is_fast[fast] = True
+        extra = (d > sel) & (~is_fast[j] | (f < j))  # not observed, each pair once
+        return f[extra], j[extra]
 
     def _tie_break(
         self,
@@ -544,14 +593,37 @@ class SafetyFilter:
         a_max, brake, _ = self._limits(params)
         within = _reach(vmax + a_max * params.dt, self._margin, brake, params.dt)
         found = obs.nearest(q, within=within)
-        agent = found.agent
+        walls, normal, wall_dist = self._facing_walls(q, within)
+        agent = np.concatenate([found.agent, walls])
         n = np.zeros((len(agent), dim))
-        n[:, :2] = found.outward
+        n[:, :2] = np.concatenate([found.outward, normal])
+        dist = np.concatenate([found.distance, wall_dist])
+        inside = np.concatenate([found.inside, np.zeros(len(walls), dtype=bool)])
         c = -np.einsum("md,md->m", n, v[agent])
-        gap = np.where(found.inside, -found.distance, found.distance) - self._margin
+        gap = np.where(inside, -dist, dist) - self._margin
         outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * brake) - 1e-9 * max(1.0, self.zone_margin)
         b = (_closing_bound(gap, brake, params.dt) - c) / params.dt
         return agent, -n, b, outside
+
+    def _facing_walls(self, q: FloatArray, within: float) -> tuple[IntArray, FloatArray, FloatArray]:
+        """(agent, outward normal, distance) of every edge closer than `within` that the agent faces: on the
+        outer side of its line, with its projection inside the edge. The distance to an edge is convex, so
+        each is a valid constraint; for a convex zone the only one is the nearest point's, for a non-convex
+        one they let an agent see the far wall of a notch before its nearest point jumps there."""
+        obs = self.obstacles
+        assert obs is not None
+        if obs._tree is None:
+            return np.zeros(0, dtype=np.intp), np.zeros((0, 2)), np.zeros(0)
+        q2 = np.ascontiguousarray(q[:, :2])
+        found = cKDTree(q2).sparse_distance_matrix(obs._tree, within + obs._half, output_type="ndarray")
+        n_edges = len(obs._a)
+        key = np.unique(found["i"].astype(np.intp) * n_edges + obs._piece_edge[found["j"]])
+        agent, edge = key // n_edges, key % n_edges
+        foot, dist, t = obs._project(q2, agent, edge, with_t=True)
+        normal = obs._normal[edge]
+        facing = (dist < within) & (t > 0.0) & (t < 1.0)
+        facing &= np.einsum("md,md->m", q2[agent] - foot, normal) > 0.0
+        return agent[facing], normal[facing], dist[facing]
 
     # ------------------------------------------------------------------------------------------------
     # the filter
