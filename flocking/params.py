@@ -109,6 +109,10 @@ class Params:
         Actuator bound on the speed, > 0, may be ``inf`` (default: unbounded).
     max_accel : float
         Actuator bound on the norm of the acceleration, > 0, may be ``inf`` (default: unbounded).
+    max_jerk : float
+        Actuator bound on the rate of change of the acceleration, > 0, may be ``inf`` (default: unbounded,
+        the report's model): the applied acceleration moves from the previous step's by at most
+        ``max_jerk * dt`` in norm.
     tau : float
         Time constant of the actuators' first-order lag in seconds, >= 0 (default 0: no lag).
     sensor_range : float
@@ -132,10 +136,11 @@ class Params:
         about 30 (2-D) or 13 (3-D) times the lattice density with the default.
 
     Every positive parameter (``a``, ``b``, ``d``, ``r``, ``dt`` and the finite ``max_speed``,
-    ``max_accel`` and ``sensor_range``) must lie within ``[1e-150, 1e150]`` and every non-negative one
-    within ``[0, 1e150]``; the derived ``d_alpha`` and ``r_alpha`` within ``[1e-150, 1e150]`` with
-    ``d_alpha < r_alpha``, ``c <= 1e150`` and ``eps r^2 <= 1e300``. Within these bounds the squares and
-    quotients the model forms are finite (as with coordinates within :data:`flocking.state.MAX_MAGNITUDE`).
+    ``max_accel``, ``max_jerk`` and ``sensor_range``) must lie within ``[1e-150, 1e150]`` and every
+    non-negative one within ``[0, 1e150]``; the derived ``d_alpha`` and ``r_alpha`` within
+    ``[1e-150, 1e150]`` with ``d_alpha < r_alpha``, ``c <= 1e150`` and ``eps r^2 <= 1e300``. Within these
+    bounds the squares and quotients the model forms are finite (as with coordinates within
+    :data:`flocking.state.MAX_MAGNITUDE`).
 
     Raises
     ------
@@ -169,6 +174,7 @@ class Params:
     arrival_radius: float = 1.0
     max_speed: float = math.inf
     max_accel: float = math.inf
+    max_jerk: float = math.inf
     tau: float = 0.0
     sensor_range: float = math.inf
     position_noise: float = 0.0
@@ -183,13 +189,13 @@ class Params:
 
         for name in ("eps", "h", "a", "b", "d", "c1", "c2", "dt", "arrival_radius", "tau"):
             put(name, _check_real(name, getattr(self, name)))
-        for name in ("max_speed", "max_accel", "sensor_range"):
+        for name in ("max_speed", "max_accel", "max_jerk", "sensor_range"):
             put(name, _check_real(name, getattr(self, name), allow_inf=True))
         for name in ("position_noise", "velocity_noise"):
             put(name, _check_real(name, getattr(self, name)))
         put("max_crowding", _check_real("max_crowding", self.max_crowding, allow_inf=True))
         put("r", 1.2 * self.d if self.r is None else _check_real("r", self.r))
-        for name in ("eps", "a", "b", "d", "dt", "max_speed", "max_accel", "sensor_range"):
+        for name in ("eps", "a", "b", "d", "dt", "max_speed", "max_accel", "max_jerk", "sensor_range"):
             if getattr(self, name) <= 0.0:
                 raise InvalidParameterError(f"`{name}` must be positive, but found {getattr(self, name)!r}.")
         for name in ("c1", "c2", "arrival_radius", "tau", "position_noise", "velocity_noise"):
@@ -201,7 +207,7 @@ class Params:
             raise InvalidParameterError(
                 f"`max_crowding` must be at least 1, but found {self.max_crowding!r}."
             )
-        for name in ("a", "b", "d", "r", "dt", "max_speed", "max_accel", "sensor_range"):
+        for name in ("a", "b", "d", "r", "dt", "max_speed", "max_accel", "max_jerk", "sensor_range"):
             value = getattr(self, name)
             if not (_TINY <= value <= MAX_MAGNITUDE or value == math.inf):
                 raise InvalidParameterError(

@@ -418,7 +418,9 @@ class Routes:
             legs[active[passed]] += 1
             moved = True
         if moved:
-            state = State._trusted(q, state.velocities, self.waypoints[rows, legs], state.ids, state.time)
+            state = State._trusted(
+                q, state.velocities, self.waypoints[rows, legs], state.ids, state.time, state.accelerations
+            )
         return state, rows, legs
 
     def arrive(self, state: State, params: Params, /) -> State:

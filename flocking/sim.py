@@ -70,6 +70,9 @@ class Observations:
     mutual : bool
         Whether each pair also stands for the reverse observation (``j`` sees ``i`` at ``-dq``, ``-dp``),
         true when sensing is noise-free.
+    accelerations : (n, dim) ndarray or None
+        Each agent's own acceleration in the last step (what a jerk bound starts from); ``None`` means
+        all zero.
     """
 
     positions: FloatArray
@@ -80,6 +83,7 @@ class Observations:
     dq: FloatArray
     dp: FloatArray
     mutual: bool
+    accelerations: FloatArray | None = None
 
 
 class ControlTerm(Protocol):
@@ -208,7 +212,7 @@ def sense(
     dq = _differences(q, i, j)
     dp = _differences(p, i, j)
     if params.position_noise == 0.0 and params.velocity_noise == 0.0:
-        return Observations(q, p, state.goals, i, j, dq, dp, mutual=True)
+        return Observations(q, p, state.goals, i, j, dq, dp, mutual=True, accelerations=state.accelerations)
     if not isinstance(rng, np.random.Generator):
         raise TypeError(f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}.")
     i, j = np.concatenate([i, j]), np.concatenate([j, i])
@@ -218,7 +222,7 @@ def sense(
         dq += rng.normal(0.0, params.position_noise, dq.shape)
     if params.velocity_noise:
         dp += rng.normal(0.0, params.velocity_noise, dp.shape)
-    return Observations(q, p, state.goals, i, j, dq, dp, mutual=False)
+    return Observations(q, p, state.goals, i, j, dq, dp, mutual=False, accelerations=state.accelerations)
 
 
 def _differences(x: FloatArray, i: IntArray, j: IntArray) -> FloatArray:
@@ -309,7 +313,11 @@ def actuate(commands: FloatArray, state: State, params: Params, /) -> FloatArray
 
     The velocity follows the command through a first-order lag of time constant ``tau`` (solved exactly
     over a step: the velocity covers ``1 - exp(-dt / tau)`` of the gap; ``tau = 0`` reaches the command),
-    the acceleration norm is clipped to ``max_accel``, then the new speed to ``max_speed``.
+    the acceleration norm is clipped to ``max_accel``, then the new speed to ``max_speed``; with a finite
+    ``max_jerk`` the acceleration then moves from the previous one (``state.accelerations``) towards that
+    one by at most ``max_jerk * dt`` and is clipped to ``max_accel`` again (a projection onto a disk that
+    holds the previous acceleration, so the jerk stays bounded). The jerk and acceleration bounds are
+    hard; the speed bound is then the target that the ramp follows, and may be exceeded while it does.
 
     Parameters
     ----------
@@ -318,7 +326,7 @@ def actuate(commands: FloatArray, state: State, params: Params, /) -> FloatArray
     state : State
         The agents (their current velocities).
     params : Params
-        Supplies ``dt``, ``tau``, ``max_accel`` and ``max_speed``.
+        Supplies ``dt``, ``tau``, ``max_accel``, ``max_speed`` and ``max_jerk``.
 
     Returns
     -------
@@ -332,6 +340,10 @@ def actuate(commands: FloatArray, state: State, params: Params, /) -> FloatArray
     accel = _clip_norm(gap / params.dt, params.max_accel)
     if np.isfinite(params.max_speed):
         accel = (_clip_norm(v + accel * params.dt, params.max_speed) - v) / params.dt
+    if np.isfinite(params.max_jerk):
+        previous = state.accelerations
+        accel = previous + _clip_norm(accel - previous, params.max_jerk * params.dt)
+        accel = _clip_norm(accel, params.max_accel)
     return accel
 
 
@@ -354,7 +366,9 @@ def integrate(state: State, accelerations: FloatArray, params: Params, /) -> Sta
     """
     velocities = state.velocities + params.dt * accelerations
     positions = state.positions + params.dt * velocities
-    return State._trusted(positions, velocities, state.goals, state.ids, state.time + params.dt)
+    return State._trusted(
+        positions, velocities, state.goals, state.ids, state.time + params.dt, accelerations
+    )
 
 
 def arrive(state: State, params: Params, /) -> State:

@@ -83,6 +83,9 @@ class State:
         Distinct ids that follow the agents when arrived ones leave; ``None`` means ``0, ..., n - 1``.
     time : float
         Simulated time in seconds.
+    accelerations : (n, dim) array_like or None
+        The accelerations applied in the step that led to this state (what a jerk bound,
+        ``Params.max_jerk``, starts from), likewise bounded; ``None`` means all zero.
 
     Raises
     ------
@@ -110,6 +113,7 @@ class State:
     goals: FloatArray = None  # type: ignore[assignment]
     ids: IntArray = None  # type: ignore[assignment]
     time: float = 0.0
+    accelerations: FloatArray = None  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
         positions = _as_vectors("positions", self.positions)
@@ -118,6 +122,11 @@ class State:
             np.zeros(shape) if self.velocities is None else _as_vectors("velocities", self.velocities, shape)
         )
         goals = positions.copy() if self.goals is None else _as_vectors("goals", self.goals, shape)
+        accelerations = (
+            np.zeros(shape)
+            if self.accelerations is None
+            else _as_vectors("accelerations", self.accelerations, shape)
+        )
         if self.ids is None:
             ids = np.arange(shape[0], dtype=np.int64)
         else:
@@ -144,6 +153,7 @@ class State:
             ("velocities", velocities),
             ("goals", goals),
             ("ids", ids),
+            ("accelerations", accelerations),
         ):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "time", time)
@@ -160,11 +170,18 @@ class State:
 
     @classmethod
     def _trusted(
-        cls, positions: FloatArray, velocities: FloatArray, goals: FloatArray, ids: IntArray, time: float
+        cls,
+        positions: FloatArray,
+        velocities: FloatArray,
+        goals: FloatArray,
+        ids: IntArray,
+        time: float,
+        accelerations: FloatArray | None = None,
     ) -> State:
         """A state from arrays already of the right shapes and dtypes and ids already distinct (the
         simulator's own results): only that positions and velocities are finite and within
-        ``MAX_MAGNITUDE`` is checked, so a diverging simulation still fails loudly."""
+        ``MAX_MAGNITUDE`` is checked, so a diverging simulation still fails loudly. `accelerations`
+        ``None`` means all zero."""
         for name, value in (("positions", positions), ("velocities", velocities)):
             if not _bounded(value):
                 raise _too_large(name, value)
@@ -175,6 +192,7 @@ class State:
             ("goals", goals),
             ("ids", ids),
             ("time", float(time)),
+            ("accelerations", np.zeros(positions.shape) if accelerations is None else accelerations),
         ):
             object.__setattr__(new, name, value)
         return new
@@ -193,7 +211,12 @@ class State:
             The agents selected.
         """
         return State._trusted(
-            self.positions[rows], self.velocities[rows], self.goals[rows], self.ids[rows], self.time
+            self.positions[rows],
+            self.velocities[rows],
+            self.goals[rows],
+            self.ids[rows],
+            self.time,
+            self.accelerations[rows],
         )
 
 

@@ -291,9 +291,8 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
         "max_speed": vehicle.max_speed,
         "max_accel": vehicle.max_accel,
         "tau": vehicle.tau,
+        "max_jerk": vehicle.max_jerk,
     }
-    if "max_jerk" in {f.name for f in fields(Params)}:
-        options["max_jerk"] = vehicle.max_jerk
     params = Params(**options)  # type: ignore[arg-type]
     migration = Migration(c1=_BASE_PULL * scale / time**2, c2=_BASE_DAMPING / time)
     return params, migration
