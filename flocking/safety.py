@@ -245,14 +245,50 @@ def _reach(closing: float, protected: float, brake: float, dt: float) -> float:
     return protected + closing * closing / (2.0 * brake) + dt * closing
 
 
-def solve_qp(
-    nominal: FloatArray, g: FloatArray, b: FloatArray, radius: float, /
+def _on_sphere(
+    nominal: FloatArray,
+    centre: FloatArray,
+    radius: float,
+    gs: FloatArray,
+    hs: FloatArray,
+    gram: FloatArray,
+    valid: NDArray[np.bool_],
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Batched exact least-squares projection, ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= r``.
+    """The point of the sphere ``||x - centre|| = radius`` within the affine set ``gs x = hs`` nearest to
+    `nominal` (for (m, s, dim) rows with an invertible `gram` where `valid`), and where it exists."""
+    # the affine set's point nearest to the sphere's centre, and the projection of nominal onto it
+    off = np.einsum("msd,md->ms", gs, centre) - hs
+    foot = centre - np.einsum("msd,ms->md", gs, np.linalg.solve(gram, off[..., None])[..., 0])
+    resid = np.einsum("msd,md->ms", gs, nominal) - hs
+    proj = nominal - np.einsum("msd,ms->md", gs, np.linalg.solve(gram, resid[..., None])[..., 0])
+    rho_sq = radius * radius - np.einsum("md,md->m", foot - centre, foot - centre)
+    w = proj - foot
+    wn = _norms(w)
+    ok = valid & (rho_sq >= 0.0) & (wn > 0.0)
+    x = foot + np.sqrt(np.maximum(rho_sq, 0.0))[:, None] * np.divide(
+        w, wn[:, None], out=np.zeros_like(w), where=wn[:, None] > 0.0
+    )
+    return x, ok
 
-    The optimum of this strictly convex problem is the projection of `nominal` onto the face of one active
-    set: at most ``dim`` planes, or the sphere and at most ``dim - 1`` planes. Every such candidate is
-    computed for every problem at once; the feasible one nearest to `nominal` is returned.
+
+def solve_qp(
+    nominal: FloatArray,
+    g: FloatArray,
+    b: FloatArray,
+    radius: float,
+    /,
+    *,
+    centre: FloatArray | None = None,
+    step: float = math.inf,
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Batched exact least-squares projection, ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= r``
+    and, with a finite `step`, ``||u - centre|| <= step`` (a jerk bound around the last acceleration).
+
+    The optimum of this strictly convex problem is the point nearest to `nominal` of the face of one active
+    set: at most ``dim`` planes, or one sphere and at most ``dim - 1`` planes, or both spheres and at most
+    ``dim - 2`` planes (the two spheres meet on a sphere within their radical plane
+    ``2 centre . u = r^2 - step^2 + |centre|^2``). Every such candidate is computed for every problem at
+    once; the feasible one nearest to `nominal` is returned.
 
     Parameters
     ----------
@@ -264,26 +300,55 @@ def solve_qp(
         Constraint bounds.
     radius : float
         Radius of the disk, > 0.
+    centre : (m, dim) ndarray or None, keyword-only
+        Centre of the second disk (needed with a finite `step`).
+    step : float, keyword-only
+        Radius of the second disk, > 0, may be ``inf`` (default: no second disk).
 
     Returns
     -------
     u : (m, dim) ndarray
-        The solutions (where infeasible, `nominal` clipped to the disk).
+        The solutions (where infeasible, `nominal` clipped to the disk, then to the second one).
     feasible : (m,) bool ndarray
         Whether each problem had a feasible point (to a relative tolerance of 1e-9).
 
-    Time complexity: O(m C(k, dim) dim^3).
+    Time complexity: O(m C(k + 1, dim) dim^3).
     """
     m, k, dim = g.shape
     scale = max(radius, 1e-300)
     tol = 1e-9 * scale
+    two = math.isfinite(step)
+    if two:
+        assert centre is not None
+        centre = np.asarray(centre, dtype=np.float64)
+        # the radical plane of the two spheres, as a unit row (none for concentric ones)
+        cn = _norms(centre)
+        g_rad = np.divide(centre, cn[:, None], out=np.zeros_like(centre), where=cn[:, None] > 0.0)
+        b_rad = np.divide(
+            radius * radius - step * step + cn * cn, 2.0 * cn, out=np.full(m, np.inf), where=cn > 0.0
+        )
+        g_all = np.concatenate([g, g_rad[:, None, :]], axis=1)
+        b_all = np.concatenate([b, b_rad[:, None]], axis=1)
+    else:
+        g_all, b_all = g, b
+    origin = np.zeros((m, dim))
     best = np.full(m, np.inf)
-    out = _clip(nominal, radius)
+
+    def into(x: FloatArray) -> FloatArray:
+        x = _clip(x, radius)
+        if two:
+            assert centre is not None
+            x = centre + _clip(x - centre, step)
+        return x
+
+    out = into(nominal)
     found = np.zeros(m, dtype=bool)
 
     def consider(x: FloatArray, valid: NDArray[np.bool_]) -> None:
         ok = valid & np.isfinite(x).all(axis=1)
         ok &= _norms(x) <= radius + tol
+        if two:
+            ok &= _norms(x - centre) <= step + tol
         ok &= (np.einsum("mkd,md->mk", g, np.where(ok[:, None], x, 0.0)) <= b + tol).all(axis=1)
         cost = np.einsum("md,md->m", x - nominal, x - nominal)
         take = ok & (cost < best)
@@ -294,30 +359,31 @@ def solve_qp(
     every = np.ones(m, dtype=bool)
     consider(nominal, every)
     consider(_clip(nominal, radius), every)
-    for size in range(1, min(k, dim) + 1):
-        for rows in itertools.combinations(range(k), size):
-            gs = g[:, rows, :]  # (m, s, d)
-            hs = b[:, rows]
+    if two:
+        consider(centre + _clip(nominal - centre, step), every)
+    for size in range(1, min(k + two, dim) + 1):
+        for rows in itertools.combinations(range(k + two), size):
+            radical = two and rows[-1] == k
+            gs = g_all[:, rows, :]  # (m, s, d)
+            hs = b_all[:, rows]
             valid = np.isfinite(hs).all(axis=1)
             gram = np.einsum("msd,mtd->mst", gs, gs)
             det = np.linalg.det(gram)
             valid &= np.abs(det) > 1e-12
             gram[~valid] = np.eye(size)
             hs = np.where(valid[:, None], hs, 0.0)
-            # the affine set {gs x = hs}: its point nearest to the origin and the projection of nominal
-            centre = np.einsum("msd,ms->md", gs, np.linalg.solve(gram, hs[..., None])[..., 0])
+            if radical:  # both spheres (and the other rows) active: the first sphere within the radical plane
+                if size < dim:
+                    consider(*_on_sphere(nominal, origin, radius, gs, hs, gram, valid))
+                continue
             resid = np.einsum("msd,md->ms", gs, nominal) - hs
             proj = nominal - np.einsum("msd,ms->md", gs, np.linalg.solve(gram, resid[..., None])[..., 0])
             consider(proj, valid)
-            if size < dim:  # the sphere within the affine set
-                rho_sq = radius * radius - np.einsum("md,md->m", centre, centre)
-                w = proj - centre
-                wn = _norms(w)
-                sphere_ok = valid & (rho_sq >= 0.0) & (wn > 0.0)
-                x = centre + np.sqrt(np.maximum(rho_sq, 0.0))[:, None] * np.divide(
-                    w, wn[:, None], out=np.zeros_like(w), where=wn[:, None] > 0.0
-                )
-                consider(x, sphere_ok)
+            if size < dim:  # a sphere within the affine set
+                consider(*_on_sphere(nominal, origin, radius, gs, hs, gram, valid))
+                if two:
+                    assert centre is not None
+                    consider(*_on_sphere(nominal, centre, step, gs, hs, gram, valid))
     # candidates may sit on the sphere up to rounding: put them within it (a few ulps inside)
     out = _clip(out, radius)
     norms = _norms(out)
@@ -326,15 +392,23 @@ def solve_qp(
     return out, found
 
 
-def _least_violation(g: FloatArray, b: FloatArray, radius: float) -> FloatArray:
-    """The fallback of infeasible QPs: the acceleration of norm `radius` that minimises the largest
-    violation ``max_k (g_k . u - b_k)``, among 72 directions in the plane of the first two axes and the
-    directions ``-g_k`` of full braking along each constraint (a discrete minimax, for (m, k, dim) rows)."""
+def _least_violation(
+    g: FloatArray, b: FloatArray, radius: float, centre: FloatArray, step: float
+) -> FloatArray:
+    """The fallback of infeasible QPs: the acceleration within the disk of `radius` (and within `step` of
+    `centre`) that minimises the largest violation ``max_k (g_k . u - b_k)``, among 72 directions in the
+    plane of the first two axes and the directions ``-g_k`` of full braking along each constraint, taken
+    from the origin and (with a finite `step`) from `centre` (a discrete minimax, for (m, k, dim) rows)."""
     m, _, dim = g.shape
     angles = np.linspace(0.0, 2.0 * np.pi, 72, endpoint=False)
     ring = np.zeros((72, dim))
-    ring[:, 0], ring[:, 1] = np.cos(angles), np.sin(angles)
-    dirs = np.concatenate([np.broadcast_to(ring, (m, 72, dim)), -g], axis=1) * radius  # (m, 72 + k, dim)
+    ring[:, 0], ring[:, 1 % dim] = np.cos(angles), np.sin(angles)
+    unit = np.concatenate([np.broadcast_to(ring, (m, 72, dim)), -g], axis=1)  # (m, 72 + k, dim)
+    dirs = unit * radius
+    if math.isfinite(step):
+        dirs = np.concatenate([dirs, centre[:, None, :] + unit * step], axis=1)
+        dirs = centre[:, None, :] + _clip(dirs - centre[:, None, :], step)
+        dirs = _clip(dirs, radius)
     finite = np.isfinite(b)
     excess = np.einsum("mcd,mkd->mck", dirs, g) - np.where(finite, b, 0.0)[:, None, :]
     worst = np.where(finite[:, None, :], excess, -np.inf).max(axis=2)
@@ -445,6 +519,27 @@ class SafetyFilter:
             )
         return a_max, _BRAKE * a_max, _DISK * a_max
 
+    @staticmethod
+    def _ramp(params: Params) -> tuple[float, float]:
+        """``(T, E)`` of the jerk bound (module docstring): the time ``2 a_max / max_jerk`` to reverse an
+        acceleration, and the extra distance ``(2/3) a_max^3 / max_jerk^2`` one agent covers while it does
+        (0 and 0 without a jerk bound)."""
+        jerk = params.max_jerk
+        if not math.isfinite(jerk):
+            return 0.0, 0.0
+        a_max = params.max_accel
+        return 2.0 * a_max / jerk, (2.0 / 3.0) * a_max**3 / jerk**2
+
+    @staticmethod
+    def _applied(nominal: FloatArray, previous: FloatArray, params: Params) -> FloatArray:
+        """What :func:`~flocking.actuate` makes of the accelerations `nominal` (before its speed clip):
+        clipped to ``max_accel``, then (with a jerk bound) moved from `previous` by at most
+        ``max_jerk dt`` and clipped again."""
+        a = _clip(nominal, params.max_accel)
+        if math.isfinite(params.max_jerk):
+            a = _clip(previous + _clip(a - previous, params.max_jerk * params.dt), params.max_accel)
+        return a
+
     def _pair_rows(
         self, o: Observations, params: Params
     ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
@@ -460,8 +555,10 @@ class SafetyFilter:
         q, v = o.positions, o.velocities
         n, dim = q.shape
         big = 2.0 * brake * self.share
+        ramp, extra = self._ramp(params)
+        ds, horizon = self._ds + 2.0 * extra, params.dt + ramp
         spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
-        need = _reach(2.0 * (spread + a_max * params.dt), self._ds, big, params.dt)
+        need = _reach(2.0 * (spread + a_max * params.dt), ds, big, horizon)
         radius = min(params.sensor_range, need)
         short = params.sensor_range < need
         # what the autopilot's sensors report (noisy ones report both directions)
@@ -476,12 +573,13 @@ class SafetyFilter:
         dist = np.sqrt(sum(x * x for x in dq))
         safe_dist = np.where(dist > 0.0, dist, 1.0)
         c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist
-        gap = dist - self._ds
-        b = (_closing_bound(gap, big, params.dt) - c) / (2.0 * params.dt)
+        gap = dist - ds
+        b = (_closing_bound(gap, big, horizon) - c) / (2.0 * params.dt)
         assert params.r is not None
         slow = _norms(v) < a_max * 1.0
         keep = (b < a_max) | ((dist < params.r) & (slow[i] | slow[j]))
-        outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * big) - 1e-9 * max(1.0, self.protected_radius)
+        closing = np.maximum(c, 0.0)
+        outside = gap < closing**2 / (2.0 * big) + ramp * closing - 1e-9 * max(1.0, self.protected_radius)
         n_outside = int(outside.sum()) * (2 if o.mutual else 1)
         rows = np.flatnonzero(keep)
         i, j, dist, b = i[rows], j[rows], dist[rows], b[rows]
@@ -508,7 +606,9 @@ class SafetyFilter:
         q, v = o.positions, o.velocities
         a_max, dt = params.max_accel, params.dt
         sel = params.selection_radius
-        w0 = 0.5 * (float(_closing_bound(np.float64(sel - self._ds), big, dt)) - 2.0 * a_max * dt)
+        ramp, extra = self._ramp(params)
+        gap = np.float64(sel - self._ds - 2.0 * extra)
+        w0 = 0.5 * (float(_closing_bound(gap, big, dt + ramp)) - 2.0 * a_max * dt)
         fast = np.flatnonzero(_norms(v - v.mean(axis=0)) > w0)
         if w0 <= 0.0 or 4 * len(fast) > len(q):
             i, j = select_neighbours(q, radius)
@@ -591,7 +691,9 @@ class SafetyFilter:
         if obs is None or len(q) == 0:
             return np.zeros(0, dtype=np.intp), np.zeros((0, dim)), np.zeros(0), np.zeros(0, dtype=bool)
         a_max, brake, _ = self._limits(params)
-        within = _reach(vmax + a_max * params.dt, self._margin, brake, params.dt)
+        ramp, extra = self._ramp(params)
+        margin, horizon = self._margin + extra, params.dt + ramp
+        within = _reach(vmax + a_max * params.dt, margin, brake, horizon)
         found = obs.nearest(q, within=within)
         walls, normal, wall_dist = self._facing_walls(q, within)
         agent = np.concatenate([found.agent, walls])
@@ -600,9 +702,10 @@ class SafetyFilter:
         dist = np.concatenate([found.distance, wall_dist])
         inside = np.concatenate([found.inside, np.zeros(len(walls), dtype=bool)])
         c = -np.einsum("md,md->m", n, v[agent])
-        gap = np.where(inside, -dist, dist) - self._margin
-        outside = gap < np.maximum(c, 0.0) ** 2 / (2.0 * brake) - 1e-9 * max(1.0, self.zone_margin)
-        b = (_closing_bound(gap, brake, params.dt) - c) / params.dt
+        gap = np.where(inside, -dist, dist) - margin
+        closing = np.maximum(c, 0.0)
+        outside = gap < closing**2 / (2.0 * brake) + ramp * closing - 1e-9 * max(1.0, self.zone_margin)
+        b = (_closing_bound(gap, brake, horizon) - c) / params.dt
         return agent, -n, b, outside
 
     def _facing_walls(self, q: FloatArray, within: float) -> tuple[IntArray, FloatArray, FloatArray]:
@@ -660,7 +763,9 @@ class SafetyFilter:
         q, v = o.positions, o.velocities
         n, dim = q.shape
         nominal = np.asarray(nominal, dtype=np.float64)
-        a0 = _clip(nominal, a_max)
+        previous = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
+        step = params.max_jerk * params.dt
+        a0 = self._applied(nominal, previous, params)
         vmax = float(_norms(v).max()) if n else 0.0
         agent, g, b, dv, dist, infeasible_pairs, short = self._pair_rows(o, params)
         n_pairs = len(agent)
@@ -683,7 +788,7 @@ class SafetyFilter:
         pushed = push.any(axis=1)
         nominal_b = a0
         if pushed.any():
-            nominal_b = _clip(a0 + push, a_max)
+            nominal_b = self._applied(a0 + push, previous, params)
             violated = np.einsum("md,md->m", g, nominal_b[agent]) > b
         need = np.zeros(n, dtype=bool)
         need[agent[violated]] = True
@@ -715,10 +820,11 @@ class SafetyFilter:
                 limit = math.sqrt(vmax_p**2 - (a_max * params.dt) ** 2)
                 gk[moving, self.k] = vr[moving] / speed[moving, None]
                 bk[moving, self.k] = (limit - speed[moving]) / params.dt
-            u, ok = solve_qp(nominal_b[rows], gk, bk, disk)
+            prev = previous[rows]
+            u, ok = solve_qp(nominal_b[rows], gk, bk, disk, centre=prev, step=step * _DISK)
             bad = np.flatnonzero(~ok)
             if len(bad):
-                u[bad] = _least_violation(gk[bad], bk[bad], disk)
+                u[bad] = _least_violation(gk[bad], bk[bad], disk, prev[bad], step * _DISK)
                 fallback[rows[bad]] = True
             result[rows] = u
         result[pushed & ~need] = nominal_b[pushed & ~need]
@@ -788,14 +894,17 @@ class SafetyFilter:
             With ``on_infeasible="raise"``, if any.
         """
         _, brake, _ = self._limits(params)
+        ramp, extra = self._ramp(params)
+        ds = self._ds + 2.0 * extra
         q, v = state.positions, state.velocities
         vmax = float(_norms(v).max()) if state.n else 0.0
-        need = _reach(2.0 * vmax, self._ds, 2.0 * brake * self.share, 0.0) * (1.0 + 1e-9)
+        need = _reach(2.0 * vmax, ds, 2.0 * brake * self.share, ramp) * (1.0 + 1e-9)
         i, j = select_neighbours(q, need) if state.n else (np.zeros(0, np.intp),) * 2
         dq, dv = q[i] - q[j], v[i] - v[j]
         dist = _norms(dq)
         c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
-        bad = dist - self._ds < np.maximum(c, 0.0) ** 2 / (4.0 * brake * self.share)
+        closing = np.maximum(c, 0.0)
+        bad = dist - ds < closing**2 / (4.0 * brake * self.share) + ramp * closing
         pairs = np.column_stack([i[bad], j[bad]]).astype(np.intp)
         zone_agents = np.zeros(0, dtype=np.intp)
         if self.obstacles is not None and state.n:
