@@ -65,7 +65,28 @@ Actuators: :func:`~flocking.actuate` scales the commanded change of velocity by 
 filter predicts that (the nominal acceleration is ``clip(k u_nom)``) and inverts it (the command for an
 acceleration ``a`` is ``v + dt a / k``). For agents with constraints it adds a speed constraint
 ``v^ . (v + a dt) <= sqrt(vmax^2 - (a_max dt)^2)``, which with ``||a|| <= a_max`` keeps the speed within
-``max_speed`` so that the actuator's speed clip never undoes the filter. There is no jerk bound.
+``max_speed`` so that the actuator's speed clip never undoes the filter.
+
+Jerk: with a finite ``params.max_jerk`` ``J`` the actuator moves the acceleration from the last applied one
+``a_prev`` (:attr:`~flocking.State.accelerations`, sensed as ``Observations.accelerations``) by at most
+``J dt`` per step, so the QP's feasible set is the intersection of the disk ``||a|| <= a_max`` and the disk
+``||a - a_prev|| <= J dt`` (:func:`solve_qp` handles both exactly), and the nominal is predicted through
+the same clip. Braking can then no longer start at once: in the worst case the current acceleration
+points the wrong way (closing at ``a_max``) and needs the ramp time ``T = 2 a_max / J`` to reverse, during
+which the closing speed first grows and is back to ``c`` at the end, having covered ``c T + (2/3)
+a_max^3 / J^2`` (the integral of ``c + a_max t - J t^2 / 2`` over ``[0, T]``; twice the second term for
+a pair, whose two agents ramp at once). The barrier inflates the braking distance by that ramp distance::
+
+    S_J = { f - Ds - E >= max(c, 0)^2 / (2 A) + T max(c, 0) },    E = (2/3) a_max^3 / J^2 (2 E for a pair)
+
+with the step constraint ``c+ <= c*``, ``c*`` the root of ``c^2 / (2A) + (dt + T) c = f - Ds - E``
+(``T = E = 0`` without a jerk bound: the argument above, bit for bit). The invariance half of the
+argument carries over (convexity, as above). The feasibility half does not: from the boundary of ``S_J``
+the step constraint asks for a deceleration of up to ``c / (T + c / A)`` at once, which the jerk disk may
+not reach, so the QP can be infeasible (a fallback, counted) and the guarantee is then not proved. Measured
+on random two- and three-agent encounters from feasible starts (``J`` reversing ``a_max`` in 0.2-2 s):
+no loss of separation in 350 runs (closest 1.012 ``Ds``), but fallbacks in 29 of 200 two-agent and 60
+of 150 three-agent runs. A barrier on the state including the acceleration would close the gap.
 
 Guard bands: braking uses ``a_b = (1 - 1e-3) a_max`` while the QP allows ``(1 - 1e-9) a_max``, and the
 barrier keeps ``Ds (1 + 1e-6) + 1e-6`` (the same for the margin: at least a micrometre, so that the

@@ -52,11 +52,22 @@ def _peak_accel(traj, dt: float) -> float:
     return float(np.nanmax(a)) if np.isfinite(a).any() else 0.0
 
 
+def _peak_jerk(traj, dt: float) -> float:
+    """Largest norm of the change of the applied acceleration per second, from the recorded velocities
+    (every step saved; the first step starts from the initial state's zero acceleration)."""
+    a = np.diff(traj.velocities, axis=0) / dt
+    a = np.concatenate([np.zeros_like(a[:1]), a])
+    j = np.linalg.norm(np.diff(a, axis=0), axis=2) / dt
+    return float(np.nanmax(j)) if np.isfinite(j).any() else 0.0
+
+
 @st.composite
-def encounters(draw, n: int):
+def encounters(draw, n: int, jerk: bool = False):
     """`n` agents in a 200 m box with random velocities and goals, a random acceleration bound, lag and
-    protected radius, starting inside the filter's safe set."""
+    protected radius (and with `jerk`, a jerk bound that reverses the acceleration in 0.2-2 s), starting
+    inside the filter's safe set."""
     a_max = draw(st.floats(1.0, 5.0))
+    max_jerk = a_max * draw(st.floats(1.0, 10.0)) if jerk else math.inf
     ds = draw(st.floats(1.0, 8.0))
     tau = draw(st.sampled_from([0.0, 0.0, 0.3]))
     coords = st.floats(-100.0, 100.0)
@@ -64,7 +75,7 @@ def encounters(draw, n: int):
     goals = np.array([[draw(coords), draw(coords)] for _ in range(n)])
     speed = st.floats(-8.0, 8.0)
     v = np.array([[draw(speed), draw(speed)] for _ in range(n)])
-    params = Params(max_accel=a_max, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3)
+    params = Params(max_accel=a_max, max_jerk=max_jerk, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3)
     state = State(q, v, goals)
     filt = SafetyFilter(ds)
     assume(filt.check(state, params).count == 0)
@@ -84,6 +95,66 @@ def test_pairs_keep_protected_radius(case):
     assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+
+
+@EXAMPLES
+@given(encounters(2, jerk=True))
+def test_pairs_keep_protected_radius_with_jerk_bound(case):
+    # measured, not proved: with a jerk bound the QP can be infeasible (fallbacks are recorded, see the
+    # module docstring of flocking.safety); the distance and the bounds are checked on the whole run
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+@EXAMPLES
+@given(encounters(3, jerk=True))
+def test_three_agents_keep_protected_radius_with_jerk_bound(case):
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.integers(0, 10_000),
+    st.floats(0.1, 20.0),
+    st.sampled_from([0.0, 0.5]),
+    st.sampled_from([math.inf, 6.0]),
+)
+def test_jerk_never_exceeds_bound(seed, max_jerk, tau, max_speed):
+    # the actuator alone, without a filter: any commands (the flocking control of a dense random crowd)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-20, 20, (6, 2))
+    v = rng.uniform(-5, 5, (6, 2))
+    params = Params(max_accel=4.0, max_jerk=max_jerk, tau=tau, max_speed=max_speed, c1=0.3)
+    goals = rng.uniform(-40, 40, (6, 2))
+    traj = simulate(State(q, v, goals), params, steps=100)
+    assert _peak_jerk(traj, params.dt) <= max_jerk * (1 + 1e-9) + 1e-9
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    loose = simulate(State(q, v, goals), replace(params, max_jerk=math.inf), steps=100)
+    assert _peak_jerk(loose, params.dt) > max_jerk  # the bound binds
+
+
+@pytest.mark.parametrize("safety", [False, True])
+def test_infinite_jerk_is_bit_identical(safety):
+    # with max_jerk = inf the last acceleration is never read: a state carrying any gives the same run
+    rng = np.random.default_rng(7)
+    q = rng.uniform(-30, 30, (5, 2))
+    v = rng.uniform(-3, 3, (5, 2))
+    goals = -q
+    params = Params(max_accel=2.5, sensor_range=1e4, c1=0.1, c2=0.3)
+    pipeline = Pipeline(safety=SafetyFilter(2.0) if safety else None)
+    a = simulate(State(q, v, goals), params, steps=80, pipeline=pipeline)
+    b = simulate(
+        State(q, v, goals, accelerations=rng.uniform(-9, 9, (5, 2))), params, steps=80, pipeline=pipeline
+    )
+    assert np.array_equal(a.positions, b.positions, equal_nan=True)
+    assert np.array_equal(a.velocities, b.velocities, equal_nan=True)
 
 
 @EXAMPLES
@@ -221,11 +292,18 @@ def test_stopped_head_on_pair_resolves():
     assert _min_pair_distance(traj.positions) >= 2.0
 
 
-def _oracle(nominal, g, b, radius):
+def _oracle(nominal, g, b, radius, centre=None, step=math.inf):
     cons = [{"type": "ineq", "fun": lambda u, r=r: b[r] - g[r] @ u} for r in range(len(b))]
     cons.append({"type": "ineq", "fun": lambda u: radius**2 - u @ u})
+    starts = [np.zeros_like(nominal), nominal, -g.sum(axis=0)]
+    if centre is not None:
+        cons.append({"type": "ineq", "fun": lambda u: step**2 - (u - centre) @ (u - centre)})
+        starts += [
+            centre,
+            centre + 0.5 * step * (nominal - centre) / max(np.linalg.norm(nominal - centre), 1e-9),
+        ]
     best = None
-    for x0 in (np.zeros_like(nominal), nominal, -g.sum(axis=0)):
+    for x0 in starts:
         res = minimize(
             lambda u: (u - nominal) @ (u - nominal),
             x0,
@@ -234,6 +312,8 @@ def _oracle(nominal, g, b, radius):
             options={"ftol": 1e-14, "maxiter": 500},
         )
         ok = (g @ res.x <= b + 1e-7).all() and res.x @ res.x <= radius**2 + 1e-7
+        if centre is not None:
+            ok = ok and (res.x - centre) @ (res.x - centre) <= step**2 + 1e-7
         if ok and (best is None or res.fun < best):
             best = res.fun
     return best
@@ -252,6 +332,32 @@ def test_solver_matches_oracle(seed, k, dim):
     best = _oracle(nominal[0], g[0], b[0], 1.0)
     if ok[0]:
         assert np.linalg.norm(u[0]) <= 1.0
+        assert (g[0] @ u[0] <= b[0] + 1e-9).all()
+        if best is not None:
+            assert cost <= best + 1e-6
+            assert best <= cost + 1e-6
+    else:
+        assert best is None
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 100_000), st.integers(0, 4), st.sampled_from([2, 3]))
+def test_solver_with_jerk_disk_matches_oracle(seed, k, dim):
+    # the feasible set is the intersection of ||u|| <= 1 and ||u - centre|| <= step, and k half-spaces
+    rng = np.random.default_rng(seed)
+    g = rng.normal(size=(1, k, dim))
+    g /= np.linalg.norm(g, axis=2, keepdims=True)
+    b = rng.uniform(-1.2, 1.0, (1, k))
+    nominal = rng.uniform(-2, 2, (1, dim))
+    centre = rng.normal(size=(1, dim))
+    centre *= rng.uniform(0.0, 1.0) / np.linalg.norm(centre)
+    step = float(rng.uniform(0.05, 1.5))
+    u, ok = solve_qp(nominal, g, b, 1.0, centre=centre, step=step)
+    cost = float(((u[0] - nominal[0]) ** 2).sum())
+    best = _oracle(nominal[0], g[0], b[0], 1.0, centre[0], step)
+    if ok[0]:
+        assert np.linalg.norm(u[0]) <= 1.0
+        assert np.linalg.norm(u[0] - centre[0]) <= step * (1 + 1e-9)
         assert (g[0] @ u[0] <= b[0] + 1e-9).all()
         if best is not None:
             assert cost <= best + 1e-6
