@@ -7,7 +7,7 @@ range covering the filter's reach at a closing speed of three times the cruise. 
 with and without :class:`flocking.SafetyFilter` in one process (pipelines interleaved, best of `repeat`
 rounds of :func:`evaluation.flocking_scaling.rate`); it prints agent-steps per second of both, their
 ratio, and what the filter did (the share of agent-steps it changed, its fallbacks and the pair rows found
-outside the safe set).
+outside the safe set). ``--max-jerk J`` bounds the jerk as well (``Params.max_jerk``; default none).
 """
 
 from __future__ import annotations
@@ -35,15 +35,18 @@ def lattice(n: int, params: Params, speed: float, spread: float = 0.1, seed: int
     return State(q, v, q + np.array([50_000.0, 0.0]))
 
 
-def setup(scale: float) -> tuple[Params, flocking.Migration, SafetyFilter]:
-    """The PAV physics at `scale` with ``max_accel = 2.5 scale`` and a sensor range of the filter's reach at
-    a closing speed of three times the cruise; the filter keeps ``3 scale`` metres."""
+def setup(scale: float, max_jerk: float = math.inf) -> tuple[Params, flocking.Migration, SafetyFilter]:
+    """The PAV physics at `scale` with ``max_accel = 2.5 scale``, `max_jerk`, and a sensor range of the
+    filter's reach at a closing speed of three times the cruise; the filter keeps ``3 scale`` metres."""
     params, migration = scenarios.pav_physics(scale)
     a_max = 2.5 * scale
     closing = 2.0 * (migration.cruise_speed * 1.5 + a_max * params.dt)
     brake = 2.0 * a_max * 0.999 * 0.5
     reach = 3.0 * scale + closing**2 / (2 * brake) + params.dt * closing
-    params = replace(params, max_accel=a_max, sensor_range=1.05 * reach)
+    if math.isfinite(max_jerk):  # the ramp of the jerk-aware barrier (flocking.safety)
+        ramp = 2.0 * a_max / max_jerk
+        reach += 2.0 * (2.0 / 3.0) * a_max**3 / max_jerk**2 + ramp * closing
+    params = replace(params, max_accel=a_max, max_jerk=max_jerk, sensor_range=1.05 * reach)
     return params, migration, SafetyFilter(3.0 * scale)
 
 
@@ -56,12 +59,13 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--spread", type=float, default=0.1, help="velocity spread, fraction of cruise")
     parser.add_argument("--budget", type=float, default=2.0, help="seconds of timing per measurement")
     parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--max-jerk", type=float, default=math.inf, help="jerk bound, m/s^3 (default none)")
     args = parser.parse_args(argv)
-    params, migration, filt = setup(args.scale)
+    params, migration, filt = setup(args.scale, args.max_jerk)
     print(
         f"PAV density: d = {params.d:g} m, cruise {migration.cruise_speed:g} m/s, max_accel "
-        f"{params.max_accel:g} m/s^2, sensor range {params.sensor_range:.1f} m, protected radius "
-        f"{filt.protected_radius:g} m"
+        f"{params.max_accel:g} m/s^2, max_jerk {params.max_jerk:g} m/s^3, sensor range "
+        f"{params.sensor_range:.1f} m, protected radius {filt.protected_radius:g} m"
     )
     print(
         f"{'N':>8} {'off (agent-steps/s)':>20} {'on (agent-steps/s)':>20} {'on/off cost':>12} "
