@@ -8,6 +8,11 @@ with and without :class:`flocking.SafetyFilter` in one process (pipelines interl
 rounds of :func:`evaluation.flocking_scaling.rate`); it prints agent-steps per second of both, their
 ratio, and what the filter did (the share of agent-steps it changed, its fallbacks and the pair rows found
 outside the safe set). ``--max-jerk J`` bounds the jerk as well (``Params.max_jerk``; default none).
+
+``--swaps 32 64`` instead runs dense antipodal swaps (N agents on a 300 m circle, the report-scale PAV
+physics at scale 5, 2.5 m/s^2, protected radius 15 m, routes through the centre) with each of the
+filter's fallbacks (``least-violation``, ``brake``) and prints the closest approach, the pairs that lost
+separation, the arrivals and the filter's counts.
 """
 
 from __future__ import annotations
@@ -50,6 +55,28 @@ def setup(scale: float, max_jerk: float = math.inf) -> tuple[Params, flocking.Mi
     return params, migration, SafetyFilter(3.0 * scale)
 
 
+def swap(n: int, fallback: str, max_jerk: float = math.inf) -> dict[str, float]:
+    """One dense antipodal swap of `n` agents (module docstring) with the filter's `fallback`."""
+    params, migration = scenarios.pav_physics(5.0)
+    params = replace(params, max_accel=2.5, sensor_range=1e4, max_jerk=max_jerk)
+    angles = 2.0 * np.pi * np.arange(n) / n
+    ends = 300.0 * np.column_stack([np.cos(angles), np.sin(angles)])
+    routes = flocking.Routes([np.vstack([e, -e]) for e in ends], capture_radius=50.0)
+    filt = SafetyFilter(15.0, fallback=fallback)
+    pipe = routes.pipeline(Pipeline(safety=filt), terms=[migration])
+    traj = flocking.simulate(routes.start(speed=migration.cruise_speed), params, steps=4000, pipeline=pipe)
+    i, j = np.triu_indices(n, 1)
+    d = np.linalg.norm(traj.positions[:, i] - traj.positions[:, j], axis=2)
+    return {
+        "min_separation": float(np.nanmin(d)),
+        "pairs_lost": float(np.sum(np.nanmin(d, axis=0) < 15.0)),
+        "arrived": float(np.isfinite(traj.arrival_times).mean()),
+        "steps": float(traj.steps),
+        "fallbacks": float(filt.record.fallbacks),
+        "infeasible": float(filt.record.infeasible_pairs),
+    }
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m evaluation.safety_benchmark", description=__doc__.splitlines()[0]
@@ -60,7 +87,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--budget", type=float, default=2.0, help="seconds of timing per measurement")
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--max-jerk", type=float, default=math.inf, help="jerk bound, m/s^3 (default none)")
+    parser.add_argument("--swaps", type=int, nargs="*", default=None, help="run dense swaps of these sizes")
     args = parser.parse_args(argv)
+    if args.swaps:
+        head = ("N", 4), ("fallback", 16), ("min sep", 8), ("lost", 5), ("arrived", 8), ("steps", 6)
+        print(" ".join(f"{name:>{width}}" for name, width in head), f"{'fallbacks':>9}")
+        for n in args.swaps:
+            for fallback in ("least-violation", "brake"):
+                r = swap(n, fallback, args.max_jerk)
+                print(
+                    f"{n:>4} {fallback:>16} {r['min_separation']:>8.2f} {r['pairs_lost']:>5.0f} "
+                    f"{r['arrived']:>8.2f} {r['steps']:>6.0f} {r['fallbacks']:>9.0f}"
+                )
+        return 0
     params, migration, filt = setup(args.scale, args.max_jerk)
     print(
         f"PAV density: d = {params.d:g} m, cruise {migration.cruise_speed:g} m/s, max_accel "

@@ -144,6 +144,7 @@ _BRAKE = 1.0 - 1e-3  # braking capability assumed by the barrier, as a fraction 
 _DISK = 1.0 - 1e-9  # radius of the QP's acceleration disk, as a fraction of max_accel
 _HEAD_ON = math.cos(math.radians(15.0))
 _ON_CHOICES = ("record", "raise")
+_FALLBACK_CHOICES = ("least-violation", "brake")
 
 
 class InfeasibleStartError(FlockingError, ValueError):
@@ -455,6 +456,11 @@ class SafetyFilter:
     on_infeasible : str, keyword-only
         ``"record"`` (default): count states outside the safe set in :attr:`record`; ``"raise"``: raise
         :class:`InfeasibleStartError` as well.
+    fallback : str, keyword-only
+        What an agent whose QP is infeasible does: ``"least-violation"`` (default) the full acceleration
+        that least violates the worst of its constraints; ``"brake"`` brake towards a stop (``-v / dt``
+        clipped to ``max_accel``, within the jerk bound), the manoeuvre every agent can always fly, so
+        that agents in conflict all slow down together (measured in the module docstring).
 
     Attributes
     ----------
@@ -493,6 +499,7 @@ class SafetyFilter:
         bias: float = 0.5,
         share: float = 0.5,
         on_infeasible: str = "record",
+        fallback: str = "least-violation",
     ) -> None:
         self.protected_radius = _positive("protected_radius", protected_radius)
         self.zone_margin = _positive("zone_margin", zone_margin, allow_zero=True)
@@ -517,6 +524,10 @@ class SafetyFilter:
                 f"`on_infeasible` must be one of {valid}, but found {on_infeasible!r}."
             )
         self.on_infeasible = on_infeasible
+        if fallback not in _FALLBACK_CHOICES:
+            valid = ", ".join(repr(c) for c in _FALLBACK_CHOICES)
+            raise InvalidParameterError(f"`fallback` must be one of {valid}, but found {fallback!r}.")
+        self.fallback = fallback
         self.record = SafetyRecord()
         # guard bands (module docstring)
         self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6
@@ -844,9 +855,12 @@ class SafetyFilter:
             prev = previous[rows]
             u, ok = solve_qp(nominal_b[rows], gk, bk, disk, centre=prev, step=step * _DISK)
             bad = np.flatnonzero(~ok)
-            if len(bad):
+            if len(bad) and self.fallback == "brake":
+                stop = _clip(-v[rows[bad]] / params.dt, disk)
+                u[bad] = self._applied(stop, prev[bad], params)
+            elif len(bad):
                 u[bad] = _least_violation(gk[bad], bk[bad], disk, prev[bad], step * _DISK)
-                fallback[rows[bad]] = True
+            fallback[rows[bad]] = True
             result[rows] = u
         result[pushed & ~need] = nominal_b[pushed & ~need]
         changed = need | pushed
