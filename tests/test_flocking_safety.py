@@ -382,6 +382,30 @@ def test_infeasible_start_recorded_and_raises():
         step(state, params, pipeline=Pipeline(safety=strict))
 
 
+@pytest.mark.parametrize("max_jerk", [math.inf, 3.0])
+def test_brake_fallback_brakes_within_the_bounds(max_jerk):
+    # an agent squeezed between two others closing on it: its QP is infeasible; it brakes towards a stop
+    params = Params(max_accel=1.0, max_jerk=max_jerk, sensor_range=1e4)
+    q = [[0.0, 0.0], [-12.0, 0.0], [12.0, 0.0]]
+    v = [[3.0, 1.0], [6.0, 0.0], [-6.0, 0.0]]
+    previous = np.array([[0.0, 0.9], [0.0, 0.0], [0.0, 0.0]])
+    state = State(q, v, q, accelerations=previous)
+    filt = SafetyFilter(2.0, fallback="brake")
+    out = filt.filter(_observe(state, params), np.zeros((3, 2)), params)
+    assert out.fallback[0]
+    a = out.accelerations[0]
+    target = -state.velocities[0] / np.linalg.norm(state.velocities[0]) * params.max_accel * (1 - 1e-9)
+    assert np.linalg.norm(a) <= params.max_accel * (1 + 1e-12)
+    if math.isfinite(max_jerk):  # ramps towards braking as fast as the jerk bound allows
+        step_ = max_jerk * params.dt
+        assert np.linalg.norm(a - previous[0]) == pytest.approx(step_, rel=1e-12)
+        gain = np.linalg.norm(previous[0] - target) - np.linalg.norm(a - target)
+        assert gain == pytest.approx(step_, rel=1e-9)
+    else:
+        assert a @ state.velocities[0] < 0.0
+        np.testing.assert_allclose(a, target, rtol=1e-12)
+
+
 def test_start_inside_zone_recorded():
     square = [(0.0, 0.0), (100.0, 0.0), (100.0, 100.0), (0.0, 100.0)]
     state = State([[50.0, 50.0], [200.0, 50.0]])
@@ -398,6 +422,10 @@ def test_start_inside_zone_recorded():
         ({"bias": 2.0}, "`bias` must be in [0, 1], but found 2.0."),
         ({"share": 0.0}, "`share` must be finite and positive, but found 0.0."),
         ({"on_infeasible": "x"}, "`on_infeasible` must be one of 'record', 'raise', but found 'x'."),
+        (
+            {"fallback": "stop"},
+            "`fallback` must be one of 'least-violation', 'brake', but found 'stop'.",
+        ),
     ],
 )
 def test_bad_arguments_raise(kwargs, message):
