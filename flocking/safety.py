@@ -86,7 +86,18 @@ the step constraint asks for a deceleration of up to ``c / (T + c / A)`` at once
 not reach, so the QP can be infeasible (a fallback, counted) and the guarantee is then not proved. Measured
 on random two- and three-agent encounters from feasible starts (``J`` reversing ``a_max`` in 0.2-2 s):
 no loss of separation in 350 runs (closest 1.012 ``Ds``), but fallbacks in 29 of 200 two-agent and 60
-of 150 three-agent runs. A barrier on the state including the acceleration would close the gap.
+of 150 three-agent runs. At lattice density the worst-case ramp is far too conservative: in
+``python -m evaluation.safety_benchmark --max-jerk 5`` (lattice 7 m, protected radius 3 m, 2.5 m/s^2, a
+1 s ramp) the filter changed 27% of the agent-steps at N = 1e4 with 44,341 fallbacks, and cost 18.5x
+(1e4) and 41x (1e5) the run without it (1.3x and 1.7x without a jerk bound). A barrier on the state
+including the acceleration (each agent knows its own; a neighbour's would have to be sensed or
+broadcast) would close the gap and ramp only as far as the current acceleration needs.
+
+Dense swaps (``python -m evaluation.safety_benchmark --swaps 32 64``: 300 m circle, 25 m/s, 2.5 m/s^2,
+protected radius 15 m, no jerk bound): 32 agents keep separation without fallbacks; 64 lose it (35 pairs,
+closest 11.4 m, 963 fallbacks). The ``fallback="brake"`` option (an infeasible agent brakes towards a
+stop, the manoeuvre every agent can always fly) is worse on its own (45 pairs, closest 1.7 m): braking
+helps only inside a barrier that plans with it for every agent, which this filter does not do yet.
 
 Guard bands: braking uses ``a_b = (1 - 1e-3) a_max`` while the QP allows ``(1 - 1e-9) a_max``, and the
 barrier keeps ``Ds (1 + 1e-6) + 1e-6`` (the same for the margin: at least a micrometre, so that the
