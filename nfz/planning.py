@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
-from typing import Any, NamedTuple
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -15,11 +16,58 @@ from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
 from .validation import _as_point, _check_endpoints, validate_route
 from .visibility import VisibilityGraph
-from .zones import _check_margin, as_zones
+from .zones import Zone, _check_margin, as_zones
 
-__all__ = ["plan", "planners"]
+__all__ = ["PlanRequest", "PlannerFn", "PlannerResult", "plan", "planners"]
 
-PlannerFn = Callable[..., NDArray[np.float64]]
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One planning problem as a registered planner receives it (endpoints already checked).
+
+    Attributes
+    ----------
+    start, goal : (2,) float64 ndarray
+        Free endpoints, distinct.
+    zones : tuple of Zone
+        The obstacles: the zones already inflated by the margin.
+    boundary : Zone or None
+        The flying corridor, if any.
+    max_depth : int
+        Recursion guard of the roadmap planners.
+    options : mapping of str to Any
+        Planner-specific options as given to :func:`plan`.
+    """
+
+    start: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    zones: tuple[Zone, ...]
+    boundary: Zone | None
+    max_depth: int
+    options: Mapping[str, Any]
+
+
+class PlannerResult(NamedTuple):
+    """What a planner returns: the route's waypoints and what it reports about its run.
+
+    Attributes
+    ----------
+    waypoints : (m, 2) float64 ndarray
+        From ``start`` to ``goal``.
+    info : mapping of str to Any
+        Planner-specific figures (for example graph sizes or the detours taken), copied into
+        :attr:`nfz.Route.info`.
+    """
+
+    waypoints: NDArray[np.float64]
+    info: Mapping[str, Any]
+
+
+class PlannerFn(Protocol):
+    """A registered planner: a :class:`PlanRequest` in, a :class:`PlannerResult` out (raising
+    :class:`nfz.NoPathError` when it finds no route)."""
+
+    def __call__(self, request: PlanRequest, /) -> PlannerResult: ...
 
 
 class _Planner(NamedTuple):
@@ -32,31 +80,33 @@ def _no_options(name: str, options: Mapping[str, Any]) -> None:
         raise ValueError(f"planner {name!r} takes no options, but found {sorted(options)}")
 
 
-def _run_furthest_vertex(  # type: ignore[no-untyped-def]
-    start, goal, zones, *, boundary, max_depth, info, options
-):
-    _no_options("furthest-vertex", options)
-    return furthest_vertex(start, goal, zones, max_depth=max_depth)
+def _run_furthest_vertex(r: PlanRequest, /) -> PlannerResult:
+    _no_options("furthest-vertex", r.options)
+    return PlannerResult(furthest_vertex(r.start, r.goal, r.zones, max_depth=r.max_depth), {})
 
 
-def _run_robust(start, goal, zones, *, boundary, max_depth, info, options):  # type: ignore[no-untyped-def]
-    _no_options("furthest-vertex-robust", options)
-    return furthest_vertex_robust(start, goal, zones, boundary=boundary, max_depth=max_depth, info=info)
+def _run_robust(r: PlanRequest, /) -> PlannerResult:
+    _no_options("furthest-vertex-robust", r.options)
+    info: dict[str, Any] = {}
+    waypoints = furthest_vertex_robust(
+        r.start, r.goal, r.zones, boundary=r.boundary, max_depth=r.max_depth, info=info
+    )
+    return PlannerResult(waypoints, info)
 
 
 def _run_ompl(name: str) -> PlannerFn:
-    def run(start, goal, zones, *, boundary, max_depth, info, options):  # type: ignore[no-untyped-def]
-        info.update(options)
-        return ompl_path(start, goal, zones, planner=name, boundary=boundary, options=options)
+    def run(r: PlanRequest, /) -> PlannerResult:
+        waypoints = ompl_path(r.start, r.goal, r.zones, planner=name, boundary=r.boundary, options=r.options)
+        return PlannerResult(waypoints, dict(r.options))
 
     return run
 
 
-def _run_visibility(start, goal, zones, *, boundary, max_depth, info, options):  # type: ignore[no-untyped-def]
-    _no_options("visibility", options)
-    graph = VisibilityGraph(zones, boundary=boundary)
-    info.update(nodes=len(graph.nodes), edges=len(graph.edges))
-    return graph._waypoints(start, goal)
+def _run_visibility(r: PlanRequest, /) -> PlannerResult:
+    _no_options("visibility", r.options)
+    graph = VisibilityGraph(r.zones, boundary=r.boundary)
+    waypoints = graph.waypoints(r.start, r.goal)
+    return PlannerResult(waypoints, {"nodes": len(graph.nodes), "edges": len(graph.edges)})
 
 
 _PLANNERS: dict[str, _Planner] = {
@@ -169,13 +219,12 @@ def plan(
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)
     _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
     t1 = time.perf_counter()
-    info: dict[str, Any] = {}
     if np.array_equal(p0, p1):
-        waypoints = np.array([p0, p1])
+        result = PlannerResult(np.array([p0, p1]), {})
     else:
-        waypoints = _PLANNERS[planner].run(
-            p0, p1, inflated, boundary=bnd, max_depth=max_depth, info=info, options=dict(options or {})
-        )
+        request = PlanRequest(p0, p1, inflated, bnd, max_depth, dict(options or {}))
+        result = _PLANNERS[planner].run(request)
+    waypoints, info = result.waypoints, dict(result.info)
     t2 = time.perf_counter()
     violations = validate_route(waypoints, zs, margin=margin, boundary=bnd)
     t3 = time.perf_counter()

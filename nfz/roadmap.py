@@ -21,7 +21,7 @@ from .errors import NoPathError, RecursionDepthError
 from .hull import graham_scan
 from .predicates import orient2d_many, segment_crosses_convex_interior, segment_sides
 from .validation import ZoneIndex, leaves_boundary
-from .visibility import shortest_path_brute
+from .visibility import shortest_waypoints
 from .zones import Zone
 
 __all__ = ["RoadmapStep", "RoadmapTrace", "furthest_vertex", "furthest_vertex_robust"]
@@ -323,7 +323,7 @@ def furthest_vertex_robust(
 
     def detour(a: Point, b: Point, c: _Cluster) -> list[Point]:
         if c.pocket:
-            return list(shortest_path_brute(a, b, [zones[i] for i in c.members]))
+            return list(shortest_waypoints(a, b, [zones[i] for i in c.members]))
         chains = [_side_chain(a, b, c.hull, s) for s in (1, -1)]
         return min(chains, key=_path_length)
 
@@ -346,10 +346,10 @@ def furthest_vertex_robust(
         route = np.array(solve(start, goal, 0), dtype=np.float64)
     except (RecursionDepthError, NoPathError) as err:
         info["fallback"] = f"local detours failed: {err}"
-        return shortest_path_brute(start, goal, zones, boundary=boundary)
+        return shortest_waypoints(start, goal, zones, boundary=boundary)
     if boundary is not None and any(leaves_boundary(p, q, boundary) for p, q in itertools.pairwise(route)):
         info["fallback"] = "route left the boundary"
-        return shortest_path_brute(start, goal, zones, boundary=boundary)
+        return shortest_waypoints(start, goal, zones, boundary=boundary)
     return route
 
 

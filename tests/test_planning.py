@@ -290,3 +290,26 @@ def test_real_map_robust_route(shared_data, filename, origin, start, goal):
     assert oracle_route_ok(route.waypoints, polys, margin=150.0)
     assert route.length > np.hypot(*(g - s))  # the straight line crosses zones on both maps
     print(f"{filename}: {route.length / 1e3:.2f} km, {len(route)} waypoints, {route.info}")
+
+
+def test_registered_planners_return_a_result_instead_of_filling_info():
+    """Each registered planner hands back waypoints and its own info mapping (a fresh one per run),
+    which plan copies into the Route next to the violations."""
+    from nfz.planning import _PLANNERS, PlannerResult, PlanRequest
+
+    square = nfz.as_zones([[(0, 0), (2, 0), (2, 2), (0, 2)]])
+    start, goal = np.array([-1.0, 1.0]), np.array([3.0, 1.0])
+    expected = {
+        "furthest-vertex": set(),
+        "furthest-vertex-robust": {"clusters", "pockets", "detours", "fallback"},
+        "visibility": {"nodes", "edges"},
+    }
+    for name, keys in expected.items():
+        request = PlanRequest(start, goal, square, None, 64, {})
+        first, second = _PLANNERS[name].run(request), _PLANNERS[name].run(request)
+        assert isinstance(first, PlannerResult) and set(first.info) == keys
+        assert first.info is not second.info
+        assert first.waypoints[0].tolist() == start.tolist() and first.waypoints[-1].tolist() == goal.tolist()
+        route = plan(start, goal, square, planner=name)
+        assert set(route.info) == keys | {"violations"}
+        assert route.waypoints.tolist() == first.waypoints.tolist()

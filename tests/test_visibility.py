@@ -12,7 +12,9 @@ from shapely.geometry import LineString, Polygon
 
 import nfz
 from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, orient2d, plan
-from nfz.visibility import shortest_path_brute
+from nfz._rings import Rings
+from nfz._tangency import Nodes
+from nfz.visibility import shortest_path_brute, shortest_waypoints
 
 from .strategies import scenes, star_polygons
 from .test_planning import oracle_route_ok, oracle_shortest_length, validate_path
@@ -224,10 +226,26 @@ def test_graph_edges_are_visible_and_weighted(polys):
     assert vg.edges.shape == (g.number_of_edges(), 2)
 
 
-def test_shortest_path_brute_still_works():
+def test_shortest_waypoints_and_its_deprecated_alias():
     zones = nfz.as_zones([SQUARE])
-    wp = shortest_path_brute(np.array([-1.0, 1.5]), np.array([3.0, 1.5]), zones)
+    wp = shortest_waypoints(np.array([-1.0, 1.5]), np.array([3.0, 1.5]), zones)
     assert wp.tolist() == [[-1.0, 1.5], [0.0, 2.0], [2.0, 2.0], [3.0, 1.5]]
+    with pytest.warns(DeprecationWarning, match="shortest_waypoints"):
+        old = shortest_path_brute(np.array([-1.0, 1.5]), np.array([3.0, 1.5]), zones)
+    assert old.tolist() == wp.tolist()
+
+
+def test_waypoints_query_checks_endpoints_and_matches_shortest_path():
+    vg = VisibilityGraph([SQUARE], margin=0.5)
+    assert (
+        vg.waypoints((-1, 1.5), (3, 1.5)).tolist() == vg.shortest_path((-1, 1.5), (3, 1.5)).waypoints.tolist()
+    )
+    with pytest.raises(EndpointInZoneError, match="start"):
+        vg.waypoints((1, 1), (3, 1.5))
+    with pytest.raises(EndpointInZoneError, match="margin"):
+        vg.waypoints((-1, 1.5), (2.2, 1.0))
+    with pytest.raises(ValueError, match="goal"):
+        vg.waypoints((-1, 1.5), (np.nan, 1.0))
 
 
 def test_planner_registry_lists_every_planner():
@@ -242,6 +260,12 @@ def test_planner_registry_lists_every_planner():
 # The fast paths against exact scalar predicates and GEOS
 
 
+def _tables(polys) -> tuple[Rings, Nodes]:
+    """The private ring and node tables a VisibilityGraph of ``polys`` (no margin, no boundary) uses."""
+    rings = Rings(nfz.as_zones(polys), None)
+    return rings, Nodes(rings)
+
+
 def _oracle_simple(v, polys) -> bool:
     """A node is simple when exactly one zone's boundary passes through it (GEOS)."""
     return sum(bool(p.exterior.intersects(shapely.Point(v))) for p in polys) == 1
@@ -252,13 +276,14 @@ def _oracle_simple(v, polys) -> bool:
 def test_tangency_matrix_matches_exact_orientations(scene):
     """The filtered dense tangency matrix equals the one from exact scalar orientations."""
     _, _, polys = scene
-    vg = VisibilityGraph(polys)
-    v, pv, nv = vg.nodes, vg._prev, vg._next
-    got = vg._tangent_rows(v)
+    _, nodes = _tables(polys)
+    v, pv, nv = nodes.nodes, nodes.prev, nodes.next
+    assert np.array_equal(v, VisibilityGraph(polys).nodes)
+    got = nodes.tangent_rows(v)
     for j in range(len(v)):
-        assert vg._simple[j] == _oracle_simple(v[j], polys)
+        assert nodes.simple[j] == _oracle_simple(v[j], polys)
         for i in range(len(v)):
-            want = not vg._simple[j] or orient2d(v[i], v[j], pv[j]) * orient2d(v[i], v[j], nv[j]) >= 0
+            want = not nodes.simple[j] or orient2d(v[i], v[j], pv[j]) * orient2d(v[i], v[j], nv[j]) >= 0
             assert got[i, j] == want, (i, j)
 
 
@@ -268,8 +293,9 @@ def test_graph_is_every_visible_bitangent(scene):
     """The prepared edges are exactly the node pairs tangent at both (simple) ends whose segment meets
     no zone interior (GEOS relate), so the filters drop nothing they should keep."""
     _, _, polys = scene
-    vg = VisibilityGraph(polys)
-    v, pv, nv = vg.nodes, vg._prev, vg._next
+    vg, (_, nodes) = VisibilityGraph(polys), _tables(polys)
+    v, pv, nv = vg.nodes, nodes.prev, nodes.next
+    assert np.array_equal(v, nodes.nodes)
     simple = [_oracle_simple(x, polys) for x in v]
 
     def tangent(i, j):
@@ -297,24 +323,24 @@ def test_ring_filter_is_sound(scene, scale, offset):
     start, goal, polys = scene
     polys = [Polygon((np.asarray(p.exterior.coords) + offset) * scale) for p in polys]
     start, goal = (start + offset) * scale, (goal + offset) * scale
-    vg = VisibilityGraph(polys)
-    n = len(vg.nodes)
+    table, nodes = _tables(polys)
+    n = len(nodes.nodes)
     i, j = np.triu_indices(n, 1)
-    p = np.concatenate((vg.nodes[i], np.broadcast_to(start, (n, 2)), start[None]))
-    q = np.concatenate((vg.nodes[j], vg.nodes, goal[None]))
-    p_own = np.concatenate((vg._owner[i], np.full(n + 1, -1)))
-    q_own = np.concatenate((vg._owner[j], vg._owner, [-1]))
+    p = np.concatenate((nodes.nodes[i], np.broadcast_to(start, (n, 2)), start[None]))
+    q = np.concatenate((nodes.nodes[j], nodes.nodes, goal[None]))
+    p_own = np.concatenate((nodes.owner[i], np.full(n + 1, -1)))
+    q_own = np.concatenate((nodes.owner[j], nodes.owner, [-1]))
     blocked = np.zeros(len(p), bool)
-    k, r = vg._near_rings(p, q, p_own, q_own, blocked)
+    k, r = table.near_rings(p, q, p_own, q_own, blocked)
     near = set(zip(k.tolist(), r.tolist(), strict=True))
-    rings = [Polygon(x) for x in vg._zone_rings]
+    rings = [Polygon(x) for x in table.zone_rings]
     for s in range(len(p)):
         seg = LineString([p[s], q[s]])
         if blocked[s]:
             assert any(seg.relate_pattern(z, "T********") for z in rings), s
             continue
         for t, z in enumerate(rings):
-            own = (p_own[s] == t or q_own[s] == t) and vg._ring_convex[t]
+            own = (p_own[s] == t or q_own[s] == t) and table.ring_convex[t]
             if (s, t) not in near and not own:
                 assert not seg.relate_pattern(z, "T********"), (s, t)
 
@@ -361,6 +387,6 @@ def test_simple_points_are_off_every_zone(scene, points, scale):
     polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
     vertices = [tuple(c) for p in polys for c in np.asarray(p.exterior.coords)[:3]]
     pts = np.array([(x * scale, y * scale) for x, y in points] + vertices, float)
-    got = VisibilityGraph(polys)._simple_points(pts)
+    got = _tables(polys)[0].free_points(pts)
     want = [not any(p.intersects(shapely.Point(x)) for p in polys) for x in pts]
     assert got.tolist() == want

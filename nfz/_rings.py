@@ -1,0 +1,358 @@
+"""Private ring tables of :class:`nfz.VisibilityGraph`: every zone and boundary ring as flat vertex
+arrays, their float filters (bounding circles, inner disks) and the exact, vectorised visibility test of
+many segments at once.
+
+Nothing here is public: :mod:`nfz.visibility` builds one :class:`Rings` per map and asks it which
+segments are visible and which points are free.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from functools import cached_property
+
+import numpy as np
+import shapely
+from numpy.typing import NDArray
+
+from .predicates import _CCW_ERRBOUND, _TINY, orient2d_many
+from .validation import ZoneIndex, leaves_boundary
+from .zones import Zone
+
+#: Array elements handled per vectorised chunk of the dense filters: small enough for the temporaries to
+#: stay in cache (much faster than fresh megabyte arrays), large enough to amortise the calls.
+_CHUNK = 1 << 16
+#: Relative slack of the float filters that drop or block a (segment, ring) pair without an exact test.
+#: It exceeds the rounding error of the few float operations involved a millionfold, so the filters'
+#: decisions are certain; it only costs a few more exact tests near the filters' thresholds.
+_SLACK = 1e-9
+#: The float filters are used only for coordinates (relative to the map's centre) and segment lengths
+#: within these magnitudes, where nothing they compute can under- or overflow.
+_FILTER_LO, _FILTER_HI = 1e-100, 1e100
+
+
+def _sure_signs(left: NDArray[np.float64], right: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+    """``det = left - right`` and whether its float sign is certain (Shewchuk's bound; the added
+    ``_TINY`` leaves values that may have underflowed undecided, and overflow gives NaN or inf, which
+    fail the test too)."""
+    det = left - right
+    return det, np.abs(det) > _CCW_ERRBOUND * (np.abs(left) + np.abs(right)) + _TINY
+
+
+def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy: NDArray) -> NDArray[np.int8]:
+    """Exact orientation signs from separate coordinate arrays: the float filter of
+    :func:`nfz.orient2d_many` inline, and ``orient2d_many`` itself for the triples it cannot decide."""
+    with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+        det, sure = _sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+    out = np.sign(det).astype(np.int8)
+    unsure = np.flatnonzero(~sure)
+    if unsure.size:  # c coinciding with a or b is collinear: common here (shared vertices), and exact
+        u = unsure
+        same = ((cx[u] == ax[u]) & (cy[u] == ay[u])) | ((cx[u] == bx[u]) & (cy[u] == by[u]))
+        out[u[same]] = 0
+        unsure = u[~same]
+    if unsure.size:
+        out[unsure] = orient2d_many(
+            np.column_stack((ax[unsure], ay[unsure])),
+            np.column_stack((bx[unsure], by[unsure])),
+            np.column_stack((cx[unsure], cy[unsure])),
+        )
+    return out
+
+
+def _point_segments_distance(
+    c: NDArray[np.float64], a: NDArray[np.float64], b: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """Float distances from point(s) ``c`` to segments ``a[k] b[k]`` (used only with a safety slack)."""
+    d = b - a
+    dd = np.einsum("ij,ij->i", d, d)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = np.clip(np.einsum("ij,ij->i", c - a, d) / dd, 0.0, 1.0)
+    t = np.where(dd > 0, t, 0.0)
+    e = a + t[:, None] * d - c
+    return np.hypot(e[:, 0], e[:, 1])
+
+
+def _expand(starts: NDArray[np.intp], counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """For runs ``starts[t] .. starts[t] + counts[t] - 1``: the run of each element and the element."""
+    run = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    return run, np.arange(int(counts.sum())) - first[run] + starts[run]
+
+
+class Rings:
+    """The rings of a map's zones (already inflated) and of its boundary, prepared for exact,
+    vectorised point location and segment visibility.
+
+    Parameters
+    ----------
+    zones : sequence of Zone
+        The obstacles.
+    boundary : Zone or None
+        The flying corridor.
+
+    Attributes
+    ----------
+    verts : (v, 2) float64 ndarray
+        Every ring vertex, zone rings first, then the boundary's; ``vnext``, ``vprev`` and ``vring``
+        give each vertex's ring neighbours and its ring, ``turn`` its exact turn (+1 left, -1 right).
+    n_rings : int
+        Number of zone rings (the boundary's rings follow them).
+    zone_rings : list of (m, 2) ndarray
+    scalar_checks : int
+        How many segments :meth:`visible` had to decide with the exact scalar test so far.
+    """
+
+    def __init__(self, zones: Sequence[Zone], boundary: Zone | None) -> None:
+        """Flat vertex arrays of every ring (zone rings first, then the boundary's) with each vertex's
+        ring, neighbours and exact turn; per zone ring its bounding circle and inner disk (in coordinates
+        relative to the map's centre, for the filters of :meth:`near_rings`); a tree of boundary edges."""
+        self.boundary = boundary
+        self.index = ZoneIndex(zones)
+        self.scalar_checks = 0
+        rings = [r for z in zones for r in z.rings]
+        brings = list(boundary.rings) if boundary is not None else []
+        self.n_rings, allr = len(rings), rings + brings
+        lens = np.array([len(r) for r in allr], dtype=np.intp)
+        off = (np.cumsum(lens) - lens).astype(np.intp)
+        v = np.concatenate(allr) if allr else np.empty((0, 2))
+        nv = len(v)
+        nxt, prv = np.arange(1, nv + 1), np.arange(-1, nv - 1)
+        nxt[off + lens - 1], prv[off] = off, off + lens - 1
+        self.verts, self.vnext, self.vprev = v, nxt, prv
+        self.vring = np.repeat(np.arange(len(allr)), lens)
+        self.zone_rings, self.ring_len_all, self.ring_off_all = rings, lens, off
+        self.turn = orient2d_many(v[prv], v, v[nxt]) if nv else np.empty(0, np.int8)
+        nr, nze = self.n_rings, int(lens[: self.n_rings].sum())
+        self.ring_len, self.ring_off, self.n_zone_edges = lens[:nr], off[:nr], nze
+        self.ring_convex = np.minimum.reduceat(self.turn[:nze], off[:nr]) >= 0 if nr else np.empty(0, bool)
+        if nr:
+            zv = v[:nze]
+            self.origin = 0.5 * (zv.min(axis=0) + zv.max(axis=0))
+            sv = zv - self.origin
+            self.extent = float(np.abs(sv).max())
+            centre = np.add.reduceat(sv, off[:nr], axis=0) / lens[:nr, None]
+            c_of = centre[self.vring[:nze]]
+            self.ring_radius = np.maximum.reduceat(np.hypot(*(sv - c_of).T), off[:nr])
+            dist = np.minimum.reduceat(_point_segments_distance(c_of, sv, sv[nxt[:nze]]), off[:nr])
+            inside = self.locate(np.arange(nr), np.arange(nr), points=centre, verts=sv) > 0
+            # A disk strictly inside the ring when the centre is (else none): a segment passing well
+            # within it certainly meets the interior.
+            self.ring_inner = np.where(inside, (1 - _SLACK) * dist, 0.0)
+            self.ring_centre = centre
+        nb = nze
+        self.bnd_tree = (
+            shapely.STRtree(shapely.linestrings(np.stack((v[nb:], v[nxt[nb:]]), axis=1))) if brings else None
+        )
+
+        self.ring_tree = shapely.STRtree([shapely.Polygon(r) for r in rings]) if self.n_rings else None
+
+    def locate(
+        self,
+        point_idx: NDArray[np.intp],
+        ring_idx: NDArray[np.intp],
+        *,
+        points: NDArray[np.float64],
+        verts: NDArray[np.float64] | None = None,
+    ) -> NDArray[np.int8]:
+        """Exact location of ``points[point_idx[k]]`` against ring ``ring_idx[k]``: ``1`` strictly
+        inside, ``0`` on its boundary, ``-1`` outside (the vectorised :func:`nfz.point_in_rings` for
+        one ring).  ``verts`` replaces the ring vertices (same layout), e.g. shifted ones."""
+        v = self.verts if verts is None else verts
+        out = np.full(len(point_idx), -1, np.int8)
+        if not len(point_idx):
+            return out
+        pair, e = _expand(self.ring_off_all[ring_idx], self.ring_len_all[ring_idx])
+        u, w, p = v[e], v[self.vnext[e]], points[point_idx[pair]]
+        o = _orient(u[:, 0], u[:, 1], w[:, 0], w[:, 1], p[:, 0], p[:, 1])
+        box = np.all((np.minimum(u, w) <= p) & (p <= np.maximum(u, w)), axis=1)
+        on = np.bincount(pair[(o == 0) & box], minlength=len(point_idx)) > 0
+        up = (u[:, 1] <= p[:, 1]) & (w[:, 1] > p[:, 1]) & (o > 0)
+        down = (w[:, 1] <= p[:, 1]) & (u[:, 1] > p[:, 1]) & (o < 0)
+        winding = np.bincount(pair, weights=up.astype(float) - down, minlength=len(point_idx))
+        out[winding != 0] = 1
+        out[on] = 0
+        return out
+
+    def near_rings(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        p_own: NDArray[np.intp],
+        q_own: NDArray[np.intp],
+        blocked: NDArray[np.bool_],
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(segment, ring)`` pairs that may touch, marking in ``blocked`` the segments certainly blocked.
+
+        The pairs are a superset of every zone ring meeting each closed segment not marked blocked,
+        except a convex ring ``p_own[k]`` / ``q_own[k]`` the segment leaves tangentially from one of its
+        simple nodes (it cannot reach that ring's interior).  A segment is certainly blocked when it
+        passes within a ring's inner disk, and a ring certainly missed when the segment stays out of
+        its bounding circle, both by the slack ``_SLACK`` relative to the coordinates' magnitude.
+        """
+        m, nr = len(p), self.n_rings
+        o = self.origin
+        sp, sq = p - o, q - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(
+            np.maximum(np.abs(sp[:, 0]), np.abs(sp[:, 1])), np.maximum(np.abs(sq[:, 0]), np.abs(sq[:, 1]))
+        )
+        ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
+        slack = _SLACK * dl * (self.extent + mag)  # in units of the cross and dot products below
+        # cross[k, r] = d_k x (c_r - sp_k) and dot[k, r] = d_k . (c_r - sp_k), as small matrix products.
+        lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
+        lhs_dot = np.column_stack((d[:, 0], d[:, 1], -(d[:, 0] * sp[:, 0] + d[:, 1] * sp[:, 1])))
+        rhs_cross, rhs_dot = self.ring_rhs
+        radius, inner, convex = self.ring_radius, self.ring_inner, self.ring_convex
+        out_k, out_r = [], []
+        rows = max(1, _CHUNK // max(nr, 1))
+        for s in range(0, m, rows):
+            sl = slice(s, s + rows)
+            idx = np.flatnonzero(ok[sl]) + s
+            bad = np.flatnonzero(~ok[sl]) + s
+            if bad.size:  # no float filter: every ring is a candidate
+                out_k.append(np.repeat(bad, nr))
+                out_r.append(np.tile(np.arange(nr), bad.size))
+            if not idx.size:
+                continue
+            cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
+            dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
+            dli, sli, dl2i = dl[idx, None], slack[idx, None], dl2[idx, None]
+            # Through an inner disk: the line passes within it and the foot of the centre lies on the
+            # segment, both with the slack.
+            through = (cross < dli * inner - sli) & (dot > sli) & (dot < dl2i - sli)
+            hit = through.any(axis=1)
+            blocked[idx[hit]] = True
+            live = ~hit
+            idx, cross, dot, dli, sli, dl2i = (
+                idx[live],
+                cross[live],
+                dot[live],
+                dli[live],
+                sli[live],
+                dl2i[live],
+            )
+            # Near the bounding circle: the line meets it and the projection reaches it (with the slack).
+            reach = dli * radius + sli
+            far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
+            kk, rr = np.divmod(np.flatnonzero(~far), nr)
+            g = idx[kk]
+            own = ((p_own[g] == rr) | (q_own[g] == rr)) & convex[rr]
+            out_k.append(g[~own])
+            out_r.append(rr[~own])
+        if not out_k:
+            return np.empty(0, np.intp), np.empty(0, np.intp)
+        k, r = np.concatenate(out_k), np.concatenate(out_r)
+        live = ~blocked[k]
+        return k[live], r[live]
+
+    @cached_property
+    def ring_rhs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """The (3, r) right-hand factors of the cross and dot products in :meth:`near_rings`."""
+        c, one = self.ring_centre, np.ones(self.n_rings)
+        return np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
+
+    @cached_property
+    def vert_cols(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Contiguous x and y coordinates of every ring vertex."""
+        return np.ascontiguousarray(self.verts[:, 0]), np.ascontiguousarray(self.verts[:, 1])
+
+    def visible(
+        self, p: NDArray[np.float64], q: NDArray[np.float64], p_own: NDArray[np.intp], q_own: NDArray[np.intp]
+    ) -> NDArray[np.bool_]:
+        """Whether each closed segment ``p[k] q[k]`` misses every zone interior and the boundary's
+        exterior.  ``p_own[k] >= 0`` says ``p[k]`` is a simple node of that ring whose tangency was checked,
+        so contacts with its own two edges at ``p[k]`` are harmless; ``-2`` marks a free point strictly
+        outside every zone and inside the boundary; ``-1`` anything else (likewise for ``q``)."""
+        m = len(p)
+        if m == 0 or len(self.verts) == 0:
+            return np.ones(m, bool)
+        p_simple, q_simple = p_own != -1, q_own != -1
+        degenerate = ~(p_simple & q_simple)
+        blocked = np.zeros(m, bool)
+        cols = [np.ascontiguousarray(x) for x in (p[:, 0], p[:, 1], q[:, 0], q[:, 1])]
+        vx_all, vy_all = self.vert_cols
+        parts = []  # (segment, edge start vertex, orientation of edge start, of edge end)
+        if self.n_rings:
+            k, r = self.near_rings(p, q, p_own, q_own, blocked)
+            # Orientation of every vertex of each near ring once; an edge takes those of its two ends.
+            pair, vert = _expand(self.ring_off[r], self.ring_len[r])
+            seg = k[pair]
+            px, py, qx, qy = (c[seg] for c in cols)
+            o_v = _orient(px, py, qx, qy, vx_all[vert], vy_all[vert])
+            nxt = np.arange(1, len(vert) + 1)
+            ends = np.cumsum(self.ring_len[r]) - 1
+            nxt[ends] = ends - self.ring_len[r] + 1
+            parts.append((seg, vert, o_v, o_v[nxt]))
+        if self.bnd_tree is not None:
+            alive = np.flatnonzero(~blocked)
+            lines = shapely.linestrings(np.stack((p[alive], q[alive]), axis=1))
+            kk, e = self.bnd_tree.query(lines)
+            seg, vert = alive[kk], e + self.n_zone_edges
+            px, py, qx, qy = (c[seg] for c in cols)
+            a, b = vert, self.vnext[vert]
+            parts.append(
+                (
+                    seg,
+                    vert,
+                    _orient(px, py, qx, qy, vx_all[a], vy_all[a]),
+                    _orient(px, py, qx, qy, vx_all[b], vy_all[b]),
+                )
+            )
+        for seg, vert, oa, ob in parts:
+            oa, ob = oa.astype(np.int16), ob.astype(np.int16)
+            side = oa * ob
+            # The other two orientations are needed only where the edge's ends are not strictly on
+            # one side of the segment's line.
+            live = np.flatnonzero(side <= 0)
+            k, oa, ob, side, vert = seg[live], oa[live], ob[live], side[live], vert[live]
+            b = self.vnext[vert]
+            ax, ay, bx, by = vx_all[vert], vy_all[vert], vx_all[b], vy_all[b]
+            px, py, qx, qy = (c[k] for c in cols)
+            op = _orient(ax, ay, bx, by, px, py).astype(np.int16)
+            oq = _orient(ax, ay, bx, by, qx, qy).astype(np.int16)
+            ends = op * oq
+            crossing = (side < 0) & (ends < 0)
+            blocked[k[crossing]] = True
+            touch = (ends <= 0) & ~crossing
+            a_is_p = (ax == px) & (ay == py)
+            b_is_p = (bx == px) & (by == py)
+            a_is_q = (ax == qx) & (ay == qy)
+            b_is_q = (bx == qx) & (by == qy)
+            # An edge meeting the segment only at a simple endpoint it is incident to: the tangency test
+            # at that node already proved the segment leaves it outside the zone.
+            at_p = (a_is_p & (ob != 0)) | (b_is_p & (oa != 0))
+            at_q = (a_is_q & (ob != 0)) | (b_is_q & (oa != 0))
+            # The segment *is* a zone edge (between two simple nodes): it runs along the boundary.
+            along = ((a_is_p & b_is_q) | (a_is_q & b_is_p)) & p_simple[k] & q_simple[k]
+            harmless = (at_p & p_simple[k]) | (at_q & q_simple[k]) | along
+            degenerate[k[touch & ~harmless]] = True
+        for k in np.flatnonzero(degenerate & ~blocked):
+            self.scalar_checks += 1
+            blocked[k] = bool(self.index.crossed(p[k], q[k])) or leaves_boundary(p[k], q[k], self.boundary)
+        return ~blocked
+
+    def free_points(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(m,) bool: whether each point lies strictly outside every zone and strictly inside the
+        boundary (so that no edge meets it)."""
+        simple = np.ones(len(points), bool)
+        if self.n_rings:
+            # Rings whose bounding circle may hold the point (float filter with the slack), then exact.
+            sp = points - self.origin
+            mag = np.abs(sp).max(axis=1, keepdims=True)
+            c = self.ring_centre
+            dist = np.hypot(sp[:, :1] - c[:, 0], sp[:, 1:] - c[:, 1])
+            far = dist > self.ring_radius + _SLACK * (self.extent + mag)
+            if not (_FILTER_LO < self.extent < _FILTER_HI):
+                far[:] = False
+            far &= mag < _FILTER_HI
+            pi, ri = np.nonzero(~far)
+            simple[pi[self.locate(pi, ri, points=points) >= 0]] = False
+        if self.boundary is not None:
+            nb = len(self.boundary.rings)
+            pi = np.repeat(np.arange(len(points)), nb)
+            ri = np.tile(np.arange(self.n_rings, self.n_rings + nb), len(points))
+            simple &= np.any(self.locate(pi, ri, points=points).reshape(len(points), nb) > 0, axis=1)
+        return simple
