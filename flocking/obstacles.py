@@ -5,10 +5,10 @@ route. :class:`ZoneRepulsion` is a :class:`~flocking.ControlTerm` that pushes ag
 boundaries through Olfati-Saber's (2006, §VII) beta-agents: for each zone closer than a range, the agent
 sees one virtual agent at the projection of its position onto the zone's boundary.
 
-:class:`Obstacles` holds the zones' boundaries as edge arrays with a spatial index (a k-d tree over short
-pieces of the edges), so that the agents near a boundary are found without a loop over agents. It accepts
-:class:`nfz.Zone` objects, shapely polygons or plain ``(m, 2)`` vertex arrays, and needs neither shapely nor
-:mod:`nfz` at import (containment uses :func:`nfz.orient2d_many`, imported when first needed).
+:class:`Obstacles` holds the zones' boundaries as an :class:`nfz.ZoneSet` (edge arrays with a k-d tree over
+short pieces of the edges), so that the agents near a boundary are found without a loop over agents. It
+accepts :class:`nfz.Zone` objects, shapely polygons or plain ``(m, 2)`` vertex arrays; :mod:`nfz` is
+imported when the first :class:`Obstacles` is built, so ``import flocking`` needs neither nfz nor shapely.
 
 Zones are planar: in three dimensions they are vertical prisms, and only the first two coordinates of the
 agents are used; the repulsion is horizontal.
@@ -23,7 +23,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.spatial import cKDTree
 
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
@@ -37,9 +36,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-
-#: Points times edges per block of the containment test.
-_BLOCK = 1 << 21
 
 
 def _rings_of(zone: Any, index: int) -> list[FloatArray]:
@@ -102,6 +98,10 @@ class BoundaryPoints:
 class Obstacles:
     """The boundaries of no-fly zones, prepared for many nearest-point and containment queries.
 
+    A thin layer over :class:`nfz.ZoneSet` (built with :meth:`nfz.ZoneSet.from_rings`, so that any
+    polygonal shape is accepted as it is), with :mod:`flocking`'s errors and agent positions of any
+    dimension.
+
     Parameters
     ----------
     zones : iterable of nfz.Zone, shapely Polygon/MultiPolygon or (m, 2) array_like
@@ -119,6 +119,8 @@ class Obstacles:
         The zone each ring belongs to.
     n_zones : int
         Number of zones.
+    zoneset : nfz.ZoneSet
+        The zone set answering the queries.
 
     Raises
     ------
@@ -136,61 +138,29 @@ class Obstacles:
     """
 
     def __init__(self, zones: Iterable[Any], /, *, piece: float | None = None) -> None:
+        from nfz.zoneset import ZoneSet  # lazy: flocking's core imports without nfz and shapely
+
         rings: list[FloatArray] = []
         ring_zone: list[int] = []
-        n_zones = 0
         for index, zone in enumerate(zones):
             for ring in _rings_of(zone, index):
-                x, y = ring[:, 0], ring[:, 1]
-                area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-                rings.append(np.ascontiguousarray(ring if area2 > 0 else ring[::-1]))
+                rings.append(ring)
                 ring_zone.append(index)
-            n_zones = index + 1
-        self.rings: tuple[FloatArray, ...] = tuple(rings)
-        self.ring_zone = np.asarray(ring_zone, dtype=np.intp)
-        self.n_zones = n_zones
-        if rings:
-            self._a = np.concatenate(rings)
-            self._b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
-            self._edge_zone = np.repeat(self.ring_zone, [len(r) for r in rings])
-            self._edge_ring = np.repeat(np.arange(len(rings)), [len(r) for r in rings])
-            sizes = np.array([len(r) for r in rings])
-            first = np.repeat(np.cumsum(sizes) - sizes, sizes)
-            local = np.arange(len(self._a)) - first
-            self._prev = first + (local - 1) % np.repeat(sizes, sizes)
-            self._next = first + (local + 1) % np.repeat(sizes, sizes)
-        else:
-            self._a = self._b = np.zeros((0, 2))
-            self._edge_zone = self._edge_ring = self._prev = self._next = np.zeros(0, dtype=np.intp)
-        d = self._b - self._a
-        self._len_sq = np.einsum("ij,ij->i", d, d)
-        lengths = np.sqrt(self._len_sq)
-        self._normal = np.divide(
-            np.column_stack([d[:, 1], -d[:, 0]]),
-            lengths[:, None],
-            out=np.zeros_like(d),
-            where=lengths[:, None] > 0,
-        )
-        if piece is None:
-            piece = max(1.0, float(np.median(lengths)) / 20.0) if len(lengths) else 1.0
-        if not (isinstance(piece, int | float) and math.isfinite(piece) and piece > 0):
+        if piece is not None and not (isinstance(piece, int | float) and math.isfinite(piece) and piece > 0):
             raise InvalidParameterError(f"`piece` must be a positive real, but found {piece!r}.")
-        self.piece = float(piece)
-        counts = np.maximum(1, np.ceil(lengths / self.piece)).astype(np.intp)
-        self._piece_edge = np.repeat(np.arange(len(lengths)), counts)
-        offset = np.arange(len(self._piece_edge)) - np.repeat(np.cumsum(counts) - counts, counts)
-        t = (offset + 0.5) / counts[self._piece_edge]
-        mid = self._a[self._piece_edge] + t[:, None] * d[self._piece_edge]
-        self._half = float((lengths / counts).max()) / 2.0 if len(lengths) else 0.0
-        self._tree = cKDTree(mid) if len(mid) else None
-        self._bbox = np.array(
-            [[*r.min(axis=0), *r.max(axis=0)] for r in rings] if rings else np.zeros((0, 4))
-        )
-        # no point is deeper inside a ring than half the smaller side of the ring's bounding box
-        self._reach = float((self._bbox[:, 2:] - self._bbox[:, :2]).min(axis=1).max()) / 2 if rings else 0.0
+        self.zoneset = ZoneSet.from_rings(rings, zone=np.asarray(ring_zone, dtype=np.intp), piece=piece)
+        self.rings: tuple[FloatArray, ...] = self.zoneset.rings
+        self.ring_zone = self.zoneset.ring_zone
+        self.n_zones = self.zoneset.n_zones
+        self.piece = self.zoneset.piece
 
     def __repr__(self) -> str:
-        return f"Obstacles({self.n_zones} zones, {len(self._a)} edges)"
+        return f"Obstacles({self.n_zones} zones, {self.zoneset.n_edges} edges)"
+
+    @property
+    def _reach(self) -> float:
+        """No point is deeper inside a zone than this (see :attr:`nfz.ZoneSet.reach`)."""
+        return self.zoneset.reach
 
     @staticmethod
     def _as_points(points: ArrayLike) -> FloatArray:
@@ -206,41 +176,6 @@ class Obstacles:
             raise InvalidStateError(f"`points` must be finite, but found {q[row].tolist()} at row {row}.")
         return q
 
-    def _project(
-        self, q: FloatArray, agent: IntArray, edge: IntArray, *, with_t: bool = False
-    ) -> tuple[FloatArray, ...]:
-        a = self._a[edge]
-        d = self._b[edge] - a
-        t = np.einsum("ij,ij->i", q[agent] - a, d)
-        t = np.clip(
-            np.divide(t, self._len_sq[edge], out=np.zeros_like(t), where=self._len_sq[edge] > 0), 0, 1
-        )
-        foot = a + t[:, None] * d
-        gap = q[agent] - foot
-        dist = np.sqrt(np.einsum("ij,ij->i", gap, gap))
-        return (foot, dist, t) if with_t else (foot, dist)
-
-    def _inside_nearest(self, p: FloatArray, edge: IntArray, t: FloatArray) -> NDArray[np.bool_]:
-        """Whether each point is strictly inside the zone of its nearest edge, from that nearest feature:
-        left of the edge (rings are counter-clockwise) when the nearest point is inside the edge; at a
-        vertex, left of both edges meeting there when the vertex is convex, of either when it is reflex.
-        The signs are exact (:func:`nfz.orient2d_many`); which feature is nearest is decided in floats."""
-        from nfz.predicates import orient2d_many  # lazy: flocking imports without nfz
-
-        a, b = self._a, self._b
-        at_start, at_end = t <= 0.0, t >= 1.0
-        e1 = np.where(at_start, self._prev[edge], edge)  # edge into the vertex (or the edge itself)
-        e2 = np.where(at_end, self._next[edge], edge)  # edge out of the vertex
-        left1 = orient2d_many(a[e1], b[e1], p) > 0
-        left2 = orient2d_many(a[e2], b[e2], p) > 0
-        vertex = at_start | at_end
-        inside = left1.copy()
-        if vertex.any():
-            v = np.flatnonzero(vertex)
-            convex = orient2d_many(a[e1[v]], b[e1[v]], b[e2[v]]) >= 0
-            inside[v] = np.where(convex, left1[v] & left2[v], left1[v] | left2[v])
-        return inside
-
     def nearest(self, points: ArrayLike, /, *, within: float) -> BoundaryPoints:
         """For every point and every zone whose boundary is closer than `within`, the nearest boundary point.
 
@@ -254,7 +189,8 @@ class Obstacles:
         Returns
         -------
         BoundaryPoints
-            One row per (point, zone) pair closer than `within`, sorted by point then zone.
+            One row per (point, zone) pair closer than `within`, sorted by point then zone (see
+            :meth:`nfz.ZoneSet.nearest_boundary`).
 
         Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
         """
@@ -263,117 +199,18 @@ class Obstacles:
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
         if not (math.isfinite(within) and within > 0):
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
-        empty_i = np.zeros(0, dtype=np.intp)
-        if self._tree is None or len(q) == 0:
-            z2 = np.zeros((0, 2))
-            return BoundaryPoints(empty_i, empty_i, z2, np.zeros(0), z2, np.zeros(0, dtype=bool))
-        found = cKDTree(q).sparse_distance_matrix(self._tree, within + self._half, output_type="ndarray")
-        agent = found["i"].astype(np.intp)
-        edge = self._piece_edge[found["j"]]
-        # several pieces of one edge: keep one
-        key = np.unique(agent * len(self._a) + edge)
-        agent, edge = key // len(self._a), key % len(self._a)
-        foot, dist, t = self._project(q, agent, edge, with_t=True)
-        zone = self._edge_zone[edge]
-        order = np.lexsort((dist, zone, agent))
-        first = np.ones(len(agent), dtype=bool)
-        first[1:] = (agent[order][1:] != agent[order][:-1]) | (zone[order][1:] != zone[order][:-1])
-        keep = order[first & (dist[order] < within)]
-        agent, zone, edge, foot, dist, t = (
-            agent[keep],
-            zone[keep],
-            edge[keep],
-            foot[keep],
-            dist[keep],
-            t[keep],
+        found = self.zoneset.nearest_boundary(q, within=within)
+        return BoundaryPoints(
+            found.point, found.zone, found.foot, found.distance, found.outward, found.inside
         )
-        inside = self._inside_nearest(q[agent], edge, t)
-        gap = q[agent] - foot
-        outward = np.divide(gap, dist[:, None], out=self._normal[edge].copy(), where=dist[:, None] > 0)
-        outward[inside] *= -1.0
-        return BoundaryPoints(agent, zone, foot, dist, outward, inside)
 
     def _deep_inside(
         self, q: FloatArray, rows: IntArray
     ) -> tuple[IntArray, IntArray, FloatArray, FloatArray]:
-        """The points ``q[rows]`` (all farther than any search radius from every boundary) that are strictly
-        inside a zone: (row, zone, nearest boundary point, distance to it).
-
-        Candidates are the points whose nearest edge piece is within :attr:`_reach` (the deepest a point
-        can be) and which lie in the bounding box of that piece's ring and inside its edge by the
-        nearest-feature test; each candidate is then decided exactly, as in :meth:`nearest`, from its
-        nearest boundary feature over all zones (which, for disjoint zones, belongs to the zone holding
-        it). A point of overlapping zones whose nearest edge belongs to a zone that does not hold it is
-        not found.
-        """
-        empty = np.zeros(0, dtype=np.intp)
-        if self._tree is None or not len(rows):
-            return empty, empty, np.zeros((0, 2)), np.zeros(0)
-        bound = (self._reach + self._half) * (1 + 1e-9) + 1e-9
-        gap, piece = self._tree.query(q[rows], distance_upper_bound=bound)
-        near = np.isfinite(gap)
-        rows, edge = rows[near], self._piece_edge[piece[near]]
-        box, p = self._bbox[self._edge_ring[edge]], q[rows]  # inside a ring is inside its bounding box
-        boxed = (
-            (box[:, 0] <= p[:, 0]) & (p[:, 0] <= box[:, 2]) & (box[:, 1] <= p[:, 1]) & (p[:, 1] <= box[:, 3])
-        )
-        rows, edge = rows[boxed], edge[boxed]
-        if not len(rows):
-            return empty, empty, np.zeros((0, 2)), np.zeros(0)
-        _, _, t = self._project(q, rows, edge, with_t=True)
-        maybe = self._inside_nearest(q[rows], edge, t)
-        rows, gap = rows[maybe], gap[near][boxed][maybe]
-        if not len(rows):
-            return empty, empty, np.zeros((0, 2)), np.zeros(0)
-        # the exact nearest edge: its nearest point is within gap + half, so a piece of it within gap + 2 half
-        reach = gap + 2.0 * self._half
-        pairs = cKDTree(q[rows]).sparse_distance_matrix(self._tree, float(reach.max()), output_type="ndarray")
-        close = pairs["v"] <= reach[pairs["i"]]
-        key = np.unique(pairs["i"][close] * len(self._a) + self._piece_edge[pairs["j"][close]])
-        agent, edge = key // len(self._a), key % len(self._a)
-        foot, dist, t = self._project(q[rows], agent, edge, with_t=True)
-        order = np.lexsort((dist, agent))
-        first = order[np.r_[True, agent[order][1:] != agent[order][:-1]]]
-        agent, edge, foot, dist, t = agent[first], edge[first], foot[first], dist[first], t[first]
-        inside = self._inside_nearest(q[rows[agent]], edge, t)
-        return rows[agent[inside]], self._edge_zone[edge[inside]], foot[inside], dist[inside]
-
-    def _contains_zone(self, q: FloatArray, z: int) -> NDArray[np.bool_]:
-        """Even-odd crossing test of points against the rings of zone `z`, with exact orientations
-        (:func:`nfz.orient2d_many`); points on the boundary are outside."""
-        from nfz.predicates import orient2d_many  # lazy: flocking imports without nfz
-
-        inside = np.zeros(len(q), dtype=bool)
-        for r in np.flatnonzero(self.ring_zone == z):
-            ring = self.rings[r]
-            x0, y0, x1, y1 = self._bbox[r]
-            cand = np.flatnonzero((q[:, 0] >= x0) & (q[:, 0] <= x1) & (q[:, 1] >= y0) & (q[:, 1] <= y1))
-            if not len(cand):
-                continue
-            a, b = ring, np.roll(ring, -1, axis=0)
-            step = max(1, _BLOCK // len(ring))
-            for lo in range(0, len(cand), step):
-                rows = cand[lo : lo + step]
-                p = q[rows]
-                py = p[:, None, 1]
-                up = (a[None, :, 1] <= py) & (b[None, :, 1] > py)
-                down = (b[None, :, 1] <= py) & (a[None, :, 1] > py)
-                # every edge whose closed y-span holds the point: the crossings, and the edges it may lie on
-                span = (np.minimum(a[:, 1], b[:, 1])[None, :] <= py) & (
-                    py <= np.maximum(a[:, 1], b[:, 1])[None, :]
-                )
-                pi, ei = np.nonzero(span)
-                side = orient2d_many(a[ei], b[ei], p[pi])
-                crossing = up[pi, ei] | down[pi, ei]
-                cross = crossing & np.where(up[pi, ei], side > 0, side < 0)
-                parity = np.bincount(pi[cross], minlength=len(rows)) % 2 == 1
-                # on an edge: collinear with it, within its y-span and its x-span
-                on = side == 0
-                lo_x = np.minimum(a[ei, 0], b[ei, 0]) <= p[pi, 0]
-                hi_x = p[pi, 0] <= np.maximum(a[ei, 0], b[ei, 0])
-                boundary = np.bincount(pi[on & lo_x & hi_x], minlength=len(rows)) > 0
-                inside[rows] ^= parity & ~boundary
-        return inside
+        """The points ``q[rows]`` that are strictly inside a zone, however deep: (row, zone, nearest
+        boundary point, distance to it), by :meth:`nfz.ZoneSet.nearest_exit`."""
+        found = self.zoneset.nearest_exit(q[rows])
+        return rows[found.point], found.zone, found.foot, found.distance
 
     def contains(self, points: ArrayLike, /) -> NDArray[np.bool_]:
         """Which points are strictly inside which zone (the boundary is outside, as for routes).
@@ -388,12 +225,12 @@ class Obstacles:
         (n, n_zones) bool ndarray
 
         Time complexity: O(n v) in the worst case for v vertices, O(v) per point inside a zone's bounding
-        box otherwise.
+        box otherwise (see :meth:`nfz.ZoneSet.containing`).
         """
         q = self._as_points(points)
         out = np.zeros((len(q), self.n_zones), dtype=bool)
-        for z in range(self.n_zones):
-            out[:, z] = self._contains_zone(q, z)
+        point, zone = self.zoneset.containing(q)
+        out[point, zone] = True
         return out
 
     def depth(self, points: ArrayLike, zone: ArrayLike, /) -> FloatArray:
@@ -422,24 +259,7 @@ class Obstacles:
             raise InvalidStateError(
                 f"`zone` must hold indices in [0, {self.n_zones}), but found {int(zone[bad][0])}."
             )
-        return self._foot(q, zone.astype(np.intp))[1]
-
-    def _foot(self, q: FloatArray, zone: IntArray) -> tuple[FloatArray, FloatArray]:
-        """Nearest point of the boundary of zone ``zone[k]`` to each point ``q[k]``, and the distance."""
-        foot = np.zeros((len(q), 2))
-        out = np.full(len(q), np.inf)
-        for z in np.unique(zone):
-            rows = np.flatnonzero(zone == z)
-            edges = np.flatnonzero(self._edge_zone == z)
-            for lo in range(0, len(rows), max(1, _BLOCK // len(edges))):
-                block = rows[lo : lo + max(1, _BLOCK // len(edges))]
-                agent = np.repeat(np.arange(len(block)), len(edges))
-                points, dist = self._project(q[block], agent, np.tile(edges, len(block)))
-                dist = dist.reshape(len(block), len(edges))
-                best = dist.argmin(axis=1)
-                out[block] = dist[np.arange(len(block)), best]
-                foot[block] = points.reshape(len(block), len(edges), 2)[np.arange(len(block)), best]
-        return foot, out
+        return self.zoneset.distance_to_boundary(q, zone)
 
 
 def _check_gain(name: str, value: float, *, positive: bool = False) -> float:

@@ -31,6 +31,7 @@ from .route import Route
 from .validation import Violation, validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones, inflate
+from .zoneset import NearestBoundary, ZoneSet
 
 __all__ = [
     "Applicability",
@@ -42,6 +43,7 @@ __all__ = [
     "InvalidZoneError",
     "LocalFrame",
     "NFZError",
+    "NearestBoundary",
     "NoPathError",
     "ProjectionError",
     "ReadIssue",
@@ -54,6 +56,7 @@ __all__ = [
     "Zone",
     "ZoneFile",
     "ZoneFileError",
+    "ZoneSet",
     "active_at",
     "applies_at_altitude",
     "as_zones",

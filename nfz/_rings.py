@@ -16,8 +16,9 @@ import shapely
 from numpy.typing import NDArray
 
 from .predicates import _CCW_ERRBOUND, _TINY, orient2d_many
-from .validation import ZoneIndex, leaves_boundary
+from .validation import leaves_boundary
 from .zones import Zone
+from .zoneset import ZoneSet
 
 #: Array elements handled per vectorised chunk of the dense filters: small enough for the temporaries to
 #: stay in cache (much faster than fresh megabyte arrays), large enough to amortise the calls.
@@ -108,7 +109,7 @@ class Rings:
         ring, neighbours and exact turn; per zone ring its bounding circle and inner disk (in coordinates
         relative to the map's centre, for the filters of :meth:`near_rings`); a tree of boundary edges."""
         self.boundary = boundary
-        self.index = ZoneIndex(zones)
+        self.index = ZoneSet(zones)
         self.scalar_checks = 0
         rings = [r for z in zones for r in z.rings]
         brings = list(boundary.rings) if boundary is not None else []
@@ -331,7 +332,8 @@ class Rings:
             degenerate[k[touch & ~harmless]] = True
         for k in np.flatnonzero(degenerate & ~blocked):
             self.scalar_checks += 1
-            blocked[k] = bool(self.index.crossed(p[k], q[k])) or leaves_boundary(p[k], q[k], self.boundary)
+            crossed = self.index.crossed(p[k], q[k]).size > 0
+            blocked[k] = crossed or leaves_boundary(p[k], q[k], self.boundary)
         return ~blocked
 
     def free_points(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:

@@ -17,8 +17,9 @@ from numpy.typing import NDArray
 
 from .errors import NoPathError
 from .predicates import point_in_rings
-from .validation import ZoneIndex, leaves_boundary
+from .validation import leaves_boundary
 from .zones import Zone
+from .zoneset import ZoneSet
 
 __all__ = ["OMPL_PLANNERS", "ompl_path"]
 
@@ -139,7 +140,7 @@ def ompl_path(
         raise ValueError(f"`planner` must be one of {sorted(OMPL_PLANNERS)}, but found {planner!r}")
     time_limit, seed, padding = _check_options(planner, options or {})
     ob, og, ou = _import_ompl()
-    index = ZoneIndex(zones)
+    index = ZoneSet(zones)
     lo, hi = _bounds([start, goal], zones, boundary, padding)
     with _quiet(ou):
         if seed is not None:
@@ -148,7 +149,7 @@ def ompl_path(
 
 
 def _solve(  # type: ignore[no-untyped-def]
-    ob, og, start, goal, index: ZoneIndex, boundary: Zone | None, planner: str, lo, hi, time_limit: float
+    ob, og, start, goal, index: ZoneSet, boundary: Zone | None, planner: str, lo, hi, time_limit: float
 ) -> NDArray[np.float64]:
     """Set up and run one OMPL problem; every OMPL object lives in this frame only, so all are freed
     on return (no nanobind leak warnings at exit)."""
@@ -163,7 +164,7 @@ def _solve(  # type: ignore[no-untyped-def]
 
     def state_ok(state: Any) -> bool:
         p = np.array([state[0], state[1]])
-        if index.containing(p):
+        if index.containing(p).size:
             return False
         if brings is None:
             return True
@@ -172,7 +173,7 @@ def _solve(  # type: ignore[no-untyped-def]
     class ExactMotionValidator(ob.MotionValidator):  # type: ignore[misc, name-defined]
         def checkMotion(self, s1: Any, s2: Any, *last_valid: Any) -> bool:
             p, q = np.array([s1[0], s1[1]]), np.array([s2[0], s2[1]])
-            return not index.crossed(p, q) and not leaves_boundary(p, q, boundary)
+            return not index.crossed(p, q).size and not leaves_boundary(p, q, boundary)
 
     si.setStateValidityChecker(state_ok)
     si.setMotionValidator(ExactMotionValidator(si))

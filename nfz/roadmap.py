@@ -19,10 +19,11 @@ from shapely.geometry import LineString, Polygon
 
 from .errors import NoPathError, RecursionDepthError
 from .hull import graham_scan
-from .predicates import orient2d_many, segment_crosses_convex_interior, segment_sides
-from .validation import ZoneIndex, leaves_boundary
+from .predicates import orient2d_many, segment_crosses_convex_interior
+from .validation import leaves_boundary
 from .visibility import shortest_waypoints
 from .zones import Zone
+from .zoneset import ZoneSet
 
 __all__ = ["RoadmapStep", "RoadmapTrace", "furthest_vertex", "furthest_vertex_robust"]
 
@@ -127,7 +128,7 @@ def furthest_vertex(
 
     def split(a: Point, b: Point, zi: int, depth: int) -> list[Point]:
         zone = zones[zi]
-        if not index.crossed_zone(a, b, zi):
+        if not index.enters(a, b, zi):
             return [a, b]
         if depth >= max_depth or len(steps) >= budget:
             limit = f"max_depth={max_depth}" if depth >= max_depth else f"the budget of {budget} splits"
@@ -141,7 +142,7 @@ def furthest_vertex(
             trace.steps.append(RoadmapStep(zi, depth, np.array([a, b]), left, right, w))
         return split(a, w, zi, depth + 1)[:-1] + split(w, b, zi, depth + 1)
 
-    index = _Index(zones)
+    index = ZoneSet(zones)
     # The depth guard bounds each branch; this bounds the whole (binary) recursion tree as well.
     budget = 4 * max_depth * (1 + sum(len(z.hull) for z in zones))
     steps: list[int] = []
@@ -154,16 +155,6 @@ def furthest_vertex(
         if trace is not None:
             trace.routes.append(np.array(route))
     return np.array(route, dtype=np.float64)
-
-
-class _Index(ZoneIndex):
-    def crossed_zone(self, a: Point, b: Point, i: int) -> bool:
-        """Whether the closed segment ``a b`` meets zone ``i``'s open interior (exact)."""
-        lo, hi = np.minimum(a, b), np.maximum(a, b)
-        x0, y0, x1, y1 = self.zones[i].bounds
-        if lo[0] > x1 or hi[0] < x0 or lo[1] > y1 or hi[1] < y0:
-            return False
-        return segment_sides(a, b, self.rings[i])[0]
 
 
 # --------------------------------------------------------------------------------------------------
@@ -304,7 +295,7 @@ def furthest_vertex_robust(
     for c in clusters:
         c.pocket = any(segment_crosses_convex_interior(p, p, c.hull) for p in (start, goal))
     info.update(clusters=len(clusters), pockets=sum(c.pocket for c in clusters), detours=0, fallback=None)
-    index = ZoneIndex(zones)
+    index = ZoneSet(zones)
     budget = 4 * max_depth * (1 + len(clusters))
     hull_tree = shapely.STRtree([Polygon(c.hull) for c in clusters])
 
@@ -314,7 +305,7 @@ def furthest_vertex_robust(
         for ci in np.sort(hull_tree.query(line)):
             c = clusters[int(ci)]
             if c.pocket:
-                hit = any(i in index.crossed(a, b) for i in c.members)
+                hit = bool(np.isin(c.members, index.crossed(a, b)[1]).any())
             else:
                 hit = segment_crosses_convex_interior(a, b, c.hull)
             if hit:

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -15,6 +14,7 @@ from .errors import EndpointInZoneError
 from .predicates import point_in_rings, segment_sides
 from .route import Route
 from .zones import Zone, as_zones
+from .zoneset import ZoneSet
 
 __all__ = ["Violation", "validate_route"]
 
@@ -30,28 +30,6 @@ class Violation(NamedTuple):
     zone: str
     segment: int
     detail: str
-
-
-class ZoneIndex:
-    """Zones with an STR-tree over their envelopes, answering exact segment queries (private helper)."""
-
-    def __init__(self, zones: Sequence[Zone]) -> None:
-        self.zones = tuple(zones)
-        self.rings = [list(z.rings) for z in self.zones]
-        self.tree = shapely.STRtree([z.geometry for z in self.zones])
-
-    def candidates(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.intp]:
-        geom = LineString([p, q]) if not np.array_equal(p, q) else shapely.Point(p)
-        return np.sort(self.tree.query(geom))
-
-    def crossed(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> list[int]:
-        """Indices of the zones whose open interior the closed segment ``p q`` meets (exact)."""
-        return [int(i) for i in self.candidates(p, q) if segment_sides(p, q, self.rings[i])[0]]
-
-    def containing(self, point: NDArray[np.float64]) -> list[int]:
-        """Indices of the zones whose open interior holds ``point`` (exact)."""
-        cand = self.tree.query(shapely.Point(point))
-        return [int(i) for i in np.sort(cand) if point_in_rings(point, self.rings[i]) > 0]
 
 
 def leaves_boundary(p: NDArray[np.float64], q: NDArray[np.float64], boundary: Zone | None) -> bool:
@@ -107,17 +85,21 @@ def validate_route(
     """
     wp = route.waypoints if isinstance(route, Route) else np.asarray(route, dtype=np.float64)
     zs = as_zones(zones)
-    index = ZoneIndex(zs)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
+    crossed = ZoneSet(zs).crossed(wp[:-1], wp[1:]) if len(wp) > 1 else np.zeros((2, 0), np.intp)
+    entered: list[list[int]] = [[] for _ in range(max(len(wp) - 1, 0))]
+    for k, i in crossed.T.tolist():
+        entered[k].append(i)
     out: list[Violation] = []
     for k, (p, q) in enumerate(itertools.pairwise(wp)):
-        for i in index.crossed(p, q):
+        for i in entered[k]:
             out.append(Violation("interior", zs[i].label, k, f"segment {k} enters zone {zs[i].label}"))
         if leaves_boundary(p, q, bnd):
             out.append(Violation("boundary", "boundary", k, f"segment {k} leaves the boundary"))
     if margin > 0 and zs:
         line = LineString(wp) if len(np.unique(wp, axis=0)) > 1 else shapely.Point(wp[0])
-        for i in index.tree.query(line, predicate="dwithin", distance=margin):
+        tree = shapely.STRtree([z.geometry for z in zs])
+        for i in tree.query(line, predicate="dwithin", distance=margin):
             d = float(shapely.distance(line, zs[i].geometry))
             if d < margin:
                 out.append(

@@ -18,7 +18,6 @@ import networkx as nx
 import numpy as np
 import scipy.sparse
 import scipy.sparse.csgraph
-import shapely
 from numpy.typing import ArrayLike, NDArray
 
 from ._rings import Rings
@@ -258,9 +257,9 @@ class VisibilityGraph:
         for (which, p), free in zip(points.items(), simple, strict=True):
             if free:  # strictly outside every grown zone and inside the boundary: nothing to report
                 continue
-            near = self._rings.index.tree.query(shapely.Point(p))
-            zs = tuple(self.zones[int(k)] for k in np.sort(near))
-            big = tuple(self.inflated[int(k)] for k in np.sort(near))
+            near = self._rings.index.in_bounds(p)[1]
+            zs = tuple(self.zones[int(k)] for k in near)
+            big = tuple(self.inflated[int(k)] for k in near)
             _check_endpoints({which: p}, zs, big, self.margin, self.boundary)
         return points["start"], points["goal"], simple
 

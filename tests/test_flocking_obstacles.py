@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from shapely.geometry import Point, Polygon
 
@@ -36,6 +36,9 @@ points_near = st.lists(
 
 @settings(max_examples=40, deadline=None)
 @given(st.lists(star_polygons(), min_size=1, max_size=3), points_near, st.floats(1.0, 40.0))
+# Regression: inside a zone and nearest to a reflex vertex whose exterior wedge is narrow, the direction
+# to the vertex led past it back into the zone; outward is now the wedge's bisector there.
+@example([Polygon([(0, 0), (10, 0), (10, 10), (5, 1), (0, 10)])], [(5.3, 0.8)], 5.0)
 def test_nearest_matches_shapely(polys, points, within):
     obs = Obstacles(polys, piece=within / 3)
     q = np.array(points)
@@ -165,19 +168,21 @@ def test_agent_thrown_at_a_zone_stays_out():
 
 
 def test_flocking_imports_without_shapely_or_nfz():
-    """The core, the routes and the zone geometry import and build without them (containment imports
-    nfz's exact predicates when first used)."""
+    """The core and the routes import and run without them; the zone geometry is nfz.ZoneSet's, so
+    building Obstacles imports nfz (when first used)."""
     code = (
         "import sys; sys.modules['shapely'] = None; sys.modules['nfz'] = None\n"
         "import flocking\n"
-        "obs = flocking.Obstacles([[(0, 0), (10, 0), (10, 10), (0, 10)]])\n"
         "routes = flocking.Routes([[(0, 0), (10, 0)]])\n"
         "p = flocking.Params(c2=0.5)\n"
         "t = flocking.simulate(routes.start(), p, steps=400, pipeline=routes.pipeline())\n"
-        "print(obs, t.all_arrived)\n"
+        "print(t.all_arrived)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "Obstacles(1 zones, 4 edges) True"
+    assert out.stdout.strip() == "True"
+    code = "import flocking\nprint(flocking.Obstacles([[(0, 0), (10, 0), (10, 10), (0, 10)]]))\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "Obstacles(1 zones, 4 edges)"
 
 
 @settings(max_examples=25, deadline=None)
