@@ -17,7 +17,8 @@ agents are used; the repulsion is horizontal.
 from __future__ import annotations
 
 import math
-from collections.abc import Iterable
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from typing import Any
 
@@ -38,34 +39,30 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
 
 
-def _rings_of(zone: Any, index: int) -> list[FloatArray]:
-    """The shells of one zone: an :class:`nfz.Zone` (``.rings``), a shapely (Multi)Polygon or an (m, 2)
-    vertex array; holes are ignored (a hole does not make a zone passable)."""
+def _shells(zone: Any, index: int) -> list[Any]:
+    """The shells of one zone, unchecked: an :class:`nfz.Zone` (``.rings``), a shapely (Multi)Polygon or
+    an (m, 2) vertex array; holes are ignored (a hole does not make a zone passable)."""
     if hasattr(zone, "rings"):
-        rings = [np.asarray(r, dtype=np.float64) for r in zone.rings]
-    elif hasattr(zone, "geoms"):
-        rings = [np.asarray(g.exterior.coords, dtype=np.float64) for g in zone.geoms]
-    elif hasattr(zone, "exterior"):
-        rings = [np.asarray(zone.exterior.coords, dtype=np.float64)]
-    else:
-        try:
-            rings = [np.asarray(zone, dtype=np.float64)]
-        except (TypeError, ValueError) as err:
-            raise InvalidStateError(
-                f"`zones[{index}]` must be a Zone, a polygon or an (m, 2) array, but found {zone!r}."
-            ) from err
-    out = []
-    for ring in rings:
-        if ring.ndim != 2 or ring.shape[1] != 2 or not np.isfinite(ring).all():
-            raise InvalidStateError(
-                f"`zones[{index}]` must have finite (m, 2) vertices, but found shape {ring.shape}."
-            )
-        if len(ring) > 1 and np.array_equal(ring[0], ring[-1]):
-            ring = ring[:-1]
-        if len(np.unique(ring, axis=0)) < 3:
-            raise InvalidStateError(f"`zones[{index}]` must have at least 3 distinct vertices.")
-        out.append(ring)
-    return out
+        return list(zone.rings)
+    if hasattr(zone, "geoms"):
+        return [g.exterior.coords for g in zone.geoms]
+    if hasattr(zone, "exterior"):
+        return [zone.exterior.coords]
+    try:
+        return [np.asarray(zone, dtype=np.float64)]
+    except (TypeError, ValueError) as err:
+        raise InvalidStateError(
+            f"`zones[{index}]` must be a Zone, a polygon or an (m, 2) array, but found {zone!r}."
+        ) from err
+
+
+@contextmanager
+def _state_errors() -> Iterator[None]:
+    """nfz's ValueErrors about points, zone indices and rings, as flocking's InvalidStateError."""
+    try:
+        yield
+    except ValueError as err:
+        raise InvalidStateError(f"{err}.") from err
 
 
 @dataclass(frozen=True)
@@ -138,13 +135,14 @@ class Obstacles:
     """
 
     def __init__(self, zones: Iterable[Any], /, *, piece: float | None = None) -> None:
-        from nfz.zoneset import ZoneSet  # lazy: flocking's core imports without nfz and shapely
+        from nfz.zoneset import ZoneSet, as_ring  # lazy: flocking's core imports without nfz and shapely
 
         rings: list[FloatArray] = []
         ring_zone: list[int] = []
         for index, zone in enumerate(zones):
-            for ring in _rings_of(zone, index):
-                rings.append(ring)
+            for shell in _shells(zone, index):
+                with _state_errors():
+                    rings.append(as_ring(shell, argument=f"zones[{index}]"))
                 ring_zone.append(index)
         if piece is not None and not (isinstance(piece, int | float) and math.isfinite(piece) and piece > 0):
             raise InvalidParameterError(f"`piece` must be a positive real, but found {piece!r}.")
@@ -161,20 +159,6 @@ class Obstacles:
     def _reach(self) -> float:
         """No point is deeper inside a zone than this (see :attr:`nfz.ZoneSet.reach`)."""
         return self.zoneset.reach
-
-    @staticmethod
-    def _as_points(points: ArrayLike) -> FloatArray:
-        try:
-            q = np.asarray(points, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InvalidStateError(f"`points` must be an (n, dim >= 2) array of reals: {err}") from err
-        if q.ndim != 2 or q.shape[1] < 2:
-            raise InvalidStateError(f"`points` must be an (n, dim >= 2) array, but found shape {q.shape}.")
-        q = np.ascontiguousarray(q[:, :2])
-        if not np.isfinite(q).all():
-            row = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
-            raise InvalidStateError(f"`points` must be finite, but found {q[row].tolist()} at row {row}.")
-        return q
 
     def nearest(self, points: ArrayLike, /, *, within: float) -> BoundaryPoints:
         """For every point and every zone whose boundary is closer than `within`, the nearest boundary point.
@@ -194,12 +178,12 @@ class Obstacles:
 
         Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
         """
-        q = self._as_points(points)
         if isinstance(within, bool) or not isinstance(within, int | float | np.floating | np.integer):
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
         if not (math.isfinite(within) and within > 0):
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
-        found = self.zoneset.nearest_boundary(q, within=within)
+        with _state_errors():
+            found = self.zoneset.nearest_boundary(points, within=within)
         return BoundaryPoints(
             found.point, found.zone, found.foot, found.distance, found.outward, found.inside
         )
@@ -227,9 +211,9 @@ class Obstacles:
         Time complexity: O(n v) in the worst case for v vertices, O(v) per point inside a zone's bounding
         box otherwise (see :meth:`nfz.ZoneSet.containing`).
         """
-        q = self._as_points(points)
-        out = np.zeros((len(q), self.n_zones), dtype=bool)
-        point, zone = self.zoneset.containing(q)
+        with _state_errors():
+            point, zone = self.zoneset.containing(points)
+        out = np.zeros((len(np.asarray(points)), self.n_zones), dtype=bool)
         out[point, zone] = True
         return out
 
@@ -248,18 +232,8 @@ class Obstacles:
         (k,) ndarray
             Euclidean distances to the zones' boundaries.
         """
-        q = self._as_points(points)
-        zone = np.asarray(zone)
-        if zone.shape != (len(q),) or (len(zone) and not np.issubdtype(zone.dtype, np.integer)):
-            raise InvalidStateError(
-                f"`zone` must be a ({len(q)},) array of zone indices, but found {zone.dtype} {zone.shape}."
-            )
-        bad = (zone < 0) | (zone >= self.n_zones)
-        if bad.any():
-            raise InvalidStateError(
-                f"`zone` must hold indices in [0, {self.n_zones}), but found {int(zone[bad][0])}."
-            )
-        return self.zoneset.distance_to_boundary(q, zone)
+        with _state_errors():
+            return self.zoneset.distance_to_boundary(points, zone)
 
 
 def _check_gain(name: str, value: float, *, positive: bool = False) -> float:

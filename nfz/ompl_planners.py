@@ -164,7 +164,7 @@ def _solve(  # type: ignore[no-untyped-def]
 
     def state_ok(state: Any) -> bool:
         p = np.array([state[0], state[1]])
-        if index.containing(p).size:
+        if index.containing(p[None]).size:
             return False
         if brings is None:
             return True

@@ -257,7 +257,7 @@ class VisibilityGraph:
         for (which, p), free in zip(points.items(), simple, strict=True):
             if free:  # strictly outside every grown zone and inside the boundary: nothing to report
                 continue
-            near = self._rings.index.in_bounds(p)[1]
+            near = self._rings.index.in_bounds(p[None])[1]
             zs = tuple(self.zones[int(k)] for k in near)
             big = tuple(self.inflated[int(k)] for k in near)
             _check_endpoints({which: p}, zs, big, self.margin, self.boundary)

@@ -18,10 +18,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
+from .errors import InvalidZoneError
 from .predicates import orient2d_many, segment_sides
 from .zones import as_zones
 
-__all__ = ["NearestBoundary", "ZoneSet"]
+__all__ = ["NearestBoundary", "ZoneSet", "as_ring"]
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
@@ -72,16 +73,50 @@ def _as_points(points: ArrayLike, argument: str = "points") -> FloatArray:
     try:
         q = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be an (n, 2) array of reals, but found {points!r}") from err
-    if q.ndim == 1 and q.shape == (2,):
-        q = q[None]
+        raise ValueError(f"`{argument}` must be an (n, dim >= 2) array of reals: {err}") from err
     if q.ndim != 2 or q.shape[1] < 2:
-        raise ValueError(f"`{argument}` must be an (n, 2) array, but found shape {q.shape}")
+        raise ValueError(f"`{argument}` must be an (n, dim >= 2) array, but found shape {q.shape}")
     q = np.ascontiguousarray(q[:, :2])
     if not np.isfinite(q).all():
         row = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
         raise ValueError(f"`{argument}` must be finite, but found {q[row].tolist()} at row {row}")
     return q
+
+
+def as_ring(ring: ArrayLike, /, *, argument: str = "ring") -> FloatArray:
+    """A shell as a contiguous, counter-clockwise (m, 2) float64 array without repeated closing vertex.
+
+    Parameters
+    ----------
+    ring : (m, 2) array_like
+        At least 3 distinct finite vertices, in either orientation, closed or not.
+    argument : str, keyword-only
+        The name errors give the ring.
+
+    Returns
+    -------
+    (m, 2) float64 ndarray
+
+    Raises
+    ------
+    InvalidZoneError
+        For non-finite or misshapen vertices or fewer than 3 distinct ones.
+
+    Examples
+    --------
+    >>> as_ring([(0, 0), (0, 1), (1, 0), (0, 0)]).tolist()
+    [[1.0, 0.0], [0.0, 1.0], [0.0, 0.0]]
+    """
+    arr = np.asarray(ring, dtype=np.float64)
+    if arr.ndim != 2 or arr.shape[1] != 2 or not np.isfinite(arr).all():
+        raise InvalidZoneError(f"`{argument}` must have finite (m, 2) vertices, but found shape {arr.shape}")
+    if len(arr) > 1 and np.array_equal(arr[0], arr[-1]):
+        arr = arr[:-1]
+    if len(np.unique(arr, axis=0)) < 3:
+        raise InvalidZoneError(f"`{argument}` must have at least 3 distinct vertices")
+    x, y = arr[:, 0], arr[:, 1]
+    area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
+    return np.ascontiguousarray(arr if area2 > 0 else arr[::-1])
 
 
 def _check_positive(value: Any, argument: str) -> float:
@@ -187,22 +222,7 @@ class ZoneSet:
         odd number of its rings hold it, and :meth:`crossed` assumes interior-disjoint rings (as
         :class:`nfz.Zone` guarantees).
         """
-        from .errors import InvalidZoneError
-
-        out = []
-        for k, raw in enumerate(rings):
-            ring = np.asarray(raw, dtype=np.float64)
-            if ring.ndim != 2 or ring.shape[1] != 2 or not np.isfinite(ring).all():
-                raise InvalidZoneError(
-                    f"`rings[{k}]` must have finite (m, 2) vertices, but found shape {ring.shape}"
-                )
-            if len(ring) > 1 and np.array_equal(ring[0], ring[-1]):
-                ring = ring[:-1]
-            if len(np.unique(ring, axis=0)) < 3:
-                raise InvalidZoneError(f"`rings[{k}]` must have at least 3 distinct vertices")
-            x, y = ring[:, 0], ring[:, 1]
-            area2 = float(np.dot(x, np.roll(y, -1)) - np.dot(np.roll(x, -1), y))
-            out.append(np.ascontiguousarray(ring if area2 > 0 else ring[::-1]))
+        out = [as_ring(ring, argument=f"rings[{k}]") for k, ring in enumerate(rings)]
         ring_zone = np.arange(len(out)) if zone is None else np.asarray(zone, dtype=np.intp)
         if ring_zone.shape != (len(out),) or (len(out) and ring_zone.min() < 0):
             raise ValueError(f"`zone` must be {len(out)} non-negative zone indices, but found {zone!r}")
@@ -303,24 +323,8 @@ class ZoneSet:
         return np.concatenate(rows), np.concatenate(cols)
 
     def in_bounds(self, points: ArrayLike, /) -> IntArray:
-        """The (point, zone) pairs whose zone's closed bounding box holds the point: the candidates of
-        every exact point query.
-
-        Parameters
-        ----------
-        points : (n, dim) or (2,) array_like
-            Positions; only the first two coordinates are used.
-
-        Returns
-        -------
-        (2, k) int ndarray
-            Point indices in the first row, zone indices in the second, sorted.
-
-        Raises
-        ------
-        ValueError
-            For misshapen or non-finite points.
-        """
+        """The (2, k) sorted (point, zone) pairs whose zone's closed bounding box holds the point: the
+        candidates of every exact point query (``points`` and errors as for :meth:`containing`)."""
         q = _as_points(points)
         return _pairs(*self._boxed(q, q, self.bounds))
 
@@ -346,7 +350,7 @@ class ZoneSet:
         Time complexity: O(m z) vectorised bounding-box tests for z zones, then O(n_k) exact work per
         (segment, zone) pair whose boxes overlap.
         """
-        p, q = _as_points(p, "p"), _as_points(q, "q")
+        p, q = _as_points(np.atleast_2d(p), "p"), _as_points(np.atleast_2d(q), "q")
         if len(p) != len(q):
             raise ValueError(f"`p` and `q` must hold as many points, but found {len(p)} and {len(q)}")
         seg, zone = self._boxed(np.minimum(p, q), np.maximum(p, q), self.bounds)
@@ -412,7 +416,7 @@ class ZoneSet:
 
         Parameters
         ----------
-        points : (n, dim) or (2,) array_like
+        points : (n, dim) array_like
             Positions; only the first two coordinates are used.
 
         Returns
@@ -589,8 +593,8 @@ class ZoneSet:
         Notes
         -----
         Candidates are the points whose nearest edge piece is within :attr:`reach` (the deepest a point
-        can be) and which lie in the bounding box of that piece's ring and inside its edge by the
-        nearest-feature test; each candidate is then decided exactly from its nearest boundary feature.
+        can be) and which :meth:`containing` finds inside a zone (exact); for each, the nearest boundary
+        feature over all zones is found and its side decided exactly.
 
         Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
         """
@@ -600,19 +604,11 @@ class ZoneSet:
             return NearestBoundary.empty()
         rows = np.arange(len(q))
         bound = (self.reach + half) * (1 + 1e-9) + 1e-9
-        gap, piece = tree.query(q, distance_upper_bound=bound)
+        gap = tree.query(q, distance_upper_bound=bound)[0]
         near = np.isfinite(gap)
-        rows, edge = rows[near], piece_edge[piece[near]]
-        box, p = self._bbox[self._edge_ring[edge]], q[rows]  # inside a ring is inside its bounding box
-        boxed = (
-            (box[:, 0] <= p[:, 0]) & (p[:, 0] <= box[:, 2]) & (box[:, 1] <= p[:, 1]) & (p[:, 1] <= box[:, 3])
-        )
-        rows, edge = rows[boxed], edge[boxed]
-        if not len(rows):
-            return NearestBoundary.empty()
-        _, _, t = self._project(q, rows, edge)
-        maybe = self._inside_nearest(q[rows], edge, t)
-        rows, gap = rows[maybe], gap[near][boxed][maybe]
+        rows, gap = rows[near], gap[near]
+        held = np.unique(self.containing(q[rows])[0])  # exact, so no point inside a zone is missed
+        rows, gap = rows[held], gap[held]
         if not len(rows):
             return NearestBoundary.empty()
         # the exact nearest edge: its nearest point is within gap + half, so a piece of it within gap + 2 half

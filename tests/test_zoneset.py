@@ -167,7 +167,9 @@ def test_bad_arguments_raise_naming_them():
     zs = ZoneSet([SQUARE])
     with pytest.raises(ValueError, match=r"`points` must be finite, but found \[nan, 1.0\] at row 0"):
         zs.containing([[np.nan, 1.0]])
-    with pytest.raises(ValueError, match=r"`points` must be an \(n, 2\) array"):
+    with pytest.raises(
+        ValueError, match=r"`points` must be an \(n, dim >= 2\) array, but found shape \(3,\)"
+    ):
         zs.nearest_boundary([1.0, 2.0, 3.0], within=1.0)
     with pytest.raises(ValueError, match=r"`within` must be a positive real, but found -1\.0"):
         zs.nearest_boundary([[1.0, 1.0]], within=-1.0)
@@ -183,3 +185,14 @@ def test_bad_arguments_raise_naming_them():
         ZoneSet.from_rings([SQUARE, [(0, 0), (1, 1), (0, 0)]])
     with pytest.raises(InvalidZoneError, match="zones"):
         ZoneSet([[(0, 0), (1, 1)]])
+
+
+def test_nearest_exit_finds_points_beside_another_edge():
+    """Regression: a point a hair inside, whose nearest edge piece belongs to another edge that says
+    'outside', was dropped by a float pre-filter before the exact test; containment now picks them."""
+    poly = Polygon([(5, 0), (7, 0), (3, 4), (-3, -4), (16, -1)])
+    found = ZoneSet([poly]).nearest_exit([[6 + 1e-9, 1e-9], [2.0, 0.5]])
+    assert found.point.tolist() == [0, 1] and all(
+        poly.contains(Point(x)) for x in [(6 + 1e-9, 1e-9), (2.0, 0.5)]
+    )
+    assert found.distance[0] == pytest.approx(1e-9, abs=1e-12)
