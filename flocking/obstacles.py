@@ -197,16 +197,8 @@ class Obstacles:
         return rows[found.point], found.zone, found.foot, found.distance
 
     def contains(self, points: ArrayLike, /) -> NDArray[np.bool_]:
-        """Which points are strictly inside which zone (the boundary is outside, as for routes).
-
-        Parameters
-        ----------
-        points : (n, dim) array_like
-            Positions; only the first two coordinates are used.
-
-        Returns
-        -------
-        (n, n_zones) bool ndarray
+        """Which points are strictly inside which zone (the boundary is outside, as for routes): the
+        (n, dim) ``points`` of :meth:`nfz.ZoneSet.containing` as an (n, n_zones) bool ndarray.
 
         Time complexity: O(n v) in the worst case for v vertices, O(v) per point inside a zone's bounding
         box otherwise (see :meth:`nfz.ZoneSet.containing`).

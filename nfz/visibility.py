@@ -298,27 +298,13 @@ class VisibilityGraph:
     def shortest_path(self, start: ArrayLike, goal: ArrayLike, /) -> Route:
         """The exact shortest route from ``start`` to ``goal`` on this map, as a :class:`Route`.
 
-        Parameters
-        ----------
-        start, goal : (2,) array_like
-            Endpoints; they may lie on a zone's boundary, not inside it or within its margin.
+        Parameters, errors and time complexity are those of :meth:`waypoints`.
 
         Returns
         -------
         Route
             The :meth:`waypoints`, planner ``"visibility"``, ``timings["plan"]`` in seconds, and ``info``
             with the graph size.
-
-        Raises
-        ------
-        ValueError
-            For non-finite or misshapen endpoints.
-        EndpointInZoneError
-            If an endpoint lies inside a zone, within its margin or outside the boundary.
-        NoPathError
-            If zones or the boundary separate ``goal`` from ``start``.
-
-        Time complexity: O(n + s r + c_q + (n + e) log n), see the class.
         """
         t0 = time.perf_counter()
         waypoints = self.waypoints(start, goal)
@@ -383,12 +369,7 @@ def shortest_waypoints(
 
 
 def shortest_path_brute(
-    start: NDArray[np.float64],
-    goal: NDArray[np.float64],
-    zones: Sequence[Zone],
-    /,
-    *,
-    boundary: Zone | None = None,
+    start: NDArray[np.float64], goal: NDArray[np.float64], zones: Sequence[Zone], /, **options: Any
 ) -> NDArray[np.float64]:
     """Deprecated alias of :func:`shortest_waypoints` (it never was brute force); removed in the next
     release."""
@@ -397,4 +378,4 @@ def shortest_path_brute(
         DeprecationWarning,
         stacklevel=2,
     )
-    return shortest_waypoints(start, goal, zones, boundary=boundary)
+    return shortest_waypoints(start, goal, zones, **options)

@@ -576,7 +576,7 @@ class ZoneSet:
         Parameters
         ----------
         points : (n, dim) array_like
-            Positions; only the first two coordinates are used.
+            Positions (the first two coordinates), as for :meth:`containing`.
 
         Returns
         -------

@@ -88,28 +88,29 @@ def test_nearest_boundary_matches_shapely(polys, extra, within):
     zs = ZoneSet(polys, piece=within / 3)
     pts = probe_points(polys, extra)
     found = zs.nearest_boundary(pts, within=within)
-    pairs = set(zip(found.point.tolist(), found.zone.tolist(), strict=True))
-    assert len(pairs) == len(found.point)
-    for k, x in enumerate(pts):
-        for z, poly in enumerate(polys):
-            dist = poly.exterior.distance(Point(x))
-            if dist < within - 1e-9:
-                assert (k, z) in pairs
-            elif dist > within + 1e-9:
-                assert (k, z) not in pairs
-    for a, z, foot, dist, out, inside in zip(
-        found.point, found.zone, found.foot, found.distance, found.outward, found.inside, strict=True
-    ):
-        poly = polys[z]
-        assert dist == pytest.approx(poly.exterior.distance(Point(pts[a])), abs=1e-9)
-        assert poly.exterior.distance(Point(foot)) < 1e-9
-        assert inside == poly.contains(Point(pts[a]))
-        assert np.hypot(*out) == pytest.approx(1.0)
-        if dist > 1e-9:
-            step = Point(foot + 1e-6 * out)
-            assert not poly.contains(step) or poly.boundary.distance(step) < 1e-9
-        if inside and dist > 1e-6:  # a step along outward makes the point less deep
-            assert poly.exterior.distance(Point(pts[a] + 1e-3 * dist * out)) < dist
+    shells = np.array([p.exterior for p in polys])
+    # GEOS distances from every point to every zone's boundary, (n, z)
+    gap = shapely.distance(shapely.points(pts)[:, None], shells[None, :])
+    hit = np.zeros(gap.shape, bool)
+    hit[found.point, found.zone] = True
+    assert hit.sum() == len(found.point)  # one row per pair
+    assert hit[gap < within - 1e-9].all() and not hit[gap > within + 1e-9].any()
+    assert found.distance == pytest.approx(gap[found.point, found.zone], abs=1e-9)
+    assert (shapely.distance(shapely.points(found.foot), shells[found.zone]) < 1e-9).all()
+    held = shapely.contains_xy(np.array(polys)[found.zone], pts[found.point, 0], pts[found.point, 1])
+    assert np.array_equal(found.inside, held)
+    assert np.hypot(*found.outward.T) == pytest.approx(1.0)
+    # outward leads out of the zone at the foot (or along its boundary) ...
+    away = found.distance > 1e-9
+    step = shapely.points(found.foot[away] + 1e-6 * found.outward[away])
+    zone_of = np.array(polys)[found.zone[away]]
+    assert (
+        ~shapely.contains(zone_of, step) | (shapely.distance(shapely.boundary(zone_of), step) < 1e-9)
+    ).all()
+    # ... and a step along it makes a point inside less deep
+    deep = found.inside & (found.distance > 1e-6)
+    moved = shapely.points(pts[found.point[deep]] + 1e-3 * found.distance[deep, None] * found.outward[deep])
+    assert (shapely.distance(moved, shells[found.zone[deep]]) < found.distance[deep]).all()
 
 
 @settings(max_examples=30, deadline=None)
