@@ -153,7 +153,8 @@ def _band(value: Any, argument: str) -> tuple[float, float]:
         raise ValueError(f"`{argument}` must be a number or a (low, high) pair, but found {value!r}") from err
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
         raise ValueError(
-            f"`{argument}` must be a finite number or a (low, high) pair with low <= high, but found {value!r}"
+            f"`{argument}` must be a finite number or a (low, high) pair with low <= high, "
+            f"but found {value!r}"
         )
     return lo, hi
 

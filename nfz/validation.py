@@ -11,12 +11,12 @@ from typing import Any, NamedTuple
 import numpy as np
 import shapely
 from numpy.typing import ArrayLike, NDArray
-from shapely.geometry import LineString
 
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError
 from .predicates import orient2d_many, point_in_rings, segment_sides
 from .route import Route
 from .zones import MAX_COORDINATE, Zone, _check_margin, as_zones
+from .zoneset import ZoneSet
 
 __all__ = ["Violation", "validate_route"]
 
@@ -32,28 +32,6 @@ class Violation(NamedTuple):
     zone: str
     segment: int
     detail: str
-
-
-class ZoneIndex:
-    """Zones with an STR-tree over their envelopes, answering exact segment queries (private helper)."""
-
-    def __init__(self, zones: Sequence[Zone]) -> None:
-        self.zones = tuple(zones)
-        self.rings = [list(z.rings) for z in self.zones]
-        self.tree = shapely.STRtree([z.geometry for z in self.zones])
-
-    def candidates(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.intp]:
-        geom = LineString([p, q]) if not np.array_equal(p, q) else shapely.Point(p)
-        return np.sort(self.tree.query(geom))
-
-    def crossed(self, p: NDArray[np.float64], q: NDArray[np.float64]) -> list[int]:
-        """Indices of the zones whose open interior the closed segment ``p q`` meets (exact)."""
-        return [int(i) for i in self.candidates(p, q) if segment_sides(p, q, self.rings[i])[0]]
-
-    def containing(self, point: NDArray[np.float64]) -> list[int]:
-        """Indices of the zones whose open interior holds ``point`` (exact)."""
-        cand = self.tree.query(shapely.Point(point))
-        return [int(i) for i in np.sort(cand) if point_in_rings(point, self.rings[i]) > 0]
 
 
 def leaves_boundary(p: NDArray[np.float64], q: NDArray[np.float64], boundary: Zone | None) -> bool:
@@ -221,27 +199,32 @@ def validate_route(
     wp = _as_waypoints(route)
     margin = _check_margin(margin)
     zs = as_zones(zones)
-    index = ZoneIndex(zs)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
+    crossed = ZoneSet(zs).crossed(wp[:-1], wp[1:]) if len(wp) > 1 else np.zeros((2, 0), np.intp)
+    entered: list[list[int]] = [[] for _ in range(max(len(wp) - 1, 0))]
+    for k, i in crossed.T.tolist():
+        entered[k].append(i)
     out: list[Violation] = []
-    entered: dict[int, int] = {}
+    first: dict[int, int] = {}  # zone -> the first segment entering it
     for k, (p, q) in enumerate(itertools.pairwise(wp)):
-        for i in index.crossed(p, q):
-            entered.setdefault(i, k)
+        for i in entered[k]:
+            first.setdefault(i, k)
             out.append(Violation("interior", zs[i].label, k, f"segment {k} enters zone {zs[i].label}"))
         if leaves_boundary(p, q, bnd):
             out.append(Violation("boundary", "boundary", k, f"segment {k} leaves the boundary"))
     if margin > 0 and zs:
-        margins = {i: (k, 0.0) for i, k in entered.items()}  # inside a zone: at distance 0 from it
+        tree = shapely.STRtree([z.geometry for z in zs])
+        rings = [list(z.rings) for z in zs]
+        margins = {i: (k, 0.0) for i, k in first.items()}  # inside a zone: at distance 0 from it
         reach = margin * (1 + 1e-6)
         for k, (p, q) in enumerate(itertools.pairwise(wp)):
             with np.errstate(over="ignore"):
                 lo, hi = np.minimum(p, q) - reach, np.maximum(p, q) + reach
             box = shapely.box(*lo, *hi) if np.all(np.isfinite([lo, hi])) else None
-            near = range(len(zs)) if box is None else np.sort(index.tree.query(box)).tolist()
+            near = range(len(zs)) if box is None else np.sort(tree.query(box)).tolist()
             for i in near:
                 if i not in margins or margins[i][0] > k:
-                    d = _closest_approach(p, q, index.rings[i], margin)
+                    d = _closest_approach(p, q, rings[i], margin)
                     if d is not None:
                         margins[i] = (k, d)
         for i, (k, d) in sorted(margins.items(), key=lambda item: (item[1][0], item[0])):
