@@ -6,16 +6,19 @@ Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, `
 from . import io
 from .errors import (
     EndpointInZoneError,
+    InflationError,
     InvalidArgumentError,
+    InvalidTypeError,
     InvalidZoneError,
     NFZError,
     NoPathError,
     ProjectionError,
     RecursionDepthError,
+    UnsafeRouteError,
     ZoneFileError,
 )
 from .filters import Applicability, DailyWindow, active_at, applies_at_altitude, filter_zones, has_restriction
-from .geo import GeoRoute, LocalFrame, plan_lonlat
+from .geo import GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
 from .hull import GrahamStep, GrahamTrace, graham_scan, graham_scan_trace
 from .io import ReadIssue, ZoneFile, read_zones
 from .planning import plan, planners
@@ -40,7 +43,9 @@ __all__ = [
     "GeoRoute",
     "GrahamStep",
     "GrahamTrace",
+    "InflationError",
     "InvalidArgumentError",
+    "InvalidTypeError",
     "InvalidZoneError",
     "LocalFrame",
     "NFZError",
@@ -51,6 +56,7 @@ __all__ = [
     "RoadmapStep",
     "RoadmapTrace",
     "Route",
+    "UnsafeRouteError",
     "Violation",
     "VisibilityGraph",
     "Zone",
@@ -59,6 +65,7 @@ __all__ = [
     "active_at",
     "applies_at_altitude",
     "as_zones",
+    "check_lonlat_route",
     "filter_zones",
     "furthest_vertex",
     "furthest_vertex_robust",

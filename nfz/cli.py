@@ -29,6 +29,9 @@ from .zones import Zone
 
 __all__ = ["main"]
 
+#: The command line's names of :func:`nfz.plan_lonlat`'s endpoint arguments.
+_FLAGS = {"start": "--from", "goal": "--to"}
+
 
 class UsageError(Exception):
     """A bad argument value (exit status 2)."""
@@ -209,8 +212,8 @@ def _hint(zone: Zone | None, args: argparse.Namespace) -> str:
     if refs - {args.altitude_ref, None}:
         lo, hi = zone.properties.get("lower", "?"), zone.properties.get("upper", "?")
         return (
-            f" (limits {lo} - {hi}: without --ground the ground elevation is unknown, so it may apply at "
-            f"{args.altitude} m {args.altitude_ref}; give --ground M or MIN,MAX in metres AMSL)"
+            f" Its limits are {lo} - {hi}: without --ground the ground elevation is unknown, so it may apply "
+            f"at {args.altitude} m {args.altitude_ref}; give --ground M or MIN,MAX in metres AMSL."
         )
     return ""
 
@@ -313,9 +316,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             options=options,
         )
     except EndpointInZoneError as err:
-        text = str(err).replace("`start`", "--from", 1).replace("`goal`", "--to", 1)  # the shell's names
+        flag = _FLAGS.get(err.endpoint or "")  # the shell's name of the argument
+        text = str(err) if flag is None else f"{flag} {err.detail}"
         raise EndpointInZoneError(
-            f"{text}{_hint(err.zone, args)}", zone=err.zone, endpoint=err.endpoint
+            f"{text}{_hint(err.zone, args)}",
+            zone=err.zone,
+            endpoint=err.endpoint,
+            reason=err.reason,
+            detail=err.detail,
         ) from err
     elapsed = time.perf_counter() - t0
     summary = (

@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from datetime import UTC, datetime, time, timedelta
 from typing import Any
 
+from .errors import InvalidArgumentError, InvalidTypeError
 from .zones import Zone, as_zones
 
 __all__ = [
@@ -71,7 +72,9 @@ class DailyWindow:
     def __post_init__(self) -> None:
         bad = sorted(d for d in self.days if not (isinstance(d, int) and 0 <= d <= 6))
         if bad or not self.days:
-            raise ValueError(f"`days` must be a non-empty set of weekdays 0-6, but found {sorted(self.days)}")
+            raise InvalidArgumentError(
+                f"`days` must be a non-empty set of weekdays 0-6, but found {sorted(self.days)}."
+            )
 
     def contains(self, when: datetime, /) -> bool:
         """Whether the aware datetime ``when`` falls in the window."""
@@ -108,7 +111,9 @@ class Applicability:
         if self.end is not None:
             object.__setattr__(self, "end", _as_utc(self.end, "end"))
         if self.start is not None and self.end is not None and self.end <= self.start:
-            raise ValueError(f"`end` {self.end.isoformat()} must be after `start` {self.start.isoformat()}")
+            raise InvalidArgumentError(
+                f"`end` {self.end.isoformat()} must be after `start` {self.start.isoformat()}."
+            )
         object.__setattr__(self, "schedule", tuple(self.schedule))
 
     @property
@@ -125,9 +130,11 @@ class Applicability:
 
 def _as_utc(value: Any, argument: str) -> datetime:
     if not isinstance(value, datetime):
-        raise TypeError(f"`{argument}` must be a datetime, but found {type(value).__name__}")
+        raise InvalidTypeError(f"`{argument}` must be a datetime, but found {type(value).__name__}.")
     if value.tzinfo is None or value.utcoffset() is None:
-        raise ValueError(f"`{argument}` must be timezone-aware (e.g. UTC), but found {value.isoformat()}")
+        raise InvalidArgumentError(
+            f"`{argument}` must be timezone-aware (e.g. UTC), but found {value.isoformat()}."
+        )
     return value.astimezone(UTC)
 
 
@@ -150,10 +157,13 @@ def _band(value: Any, argument: str) -> tuple[float, float]:
     try:
         lo, hi = (float(value), float(value)) if not isinstance(value, Iterable) else map(float, value)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be a number or a (low, high) pair, but found {value!r}") from err
+        raise InvalidArgumentError(
+            f"`{argument}` must be a number or a (low, high) pair, but found {value!r}."
+        ) from err
     if not (math.isfinite(lo) and math.isfinite(hi)) or hi < lo:
-        raise ValueError(
-            f"`{argument}` must be a finite number or a (low, high) pair with low <= high, but found {value!r}"
+        raise InvalidArgumentError(
+            f"`{argument}` must be a finite number or a (low, high) pair with low <= high, "
+            f"but found {value!r}."
         )
     return lo, hi
 
@@ -197,7 +207,7 @@ def applies_at_altitude(
     (True, False)
     """
     if ref not in _REFS:
-        raise ValueError(f"`ref` must be one of {list(_REFS)}, but found {ref!r}")
+        raise InvalidArgumentError(f"`ref` must be one of {list(_REFS)}, but found {ref!r}.")
     f_lo, f_hi = _band(band, "band")
     g_lo, g_hi = (-math.inf, math.inf) if ground is None else _band(ground, "ground")
     lo, lo_ref = _limit(zone, "lower", -math.inf)

@@ -36,10 +36,11 @@ from pyproj import CRS, Geod, Transformer
 from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from .errors import EndpointInZoneError, NFZError, NoPathError, ProjectionError
+from ._checks import as_lonlat, as_points, check_margin
+from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, ProjectionError, UnsafeRouteError
 from .planning import plan
 from .route import Route
-from .zones import Zone, _check_margin, as_zones
+from .zones import Zone, as_zones
 
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
 
@@ -55,48 +56,6 @@ _SAG_TOLERANCE = 1.0
 CHECK_TOLERANCE = 0.5
 _CHECK_STEP = 100.0
 _CHECK_ZONE_STEP = 0.01
-
-
-class UnsafeRouteError(NFZError, RuntimeError):
-    """A planned lon/lat route enters a zone: the independent check of :func:`check_lonlat_route` failed.
-
-    ``.zone`` is the zone entered, ``.point`` the (lon, lat) deepest inside it and ``.depth`` that depth
-    in metres.
-    """
-
-    def __init__(
-        self, message: str, *, zone: Any = None, point: tuple[float, float] | None = None, depth: float = 0.0
-    ) -> None:
-        super().__init__(message)
-        self.zone = zone
-        self.point = point
-        self.depth = depth
-
-
-def _as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be a (lon, lat) point, but found {value!r}") from err
-    if arr.shape != (2,) or not np.all(np.isfinite(arr)) or abs(arr[1]) > 90 or abs(arr[0]) > 360:
-        raise ValueError(
-            f"`{argument}` must be a finite (lon, lat) with |lon| <= 360 and |lat| <= 90, but found {value!r}"
-        )
-    return arr
-
-
-def _as_points(value: Any, argument: str) -> NDArray[np.float64]:
-    """One point ``(2,)`` or points ``(n, 2)`` as an ``(n, 2)`` float64 array; anything else (three
-    columns in particular) is refused rather than reshaped into wrong pairs."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be an (n, 2) array of points, but found {value!r}") from err
-    if arr.shape == (2,):
-        return arr.reshape(1, 2)
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise ValueError(f"`{argument}` must be an (n, 2) array of points, but found shape {arr.shape}")
-    return arr
 
 
 class LocalFrame:
@@ -118,7 +77,7 @@ class LocalFrame:
     """
 
     def __init__(self, lon: float, lat: float) -> None:
-        self.centre = _as_lonlat((lon, lat), "centre")
+        self.centre = as_lonlat((lon, lat), "centre")
         lon0, lat0 = (float(v) for v in self.centre)
         crs = CRS.from_proj4(f"+proj=aeqd +lat_0={lat0!r} +lon_0={lon0!r} +datum=WGS84 +units=m +no_defs")
         self.crs = crs
@@ -128,7 +87,7 @@ class LocalFrame:
     @classmethod
     def between(cls, a: ArrayLike, b: ArrayLike, /) -> LocalFrame:
         """The frame centred at the geodesic midpoint of two (lon, lat) points."""
-        p, q = _as_lonlat(a, "a"), _as_lonlat(b, "b")
+        p, q = as_lonlat(a, "a"), as_lonlat(b, "b")
         az, _, dist = _GEOD.inv(p[0], p[1], q[0], q[1])
         lon, lat, _ = _GEOD.fwd(p[0], p[1], az, dist / 2)
         return cls(lon, lat)
@@ -138,13 +97,13 @@ class LocalFrame:
 
     def forward(self, lonlat: ArrayLike, /) -> NDArray[np.float64]:
         """(n, 2) lon/lat degrees to (n, 2) metres."""
-        arr = _as_points(lonlat, "lonlat")
+        arr = as_points(lonlat, "lonlat")
         x, y = self._fwd.transform(arr[:, 0], arr[:, 1])
         return np.column_stack([x, y])
 
     def inverse(self, xy: ArrayLike, /) -> NDArray[np.float64]:
         """(n, 2) metres to (n, 2) lon/lat, longitudes within 180 degrees of the centre's."""
-        arr = _as_points(xy, "xy")
+        arr = as_points(xy, "xy")
         lon, lat = self._inv.transform(arr[:, 0], arr[:, 1])
         lon0 = self.centre[0]
         return np.column_stack([lon0 + (np.asarray(lon) - lon0 + 180.0) % 360.0 - 180.0, lat])
@@ -159,7 +118,7 @@ class LocalFrame:
 
     def distance(self, lonlat: ArrayLike, /) -> NDArray[np.float64]:
         """Geodesic distances (metres) from the centre to (n, 2) lon/lat points."""
-        arr = _as_points(lonlat, "lonlat")
+        arr = as_points(lonlat, "lonlat")
         n = len(arr)
         _, _, d = _GEOD.inv(np.full(n, self.centre[0]), np.full(n, self.centre[1]), arr[:, 0], arr[:, 1])
         return np.asarray(d, dtype=np.float64)
@@ -376,15 +335,17 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
     >>> check_lonlat_route([(6.59, 46.51), (6.63, 46.51)], [box])  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    nfz.geo.UnsafeRouteError: the route enters zone 'box' by 718.0 m (1535 m of it inside) near (6.610645, ...
+    nfz.errors.UnsafeRouteError: the route enters zone 'box' by 718.0 m (1535 m of it inside) near ...
     """
-    wp = _as_points(waypoints, "waypoints")
+    wp = as_points(waypoints, "waypoints")
     if len(wp) == 0 or not np.all(np.isfinite(wp)) or np.any(np.abs(wp[:, 1]) > 90):
-        raise ValueError(
-            f"`waypoints` must be one or more finite (lon, lat) with |lat| <= 90, but found {waypoints!r}"
+        raise InvalidArgumentError(
+            f"`waypoints` must be one or more finite (lon, lat) with |lat| <= 90, but found {waypoints!r}."
         )
     if not (isinstance(tolerance, int | float) and math.isfinite(tolerance) and tolerance >= 0):
-        raise ValueError(f"`tolerance` must be a non-negative number of metres, but found {tolerance!r}")
+        raise InvalidArgumentError(
+            f"`tolerance` must be a non-negative number of metres, but found {tolerance!r}."
+        )
     if isinstance(zones, Zone | BaseGeometry):
         zones = [zones]
     items = [(z, _as_lonlat_polygon(z)) for z in zones]  # labelled as `as_zones` would: "zones[3]"
@@ -520,17 +481,21 @@ def plan_lonlat(
     >>> round(r.geodesic_length) > 3100, r.planner
     (True, 'visibility')
     """
-    p0, p1 = _as_lonlat(start, "start"), _as_lonlat(goal, "goal")
+    p0, p1 = as_lonlat(start, "start"), as_lonlat(goal, "goal")
     if not (isinstance(max_radius, int | float) and max_radius > 0):  # NaN fails the comparison
-        raise ValueError(f"`max_radius` must be a positive number of metres, but found {max_radius!r}")
-    margin = _check_margin(margin)
+        raise InvalidArgumentError(
+            f"`max_radius` must be a positive number of metres, but found {max_radius!r}."
+        )
+    margin = check_margin(margin)
     if not (isinstance(densify, int | float) and densify > 0):
-        raise ValueError(f"`densify` must be a positive number of metres, but found {densify!r}")
+        raise InvalidArgumentError(f"`densify` must be a positive number of metres, but found {densify!r}.")
     frame = LocalFrame.between(p0, p1)
     half = float(frame.distance(p0)[0])
     radius = half + max(half, 20_000.0) if region is None else float(region)
     if not (math.isfinite(radius) and radius > half):
-        raise ValueError(f"`region` must be a radius in metres larger than {half:.0f}, but found {region!r}")
+        raise InvalidArgumentError(
+            f"`region` must be a radius in metres larger than {half:.0f}, but found {region!r}."
+        )
     if radius > max_radius:
         raise ProjectionError(
             f"the planning region needs a radius of {radius / 1e3:.0f} km around "
@@ -596,10 +561,15 @@ def plan_lonlat(
             which = err.endpoint or "endpoint"
             where = tuple((p0 if which == "start" else p1).tolist())
             zone = used[projected.index(err.zone)] if err.zone in projected else err.zone
-            within = "lies inside" if "inside" in str(err) else f"lies within the {margin:g} m margin of"
             label = zone.label if zone is not None else "the planning region"
+            if err.reason == "inside":
+                detail = f"{where} lies inside zone {label}."
+            elif err.reason == "boundary":
+                detail = f"{where} lies outside {label}."
+            else:
+                detail = f"{where} lies within the {margin:g} m margin of zone {label}."
             raise EndpointInZoneError(
-                f"`{which}` {where} {within} zone {label}", zone=zone, endpoint=which
+                f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
             ) from err
         except NoPathError as err:
             raise NoPathError(

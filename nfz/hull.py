@@ -23,6 +23,8 @@ from typing import Literal
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._filter import surely_left
+from .errors import InvalidArgumentError
 from .predicates import orient2d, orient2d_many
 
 __all__ = [
@@ -40,11 +42,6 @@ _METHODS = ("auto", "fast", "stepwise")
 # with u = 2^-53; we use 8u.  Keys whose computed gap is at most twice that may be out of order.
 _KEY_ERR = 2.0**-50
 _KEY_GAP = 2.0 * _KEY_ERR
-# Shewchuk's orient2d error-bound coefficient, and the range outside which we do not trust the float filter.
-_EPS = 2.0**-53
-_CCW_ERRBOUND = (3.0 + 16.0 * _EPS) * _EPS
-_TINY = 2.0**-900
-_HUGE = 2.0**900
 # "auto" runs the stepwise scan below this many points; the fast path prefilters from _FAST_MIN points on and
 # peels (vectorised) sorted sequences longer than _PEEL_MIN, scanning shorter ones (numpy calls cost more).
 _AUTO_FAST = 256
@@ -113,21 +110,23 @@ def _as_points(points: ArrayLike) -> NDArray[np.float64]:
         if arr.dtype.kind != "c":  # casting complex would silently drop the imaginary parts
             arr = arr.astype(np.float64, copy=False)
     except (TypeError, ValueError) as err:
-        raise ValueError(
+        raise InvalidArgumentError(
             "`points` must be an (n, 2) array of finite floats, "
             f"but found {type(points).__name__} {points!r:.80}."
         ) from err
     if arr.dtype.kind == "c":
         bad = arr.ravel()[np.flatnonzero(arr.imag)]
-        raise ValueError(
+        raise InvalidArgumentError(
             f"`points` must be real, but found complex values of dtype {arr.dtype}"
             + (f" (e.g. {complex(bad[0])!r})." if len(bad) else ".")
         )
     if arr.ndim != 2 or arr.shape[1] != 2 or arr.shape[0] == 0:
-        raise ValueError(f"`points` must be an (n, 2) array with n >= 1, but found shape {arr.shape}.")
+        raise InvalidArgumentError(
+            f"`points` must be an (n, 2) array with n >= 1, but found shape {arr.shape}."
+        )
     if not (np.isfinite(arr.min()) and np.isfinite(arr.max())):  # two fast reductions; NaN propagates
         bad = int(np.flatnonzero(~np.isfinite(arr).all(axis=1))[0])
-        raise ValueError(f"`points` must be finite, but found {arr[bad].tolist()} at row {bad}.")
+        raise InvalidArgumentError(f"`points` must be finite, but found {arr[bad].tolist()} at row {bad}.")
     return arr
 
 
@@ -260,24 +259,6 @@ def _scan(
     return stack
 
 
-def _surely_left(ax: _F, ay: _F, bx: _F, by: _F, qx: _F, qy: _F) -> NDArray[np.bool_]:
-    """Conservative float test, broadcasting: True only where ``q`` is certainly strictly left of ``a -> b``.
-
-    Shewchuk's bound proves the sign of the rounded determinant; outside the range where it holds (possible
-    under- or overflow) the answer is False, which only keeps a point for the exact stages.
-    """
-    with np.errstate(over="ignore", invalid="ignore"):
-        left = (bx - ax) * (qy - ay)
-        right = (by - ay) * (qx - ax)
-        detsum = np.abs(left)
-        detsum += np.abs(right)
-        left -= right
-        sure = left > _CCW_ERRBOUND * detsum
-        sure &= detsum > _TINY
-        sure &= detsum < _HUGE
-    return sure
-
-
 def _akl_toussaint(x: NDArray[np.float64], y: NDArray[np.float64], i0: int) -> NDArray[np.intp]:
     """Indices of the points that may be on the hull: all but those strictly inside an octagon of extremes.
 
@@ -341,11 +322,11 @@ def _akl_toussaint(x: NDArray[np.float64], y: NDArray[np.float64], i0: int) -> N
     else:
         qx, qy, pos = x[candidates], y[candidates], candidates
     if len(pos) <= 4096:  # few candidates: all edges in one broadcast call
-        sure = _surely_left(ax[:, None], ay[:, None], bx[:, None], by[:, None], qx, qy).all(axis=0)
+        sure = surely_left(ax[:, None], ay[:, None], bx[:, None], by[:, None], qx, qy).all(axis=0)
         pos = pos[sure]
     else:  # many (points in convex position): test edge by edge on the shrinking set still inside
         for ex in edges:
-            sure = _surely_left(*ex, qx, qy)
+            sure = surely_left(*ex, qx, qy)
             qx, qy, pos = qx[sure], qy[sure], pos[sure]
     inside[pos] = True
     return np.flatnonzero(~inside)
@@ -389,7 +370,9 @@ def _peel(
 
 def _check_method(method: str) -> None:
     if method not in _METHODS:
-        raise ValueError(f"`method` must be one of {', '.join(map(repr, _METHODS))}, but found {method!r}.")
+        raise InvalidArgumentError(
+            f"`method` must be one of {', '.join(map(repr, _METHODS))}, but found {method!r}."
+        )
 
 
 def graham_scan(points: ArrayLike, /, *, method: HullMethod = "auto") -> NDArray[np.float64]:

@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import NoPathError
+from .errors import InvalidArgumentError, NoPathError
 from .predicates import point_in_rings
 from .validation import ZoneIndex, leaves_boundary
 from .zones import Zone
@@ -56,16 +56,22 @@ def _quiet(util: Any) -> Iterator[None]:
 def _check_options(planner: str, options: Mapping[str, Any]) -> tuple[float, int | None, float]:
     unknown = sorted(set(options) - set(_OPTIONS))
     if unknown:
-        raise ValueError(f"planner {planner!r} accepts options {list(_OPTIONS)}, but found {unknown}")
+        raise InvalidArgumentError(
+            f"planner {planner!r} accepts options {list(_OPTIONS)}, but found {unknown}."
+        )
     time_limit = options.get("time_limit", 1.0)
     if not isinstance(time_limit, int | float) or not np.isfinite(time_limit) or time_limit <= 0:
-        raise ValueError(f"`time_limit` must be a positive number of seconds, but found {time_limit!r}")
+        raise InvalidArgumentError(
+            f"`time_limit` must be a positive number of seconds, but found {time_limit!r}."
+        )
     seed = options.get("seed")
     if seed is not None and (not isinstance(seed, int) or isinstance(seed, bool) or seed <= 0):
-        raise ValueError(f"`seed` must be a positive integer, but found {seed!r}")
+        raise InvalidArgumentError(f"`seed` must be a positive integer, but found {seed!r}.")
     padding = options.get("padding", 0.05)
     if not isinstance(padding, int | float) or not np.isfinite(padding) or padding < 0:
-        raise ValueError(f"`padding` must be a non-negative fraction of the scene, but found {padding!r}")
+        raise InvalidArgumentError(
+            f"`padding` must be a non-negative fraction of the scene, but found {padding!r}."
+        )
     return float(time_limit), seed, float(padding)
 
 
@@ -136,7 +142,9 @@ def ompl_path(
     Time complexity: bounded by ``time_limit`` (plus one exact segment test per motion OMPL checks).
     """
     if planner not in OMPL_PLANNERS:
-        raise ValueError(f"`planner` must be one of {sorted(OMPL_PLANNERS)}, but found {planner!r}")
+        raise InvalidArgumentError(
+            f"`planner` must be one of {sorted(OMPL_PLANNERS)}, but found {planner!r}."
+        )
     time_limit, seed, padding = _check_options(planner, options or {})
     ob, og, ou = _import_ompl()
     index = ZoneIndex(zones)

@@ -9,19 +9,14 @@ from typing import Any, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import as_point, check_endpoints, check_extent, check_margin, check_quad_segs
 from .errors import InvalidArgumentError, NoPathError
 from .ompl_planners import OMPL_PLANNERS, ompl_path
 from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
-from .validation import (
-    _as_point,
-    _check_endpoints,
-    _check_extent,
-    _sliver_exit,
-    validate_route,
-)
+from .validation import _sliver_exit, validate_route
 from .visibility import VisibilityGraph
-from .zones import _check_margin, _check_quad_segs, as_zones
+from .zones import as_zones
 
 __all__ = ["plan", "planners"]
 
@@ -35,7 +30,7 @@ class _Planner(NamedTuple):
 
 def _no_options(name: str, options: Mapping[str, Any]) -> None:
     if options:
-        raise ValueError(f"planner {name!r} takes no options, but found {sorted(options)}")
+        raise InvalidArgumentError(f"planner {name!r} takes no options, but found {sorted(options)}.")
 
 
 def _run_furthest_vertex(  # type: ignore[no-untyped-def]
@@ -168,27 +163,27 @@ def plan(
     >>> plan((-1, 1), (3, 1), [square], planner="astar")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: `planner` must be one of ['furthest-vertex', ...], but found 'astar'
+    nfz.errors.InvalidArgumentError: `planner` must be one of ['furthest-vertex', ...], but found 'astar'.
     """
     if not isinstance(planner, str) or planner not in _PLANNERS:
-        raise ValueError(f"`planner` must be one of {sorted(_PLANNERS)}, but found {planner!r}")
-    p0 = _as_point(start, "start")
-    p1 = _as_point(goal, "goal")
-    margin = _check_margin(margin)
-    quad_segs = _check_quad_segs(quad_segs)
+        raise InvalidArgumentError(f"`planner` must be one of {sorted(_PLANNERS)}, but found {planner!r}.")
+    p0 = as_point(start, "start")
+    p1 = as_point(goal, "goal")
+    margin = check_margin(margin)
+    quad_segs = check_quad_segs(quad_segs)
     if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
         raise InvalidArgumentError(f"`max_depth` must be a positive integer, but found {max_depth!r}.")
-    _check_extent("start", p0)
-    _check_extent("goal", p1)
+    check_extent("start", p0)
+    check_extent("goal", p1)
     t0 = time.perf_counter()
     zs = as_zones(zones)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
     for z in zs:
-        _check_extent("zones", z.vertices, zone=z)
+        check_extent("zones", z.vertices, zone=z)
     if bnd is not None:
-        _check_extent("boundary", bnd.vertices)
+        check_extent("boundary", bnd.vertices)
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)
-    slivers = _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
+    slivers = check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
     t1 = time.perf_counter()
     info: dict[str, Any] = {}
     if np.array_equal(p0, p1):

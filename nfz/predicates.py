@@ -4,8 +4,9 @@ Every decision here is *exact* for finite float input: a fast floating-point eva
 when Shewchuk's forward error bound proves its sign, and otherwise the determinant is recomputed in exact
 rational arithmetic (:class:`fractions.Fraction`, which represents every float exactly).  The filter is the
 one of Shewchuk, "Adaptive precision floating-point arithmetic and fast robust geometric predicates"
-(1997): ``|det| > (3 + 16 eps) eps (|l| + |r|)`` with ``eps = 2**-53``.  Results whose magnitude may have
-under- or overflowed are always recomputed exactly, so the bound's no-underflow assumption is never relied on.
+(1997): ``|det| > (3 + 16 eps) eps (|l| + |r|) + tiny`` with ``eps = 2**-53`` (its one home is
+``nfz._filter``).  Results whose magnitude may have under- or overflowed are always recomputed exactly, so
+the bound's no-underflow assumption is never relied on.
 
 A predicate has no meaningful answer for a NaN or infinite coordinate, so every function here raises
 :class:`nfz.InvalidArgumentError` naming the argument instead (the check costs nothing on the fast path:
@@ -22,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._filter import error_bound, sure_signs
 from .errors import InvalidArgumentError
 
 __all__ = [
@@ -32,12 +34,6 @@ __all__ = [
     "segment_sides",
     "segments_intersect",
 ]
-
-_EPS = 2.0**-53
-_CCW_ERRBOUND = (3.0 + 16.0 * _EPS) * _EPS
-# Below this the float terms may have lost precision to underflow; above it they may overflow.
-_TINY = 2.0**-900
-_HUGE = 2.0**900
 
 
 def _not_finite(value: Any, argument: str) -> InvalidArgumentError:
@@ -98,8 +94,7 @@ def orient2d(a: ArrayLike, b: ArrayLike, c: ArrayLike, /) -> int:
     left = d1x * d2y
     right = d1y * d2x
     det = left - right
-    detsum = abs(left) + abs(right)
-    if _TINY < detsum < _HUGE and abs(det) > _CCW_ERRBOUND * detsum:
+    if abs(det) > error_bound(left, right):
         return 1 if det > 0 else -1
     for argument, x, y in (("a", ax, ay), ("b", bx, by), ("c", cx, cy)):
         if not (math.isfinite(x) and math.isfinite(y)):
@@ -161,11 +156,7 @@ def orient2d_many(a: ArrayLike, b: ArrayLike, c: ArrayLike, /) -> NDArray[np.int
     with np.errstate(over="ignore", invalid="ignore"):
         d1x, d1y = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1]
         d2x, d2y = c[..., 0] - a[..., 0], c[..., 1] - a[..., 1]
-        left = d1x * d2y
-        right = d1y * d2x
-        det = left - right
-        detsum = np.abs(left) + np.abs(right)
-        sure = (np.abs(det) > _CCW_ERRBOUND * detsum) & (detsum > _TINY) & (detsum < _HUGE)
+        det, sure = sure_signs(d1x * d2y, d1y * d2x)
     out = np.where(sure, np.sign(det), 0).astype(np.int8)
     if sure.all():
         return out

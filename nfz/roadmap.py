@@ -19,10 +19,11 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from shapely.geometry import LineString, Polygon
 
+from ._checks import as_point
 from .errors import NoPathError, RecursionDepthError
 from .hull import graham_scan
 from .predicates import orient2d_many, segment_crosses_convex_interior, segment_sides
-from .validation import ZoneIndex, _as_point, leaves_boundary
+from .validation import ZoneIndex, leaves_boundary
 from .visibility import shortest_path_brute
 from .zones import Zone
 
@@ -138,7 +139,7 @@ def furthest_vertex(
 
     Time complexity: O(k s h) for k zones, s route segments and h hull vertices per zone.
     """
-    start, goal = _as_point(start, "start"), _as_point(goal, "goal")
+    start, goal = as_point(start, "start"), as_point(goal, "goal")
 
     def split(a: Point, b: Point, zi: int, depth: int) -> list[Point]:
         zone = zones[zi]
@@ -315,7 +316,7 @@ def furthest_vertex_robust(
     Time complexity: O(d (log k + h log h)) for d detours, k zones and h hull vertices in a cluster,
     plus the visibility-graph fallback when it is taken.
     """
-    start, goal = _as_point(start, "start"), _as_point(goal, "goal")
+    start, goal = as_point(start, "start"), as_point(goal, "goal")
     info = {} if info is None else info
     clusters = _clusters(zones)
     for c in clusters:

@@ -13,10 +13,11 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from shapely.geometry import LineString
 
-from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError
+from ._checks import as_waypoints, check_margin
+from .errors import NoPathError
 from .predicates import orient2d_many, point_in_rings, segment_sides
 from .route import Route
-from .zones import MAX_COORDINATE, Zone, _check_margin, as_zones
+from .zones import Zone, as_zones
 
 __all__ = ["Violation", "validate_route"]
 
@@ -59,33 +60,6 @@ class ZoneIndex:
 def leaves_boundary(p: NDArray[np.float64], q: NDArray[np.float64], boundary: Zone | None) -> bool:
     """Whether the closed segment meets the open exterior of the flying boundary (exact)."""
     return boundary is not None and segment_sides(p, q, list(boundary.rings))[1]
-
-
-def _as_waypoints(route: Any) -> NDArray[np.float64]:
-    """The ``route`` argument as an (m >= 2, 2) array of finite floats, or a typed error naming it."""
-    if isinstance(route, Route):
-        wp = route.waypoints
-    else:
-        try:
-            wp = np.asarray(route, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InvalidArgumentError(
-                f"`route` must be a Route or an (m, 2) array of waypoints, but found {route!r}."
-            ) from err
-    if wp.ndim != 2 or wp.shape[1] != 2:
-        raise InvalidArgumentError(f"`route` must have shape (m, 2), but found shape {wp.shape}.")
-    if len(wp) < 2:
-        raise InvalidArgumentError(
-            f"`route` must have at least 2 waypoints (a start and a goal; repeat the point for a "
-            f"zero-length route), but found {len(wp)}."
-        )
-    bad = ~np.all(np.isfinite(wp), axis=1)
-    if bad.any():
-        k = int(np.argmax(bad))
-        raise InvalidArgumentError(
-            f"`route` must have finite coordinates, but waypoint {k} is {tuple(wp[k].tolist())}."
-        )
-    return wp
 
 
 def _dist2_exact(p: Sequence[float], a: Sequence[float], b: Sequence[float]) -> Fraction:
@@ -151,17 +125,6 @@ def _closest_approach(
     return None
 
 
-def _check_extent(argument: str, coords: NDArray[np.float64], *, zone: Zone | None = None) -> None:
-    """Refuse coordinates so large that differences, squares or predicate products could overflow."""
-    worst = float(np.max(np.abs(coords))) if coords.size else 0.0
-    if worst > MAX_COORDINATE:
-        where = "" if zone is None else f" in zone {zone.label}"
-        raise InvalidArgumentError(
-            f"`{argument}` coordinates must be at most {MAX_COORDINATE:.3g} (2**500) in magnitude for "
-            f"planning, so that differences and lengths cannot overflow, but found {worst!r}{where}."
-        )
-
-
 def validate_route(
     route: Route | ArrayLike,
     zones: Any,
@@ -218,8 +181,8 @@ def validate_route(
     >>> [v.kind for v in validate_route([(-1, 0), (3, 0)], [square], margin=0.5)]
     ['margin']
     """
-    wp = _as_waypoints(route)
-    margin = _check_margin(margin)
+    wp = as_waypoints(route)
+    margin = check_margin(margin)
     zs = as_zones(zones)
     index = ZoneIndex(zs)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
@@ -248,61 +211,6 @@ def validate_route(
             label = zs[i].label
             out.append(Violation("margin", label, k, f"segment {k} comes within {d:.6g} of zone {label}"))
     return out
-
-
-def _as_point(value: Any, argument: str) -> NDArray[np.float64]:
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InvalidArgumentError(f"`{argument}` must be a point (x, y), but found {value!r}.") from err
-    if arr.shape != (2,):
-        raise InvalidArgumentError(
-            f"`{argument}` must be a point (x, y) of shape (2,), but found shape {arr.shape}."
-        )
-    if not np.all(np.isfinite(arr)):
-        raise InvalidArgumentError(
-            f"`{argument}` must have finite coordinates, but found {tuple(arr.tolist())}."
-        )
-    return arr
-
-
-def _check_endpoints(
-    points: dict[str, NDArray[np.float64]],
-    zones: tuple[Zone, ...],
-    inflated: tuple[Zone, ...],
-    margin: float,
-    boundary: Zone | None,
-) -> dict[str, list[int]]:
-    """Refuse an endpoint inside a zone, closer than ``margin`` to one (true distance, exactly) or
-    outside the boundary.
-
-    Returns, per endpoint, the indices of the inflated zones whose interior holds it although its true
-    distance is at least ``margin`` (it lies in the outer approximation's sliver; see
-    :func:`nfz.plan`).
-    """
-    slivers: dict[str, list[int]] = {}
-    for which, p in points.items():
-        where = tuple(p.tolist())
-        slivers[which] = []
-        for i, (z, big) in enumerate(zip(zones, inflated, strict=True)):
-            if point_in_rings(p, list(z.rings)) > 0:
-                raise EndpointInZoneError(
-                    f"`{which}` {where} lies inside zone {z.label}", zone=z, endpoint=which
-                )
-            if margin > 0 and point_in_rings(p, list(big.rings)) >= 0:
-                d = _closest_approach(p, p, z.rings, margin)
-                if d is not None:
-                    raise EndpointInZoneError(
-                        f"`{which}` {where} lies within the safety margin {margin:g} of zone {z.label} "
-                        f"(at distance {d:.6g})",
-                        zone=z,
-                        endpoint=which,
-                    )
-                if point_in_rings(p, list(big.rings)) > 0:
-                    slivers[which].append(i)
-        if boundary is not None and point_in_rings(p, list(boundary.rings)) < 0:
-            raise EndpointInZoneError(f"`{which}` {where} lies outside the boundary", endpoint=which)
-    return slivers
 
 
 def _sliver_exit(

@@ -19,11 +19,13 @@ import scipy.sparse.csgraph
 import shapely
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import as_point, check_endpoints, check_margin
+from ._filter import sure_signs
 from .errors import NoPathError
-from .predicates import _CCW_ERRBOUND, _TINY, orient2d_many
+from .predicates import orient2d_many
 from .route import Route
-from .validation import ZoneIndex, _as_point, _check_endpoints, _sliver_exit, leaves_boundary
-from .zones import Zone, _check_margin, as_zones, inflate
+from .validation import ZoneIndex, _sliver_exit, leaves_boundary
+from .zones import Zone, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute"]
 
@@ -39,19 +41,11 @@ _SLACK = 1e-9
 _FILTER_LO, _FILTER_HI = 1e-100, 1e100
 
 
-def _sure_signs(left: NDArray[np.float64], right: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """``det = left - right`` and whether its float sign is certain (Shewchuk's bound; the added
-    ``_TINY`` leaves values that may have underflowed undecided, and overflow gives NaN or inf, which
-    fail the test too)."""
-    det = left - right
-    return det, np.abs(det) > _CCW_ERRBOUND * (np.abs(left) + np.abs(right)) + _TINY
-
-
 def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy: NDArray) -> NDArray[np.int8]:
     """Exact orientation signs from separate coordinate arrays: the float filter of
     :func:`nfz.orient2d_many` inline, and ``orient2d_many`` itself for the triples it cannot decide."""
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        det, sure = _sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+        det, sure = sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
     out = np.sign(det).astype(np.int8)
     unsure = np.flatnonzero(~sure)
     if unsure.size:  # c coinciding with a or b is collinear: common here (shared vertices), and exact
@@ -182,7 +176,7 @@ class VisibilityGraph:
         all_pairs: bool = False,
     ) -> None:
         t0 = time.perf_counter()
-        margin = _check_margin(margin)
+        margin = check_margin(margin)
         self.zones = as_zones(zones)
         self.margin = margin
         self.inflated = tuple(inflate(z, margin, quad_segs=quad_segs) for z in self.zones)
@@ -345,8 +339,8 @@ class VisibilityGraph:
                 block_src = src[s : s + rows]
                 dx = block_src[:, 0, None] - vx
                 dy = block_src[:, 1, None] - vy
-                det1, sure1 = _sure_signs(e1x * dy, e1y * dx)
-                det2, sure2 = _sure_signs(e2x * dy, e2y * dx)
+                det1, sure1 = sure_signs(e1x * dy, e1y * dx)
+                det2, sure2 = sure_signs(e2x * dy, e2y * dx)
                 block = out[s : s + rows]
                 np.equal(det1 > 0, det2 > 0, out=block)
                 flat = np.flatnonzero(~(sure1 & sure2))
@@ -678,7 +672,7 @@ class VisibilityGraph:
         """
 
         t0 = time.perf_counter()
-        points = {"start": _as_point(start, "start"), "goal": _as_point(goal, "goal")}
+        points = {"start": as_point(start, "start"), "goal": as_point(goal, "goal")}
         simple = self._simple_points(np.stack(list(points.values())))
         ends = dict(points)
         for (which, p), free in zip(points.items(), simple, strict=True):
@@ -687,7 +681,7 @@ class VisibilityGraph:
             near = self._zone_tree.query(shapely.Point(p))
             zs = tuple(self.zones[int(k)] for k in np.sort(near))
             big = tuple(self.inflated[int(k)] for k in np.sort(near))
-            sliver = _check_endpoints({which: p}, zs, big, self.margin, self.boundary)[which]
+            sliver = check_endpoints({which: p}, zs, big, self.margin, self.boundary)[which]
             if sliver:  # keeps the true margin, inside its polygonal approximation: exit straight out
                 around = [zs[i] for i in sliver]
                 ends[which] = _sliver_exit(

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import numbers
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -15,7 +14,11 @@ from numpy.typing import NDArray
 from shapely.geometry import MultiPolygon, Polygon
 from shapely.geometry.base import BaseGeometry
 
-from .errors import InvalidArgumentError, InvalidZoneError
+# The planning limits are documented here as ``nfz.zones.MAX_COORDINATE`` / ``MAX_QUAD_SEGS``.
+from ._checks import MAX_COORDINATE as MAX_COORDINATE
+from ._checks import MAX_QUAD_SEGS as MAX_QUAD_SEGS
+from ._checks import check_margin, check_quad_segs
+from .errors import InflationError, InvalidArgumentError, InvalidTypeError, InvalidZoneError
 from .hull import graham_scan
 from .predicates import orient2d
 
@@ -191,38 +194,10 @@ class Zone:
         return inflate(self, margin, quad_segs=quad_segs)
 
 
-#: Largest coordinate magnitude the planners accept: differences, their squares and the products of the
-#: exact predicates stay far from overflow (GEOS squares differences; 2**500 squared is 2**1000).
-MAX_COORDINATE = 2.0**500
-#: Largest ``quad_segs`` accepted by :func:`inflate`: the chord error is then below 1e-5 of the margin, and a
-#: corner already costs up to 4 * 256 vertices.
-MAX_QUAD_SEGS = 256
 #: The inflation's allowance for rounding, in units of the zone's coordinate magnitude (64 ulps) ...
 _COORD_SLACK = 64 * 2.0**-52
 #: ... may be at most this fraction of the margin: a smaller margin cannot be represented faithfully.
 _MAX_SLACK_RATIO = 1e-3
-
-
-def _check_margin(margin: Any) -> float:
-    """``margin`` as a non-negative finite float, or :class:`InvalidArgumentError` naming it."""
-    if isinstance(margin, bool) or not isinstance(margin, numbers.Real):
-        raise InvalidArgumentError(f"`margin` must be a non-negative real number, but found {margin!r}.")
-    value = float(margin)
-    if not math.isfinite(value) or value < 0:
-        raise InvalidArgumentError(f"`margin` must be non-negative and finite, but found {margin!r}.")
-    return value
-
-
-def _check_quad_segs(quad_segs: Any) -> int:
-    if (
-        isinstance(quad_segs, bool)
-        or not isinstance(quad_segs, numbers.Integral)
-        or not 1 <= quad_segs <= MAX_QUAD_SEGS
-    ):
-        raise InvalidArgumentError(
-            f"`quad_segs` must be an integer in [1, {MAX_QUAD_SEGS}], but found {quad_segs!r}."
-        )
-    return int(quad_segs)
 
 
 def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
@@ -272,8 +247,8 @@ def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
     >>> bool(shapely.distance(big.geometry.exterior, z.geometry) >= 2.0)
     True
     """
-    margin = _check_margin(margin)
-    quad_segs = _check_quad_segs(quad_segs)
+    margin = check_margin(margin)
+    quad_segs = check_quad_segs(quad_segs)
     if margin == 0.0:
         return zone
     quantum = math.pi / (2 * quad_segs)
@@ -296,7 +271,7 @@ def inflate(zone: Zone, margin: float, /, *, quad_segs: int = 8) -> Zone:
         if float(shapely.distance(grown.boundary, zone.geometry)) >= margin:
             return Zone(grown, name=zone.name, properties=zone.properties)
         radius = radius * (1 + 1e-6) + slack
-    raise RuntimeError(f"could not inflate zone {zone.label} by {margin} with guaranteed clearance")
+    raise InflationError(f"could not inflate zone {zone.label} by {margin} with guaranteed clearance.")
 
 
 def as_zones(zones: Iterable[Any], /, *, argument: str = "zones") -> tuple[Zone, ...]:
@@ -309,16 +284,16 @@ def as_zones(zones: Iterable[Any], /, *, argument: str = "zones") -> tuple[Zone,
     ------
     InvalidZoneError
         For an invalid zone, naming it.
-    TypeError
-        If ``zones`` is not iterable.
+    InvalidTypeError
+        If ``zones`` is not iterable (a ``TypeError``).
     """
     if isinstance(zones, Zone | Polygon | MultiPolygon):
         zones = [zones]
     try:
         items = list(zones)
     except TypeError as err:
-        raise TypeError(
-            f"`{argument}` must be an iterable of zones, but found {type(zones).__name__}"
+        raise InvalidTypeError(
+            f"`{argument}` must be an iterable of zones, but found {type(zones).__name__}."
         ) from err
     out = []
     for i, z in enumerate(items):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from ..errors import ZoneFileError
+from ..errors import InvalidArgumentError, ZoneFileError
 from ._common import INVALID_POLICIES, ReadIssue, ZoneFile, parse_altitude
 from .ed269 import read_ed269
 from .geojson import read_geojson, route_to_geojson, write_geojson, zones_to_geojson
@@ -96,7 +96,7 @@ def read_zones(path: str | Path, /, *, format: str | None = None, invalid: str =
         If the file is missing, unreadable, of unknown format or malformed (naming the line or feature).
     """
     if format is not None and format not in _READERS:
-        raise ValueError(f"`format` must be one of {list(FORMATS)}, but found {format!r}")
+        raise InvalidArgumentError(f"`format` must be one of {list(FORMATS)}, but found {format!r}.")
     if not Path(path).is_file():
         raise ZoneFileError(
             "a directory, not a file" if Path(path).is_dir() else "no such file", path=str(path)

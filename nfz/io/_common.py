@@ -14,10 +14,16 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from ..errors import InvalidZoneError, ZoneFileError
+from ..errors import InvalidArgumentError, InvalidZoneError, NFZError, ZoneFileError
 from ..zones import Zone
 
 __all__ = ["INVALID_POLICIES", "ReadIssue", "ZoneFile"]
+
+
+class FormatError(NFZError, ValueError):
+    """A malformed value inside a zone file; the readers re-raise it as a :class:`ZoneFileError` that says
+    where (private: the message is a fragment that the reader completes)."""
+
 
 #: What a reader does with an invalid (self-intersecting) polygon.
 INVALID_POLICIES = ("raise", "repair", "skip")
@@ -104,7 +110,9 @@ def read_source(source: str | Path, text: bool, builder: ZoneBuilder, errors: st
 
 def check_policy(invalid: str) -> str:
     if invalid not in INVALID_POLICIES:
-        raise ValueError(f"`invalid` must be one of {list(INVALID_POLICIES)}, but found {invalid!r}")
+        raise InvalidArgumentError(
+            f"`invalid` must be one of {list(INVALID_POLICIES)}, but found {invalid!r}."
+        )
     return invalid
 
 
@@ -213,7 +221,7 @@ def planar(geom: BaseGeometry, properties: Mapping[str, Any]) -> tuple[BaseGeome
     if every.size == 0:
         return flat, properties
     if not np.all(np.isfinite(every)):
-        raise ValueError(f"non-finite Z coordinate {float(every[~np.isfinite(every)][0])!r}")
+        raise FormatError(f"non-finite Z coordinate {float(every[~np.isfinite(every)][0])!r}")
     out = {**properties, "z_range_m": (float(every.min()), float(every.max()))}
     constant = all(np.all(z == z[0]) for z in zs)
     limits = properties.get("lower_m") is not None or properties.get("upper_m") is not None
@@ -235,7 +243,7 @@ def positions(value: Any, what: str) -> np.ndarray:
     coordinate is Z; further ones are dropped); raises ValueError naming ``what`` unless every position is
     a list of at least two numbers and all have the same length."""
     if not isinstance(value, list):
-        raise ValueError(f"{what} must be a list of positions, but found {value!r}")
+        raise FormatError(f"{what} must be a list of positions, but found {value!r}")
     dims = set()
     for p in value:
         if (
@@ -243,15 +251,15 @@ def positions(value: Any, what: str) -> np.ndarray:
             or len(p) < 2
             or not all(isinstance(c, int | float) and not isinstance(c, bool) for c in p)
         ):
-            raise ValueError(f"{what}: a position must be a list of at least 2 numbers, but found {p!r}")
+            raise FormatError(f"{what}: a position must be a list of at least 2 numbers, but found {p!r}")
         dims.add(len(p))
     if len(dims) > 1:
-        raise ValueError(f"{what} mixes positions of {sorted(dims)} coordinates")
+        raise FormatError(f"{what} mixes positions of {sorted(dims)} coordinates")
     d = min(3, dims.pop()) if dims else 2
     try:
         return np.array([p[:d] for p in value], dtype=np.float64).reshape(-1, d)
     except OverflowError as err:  # an integer too large for a float
-        raise ValueError(f"{what}: a coordinate is too large: {err}") from None
+        raise FormatError(f"{what}: a coordinate is too large: {err}") from None
 
 
 _ALT = re.compile(
@@ -284,7 +292,7 @@ def parse_altitude(text: str) -> tuple[float, str]:
         return math.inf, "AMSL"
     m = _ALT.match(s)
     if not m:
-        raise ValueError(f"not an altitude: {text!r}")
+        raise FormatError(f"not an altitude: {text!r}")
     if m["fl"]:
         return round(float(m["flv"]) * 100 * _FT, 6), "AMSL"
     value = float(m["v"])

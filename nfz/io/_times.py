@@ -8,6 +8,7 @@ from datetime import UTC, datetime, time
 from typing import Any
 
 from ..filters import Applicability, DailyWindow
+from ._common import FormatError
 
 __all__ = ["applicability_from_json", "applicability_to_json"]
 
@@ -16,35 +17,35 @@ DAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
 
 def _datetime(text: Any, key: str) -> datetime:
     if not isinstance(text, str):
-        raise ValueError(f"{key} must be an ISO 8601 date-time string, but found {text!r}")
+        raise FormatError(f"{key} must be an ISO 8601 date-time string, but found {text!r}")
     try:
         value = datetime.fromisoformat(text.replace("Z", "+00:00"))
     except ValueError as err:
-        raise ValueError(f"{key} is not an ISO 8601 date-time: {text!r}") from err
+        raise FormatError(f"{key} is not an ISO 8601 date-time: {text!r}") from err
     return value.replace(tzinfo=UTC) if value.tzinfo is None else value.astimezone(UTC)
 
 
 def _time(text: Any, key: str) -> time:
     if not isinstance(text, str):
-        raise ValueError(f"{key} must be a time string such as '17:00:00.00Z', but found {text!r}")
+        raise FormatError(f"{key} must be a time string such as '17:00:00.00Z', but found {text!r}")
     try:
         value = time.fromisoformat(text.replace("Z", "+00:00"))
     except ValueError as err:
-        raise ValueError(f"{key} is not a time: {text!r}") from err
+        raise FormatError(f"{key} is not a time: {text!r}") from err
     if value.tzinfo is not None and value.utcoffset():
-        raise ValueError(f"{key} must be in UTC, but found {text!r}")
+        raise FormatError(f"{key} must be in UTC, but found {text!r}")
     return value.replace(tzinfo=None)
 
 
 def _days(value: Any) -> frozenset[int]:
     names = [value] if isinstance(value, str) else value
     if not isinstance(names, list) or not all(isinstance(n, str) for n in names):
-        raise ValueError(f"schedule day must be a day name or a list of them, but found {value!r}")
+        raise FormatError(f"schedule day must be a day name or a list of them, but found {value!r}")
     if any(n.upper() == "ANY" for n in names):
         return frozenset(range(7))
     bad = [n for n in names if n.upper() not in DAYS]
     if bad or not names:
-        raise ValueError(f"schedule day must be one of {[*DAYS, 'ANY']}, but found {names!r}")
+        raise FormatError(f"schedule day must be one of {[*DAYS, 'ANY']}, but found {names!r}")
     return frozenset(DAYS.index(n.upper()) for n in names)
 
 
@@ -58,26 +59,26 @@ def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
         which pavnav does not evaluate.
     """
     if not isinstance(items, list | tuple):
-        raise ValueError(f"applicability must be a list, but found {type(items).__name__}")
+        raise FormatError(f"applicability must be a list, but found {type(items).__name__}")
     out = []
     for entry in items:
         if not isinstance(entry, dict):
-            raise ValueError(f"applicability entry must be an object, but found {entry!r}")
+            raise FormatError(f"applicability entry must be an object, but found {entry!r}")
         permanent = entry.get("permanent", "NO")
         permanent = permanent.upper() if isinstance(permanent, str) else permanent
         if permanent not in ("YES", "NO"):
-            raise ValueError(f"permanent must be 'YES' or 'NO', but found {entry.get('permanent')!r}")
+            raise FormatError(f"permanent must be 'YES' or 'NO', but found {entry.get('permanent')!r}")
         if permanent == "YES":
             return ()
         windows = []
         schedule = entry.get("schedule")
         schedule = [] if schedule is None else schedule
         if not isinstance(schedule, list) or not all(isinstance(x, dict) for x in schedule):
-            raise ValueError(f"schedule must be a list of objects, but found {schedule!r}")
+            raise FormatError(f"schedule must be a list of objects, but found {schedule!r}")
         for sched in schedule:
             events = sorted(k for k in ("startEvent", "endEvent") if k in sched)
             if events:
-                raise ValueError(f"schedule {events} (sunrise/sunset events) are not supported")
+                raise FormatError(f"schedule {events} (sunrise/sunset events) are not supported")
             windows.append(
                 DailyWindow(
                     _days(sched.get("day")),

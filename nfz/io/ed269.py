@@ -16,7 +16,8 @@ from pyproj import Geod
 from shapely.errors import GEOSException
 from shapely.geometry import Polygon
 
-from ._common import ZoneBuilder, ZoneFile, float_or_nan, positions
+from ..errors import InvalidArgumentError
+from ._common import FormatError, ZoneBuilder, ZoneFile, float_or_nan, positions
 from ._times import applicability_from_json
 from .geojson import load_json
 
@@ -47,62 +48,62 @@ def _number(value: Any, key: str) -> float:
         except ValueError:
             pass
     if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(float_or_nan(value)):
-        raise ValueError(f"{key} must be a number, but found {value!r}")
+        raise FormatError(f"{key} must be a number, but found {value!r}")
     return float(value)
 
 
 def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
     """One ED-269 geometry element as (polygon, vertical-limit properties); raises ValueError."""
     if not isinstance(item, dict):
-        raise ValueError(f"geometry element must be an object, but found {item!r}")
+        raise FormatError(f"geometry element must be an object, but found {item!r}")
     uom = str(item.get("uomDimensions", "M")).upper()
     if uom not in _UNITS:
-        raise ValueError(
+        raise FormatError(
             f"uomDimensions must be one of {list(_UNITS)}, but found {item.get('uomDimensions')!r}"
         )
     props: dict[str, Any] = {"uomDimensions": uom}
     for which, key in (("lower", "lowerLimit"), ("upper", "upperLimit")):
         ref = str(item.get(f"{which}VerticalReference", "")).upper()
         if key not in item or ref not in _REFS:
-            raise ValueError(f"{key} and {which}VerticalReference (one of {list(_REFS)}) are required")
+            raise FormatError(f"{key} and {which}VerticalReference (one of {list(_REFS)}) are required")
         value = _number(item[key], key)
         props.update(
             {which: f"{item[key]} {uom} {ref}", f"{which}_m": value * _UNITS[uom], f"{which}_ref": ref}
         )
     if props["lower_ref"] == props["upper_ref"] and props["lower_m"] > props["upper_m"]:
-        raise ValueError(f"lowerLimit {props['lower']!r} is above upperLimit {props['upper']!r}")
+        raise FormatError(f"lowerLimit {props['lower']!r} is above upperLimit {props['upper']!r}")
     hp = item.get("horizontalProjection")
     kind = hp.get("type") if isinstance(hp, dict) else None
     if kind == "Polygon":
         rings = hp.get("coordinates")
         if not isinstance(rings, list) or not rings:
-            raise ValueError("Polygon horizontalProjection has no coordinates")
+            raise FormatError("Polygon horizontalProjection has no coordinates")
         arrays = [positions(r, "Polygon coordinates") for r in rings]
         if len({a.shape[1] for a in arrays}) > 1:
-            raise ValueError("Polygon coordinates mix positions with and without an altitude")
+            raise FormatError("Polygon coordinates mix positions with and without an altitude")
         distinct = len(np.unique(arrays[0][:, :2], axis=0))
         if distinct < 3 and np.all(np.isfinite(arrays[0])):
-            raise ValueError(f"a polygon ring has {distinct} distinct points, but needs at least 3")
+            raise FormatError(f"a polygon ring has {distinct} distinct points, but needs at least 3")
         with warnings.catch_warnings():  # NaN coordinates are reported by the builder, by feature
             warnings.simplefilter("ignore", RuntimeWarning)
             return Polygon(arrays[0], arrays[1:]), props
     if kind == "Circle":
         centre, radius = hp.get("center"), _number(hp.get("radius"), "Circle radius") * _UNITS[uom]
         if not (0 < radius <= MAX_RADIUS_M):
-            raise ValueError(f"Circle needs a positive radius (finite), but found {hp.get('radius')!r}")
+            raise FormatError(f"Circle needs a positive radius (finite), but found {hp.get('radius')!r}")
         (position,) = positions([centre], "Circle center")
         lon, lat = float(position[0]), float(position[1])
         if not (math.isfinite(lon) and math.isfinite(lat) and abs(lat) <= 90):
-            raise ValueError(
+            raise FormatError(
                 f"Circle center must be a finite [lon, lat] with |lat| <= 90, but found {centre!r}"
             )
         props.update({"circle_center": [lon, lat], "circle_radius_m": radius})
         if len(position) > 2:
             if not math.isfinite(position[2]):
-                raise ValueError(f"Circle center has a non-finite altitude: {centre!r}")
+                raise FormatError(f"Circle center has a non-finite altitude: {centre!r}")
             props["z_range_m"] = (float(position[2]), float(position[2]))
         return _circle((lon, lat), radius, n), props
-    raise ValueError(f"horizontalProjection type must be 'Polygon' or 'Circle', but found {kind!r}")
+    raise FormatError(f"horizontalProjection type must be 'Polygon' or 'Circle', but found {kind!r}")
 
 
 def read_ed269(
@@ -157,7 +158,9 @@ def read_ed269(
     ('Z1', 'PROHIBITED', 304.8)
     """
     if not isinstance(circle_vertices, int) or circle_vertices < 8:
-        raise ValueError(f"`circle_vertices` must be an integer >= 8, but found {circle_vertices!r}")
+        raise InvalidArgumentError(
+            f"`circle_vertices` must be an integer >= 8, but found {circle_vertices!r}."
+        )
     builder = ZoneBuilder(None if text else str(source), invalid)
     data = load_json(source, text, builder)
     features = data.get("features", data.get("UASZoneList")) if isinstance(data, dict) else data
@@ -172,13 +175,13 @@ def read_ed269(
                 or not isinstance(feat.get("geometry"), list)
                 or not feat["geometry"]
             ):
-                raise ValueError("a feature needs a non-empty 'geometry' list")
+                raise FormatError("a feature needs a non-empty 'geometry' list")
             if ident is not None and not isinstance(ident, str):
-                raise ValueError(f"identifier (the zone's name) must be a string, but found {ident!r}")
+                raise FormatError(f"identifier (the zone's name) must be a string, but found {ident!r}")
             base = {k: v for k, v in feat.items() if k not in ("geometry", "applicability")}
             if "restriction" in base:
                 if not isinstance(base["restriction"], str):
-                    raise ValueError(f"restriction must be a string, but found {base['restriction']!r}")
+                    raise FormatError(f"restriction must be a string, but found {base['restriction']!r}")
                 base["restriction"] = base["restriction"].upper()
             base["applicability"] = applicability_from_json(
                 [] if feat.get("applicability") is None else feat["applicability"]

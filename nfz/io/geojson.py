@@ -15,7 +15,16 @@ from shapely.errors import GEOSException
 from shapely.geometry import MultiPolygon, Polygon, mapping
 
 from ..zones import Zone
-from ._common import ReadIssue, ZoneBuilder, ZoneFile, float_or_nan, parse_altitude, positions, read_source
+from ._common import (
+    FormatError,
+    ReadIssue,
+    ZoneBuilder,
+    ZoneFile,
+    float_or_nan,
+    parse_altitude,
+    positions,
+    read_source,
+)
 from ._times import applicability_from_json, applicability_to_json
 
 if TYPE_CHECKING:
@@ -63,23 +72,23 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
             out.pop(f"{which}_ref", None)
             continue
         if isinstance(value, bool) or not isinstance(value, int | float) or math.isnan(float_or_nan(value)):
-            raise ValueError(f"{which}_m must be a number of metres, but found {value!r}")
+            raise FormatError(f"{which}_m must be a number of metres, but found {value!r}")
         if ref is None:
             ref = "AMSL"
         if not isinstance(ref, str) or ref.upper() not in _REFS:
-            raise ValueError(f"{which}_ref must be one of {sorted(_REFS)}, but found {ref!r}")
+            raise FormatError(f"{which}_ref must be one of {sorted(_REFS)}, but found {ref!r}")
         out[f"{which}_m"] = float(value)
         out[f"{which}_ref"] = "AGL" if ref.upper() in ("GND", "SFC", "AGL") else "AMSL"  # FL, MSL, AMSL
     for key in ("restriction", "type", "class"):
         if out.get(key) is not None:
             if not isinstance(out[key], str):
-                raise ValueError(f"{key} must be a string, but found {out[key]!r}")
+                raise FormatError(f"{key} must be a string, but found {out[key]!r}")
             out["restriction"] = out[key].upper()
             break
     if isinstance(out.get("applicability"), list):
         out["applicability"] = applicability_from_json(out["applicability"])
     elif out.get("applicability") is not None:  # the filters would fail on it later, with a traceback
-        raise ValueError(f"applicability must be a list, but found {out['applicability']!r}")
+        raise FormatError(f"applicability must be a list, but found {out['applicability']!r}")
     return out
 
 
@@ -89,20 +98,20 @@ def _polygon(kind: str, coords: Any) -> Polygon | MultiPolygon:
     dimension, each ring with at least 3 distinct points."""
     polys = [coords] if kind == "Polygon" else coords
     if not isinstance(polys, list) or not polys:
-        raise ValueError(f"expected a non-empty list, but found {coords!r}")
+        raise FormatError(f"expected a non-empty list, but found {coords!r}")
     parts, dims = [], set()
     for rings in polys:
         if not isinstance(rings, list) or not rings:
-            raise ValueError(f"a polygon must be a non-empty list of rings, but found {rings!r}")
+            raise FormatError(f"a polygon must be a non-empty list of rings, but found {rings!r}")
         arrays = [positions(r, "a ring") for r in rings]
         for a in arrays:
             dims.add(a.shape[1])
             few = len(np.unique(a[:, :2], axis=0))
             if few < 3 and np.all(np.isfinite(a)):
-                raise ValueError(f"a polygon ring has {few} distinct points, but needs at least 3")
+                raise FormatError(f"a polygon ring has {few} distinct points, but needs at least 3")
         parts.append(arrays)
     if len(dims) > 1:
-        raise ValueError("it mixes positions with and without Z (2 and 3 or more coordinates)")
+        raise FormatError("it mixes positions with and without Z (2 and 3 or more coordinates)")
     with warnings.catch_warnings():  # NaN coordinates are reported by the builder, by feature
         warnings.simplefilter("ignore", RuntimeWarning)
         made = [Polygon(a[0], a[1:]) for a in parts]

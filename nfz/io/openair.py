@@ -24,8 +24,8 @@ import numpy as np
 from pyproj import Geod
 from shapely.geometry import Polygon
 
-from ..errors import ZoneFileError
-from ._common import ReadIssue, ZoneBuilder, ZoneFile, parse_altitude, read_source
+from ..errors import InvalidArgumentError, ZoneFileError
+from ._common import FormatError, ReadIssue, ZoneBuilder, ZoneFile, parse_altitude, read_source
 
 __all__ = ["read_openair"]
 
@@ -59,7 +59,7 @@ _KEPT = {"AY": "type", "AF": "frequency", "AG": "station"}
 def _angle(text: str) -> float:
     parts = [float(p) for p in text.split(":")]
     if any(p >= 60 for p in parts[1:]):
-        raise ValueError(f"minutes and seconds must be less than 60, but found {text!r}")
+        raise FormatError(f"minutes and seconds must be less than 60, but found {text!r}")
     return sum(p / 60**k for k, p in enumerate(parts))
 
 
@@ -67,7 +67,7 @@ def _pair(m: re.Match[str], k: int, text: str) -> tuple[float, float]:
     lat = _angle(m[f"lat{k}"]) * (-1 if m[f"ns{k}"].upper() == "S" else 1)
     lon = _angle(m[f"lon{k}"]) * (-1 if m[f"ew{k}"].upper() == "W" else 1)
     if abs(lat) > 90 or abs(lon) > 180:
-        raise ValueError(f"coordinate out of range (|lat| <= 90, |lon| <= 180): {text.strip()!r}")
+        raise FormatError(f"coordinate out of range (|lat| <= 90, |lon| <= 180): {text.strip()!r}")
     return lon, lat
 
 
@@ -76,14 +76,14 @@ def _parse_coord(text: str) -> tuple[float, float]:
     be that coordinate, else ValueError."""
     m = _COORD.fullmatch(text.strip())
     if not m:
-        raise ValueError(f"not a coordinate (D:M:S[.s] or D:M[.m] with N/S, then E/W): {text.strip()!r}")
+        raise FormatError(f"not a coordinate (D:M:S[.s] or D:M[.m] with N/S, then E/W): {text.strip()!r}")
     return _pair(m, 0, text)
 
 
 def _parse_two_coords(text: str) -> tuple[tuple[float, float], tuple[float, float]]:
     m = _TWO_COORDS.fullmatch(text.strip())
     if not m:
-        raise ValueError(f"DB needs two coordinates separated by a comma, but found {text.strip()!r}")
+        raise FormatError(f"DB needs two coordinates separated by a comma, but found {text.strip()!r}")
     return _pair(m, 0, text), _pair(m, 1, text)
 
 
@@ -91,7 +91,7 @@ def _radius(text: str) -> float:
     """A radius in nautical miles, as metres; raises ValueError unless a finite positive decimal."""
     value = float(text) if _POSITIVE.fullmatch(text.strip()) else math.nan
     if not (0 < value <= _MAX_RADIUS_NM):
-        raise ValueError(
+        raise FormatError(
             f"radius must be a positive number of nautical miles up to {_MAX_RADIUS_NM}, but found "
             f"{text.strip()!r}"
         )
@@ -181,7 +181,9 @@ def read_openair(
     ('TEST R1', 914.4, 'AMSL')
     """
     if not isinstance(circle_vertices, int) or circle_vertices < 8:
-        raise ValueError(f"`circle_vertices` must be an integer >= 8, but found {circle_vertices!r}")
+        raise InvalidArgumentError(
+            f"`circle_vertices` must be an integer >= 8, but found {circle_vertices!r}."
+        )
     path = None if text else str(source)
     builder = ZoneBuilder(path, invalid)
     content = read_source(source, text, builder, errors="replace")
@@ -225,7 +227,7 @@ def read_openair(
             if current is None:
                 if record in _IGNORED:
                     continue
-                raise ValueError(f"record {record!r} before the first AC record")
+                raise FormatError(f"record {record!r} before the first AC record")
             if record == "AN":
                 current.name = rest
                 current.props["name"] = rest
@@ -244,35 +246,37 @@ def read_openair(
                     state["centre"] = _parse_coord(value)
                 elif key == "D":
                     if value.strip() not in ("+", "-"):
-                        raise ValueError(f"V D= must be + or -, but found {value.strip()!r}")
+                        raise FormatError(f"V D= must be + or -, but found {value.strip()!r}")
                     state["clockwise"] = value.strip() == "+"
                 elif key not in ("W", "Z"):
-                    raise ValueError(f"unknown variable V {key}=")
+                    raise FormatError(f"unknown variable V {key}=")
             elif record in ("DP", "DA", "DB", "DC") and current.circle is not None:
-                raise ValueError(f"{record} after a DC circle in the same airspace (one shape per AC record)")
+                raise FormatError(
+                    f"{record} after a DC circle in the same airspace (one shape per AC record)"
+                )
             elif record == "DP":
                 current.points.append(_parse_coord(rest))
             elif record == "DC":
                 if state["centre"] is None:
-                    raise ValueError("DC circle without a centre (V X=)")
+                    raise FormatError("DC circle without a centre (V X=)")
                 if current.points:
-                    raise ValueError(
+                    raise FormatError(
                         "DC circle after DP/DA/DB points in the same airspace (one shape per AC)"
                     )
                 current.circle = (state["centre"], _radius(rest))
             elif record in ("DA", "DB"):
                 centre = state["centre"]
                 if centre is None:
-                    raise ValueError(f"{record} arc without a centre (V X=)")
+                    raise FormatError(f"{record} arc without a centre (V X=)")
                 if record == "DA":
                     m = _DA.fullmatch(rest)
                     if not m:
-                        raise ValueError(
+                        raise FormatError(
                             f"DA needs a radius and two angles separated by commas, but found {rest!r}"
                         )
                     r, a0, a1 = _radius(m["r"]), float(m["a0"]), float(m["a1"])
                     if not (math.isfinite(a0) and math.isfinite(a1)):
-                        raise ValueError(f"DA angles must be finite, but found {rest!r}")
+                        raise FormatError(f"DA angles must be finite, but found {rest!r}")
                     current.points += _arc(centre, r, r, a0, a1, state["clockwise"], step)
                 else:
                     p0, p1 = _parse_two_coords(rest)
@@ -281,9 +285,9 @@ def read_openair(
                     arc = _arc(centre, r0, r1, az0, az1, state["clockwise"], step)
                     current.points += [p0, *arc[1:-1], p1]
             elif record == "DY":
-                raise ValueError("airway records (DY) are not supported")
+                raise FormatError("airway records (DY) are not supported")
             else:
-                raise ValueError(f"unknown record {record!r}")
+                raise FormatError(f"unknown record {record!r}")
         except ZoneFileError:
             raise
         except ValueError as err:

@@ -11,6 +11,7 @@ import shapely
 from shapely.errors import GEOSException
 from shapely.geometry.base import BaseGeometry
 
+from ..errors import InvalidTypeError
 from ._common import ReadIssue, ZoneBuilder, ZoneFile, read_source
 
 __all__ = ["from_shapely", "read_wkt"]
@@ -84,7 +85,9 @@ def from_shapely(
         name = names[i] if names is not None else f"geometry {i}"
         props = dict(properties[i]) if properties is not None else {}
         if not isinstance(geom, BaseGeometry):
-            raise TypeError(f"`geoms[{i}]` must be a shapely geometry, but found {type(geom).__name__}")
+            raise InvalidTypeError(
+                f"`geoms[{i}]` must be a shapely geometry, but found {type(geom).__name__}."
+            )
         if geom.geom_type not in ("Polygon", "MultiPolygon"):
             builder.issues.append(
                 ReadIssue("not-an-area", f"geometry {i}", name, f"geometry is {geom.geom_type}")
