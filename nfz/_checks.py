@@ -42,12 +42,17 @@ MAX_COORDINATE = 2.0**500
 MAX_QUAD_SEGS = 256
 
 
+def _as_floats(value: Any, argument: str, expected: str) -> NDArray[np.float64]:
+    """``value`` as a float64 array, or :class:`InvalidArgumentError` saying what ``argument`` must be."""
+    try:
+        return np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError) as err:
+        raise InvalidArgumentError(f"`{argument}` must be {expected}, but found {value!r}.") from err
+
+
 def as_point(value: Any, argument: str) -> NDArray[np.float64]:
     """``value`` as a finite ``(2,)`` float64 point, or :class:`InvalidArgumentError` naming ``argument``."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InvalidArgumentError(f"`{argument}` must be a point (x, y), but found {value!r}.") from err
+    arr = _as_floats(value, argument, "a point (x, y)")
     if arr.shape != (2,):
         raise InvalidArgumentError(
             f"`{argument}` must be a point (x, y) of shape (2,), but found shape {arr.shape}."
@@ -61,10 +66,7 @@ def as_point(value: Any, argument: str) -> NDArray[np.float64]:
 
 def as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
     """``value`` as a finite ``(lon, lat)`` float64 point with ``|lon| <= 360`` and ``|lat| <= 90``."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InvalidArgumentError(f"`{argument}` must be a (lon, lat) point, but found {value!r}.") from err
+    arr = _as_floats(value, argument, "a (lon, lat) point")
     if arr.shape != (2,) or not np.all(np.isfinite(arr)) or abs(arr[1]) > 90 or abs(arr[0]) > 360:
         raise InvalidArgumentError(
             f"`{argument}` must be a finite (lon, lat) with |lon| <= 360 and |lat| <= 90, "
@@ -76,12 +78,7 @@ def as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
 def as_points(value: Any, argument: str) -> NDArray[np.float64]:
     """One point ``(2,)`` or points ``(n, 2)`` as an ``(n, 2)`` float64 array; anything else (three
     columns in particular) is refused rather than reshaped into wrong pairs."""
-    try:
-        arr = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InvalidArgumentError(
-            f"`{argument}` must be an (n, 2) array of points, but found {value!r}."
-        ) from err
+    arr = _as_floats(value, argument, "an (n, 2) array of points")
     if arr.shape == (2,):
         return arr.reshape(1, 2)
     if arr.ndim != 2 or arr.shape[1] != 2:
@@ -96,12 +93,7 @@ def as_waypoints(route: Any) -> NDArray[np.float64]:
     if isinstance(route, Route):
         wp = route.waypoints
     else:
-        try:
-            wp = np.asarray(route, dtype=np.float64)
-        except (TypeError, ValueError) as err:
-            raise InvalidArgumentError(
-                f"`route` must be a Route or an (m, 2) array of waypoints, but found {route!r}."
-            ) from err
+        wp = _as_floats(route, "route", "a Route or an (m, 2) array of waypoints")
     if wp.ndim != 2 or wp.shape[1] != 2:
         raise InvalidArgumentError(f"`route` must have shape (m, 2), but found shape {wp.shape}.")
     if len(wp) < 2:

@@ -213,3 +213,57 @@ def test_orient2d_many_never_signs_a_non_finite_triple(a, b, c, k, bad):
         orient2d_many(arr[0], arr[1], arr[2])
     with pytest.raises(InvalidArgumentError):
         orient2d(arr[0], arr[1], arr[2])
+
+
+# The float filter (nfz._filter), the one shared by the predicates, the hull and the visibility graph:
+# wherever it claims a sign, that sign is the exact one, over the whole float range.
+any_float = st.floats(allow_nan=False, allow_infinity=False)
+scaled = st.builds(lambda m, e: m * 2.0**e, st.floats(-1, 1), st.integers(-1074, 1023))  # finite: |m| <= 1
+
+
+@given(st.lists(st.tuples(*[st.one_of(any_float, scaled, finite)] * 6), min_size=1, max_size=20))
+def test_filter_signs_are_exact_where_sure(rows):
+    from nfz._filter import sure_signs, surely_left
+
+    arr = np.array(rows, dtype=np.float64)
+    ax, ay, bx, by, cx, cy = arr.T
+    with np.errstate(all="ignore"):
+        det, sure = sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+    left = surely_left(ax, ay, bx, by, cx, cy)
+    for k, row in enumerate(rows):
+        exact = oracle_orient(row[:2], row[2:4], row[4:])
+        if sure[k]:
+            assert np.sign(det[k]) == exact
+        if left[k]:
+            assert exact == 1
+
+
+@given(st.lists(points, min_size=3, max_size=3), st.integers(0, 5))
+def test_filter_signs_are_exact_near_collinear(pts, k):
+    """Points on (or one ulp off) a line: the filter must leave every rounding-decided case open."""
+    from nfz._filter import sure_signs, surely_left
+
+    (ax, ay), (bx, by), _ = pts
+    t = np.linspace(-2.0, 3.0, 64)
+    cx, cy = ax + t * (bx - ax), ay + t * (by - ay)
+    cx = np.nextafter(cx, np.inf) if k % 2 else cx
+    cy = np.nextafter(cy, -np.inf) if k % 3 == 0 else cy
+    det, sure = sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+    left = surely_left(ax, ay, bx, by, cx, cy)
+    exact = [oracle_orient((ax, ay), (bx, by), (x, y)) for x, y in zip(cx.tolist(), cy.tolist(), strict=True)]
+    assert all(np.sign(d) == e for d, s, e in zip(det, sure, exact, strict=True) if s)
+    assert all(e == 1 for v, e in zip(left, exact, strict=True) if v)
+
+
+def test_filter_decides_clear_cases_and_never_non_finite_ones():
+    from nfz._filter import error_bound, sure_signs, surely_left
+
+    a, b = np.array([0.0, 0.0]), np.array([1.0, 0.0])
+    c = np.array([[0.0, 1.0], [0.5, -1.0], [3.0, 1e-300], [np.nan, 1.0], [np.inf, 1.0], [1.0, np.inf]])
+    with np.errstate(all="ignore"):
+        det, sure = sure_signs((b[0] - a[0]) * (c[:, 1] - a[1]), (b[1] - a[1]) * (c[:, 0] - a[0]))
+    assert sure.tolist() == [True, True, False, False, False, False]  # 1e-300 is below the underflow guard
+    assert np.sign(det[:2]).tolist() == [1.0, -1.0]
+    assert surely_left(*a, *b, c[:, 0], c[:, 1]).tolist() == [True, False, False, False, False, False]
+    assert abs(1.0 - 0.0) > error_bound(1.0, 0.0)  # the scalar form orient2d uses
+    assert not abs(0.0) > error_bound(1.0, 1.0)
