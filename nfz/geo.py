@@ -322,7 +322,7 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
     UnsafeRouteError
         If the route goes deeper than ``tolerance`` into a zone; it names the zone, the depth (at the
         deepest of the route points 100 m apart) and the length inside (metres), and that (lon, lat).
-    ValueError
+    InvalidArgumentError
         For waypoints that are not finite (m >= 1, 2) lon/lat or a negative ``tolerance``.
 
     Time complexity: O(p log p + v) for p route points and v densified vertices of the zones whose
@@ -463,7 +463,7 @@ def plan_lonlat(
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         For bad endpoints, margin, planner or region.
     ProjectionError
         If the region is larger than ``max_radius``.

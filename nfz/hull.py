@@ -398,7 +398,7 @@ def graham_scan(points: ArrayLike, /, *, method: HullMethod = "auto") -> NDArray
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         If ``points`` is not a real ``(n, 2)`` array with ``n >= 1`` (complex input is refused, not cast),
         contains NaN or infinity, or if ``method`` is not one of the valid names.
 
@@ -478,7 +478,7 @@ def graham_scan_trace(points: ArrayLike, /) -> GrahamTrace:
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         If ``points`` is not a finite ``(n, 2)`` array with ``n >= 1``.
 
     Time complexity: O(n log n).

@@ -127,7 +127,7 @@ def ompl_path(
     ------
     ImportError
         If OMPL is not installed (``pip install pavnav[ompl]``).
-    ValueError
+    InvalidArgumentError
         For an unknown planner or option, or a bad option value.
     NoPathError
         If no exact solution was found within the time limit (for example when the goal is enclosed).

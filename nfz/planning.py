@@ -144,7 +144,7 @@ def plan(
         too small for the float resolution at the zones' coordinates), ``quad_segs`` outside
         ``[1, nfz.zones.MAX_QUAD_SEGS]``, a bad ``max_depth``, or coordinates beyond
         ``nfz.zones.MAX_COORDINATE`` (2**500), where differences and lengths could overflow.
-    ValueError
+    InvalidArgumentError
         For an unknown planner (the message lists the valid names) or bad planner options.
     InvalidZoneError
         For an invalid zone, naming it.

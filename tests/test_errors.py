@@ -146,10 +146,26 @@ def test_lonlat_endpoint_error_keeps_reason_through_the_projection():
         (lambda: nfz.plan_lonlat((0, 0), (0.1, 0), [], densify=0), InvalidArgumentError, r"`densify`"),
         (lambda: nfz.read_zones("x.json", format="kml"), InvalidArgumentError, r"`format` must be one of"),
         (lambda: nfz.io.from_shapely(["POLYGON"]), InvalidTypeError, r"`geoms\[0\]` must be a shapely"),
+        (
+            lambda: nfz.io.read_openair("AC R", text=True, circle_vertices=4),
+            InvalidArgumentError,
+            "`circle_vertices`",
+        ),
     ],
 )
 def test_bad_arguments_raise_typed_errors_ending_with_a_period(call, cls, match):
+    """Each names the argument and ends like the style guide's "`margin` must be non-negative, ..."."""
     with pytest.raises(cls, match=match) as info:
         call()
     assert isinstance(info.value, NFZError)
     assert str(info.value).endswith("."), str(info.value)
+
+
+def test_a_malformed_file_value_is_an_argument_error_outside_a_reader():
+    """The io parsers' private FormatError is an InvalidArgumentError: a public helper fed a bad value
+    (``parse_altitude``) raises it as such, and a reader turns it into a ZoneFileError saying where."""
+    with pytest.raises(InvalidArgumentError, match="not an altitude: 'high'"):
+        nfz.io.parse_altitude("high")
+    with pytest.raises(nfz.ZoneFileError, match=r"line 2: coordinate out of range") as info:
+        nfz.io.read_openair("AC R\nDP 91:00:00 N 000:00:00 E\n", text=True)
+    assert info.value.line == 2 and not isinstance(info.value, FormatError)

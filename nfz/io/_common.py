@@ -14,14 +14,14 @@ import numpy as np
 import shapely
 from shapely.geometry.base import BaseGeometry
 
-from ..errors import InvalidArgumentError, InvalidZoneError, NFZError, ZoneFileError
+from ..errors import InvalidArgumentError, InvalidZoneError, ZoneFileError
 from ..zones import Zone
 
 __all__ = ["INVALID_POLICIES", "ReadIssue", "ZoneFile"]
 
 
-class FormatError(NFZError, ValueError):
-    """A malformed value inside a zone file; the readers re-raise it as a :class:`ZoneFileError` that says
+class FormatError(InvalidArgumentError):
+    """A malformed value of a zone file; the readers re-raise it as a :class:`ZoneFileError` that says
     where (private: the message is a fragment that the reader completes)."""
 
 
@@ -202,7 +202,7 @@ def planar(geom: BaseGeometry, properties: Mapping[str, Any]) -> tuple[BaseGeome
 
     M values (measures) are dropped.  Z values are never taken as vertical limits: a zone with Z gets
     ``z_range_m`` ``(min, max)``, and ``z_values_m`` (the distinct Z values, sorted) when every ring has
-    one constant Z and the zone has no ``lower_m``/``upper_m`` limits.  Raises ValueError for a
+    one constant Z and the zone has no ``lower_m``/``upper_m`` limits.  Raises FormatError for a
     non-finite Z.
     """
     if not (geom.has_z or getattr(geom, "has_m", False)):
@@ -240,7 +240,7 @@ def float_or_nan(value: int | float) -> float:
 
 def positions(value: Any, what: str) -> np.ndarray:
     """A JSON list of positions ``[x, y, ...]`` as an ``(n, d)`` float array, ``d`` 2 or 3 (a third
-    coordinate is Z; further ones are dropped); raises ValueError naming ``what`` unless every position is
+    coordinate is Z; further ones are dropped); raises FormatError naming ``what`` unless every position is
     a list of at least two numbers and all have the same length."""
     if not isinstance(value, list):
         raise FormatError(f"{what} must be a list of positions, but found {value!r}")
@@ -277,7 +277,7 @@ def parse_altitude(text: str) -> tuple[float, str]:
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         For text that is not an altitude, naming it.
 
     Examples

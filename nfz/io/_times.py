@@ -54,7 +54,7 @@ def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
 
     Raises
     ------
-    ValueError
+    InvalidArgumentError
         For a malformed entry, or one that uses events (``startEvent``/``endEvent``: sunrise, sunset),
         which pavnav does not evaluate.
     """

@@ -41,7 +41,7 @@ def _circle(centre: Any, radius: float, n: int) -> Polygon:
 
 
 def _number(value: Any, key: str) -> float:
-    """A JSON number (or numeric string) as a float; raises ValueError naming ``key`` otherwise."""
+    """A JSON number (or numeric string) as a float; raises FormatError naming ``key`` otherwise."""
     if isinstance(value, str):
         try:
             value = float(value)
@@ -53,7 +53,7 @@ def _number(value: Any, key: str) -> float:
 
 
 def _part(item: Any, n: int) -> tuple[Polygon, dict[str, Any]]:
-    """One ED-269 geometry element as (polygon, vertical-limit properties); raises ValueError."""
+    """One ED-269 geometry element as (polygon, vertical-limit properties); raises FormatError."""
     if not isinstance(item, dict):
         raise FormatError(f"geometry element must be an object, but found {item!r}")
     uom = str(item.get("uomDimensions", "M")).upper()

@@ -94,7 +94,7 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
 
 def _polygon(kind: str, coords: Any) -> Polygon | MultiPolygon:
     """A GeoJSON Polygon's or MultiPolygon's ``coordinates`` as a shapely geometry (with Z when the
-    positions have it); raises ValueError for anything but lists of rings of numeric positions of one
+    positions have it); raises FormatError for anything but lists of rings of numeric positions of one
     dimension, each ring with at least 3 distinct points."""
     polys = [coords] if kind == "Polygon" else coords
     if not isinstance(polys, list) or not polys:

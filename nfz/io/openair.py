@@ -73,7 +73,7 @@ def _pair(m: re.Match[str], k: int, text: str) -> tuple[float, float]:
 
 def _parse_coord(text: str) -> tuple[float, float]:
     """One OpenAir coordinate, such as ``46:35:00.5 N 006:35:00 E``, as ``(lon, lat)``; the whole text must
-    be that coordinate, else ValueError."""
+    be that coordinate, else FormatError."""
     m = _COORD.fullmatch(text.strip())
     if not m:
         raise FormatError(f"not a coordinate (D:M:S[.s] or D:M[.m] with N/S, then E/W): {text.strip()!r}")
@@ -88,7 +88,7 @@ def _parse_two_coords(text: str) -> tuple[tuple[float, float], tuple[float, floa
 
 
 def _radius(text: str) -> float:
-    """A radius in nautical miles, as metres; raises ValueError unless a finite positive decimal."""
+    """A radius in nautical miles, as metres; raises FormatError unless a finite positive decimal."""
     value = float(text) if _POSITIVE.fullmatch(text.strip()) else math.nan
     if not (0 < value <= _MAX_RADIUS_NM):
         raise FormatError(
