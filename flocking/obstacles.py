@@ -62,7 +62,7 @@ def _state_errors() -> Iterator[None]:
     try:
         yield
     except ValueError as err:
-        raise InvalidStateError(f"{err}.") from err
+        raise InvalidStateError(f"{str(err).rstrip('.')}.") from err
 
 
 @dataclass(frozen=True)

@@ -15,7 +15,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from .predicates import _CCW_ERRBOUND, _TINY, orient2d_many
+from ._filter import sure_signs
+from .predicates import orient2d_many
 from .validation import leaves_boundary
 from .zones import Zone
 from .zoneset import ZoneSet
@@ -32,19 +33,11 @@ _SLACK = 1e-9
 _FILTER_LO, _FILTER_HI = 1e-100, 1e100
 
 
-def _sure_signs(left: NDArray[np.float64], right: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
-    """``det = left - right`` and whether its float sign is certain (Shewchuk's bound; the added
-    ``_TINY`` leaves values that may have underflowed undecided, and overflow gives NaN or inf, which
-    fail the test too)."""
-    det = left - right
-    return det, np.abs(det) > _CCW_ERRBOUND * (np.abs(left) + np.abs(right)) + _TINY
-
-
 def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy: NDArray) -> NDArray[np.int8]:
     """Exact orientation signs from separate coordinate arrays: the float filter of
     :func:`nfz.orient2d_many` inline, and ``orient2d_many`` itself for the triples it cannot decide."""
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        det, sure = _sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+        det, sure = sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
     out = np.sign(det).astype(np.int8)
     unsure = np.flatnonzero(~sure)
     if unsure.size:  # c coinciding with a or b is collinear: common here (shared vertices), and exact

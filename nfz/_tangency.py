@@ -10,7 +10,8 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ._rings import _CHUNK, Rings, _orient, _sure_signs
+from ._filter import sure_signs
+from ._rings import _CHUNK, Rings, _orient
 
 
 class Nodes:
@@ -100,8 +101,8 @@ class Nodes:
                 block_src = src[s : s + rows]
                 dx = block_src[:, 0, None] - vx
                 dy = block_src[:, 1, None] - vy
-                det1, sure1 = _sure_signs(e1x * dy, e1y * dx)
-                det2, sure2 = _sure_signs(e2x * dy, e2y * dx)
+                det1, sure1 = sure_signs(e1x * dy, e1y * dx)
+                det2, sure2 = sure_signs(e2x * dy, e2y * dx)
                 block = out[s : s + rows]
                 np.equal(det1 > 0, det2 > 0, out=block)
                 flat = np.flatnonzero(~(sure1 & sure2))

@@ -20,12 +20,13 @@ import scipy.sparse
 import scipy.sparse.csgraph
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import as_point, check_endpoints, check_margin
 from ._rings import Rings
 from ._tangency import Nodes
 from .errors import NoPathError
 from .route import Route
-from .validation import _as_point, _check_endpoints, _sliver_exit
-from .zones import Zone, _check_margin, as_zones, inflate
+from .validation import _sliver_exit
+from .zones import Zone, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute", "shortest_waypoints"]
 
@@ -124,7 +125,7 @@ class VisibilityGraph:
         all_pairs: bool = False,
     ) -> None:
         t0 = time.perf_counter()
-        margin = _check_margin(margin)
+        margin = check_margin(margin)
         self.zones = as_zones(zones)
         self.margin = margin
         self.inflated = tuple(inflate(z, margin, quad_segs=quad_segs) for z in self.zones)
@@ -278,7 +279,7 @@ class VisibilityGraph:
         >>> vg.waypoints((1, -1), (1, 3)).tolist()
         [[1.0, -1.0], [0.0, 0.0], [0.0, 2.0], [1.0, 3.0]]
         """
-        points = {"start": _as_point(start, "start"), "goal": _as_point(goal, "goal")}
+        points = {"start": as_point(start, "start"), "goal": as_point(goal, "goal")}
         simple = self._rings.free_points(np.stack(list(points.values())))
         ends = dict(points)
         for (which, p), free in zip(points.items(), simple, strict=True):
@@ -287,7 +288,7 @@ class VisibilityGraph:
             near = self._rings.index.in_bounds(p[None])[1]
             zs = tuple(self.zones[int(k)] for k in near)
             big = tuple(self.inflated[int(k)] for k in near)
-            sliver = _check_endpoints({which: p}, zs, big, self.margin, self.boundary)[which]
+            sliver = check_endpoints({which: p}, zs, big, self.margin, self.boundary)[which]
             if sliver:  # keeps the true margin, inside its polygonal approximation: exit straight out
                 around = [zs[i] for i in sliver]
                 ends[which] = _sliver_exit(

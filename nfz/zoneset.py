@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial import cKDTree
 
-from .errors import InvalidZoneError
+from .errors import InvalidArgumentError, InvalidZoneError
 from .predicates import orient2d_many, segment_sides
 from .zones import as_zones
 
@@ -73,13 +73,13 @@ def _as_points(points: ArrayLike, argument: str = "points") -> FloatArray:
     try:
         q = np.asarray(points, dtype=np.float64)
     except (TypeError, ValueError) as err:
-        raise ValueError(f"`{argument}` must be an (n, dim >= 2) array of reals: {err}") from err
+        raise InvalidArgumentError(f"`{argument}` must be an (n, dim >= 2) array of reals: {err}.") from err
     if q.ndim != 2 or q.shape[1] < 2:
-        raise ValueError(f"`{argument}` must be an (n, dim >= 2) array, but found shape {q.shape}")
+        raise InvalidArgumentError(f"`{argument}` must be an (n, dim >= 2) array, but found shape {q.shape}.")
     q = np.ascontiguousarray(q[:, :2])
     if not np.isfinite(q).all():
         row = int(np.flatnonzero(~np.isfinite(q).all(axis=1))[0])
-        raise ValueError(f"`{argument}` must be finite, but found {q[row].tolist()} at row {row}")
+        raise InvalidArgumentError(f"`{argument}` must be finite, but found {q[row].tolist()} at row {row}.")
     return q
 
 
@@ -124,9 +124,9 @@ def as_ring(ring: ArrayLike, /, *, argument: str = "ring") -> FloatArray:
 
 def _check_positive(value: Any, argument: str) -> float:
     if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise ValueError(f"`{argument}` must be a positive real, but found {value!r}")
+        raise InvalidArgumentError(f"`{argument}` must be a positive real, but found {value!r}.")
     if not (math.isfinite(value) and value > 0):
-        raise ValueError(f"`{argument}` must be a positive real, but found {value!r}")
+        raise InvalidArgumentError(f"`{argument}` must be a positive real, but found {value!r}.")
     return float(value)
 
 
@@ -228,7 +228,9 @@ class ZoneSet:
         out = [as_ring(ring, argument=f"rings[{k}]") for k, ring in enumerate(rings)]
         ring_zone = np.arange(len(out)) if zone is None else np.asarray(zone, dtype=np.intp)
         if ring_zone.shape != (len(out),) or (len(out) and ring_zone.min() < 0):
-            raise ValueError(f"`zone` must be {len(out)} non-negative zone indices, but found {zone!r}")
+            raise InvalidArgumentError(
+                f"`zone` must be {len(out)} non-negative zone indices, but found {zone!r}."
+            )
         self = cls.__new__(cls)
         self._prepare(out, ring_zone, int(ring_zone.max()) + 1 if len(out) else 0, piece)
         return self
@@ -357,7 +359,9 @@ class ZoneSet:
         """
         p, q = _as_points(np.atleast_2d(p), "p"), _as_points(np.atleast_2d(q), "q")
         if len(p) != len(q):
-            raise ValueError(f"`p` and `q` must hold as many points, but found {len(p)} and {len(q)}")
+            raise InvalidArgumentError(
+                f"`p` and `q` must hold as many points, but found {len(p)} and {len(q)}."
+            )
         seg, zone = self._boxed(np.minimum(p, q), np.maximum(p, q), self.bounds)
         hit = [
             bool(segment_sides(p[k], q[k], self._zone_rings[z])[0]) for k, z in zip(seg, zone, strict=True)
@@ -657,13 +661,13 @@ class ZoneSet:
         q = _as_points(points)
         zone = np.asarray(zone)
         if zone.shape != (len(q),) or (len(zone) and not np.issubdtype(zone.dtype, np.integer)):
-            raise ValueError(
-                f"`zone` must be a ({len(q)},) array of zone indices, but found {zone.dtype} {zone.shape}"
+            raise InvalidArgumentError(
+                f"`zone` must be a ({len(q)},) array of zone indices, but found {zone.dtype} {zone.shape}."
             )
         bad = (zone < 0) | (zone >= self.n_zones)
         if bad.any():
-            raise ValueError(
-                f"`zone` must hold indices in [0, {self.n_zones}), but found {int(zone[bad][0])}"
+            raise InvalidArgumentError(
+                f"`zone` must hold indices in [0, {self.n_zones}), but found {int(zone[bad][0])}."
             )
         return self._foot(q, zone.astype(np.intp))[1]
 
