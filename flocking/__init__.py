@@ -6,7 +6,7 @@ stages over whole arrays of agents. Everything public is re-exported here.
 """
 
 from . import animation, metrics, scenarios
-from .errors import FlockingError, InvalidParameterError, InvalidStateError
+from .errors import FlockingError, InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import (
     bump,
     direction_coefficient,
@@ -45,6 +45,7 @@ __all__ = [
     "FlockingError",
     "InvalidParameterError",
     "InvalidStateError",
+    "InvalidTypeError",
     "Migration",
     "Observations",
     "Obstacles",

@@ -9,6 +9,7 @@ roam freely.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from . import metrics
+from ._checks import count, gain
 from .errors import InvalidParameterError, InvalidStateError
 from .obstacles import Obstacles
 from .state import Trajectory
@@ -257,13 +259,8 @@ def animate(
     if path.suffix not in (".gif", ".mp4"):
         raise InvalidParameterError(f"`path` must end in .gif or .mp4, but found {str(path)!r}.")
     for name, value, low in (("every", every, 1), ("fps", fps, 1), ("dpi", dpi, 1), ("trail", trail, 0)):
-        if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-            kind = "a positive integer" if low else "a non-negative integer"
-            raise InvalidParameterError(f"`{name}` must be {kind}, but found {value!r}.")
-    if isinstance(view, bool) or not isinstance(view, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"`view` must be a real number, but found {view!r}.")
-    if not (np.isfinite(view) and view > 0):
-        raise InvalidParameterError(f"`view` must be positive and finite, but found {view!r}.")
+        count(name, value, low=low)
+    gain("view", view, positive=True, high=math.inf)
     if not len(traj.times):
         raise InvalidStateError("`traj` must have at least one frame to animate, but found none.")
     column = None

@@ -10,6 +10,7 @@ __all__ = [
     "FlockingError",
     "InvalidParameterError",
     "InvalidStateError",
+    "InvalidTypeError",
 ]
 
 
@@ -23,3 +24,7 @@ class InvalidParameterError(FlockingError, ValueError):
 
 class InvalidStateError(FlockingError, ValueError):
     """An array of agent states has the wrong shape, is not finite, or is inconsistent with the others."""
+
+
+class InvalidTypeError(FlockingError, TypeError):
+    """An argument is of the wrong kind: not a State, a Params or a Pipeline, not callable, not a bool."""

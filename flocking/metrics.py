@@ -26,6 +26,7 @@ from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import cKDTree
 
+from ._checks import gain, real
 from .errors import InvalidParameterError, InvalidStateError
 from .obstacles import Obstacles
 from .sim import Pipeline
@@ -53,14 +54,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-
-
-def _check_positive(name: str, value: float) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-    if not (math.isfinite(value) and value > 0):
-        raise InvalidParameterError(f"`{name}` must be positive and finite, but found {value!r}.")
-    return float(value)
 
 
 def _frame_pairs(traj: Trajectory, radius: float) -> tuple[IntArray, IntArray, IntArray, FloatArray]:
@@ -192,7 +185,7 @@ def losses_of_separation(traj: Trajectory, /, *, radius: float) -> Events:
 
     Time complexity: O(t n log n + k log k) for k pair-frames within `radius`.
     """
-    radius = _check_positive("radius", radius)
+    radius = gain("radius", radius, positive=True, high=math.inf)
     frame, a, b, dist = _frame_pairs(traj, radius)
     inside = dist < radius
     first, second, start, end, duration, closest = _events(
@@ -310,9 +303,7 @@ def extra_time(traj: Trajectory, baseline: Trajectory, /) -> FloatArray:
 
 def arrival_rate(traj: Trajectory, /, *, time_limit: float = math.inf) -> float:
     """Fraction of the agents that arrived within `time_limit` seconds of the start (NaN without agents)."""
-    if isinstance(time_limit, bool) or not isinstance(time_limit, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"`time_limit` must be a real number, but found {time_limit!r}.")
-    if math.isnan(time_limit) or time_limit < 0:
+    if real("time_limit", time_limit, allow_inf=True) < 0:
         raise InvalidParameterError(f"`time_limit` must be non-negative, but found {time_limit!r}.")
     if not len(traj.ids):
         return math.nan
@@ -368,7 +359,7 @@ def flocks(traj: Trajectory, /, *, radius: float, heading_tolerance: float = 30.
 
     Time complexity: O(t (n log n + m)) for m linked pairs per frame.
     """
-    radius = _check_positive("radius", radius)
+    radius = gain("radius", radius, positive=True, high=math.inf)
     if (
         isinstance(heading_tolerance, bool)
         or not isinstance(heading_tolerance, int | float | np.floating | np.integer)
@@ -425,7 +416,7 @@ def velocity_correlation(traj: Trajectory, /, *, radius: float) -> FloatArray:
     (t,) ndarray
         In ``[-1, 1]``; NaN in frames without such a pair.
     """
-    radius = _check_positive("radius", radius)
+    radius = gain("radius", radius, positive=True, high=math.inf)
     frame, a, b, _ = _frame_pairs(traj, radius)
     heading = _unit(np.nan_to_num(traj.velocities))
     cos = np.einsum("ij,ij->i", heading[frame, a], heading[frame, b])
@@ -445,8 +436,8 @@ def deviation_energy(traj: Trajectory, /, *, d: float, r: float) -> FloatArray:
     -------
     (t,) ndarray
     """
-    d = _check_positive("d", d)
-    r = _check_positive("r", r)
+    d = gain("d", d, positive=True, high=math.inf)
+    r = gain("r", r, positive=True, high=math.inf)
     frame, _, _, dist = _frame_pairs(traj, r)
     t = len(traj.times)
     edges = np.bincount(frame, minlength=t)

@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from .errors import InvalidStateError
+from ._checks import gain, unit_interval
+from .errors import InvalidParameterError, InvalidStateError
 from .params import Direction, Params
 
 __all__ = [
@@ -67,11 +68,17 @@ def sigma_norm(z: ArrayLike, /, *, eps: float = 0.1) -> FloatArray:
     (...) ndarray
         The sigma-norms, >= 0.
 
+    Raises
+    ------
+    InvalidParameterError
+        If `eps` is not a positive real number.
+
     Examples
     --------
     >>> float(sigma_norm([3.0, 4.0], eps=0.1))  # (sqrt(1 + 2.5) - 1) / 0.1
     8.708286933869708
     """
+    eps = gain("eps", eps, positive=True, high=np.inf)
     z = np.asarray(z, dtype=np.float64)
     sq = np.einsum("...i,...i->...", z, z)
     # (sqrt(1 + e s) - 1) / e == s / (sqrt(1 + e s) + 1): no cancellation for small s.
@@ -97,11 +104,17 @@ def sigma_grad(z: ArrayLike, /, *, eps: float = 0.1) -> FloatArray:
     (..., dim) ndarray
         The gradients.
 
+    Raises
+    ------
+    InvalidParameterError
+        If `eps` is not a positive real number.
+
     Examples
     --------
     >>> sigma_grad([3.0, 4.0], eps=0.1).round(6)
     array([1.603567, 2.13809 ])
     """
+    eps = gain("eps", eps, positive=True, high=np.inf)
     z = np.asarray(z, dtype=np.float64)
     sq = np.einsum("...i,...i->...", z, z)
     return z / np.sqrt(1.0 + eps * sq)[..., None]
@@ -125,11 +138,17 @@ def bump(z: ArrayLike, /, *, h: float = 0.2) -> FloatArray:
     ndarray
         ``rho_h(z)``, same shape as `z`, in ``[0, 1]``.
 
+    Raises
+    ------
+    InvalidParameterError
+        If `h` is not a real number in ``[0, 1)``.
+
     Examples
     --------
     >>> bump([-0.5, 0.1, 0.6, 1.0], h=0.2).tolist()
     [0.0, 1.0, 0.5, 0.0]
     """
+    h = unit_interval("h", h)
     z = np.asarray(z, dtype=np.float64)
     falling = 0.5 * (1.0 + np.cos(np.pi * (z - h) / (1.0 - h)))
     return np.where((z >= 0.0) & (z < h), 1.0, np.where((z >= h) & (z < 1.0), falling, 0.0))
@@ -154,11 +173,20 @@ def phi(z: ArrayLike, /, *, a: float = 5.0, b: float = 5.0) -> FloatArray:
     ndarray
         ``phi(z)``, same shape as `z`.
 
+    Raises
+    ------
+    InvalidParameterError
+        If `a` or `b` is not a positive real number, or ``a > b``.
+
     Examples
     --------
     >>> abs(float(phi(0.0, a=2.0, b=5.0))) < 1e-15
     True
     """
+    a = gain("a", a, positive=True, high=np.inf)
+    b = gain("b", b, positive=True, high=np.inf)
+    if a > b:
+        raise InvalidParameterError(f"`a` must not exceed `b` (0 < a <= b), but found a={a!r}, b={b!r}.")
     z = np.asarray(z, dtype=np.float64)
     s = z + abs(a - b) / np.sqrt(4.0 * a * b)
     return 0.5 * ((a + b) * s / np.sqrt(1.0 + s * s) + (a - b))

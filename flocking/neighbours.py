@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import numbers
 import threading
 from concurrent.futures import ThreadPoolExecutor
 
@@ -17,8 +16,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from ._checks import bounded, positive, real, too_large
 from .errors import InvalidParameterError, InvalidStateError
-from .state import _bounded, _too_large
 
 __all__ = [
     "dense_neighbours",
@@ -47,21 +46,18 @@ _GRID_BLOCK = 8_192
 _GRID_MIN = 1_000
 
 
-def _check_radius(radius: float) -> float:
-    radius = float(radius)
-    if not radius > 0.0:
-        raise InvalidParameterError(f"`radius` must be positive, but found {radius!r}.")
-    return radius
-
-
 def _check_max_pairs(max_pairs: float | None) -> float:
     if max_pairs is None:
         return math.inf
-    if isinstance(max_pairs, bool) or not isinstance(max_pairs, numbers.Real) or not max_pairs >= 0:
+    try:
+        bound = real("max_pairs", max_pairs, allow_inf=True)
+    except InvalidParameterError:
+        bound = math.nan
+    if not bound >= 0:
         raise InvalidParameterError(
             f"`max_pairs` must be None or a non-negative number, but found {max_pairs!r}."
         )
-    return float(max_pairs)
+    return bound
 
 
 def _check_positions(positions: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -69,8 +65,8 @@ def _check_positions(positions: NDArray[np.float64]) -> NDArray[np.float64]:
         positions = np.asarray(positions, dtype=np.float64)
     if positions.ndim != 2:
         raise InvalidStateError(f"`positions` must be an (n, dim) array, but found shape {positions.shape}.")
-    if not _bounded(positions):
-        raise _too_large("positions", positions)
+    if not bounded(positions):
+        raise too_large("positions", positions)
     return positions
 
 
@@ -315,7 +311,7 @@ def select_neighbours(
     >>> i.tolist(), j.tolist()
     ([0], [1])
     """
-    radius = _check_radius(radius)
+    radius = positive("radius", radius, allow_inf=True)
     if workers not in (1, 2):
         raise InvalidParameterError(f"`workers` must be 1 or 2, but found {workers!r}.")
     bound = _check_max_pairs(max_pairs)
@@ -400,7 +396,7 @@ def dense_neighbours(positions: NDArray[np.float64], radius: float, /) -> tuple[
     >>> i.tolist(), j.tolist()
     ([0, 1], [1, 2])
     """
-    radius = _check_radius(radius)
+    radius = positive("radius", radius, allow_inf=True)
     diff = positions[:, None, :] - positions[None, :, :]
     close = np.einsum("ijk,ijk->ij", diff, diff) <= radius * radius
     i, j = np.nonzero(np.triu(close, k=1))

@@ -8,14 +8,13 @@ navigational gain ``c1``; the default here is ours (see :class:`Params`).
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, field
 from enum import StrEnum
 
 import numpy as np
 
+from ._checks import MAX_MAGNITUDE, real, unit_interval
 from .errors import InvalidParameterError
-from .state import MAX_MAGNITUDE
 
 __all__ = [
     "Direction",
@@ -54,15 +53,6 @@ _TINY = 1e-150
 #: Fewest candidate pairs that neighbour selection ever refuses (see :meth:`Params.max_pairs`): below this a
 #: step is fast whatever the density.
 _MIN_PAIRS = 1_000_000
-
-
-def _check_real(name: str, value: object, *, allow_inf: bool = False) -> float:
-    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
-        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-    value = float(value)
-    if math.isnan(value) or (math.isinf(value) and not allow_inf):
-        raise InvalidParameterError(f"`{name}` must be finite, but found {value!r}.")
-    return value
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -182,13 +172,13 @@ class Params:
             object.__setattr__(self, name, value)
 
         for name in ("eps", "h", "a", "b", "d", "c1", "c2", "dt", "arrival_radius", "tau"):
-            put(name, _check_real(name, getattr(self, name)))
+            put(name, real(name, getattr(self, name)))
         for name in ("max_speed", "max_accel", "sensor_range"):
-            put(name, _check_real(name, getattr(self, name), allow_inf=True))
+            put(name, real(name, getattr(self, name), allow_inf=True))
         for name in ("position_noise", "velocity_noise"):
-            put(name, _check_real(name, getattr(self, name)))
-        put("max_crowding", _check_real("max_crowding", self.max_crowding, allow_inf=True))
-        put("r", 1.2 * self.d if self.r is None else _check_real("r", self.r))
+            put(name, real(name, getattr(self, name)))
+        put("max_crowding", real("max_crowding", self.max_crowding, allow_inf=True))
+        put("r", 1.2 * self.d if self.r is None else real("r", self.r))
         for name in ("eps", "a", "b", "d", "dt", "max_speed", "max_accel", "sensor_range"):
             if getattr(self, name) <= 0.0:
                 raise InvalidParameterError(f"`{name}` must be positive, but found {getattr(self, name)!r}.")
@@ -212,8 +202,7 @@ class Params:
                 raise InvalidParameterError(
                     f"`{name}` must be at most {MAX_MAGNITUDE:g}, but found {getattr(self, name)!r}."
                 )
-        if not 0.0 <= self.h < 1.0:
-            raise InvalidParameterError(f"`h` must satisfy 0 <= h < 1, but found {self.h!r}.")
+        unit_interval("h", self.h)
         if self.a > self.b:
             raise InvalidParameterError(
                 f"`a` must not exceed `b` (0 < a <= b), but found a={self.a!r}, b={self.b!r}."

@@ -38,6 +38,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import metrics
+from ._checks import at_least as _real
+from ._checks import count as _count
 from .errors import InvalidParameterError
 from .obstacles import Obstacles, ZoneRepulsion
 from .params import Params
@@ -65,22 +67,6 @@ PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
 
 #: Bounded migration towards the current waypoint: cruise at 5 m/s.
 PAV_MIGRATION = Migration(c1=1.0, c2=0.2)
-
-
-def _real(name: str, value: Any, *, low: float = -math.inf, strict: bool = False) -> float:
-    """`value` as a finite float above `low` (strictly with `strict`), or an error naming it."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-    if not math.isfinite(value) or value < low or (strict and value == low):
-        bound = "" if low == -math.inf else f" {'>' if strict else '>='} {low:g}"
-        raise InvalidParameterError(f"`{name}` must be finite{bound}, but found {value!r}.")
-    return float(value)
-
-
-def _count(name: str, value: Any, *, low: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-        raise InvalidParameterError(f"`{name}` must be an integer >= {low}, but found {value!r}.")
-    return int(value)
 
 
 def pav_physics(scale: float = 1.0, *, dt: float = 0.1) -> tuple[Params, Migration]:

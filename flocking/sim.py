@@ -25,7 +25,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InvalidParameterError, InvalidStateError
+from ._checks import count, flag
+from .errors import InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import flocking_control
 from .neighbours import _cell_order, select_neighbours
 from .params import Params
@@ -197,7 +198,7 @@ def sense(
 
     Raises
     ------
-    TypeError
+    InvalidTypeError
         If there is noise and `rng` is not a :class:`numpy.random.Generator`.
     """
     i, j = pairs
@@ -207,7 +208,7 @@ def sense(
     if params.position_noise == 0.0 and params.velocity_noise == 0.0:
         return Observations(q, p, state.goals, i, j, dq, dp, mutual=True)
     if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}.")
+        raise InvalidTypeError(f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}.")
     i, j = np.concatenate([i, j]), np.concatenate([j, i])
     dq = np.concatenate([dq, -dq])
     dp = np.concatenate([dp, -dp])
@@ -404,7 +405,7 @@ class Pipeline:
     ------
     InvalidParameterError
         If `workers` is not 1 or 2.
-    TypeError
+    InvalidTypeError
         If a stage or a term is not callable, or `terms` is not iterable.
     """
 
@@ -422,14 +423,14 @@ class Pipeline:
             raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
         for name in ("select", "sense", "autopilot", "actuate", "integrate", "arrive"):
             if not callable(getattr(self, name)):
-                raise TypeError(f"`{name}` must be a callable stage, but found {getattr(self, name)!r}.")
+                raise InvalidTypeError(f"`{name}` must be a callable stage, but found {getattr(self, name)!r}.")
         try:
             terms = tuple(self.terms)
         except TypeError as err:
-            raise TypeError(f"`terms` must be a tuple of control terms, but found {self.terms!r}.") from err
+            raise InvalidTypeError(f"`terms` must be a tuple of control terms, but found {self.terms!r}.") from err
         for term in terms:
             if not callable(term):
-                raise TypeError(f"`terms` must hold callable control terms, but found {term!r}.")
+                raise InvalidTypeError(f"`terms` must hold callable control terms, but found {term!r}.")
         object.__setattr__(self, "terms", terms)
 
 
@@ -460,11 +461,11 @@ def _spatial_order(positions: FloatArray, cell: float) -> NDArray[np.intp]:
 
 def _check_call(state: State, params: Params, pipeline: Pipeline) -> None:
     if not isinstance(state, State):
-        raise TypeError(f"`state` must be a flocking.State, but found {type(state).__name__}.")
+        raise InvalidTypeError(f"`state` must be a flocking.State, but found {type(state).__name__}.")
     if not isinstance(params, Params):
-        raise TypeError(f"`params` must be a flocking.Params, but found {type(params).__name__}.")
+        raise InvalidTypeError(f"`params` must be a flocking.Params, but found {type(params).__name__}.")
     if not isinstance(pipeline, Pipeline):
-        raise TypeError(f"`pipeline` must be a flocking.Pipeline, but found {type(pipeline).__name__}.")
+        raise InvalidTypeError(f"`pipeline` must be a flocking.Pipeline, but found {type(pipeline).__name__}.")
 
 
 def step(
@@ -501,7 +502,7 @@ def step(
         If the agents are too crowded (see ``Params.max_crowding``), a control term returns other than
         finite (n, dim) accelerations, or the step takes a position or velocity beyond
         :data:`flocking.state.MAX_MAGNITUDE` (a diverging simulation).
-    TypeError
+    InvalidTypeError
         If an argument is of the wrong type, or the sensors are noisy and `rng` is missing.
 
     Time complexity: O(n log n + m) for n agents and m neighbour pairs.
@@ -575,7 +576,7 @@ def simulate(
         If `steps` is negative or `save_every` is not positive.
     InvalidStateError
         As :func:`step`.
-    TypeError
+    InvalidTypeError
         As :func:`step`, or if `stop_when_arrived` or `realtime` is not a bool or `callback` is not
         callable.
 
@@ -589,19 +590,13 @@ def simulate(
     (True, 0, True)
     """
     _check_call(state, params, pipeline)
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
-        raise InvalidParameterError(f"`steps` must be a non-negative integer, but found {steps!r}.")
-    if isinstance(save_every, bool) or not isinstance(save_every, int | np.integer) or save_every < 1:
-        raise InvalidParameterError(f"`save_every` must be a positive integer, but found {save_every!r}.")
-    if isinstance(resort_every, bool) or not isinstance(resort_every, int | np.integer) or resort_every < 0:
-        raise InvalidParameterError(
-            f"`resort_every` must be a non-negative integer, but found {resort_every!r}."
-        )
-    for name, flag in (("stop_when_arrived", stop_when_arrived), ("realtime", realtime)):
-        if not isinstance(flag, bool | np.bool_):
-            raise TypeError(f"`{name}` must be a bool, but found {flag!r}.")
+    count("steps", steps)
+    count("save_every", save_every, low=1)
+    count("resort_every", resort_every)
+    flag("stop_when_arrived", stop_when_arrived)
+    flag("realtime", realtime)
     if callback is not None and not callable(callback):
-        raise TypeError(f"`callback` must be callable or None, but found {callback!r}.")
+        raise InvalidTypeError(f"`callback` must be callable or None, but found {callback!r}.")
     ids = state.ids
     n0, dim = state.n, state.dim
     times: list[float] = []

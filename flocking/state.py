@@ -9,8 +9,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numpy.typing import ArrayLike, NDArray
+from numpy.typing import NDArray
 
+from ._checks import MAX_MAGNITUDE, as_vectors, bounded, too_large
 from .errors import InvalidStateError
 
 __all__ = [
@@ -22,46 +23,9 @@ __all__ = [
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
-#: Largest magnitude of a coordinate of a position, velocity or goal (and of a length or rate parameter,
-#: see :class:`~flocking.Params`): the model squares differences of coordinates and sums the squares over
-#: the dimensions, which must stay finite (``(2e150)^2 = 4e300``). Beyond it the arithmetic would overflow
-#: and silently turn forces into 0 or NaN. (Far below it, coordinates much larger than ``2^52 d`` already
-#: cannot resolve the lattice distance ``d``.)
-MAX_MAGNITUDE = 1e150
-
-
-def _too_large(name: str, array: FloatArray) -> InvalidStateError:
-    bad = np.argwhere(~(np.abs(array) <= MAX_MAGNITUDE))[0]
-    value = array[tuple(bad)]
-    index = tuple(bad.tolist())
-    if not np.isfinite(value):
-        return InvalidStateError(f"`{name}` must be finite, but found {value!r} at index {index}.")
-    return InvalidStateError(
-        f"`{name}` must be at most {MAX_MAGNITUDE:g} in magnitude, but found {value!r} at index {index}."
-    )
-
-
-def _bounded(array: FloatArray) -> bool:
-    """Whether every entry is within ``MAX_MAGNITUDE`` (False for NaN): two reductions, no temporary."""
-    return array.size == 0 or bool(array.max() <= MAX_MAGNITUDE and array.min() >= -MAX_MAGNITUDE)
-
-
-def _as_vectors(name: str, value: ArrayLike, shape: tuple[int, ...] | None = None) -> FloatArray:
-    """`value` as an (n, dim) float64 array of finite entries within ``MAX_MAGNITUDE``, or an error
-    naming `name`."""
-    try:
-        array = np.asarray(value, dtype=np.float64)
-    except (TypeError, ValueError) as err:
-        raise InvalidStateError(f"`{name}` must be an (n, dim) array of reals, but found {value!r}.") from err
-    if array.ndim != 2 or array.shape[1] < 1:
-        raise InvalidStateError(f"`{name}` must be an (n, dim) array, but found shape {array.shape}.")
-    if shape is not None and array.shape != shape:
-        raise InvalidStateError(
-            f"`{name}` must have shape {shape} like `positions`, but found {array.shape}."
-        )
-    if not _bounded(array):
-        raise _too_large(name, array)
-    return array
+# The array checks live in ._checks; the old private names stay for the modules that still import them.
+_too_large = too_large
+_bounded = bounded
 
 
 @dataclass(frozen=True)
@@ -112,12 +76,12 @@ class State:
     time: float = 0.0
 
     def __post_init__(self) -> None:
-        positions = _as_vectors("positions", self.positions)
+        positions = as_vectors("positions", self.positions)
         shape = positions.shape
         velocities = (
-            np.zeros(shape) if self.velocities is None else _as_vectors("velocities", self.velocities, shape)
+            np.zeros(shape) if self.velocities is None else as_vectors("velocities", self.velocities, shape)
         )
-        goals = positions.copy() if self.goals is None else _as_vectors("goals", self.goals, shape)
+        goals = positions.copy() if self.goals is None else as_vectors("goals", self.goals, shape)
         if self.ids is None:
             ids = np.arange(shape[0], dtype=np.int64)
         else:
@@ -166,8 +130,8 @@ class State:
         simulator's own results): only that positions and velocities are finite and within
         ``MAX_MAGNITUDE`` is checked, so a diverging simulation still fails loudly."""
         for name, value in (("positions", positions), ("velocities", velocities)):
-            if not _bounded(value):
-                raise _too_large(name, value)
+            if not bounded(value):
+                raise too_large(name, value)
         new = object.__new__(cls)
         for name, value in (
             ("positions", positions),
