@@ -17,8 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from . import metrics
-from ._checks import count, gain
+from . import _checks, metrics
 from .errors import InvalidParameterError, InvalidStateError
 from .obstacles import Obstacles
 from .state import Trajectory
@@ -259,8 +258,8 @@ def animate(
     if path.suffix not in (".gif", ".mp4"):
         raise InvalidParameterError(f"`path` must end in .gif or .mp4, but found {str(path)!r}.")
     for name, value, low in (("every", every, 1), ("fps", fps, 1), ("dpi", dpi, 1), ("trail", trail, 0)):
-        count(name, value, low=low)
-    gain("view", view, positive=True, high=math.inf)
+        _checks.count(name, value, low=low)
+    _checks.gain("view", view, positive=True, high=math.inf)
     if not len(traj.times):
         raise InvalidStateError("`traj` must have at least one frame to animate, but found none.")
     column = None

@@ -11,8 +11,6 @@ import math
 from dataclasses import dataclass, field
 from enum import StrEnum
 
-import numpy as np
-
 from ._checks import MAX_MAGNITUDE, real, unit_interval
 from .errors import InvalidParameterError
 

@@ -208,7 +208,9 @@ def sense(
     if params.position_noise == 0.0 and params.velocity_noise == 0.0:
         return Observations(q, p, state.goals, i, j, dq, dp, mutual=True)
     if not isinstance(rng, np.random.Generator):
-        raise InvalidTypeError(f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}.")
+        raise InvalidTypeError(
+            f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}."
+        )
     i, j = np.concatenate([i, j]), np.concatenate([j, i])
     dq = np.concatenate([dq, -dq])
     dp = np.concatenate([dp, -dp])
@@ -423,11 +425,15 @@ class Pipeline:
             raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
         for name in ("select", "sense", "autopilot", "actuate", "integrate", "arrive"):
             if not callable(getattr(self, name)):
-                raise InvalidTypeError(f"`{name}` must be a callable stage, but found {getattr(self, name)!r}.")
+                raise InvalidTypeError(
+                    f"`{name}` must be a callable stage, but found {getattr(self, name)!r}."
+                )
         try:
             terms = tuple(self.terms)
         except TypeError as err:
-            raise InvalidTypeError(f"`terms` must be a tuple of control terms, but found {self.terms!r}.") from err
+            raise InvalidTypeError(
+                f"`terms` must be a tuple of control terms, but found {self.terms!r}."
+            ) from err
         for term in terms:
             if not callable(term):
                 raise InvalidTypeError(f"`terms` must hold callable control terms, but found {term!r}.")
@@ -465,7 +471,9 @@ def _check_call(state: State, params: Params, pipeline: Pipeline) -> None:
     if not isinstance(params, Params):
         raise InvalidTypeError(f"`params` must be a flocking.Params, but found {type(params).__name__}.")
     if not isinstance(pipeline, Pipeline):
-        raise InvalidTypeError(f"`pipeline` must be a flocking.Pipeline, but found {type(pipeline).__name__}.")
+        raise InvalidTypeError(
+            f"`pipeline` must be a flocking.Pipeline, but found {type(pipeline).__name__}."
+        )
 
 
 def step(
