@@ -18,9 +18,10 @@ from .model import (
     sigma_norm,
 )
 from .neighbours import dense_neighbours, select_neighbours
-from .obstacles import BoundaryPoints, Obstacles, ZoneRepulsion
+from .control import Migration, ZoneRepulsion
+from .obstacles import BoundaryPoints, Obstacles
 from .params import Direction, Params
-from .routes import Migration, Routes
+from .routes import Routes
 from .sim import (
     DEFAULT_PIPELINE,
     ControlTerm,

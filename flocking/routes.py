@@ -43,9 +43,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .control import Migration  # re-exported: its home is flocking.control
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
-from .sim import DEFAULT_PIPELINE, ControlTerm, Observations, Pipeline
+from .sim import DEFAULT_PIPELINE, ControlTerm, Pipeline
 from .state import MAX_MAGNITUDE, State, _bounded
 
 __all__ = [
@@ -456,61 +457,3 @@ class Routes:
         Pipeline
         """
         return replace(base, arrive=self.arrive, terms=(*base.terms, *terms))
-
-
-class Migration:
-    """Olfati-Saber's bounded navigational feedback towards each agent's current goal, a control term.
-
-    ``u_i = -c1 sigma_1(q_i - q_goal_i) - c2 p_i`` with ``sigma_1(z) = z / sqrt(1 + ||z||^2)``: a pull of
-    at most `c1` towards the goal (linear within about 1 m of it) and a velocity damping `c2`, so that a
-    lone agent cruises at ``c1 / c2`` and settles on its leg instead of orbiting. It replaces the model's
-    linear term, which must be off (``Params.c1 == 0``).
-
-    Parameters
-    ----------
-    c1 : float, keyword-only
-        Largest pull in m/s^2, >= 0.
-    c2 : float, keyword-only
-        Velocity damping in 1/s, > 0.
-
-    Raises
-    ------
-    InvalidParameterError
-        If a gain is out of range, or (when called) ``params.c1`` is not 0.
-
-    Examples
-    --------
-    >>> term = Migration(c1=1.0, c2=0.2)
-    >>> term.cruise_speed
-    5.0
-    """
-
-    def __init__(self, *, c1: float, c2: float) -> None:
-        for name, value in (("c1", c1), ("c2", c2)):
-            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-                raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-            if not value <= MAX_MAGNITUDE or value < 0 or (name == "c2" and value == 0):
-                kind = "positive" if name == "c2" else "non-negative"
-                raise InvalidParameterError(
-                    f"`{name}` must be {kind} and finite (at most {MAX_MAGNITUDE:g}), but found {value!r}."
-                )
-        self.c1, self.c2 = float(c1), float(c2)
-
-    def __repr__(self) -> str:
-        return f"Migration(c1={self.c1}, c2={self.c2})"
-
-    @property
-    def cruise_speed(self) -> float:
-        """Speed of a lone agent far from its goal, ``c1 / c2``."""
-        return self.c1 / self.c2
-
-    def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
-        """The accelerations (n, dim) towards the agents' current goals."""
-        if params.c1 != 0.0:
-            raise InvalidParameterError(
-                "Migration replaces the linear migration term: use Params(c1=0.0), "
-                f"but found c1={params.c1!r}."
-            )
-        z = observations.positions - observations.targets
-        scale = self.c1 / np.sqrt(1.0 + np.einsum("ij,ij->i", z, z))
-        return -scale[:, None] * z - self.c2 * observations.velocities
