@@ -6,6 +6,7 @@ stages over whole arrays of agents. Everything public is re-exported here.
 """
 
 from . import animation, metrics, scenarios
+from .control import Migration, ZoneRepulsion
 from .errors import FlockingError, InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import (
     bump,
@@ -18,7 +19,6 @@ from .model import (
     sigma_norm,
 )
 from .neighbours import dense_neighbours, select_neighbours
-from .control import Migration, ZoneRepulsion
 from .obstacles import BoundaryPoints, Obstacles
 from .params import Direction, Params
 from .routes import Routes

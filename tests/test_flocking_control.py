@@ -9,8 +9,17 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flocking
-from flocking import InvalidParameterError, Migration, Observations, Obstacles, Params, ZoneRepulsion
-from flocking import control, obstacles, routes
+from flocking import (
+    InvalidParameterError,
+    Migration,
+    Observations,
+    Obstacles,
+    Params,
+    ZoneRepulsion,
+    control,
+    obstacles,
+    routes,
+)
 
 
 def observations(q: np.ndarray, p: np.ndarray, targets: np.ndarray) -> Observations:
@@ -37,9 +46,7 @@ def _foot(q: np.ndarray, ring: np.ndarray) -> tuple[np.ndarray, float]:
     return feet[k], float(dist[k])
 
 
-def zone_repulsion_by_hand(
-    term: ZoneRepulsion, q: np.ndarray, p: np.ndarray, prm: Params
-) -> np.ndarray:
+def zone_repulsion_by_hand(term: ZoneRepulsion, q: np.ndarray, p: np.ndarray, prm: Params) -> np.ndarray:
     """Olfati-Saber's beta-agent term as documented, by brute force over agents, zones and edges, with the
     sigma-norm, the bump and sigma_1 written out."""
     obs = term.obstacles
