@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._geometry import swept_gap_sq
 from .control import Migration  # re-exported: its home is flocking.control
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
@@ -56,19 +57,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-
-
-def _swept_gap_sq(start: FloatArray, end: FloatArray, target: FloatArray) -> FloatArray:
-    """Squared distance from each `target` to the segment ``start -> end`` (rows)."""
-    flown = end - start
-    rel = target - start
-    length_sq = np.einsum("ij,ij->i", flown, flown)
-    along = np.divide(
-        np.einsum("ij,ij->i", rel, flown), length_sq, out=np.zeros(len(rel)), where=length_sq > 0
-    )
-    np.clip(along, 0.0, 1.0, out=along)
-    gap = rel - along[:, None] * flown
-    return np.einsum("ij,ij->i", gap, gap)
 
 
 class Routes:
@@ -402,7 +390,6 @@ class Routes:
         legs = self._legs(rows, state)
         last = self.counts[rows] - 1
         q = state.positions
-        before = q - params.dt * state.velocities
         moved = False
         for _ in range(self.waypoints.shape[1]):
             active = np.flatnonzero(legs < last)
@@ -413,7 +400,8 @@ class Routes:
             rel = q[active] - target
             passed = np.einsum("ij,ij->i", rel, self._normals[r, k]) >= 0.0
             passed &= np.einsum("ij,ij->i", rel, self._incoming[r, k]) >= -self.capture_radius
-            passed |= _swept_gap_sq(before[active], q[active], target) <= self.capture_radius**2
+            swept = swept_gap_sq(q[active], state.velocities[active], params.dt, target)
+            passed |= swept <= self.capture_radius**2
             if not passed.any():
                 break
             legs[active[passed]] += 1
@@ -442,8 +430,8 @@ class Routes:
             return state
         state, rows, legs = self._advance(state, params)
         final = legs == self.counts[rows] - 1
-        before = state.positions - params.dt * state.velocities
-        arrived = final & (_swept_gap_sq(before, state.positions, state.goals) <= params.arrival_radius**2)
+        swept = swept_gap_sq(state.positions, state.velocities, params.dt, state.goals)
+        arrived = final & (swept <= params.arrival_radius**2)
         return state.take(~arrived) if arrived.any() else state
 
     def pipeline(

@@ -26,6 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._checks import count, flag
+from ._geometry import swept_gap_sq
 from .errors import InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import flocking_control
 from .neighbours import _cell_order, select_neighbours
@@ -377,15 +378,9 @@ def arrive(state: State, params: Params, /) -> State:
     """
     if state.n == 0:
         return state
-    # coordinate by coordinate: much faster than row sums of (n, dim) arrays
-    flown = [params.dt * state.velocities[:, k] for k in range(state.dim)]
-    start = [state.goals[:, k] - state.positions[:, k] + flown[k] for k in range(state.dim)]  # goal - start
-    length_sq = sum(f * f for f in flown)
-    dot = sum(g * f for g, f in zip(start, flown, strict=True))
-    along = np.divide(dot, length_sq, out=np.zeros(state.n), where=length_sq > 0.0)
-    np.clip(along, 0.0, 1.0, out=along)
-    gap_sq = sum((g - along * f) ** 2 for g, f in zip(start, flown, strict=True))
-    arrived = gap_sq <= params.arrival_radius**2
+    arrived = (
+        swept_gap_sq(state.positions, state.velocities, params.dt, state.goals) <= params.arrival_radius**2
+    )
     return state.take(~arrived) if arrived.any() else state
 
 

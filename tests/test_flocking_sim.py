@@ -7,6 +7,7 @@ import math
 import re
 import time
 import warnings
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -17,6 +18,7 @@ from hypothesis.extra.numpy import arrays
 import flocking
 from flocking import InvalidParameterError, InvalidStateError, Params, State
 from flocking import model as model_module
+from flocking._geometry import swept_gap_sq
 
 from .strategies import flocking_params
 from .strategies import flocking_states as states
@@ -316,6 +318,27 @@ def test_arrival_is_swept_so_fast_agents_cannot_jump_over_their_goal() -> None:
     state = State([[1.5, 0.0]], [[30.0, 0.0]], [[0.0, 0.0]])
     assert flocking.arrive(state, Params(arrival_radius=1.0)).n == 0
     assert flocking.arrive(state, Params(arrival_radius=1.0, dt=0.01)).n == 1
+
+
+@given(
+    arrays(np.float64, st.tuples(st.integers(1, 8), st.integers(1, 3)), elements=st.floats(-50.0, 50.0)),
+    st.floats(0.0, 2.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_swept_gap_is_the_exact_distance_to_the_segment_flown(q: np.ndarray, dt: float, seed: int) -> None:
+    """The one swept test of arrive and Routes.arrive, against an exact Fraction point-segment distance."""
+    rng = np.random.default_rng(seed)
+    p = rng.normal(0.0, 20.0, q.shape) * rng.integers(0, 2, (len(q), 1))  # some agents at rest
+    targets = rng.uniform(-60.0, 60.0, q.shape)
+    got = swept_gap_sq(q, p, dt, targets)
+    for k in range(len(q)):
+        end = [Fraction(x) for x in q[k]]
+        flown = [Fraction(dt) * Fraction(v) for v in p[k]]
+        rel = [Fraction(t) - e + f for t, e, f in zip(targets[k], end, flown, strict=True)]  # target - start
+        length = sum(f * f for f in flown)
+        along = min(max(sum(r * f for r, f in zip(rel, flown, strict=True)) / length, 0), 1) if length else 0
+        exact = float(sum((r - along * f) ** 2 for r, f in zip(rel, flown, strict=True)))
+        assert got[k] == pytest.approx(exact, rel=1e-9, abs=1e-9)
 
 
 def test_noisy_sensors_are_reproducible_with_a_seed_and_need_a_generator() -> None:
