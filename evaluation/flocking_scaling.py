@@ -2,9 +2,10 @@
 
 For N = 10^2 ... 10^5 agents at a fixed density (about 10 neighbours within ``r`` each) it times
 :func:`flocking.simulate` (per step, best of several runs of a few steps) and, side by side in the same
-process, a dense O(N^2) numpy reference of the same model, and prints agent-steps per second, the ratio
-between them, the real-time factor at ``dt = 0.1`` s and the peak memory traced during a step. The dense
-reference is skipped (and its time extrapolated as N^2, marked ``~``) where a step would take too long.
+process, the dense O(N^2) numpy reference of the same model (``flocking._dense``, which the tests compare
+the fast path with), and prints agent-steps per second, the ratio between them, the real-time factor at
+``dt = 0.1`` s and the peak memory traced during a step. The dense reference is skipped (and its time
+extrapolated as N^2, marked ``~``) where a step would take too long.
 With ``--profile`` it also prints, for the largest N, the time of each stage of one step (best of a few).
 """
 
@@ -20,40 +21,10 @@ import numpy as np
 
 import flocking
 from flocking import Params, State
+from flocking._dense import dense_step  # the one dense reference of the model, shared with the tests
 
 #: Largest N for which the dense reference is actually run.
 DENSE_MAX = 10_000
-
-
-def dense_step(state: State, params: Params, block: int = 512) -> State:
-    """One step of the same model (heading ``c_d``, normalised gradient, ideal actuators) with every pair
-    of agents evaluated: O(N^2) time, O(block N) memory. Arrivals are not removed."""
-    q, p, g = state.positions, state.velocities, state.goals
-    n = len(q)
-    u = np.zeros_like(q)
-    v_opt = g - q
-    for lo in range(0, n, block):
-        rows = slice(lo, min(lo + block, n))
-        dq = q[None, :, :] - q[rows, None, :]  # (b, n, dim): q_j - q_i
-        dp = p[None, :, :] - p[rows, None, :]
-        sq = (dq * dq).sum(axis=-1)
-        mask = sq < params.r**2
-        mask[np.arange(rows.stop - lo), np.arange(lo, rows.stop)] = False
-        root = np.sqrt(1.0 + params.eps * sq)
-        z = (root - 1.0) / params.eps
-        a_ij = flocking.bump(z / params.r_alpha, h=params.h) * mask
-        phi_alpha = a_ij * flocking.phi(z - params.d_alpha, a=params.a, b=params.b)
-        vo = v_opt[rows, None, :]
-        dot = (vo * p[None, :, :]).sum(axis=-1)
-        norms = np.sqrt((vo * vo).sum(axis=-1) * (p * p).sum(axis=-1)[None, :])
-        c_d = 0.5 * (np.divide(dot, norms, out=np.zeros_like(dot), where=norms > 0) + 1.0)
-        c_ij = np.where(z < params.d_alpha, 1.0, c_d)
-        count = np.maximum(mask.sum(axis=1), 1)[:, None]
-        u[rows] = ((c_ij * phi_alpha / root)[..., None] * dq).sum(axis=1) / count
-        u[rows] += ((c_d * a_ij)[..., None] * dp).sum(axis=1)
-    u -= params.c1 * (q - g) + params.c2 * p
-    v = p + params.dt * u
-    return State(q + params.dt * v, v, g, state.ids, state.time + params.dt)
 
 
 def scenario(n: int, dim: int, params: Params, seed: int = 0) -> State:

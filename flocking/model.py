@@ -279,7 +279,15 @@ def psi_alpha(z: ArrayLike, /, *, params: Params = _DEFAULT) -> FloatArray:
 
 def _cosine(u: FloatArray, v: FloatArray) -> FloatArray:
     dot = np.einsum("...i,...i->...", u, v)
-    norms = np.sqrt(np.einsum("...i,...i->...", u, u) * np.einsum("...i,...i->...", v, v))
+    uu, vv = np.einsum("...i,...i->...", u, u), np.einsum("...i,...i->...", v, v)
+    with np.errstate(over="ignore", under="ignore"):
+        product = uu * vv
+    norms = np.sqrt(product)
+    # where the product of the squares under- or overflows (norms below about 1e-77 or above 1e77), the
+    # product of the norms instead
+    lost = (product < np.finfo(np.float64).tiny) | ~np.isfinite(norms)
+    if lost.any():
+        norms = np.where(lost, np.sqrt(uu) * np.sqrt(vv), norms)
     cos = np.divide(dot, norms, out=np.zeros_like(dot), where=norms > 0.0)
     return np.clip(cos, -1.0, 1.0, out=cos)
 

@@ -155,3 +155,11 @@ def test_pair_kernel_bump_series_equals_the_cosine_and_is_exact_at_its_ends() ->
     i, j = np.array([0]), np.array([1])
     u = flocking.flocking_control(q, q, q, i, j, q[j] - q[i], np.ones((1, 2)), params=Params(c1=0.0))
     assert (u == 0.0).all()
+
+
+@pytest.mark.parametrize("scale", [1e-131, 1e-100, 1e100, 1e150])
+def test_direction_coefficient_of_tiny_and_huge_vectors_is_their_cosine(scale: float) -> None:
+    """The squared norms' product under- or overflowed: c_d of parallel vectors came out 1/2, not 1."""
+    u = np.array([[1.0, 1.0], [1.0, 0.0]]) * scale
+    v = np.array([[3.0, 3.0], [0.0, -2.0]]) * scale
+    np.testing.assert_allclose(flocking.direction_coefficient(u, v), [1.0, 0.5], rtol=1e-15)

@@ -18,6 +18,7 @@ from hypothesis.extra.numpy import arrays
 import flocking
 from flocking import InvalidParameterError, InvalidStateError, Params, State
 from flocking import model as model_module
+from flocking._dense import dense_control
 from flocking._geometry import swept_gap_sq
 
 from .strategies import flocking_params
@@ -112,12 +113,25 @@ def fast_control(state: State, prm: Params, *, mutual: bool = True, workers: int
     )
 
 
+# --- the shared dense reference is the report's control law -----------------------------------------------
+
+
+@settings(max_examples=60)
+@given(states(max_n=20), model_params, st.integers(1, 8))
+def test_dense_reference_matches_the_control_law_pair_by_pair(state: State, prm: Params, block: int) -> None:
+    """flocking._dense (the one dense reference, also timed by evaluation/flocking_scaling.py) against the
+    control law written out with ``math``, in blocks of any size."""
+    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    got = dense_control(state.positions, state.velocities, state.goals, params=prm, block=block)
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+
+
 # --- the fast forces equal the references ----------------------------------------------------------------
 
 
 @given(states(), model_params, st.booleans())
 def test_fast_forces_match_dense_reference(state: State, prm: Params, mutual: bool) -> None:
-    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=prm)
     np.testing.assert_allclose(fast_control(state, prm, mutual=mutual), expected, rtol=1e-9, atol=1e-9)
 
 
@@ -130,7 +144,7 @@ def test_threaded_forces_match_dense_reference(state: State, prm: Params) -> Non
         fast = fast_control(state, prm, workers=2)
     finally:
         model_module._BLOCK = original
-    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=prm)
     np.testing.assert_allclose(fast, expected, rtol=1e-9, atol=1e-9)
 
 
@@ -141,6 +155,8 @@ def test_reduces_to_olfati_saber_algorithm2(state: State, c1: float, c2: float, 
     prm = Params(direction="none", normalise=False, c1=c1, c2=c2)
     expected = olfati_saber_algorithm2(state.positions, state.velocities, q_r, c1, c2)
     np.testing.assert_allclose(fast_control(common, prm), expected, rtol=1e-9, atol=1e-9)
+    reference = dense_control(common.positions, common.velocities, common.goals, params=prm)
+    np.testing.assert_allclose(reference, expected, rtol=1e-9, atol=1e-9)
     # and one step is the semi-implicit Euler step of the double integrator q' = p, p' = u
     after = flocking.step(common, Params(direction="none", normalise=False, c1=c1, c2=c2, arrival_radius=0.0))
     if after.n == common.n:
@@ -522,7 +538,7 @@ def test_single_precision_forces_match_dense_reference_to_1e_5(state: State, prm
             "precision": "float32",
         }
     )
-    expected = reference_control(state.positions, state.velocities, state.goals, single)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=single)
     fast = fast_control(state, single)
     assert fast.dtype == np.float64
     np.testing.assert_allclose(fast, expected, rtol=1e-5, atol=1e-5)
@@ -541,7 +557,7 @@ def test_single_precision_keeps_the_exact_cut_off_at_r() -> None:
 def test_tiny_eps_forces_match_the_reference(state: State, eps: float, mode: str) -> None:
     # Params(eps=1e-18) was a ZeroDivisionError in the model (r_alpha computed as 0)
     prm = Params(eps=eps, direction=mode)
-    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=prm)
     np.testing.assert_allclose(fast_control(state, prm), expected, rtol=1e-9, atol=1e-9)
     assert np.isfinite(flocking.step(state, prm).positions).all()
 
