@@ -18,7 +18,7 @@ from .model import (
     sigma_grad,
     sigma_norm,
 )
-from .neighbours import dense_neighbours, select_neighbours
+from .neighbours import NeighbourList, NeighbourSearch, dense_neighbours, select_neighbours
 from .obstacles import BoundaryPoints, Obstacles
 from .params import Direction, Params
 from .routes import Routes
@@ -48,6 +48,8 @@ __all__ = [
     "InvalidStateError",
     "InvalidTypeError",
     "Migration",
+    "NeighbourList",
+    "NeighbourSearch",
     "Observations",
     "Obstacles",
     "Params",

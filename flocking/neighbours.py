@@ -11,6 +11,7 @@ import itertools
 import math
 import threading
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import NDArray
@@ -20,6 +21,8 @@ from ._checks import bounded, positive, real, too_large
 from .errors import InvalidParameterError, InvalidStateError
 
 __all__ = [
+    "NeighbourList",
+    "NeighbourSearch",
     "dense_neighbours",
     "select_neighbours",
 ]
@@ -401,3 +404,137 @@ def dense_neighbours(positions: NDArray[np.float64], radius: float, /) -> tuple[
     close = np.einsum("ijk,ijk->ij", diff, diff) <= radius * radius
     i, j = np.nonzero(np.triu(close, k=1))
     return i.astype(np.intp), j.astype(np.intp)
+
+
+@dataclass(frozen=True)
+class NeighbourList:
+    """The pairs of agents within range that a :class:`NeighbourSearch` found, and that search.
+
+    Attributes
+    ----------
+    i, j : (m,) int ndarray
+        The pairs, ``i < j`` (as :func:`select_neighbours`).
+    search : NeighbourSearch
+        The search that found them; :meth:`update` repeats it.
+    """
+
+    i: IntArray
+    j: IntArray
+    search: NeighbourSearch
+
+    def __len__(self) -> int:
+        return len(self.i)
+
+    def update(self, positions: NDArray[np.float64], /) -> NeighbourList:
+        """The pairs of the same search at new `positions` (numpy arrays grow as needed, so unlike jax-md
+        there is no capacity to overflow: this is a new search).
+
+        Parameters
+        ----------
+        positions : (n, dim) ndarray
+            Agent positions (any number of agents).
+
+        Returns
+        -------
+        NeighbourList
+        """
+        return self.search.allocate(positions)
+
+
+@dataclass(frozen=True)
+class NeighbourSearch:
+    """The neighbour search of the simulator, in the manner of jax-md's neighbour list: settings checked
+    once, then :meth:`allocate` (and :meth:`NeighbourList.update`) per set of positions, and the
+    :meth:`spatial_order` of rows that makes the search (and the rest of a step) hit the cache.
+
+    Parameters
+    ----------
+    radius : float
+        Selection radius, > 0 (infinite selects every pair).
+    workers : int, keyword-only
+        1 or 2 threads.
+    max_pairs : float or None, keyword-only
+        Most candidate pairs to examine, >= 0; ``None`` means no bound (see :func:`select_neighbours`).
+
+    Raises
+    ------
+    InvalidParameterError
+        If `radius` is not positive, `workers` is not 1 or 2 or `max_pairs` is not a non-negative number.
+
+    Examples
+    --------
+    >>> search = NeighbourSearch(2.0)
+    >>> found = search.allocate(np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0]]))
+    >>> found.i.tolist(), found.j.tolist()
+    ([0], [1])
+    >>> moved = found.update(np.array([[0.0, 0.0], [3.0, 0.0], [4.0, 0.0]]))
+    >>> moved.i.tolist(), moved.j.tolist()
+    ([1], [2])
+    """
+
+    radius: float
+    workers: int = field(default=1, kw_only=True)
+    max_pairs: float | None = field(default=None, kw_only=True)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "radius", positive("radius", self.radius, allow_inf=True))
+        if self.workers not in (1, 2):
+            raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
+        if self.max_pairs is not None:
+            object.__setattr__(self, "max_pairs", _check_max_pairs(self.max_pairs))
+
+    def allocate(self, positions: NDArray[np.float64], /) -> NeighbourList:
+        """Every unordered pair of agents at Euclidean distance ``<= radius``, by :func:`select_neighbours`.
+
+        Parameters
+        ----------
+        positions : (n, dim) ndarray
+            Agent positions, finite and at most :data:`flocking.state.MAX_MAGNITUDE` in magnitude.
+
+        Returns
+        -------
+        NeighbourList
+
+        Raises
+        ------
+        InvalidStateError
+            As :func:`select_neighbours`.
+
+        Time complexity: O(n log n + m) for n agents and m pairs.
+        """
+        i, j = select_neighbours(positions, self.radius, workers=self.workers, max_pairs=self.max_pairs)
+        return NeighbourList(i, j, self)
+
+    def spatial_order(self, positions: NDArray[np.float64], /) -> IntArray:
+        """The row order that sorts agents by grid cell, so that neighbours are near each other in memory:
+        the search, the gathers and the scatters of a step then hit the cache.
+
+        It is the cell order of the cell list (in which a later search needs no sort of its own and
+        returns pairs sorted by ``i``), or where the k-d tree is used, the order of cells of side `radius`.
+
+        Parameters
+        ----------
+        positions : (n, dim) ndarray
+            Agent positions.
+
+        Returns
+        -------
+        (n,) int ndarray
+            A permutation of the rows.
+
+        Time complexity: O(n log n).
+        """
+        positions = _check_positions(positions)
+        order = _cell_order(positions, self.radius)
+        if order is not None:
+            return order
+        if len(positions) < 2:
+            return np.arange(len(positions), dtype=np.intp)
+        cells = np.floor((positions - positions.min(axis=0)) / self.radius)
+        if math.prod(float(x) + 1.0 for x in cells.max(axis=0)) >= 2.0**62:  # one int64 key would overflow
+            return np.lexsort(cells.T[::-1])
+        cells = cells.astype(np.int64)
+        key = np.zeros(len(positions), dtype=np.int64)
+        for k in range(positions.shape[1]):
+            key = key * (int(cells[:, k].max()) + 1) + cells[:, k]
+        return np.argsort(key, kind="stable")

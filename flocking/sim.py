@@ -16,7 +16,6 @@ of arrays; a :class:`Pipeline` names the six, so any of them can be replaced, an
 
 from __future__ import annotations
 
-import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -29,7 +28,7 @@ from ._checks import count, flag
 from ._geometry import swept_gap_sq
 from .errors import InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import flocking_control
-from .neighbours import _cell_order, select_neighbours
+from .neighbours import NeighbourSearch, select_neighbours
 from .params import Params
 from .state import State, Trajectory, _bounded, _too_large
 
@@ -442,24 +441,6 @@ _RESORT_MIN = 5_000
 DEFAULT_PIPELINE = Pipeline()
 
 
-def _spatial_order(positions: FloatArray, cell: float) -> NDArray[np.intp]:
-    """Row order that sorts agents by the grid cell they are in, so that neighbours are near each other in
-    memory: the neighbour search, the gathers and the scatters then hit the cache. It is the cell order
-    of the cell list within `cell` (which then needs no sort of its own), or where the k-d tree is used,
-    the order of cells of side `cell`."""
-    order = _cell_order(positions, cell)
-    if order is not None:
-        return order
-    cells = np.floor((positions - positions.min(axis=0)) / cell)
-    if math.prod(float(x) + 1.0 for x in cells.max(axis=0)) >= 2.0**62:  # one int64 key would overflow
-        return np.lexsort(cells.T[::-1])
-    cells = cells.astype(np.int64)
-    key = np.zeros(len(positions), dtype=np.int64)
-    for k in range(positions.shape[1]):
-        key = key * (int(cells[:, k].max()) + 1) + cells[:, k]
-    return np.argsort(key, kind="stable")
-
-
 def _check_call(state: State, params: Params, pipeline: Pipeline) -> None:
     if not isinstance(state, State):
         raise InvalidTypeError(f"`state` must be a flocking.State, but found {type(state).__name__}.")
@@ -629,11 +610,12 @@ def simulate(
         frames_p.append(p)
 
     record(state)
+    search = NeighbourSearch(params.selection_radius)
     start_wall, start_sim = _time.perf_counter(), state.time
     taken = 0
     while taken < steps and not (stop_when_arrived and state.n == 0):
         if resort_every and taken % resort_every == 0 and state.n > _RESORT_MIN:
-            state = state.take(_spatial_order(state.positions, params.selection_radius))
+            state = state.take(search.spatial_order(state.positions))
         new = step(state, params, rng=rng, pipeline=pipeline)
         taken += 1
         if new.n < state.n:

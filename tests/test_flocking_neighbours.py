@@ -67,11 +67,7 @@ def cells_per_agent(limit: int) -> Iterator[None]:
 
 
 def _in_cell_order(points: np.ndarray, radius: float) -> np.ndarray:
-    if len(points) < 2:
-        return points
-    cells = neighbours_module._cell_keys([points[:, k].copy() for k in range(points.shape[1])], radius)
-    assert cells is not None
-    return points[np.argsort(cells[0], kind="stable")]
+    return points[flocking.NeighbourSearch(radius).spatial_order(points)]
 
 
 def grid_pairs(
@@ -276,3 +272,57 @@ def test_sure_pairs_is_a_lower_bound_on_the_pairs(points_radius: tuple[np.ndarra
     assert sure <= len(as_set(flocking.dense_neighbours(points, radius)))
     coincident = np.repeat(points[:1], len(points), axis=0)
     assert neighbours_module._sure_pairs(coincident, radius) == len(points) * (len(points) - 1) // 2
+
+
+# --- the allocate/update pair --------------------------------------------------------------------------
+
+
+@settings(max_examples=40)
+@given(scaled_point_sets(), st.sampled_from([1, 2]))
+def test_allocate_and_update_find_the_pairs_of_the_brute_force(
+    points_radius: tuple[np.ndarray, float], workers: int
+) -> None:
+    points, radius = points_radius
+    search = flocking.NeighbourSearch(radius, workers=workers)
+    found = search.allocate(points)
+    assert found.search is search and len(found) == len(found.i)
+    assert as_set((found.i, found.j)) == as_set(flocking.dense_neighbours(points, radius))
+    moved = points[::-1] * 0.5
+    again = found.update(moved)
+    assert as_set((again.i, again.j)) == as_set(flocking.dense_neighbours(moved, radius))
+
+
+@settings(max_examples=40)
+@given(scaled_point_sets())
+def test_spatial_order_is_a_permutation_after_which_pairs_come_sorted_by_i(
+    points_radius: tuple[np.ndarray, float],
+) -> None:
+    points, radius = points_radius
+    order = flocking.NeighbourSearch(radius).spatial_order(points)
+    assert sorted(order.tolist()) == list(range(len(points)))
+    if len(points) >= 1_000:  # the cell list (the k-d tree below 1,000 agents returns pairs in any order)
+        i, _ = flocking.select_neighbours(points[order], radius)
+        assert (np.diff(i) >= 0).all()
+
+
+def test_spatial_order_beyond_the_cell_list_sorts_by_grid_cell() -> None:
+    rng = np.random.default_rng(4)
+    points = rng.uniform(0.0, 100.0, (500, 4))  # 4-D: no cell list
+    order = flocking.NeighbourSearch(10.0).spatial_order(points)
+    cells = np.floor((points[order] - points.min(axis=0)) / 10.0)
+    keys = [tuple(c) for c in cells.tolist()]
+    assert keys == sorted(keys)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "fragment"),
+    [
+        ({"radius": 0.0}, "`radius` must be positive"),
+        ({"radius": math.nan}, "`radius` must be positive"),
+        ({"radius": 1.0, "workers": 3}, "`workers` must be 1 or 2, but found 3."),
+        ({"radius": 1.0, "max_pairs": -1}, "`max_pairs` must be None or a non-negative number"),
+    ],
+)
+def test_search_settings_are_checked_once(kwargs: dict[str, float], fragment: str) -> None:
+    with pytest.raises(InvalidParameterError, match=re.escape(fragment)):
+        flocking.NeighbourSearch(**kwargs)
