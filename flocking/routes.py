@@ -43,6 +43,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import gain, real
 from ._geometry import swept_gap_sq
 from .control import Migration  # re-exported: its home is flocking.control
 from .errors import InvalidParameterError, InvalidStateError
@@ -110,16 +111,7 @@ class Routes:
     def __init__(
         self, routes: Sequence[Any], /, *, ids: ArrayLike | None = None, capture_radius: float = 10.0
     ) -> None:
-        if isinstance(capture_radius, bool) or not isinstance(capture_radius, int | float | np.number):
-            raise InvalidParameterError(
-                f"`capture_radius` must be a real number, but found {capture_radius!r}."
-            )
-        if not 0 <= capture_radius <= MAX_MAGNITUDE:
-            raise InvalidParameterError(
-                f"`capture_radius` must be non-negative and finite (at most {MAX_MAGNITUDE:g}), "
-                f"but found {capture_radius!r}."
-            )
-        self.capture_radius = float(capture_radius)
+        self.capture_radius = gain("capture_radius", capture_radius)
         lists: list[FloatArray] = []
         dim = None
         for index, route in enumerate(routes):
@@ -127,7 +119,7 @@ class Routes:
                 w = np.asarray(getattr(route, "waypoints", route), dtype=np.float64)
             except (TypeError, ValueError) as err:
                 raise InvalidStateError(
-                    f"`routes[{index}]` must be an (m, dim) array of reals: {err}"
+                    f"`routes[{index}]` must be an (m, dim) array of reals, but found {type(route).__name__} ({err})."
                 ) from err
             if w.ndim != 2 or len(w) == 0 or w.shape[1] < 1:
                 raise InvalidStateError(
@@ -262,10 +254,7 @@ class Routes:
                 raise InvalidStateError(
                     f"`{name}` must be finite, but found {points[row].tolist()} at row {row}."
                 )
-        if isinstance(margin, bool) or not isinstance(margin, int | float | np.floating | np.integer):
-            raise InvalidParameterError(f"`margin` must be a real number, but found {margin!r}.")
-        if not (math.isfinite(margin) and margin >= 0):
-            raise InvalidParameterError(f"`margin` must be non-negative and finite, but found {margin!r}.")
+        gain("margin", margin, high=math.inf)
         if planner not in nfz.planners():
             raise InvalidParameterError(
                 f"`planner` must be one of {sorted(nfz.planners())}, but found {planner!r}."
@@ -329,12 +318,8 @@ class Routes:
         InvalidParameterError
             If `speed` is negative or not finite, or `time` not finite.
         """
-        for name, value, low in (("speed", speed, 0.0), ("time", time, -math.inf)):
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-                raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-            if not (math.isfinite(value) and value >= low):
-                kind = "non-negative and finite" if name == "speed" else "finite"
-                raise InvalidParameterError(f"`{name}` must be {kind}, but found {value!r}.")
+        gain("speed", speed, high=math.inf)
+        real("time", time)
         q = self.waypoints[:, 0].copy()
         goals = self.waypoints[:, 1].copy()
         leg = goals - q

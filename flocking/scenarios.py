@@ -78,8 +78,7 @@ def pav_physics(scale: float = 1.0, *, dt: float = 0.1) -> tuple[Params, Migrati
     scale-invariant, so this is close to, not exactly, the same flight). ``scale=5`` flies at 25 m/s with
     a 35 m lattice, a PAV's cruise on a real map.
     """
-    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
-        raise InvalidParameterError(f"`scale` must be a positive real, but found {scale!r}.")
+    _real("scale", scale, low=0.0, strict=True)
     p = PAV_PARAMS
     params = replace(
         p,
@@ -228,8 +227,7 @@ def two_streams(
     Scenario
         ``groups`` is the stream of each agent.
     """
-    if isinstance(per_stream, bool) or not isinstance(per_stream, int) or per_stream < 1:
-        raise InvalidParameterError(f"`per_stream` must be a positive integer, but found {per_stream!r}.")
+    _count("per_stream", per_stream, low=1)
     shared = _real("shared", shared, low=0.0, strict=True)
     approach = _real("approach", approach, low=0.0, strict=True)
     lane = _real("lane", lane)
