@@ -119,7 +119,8 @@ class Routes:
                 w = np.asarray(getattr(route, "waypoints", route), dtype=np.float64)
             except (TypeError, ValueError) as err:
                 raise InvalidStateError(
-                    f"`routes[{index}]` must be an (m, dim) array of reals, but found {type(route).__name__} ({err})."
+                    f"`routes[{index}]` must be an (m, dim) array of reals, "
+                    f"but found {type(route).__name__} ({err})."
                 ) from err
             if w.ndim != 2 or len(w) == 0 or w.shape[1] < 1:
                 raise InvalidStateError(
