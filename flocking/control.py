@@ -7,6 +7,8 @@ accelerations, built on the model's functions (:func:`~flocking.sigma_norm`, :fu
 - :class:`Migration`: Olfati-Saber's bounded navigational feedback towards each agent's current goal;
 - :class:`ZoneRepulsion`: Olfati-Saber's beta-agent repulsion from no-fly zones.
 
+The coming safety layer (a filter on the commanded accelerations) belongs here too.
+
 The terms are also importable from where they were first written (``flocking.routes.Migration``,
 ``flocking.obstacles.ZoneRepulsion``) and from :mod:`flocking`.
 """
