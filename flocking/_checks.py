@@ -28,6 +28,7 @@ __all__ = [
     "real",
     "too_large",
     "unit_interval",
+    "workers",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -138,6 +139,19 @@ def count(name: str, value: object, /, *, low: int = 0) -> int:
         kind = {0: "a non-negative integer", 1: "a positive integer"}.get(low, f"an integer >= {low}")
         raise InvalidParameterError(f"`{name}` must be {kind}, but found {value!r}.")
     return int(value)
+
+
+def workers(value: object, /) -> int:
+    """`value` as a number of threads, 1 or 2.
+
+    Raises
+    ------
+    InvalidParameterError
+        ``"`workers` must be 1 or 2, ..."``.
+    """
+    if isinstance(value, bool | np.bool_) or value not in (1, 2):
+        raise InvalidParameterError(f"`workers` must be 1 or 2, but found {value!r}.")
+    return int(value)  # type: ignore[call-overload]
 
 
 def flag(name: str, value: object, /) -> bool:

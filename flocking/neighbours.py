@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from . import _checks
 from ._checks import bounded, positive, real, too_large
 from .errors import InvalidParameterError, InvalidStateError
 
@@ -315,8 +316,7 @@ def select_neighbours(
     ([0], [1])
     """
     radius = positive("radius", radius, allow_inf=True)
-    if workers not in (1, 2):
-        raise InvalidParameterError(f"`workers` must be 1 or 2, but found {workers!r}.")
+    _checks.workers(workers)
     bound = _check_max_pairs(max_pairs)
     positions = _check_positions(positions)
     n = len(positions)
@@ -478,8 +478,7 @@ class NeighbourSearch:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "radius", positive("radius", self.radius, allow_inf=True))
-        if self.workers not in (1, 2):
-            raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
+        _checks.workers(self.workers)
         if self.max_pairs is not None:
             object.__setattr__(self, "max_pairs", _check_max_pairs(self.max_pairs))
 

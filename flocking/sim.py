@@ -24,9 +24,10 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _checks
 from ._checks import count, flag
 from ._geometry import swept_gap_sq
-from .errors import InvalidParameterError, InvalidStateError, InvalidTypeError
+from .errors import InvalidStateError, InvalidTypeError
 from .model import flocking_control
 from .neighbours import NeighbourSearch, select_neighbours
 from .params import Params
@@ -415,8 +416,7 @@ class Pipeline:
     workers: int = 1
 
     def __post_init__(self) -> None:
-        if self.workers not in (1, 2):
-            raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
+        _checks.workers(self.workers)
         for name in ("select", "sense", "autopilot", "actuate", "integrate", "arrive"):
             if not callable(getattr(self, name)):
                 raise InvalidTypeError(
