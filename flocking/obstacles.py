@@ -24,9 +24,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from .control import ZoneRepulsion  # re-exported: its home is flocking.control
 from .errors import InvalidParameterError, InvalidStateError
-from .params import Params
-from .sim import Observations
 from .state import MAX_MAGNITUDE
 
 __all__ = [
@@ -54,6 +53,21 @@ def _shells(zone: Any, index: int) -> list[Any]:
         raise InvalidStateError(
             f"`zones[{index}]` must be a Zone, a polygon or an (m, 2) array, but found {zone!r}."
         ) from err
+
+
+def _bounded_points(points: ArrayLike) -> ArrayLike:
+    """``points`` unchanged when no coordinate exceeds :data:`~flocking.state.MAX_MAGNITUDE` (beyond it the
+    flocking arithmetic overflows); nfz checks the shape and finiteness."""
+    q = np.atleast_2d(np.asarray(points))
+    if q.dtype.kind in "fiu" and q.ndim == 2:
+        huge = (np.abs(q[:, :2]) > MAX_MAGNITUDE).any(axis=1)  # NaN is left to nfz's finiteness check
+        if huge.any():
+            row = int(np.flatnonzero(huge)[0])
+            raise InvalidStateError(
+                f"`points` must be finite and within {MAX_MAGNITUDE:g}, but found {q[row, :2].tolist()} "
+                f"at row {row}."
+            )
+    return points
 
 
 @contextmanager
@@ -142,7 +156,13 @@ class Obstacles:
         for index, zone in enumerate(zones):
             for shell in _shells(zone, index):
                 with _state_errors():
-                    rings.append(as_ring(shell, argument=f"zones[{index}]"))
+                    ring = as_ring(shell, argument=f"zones[{index}]")
+                if not np.all(np.abs(ring) <= MAX_MAGNITUDE):  # beyond it the flocking arithmetic overflows
+                    raise InvalidStateError(
+                        f"`zones[{index}]` must have finite (m, 2) vertices within {MAX_MAGNITUDE:g}, "
+                        f"but found a coordinate {float(np.abs(ring).max())!r}."
+                    )
+                rings.append(ring)
                 ring_zone.append(index)
         if piece is not None and not (isinstance(piece, int | float) and 0 < piece <= MAX_MAGNITUDE):
             raise InvalidParameterError(f"`piece` must be a positive real, but found {piece!r}.")
@@ -183,7 +203,7 @@ class Obstacles:
         if not 0 < within <= MAX_MAGNITUDE:
             raise InvalidParameterError(f"`within` must be a positive real, but found {within!r}.")
         with _state_errors():
-            found = self.zoneset.nearest_boundary(points, within=within)
+            found = self.zoneset.nearest_boundary(_bounded_points(points), within=within)
         return BoundaryPoints(
             found.point, found.zone, found.foot, found.distance, found.outward, found.inside
         )
@@ -204,7 +224,7 @@ class Obstacles:
         box otherwise (see :meth:`nfz.ZoneSet.containing`).
         """
         with _state_errors():
-            point, zone = self.zoneset.containing(points)
+            point, zone = self.zoneset.containing(_bounded_points(points))
         out = np.zeros((len(np.asarray(points)), self.n_zones), dtype=bool)
         out[point, zone] = True
         return out
@@ -225,123 +245,4 @@ class Obstacles:
             Euclidean distances to the zones' boundaries.
         """
         with _state_errors():
-            return self.zoneset.distance_to_boundary(points, zone)
-
-
-def _check_gain(name: str, value: float, *, positive: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-    value = float(value)
-    if not value <= MAX_MAGNITUDE or value < 0 or (positive and value == 0):
-        kind = "positive" if positive else "non-negative"
-        raise InvalidParameterError(
-            f"`{name}` must be {kind} and finite (at most {MAX_MAGNITUDE:g}), but found {value!r}."
-        )
-    return value
-
-
-class ZoneRepulsion:
-    """Olfati-Saber's beta-agent repulsion from no-fly zones, as a :class:`~flocking.ControlTerm`.
-
-    For each agent ``i`` and each zone ``k`` whose boundary is closer than `range`, a beta-agent sits at
-    the projection ``q_ik`` of ``q_i`` onto the boundary, and the term adds::
-
-        u_beta_i = sum_k  -c1 phi_beta(||q_ik - q_i||_sigma) a_ik  +  c2 b_ik (p_ik - p_i)
-
-    with ``phi_beta(z) = rho_h(z / d_beta) (sigma_1(z - d_beta) - 1) <= 0`` (zero beyond ``d_beta``, the
-    sigma-norm of `range`), ``b_ik = rho_h(||q_ik - q_i||_sigma / d_beta)`` and ``a_ik`` the unit vector
-    out of the zone at the agent. Two documented changes to Olfati-Saber's Algorithm 3, both so that
-    the push is strongest at the boundary and always points out of the zone:
-
-    - the direction is the unit ``a_ik`` rather than ``sigma_eps(q_ik - q_i)``, whose norm vanishes at the
-      boundary, and an agent inside a zone is pushed outwards at full strength (``z = 0``), towards the
-      nearest boundary point however deep it is (even beyond `range`);
-    - the beta-agent's velocity ``p_ik`` is ``p_i`` without its component *into* the zone (Olfati-Saber
-      removes the whole normal component, which would also slow an agent leaving the zone).
-
-    Parameters
-    ----------
-    zones : Obstacles or iterable of zones
-        The zones (see :class:`Obstacles`).
-    range : float, keyword-only
-        Euclidean distance from a boundary within which it repels, > 0. Choose it below the planning
-        margin so that an agent on its route feels nothing.
-    c1 : float, keyword-only
-        Gain of the position term, >= 0 (default 20: up to about 40 m/s^2 at the boundary).
-    c2 : float, keyword-only
-        Gain of the velocity term, >= 0 (default 2).
-    h : float, keyword-only
-        Bump parameter of ``rho_h``, in ``[0, 1)`` (Olfati-Saber: 0.9 for beta-agents).
-
-    Examples
-    --------
-    >>> from flocking import Observations
-    >>> term = ZoneRepulsion([[(0, 0), (10, 0), (10, 10), (0, 10)]], range=5.0)
-    >>> q = np.array([[12.0, 5.0], [30.0, 5.0]])
-    >>> none = np.zeros(0, dtype=np.intp)
-    >>> obs = Observations(q, np.zeros_like(q), q, none, none, np.zeros((0, 2)), np.zeros((0, 2)), True)
-    >>> u = term(obs, Params())
-    >>> bool(u[0, 0] > 0.0), u[1].tolist()
-    (True, [0.0, 0.0])
-    """
-
-    def __init__(
-        self,
-        zones: Obstacles | Iterable[Any],
-        /,
-        *,
-        range: float,
-        c1: float = 20.0,
-        c2: float = 2.0,
-        h: float = 0.9,
-    ) -> None:
-        self.obstacles = zones if isinstance(zones, Obstacles) else Obstacles(zones)
-        self.range = _check_gain("range", range, positive=True)
-        self.c1 = _check_gain("c1", c1)
-        self.c2 = _check_gain("c2", c2)
-        self.h = _check_gain("h", h)
-        if self.h >= 1.0:
-            raise InvalidParameterError(f"`h` must satisfy 0 <= h < 1, but found {h!r}.")
-
-    def __repr__(self) -> str:
-        return f"ZoneRepulsion({self.obstacles!r}, range={self.range}, c1={self.c1}, c2={self.c2})"
-
-    def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
-        """The accelerations (n, dim) away from the zones, for the agents' observed positions."""
-        q, p = observations.positions, observations.velocities
-        u = np.zeros_like(q, dtype=np.float64)
-        if len(q) == 0 or self.obstacles.n_zones == 0:
-            return u
-        found = self.obstacles.nearest(q, within=self.range)
-        agent, inside, outward = found.agent, found.inside, found.outward
-        if self.obstacles._reach >= self.range:
-            # agents deeper inside a zone than `range` see no boundary: push them out to the nearest one
-            rest = np.ones(len(q), dtype=bool)
-            rest[agent] = False
-            deep, _, foot, dist = self.obstacles._deep_inside(q[:, :2], np.flatnonzero(rest))
-            if len(deep):
-                out = (foot - q[deep, :2]) / dist[:, None]  # dist > range > 0
-                agent, outward = np.concatenate([agent, deep]), np.concatenate([outward, out])
-                inside = np.concatenate([inside, np.ones(len(deep), dtype=bool)])
-                dist = np.concatenate([found.distance, dist])
-            else:
-                dist = found.distance
-        else:
-            dist = found.distance
-        if not len(agent):
-            return u
-        eps = params.eps
-        sig = lambda x: x * x / (np.sqrt(1.0 + eps * x * x) + 1.0)  # noqa: E731  sigma-norm of a distance
-        d_beta = float(sig(np.float64(self.range)))
-        z = np.where(inside, 0.0, sig(dist))
-        t = np.clip(z / d_beta, self.h, 1.0)
-        bump = 0.5 * (1.0 + np.cos(np.pi * (t - self.h) / (1.0 - self.h)))
-        s = z - d_beta
-        push = self.c1 * bump * (1.0 - s / np.sqrt(1.0 + s * s))  # -c1 phi_beta >= 0
-        v = p[agent, :2]
-        into = np.minimum(np.einsum("ij,ij->i", v, outward), 0.0)  # normal speed into the zone
-        push -= self.c2 * bump * into
-        force = push[:, None] * outward
-        for k in range(2):
-            u[:, k] = np.bincount(agent, weights=force[:, k], minlength=len(q))
-        return u
+            return self.zoneset.distance_to_boundary(_bounded_points(points), zone)

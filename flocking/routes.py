@@ -43,9 +43,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import gain, real
+from ._geometry import swept_gap_sq
+from .control import Migration  # re-exported: its home is flocking.control
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
-from .sim import DEFAULT_PIPELINE, ControlTerm, Observations, Pipeline
+from .sim import DEFAULT_PIPELINE, ControlTerm, Pipeline
 from .state import MAX_MAGNITUDE, State, _bounded
 
 __all__ = [
@@ -55,19 +58,6 @@ __all__ = [
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.intp]
-
-
-def _swept_gap_sq(start: FloatArray, end: FloatArray, target: FloatArray) -> FloatArray:
-    """Squared distance from each `target` to the segment ``start -> end`` (rows)."""
-    flown = end - start
-    rel = target - start
-    length_sq = np.einsum("ij,ij->i", flown, flown)
-    along = np.divide(
-        np.einsum("ij,ij->i", rel, flown), length_sq, out=np.zeros(len(rel)), where=length_sq > 0
-    )
-    np.clip(along, 0.0, 1.0, out=along)
-    gap = rel - along[:, None] * flown
-    return np.einsum("ij,ij->i", gap, gap)
 
 
 class Routes:
@@ -121,16 +111,7 @@ class Routes:
     def __init__(
         self, routes: Sequence[Any], /, *, ids: ArrayLike | None = None, capture_radius: float = 10.0
     ) -> None:
-        if isinstance(capture_radius, bool) or not isinstance(capture_radius, int | float | np.number):
-            raise InvalidParameterError(
-                f"`capture_radius` must be a real number, but found {capture_radius!r}."
-            )
-        if not 0 <= capture_radius <= MAX_MAGNITUDE:
-            raise InvalidParameterError(
-                f"`capture_radius` must be non-negative and finite (at most {MAX_MAGNITUDE:g}), "
-                f"but found {capture_radius!r}."
-            )
-        self.capture_radius = float(capture_radius)
+        self.capture_radius = gain("capture_radius", capture_radius)
         lists: list[FloatArray] = []
         dim = None
         for index, route in enumerate(routes):
@@ -138,7 +119,8 @@ class Routes:
                 w = np.asarray(getattr(route, "waypoints", route), dtype=np.float64)
             except (TypeError, ValueError) as err:
                 raise InvalidStateError(
-                    f"`routes[{index}]` must be an (m, dim) array of reals: {err}"
+                    f"`routes[{index}]` must be an (m, dim) array of reals, "
+                    f"but found {type(route).__name__} ({err})."
                 ) from err
             if w.ndim != 2 or len(w) == 0 or w.shape[1] < 1:
                 raise InvalidStateError(
@@ -273,10 +255,7 @@ class Routes:
                 raise InvalidStateError(
                     f"`{name}` must be finite, but found {points[row].tolist()} at row {row}."
                 )
-        if isinstance(margin, bool) or not isinstance(margin, int | float | np.floating | np.integer):
-            raise InvalidParameterError(f"`margin` must be a real number, but found {margin!r}.")
-        if not (math.isfinite(margin) and margin >= 0):
-            raise InvalidParameterError(f"`margin` must be non-negative and finite, but found {margin!r}.")
+        gain("margin", margin, high=math.inf)
         if planner not in nfz.planners():
             raise InvalidParameterError(
                 f"`planner` must be one of {sorted(nfz.planners())}, but found {planner!r}."
@@ -340,12 +319,8 @@ class Routes:
         InvalidParameterError
             If `speed` is negative or not finite, or `time` not finite.
         """
-        for name, value, low in (("speed", speed, 0.0), ("time", time, -math.inf)):
-            if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-                raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-            if not (math.isfinite(value) and value >= low):
-                kind = "non-negative and finite" if name == "speed" else "finite"
-                raise InvalidParameterError(f"`{name}` must be {kind}, but found {value!r}.")
+        gain("speed", speed, high=math.inf)
+        real("time", time)
         q = self.waypoints[:, 0].copy()
         goals = self.waypoints[:, 1].copy()
         leg = goals - q
@@ -401,7 +376,6 @@ class Routes:
         legs = self._legs(rows, state)
         last = self.counts[rows] - 1
         q = state.positions
-        before = q - params.dt * state.velocities
         moved = False
         for _ in range(self.waypoints.shape[1]):
             active = np.flatnonzero(legs < last)
@@ -412,7 +386,8 @@ class Routes:
             rel = q[active] - target
             passed = np.einsum("ij,ij->i", rel, self._normals[r, k]) >= 0.0
             passed &= np.einsum("ij,ij->i", rel, self._incoming[r, k]) >= -self.capture_radius
-            passed |= _swept_gap_sq(before[active], q[active], target) <= self.capture_radius**2
+            swept = swept_gap_sq(q[active], state.velocities[active], params.dt, target)
+            passed |= swept <= self.capture_radius**2
             if not passed.any():
                 break
             legs[active[passed]] += 1
@@ -441,8 +416,8 @@ class Routes:
             return state
         state, rows, legs = self._advance(state, params)
         final = legs == self.counts[rows] - 1
-        before = state.positions - params.dt * state.velocities
-        arrived = final & (_swept_gap_sq(before, state.positions, state.goals) <= params.arrival_radius**2)
+        swept = swept_gap_sq(state.positions, state.velocities, params.dt, state.goals)
+        arrived = final & (swept <= params.arrival_radius**2)
         return state.take(~arrived) if arrived.any() else state
 
     def pipeline(
@@ -456,61 +431,3 @@ class Routes:
         Pipeline
         """
         return replace(base, arrive=self.arrive, terms=(*base.terms, *terms))
-
-
-class Migration:
-    """Olfati-Saber's bounded navigational feedback towards each agent's current goal, a control term.
-
-    ``u_i = -c1 sigma_1(q_i - q_goal_i) - c2 p_i`` with ``sigma_1(z) = z / sqrt(1 + ||z||^2)``: a pull of
-    at most `c1` towards the goal (linear within about 1 m of it) and a velocity damping `c2`, so that a
-    lone agent cruises at ``c1 / c2`` and settles on its leg instead of orbiting. It replaces the model's
-    linear term, which must be off (``Params.c1 == 0``).
-
-    Parameters
-    ----------
-    c1 : float, keyword-only
-        Largest pull in m/s^2, >= 0.
-    c2 : float, keyword-only
-        Velocity damping in 1/s, > 0.
-
-    Raises
-    ------
-    InvalidParameterError
-        If a gain is out of range, or (when called) ``params.c1`` is not 0.
-
-    Examples
-    --------
-    >>> term = Migration(c1=1.0, c2=0.2)
-    >>> term.cruise_speed
-    5.0
-    """
-
-    def __init__(self, *, c1: float, c2: float) -> None:
-        for name, value in (("c1", c1), ("c2", c2)):
-            if isinstance(value, bool) or not isinstance(value, int | float | np.number):
-                raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-            if not value <= MAX_MAGNITUDE or value < 0 or (name == "c2" and value == 0):
-                kind = "positive" if name == "c2" else "non-negative"
-                raise InvalidParameterError(
-                    f"`{name}` must be {kind} and finite (at most {MAX_MAGNITUDE:g}), but found {value!r}."
-                )
-        self.c1, self.c2 = float(c1), float(c2)
-
-    def __repr__(self) -> str:
-        return f"Migration(c1={self.c1}, c2={self.c2})"
-
-    @property
-    def cruise_speed(self) -> float:
-        """Speed of a lone agent far from its goal, ``c1 / c2``."""
-        return self.c1 / self.c2
-
-    def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
-        """The accelerations (n, dim) towards the agents' current goals."""
-        if params.c1 != 0.0:
-            raise InvalidParameterError(
-                "Migration replaces the linear migration term: use Params(c1=0.0), "
-                f"but found c1={params.c1!r}."
-            )
-        z = observations.positions - observations.targets
-        scale = self.c1 / np.sqrt(1.0 + np.einsum("ij,ij->i", z, z))
-        return -scale[:, None] * z - self.c2 * observations.velocities

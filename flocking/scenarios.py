@@ -50,6 +50,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from . import metrics
+from ._checks import at_least as _real
+from ._checks import count as _count
 from .errors import InvalidParameterError
 from .obstacles import Obstacles, ZoneRepulsion
 from .params import Params
@@ -87,22 +89,6 @@ class UnboundedDynamicsWarning(UserWarning):
     """A many-PAV scenario runs with unbounded acceleration without having asked for it."""
 
 
-def _real(name: str, value: Any, *, low: float = -math.inf, strict: bool = False) -> float:
-    """`value` as a finite float above `low` (strictly with `strict`), or an error naming it."""
-    if isinstance(value, bool) or not isinstance(value, int | float | np.floating | np.integer):
-        raise InvalidParameterError(f"`{name}` must be a real number, but found {value!r}.")
-    if not math.isfinite(value) or value < low or (strict and value == low):
-        bound = "" if low == -math.inf else f" {'>' if strict else '>='} {low:g}"
-        raise InvalidParameterError(f"`{name}` must be finite{bound}, but found {value!r}.")
-    return float(value)
-
-
-def _count(name: str, value: Any, *, low: int = 0) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < low:
-        raise InvalidParameterError(f"`{name}` must be an integer >= {low}, but found {value!r}.")
-    return int(value)
-
-
 def pav_physics(scale: float = 1.0, *, dt: float = 0.1) -> tuple[Params, Migration]:
     """:data:`PAV_PARAMS` and :data:`PAV_MIGRATION` with lengths and speeds scaled by `scale`.
 
@@ -112,8 +98,7 @@ def pav_physics(scale: float = 1.0, *, dt: float = 0.1) -> tuple[Params, Migrati
     scale-invariant, so this is close to, not exactly, the same flight). ``scale=5`` flies at 25 m/s with
     a 35 m lattice, a PAV's cruise on a real map.
     """
-    if not (isinstance(scale, int | float) and math.isfinite(scale) and scale > 0):
-        raise InvalidParameterError(f"`scale` must be a positive real, but found {scale!r}.")
+    _real("scale", scale, low=0.0, strict=True)
     p = PAV_PARAMS
     params = replace(
         p,
@@ -299,8 +284,7 @@ def two_streams(
     Scenario
         ``groups`` is the stream of each agent.
     """
-    if isinstance(per_stream, bool) or not isinstance(per_stream, int) or per_stream < 1:
-        raise InvalidParameterError(f"`per_stream` must be a positive integer, but found {per_stream!r}.")
+    _count("per_stream", per_stream, low=1)
     base, migration, scale, protected = _vehicle_physics(vehicle)
     shared = _length("shared", shared, 600.0 * scale)
     approach = _length("approach", approach, 300.0 * scale)

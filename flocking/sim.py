@@ -16,7 +16,6 @@ of arrays; a :class:`Pipeline` names the six, so any of them can be replaced, an
 
 from __future__ import annotations
 
-import math
 import time as _time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -25,9 +24,12 @@ from typing import TYPE_CHECKING, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from .errors import InvalidParameterError, InvalidStateError
+from . import _checks
+from ._checks import count, flag
+from ._geometry import swept_gap_sq
+from .errors import InvalidStateError, InvalidTypeError
 from .model import flocking_control
-from .neighbours import _cell_order, select_neighbours
+from .neighbours import NeighbourSearch, select_neighbours
 from .params import Params
 from .state import State, Trajectory, _bounded, _too_large
 
@@ -200,7 +202,7 @@ def sense(
 
     Raises
     ------
-    TypeError
+    InvalidTypeError
         If there is noise and `rng` is not a :class:`numpy.random.Generator`.
     """
     i, j = pairs
@@ -210,7 +212,9 @@ def sense(
     if params.position_noise == 0.0 and params.velocity_noise == 0.0:
         return Observations(q, p, state.goals, i, j, dq, dp, mutual=True)
     if not isinstance(rng, np.random.Generator):
-        raise TypeError(f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}.")
+        raise InvalidTypeError(
+            f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}."
+        )
     i, j = np.concatenate([i, j]), np.concatenate([j, i])
     dq = np.concatenate([dq, -dq])
     dp = np.concatenate([dp, -dp])
@@ -377,15 +381,9 @@ def arrive(state: State, params: Params, /) -> State:
     """
     if state.n == 0:
         return state
-    # coordinate by coordinate: much faster than row sums of (n, dim) arrays
-    flown = [params.dt * state.velocities[:, k] for k in range(state.dim)]
-    start = [state.goals[:, k] - state.positions[:, k] + flown[k] for k in range(state.dim)]  # goal - start
-    length_sq = sum(f * f for f in flown)
-    dot = sum(g * f for g, f in zip(start, flown, strict=True))
-    along = np.divide(dot, length_sq, out=np.zeros(state.n), where=length_sq > 0.0)
-    np.clip(along, 0.0, 1.0, out=along)
-    gap_sq = sum((g - along * f) ** 2 for g, f in zip(start, flown, strict=True))
-    arrived = gap_sq <= params.arrival_radius**2
+    arrived = (
+        swept_gap_sq(state.positions, state.velocities, params.dt, state.goals) <= params.arrival_radius**2
+    )
     return state.take(~arrived) if arrived.any() else state
 
 
@@ -412,7 +410,7 @@ class Pipeline:
     ------
     InvalidParameterError
         If `workers` is not 1 or 2.
-    TypeError
+    InvalidTypeError
         If a stage or a term is not callable, `terms` is not iterable, or `safety` is not a filter.
     """
 
@@ -427,20 +425,23 @@ class Pipeline:
     safety: SafetyFilter | None = None
 
     def __post_init__(self) -> None:
-        if self.workers not in (1, 2):
-            raise InvalidParameterError(f"`workers` must be 1 or 2, but found {self.workers!r}.")
+        _checks.workers(self.workers)
         for name in ("select", "sense", "autopilot", "actuate", "integrate", "arrive"):
             if not callable(getattr(self, name)):
-                raise TypeError(f"`{name}` must be a callable stage, but found {getattr(self, name)!r}.")
+                raise InvalidTypeError(
+                    f"`{name}` must be a callable stage, but found {getattr(self, name)!r}."
+                )
         try:
             terms = tuple(self.terms)
         except TypeError as err:
-            raise TypeError(f"`terms` must be a tuple of control terms, but found {self.terms!r}.") from err
+            raise InvalidTypeError(
+                f"`terms` must be a tuple of control terms, but found {self.terms!r}."
+            ) from err
         for term in terms:
             if not callable(term):
-                raise TypeError(f"`terms` must hold callable control terms, but found {term!r}.")
+                raise InvalidTypeError(f"`terms` must hold callable control terms, but found {term!r}.")
         if self.safety is not None and not callable(getattr(self.safety, "commands", None)):
-            raise TypeError(
+            raise InvalidTypeError(
                 f"`safety` must be a flocking.SafetyFilter or None, but found {type(self.safety).__name__}."
             )
         object.__setattr__(self, "terms", terms)
@@ -453,31 +454,15 @@ _RESORT_MIN = 5_000
 DEFAULT_PIPELINE = Pipeline()
 
 
-def _spatial_order(positions: FloatArray, cell: float) -> NDArray[np.intp]:
-    """Row order that sorts agents by the grid cell they are in, so that neighbours are near each other in
-    memory: the neighbour search, the gathers and the scatters then hit the cache. It is the cell order
-    of the cell list within `cell` (which then needs no sort of its own), or where the k-d tree is used,
-    the order of cells of side `cell`."""
-    order = _cell_order(positions, cell)
-    if order is not None:
-        return order
-    cells = np.floor((positions - positions.min(axis=0)) / cell)
-    if math.prod(float(x) + 1.0 for x in cells.max(axis=0)) >= 2.0**62:  # one int64 key would overflow
-        return np.lexsort(cells.T[::-1])
-    cells = cells.astype(np.int64)
-    key = np.zeros(len(positions), dtype=np.int64)
-    for k in range(positions.shape[1]):
-        key = key * (int(cells[:, k].max()) + 1) + cells[:, k]
-    return np.argsort(key, kind="stable")
-
-
 def _check_call(state: State, params: Params, pipeline: Pipeline) -> None:
     if not isinstance(state, State):
-        raise TypeError(f"`state` must be a flocking.State, but found {type(state).__name__}.")
+        raise InvalidTypeError(f"`state` must be a flocking.State, but found {type(state).__name__}.")
     if not isinstance(params, Params):
-        raise TypeError(f"`params` must be a flocking.Params, but found {type(params).__name__}.")
+        raise InvalidTypeError(f"`params` must be a flocking.Params, but found {type(params).__name__}.")
     if not isinstance(pipeline, Pipeline):
-        raise TypeError(f"`pipeline` must be a flocking.Pipeline, but found {type(pipeline).__name__}.")
+        raise InvalidTypeError(
+            f"`pipeline` must be a flocking.Pipeline, but found {type(pipeline).__name__}."
+        )
 
 
 def step(
@@ -514,7 +499,7 @@ def step(
         If the agents are too crowded (see ``Params.max_crowding``), a control term returns other than
         finite (n, dim) accelerations, or the step takes a position or velocity beyond
         :data:`flocking.state.MAX_MAGNITUDE` (a diverging simulation).
-    TypeError
+    InvalidTypeError
         If an argument is of the wrong type, or the sensors are noisy and `rng` is missing.
 
     Time complexity: O(n log n + m) for n agents and m neighbour pairs.
@@ -590,7 +575,7 @@ def simulate(
         If `steps` is negative or `save_every` is not positive.
     InvalidStateError
         As :func:`step`.
-    TypeError
+    InvalidTypeError
         As :func:`step`, or if `stop_when_arrived` or `realtime` is not a bool or `callback` is not
         callable.
 
@@ -604,19 +589,13 @@ def simulate(
     (True, 0, True)
     """
     _check_call(state, params, pipeline)
-    if isinstance(steps, bool) or not isinstance(steps, int | np.integer) or steps < 0:
-        raise InvalidParameterError(f"`steps` must be a non-negative integer, but found {steps!r}.")
-    if isinstance(save_every, bool) or not isinstance(save_every, int | np.integer) or save_every < 1:
-        raise InvalidParameterError(f"`save_every` must be a positive integer, but found {save_every!r}.")
-    if isinstance(resort_every, bool) or not isinstance(resort_every, int | np.integer) or resort_every < 0:
-        raise InvalidParameterError(
-            f"`resort_every` must be a non-negative integer, but found {resort_every!r}."
-        )
-    for name, flag in (("stop_when_arrived", stop_when_arrived), ("realtime", realtime)):
-        if not isinstance(flag, bool | np.bool_):
-            raise TypeError(f"`{name}` must be a bool, but found {flag!r}.")
+    count("steps", steps)
+    count("save_every", save_every, low=1)
+    count("resort_every", resort_every)
+    flag("stop_when_arrived", stop_when_arrived)
+    flag("realtime", realtime)
     if callback is not None and not callable(callback):
-        raise TypeError(f"`callback` must be callable or None, but found {callback!r}.")
+        raise InvalidTypeError(f"`callback` must be callable or None, but found {callback!r}.")
     ids = state.ids
     n0, dim = state.n, state.dim
     times: list[float] = []
@@ -646,11 +625,12 @@ def simulate(
         frames_p.append(p)
 
     record(state)
+    search = NeighbourSearch(params.selection_radius)
     start_wall, start_sim = _time.perf_counter(), state.time
     taken = 0
     while taken < steps and not (stop_when_arrived and state.n == 0):
         if resort_every and taken % resort_every == 0 and state.n > _RESORT_MIN:
-            state = state.take(_spatial_order(state.positions, params.selection_radius))
+            state = state.take(search.spatial_order(state.positions))
         new = step(state, params, rng=rng, pipeline=pipeline)
         taken += 1
         if new.n < state.n:

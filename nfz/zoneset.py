@@ -527,6 +527,50 @@ class ZoneSet:
                 outward[vertex[wrong]] = mid / np.hypot(*mid.T)[:, None]
         return outward
 
+    def edges_near(
+        self, points: ArrayLike, /, *, within: float
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Every (point, edge) pair whose edge is closer than ``within`` to the point.
+
+        Parameters
+        ----------
+        points : (n, dim) array_like
+            Positions; only the first two coordinates are used.
+        within : float, keyword-only
+            Search radius, > 0.
+
+        Returns
+        -------
+        point, edge : (k,) int ndarray
+            The pairs, sorted by point then edge (edges numbered as the zones' rings, counter-clockwise).
+        foot : (k, 2) float ndarray
+            The nearest point of the edge to the point.
+        distance, t : (k,) float ndarray
+            The distance to it and its parameter along the edge, in [0, 1].
+        normal : (k, 2) float ndarray
+            The edge's unit outward normal (zero for a degenerate edge).
+
+        Raises
+        ------
+        InvalidArgumentError
+            For misshapen or non-finite points, or a ``within`` that is not a positive real.
+
+        Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
+        """
+        q = _as_points(points)
+        within = _check_positive(within, "within")
+        tree, piece_edge, half = self._pieces
+        if tree is None or len(q) == 0:
+            empty = np.zeros(0, dtype=np.intp)
+            return empty, empty, np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2))
+        found = cKDTree(q).sparse_distance_matrix(tree, within + half, output_type="ndarray")
+        n_edges = len(self._a)
+        key = np.unique(found["i"].astype(np.intp) * n_edges + piece_edge[found["j"]])
+        point, edge = key // n_edges, key % n_edges
+        foot, dist, t = self._project(q, point, edge)
+        keep = dist < within
+        return point[keep], edge[keep], foot[keep], dist[keep], t[keep], self._normal[edge[keep]]
+
     def nearest_boundary(self, points: ArrayLike, /, *, within: float) -> NearestBoundary:
         """For every point and every zone whose boundary is closer than ``within``, the nearest boundary
         point.
