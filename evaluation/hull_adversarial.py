@@ -15,13 +15,13 @@ from __future__ import annotations
 
 import argparse
 import time
-from collections.abc import Callable
 from unittest import mock
 
 import numpy as np
 from numpy.typing import NDArray
 
 import nfz
+from evaluation.hull_benchmark import best_time
 from nfz import hull
 from nfz.predicates import orient2d_many
 
@@ -59,16 +59,6 @@ def adversarial(n: int, scale: float) -> NDArray[np.float64]:
     """The issue's reproducer: ``p0`` and ``(1, k 2^-52)`` in killer order, times ``scale``."""
     k = killer(n)
     return np.vstack(([[0.0, 0.0]], np.column_stack((np.ones_like(k), k * 2.0**-52)))) * scale
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    """Smallest wall-clock time of ``repeat`` calls, in seconds."""
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def main(argv: list[str] | None = None) -> int:

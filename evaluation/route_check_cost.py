@@ -15,11 +15,10 @@ import contextlib
 import functools
 import io
 import sys
-import time
-from collections.abc import Callable
 from pathlib import Path
 
 import nfz
+from evaluation.hull_benchmark import best_time
 from nfz.cli import main as pavnav
 from nfz.geo import check_lonlat_route
 
@@ -36,16 +35,6 @@ EXAMPLES = {
         ["--ground", "370,1700", "--invalid", "repair"],
     ),
 }
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    """Smallest wall-clock time of ``repeat`` calls, in seconds."""
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def main(argv: list[str] | None = None) -> int:

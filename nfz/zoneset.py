@@ -559,17 +559,26 @@ class ZoneSet:
         """
         q = _as_points(points)
         within = _check_positive(within, "within")
-        tree, piece_edge, half = self._pieces
-        if tree is None or len(q) == 0:
+        if self._pieces[0] is None or len(q) == 0:
             empty = np.zeros(0, dtype=np.intp)
             return empty, empty, np.zeros((0, 2)), np.zeros(0), np.zeros(0), np.zeros((0, 2))
-        found = cKDTree(q).sparse_distance_matrix(tree, within + half, output_type="ndarray")
-        n_edges = len(self._a)
-        key = np.unique(found["i"].astype(np.intp) * n_edges + piece_edge[found["j"]])
-        point, edge = key // n_edges, key % n_edges
-        foot, dist, t = self._project(q, point, edge)
+        point, edge, foot, dist, t = self._edge_candidates(q, within)
         keep = dist < within
         return point[keep], edge[keep], foot[keep], dist[keep], t[keep], self._normal[edge[keep]]
+
+    def _edge_candidates(
+        self, q: FloatArray, within: float
+    ) -> tuple[IntArray, IntArray, FloatArray, FloatArray, FloatArray]:
+        """The (point, edge) pairs, sorted, of every edge with a piece within ``within`` plus half a piece
+        of a point, with the edge's nearest point, distance and parameter (a superset of the edges closer
+        than ``within``)."""
+        tree, piece_edge, half = self._pieces
+        found = cKDTree(q).sparse_distance_matrix(tree, within + half, output_type="ndarray")
+        n_edges = len(self._a)
+        key = np.unique(found["i"].astype(np.intp) * n_edges + piece_edge[found["j"]])  # one per edge
+        point, edge = key // n_edges, key % n_edges
+        foot, dist, t = self._project(q, point, edge)
+        return point, edge, foot, dist, t
 
     def nearest_boundary(self, points: ArrayLike, /, *, within: float) -> NearestBoundary:
         """For every point and every zone whose boundary is closer than ``within``, the nearest boundary
@@ -596,16 +605,9 @@ class ZoneSet:
         """
         q = _as_points(points)
         within = _check_positive(within, "within")
-        tree, piece_edge, half = self._pieces
-        if tree is None or len(q) == 0:
+        if self._pieces[0] is None or len(q) == 0:
             return NearestBoundary.empty()
-        found = cKDTree(q).sparse_distance_matrix(tree, within + half, output_type="ndarray")
-        agent = found["i"].astype(np.intp)
-        edge = piece_edge[found["j"]]
-        # several pieces of one edge: keep one
-        key = np.unique(agent * len(self._a) + edge)
-        agent, edge = key // len(self._a), key % len(self._a)
-        foot, dist, t = self._project(q, agent, edge)
+        agent, edge, foot, dist, t = self._edge_candidates(q, within)
         zone = self._edge_zone[edge]
         order = np.lexsort((dist, zone, agent))
         first = np.ones(len(agent), dtype=bool)
