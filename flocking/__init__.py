@@ -6,7 +6,8 @@ stages over whole arrays of agents. Everything public is re-exported here.
 """
 
 from . import animation, metrics, scenarios
-from .errors import FlockingError, InvalidParameterError, InvalidStateError
+from .control import Migration, ZoneRepulsion
+from .errors import FlockingError, InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import (
     bump,
     direction_coefficient,
@@ -17,10 +18,10 @@ from .model import (
     sigma_grad,
     sigma_norm,
 )
-from .neighbours import dense_neighbours, select_neighbours
-from .obstacles import BoundaryPoints, Obstacles, ZoneRepulsion
+from .neighbours import NeighbourList, NeighbourSearch, dense_neighbours, select_neighbours
+from .obstacles import BoundaryPoints, Obstacles
 from .params import Direction, Params
-from .routes import Migration, Routes
+from .routes import Routes
 from .safety import Feasibility, InfeasibleStartError, SafetyFilter, SafetyOutput, SafetyRecord
 from .sim import (
     DEFAULT_PIPELINE,
@@ -48,7 +49,10 @@ __all__ = [
     "InfeasibleStartError",
     "InvalidParameterError",
     "InvalidStateError",
+    "InvalidTypeError",
     "Migration",
+    "NeighbourList",
+    "NeighbourSearch",
     "Observations",
     "Obstacles",
     "Params",

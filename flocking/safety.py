@@ -130,7 +130,6 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from .errors import FlockingError, InvalidParameterError
 from .neighbours import select_neighbours
@@ -758,17 +757,9 @@ class SafetyFilter:
         one they let an agent see the far wall of a notch before its nearest point jumps there."""
         obs = self.obstacles
         assert obs is not None
-        if obs._tree is None:
-            return np.zeros(0, dtype=np.intp), np.zeros((0, 2)), np.zeros(0)
-        q2 = np.ascontiguousarray(q[:, :2])
-        found = cKDTree(q2).sparse_distance_matrix(obs._tree, within + obs._half, output_type="ndarray")
-        n_edges = len(obs._a)
-        key = np.unique(found["i"].astype(np.intp) * n_edges + obs._piece_edge[found["j"]])
-        agent, edge = key // n_edges, key % n_edges
-        foot, dist, t = obs._project(q2, agent, edge, with_t=True)
-        normal = obs._normal[edge]
-        facing = (dist < within) & (t > 0.0) & (t < 1.0)
-        facing &= np.einsum("md,md->m", q2[agent] - foot, normal) > 0.0
+        agent, _, foot, dist, t, normal = obs.zoneset.edges_near(q[:, :2], within=within)
+        facing = (t > 0.0) & (t < 1.0)
+        facing &= np.einsum("md,md->m", q[agent, :2] - foot, normal) > 0.0
         return agent[facing], normal[facing], dist[facing]
 
     # ------------------------------------------------------------------------------------------------

@@ -6,16 +6,19 @@ Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, `
 from . import io
 from .errors import (
     EndpointInZoneError,
+    InflationError,
     InvalidArgumentError,
+    InvalidTypeError,
     InvalidZoneError,
     NFZError,
     NoPathError,
     ProjectionError,
     RecursionDepthError,
+    UnsafeRouteError,
     ZoneFileError,
 )
 from .filters import Applicability, DailyWindow, active_at, applies_at_altitude, filter_zones, has_restriction
-from .geo import GeoRoute, LocalFrame, plan_lonlat
+from .geo import GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
 from .hull import GrahamStep, GrahamTrace, graham_scan, graham_scan_trace
 from .io import ReadIssue, ZoneFile, read_zones
 from .planning import plan, planners
@@ -32,6 +35,7 @@ from .route import Route
 from .validation import Violation, validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones, inflate
+from .zoneset import NearestBoundary, ZoneSet
 
 __all__ = [
     "Applicability",
@@ -40,10 +44,13 @@ __all__ = [
     "GeoRoute",
     "GrahamStep",
     "GrahamTrace",
+    "InflationError",
     "InvalidArgumentError",
+    "InvalidTypeError",
     "InvalidZoneError",
     "LocalFrame",
     "NFZError",
+    "NearestBoundary",
     "NoPathError",
     "ProjectionError",
     "ReadIssue",
@@ -51,14 +58,17 @@ __all__ = [
     "RoadmapStep",
     "RoadmapTrace",
     "Route",
+    "UnsafeRouteError",
     "Violation",
     "VisibilityGraph",
     "Zone",
     "ZoneFile",
     "ZoneFileError",
+    "ZoneSet",
     "active_at",
     "applies_at_altitude",
     "as_zones",
+    "check_lonlat_route",
     "filter_zones",
     "furthest_vertex",
     "furthest_vertex_robust",

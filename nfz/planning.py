@@ -3,29 +3,72 @@
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping
-from typing import Any, NamedTuple
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Any, NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from ._checks import as_point, check_endpoints, check_extent, check_margin, check_quad_segs
 from .errors import InvalidArgumentError, NoPathError
 from .ompl_planners import OMPL_PLANNERS, ompl_path
 from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
-from .validation import (
-    _as_point,
-    _check_endpoints,
-    _check_extent,
-    _sliver_exit,
-    validate_route,
-)
+from .validation import _sliver_exit, validate_route
 from .visibility import VisibilityGraph
-from .zones import _check_margin, _check_quad_segs, as_zones
+from .zones import Zone, as_zones
 
-__all__ = ["plan", "planners"]
+__all__ = ["PlanRequest", "PlannerFn", "PlannerResult", "plan", "planners"]
 
-PlannerFn = Callable[..., NDArray[np.float64]]
+
+@dataclass(frozen=True)
+class PlanRequest:
+    """One planning problem as a registered planner receives it (endpoints already checked).
+
+    Attributes
+    ----------
+    start, goal : (2,) float64 ndarray
+        Free endpoints, distinct.
+    zones : tuple of Zone
+        The obstacles: the zones already inflated by the margin.
+    boundary : Zone or None
+        The flying corridor, if any.
+    max_depth : int
+        Recursion guard of the roadmap planners.
+    options : mapping of str to Any
+        Planner-specific options as given to :func:`plan`.
+    """
+
+    start: NDArray[np.float64]
+    goal: NDArray[np.float64]
+    zones: tuple[Zone, ...]
+    boundary: Zone | None
+    max_depth: int
+    options: Mapping[str, Any]
+
+
+class PlannerResult(NamedTuple):
+    """What a planner returns: the route's waypoints and what it reports about its run.
+
+    Attributes
+    ----------
+    waypoints : (m, 2) float64 ndarray
+        From ``start`` to ``goal``.
+    info : mapping of str to Any
+        Planner-specific figures (for example graph sizes or the detours taken), copied into
+        :attr:`nfz.Route.info`.
+    """
+
+    waypoints: NDArray[np.float64]
+    info: Mapping[str, Any]
+
+
+class PlannerFn(Protocol):
+    """A registered planner: a :class:`PlanRequest` in, a :class:`PlannerResult` out (raising
+    :class:`nfz.NoPathError` when it finds no route)."""
+
+    def __call__(self, request: PlanRequest, /) -> PlannerResult: ...
 
 
 class _Planner(NamedTuple):
@@ -35,34 +78,36 @@ class _Planner(NamedTuple):
 
 def _no_options(name: str, options: Mapping[str, Any]) -> None:
     if options:
-        raise ValueError(f"planner {name!r} takes no options, but found {sorted(options)}")
+        raise InvalidArgumentError(f"planner {name!r} takes no options, but found {sorted(options)}.")
 
 
-def _run_furthest_vertex(  # type: ignore[no-untyped-def]
-    start, goal, zones, *, boundary, max_depth, info, options
-):
-    _no_options("furthest-vertex", options)
-    return furthest_vertex(start, goal, zones, max_depth=max_depth)
+def _run_furthest_vertex(r: PlanRequest, /) -> PlannerResult:
+    _no_options("furthest-vertex", r.options)
+    return PlannerResult(furthest_vertex(r.start, r.goal, r.zones, max_depth=r.max_depth), {})
 
 
-def _run_robust(start, goal, zones, *, boundary, max_depth, info, options):  # type: ignore[no-untyped-def]
-    _no_options("furthest-vertex-robust", options)
-    return furthest_vertex_robust(start, goal, zones, boundary=boundary, max_depth=max_depth, info=info)
+def _run_robust(r: PlanRequest, /) -> PlannerResult:
+    _no_options("furthest-vertex-robust", r.options)
+    info: dict[str, Any] = {}
+    waypoints = furthest_vertex_robust(
+        r.start, r.goal, r.zones, boundary=r.boundary, max_depth=r.max_depth, info=info
+    )
+    return PlannerResult(waypoints, info)
 
 
 def _run_ompl(name: str) -> PlannerFn:
-    def run(start, goal, zones, *, boundary, max_depth, info, options):  # type: ignore[no-untyped-def]
-        info.update(options)
-        return ompl_path(start, goal, zones, planner=name, boundary=boundary, options=options)
+    def run(r: PlanRequest, /) -> PlannerResult:
+        waypoints = ompl_path(r.start, r.goal, r.zones, planner=name, boundary=r.boundary, options=r.options)
+        return PlannerResult(waypoints, dict(r.options))
 
     return run
 
 
-def _run_visibility(start, goal, zones, *, boundary, max_depth, info, options):  # type: ignore[no-untyped-def]
-    _no_options("visibility", options)
-    graph = VisibilityGraph(zones, boundary=boundary)
-    info.update(nodes=len(graph.nodes), edges=len(graph.edges))
-    return graph._waypoints(start, goal)
+def _run_visibility(r: PlanRequest, /) -> PlannerResult:
+    _no_options("visibility", r.options)
+    graph = VisibilityGraph(r.zones, boundary=r.boundary)
+    waypoints = graph.waypoints(r.start, r.goal)
+    return PlannerResult(waypoints, {"nodes": len(graph.nodes), "edges": len(graph.edges)})
 
 
 _PLANNERS: dict[str, _Planner] = {
@@ -149,7 +194,7 @@ def plan(
         too small for the float resolution at the zones' coordinates), ``quad_segs`` outside
         ``[1, nfz.zones.MAX_QUAD_SEGS]``, a bad ``max_depth``, or coordinates beyond
         ``nfz.zones.MAX_COORDINATE`` (2**500), where differences and lengths could overflow.
-    ValueError
+    InvalidArgumentError
         For an unknown planner (the message lists the valid names) or bad planner options.
     InvalidZoneError
         For an invalid zone, naming it.
@@ -168,31 +213,30 @@ def plan(
     >>> plan((-1, 1), (3, 1), [square], planner="astar")  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    ValueError: `planner` must be one of ['furthest-vertex', ...], but found 'astar'
+    nfz.errors.InvalidArgumentError: `planner` must be one of ['furthest-vertex', ...], but found 'astar'.
     """
     if not isinstance(planner, str) or planner not in _PLANNERS:
-        raise ValueError(f"`planner` must be one of {sorted(_PLANNERS)}, but found {planner!r}")
-    p0 = _as_point(start, "start")
-    p1 = _as_point(goal, "goal")
-    margin = _check_margin(margin)
-    quad_segs = _check_quad_segs(quad_segs)
+        raise InvalidArgumentError(f"`planner` must be one of {sorted(_PLANNERS)}, but found {planner!r}.")
+    p0 = as_point(start, "start")
+    p1 = as_point(goal, "goal")
+    margin = check_margin(margin)
+    quad_segs = check_quad_segs(quad_segs)
     if isinstance(max_depth, bool) or not isinstance(max_depth, int) or max_depth < 1:
         raise InvalidArgumentError(f"`max_depth` must be a positive integer, but found {max_depth!r}.")
-    _check_extent("start", p0)
-    _check_extent("goal", p1)
+    check_extent("start", p0)
+    check_extent("goal", p1)
     t0 = time.perf_counter()
     zs = as_zones(zones)
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
     for z in zs:
-        _check_extent("zones", z.vertices, zone=z)
+        check_extent("zones", z.vertices, zone=z)
     if bnd is not None:
-        _check_extent("boundary", bnd.vertices)
+        check_extent("boundary", bnd.vertices)
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)
-    slivers = _check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
+    slivers = check_endpoints({"start": p0, "goal": p1}, zs, inflated, margin, bnd)
     t1 = time.perf_counter()
-    info: dict[str, Any] = {}
     if np.array_equal(p0, p1):
-        waypoints = np.array([p0, p1])
+        result = PlannerResult(np.array([p0, p1]), {})
     else:
         ends = {
             which: _sliver_exit(which, p, [zs[i] for i in slivers[which]], zs, inflated, margin, bnd)
@@ -200,20 +244,17 @@ def plan(
             else p
             for which, p in (("start", p0), ("goal", p1))
         }
-        if any(slivers.values()):
-            info["exits"] = [which for which in ends if slivers[which]]
-        waypoints = _PLANNERS[planner].run(
-            ends["start"],
-            ends["goal"],
-            inflated,
-            boundary=bnd,
-            max_depth=max_depth,
-            info=info,
-            options=dict(options or {}),
-        )
+        request = PlanRequest(ends["start"], ends["goal"], inflated, bnd, max_depth, dict(options or {}))
+        result = _PLANNERS[planner].run(request)
         head = [p0] if slivers["start"] else []
         tail = [p1] if slivers["goal"] else []
-        waypoints = np.concatenate([np.reshape(head, (-1, 2)), waypoints, np.reshape(tail, (-1, 2))])
+        result = PlannerResult(
+            np.concatenate([np.reshape(head, (-1, 2)), result.waypoints, np.reshape(tail, (-1, 2))]),
+            result.info,
+        )
+    waypoints, info = result.waypoints, dict(result.info)
+    if any(slivers.values()):
+        info["exits"] = [which for which in slivers if slivers[which]]
     t2 = time.perf_counter()
     if not np.all(np.isfinite(waypoints)):
         raise NoPathError(f"planner {planner!r} returned non-finite waypoints")

@@ -7,6 +7,7 @@ import math
 import re
 import time
 import warnings
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -17,6 +18,8 @@ from hypothesis.extra.numpy import arrays
 import flocking
 from flocking import InvalidParameterError, InvalidStateError, Params, State
 from flocking import model as model_module
+from flocking._dense import dense_control
+from flocking._geometry import swept_gap_sq
 
 from .strategies import flocking_params
 from .strategies import flocking_states as states
@@ -110,12 +113,25 @@ def fast_control(state: State, prm: Params, *, mutual: bool = True, workers: int
     )
 
 
+# --- the shared dense reference is the report's control law -----------------------------------------------
+
+
+@settings(max_examples=60)
+@given(states(max_n=20), model_params, st.integers(1, 8))
+def test_dense_reference_matches_the_control_law_pair_by_pair(state: State, prm: Params, block: int) -> None:
+    """flocking._dense (the one dense reference, also timed by evaluation/flocking_scaling.py) against the
+    control law written out with ``math``, in blocks of any size."""
+    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    got = dense_control(state.positions, state.velocities, state.goals, params=prm, block=block)
+    np.testing.assert_allclose(got, expected, rtol=1e-9, atol=1e-9)
+
+
 # --- the fast forces equal the references ----------------------------------------------------------------
 
 
 @given(states(), model_params, st.booleans())
 def test_fast_forces_match_dense_reference(state: State, prm: Params, mutual: bool) -> None:
-    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=prm)
     np.testing.assert_allclose(fast_control(state, prm, mutual=mutual), expected, rtol=1e-9, atol=1e-9)
 
 
@@ -125,7 +141,7 @@ def test_threaded_forces_match_dense_reference(state: State, prm: Params) -> Non
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(model_module, "_BLOCK", 7)  # many blocks, shared by two threads
         fast = fast_control(state, prm, workers=2)
-    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=prm)
     np.testing.assert_allclose(fast, expected, rtol=1e-9, atol=1e-9)
 
 
@@ -136,6 +152,8 @@ def test_reduces_to_olfati_saber_algorithm2(state: State, c1: float, c2: float, 
     prm = Params(direction="none", normalise=False, c1=c1, c2=c2)
     expected = olfati_saber_algorithm2(state.positions, state.velocities, q_r, c1, c2)
     np.testing.assert_allclose(fast_control(common, prm), expected, rtol=1e-9, atol=1e-9)
+    reference = dense_control(common.positions, common.velocities, common.goals, params=prm)
+    np.testing.assert_allclose(reference, expected, rtol=1e-9, atol=1e-9)
     # and one step is the semi-implicit Euler step of the double integrator q' = p, p' = u
     after = flocking.step(common, Params(direction="none", normalise=False, c1=c1, c2=c2, arrival_radius=0.0))
     if after.n == common.n:
@@ -313,6 +331,27 @@ def test_arrival_is_swept_so_fast_agents_cannot_jump_over_their_goal() -> None:
     state = State([[1.5, 0.0]], [[30.0, 0.0]], [[0.0, 0.0]])
     assert flocking.arrive(state, Params(arrival_radius=1.0)).n == 0
     assert flocking.arrive(state, Params(arrival_radius=1.0, dt=0.01)).n == 1
+
+
+@given(
+    arrays(np.float64, st.tuples(st.integers(1, 8), st.integers(1, 3)), elements=st.floats(-50.0, 50.0)),
+    st.floats(0.0, 2.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_swept_gap_is_the_exact_distance_to_the_segment_flown(q: np.ndarray, dt: float, seed: int) -> None:
+    """The one swept test of arrive and Routes.arrive, against an exact Fraction point-segment distance."""
+    rng = np.random.default_rng(seed)
+    p = rng.normal(0.0, 20.0, q.shape) * rng.integers(0, 2, (len(q), 1))  # some agents at rest
+    targets = rng.uniform(-60.0, 60.0, q.shape)
+    got = swept_gap_sq(q, p, dt, targets)
+    for k in range(len(q)):
+        end = [Fraction(x) for x in q[k]]
+        flown = [Fraction(dt) * Fraction(v) for v in p[k]]
+        rel = [Fraction(t) - e + f for t, e, f in zip(targets[k], end, flown, strict=True)]  # target - start
+        length = sum(f * f for f in flown)
+        along = min(max(sum(r * f for r, f in zip(rel, flown, strict=True)) / length, 0), 1) if length else 0
+        exact = float(sum((r - along * f) ** 2 for r, f in zip(rel, flown, strict=True)))
+        assert got[k] == pytest.approx(exact, rel=1e-9, abs=1e-9)
 
 
 def test_noisy_sensors_are_reproducible_with_a_seed_and_need_a_generator() -> None:
@@ -493,7 +532,7 @@ def test_single_precision_forces_match_dense_reference_to_1e_5(state: State, prm
             "precision": "float32",
         }
     )
-    expected = reference_control(state.positions, state.velocities, state.goals, single)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=single)
     fast = fast_control(state, single)
     assert fast.dtype == np.float64
     np.testing.assert_allclose(fast, expected, rtol=1e-5, atol=1e-5)
@@ -512,7 +551,7 @@ def test_single_precision_keeps_the_exact_cut_off_at_r() -> None:
 def test_tiny_eps_forces_match_the_reference(state: State, eps: float, mode: str) -> None:
     # Params(eps=1e-18) was a ZeroDivisionError in the model (r_alpha computed as 0)
     prm = Params(eps=eps, direction=mode)
-    expected = reference_control(state.positions, state.velocities, state.goals, prm)
+    expected = dense_control(state.positions, state.velocities, state.goals, params=prm)
     np.testing.assert_allclose(fast_control(state, prm), expected, rtol=1e-9, atol=1e-9)
     assert np.isfinite(flocking.step(state, prm).positions).all()
 

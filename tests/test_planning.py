@@ -382,3 +382,26 @@ def test_visibility_graph_query_from_beyond_the_margin():
     assert exact_route_keeps(route.waypoints, SQUARE, 0.5)
     with pytest.raises(EndpointInZoneError, match=r"within the safety margin 0.5 .*at distance 0.499"):
         graph.shortest_path((-0.499, 1.0), (2.505, 1.0))
+
+
+def test_registered_planners_return_a_result_instead_of_filling_info():
+    """Each registered planner hands back waypoints and its own info mapping (a fresh one per run),
+    which plan copies into the Route next to the violations."""
+    from nfz.planning import _PLANNERS, PlannerResult, PlanRequest
+
+    square = nfz.as_zones([[(0, 0), (2, 0), (2, 2), (0, 2)]])
+    start, goal = np.array([-1.0, 1.0]), np.array([3.0, 1.0])
+    expected = {
+        "furthest-vertex": set(),
+        "furthest-vertex-robust": {"clusters", "pockets", "detours", "fallback"},
+        "visibility": {"nodes", "edges"},
+    }
+    for name, keys in expected.items():
+        request = PlanRequest(start, goal, square, None, 64, {})
+        first, second = _PLANNERS[name].run(request), _PLANNERS[name].run(request)
+        assert isinstance(first, PlannerResult) and set(first.info) == keys
+        assert first.info is not second.info
+        assert first.waypoints[0].tolist() == start.tolist() and first.waypoints[-1].tolist() == goal.tolist()
+        route = plan(start, goal, square, planner=name)
+        assert set(route.info) == keys | {"violations"}
+        assert route.waypoints.tolist() == first.waypoints.tolist()
