@@ -37,6 +37,7 @@ from .sim import (
     step,
 )
 from .state import State, Trajectory
+from .tiebreak import RightHandRule
 
 __all__ = [
     "DEFAULT_PIPELINE",
@@ -53,6 +54,7 @@ __all__ = [
     "Obstacles",
     "Params",
     "Pipeline",
+    "RightHandRule",
     "Routes",
     "SafetyFilter",
     "SafetyOutput",

@@ -56,13 +56,16 @@ from .params import Params
 from .routes import Migration, Routes
 from .sim import DEFAULT_PIPELINE, Pipeline, simulate
 from .state import State, Trajectory
+from .tiebreak import RightHandRule
 from .vehicles import PAV, Vehicle, physics
 
 __all__ = [
     "PAV_MIGRATION",
     "PAV_PARAMS",
+    "REPORT_SLACK",
     "Scenario",
     "UnboundedDynamicsWarning",
+    "VEHICLE_SLACK",
     "circle_swap",
     "crossing_streams",
     "encounter",
@@ -81,6 +84,16 @@ PAV_PARAMS = Params(b=20.0, normalise=False, c1=0.0, c2=0.0, max_speed=6.0)
 
 #: Bounded migration towards the current waypoint: cruise at 5 m/s.
 PAV_MIGRATION = Migration(c1=1.0, c2=0.2)
+
+
+#: Time allowed for a report-scale scenario, in multiples of its longest route at cruise speed.
+REPORT_SLACK = 3.0
+
+#: Time allowed for a scenario flying a vehicle preset, in multiples of its longest route at cruise
+#: speed: dense symmetric swaps at the acceleration bound resolve through slow roundabouts (measured
+#: with the PAV preset and the safety filter: the last of 32 PAVs in an antipodal swap arrived after
+#: about 10 times its straight-line time).
+VEHICLE_SLACK = 15.0
 
 
 class UnboundedDynamicsWarning(UserWarning):
@@ -175,8 +188,11 @@ class Scenario:
         speed = min(self.migration.cruise_speed, self.params.max_speed)
         return self.routes.start(speed=speed)
 
-    def steps_for(self, slack: float = 3.0) -> int:
-        """Steps enough for the longest route at cruise speed, times `slack`."""
+    def steps_for(self, slack: float | None = None) -> int:
+        """Steps enough for the longest route at cruise speed, times `slack` (default
+        :data:`REPORT_SLACK` for the report-scale model, :data:`VEHICLE_SLACK` with a vehicle)."""
+        if slack is None:
+            slack = REPORT_SLACK if self.vehicle is None else VEHICLE_SLACK
         speed = min(self.migration.cruise_speed, self.params.max_speed)
         longest = float(self.routes.lengths.max()) if len(self.routes) else 0.0
         return math.ceil(slack * longest / speed / self.params.dt) + 100
@@ -242,9 +258,16 @@ def _length(
 
 
 def _pipeline(
-    routes: Routes, obstacles: Obstacles | None, repulsion_range: float, migration: Migration
+    routes: Routes,
+    obstacles: Obstacles | None,
+    repulsion_range: float,
+    migration: Migration,
+    *,
+    tie_break: bool = False,
 ) -> Pipeline:
     terms: list[Any] = [migration]
+    if tie_break:
+        terms.append(RightHandRule(cruise_speed=migration.cruise_speed))
     if obstacles is not None and obstacles.n_zones:
         terms.append(ZoneRepulsion(obstacles, range=repulsion_range))
     return routes.pipeline(DEFAULT_PIPELINE, terms=terms)
@@ -330,7 +353,7 @@ def two_streams(
         name=f"two streams ({'opposite' if opposite else 'same way'}, c_d {direction})",
         routes=routes_,
         params=params,
-        pipeline=_pipeline(routes_, None, 0.0, migration),
+        pipeline=_pipeline(routes_, None, 0.0, migration, tie_break=vehicle is not None),
         protected_radius=protected,
         groups=np.array(groups, dtype=np.intp),
         migration=migration,
@@ -379,7 +402,7 @@ def encounter(
         name=f"encounter at {angle:g} degrees",
         routes=routes,
         params=params,
-        pipeline=_pipeline(routes, None, 0.0, migration),
+        pipeline=_pipeline(routes, None, 0.0, migration, tie_break=vehicle is not None),
         protected_radius=protected,
         groups=np.array([0, 1], dtype=np.intp),
         migration=migration,
@@ -436,7 +459,7 @@ def _scenario(
         name=name,
         routes=routes,
         params=params,
-        pipeline=_pipeline(routes, obstacles, repulsion_range, migration),
+        pipeline=_pipeline(routes, obstacles, repulsion_range, migration, tie_break=vehicle is not None),
         zones=zones_,
         obstacles=obstacles,
         margin=margin if zones is not None else 0.0,
@@ -747,7 +770,7 @@ def random_traffic(
         name=f"{n} PAVs among {obstacles.n_zones} zones",
         routes=routes,
         params=params,
-        pipeline=_pipeline(routes, obstacles, repulsion_range, migration),
+        pipeline=_pipeline(routes, obstacles, repulsion_range, migration, tie_break=vehicle is not None),
         zones=zones,
         obstacles=obstacles,
         margin=margin,

@@ -8,14 +8,23 @@ and derives from it the lengths the model needs:
 - the *braking distance* from cruise ``v^2 / (2 a)``;
 - the *closing stop distance* ``v_max^2 / a + 2 v_max t_r``: two vehicles closing head-on at ``2 v_max``
   that both brake at ``a`` after a response delay ``t_r`` (the time constant) come this much closer;
-- the *sensing range* ``r = R + closing stop distance`` (at least ``1.2 * 3 R``): a pair first sensed at
-  ``r`` can still keep the protected radius ``R``;
-- the *lattice distance* ``d = r / 1.2``, Olfati-Saber's ratio ``r = 1.2 d`` kept, so the model is a
-  stretched copy of the report's: its repulsion and attraction act where they act at report scale
-  relative to the lattice (a longer interaction range than ``1.2 d`` lets the attraction of a flock
-  overpower the migration: two PAVs crossing at 90 degrees then flew on together, away from both their
-  goals, in a trial with ``r = 3.7 d``). The lattice is also at least ``3 R`` (the report-scale model
-  keeps ``d / R`` at 7 / 3) and always longer than one vehicle's braking distance from cruise.
+- the *sensing range* ``R + closing stop distance`` (at least ``1.2 * 3 R``): a pair first sensed there
+  can still keep the protected radius ``R``; it is the range of the sensors (``Params.sensor_range``),
+  which the safety filter (:class:`~flocking.SafetyFilter`) uses;
+- the *lattice distance* ``d = 3 R``, the flock's spacing, with Olfati-Saber's interaction range
+  ``r = 1.2 d`` (so the flocking sees neighbours within ``r``, the filter within the sensing range).
+
+Deviation (issue 13): the lattice used to be tied to the sensing range (``d = r / 1.2``, 469 m for
+:data:`PAV`), so that the flocking alone kept pairs apart. Measured with the PAV preset and the safety
+filter (``python -m evaluation.encounters``), that spacing deadlocked: the repulsion within 469 m held
+antipodal swaps of 8-64 PAVs on a ring more than 300 m apart around the centre, where nobody closed in,
+so the filter never acted, and 0 % arrived. Keeping the pairs apart is the filter's job, which needs
+the sensing range to cover the braking distance, not the flocking's; the flocking only needs a spacing
+of a few protected radii. With ``d = 3 R`` (150 m; the report-scale model keeps ``d / R`` at 7 / 3) and
+the right-hand rule of :mod:`flocking.tiebreak` the swaps and crossings arrive. A longer interaction
+range than ``1.2 d`` lets the attraction of a flock overpower the migration (two PAVs crossing at 90
+degrees flew on together, away from both their goals, in a trial with ``r = 3.7 d``), so ``r`` stays
+``1.2 d``.
 
 :func:`physics` turns a vehicle into the model's :class:`~flocking.Params` and
 :class:`~flocking.Migration`, by scaling the report-scale physics of :mod:`flocking.scenarios` in length
@@ -91,9 +100,9 @@ class Vehicle:
     closing_stop_distance : float
         ``max_speed^2 / max_accel + 2 max_speed tau``.
     sensing_range : float
-        ``r = max(3.6 protected_radius, protected_radius + closing_stop_distance)``.
+        ``max(3.6 protected_radius, protected_radius + closing_stop_distance)``, the sensors' range.
     lattice_distance : float
-        ``d = r / 1.2``.
+        ``d = 3 protected_radius``, the flock's spacing (the interaction range is ``1.2 d``).
     length_scale, time_scale : float
         How :func:`physics` stretches the report-scale model (7 m lattice, 5 m/s): ``d / 7`` and
         ``5 d / (7 cruise_speed)``.
@@ -108,7 +117,7 @@ class Vehicle:
     >>> v = Vehicle(name="test", cruise_speed=10.0, max_speed=12.0, max_accel=5.0, tau=0.5,
     ...             max_jerk=10.0, max_climb_rate=3.0, max_vertical_accel=2.0, protected_radius=4.0)
     >>> v.braking_distance, v.sensing_range, round(v.lattice_distance, 6)
-    (10.0, 44.8, 37.333333)
+    (10.0, 44.8, 12.0)
     """
 
     name: str
@@ -138,8 +147,8 @@ class Vehicle:
 
     @property
     def lattice_distance(self) -> float:
-        """The flock's lattice distance ``d = r / 1.2``, m."""
-        return self.sensing_range / 1.2
+        """The flock's lattice distance ``d = 3 R``, m (see the module docstring)."""
+        return 3.0 * self.protected_radius
 
     @property
     def closing_stop_distance(self) -> float:
@@ -149,7 +158,7 @@ class Vehicle:
 
     @property
     def sensing_range(self) -> float:
-        """The interaction and sensing range ``r = max(3.6 R, R + closing_stop_distance)``, m."""
+        """The sensors' range ``max(3.6 R, R + closing_stop_distance)``, m."""
         return max(3.6 * self.protected_radius, self.protected_radius + self.closing_stop_distance)
 
     @property
@@ -187,7 +196,7 @@ class Vehicle:
 #:   wake and sensing; well below the 500 ft (152 m) "near mid-air collision" radius used for manned
 #:   aircraft, because PAVs fly much denser traffic, slower.
 #:
-#: Derived: braking distance 153 m, sensing range 563 m, lattice ``d`` 469 m.
+#: Derived: braking distance 153 m, sensing range 563 m, lattice ``d`` 150 m.
 PAV = Vehicle(
     name="PAV",
     cruise_speed=30.0,
@@ -213,7 +222,7 @@ PAV = Vehicle(
 #: - ``protected_radius = 10`` m: order of magnitude, reasoning: a span below 1 m, GNSS errors of a few
 #:   metres per drone, and a buffer for gusts.
 #:
-#: Derived: braking distance 14.7 m, sensing range 64.9 m, lattice ``d`` 54.1 m.
+#: Derived: braking distance 14.7 m, sensing range 64.9 m, lattice ``d`` 30 m.
 SMALL_DRONE = Vehicle(
     name="small drone",
     cruise_speed=12.0,
@@ -238,7 +247,8 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
     an acceleration, ``L / T^2``), the pull times ``L / T^2`` and the damping divided by ``T``, so that a
     lone vehicle cruises at ``cruise_speed``. The velocity-consensus term has no gain and is left as it
     is (it damps relative velocities ``T`` times faster than the stretched model would). The interaction
-    range is the vehicle's sensing range, and the actuators get its ``max_speed``, ``max_accel``,
+    range is ``1.2 d``, the sensors' range (``sensor_range``, used by the safety filter) the vehicle's
+    sensing range, and the actuators get its ``max_speed``, ``max_accel``,
     ``tau`` (and ``max_jerk`` where :class:`~flocking.Params` has that field). A vehicle has arrived
     (leaves the en-route simulation for its final approach, which is not modelled) within its braking
     distance plus its protected radius of its destination: with bounded acceleration a vehicle that
@@ -267,7 +277,7 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
     --------
     >>> params, migration = physics(PAV)
     >>> round(params.d, 1), round(params.r, 1), round(params.max_accel, 2), round(migration.cruise_speed, 6)
-    (468.8, 562.5, 2.94, 30.0)
+    (150.0, 180.0, 2.94, 30.0)
     """
     if not isinstance(vehicle, Vehicle):
         raise InvalidParameterError(f"`vehicle` must be a flocking.vehicles.Vehicle, but found {vehicle!r}.")
@@ -282,7 +292,8 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
         "a": _BASE_A / time**2,
         "b": _BASE_B / time**2,
         "d": vehicle.lattice_distance,
-        "r": vehicle.sensing_range,
+        "r": 1.2 * vehicle.lattice_distance,
+        "sensor_range": vehicle.sensing_range,
         "c1": 0.0,
         "c2": 0.0,
         "normalise": False,
