@@ -9,6 +9,7 @@ default, the PAV preset, is checked for its scales and its limits.
 from __future__ import annotations
 
 import warnings
+from dataclasses import replace
 from functools import cache
 
 import numpy as np
@@ -16,8 +17,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flocking import InvalidParameterError, Routes, metrics, scenarios
+from flocking import InvalidParameterError, RightHandRule, Routes, SafetyFilter, metrics, scenarios
 from flocking.scenarios import UnboundedDynamicsWarning
+from flocking.sim import DEFAULT_PIPELINE
 from flocking.vehicles import PAV, SMALL_DRONE
 
 from .helpers import load_zones as _load_zones
@@ -137,7 +139,7 @@ def test_real_map_commuters_lake_geneva(shared_data):
         (lambda: scenarios.circle_swap(0), "`n`"),
         (lambda: scenarios.circle_swap(4, -10.0), "`radius`"),
         (lambda: scenarios.circle_swap(4, 1e4, zones=[[(-1e4, -9), (-9e3, -9), (-9e3, 9)]]), "`zones`"),
-        (lambda: scenarios.crossing_streams(1, zones=[[(5600, 900), (5700, 900), (5650, 999)]]), "margin=20"),
+        (lambda: scenarios.crossing_streams(1, zones=[[(1750, 300), (1850, 300), (1800, 399)]]), "margin=642"),
         (lambda: scenarios.crossing_streams(3, angle=float("nan")), "`angle`"),
         (lambda: scenarios.crossing_streams(3, spacing=0.0), "`spacing`"),
     ],
@@ -199,7 +201,9 @@ def test_unbounded_dynamics_only_when_asked():
 
 @pytest.mark.parametrize(("vehicle", "angle"), [(PAV, 180.0), (PAV, 90.0), (SMALL_DRONE, 135.0)])
 def test_preset_encounters_stay_within_the_acceleration_bound(vehicle, angle):
+    """With the safety layer (which keeps the separation at a lattice of 3 protected radii)."""
     sc = scenarios.encounter(angle, vehicle=vehicle, length=20.0 * vehicle.lattice_distance)
+    sc = replace(sc, pipeline=replace(sc.pipeline, safety=SafetyFilter(sc.protected_radius)))
     traj = sc.run()
     assert traj.all_arrived
     peak = np.nanmax(metrics.comfort(traj).accel_max)
@@ -241,3 +245,39 @@ def test_crossing_streams_geometry():
     # every track passes through the origin: the cross product of start and heading vanishes
     cross = w[:, 0, 0] * heading[:, 1] - w[:, 0, 1] * heading[:, 0]
     assert np.allclose(cross, 0.0, atol=1e-9)
+
+
+def _safe_swap(sc: scenarios.Scenario, *, tie_break: bool = True) -> scenarios.Scenario:
+    """`sc` with the safety layer, and without the right-hand rule unless `tie_break`."""
+    terms = sc.pipeline.terms if tie_break else tuple(
+        t for t in sc.pipeline.terms if not isinstance(t, RightHandRule)
+    )
+    return replace(sc, pipeline=replace(sc.pipeline, terms=terms, safety=SafetyFilter(sc.protected_radius)))
+
+
+def _check_resolved(sc: scenarios.Scenario, traj) -> None:
+    assert traj.all_arrived
+    # bounded time: within VEHICLE_SLACK times the straight flight (the run's step budget)
+    assert traj.times[-1] < scenarios.VEHICLE_SLACK * float(sc.routes.lengths.max()) / PAV.cruise_speed
+    assert metrics.losses_of_separation(traj, radius=sc.protected_radius).count == 0
+    assert np.nanmax(metrics.comfort(traj).accel_max) <= PAV.max_accel * (1 + 1e-9)
+
+
+def test_head_on_on_one_line_resolves():
+    """Two PAVs exactly head-on on one line (no offset) pass each other by the right-hand rule; without
+    it the flocking's face-to-face equilibrium holds them (a deadlock)."""
+    sc = scenarios.encounter(180.0, offset=0.0, length=3_000.0)
+    # exactly on the x axis (the builder's cos/sin of 180 degrees leave a 4e-13 m offset)
+    routes = Routes([[(-3e3, 0.0), (3e3, 0.0)], [(3e3, 0.0), (-3e3, 0.0)]], capture_radius=sc.routes.capture_radius)
+    sc = replace(sc, routes=routes, pipeline=routes.pipeline(DEFAULT_PIPELINE, terms=sc.pipeline.terms))
+    traj = _safe_swap(sc).run()
+    _check_resolved(sc, traj)
+    stuck = _safe_swap(sc, tie_break=False).run(steps=1_000)
+    assert not stuck.all_arrived
+
+
+def test_circle_swap_of_eight_resolves():
+    """An antipodal swap of 8 PAVs (PAV preset, safety layer, dt 0.25 s) arrives, no loss of separation."""
+    sc = scenarios.circle_swap(8)
+    assert sc.params.dt == 0.25
+    _check_resolved(sc, _safe_swap(sc).run())

@@ -39,8 +39,10 @@ def test_presets_are_in_the_issue_ranges():
     assert 10.0 <= SMALL_DRONE.cruise_speed <= 15.0 and SMALL_DRONE.max_accel == pytest.approx(0.5 * G)
     for v in (PAV, SMALL_DRONE):
         assert v.max_speed >= v.cruise_speed and v.tau > 0 and v.max_jerk > 0
-    # "a 7 m lattice at 30 m/s is not a PAV": the lattice covers the braking distance, many times over 7 m
-    assert PAV.lattice_distance > PAV.braking_distance > 100.0
+    # "a 7 m lattice at 30 m/s is not a PAV": the flock's spacing is a few protected radii, many times
+    # 7 m, and the sensors (for the safety filter) cover a closing pair's braking
+    assert PAV.lattice_distance == pytest.approx(3.0 * PAV.protected_radius) and PAV.lattice_distance > 70.0
+    assert PAV.sensing_range > PAV.closing_stop_distance > PAV.braking_distance > 100.0
 
 
 def closing_gap(v: Vehicle, start: float) -> float:
@@ -61,16 +63,16 @@ def closing_gap(v: Vehicle, start: float) -> float:
 def test_sensing_range_covers_a_closing_pair(v):
     """Two vehicles first sensing each other at r and both braking keep the protected radius."""
     assert closing_gap(v, v.sensing_range) >= v.protected_radius - 2.0 * v.max_speed * 2e-3
-    assert v.sensing_range == pytest.approx(1.2 * v.lattice_distance)
-    assert v.lattice_distance >= max(3.0 * v.protected_radius, v.braking_distance)
+    assert v.lattice_distance == pytest.approx(3.0 * v.protected_radius)
+    assert v.sensing_range >= 1.2 * v.lattice_distance
     assert v.braking_distance == pytest.approx(v.cruise_speed**2 / (2.0 * v.max_accel))
 
 
 def test_report_scale_vehicle_recovers_the_report_physics():
     """A vehicle with lattice 7 m and cruise 5 m/s is the report-scale model, gains unchanged."""
-    # r = R + v^2 / a = 2 + 25 / a = 8.4 -> a = 25 / 6.4
+    # d = 3 R = 7
     v = Vehicle(name="report", cruise_speed=5.0, max_speed=5.0, max_accel=25.0 / 6.4, tau=0.0,
-                max_jerk=1.0, max_climb_rate=1.0, max_vertical_accel=1.0, protected_radius=2.0)  # fmt: skip
+                max_jerk=1.0, max_climb_rate=1.0, max_vertical_accel=1.0, protected_radius=7.0 / 3.0)  # fmt: skip
     assert v.length_scale == pytest.approx(1.0) and v.time_scale == pytest.approx(1.0)
     params, migration = physics(v, dt=0.1)
     for name in ("eps", "a", "b", "d", "r", "normalise", "c1", "c2"):
@@ -82,7 +84,8 @@ def test_report_scale_vehicle_recovers_the_report_physics():
 def test_lone_vehicle_cruises_within_its_limits(vehicle):
     params, migration = physics(vehicle)
     assert params.max_accel == vehicle.max_accel and params.max_speed == vehicle.max_speed
-    assert params.tau == vehicle.tau and params.r == pytest.approx(vehicle.sensing_range)
+    assert params.tau == vehicle.tau and params.r == pytest.approx(1.2 * vehicle.lattice_distance)
+    assert params.sensor_range == vehicle.sensing_range
     leg = 40.0 * vehicle.lattice_distance
     routes = Routes([[(0.0, 0.0), (leg, 0.0)]], capture_radius=10.0)
     traj = simulate(routes.start(speed=0.0), params, steps=int(1.5 * leg / vehicle.cruise_speed / params.dt),
