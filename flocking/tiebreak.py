@@ -101,12 +101,12 @@ class RightHandRule:
         o = observations
         n, dim = o.positions.shape
         to_goal = o.targets - o.positions
-        dist = np.sqrt(np.einsum("ij,ij->i", to_goal, to_goal))
+        dist = np.hypot.reduce(to_goal, axis=1)  # no underflow of tiny lengths
         g = np.divide(to_goal, dist[:, None], out=np.zeros_like(to_goal), where=dist[:, None] > 0.0)
         progress = np.einsum("ij,ij->i", o.velocities, g)
         stalled = np.clip(1.0 - progress / (self.stall * self.cruise_speed), 0.0, 1.0)
         assert params.r is not None
-        rng = np.sqrt(np.einsum("ij,ij->i", o.dq, o.dq))
+        rng = np.hypot.reduce(o.dq, axis=1) if len(o.dq) else np.zeros(0)
         weight = bump(np.maximum(rng - params.d, 0.0) / (params.r - params.d), h=0.0)
         away = np.divide(o.dq, rng[:, None], out=np.zeros_like(o.dq), where=rng[:, None] > 0.0)
         away = weight[:, None] * away  # unit from i towards j, weighted
@@ -124,7 +124,7 @@ class RightHandRule:
         to_goal = o.targets - o.positions
         right = np.zeros_like(to_goal)
         right[:, 0], right[:, 1] = to_goal[:, 1], -to_goal[:, 0]
-        norm = np.sqrt(np.einsum("ij,ij->i", right, right))
+        norm = np.hypot(right[:, 0], right[:, 1])
         right = np.divide(right, norm[:, None], out=np.zeros_like(right), where=norm[:, None] > 0.0)
         bound = params.max_accel if math.isfinite(params.max_accel) else self.cruise_speed
         return (self.strength * bound * w)[:, None] * right
