@@ -3,16 +3,21 @@
 Scenarios (:mod:`flocking.scenarios`):
 
 - ``fig18``: PAVs with random origins and destinations among four random no-fly zones in a square of
-  600-800 m, dense enough that they meet, flying the exact shortest routes around the zones (the
-  report's Fig 18, :func:`flocking.scenarios.random_traffic`);
+  600-800 m times the PAV's length scale (13-17 km), dense enough that they meet, flying the exact
+  shortest routes around the zones (the report's Fig 18, :func:`flocking.scenarios.random_traffic`);
 - ``opposite-streams``: two streams flying a shared leg in opposite directions
   (:func:`flocking.scenarios.two_streams` with ``opposite=True``), where the direction coefficient
   ``c_d`` is meant to keep opposite traffic from flocking together.
 
+Every run flies the PAV preset (:data:`flocking.vehicles.PAV`: 30 m/s cruise, 0.3 g, 50 m protected
+radius, lattice 150 m, the right-hand rule of :mod:`flocking.tiebreak`) with the safety layer
+(:class:`flocking.SafetyFilter`, zone margin = the protected radius).
+
 Variants: the full grid of the ``c_d`` reading (``heading``, ``bearing``, ``none`` = ablated) by the
-lattice distance ``d`` (``r = 1.2 d``), plus one-at-a-time changes from the baseline (heading, ``d = 7``
-m): a longer range ``r = 1.5 d``, twice the density (twice the PAVs on the same map), speed bounds of 4
-and 8 m/s, and noisy sensors (0.5 m on relative positions, 0.2 m/s on relative velocities).
+lattice distance ``d`` in metres (``r = 1.2 d``), plus one-at-a-time changes from the baseline
+(heading, the preset's ``d = 150`` m): a longer range ``r = 1.5 d``, twice the density (twice the PAVs
+on the same map), speed bounds of 30 and 40 m/s (the preset's is 36), and noisy sensors (10 m on
+relative positions, 1 m/s on relative velocities: GNSS-class errors at PAV scale).
 
 Each task is one (scenario, variant, seed) run; its row holds :meth:`flocking.scenarios.Scenario.summary`.
 :func:`summarise` gives the mean of each metric over seeds with a 95 % bootstrap confidence interval
@@ -48,17 +53,19 @@ METRICS = {
     "polarisation_mean": 0,
     "correlation_mean": 0,
     "accel_rms": -1,
+    "accel_max": -1,
     "jerk_rms": -1,
+    "jerk_max": -1,
 }
 
 _SIZES = {
-    "tiny": {"seeds": 2, "agents": 8, "extent": 600.0, "per_stream": 3, "d": (7.0,), "oat": ("noise",)},
+    "tiny": {"seeds": 2, "agents": 8, "extent": 600.0, "per_stream": 3, "d": (150.0,), "oat": ("noise",)},
     "quick": {
         "seeds": 3,
         "agents": 16,
         "extent": 800.0,
         "per_stream": 5,
-        "d": (7.0,),
+        "d": (150.0,),
         "oat": ("r=1.5d", "density=2", "noise"),
     },
     "full": {
@@ -66,8 +73,8 @@ _SIZES = {
         "agents": 24,
         "extent": 800.0,
         "per_stream": 6,
-        "d": (5.0, 7.0, 9.0),
-        "oat": ("r=1.5d", "density=2", "speed=4", "speed=8", "noise"),
+        "d": (100.0, 150.0, 200.0),
+        "oat": ("r=1.5d", "density=2", "speed=30", "speed=40", "noise"),
     },
 }
 
@@ -77,7 +84,7 @@ def variants(size: str) -> dict[str, dict[str, Any]]:
     cfg = _SIZES[size]
     base = {
         "direction": "heading",
-        "d": 7.0,
+        "d": 150.0,
         "r_factor": 1.2,
         "density": 1,
         "max_speed": None,
@@ -90,8 +97,8 @@ def variants(size: str) -> dict[str, dict[str, Any]]:
     changes = {
         "r=1.5d": {"r_factor": 1.5},
         "density=2": {"density": 2},
-        "speed=4": {"max_speed": 4.0},
-        "speed=8": {"max_speed": 8.0},
+        "speed=30": {"max_speed": 30.0},
+        "speed=40": {"max_speed": 40.0},
         "noise": {"noise": True},
     }
     for name in cfg["oat"]:
@@ -117,32 +124,34 @@ def tasks(size: str) -> list[Task]:
 
 def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dict[str, Any]]:
     """One run: the scenario's metrics summary with the variant's settings."""
-    from flocking import scenarios
+    from flocking import SafetyFilter, scenarios
+    from flocking.vehicles import PAV
 
     if scenario not in SCENARIOS:
         raise ValueError(f"`scenario` must be one of {SCENARIOS}, but found {scenario!r}")
     cfg, v = _SIZES[size], variants(size)[variant]
     if scenario == "fig18":
         sc = scenarios.random_traffic(
-            cfg["agents"] * v["density"], extent=cfg["extent"], n_zones=4, seed=seed, vehicle=None
+            cfg["agents"] * v["density"], extent=cfg["extent"] * PAV.length_scale, n_zones=4, seed=seed
         )
     else:
-        sc = scenarios.two_streams(
-            per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed, vehicle=None
-        )
+        sc = scenarios.two_streams(per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed)
+    zones = sc.obstacles if sc.obstacles is not None and sc.obstacles.n_zones else None
+    layer = SafetyFilter(sc.protected_radius, zones=zones, zone_margin=sc.protected_radius)
     params = replace(
         sc.params,
         direction=v["direction"],
         d=v["d"],
         r=v["r_factor"] * v["d"],
         max_speed=sc.params.max_speed if v["max_speed"] is None else v["max_speed"],
-        position_noise=0.5 if v["noise"] else 0.0,
-        velocity_noise=0.2 if v["noise"] else 0.0,
+        position_noise=10.0 if v["noise"] else 0.0,
+        velocity_noise=1.0 if v["noise"] else 0.0,
     )
-    sc = replace(sc, params=params)
+    sc = replace(sc, params=params, pipeline=replace(sc.pipeline, safety=layer))
     traj = sc.run(save_every=5, rng=np.random.default_rng([seed, 99]))
     summary = sc.summary(traj)
-    return [{"scenario": scenario, "variant": variant, "seed": seed, **v, **summary}]
+    safety = {"fallbacks": layer.record.fallbacks, "short_range": layer.record.short_range}
+    return [{"scenario": scenario, "variant": variant, "seed": seed, **v, **summary, **safety}]
 
 
 def _interval(values: np.ndarray) -> tuple[float, float, float]:
@@ -196,7 +205,7 @@ def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
     parts = [
         "Mean over seeds with a 95 % bootstrap confidence interval. Variants named `<c_d reading>-d=<d>` "
         "form the grid (`none` is c_d ablated, i.e. c_d = 1); the others change one setting of "
-        "`heading-d=7`.\n"
+        "`heading-d=150`. PAV preset, safety layer on.\n"
     ]
     for scenario in dict.fromkeys(t["scenario"] for t in table):
         sel = [t for t in table if t["scenario"] == scenario]
