@@ -4,12 +4,14 @@ two-stream scenario (joining and leaving flocks, with and without the direction 
 ``python -m figures fig18_many_pavs`` writes the still and, beside it, the animation
 ``fig18_many_pavs.gif`` (and ``fig18_follow.gif``, following one PAV); ``fig18_streams`` also writes
 ``fig18_streams.gif`` (agents coloured by flock). Every run flies the PAV preset
-(:data:`flocking.vehicles.PAV`: 30 m/s, 0.3 g), on the report's geometry stretched by its length scale.
+(:data:`flocking.vehicles.PAV`: 30 m/s, 0.3 g) with the safety layer, on the report's geometry stretched
+by its length scale.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -19,7 +21,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 
-from flocking import Trajectory, animation, scenarios
+from flocking import SafetyFilter, Trajectory, animation, scenarios
 from flocking.scenarios import Scenario
 from flocking.vehicles import PAV
 
@@ -31,21 +33,29 @@ FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip":
          "seed": 3}  # fmt: skip
 
 
-#: The PAV-scale runs take about four times the steps of the report-scale ones (dynamics 11 times slower
-#: at a 2.5 times longer step): the animations keep every fourth of the frames they kept then.
-STRIDE = 4
+#: The PAV-scale runs take about 1.4 times the steps of the report-scale ones (dynamics 3.6 times slower
+#: at a 2.5 times longer step, lattice 150 m): the animations keep the frames they kept then.
+STRIDE = 1
+
+
+def _safe(sc: Scenario) -> Scenario:
+    """`sc` with the safety layer (:class:`flocking.SafetyFilter`, zone margin = protected radius)."""
+    zones = sc.obstacles if sc.obstacles is not None and sc.obstacles.n_zones else None
+    layer = SafetyFilter(sc.protected_radius, zones=zones, zone_margin=sc.protected_radius)
+    return replace(sc, pipeline=replace(sc.pipeline, safety=layer))
 
 
 @cache
 def _fig18() -> tuple[Scenario, Trajectory]:
     sc = scenarios.random_traffic(FIG18["n"], n_zones=FIG18["n_zones"], extent=FIG18["extent"],
                                   min_trip=FIG18["min_trip"], seed=FIG18["seed"])  # fmt: skip
+    sc = _safe(sc)
     return sc, sc.run(save_every=5)
 
 
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
-    sc = scenarios.two_streams(opposite=opposite, direction=direction)
+    sc = _safe(scenarios.two_streams(opposite=opposite, direction=direction))
     longest = float(sc.routes.lengths.max())
     return sc, sc.run(steps=int(1.7 * longest / sc.migration.cruise_speed / sc.params.dt), save_every=2)
 
@@ -62,8 +72,9 @@ def fig18_many_pavs(path: Path) -> None:
     summary = sc.summary(traj)
     ax.set_title(
         f"Fig. 18 - {sc.name}: all arrived {summary['arrival_rate'] == 1.0}, "
-        f"{summary['incursions']:.0f} incursions,\nmin separation {summary['min_separation']:.1f} m "
-        f"(protected {sc.protected_radius:g} m), route efficiency {summary['efficiency_mean']:.3f}",
+        f"{summary['incursions']:.0f} incursions, {summary['los_events']:.0f} LoS,\nmin separation "
+        f"{summary['min_separation']:.1f} m (protected {sc.protected_radius:g} m), route efficiency "
+        f"{summary['efficiency_mean']:.3f}, peak accel {summary['accel_max']:.2f} m/s^2 (safety layer on)",
         fontsize=9,
     )
     fig.tight_layout()

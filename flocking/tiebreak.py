@@ -94,7 +94,9 @@ class RightHandRule:
         self.stall = _fraction("stall", stall, high=1.0)
 
     def __repr__(self) -> str:
-        return f"RightHandRule(cruise_speed={self.cruise_speed}, strength={self.strength}, stall={self.stall})"
+        return (
+            f"RightHandRule(cruise_speed={self.cruise_speed}, strength={self.strength}, stall={self.stall})"
+        )
 
     def blocked(self, observations: Observations, params: Params, /) -> FloatArray:
         """The degree ``w`` (n,) in ``[0, 1]`` to which each agent is blocked (module docstring)."""
@@ -128,4 +130,3 @@ class RightHandRule:
         right = np.divide(right, norm[:, None], out=np.zeros_like(right), where=norm[:, None] > 0.0)
         bound = params.max_accel if math.isfinite(params.max_accel) else self.cruise_speed
         return (self.strength * bound * w)[:, None] * right
-

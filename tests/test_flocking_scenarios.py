@@ -139,7 +139,7 @@ def test_real_map_commuters_lake_geneva(shared_data):
         (lambda: scenarios.circle_swap(0), "`n`"),
         (lambda: scenarios.circle_swap(4, -10.0), "`radius`"),
         (lambda: scenarios.circle_swap(4, 1e4, zones=[[(-1e4, -9), (-9e3, -9), (-9e3, 9)]]), "`zones`"),
-        (lambda: scenarios.crossing_streams(1, zones=[[(1750, 300), (1850, 300), (1800, 399)]]), "margin=642"),
+        (lambda: scenarios.crossing_streams(1, zones=[[(1750, 300), (1850, 300), (1800, 399)]]), "margin=64"),
         (lambda: scenarios.crossing_streams(3, angle=float("nan")), "`angle`"),
         (lambda: scenarios.crossing_streams(3, spacing=0.0), "`spacing`"),
     ],
@@ -249,8 +249,10 @@ def test_crossing_streams_geometry():
 
 def _safe_swap(sc: scenarios.Scenario, *, tie_break: bool = True) -> scenarios.Scenario:
     """`sc` with the safety layer, and without the right-hand rule unless `tie_break`."""
-    terms = sc.pipeline.terms if tie_break else tuple(
-        t for t in sc.pipeline.terms if not isinstance(t, RightHandRule)
+    terms = (
+        sc.pipeline.terms
+        if tie_break
+        else tuple(t for t in sc.pipeline.terms if not isinstance(t, RightHandRule))
     )
     return replace(sc, pipeline=replace(sc.pipeline, terms=terms, safety=SafetyFilter(sc.protected_radius)))
 
@@ -268,7 +270,8 @@ def test_head_on_on_one_line_resolves():
     it the flocking's face-to-face equilibrium holds them (a deadlock)."""
     sc = scenarios.encounter(180.0, offset=0.0, length=3_000.0)
     # exactly on the x axis (the builder's cos/sin of 180 degrees leave a 4e-13 m offset)
-    routes = Routes([[(-3e3, 0.0), (3e3, 0.0)], [(3e3, 0.0), (-3e3, 0.0)]], capture_radius=sc.routes.capture_radius)
+    line = [(-3e3, 0.0), (3e3, 0.0)]
+    routes = Routes([line, line[::-1]], capture_radius=sc.routes.capture_radius)
     sc = replace(sc, routes=routes, pipeline=routes.pipeline(DEFAULT_PIPELINE, terms=sc.pipeline.terms))
     traj = _safe_swap(sc).run()
     _check_resolved(sc, traj)

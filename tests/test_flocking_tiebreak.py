@@ -22,7 +22,8 @@ def observations(q, v, targets, *, mutual=True):
     pairs = [(a, b) for a, b in pairs if math.dist(q[a], q[b]) < PARAMS.r]
     i = np.array([a for a, _ in pairs], dtype=np.intp)
     j = np.array([b for _, b in pairs], dtype=np.intp)
-    return Observations(q, v, targets, i, j, (q[j] - q[i]).reshape(-1, 2), (v[j] - v[i]).reshape(-1, 2), mutual)
+    dq, dp = (q[j] - q[i]).reshape(-1, 2), (v[j] - v[i]).reshape(-1, 2)
+    return Observations(q, v, targets, i, j, dq, dp, mutual)
 
 
 def oracle(q, v, targets, rule):
@@ -99,7 +100,8 @@ def test_agents_making_progress_or_alone_get_nothing():
     rule = RightHandRule(cruise_speed=30.0)
     assert np.all(rule(observations(q, v, t), PARAMS) == 0.0)
     lone = np.array([[0.0, 0.0], [-90.0, 0.0]])  # the neighbour is behind
-    assert np.all(rule(observations(lone, np.zeros((2, 2)), np.array([[1e3, 0.0], [1e3, 1.0]])), PARAMS)[0] == 0.0)
+    goals = np.array([[1e3, 0.0], [1e3, 1.0]])
+    assert np.all(rule(observations(lone, np.zeros((2, 2)), goals), PARAMS)[0] == 0.0)
 
 
 @pytest.mark.parametrize(

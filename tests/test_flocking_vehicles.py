@@ -72,7 +72,8 @@ def test_report_scale_vehicle_recovers_the_report_physics():
     """A vehicle with lattice 7 m and cruise 5 m/s is the report-scale model, gains unchanged."""
     # d = 3 R = 7
     v = Vehicle(name="report", cruise_speed=5.0, max_speed=5.0, max_accel=25.0 / 6.4, tau=0.0,
-                max_jerk=1.0, max_climb_rate=1.0, max_vertical_accel=1.0, protected_radius=7.0 / 3.0)  # fmt: skip
+                max_jerk=1.0, max_climb_rate=1.0, max_vertical_accel=1.0,
+                protected_radius=7.0 / 3.0)  # fmt: skip
     assert v.length_scale == pytest.approx(1.0) and v.time_scale == pytest.approx(1.0)
     params, migration = physics(v, dt=0.1)
     for name in ("eps", "a", "b", "d", "r", "normalise", "c1", "c2"):
