@@ -4,7 +4,7 @@ Run ``python -m evaluation.encounters [--quick] [--no-bluesky] [--safety off on]
 root; it prints one table and writes ``results/encounters.csv``.
 
 Scenarios, all flying the PAV preset (:data:`flocking.vehicles.PAV`: 30 m/s cruise, 0.3 g, 50 m
-protected radius, 469 m lattice):
+protected radius, 150 m lattice, the right-hand rule of :mod:`flocking.tiebreak`):
 
 - ``circle-N``: N = 8, 16, 32, 64 PAVs swapping with their antipodes on a circle
   (:func:`flocking.scenarios.circle_swap`, default radius);
@@ -24,6 +24,12 @@ steps). BlueSky 1.1.1 runs in a venv of its own (``evaluation/peers/bluesky/.ven
 through ``evaluation/peers/run_bluesky.py`` on the same routes and speeds: MVP resolution in the
 horizontal plane, protected zone = the preset's radius, conflict look-ahead 60 s (BlueSky's default,
 300 s, is made for airliners at 5 NM), no zones (MVP does not know them; the routes already avoid them).
+
+Measured (2026-12-16, safety on): every scenario arrives (rate 1.00) with 0 LoS and 0 incursions, peak
+acceleration at the 0.3 g bound (2.94 m/s^2); the swaps resolve through slow roundabouts (circle-16 to
+-64: flown/planned 1.6-3.4, 400-450 s extra), and jerk peaks at 23.5 m/s^3, above the preset's 2 m/s^3
+(nothing bounds the jerk yet). Safety off loses separation in circle-8, circle-64 and cross-90 (the
+150 m lattice relies on the filter). BlueSky's MVP: 11-74 LoS in circle-16 to -64, 0 elsewhere.
 """
 
 from __future__ import annotations
