@@ -151,6 +151,7 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
     layer (which finds its own neighbours, so with it :func:`flocking.metrics.alone` would not be alone).
     """
     layer, base = None, sc
+    sc = replace(sc, pipeline=replace(sc.pipeline, safety=None))  # the builders' default layer, off
     if safety == "on":
         layer = _safety_filter(sc)
         if layer is None:

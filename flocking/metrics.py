@@ -269,14 +269,16 @@ def alone(pipeline: Pipeline, /) -> Pipeline:
     """`pipeline` with an empty neighbour selection: every agent flies as if it were alone.
 
     Running the same initial state through it gives, in one vectorised run, each agent's baseline for
-    :func:`extra_time` (control terms such as the zone repulsion still act).
+    :func:`extra_time` (control terms such as the zone repulsion still act). A safety stage
+    (:class:`~flocking.SafetyFilter`) is left out: it finds its own neighbours beyond the selection, so
+    with it the agents would not be alone.
     """
 
     def nobody(state: Any, params: Any, /, *, workers: int = 1) -> tuple[IntArray, IntArray]:
         none = np.zeros(0, dtype=np.intp)
         return none, none
 
-    return replace(pipeline, select=nobody)
+    return replace(pipeline, select=nobody, safety=None)
 
 
 def extra_time(traj: Trajectory, baseline: Trajectory, /) -> FloatArray:

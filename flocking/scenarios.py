@@ -56,6 +56,7 @@ from .errors import InvalidParameterError
 from .obstacles import Obstacles, ZoneRepulsion
 from .params import Params
 from .routes import Migration, Routes
+from .safety import SafetyFilter
 from .sim import DEFAULT_PIPELINE, Pipeline, simulate
 from .state import State, Trajectory
 from .tiebreak import RightHandRule
@@ -248,14 +249,23 @@ def _pipeline(
     repulsion_range: float,
     migration: Migration,
     *,
-    tie_break: bool = False,
+    protected: float | None = None,
 ) -> Pipeline:
+    """The scenario's pipeline; with a vehicle (``protected``: its protected radius) the right-hand rule
+    and the safety filter (pairs keep ``protected``, agents the zones' margin of ``protected``) are on."""
     terms: list[Any] = [migration]
-    if tie_break:
+    zoned = obstacles is not None and obstacles.n_zones > 0
+    if protected is not None:
         terms.append(RightHandRule(cruise_speed=migration.cruise_speed))
-    if obstacles is not None and obstacles.n_zones:
+    if zoned:
         terms.append(ZoneRepulsion(obstacles, range=repulsion_range))
-    return routes.pipeline(DEFAULT_PIPELINE, terms=terms)
+    pipeline = routes.pipeline(DEFAULT_PIPELINE, terms=terms)
+    if protected is None:
+        return pipeline
+    layer = (
+        SafetyFilter(protected, zones=obstacles, zone_margin=protected) if zoned else SafetyFilter(protected)
+    )
+    return replace(pipeline, safety=layer)
 
 
 def _block(n: int, spacing: float, rng: np.random.Generator, *, jitter: float = 0.3) -> FloatArray:
@@ -337,7 +347,7 @@ def two_streams(
         name=f"two streams ({'opposite' if opposite else 'same way'}, c_d {direction})",
         routes=routes_,
         params=params,
-        pipeline=_pipeline(routes_, None, 0.0, migration, tie_break=vehicle is not None),
+        pipeline=_pipeline(routes_, None, 0.0, migration, protected=None if vehicle is None else protected),
         protected_radius=protected,
         groups=np.array(groups, dtype=np.intp),
         migration=migration,
@@ -386,7 +396,7 @@ def encounter(
         name=f"encounter at {angle:g} degrees",
         routes=routes,
         params=params,
-        pipeline=_pipeline(routes, None, 0.0, migration, tie_break=vehicle is not None),
+        pipeline=_pipeline(routes, None, 0.0, migration, protected=None if vehicle is None else protected),
         protected_radius=protected,
         groups=np.array([0, 1], dtype=np.intp),
         migration=migration,
@@ -443,7 +453,9 @@ def _scenario(
         name=name,
         routes=routes,
         params=params,
-        pipeline=_pipeline(routes, obstacles, repulsion_range, migration, tie_break=vehicle is not None),
+        pipeline=_pipeline(
+            routes, obstacles, repulsion_range, migration, protected=None if vehicle is None else protected
+        ),
         zones=zones_,
         obstacles=obstacles,
         margin=margin if zones is not None else 0.0,
@@ -754,7 +766,9 @@ def random_traffic(
         name=f"{n} PAVs among {obstacles.n_zones} zones",
         routes=routes,
         params=params,
-        pipeline=_pipeline(routes, obstacles, repulsion_range, migration, tie_break=vehicle is not None),
+        pipeline=_pipeline(
+            routes, obstacles, repulsion_range, migration, protected=None if vehicle is None else protected
+        ),
         zones=zones,
         obstacles=obstacles,
         margin=margin,

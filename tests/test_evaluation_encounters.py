@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import importlib.util
 import math
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -40,9 +41,10 @@ def test_pavnav_row_and_csv(tmp_path):
     row = encounters.run_pavnav(sc, "off")
     assert set(row) == set(encounters.COLUMNS)
     assert row["agents"] == 3.0 and row["method"] == "pavnav safety off"
-    # the row is the scenario's own summary
-    traj = sc.run()
-    s = sc.summary(traj, baseline=sc.run(alone=True))
+    # the row is the summary of the scenario run without its default safety layer
+    off = replace(sc, pipeline=replace(sc.pipeline, safety=None))
+    traj = off.run()
+    s = off.summary(traj, baseline=off.run(alone=True))
     for key in ("los_events", "min_separation", "arrival_rate", "accel_max", "jerk_max", "extra_time_mean"):
         assert row[key] == pytest.approx(s[key], nan_ok=True), key
     assert row["accel_max"] <= PAV.max_accel * (1 + 1e-9)
