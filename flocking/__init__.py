@@ -38,6 +38,7 @@ from .sim import (
     step,
 )
 from .state import State, Trajectory
+from .tiebreak import RightHandRule
 
 __all__ = [
     "DEFAULT_PIPELINE",
@@ -57,6 +58,7 @@ __all__ = [
     "Obstacles",
     "Params",
     "Pipeline",
+    "RightHandRule",
     "Routes",
     "SafetyFilter",
     "SafetyOutput",
