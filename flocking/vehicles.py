@@ -117,7 +117,7 @@ class Vehicle:
     >>> v = Vehicle(name="test", cruise_speed=10.0, max_speed=12.0, max_accel=5.0, tau=0.5,
     ...             max_jerk=10.0, max_climb_rate=3.0, max_vertical_accel=2.0, protected_radius=4.0)
     >>> v.braking_distance, v.sensing_range, round(v.lattice_distance, 6)
-    (10.0, 44.8, 12.0)
+    (10.0, 70.46666666666667, 12.0)
     """
 
     name: str
@@ -153,13 +153,21 @@ class Vehicle:
     @property
     def closing_stop_distance(self) -> float:
         """How far two vehicles closing head-on at ``2 v_max`` travel towards each other before both
-        have stopped, braking at ``a`` after a delay ``tau``: ``v_max^2 / a + 2 v_max tau``, m."""
-        return self.max_speed**2 / self.max_accel + 2.0 * self.max_speed * self.tau
+        have stopped, braking at ``a`` after a delay ``tau`` and after reversing their acceleration at
+        the jerk bound ``J`` (worst case: a ramp of ``T = 2 a / J``, as the safety filter's barrier
+        assumes): ``v_max^2 / a + 2 v_max (tau + T) + (4/3) a^3 / J^2``, m."""
+        ramp = 2.0 * self.max_accel / self.max_jerk
+        return (
+            self.max_speed**2 / self.max_accel
+            + 2.0 * self.max_speed * (self.tau + ramp)
+            + 4.0 / 3.0 * self.max_accel**3 / self.max_jerk**2
+        )
 
     @property
     def sensing_range(self) -> float:
-        """The sensors' range ``max(3.6 R, R + closing_stop_distance)``, m."""
-        return max(3.6 * self.protected_radius, self.protected_radius + self.closing_stop_distance)
+        """The sensors' range ``max(1.2 d, R + closing_stop_distance)`` (``1.2 d = 3.6 R``, written as
+        the flocking range ``r`` is, so the two agree to the bit), m."""
+        return max(1.2 * self.lattice_distance, self.protected_radius + self.closing_stop_distance)
 
     @property
     def length_scale(self) -> float:
@@ -196,7 +204,7 @@ class Vehicle:
 #:   wake and sensing; well below the 500 ft (152 m) "near mid-air collision" radius used for manned
 #:   aircraft, because PAVs fly much denser traffic, slower.
 #:
-#: Derived: braking distance 153 m, sensing range 563 m, lattice ``d`` 150 m.
+#: Derived: braking distance 153 m, sensing range 783 m (the jerk ramp adds 220 m), lattice ``d`` 150 m.
 PAV = Vehicle(
     name="PAV",
     cruise_speed=30.0,
@@ -222,7 +230,7 @@ PAV = Vehicle(
 #: - ``protected_radius = 10`` m: order of magnitude, reasoning: a span below 1 m, GNSS errors of a few
 #:   metres per drone, and a buffer for gusts.
 #:
-#: Derived: braking distance 14.7 m, sensing range 64.9 m, lattice ``d`` 30 m.
+#: Derived: braking distance 14.7 m, sensing range 95.9 m, lattice ``d`` 30 m.
 SMALL_DRONE = Vehicle(
     name="small drone",
     cruise_speed=12.0,

@@ -248,13 +248,15 @@ def test_crossing_streams_geometry():
 
 
 def _safe_swap(sc: scenarios.Scenario, *, tie_break: bool = True) -> scenarios.Scenario:
-    """`sc` with the safety layer, and without the right-hand rule unless `tie_break`."""
+    """`sc` with the safety layer, and without either right-hand rule (the term's and the filter's
+    head-on bias) unless `tie_break`."""
     terms = (
         sc.pipeline.terms
         if tie_break
         else tuple(t for t in sc.pipeline.terms if not isinstance(t, RightHandRule))
     )
-    return replace(sc, pipeline=replace(sc.pipeline, terms=terms, safety=SafetyFilter(sc.protected_radius)))
+    layer = SafetyFilter(sc.protected_radius, bias=0.5 if tie_break else 0.0)
+    return replace(sc, pipeline=replace(sc.pipeline, terms=terms, safety=layer))
 
 
 def _check_resolved(sc: scenarios.Scenario, traj) -> None:
@@ -266,8 +268,8 @@ def _check_resolved(sc: scenarios.Scenario, traj) -> None:
 
 
 def test_head_on_on_one_line_resolves():
-    """Two PAVs exactly head-on on one line (no offset) pass each other by the right-hand rule; without
-    it the flocking's face-to-face equilibrium holds them (a deadlock)."""
+    """Two PAVs exactly head-on on one line (no offset) pass each other by the right-hand rules; without
+    them the flocking's face-to-face equilibrium holds them (a deadlock)."""
     sc = scenarios.encounter(180.0, offset=0.0, length=3_000.0)
     # exactly on the x axis (the builder's cos/sin of 180 degrees leave a 4e-13 m offset)
     line = [(-3e3, 0.0), (3e3, 0.0)]
