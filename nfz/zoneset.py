@@ -598,7 +598,7 @@ class ZoneSet:
 
         Raises
         ------
-        ValueError
+        InvalidArgumentError
             For misshapen or non-finite points, or a ``within`` that is not a positive real.
 
         Time complexity: O(n log e + k) for e edge pieces and k candidate (point, piece) pairs.
