@@ -1,13 +1,22 @@
-"""Cost of the safety filter: ``python -m evaluation.safety_benchmark [--sizes ...] [--budget 2]``.
+"""Cost of the safety filter: ``python -m evaluation.safety_benchmark [--vehicle PAV] [--sizes ...]``.
 
-N agents at PAV density (a jittered hexagonal lattice at the lattice distance ``d`` of
-:func:`flocking.scenarios.pav_physics`, flying east at its cruise speed with a velocity spread of
-``--spread`` times it, default 0.1) with the acceleration bounded at 0.25 g times the scale and a sensor
-range covering the filter's reach at a closing speed of three times the cruise. The same run is timed
-with and without :class:`flocking.SafetyFilter` in one process (pipelines interleaved, best of `repeat`
-rounds of :func:`evaluation.flocking_scaling.rate`); it prints agent-steps per second of both, their
-ratio, and what the filter did (the share of agent-steps it changed, its fallbacks and the pair rows found
-outside the safe set). ``--max-jerk J`` bounds the jerk as well (``Params.max_jerk``; default none).
+N agents at the vehicle's density: a jittered hexagonal lattice at the lattice distance ``d`` of
+:func:`flocking.vehicles.physics` (``--vehicle PAV``, the default, or ``SMALL_DRONE``: PAV d = 150 m,
+sensor range 783 m, 0.3 g, 2 m/s^3, tau 1 s), flying east at the preset's cruise speed with a velocity
+spread of ``--spread`` times it (default 0.1), with the preset's physics, the
+:class:`flocking.RightHandRule` term its scenarios fly with, and ``SafetyFilter(protected_radius)``.
+Three steps of the same model are timed in one process, interleaved, best of `repeat` rounds of
+:func:`evaluation.flocking_scaling.rate`: ``on`` (:func:`flocking.simulate` with the filter), ``off``
+(without it) and ``plain`` (:func:`plain_step`: a :class:`scipy.spatial.cKDTree` pair query and the
+flocking control written in numpy from the model's elementwise functions, no cell list, no filter). It
+prints the load average, agent-steps per second of the three, the ratios on/off and off/plain, and what
+the filter did (the share of agent-steps it changed, its fallbacks and the pair rows found outside the
+safe set).
+
+``--vehicle report`` is the older run at the report-scale physics of
+:func:`flocking.scenarios.pav_physics` stretched by ``--scale``: the acceleration bounded at 0.25 g
+times the scale, a sensor range covering the filter's reach at a closing speed of three times the
+cruise, ``--max-jerk J`` (default none), no right-hand rule.
 
 ``--swaps 32 64`` instead runs dense antipodal swaps (N agents on a 300 m circle, the report-scale PAV
 physics at scale 5, 2.5 m/s^2, protected radius 15 m, routes through the centre) with each of the
@@ -19,13 +28,23 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
+from collections.abc import Sequence
 from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 import flocking
 from evaluation.flocking_scaling import rate
-from flocking import Params, Pipeline, SafetyFilter, State, scenarios
+from flocking import Direction, Observations, Params, Pipeline, SafetyFilter, State, scenarios, vehicles
+from flocking.model import bump, direction_coefficient, phi_alpha, sigma_grad, sigma_norm
+
+FloatArray = NDArray[np.float64]
+
+#: The presets ``--vehicle`` chooses from, by name.
+VEHICLES = {"PAV": vehicles.PAV, "SMALL_DRONE": vehicles.SMALL_DRONE}
 
 
 def lattice(n: int, params: Params, speed: float, spread: float = 0.1, seed: int = 0) -> State:
@@ -55,6 +74,92 @@ def setup(scale: float, max_jerk: float = math.inf) -> tuple[Params, flocking.Mi
     return params, migration, SafetyFilter(3.0 * scale)
 
 
+def setup_vehicle(
+    vehicle: vehicles.Vehicle,
+) -> tuple[Params, tuple[flocking.ControlTerm, ...], float, SafetyFilter]:
+    """The physics of `vehicle` (:func:`flocking.vehicles.physics`), the control terms its scenarios fly
+    with (migration and the right-hand rule, as in :mod:`flocking.scenarios`), its cruise speed and
+    ``SafetyFilter(vehicle.protected_radius)``."""
+    params, migration = vehicles.physics(vehicle)
+    terms = (migration, flocking.RightHandRule(cruise_speed=migration.cruise_speed))
+    return params, terms, migration.cruise_speed, SafetyFilter(vehicle.protected_radius)
+
+
+def _sum_rows(index: NDArray[np.intp], values: FloatArray, n: int) -> FloatArray:
+    """``out[k] = sum of values[index == k]``, (n, dim), with one ``np.bincount`` per coordinate."""
+    return np.column_stack([np.bincount(index, values[:, k], minlength=n) for k in range(values.shape[1])])
+
+
+def plain_accelerations(
+    state: State, params: Params, terms: Sequence[flocking.ControlTerm] = ()
+) -> FloatArray:
+    """The accelerations of one step of the flocking model with a plain k-d tree and numpy.
+
+    The pairs are ``cKDTree(q).query_pairs(selection_radius)``; the control is the formula of
+    :func:`flocking.flocking_control` evaluated per pair with :func:`~flocking.sigma_norm`,
+    :func:`~flocking.sigma_grad`, :func:`~flocking.bump`, :func:`~flocking.phi_alpha` and
+    :func:`~flocking.direction_coefficient` and summed with ``np.bincount`` (no cell list, no cache
+    blocks); `terms` are added, and the actuators are those of :func:`flocking.actuate` (lag, acceleration
+    clip, speed clip, jerk bound) written out. No noise, no safety filter.
+
+    Time complexity: O(n log n + m) for m pairs.
+    """
+    q, p, g = state.positions, state.velocities, state.goals
+    n = len(q)
+    pairs = cKDTree(q).query_pairs(params.selection_radius, output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    dq, dp = q[j] - q[i], p[j] - p[i]
+    near = np.einsum("ij,ij->i", dq, dq) < params.r**2  # N_i: Euclidean distance < r
+    z = sigma_norm(dq, eps=params.eps)
+    a_ij = bump(z / params.r_alpha, h=params.h) * near
+    action = phi_alpha(z, params=params) * near
+    n_ij = sigma_grad(dq, eps=params.eps)
+    if params.direction is Direction.HEADING:  # c_d of i seeing j, and of j seeing i
+        cd_i, cd_j = direction_coefficient(g[i] - q[i], p[j]), direction_coefficient(g[j] - q[j], p[i])
+    elif params.direction is Direction.BEARING:
+        cd_i, cd_j = direction_coefficient(g[i] - q[i], dq), direction_coefficient(g[j] - q[j], -dq)
+    else:
+        cd_i = cd_j = np.ones(len(i))
+    inside = z < params.d_alpha
+    gradient = _sum_rows(i, (np.where(inside, 1.0, cd_i) * action)[:, None] * n_ij, n)
+    gradient -= _sum_rows(j, (np.where(inside, 1.0, cd_j) * action)[:, None] * n_ij, n)
+    if params.normalise:
+        count = np.bincount(i, near, minlength=n) + np.bincount(j, near, minlength=n)
+        gradient /= np.maximum(count, 1)[:, None]
+    consensus = _sum_rows(i, (cd_i * a_ij)[:, None] * dp, n) - _sum_rows(j, (cd_j * a_ij)[:, None] * dp, n)
+    u = gradient + consensus - params.c1 * (q - g) - params.c2 * p
+    if terms:
+        seen = Observations(q, p, g, i, j, dq, dp, mutual=True, accelerations=state.accelerations)
+        for term in terms:
+            u = u + term(seen, params)
+    gap = params.dt * u  # the command v + u dt, minus v
+    if params.tau > 0.0:
+        gap = gap * -np.expm1(-params.dt / params.tau)
+    accel = _clip(gap / params.dt, params.max_accel)
+    if math.isfinite(params.max_speed):
+        accel = (_clip(p + accel * params.dt, params.max_speed) - p) / params.dt
+    if math.isfinite(params.max_jerk):
+        previous = np.zeros_like(q) if state.accelerations is None else state.accelerations
+        accel = _clip(previous + _clip(accel - previous, params.max_jerk * params.dt), params.max_accel)
+    return accel
+
+
+def _clip(vectors: FloatArray, bound: float) -> FloatArray:
+    """Each row scaled down to norm `bound` where it is longer."""
+    if not math.isfinite(bound):
+        return vectors
+    norms = np.sqrt(np.einsum("ij,ij->i", vectors, vectors))
+    return vectors * np.minimum(1.0, bound / np.maximum(norms, 1e-300))[:, None]
+
+
+def plain_step(state: State, params: Params, terms: Sequence[flocking.ControlTerm] = ()) -> State:
+    """One step with :func:`plain_accelerations` and semi-implicit Euler (``p += a dt``, ``q += p dt``);
+    arrivals are not removed."""
+    accel = plain_accelerations(state, params, terms)
+    v = state.velocities + params.dt * accel
+    return State(state.positions + params.dt * v, v, state.goals, state.ids, state.time + params.dt, accel)
+
+
 def swap(n: int, fallback: str, max_jerk: float = math.inf) -> dict[str, float]:
     """One dense antipodal swap of `n` agents (module docstring) with the filter's `fallback`."""
     params, migration = scenarios.pav_physics(5.0)
@@ -81,12 +186,17 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="python -m evaluation.safety_benchmark", description=__doc__.splitlines()[0]
     )
+    parser.add_argument(
+        "--vehicle", choices=[*VEHICLES, "report"], default="PAV", help="preset (default PAV)"
+    )
     parser.add_argument("--sizes", type=int, nargs="*", default=[10_000, 100_000])
-    parser.add_argument("--scale", type=float, default=1.0)
+    parser.add_argument("--scale", type=float, default=1.0, help="report-scale stretch (--vehicle report)")
     parser.add_argument("--spread", type=float, default=0.1, help="velocity spread, fraction of cruise")
     parser.add_argument("--budget", type=float, default=2.0, help="seconds of timing per measurement")
     parser.add_argument("--repeat", type=int, default=2)
-    parser.add_argument("--max-jerk", type=float, default=math.inf, help="jerk bound, m/s^3 (default none)")
+    parser.add_argument(
+        "--max-jerk", type=float, default=math.inf, help="jerk bound, m/s^3 (--vehicle report)"
+    )
     parser.add_argument("--swaps", type=int, nargs="*", default=None, help="run dense swaps of these sizes")
     args = parser.parse_args(argv)
     if args.swaps:
@@ -100,38 +210,57 @@ def main(argv: list[str] | None = None) -> int:
                     f"{r['arrived']:>8.2f} {r['steps']:>6.0f} {r['fallbacks']:>9.0f}"
                 )
         return 0
-    params, migration, filt = setup(args.scale, args.max_jerk)
+    if args.vehicle == "report":
+        params, migration, filt = setup(args.scale, args.max_jerk)
+        terms: tuple[flocking.ControlTerm, ...] = (migration,)
+        cruise = migration.cruise_speed
+    else:
+        params, terms, cruise, filt = setup_vehicle(VEHICLES[args.vehicle])
     print(
-        f"PAV density: d = {params.d:g} m, cruise {migration.cruise_speed:g} m/s, max_accel "
-        f"{params.max_accel:g} m/s^2, max_jerk {params.max_jerk:g} m/s^3, sensor range "
-        f"{params.sensor_range:.1f} m, protected radius {filt.protected_radius:g} m"
+        f"{args.vehicle} density: d = {params.d:g} m, cruise {cruise:g} m/s, max_accel "
+        f"{params.max_accel:g} m/s^2, max_jerk {params.max_jerk:g} m/s^3, tau {params.tau:g} s, sensor "
+        f"range {params.sensor_range:.1f} m, protected radius {filt.protected_radius:g} m, terms "
+        f"{', '.join(type(t).__name__ for t in terms)}"
     )
+    print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(
-        f"{'N':>8} {'off (agent-steps/s)':>20} {'on (agent-steps/s)':>20} {'on/off cost':>12} "
-        f"{'changed':>8} {'fallbacks':>9} {'infeasible':>10}"
+        f"{'N':>8} {'on (ag-st/s)':>13} {'off (ag-st/s)':>14} {'plain (ag-st/s)':>16} {'on/off':>7} "
+        f"{'off/plain':>9} {'changed':>8} {'fallbacks':>9} {'infeasible':>10}"
     )
     for n in args.sizes:
-        state = lattice(n, params, migration.cruise_speed, args.spread)
-        pipelines = {
-            "off": Pipeline(terms=(migration,)),
-            "on": Pipeline(terms=(migration,), safety=filt),
+        state = lattice(n, params, cruise, args.spread)
+        runs = {
+            "on": Pipeline(terms=terms, safety=filt),
+            "off": Pipeline(terms=terms),
+            "plain": None,
         }
-        best = {name: math.inf for name in pipelines}
+        best = {name: math.inf for name in runs}
         for _ in range(args.repeat):
-            for name, pipe in pipelines.items():
+            for name, pipe in runs.items():
                 filt.record.reset()
 
-                def run(s: State, k: int, pipe: Pipeline = pipe) -> State:
+                def run(s: State, k: int, pipe: Pipeline | None = pipe) -> State:
+                    if pipe is None:
+                        for _ in range(k):
+                            s = plain_step(s, params, terms)
+                        return s
                     return flocking.simulate(s, params, steps=k, pipeline=pipe, save_every=k).final
 
                 seconds, _ = rate(run, state, args.budget)
                 best[name] = min(best[name], seconds)
-        rec = filt.record
-        changed = rec.changed / max(1, rec.steps * n)
+                if name == "on":
+                    rec = filt.record
+                    changed, fallbacks, infeasible = (
+                        rec.changed / max(1, rec.steps * n),
+                        rec.fallbacks,
+                        rec.infeasible_pairs,
+                    )
         print(
-            f"{n:>8} {n / best['off']:>20.3g} {n / best['on']:>20.3g} {best['on'] / best['off']:>11.2f}x "
-            f"{changed:>8.2%} {rec.fallbacks:>9} {rec.infeasible_pairs:>10}"
+            f"{n:>8} {n / best['on']:>13.3g} {n / best['off']:>14.3g} {n / best['plain']:>16.3g} "
+            f"{best['on'] / best['off']:>6.2f}x {best['off'] / best['plain']:>8.2f}x "
+            f"{changed:>8.2%} {fallbacks:>9} {infeasible:>10}"
         )
+    print("load average after (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
 
 

@@ -1,0 +1,62 @@
+"""Tests of evaluation/safety_benchmark.py: its plain cKDTree + numpy step is the same model as flocking's."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+import flocking
+from evaluation import safety_benchmark
+from flocking import Direction, Pipeline, vehicles
+
+
+@pytest.mark.parametrize("name", sorted(safety_benchmark.VEHICLES))
+@pytest.mark.parametrize("direction", list(Direction))
+@pytest.mark.parametrize("normalise", [False, True])
+def test_plain_accelerations_equal_step(name: str, direction: Direction, normalise: bool) -> None:
+    """On the same state with the same params and terms (safety off), the plain step's accelerations equal
+    those of :func:`flocking.step` to 1e-9, for two steps (so the jerk bound starts from a non-zero
+    acceleration) on a lattice with clipped accelerations."""
+    params, terms, cruise, _ = safety_benchmark.setup_vehicle(safety_benchmark.VEHICLES[name])
+    params = replace(params, direction=direction, normalise=normalise)
+    state = safety_benchmark.lattice(300, params, cruise, spread=0.3, seed=1)
+    pipe = Pipeline(terms=terms)
+    for _ in range(3):
+        ours = flocking.step(state, params, pipeline=pipe)
+        plain = safety_benchmark.plain_step(state, params, terms)
+        assert ours.n == state.n  # nobody arrived: rows still line up
+        np.testing.assert_allclose(plain.accelerations, ours.accelerations, rtol=0.0, atol=1e-9)
+        np.testing.assert_allclose(plain.positions, ours.positions, rtol=0.0, atol=1e-9)
+        state = ours
+    assert np.abs(ours.accelerations).max() > 1e-3  # the comparison is not of zeros
+
+
+def test_plain_accelerations_see_pairs() -> None:
+    """The pair forces matter: a squeezed lattice gives other accelerations than the terms alone."""
+    params, terms, cruise, _ = safety_benchmark.setup_vehicle(vehicles.PAV)
+    state = safety_benchmark.lattice(50, replace(params, d=0.5 * params.d), cruise, seed=2)
+    alone = flocking.Observations(
+        state.positions,
+        state.velocities,
+        state.goals,
+        np.zeros(0, np.intp),
+        np.zeros(0, np.intp),
+        np.zeros((0, 2)),
+        np.zeros((0, 2)),
+        mutual=True,
+    )
+    ideal = replace(params, max_accel=np.inf, max_speed=np.inf, max_jerk=np.inf, tau=0.0)
+    u = sum(term(alone, ideal) for term in terms)
+    plain = safety_benchmark.plain_accelerations(state, ideal, terms)
+    assert np.abs(plain - u).max() > 1e-2
+
+
+def test_main_prints_three_columns(capsys: pytest.CaptureFixture[str]) -> None:
+    """A tiny run prints the load average and one row with on, off and plain rates and their ratios."""
+    assert safety_benchmark.main(["--sizes", "200", "--budget", "0.01", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "load average" in out and "plain" in out and "PAV density: d = 150 m" in out
+    row = [line.split() for line in out.splitlines() if line.split()[:1] == ["200"]]
+    assert len(row) == 1 and row[0][4].endswith("x") and row[0][5].endswith("x")
