@@ -9,9 +9,10 @@ Three steps of the same model are timed in one process, interleaved, best of `re
 :func:`evaluation.flocking_scaling.rate`: ``on`` (:func:`flocking.simulate` with the filter), ``off``
 (without it) and ``plain`` (:func:`plain_step`: a :class:`scipy.spatial.cKDTree` pair query and the
 flocking control written in numpy from the model's elementwise functions, no cell list, no filter). It
-prints the load average, agent-steps per second of the three, the ratios on/off and off/plain, and what
-the filter did (the share of agent-steps it changed, its fallbacks and the pair rows found outside the
-safe set).
+prints the load average, agent-steps per second of the three, the ratios on/off and off/plain of their
+seconds per step, and what the filter did in the last round's ``on`` run (the share of agent-steps it
+changed, its fallbacks, the pair rows found outside the safe set, and the steps that run covered: the
+runs continue from the state they reached, so a longer run shows a later, more evolved flock).
 
 ``--vehicle report`` is the older run at the report-scale physics of
 :func:`flocking.scenarios.pav_physics` stretched by ``--scale``: the acceleration bounded at 0.25 g
@@ -225,7 +226,7 @@ def main(argv: list[str] | None = None) -> int:
     print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(
         f"{'N':>8} {'on (ag-st/s)':>13} {'off (ag-st/s)':>14} {'plain (ag-st/s)':>16} {'on/off':>7} "
-        f"{'off/plain':>9} {'changed':>8} {'fallbacks':>9} {'infeasible':>10}"
+        f"{'off/plain':>9} {'changed':>8} {'fallbacks':>9} {'infeasible':>10} {'steps':>6}"
     )
     for n in args.sizes:
         state = lattice(n, params, cruise, args.spread)
@@ -235,6 +236,7 @@ def main(argv: list[str] | None = None) -> int:
             "plain": None,
         }
         best = {name: math.inf for name in runs}
+        changed, fallbacks, infeasible, steps = 0.0, 0, 0, 0
         for _ in range(args.repeat):
             for name, pipe in runs.items():
                 filt.record.reset()
@@ -255,10 +257,11 @@ def main(argv: list[str] | None = None) -> int:
                         rec.fallbacks,
                         rec.infeasible_pairs,
                     )
+                    steps = rec.steps
         print(
             f"{n:>8} {n / best['on']:>13.3g} {n / best['off']:>14.3g} {n / best['plain']:>16.3g} "
             f"{best['on'] / best['off']:>6.2f}x {best['off'] / best['plain']:>8.2f}x "
-            f"{changed:>8.2%} {fallbacks:>9} {infeasible:>10}"
+            f"{changed:>8.2%} {fallbacks:>9} {infeasible:>10} {steps:>6}"
         )
     print("load average after (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0
