@@ -13,6 +13,8 @@ prints the load average, agent-steps per second of the three, the ratios on/off 
 seconds per step, and what the filter did in the last round's ``on`` run (the share of agent-steps it
 changed, its fallbacks, the pair rows found outside the safe set, and the steps that run covered: the
 runs continue from the state they reached, so a longer run shows a later, more evolved flock).
+``--settle K`` first flies the lattice K steps with the filter on, so that all three are timed on the
+same evolved flock.
 
 ``--vehicle report`` is the older run at the report-scale physics of
 :func:`flocking.scenarios.pav_physics` stretched by ``--scale``: the acceleration bounded at 0.25 g
@@ -198,6 +200,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--max-jerk", type=float, default=math.inf, help="jerk bound, m/s^3 (--vehicle report)"
     )
+    parser.add_argument(
+        "--settle", type=int, default=0, help="steps flown with the filter on before timing (default 0)"
+    )
     parser.add_argument("--swaps", type=int, nargs="*", default=None, help="run dense swaps of these sizes")
     args = parser.parse_args(argv)
     if args.swaps:
@@ -230,6 +235,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     for n in args.sizes:
         state = lattice(n, params, cruise, args.spread)
+        if args.settle > 0:
+            on = Pipeline(terms=terms, safety=filt)
+            state = flocking.simulate(
+                state, params, steps=args.settle, pipeline=on, save_every=args.settle
+            ).final
         runs = {
             "on": Pipeline(terms=terms, safety=filt),
             "off": Pipeline(terms=terms),
