@@ -24,6 +24,7 @@ import sys
 import tempfile
 import venv
 import warnings
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -60,14 +61,19 @@ def random_scene(k: int, pairs: int, seed: int) -> dict:
     return scenes.random_map(k, pairs, seed)
 
 
-def ensure_peers_venv() -> Path:
-    """The peers' venv, created with their pinned packages on first use; returns its python."""
-    python = PEERS_VENV / "bin" / "python"
+def ensure_venv(path: Path, packages: Sequence[str]) -> Path:
+    """A peer's own venv at `path`, created with its pinned `packages` on first use; returns its python."""
+    python = path / "bin" / "python"
     if not python.exists():
-        print(f"creating {PEERS_VENV} for the peers ({', '.join(PEER_PACKAGES)}) ...", file=sys.stderr)
-        venv.create(PEERS_VENV, with_pip=True)
-        subprocess.run([python, "-m", "pip", "install", "-q", *PEER_PACKAGES], check=True)
+        print(f"creating {path} for {', '.join(packages)} ...", file=sys.stderr)
+        venv.create(path, with_pip=True)
+        subprocess.run([python, "-m", "pip", "install", "-q", *packages], check=True)
     return python
+
+
+def ensure_peers_venv() -> Path:
+    """The planner peers' venv (extremitypathfinder, pyvisgraph); returns its python."""
+    return ensure_venv(PEERS_VENV, PEER_PACKAGES)
 
 
 def run_peers(scenes: list[dict]) -> list[dict]:
