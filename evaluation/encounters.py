@@ -43,7 +43,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import venv
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -57,6 +56,7 @@ from flocking.scenarios import Scenario
 from flocking.vehicles import PAV, Vehicle
 
 from . import real_maps
+from .planner_benchmark import ensure_venv
 
 __all__ = ["COLUMNS", "build", "main", "run_bluesky", "run_pavnav", "scenario_names"]
 
@@ -134,29 +134,17 @@ def build(name: str, *, vehicle: Vehicle = PAV) -> tuple[Scenario, tuple[float, 
     return replace(sc, name=name), ref
 
 
-def _safety_filter(sc: Scenario) -> Any:
-    """``flocking.SafetyFilter`` for the scenario, or None when this checkout has none."""
-    cls = getattr(flocking, "SafetyFilter", None)
-    if cls is None:
-        return None
-    if sc.obstacles is not None and sc.obstacles.n_zones:
-        return cls(sc.protected_radius, zones=sc.obstacles, zone_margin=sc.protected_radius)
-    return cls(sc.protected_radius)
-
-
 def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None) -> dict[str, Any]:
     """One table row of pavnav's run of `sc` with the safety layer ``"off"`` or ``"on"``.
 
     The extra time is against `baseline`, by default every PAV of `sc` flying alone without the safety
     layer (which finds its own neighbours, so with it :func:`flocking.metrics.alone` would not be alone).
     """
-    layer, base = None, sc
-    sc = replace(sc, pipeline=replace(sc.pipeline, safety=None))  # the builders' default layer, off
-    if safety == "on":
-        layer = _safety_filter(sc)
-        if layer is None:
-            raise RuntimeError("flocking.SafetyFilter is not in this checkout: run with --safety off")
-        sc = replace(sc, pipeline=replace(sc.pipeline, safety=layer))
+    base = sc
+    layer = sc.pipeline.safety if safety == "on" else None  # the builders' default layer, or none
+    if safety == "on" and layer is None:
+        raise RuntimeError(f"scenario {sc.name!r} has no safety layer: run with --safety off")
+    sc = replace(sc, pipeline=replace(sc.pipeline, safety=layer))
     if baseline is None:
         baseline = base.run(alone=True)
     t = time.perf_counter()
@@ -176,12 +164,7 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
 
 def _bluesky_python() -> Path:
     """BlueSky's venv, created with its pinned package on first use; returns its python."""
-    python = BLUESKY_VENV / "bin" / "python"
-    if not python.exists():
-        print(f"creating {BLUESKY_VENV} for {', '.join(BLUESKY_PACKAGES)} ...", file=sys.stderr)
-        venv.create(BLUESKY_VENV, with_pip=True)
-        subprocess.run([python, "-m", "pip", "install", "-q", *BLUESKY_PACKAGES], check=True)
-    return python
+    return ensure_venv(BLUESKY_VENV, BLUESKY_PACKAGES)
 
 
 def bluesky_input(sc: Scenario, ref: tuple[float, float], *, actype: str = "EC35") -> dict[str, Any]:

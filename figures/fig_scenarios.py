@@ -11,7 +11,6 @@ by its length scale.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -21,7 +20,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 
-from flocking import SafetyFilter, Trajectory, animation, scenarios
+from flocking import Trajectory, animation, scenarios
 from flocking.scenarios import Scenario
 from flocking.vehicles import PAV
 
@@ -38,24 +37,16 @@ FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip":
 STRIDE = 1
 
 
-def _safe(sc: Scenario) -> Scenario:
-    """`sc` with the safety layer (:class:`flocking.SafetyFilter`, zone margin = protected radius)."""
-    zones = sc.obstacles if sc.obstacles is not None and sc.obstacles.n_zones else None
-    layer = SafetyFilter(sc.protected_radius, zones=zones, zone_margin=sc.protected_radius)
-    return replace(sc, pipeline=replace(sc.pipeline, safety=layer))
-
-
 @cache
 def _fig18() -> tuple[Scenario, Trajectory]:
     sc = scenarios.random_traffic(FIG18["n"], n_zones=FIG18["n_zones"], extent=FIG18["extent"],
                                   min_trip=FIG18["min_trip"], seed=FIG18["seed"])  # fmt: skip
-    sc = _safe(sc)
     return sc, sc.run(save_every=5)
 
 
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
-    sc = _safe(scenarios.two_streams(opposite=opposite, direction=direction))
+    sc = scenarios.two_streams(opposite=opposite, direction=direction)  # PAV preset, safety layer on
     longest = float(sc.routes.lengths.max())
     return sc, sc.run(steps=int(1.7 * longest / sc.migration.cruise_speed / sc.params.dt), save_every=2)
 

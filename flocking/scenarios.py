@@ -262,9 +262,7 @@ def _pipeline(
     pipeline = routes.pipeline(DEFAULT_PIPELINE, terms=terms)
     if protected is None:
         return pipeline
-    layer = (
-        SafetyFilter(protected, zones=obstacles, zone_margin=protected) if zoned else SafetyFilter(protected)
-    )
+    layer = SafetyFilter(protected, zones=obstacles if zoned else None, zone_margin=protected)
     return replace(pipeline, safety=layer)
 
 

@@ -124,7 +124,7 @@ def tasks(size: str) -> list[Task]:
 
 def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dict[str, Any]]:
     """One run: the scenario's metrics summary with the variant's settings."""
-    from flocking import SafetyFilter, scenarios
+    from flocking import scenarios
     from flocking.vehicles import PAV
 
     if scenario not in SCENARIOS:
@@ -136,8 +136,7 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
         )
     else:
         sc = scenarios.two_streams(per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed)
-    zones = sc.obstacles if sc.obstacles is not None and sc.obstacles.n_zones else None
-    layer = SafetyFilter(sc.protected_radius, zones=zones, zone_margin=sc.protected_radius)
+    layer = sc.pipeline.safety  # the builders' layer: zone margin = the protected radius
     params = replace(
         sc.params,
         direction=v["direction"],
@@ -147,7 +146,7 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
         position_noise=10.0 if v["noise"] else 0.0,
         velocity_noise=1.0 if v["noise"] else 0.0,
     )
-    sc = replace(sc, params=params, pipeline=replace(sc.pipeline, safety=layer))
+    sc = replace(sc, params=params)
     traj = sc.run(save_every=5, rng=np.random.default_rng([seed, 99]))
     summary = sc.summary(traj)
     safety = {"fallbacks": layer.record.fallbacks, "short_range": layer.record.short_range}
