@@ -32,12 +32,15 @@ from .predicates import (
 )
 from .roadmap import RoadmapStep, RoadmapTrace, furthest_vertex, furthest_vertex_robust
 from .route import Route
+from .semantics import CATEGORIES, PROFILES, Profile, describe, obstacles
 from .validation import Violation, validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones, inflate
 from .zoneset import NearestBoundary, ZoneSet
 
 __all__ = [
+    "CATEGORIES",
+    "PROFILES",
     "Applicability",
     "DailyWindow",
     "EndpointInZoneError",
@@ -52,6 +55,7 @@ __all__ = [
     "NFZError",
     "NearestBoundary",
     "NoPathError",
+    "Profile",
     "ProjectionError",
     "ReadIssue",
     "RecursionDepthError",
@@ -69,6 +73,7 @@ __all__ = [
     "applies_at_altitude",
     "as_zones",
     "check_lonlat_route",
+    "describe",
     "filter_zones",
     "furthest_vertex",
     "furthest_vertex_robust",
@@ -77,6 +82,7 @@ __all__ = [
     "has_restriction",
     "inflate",
     "io",
+    "obstacles",
     "orient2d",
     "orient2d_many",
     "plan",

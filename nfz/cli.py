@@ -25,6 +25,7 @@ from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
 from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
 from .planning import planners
+from .semantics import summarise
 from .zones import Zone
 
 __all__ = ["main"]
@@ -185,6 +186,9 @@ def _cmd_zones(args: argparse.Namespace) -> int:
     if zf.bounds is not None:
         x0, y0, x1, y1 = zf.bounds
         print(f"bbox: lon {x0:.4f} .. {x1:.4f}, lat {y0:.4f} .. {y1:.4f}")
+    print(f"{'category':<22}  {'zones':>5}  class / kind")
+    for category, n, detail in summarise(zf):
+        print(f"{category:<22}  {n:>5}  {detail}")
     for issue in zf.issues:
         print(f"  {issue}")
     return 0

@@ -32,16 +32,18 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
-from datetime import UTC, datetime, time, timedelta
+from datetime import UTC, date, datetime, time, timedelta
 from typing import Any
 
 from .errors import InvalidArgumentError, InvalidTypeError
 from .zones import Zone, as_zones
 
 __all__ = [
+    "SUN_EVENTS",
     "Applicability",
     "DailyWindow",
     "active_at",
+    "active_during",
     "applies_at_altitude",
     "filter_zones",
     "has_restriction",
@@ -52,11 +54,37 @@ _REFS = ("AGL", "AMSL")
 DEFAULT_EXCLUDED = ("NO_RESTRICTION",)
 
 
+#: ED-269 schedule events: begin of morning civil twilight, sunrise, sunset, end of evening civil twilight.
+SUN_EVENTS = ("BMCT", "SR", "SS", "EECT")
+_ASTRAL_NAMES = {"BMCT": "dawn", "SR": "sunrise", "SS": "sunset", "EECT": "dusk"}
+
+
+def _sun_event(event: str, day: date, at: tuple[float, float] | None) -> datetime | None:
+    """The UTC time of a sun event on ``day`` at ``at`` = (lon, lat) (:mod:`astral`, civil twilight at 6
+    degrees), or ``None`` when the sun does not reach that elevation that day (polar day or night)."""
+    if at is None:
+        raise InvalidArgumentError(
+            f"a schedule with the sun event {event!r} needs a location: `at` must be (lon, lat), "
+            "but found None."
+        )
+    from astral import Observer
+    from astral import sun as _sun
+
+    observer = Observer(latitude=float(at[1]), longitude=float(at[0]))
+    try:
+        return getattr(_sun, _ASTRAL_NAMES[event])(observer, day, tzinfo=UTC)
+    except ValueError:
+        return None
+
+
 @dataclass(frozen=True)
 class DailyWindow:
     """Active on ``days`` (0 = Monday ... 6 = Sunday) from ``start`` to ``end`` (UTC times, inclusive).
 
-    A window whose ``end`` is before its ``start`` runs past midnight into the next day.
+    A window whose ``end`` is before its ``start`` runs past midnight into the next day.  ``start_event``
+    or ``end_event`` (one of :data:`SUN_EVENTS`, as in ED-269) replaces that bound by the sun's event
+    that day at the zone (evaluated with :mod:`astral`; on a day without that event, polar day or night,
+    the window is taken as the whole day, which keeps the zone an obstacle).
 
     Examples
     --------
@@ -68,6 +96,8 @@ class DailyWindow:
     days: frozenset[int]
     start: time
     end: time
+    start_event: str | None = None
+    end_event: str | None = None
 
     def __post_init__(self) -> None:
         bad = sorted(d for d in self.days if not (isinstance(d, int) and 0 <= d <= 6))
@@ -75,10 +105,56 @@ class DailyWindow:
             raise InvalidArgumentError(
                 f"`days` must be a non-empty set of weekdays 0-6, but found {sorted(self.days)}."
             )
+        for which in ("start_event", "end_event"):
+            value = getattr(self, which)
+            if value is not None and value not in SUN_EVENTS:
+                raise InvalidArgumentError(
+                    f"`{which}` must be one of {list(SUN_EVENTS)}, but found {value!r}."
+                )
 
-    def contains(self, when: datetime, /) -> bool:
-        """Whether the aware datetime ``when`` falls in the window."""
+    def interval(self, day: date, /, *, at: tuple[float, float] | None = None) -> tuple[datetime, datetime]:
+        """The UTC interval (both ends included) of the window that opens on ``day`` (whether or not
+        ``day`` is one of ``days``); ``at`` = (lon, lat) is needed for sun events."""
+        lo = datetime.combine(day, self.start, tzinfo=UTC)
+        hi = datetime.combine(day, self.end, tzinfo=UTC)
+        polar = False
+        for which, attr in (("start", "start_event"), ("end", "end_event")):
+            event = getattr(self, attr)
+            if event is not None:
+                t = _sun_event(event, day, at)
+                polar |= t is None
+                if t is not None and which == "start":
+                    lo = t
+                elif t is not None:
+                    hi = t
+        if polar:
+            return datetime.combine(day, time(0), tzinfo=UTC), datetime.combine(day, time.max, tzinfo=UTC)
+        if hi < lo:  # overnight: into the next day
+            hi += timedelta(days=1)
+        return lo, hi
+
+    def overlaps(self, t0: datetime, t1: datetime, /, *, at: tuple[float, float] | None = None) -> bool:
+        """Whether the window is open at some moment from ``t0`` to ``t1`` (aware datetimes, inclusive).
+
+        Time complexity: O(days spanned).
+        """
+        a, b = _as_utc(t0, "t0"), _as_utc(t1, "t1")
+        if b < a:
+            raise InvalidArgumentError(f"`t1` {b.isoformat()} must not be before `t0` {a.isoformat()}.")
+        day = a.date() - timedelta(days=1)
+        while day <= b.date():
+            if day.weekday() in self.days:
+                lo, hi = self.interval(day, at=at)
+                if lo <= b and hi >= a:
+                    return True
+            day += timedelta(days=1)
+        return False
+
+    def contains(self, when: datetime, /, *, at: tuple[float, float] | None = None) -> bool:
+        """Whether the aware datetime ``when`` falls in the window (``at`` = (lon, lat) for sun events)."""
         t = _as_utc(when, "when")
+        if self.start_event is not None or self.end_event is not None:
+            return self.overlaps(t, t, at=at)
         clock = t.time()
         if self.start <= self.end:
             return t.weekday() in self.days and self.start <= clock <= self.end
@@ -120,12 +196,26 @@ class Applicability:
     def permanent(self) -> bool:
         return self.start is None and self.end is None and not self.schedule
 
-    def contains(self, when: datetime, /) -> bool:
-        """Whether the aware datetime ``when`` falls in this period (and its schedule)."""
+    def contains(self, when: datetime, /, *, at: tuple[float, float] | None = None) -> bool:
+        """Whether the aware datetime ``when`` falls in this period (and its schedule); ``at`` = (lon,
+        lat) is needed for a schedule with sun events."""
         t = _as_utc(when, "when")
         if (self.start is not None and t < self.start) or (self.end is not None and t >= self.end):
             return False
-        return not self.schedule or any(w.contains(t) for w in self.schedule)
+        return not self.schedule or any(w.contains(t, at=at) for w in self.schedule)
+
+    def overlaps(self, t0: datetime, t1: datetime, /, *, at: tuple[float, float] | None = None) -> bool:
+        """Whether this period is active at some moment from ``t0`` to ``t1`` (inclusive)."""
+        a, b = _as_utc(t0, "t0"), _as_utc(t1, "t1")
+        if b < a:
+            raise InvalidArgumentError(f"`t1` {b.isoformat()} must not be before `t0` {a.isoformat()}.")
+        if self.start is not None:
+            a = max(a, self.start)
+        if self.end is not None:
+            b = min(b, self.end - timedelta(microseconds=1))  # `end` is excluded
+        if b < a:
+            return False
+        return not self.schedule or any(w.overlaps(a, b, at=at) for w in self.schedule)
 
 
 def _as_utc(value: Any, argument: str) -> datetime:
@@ -150,7 +240,36 @@ def active_at(zone: Zone, when: datetime, /) -> bool:
     (True, False)
     """
     periods = zone.properties.get("applicability") or ()
-    return not periods or any(p.contains(when) for p in periods)
+    return not periods or any(p.contains(when, at=_where(zone, periods)) for p in periods)
+
+
+def _where(zone: Zone, periods: Iterable[Applicability]) -> tuple[float, float] | None:
+    """The (lon, lat) at which a zone's sun events are evaluated (a point inside it), when it has any."""
+    events = any(w.start_event or w.end_event for p in periods for w in p.schedule)
+    if not events:
+        return None
+    pt = zone.geometry.representative_point()
+    return float(pt.x), float(pt.y)
+
+
+def active_during(zone: Zone, start: datetime, end: datetime, /) -> bool:
+    """Whether ``zone`` is active at some moment from ``start`` to ``end`` (aware datetimes, inclusive;
+    always, without ``applicability``).  Sun events are evaluated at a point inside the zone.
+
+    Examples
+    --------
+    >>> z = Zone([(0, 0), (1, 0), (1, 1)], properties={"applicability": (Applicability(
+    ...     schedule=(DailyWindow(frozenset({5}), time(17), time(18)),)),)})
+    >>> t = datetime(2026, 12, 12, 16, 30, tzinfo=UTC)  # a Saturday
+    >>> active_at(z, t), active_during(z, t, t + timedelta(hours=1)), active_during(z, t, t)
+    (False, True, False)
+    """
+    periods = zone.properties.get("applicability") or ()
+    if not periods:
+        _as_utc(start, "start"), _as_utc(end, "end")
+        return True
+    at = _where(zone, periods)
+    return any(p.overlaps(start, end, at=at) for p in periods)
 
 
 def _band(value: Any, argument: str) -> tuple[float, float]:

@@ -10,7 +10,16 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nfz import Applicability, DailyWindow, Zone, active_at, applies_at_altitude, filter_zones
+from nfz import (
+    Applicability,
+    DailyWindow,
+    InvalidArgumentError,
+    Zone,
+    active_at,
+    applies_at_altitude,
+    filter_zones,
+)
+from nfz.filters import active_during
 
 TRI = [(0, 0), (1, 0), (1, 1)]
 REF = st.sampled_from(["AGL", "AMSL"])
@@ -138,3 +147,40 @@ def test_filter_zones_combines_filters():
     with pytest.raises(ValueError, match="timezone-aware"):
         filter_zones(zones, when=datetime(2026, 12, 12))
     assert active_at(zones[4], monday)
+
+
+def test_sun_events_follow_the_sun_at_the_zone():
+    """ED-269 ``SR``..``SS``: at Lausanne on 2026-06-20 (a Saturday) the sun rises near 03:40 UTC and sets
+    near 19:30 UTC (published almanac times, to about 10 minutes): active at noon, not at 03:00 or 20:00."""
+    day = DailyWindow(frozenset({5}), time(0), time(0), start_event="SR", end_event="SS")
+    zone = Zone(
+        [(6.60, 46.50), (6.62, 46.50), (6.62, 46.52)],
+        properties={"applicability": (Applicability(schedule=(day,)),)},
+    )
+    lo, hi = day.interval(datetime(2026, 6, 20).date(), at=(6.61, 46.51))
+    assert datetime(2026, 6, 20, 3, 30, tzinfo=UTC) < lo < datetime(2026, 6, 20, 3, 50, tzinfo=UTC)
+    assert datetime(2026, 6, 20, 19, 20, tzinfo=UTC) < hi < datetime(2026, 6, 20, 19, 40, tzinfo=UTC)
+    at = {h: active_at(zone, datetime(2026, 6, 20, h, tzinfo=UTC)) for h in (3, 12, 20)}
+    assert at == {3: False, 12: True, 20: False}
+    with pytest.raises(InvalidArgumentError, match="needs a location"):
+        day.contains(datetime(2026, 6, 20, 12, tzinfo=UTC))
+    with pytest.raises(InvalidArgumentError, match=r"`start_event` must be one of \['BMCT'"):
+        DailyWindow(frozenset({5}), time(0), time(0), start_event="NOON")
+
+
+def test_active_during_is_active_at_some_moment():
+    """The base case (a zero-length window is ``active_at``) and the step: a window that opens and
+    closes within the flight counts; a period that ended before the flight does not."""
+    mid = DailyWindow(frozenset({5}), time(17), time(17, 10))
+    zone = Zone([(0, 0), (1, 0), (1, 1)], properties={"applicability": (Applicability(schedule=(mid,)),)})
+    t = datetime(2026, 12, 12, 16, 50, tzinfo=UTC)  # a Saturday
+    for k in range(0, 40, 5):
+        when = t + timedelta(minutes=k)
+        assert active_during(zone, when, when) == active_at(zone, when)
+    assert active_during(zone, t, t + timedelta(minutes=30)) and not active_during(zone, t, t)
+    assert not active_during(zone, t + timedelta(minutes=21), t + timedelta(hours=2))
+    ended = Zone([(0, 0), (1, 0), (1, 1)], properties={"applicability": (Applicability(end=t),)})
+    assert not active_during(ended, t, t + timedelta(hours=1))
+    assert active_during(ended, t - timedelta(seconds=1), t + timedelta(hours=1))
+    with pytest.raises(InvalidArgumentError, match="must not be before"):
+        active_during(zone, t, t - timedelta(minutes=1))

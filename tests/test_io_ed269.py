@@ -208,8 +208,8 @@ def broken(path, value):
             "#0 'CONCERT'",
         ),
         (
-            broken(["features", 0, "applicability", 0, "schedule", 0, "startEvent"], "SR"),
-            "sunrise",
+            broken(["features", 0, "applicability", 0, "schedule", 0, "startEvent"], "NOON"),
+            "startEvent must be one of",
             "#0 'CONCERT'",
         ),
         (broken(["features", 0, "applicability", 0, "endDateTime"], "soon"), "endDateTime", "#0 'CONCERT'"),

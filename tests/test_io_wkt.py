@@ -55,7 +55,12 @@ def test_from_shapely():
         names=["tri", "wire"],
         properties=[{"restriction": "R"}, {}],
     )
-    assert [z.name for z in zf] == ["tri"] and zf.zones[0].properties == {"restriction": "R"}
+    assert [z.name for z in zf] == ["tri"] and zf.zones[0].properties == {
+        "restriction": "R",
+        "category": "restricted",
+        "airspace_class": None,
+        "kind": None,
+    }
     assert [(i.kind, i.name) for i in zf.issues] == [("not-an-area", "wire")]
     with pytest.raises(TypeError, match=r"`geoms\[0\]` must be a shapely geometry"):
         from_shapely([[(0, 0), (1, 0), (1, 1)]])

@@ -15,6 +15,7 @@ import shapely
 from shapely.geometry.base import BaseGeometry
 
 from ..errors import InvalidArgumentError, InvalidZoneError, ZoneFileError
+from ..semantics import annotate
 from ..zones import Zone
 
 __all__ = ["INVALID_POLICIES", "ReadIssue", "ZoneFile"]
@@ -143,6 +144,7 @@ class ZoneBuilder:
             raise self.error(
                 f"a zone's name must be a string, but found {name!r}", line=line, feature=feature
             )
+        properties = annotate(properties, name)  # the one vocabulary: category, airspace_class, kind
         try:
             geom, properties = planar(geom, properties)
         except ValueError as err:

@@ -7,12 +7,13 @@ from collections.abc import Sequence
 from datetime import UTC, datetime, time
 from typing import Any
 
-from ..filters import Applicability, DailyWindow
+from ..filters import SUN_EVENTS, Applicability, DailyWindow
 from ._common import FormatError
 
 __all__ = ["applicability_from_json", "applicability_to_json"]
 
 DAYS = ("MON", "TUE", "WED", "THU", "FRI", "SAT", "SUN")
+_EVENT_ALIASES = {"SUNRISE": "SR", "SUNSET": "SS"}
 
 
 def _datetime(text: Any, key: str) -> datetime:
@@ -49,14 +50,25 @@ def _days(value: Any) -> frozenset[int]:
     return frozenset(DAYS.index(n.upper()) for n in names)
 
 
+def _event(value: Any, key: str) -> str | None:
+    """An ED-269 schedule event (``BMCT``, ``SR``, ``SS``, ``EECT``; ``SUNRISE``/``SUNSET`` accepted)."""
+    if value is None:
+        return None
+    code = _EVENT_ALIASES.get(value.upper(), value.upper()) if isinstance(value, str) else value
+    if code not in SUN_EVENTS:
+        raise FormatError(f"{key} must be one of {list(SUN_EVENTS)}, but found {value!r}")
+    return code
+
+
 def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
     """Parse an ED-269 ``applicability`` list; an empty tuple means permanently active.
 
     Raises
     ------
     InvalidArgumentError
-        For a malformed entry, or one that uses events (``startEvent``/``endEvent``: sunrise, sunset),
-        which pavnav does not evaluate.
+        For a malformed entry.  Schedule events (``startEvent``/``endEvent``: ``BMCT``, ``SR``,
+        ``SS``, ``EECT``) replace ``startTime``/``endTime`` and are evaluated at the zone
+        (:class:`nfz.filters.DailyWindow`).
     """
     if not isinstance(items, list | tuple):
         raise FormatError(f"applicability must be a list, but found {type(items).__name__}")
@@ -76,14 +88,13 @@ def applicability_from_json(items: Sequence[Any]) -> tuple[Applicability, ...]:
         if not isinstance(schedule, list) or not all(isinstance(x, dict) for x in schedule):
             raise FormatError(f"schedule must be a list of objects, but found {schedule!r}")
         for sched in schedule:
-            events = sorted(k for k in ("startEvent", "endEvent") if k in sched)
-            if events:
-                raise FormatError(f"schedule {events} (sunrise/sunset events) are not supported")
             windows.append(
                 DailyWindow(
                     _days(sched.get("day")),
                     _time(sched.get("startTime", "00:00:00Z"), "startTime"),
                     _time(sched.get("endTime", "23:59:59.999999Z"), "endTime"),
+                    _event(sched.get("startEvent"), "startEvent"),
+                    _event(sched.get("endEvent"), "endEvent"),
                 )
             )
         start = entry.get("startDateTime")
@@ -115,6 +126,8 @@ def applicability_to_json(periods: Sequence[Applicability]) -> list[dict[str, An
                     "day": [DAYS[d] for d in sorted(w.days)],
                     "startTime": w.start.isoformat() + "Z",
                     "endTime": w.end.isoformat() + "Z",
+                    **({"startEvent": w.start_event} if w.start_event else {}),
+                    **({"endEvent": w.end_event} if w.end_event else {}),
                 }
                 for w in p.schedule
             ]

@@ -143,7 +143,7 @@ def read_ed269(
     ZoneFileError
         For an unreadable file, malformed JSON, a missing or malformed (or wrongly typed) feature,
         identifier, limit, unit, reference, projection (a radius up to 10,000 km), position or
-        schedule (sunrise/sunset events are not supported), naming the feature; or an invalid polygon
+        schedule (an unknown sun event), naming the feature; or an invalid polygon
         under ``invalid="raise"``.
 
     Examples
