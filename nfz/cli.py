@@ -25,7 +25,8 @@ from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
 from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
 from .planning import planners
-from .semantics import summarise
+from .semantics import PROFILES, authorised_zones, summarise
+from .trips import DEFAULT_SPEED, allow_hint, check_coverage
 from .zones import Zone
 
 __all__ = ["main"]
@@ -143,7 +144,30 @@ def _parser() -> argparse.ArgumentParser:
         "whose limits are on the other reference than --altitude is assumed to apply",
     )
     p.add_argument(
-        "--time", metavar="ISO", help="keep zones active then, e.g. 2026-12-12T17:00Z (UTC if no zone)"
+        "--time",
+        metavar="ISO",
+        help="departure, e.g. 2026-12-12T17:00Z (UTC if no zone): zones active at any moment of the "
+        "flight (to the arrival at --speed) are obstacles (default: every zone, whatever its times)",
+    )
+    p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="cruise speed for --time, m/s (15)")
+    p.add_argument(
+        "--profile",
+        choices=sorted(PROFILES),
+        default="strict",
+        help="which zone categories are obstacles: strict (all), drone-open (EU 2019/947 open "
+        "category), pav-atc (with an ATC clearance: controlled airspace crossable) (strict)",
+    )
+    p.add_argument(
+        "--authorised",
+        action="append",
+        default=[],
+        metavar="NAME|ID|CATEGORY",
+        help="a zone (by name or identifier) or a category the flight is authorised in; repeatable",
+    )
+    p.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="plan even when an endpoint lies outside the zone file's coverage (a warning instead)",
     )
     p.add_argument(
         "--restrictions",
@@ -287,9 +311,19 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             )
     if args.planner.startswith("ompl-") and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
+    if args.time is not None and not (math.isfinite(args.speed) and args.speed > 0):
+        raise UsageError(f"--speed must be a positive number of m/s, but found {args.speed!r}")
     t0 = time.perf_counter()
     zf = _read(args, "raise")
     _notes(zf)
+    for text in check_coverage(
+        {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
+    ):
+        print(f"pavnav: warning: {text.replace('`', '')}", file=sys.stderr)
+    try:
+        authorised_zones(zf, args.authorised)
+    except ValueError as err:
+        raise UsageError(str(err).replace("`authorised`", "--authorised")) from None
     if restrictions is not None:
         found = {str(z.properties.get("restriction")).upper() for z in zf}
         missing = [r for r in restrictions if r.upper() not in found]
@@ -305,7 +339,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         altitude=altitude,
         altitude_ref=args.altitude_ref,
         ground=ground,
-        when=when,
         restrictions=restrictions,
     )
     options = {"time_limit": args.time_limit} if args.planner.startswith("ompl-") else None
@@ -318,10 +351,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             planner=args.planner,
             region=None if args.region is None else args.region * 1e3,
             options=options,
+            profile=args.profile,
+            authorised=args.authorised,
+            departure=when,
+            speed=args.speed,
         )
     except EndpointInZoneError as err:
         flag = _FLAGS.get(err.endpoint or "")  # the shell's name of the argument
         text = str(err) if flag is None else f"{flag} {err.detail}"
+        if isinstance(err.zone, Zone) and flag is not None:
+            hint = allow_hint(getattr(err, "blocking", [err.zone]), args.profile, cli=True)
+            text = f"{text.rstrip('.')}; to allow the trip {hint}."
         raise EndpointInZoneError(
             f"{text}{_hint(err.zone, args)}",
             zone=err.zone,
@@ -332,7 +372,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     summary = (
         f"{route.planner}: {route.length / 1e3:.2f} km (geodesic {route.geodesic_length / 1e3:.2f} km), "
-        f"{len(route.metric)} waypoints, {len(zones)} obstacles of {len(zf)} zones "
+        f"{len(route.metric)} waypoints, {route.info['obstacles']} obstacles of {len(zf)} zones "
         f"({len(route.zones)} near), margin {args.margin:g} m, {elapsed:.2f} s"
     )
     if args.output:
@@ -346,6 +386,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "altitude_ref": args.altitude_ref if altitude is not None else None,
             "ground_m": ground,
             "time": when.isoformat() if when else None,
+            "profile": args.profile,
+            "authorised": list(args.authorised),
         }
         try:
             write_geojson(route_to_geojson(route, properties=props), args.output)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import itertools
 import math
 import time
+import warnings
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from functools import cached_property
@@ -40,6 +41,7 @@ from ._checks import as_lonlat, as_points, check_margin
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, ProjectionError, UnsafeRouteError
 from .planning import plan
 from .route import Route
+from .trips import LonLatWarning
 from .zones import Zone, as_zones
 
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
@@ -428,6 +430,10 @@ def plan_lonlat(
     densify: float = 1000.0,
     max_depth: int = 64,
     options: Mapping[str, Any] | None = None,
+    profile: Any = None,
+    authorised: Any = (),
+    departure: Any = None,
+    speed: float | None = None,
 ) -> GeoRoute:
     """Plan a route between two lon/lat points around lon/lat zones, with margins in metres.
 
@@ -453,6 +459,14 @@ def plan_lonlat(
         Recursion guard of the furthest-vertex planners (see :func:`nfz.plan`).
     options : mapping, optional
         Planner options (for example ``{"time_limit": 1.0}`` for the OMPL planners).
+    profile : {"strict", "drone-open", "pav-atc"} or nfz.Profile, optional
+        Only the zones that are obstacles under this operation profile count (:func:`nfz.obstacles`);
+        ``None`` (and no ``authorised`` or ``departure``): every zone given is an obstacle.
+    authorised : iterable of str, optional
+        Zone names, identifiers or categories that are passable (:mod:`nfz.semantics`).
+    departure : aware datetime, optional
+        A zone counts if it is active at any moment of the flight from ``departure`` to the arrival at
+        ``speed`` (m/s, default 15), iterated until route and window agree (:func:`nfz.trips.plan_trip`).
 
     Returns
     -------
@@ -481,6 +495,14 @@ def plan_lonlat(
     >>> round(r.geodesic_length) > 3100, r.planner
     (True, 'visibility')
     """
+    if profile is not None or authorised or departure is not None:  # the semantics: see nfz.trips
+        from .trips import DEFAULT_SPEED, plan_trip
+
+        return plan_trip(
+            start, goal, zones, profile=profile or "strict", authorised=authorised, departure=departure,
+            speed=DEFAULT_SPEED if speed is None else speed, margin=margin, planner=planner, region=region,
+            max_radius=max_radius, densify=densify, max_depth=max_depth, options=options,
+        )  # fmt: skip
     p0, p1 = as_lonlat(start, "start"), as_lonlat(goal, "goal")
     if not (isinstance(max_radius, int | float) and max_radius > 0):  # NaN fails the comparison
         raise InvalidArgumentError(
@@ -547,16 +569,18 @@ def plan_lonlat(
 
     def run(name: str, boundary: BaseGeometry, projected: list[Zone], used: list[Zone], what: str) -> Route:
         try:
-            return plan(
-                s,
-                g,
-                projected,
-                margin=planar_margin,
-                planner=name,
-                boundary=boundary,
-                max_depth=max_depth,
-                options=options if name == planner else None,
-            )
+            with warnings.catch_warnings():  # metres here, however small the scene
+                warnings.simplefilter("ignore", LonLatWarning)
+                return plan(
+                    s,
+                    g,
+                    projected,
+                    margin=planar_margin,
+                    planner=name,
+                    boundary=boundary,
+                    max_depth=max_depth,
+                    options=options if name == planner else None,
+                )
         except EndpointInZoneError as err:
             which = err.endpoint or "endpoint"
             where = tuple((p0 if which == "start" else p1).tolist())

@@ -15,6 +15,7 @@ from .errors import InvalidArgumentError, NoPathError
 from .ompl_planners import OMPL_PLANNERS, ompl_path
 from .roadmap import furthest_vertex, furthest_vertex_robust
 from .route import Route
+from .trips import warn_if_lonlat
 from .validation import _sliver_exit, validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones
@@ -230,6 +231,7 @@ def plan(
     bnd = None if boundary is None else as_zones([boundary], argument="boundary")[0]
     for z in zs:
         check_extent("zones", z.vertices, zone=z)
+    warn_if_lonlat([p0, p1], zs, margin)
     if bnd is not None:
         check_extent("boundary", bnd.vertices)
     inflated = tuple(z.inflate(margin, quad_segs=quad_segs) for z in zs)

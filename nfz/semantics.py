@@ -164,9 +164,13 @@ class Semantics:
     kind: str | None = None
     rule: str = ""
 
+    @property
+    def detail(self) -> str:
+        """Class and kind, such as ``"class D CTR"`` (empty when neither is known)."""
+        return " ".join(x for x in (self.airspace_class and f"class {self.airspace_class}", self.kind) if x)
+
     def __str__(self) -> str:
-        extra = " ".join(x for x in (self.airspace_class and f"class {self.airspace_class}", self.kind) if x)
-        return f"{self.category} ({extra})" if extra else self.category
+        return f"{self.category}: {self.detail}" if self.detail else self.category
 
 
 def _code(value: Any) -> str | None:
@@ -194,7 +198,7 @@ def classify(properties: Mapping[str, Any], name: str | None = None) -> Semantic
     Examples
     --------
     >>> str(classify({"class": "D"}, "BERN CTR 121.025")), str(classify({"class": "Danger", "type": "D"}))
-    ('controlled (class D CTR)', 'danger')
+    ('controlled: class D CTR', 'danger')
     >>> classify({"restriction": "REQ_AUTHORISATION"}).category
     'requires-authorisation'
     """
@@ -456,7 +460,7 @@ def summarise(zones: Any, /) -> list[tuple[str, int, str]]:
     counts: dict[str, dict[str, int]] = {}
     for z in as_zones(zones):
         sem = describe(z)
-        detail = str(sem)[len(sem.category) + 2 : -1] if str(sem) != sem.category else "-"
+        detail = sem.detail or "-"
         row = counts.setdefault(sem.category, {})
         row[detail] = row.get(detail, 0) + 1
     return [

@@ -132,7 +132,7 @@ def test_no_route_exits_1(tmp_path, capsys):
         (["--from", "6.9,46.4", "--to", "6.2,46.6", "--altitude", "high"], "--altitude"),
         (["--from", "6.9,46.4", "--to", "6.2,46.6", "--time", "teatime"], "--time"),
         (["--from", "6.9,46.4", "--to", "6.2,46.6", "--margin", "-5"], "margin"),
-        (["--from", "6.9,46.4", "--to", "50.0,10.0"], "max_radius"),
+        (["--from", "6.9,46.4", "--to", "50.0,10.0", "--allow-outside"], "max_radius"),
         (["--from", "-0.27,51.48", "--to", "-0.2,51.48"], r"--from \(-0.27, 51.48\) lies inside zone 'park'"),
         (["--from", "-0.2,51.48", "--to", "-0.27,51.48"], r"--to \(-0.27, 51.48\) lies inside zone 'park'"),
     ],
@@ -140,7 +140,7 @@ def test_no_route_exits_1(tmp_path, capsys):
 def test_bad_input_exits_2(small_map, capsys, args, match):
     code, out, err = run(capsys, "plan", small_map, *args)
     assert code == 2 and out == ""
-    assert err.startswith("pavnav: error: ")
+    assert err.splitlines()[-1].startswith("pavnav: error: ")  # after a warning (--allow-outside)
     assert re.search(match, err), err
 
 
@@ -197,7 +197,9 @@ def test_bad_files_exit_2(tmp_path, capsys):
     )
     code, _, err = run(capsys, "plan", bow, "--from", "-1,0", "--to", "1,0")
     assert code == 2 and "Self-intersection" in err and "--invalid repair" in err
-    code, _, err = run(capsys, "plan", bow, "--from", "-1,0", "--to", "1,0", "--invalid", "repair")
+    code, _, err = run(
+        capsys, "plan", bow, "--from", "-1,0", "--to", "1,0", "--invalid", "repair", "--allow-outside"
+    )
     assert code == 0 and "1 invalid zones repaired" in err
 
 
