@@ -319,7 +319,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     for text in check_coverage(
         {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
     ):
-        print(f"pavnav: warning: {text.replace('`', '')}", file=sys.stderr)
+        print(f"pavnav: warning: {text}", file=sys.stderr)
     try:
         authorised_zones(zf, args.authorised)
     except ValueError as err:

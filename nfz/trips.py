@@ -319,22 +319,23 @@ def check_coverage(
     []
     """
     warnings = []
-    for name, p in endpoints.items():
+    for key, p in endpoints.items():
+        name = key if key.startswith("-") else f"`{key}`"  # a command-line flag as typed
         lon, lat = float(p[0]), float(p[1])
         swapped = (lat, lon)
         if abs(lat) > 90:
             fix = f"; did you mean ({lat:g}, {lon:g})?" if abs(lon) <= 90 else ""
-            raise OutsideCoverageError(f"`{name}` must be (lon, lat) with |lat| <= 90, but found {p!r}{fix}")
+            raise OutsideCoverageError(f"{name} must be (lon, lat) with |lat| <= 90, but found {p!r}{fix}")
         if bounds is None or _inside((lon, lat), bounds):
             continue
         x0, y0, x1, y1 = bounds
         where = f"the zone file's coverage (lon {x0:.2f} .. {x1:.2f}, lat {y0:.2f} .. {y1:.2f})"
         if abs(lon) <= 90 and _inside(swapped, bounds):
             raise OutsideCoverageError(
-                f"`{name}` ({lon:g}, {lat:g}) looks like LAT,LON: it lies outside {where}, but "
+                f"{name} ({lon:g}, {lat:g}) looks like LAT,LON: it lies outside {where}, but "
                 f"({lat:g}, {lon:g}) lies inside; give longitude first"
             )
-        text = f"`{name}` ({lon:g}, {lat:g}) lies outside {where}: zones beyond it are unknown"
+        text = f"{name} ({lon:g}, {lat:g}) lies outside {where}: zones beyond it are unknown"
         if not allow_outside:
             raise OutsideCoverageError(f"{text}; pass {flag} to plan anyway")
         warnings.append(text)
