@@ -184,3 +184,28 @@ def test_active_during_is_active_at_some_moment():
     assert active_during(ended, t - timedelta(seconds=1), t + timedelta(hours=1))
     with pytest.raises(InvalidArgumentError, match="must not be before"):
         active_during(zone, t, t - timedelta(minutes=1))
+
+
+QUARTERS = st.integers(0, 95).map(lambda q: time(q // 4, 15 * (q % 4)))
+
+
+@given(
+    days=st.frozensets(st.integers(0, 6), min_size=1),
+    lo=QUARTERS,
+    hi=QUARTERS,
+    period=st.tuples(st.integers(-200, 200), st.integers(1, 400)),
+    flight=st.tuples(st.integers(-100, 300), st.integers(0, 200)),
+)
+def test_active_during_matches_sampling_every_boundary_step(days, lo, hi, period, flight):
+    """Oracle: with every bound on a quarter hour, a flight meets the zone's active time iff the zone is
+    active at one of the flight's quarter hours (a non-empty meet of closed and half-open intervals with
+    such bounds starts on one), checked with ``active_at`` alone."""
+    t = datetime(2026, 12, 14, tzinfo=UTC)
+    q = timedelta(minutes=15)
+    applic = Applicability(
+        start=t + period[0] * q, end=t + (period[0] + period[1]) * q, schedule=(DailyWindow(days, lo, hi),)
+    )
+    z = zone(applicability=(applic,))
+    t0, t1 = t + flight[0] * q, t + (flight[0] + flight[1]) * q
+    oracle = any(active_at(z, t0 + k * q) for k in range(flight[1] + 1))
+    assert active_during(z, t0, t1) == oracle

@@ -4,6 +4,7 @@ windows, and the sanity checks (swapped or out-of-coverage endpoints, lon/lat gi
 from __future__ import annotations
 
 import functools
+import json
 import shlex
 import warnings
 from datetime import UTC, datetime, timedelta
@@ -18,7 +19,7 @@ from shapely.geometry import LineString
 import nfz
 from nfz import Applicability, EndpointInZoneError, InvalidArgumentError, Zone, check_lonlat_route
 from nfz.cli import main
-from nfz.io import read_zones
+from nfz.io import read_geojson, read_zones, zones_to_geojson
 from nfz.trips import LonLatWarning, OutsideCoverageError, check_coverage
 
 from .conftest import SHARED_DATA
@@ -228,8 +229,6 @@ def test_sun_events_of_an_ed269_file_are_read_and_evaluated(tmp_path):
             }
         ]
     }
-    import json
-
     path = tmp_path / "night.ed269.json"
     path.write_text(json.dumps(doc))
     zf = read_zones(path)
@@ -244,6 +243,9 @@ def test_sun_events_of_an_ed269_file_are_read_and_evaluated(tmp_path):
         for when in (noon, evening)
     }
     assert routes[noon].info["obstacles"] == 0 and routes[evening].info["obstacles"] == 1
+    # Written as GeoJSON and read back, the events survive.
+    again = read_geojson(json.dumps(zones_to_geojson(zf)), text=True).zones[0]
+    assert again.properties["applicability"] == z.properties["applicability"]
 
 
 def run(capsys, *argv):
