@@ -12,12 +12,21 @@ from .errors import (
     InvalidZoneError,
     NFZError,
     NoPathError,
+    OutsideCoverageError,
     ProjectionError,
     RecursionDepthError,
     UnsafeRouteError,
     ZoneFileError,
 )
-from .filters import Applicability, DailyWindow, active_at, applies_at_altitude, filter_zones, has_restriction
+from .filters import (
+    Applicability,
+    DailyWindow,
+    active_at,
+    active_during,
+    applies_at_altitude,
+    filter_zones,
+    has_restriction,
+)
 from .geo import GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
 from .hull import GrahamStep, GrahamTrace, graham_scan, graham_scan_trace
 from .io import ReadIssue, ZoneFile, read_zones
@@ -55,6 +64,7 @@ __all__ = [
     "NFZError",
     "NearestBoundary",
     "NoPathError",
+    "OutsideCoverageError",
     "Profile",
     "ProjectionError",
     "ReadIssue",
@@ -70,6 +80,7 @@ __all__ = [
     "ZoneFileError",
     "ZoneSet",
     "active_at",
+    "active_during",
     "applies_at_altitude",
     "as_zones",
     "check_lonlat_route",

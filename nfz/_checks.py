@@ -68,9 +68,11 @@ def as_lonlat(value: Any, argument: str) -> NDArray[np.float64]:
     """``value`` as a finite ``(lon, lat)`` float64 point with ``|lon| <= 360`` and ``|lat| <= 90``."""
     arr = _as_floats(value, argument, "a (lon, lat) point")
     if arr.shape != (2,) or not np.all(np.isfinite(arr)) or abs(arr[1]) > 90 or abs(arr[0]) > 360:
+        swap = arr.shape == (2,) and abs(arr[1]) > 90 and abs(arr[0]) <= 90  # (lat, lon) given?
         raise InvalidArgumentError(
             f"`{argument}` must be a finite (lon, lat) with |lon| <= 360 and |lat| <= 90, "
-            f"but found {value!r}."
+            f"but found {value!r}"
+            + ("; it looks like (lat, lon): give the longitude first." if swap else ".")
         )
     return arr
 

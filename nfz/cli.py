@@ -320,10 +320,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
     ):
         print(f"pavnav: warning: {text}", file=sys.stderr)
-    try:
-        authorised_zones(zf, args.authorised)
-    except ValueError as err:
-        raise UsageError(str(err).replace("`authorised`", "--authorised")) from None
+    authorised_zones(zf, args.authorised, argument="--authorised")  # unknown names: exit 2, close matches
     if restrictions is not None:
         found = {str(z.properties.get("restriction")).upper() for z in zf}
         missing = [r for r in restrictions if r.upper() not in found]

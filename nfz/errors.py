@@ -22,6 +22,7 @@ __all__ = [
     "InvalidZoneError",
     "NFZError",
     "NoPathError",
+    "OutsideCoverageError",
     "ProjectionError",
     "RecursionDepthError",
     "UnsafeRouteError",
@@ -135,3 +136,7 @@ class ZoneFileError(NFZError, ValueError):
 
 class ProjectionError(NFZError, ValueError):
     """Geometry cannot be projected to a local metric frame faithfully (too far from its centre)."""
+
+
+class OutsideCoverageError(InvalidArgumentError):
+    """An endpoint lies outside a zone file's coverage, or looks like swapped latitude and longitude."""

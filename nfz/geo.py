@@ -25,8 +25,9 @@ import itertools
 import math
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from datetime import datetime
 from functools import cached_property
 from typing import Any
 
@@ -41,6 +42,7 @@ from ._checks import as_lonlat, as_points, check_margin
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, ProjectionError, UnsafeRouteError
 from .planning import plan
 from .route import Route
+from .semantics import Profile
 from .trips import LonLatWarning
 from .zones import Zone, as_zones
 
@@ -430,9 +432,9 @@ def plan_lonlat(
     densify: float = 1000.0,
     max_depth: int = 64,
     options: Mapping[str, Any] | None = None,
-    profile: Any = None,
-    authorised: Any = (),
-    departure: Any = None,
+    profile: str | Profile | None = None,
+    authorised: Iterable[str] = (),
+    departure: datetime | None = None,
     speed: float | None = None,
 ) -> GeoRoute:
     """Plan a route between two lon/lat points around lon/lat zones, with margins in metres.

@@ -333,7 +333,9 @@ def _ids(zone: Zone) -> list[str]:
     return [str(p[k]) for k in ("identifier", "ident", "id") if p.get(k) not in (None, "")]
 
 
-def authorised_zones(zones: Any, authorised: Iterable[str], /) -> frozenset[int]:
+def authorised_zones(
+    zones: Any, authorised: Iterable[str], /, *, argument: str = "authorised"
+) -> frozenset[int]:
     """The positions in ``zones`` of the zones that ``authorised`` makes passable.
 
     Parameters
@@ -341,6 +343,8 @@ def authorised_zones(zones: Any, authorised: Iterable[str], /) -> frozenset[int]
     zones : iterable of Zone
     authorised : iterable of str
         Zone names (compared without case, runs of blanks as one), identifiers or categories.
+    argument : str, default "authorised"
+        The argument's name in the messages (a command-line flag such as ``--authorised`` as it is).
 
     Raises
     ------
@@ -357,6 +361,7 @@ def authorised_zones(zones: Any, authorised: Iterable[str], /) -> frozenset[int]
     zs = as_zones(zones)
     if isinstance(authorised, str):
         authorised = [authorised]
+    arg = argument if argument.startswith("-") else f"`{argument}`"
     keys: dict[str, set[int]] = {}
     for i, z in enumerate(zs):
         for key in [*([z.name] if z.name else []), *_ids(z), describe(z).category]:
@@ -365,7 +370,7 @@ def authorised_zones(zones: Any, authorised: Iterable[str], /) -> frozenset[int]
     for item in authorised:
         if not isinstance(item, str) or not item.strip():
             raise InvalidArgumentError(
-                f"`authorised` must hold zone names, identifiers or categories, but found {item!r}."
+                f"{arg} must hold zone names, identifiers or categories, but found {item!r}."
             )
         found = keys.get(_norm(item))
         if found is None:
@@ -375,7 +380,7 @@ def authorised_zones(zones: Any, authorised: Iterable[str], /) -> frozenset[int]
             close += [n for n in difflib.get_close_matches(item, names, n=5, cutoff=0.6) if n not in close]
             hint = f" Close matches: {close[:6]}." if close else ""
             raise InvalidArgumentError(
-                f"`authorised` {item!r} matches no zone name, identifier or category.{hint} "
+                f"{arg} {item!r} matches no zone name, identifier or category.{hint} "
                 f"Categories: {list(CATEGORIES)}."
             )
         out |= found

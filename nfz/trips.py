@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from pyproj import Geod
 
-from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError
+from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, OutsideCoverageError
 from .semantics import PROFILES, Profile, describe, get_profile, obstacles
 from .zones import Zone, as_zones
 
@@ -49,10 +49,6 @@ DEFAULT_SPEED = 15.0
 #: box, or than a tenth of the box's diagonal if that is more.
 COVERAGE_KM = 25.0
 _GEOD = Geod(ellps="WGS84")
-
-
-class OutsideCoverageError(InvalidArgumentError):
-    """An endpoint lies outside the zone file's coverage (or looks like swapped latitude/longitude)."""
 
 
 class LonLatWarning(UserWarning):
@@ -314,7 +310,7 @@ def check_coverage(
     >>> check_coverage({"start": (51.434, -0.51)}, london)  # doctest: +ELLIPSIS
     Traceback (most recent call last):
     ...
-    nfz.trips.OutsideCoverageError: `start` (51.434, -0.51) looks like LAT,LON: ...
+    nfz.errors.OutsideCoverageError: `start` (51.434, -0.51) looks like LAT,LON: ...
     >>> check_coverage({"start": (-0.51, 51.434)}, london)
     []
     """

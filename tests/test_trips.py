@@ -17,10 +17,17 @@ from pyproj import Transformer
 from shapely.geometry import LineString
 
 import nfz
-from nfz import Applicability, EndpointInZoneError, InvalidArgumentError, Zone, check_lonlat_route
+from nfz import (
+    Applicability,
+    EndpointInZoneError,
+    InvalidArgumentError,
+    OutsideCoverageError,
+    Zone,
+    check_lonlat_route,
+)
 from nfz.cli import main
 from nfz.io import read_geojson, read_zones, zones_to_geojson
-from nfz.trips import LonLatWarning, OutsideCoverageError, check_coverage
+from nfz.trips import LonLatWarning, check_coverage
 
 from .conftest import SHARED_DATA
 
