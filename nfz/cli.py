@@ -1,10 +1,11 @@
 """The ``pavnav`` command line: plan a route on a published airspace file, or summarise the file.
 
 ``pavnav plan ZONES --from LON,LAT --to LON,LAT [--margin 150] [--planner visibility] [--altitude 120]
-[--ground M|MIN,MAX] [--time 2026-12-12T17:00Z] [-o route.geojson] [--plot route.png]`` and
-``pavnav zones ZONES``.  Exit status: 0 ok, 2 bad arguments or input, 1 no route (the reason is printed),
-including a planned route that fails the independent check of :func:`nfz.geo.check_lonlat_route` (it is
-never written).
+[--ground M|MIN,MAX] [--time 2026-12-12T17:00Z [--speed 15]] [--profile strict|drone-open|pav-atc]
+[--authorised NAME ...] [--allow-outside] [-o route.geojson] [--plot route.png]`` and ``pavnav zones
+ZONES`` (see :mod:`nfz.semantics` and :mod:`nfz.trips`).  Exit status: 0 ok, 2 bad arguments or
+input, 1 no route (the reason is printed), including a planned route that fails the independent check of
+:func:`nfz.geo.check_lonlat_route` (it is never written).
 """
 
 from __future__ import annotations

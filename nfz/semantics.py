@@ -76,6 +76,7 @@ from datetime import datetime
 from typing import Any
 
 from .errors import InvalidArgumentError
+from .filters import _as_utc, active_during
 from .zones import Zone, as_zones
 
 __all__ = [
@@ -431,17 +432,24 @@ def obstacles(
     >>> [z.name for z in obstacles([ctr, danger], profile="strict", authorised=["D1"])]
     ['BERN CTR']
     """
-    from .filters import active_during
-
     prof = get_profile(profile)
     zs = as_zones(zones)
     passable = authorised_zones(zs, authorised)
     if window is None:
         start = end = None
-    elif isinstance(window, tuple):
-        start, end = window
+    elif isinstance(window, datetime):
+        start = end = _as_utc(window, "window")
+    elif isinstance(window, tuple) and len(window) == 2:
+        start, end = _as_utc(window[0], "window[0]"), _as_utc(window[1], "window[1]")
+        if end < start:
+            raise InvalidArgumentError(
+                f"`window` must be (start, end) with end not before start, but found "
+                f"({start.isoformat()}, {end.isoformat()})."
+            )
     else:
-        start = end = window
+        raise InvalidArgumentError(
+            f"`window` must be an aware datetime or a (start, end) pair of them, but found {window!r}."
+        )
     keep = []
     for i, z in enumerate(zs):
         if i in passable or not prof.is_obstacle(describe(z)):

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import collections
+from datetime import UTC, datetime, timedelta
 
 import pytest
 
-from nfz import InvalidArgumentError, Zone
+from nfz import Applicability, InvalidArgumentError, Zone
 from nfz.io import read_zones
 from nfz.semantics import (
     CATEGORIES,
@@ -192,3 +193,20 @@ def test_unknown_authorisation_lists_close_matches():
         authorised_zones(zs, ["BERN CRT 121.025"])  # a typo: difflib finds it
     with pytest.raises(InvalidArgumentError, match=r"`authorised` must hold zone names"):
         authorised_zones(zs, [""])
+
+
+def test_obstacles_window_keeps_zones_active_at_some_moment_of_it():
+    t = datetime(2026, 12, 14, 12, tzinfo=UTC)
+    period = Applicability(start=t + timedelta(minutes=10), end=t + timedelta(minutes=20))
+    timed = Zone(TRI, name="timed", properties={"restriction": "PROHIBITED", "applicability": (period,)})
+    always = Zone(TRI, name="always", properties={"restriction": "PROHIBITED"})
+    names = lambda window: [z.name for z in obstacles([timed, always], window=window)]  # noqa: E731
+    assert names(None) == ["timed", "always"]  # no window: times ignored
+    assert names(t) == names((t, t + timedelta(minutes=9))) == ["always"]
+    assert names((t, t + timedelta(minutes=10))) == names(t + timedelta(minutes=15)) == ["timed", "always"]
+    with pytest.raises(InvalidArgumentError, match=r"`window` must be \(start, end\) with end not before"):
+        obstacles([always], window=(t, t - timedelta(seconds=1)))
+    with pytest.raises(InvalidArgumentError, match=r"`window` must be an aware datetime or a \(start, end\)"):
+        obstacles([always], window=(t,))
+    with pytest.raises(InvalidArgumentError, match=r"`window\[1\]` must be timezone-aware"):
+        obstacles([always], window=(t, datetime(2026, 12, 14)))

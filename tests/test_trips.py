@@ -329,6 +329,8 @@ def test_cli_unknown_authorisation_and_profile(shared_data, capsys):
     ]
     code, _, err = run(capsys, *base, "--authorised", "BERN CTR")
     assert code == 2 and "--authorised 'BERN CTR' matches no zone" in err and "'BERN CTR 121.025'" in err
+    code, _, err = run(capsys, *base, "--time", "2026-12-14T12:00Z", "--speed", "0")
+    assert code == 2 and "--speed must be a positive number of m/s, but found 0.0" in err
     with pytest.raises(SystemExit) as info:
         main([*base, "--profile", "drone"])
     assert info.value.code == 2 and "invalid choice: 'drone'" in capsys.readouterr().err
