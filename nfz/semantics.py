@@ -237,14 +237,28 @@ def classify(properties: Mapping[str, Any], name: str | None = None) -> Semantic
 
 def annotate(properties: Mapping[str, Any], name: str | None = None) -> dict[str, Any]:
     """``properties`` with ``category``, ``airspace_class`` and ``kind`` set by :func:`classify` (the raw
-    values kept); a ``category`` already among :data:`CATEGORIES` is kept as given, and properties
+    values kept, and a file's own ``category``/``kind``/``airspace_class`` attribute moved to
+    ``<key>_raw``); a ``category`` already among :data:`CATEGORIES` is kept as given, and properties
     without any code (``restriction``, ``type``, ``class``) are returned as they are (:func:`describe`
-    reads such a zone as ``other``)."""
+    reads such a zone as ``other``).
+
+    Examples
+    --------
+    >>> annotate({"class": "D", "kind": "airport"}, "BERN CTR")
+    {'class': 'D', 'kind': 'CTR', 'category': 'controlled', 'airspace_class': 'D', 'kind_raw': 'airport'}
+    """
     out = dict(properties)
     if out.get("category") in CATEGORIES or all(_code(out.get(k)) is None for k in _CODE_KEYS):
         return out
     sem = classify(properties, name)
-    out.update(category=sem.category, airspace_class=sem.airspace_class, kind=sem.kind)
+    for key, value in (
+        ("category", sem.category),
+        ("airspace_class", sem.airspace_class),
+        ("kind", sem.kind),
+    ):
+        if key in out:  # a file's own attribute of that name: kept as `<key>_raw`
+            out[f"{key}_raw"] = out[key]
+        out[key] = value
     return out
 
 

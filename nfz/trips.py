@@ -25,6 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 from pyproj import Geod
 
+from ._checks import as_lonlat
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, OutsideCoverageError
 from .semantics import PROFILES, Profile, describe, get_profile, obstacles
 from .zones import Zone, as_zones
@@ -210,8 +211,8 @@ def plan_trip(
     if departure is not None:
         departure = _as_utc(departure, "departure")
         speed = _check_speed(speed)
-        p, q = (tuple(float(v) for v in x) for x in (start, goal))
-        straight = float(_GEOD.inv(p[0], p[1], q[0], q[1])[2]) if len(p) == len(q) == 2 else 0.0
+        p, q = as_lonlat(start, "start"), as_lonlat(goal, "goal")
+        straight = float(_GEOD.inv(p[0], p[1], q[0], q[1])[2])
         window = (departure, departure + timedelta(seconds=straight / speed))
     rounds = 0
     while True:

@@ -350,6 +350,8 @@ def test_bad_speed_and_departure():
     box = [Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52)])]
     with pytest.raises(InvalidArgumentError, match=r"`speed` must be a positive number of m/s, but found 0"):
         nfz.plan_lonlat((6.5, 46.5), (6.7, 46.5), box, departure=MONDAY, speed=0)
+    with pytest.raises(InvalidArgumentError, match=r"`start` must be a \(lon, lat\) point, but found 'Bern'"):
+        nfz.plan_lonlat("Bern", (6.7, 46.5), box, departure=MONDAY)
     with pytest.raises(InvalidArgumentError, match="`departure` must be timezone-aware"):
         nfz.plan_lonlat((6.5, 46.5), (6.7, 46.5), box, departure=datetime(2026, 1, 1))
 
