@@ -11,7 +11,8 @@ Every reader of :mod:`nfz.io` sets three normalised keys on :attr:`nfz.Zone.prop
     What sort of zone it is within its category: ``CTR``, ``TMA``, ``ATZ``, ``CTA``, ``AWY`` (airway) for
     controlled airspace; ``FRZ``, ``RPZ`` (UK flight restriction and runway protection zones),
     ``aerodrome``, ``heliport``, ``FIZ`` (flight information zone) for zones that need an authorisation;
-    ``nature`` for a wildlife reserve.
+    ``nature`` for a wildlife reserve; for ED-269 zones the ``reason`` list in lower case, such as
+    ``air_traffic,other`` (ED-269 ``type``, COMMON or CUSTOMIZED, says nothing of the category).
 
 The table (first matching rule wins; codes compared in upper case):
 
@@ -205,8 +206,12 @@ def classify(properties: Mapping[str, Any], name: str | None = None) -> Semantic
     """
     label = (name or "").upper()
     restriction, typ, cls = (_code(properties.get(k)) for k in _CODE_KEYS)
-    if restriction in _ED269:
-        return Semantics(_ED269[restriction], rule=f"restriction={restriction}")
+    if restriction in _ED269:  # ED-269: the reasons (NATURE, AIR_TRAFFIC, ...) are the kind
+        reasons = properties.get("reason")
+        reasons = [reasons] if isinstance(reasons, str) else reasons
+        ok = isinstance(reasons, list | tuple) and reasons and all(isinstance(r, str) for r in reasons)
+        kind = ",".join(r.lower() for r in reasons) if ok else None
+        return Semantics(_ED269[restriction], None, kind, f"restriction={restriction}")
     if typ is None and cls is None and restriction is not None:  # a bare code: read it as a type
         typ = restriction
     if typ is not None and not (typ == cls and typ in _CLASSES):  # a `type` that only repeats the class
@@ -436,6 +441,8 @@ def obstacles(
     ------
     InvalidArgumentError
         For an unknown profile or authorisation, or a window that ends before it starts.
+
+    Time complexity: O(n) for n zones, plus the days the window spans for each scheduled zone.
 
     Examples
     --------

@@ -66,9 +66,11 @@ TABLE = {
         ("R", "R", "R", None): ("restricted", None, None, 1),
     },
     "ch_interuss_geo_awareness_synthetic.ed269.json": {
-        (None, "COMMON", "NO_RESTRICTION", None): ("information", None, None, 1),
-        (None, "COMMON", "PROHIBITED", None): ("prohibited", None, None, 7),
-        (None, "COMMON", "REQ_AUTHORISATION", None): ("requires-authorisation", None, None, 2),
+        (None, "COMMON", "NO_RESTRICTION", "nature"): ("information", None, "nature", 1),
+        (None, "COMMON", "PROHIBITED", "air_traffic"): ("prohibited", None, "air_traffic", 3),
+        (None, "COMMON", "PROHIBITED", "air_traffic,other"): ("prohibited", None, "air_traffic,other", 3),
+        (None, "COMMON", "PROHIBITED", "other"): ("prohibited", None, "other", 1),
+        (None, "COMMON", "REQ_AUTHORISATION", "nature"): ("requires-authorisation", None, "nature", 2),
     },
     "uk_london_nats_eaip_20221229.geojson": {
         ("Danger", "D", "D", None): ("danger", None, None, 1),
@@ -139,6 +141,7 @@ def test_openair_class_d_and_uk_danger_d_differ(shared_data):
         ({"type": "TMA", "class": "E"}, "x", ("controlled", "E", "TMA")),
         ({"type": "FRZ_RPZ"}, "x", ("requires-authorisation", None, "RPZ")),
         ({"restriction": "CONDITIONAL", "type": "COMMON"}, "x", ("conditional", None, None)),
+        ({"restriction": "PROHIBITED", "reason": ["SENSITIVE"]}, "x", ("prohibited", None, "sensitive")),
         ({"restriction": "R"}, "x", ("restricted", None, None)),
         ({"class": "UKN"}, "x", ("other", None, None)),
         ({}, None, ("other", None, None)),
