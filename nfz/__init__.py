@@ -12,12 +12,21 @@ from .errors import (
     InvalidZoneError,
     NFZError,
     NoPathError,
+    OutsideCoverageError,
     ProjectionError,
     RecursionDepthError,
     UnsafeRouteError,
     ZoneFileError,
 )
-from .filters import Applicability, DailyWindow, active_at, applies_at_altitude, filter_zones, has_restriction
+from .filters import (
+    Applicability,
+    DailyWindow,
+    active_at,
+    active_during,
+    applies_at_altitude,
+    filter_zones,
+    has_restriction,
+)
 from .geo import GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
 from .hull import GrahamStep, GrahamTrace, graham_scan, graham_scan_trace
 from .io import ReadIssue, ZoneFile, read_zones
@@ -32,12 +41,15 @@ from .predicates import (
 )
 from .roadmap import RoadmapStep, RoadmapTrace, furthest_vertex, furthest_vertex_robust
 from .route import Route
+from .semantics import CATEGORIES, PROFILES, Profile, describe, obstacles
 from .validation import Violation, validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones, inflate
 from .zoneset import NearestBoundary, ZoneSet
 
 __all__ = [
+    "CATEGORIES",
+    "PROFILES",
     "Applicability",
     "DailyWindow",
     "EndpointInZoneError",
@@ -52,6 +64,8 @@ __all__ = [
     "NFZError",
     "NearestBoundary",
     "NoPathError",
+    "OutsideCoverageError",
+    "Profile",
     "ProjectionError",
     "ReadIssue",
     "RecursionDepthError",
@@ -66,9 +80,11 @@ __all__ = [
     "ZoneFileError",
     "ZoneSet",
     "active_at",
+    "active_during",
     "applies_at_altitude",
     "as_zones",
     "check_lonlat_route",
+    "describe",
     "filter_zones",
     "furthest_vertex",
     "furthest_vertex_robust",
@@ -77,6 +93,7 @@ __all__ = [
     "has_restriction",
     "inflate",
     "io",
+    "obstacles",
     "orient2d",
     "orient2d_many",
     "plan",

@@ -1,10 +1,11 @@
 """The ``pavnav`` command line: plan a route on a published airspace file, or summarise the file.
 
 ``pavnav plan ZONES --from LON,LAT --to LON,LAT [--margin 150] [--planner visibility] [--altitude 120]
-[--ground M|MIN,MAX] [--time 2026-12-12T17:00Z] [-o route.geojson] [--plot route.png]`` and
-``pavnav zones ZONES``.  Exit status: 0 ok, 2 bad arguments or input, 1 no route (the reason is printed),
-including a planned route that fails the independent check of :func:`nfz.geo.check_lonlat_route` (it is
-never written).
+[--ground M|MIN,MAX] [--time 2026-12-12T17:00Z [--speed 15]] [--profile strict|drone-open|pav-atc]
+[--authorised NAME ...] [--allow-outside] [-o route.geojson] [--plot route.png]`` and ``pavnav zones
+ZONES`` (see :mod:`nfz.semantics` and :mod:`nfz.trips`).  Exit status: 0 ok, 2 bad arguments or
+input, 1 no route (the reason is printed), including a planned route that fails the independent check of
+:func:`nfz.geo.check_lonlat_route` (it is never written).
 """
 
 from __future__ import annotations
@@ -25,6 +26,8 @@ from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
 from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
 from .planning import planners
+from .semantics import PROFILES, authorised_zones, summarise
+from .trips import DEFAULT_SPEED, allow_hint, check_coverage
 from .zones import Zone
 
 __all__ = ["main"]
@@ -142,7 +145,30 @@ def _parser() -> argparse.ArgumentParser:
         "whose limits are on the other reference than --altitude is assumed to apply",
     )
     p.add_argument(
-        "--time", metavar="ISO", help="keep zones active then, e.g. 2026-12-12T17:00Z (UTC if no zone)"
+        "--time",
+        metavar="ISO",
+        help="departure, e.g. 2026-12-12T17:00Z (UTC if no zone): zones active at any moment of the "
+        "flight (to the arrival at --speed) are obstacles (default: every zone, whatever its times)",
+    )
+    p.add_argument("--speed", type=float, default=DEFAULT_SPEED, help="cruise speed for --time, m/s (15)")
+    p.add_argument(
+        "--profile",
+        choices=sorted(PROFILES),
+        default="strict",
+        help="which zone categories are obstacles: strict (all), drone-open (EU 2019/947 open "
+        "category), pav-atc (with an ATC clearance: controlled airspace crossable) (strict)",
+    )
+    p.add_argument(
+        "--authorised",
+        action="append",
+        default=[],
+        metavar="NAME|ID|CATEGORY",
+        help="a zone (by name or identifier) or a category the flight is authorised in; repeatable",
+    )
+    p.add_argument(
+        "--allow-outside",
+        action="store_true",
+        help="plan even when an endpoint lies outside the zone file's coverage (a warning instead)",
     )
     p.add_argument(
         "--restrictions",
@@ -185,6 +211,9 @@ def _cmd_zones(args: argparse.Namespace) -> int:
     if zf.bounds is not None:
         x0, y0, x1, y1 = zf.bounds
         print(f"bbox: lon {x0:.4f} .. {x1:.4f}, lat {y0:.4f} .. {y1:.4f}")
+    print(f"{'category':<22}  {'zones':>5}  class / kind")
+    for category, n, detail in summarise(zf):
+        print(f"{category:<22}  {n:>5}  {detail}")
     for issue in zf.issues:
         print(f"  {issue}")
     return 0
@@ -283,9 +312,16 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             )
     if args.planner.startswith("ompl-") and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
+    if args.time is not None and not (math.isfinite(args.speed) and args.speed > 0):
+        raise UsageError(f"--speed must be a positive number of m/s, but found {args.speed!r}")
     t0 = time.perf_counter()
     zf = _read(args, "raise")
     _notes(zf)
+    for text in check_coverage(
+        {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
+    ):
+        print(f"pavnav: warning: {text}", file=sys.stderr)
+    authorised_zones(zf, args.authorised, argument="--authorised")  # unknown names: exit 2, close matches
     if restrictions is not None:
         found = {str(z.properties.get("restriction")).upper() for z in zf}
         missing = [r for r in restrictions if r.upper() not in found]
@@ -301,7 +337,6 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         altitude=altitude,
         altitude_ref=args.altitude_ref,
         ground=ground,
-        when=when,
         restrictions=restrictions,
     )
     options = {"time_limit": args.time_limit} if args.planner.startswith("ompl-") else None
@@ -314,10 +349,17 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             planner=args.planner,
             region=None if args.region is None else args.region * 1e3,
             options=options,
+            profile=args.profile,
+            authorised=args.authorised,
+            departure=when,
+            speed=args.speed,
         )
     except EndpointInZoneError as err:
         flag = _FLAGS.get(err.endpoint or "")  # the shell's name of the argument
         text = str(err) if flag is None else f"{flag} {err.detail}"
+        if isinstance(err.zone, Zone) and flag is not None:
+            hint = allow_hint(getattr(err, "blocking", [err.zone]), args.profile, cli=True)
+            text = f"{text.rstrip('.')}; to allow the trip {hint}."
         raise EndpointInZoneError(
             f"{text}{_hint(err.zone, args)}",
             zone=err.zone,
@@ -328,7 +370,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     elapsed = time.perf_counter() - t0
     summary = (
         f"{route.planner}: {route.length / 1e3:.2f} km (geodesic {route.geodesic_length / 1e3:.2f} km), "
-        f"{len(route.metric)} waypoints, {len(zones)} obstacles of {len(zf)} zones "
+        f"{len(route.metric)} waypoints, {route.info['obstacles']} obstacles of {len(zf)} zones "
         f"({len(route.zones)} near), margin {args.margin:g} m, {elapsed:.2f} s"
     )
     if args.output:
@@ -342,6 +384,8 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "altitude_ref": args.altitude_ref if altitude is not None else None,
             "ground_m": ground,
             "time": when.isoformat() if when else None,
+            "profile": args.profile,
+            "authorised": list(args.authorised),
         }
         try:
             write_geojson(route_to_geojson(route, properties=props), args.output)
