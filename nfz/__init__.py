@@ -3,6 +3,8 @@
 Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, ``nfz.graham_scan``.
 """
 
+import logging
+
 from . import io
 from .errors import (
     EndpointInZoneError,
@@ -89,3 +91,5 @@ __all__ = [
     "segments_intersect",
     "validate_route",
 ]
+
+logging.getLogger("nfz").addHandler(logging.NullHandler())  # silent unless the application configures it

@@ -37,6 +37,7 @@ from shapely.geometry import LineString, Polygon
 from shapely.geometry.base import BaseGeometry
 
 from ._checks import as_lonlat, as_points, check_margin
+from ._geointerface import feature_records, is_feature_source, to_lonlat
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, ProjectionError, UnsafeRouteError
 from .planning import plan
 from .route import Route
@@ -236,6 +237,22 @@ class GeoRoute:
     def linestring(self) -> LineString:
         return LineString(self.waypoints)
 
+    @cached_property
+    def turns(self) -> NDArray[np.float64]:
+        """(t, 2) lon/lat of the planner's turn points (:attr:`metric` waypoints mapped back), the start
+        and goal exactly as in :attr:`waypoints`, longitudes continuous with theirs; read-only."""
+        out = self.frame.inverse(self.metric.waypoints)
+        out[0], out[-1] = self.waypoints[0], self.waypoints[-1]
+        out.setflags(write=False)
+        return out
+
+    @property
+    def __geo_interface__(self) -> dict[str, Any]:
+        """The route as a GeoJSON Feature (:func:`nfz.io.route_to_geojson`): a LineString in lon/lat."""
+        from .io.geojson import route_to_geojson
+
+        return route_to_geojson(self)
+
 
 def _ellipse(f0: NDArray[np.float64], f1: NDArray[np.float64], major: float, n: int = 64) -> Polygon:
     """A polygon containing the ellipse with foci ``f0``, ``f1`` and major axis ``major`` (the affine image
@@ -348,6 +365,8 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
         )
     if isinstance(zones, Zone | BaseGeometry):
         zones = [zones]
+    if is_feature_source(zones):  # a GeoDataFrame: its geometries, in lon/lat
+        zones = [geom for geom, _, _ in feature_records(to_lonlat(zones), "zones")]
     items = [(z, _as_lonlat_polygon(z)) for z in zones]  # labelled as `as_zones` would: "zones[3]"
     dense = _geodesic_densify(wp, _CHECK_STEP)
     pad = 1e-3  # degrees: more than the geodesics bulge between points 100 m apart
@@ -434,7 +453,8 @@ def plan_lonlat(
     Parameters
     ----------
     start, goal : (lon, lat)
-    zones : iterable of Zone (for example a :class:`nfz.io.ZoneFile`), in lon/lat degrees
+    zones : iterable of Zone (for example a :class:`nfz.io.ZoneFile`) in lon/lat degrees, or a GeoDataFrame
+        (reprojected to EPSG:4326 when its ``crs`` is another)
     margin : float, default 0.0
         Clearance in metres.
     planner : str, default "visibility"
@@ -502,7 +522,7 @@ def plan_lonlat(
             f"({frame.centre[0]:.4f}, {frame.centre[1]:.4f}), more than `max_radius` "
             f"{max_radius / 1e3:.0f} km: one local metric frame would distort it too much; plan shorter legs"
         )
-    zs = as_zones(zones)
+    zs = as_zones(to_lonlat(zones))
     disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
     k = frame.scale_bound(radius * 1.01)
     candidates: list[tuple[Zone, BaseGeometry]] = []

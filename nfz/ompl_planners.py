@@ -9,6 +9,9 @@ default discrete checking, which lets paths cut zone corners; :func:`nfz.plan` v
 from __future__ import annotations
 
 import contextlib
+import logging
+import math
+import time
 from collections.abc import Iterator, Mapping, Sequence
 from typing import Any
 
@@ -31,7 +34,11 @@ OMPL_PLANNERS: dict[str, tuple[str, str]] = {
     "ompl-informedrrtstar": ("InformedRRTstar", "OMPL's Informed RRT*; exact motion checks"),
 }
 
-_OPTIONS = ("time_limit", "seed", "padding")
+_OPTIONS = ("time_limit", "seed", "iterations", "padding")
+#: Planners whose runs a seed cannot make reproducible: OMPL's PRM* grows its roadmap in a second thread
+#: (and a Python termination condition would deadlock there).
+_THREADED = ("ompl-prmstar",)
+_LOG = logging.getLogger("nfz")
 
 
 def _import_ompl() -> tuple[Any, Any, Any]:
@@ -54,14 +61,28 @@ def _quiet(util: Any) -> Iterator[None]:
         util.setLogLevel(previous)
 
 
-def _check_options(planner: str, options: Mapping[str, Any]) -> tuple[float, int | None, float]:
+def _check_options(
+    planner: str, options: Mapping[str, Any]
+) -> tuple[float | None, int | None, int | None, float]:
     unknown = sorted(set(options) - set(_OPTIONS))
     if unknown:
         raise InvalidArgumentError(
             f"planner {planner!r} accepts options {list(_OPTIONS)}, but found {unknown}."
         )
-    time_limit = options.get("time_limit", 1.0)
-    if not isinstance(time_limit, int | float) or not np.isfinite(time_limit) or time_limit <= 0:
+    iterations = options.get("iterations")
+    if iterations is not None and (
+        not isinstance(iterations, int) or isinstance(iterations, bool) or iterations <= 0
+    ):
+        raise InvalidArgumentError(f"`iterations` must be a positive integer, but found {iterations!r}.")
+    if iterations is not None and planner in _THREADED:
+        raise InvalidArgumentError(
+            f"`iterations` cannot make planner {planner!r} reproducible (OMPL's PRM* grows its roadmap in a "
+            f"second thread); use one of {sorted(set(OMPL_PLANNERS) - set(_THREADED))}."
+        )
+    time_limit = options.get("time_limit", 1.0 if iterations is None else None)
+    if time_limit is not None and (
+        not isinstance(time_limit, int | float) or not np.isfinite(time_limit) or time_limit <= 0
+    ):
         raise InvalidArgumentError(
             f"`time_limit` must be a positive number of seconds, but found {time_limit!r}."
         )
@@ -73,7 +94,7 @@ def _check_options(planner: str, options: Mapping[str, Any]) -> tuple[float, int
         raise InvalidArgumentError(
             f"`padding` must be a non-negative fraction of the scene, but found {padding!r}."
         )
-    return float(time_limit), seed, float(padding)
+    return None if time_limit is None else float(time_limit), seed, iterations, float(padding)
 
 
 def _bounds(
@@ -115,10 +136,14 @@ def ompl_path(
     boundary : Zone, optional
         Region the route must stay inside.
     options : mapping, optional
-        ``time_limit`` (seconds, default 1.0: the planners refine their route until then), ``seed``
-        (positive int; OMPL seeds its generators once per process, so only the first seed given takes
-        effect and later ones are ignored) and ``padding`` (default 0.05: the sampling box is the
-        scene's bounding box grown by this fraction of its size).
+        ``time_limit`` (seconds, default 1.0 without ``iterations``, none with it: the planners refine
+        their route until then), ``seed`` (positive int: OMPL's generators are re-seeded with it before
+        the run), ``iterations`` (positive int: stop after the planner has asked this many times whether
+        to stop, about once per sample, instead of after a time; not for ``"ompl-prmstar"``, whose
+        roadmap grows in a second thread) and ``padding`` (default 0.05: the sampling box is the
+        scene's bounding box grown by this fraction of its size).  With ``seed`` and ``iterations`` a run
+        is reproducible: the same problem gives the same route, bit for bit, unless a ``time_limit``
+        given too stops it first (logged as a warning on the ``nfz`` logger).
 
     Returns
     -------
@@ -146,18 +171,29 @@ def ompl_path(
         raise InvalidArgumentError(
             f"`planner` must be one of {sorted(OMPL_PLANNERS)}, but found {planner!r}."
         )
-    time_limit, seed, padding = _check_options(planner, options or {})
+    time_limit, seed, iterations, padding = _check_options(planner, options or {})
     ob, og, ou = _import_ompl()
     index = ZoneSet(zones)
     lo, hi = _bounds([start, goal], zones, boundary, padding)
+    _LOG.debug("%s: seed %s, iterations %s, time limit %s s", planner, seed, iterations, time_limit)
     with _quiet(ou):
-        if seed is not None:
+        if seed is not None:  # re-seeds the generator of the seeds of every RNG OMPL creates from now on
             ou.RNG.setSeed(seed)
-        return _solve(ob, og, start, goal, index, boundary, planner, lo, hi, time_limit)
+        return _solve(ob, og, start, goal, index, boundary, planner, lo, hi, time_limit, iterations)
 
 
 def _solve(  # type: ignore[no-untyped-def]
-    ob, og, start, goal, index: ZoneSet, boundary: Zone | None, planner: str, lo, hi, time_limit: float
+    ob,
+    og,
+    start,
+    goal,
+    index: ZoneSet,
+    boundary: Zone | None,
+    planner: str,
+    lo,
+    hi,
+    time_limit: float | None,
+    iterations: int | None,
 ) -> NDArray[np.float64]:
     """Set up and run one OMPL problem; every OMPL object lives in this frame only, so all are freed
     on return (no nanobind leak warnings at exit)."""
@@ -195,11 +231,31 @@ def _solve(  # type: ignore[no-untyped-def]
     algo = getattr(og, OMPL_PLANNERS[planner][0])(si)
     algo.setProblemDefinition(pdef)
     algo.setup()
-    algo.solve(time_limit)
+    if iterations is None:
+        algo.solve(float(time_limit))  # type: ignore[arg-type]
+        budget = f"time_limit={time_limit:g} s"
+    else:
+        checks, deadline = [0], time.perf_counter() + (math.inf if time_limit is None else time_limit)
+
+        def stop() -> bool:
+            checks[0] += 1
+            return checks[0] > iterations or time.perf_counter() > deadline
+
+        algo.solve(ob.PlannerTerminationCondition(stop))
+        budget = f"iterations={iterations}"
+        if checks[0] <= iterations:
+            _LOG.warning(
+                "%s stopped by time_limit=%g s after %d of %d iterations: the run is not reproducible",
+                planner,
+                time_limit,
+                checks[0],
+                iterations,
+            )
+            budget += f" (cut by time_limit={time_limit:g} s)"
     if not pdef.hasExactSolution():
         raise NoPathError(
             f"planner {planner!r} found no route from {tuple(start.tolist())} to {tuple(goal.tolist())} "
-            f"within time_limit={time_limit:g} s"
+            f"within {budget}"
         )
     states = pdef.getSolutionPath().getStates()
     out = np.array([[st[0], st[1]] for st in states], dtype=np.float64)

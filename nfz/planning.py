@@ -162,7 +162,7 @@ def plan(
     ----------
     start, goal : (2,) array_like
         Endpoints; they may lie on a zone's boundary, but not inside it or within its margin.
-    zones : iterable of Zone, shapely polygons or (n, 2) vertex arrays
+    zones : iterable of Zone, shapely polygons or (n, 2) vertex arrays, or a GeoDataFrame (:func:`as_zones`)
     margin : float, default 0.0
         Safety margin (§4.3): zones are inflated by an outer polygonal approximation of this offset.
         An endpoint is refused only if its true distance to a zone is below the margin (decided

@@ -91,3 +91,20 @@ class Route:
 
     def __len__(self) -> int:
         return len(self.waypoints)
+
+    @property
+    def __geo_interface__(self) -> dict[str, Any]:
+        """The route as a GeoJSON-like Feature: a LineString in the planner's (planar) coordinates, with
+        ``planner`` and ``length`` in its properties.
+
+        Examples
+        --------
+        >>> Route(np.array([[0.0, 0.0], [3.0, 4.0]]), planner="demo").__geo_interface__["geometry"]
+        {'type': 'LineString', 'coordinates': ((0.0, 0.0), (3.0, 4.0))}
+        """
+        coords = tuple((float(x), float(y)) for x, y in self.waypoints)
+        return {
+            "type": "Feature",
+            "properties": {"planner": self.planner, "length": self.length},
+            "geometry": {"type": "LineString", "coordinates": coords},
+        }

@@ -43,7 +43,7 @@ class VisibilityGraph:
 
     Parameters
     ----------
-    zones : iterable of Zone, shapely polygons or (n, 2) vertex arrays
+    zones : iterable of Zone, shapely polygons or (n, 2) vertex arrays, or a GeoDataFrame (see as_zones)
         The zones' true shapes; they may overlap or touch.
     margin : float, default 0.0
         Safety margin: zones are grown by :func:`nfz.inflate` (an outer polygonal approximation).

@@ -18,6 +18,7 @@ from shapely.geometry.base import BaseGeometry
 from ._checks import MAX_COORDINATE as MAX_COORDINATE
 from ._checks import MAX_QUAD_SEGS as MAX_QUAD_SEGS
 from ._checks import check_margin, check_quad_segs
+from ._geointerface import feature_records, is_feature_source
 from .errors import InflationError, InvalidArgumentError, InvalidTypeError, InvalidZoneError
 from .hull import graham_scan
 from .predicates import orient2d
@@ -193,6 +194,23 @@ class Zone:
         """This zone grown by a safety margin: see :func:`inflate`."""
         return inflate(self, margin, quad_segs=quad_segs)
 
+    @property
+    def __geo_interface__(self) -> dict[str, Any]:
+        """The zone as a GeoJSON Feature: its geometry, its properties made JSON-safe and its ``name``
+        (:func:`nfz.io.zones_to_geojson`), so ``shapely.geometry.shape(zone)`` and geopandas'
+        ``GeoDataFrame.from_features(zones)`` read it.
+
+        Examples
+        --------
+        >>> import shapely.geometry
+        >>> z = Zone([(0, 0), (1, 0), (1, 1)], name="a", properties={"upper_m": 120.0})
+        >>> z.__geo_interface__["properties"], shapely.geometry.shape(z).equals(z.geometry)
+        ({'upper_m': 120.0, 'name': 'a'}, True)
+        """
+        from .io.geojson import zone_to_feature
+
+        return zone_to_feature(self)
+
 
 #: The inflation's allowance for rounding, in units of the zone's coordinate magnitude (64 ulps) ...
 _COORD_SLACK = 64 * 2.0**-52
@@ -278,7 +296,10 @@ def as_zones(zones: Iterable[Any], /, *, argument: str = "zones") -> tuple[Zone,
     """Convert a collection of zones, polygons or vertex arrays to a tuple of :class:`Zone`.
 
     A single :class:`Zone`, polygon or MultiPolygon is accepted as a collection of one.  Unnamed
-    inputs are named by their position (``"zone 3"``) so that errors can point at them.
+    inputs are named by their position (``"zone 3"``) so that errors can point at them.  A collection of
+    features (an object whose ``__geo_interface__`` is a FeatureCollection, such as a geopandas
+    GeoDataFrame) gives one zone per feature, named by its ``name`` attribute, with every attribute kept
+    in ``properties`` (numpy scalars as Python numbers, missing values as ``None``).
 
     Raises
     ------
@@ -289,6 +310,8 @@ def as_zones(zones: Iterable[Any], /, *, argument: str = "zones") -> tuple[Zone,
     """
     if isinstance(zones, Zone | Polygon | MultiPolygon):
         zones = [zones]
+    if is_feature_source(zones):  # a GeoDataFrame: its rows, with their attributes as properties
+        return tuple(Zone(g, name=n, properties=p) for g, n, p in feature_records(zones, argument))
     try:
         items = list(zones)
     except TypeError as err:

@@ -90,8 +90,8 @@ def test_read_zones_errors(tmp_path):
     unknown.write_text("hello\n")
     with pytest.raises(ZoneFileError, match="cannot tell the format"):
         read_zones(unknown)
-    with pytest.raises(ValueError, match="`format` must be one of"):
-        read_zones(unknown, format="kml")
+    with pytest.raises(ValueError, match="`format` must be one of"):  # kml is read (by GDAL) since issue 14
+        read_zones(unknown, format="kmz")
     binary = tmp_path / "x.geojson"
     binary.write_bytes(b"\xff\xfe\x00\x81")
     with pytest.raises(ZoneFileError, match=r"not a text file|malformed JSON"):

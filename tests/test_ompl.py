@@ -76,3 +76,33 @@ def test_quiet_by_default():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=60)
     assert out.stdout.strip() == "True"
     assert out.stderr == ""
+
+
+@pytest.mark.parametrize(
+    ("planner", "iterations"), [("ompl-rrtstar", 150), ("ompl-informedrrtstar", 150), ("ompl-bitstar", 3000)]
+)
+def test_seed_and_iterations_make_runs_reproducible(planner, iterations):
+    """Issue 14: with a seed and an iteration budget (no time limit) two runs give the same route."""
+    start, goal = np.array([0.0, 0.5]), np.array([12.0, -0.5])
+    runs = [
+        plan(start, goal, ZONES, planner=planner, options={"seed": seed, "iterations": iterations}).waypoints
+        for seed in (11, 11, 11)
+    ]
+    assert all(np.array_equal(runs[0], r) for r in runs[1:])
+    assert oracle_route_ok(runs[0], ZONES)
+
+
+def test_iterations_are_checked_and_refused_for_prmstar():
+    with pytest.raises(ValueError, match=r"`iterations` must be a positive integer, but found 0"):
+        plan((0, 0), (12, 0), ZONES, planner="ompl-rrtstar", options={"iterations": 0})
+    with pytest.raises(ValueError, match=r"`iterations` cannot make planner 'ompl-prmstar' reproducible"):
+        plan((0, 0), (12, 0), ZONES, planner="ompl-prmstar", options={"iterations": 10, "seed": 1})
+
+
+def test_a_time_limit_cutting_a_seeded_run_is_logged(caplog):
+    with caplog.at_level("WARNING", logger="nfz"):
+        plan(
+            (0, 0), (12, 0), ZONES, planner="ompl-rrtstar",
+            options={"seed": 3, "iterations": 10**9, "time_limit": 0.05},
+        )  # fmt: skip
+    assert "not reproducible" in caplog.text

@@ -30,7 +30,7 @@ from ._times import applicability_from_json, applicability_to_json
 if TYPE_CHECKING:
     from ..geo import GeoRoute
 
-__all__ = ["read_geojson", "route_to_geojson", "write_geojson", "zones_to_geojson"]
+__all__ = ["read_geojson", "route_to_geojson", "write_geojson", "zone_to_feature", "zones_to_geojson"]
 
 _WGS84 = {
     "urn:ogc:def:crs:OGC:1.3:CRS84",
@@ -226,22 +226,60 @@ def zones_to_geojson(zones: Iterable[Zone], /) -> dict[str, Any]:
     """Zones in lon/lat as a GeoJSON FeatureCollection: ``name`` is the zone's name (a different ``name``
     property is kept as ``source_name``), every property is kept, infinite limits are written as ``null``
     and schedules in ED-269's ``applicability`` form."""
-    feats = []
-    for z in zones:
-        props = _json_value(dict(z.properties))
-        if props.get("name") not in (None, z.name):
-            props["source_name"] = props["name"]  # e.g. ED-269's "name" beside its "identifier"
-        props["name"] = z.name
-        if not z.properties.get("applicability"):
-            props.pop("applicability", None)
-        feats.append({"type": "Feature", "properties": props, "geometry": mapping(z.geometry)})
-    return {"type": "FeatureCollection", "features": feats}
+    return {"type": "FeatureCollection", "features": [zone_to_feature(z) for z in zones]}
 
 
-def route_to_geojson(route: GeoRoute, /, *, properties: Mapping[str, Any] | None = None) -> dict[str, Any]:
-    """A lon/lat route as a GeoJSON Feature: a LineString with ``length_m`` (in the local metric frame),
-    ``geodesic_length_m`` (on WGS84), ``planner``, ``margin_m``, ``waypoints`` (the planner's turns, with
-    the endpoints) and ``points`` (after densifying) in its properties."""
+def zone_to_feature(zone: Zone, /) -> dict[str, Any]:
+    """One zone as a GeoJSON Feature (its ``__geo_interface__``): see :func:`zones_to_geojson`."""
+    props = _json_value(dict(zone.properties))
+    if props.get("name") not in (None, zone.name):
+        props["source_name"] = props["name"]  # e.g. ED-269's "name" beside its "identifier"
+    props["name"] = zone.name
+    if not zone.properties.get("applicability"):
+        props.pop("applicability", None)
+    return {"type": "Feature", "properties": props, "geometry": mapping(zone.geometry)}
+
+
+def route_to_geojson(
+    route: GeoRoute,
+    /,
+    *,
+    properties: Mapping[str, Any] | None = None,
+    geometry: str = "line",
+    altitude: float | None = None,
+    altitude_ref: str = "AGL",
+    precision: int | None = None,
+) -> dict[str, Any]:
+    """A lon/lat route as GeoJSON.
+
+    Parameters
+    ----------
+    route : GeoRoute
+    properties : mapping, optional
+        Added to the route's properties: ``length_m`` (in the local metric frame), ``geodesic_length_m``
+        (on WGS84), ``planner``, ``margin_m``, ``waypoints`` (the planner's turns, with the endpoints)
+        and ``points`` (after densifying).
+    geometry : {"line", "turns", "both"}, default "line"
+        ``"line"``: one Feature, a LineString of the densified route (:attr:`GeoRoute.waypoints`);
+        ``"turns"``: one Feature, a LineString of the turn points only (:attr:`GeoRoute.turns`; the legs
+        between them are straight in the planner's frame, which the densified line follows);
+        ``"both"``: a FeatureCollection of the densified line and one Point Feature per turn (``turn``:
+        its index).
+    altitude : float, optional
+        Metres, written as every position's third coordinate, with ``altitude_m`` and ``altitude_ref``
+        in the properties.
+    altitude_ref : {"AGL", "AMSL"}, default "AGL"
+    precision : int, optional
+        Decimals of the coordinates (7 is about a centimetre); all of them when not given.
+
+    Raises
+    ------
+    InvalidArgumentError
+        For a bad ``geometry``, ``altitude``, ``altitude_ref`` or ``precision``.
+    """
+    from .export import check_options, rounded
+
+    alt, precision = check_options(geometry, altitude, altitude_ref, precision)
     props = {
         "planner": route.planner,
         "length_m": round(route.length, 3),
@@ -249,10 +287,27 @@ def route_to_geojson(route: GeoRoute, /, *, properties: Mapping[str, Any] | None
         "margin_m": route.margin,
         "waypoints": len(route.metric.waypoints),
         "points": len(route.waypoints),
+        **({} if alt is None else {"altitude_m": alt, "altitude_ref": altitude_ref}),
         **_json_value(dict(properties or {})),
     }
-    coords = [[float(x), float(y)] for x, y in route.waypoints]
-    return {"type": "Feature", "properties": props, "geometry": {"type": "LineString", "coordinates": coords}}
+
+    def coords(xy: Any) -> list[list[float]]:
+        rows = rounded(xy, precision)
+        return rows if alt is None else [[*row, alt] for row in rows]
+
+    line = route.turns if geometry == "turns" else route.waypoints
+    feature = {
+        "type": "Feature",
+        "properties": props,
+        "geometry": {"type": "LineString", "coordinates": coords(line)},
+    }
+    if geometry != "both":
+        return feature
+    turns = [
+        {"type": "Feature", "properties": {"turn": k}, "geometry": {"type": "Point", "coordinates": c}}
+        for k, c in enumerate(coords(route.turns))
+    ]
+    return {"type": "FeatureCollection", "features": [feature, *turns]}
 
 
 def write_geojson(obj: Mapping[str, Any], path: str | Path, /) -> None:
