@@ -20,10 +20,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from . import _cliopts
+from ._climap import annotate_map
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
-from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
+from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones
 from .planning import planners
 from .zones import Zone
 
@@ -122,6 +124,7 @@ def _parser() -> argparse.ArgumentParser:
         help="invalid (self-intersecting) zones: refuse the file, repair them, or leave them out "
         "(default: raise for plan, repair for zones)",
     )
+    _cliopts.add_common_options(common)
 
     p = sub.add_parser("plan", parents=[common], help="plan a route; writes GeoJSON and a map if asked")
     p.add_argument("--from", dest="start", required=True, metavar="LON,LAT", help="start, degrees")
@@ -131,10 +134,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--altitude",
         metavar="M|LOW,HIGH",
-        help="flight altitude or band in metres (AGL unless --altitude-ref AMSL); zones whose floor-ceiling "
+        help="flight altitude or band: metres, or 120m, 400ft, FL65 (AGL unless --altitude-ref AMSL or the "
+        "value says AMSL); zones whose floor-ceiling "
         "it cannot overlap are not obstacles (default: every zone is, at any altitude)",
     )
-    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], default="AGL", help="reference of --altitude")
+    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], help="reference of --altitude (AGL)")
     p.add_argument(
         "--ground",
         metavar="M|MIN,MAX",
@@ -152,9 +156,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--region", type=float, metavar="KM", help="radius of the planning disk, km (default: auto)"
     )
-    p.add_argument("--time-limit", type=float, default=1.0, help="seconds for the OMPL planners (1.0)")
-    p.add_argument("-o", "--output", metavar="ROUTE.geojson", help="write the route as a GeoJSON Feature")
+    p.add_argument("--time-limit", type=float, help="seconds for the OMPL planners (1.0; none with --seed)")
+    p.add_argument(
+        "-o", "--output", metavar="ROUTE", help="write the route: .geojson, .gpx, .kml, or - for stdout"
+    )
     p.add_argument("--plot", metavar="MAP.png", help="draw the zones and the route")
+    _cliopts.add_options(parser, p)
 
     sub.add_parser(
         "zones", parents=[common], help="summarise a zone file: counts by type, invalid ones, bbox"
@@ -164,7 +171,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _read(args: argparse.Namespace, default_invalid: str) -> ZoneFile:
-    return read_zones(args.zones, format=args.format, invalid=args.invalid or default_invalid)
+    source = _cliopts.zones_source(args.zones)
+    return read_zones(source, format=args.format, invalid=args.invalid or default_invalid)
 
 
 def _cmd_zones(args: argparse.Namespace) -> int:
@@ -249,6 +257,7 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     ax.set_title(title, fontsize=9)
+    annotate_map(ax, route, zones)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -258,8 +267,8 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     start, goal = _lonlat(args.start, "--from"), _lonlat(args.goal, "--to")
-    altitude = _band(args.altitude, "--altitude")
-    ground = _band(args.ground, "--ground")
+    altitude, args.altitude_ref, args.altitude = _cliopts.altitude_arg(args.altitude, args.altitude_ref)
+    ground = _cliopts.ground_arg(args.ground)
     when = _when(args.time)
     restrictions = None if args.restrictions is None else [r for r in args.restrictions.split(",") if r]
     if restrictions == []:
@@ -268,8 +277,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         raise UsageError(f"--margin must be a non-negative number of metres, but found {args.margin!r}")
     _output(args.output, "-o/--output")
     _output(args.plot, "--plot")
+    _cliopts.check_output(args)
     for what, path in (("-o/--output", args.output), ("--plot", args.plot)):
-        if path is not None and Path(path).resolve() == Path(args.zones).resolve():
+        if path not in (None, "-") and Path(path).resolve() == Path(args.zones).resolve():
             raise UsageError(f"{what} {path!r} is the zone file itself: it would be overwritten")
     if args.region is not None and not args.region > 0:
         raise UsageError(f"--region must be a positive number of km, but found {args.region!r}")
@@ -281,11 +291,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             raise UsageError(
                 f"--region must be more than half the distance, {half:.1f} km, but found {args.region!r}"
             )
-    if args.planner.startswith("ompl-") and not args.time_limit > 0:
+    if args.planner.startswith("ompl-") and args.time_limit is not None and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
     t0 = time.perf_counter()
     zf = _read(args, "raise")
-    _notes(zf)
+    if not args.quiet:
+        _notes(zf)
     if restrictions is not None:
         found = {str(z.properties.get("restriction")).upper() for z in zf}
         missing = [r for r in restrictions if r.upper() not in found]
@@ -304,7 +315,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         when=when,
         restrictions=restrictions,
     )
-    options = {"time_limit": args.time_limit} if args.planner.startswith("ompl-") else None
+    options = _cliopts.ompl_options(args)
     try:
         route = plan_lonlat(
             start,
@@ -344,17 +355,18 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "time": when.isoformat() if when else None,
         }
         try:
-            write_geojson(route_to_geojson(route, properties=props), args.output)
+            _cliopts.write_output(route, args, altitude, props)
         except OSError as err:
             raise UsageError(f"-o/--output {args.output!r}: cannot write: {err.strerror or err}") from err
-        summary += f" -> {args.output}"
+        summary += f" -> {'stdout' if args.output == '-' else args.output}"
     if args.plot:
         head = f"{Path(args.zones).name}, margin {args.margin:g} m" + (
             f", altitude {args.altitude} m {args.altitude_ref}" if altitude is not None else ""
         )
         _plot(args.plot, route, zones, f"{head}\n{summary.split(', margin')[0]}")
         summary += f", map {args.plot}"
-    print(summary)
+    if not args.quiet:
+        print(summary, file=sys.stderr if args.output == "-" else sys.stdout)
     return 0
 
 
@@ -375,6 +387,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 no route, 2 bad arguments or input)."""
     parser = _parser()
     args = parser.parse_args(_merge_signed(sys.argv[1:] if argv is None else argv))
+    _cliopts.configure_logging(getattr(args, "verbose", 0), getattr(args, "quiet", False))
     try:
         if args.command == "planners":
             for name, description in planners().items():

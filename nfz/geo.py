@@ -22,6 +22,7 @@ pairs, never reshaped.
 from __future__ import annotations
 
 import itertools
+import logging
 import math
 import time
 from collections.abc import Mapping
@@ -46,6 +47,7 @@ from .zones import Zone, as_zones
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
 
 _GEOD = Geod(ellps="WGS84")
+_LOG = logging.getLogger("nfz")
 _R = 6_371_008.8
 #: Default upper bound on the planning region's radius, metres.
 MAX_RADIUS = 1_000_000.0
@@ -624,8 +626,25 @@ def plan_lonlat(
         lonlat[i] = p
         if abs(p[0] - lon0) > 180.0:
             lonlat[i, 0] = lon0 + (p[0] - lon0 + 180.0) % 360.0 - 180.0
+    _LOG.debug(
+        "plan_lonlat: region %.1f km, %d of %d zones near it, planar margin %.3f m (scale %.6f, sag %.3f m)",
+        radius / 1e3,
+        len(projected),
+        len(zs),
+        planar_margin,
+        k,
+        sag,
+    )
     t0 = time.perf_counter()
     check_lonlat_route(lonlat, zs)  # the second line of defence, against the zones as given
+    _LOG.info(
+        "planned %s: %.0f m, %d turns, %d zones near; checked in %.2f s",
+        metric.planner,
+        metric.length,
+        len(metric.waypoints),
+        len(projected),
+        time.perf_counter() - t0,
+    )
     info = {
         "check_seconds": time.perf_counter() - t0,
         "planar_margin": planar_margin,

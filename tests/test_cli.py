@@ -248,9 +248,10 @@ def test_real_london_route(shared_data, tmp_path, capsys):
         "--from", "-0.5100,51.4340", "--to", "0.0810,51.5360", "--altitude", "120", "-o", str(out_path),
     )  # fmt: skip
     assert code == 0, err
-    line = LineString(json.loads(out_path.read_text())["geometry"]["coordinates"])
+    coords = np.array(json.loads(out_path.read_text())["geometry"]["coordinates"])
+    assert np.all(coords[:, 2] == 120.0)  # the altitude is the Z of every position (issue 14)
     zones = read_geojson(shared_data / "uk_london_nats_eaip_20221229.geojson")
-    assert validate_route(np.asarray(line.coords), zones) == []
+    assert validate_route(coords[:, :2], zones) == []
     assert "39 obstacles of 39 zones" in out
 
 

@@ -9,6 +9,8 @@ not an area; and writing zones as GeoJSON and routes as GeoJSON, GPX or KML.
 from __future__ import annotations
 
 import json
+import logging
+import time
 from collections.abc import Callable
 from pathlib import Path
 from typing import IO
@@ -50,6 +52,7 @@ __all__ = [
     "zones_to_geojson",
 ]
 
+_LOG = logging.getLogger("nfz")
 FORMATS = ("geojson", "openair", "ed269", "wkt", *OGR_FORMATS)
 _READERS = {"geojson": read_geojson, "openair": read_openair, "ed269": read_ed269, "wkt": read_wkt}
 
@@ -139,12 +142,15 @@ def read_zones(
             "a directory, not a file" if Path(path).is_dir() else "no such file", path=str(path)
         )
     fmt = format or guess_format(path)
+    t0 = time.perf_counter()
     if fmt in OGR_FORMATS:
         return read_ogr(path, invalid=invalid)
     try:
-        return _READERS[fmt](path, invalid=invalid)
+        zf = _READERS[fmt](path, invalid=invalid)
     except UnicodeDecodeError as err:
         raise ZoneFileError(f"not a text file: {err.reason}", path=str(path)) from err
+    _LOG.info("read %d zones (%s) from %s in %.2f s", len(zf), fmt, path, time.perf_counter() - t0)
+    return zf
 
 
 def _read_stream(stream: IO[bytes], format: str | None, invalid: str) -> ZoneFile:
@@ -164,4 +170,5 @@ def _read_stream(stream: IO[bytes], format: str | None, invalid: str) -> ZoneFil
         raise ZoneFileError(f"not a {fmt} text file (not UTF-8)", path=where)
     else:
         zf = _READERS[fmt](text, invalid=invalid, text=True)
+    _LOG.info("read %d zones (%s) from %s", len(zf), fmt, where)
     return ZoneFile(zf.zones, zf.issues, zf.format, where, zf.metadata)
