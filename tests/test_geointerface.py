@@ -45,10 +45,12 @@ def test_zone_geo_interface_is_json_safe_for_real_zones(shared_data):
         assert shapely.geometry.shape(z).equals(z.geometry)
 
 
-gpd = pytest.importorskip("geopandas", reason="the optional `gis` extra is not installed")
+@pytest.fixture
+def gpd():
+    return pytest.importorskip("geopandas", reason="the optional `gis` extra is not installed")
 
 
-def test_geodataframe_round_trip_keeps_geometry_and_attributes():
+def test_geodataframe_round_trip_keeps_geometry_and_attributes(gpd):
     frame = gpd.GeoDataFrame.from_features(PLANAR)
     zones = as_zones(frame)
     assert [z.name for z in zones] == ["a", "b"]
@@ -59,7 +61,7 @@ def test_geodataframe_round_trip_keeps_geometry_and_attributes():
         assert type(got.properties["upper_m"]) is float  # numpy scalars become Python numbers
 
 
-def test_unnamed_rows_missing_values_and_missing_geometry():
+def test_unnamed_rows_missing_values_and_missing_geometry(gpd):
     frame = gpd.GeoDataFrame({"h": [1.0, math.nan]}, geometry=[PLANAR[0].geometry, PLANAR[1].geometry])
     zones = as_zones(frame)
     assert [z.name for z in zones] == ["zones[0]", "zones[1]"]
@@ -70,7 +72,7 @@ def test_unnamed_rows_missing_values_and_missing_geometry():
     assert len(as_zones(gpd.GeoSeries([PLANAR[0].geometry]))) == 1
 
 
-def test_plan_and_visibility_graph_take_a_geodataframe():
+def test_plan_and_visibility_graph_take_a_geodataframe(gpd):
     frame = gpd.GeoDataFrame.from_features(PLANAR)
     start, goal = (0.0, 0.5), (12.0, -0.5)
     want = plan(start, goal, PLANAR, planner="visibility", margin=0.2)
@@ -80,7 +82,7 @@ def test_plan_and_visibility_graph_take_a_geodataframe():
     assert np.array_equal(graph.shortest_path(start, goal).waypoints, want.waypoints)
 
 
-def test_plan_lonlat_reprojects_a_projected_frame():
+def test_plan_lonlat_reprojects_a_projected_frame(gpd):
     start, goal = (6.59, 46.51), (6.63, 46.51)
     want = plan_lonlat(start, goal, [BOX], margin=100)
     lv95 = gpd.GeoDataFrame.from_features([BOX], crs=4326).to_crs(2056)

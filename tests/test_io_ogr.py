@@ -97,6 +97,9 @@ def test_streams_are_read_by_content(tmp_path):
         zf = read_zones(f)
     assert zf.path == str(path)
     same_zones(zf, ZONES)
+    kml = tmp_path / "zones.kml"
+    frame().to_file(kml, driver="KML")
+    same_zones(read_zones(io.BytesIO(kml.read_bytes())), ZONES, tol=1e-12)  # sniffed: <kml
     geojson = frame().to_json().encode()
     same_zones(read_zones(io.BytesIO(geojson)), ZONES)
     openair = b"AC R\nAN TEST\nAL GND\nAH 400 ft AGL\nDP 46:30:00 N 006:30:00 E\nDP 46:31:00 N 006:30:00 E\n"
