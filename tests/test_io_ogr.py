@@ -105,6 +105,10 @@ def test_streams_are_read_by_content(tmp_path):
     openair = b"AC R\nAN TEST\nAL GND\nAH 400 ft AGL\nDP 46:30:00 N 006:30:00 E\nDP 46:31:00 N 006:30:00 E\n"
     openair += b"DP 46:31:00 N 006:31:00 E\n"
     assert read_zones(io.BytesIO(openair)).zones[0].name == "TEST"
+    latin = read_zones(io.BytesIO(openair.replace(b"TEST", b"Z\xfcrich")))  # Latin-1, as OpenAir often is
+    assert latin.zones[0].name == "Z\ufffdrich"
+    with pytest.raises(ZoneFileError, match=r"<stream>: not a geojson text file \(not UTF-8\)"):
+        read_zones(io.BytesIO(b"{\xff"))
 
 
 def test_features_that_are_not_areas_are_reported(tmp_path):

@@ -164,6 +164,8 @@ def _read_stream(stream: IO[bytes], format: str | None, invalid: str) -> ZoneFil
     except UnicodeDecodeError:
         text = None
     fmt = format or _sniff(raw[:16], raw[:65536].decode("utf-8", "replace"), lambda: text or "", where)
+    if fmt == "openair" and text is None:  # as from a file: OpenAir names are often Latin-1
+        text = raw.decode("utf-8-sig", errors="replace")
     if fmt in OGR_FORMATS:
         zf = read_ogr(raw, invalid=invalid)
     elif text is None:
