@@ -148,7 +148,7 @@ def seeds(iterations: int) -> None:
             dt = (time.perf_counter() - t) / 2
             if any(r is None for r in runs):
                 found = sum(r is not None for r in runs)
-                print(f"{planner:<22}{label:<16}{dt:>7.2f}{'no route':>8}  ({found} of 2 runs found one)")
+                print(f"{planner:<22}{label:<16}{dt:>7.2f}{'no route':>9}  ({found} of 2 runs found one)")
                 continue
             same = np.array_equal(runs[0].waypoints, runs[1].waypoints)
             print(f"{planner:<22}{label:<16}{dt:>7.2f}{runs[0].length / 1e3:>8.2f}{same!s:>12}")
