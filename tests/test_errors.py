@@ -144,7 +144,7 @@ def test_lonlat_endpoint_error_keeps_reason_through_the_projection():
         (lambda: nfz.Applicability(start="2026"), InvalidTypeError, r"`start` must be a datetime"),
         (lambda: nfz.plan((0, 0), (1, 1), [], planner="a*"), InvalidArgumentError, "`planner` must be one"),
         (lambda: nfz.plan_lonlat((0, 0), (0.1, 0), [], densify=0), InvalidArgumentError, r"`densify`"),
-        (lambda: nfz.read_zones("x.json", format="kml"), InvalidArgumentError, r"`format` must be one of"),
+        (lambda: nfz.read_zones("x.json", format="kmz"), InvalidArgumentError, r"`format` must be one of"),
         (lambda: nfz.io.from_shapely(["POLYGON"]), InvalidTypeError, r"`geoms\[0\]` must be a shapely"),
         (
             lambda: nfz.io.read_openair("AC R", text=True, circle_vertices=4),
