@@ -254,8 +254,45 @@ def check_output(args: argparse.Namespace) -> str | None:
         ) from None
 
 
+def check_written(route: Any, fmt: str, geometry: str | None, precision: int | None) -> None:
+    """Refuse to write coordinates that :func:`nfz.check_lonlat_route` would not pass against the
+    obstacles near the route: the densified line rounded to ``precision`` decimals, and the turn points
+    flown as geodesic legs when they are written.
+
+    Raises
+    ------
+    InvalidArgumentError
+        Naming ``--precision`` or ``--route-geometry`` and the zone entered.
+    """
+    import numpy as np
+
+    from .geo import UnsafeRouteError, check_lonlat_route
+
+    geometry = geometry or ("line" if fmt == "geojson" else "both")
+    paths = [("line", route.waypoints)] + ([("turns", route.turns)] if geometry != "line" else [])
+    for what, xy in paths:
+        written = np.round(xy, precision) if precision is not None else xy
+        try:
+            check_lonlat_route(written, route.zones)
+        except UnsafeRouteError as err:
+            if precision is not None and what == "line":
+                raise InvalidArgumentError(
+                    f"--precision {precision} would write a route that enters zone {err.zone.label} by "
+                    f"{err.depth:.1f} m: give more decimals."
+                ) from None
+            raise InvalidArgumentError(
+                f"the turn points{'' if precision is None else f' at --precision {precision}'}, flown as "
+                f"geodesic legs, enter zone {err.zone.label} by {err.depth:.1f} m: write --route-geometry "
+                "line (or more decimals)."
+            ) from None
+
+
 def write_output(route: Any, args: argparse.Namespace, altitude: Any, properties: dict[str, Any]) -> str:
-    """Write the route to ``-o`` (``-``: standard output) in its format; returns the format."""
+    """Write the route to ``-o`` (``-``: standard output) in its format, after :func:`check_written`;
+    returns the format."""
+    check_written(
+        route, export_format(args.output, format=args.output_format), args.route_geometry, args.precision
+    )
     return write_route(
         route,
         args.output,

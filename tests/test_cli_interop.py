@@ -254,3 +254,19 @@ def test_annotate_map_scale_bar_length_is_true(capsys):
     assert abs(Geod(ellps="WGS84").inv(x0, y0, x1, y1)[2] - metres) < 1e-6 * metres
     assert [t.get_text() for t in ax.texts].count("box") == 1
     plt.close(fig)
+
+
+def test_rounded_coordinates_that_would_enter_a_zone_are_not_written(tmp_path, capsys):
+    """Rounding is checked like the route: with margin 0 the route touches the zone's corners, and
+    three decimals (about 100 m) would move it inside; nothing is written."""
+    odd = shapely.box(-0.30123, 51.45371, -0.24891, 51.51637)  # corners off the 0.001-degree grid
+    zones = tmp_path / "odd.geojson"
+    feature = {"type": "Feature", "properties": {"name": "odd"}, "geometry": mapping(odd)}
+    zones.write_text(json.dumps({"type": "FeatureCollection", "features": [feature]}))
+    path = tmp_path / "r.gpx"
+    argv = ["plan", str(zones), *FROM, *TO, "--margin", "0", "-o", str(path)]
+    code, out, err = run(capsys, *argv, "--precision", "3")
+    assert code == 2 and "--precision 3 would write a route that enters zone 'odd' by" in err
+    assert not path.exists() and out == ""
+    code, _, err = run(capsys, *argv, "--precision", "9")
+    assert code == 0 and path.exists(), err
