@@ -162,3 +162,12 @@ def test_layers_of_a_geopackage_are_all_read(tmp_path):
     assert sorted(z.name for z in read_zones(path)) == [z.name for z in ZONES]
     assert [z.name for z in read_ogr(path, layer="second")] == ["zone 1", "zone 2"]
     assert np.isclose(read_zones(path)[0].area, ZONES[0].area)
+
+
+def test_a_file_geodatabase_folder_is_read(tmp_path):
+    path = tmp_path / "zones.gdb"  # a folder, not a file
+    frame().to_file(path, driver="OpenFileGDB")
+    assert path.is_dir()
+    same_zones(read_zones(path), ZONES)
+    with pytest.raises(ZoneFileError, match="a directory, not a file"):
+        read_zones(tmp_path)  # any other folder is still refused

@@ -137,7 +137,10 @@ def read_zones(
         raise InvalidArgumentError(f"`format` must be one of {list(FORMATS)}, but found {format!r}.")
     if hasattr(path, "read"):
         return _read_stream(path, format, invalid)  # type: ignore[arg-type]
-    if not Path(path).is_file() and not (format in OGR_FORMATS and Path(path).is_dir()):
+    hint = format or next(
+        (f for f, ends in OGR_FORMATS.items() if Path(path).name.lower().endswith(ends)), None
+    )
+    if not Path(path).is_file() and not (hint in OGR_FORMATS and Path(path).is_dir()):  # a FileGDB folder
         raise ZoneFileError(
             "a directory, not a file" if Path(path).is_dir() else "no such file", path=str(path)
         )
