@@ -164,10 +164,11 @@ def test_layers_of_a_geopackage_are_all_read(tmp_path):
     assert np.isclose(read_zones(path)[0].area, ZONES[0].area)
 
 
+@pytest.mark.filterwarnings("ignore:Field n of type Integer64:RuntimeWarning")
 def test_a_file_geodatabase_folder_is_read(tmp_path):
     path = tmp_path / "zones.gdb"  # a folder, not a file
     frame().to_file(path, driver="OpenFileGDB")
     assert path.is_dir()
-    same_zones(read_zones(path), ZONES)
+    same_zones(read_zones(path), ZONES, tol=1e-8)  # FileGDB snaps coordinates to its grid (1e-9 degree)
     with pytest.raises(ZoneFileError, match="a directory, not a file"):
         read_zones(tmp_path)  # any other folder is still refused
