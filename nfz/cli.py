@@ -21,10 +21,12 @@ from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
+from . import _cliopts
+from ._climap import annotate_map
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
-from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones, route_to_geojson, write_geojson
+from .io import FORMATS, INVALID_POLICIES, ZoneFile, read_zones
 from .planning import planners
 from .semantics import PROFILES, authorised_zones, summarise
 from .trips import DEFAULT_SPEED, allow_hint, check_coverage
@@ -56,23 +58,6 @@ def _lonlat(text: str, what: str) -> tuple[float, float]:
     if abs(lat) > 90 or abs(lon) > 360:
         raise UsageError(f"{what} must be LON,LAT in degrees (|lat| <= 90), but found {text!r}")
     return lon, lat
-
-
-def _band(text: str | None, what: str) -> float | tuple[float, float] | None:
-    if text is None:
-        return None
-    if "," in text:
-        lo, hi = _pair(text, what)
-        if hi < lo:
-            raise UsageError(f"{what} must be LOW,HIGH with LOW <= HIGH, but found {text!r}")
-        return lo, hi
-    try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f"{what} must be metres (a number, or LOW,HIGH), but found {text!r}") from None
-    if not math.isfinite(value):
-        raise UsageError(f"{what} must be finite, but found {text!r}")
-    return value
 
 
 def _when(text: str | None) -> datetime | None:
@@ -125,6 +110,7 @@ def _parser() -> argparse.ArgumentParser:
         help="invalid (self-intersecting) zones: refuse the file, repair them, or leave them out "
         "(default: raise for plan, repair for zones)",
     )
+    _cliopts.add_common_options(common)
 
     p = sub.add_parser("plan", parents=[common], help="plan a route; writes GeoJSON and a map if asked")
     p.add_argument("--from", dest="start", required=True, metavar="LON,LAT", help="start, degrees")
@@ -134,10 +120,11 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--altitude",
         metavar="M|LOW,HIGH",
-        help="flight altitude or band in metres (AGL unless --altitude-ref AMSL); zones whose floor-ceiling "
+        help="flight altitude or band: metres, or 120m, 400ft, FL65 (AGL unless --altitude-ref AMSL or the "
+        "value says AMSL); zones whose floor-ceiling "
         "it cannot overlap are not obstacles (default: every zone is, at any altitude)",
     )
-    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], default="AGL", help="reference of --altitude")
+    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], help="reference of --altitude (AGL)")
     p.add_argument(
         "--ground",
         metavar="M|MIN,MAX",
@@ -178,9 +165,12 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--region", type=float, metavar="KM", help="radius of the planning disk, km (default: auto)"
     )
-    p.add_argument("--time-limit", type=float, default=1.0, help="seconds for the OMPL planners (1.0)")
-    p.add_argument("-o", "--output", metavar="ROUTE.geojson", help="write the route as a GeoJSON Feature")
+    p.add_argument("--time-limit", type=float, help="seconds for the OMPL planners (1.0; none with --seed)")
+    p.add_argument(
+        "-o", "--output", metavar="ROUTE", help="write the route: .geojson, .gpx, .kml, or - for stdout"
+    )
     p.add_argument("--plot", metavar="MAP.png", help="draw the zones and the route")
+    _cliopts.add_options(parser, p)
 
     sub.add_parser(
         "zones", parents=[common], help="summarise a zone file: counts by type, invalid ones, bbox"
@@ -190,7 +180,8 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _read(args: argparse.Namespace, default_invalid: str) -> ZoneFile:
-    return read_zones(args.zones, format=args.format, invalid=args.invalid or default_invalid)
+    source = _cliopts.zones_source(args.zones)
+    return read_zones(source, format=args.format, invalid=args.invalid or default_invalid)
 
 
 def _cmd_zones(args: argparse.Namespace) -> int:
@@ -278,6 +269,7 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     ax.set_xlabel("longitude (deg)")
     ax.set_ylabel("latitude (deg)")
     ax.set_title(title, fontsize=9)
+    annotate_map(ax, route, zones)
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(alpha=0.3)
     fig.tight_layout()
@@ -287,8 +279,8 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
 
 def _cmd_plan(args: argparse.Namespace) -> int:
     start, goal = _lonlat(args.start, "--from"), _lonlat(args.goal, "--to")
-    altitude = _band(args.altitude, "--altitude")
-    ground = _band(args.ground, "--ground")
+    altitude, args.altitude_ref, args.altitude = _cliopts.altitude_arg(args.altitude, args.altitude_ref)
+    ground = _cliopts.ground_arg(args.ground)
     when = _when(args.time)
     restrictions = None if args.restrictions is None else [r for r in args.restrictions.split(",") if r]
     if restrictions == []:
@@ -297,8 +289,9 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         raise UsageError(f"--margin must be a non-negative number of metres, but found {args.margin!r}")
     _output(args.output, "-o/--output")
     _output(args.plot, "--plot")
+    _cliopts.check_output(args)
     for what, path in (("-o/--output", args.output), ("--plot", args.plot)):
-        if path is not None and Path(path).resolve() == Path(args.zones).resolve():
+        if path not in (None, "-") and Path(path).resolve() == Path(args.zones).resolve():
             raise UsageError(f"{what} {path!r} is the zone file itself: it would be overwritten")
     if args.region is not None and not args.region > 0:
         raise UsageError(f"--region must be a positive number of km, but found {args.region!r}")
@@ -310,13 +303,14 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             raise UsageError(
                 f"--region must be more than half the distance, {half:.1f} km, but found {args.region!r}"
             )
-    if args.planner.startswith("ompl-") and not args.time_limit > 0:
+    if args.planner.startswith("ompl-") and args.time_limit is not None and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
     if args.time is not None and not (math.isfinite(args.speed) and args.speed > 0):
         raise UsageError(f"--speed must be a positive number of m/s, but found {args.speed!r}")
     t0 = time.perf_counter()
     zf = _read(args, "raise")
-    _notes(zf)
+    if not args.quiet:
+        _notes(zf)
     for text in check_coverage(
         {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
     ):
@@ -339,7 +333,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
         ground=ground,
         restrictions=restrictions,
     )
-    options = {"time_limit": args.time_limit} if args.planner.startswith("ompl-") else None
+    options = _cliopts.ompl_options(args)
     try:
         route = plan_lonlat(
             start,
@@ -388,17 +382,18 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "authorised": list(args.authorised),
         }
         try:
-            write_geojson(route_to_geojson(route, properties=props), args.output)
+            _cliopts.write_output(route, args, altitude, props)
         except OSError as err:
             raise UsageError(f"-o/--output {args.output!r}: cannot write: {err.strerror or err}") from err
-        summary += f" -> {args.output}"
+        summary += f" -> {'stdout' if args.output == '-' else args.output}"
     if args.plot:
         head = f"{Path(args.zones).name}, margin {args.margin:g} m" + (
             f", altitude {args.altitude} m {args.altitude_ref}" if altitude is not None else ""
         )
         _plot(args.plot, route, zones, f"{head}\n{summary.split(', margin')[0]}")
         summary += f", map {args.plot}"
-    print(summary)
+    if not args.quiet:
+        print(summary, file=sys.stderr if args.output == "-" else sys.stdout)
     return 0
 
 
@@ -419,6 +414,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Run the command line; returns the exit status (0 ok, 1 no route, 2 bad arguments or input)."""
     parser = _parser()
     args = parser.parse_args(_merge_signed(sys.argv[1:] if argv is None else argv))
+    _cliopts.configure_logging(getattr(args, "verbose", 0), getattr(args, "quiet", False))
     try:
         if args.command == "planners":
             for name, description in planners().items():
