@@ -160,6 +160,9 @@ def _parser() -> argparse.ArgumentParser:
         "zones", parents=[common], help="summarise a zone file: counts by type, invalid ones, bbox"
     )
     sub.add_parser("planners", help="list the planners")
+    from flocking.viewer.cli import add_parser as add_view_parser
+
+    add_view_parser(sub)
     return parser
 
 
@@ -380,6 +383,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name, description in planners().items():
                 print(f"{name:<24} {description}")
             return 0
+        if args.command == "view":
+            from flocking.viewer.cli import run as view
+
+            return view(args)
         return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
     except NoPathError as err:
         print(f"pavnav: no route: {err}", file=sys.stderr)

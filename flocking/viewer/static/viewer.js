@@ -1,0 +1,301 @@
+// pavnav live viewer: draws the frames streamed by flocking.viewer on a canvas. No dependencies.
+"use strict";
+(() => {
+  const HEADER = 32, MAGIC = 0x31465650, PAUSED = 1, FINISHED = 2;
+  const canvas = document.getElementById("map"), ctx = canvas.getContext("2d");
+  const $ = (id) => document.getElementById(id);
+  const palette = ["#1f77b4", "#ff7f0e", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#bcbd22",
+                   "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#c5b0d5", "#c49c94", "#f7b6d2"];
+  const S = {  // everything the page knows, readable by tests as window.pavnav
+    scene: null, status: null, frame: null, view: { cx: 0, cy: 0, scale: 1 }, follow: null,
+    drawn: 0, received: 0, fps: 0, rxfps: 0, connected: false, errors: [], trails: new Map(),
+    dirty: true, staticKey: "",
+  };
+  window.pavnav = S;
+  let ws = null, lastMark = performance.now(), drawnMark = 0, rxMark = 0;
+
+  function colour(label) { return label < 0 ? "#777777" : palette[(label * 7) % palette.length]; }
+  function toScreen(x, y) {
+    const v = S.view;
+    return [canvas.width / 2 + (x - v.cx) * v.scale, canvas.height / 2 - (y - v.cy) * v.scale];
+  }
+  function toWorld(px, py) {
+    const v = S.view;
+    return [v.cx + (px - canvas.width / 2) / v.scale, v.cy - (py - canvas.height / 2) / v.scale];
+  }
+  S.toScreen = toScreen; S.toWorld = toWorld;
+
+  function bounds() {
+    let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+    const add = (x, y) => { x0 = Math.min(x0, x); y0 = Math.min(y0, y); x1 = Math.max(x1, x); y1 = Math.max(y1, y); };
+    for (const key of ["zones", "margins", "routes"]) for (const r of S.scene[key]) for (const p of r) add(p[0], p[1]);
+    const f = S.frame;
+    if (f) for (let k = 0; k < f.n; k++) add(f.pos[2 * k], f.pos[2 * k + 1]);
+    if (!isFinite(x0)) return [-1, -1, 1, 1];
+    return [x0, y0, x1, y1];
+  }
+  function resetView() {
+    const [x0, y0, x1, y1] = bounds();
+    const w = Math.max(x1 - x0, 1), h = Math.max(y1 - y0, 1);
+    S.view = { cx: (x0 + x1) / 2, cy: (y0 + y1) / 2, scale: 0.9 * Math.min(canvas.width / w, canvas.height / h) };
+    S.follow = null; showFollow(); S.dirty = true;
+  }
+  S.resetView = resetView;
+
+  function resize() {
+    canvas.width = canvas.clientWidth; canvas.height = canvas.clientHeight; S.dirty = true; S.staticKey = "";
+  }
+
+  function parse(buf) {
+    const head = new DataView(buf, 0, HEADER);
+    if (head.getUint32(0, true) !== MAGIC) throw new Error("not a frame");
+    const n = head.getUint32(4, true);
+    const f = {
+      n, seq: head.getUint32(8, true), step: head.getUint32(12, true), time: head.getFloat64(16, true),
+      flags: head.getUint32(24, true),
+      ids: new Int32Array(buf, HEADER, n), labels: new Int32Array(buf, HEADER + 4 * n, n),
+      pos: new Float32Array(buf, HEADER + 8 * n, 2 * n), vel: new Float32Array(buf, HEADER + 16 * n, 2 * n),
+      acc: new Float32Array(buf, HEADER + 24 * n, 2 * n), index: new Map(), arrived: performance.now(),
+    };
+    for (let k = 0; k < n; k++) f.index.set(f.ids[k], k);
+    return f;
+  }
+  function trailLength(n) { return n > 3000 ? 4 : 12; }
+  function addTrails(f) {
+    const keep = trailLength(f.n), seen = new Set();
+    for (let k = 0; k < f.n; k++) {
+      const id = f.ids[k];
+      let t = S.trails.get(id);
+      if (!t) { t = []; S.trails.set(id, t); }
+      t.push(f.pos[2 * k], f.pos[2 * k + 1]);
+      if (t.length > 2 * keep) t.splice(0, t.length - 2 * keep);
+      seen.add(id);
+    }
+    if (S.trails.size > f.n) for (const id of S.trails.keys()) if (!seen.has(id)) S.trails.delete(id);
+  }
+  function onFrame(buf) {
+    const f = parse(buf);
+    if (S.frame && f.seq !== S.frame.seq + 1 && S.status && S.status.kind === "replay") S.trails.clear();
+    S.frame = f; S.received++; addTrails(f); S.dirty = true;
+    if (!S.viewSet && S.scene) { resetView(); S.viewSet = true; }
+  }
+  function fmt(x, unit, digits = 1) { return x === null || x === undefined ? "-" : `${x.toFixed(digits)} ${unit}`; }
+  function onStatus(st) {
+    S.status = st;
+    $("title").textContent = `pavnav: ${st.name || st.kind}`;
+    $("play").textContent = st.paused ? "play" : "pause";
+    for (const b of document.querySelectorAll("button.speed")) b.classList.toggle("active", String(st.speed) === b.dataset.speed);
+    $("m-time").textContent = `${st.time.toFixed(2)} s` + (st.finished && st.kind === "live" ? " (ended)" : "");
+    $("m-flying").textContent = `${st.flying} / ${st.arrived} of ${st.agents}`;
+    $("m-minsep").textContent = fmt(st.min_separation, "m");
+    $("m-losses").textContent = st.losses_now === null ? `${st.losses}` : `${st.losses} (${st.losses_now} now)`;
+    $("m-flocks").textContent = `${st.flocks} (${st.isolated})`;
+    $("m-rt").textContent = st.realtime_factor === null ? "-" : `${st.realtime_factor.toFixed(2)} x`;
+    if (st.error) $("conn").textContent = `simulation stopped: ${st.error}`;
+    if (st.kind === "replay") {
+      $("replay").hidden = false;
+      const s = $("slider");
+      s.max = st.frames - 1;
+      if (document.activeElement !== s) s.value = st.frame;
+      $("frameno").textContent = `frame ${st.frame} / ${st.frames - 1}`;
+    }
+    S.dirty = true;
+  }
+  function send(cmd, value) {
+    if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(value === undefined ? { cmd } : { cmd, value }));
+  }
+  S.send = send;
+
+  function connect() {
+    ws = new WebSocket(`ws://${location.host}/ws`);
+    ws.binaryType = "arraybuffer";
+    ws.onopen = () => { S.connected = true; $("conn").textContent = "connected"; $("conn").className = ""; };
+    ws.onclose = () => {
+      S.connected = false; $("conn").textContent = "disconnected: retrying"; $("conn").className = "down";
+      setTimeout(connect, 1000);
+    };
+    ws.onmessage = (ev) => {
+      if (typeof ev.data === "string") {
+        const msg = JSON.parse(ev.data);
+        if (msg.type === "status") onStatus(msg); else if (msg.type === "error") S.errors.push(msg.message);
+      } else onFrame(ev.data);
+    };
+  }
+
+  // -- drawing ------------------------------------------------------------------------------------
+  const layer = document.createElement("canvas"), lctx = layer.getContext("2d");
+  function ring(c, r) {
+    if (!r.length) return;
+    let [x, y] = toScreen(r[0][0], r[0][1]);
+    c.moveTo(x, y);
+    for (let k = 1; k < r.length; k++) { [x, y] = toScreen(r[k][0], r[k][1]); c.lineTo(x, y); }
+    c.closePath();
+  }
+  function polyline(c, r) {
+    if (!r.length) return;
+    let [x, y] = toScreen(r[0][0], r[0][1]);
+    c.moveTo(x, y);
+    for (let k = 1; k < r.length; k++) { [x, y] = toScreen(r[k][0], r[k][1]); c.lineTo(x, y); }
+  }
+  function drawStatic() {  // zones, margins and routes: redrawn only when the view changes
+    const v = S.view, key = `${v.cx},${v.cy},${v.scale},${canvas.width},${canvas.height}`;
+    if (key === S.staticKey) return;
+    S.staticKey = key;
+    layer.width = canvas.width; layer.height = canvas.height;
+    lctx.clearRect(0, 0, layer.width, layer.height);
+    const sc = S.scene;
+    if (sc.routes.length <= 3000) {
+      lctx.strokeStyle = "rgba(0, 0, 0, 0.18)"; lctx.lineWidth = 1; lctx.beginPath();
+      for (const r of sc.routes) polyline(lctx, r);
+      lctx.stroke();
+    }
+    lctx.setLineDash([6, 4]); lctx.strokeStyle = "rgba(214, 39, 40, 0.8)"; lctx.lineWidth = 1; lctx.beginPath();
+    for (const r of sc.margins) ring(lctx, r);
+    lctx.stroke(); lctx.setLineDash([]);
+    lctx.fillStyle = "rgba(214, 39, 40, 0.35)"; lctx.strokeStyle = "rgb(214, 39, 40)"; lctx.lineWidth = 1.5;
+    lctx.beginPath();
+    for (const r of sc.zones) ring(lctx, r);
+    lctx.fill("evenodd"); lctx.stroke();
+  }
+  function followedIndex() {
+    if (S.follow === null || !S.frame) return -1;
+    const k = S.frame.index.get(S.follow);
+    return k === undefined ? -1 : k;
+  }
+  function draw(now) {
+    const f = S.frame;
+    if (!S.scene) return;
+    const fk = followedIndex();
+    if (fk >= 0) { S.view.cx = f.pos[2 * fk]; S.view.cy = f.pos[2 * fk + 1]; }
+    drawStatic();
+    ctx.clearRect(0, 0, canvas.width, canvas.height);
+    ctx.drawImage(layer, 0, 0);
+    if (!f) return;
+    // trails
+    ctx.strokeStyle = "rgba(0, 0, 0, 0.25)"; ctx.lineWidth = 1; ctx.beginPath();
+    for (const t of S.trails.values()) {
+      if (t.length < 4) continue;
+      let [x, y] = toScreen(t[0], t[1]);
+      ctx.moveTo(x, y);
+      for (let k = 2; k < t.length; k += 2) { [x, y] = toScreen(t[k], t[k + 1]); ctx.lineTo(x, y); }
+    }
+    ctx.stroke();
+    // agents: a triangle along the heading, one path per colour
+    const size = f.n > 3000 ? 3 : 5, groups = new Map();
+    for (let k = 0; k < f.n; k++) {
+      const c = colour(f.labels[k]);
+      let g = groups.get(c);
+      if (!g) { g = []; groups.set(c, g); }
+      g.push(k);
+    }
+    for (const [c, ks] of groups) {
+      ctx.fillStyle = c; ctx.beginPath();
+      for (const k of ks) {
+        const [x, y] = toScreen(f.pos[2 * k], f.pos[2 * k + 1]);
+        const vx = f.vel[2 * k], vy = -f.vel[2 * k + 1], s = Math.hypot(vx, vy) || 1;
+        const ux = vx / s, uy = vy / s;
+        ctx.moveTo(x + 2 * size * ux, y + 2 * size * uy);
+        ctx.lineTo(x - size * ux - size * uy, y - size * uy + size * ux);
+        ctx.lineTo(x - size * ux + size * uy, y - size * uy - size * ux);
+        ctx.closePath();
+      }
+      ctx.fill();
+    }
+    if (fk >= 0) drawFollowed(fk);
+    S.drawn++;
+    if (now - lastMark >= 1000) {
+      S.fps = (1000 * (S.drawn - drawnMark)) / (now - lastMark);
+      S.rxfps = (1000 * (S.received - rxMark)) / (now - lastMark);
+      lastMark = now; drawnMark = S.drawn; rxMark = S.received;
+      $("m-fps").textContent = `${S.fps.toFixed(1)} (${S.rxfps.toFixed(1)})`;
+    }
+  }
+  function neighbours(k) {
+    const f = S.frame, r = S.scene.flock_radius, x = f.pos[2 * k], y = f.pos[2 * k + 1], out = [];
+    for (let j = 0; j < f.n; j++) if (j !== k && Math.hypot(f.pos[2 * j] - x, f.pos[2 * j + 1] - y) < r) out.push(j);
+    return out;
+  }
+  function drawFollowed(k) {
+    const f = S.frame, [x, y] = toScreen(f.pos[2 * k], f.pos[2 * k + 1]);
+    const route = S.scene.routes[S.scene.ids.indexOf(S.follow)];
+    if (route) {
+      ctx.strokeStyle = "#1f3fbf"; ctx.lineWidth = 2.5; ctx.beginPath(); polyline(ctx, route);
+      ctx.stroke();
+    }
+    const near = neighbours(k);
+    ctx.strokeStyle = "rgba(31, 63, 191, 0.6)"; ctx.lineWidth = 1; ctx.beginPath();
+    for (const j of near) { const [a, b] = toScreen(f.pos[2 * j], f.pos[2 * j + 1]); ctx.moveTo(x, y); ctx.lineTo(a, b); }
+    ctx.stroke();
+    ctx.strokeStyle = "#1f3fbf"; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(x, y, 11, 0, 2 * Math.PI); ctx.stroke();
+    const speed = Math.hypot(f.vel[2 * k], f.vel[2 * k + 1]), acc = Math.hypot(f.acc[2 * k], f.acc[2 * k + 1]);
+    S.followInfo = { id: S.follow, x: f.pos[2 * k], y: f.pos[2 * k + 1], speed, acceleration: acc,
+                     neighbours: near.map((j) => f.ids[j]) };
+    $("f-info").textContent = `speed ${speed.toFixed(1)} m/s, acceleration ${acc.toFixed(2)} m/s², ` +
+      `${near.length} neighbours within ${S.scene.flock_radius.toFixed(0)} m` +
+      (near.length ? `: ${near.slice(0, 8).map((j) => f.ids[j]).join(", ")}${near.length > 8 ? ", ..." : ""}` : "");
+  }
+  function showFollow() {
+    $("follow").hidden = S.follow === null;
+    if (S.follow !== null) $("f-id").textContent = `following PAV ${S.follow}`;
+  }
+  function loop(now) {
+    if (S.dirty || S.follow !== null) { S.dirty = false; draw(now); }
+    requestAnimationFrame(loop);
+  }
+
+  // -- input ----------------------------------------------------------------------------------------
+  let drag = null;
+  canvas.addEventListener("mousedown", (e) => { drag = { x: e.offsetX, y: e.offsetY, moved: false }; });
+  canvas.addEventListener("mousemove", (e) => {
+    if (!drag) return;
+    const dx = e.offsetX - drag.x, dy = e.offsetY - drag.y;
+    if (Math.abs(dx) + Math.abs(dy) > 3) drag.moved = true;
+    if (drag.moved) {
+      S.follow = null; showFollow();
+      S.view.cx -= dx / S.view.scale; S.view.cy += dy / S.view.scale;
+      drag.x = e.offsetX; drag.y = e.offsetY; S.dirty = true;
+    }
+  });
+  canvas.addEventListener("mouseup", (e) => {
+    if (drag && !drag.moved) pick(e.offsetX, e.offsetY);
+    drag = null;
+  });
+  function pick(px, py) {  // follow the PAV nearest the click, within 12 pixels
+    const f = S.frame;
+    if (!f) return;
+    let best = -1, bestD = 12;
+    for (let k = 0; k < f.n; k++) {
+      const [x, y] = toScreen(f.pos[2 * k], f.pos[2 * k + 1]), d = Math.hypot(x - px, y - py);
+      if (d < bestD) { best = k; bestD = d; }
+    }
+    S.follow = best >= 0 ? f.ids[best] : null; showFollow(); S.dirty = true;
+  }
+  S.pick = pick;
+  canvas.addEventListener("wheel", (e) => {
+    e.preventDefault();
+    const [wx, wy] = toWorld(e.offsetX, e.offsetY), k = Math.exp(-e.deltaY * 0.0015);
+    S.view.scale *= k;
+    if (S.follow === null) { S.view.cx = wx - (wx - S.view.cx) / k; S.view.cy = wy - (wy - S.view.cy) / k; }
+    S.dirty = true;
+  }, { passive: false });
+  $("play").onclick = () => send(S.status && S.status.paused ? "play" : "pause");
+  $("step").onclick = () => send("step");
+  for (const b of document.querySelectorAll("button.speed")) b.onclick = () => send("speed", b.dataset.speed === "max" ? "max" : Number(b.dataset.speed));
+  $("reset").onclick = resetView;
+  $("unfollow").onclick = () => { S.follow = null; showFollow(); S.dirty = true; };
+  $("slider").addEventListener("input", (e) => send("seek", Number(e.target.value)));
+  document.addEventListener("keydown", (e) => {
+    if (e.target.tagName === "INPUT") return;
+    if (e.key === " ") { e.preventDefault(); $("play").click(); } else if (e.key === "s") send("step");
+    else if (e.key === "r") resetView();
+  });
+  window.addEventListener("resize", resize);
+
+  resize();
+  fetch("scene").then((r) => r.json()).then((scene) => {
+    S.scene = scene;
+    if (S.frame) { resetView(); S.viewSet = true; }
+    connect();
+    requestAnimationFrame(loop);
+  });
+})();

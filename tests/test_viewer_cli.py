@@ -1,0 +1,92 @@
+"""Tests of ``pavnav view`` (flocking.viewer.cli): the scenarios it builds, bad arguments, and Ctrl-C
+ending a live run cleanly with the run saved."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import urllib.request
+from argparse import Namespace
+
+import pytest
+
+from flocking.viewer import cli, load_run
+from nfz.cli import main
+
+
+def _args(**kw):
+    base = {"scenario": None, "agents": None, "seed": None, "zones": None, "start": None, "goal": None}
+    return Namespace(**(base | kw))
+
+
+def test_fig18_is_the_figure_scripts_fig18():
+    from figures.fig_scenarios import FIG18
+
+    assert cli.FIG18 == FIG18
+    sc = cli.build_scenario(_args(agents=4))
+    assert len(sc.routes) == 4 and sc.obstacles.n_zones == 6
+
+
+@pytest.mark.parametrize(
+    ("kw", "n"), [({"scenario": "two-streams", "agents": 6}, 6), ({"scenario": "encounter"}, 2),
+                  ({"scenario": "random-traffic", "agents": 5}, 5)],
+)  # fmt: skip
+def test_scenarios(kw, n):
+    assert len(cli.build_scenario(_args(**kw)).routes) == n
+
+
+def test_real_map(shared_data):
+    sc = cli.build_scenario(_args(agents=4, zones=str(shared_data / "ch_lake_geneva_flyland2016.geojson"),
+                                  start="6.55,46.50", goal="6.70,46.58"))  # fmt: skip
+    assert len(sc.routes) == 4 and sc.obstacles.n_zones >= 1
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["view", "--agents", "0"], "--agents must be at least 1, but found 0"),
+        (
+            ["view", "--scenario", "encounter", "--agents", "3"],
+            "--agents must be 2 for an encounter, but found 3",
+        ),
+        (["view", "--zones", "x.geojson"], "--zones needs --from LON,LAT and --to LON,LAT"),
+        (["view", "--from", "6,46"], "--from and --to need --zones FILE"),
+        (["view", "--steps", "-2"], "--steps must be non-negative, but found -2"),
+        (["view", "--trajectory", "missing.npz"], "does not exist"),
+        (["view", "--trajectory", "t.npz", "--agents", "3"], "--agents is for a live run"),
+    ],
+)
+def test_bad_arguments_exit_2(argv, message, capsys):
+    assert main(argv) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):
+    out = tmp_path / "run.npz"
+    env = os.environ | {"PYTHONPATH": os.pathsep.join([os.getcwd(), *sys.path])}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "nfz", "view", "--scenario", "encounter", "--speed", "10", "--save", str(out)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    try:
+        line = proc.stdout.readline()
+        assert "http://127.0.0.1:" in line, line + proc.stderr.read()
+        url = line[line.index("http://") :].split()[0]
+        end = time.perf_counter() + 20
+        while json.load(urllib.request.urlopen(url + "status", timeout=5))["step"] < 8:
+            assert time.perf_counter() < end
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=20)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, stderr
+    assert "stopping" in stdout and "saved" in stdout
+    assert "Traceback" not in stderr
+    traj, scene = load_run(out)
+    assert traj.steps >= 8 and len(traj.times) == traj.steps + 1
+    assert scene.name == "encounter at 90 degrees"
