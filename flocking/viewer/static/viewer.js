@@ -105,6 +105,7 @@
     if (ws && ws.readyState === WebSocket.OPEN) ws.send(JSON.stringify(value === undefined ? { cmd } : { cmd, value }));
   }
   S.send = send;
+  S.socket = () => ws;
 
   function connect() {
     ws = new WebSocket(`ws://${location.host}/ws`);
@@ -202,6 +203,7 @@
       ctx.fill();
     }
     if (fk >= 0) drawFollowed(fk);
+    drawScale();
     S.drawn++;
     if (now - lastMark >= 1000) {
       S.fps = (1000 * (S.drawn - drawnMark)) / (now - lastMark);
@@ -209,6 +211,15 @@
       lastMark = now; drawnMark = S.drawn; rxMark = S.received;
       $("m-fps").textContent = `${S.fps.toFixed(1)} (${S.rxfps.toFixed(1)})`;
     }
+  }
+  function drawScale() {  // a bar of a round length, bottom left
+    const want = 120 / S.view.scale, unit = Math.pow(10, Math.floor(Math.log10(want)));
+    const len = [5, 2, 1].map((m) => m * unit).find((l) => l <= want) || unit, px = len * S.view.scale;
+    const x = 12, y = canvas.height - 14;
+    ctx.strokeStyle = "#333"; ctx.lineWidth = 2; ctx.beginPath();
+    ctx.moveTo(x, y - 4); ctx.lineTo(x, y); ctx.lineTo(x + px, y); ctx.lineTo(x + px, y - 4); ctx.stroke();
+    ctx.fillStyle = "#333"; ctx.font = "12px sans-serif";
+    ctx.fillText(len >= 1000 ? `${len / 1000} km` : `${len} m`, x + px + 6, y);
   }
   function neighbours(k) {
     const f = S.frame, r = S.scene.flock_radius, x = f.pos[2 * k], y = f.pos[2 * k + 1], out = [];
