@@ -135,6 +135,7 @@ def test_pause_stops_the_clock_and_play_resumes_it(driver, fig18):
         wait_for(driver, "pavnav.status.time > 1")
         driver.find_element(By.ID, "play").click()
         wait_for(driver, "pavnav.status.paused")
+        time.sleep(0.3)  # the step under way when the pause came (at most one) lands
         t0 = js(driver, "pavnav.status.time")
         text0 = js(driver, "document.getElementById('m-time').textContent")
         time.sleep(0.6)

@@ -44,6 +44,10 @@ FloatArray = NDArray[np.float64]
 #: The page's speed buttons: real time, ten times real time, as fast as possible.
 SPEEDS = (1.0, 10.0, math.inf)
 
+#: A live run that falls more than this many seconds of wall-clock time behind its speed carries on from
+#: where it is instead of racing to catch up.
+MAX_LAG = 0.5
+
 #: A live run publishes at most this many frames per second of wall-clock time (every step is still
 #: simulated and counted in the metrics; the page draws the latest frame).
 MAX_PUBLISH_RATE = 60.0
@@ -480,12 +484,17 @@ class LiveRun(_Source):
                     return
                 due = self._anchor_wall + (self._state.time - self._anchor_sim) / self._speed
                 wait = due - _time.perf_counter()
+                if wait < -MAX_LAG:  # fallen behind (a slow step): carry on from now, do not race
+                    self._anchor()
+                    return
                 if wait <= 0:
                     return
                 self._cond.wait(wait)
 
     def _main(self) -> None:
         try:
+            with self._cond:
+                self._anchor()  # real time starts now, not when the run was made
             self._gate()
             simulate(
                 self._initial,

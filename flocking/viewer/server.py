@@ -6,7 +6,9 @@ and ``/ws`` the stream: after every change of the source the page receives the s
 when there is a new one, the binary frame (:mod:`flocking.viewer.frames`); the page sends commands as
 JSON (``{"cmd": "pause"}``). Each page has its own sender that always sends the *latest* snapshot, so a
 slow page skips frames instead of queueing them, and a closed one is forgotten: the source never waits
-for a page.
+for a page. A page that says ``{"cmd": "hello", "value": {"acks": true}}`` acknowledges each frame
+(``{"cmd": "ack"}``) and is sent at most two frames ahead of its acknowledgements, so frames never pile up
+in the socket buffers of a page slower than the simulation (the frame it draws stays recent).
 
 Starlette and uvicorn come with the optional ``viewer`` extra; without them :class:`Viewer` raises
 :class:`~flocking.viewer.MissingExtraError` naming it.
@@ -119,6 +121,8 @@ def _app(viewer: Viewer) -> Any:
         def wake() -> None:
             loop.call_soon_threadsafe(changed.set)
 
+        flow = {"acks": False, "sent": 0, "acked": 0}  # a page that acknowledges frames: <= 2 in flight
+
         async def send() -> None:
             version, seq = -1, -1
             while True:
@@ -126,9 +130,11 @@ def _app(viewer: Viewer) -> Any:
                 snap = source.snapshot()
                 if snap.version != version:
                     await websocket.send_text(snap.status_json())
-                    if snap.seq != seq:
-                        await websocket.send_bytes(snap.frame)
-                    version, seq = snap.version, snap.seq
+                    version = snap.version
+                if snap.seq != seq and (not flow["acks"] or flow["sent"] - flow["acked"] < 2):
+                    await websocket.send_bytes(snap.frame)
+                    seq = snap.seq
+                    flow["sent"] += 1
                     viewer._sent += 1
                 with contextlib.suppress(TimeoutError):
                     await asyncio.wait_for(changed.wait(), 1.0)
@@ -138,8 +144,14 @@ def _app(viewer: Viewer) -> Any:
                 text = await websocket.receive_text()
                 try:
                     message = json.loads(text)
-                    source.command(message)
-                except (ValueError, TypeError) as err:  # InvalidParameterError and bad JSON
+                    if isinstance(message, dict) and message.get("cmd") == "ack":
+                        flow["acked"] += 1
+                        changed.set()
+                    elif isinstance(message, dict) and message.get("cmd") == "hello":
+                        flow["acks"] = bool((message.get("value") or {}).get("acks"))
+                    else:
+                        source.command(message)
+                except (ValueError, TypeError, AttributeError) as err:  # InvalidParameterError, bad JSON
                     await websocket.send_text(json.dumps({"type": "error", "message": str(err)}))
 
         source.subscribe(wake)

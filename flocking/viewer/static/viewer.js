@@ -8,13 +8,12 @@
                    "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#c5b0d5", "#c49c94", "#f7b6d2"];
   const S = {  // everything the page knows, readable by tests as window.pavnav
     scene: null, status: null, frame: null, view: { cx: 0, cy: 0, scale: 1 }, follow: null,
-    drawn: 0, received: 0, fps: 0, rxfps: 0, connected: false, errors: [], trails: new Map(),
+    drawn: 0, received: 0, lead: 0, gap: 0, costs: { frame: 0, draw: 0 }, fps: 0, rxfps: 0, connected: false, errors: [], trails: new Map(),
     dirty: true, staticKey: "",
   };
   window.pavnav = S;
   let ws = null, lastMark = performance.now(), drawnMark = 0, rxMark = 0;
 
-  function colour(label) { return label < 0 ? "#777777" : palette[(label * 7) % palette.length]; }
   function toScreen(x, y) {
     const v = S.view;
     return [canvas.width / 2 + (x - v.cx) * v.scale, canvas.height / 2 - (y - v.cy) * v.scale];
@@ -74,10 +73,13 @@
     if (S.trails.size > f.n) for (const id of S.trails.keys()) if (!seen.has(id)) S.trails.delete(id);
   }
   function onFrame(buf) {
-    const f = parse(buf);
+    const t0 = performance.now(), f = parse(buf);
     if (S.frame && f.seq !== S.frame.seq + 1 && S.status && S.status.kind === "replay") S.trails.clear();
+    if (S.frame && f.time > S.frame.time) S.gap = f.time - S.frame.time;
     S.frame = f; S.received++; addTrails(f); S.dirty = true;
     if (!S.viewSet && S.scene) { resetView(); S.viewSet = true; }
+    S.costs.frame = performance.now() - t0;
+    send("ack", f.seq);
   }
   function fmt(x, unit, digits = 1) { return x === null || x === undefined ? "-" : `${x.toFixed(digits)} ${unit}`; }
   function onStatus(st) {
@@ -110,7 +112,7 @@
   function connect() {
     ws = new WebSocket(`ws://${location.host}/ws`);
     ws.binaryType = "arraybuffer";
-    ws.onopen = () => { S.connected = true; $("conn").textContent = "connected"; $("conn").className = ""; };
+    ws.onopen = () => { send("hello", { acks: true }); S.connected = true; $("conn").textContent = "connected"; $("conn").className = ""; };
     ws.onclose = () => {
       S.connected = false; $("conn").textContent = "disconnected: retrying"; $("conn").className = "down";
       setTimeout(connect, 1000);
@@ -158,53 +160,99 @@
     for (const r of sc.zones) ring(lctx, r);
     lctx.fill("evenodd"); lctx.stroke();
   }
+  // Agents and trails are rasterised into one pixel buffer and blitted: filling thousands of small
+  // canvas paths costs far more in a software-rendered canvas (10,000 triangles: about 50 ms one path
+  // each, 600 ms in one path) than writing their pixels (a few ms).
+  const agentLayer = document.createElement("canvas"), actx = agentLayer.getContext("2d");
+  let img = null, u32 = null;
+  function abgr(hex, alpha) {
+    const v = parseInt(hex.slice(1), 16);
+    return ((alpha << 24) | ((v & 0xff) << 16) | (v & 0xff00) | (v >> 16)) >>> 0;
+  }
+  const paletteU32 = palette.map((c) => abgr(c, 255)), greyU32 = abgr("#777777", 255), trailU32 = abgr("#000000", 80);
+  function line(x0, y0, x1, y1, c, w, h) {  // Bresenham, clipped pixel by pixel
+    x0 |= 0; y0 |= 0; x1 |= 0; y1 |= 0;
+    const dx = Math.abs(x1 - x0), dy = -Math.abs(y1 - y0), sx = x0 < x1 ? 1 : -1, sy = y0 < y1 ? 1 : -1;
+    if (dx - dy > 4000) return;
+    let err = dx + dy;
+    for (;;) {
+      if (x0 >= 0 && x0 < w && y0 >= 0 && y0 < h) u32[y0 * w + x0] = c;
+      if (x0 === x1 && y0 === y1) return;
+      const e2 = 2 * err;
+      if (e2 >= dy) { err += dy; x0 += sx; }
+      if (e2 <= dx) { err += dx; y0 += sy; }
+    }
+  }
+  function triangle(ax_, ay_, bx, by, cx, cy, c, w, h) {  // pixel centres inside the triangle
+    const x0 = Math.max(0, Math.floor(Math.min(ax_, bx, cx))), x1 = Math.min(w - 1, Math.ceil(Math.max(ax_, bx, cx)));
+    const y0 = Math.max(0, Math.floor(Math.min(ay_, by, cy))), y1 = Math.min(h - 1, Math.ceil(Math.max(ay_, by, cy)));
+    const area = (bx - ax_) * (cy - ay_) - (by - ay_) * (cx - ax_), sign = area < 0 ? -1 : 1;
+    for (let y = y0; y <= y1; y++) {
+      const py = y + 0.5;
+      for (let x = x0; x <= x1; x++) {
+        const px = x + 0.5;
+        if (sign * ((bx - ax_) * (py - ay_) - (by - ay_) * (px - ax_)) >= 0 &&
+            sign * ((cx - bx) * (py - by) - (cy - by) * (px - bx)) >= 0 &&
+            sign * ((ax_ - cx) * (py - cy) - (ay_ - cy) * (px - cx)) >= 0) u32[y * w + x] = c;
+      }
+    }
+  }
+  function drawAgents(f) {
+    const w = canvas.width, h = canvas.height, v = S.view, hw = w / 2, hh = h / 2;
+    if (!img || img.width !== w || img.height !== h) {
+      agentLayer.width = w; agentLayer.height = h;
+      img = actx.createImageData(w, h); u32 = new Uint32Array(img.data.buffer);
+    }
+    u32.fill(0);
+    for (const t of S.trails.values()) {
+      for (let k = 2; k < t.length; k += 2) {
+        line(hw + (t[k - 2] - v.cx) * v.scale, hh - (t[k - 1] - v.cy) * v.scale,
+             hw + (t[k] - v.cx) * v.scale, hh - (t[k + 1] - v.cy) * v.scale, trailU32, w, h);
+      }
+    }
+    const size = f.n > 3000 ? 3 : 5;
+    for (let k = 0; k < f.n; k++) {
+      const x = hw + (ax(k) - v.cx) * v.scale, y = hh - (ay(k) - v.cy) * v.scale;
+      if (x < -20 || y < -20 || x > w + 20 || y > h + 20) continue;
+      const vx = f.vel[2 * k], vy = -f.vel[2 * k + 1], s = Math.hypot(vx, vy);
+      const ux = s > 0 ? vx / s : 1, uy = s > 0 ? vy / s : 0, label = f.labels[k];
+      const c = label < 0 ? greyU32 : paletteU32[(label * 7) % palette.length];
+      triangle(x + 2 * size * ux, y + 2 * size * uy, x - size * ux - size * uy, y - size * uy + size * ux,
+               x - size * ux + size * uy, y - size * uy - size * ux, c, w, h);
+    }
+    actx.putImageData(img, 0, 0);
+    ctx.drawImage(agentLayer, 0, 0);
+  }
   function followedIndex() {
     if (S.follow === null || !S.frame) return -1;
     const k = S.frame.index.get(S.follow);
     return k === undefined ? -1 : k;
   }
+  // Between two frames the agents are drawn where their velocity takes them (dead reckoning), at most one
+  // frame interval ahead, so that motion stays smooth when frames come slower than the display refreshes.
+  function lead(now) {
+    const st = S.status, f = S.frame;
+    if (!st || !f || st.paused || st.finished || st.speed === "max") return 0;
+    return Math.min(((now - f.arrived) / 1000) * st.speed, S.gap || S.scene.dt);
+  }
+  const ax = (k) => S.frame.pos[2 * k] + S.frame.vel[2 * k] * S.lead;
+  const ay = (k) => S.frame.pos[2 * k + 1] + S.frame.vel[2 * k + 1] * S.lead;
   function draw(now) {
     const f = S.frame;
     if (!S.scene) return;
+    const t0 = performance.now();
+    S.lead = lead(now);
     const fk = followedIndex();
-    if (fk >= 0) { S.view.cx = f.pos[2 * fk]; S.view.cy = f.pos[2 * fk + 1]; }
+    if (fk >= 0) { S.view.cx = ax(fk); S.view.cy = ay(fk); }
     drawStatic();
     ctx.clearRect(0, 0, canvas.width, canvas.height);
     ctx.drawImage(layer, 0, 0);
     if (!f) return;
-    // trails
-    ctx.strokeStyle = "rgba(0, 0, 0, 0.25)"; ctx.lineWidth = 1; ctx.beginPath();
-    for (const t of S.trails.values()) {
-      if (t.length < 4) continue;
-      let [x, y] = toScreen(t[0], t[1]);
-      ctx.moveTo(x, y);
-      for (let k = 2; k < t.length; k += 2) { [x, y] = toScreen(t[k], t[k + 1]); ctx.lineTo(x, y); }
-    }
-    ctx.stroke();
-    // agents: a triangle along the heading, one path per colour
-    const size = f.n > 3000 ? 3 : 5, groups = new Map();
-    for (let k = 0; k < f.n; k++) {
-      const c = colour(f.labels[k]);
-      let g = groups.get(c);
-      if (!g) { g = []; groups.set(c, g); }
-      g.push(k);
-    }
-    for (const [c, ks] of groups) {
-      ctx.fillStyle = c; ctx.beginPath();
-      for (const k of ks) {
-        const [x, y] = toScreen(f.pos[2 * k], f.pos[2 * k + 1]);
-        const vx = f.vel[2 * k], vy = -f.vel[2 * k + 1], s = Math.hypot(vx, vy) || 1;
-        const ux = vx / s, uy = vy / s;
-        ctx.moveTo(x + 2 * size * ux, y + 2 * size * uy);
-        ctx.lineTo(x - size * ux - size * uy, y - size * uy + size * ux);
-        ctx.lineTo(x - size * ux + size * uy, y - size * uy - size * ux);
-        ctx.closePath();
-      }
-      ctx.fill();
-    }
+    drawAgents(f);
     if (fk >= 0) drawFollowed(fk);
     drawScale();
     S.drawn++;
+    S.costs.draw = performance.now() - t0;
     if (now - lastMark >= 1000) {
       S.fps = (1000 * (S.drawn - drawnMark)) / (now - lastMark);
       S.rxfps = (1000 * (S.received - rxMark)) / (now - lastMark);
@@ -227,7 +275,7 @@
     return out;
   }
   function drawFollowed(k) {
-    const f = S.frame, [x, y] = toScreen(f.pos[2 * k], f.pos[2 * k + 1]);
+    const f = S.frame, [x, y] = toScreen(ax(k), ay(k));
     const route = S.scene.routes[S.scene.ids.indexOf(S.follow)];
     if (route) {
       ctx.strokeStyle = "#1f3fbf"; ctx.lineWidth = 2.5; ctx.beginPath(); polyline(ctx, route);
@@ -235,11 +283,11 @@
     }
     const near = neighbours(k);
     ctx.strokeStyle = "rgba(31, 63, 191, 0.6)"; ctx.lineWidth = 1; ctx.beginPath();
-    for (const j of near) { const [a, b] = toScreen(f.pos[2 * j], f.pos[2 * j + 1]); ctx.moveTo(x, y); ctx.lineTo(a, b); }
+    for (const j of near) { const [a, b] = toScreen(ax(j), ay(j)); ctx.moveTo(x, y); ctx.lineTo(a, b); }
     ctx.stroke();
     ctx.strokeStyle = "#1f3fbf"; ctx.lineWidth = 2; ctx.beginPath(); ctx.arc(x, y, 11, 0, 2 * Math.PI); ctx.stroke();
     const speed = Math.hypot(f.vel[2 * k], f.vel[2 * k + 1]), acc = Math.hypot(f.acc[2 * k], f.acc[2 * k + 1]);
-    S.followInfo = { id: S.follow, x: f.pos[2 * k], y: f.pos[2 * k + 1], speed, acceleration: acc,
+    S.followInfo = { id: S.follow, x: ax(k), y: ay(k), speed, acceleration: acc,
                      neighbours: near.map((j) => f.ids[j]) };
     $("f-info").textContent = `speed ${speed.toFixed(1)} m/s, acceleration ${acc.toFixed(2)} m/s², ` +
       `${near.length} neighbours within ${S.scene.flock_radius.toFixed(0)} m` +
@@ -250,7 +298,8 @@
     if (S.follow !== null) $("f-id").textContent = `following PAV ${S.follow}`;
   }
   function loop(now) {
-    if (S.dirty || S.follow !== null) { S.dirty = false; draw(now); }
+    const moving = S.frame && S.scene && S.lead < (S.gap || S.scene.dt) && lead(now) > 0;
+    if (S.dirty || S.follow !== null || moving) { S.dirty = false; draw(now); }
     requestAnimationFrame(loop);
   }
 
@@ -276,7 +325,7 @@
     if (!f) return;
     let best = -1, bestD = 12;
     for (let k = 0; k < f.n; k++) {
-      const [x, y] = toScreen(f.pos[2 * k], f.pos[2 * k + 1]), d = Math.hypot(x - px, y - py);
+      const [x, y] = toScreen(ax(k), ay(k)), d = Math.hypot(x - px, y - py);
       if (d < bestD) { best = k; bestD = d; }
     }
     S.follow = best >= 0 ? f.ids[best] : null; showFollow(); S.dirty = true;
