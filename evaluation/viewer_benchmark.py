@@ -141,8 +141,8 @@ def main(argv: list[str] | None = None) -> int:
             c = server_costs(sc, args.repeat)
             print(
                 f"N={n:>6}  dt={sc.params.dt} s  step {1e3 * c['step']:7.1f} ms  "
-                f"metrics {1e3 * c['metrics']:6.1f} ms ({c['metrics'] / c['step']:.2f} x step)  publish {1e3 * c['publish']:6.1f} ms "
-                f"({c['publish'] / c['step']:.2f} x step)  frame {(32 + 32 * n) / 1e3:.0f} kB"
+                f"metrics {1e3 * c['metrics']:6.1f} ms ({c['metrics'] / c['step']:.2f} x step)  "
+                f"publish {1e3 * c['publish']:6.1f} ms ({c['publish'] / c['step']:.2f} x step)  frame {(32 + 32 * n) / 1e3:.0f} kB"
             )
             if driver is None:
                 continue
