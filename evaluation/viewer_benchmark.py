@@ -142,7 +142,8 @@ def main(argv: list[str] | None = None) -> int:
             print(
                 f"N={n:>6}  dt={sc.params.dt} s  step {1e3 * c['step']:7.1f} ms  "
                 f"metrics {1e3 * c['metrics']:6.1f} ms ({c['metrics'] / c['step']:.2f} x step)  "
-                f"publish {1e3 * c['publish']:6.1f} ms ({c['publish'] / c['step']:.2f} x step)  frame {(32 + 32 * n) / 1e3:.0f} kB"
+                f"publish {1e3 * c['publish']:6.1f} ms ({c['publish'] / c['step']:.2f} x step)  "
+                f"frame {(32 + 32 * n) / 1e3:.0f} kB"
             )
             if driver is None:
                 continue
