@@ -30,6 +30,7 @@ from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.common.keys import Keys  # noqa: E402
 
+import flocking  # noqa: E402
 from flocking import scenarios  # noqa: E402
 from flocking.viewer import LiveRun, Replay, Scene, Viewer, cli, decode_frame  # noqa: E402
 
@@ -55,7 +56,7 @@ def driver():
 @pytest.fixture(scope="module")
 def fig18():
     return cli.build_scenario(
-        Namespace(scenario="fig18", agents=12, seed=None, zones=None, start=None, goal=None)
+        Namespace(scenario="fig18", agents=None, seed=None, zones=None, start=None, goal=None)
     )
 
 
@@ -118,14 +119,15 @@ def test_page_loads_and_agents_appear_where_the_simulation_has_them(driver, fig1
         np.testing.assert_array_equal(pos, start.positions.astype(np.float32))
         image = screenshot(driver)
         assert zone_pixels_are_red(driver, run.scene, image) >= 2
-        drawn_dark = 0
+        drawn_dark = visible = 0
         for x, y in start.positions:
             px, py = (round(v) for v in js(driver, f"pavnav.toScreen({x}, {y})"))
-            if js(driver, f"document.elementFromPoint({px}, {py}).id") == "map":
+            if js(driver, f"document.elementFromPoint({px}, {py}).id") == "map":  # not under the panel
+                visible += 1
                 patch = image[py - 2 : py + 3, px - 2 : px + 3]
                 drawn_dark += bool((patch.sum(axis=2) < 3 * 160).any())  # a grey or coloured agent there
-        assert drawn_dark >= len(start.positions) - 2  # the panel may hide a couple
-        assert js(driver, "document.getElementById('m-flying').textContent") == "12 / 0 of 12"
+        assert drawn_dark == visible >= 20
+        assert js(driver, "document.getElementById('m-flying').textContent") == "30 / 0 of 30"
 
 
 def test_pause_stops_the_clock_and_play_resumes_it(driver, fig18):
@@ -183,6 +185,12 @@ def test_clicking_a_pav_follows_it(driver, fig18):
         assert np.hypot(*(where - clicked)) > 50.0  # and it has moved since the click
         info = js(driver, "pavnav.followInfo")
         assert info["id"] == target and info["speed"] > 1.0 and info["acceleration"] >= 0.0
+        k = list(served.ids).index(target)
+        assert info["speed"] == pytest.approx(float(np.hypot(*served.velocities[k])), rel=1e-6)
+        assert info["acceleration"] == pytest.approx(float(np.hypot(*served.accelerations[k])), rel=1e-6)
+        near = np.hypot(*(served.positions - served.positions[k]).T) < run.scene.flock_radius
+        near[k] = False
+        assert sorted(info["neighbours"]) == sorted(served.ids[near].tolist())
         assert "speed" in driver.find_element(By.ID, "f-info").text
         image = screenshot(driver, DOCS / "viewer.png")
         cx, cy = (round(v) for v in js(driver, "pavnav.toScreen(pavnav.view.cx, pavnav.view.cy)"))
@@ -241,3 +249,48 @@ def test_a_dropped_connection_and_a_second_tab(driver, fig18):
         seq = js(driver, "pavnav.frame.seq")
         wait_for(driver, f"pavnav.frame.seq > {seq}")
         assert not run.finished and run.error is None
+
+
+def test_pan_zoom_and_reset(driver, fig18):
+    with Viewer(LiveRun(fig18, paused=True)) as viewer:
+        open_page(driver, viewer)
+        home = js(driver, "[pavnav.view.cx, pavnav.view.cy, pavnav.view.scale]")
+        canvas = driver.find_element(By.ID, "map")
+        ActionChains(driver).move_to_element_with_offset(canvas, 200, 100).click_and_hold().move_by_offset(
+            -60, 40
+        ).move_by_offset(-40, 20).release().perform()
+        cx, cy, scale = js(driver, "[pavnav.view.cx, pavnav.view.cy, pavnav.view.scale]")
+        assert scale == home[2]
+        assert cx - home[0] == pytest.approx(100 / scale, rel=0.05)  # dragged 100 px left: view moves right
+        assert cy - home[1] == pytest.approx(60 / scale, rel=0.05)  # 60 px down: view moves up
+        driver.execute_script(
+            "document.getElementById('map').dispatchEvent(new WheelEvent('wheel', "
+            "{deltaY: -400, clientX: 640, clientY: 380, bubbles: true, cancelable: true}));"
+        )
+        assert js(driver, "pavnav.view.scale") == pytest.approx(home[2] * np.exp(0.6), rel=1e-6)
+        driver.find_element(By.ID, "reset").click()
+        assert js(driver, "[pavnav.view.cx, pavnav.view.cy, pavnav.view.scale]") == pytest.approx(home)
+
+
+def test_ten_thousand_agents_are_drawn_where_they_are(driver):
+    n = 10_000
+    side = 100
+    grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), axis=-1).reshape(-1, 2) * 60.0
+    q = np.stack([grid, grid + 20.0])
+    v = np.full_like(q, 0.0)
+    v[..., 0] = 20.0
+    traj = flocking.Trajectory(times=np.array([0.0, 1.0]), ids=np.arange(n), positions=q, velocities=v,
+                               arrival_times=np.full(n, np.nan), final=flocking.State(q[-1]))  # fmt: skip
+    with Viewer(Replay(traj, paused=True)) as viewer:
+        open_page(driver, viewer)
+        assert js(driver, "pavnav.frame.n") == n
+        image = screenshot(driver)
+        rng = np.random.default_rng(0)
+        hits = tried = 0
+        for k in rng.choice(n, 200, replace=False):
+            px, py = (round(c) for c in js(driver, f"pavnav.toScreen({q[0, k, 0]}, {q[0, k, 1]})"))
+            if js(driver, f"document.elementFromPoint({px}, {py}).id") != "map":
+                continue
+            tried += 1
+            hits += bool((image[py - 1 : py + 2, px - 1 : px + 2].sum(axis=2) < 3 * 160).any())
+        assert tried > 100 and hits == tried

@@ -431,9 +431,12 @@ class LiveRun(_Source):
         self._set(None, self._status())
 
     # -- the simulation thread -------------------------------------------------------------------
-    def _anchor(self) -> None:
+    def _anchor(self, *, rate: bool = True) -> None:
+        """Pace from now (and, with `rate`, measure the real-time factor from now)."""
         self._anchor_wall = _time.perf_counter()
         self._anchor_sim = self._state.time
+        if rate:
+            self._rate_mark = (self._anchor_wall, self._anchor_sim)
 
     def step_once(self) -> None:
         """While paused, simulate one step (and stay paused); while running, pause."""
@@ -485,7 +488,7 @@ class LiveRun(_Source):
                 due = self._anchor_wall + (self._state.time - self._anchor_sim) / self._speed
                 wait = due - _time.perf_counter()
                 if wait < -MAX_LAG:  # fallen behind (a slow step): carry on from now, do not race
-                    self._anchor()
+                    self._anchor(rate=False)
                     return
                 if wait <= 0:
                     return

@@ -1,0 +1,24 @@
+"""Tests of evaluation.viewer_benchmark (without the browser part, which the viewer's browser tests cover)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from evaluation import viewer_benchmark
+from flocking.vehicles import PAV
+
+
+def test_crowd_is_n_pavs_with_the_safety_layer():
+    sc = viewer_benchmark.crowd(50)
+    start = sc.start()
+    assert start.n == 50 and sc.pipeline.safety is not None and sc.params.max_accel < np.inf
+    gaps = np.hypot(*(start.positions[:, None] - start.positions[None]).transpose(2, 0, 1))
+    np.fill_diagonal(gaps, np.inf)
+    assert gaps.min() > 1.5 * sc.params.d > 2 * PAV.protected_radius  # no loss of separation at the start
+    np.testing.assert_allclose(sc.routes.lengths, 40_000.0)
+
+
+def test_main_prints_the_costs(capsys):
+    assert viewer_benchmark.main(["--sizes", "30", "--repeat", "1", "--no-browser"]) == 0
+    out = capsys.readouterr().out
+    assert "load average" in out and "N=    30" in out and "x step" in out
