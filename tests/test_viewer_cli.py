@@ -66,24 +66,41 @@ def test_bad_arguments_exit_2(argv, message, capsys):
 
 
 def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):
+    pytest.importorskip("uvicorn", reason="the viewer extra (uvicorn) is not installed")
+    from websockets.sync.client import connect
+
+    from flocking.viewer import bind
+
     out = tmp_path / "run.npz"
     env = os.environ | {"PYTHONPATH": os.pathsep.join([os.getcwd(), *sys.path])}
+    taken, _ = bind()  # the port asked for is in use: the viewer says so and takes another
+    port = taken.getsockname()[1]
+    argv = ["view", "--scenario", "encounter", "--speed", "10", "--save", str(out), "--port", str(port)]
     proc = subprocess.Popen(
-        [sys.executable, "-m", "nfz", "view", "--scenario", "encounter", "--speed", "10", "--save", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
+        [sys.executable, "-m", "nfz", *argv],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
     try:
+        note = proc.stdout.readline()
+        assert f"port {port} is in use" in note, note + proc.stderr.read()
         line = proc.stdout.readline()
         assert "http://127.0.0.1:" in line, line + proc.stderr.read()
         url = line[line.index("http://") :].split()[0]
-        end = time.perf_counter() + 20
-        while json.load(urllib.request.urlopen(url + "status", timeout=5))["step"] < 8:
-            assert time.perf_counter() < end
-            time.sleep(0.1)
-        proc.send_signal(signal.SIGINT)
-        stdout, stderr = proc.communicate(timeout=20)
+        assert f":{port}/" not in url
+        with connect(url.replace("http", "ws") + "ws") as page:  # a page is open while Ctrl-C comes
+            page.recv(timeout=10)
+            end = time.perf_counter() + 20
+            while json.load(urllib.request.urlopen(url + "status", timeout=5))["step"] < 8:
+                assert time.perf_counter() < end
+                time.sleep(0.1)
+            proc.send_signal(signal.SIGINT)
+            stdout, stderr = proc.communicate(timeout=20)
     finally:
         proc.kill()
+        taken.close()
     assert proc.returncode == 0, stderr
     assert "stopping" in stdout and "saved" in stdout
     assert "Traceback" not in stderr
