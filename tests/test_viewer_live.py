@@ -1,5 +1,5 @@
-"""Tests of flocking.viewer.live: a live run flies exactly what flocking.simulate flies, pauses, steps and
-paces; a replay shows the saved frames."""
+"""Tests of flocking.viewer.live and flocking.viewer.source: a live run flies exactly what flocking.simulate
+flies, pauses, steps and paces, and takes the page's commands."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 
 import flocking
 from flocking import InvalidParameterError, InvalidTypeError, scenarios
-from flocking.viewer import LiveRun, Replay, decode_frame, parse_speed
+from flocking.viewer import LiveRun, decode_frame, parse_speed
 
 
 @pytest.fixture(scope="module")
@@ -140,43 +140,3 @@ def test_bad_arguments_raise(encounter):
         LiveRun(encounter, record_every=0)
     with pytest.raises(InvalidParameterError, match="but found nan"):
         parse_speed(float("nan"))
-    with pytest.raises(InvalidTypeError, match=r"`trajectory` must be a flocking.Trajectory"):
-        Replay(encounter)
-
-
-@pytest.fixture(scope="module")
-def saved():
-    sc = scenarios.two_streams(per_stream=3)
-    return sc, sc.run(steps=80, save_every=8)
-
-
-def test_replay_seek_shows_the_saved_frame(saved):
-    _, traj = saved
-    replay = Replay(traj, paused=True)
-    for k in (0, 5, len(traj.times) - 1):
-        replay.seek(k)
-        frame = decode_frame(replay.snapshot().frame)
-        alive = ~np.isnan(traj.positions[k, :, 0])
-        assert frame.time == traj.times[k] and replay.snapshot().status["frame"] == k
-        np.testing.assert_array_equal(frame.ids, traj.ids[alive])
-        np.testing.assert_array_equal(frame.positions, traj.positions[k, alive].astype(np.float32))
-    replay.seek(3)
-    replay.step_once()
-    assert replay.frame == 4 and replay.paused
-    with pytest.raises(InvalidParameterError, match=r"`frame` must be an integer in \[0, 10\], but found 11"):
-        replay.seek(11)
-    with pytest.raises(InvalidParameterError, match=r"but found 2.5"):
-        replay.seek(2.5)
-
-
-def test_replay_plays_to_the_end_in_order(saved):
-    _, traj = saved
-    replay = Replay(traj, speed="max")
-    seen = []
-    replay.subscribe(lambda: seen.append(replay.snapshot().status["frame"]))
-    replay.start()
-    try:
-        assert _wait(lambda: replay.frame == len(traj.times) - 1)
-    finally:
-        replay.stop()
-    assert seen == sorted(seen) and seen[-1] == len(traj.times) - 1

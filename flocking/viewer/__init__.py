@@ -25,9 +25,11 @@ from ..state import Trajectory
 from .errors import MissingExtraError, PortError, RunFileError, ViewerError
 from .files import load_run, save_run
 from .frames import LiveMetrics, decode_frame, encode_frame, flock_labels
-from .live import SPEEDS, LiveRun, Replay, Snapshot, _Source, parse_speed
+from .live import LiveRun
+from .replay import Replay
 from .scene import Scene
 from .server import Viewer, bind
+from .source import SPEEDS, Snapshot, _Source, parse_speed
 
 __all__ = [
     "SPEEDS",

@@ -27,7 +27,7 @@ from typing import Any
 from .._checks import count
 from ..errors import InvalidParameterError, InvalidTypeError
 from .errors import MissingExtraError, PortError, ViewerError
-from .live import _Source
+from .source import _Source
 
 __all__ = ["STATIC", "Viewer", "bind"]
 
