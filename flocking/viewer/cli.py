@@ -130,7 +130,16 @@ def build_scenario(args: argparse.Namespace) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run ``pavnav view``; returns the exit status (0 ok; bad input raises, and :mod:`nfz.cli` exits 2)."""
+    """Run ``pavnav view``; returns the exit status (0 ok, 130 interrupted before the server started; bad
+    input raises, and :mod:`nfz.cli` exits 2)."""
+    try:
+        return _run(args)
+    except KeyboardInterrupt:  # Ctrl-C while the scenario is built: nothing flown, nothing to save
+        print("pavnav view: interrupted", flush=True)
+        return 130
+
+
+def _run(args: argparse.Namespace) -> int:
     from . import serve
     from .server import _require
 
