@@ -3,7 +3,8 @@
 For each N, a crowd of N PAVs (:data:`flocking.vehicles.PAV` physics, its right-hand rule and safety
 filter, as the scenario builders fly them): a jittered square grid at twice the lattice distance, each PAV
 on a straight 40 km route heading east within about 10 degrees, so that the flock evolves but the run
-never ends during the measurement. Two measurements, in one process:
+never ends during the measurement; ``--dt`` sets the step (the preset's 0.25 s by default: at real time
+the simulation then makes 4 states a second, ``--dt 0.1`` 10). Two measurements, in one process:
 
 1. *server cost per frame*, timed in process, best of `repeat` rounds: the simulation step itself (the
    peer every cost is compared with), the live metrics of each step (:class:`flocking.viewer.LiveMetrics`),
@@ -35,9 +36,10 @@ from flocking.vehicles import PAV, physics
 from flocking.viewer import LiveMetrics, LiveRun, Viewer, encode_frame, flock_labels
 
 
-def crowd(n: int, *, seed: int = 0) -> Scenario:
-    """`n` PAVs on a jittered grid at twice the lattice distance, flying 40 km roughly east."""
-    params, migration = physics(PAV)
+def crowd(n: int, *, dt: float = 0.25, seed: int = 0) -> Scenario:
+    """`n` PAVs on a jittered grid at twice the lattice distance, flying 40 km roughly east, stepped at
+    `dt` (the PAV preset's 0.25 s by default)."""
+    params, migration = physics(PAV, dt=dt)
     rng = np.random.default_rng(seed)
     side = int(np.ceil(np.sqrt(n)))
     grid = np.stack(np.meshgrid(np.arange(side), np.arange(side)), axis=-1).reshape(-1, 2)[:n]
@@ -127,6 +129,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="python -m evaluation.viewer_benchmark", description=__doc__.splitlines()[0]
     )
     parser.add_argument("--sizes", type=int, nargs="*", default=[1_000, 10_000])
+    parser.add_argument("--dt", type=float, default=0.25, help="time step, s (0.25: the PAV preset's)")
     parser.add_argument("--seconds", type=float, default=8.0, help="seconds of page measurement per speed")
     parser.add_argument(
         "--repeat", type=int, default=5, help="rounds of the in-process timings; the best is kept"
@@ -137,7 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     driver = None if args.no_browser else _driver(1280, 900)
     try:
         for n in args.sizes:
-            sc = crowd(n)
+            sc = crowd(n, dt=args.dt)
             c = server_costs(sc, args.repeat)
             print(
                 f"N={n:>6}  dt={sc.params.dt} s  step {1e3 * c['step']:7.1f} ms  "

@@ -16,6 +16,7 @@ def test_crowd_is_n_pavs_with_the_safety_layer():
     np.fill_diagonal(gaps, np.inf)
     assert gaps.min() > 1.5 * sc.params.d > 2 * PAV.protected_radius  # no loss of separation at the start
     np.testing.assert_allclose(sc.routes.lengths, 40_000.0)
+    assert sc.params.dt == 0.25 and viewer_benchmark.crowd(10, dt=0.1).params.dt == 0.1
 
 
 def test_main_prints_the_costs(capsys):
