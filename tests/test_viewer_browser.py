@@ -143,12 +143,14 @@ def test_pause_stops_the_clock_and_play_resumes_it(driver, fig18):
         time.sleep(0.6)
         assert js(driver, "pavnav.status.time") == t0 == run.snapshot().status["time"]
         assert js(driver, "document.getElementById('m-time').textContent") == text0
+        assert zone_pixels_are_red(driver, run.scene, screenshot(driver)) >= 2  # paused: zones drawn
         driver.find_element(By.ID, "step").click()
         wait_for(driver, f"pavnav.frame.time > {t0}")
         assert js(driver, "pavnav.frame.time") == pytest.approx(t0 + fig18.params.dt)
         driver.find_element(By.ID, "play").click()
         wait_for(driver, f"pavnav.status.time > {t0} + 2")
         assert not js(driver, "pavnav.status.paused")
+        assert zone_pixels_are_red(driver, run.scene, screenshot(driver)) >= 2  # playing: zones drawn
         driver.find_element(By.ID, "speedmax").click()
         wait_for(driver, "pavnav.status.speed === 'max'")
         assert "active" in driver.find_element(By.ID, "speedmax").get_attribute("class")
@@ -193,6 +195,7 @@ def test_clicking_a_pav_follows_it(driver, fig18):
         assert sorted(info["neighbours"]) == sorted(served.ids[near].tolist())
         assert "speed" in driver.find_element(By.ID, "f-info").text
         image = screenshot(driver, DOCS / "viewer.png")
+        assert zone_pixels_are_red(driver, run.scene, image) >= 1  # following: zones drawn around it
         cx, cy = (round(v) for v in js(driver, "pavnav.toScreen(pavnav.view.cx, pavnav.view.cy)"))
         ring = image[cy - 13 : cy + 14, cx - 13 : cx + 14]
         blue = (ring[..., 2] > 150) & (ring[..., 0] < 90)
