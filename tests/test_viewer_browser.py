@@ -2,11 +2,12 @@
 Selenium): the page loads, agents are where the simulation has them, pause stops the clock and play
 resumes it, clicking a PAV follows it, the replay slider shows the saved frame, zones are drawn (pixel
 colours of screenshots), and a dropped connection and a second tab are handled. The README's screenshot
-(docs/viewer.png) is the one taken while following a PAV."""
+(docs/viewer.png) is the one taken while following a PAV (``PAVNAV_UPDATE_SCREENSHOT=1`` rewrites it)."""
 
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import time
 from argparse import Namespace
@@ -34,7 +35,14 @@ import flocking  # noqa: E402
 from flocking import scenarios  # noqa: E402
 from flocking.viewer import LiveRun, Replay, Scene, Viewer, cli, decode_frame  # noqa: E402
 
-DOCS = Path(__file__).resolve().parents[1] / "docs"
+README_SHOT = Path(__file__).resolve().parents[1] / "docs" / "viewer.png"
+
+
+def _update_readme_shot() -> bool:
+    """Write the README's screenshot when it is missing or PAVNAV_UPDATE_SCREENSHOT=1 (so that a test run
+    does not rewrite a committed file every time)."""
+    return not README_SHOT.is_file() or os.environ.get("PAVNAV_UPDATE_SCREENSHOT") == "1"
+
 WIDTH, HEIGHT = 1000, 760
 
 
@@ -194,7 +202,7 @@ def test_clicking_a_pav_follows_it(driver, fig18):
         near[k] = False
         assert sorted(info["neighbours"]) == sorted(served.ids[near].tolist())
         assert "speed" in driver.find_element(By.ID, "f-info").text
-        image = screenshot(driver, DOCS / "viewer.png")
+        image = screenshot(driver, README_SHOT if _update_readme_shot() else None)
         assert zone_pixels_are_red(driver, run.scene, image) >= 1  # following: zones drawn around it
         cx, cy = (round(v) for v in js(driver, "pavnav.toScreen(pavnav.view.cx, pavnav.view.cy)"))
         ring = image[cy - 13 : cy + 14, cx - 13 : cx + 14]
