@@ -84,6 +84,7 @@ def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):
         env=env,
     )
     try:
+        assert "building encounter" in proc.stdout.readline()
         note = proc.stdout.readline()
         assert f"port {port} is in use" in note, note + proc.stderr.read()
         line = proc.stdout.readline()

@@ -154,6 +154,7 @@ def _run(args: argparse.Namespace) -> int:
                 raise InvalidParameterError(f"{flag} is for a live run, not with --trajectory.")
         what: Any = args.trajectory
     else:
+        print(f"pavnav view: building {args.scenario or 'fig18'} ...", flush=True)
         what = build_scenario(args)
     serve(
         what,
