@@ -43,6 +43,7 @@ def _update_readme_shot() -> bool:
     does not rewrite a committed file every time)."""
     return not README_SHOT.is_file() or os.environ.get("PAVNAV_UPDATE_SCREENSHOT") == "1"
 
+
 WIDTH, HEIGHT = 1000, 760
 
 
