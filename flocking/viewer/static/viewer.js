@@ -8,8 +8,8 @@
                    "#17becf", "#aec7e8", "#ffbb78", "#98df8a", "#c5b0d5", "#c49c94", "#f7b6d2"];
   const S = {  // everything the page knows, readable by tests as window.pavnav
     scene: null, status: null, frame: null, view: { cx: 0, cy: 0, scale: 1 }, follow: null,
-    drawn: 0, received: 0, lead: 0, gap: 0, costs: { frame: 0, draw: 0 }, fps: 0, rxfps: 0, connected: false, errors: [], trails: new Map(),
-    dirty: true, staticKey: "",
+    drawn: 0, received: 0, fps: 0, rxfps: 0, costs: { frame: 0, draw: 0 }, connected: false, errors: [],
+    trails: new Map(), trailTime: -Infinity, lead: 0, gap: 0, dirty: true, staticKey: "",
   };
   window.pavnav = S;
   let ws = null, lastMark = performance.now(), drawnMark = 0, rxMark = 0;
@@ -59,8 +59,13 @@
     for (let k = 0; k < n; k++) f.index.set(f.ids[k], k);
     return f;
   }
+  const TRAIL_EVERY = 1.0;  // seconds of simulated time between two points of a trail
   function trailLength(n) { return n > 3000 ? 4 : 12; }
-  function addTrails(f) {
+  function addTrails(f) {  // a point per agent every TRAIL_EVERY simulated seconds, the last few kept
+    if (f.time < S.trailTime) { S.trails.clear(); S.trailTime = -Infinity; }
+    if (f.time - S.trailTime < TRAIL_EVERY) return;
+    if (f.time - S.trailTime > 2 * trailLength(f.n) * TRAIL_EVERY) S.trails.clear();  // a jump: start anew
+    S.trailTime = f.time;
     const keep = trailLength(f.n), seen = new Set();
     for (let k = 0; k < f.n; k++) {
       const id = f.ids[k];
@@ -74,7 +79,6 @@
   }
   function onFrame(buf) {
     const t0 = performance.now(), f = parse(buf);
-    if (S.frame && f.seq !== S.frame.seq + 1 && S.status && S.status.kind === "replay") S.trails.clear();
     if (S.frame && f.time > S.frame.time) S.gap = f.time - S.frame.time;
     S.frame = f; S.received++; addTrails(f); S.dirty = true;
     if (!S.viewSet && S.scene) { resetView(); S.viewSet = true; }
