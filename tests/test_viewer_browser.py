@@ -159,6 +159,8 @@ def test_pause_stops_the_clock_and_play_resumes_it(driver, fig18):
         driver.find_element(By.ID, "play").click()
         wait_for(driver, f"pavnav.status.time > {t0} + 2")
         assert not js(driver, "pavnav.status.paused")
+        trails = js(driver, "Array.from(pavnav.trails.values()).map((t) => t.length / 2)")
+        assert len(trails) == fig18.start().n and min(trails) >= 2  # a trail behind every PAV
         assert zone_pixels_are_red(driver, run.scene, screenshot(driver)) >= 2  # playing: zones drawn
         driver.find_element(By.ID, "speedmax").click()
         wait_for(driver, "pavnav.status.speed === 'max'")
