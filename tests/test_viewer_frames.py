@@ -146,17 +146,38 @@ def trajectories(draw):
 
 
 @settings(max_examples=80)
-@given(trajectories())
-def test_live_metrics_match_trajectory_metrics(traj):
-    live = LiveMetrics(len(traj.ids), protected_radius=3.0)
+@given(trajectories(), st.sampled_from([None, 4.0, 50.0]))
+def test_live_metrics_match_trajectory_metrics(traj, search_radius):
+    live = LiveMetrics(len(traj.ids), protected_radius=3.0, search_radius=search_radius)
     separation = []
     for f in range(len(traj.times)):
         alive = ~np.isnan(traj.positions[f, :, 0])
         live.update(traj.positions[f, alive], traj.ids[alive])
         separation.append(live.min_separation)
         assert live.arrived == len(traj.ids) - alive.sum()
-    np.testing.assert_array_equal(separation, metrics.min_separation(traj))
+        q = traj.positions[f, alive]
+        expected = sorted(
+            (i, j)
+            for i in range(len(q))
+            for j in range(i + 1, len(q))
+            if math.dist(q[i], q[j]) <= live.search_radius
+        )
+        assert sorted(map(tuple, live.pairs.tolist())) == expected
+    np.testing.assert_allclose(separation, metrics.min_separation(traj), rtol=1e-12)
     assert live.losses == metrics.losses_of_separation(traj, radius=3.0).count
+
+
+def test_flock_labels_with_known_pairs_are_the_same():
+    rng = np.random.default_rng(5)
+    q, p = rng.uniform(0, 60, (80, 2)), rng.normal(0, 1, (80, 2))
+    ids = np.arange(80) + 10
+    live = LiveMetrics(80, protected_radius=3.0, search_radius=8.0)
+    live.update(q, ids)
+    assert len(live.pairs) > 20
+    got = flock_labels(q, p, ids, radius=8.0, heading_tolerance=60.0, pairs=live.pairs)
+    assert got.tolist() == flock_labels(q, p, ids, radius=8.0, heading_tolerance=60.0).tolist()
+    with pytest.raises(InvalidStateError, match=r"`pairs` must be an \(m, 2\) array of rows below 80"):
+        flock_labels(q, p, ids, radius=8.0, pairs=np.array([[0, 80]]))
 
 
 def test_live_metrics_options_raise():

@@ -184,6 +184,7 @@ def flock_labels(
     *,
     radius: float,
     heading_tolerance: float = 30.0,
+    pairs: NDArray[np.intp] | None = None,
 ) -> IntArray:
     """Flocks of one frame, as :func:`flocking.metrics.flocks` finds them: agents linked when closer than
     `radius` and flying within `heading_tolerance` degrees; each agent's label is the smallest id in its
@@ -197,6 +198,9 @@ def flock_labels(
         > 0, m.
     heading_tolerance : float, keyword-only
         Degrees.
+    pairs : (m, 2) int ndarray or None, keyword-only
+        The pairs of rows within `radius` (as :meth:`scipy.spatial.cKDTree.query_pairs` finds them), when
+        already known (:attr:`LiveMetrics.pairs`); ``None`` finds them.
 
     Returns
     -------
@@ -211,7 +215,12 @@ def flock_labels(
     n = len(q)
     if n < 2:
         return np.full(n, -1, dtype=np.intp)
-    pairs = cKDTree(q).query_pairs(radius, output_type="ndarray")
+    if pairs is None:
+        pairs = cKDTree(q).query_pairs(radius, output_type="ndarray")
+    elif pairs.ndim != 2 or pairs.shape[1] != 2 or (len(pairs) and (pairs.min() < 0 or pairs.max() >= n)):
+        raise InvalidStateError(
+            f"`pairs` must be an (m, 2) array of rows below {n}, but found shape {pairs.shape}."
+        )
     norm = np.linalg.norm(p, axis=1, keepdims=True)
     unit = np.divide(p, norm, out=np.zeros_like(p), where=norm > 0)
     a, b = pairs[:, 0], pairs[:, 1]
@@ -235,6 +244,10 @@ class LiveMetrics:
         Agents at the start.
     protected_radius : float
         Pairs closer than this are in a loss of separation, > 0.
+    search_radius : float or None
+        The pairs within this radius (at least the protected radius; default the protected radius) are
+        found once per step and kept in :attr:`pairs`, for example for :func:`flock_labels` with the
+        flocking radius.
 
     Attributes
     ----------
@@ -247,11 +260,18 @@ class LiveMetrics:
     losses : int
         Losses of separation so far: a pair entering the protected radius in a step counts once, until it
         leaves it (the events of :func:`flocking.metrics.losses_of_separation` on every step).
+    pairs : (m, 2) int ndarray
+        The pairs of rows of the last state within `search_radius`.
     """
 
-    def __init__(self, n0: int, *, protected_radius: float) -> None:
+    def __init__(self, n0: int, *, protected_radius: float, search_radius: float | None = None) -> None:
         self.n0 = count("n0", n0)
         self.protected_radius = gain("protected_radius", protected_radius, positive=True, high=math.inf)
+        search = self.protected_radius if search_radius is None else search_radius
+        self.search_radius = max(
+            self.protected_radius, gain("search_radius", search, positive=True, high=math.inf)
+        )
+        self.pairs = np.zeros((0, 2), dtype=np.intp)
         self.arrived = 0
         self.min_separation = math.nan
         self.losses_now = 0
@@ -261,20 +281,22 @@ class LiveMetrics:
     def update(self, positions: FloatArray, ids: IntArray, /) -> None:
         """Take the state after a step: (n, dim) positions and (n,) ids of the agents still flying.
 
-        Time complexity: O(n log n + k) for k pairs within the protected radius.
+        Time complexity: O(n log n + m) for m pairs within the search radius.
         """
         n = len(positions)
         self.arrived = self.n0 - n
         if n < 2:
             self.min_separation, self.losses_now, self._inside = math.nan, 0, set()
+            self.pairs = np.zeros((0, 2), dtype=np.intp)
             return
         tree = cKDTree(positions)
-        self.min_separation = float(tree.query(positions, k=2)[0][:, 1].min())
-        pairs = tree.query_pairs(self.protected_radius, output_type="ndarray")
-        if len(pairs):
-            d = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
-            pairs = pairs[d < self.protected_radius]
-        a, b = ids[pairs[:, 0]], ids[pairs[:, 1]]
+        pairs = tree.query_pairs(self.search_radius, output_type="ndarray")
+        self.pairs = pairs
+        d = np.linalg.norm(positions[pairs[:, 0]] - positions[pairs[:, 1]], axis=1)
+        # the closest pair is within the search radius whenever any pair is; otherwise ask the tree
+        self.min_separation = float(d.min()) if len(d) else float(tree.query(positions, k=2)[0][:, 1].min())
+        inside_rows = pairs[d < self.protected_radius]
+        a, b = ids[inside_rows[:, 0]], ids[inside_rows[:, 1]]
         inside = set(zip(np.minimum(a, b).tolist(), np.maximum(a, b).tolist(), strict=True))
         self.losses += len(inside - self._inside)
         self.losses_now = len(inside)

@@ -90,7 +90,9 @@ class LiveRun(_Source):
         self.rng = rng
         initial = scenario.start()
         self._initial = initial
-        self.metrics = LiveMetrics(initial.n, protected_radius=scenario.protected_radius)
+        self.metrics = LiveMetrics(
+            initial.n, protected_radius=scenario.protected_radius, search_radius=self.scene.flock_radius
+        )
         self._state = initial
         self._step = 0
         self._step_budget = 0
@@ -180,6 +182,7 @@ class LiveRun(_Source):
         labels = flock_labels(
             state.positions, state.velocities, state.ids,
             radius=self.scene.flock_radius, heading_tolerance=self.scene.heading_tolerance,
+            pairs=self.metrics.pairs,  # found by the metrics of this state
         )  # fmt: skip
         flocked = labels[labels >= 0]
         self._flocks = len(np.unique(flocked))
