@@ -71,23 +71,21 @@ def _best(fn, repeat: int) -> float:
 
 
 def server_costs(sc: Scenario, repeat: int) -> dict[str, float]:
-    """Seconds per call of the step, the live metrics and publishing, on the crowd after 4 steps."""
+    """Seconds per call of the step, the live metrics and publishing (as :class:`flocking.viewer.LiveRun`
+    does them: one neighbour query within the flocking radius serves both), on the crowd after 4 steps."""
     state = simulate(sc.start(), sc.params, steps=4, pipeline=sc.pipeline, save_every=4).final
-    live = LiveMetrics(state.n, protected_radius=sc.protected_radius)
     r = float(sc.params.r)
+    live = LiveMetrics(state.n, protected_radius=sc.protected_radius, search_radius=r)
+    live.update(state.positions, state.ids)
+
+    def publish() -> bytes:
+        labels = flock_labels(state.positions, state.velocities, state.ids, radius=r, pairs=live.pairs)
+        return encode_frame(state.ids, state.positions, state.velocities, state.accelerations, labels)
+
     return {
         "step": _best(lambda: simulate(state, sc.params, steps=1, pipeline=sc.pipeline), repeat),
         "metrics": _best(lambda: live.update(state.positions, state.ids), repeat),
-        "publish": _best(
-            lambda: encode_frame(
-                state.ids,
-                state.positions,
-                state.velocities,
-                state.accelerations,
-                flock_labels(state.positions, state.velocities, state.ids, radius=r),
-            ),
-            repeat,
-        ),
+        "publish": _best(publish, repeat),
     }
 
 
