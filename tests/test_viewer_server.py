@@ -122,3 +122,35 @@ def test_missing_extra_names_it(monkeypatch):
 def test_bad_source_raises():
     with pytest.raises(InvalidTypeError, match=r"`source` must be a flocking.viewer.LiveRun or Replay"):
         Viewer(scenarios.encounter(90.0))
+
+
+def test_serve_saves_the_run_when_it_ends_and_replays_the_file(tmp_path):
+    import threading
+
+    from flocking.viewer import load_run, serve
+
+    path, said = tmp_path / "run.npz", []
+    done = threading.Event()
+    result = {}
+
+    def target():
+        result["traj"] = serve(scenarios.encounter(90.0), steps=6, speed="max", save=path, until=done,
+                               announce=said.append)  # fmt: skip
+
+    thread = threading.Thread(target=target)
+    thread.start()
+    end = time.perf_counter() + 20
+    while not path.exists() and time.perf_counter() < end:
+        time.sleep(0.05)
+    assert path.exists() and thread.is_alive()  # saved at the end of the run; still serving
+    done.set()
+    thread.join(20)
+    traj, scene = load_run(path)
+    assert traj.steps == 6 == result["traj"].steps and len(traj.times) == 7
+    assert scene.name == "encounter at 90 degrees"
+    assert any("http://127.0.0.1:" in line for line in said) and any("saved 6 steps" in line for line in said)
+    replayed = threading.Event()
+    replayed.set()  # returns at once: serving a file must at least load it and start
+    assert serve(path, until=replayed, announce=said.append) is None
+    with pytest.raises(InvalidTypeError, match="`what` must be a Scenario, a Trajectory, a saved run file"):
+        serve(42, until=replayed)
