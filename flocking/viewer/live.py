@@ -51,6 +51,16 @@ class LiveRun(_Source):
     rng : numpy.random.Generator or None, keyword-only
         For noisy sensors.
 
+    Attributes
+    ----------
+    scenario : Scenario
+    scene : Scene
+        What the page draws around the agents.
+    metrics : LiveMetrics
+        The live metrics, updated every step.
+    error : Exception or None
+        What stopped the simulation, if it failed (the server goes on and the page shows it).
+
     Raises
     ------
     InvalidTypeError
