@@ -9,6 +9,7 @@ segments are visible and which points are free.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -16,6 +17,7 @@ import shapely
 from numpy.typing import NDArray
 
 from ._filter import sure_signs
+from ._grid import BoxGrid
 from .predicates import orient2d_many
 from .validation import leaves_boundary
 from .zones import Zone
@@ -28,6 +30,10 @@ _CHUNK = 1 << 16
 #: It exceeds the rounding error of the few float operations involved a millionfold, so the filters'
 #: decisions are certain; it only costs a few more exact tests near the filters' thresholds.
 _SLACK = 1e-9
+#: A segment is compared with the rings of :attr:`Rings.ring_grid` near its box, not with every ring, when
+#: that many times the (cell, ring) incidences its box meets is below the number of rings (a measured
+#: cost ratio of the pair filters to the dense matrix ones).
+_GRID_COST = 16
 #: The float filters are used only for coordinates (relative to the map's centre) and segment lengths
 #: within these magnitudes, where nothing they compute can under- or overflow.
 _FILTER_LO, _FILTER_HI = 1e-100, 1e100
@@ -72,6 +78,20 @@ def _expand(starts: NDArray[np.intp], counts: NDArray[np.intp]) -> tuple[NDArray
     run = np.repeat(np.arange(len(counts)), counts)
     first = np.cumsum(counts) - counts
     return run, np.arange(int(counts.sum())) - first[run] + starts[run]
+
+
+@dataclass(frozen=True)
+class _Segments:
+    """Segments relative to the map's centre, as :meth:`Rings.near_rings` filters them: start ``sp``,
+    direction ``d``, length ``dl`` and its square ``dl2``, the filters' ``slack``, the endpoints' rings."""
+
+    sp: NDArray[np.float64]
+    d: NDArray[np.float64]
+    dl: NDArray[np.float64]
+    dl2: NDArray[np.float64]
+    slack: NDArray[np.float64]
+    p_own: NDArray[np.intp]
+    q_own: NDArray[np.intp]
 
 
 class Rings:
@@ -182,9 +202,12 @@ class Rings:
         except a convex ring ``p_own[k]`` / ``q_own[k]`` the segment leaves tangentially from one of its
         simple nodes (it cannot reach that ring's interior).  A segment is certainly blocked when it
         passes within a ring's inner disk, and a ring certainly missed when the segment stays out of
-        its bounding circle, both by the slack ``_SLACK`` relative to the coordinates' magnitude.
+        its bounding circle, both by the slack ``_SLACK`` relative to the coordinates' magnitude.  Only
+        the rings that :attr:`ring_grid` finds near a segment's box are compared with it.
+
+        Time complexity: O(m + c log c) for m segments and the c (segment, ring) pairs of the grid.
         """
-        m, nr = len(p), self.n_rings
+        nr = self.n_rings
         o = self.origin
         sp, sq = p - o, q - o
         d = sq - sp
@@ -195,58 +218,90 @@ class Rings:
         )
         ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
         slack = _SLACK * dl * (self.extent + mag)  # in units of the cross and dot products below
-        # cross[k, r] = d_k x (c_r - sp_k) and dot[k, r] = d_k . (c_r - sp_k), as small matrix products.
-        lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
-        lhs_dot = np.column_stack((d[:, 0], d[:, 1], -(d[:, 0] * sp[:, 0] + d[:, 1] * sp[:, 1])))
-        rhs_cross, rhs_dot = self.ring_rhs
-        radius, inner, convex = self.ring_radius, self.ring_inner, self.ring_convex
-        out_k, out_r = [], []
-        rows = max(1, _CHUNK // max(nr, 1))
-        for s in range(0, m, rows):
-            sl = slice(s, s + rows)
-            idx = np.flatnonzero(ok[sl]) + s
-            bad = np.flatnonzero(~ok[sl]) + s
-            if bad.size:  # no float filter: every ring is a candidate
-                out_k.append(np.repeat(bad, nr))
-                out_r.append(np.tile(np.arange(nr), bad.size))
-            if not idx.size:
-                continue
-            cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
-            dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
-            dli, sli, dl2i = dl[idx, None], slack[idx, None], dl2[idx, None]
-            # Through an inner disk: the line passes within it and the foot of the centre lies on the
-            # segment, both with the slack.
-            through = (cross < dli * inner - sli) & (dot > sli) & (dot < dl2i - sli)
-            hit = through.any(axis=1)
-            blocked[idx[hit]] = True
-            live = ~hit
-            idx, cross, dot, dli, sli, dl2i = (
-                idx[live],
-                cross[live],
-                dot[live],
-                dli[live],
-                sli[live],
-                dl2i[live],
-            )
-            # Near the bounding circle: the line meets it and the projection reaches it (with the slack).
-            reach = dli * radius + sli
-            far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
-            kk, rr = np.divmod(np.flatnonzero(~far), nr)
-            g = idx[kk]
-            own = ((p_own[g] == rr) | (q_own[g] == rr)) & convex[rr]
-            out_k.append(g[~own])
-            out_r.append(rr[~own])
-        if not out_k:
-            return np.empty(0, np.intp), np.empty(0, np.intp)
+        seg = _Segments(sp, d, dl, dl2, slack, p_own, q_own)
+        bad = np.flatnonzero(~ok)  # no float filter: every ring is a candidate
+        out_k, out_r = [np.repeat(bad, nr)], [np.tile(np.arange(nr), bad.size)]
+        good = np.flatnonzero(ok)
+        # Short segments: the rings whose bounding circle's box meets the segment's box (padded far beyond
+        # rounding), from the grid; long ones (whose boxes cover many cells): every ring, as matrices.
+        grid = self.ring_grid
+        pad = (2 * _SLACK * (self.extent + mag[good]))[:, None]
+        lo = np.minimum(sp[good], sq[good]) - pad
+        hi = np.maximum(sp[good], sq[good]) + pad
+        short = grid.incidences(lo, hi) * _GRID_COST < nr
+        for s in range(0, int(short.sum()), _CHUNK):
+            sl = slice(s, s + _CHUNK)
+            kk, rr = grid.pairs(lo[short][sl], hi[short][sl])
+            k, r = self._near_pairs(good[short][sl][kk], rr, seg, blocked)
+            out_k.append(k)
+            out_r.append(r)
+        k, r = self._near_dense(good[~short], seg, blocked)
+        out_k.append(k)
+        out_r.append(r)
         k, r = np.concatenate(out_k), np.concatenate(out_r)
         live = ~blocked[k]
         return k[live], r[live]
 
+    def _near_dense(
+        self, long: NDArray[np.intp], seg: _Segments, blocked: NDArray[np.bool_]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """The filters of :meth:`_near_pairs` for segments ``long`` against every ring, as small matrix
+        products (cheaper than pairs for segments whose boxes cover much of the map)."""
+        nr, sp, d = self.n_rings, seg.sp, seg.d
+        lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
+        lhs_dot = np.column_stack((d[:, 0], d[:, 1], -(d[:, 0] * sp[:, 0] + d[:, 1] * sp[:, 1])))
+        c, one = self.ring_centre, np.ones(nr)
+        rhs_cross, rhs_dot = np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
+        radius, inner, convex = self.ring_radius, self.ring_inner, self.ring_convex
+        out_k, out_r = [np.empty(0, np.intp)], [np.empty(0, np.intp)]
+        rows = max(1, _CHUNK // max(nr, 1))
+        for s in range(0, len(long), rows):
+            idx = long[s : s + rows]
+            cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
+            dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
+            dli, sli, dl2i = seg.dl[idx, None], seg.slack[idx, None], seg.dl2[idx, None]
+            through = (cross < dli * inner - sli) & (dot > sli) & (dot < dl2i - sli)
+            hit = through.any(axis=1)
+            blocked[idx[hit]] = True
+            live = ~hit
+            idx, cross, dot, dli, sli, dl2i = (x[live] for x in (idx, cross, dot, dli, sli, dl2i))
+            reach = dli * radius + sli
+            far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
+            kk, rr = np.divmod(np.flatnonzero(~far), nr)
+            g = idx[kk]
+            own = ((seg.p_own[g] == rr) | (seg.q_own[g] == rr)) & convex[rr]
+            out_k.append(g[~own])
+            out_r.append(rr[~own])
+        return np.concatenate(out_k), np.concatenate(out_r)
+
+    def _near_pairs(
+        self, g: NDArray[np.intp], rr: NDArray[np.intp], seg: _Segments, blocked: NDArray[np.bool_]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """The float filters of :meth:`near_rings` on (segment ``g[t]``, ring ``rr[t]``) pairs: marks
+        the segments through an inner disk in ``blocked``; returns the pairs near a bounding circle."""
+        rel = self.ring_centre[rr] - seg.sp[g]
+        dg = seg.d[g]
+        # cross = d x (c - sp) and dot = d . (c - sp) for each pair.
+        cross = np.abs(dg[:, 0] * rel[:, 1] - dg[:, 1] * rel[:, 0])
+        dot = dg[:, 0] * rel[:, 0] + dg[:, 1] * rel[:, 1]
+        dli, sli, dl2i = seg.dl[g], seg.slack[g], seg.dl2[g]
+        # Through an inner disk: the line passes within it and the foot of the centre lies on the
+        # segment, both with the slack.
+        through = (cross < dli * self.ring_inner[rr] - sli) & (dot > sli) & (dot < dl2i - sli)
+        blocked[g[through]] = True
+        # Near the bounding circle: the line meets it and the projection reaches it (with the slack).
+        reach = dli * self.ring_radius[rr] + sli
+        far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
+        own = ((seg.p_own[g] == rr) | (seg.q_own[g] == rr)) & self.ring_convex[rr]
+        keep = ~far & ~own & ~blocked[g]
+        return g[keep], rr[keep]
+
     @cached_property
-    def ring_rhs(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """The (3, r) right-hand factors of the cross and dot products in :meth:`near_rings`."""
-        c, one = self.ring_centre, np.ones(self.n_rings)
-        return np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
+    def ring_grid(self) -> BoxGrid:
+        """A grid of the zone rings' bounding-circle boxes (relative to the map's centre), padded."""
+        pad = (self.ring_radius * 1e-12 + 1e-12 * self.extent)[:, None]
+        reach = self.ring_radius[:, None] + pad
+        return BoxGrid(self.ring_centre - reach, self.ring_centre + reach)
 
     @cached_property
     def vert_cols(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -1,0 +1,120 @@
+"""A uniform grid of axis-aligned boxes for vectorised box-overlap candidate queries (private).
+
+:class:`nfz._rings.Rings` asks it which zone rings a batch of segments may come near: each ring's box
+(its bounding circle's, padded) is registered in the cells it covers, and a query box collects the rings
+of the cells it covers.  Everything is numpy; no Python loop runs per box or per query.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+__all__ = ["BoxGrid"]
+
+#: A query box covering more cells than this is answered with every item (cheaper than the expansion).
+_MAX_QUERY_CELLS = 4096
+
+
+def _runs(counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """For consecutive runs of ``counts[t]`` elements: each element's run and its offset in the run."""
+    run = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    return run, np.arange(len(run)) - first[run]
+
+
+class BoxGrid:
+    """Items' boxes ``lo[i] .. hi[i]`` bucketed in a uniform grid over their union.
+
+    Parameters
+    ----------
+    lo, hi : (r, 2) float64 ndarray
+        Lower and upper corners of the items' boxes (finite, ``lo <= hi``).
+
+    Notes
+    -----
+    The cell side is chosen so that there are about four cells per item, and never smaller than the
+    median box side; the answer of :meth:`pairs` does not depend on it (only its cost does).
+
+    Time complexity: building O(r + c) for the c (cell, item) incidences; a query O(q + k + p log p) for the
+    q cells the query boxes cover, k incidences met and p candidate pairs.
+    """
+
+    def __init__(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
+        self.n_items = len(lo)
+        self.lo, self.hi = lo, hi
+        if not self.n_items:
+            self.origin, self.cell, self.shape = np.zeros(2), 1.0, (1, 1)
+            self.start = np.zeros(2, np.intp)
+            self.items = np.empty(0, np.intp)
+            return
+        origin, top = lo.min(axis=0), hi.max(axis=0)
+        span = np.maximum(top - origin, 0.0)
+        side = float(np.median(np.max(hi - lo, axis=1)))
+        area = float(max(span[0], side) * max(span[1], side))
+        cell = max(side, np.sqrt(area / (4.0 * self.n_items)))
+        if not np.isfinite(cell) or cell <= 0:
+            cell = float(max(span.max(), 1.0))
+        shape = tuple(int(s) for s in np.minimum(np.floor(span / cell) + 1, 1 << 12).astype(np.int64))
+        cell = max(cell, float(np.max(span / np.array(shape))) * (1 + 1e-12))
+        self.origin, self.cell, self.shape = origin, cell, shape
+        i0, i1 = self._cells(lo), self._cells(hi)
+        counts = np.prod(i1 - i0 + 1, axis=1)
+        item, off = _runs(counts)
+        width = (i1 - i0 + 1)[item, 0]
+        cx = i0[item, 0] + off % width
+        cy = i0[item, 1] + off // width
+        flat = cx * shape[1] + cy
+        order = np.argsort(flat, kind="stable")
+        self.items = item[order]
+        self.start = np.searchsorted(flat[order], np.arange(shape[0] * shape[1] + 1))
+
+    def _cells(self, xy: NDArray[np.float64]) -> NDArray[np.intp]:
+        """Cell indices (clamped to the grid) of points; NaN lands in cell 0."""
+        with np.errstate(invalid="ignore"):
+            c = np.floor((xy - self.origin) / self.cell)
+        c = np.nan_to_num(c, nan=0.0, posinf=1 << 30, neginf=-1)
+        return np.clip(c, 0, np.array(self.shape) - 1).astype(np.intp)
+
+    def incidences(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> NDArray[np.float64]:
+        """(m,) float: about how many (cell, item) incidences each query box ``lo[k] .. hi[k]`` meets
+        (its cells times the mean items per cell): the cost of :meth:`pairs` for it."""
+        i0, i1 = self._cells(lo), self._cells(hi)
+        per_cell = len(self.items) / (self.shape[0] * self.shape[1])
+        return np.prod(i1 - i0 + 1, axis=1) * per_cell
+
+    def pairs(
+        self, lo: NDArray[np.float64], hi: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(query, item)`` pairs, each once, for query boxes ``lo[k] .. hi[k]`` ((m, 2) each): a
+        superset of the pairs whose boxes intersect (a query box missing the grid gets no item; a huge
+        one gets every item).
+
+        Returns
+        -------
+        query, item : (p,) int ndarray
+            Sorted by query, then item.
+        """
+        m, r = len(lo), self.n_items
+        if not (m and r):
+            return np.empty(0, np.intp), np.empty(0, np.intp)
+        top = self.origin + self.cell * np.array(self.shape)
+        with np.errstate(invalid="ignore"):
+            miss = np.any((hi < self.origin) | (lo > top), axis=1)
+        i0, i1 = self._cells(lo), self._cells(hi)
+        counts = np.where(miss, 0, np.prod(i1 - i0 + 1, axis=1))
+        big = counts > _MAX_QUERY_CELLS
+        counts[big] = 0
+        q, off = _runs(counts)
+        width = (i1 - i0 + 1)[q, 0]
+        flat = (i0[q, 0] + off % width) * self.shape[1] + i0[q, 1] + off // width
+        n_in = self.start[flat + 1] - self.start[flat]
+        run, k = _runs(n_in)
+        query = q[run]
+        item = self.items[self.start[flat][run] + k]
+        wide = np.flatnonzero(big)
+        if wide.size:
+            query = np.concatenate((query, np.repeat(wide, r)))
+            item = np.concatenate((item, np.tile(np.arange(r), wide.size)))
+        key = np.unique(query.astype(np.int64) * r + item)
+        return (key // r).astype(np.intp), (key % r).astype(np.intp)
