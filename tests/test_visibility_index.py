@@ -67,7 +67,7 @@ def _near(table, p, q, p_own, q_own):
 def test_grid_and_dense_ring_filters_agree_and_are_sound(scene, scale):
     """Forcing every segment through the grid gives a ring filter that is still sound (GEOS) and that
     blocks the same segments as the dense matrix filter."""
-    start, goal, polys = scene
+    start, _, polys = scene
     polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
     table, nodes = _tables(polys)
     n = len(nodes.nodes)
@@ -81,6 +81,7 @@ def test_grid_and_dense_ring_filters_agree_and_are_sound(scene, scale):
         mp.setattr(_rings, "_GRID_COST", 0)
         grid_blocked, grid = _near(table, p, q, p_own, q_own)
     assert np.array_equal(grid_blocked, dense_blocked)
+    assert grid <= dense
     rings = [Polygon(x) for x in table.zone_rings]
     for s in range(len(p)):
         seg = LineString([p[s], q[s]])
