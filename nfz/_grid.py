@@ -36,8 +36,8 @@ class BoxGrid:
     The cell side is chosen so that there are about four cells per item, and never smaller than the
     median box side; the answer of :meth:`pairs` does not depend on it (only its cost does).
 
-    Time complexity: building O(r + c) for the c (cell, item) incidences; a query O(q + k + p log p) for the
-    q cells the query boxes cover, k incidences met and p candidate pairs.
+    Time complexity: building O(r + c) for the c (cell, item) incidences; a query O(q + k) for the q cells the
+    query boxes cover and the k incidences met.
     """
 
     def __init__(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
@@ -86,14 +86,13 @@ class BoxGrid:
     def pairs(
         self, lo: NDArray[np.float64], hi: NDArray[np.float64]
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """``(query, item)`` pairs, each once, for query boxes ``lo[k] .. hi[k]`` ((m, 2) each): a
-        superset of the pairs whose boxes intersect (a query box missing the grid gets no item; a huge
-        one gets every item).
+        """``(query, item)`` pairs, each once, for query boxes ``lo[k] .. hi[k]`` ((m, 2) each): the pairs
+        whose closed boxes intersect, and for a query box covering more than ``_MAX_QUERY_CELLS`` cells
+        every item.
 
         Returns
         -------
         query, item : (p,) int ndarray
-            Sorted by query, then item.
         """
         m, r = len(lo), self.n_items
         if not (m and r):
@@ -110,11 +109,16 @@ class BoxGrid:
         flat = (i0[q, 0] + off % width) * self.shape[1] + i0[q, 1] + off // width
         n_in = self.start[flat + 1] - self.start[flat]
         run, k = _runs(n_in)
-        query = q[run]
+        query, cell = q[run], flat[run]
         item = self.items[self.start[flat][run] + k]
+        # Each overlapping pair once: in the cell holding the lower corner of the boxes' intersection.
+        corner = self._cells(np.maximum(lo[query], self.lo[item]))
+        mine = (corner[:, 0] * self.shape[1] + corner[:, 1] == cell) & np.all(
+            (lo[query] <= self.hi[item]) & (self.lo[item] <= hi[query]), axis=1
+        )
+        query, item = query[mine], item[mine]
         wide = np.flatnonzero(big)
         if wide.size:
             query = np.concatenate((query, np.repeat(wide, r)))
             item = np.concatenate((item, np.tile(np.arange(r), wide.size)))
-        key = np.unique(query.astype(np.int64) * r + item)
-        return (key // r).astype(np.intp), (key % r).astype(np.intp)
+        return query, item

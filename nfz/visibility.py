@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._checks import as_point, check_endpoints, check_margin
 from ._rings import Rings
+from ._shadow import Pruned, Shadows
 from ._tangency import Nodes
 from .errors import NoPathError
 from .route import Route
@@ -29,6 +30,9 @@ from .validation import _sliver_exit
 from .zones import Zone, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute", "shortest_waypoints"]
+
+#: Maps with fewer nodes test every node pair (the dense path); larger ones only the pruned candidates.
+_PRUNE_MIN_NODES = 400
 
 
 class VisibilityGraph:
@@ -152,6 +156,25 @@ class VisibilityGraph:
     # Preparation
 
     def _visible_pairs(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
+        """The visibility edges: among the pruned candidates (:class:`nfz._shadow.Pruned`) on maps of
+        at least ``_PRUNE_MIN_NODES`` nodes, else among all pairs (:meth:`_visible_pairs_dense`)."""
+        self._pruned = None
+        n = len(self.nodes)
+        if n < _PRUNE_MIN_NODES or not Shadows(self._rings).usable:
+            return self._visible_pairs_dense()
+        self._pruned = Pruned(self._nodes, self._rings)
+        i, j = self._pruned.pairs
+        src = self.nodes
+        tangent = self._nodes.tangent_at(src[i], j) & self._nodes.tangent_at(src[j], i)
+        i, j = i[tangent], j[tangent]
+        owner = self._nodes.owner
+        seen = self._rings.visible(self.nodes[i], self.nodes[j], owner[i], owner[j])
+        i, j = i[seen], j[seen]
+        w = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
+        return (i, j), w
+
+    def _visible_pairs_dense(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
+        """The visibility edges among all node pairs (O(n^2) tangency matrix): the reference path."""
         n = len(self.nodes)
         if n >= 2:
             t = self._nodes.tangent_rows(self.nodes)
@@ -201,6 +224,8 @@ class VisibilityGraph:
         cand[0, np.all(self.nodes == start, axis=1)] = False
         cand[1, np.all(self.nodes == goal, axis=1)] = False
         cs, cg = np.flatnonzero(cand[0]), np.flatnonzero(cand[1])
+        if self._pruned is not None:  # drop the nodes certainly shadowed from an endpoint
+            cs, cg = cs[self._pruned.from_point(start, cs)], cg[self._pruned.from_point(goal, cg)]
         p = np.concatenate(
             (start[None], np.broadcast_to(start, (len(cs), 2)), np.broadcast_to(goal, (len(cg), 2)))
         )

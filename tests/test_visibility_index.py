@@ -5,17 +5,19 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import event, given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 from shapely.geometry import LineString, Polygon
 
 import nfz
-from nfz import _rings
+from nfz import _rings, orient2d, visibility
 from nfz._grid import BoxGrid
 from nfz._rings import Rings
+from nfz._shadow import BINS, Shadows, exit_radii
 from nfz._tangency import Nodes
 
+from .helpers import oracle_route_ok, oracle_shortest_length, validate_path
 from .strategies import scenes
 
 BOXES = st.integers(1, 40).flatmap(
@@ -104,3 +106,130 @@ def test_grid_path_keeps_the_prepared_graph():
         mp.setattr(_rings, "_GRID_COST", 0)
         grid = nfz.VisibilityGraph(polys)
     assert np.array_equal(grid.edges, dense.edges)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Candidate pruning (nfz._shadow): sound against GEOS, and the same graph and routes as the dense path
+
+
+def _pruned(polys, **options):
+    """A VisibilityGraph that takes the pruned path however small the map."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(visibility, "_PRUNE_MIN_NODES", 0)
+        vg = nfz.VisibilityGraph(polys, **options)
+    assert vg._pruned is not None
+    return vg
+
+
+def _brute_edges(vg, polys):
+    """Node pairs tangent at both (simple) ends whose segment meets no zone interior (GEOS relate)."""
+    _, nodes = _tables(polys)
+    v, pv, nv = vg.nodes, nodes.prev, nodes.next
+    simple = nodes.simple
+
+    def tangent(i, j):
+        return not simple[j] or orient2d(v[i], v[j], pv[j]) * orient2d(v[i], v[j], nv[j]) >= 0
+
+    want = set()
+    for i in range(len(v)):
+        for j in range(i + 1, len(v)):
+            if tangent(i, j) and tangent(j, i):
+                seg = LineString([v[i], v[j]])
+                if not any(seg.relate_pattern(p, "T********") for p in polys):
+                    want.add((i, j))
+    return want
+
+
+@settings(max_examples=40, deadline=None)
+@given(scenes(max_zones=6), st.sampled_from([1.0, 1e5, 2.0**-30]), st.sampled_from([0, 10**4]))
+def test_pruned_graph_is_every_visible_bitangent(scene, scale, offset):
+    """With pruning forced on, the edges are exactly the visible bitangent pairs (brute force, GEOS)."""
+    _, _, polys = scene
+    polys = [Polygon((np.asarray(p.exterior.coords) + offset) * scale) for p in polys]
+    vg = _pruned(polys)
+    assert {tuple(e) for e in vg.edges.tolist()} == _brute_edges(vg, polys)
+
+
+@settings(max_examples=30, deadline=None)
+@given(scenes(max_zones=5))
+def test_pruned_queries_give_the_oracle_length(scene):
+    start, goal, polys = scene
+    route = _pruned(polys).shortest_path(start, goal)
+    validate_path(route, start, goal)
+    assert oracle_route_ok(route.waypoints, polys)
+    assert route.length == pytest.approx(oracle_shortest_length(start, goal, polys), rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    scenes(max_zones=6), st.lists(st.tuples(st.floats(-90, 90), st.floats(-90, 90)), min_size=1, max_size=8)
+)
+def test_shadowed_segments_are_blocked(scene, points):
+    """A segment from a free point in a bin of finite shadow radius, longer than that radius, meets a
+    zone interior (GEOS relate)."""
+    _, _, polys = scene
+    union = shapely.union_all(polys)
+    pts = np.array([p for p in points if not union.intersects(shapely.Point(p))], float).reshape(-1, 2)
+    rings, _ = _tables(polys)
+    shadows = Shadows(rings)
+    if not (shadows.usable and len(pts)):
+        return
+    rel = pts - rings.origin
+    radii = shadows.radii(rel, np.ones((len(pts), BINS), bool), np.full((len(pts), BINS), np.inf))
+    rng = np.random.default_rng(0)
+    width = 2 * np.pi / BINS
+    event("shadowed bins" if np.isfinite(radii).any() else "no shadowed bin")
+    for k, b in zip(*np.nonzero(np.isfinite(radii)), strict=True):
+        for theta in (b * width, (b + 1) * width, (b + rng.uniform()) * width):
+            end = pts[k] + float(radii[k, b]) * np.array([np.cos(theta), np.sin(theta)])
+            seg = LineString([pts[k], end])
+            assert any(seg.relate_pattern(p, "T********") for p in polys), (k, b)
+
+
+@settings(max_examples=40)
+@given(arrays(np.float64, (5, 2), elements=st.floats(-50, 50)), st.floats(0, 2 * np.pi, exclude_max=True))
+def test_exit_radii_bound_the_box_in_each_bin(points, theta):
+    """No point of the box lies farther in a bin than its exit radius (brute force along a ray)."""
+    lo, hi = np.array([-50.0, -50.0]), np.array([50.0, 50.0])
+    bound = exit_radii(points, lo, hi)
+    b = int(theta // (2 * np.pi / BINS)) % BINS
+    d = np.array([np.cos(theta), np.sin(theta)])
+    for k, p in enumerate(points):
+        ts = [(e - p[i]) / d[i] for i in (0, 1) for e in (lo[i], hi[i]) if abs(d[i]) > 1e-12]
+        t = min(x for x in ts if x >= 0)
+        assert t <= bound[k, b]
+
+
+def _random_map(seed, k, *, spread=400.0):
+    """``k`` disjoint circles and stars (seeded)."""
+    rng = np.random.default_rng(seed)
+    polys = []
+    while len(polys) < k:
+        c, r = rng.uniform(0, spread, 2), rng.uniform(5, 20)
+        n = int(rng.integers(5, 14))
+        t = np.sort(rng.uniform(0, 2 * np.pi, n))
+        radii = r * (np.ones(n) if len(polys) % 2 else rng.uniform(0.4, 1.0, n))
+        p = Polygon(np.column_stack((c[0] + radii * np.cos(t), c[1] + radii * np.sin(t))))
+        if len(polys) % 2:
+            p = p.convex_hull
+        if p.is_valid and p.area > 1 and not any(p.intersects(o) for o in polys):
+            polys.append(p)
+    return polys, rng
+
+
+@pytest.mark.parametrize(("seed", "margin"), [(1, 0.0), (2, 3.0)])
+def test_pruned_and_dense_paths_agree_on_generated_maps(monkeypatch, seed, margin):
+    """Identical edges, and identical route lengths for random queries, on a map of 150 zones."""
+    polys, rng = _random_map(seed, 150)
+    monkeypatch.setattr(visibility, "_PRUNE_MIN_NODES", 10**9)
+    dense = nfz.VisibilityGraph(polys, margin=margin)
+    pruned = _pruned(polys, margin=margin)
+    assert dense._pruned is None
+    assert np.array_equal(pruned.edges, dense.edges)
+    assert len(pruned._pruned.pairs[0]) < len(dense.nodes) ** 2 / 20  # the pruning prunes
+    union = shapely.union_all(polys).buffer(margin * 1.01)
+    ends = [p for p in rng.uniform(-20, 420, (80, 2)) if not union.intersects(shapely.Point(p))]
+    for a, b in zip(ends[::2], ends[1::2], strict=False):
+        want, got = dense.shortest_path(a, b), pruned.shortest_path(a, b)
+        assert got.length == want.length
+        assert np.array_equal(got.waypoints, want.waypoints)

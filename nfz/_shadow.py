@@ -1,0 +1,393 @@
+"""Shadow radii: how far a point can see in each direction before a zone certainly blocks the view
+(private, the candidate pruning of :class:`nfz.VisibilityGraph`).
+
+The directions around a point are cut into ``BINS`` equal angular bins.  Each zone ring whose centre lies
+strictly inside it has an *inner disk* (:attr:`nfz._rings.Rings.ring_inner`, strictly inside the ring).
+A disk of centre ``c`` and radius ``rho`` at distance ``d`` from a point ``v`` blocks every segment from
+``v`` whose direction is within ``asin(rho / d)`` of the direction of ``c`` and whose length is at least
+``d``: the foot of ``c`` on that segment lies on the segment and strictly inside the disk.  When the union
+of such angular intervals of the disks within distance ``r`` covers a whole bin, every segment from ``v``
+in that bin longer than ``r`` is blocked: ``r`` is the bin's *shadow radius*.  A node pair farther apart
+than the shadow radius of either end (in the bin of the other) is therefore never an edge, and pruning it
+is exact.  Angles and distances are compared with slacks (1e-9 radians, relative 1e-9) far above their
+rounding errors, and only for point pairs farther apart than ``1e-4`` of the map's extent, so every
+pruning decision is certain; everything not pruned goes to the exact visibility test.
+
+Candidate pairs are enumerated without looking at all ``n^2`` pairs: for each of ``WEDGES`` coarse
+direction wedges, the points that need it (whose tangent directions meet it) query a k-d tree of the
+points that need the opposite wedge, for those inside a thin box around the wedge up to their shadow
+radius (capped by where the wedge leaves the nodes' bounding box).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from ._rings import _FILTER_HI, _FILTER_LO, Rings
+
+__all__ = ["BINS", "WEDGES", "Shadows"]
+
+#: Angular bins of the shadow radii.
+BINS = 256
+#: Coarse wedges of the candidate enumeration (each ``BINS // WEDGES`` bins).
+WEDGES = 64
+_W = 2 * np.pi / BINS
+_TWO_PI = 2 * np.pi
+#: Angular slack (radians) and relative distance slack of every pruning decision.
+_ANGLE_SLACK = 1e-9
+_REL_SLACK = 1e-9
+#: Point pairs closer than this fraction of the map's extent are never pruned (angles lose accuracy).
+_NEAR = 1e-4
+#: A convex ring's own angular extent is used only from points closer to its centre than this many
+#: times its bounding radius (farther away its inner disk hides nearly as much, at a fraction of the cost).
+_POLYGON_REACH = 4.0
+#: Shadow radii are searched up to this many times the median spacing of the zone centres; a bin still
+#: open there stays open (its pairs are then left to the exact test).
+_MAX_SEARCH = 8.0
+#: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
+#: than the distance its cover needs).
+_GROWTH = 1.5
+
+
+def _runs(counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """For consecutive runs of ``counts[t]`` elements: each element's run and its offset in the run."""
+    run = np.repeat(np.arange(len(counts)), counts)
+    first = np.cumsum(counts) - counts
+    return run, np.arange(len(run)) - first[run]
+
+
+def _flatten(lists: list[list[int]] | NDArray[np.object_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """k-d tree ball answers as (query, item) arrays."""
+    lens = np.fromiter(map(len, lists), np.intp, count=len(lists))
+    items = np.fromiter(itertools.chain.from_iterable(lists), np.intp, count=int(lens.sum()))
+    return np.repeat(np.arange(len(lists)), lens), items
+
+
+def _angle(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Directions of vectors in ``[0, 2 pi)``."""
+    return np.mod(np.arctan2(v[:, 1], v[:, 0]), _TWO_PI)
+
+
+def _bins_of(theta: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """The bins of directions ``theta`` pushed back and forth by the angular slack (equal unless
+    ``theta`` lies near a bin edge)."""
+    lo = np.floor((theta - _ANGLE_SLACK) / _W).astype(np.intp) % BINS
+    hi = np.floor((theta + _ANGLE_SLACK) / _W).astype(np.intp) % BINS
+    return lo, hi
+
+
+class Shadows:
+    """The occluders of a map (its rings' inner disks) for shadow radii of points.
+
+    Parameters
+    ----------
+    rings : Rings
+        The map's ring tables.
+
+    Attributes
+    ----------
+    usable : bool
+        Whether the float filters apply (the map's extent is within their range and it has disks); if
+        not, nothing may be pruned.
+    """
+
+    def __init__(self, rings: Rings) -> None:
+        self.rings = rings
+        nr = rings.n_rings
+        self.usable = bool(nr) and _FILTER_LO < getattr(rings, "extent", 0.0) < _FILTER_HI
+        if not self.usable:
+            return
+        self.extent = rings.extent
+        # Occluders: every ring's inner disk (when not tiny) and every convex ring itself.
+        disk = rings.ring_inner > _NEAR * self.extent
+        self.disk = np.flatnonzero(disk)
+        self.centre = rings.ring_centre
+        self.radius = np.where(disk, rings.ring_inner * (1 - 1e-7), 0.0)
+        self.verts = rings.verts[: rings.n_zone_edges] - rings.origin
+        self.off, self.len = rings.ring_off, rings.ring_len
+        self.outer = rings.ring_radius
+        self.star = self._star_shaped(rings)
+        self.usable = bool(disk.any() or self.star.any())
+        if self.usable:
+            self.tree = cKDTree(self.centre)
+            self.spacing = (
+                float(np.median(self.tree.query(self.centre, k=2)[0][:, 1]))
+                if len(self.centre) > 1
+                else self.extent
+            )
+
+    def _star_shaped(self, rings: Rings) -> NDArray[np.bool_]:
+        """(r,) bool: rings certainly star-shaped about their centre (every edge turns clearly left
+        seen from it, by a relative margin far above rounding): the union of the triangles fanning from
+        the centre to the ring's edges is then the zone."""
+        v, c = self.verts, self.centre[rings.vring[: rings.n_zone_edges]]
+        w = v[rings.vnext[: rings.n_zone_edges]]
+        a, b = v - c, w - c
+        det = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+        sure = det > 1e-6 * np.hypot(a[:, 0], a[:, 1]) * np.hypot(b[:, 0], b[:, 1])
+        return np.minimum.reduceat(sure, self.off) if len(self.off) else np.empty(0, bool)
+
+    def _intervals(
+        self, points: NDArray[np.float64], pt: NDArray[np.intp], ring: NDArray[np.intp], r: float
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
+        """Angular intervals ``(point, start, half-width)`` blocked beyond distance ``r`` from
+        ``points[pt[t]]`` by ring ``ring[t]`` (centre within ``r``): its inner disk's, and for a ring
+        star-shaped about its centre and wholly within ``r`` its own angular extent, both shrunk by the
+        slack."""
+        rel = self.centre[ring] - points[pt]
+        d = np.hypot(rel[:, 0], rel[:, 1])
+        phi = _angle(rel)
+        # Inner disks: the segments from the point within asin(radius / d) of the centre's direction
+        # and at least d long pass through the disk.
+        far = d > self.radius[ring] * (1 + 1e-6)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            half = np.where(far, np.arcsin(np.minimum(self.radius[ring] / d, 1.0)), 0.0) - _ANGLE_SLACK
+        out_pt, out_mid, out_half = [pt], [phi], [half]
+        # Star-shaped rings: every fan triangle (centre, edge) holds the centre's direction in its angular
+        # extent, so a ray strictly inside the extent of the vertices is strictly inside one triangle's
+        # (or runs along a fan edge through the interior) and enters the zone before the farthest vertex.
+        cv = np.flatnonzero(self.star[ring] & (d > 0) & (d < _POLYGON_REACH * self.outer[ring]))
+        if cv.size:
+            run, k = _runs(self.len[ring[cv]])
+            vert = self.off[ring[cv]][run] + k
+            base = rel[cv][run]
+            w = self.verts[vert] - points[pt[cv]][run]
+            a = np.arctan2(
+                base[:, 0] * w[:, 1] - base[:, 1] * w[:, 0], base[:, 0] * w[:, 0] + base[:, 1] * w[:, 1]
+            )
+            first = np.cumsum(self.len[ring[cv]]) - self.len[ring[cv]]
+            amin, amax = np.minimum.reduceat(a, first), np.maximum.reduceat(a, first)
+            dmax = np.maximum.reduceat(np.hypot(w[:, 0], w[:, 1]), first)
+            ok = (np.maximum(dmax, d[cv]) * (1 + 1e-6) < r) & (amax - amin < np.pi - 1e-6)
+            cv, amin, amax = cv[ok], amin[ok], amax[ok]
+            out_pt.append(pt[cv])
+            out_mid.append(phi[cv] + 0.5 * (amin + amax))
+            out_half.append(0.5 * (amax - amin) - _ANGLE_SLACK)
+        pt, mid, half = np.concatenate(out_pt), np.concatenate(out_mid), np.concatenate(out_half)
+        good = half > 0
+        return pt[good], mid[good], half[good]
+
+    def radii(
+        self, points: NDArray[np.float64], needed: NDArray[np.bool_], cap: NDArray[np.float64]
+    ) -> NDArray[np.float32]:
+        """Shadow radii of ``points`` (relative to the map's centre, (m, 2)) in every bin.
+
+        Parameters
+        ----------
+        points : (m, 2) float64 ndarray
+        needed : (m, BINS) bool ndarray
+            The bins that matter for each point; the others may be left infinite.
+        cap : (m, BINS) float64 ndarray
+            Stop growing a point's search once its uncovered needed bins all have ``cap <= r``.
+
+        Returns
+        -------
+        (m, BINS) float32 ndarray
+            Each bin's shadow radius, rounded up; ``inf`` where no disk within reach covers it.
+
+        Time complexity: O(p log p) for the p (point, disk) pairs within the final search radii.
+        """
+        m = len(points)
+        out = np.full((m, BINS), np.inf, np.float32)
+        if not (self.usable and m):
+            return out
+        todo = np.arange(m)
+        r = 0.5 * self.spacing
+        while todo.size and r < _MAX_SEARCH * self.spacing:
+            pt, ring = _flatten(self.tree.query_ball_point(points[todo], r, return_sorted=False))
+            pt, phi, half = self._intervals(points[todo], pt, ring, r)
+            if not pt.size:
+                r *= _GROWTH
+                continue
+            lo = np.mod(phi - half, _TWO_PI)
+            hi = lo + 2 * half
+            wrap = hi > _TWO_PI
+            pt = np.concatenate((pt, pt[wrap]))
+            lo = np.concatenate((lo, np.zeros(int(wrap.sum()))))
+            hi = np.concatenate((np.minimum(hi, _TWO_PI), hi[wrap] - _TWO_PI))
+            # The union of each point's intervals: sort by start; a new run starts past the running end.
+            order = np.lexsort((lo, pt))
+            pt, lo, hi = pt[order], lo[order], hi[order]
+            shift = pt * 8.0  # groups apart: every interval lies in [0, 2 pi]
+            reach = np.maximum.accumulate(hi + shift) - shift
+            start = np.ones(len(pt), bool)
+            start[1:] = (pt[1:] != pt[:-1]) | (lo[1:] > reach[:-1])
+            s = np.flatnonzero(start)
+            e = np.append(s[1:], len(pt)) - 1
+            b0 = np.ceil((lo[s] + _ANGLE_SLACK) / _W).astype(np.intp)
+            b1 = np.floor((reach[e] - _ANGLE_SLACK) / _W).astype(np.intp) - 1
+            run, k = _runs(np.maximum(b1 - b0 + 1, 0))
+            rows, cols = todo[pt[s][run]], (b0[run] + k) % BINS
+            out[rows, cols] = np.minimum(out[rows, cols], np.float32(r * (1 + 1e-6)))
+            open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > r)
+            todo = todo[open_.any(axis=1)]
+            r *= _GROWTH
+        return out
+
+
+def exit_radii(
+    points: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """(m, BINS): for points inside the box ``lo .. hi``, an upper bound on the distance to any point of
+    the box in each bin (the farthest of the bin's two edge rays' exits and the box corners in it)."""
+    m = len(points)
+    out = np.zeros((m, BINS))
+    x, y = points[:, 0], points[:, 1]
+    for edge in range(BINS):
+        c, s = np.cos(edge * _W), np.sin(edge * _W)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            tx = (hi[0] - x) / c if c > 0 else ((lo[0] - x) / c if c < 0 else np.full(m, np.inf))
+            ty = (hi[1] - y) / s if s > 0 else ((lo[1] - y) / s if s < 0 else np.full(m, np.inf))
+        t = np.minimum(tx, ty)
+        out[:, edge] = np.maximum(out[:, edge], t)
+        out[:, edge - 1] = np.maximum(out[:, edge - 1], t)
+    rows = np.arange(m)
+    for cx in (lo[0], hi[0]):
+        for cy in (lo[1], hi[1]):
+            rel = np.array([cx, cy]) - points
+            d = np.hypot(rel[:, 0], rel[:, 1])
+            for b in _bins_of(_angle(rel)):
+                out[rows, b] = np.maximum(out[rows, b], d)
+    return out * (1 + 1e-6) + 1e-9 * float(np.abs(np.concatenate((lo, hi))).max())
+
+
+def _wedge_of_cones(
+    v: NDArray[np.float64], prev: NDArray[np.float64], nxt: NDArray[np.float64], extent: float
+) -> NDArray[np.bool_]:
+    """(n, BINS): the bins meeting the directions in which a line through node ``v`` is tangent at it
+    (between ``v - prev`` and ``nxt - v``, the smaller way round, and the opposite cone), widened by a
+    slack; every bin where the neighbours are too close to ``v`` for accurate angles."""
+    n = len(v)
+    u1, u2 = v - prev, nxt - v
+    cross = u1[:, 0] * u2[:, 1] - u1[:, 1] * u2[:, 0]
+    dot = u1[:, 0] * u2[:, 0] + u1[:, 1] * u2[:, 1]
+    delta = np.arctan2(cross, dot)
+    first = np.where(delta >= 0, _angle(u1), _angle(u2))
+    width = np.abs(delta)
+    out = np.zeros((n, BINS), bool)
+    for turn in (0.0, np.pi):
+        a = first + turn - 1e-7
+        b0 = np.floor(a / _W).astype(np.intp)
+        b1 = np.floor((a + width + 2e-7) / _W).astype(np.intp)
+        run, k = _runs(b1 - b0 + 1)
+        out[run, (b0[run] + k) % BINS] = True
+    short = np.minimum(np.hypot(u1[:, 0], u1[:, 1]), np.hypot(u2[:, 0], u2[:, 1])) < 1e-6 * extent
+    out[short] = True
+    return out
+
+
+def _check_pairs(
+    i: NDArray[np.intp],
+    j: NDArray[np.intp],
+    pi: NDArray[np.float64],
+    pj: NDArray[np.float64],
+    ri: NDArray[np.float32],
+    rj: NDArray[np.float32] | None,
+    extent: float,
+) -> NDArray[np.bool_]:
+    """Pairs ``(pi[t], pj[t])`` not pruned: closer than ``_NEAR`` of the extent, or within the shadow
+    radii ``ri[i]`` (of ``pi``, towards ``pj``) and ``rj[j]`` (of ``pj``, towards ``pi``)."""
+    rel = pj - pi
+    dist = np.hypot(rel[:, 0], rel[:, 1])
+    theta = _angle(rel)
+    b1, b2 = _bins_of(theta)
+    keep = dist * (1 - _REL_SLACK) <= np.maximum(ri[i, b1], ri[i, b2])
+    if rj is not None:
+        c1, c2 = _bins_of(np.mod(theta + np.pi, _TWO_PI))
+        keep &= dist * (1 - _REL_SLACK) <= np.maximum(rj[j, c1], rj[j, c2])
+    return keep | (dist < _NEAR * extent)
+
+
+class Pruned:
+    """The candidate node pairs of a map: a superset of its visibility edges, found without looking at
+    every pair.
+
+    Parameters
+    ----------
+    nodes : Nodes
+        The map's node table.
+    rings : Rings
+        Its ring tables.
+
+    Attributes
+    ----------
+    pairs : (2, c) int ndarray
+        Candidate node pairs ``i < j``, each once, tangent at both ends by the float directions (with
+        slack), not shadowed at either end.
+    radii : (n, BINS) float32 ndarray
+        The nodes' shadow radii.
+    """
+
+    def __init__(self, nodes, rings: Rings) -> None:
+        self.shadows = Shadows(rings)
+        self.origin = rings.origin
+        self.extent = self.shadows.extent
+        p = nodes.nodes - self.origin
+        self.points = p
+        n = len(p)
+        needed = _wedge_of_cones(p, nodes.prev - self.origin, nodes.next - self.origin, self.extent)
+        needed[~nodes.simple] = True
+        self.box = (p.min(axis=0), p.max(axis=0))
+        cap = exit_radii(p, *self.box).astype(np.float32)
+        self.radii = self.shadows.radii(p, needed, cap)
+        reach = np.where(needed, np.minimum(self.radii, cap), 0.0).astype(np.float32)
+        per = BINS // WEDGES
+        need_w = needed.reshape(n, WEDGES, per).any(axis=2)
+        reach_w = reach.reshape(n, WEDGES, per).max(axis=2)
+        found_i, found_j = [], []
+        half = np.pi / WEDGES
+        t = np.tan(half) * (1 + 1e-6) + 1e-9
+        scale = 1.0 / (2.0 * t)
+        pad = 1e-9 * self.extent * max(1.0, scale)
+        for w in range(WEDGES):
+            q = np.flatnonzero(need_w[:, w] & (reach_w[:, w] > 0))
+            tgt = np.flatnonzero(need_w[:, (w + WEDGES // 2) % WEDGES])
+            if not (q.size and tgt.size):
+                continue
+            phi = (w + 0.5) * 2 * half
+            e, f = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
+            frame = np.column_stack((p @ e, (p @ f) * scale))
+            tree = cKDTree(frame[tgt])
+            reach_q = reach_w[q, w].astype(np.float64) * (1 + 1e-6) + pad
+            # Queries grouped by radius (within a factor 2), each group one sparse distance matrix.
+            group = np.floor(np.log2(np.maximum(reach_q, 1e-300))).astype(np.int64)
+            found_a, found_b = [], []
+            for g in np.unique(group):
+                sel = np.flatnonzero(group == g)
+                r = float(reach_q[sel].max()) * 0.5
+                centre = frame[q[sel]] + np.array([r, 0.0])
+                pairs = cKDTree(centre).sparse_distance_matrix(tree, r + pad, p=np.inf, output_type="ndarray")
+                found_a.append(sel[pairs["i"]])
+                found_b.append(pairs["j"])
+            a, b = np.concatenate(found_a), np.concatenate(found_b)
+            i, j = q[a], tgt[b]
+            keep = (i != j) & _check_pairs(i, j, p[i], p[j], self.radii, self.radii, self.extent)
+            found_i.append(i[keep])
+            found_j.append(j[keep])
+        near = cKDTree(p).query_pairs(2 * _NEAR * self.extent, output_type="ndarray")
+        i = np.concatenate([*found_i, near[:, 0]])
+        j = np.concatenate([*found_j, near[:, 1]])
+        key = np.sort(np.minimum(i, j).astype(np.int64) * n + np.maximum(i, j))
+        key = key[np.append(True, key[1:] != key[:-1])] if key.size else key
+        self.pairs = np.stack((key // n, key % n)).astype(np.intp)
+
+    def from_point(self, point: NDArray[np.float64], cand: NDArray[np.intp]) -> NDArray[np.bool_]:
+        """Which nodes ``cand`` a free point (absolute coordinates) may see: not shadowed at either end."""
+        s = (point - self.origin)[None]
+        corners = np.array(
+            [
+                [x, y]
+                for x in self.box[0][:1].tolist() + self.box[1][:1].tolist()
+                for y in self.box[0][1:].tolist() + self.box[1][1:].tolist()
+            ]
+        )
+        cap = np.full((1, BINS), float(np.hypot(*(corners - s).T).max()) * (1 + 1e-6), np.float32)
+        rs = self.shadows.radii(s, np.ones((1, BINS), bool), cap)
+        zero = np.zeros(len(cand), np.intp)
+        return _check_pairs(
+            zero, cand, np.broadcast_to(s, (len(cand), 2)), self.points[cand], rs, self.radii, self.extent
+        )
