@@ -42,6 +42,8 @@ _ANGLE_SLACK = 1e-9
 _REL_SLACK = 1e-9
 #: Point pairs closer than this fraction of the map's extent are never pruned (angles lose accuracy).
 _NEAR = 1e-4
+#: Vertices of the occluding polygon kept for a convex ring (more would cost more than they hide).
+_OCCLUDER = 12
 #: A convex ring's own angular extent is used only from points closer to its centre than this many
 #: times its bounding radius (farther away its inner disk hides nearly as much, at a fraction of the cost).
 _POLYGON_REACH = 4.0
@@ -102,15 +104,13 @@ class Shadows:
         if not self.usable:
             return
         self.extent = rings.extent
-        # Occluders: every ring's inner disk (when not tiny) and every convex ring itself.
+        # Occluders: every ring's inner disk (when not tiny) and its occluding polygon (_occluders).
         disk = rings.ring_inner > _NEAR * self.extent
         self.disk = np.flatnonzero(disk)
         self.centre = rings.ring_centre
         self.radius = np.where(disk, rings.ring_inner * (1 - 1e-7), 0.0)
-        self.verts = rings.verts[: rings.n_zone_edges] - rings.origin
-        self.off, self.len = rings.ring_off, rings.ring_len
         self.outer = rings.ring_radius
-        self.star = self._star_shaped(rings)
+        self._occluders(rings)
         self.usable = bool(disk.any() or self.star.any())
         if self.usable:
             self.tree = cKDTree(self.centre)
@@ -120,16 +120,32 @@ class Shadows:
                 else self.extent
             )
 
-    def _star_shaped(self, rings: Rings) -> NDArray[np.bool_]:
-        """(r,) bool: rings certainly star-shaped about their centre (every edge turns clearly left
-        seen from it, by a relative margin far above rounding): the union of the triangles fanning from
-        the centre to the ring's edges is then the zone."""
-        v, c = self.verts, self.centre[rings.vring[: rings.n_zone_edges]]
-        w = v[rings.vnext[: rings.n_zone_edges]]
-        a, b = v - c, w - c
+    def _occluders(self, rings: Rings) -> None:
+        """Each ring's occluding polygon: the ring itself, or for a convex ring of more than ``_OCCLUDER``
+        vertices that many of its vertices evenly spaced (a convex polygon inside it), or none for a
+        larger non-convex ring; kept (``star``) when certainly star-shaped about the ring's centre
+        (every edge turns clearly left seen from it, by a relative margin far above rounding), so that
+        the triangles fanning from the centre to its edges make it up."""
+        lens, off = rings.ring_len, rings.ring_off
+        small = lens <= _OCCLUDER
+        count = np.where(small, lens, np.where(rings.ring_convex, _OCCLUDER, 0))
+        ring, k = _runs(count)
+        pick = off[ring] + np.where(small[ring], k, (k * lens[ring]) // np.maximum(count[ring], 1))
+        self.verts = rings.verts[pick] - rings.origin
+        self.len = count
+        self.off = np.cumsum(count) - count
+        nxt = np.arange(1, len(pick) + 1)
+        last = self.off + count - 1
+        nxt[last[count > 0]] = self.off[count > 0]
+        c = self.centre[ring]
+        a, b = self.verts - c, self.verts[nxt] - c
         det = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
         sure = det > 1e-6 * np.hypot(a[:, 0], a[:, 1]) * np.hypot(b[:, 0], b[:, 1])
-        return np.minimum.reduceat(sure, self.off) if len(self.off) else np.empty(0, bool)
+        star = np.zeros(len(lens), bool)
+        has = count > 0
+        if has.any():
+            star[has] = np.minimum.reduceat(sure, self.off[has])
+        self.star = star
 
     def _intervals(
         self, points: NDArray[np.float64], pt: NDArray[np.intp], ring: NDArray[np.intp], r: float

@@ -1,7 +1,8 @@
 """Run the peer planners (extremitypathfinder, pyvisgraph) on scenes from a JSON file; write their routes.
 
 Runs in the peers' own venv (see ``evaluation/planner_benchmark.py``), so it imports nothing from pavnav.
-Usage: ``python run_peers.py scenes.json out.json``.  Input: a list of ``{"k", "zones", "pairs", "box"}``;
+Usage: ``python run_peers.py scenes.json out.json [PEER ...]`` (default: both peers).
+Input: a list of ``{"k", "zones", "pairs", "box"}``;
 output: per scene and peer ``{"prepare": s, "queries": [s, ...], "routes": [[[x, y], ...] or null, ...]}``.
 """
 
@@ -60,11 +61,11 @@ def run_pyvisgraph(scene):
 
 def main() -> int:
     scenes = json.load(open(sys.argv[1]))
+    runners = {"extremitypathfinder": run_extremitypathfinder, "pyvisgraph": run_pyvisgraph}
+    peers = sys.argv[3:] or list(runners)
     out = []
     for scene in scenes:
-        out.append(
-            {"extremitypathfinder": run_extremitypathfinder(scene), "pyvisgraph": run_pyvisgraph(scene)}
-        )
+        out.append({peer: runners[peer](scene) for peer in peers})
         print(f"peers done K={scene['k']}", file=sys.stderr, flush=True)
     json.dump(out, open(sys.argv[2], "w"))
     return 0

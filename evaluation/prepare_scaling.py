@@ -1,0 +1,340 @@
+"""Preparation that scales: the visibility graph's preparation and query time against map size.
+
+Run ``python -m evaluation.prepare_scaling`` from the repository root (``--tiny`` for a seconds-long
+smoke run).
+
+Maps: random maps of K = 80 ... 5,000 disjoint zones (:func:`evaluation.scenes.random_zone`, half convex,
+half star-shaped, 6-30 vertices, radius 2-7 km) at the density of the planner benchmark's K = 80 map (the
+square's side grows as ``sqrt(K / 80)`` from 100 km; the K = 80 map is the benchmark's own), and the whole
+UK file (every one of its zones, projected to one :class:`nfz.LocalFrame` at its centroid, margin 150 m),
+with ``--pairs`` random free start/goal pairs each.  Every preparation runs in a fresh process (spawned),
+so that its peak resident memory is its own; each is timed in wall-clock and CPU seconds.
+
+Rows: ``pruned`` is :class:`nfz.VisibilityGraph` as shipped (candidate pruning by shadow radii on maps of
+at least 400 nodes); ``dense`` is its reference path (every node pair's tangency, then the same exact
+visibility test), run up to ``--dense-max-nodes``; extremitypathfinder and pyvisgraph run in their own
+venv (:func:`evaluation.planner_benchmark.ensure_peers_venv`) under a time cap of ``--peer-cap`` seconds
+per map, and are not tried on larger maps once they exceeded it.  Every pavnav route is checked exactly
+(:func:`nfz.validate_route`, margin held); ``dense`` and peer lengths are compared with ``pruned``'s.
+The machine's load average is printed with each row, since the machine may be shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import json
+import math
+import multiprocessing
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+
+import nfz
+from nfz import visibility
+
+from . import scenes
+from .planner_benchmark import PEERS_DIR, ensure_peers_venv
+from .real_maps import data_dir
+
+__all__ = ["fit_exponent", "main", "measure", "scaled_map", "uk_map"]
+
+UK_FILE = "uk_nats_eaip_20221229.geojson"
+UK_MARGIN = 150.0  # metres
+DEFAULT_ZONES = (80, 320, 1000, 2000, 5000)
+OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
+
+
+def scaled_map(k: int, pairs: int, seed: int) -> dict[str, Any]:
+    """``k`` disjoint :func:`evaluation.scenes.random_zone` zones (alternately convex and star-shaped) in a
+    square of side ``100 km * sqrt(k / 80)``, and ``pairs`` free start/goal pairs; for ``k = 80`` the
+    zones of :func:`evaluation.scenes.random_map` (same draws), in general the same density.
+
+    Returns the scene dict ``{"name", "k", "zones", "pairs", "margin", "side"}``.
+    """
+    rng = np.random.default_rng(seed)
+    side = scenes.SIDE * math.sqrt(k / 80)
+    cell = 15e3  # > the largest zone's diameter: a new zone can only meet zones in the 3 x 3 cells around
+    grid: dict[tuple[int, int], list[shapely.Polygon]] = {}
+    zones: list[shapely.Polygon] = []
+    while len(zones) < k:
+        z = scenes.random_zone(rng, convex=len(zones) % 2 == 0, side=side)
+        cx, cy = (int(c // cell) for c in z.centroid.coords[0])
+        near = [o for i in (-1, 0, 1) for j in (-1, 0, 1) for o in grid.get((cx + i, cy + j), [])]
+        if not any(z.intersects(o) for o in near):
+            zones.append(z)
+            grid.setdefault((cx, cy), []).append(z)
+    tree = shapely.STRtree(zones)
+    ends: list[list[float]] = []
+    while len(ends) < 2 * pairs:
+        p = rng.uniform(0, side, size=2)
+        if not len(tree.query(shapely.Point(p), predicate="intersects")):
+            ends.append(p.tolist())
+    return {
+        "name": f"random K={k}",
+        "k": k,
+        "side": side,
+        "margin": 0.0,
+        "zones": [np.asarray(z.exterior.coords)[:-1].tolist() for z in zones],
+        "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(pairs)],
+    }
+
+
+def uk_map(pairs: int, seed: int) -> dict[str, Any] | None:
+    """Every zone of the UK file in one local frame at its centroid (margin 150 m), with ``pairs`` random
+    start/goal pairs clear of every zone by twice the margin; None when the file is absent."""
+    path = data_dir() / UK_FILE
+    if not path.is_file():
+        return None
+    lonlat = list(nfz.read_zones(path, invalid="repair"))
+    frame = nfz.LocalFrame(*shapely.union_all([z.geometry for z in lonlat]).centroid.coords[0])
+    zones = [frame.project(z.geometry) for z in lonlat]
+    rings = [np.asarray(p.exterior.coords)[:-1].tolist() for z in zones for p in getattr(z, "geoms", [z])]
+    rng = np.random.default_rng([seed, 15])
+    region = shapely.box(*shapely.union_all(zones).bounds)
+    ends = scenes.free_points(rng, 2 * pairs, zones, clearance=2 * UK_MARGIN, region=region)
+    return {
+        "name": f"UK ({len(lonlat)} zones)",
+        "k": len(lonlat),
+        "margin": UK_MARGIN,
+        "zones": rings,
+        "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(pairs)],
+    }
+
+
+@contextlib.contextmanager
+def _path(name: str) -> Iterator[None]:
+    """Force the visibility graph's preparation path: ``"pruned"`` (whatever the map's size) or
+    ``"dense"`` (every node pair, the reference)."""
+    old = visibility._PRUNE_MIN_NODES
+    visibility._PRUNE_MIN_NODES = 0 if name == "pruned" else 10**12
+    try:
+        yield
+    finally:
+        visibility._PRUNE_MIN_NODES = old
+
+
+def measure(scene: dict[str, Any], path: str) -> dict[str, Any]:
+    """Prepare ``scene`` on one path and answer its pairs (meant for a fresh process): wall and CPU
+    seconds of the preparation, peak resident memory (MiB), graph size, query times and lengths, and
+    how many routes failed the exact check."""
+    zones = nfz.as_zones(scene["zones"])
+    base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    with _path(path):
+        t0, c0 = time.perf_counter(), time.process_time()
+        vg = nfz.VisibilityGraph(zones, margin=scene["margin"])
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    times, lengths, invalid = [], [], 0
+    for s, g in scene["pairs"]:
+        t = time.perf_counter()
+        try:
+            route = vg.shortest_path(s, g)
+        except nfz.NoPathError:
+            times.append(time.perf_counter() - t)
+            lengths.append(None)
+            continue
+        times.append(time.perf_counter() - t)
+        lengths.append(route.length)
+        if nfz.validate_route(route, zones, margin=scene["margin"]):
+            invalid += 1
+    pruned = getattr(vg, "_pruned", None)
+    return {
+        "path": path,
+        "prepare_s": wall,
+        "prepare_cpu_s": cpu,
+        "peak_mib": peak,
+        "base_mib": base,
+        "nodes": len(vg.nodes),
+        "edges": len(vg.edges),
+        "candidates": None if pruned is None else int(pruned.pairs.shape[1]),
+        "query_median_ms": 1e3 * float(np.median(times)) if times else math.nan,
+        "query_p95_ms": 1e3 * float(np.percentile(times, 95)) if times else math.nan,
+        "lengths": lengths,
+        "invalid": invalid,
+        "load": os.getloadavg()[0],
+    }
+
+
+def _in_fresh_process(scene: dict[str, Any], path: str) -> dict[str, Any]:
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        return pool.apply(measure, (scene, path))
+
+
+def run_peer(scene: dict[str, Any], peer: str, cap: float) -> dict[str, Any] | None:
+    """One peer's preparation and query times and routes on ``scene`` (its zones inflated by pavnav's
+    margin), or None when it did not finish within ``cap`` seconds."""
+    python = ensure_peers_venv()
+    zones = [
+        np.asarray(z.rings[0]).tolist()
+        for z in (nfz.inflate(z, scene["margin"]) for z in nfz.as_zones(scene["zones"]))
+    ]
+    xy = np.concatenate([np.asarray(z) for z in zones] + [np.reshape(scene["pairs"], (-1, 2))])
+    lo, hi = float(xy.min()), float(xy.max())
+    pad = 0.01 * (hi - lo)
+    peer_scene = dict(scene, zones=zones, box=[lo - pad, hi + pad])
+    with tempfile.TemporaryDirectory() as tmp:
+        src, dst = Path(tmp) / "scenes.json", Path(tmp) / "routes.json"
+        src.write_text(json.dumps([peer_scene]))
+        try:
+            subprocess.run(
+                [python, PEERS_DIR / "run_peers.py", src, dst, peer],
+                check=True,
+                timeout=cap,
+                capture_output=True,
+            )
+        except subprocess.TimeoutExpired:
+            return None
+        return json.loads(dst.read_text())[0][peer]
+
+
+def fit_exponent(nodes: Sequence[float], seconds: Sequence[float]) -> float:
+    """Least-squares slope of ``log(seconds)`` against ``log(nodes)``."""
+    x, y = np.log(np.asarray(nodes, float)), np.log(np.asarray(seconds, float))
+    return float(np.polyfit(x, y, 1)[0])
+
+
+def _length(route: list | None) -> float | None:
+    if not route:
+        return None
+    w = np.asarray(route, float)
+    return float(np.sum(np.hypot(*np.diff(w, axis=0).T)))
+
+
+def _deviation(ours: list, theirs: list) -> tuple[float, int]:
+    """Largest relative length difference over the pairs both solved, and how many both solved."""
+    both = [(a, b) for a, b in zip(ours, theirs, strict=True) if a is not None and b is not None]
+    if not both:
+        return math.nan, 0
+    return max(abs(b - a) / a if a > 0 else abs(b - a) for a, b in both), len(both)
+
+
+def _plot(rows: list[dict[str, Any]], out: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
+    for impl, style in (
+        ("pruned", "o-"),
+        ("dense", "s--"),
+        ("extremitypathfinder", "^:"),
+        ("pyvisgraph", "v:"),
+    ):
+        pts = sorted((r["nodes"], r["prepare_s"]) for r in rows if r["impl"] == impl and r["random"])
+        if pts:
+            ax1.loglog(*zip(*pts, strict=True), style, label=impl)
+        uk = [(r["nodes"], r["prepare_s"]) for r in rows if r["impl"] == impl and not r["random"]]
+        if uk:
+            ax1.loglog(*zip(*uk, strict=True), style[0], mfc="none", ms=11, label=f"{impl} (UK file)")
+        q = sorted((r["nodes"], r["query_median_ms"]) for r in rows if r["impl"] == impl and r["random"])
+        if q:
+            ax2.loglog(*zip(*q, strict=True), style, label=impl)
+    ax1.set(xlabel="graph nodes (zone vertices kept)", ylabel="preparation, s (wall)", title="Preparation")
+    ax2.set(xlabel="graph nodes", ylabel="median query, ms", title="Queries")
+    for ax in (ax1, ax2):
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m evaluation.prepare_scaling", description=__doc__)
+    parser.add_argument("--zones", type=int, nargs="*", default=list(DEFAULT_ZONES))
+    parser.add_argument("--pairs", type=int, default=50)
+    parser.add_argument("--dense-max-nodes", type=int, default=15_000)
+    parser.add_argument("--peer-cap", type=float, default=180.0, help="seconds per peer and map")
+    parser.add_argument("--no-peers", action="store_true")
+    parser.add_argument("--no-uk", action="store_true")
+    parser.add_argument("--tiny", action="store_true", help="K = 20, 40; 4 pairs; no peers, no UK file")
+    parser.add_argument("--out", type=Path, default=OUT, help="folder of prepare_scaling.{json,png}")
+    args = parser.parse_args(argv)
+    if args.tiny:
+        args.zones, args.pairs, args.no_peers, args.no_uk = [20, 40], 4, True, True
+    print(f"load average at start (1, 5, 15 min): {os.getloadavg()} on {os.cpu_count()} cpus")
+    maps = [scaled_map(k, args.pairs, seed=k) for k in args.zones]
+    uk = None if args.no_uk else uk_map(args.pairs, seed=1)
+    if uk is not None:
+        maps.append(uk)
+    rows: list[dict[str, Any]] = []
+    peers_left = set() if args.no_peers else {"extremitypathfinder", "pyvisgraph"}
+    head = (
+        f"{'map':<20}{'impl':<21}{'nodes':>7}{'prep s':>9}{'cpu s':>8}{'MiB':>7}{'q med ms':>9}"
+        f"{'q p95 ms':>9}{'x faster':>9}{'len dev':>9}{'load':>6}"
+    )
+    print(head + "\n" + "-" * len(head))
+    for sc in maps:
+        random_map = sc is not uk
+        ours = _in_fresh_process(sc, "pruned")
+        results = [("pruned", ours)]
+        if ours["nodes"] <= args.dense_max_nodes:
+            results.append(("dense", _in_fresh_process(sc, "dense")))
+        for peer in sorted(peers_left):
+            t0 = time.perf_counter()
+            res = run_peer(sc, peer, args.peer_cap)
+            if res is None:
+                print(
+                    f"{sc['name']:<20}{peer:<21} did not finish within {args.peer_cap:.0f} s: not run further"
+                )
+                peers_left.discard(peer)
+                rows.append({"map": sc["name"], "impl": peer, "random": random_map, "capped": args.peer_cap})
+                continue
+            res = {
+                "prepare_s": res["prepare"],
+                "prepare_cpu_s": math.nan,
+                "peak_mib": math.nan,
+                "nodes": ours["nodes"],
+                "query_median_ms": 1e3 * float(np.median(res["queries"])),
+                "query_p95_ms": 1e3 * float(np.percentile(res["queries"], 95)),
+                "lengths": [_length(r) for r in res["routes"]],
+                "wall_s": time.perf_counter() - t0,
+                "load": os.getloadavg()[0],
+            }
+            results.append((peer, res))
+        for impl, res in results:
+            dev, both = _deviation(ours["lengths"], res["lengths"])
+            row = {
+                "map": sc["name"],
+                "k": sc["k"],
+                "impl": impl,
+                "random": random_map,
+                **{k: v for k, v in res.items() if k != "lengths"},
+                "length_dev": dev,
+                "solved_both": both,
+                "ratio": res["prepare_s"] / ours["prepare_s"],
+            }
+            rows.append(row)
+            print(
+                f"{sc['name']:<20}{impl:<21}{row['nodes']:>7}{row['prepare_s']:>9.3f}"
+                f"{row['prepare_cpu_s']:>8.2f}{row['peak_mib']:>7.0f}{row['query_median_ms']:>9.2f}"
+                f"{row['query_p95_ms']:>9.2f}{row['ratio']:>9.1f}{dev:>9.1e}{row['load']:>6.2f}"
+            )
+    fitted = [r for r in rows if r["impl"] == "pruned" and r["random"] and r["nodes"] >= 1000]
+    slope = (
+        fit_exponent([r["nodes"] for r in fitted], [r["prepare_s"] for r in fitted])
+        if len(fitted) > 1
+        else None
+    )
+    if slope is not None:
+        print(f"\nfitted preparation exponent of pruned (random maps of >= 1,000 nodes): {slope:.2f}")
+    print(f"load average at end (1, 5, 15 min): {os.getloadavg()}")
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "prepare_scaling.json").write_text(json.dumps({"rows": rows, "slope": slope}, indent=1))
+    _plot([r for r in rows if "prepare_s" in r], args.out / "prepare_scaling.png")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
