@@ -127,6 +127,7 @@ class Rings:
         rings = [r for z in zones for r in z.rings]
         brings = list(boundary.rings) if boundary is not None else []
         self.n_rings, allr = len(rings), rings + brings
+        self.ring_zone = np.repeat(np.arange(len(zones)), [len(z.rings) for z in zones]).astype(np.intp)
         lens = np.array([len(r) for r in allr], dtype=np.intp)
         off = (np.cumsum(lens) - lens).astype(np.intp)
         v = np.concatenate(allr) if allr else np.empty((0, 2))
@@ -324,8 +325,9 @@ class Rings:
         cols = [np.ascontiguousarray(x) for x in (p[:, 0], p[:, 1], q[:, 0], q[:, 1])]
         vx_all, vy_all = self.vert_cols
         parts = []  # (segment, edge start vertex, orientation of edge start, of edge end)
+        near_k = near_r = np.empty(0, np.intp)
         if self.n_rings:
-            k, r = self.near_rings(p, q, p_own, q_own, blocked)
+            k, r = near_k, near_r = self.near_rings(p, q, p_own, q_own, blocked)
             # Orientation of every vertex of each near ring once; an edge takes those of its two ends.
             pair, vert = _expand(self.ring_off[r], self.ring_len[r])
             seg = k[pair]
@@ -378,9 +380,20 @@ class Rings:
             along = ((a_is_p & b_is_q) | (a_is_q & b_is_p)) & p_simple[k] & q_simple[k]
             harmless = (at_p & p_simple[k]) | (at_q & q_simple[k]) | along
             degenerate[k[touch & ~harmless]] = True
-        for k in np.flatnonzero(degenerate & ~blocked):
+        todo = np.flatnonzero(degenerate & ~blocked)
+        if todo.size:
+            # Only the zones of rings near the segment can hold part of it (the others' rings are
+            # certainly missed, or are its endpoint's own convex ring, left tangentially).
+            mine = np.isin(near_k, todo)
+            key = np.unique(
+                near_k[mine].astype(np.int64) * (len(self.index) + 1) + self.ring_zone[near_r[mine]]
+            )
+            seg, zone = np.divmod(key, len(self.index) + 1)
+            starts = np.searchsorted(seg, todo)
+            stops = np.searchsorted(seg, todo, side="right")
+        for t, k in enumerate(todo):
             self.scalar_checks += 1
-            crossed = self.index.crossed(p[k], q[k]).size > 0
+            crossed = any(self.index.enters(p[k], q[k], int(z)) for z in zone[starts[t] : stops[t]])
             blocked[k] = crossed or leaves_boundary(p[k], q[k], self.boundary)
         return ~blocked
 

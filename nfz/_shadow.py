@@ -24,10 +24,12 @@ from __future__ import annotations
 import itertools
 
 import numpy as np
+import shapely
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from ._rings import _FILTER_HI, _FILTER_LO, Rings
+from ._rings import _FILTER_HI, _FILTER_LO, Rings, _point_segments_distance
+from ._rings import _expand as _expand_runs
 
 __all__ = ["BINS", "WEDGES", "Shadows"]
 
@@ -42,6 +44,8 @@ _ANGLE_SLACK = 1e-9
 _REL_SLACK = 1e-9
 #: Point pairs closer than this fraction of the map's extent are never pruned (angles lose accuracy).
 _NEAR = 1e-4
+#: Inner disks kept per ring without an occluding polygon (besides the one about its centre).
+_MORE_DISKS = 6
 #: Vertices of the occluding polygon kept for a convex ring (more would cost more than they hide).
 _OCCLUDER = 12
 #: A convex ring's own angular extent is used only from points closer to its centre than this many
@@ -111,14 +115,56 @@ class Shadows:
         self.radius = np.where(disk, rings.ring_inner * (1 - 1e-7), 0.0)
         self.outer = rings.ring_radius
         self._occluders(rings)
-        self.usable = bool(disk.any() or self.star.any())
+        self.spacing = (
+            float(np.median(cKDTree(self.centre).query(self.centre, k=2)[0][:, 1])) if nr > 1 else self.extent
+        )
+        self._more_disks(rings)
+        self.usable = bool((self.radius > 0).any() or self.star.any())
         if self.usable:
             self.tree = cKDTree(self.centre)
-            self.spacing = (
-                float(np.median(self.tree.query(self.centre, k=2)[0][:, 1]))
-                if len(self.centre) > 1
-                else self.extent
-            )
+
+    def _more_disks(self, rings: Rings) -> None:
+        """More inner disks for the rings that have no occluding polygon: around the centre of GEOS's
+        maximum inscribed circle and of the triangles of a constrained Delaunay triangulation (only
+        proposals), each with radius ``(1 - _SLACK)`` times its float distance to the ring and kept
+        when its centre is exactly inside and the disk not tiny: the ``_MORE_DISKS`` largest per ring.
+        They are appended to the occluder tables as disks without polygon."""
+        todo = np.flatnonzero(~self.star)
+        if not todo.size:
+            return
+        polys = [shapely.Polygon(self.rings.zone_rings[r] - rings.origin) for r in todo]
+        centres, owner = [], []
+        mic = shapely.get_coordinates(
+            shapely.get_point(shapely.maximum_inscribed_circle(polys, 1e-3 * self.outer[todo]), 0)
+        )
+        centres.append(mic)
+        owner.append(todo)
+        tri = shapely.constrained_delaunay_triangles(polys)
+        parts, index = shapely.get_parts(tri, return_index=True)
+        centres.append(shapely.get_coordinates(shapely.centroid(parts)))
+        owner.append(todo[index])
+        c, ring = np.concatenate(centres), np.concatenate(owner)
+        pair, vert = _expand_runs(self.rings.ring_off[ring], self.rings.ring_len[ring])
+        sv = self.rings.verts - rings.origin
+        a, b = sv[vert], sv[self.rings.vnext[vert]]
+        d = _point_segments_distance(c[pair], a, b)
+        first = np.cumsum(self.rings.ring_len[ring]) - self.rings.ring_len[ring]
+        dist = np.minimum.reduceat(d, first) * (1 - 1e-9)
+        inside = rings.locate(np.arange(len(c)), ring, points=c, verts=sv) > 0
+        keep = inside & (dist > max(_NEAR * self.extent, 0.0))
+        c, ring, dist = c[keep], ring[keep], dist[keep]
+        order = np.lexsort((-dist, ring))
+        c, ring, dist = c[order], ring[order], dist[order]
+        rank = np.arange(len(ring)) - np.searchsorted(ring, ring)
+        keep = rank < _MORE_DISKS
+        c, dist = c[keep], dist[keep] * (1 - 1e-7)
+        m = len(c)
+        self.centre = np.concatenate((self.centre, c))
+        self.radius = np.concatenate((self.radius, dist))
+        self.outer = np.concatenate((self.outer, dist))
+        self.star = np.concatenate((self.star, np.zeros(m, bool)))
+        self.len = np.concatenate((self.len, np.zeros(m, self.len.dtype)))
+        self.off = np.concatenate((self.off, np.zeros(m, self.off.dtype)))
 
     def _occluders(self, rings: Rings) -> None:
         """Each ring's occluding polygon: the ring itself, or for a convex ring of more than ``_OCCLUDER``
