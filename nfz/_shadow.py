@@ -437,19 +437,25 @@ class Pruned:
         key = key[np.append(True, key[1:] != key[:-1])] if key.size else key
         self.pairs = np.stack((key // n, key % n)).astype(np.intp)
 
-    def from_point(self, point: NDArray[np.float64], cand: NDArray[np.intp]) -> NDArray[np.bool_]:
-        """Which nodes ``cand`` a free point (absolute coordinates) may see: not shadowed at either end."""
-        s = (point - self.origin)[None]
-        corners = np.array(
-            [
-                [x, y]
-                for x in self.box[0][:1].tolist() + self.box[1][:1].tolist()
-                for y in self.box[0][1:].tolist() + self.box[1][1:].tolist()
-            ]
+    def from_points(
+        self, points: NDArray[np.float64], cand: list[NDArray[np.intp]]
+    ) -> list[NDArray[np.bool_]]:
+        """For each endpoint ``points[t]`` (absolute coordinates, outside every zone's interior): which
+        nodes ``cand[t]`` it may see, not shadowed at either end."""
+        s = points - self.origin
+        lo, hi = self.box
+        corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
+        far = np.max(
+            np.hypot(corners[None, :, 0] - s[:, None, 0], corners[None, :, 1] - s[:, None, 1]), axis=1
         )
-        cap = np.full((1, BINS), float(np.hypot(*(corners - s).T).max()) * (1 + 1e-6), np.float32)
-        rs = self.shadows.radii(s, np.ones((1, BINS), bool), cap)
-        zero = np.zeros(len(cand), np.intp)
-        return _check_pairs(
-            zero, cand, np.broadcast_to(s, (len(cand), 2)), self.points[cand], rs, self.radii, self.extent
-        )
+        cap = np.repeat((far * (1 + 1e-6))[:, None], BINS, axis=1).astype(np.float32)
+        rs = self.shadows.radii(s, np.ones((len(s), BINS), bool), cap)
+        out = []
+        for t, c in enumerate(cand):
+            row = np.full(len(c), t, np.intp)
+            out.append(
+                _check_pairs(
+                    row, c, np.broadcast_to(s[t], (len(c), 2)), self.points[c], rs, self.radii, self.extent
+                )
+            )
+        return out

@@ -225,7 +225,8 @@ class VisibilityGraph:
         cand[1, np.all(self.nodes == goal, axis=1)] = False
         cs, cg = np.flatnonzero(cand[0]), np.flatnonzero(cand[1])
         if self._pruned is not None:  # drop the nodes certainly shadowed from an endpoint
-            cs, cg = cs[self._pruned.from_point(start, cs)], cg[self._pruned.from_point(goal, cg)]
+            keep_s, keep_g = self._pruned.from_points(np.stack((start, goal)), [cs, cg])
+            cs, cg = cs[keep_s], cg[keep_g]
         p = np.concatenate(
             (start[None], np.broadcast_to(start, (len(cs), 2)), np.broadcast_to(goal, (len(cg), 2)))
         )
