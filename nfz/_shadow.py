@@ -30,6 +30,7 @@ from scipy.spatial import cKDTree
 
 from ._rings import _FILTER_HI, _FILTER_LO, Rings, _point_segments_distance
 from ._rings import _expand as _expand_runs
+from ._tangency import Nodes
 
 __all__ = ["BINS", "WEDGES", "Shadows"]
 
@@ -374,6 +375,8 @@ class Pruned:
         The map's node table.
     rings : Rings
         Its ring tables.
+    shadows : Shadows, optional
+        Its occluders, when already built (they must be usable).
 
     Attributes
     ----------
@@ -384,8 +387,8 @@ class Pruned:
         The nodes' shadow radii.
     """
 
-    def __init__(self, nodes, rings: Rings) -> None:
-        self.shadows = Shadows(rings)
+    def __init__(self, nodes: Nodes, rings: Rings, shadows: Shadows | None = None) -> None:
+        self.shadows = Shadows(rings) if shadows is None else shadows
         self.origin = rings.origin
         self.extent = self.shadows.extent
         p = nodes.nodes - self.origin

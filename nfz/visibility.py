@@ -98,12 +98,21 @@ class VisibilityGraph:
     run along edges and through a vertex shared by two zones.  No tolerance decides anything, so the
     result does not depend on the coordinate scale.
 
+    On maps of at least ``_PRUNE_MIN_NODES`` nodes, node pairs are not all examined: each node's
+    *shadow radii* (:mod:`nfz._shadow`: per angular bin, the distance beyond which inner disks and
+    star-shaped zones certainly block every segment) bound which pairs can see each other, and only
+    those pairs are enumerated (per direction wedge, by k-d trees) and tested as above; the edges are the
+    same as when every pair is tested.  Segments then meet only the rings a uniform grid finds near them.
+
     All-pairs distances are not precomputed by default: at 1,166 nodes they cost about 0.3 s (more than
     the rest of the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
 
     Time complexity: preparation O(n^2 + m r + c) vectorised for n nodes, m bitangent pairs, r rings and
-    c (pair, vertex) candidates near them; a query O(n + s r + c_q + (n + e) log n) for the s nodes
-    tangent from the endpoints, their c_q candidates and the graph's e edges.
+    c (pair, vertex) candidates near them; with pruning O(p log p + m' + c') for the p (node, occluder)
+    pairs within the nodes' shadow search radii and the m' unpruned candidate pairs (measured about
+    n^1.1 on random maps of constant density, see ``evaluation/prepare_scaling.py``); a query
+    O(n + s r + c_q + (n + e) log n) for the s nodes tangent from the endpoints, their c_q candidates
+    and the graph's e edges.
 
     Examples
     --------
@@ -160,9 +169,10 @@ class VisibilityGraph:
         at least ``_PRUNE_MIN_NODES`` nodes, else among all pairs (:meth:`_visible_pairs_dense`)."""
         self._pruned = None
         n = len(self.nodes)
-        if n < _PRUNE_MIN_NODES or not Shadows(self._rings).usable:
+        shadows = Shadows(self._rings) if n >= _PRUNE_MIN_NODES else None
+        if shadows is None or not shadows.usable:
             return self._visible_pairs_dense()
-        self._pruned = Pruned(self._nodes, self._rings)
+        self._pruned = Pruned(self._nodes, self._rings, shadows)
         i, j = self._pruned.pairs
         src = self.nodes
         tangent = self._nodes.tangent_at(src[i], j) & self._nodes.tangent_at(src[j], i)
