@@ -32,7 +32,9 @@ from .zones import Zone, as_zones, inflate
 __all__ = ["VisibilityGraph", "shortest_path_brute", "shortest_waypoints"]
 
 #: Maps with fewer nodes test every node pair (the dense path); larger ones only the pruned candidates.
-_PRUNE_MIN_NODES = 400
+#: Measured crossover (evaluation/prepare_scaling.py, CPU seconds): dense is 1.75x faster at 1,166 nodes,
+#: pruned 2.3x faster at 4,365 nodes; log-log interpolation puts them level near 2,000.
+_PRUNE_MIN_NODES = 2000
 
 
 class VisibilityGraph:
