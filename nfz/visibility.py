@@ -35,6 +35,8 @@ __all__ = ["VisibilityGraph", "shortest_path_brute", "shortest_waypoints"]
 #: Measured crossover (evaluation/prepare_scaling.py, CPU seconds): dense is 1.75x faster at 1,166 nodes,
 #: pruned 2.3x faster at 4,365 nodes; log-log interpolation puts them level near 2,000.
 _PRUNE_MIN_NODES = 2000
+#: Candidate segments per call of the exact visibility test (bounds its temporary tables).
+_BLOCK = 1 << 16
 
 
 class VisibilityGraph:
@@ -180,7 +182,11 @@ class VisibilityGraph:
         tangent = self._nodes.tangent_at(src[i], j) & self._nodes.tangent_at(src[j], i)
         i, j = i[tangent], j[tangent]
         owner = self._nodes.owner
-        seen = self._rings.visible(self.nodes[i], self.nodes[j], owner[i], owner[j])
+        # In blocks, so that the visibility test's (segment, vertex) tables stay small.
+        seen = np.zeros(len(i), bool)
+        for s in range(0, len(i), _BLOCK):
+            b = slice(s, s + _BLOCK)
+            seen[b] = self._rings.visible(src[i[b]], src[j[b]], owner[i[b]], owner[j[b]])
         i, j = i[seen], j[seen]
         w = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
         return (i, j), w

@@ -113,9 +113,11 @@ def test_grid_path_keeps_the_prepared_graph():
 
 
 def _pruned(polys, **options):
-    """A VisibilityGraph that takes the pruned path however small the map."""
+    """A VisibilityGraph that takes the pruned path however small the map (and tests its candidates in
+    small blocks)."""
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(visibility, "_PRUNE_MIN_NODES", 0)
+        mp.setattr(visibility, "_BLOCK", 97)
         vg = nfz.VisibilityGraph(polys, **options)
     assert vg._pruned is not None
     return vg
