@@ -244,7 +244,8 @@ def _plot(rows: list[dict[str, Any]], out: Path) -> None:
     ax2.set(xlabel="graph nodes", ylabel="median query, ms", title="Queries")
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=8)
+        if ax.get_legend_handles_labels()[0]:
+            ax.legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(out, dpi=120)
     plt.close(fig)
