@@ -113,8 +113,8 @@ class VisibilityGraph:
 
     Time complexity: preparation O(n^2 + m r + c) vectorised for n nodes, m bitangent pairs, r rings and
     c (pair, vertex) candidates near them; with pruning O(p log p + m' + c') for the p (node, occluder)
-    pairs within the nodes' shadow search radii and the m' unpruned candidate pairs (measured about
-    n^1.1 on random maps of constant density, see ``evaluation/prepare_scaling.py``); a query
+    pairs within the nodes' shadow search radii and the m' unpruned candidate pairs (measured
+    n^1.6 overall on random maps of constant density, see ``evaluation/prepare_scaling.py``); a query
     O(n + s r + c_q + (n + e) log n) for the s nodes tangent from the endpoints, their c_q candidates
     and the graph's e edges.
 
