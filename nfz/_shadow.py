@@ -5,7 +5,12 @@ The directions around a point are cut into ``BINS`` equal angular bins.  Each zo
 strictly inside it has an *inner disk* (:attr:`nfz._rings.Rings.ring_inner`, strictly inside the ring).
 A disk of centre ``c`` and radius ``rho`` at distance ``d`` from a point ``v`` blocks every segment from
 ``v`` whose direction is within ``asin(rho / d)`` of the direction of ``c`` and whose length is at least
-``d``: the foot of ``c`` on that segment lies on the segment and strictly inside the disk.  When the union
+``d``: the foot of ``c`` on that segment lies on the segment and strictly inside the disk.  A ring that
+is star-shaped about its centre blocks, likewise, every segment from a point outside it whose direction
+is strictly inside the angular extent of its vertices and whose length reaches its farthest vertex
+(each fan triangle from the centre holds the centre's direction, so such a direction is strictly inside
+one triangle's extent, or runs along a fan edge through the interior).  Rings without such a polygon get
+more inner disks.  When the union
 of such angular intervals of the disks within distance ``r`` covers a whole bin, every segment from ``v``
 in that bin longer than ``r`` is blocked: ``r`` is the bin's *shadow radius*.  A node pair farther apart
 than the shadow radius of either end (in the bin of the other) is therefore never an edge, and pruning it
@@ -32,7 +37,7 @@ from ._rings import _FILTER_HI, _FILTER_LO, Rings, _point_segments_distance
 from ._rings import _expand as _expand_runs
 from ._tangency import Nodes
 
-__all__ = ["BINS", "WEDGES", "Shadows"]
+__all__ = ["BINS", "WEDGES", "Pruned", "Shadows", "exit_radii"]
 
 #: Angular bins of the shadow radii.
 BINS = 256
@@ -88,7 +93,9 @@ def _bins_of(theta: NDArray[np.float64]) -> tuple[NDArray[np.intp], NDArray[np.i
 
 
 class Shadows:
-    """The occluders of a map (its rings' inner disks) for shadow radii of points.
+    """The occluders of a map for shadow radii of points: each ring's inner disk, its occluding polygon
+    when star-shaped about its centre (:meth:`_occluders`), and more inner disks for the rings without
+    one (:meth:`_more_disks`), all in coordinates relative to the map's centre.
 
     Parameters
     ----------
@@ -98,8 +105,12 @@ class Shadows:
     Attributes
     ----------
     usable : bool
-        Whether the float filters apply (the map's extent is within their range and it has disks); if
-        not, nothing may be pruned.
+        Whether the float filters apply (the map's extent is within their range and it has occluders);
+        if not, nothing may be pruned.
+    centre, radius : (o,) float64 ndarrays
+        Occluder centres ((o, 2)) and inner-disk radii (0 for none), rings first.
+    star : (o,) bool ndarray
+        Whether the occluder's polygon (``verts[off[i] : off[i] + len[i]]``) is used.
     """
 
     def __init__(self, rings: Rings) -> None:
@@ -111,7 +122,6 @@ class Shadows:
         self.extent = rings.extent
         # Occluders: every ring's inner disk (when not tiny) and its occluding polygon (_occluders).
         disk = rings.ring_inner > _NEAR * self.extent
-        self.disk = np.flatnonzero(disk)
         self.centre = rings.ring_centre
         self.radius = np.where(disk, rings.ring_inner * (1 - 1e-7), 0.0)
         self.outer = rings.ring_radius
