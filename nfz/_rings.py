@@ -230,10 +230,11 @@ class Rings:
         lo = np.minimum(sp[good], sq[good]) - pad
         hi = np.maximum(sp[good], sq[good]) + pad
         short = grid.incidences(lo, hi) * _GRID_COST < nr
-        for s in range(0, int(short.sum()), _CHUNK):
+        lo_s, hi_s, good_s = lo[short], hi[short], good[short]
+        for s in range(0, len(good_s), _CHUNK):
             sl = slice(s, s + _CHUNK)
-            kk, rr = grid.pairs(lo[short][sl], hi[short][sl])
-            k, r = self._near_pairs(good[short][sl][kk], rr, seg, blocked)
+            kk, rr = grid.pairs(lo_s[sl], hi_s[sl])
+            k, r = self._near_pairs(good_s[sl][kk], rr, seg, blocked)
             out_k.append(k)
             out_r.append(r)
         k, r = self._near_dense(good[~short], seg, blocked)
