@@ -22,6 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._checks import as_point, check_endpoints, check_margin
 from ._rings import Rings
+from ._shadow import Pruned, Shadows
 from ._tangency import Nodes
 from .errors import NoPathError
 from .route import Route
@@ -29,6 +30,13 @@ from .validation import _sliver_exit
 from .zones import Zone, as_zones, inflate
 
 __all__ = ["VisibilityGraph", "shortest_path_brute", "shortest_waypoints"]
+
+#: Maps with fewer nodes test every node pair (the dense path); larger ones only the pruned candidates.
+#: Measured crossover (evaluation/prepare_scaling.py, CPU seconds): dense is 1.75x faster at 1,166 nodes,
+#: pruned 2.3x faster at 4,365 nodes; log-log interpolation puts them level near 2,000.
+_PRUNE_MIN_NODES = 2000
+#: Candidate segments per call of the exact visibility test (bounds its temporary tables).
+_BLOCK = 1 << 16
 
 
 class VisibilityGraph:
@@ -94,12 +102,21 @@ class VisibilityGraph:
     run along edges and through a vertex shared by two zones.  No tolerance decides anything, so the
     result does not depend on the coordinate scale.
 
+    On maps of at least ``_PRUNE_MIN_NODES`` nodes, node pairs are not all examined: each node's
+    *shadow radii* (:mod:`nfz._shadow`: per angular bin, the distance beyond which inner disks and
+    star-shaped zones certainly block every segment) bound which pairs can see each other, and only
+    those pairs are enumerated (per direction wedge, by k-d trees) and tested as above; the edges are the
+    same as when every pair is tested.  Segments then meet only the rings a uniform grid finds near them.
+
     All-pairs distances are not precomputed by default: at 1,166 nodes they cost about 0.3 s (more than
     the rest of the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
 
     Time complexity: preparation O(n^2 + m r + c) vectorised for n nodes, m bitangent pairs, r rings and
-    c (pair, vertex) candidates near them; a query O(n + s r + c_q + (n + e) log n) for the s nodes
-    tangent from the endpoints, their c_q candidates and the graph's e edges.
+    c (pair, vertex) candidates near them; with pruning O(p log p + m' + c') for the p (node, occluder)
+    pairs within the nodes' shadow search radii and the m' unpruned candidate pairs (measured
+    n^1.6 overall on random maps of constant density, see ``evaluation/prepare_scaling.py``); a query
+    O(n + s r + c_q + (n + e) log n) for the s nodes tangent from the endpoints, their c_q candidates
+    and the graph's e edges.
 
     Examples
     --------
@@ -152,6 +169,30 @@ class VisibilityGraph:
     # Preparation
 
     def _visible_pairs(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
+        """The visibility edges: among the pruned candidates (:class:`nfz._shadow.Pruned`) on maps of
+        at least ``_PRUNE_MIN_NODES`` nodes, else among all pairs (:meth:`_visible_pairs_dense`)."""
+        self._pruned = None
+        n = len(self.nodes)
+        shadows = Shadows(self._rings) if n >= _PRUNE_MIN_NODES else None
+        if shadows is None or not shadows.usable:
+            return self._visible_pairs_dense()
+        self._pruned = Pruned(self._nodes, self._rings, shadows)
+        i, j = self._pruned.pairs
+        src = self.nodes
+        tangent = self._nodes.tangent_at(src[i], j) & self._nodes.tangent_at(src[j], i)
+        i, j = i[tangent], j[tangent]
+        owner = self._nodes.owner
+        # In blocks, so that the visibility test's (segment, vertex) tables stay small.
+        seen = np.zeros(len(i), bool)
+        for s in range(0, len(i), _BLOCK):
+            b = slice(s, s + _BLOCK)
+            seen[b] = self._rings.visible(src[i[b]], src[j[b]], owner[i[b]], owner[j[b]])
+        i, j = i[seen], j[seen]
+        w = np.hypot(*(self.nodes[j] - self.nodes[i]).T)
+        return (i, j), w
+
+    def _visible_pairs_dense(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
+        """The visibility edges among all node pairs (O(n^2) tangency matrix): the reference path."""
         n = len(self.nodes)
         if n >= 2:
             t = self._nodes.tangent_rows(self.nodes)
@@ -201,6 +242,9 @@ class VisibilityGraph:
         cand[0, np.all(self.nodes == start, axis=1)] = False
         cand[1, np.all(self.nodes == goal, axis=1)] = False
         cs, cg = np.flatnonzero(cand[0]), np.flatnonzero(cand[1])
+        if self._pruned is not None:  # drop the nodes certainly shadowed from an endpoint
+            keep_s, keep_g = self._pruned.from_points(np.stack((start, goal)), [cs, cg])
+            cs, cg = cs[keep_s], cg[keep_g]
         p = np.concatenate(
             (start[None], np.broadcast_to(start, (len(cs), 2)), np.broadcast_to(goal, (len(cg), 2)))
         )
