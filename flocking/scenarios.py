@@ -624,11 +624,18 @@ def _spaced_points(
     spacing: float,
     rng: np.random.Generator,
 ) -> FloatArray:
-    """`n` random points in `bounds`, at least `clearance` from the zones and `spacing` from each other."""
+    """`n` random points in `bounds`, at least `clearance` from the zones and `spacing` from each other.
+
+    Uniform candidates come in batches of ``4 n``; those near the zones are dropped, and the rest are
+    taken greedily in order, each kept when it is `spacing` or more from every point kept before it (the
+    same points, in the same order, as a loop over the candidates would keep), until `n` are kept.
+
+    Time complexity: O(m log m) per batch of m candidates, for a bounded density of points.
+    """
     x0, y0, x1, y1 = bounds
     if n == 0:
         return np.zeros((0, 2))
-    chosen: list[FloatArray] = []
+    chosen = np.zeros((0, 2))
     for _ in range(200):
         cand = rng.uniform([x0, y0], [x1, y1], (4 * n, 2))
         if far_from is not None and far_from.n_zones:
@@ -637,12 +644,54 @@ def _spaced_points(
             bad[near.agent] = True
             bad |= far_from.contains(cand).any(axis=1)
             cand = cand[~bad]
-        for c in cand:
-            if all(np.hypot(*(c - p)) >= spacing for p in chosen):
-                chosen.append(c)
-                if len(chosen) == n:
-                    return np.array(chosen)
-    raise InvalidParameterError(f"could not place {n} points {spacing} m apart outside the zones.")
+        chosen = _greedy_spaced(chosen, cand, spacing, n)
+        if len(chosen) == n:
+            return chosen
+    raise InvalidParameterError(
+        f"could not place {n} points {spacing:g} m apart outside the zones in [{x0:g}, {x1:g}] x "
+        f"[{y0:g}, {y1:g}] (only {len(chosen)} fitted after 200 batches of candidates): lower `n` or "
+        "enlarge the area."
+    )
+
+
+def _greedy_spaced(kept: FloatArray, cand: FloatArray, spacing: float, n: int) -> FloatArray:
+    """`kept` followed by the candidates a greedy pass in order keeps (each kept when its distance,
+    :func:`numpy.hypot`, to every point kept before it is at least `spacing`), up to `n` points in all.
+
+    Candidates closer than `spacing` to a kept point are dropped first; the greedy pass over the rest is
+    done in rounds over their conflict graph: a candidate with a kept earlier neighbour is dropped, one
+    whose earlier neighbours are all dropped is kept, until every candidate is decided (each round
+    decides at least the first undecided one). Close pairs are found with k-d trees, asking for slightly
+    more than `spacing` (the trees' distances may differ from ``hypot``'s in the last bits), and decided
+    by the same ``hypot`` test.
+    """
+    from scipy.spatial import cKDTree
+
+    reach = spacing * (1.0 + 1e-9)
+    tree = cKDTree(cand)
+    if len(kept):
+        near = cKDTree(kept).sparse_distance_matrix(tree, reach, output_type="ndarray")
+        i, j = near["i"], near["j"]
+        beaten = np.zeros(len(cand), dtype=bool)
+        beaten[j[np.hypot(*(cand[j] - kept[i]).T) < spacing]] = True
+        cand = cand[~beaten]
+        tree = cKDTree(cand)
+    pairs = tree.query_pairs(reach, output_type="ndarray")
+    early, late = pairs.min(axis=1), pairs.max(axis=1)
+    close = np.hypot(*(cand[late] - cand[early]).T) < spacing
+    early, late = early[close], late[close]
+    status = np.zeros(len(cand), dtype=np.int8)  # 1 kept, -1 dropped, 0 undecided
+    while True:
+        undecided = status == 0
+        if not undecided.any():
+            break
+        active = undecided[late]
+        early, late = early[active], late[active]
+        beaten = np.bincount(late[status[early] == 1], minlength=len(cand)) > 0
+        status[undecided & beaten] = -1
+        waiting = np.bincount(late[status[early] == 0], minlength=len(cand)) > 0
+        status[(status == 0) & ~waiting] = 1
+    return np.concatenate([kept, cand[status == 1]])[:n]
 
 
 def random_traffic(

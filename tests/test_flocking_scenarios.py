@@ -156,6 +156,88 @@ def test_one_and_zero_agent_scenarios():
     assert scenarios.two_streams(per_stream=1, vehicle=None).run(steps=5).positions.shape[1] == 2
 
 
+def _greedy_loop(n, bounds, obstacles, clearance, spacing, rng):
+    """The reference placement: a Python loop over the candidates, each checked against every kept
+    point (O(n^2); what ``random_traffic`` did before the k-d tree rounds)."""
+    kept = []
+    for _ in range(200):
+        cand = rng.uniform(bounds[:2], bounds[2:], (4 * n, 2))
+        if obstacles.n_zones:
+            bad = obstacles.contains(cand).any(axis=1)
+            bad[obstacles.nearest(cand, within=clearance).agent] = True
+            cand = cand[~bad]
+        for c in cand:
+            if all(np.hypot(*(c - p)) >= spacing for p in kept):
+                kept.append(c)
+                if len(kept) == n:
+                    return np.array(kept)
+    return None
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    n=st.integers(1, 100),
+    extent=st.floats(100.0, 2000.0),
+    cover=st.floats(0.001, 0.2),
+    n_zones=st.integers(0, 5),
+    seed=st.integers(0, 2**16),
+)
+def test_spaced_points_equal_the_greedy_loop(n, extent, cover, n_zones, seed):
+    """The vectorised placement keeps exactly the points, in the order, of the greedy loop over the same
+    candidates, and they keep the guarantees (checked by brute force: pairwise spacing, in the area,
+    clear of the zones by shapely's distance)."""
+    import shapely
+
+    from flocking.obstacles import Obstacles
+
+    spacing = extent * np.sqrt(4 * cover / (np.pi * n))  # discs of diameter `spacing` cover `cover`
+    clearance = 0.5 * spacing
+    zones = scenarios.random_zones(n_zones, extent=extent, radius=(extent / 20, extent / 8), seed=seed)
+    obstacles = Obstacles(zones)
+    bounds = (0.0, 0.0, extent, extent)
+    want = _greedy_loop(n, np.array(bounds), obstacles, clearance, spacing, np.random.default_rng(seed))
+    if want is None:
+        with pytest.raises(InvalidParameterError, match=f"could not place {n} points"):
+            scenarios._spaced_points(n, bounds, obstacles, clearance, spacing, np.random.default_rng(seed))
+        return
+    got = scenarios._spaced_points(n, bounds, obstacles, clearance, spacing, np.random.default_rng(seed))
+    np.testing.assert_array_equal(got, want)
+    gap = np.hypot(*(got[:, None, :] - got[None, :, :]).transpose(2, 0, 1))
+    assert np.all(gap[~np.eye(n, dtype=bool)] >= spacing)
+    assert np.all((got >= 0.0) & (got <= extent))
+    for zone in zones:
+        assert shapely.Polygon(zone).distance(shapely.points(got)).min() >= clearance * (1 - 1e-9)
+
+
+def test_spaced_points_dense_and_saturated():
+    """Near the packing limit the placement still matches the loop; past it, it says so (the loop took
+    minutes for 10,000 points; the error names the count and the area)."""
+    from flocking.obstacles import Obstacles
+
+    none = Obstacles([])
+    bounds = (0.0, 0.0, 1000.0, 1000.0)
+    want = _greedy_loop(300, np.array(bounds), none, 0.0, 45.0, np.random.default_rng(5))
+    got = scenarios._spaced_points(300, bounds, none, 0.0, 45.0, np.random.default_rng(5))
+    np.testing.assert_array_equal(got, want)
+    with pytest.raises(InvalidParameterError, match=r"could not place 1000 points 45 m apart .* \[0, 1000\]"):
+        scenarios._spaced_points(1000, bounds, none, 0.0, 45.0, np.random.default_rng(5))
+
+
+def test_random_traffic_many_pavs_keeps_its_guarantees():
+    """1,000 PAVs (the placement alone took ~5 s as a loop): origins and destinations 3 d apart, in the
+    area, clear of the zones by margin + d (brute force and shapely)."""
+    import shapely
+
+    sc = scenarios.random_traffic(1000, n_zones=6, extent=2 * 1600.0 * PAV.length_scale, seed=4)
+    d = sc.params.d
+    for points in (sc.routes.waypoints[:, 0], sc.routes.waypoints[:, -1]):
+        gap = np.hypot(*(points[:, None, :] - points[None, :, :]).transpose(2, 0, 1))
+        assert np.all(gap[~np.eye(len(points), dtype=bool)] >= 3 * d)
+        for zone in sc.zones:
+            clear = shapely.Polygon(zone).distance(shapely.points(points)).min()
+            assert clear >= (sc.margin + d) * (1 - 1e-9)
+
+
 def builders(vehicle):
     return [
         scenarios.two_streams(per_stream=2, vehicle=vehicle),
