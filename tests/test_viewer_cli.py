@@ -39,6 +39,20 @@ def test_scenarios(kw, n):
     assert len(cli.build_scenario(_args(**kw)).routes) == n
 
 
+def test_random_traffic_area_grows_with_the_agents(monkeypatch):
+    """Regression: ``--scenario random-traffic --agents 10000`` searched for minutes, then failed: 10,000
+    PAVs 3 d apart do not fit in the default square. Past the density the side grows as sqrt(agents)
+    (checked at a density lowered to 100 to stay fast)."""
+    from flocking.vehicles import PAV
+
+    side = 1600.0 * PAV.length_scale
+    monkeypatch.setattr(cli, "RANDOM_TRAFFIC_DENSITY", 100)
+    small = cli.build_scenario(_args(scenario="random-traffic", agents=100)).routes.waypoints[:, 0]
+    assert small.max() <= side
+    start = cli.build_scenario(_args(scenario="random-traffic", agents=400)).routes.waypoints[:, 0]
+    assert len(start) == 400 and start.max() <= 2 * side and start.max() > 1.5 * side
+
+
 def test_real_map(shared_data):
     sc = cli.build_scenario(_args(agents=4, zones=str(shared_data / "ch_lake_geneva_flyland2016.geojson"),
                                   start="6.55,46.50", goal="6.70,46.58"))  # fmt: skip

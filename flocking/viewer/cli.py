@@ -15,7 +15,7 @@ from typing import Any
 from ..errors import InvalidParameterError
 from ..vehicles import PAV
 
-__all__ = ["FIG18", "SCENARIOS", "add_parser", "build_scenario", "run"]
+__all__ = ["FIG18", "RANDOM_TRAFFIC_DENSITY", "SCENARIOS", "add_parser", "build_scenario", "run"]
 
 #: The command line's scenarios.
 SCENARIOS = ("fig18", "two-streams", "encounter", "random-traffic")
@@ -24,6 +24,11 @@ SCENARIOS = ("fig18", "two-streams", "encounter", "random-traffic")
 #: 800 m in a 1600 m square (report scale, stretched by the PAV's length scale), seed 3.
 FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip": 800.0 * PAV.length_scale,
          "seed": 3}  # fmt: skip
+
+#: ``--scenario random-traffic``: PAVs per square of :func:`~flocking.scenarios.random_traffic`'s default
+#: side (1600 m at report scale, 34 km for the PAV); with more ``--agents`` the side grows as their square
+#: root, keeping this density (the square holds about 3,900 PAVs 3 d apart at most, so 10,000 cannot fit).
+RANDOM_TRAFFIC_DENSITY = 1000
 
 
 def add_parser(sub: Any) -> argparse.ArgumentParser:
@@ -119,7 +124,9 @@ def build_scenario(args: argparse.Namespace) -> Any:
         n = cfg.pop("n")
         return scenarios.random_traffic(n, **cfg)
     if name == "random-traffic":
-        return scenarios.random_traffic(agents or 30, seed=args.seed or 0)
+        n = agents or 30
+        side = 1600.0 * PAV.length_scale * max(1.0, math.sqrt(n / RANDOM_TRAFFIC_DENSITY))
+        return scenarios.random_traffic(n, extent=side, seed=args.seed or 0)
     if name == "two-streams":
         if agents is not None and agents < 2:
             raise InvalidParameterError(f"--agents must be at least 2 for two-streams, but found {agents}.")
