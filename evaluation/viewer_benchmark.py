@@ -13,9 +13,16 @@ the simulation then makes 4 states a second, ``--dt 0.1`` 10). Two measurements,
 2. *the page in headless Chromium* (Debian's chromium and chromedriver, through Selenium), served by
    :class:`flocking.viewer.Viewer`: at real time (x1) for `seconds`, the frames the page drew per second
    (it draws agents moved by dead reckoning between frames, so it can draw more often than frames arrive),
-   the frames it received per second, and the simulation's real-time factor (simulated seconds per wall
-   second: 1.0 keeps real time); then the same as fast as possible (``max``), where the frames received
-   per second measure the whole pipe (step, metrics, encoding, WebSocket, decoding, drawing).
+   the frames it received per second (each a distinct simulated state: the server sends a frame only
+   when a new step was published), the steps simulated per second, and the simulation's real-time factor
+   (simulated seconds per wall second: 1.0 keeps real time); then the same as fast as possible
+   (``max``), where the frames received per second measure the whole pipe (step, metrics, encoding,
+   WebSocket, decoding, drawing).
+
+The issue's target ("10,000 PAVs live at >= 10 frames/s while the simulation keeps real time") is judged
+on the distinct states: at x1 the page must receive >= 10 of them a second at a real-time factor of at
+least 0.95, which needs ``dt <= 0.1`` (at the preset's 0.25 s real time makes only 4 states a second,
+however often the page redraws them). Each x1 line ends with that verdict.
 
 It prints the load average first: the machine is shared, and the figures scale with what else runs.
 """
@@ -104,7 +111,8 @@ def _driver(width: int, height: int):
 
 
 def page_rates(driver, viewer: Viewer, seconds: float) -> dict[str, float]:
-    """Frames drawn and received per second by the page, and simulated seconds per wall second."""
+    """Frames drawn and received per second by the page, steps simulated per second of page time, and
+    simulated seconds per wall second."""
     js = driver.execute_script
     t0 = time.perf_counter()
     while (
@@ -113,13 +121,26 @@ def page_rates(driver, viewer: Viewer, seconds: float) -> dict[str, float]:
     ):
         time.sleep(0.05)
     time.sleep(1.0)  # settle
-    a = js("return [performance.now(), pavnav.drawn, pavnav.received, pavnav.status.time]")
+    a = js("return [performance.now(), pavnav.drawn, pavnav.received, pavnav.status.time, pavnav.frame.step]")
     wall0 = time.perf_counter()
     time.sleep(seconds)
-    b = js("return [performance.now(), pavnav.drawn, pavnav.received, pavnav.status.time]")
+    b = js("return [performance.now(), pavnav.drawn, pavnav.received, pavnav.status.time, pavnav.frame.step]")
     wall = time.perf_counter() - wall0
     page = (b[0] - a[0]) / 1000.0
-    return {"drawn": (b[1] - a[1]) / page, "received": (b[2] - a[2]) / page, "realtime": (b[3] - a[3]) / wall}
+    return {
+        "drawn": (b[1] - a[1]) / page,
+        "received": (b[2] - a[2]) / page,
+        "stepped": (b[4] - a[4]) / page,
+        "realtime": (b[3] - a[3]) / wall,
+    }
+
+
+def verdict(rates: dict[str, float]) -> str:
+    """The issue's target judged on a real-time (x1) measurement of :func:`page_rates`: at least 10
+    distinct states received a second while the simulation keeps at least 0.95 x real time (frames
+    drawn by dead reckoning do not count)."""
+    met = rates["received"] >= 10.0 and rates["realtime"] >= 0.95
+    return f"target {'met' if met else 'NOT met'} (>= 10 distinct states/s at >= 0.95 x real time)"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -154,8 +175,9 @@ def main(argv: list[str] | None = None) -> int:
                     driver.get(viewer.url)
                     r = page_rates(driver, viewer, args.seconds)
                 print(
-                    f"          x{speed:<4} page drew {r['drawn']:6.1f} frames/s, "
-                    f"received {r['received']:6.1f} frames/s; simulation at {r['realtime']:6.2f} x real time"
+                    f"          x{speed:<4} page drew {r['drawn']:6.1f} frames/s, received "
+                    f"{r['received']:6.1f} distinct states/s of {r['stepped']:6.1f} steps/s; simulation at "
+                    f"{r['realtime']:6.2f} x real time" + (f"; {verdict(r)}" if speed == "1" else "")
                 )
     finally:
         if driver is not None:

@@ -23,3 +23,11 @@ def test_main_prints_the_costs(capsys):
     assert viewer_benchmark.main(["--sizes", "30", "--repeat", "1", "--no-browser"]) == 0
     out = capsys.readouterr().out
     assert "load average" in out and "N=    30" in out and "x step" in out
+
+
+def test_verdict_counts_distinct_states_not_redraws():
+    """Regression: 38 frames drawn a second at dt 0.25 (4 states a second) was reported as the target met."""
+    redraws = {"drawn": 38.0, "received": 4.0, "stepped": 4.0, "realtime": 0.99}
+    assert "NOT met" in viewer_benchmark.verdict(redraws)
+    assert "NOT met" in viewer_benchmark.verdict(redraws | {"received": 10.0, "realtime": 0.9})
+    assert "target met" in viewer_benchmark.verdict(redraws | {"received": 10.0, "stepped": 10.0})
