@@ -30,4 +30,5 @@ def test_verdict_counts_distinct_states_not_redraws():
     redraws = {"drawn": 38.0, "received": 4.0, "stepped": 4.0, "realtime": 0.99}
     assert "NOT met" in viewer_benchmark.verdict(redraws)
     assert "NOT met" in viewer_benchmark.verdict(redraws | {"received": 10.0, "realtime": 0.9})
+    assert "NOT met" in viewer_benchmark.verdict(redraws | {"received": 9.4, "stepped": 10.0})
     assert "target met" in viewer_benchmark.verdict(redraws | {"received": 10.0, "stepped": 10.0})

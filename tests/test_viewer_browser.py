@@ -18,15 +18,29 @@ import pytest
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMEDRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
-if not (Path(CHROMIUM).is_file() and Path(CHROMEDRIVER).is_file()):
-    pytest.skip(
-        f"Chromium and chromedriver are needed for the browser tests, but found {CHROMIUM!r} and "
-        f"{CHROMEDRIVER!r} absent (apt-get install chromium chromium-driver; .ci/run does)",
-        allow_module_level=True,
-    )
-webdriver = pytest.importorskip("selenium.webdriver", reason="selenium (the dev extra) is not installed")
-pytest.importorskip("uvicorn", reason="the viewer extra (uvicorn) is not installed")
+
+
+def _missing() -> str | None:
+    """Why the browser tests cannot run here, or None."""
+    if not (Path(CHROMIUM).is_file() and Path(CHROMEDRIVER).is_file()):
+        return (
+            f"Chromium and chromedriver are needed for the browser tests, but found {CHROMIUM!r} and "
+            f"{CHROMEDRIVER!r} absent (apt-get install chromium chromium-driver; .ci/run does)"
+        )
+    for module, extra in (("selenium", "selenium (the dev extra)"), ("uvicorn", "the viewer extra")):
+        try:
+            __import__(module)
+        except ImportError:
+            return f"{extra} is not installed"
+    return None
+
+
+if (_reason := _missing()) is not None:
+    if os.environ.get("PAVNAV_REQUIRE_BROWSER") == "1":  # CI (.ci/run): a skip here would hide the tests
+        pytest.fail(f"PAVNAV_REQUIRE_BROWSER=1, but {_reason}", pytrace=False)
+    pytest.skip(_reason, allow_module_level=True)
 from PIL import Image  # noqa: E402
+from selenium import webdriver  # noqa: E402
 from selenium.webdriver.common.action_chains import ActionChains  # noqa: E402
 from selenium.webdriver.common.by import By  # noqa: E402
 from selenium.webdriver.common.keys import Keys  # noqa: E402
