@@ -72,11 +72,41 @@ def test_real_map(shared_data):
         (["view", "--steps", "-2"], "--steps must be non-negative, but found -2"),
         (["view", "--trajectory", "missing.npz"], "does not exist"),
         (["view", "--trajectory", "t.npz", "--agents", "3"], "--agents is for a live run"),
+        # regression: 3 flew 2 PAVs, silently
+        (["view", "--scenario", "two-streams", "--agents", "3"], "--agents must be even and at least 2"),
     ],
 )
 def test_bad_arguments_exit_2(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["view", "--port", "70000"], "--port must be in [0, 65535], but found 70000"),
+        (["view", "--save", "no/such/dir/run.npz"], "the folder 'no/such/dir' does not exist"),
+    ],
+)
+def test_port_and_save_are_refused_before_building(argv, message, capsys):
+    """Regression: the port and the save folder were checked only after building (and, for --save, after
+    flying) the run."""
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and "building" not in captured.out
+
+
+def test_serve_checks_the_save_path_before_the_run(tmp_path):
+    """Regression: ``serve(..., save=...)`` into a missing folder flew the whole run, then failed to save."""
+    from flocking import scenarios
+    from flocking.viewer import RunFileError, serve
+
+    sc = scenarios.encounter(90.0)
+    with pytest.raises(RunFileError, match="does not exist"):
+        serve(sc, save=tmp_path / "missing" / "run.npz", steps=3)
+    (tmp_path / "dir.npz").mkdir()
+    with pytest.raises(RunFileError, match="a folder"):
+        serve(sc, save=tmp_path / "dir.npz", steps=3)
 
 
 def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):

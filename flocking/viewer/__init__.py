@@ -23,7 +23,7 @@ from ..errors import InvalidTypeError
 from ..scenarios import Scenario
 from ..state import Trajectory
 from .errors import MissingExtraError, PortError, RunFileError, ViewerError
-from .files import load_run, save_run
+from .files import _writable, load_run, save_run
 from .frames import LiveMetrics, decode_frame, encode_frame, flock_labels
 from .live import LiveRun
 from .replay import Replay
@@ -127,6 +127,8 @@ def serve(
     ViewerError, RunFileError, InvalidTypeError, InvalidParameterError
         For a port that cannot be bound, an unreadable run file or bad arguments.
     """
+    if save is not None:
+        _writable(save)  # before the run: a run flown for an hour is not lost to a typo in the folder
     source = _source(
         what, speed=speed, paused=paused, steps=steps, record_every=record_every if save else None
     )

@@ -128,8 +128,11 @@ def build_scenario(args: argparse.Namespace) -> Any:
         side = 1600.0 * PAV.length_scale * max(1.0, math.sqrt(n / RANDOM_TRAFFIC_DENSITY))
         return scenarios.random_traffic(n, extent=side, seed=args.seed or 0)
     if name == "two-streams":
-        if agents is not None and agents < 2:
-            raise InvalidParameterError(f"--agents must be at least 2 for two-streams, but found {agents}.")
+        if agents is not None and (agents < 2 or agents % 2):
+            raise InvalidParameterError(
+                f"--agents must be even and at least 2 for two-streams (two equal streams), "
+                f"but found {agents}."
+            )
         return scenarios.two_streams(per_stream=(agents or 10) // 2, seed=args.seed or 0)
     if agents not in (None, 2):
         raise InvalidParameterError(f"--agents must be 2 for an encounter, but found {agents}.")
@@ -155,12 +158,18 @@ def _run(args: argparse.Namespace) -> int:
         raise InvalidParameterError(f"--steps must be non-negative, but found {args.steps}.")
     if args.save_every < 1:
         raise InvalidParameterError(f"--save-every must be at least 1, but found {args.save_every}.")
+    if not 0 <= args.port <= 65535:  # before building a scenario, which can take seconds
+        raise InvalidParameterError(f"--port must be in [0, 65535], but found {args.port}.")
     if args.trajectory is not None:
         for flag, value in (("--agents", args.agents), ("--zones", args.zones), ("--save", args.save)):
             if value is not None:
                 raise InvalidParameterError(f"{flag} is for a live run, not with --trajectory.")
         what: Any = args.trajectory
     else:
+        if args.save is not None:
+            from .files import _writable
+
+            _writable(args.save)  # before building and flying: the run would be lost at its end
         print(f"pavnav view: building {args.scenario or 'fig18'} ...", flush=True)
         what = build_scenario(args)
     serve(

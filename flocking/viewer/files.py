@@ -81,6 +81,30 @@ def save_run(path: str | os.PathLike[str], trajectory: Trajectory, /, scene: Sce
     return path
 
 
+def _writable(path: str | os.PathLike[str]) -> Path:
+    """The file :func:`save_run` would write for `path`, checked before a run starts: its folder exists
+    and can be written, and it is not a folder itself.
+
+    Raises
+    ------
+    RunFileError
+        If the file could not be written.
+    """
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    folder = path.parent
+    if path.is_dir():
+        raise RunFileError(f"`save` must be a file to write, but found {str(path)!r}, a folder.")
+    if not folder.is_dir():
+        raise RunFileError(
+            f"`save` {str(path)!r} cannot be written: the folder {str(folder)!r} does not exist."
+        )
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise RunFileError(f"`save` {str(path)!r} cannot be written: permission denied.")
+    return path
+
+
 def load_run(path: str | os.PathLike[str], /) -> tuple[Trajectory, Scene]:
     """Read a file written by :func:`save_run`.
 
