@@ -154,3 +154,13 @@ def test_serve_saves_the_run_when_it_ends_and_replays_the_file(tmp_path):
     assert serve(path, until=replayed, announce=said.append) is None
     with pytest.raises(InvalidTypeError, match="`what` must be a Scenario, a Trajectory, a saved run file"):
         serve(42, until=replayed)
+
+
+def test_frames_are_not_compressed(viewer):
+    """Regression: uvicorn's default permessage-deflate, which browsers and the websockets client offer,
+    compressed every binary frame (320 kB for 10,000 PAVs): ~40 % of the frames at 10/s never reached
+    headless Chromium. The handshake now declines it, and the frames arrive as they were encoded."""
+    with connect(viewer.url.replace("http", "ws") + "ws", compression="deflate") as ws:
+        assert "Sec-WebSocket-Extensions" not in ws.response.headers
+        _, frame = _next_frame(ws)
+        assert frame.positions.shape == (2, 2)

@@ -241,9 +241,12 @@ class Viewer:
             return self
         protocols = getattr(self._uvicorn.config, "WS_PROTOCOLS", {})
         ws = "websockets-sansio" if "websockets-sansio" in protocols else "websockets"
+        # no permessage-deflate: float32 frames hardly compress, and compressing 320 kB a frame (10,000
+        # PAVs) cut what reached headless Chromium from ~9.7 to ~5.8 states/s at dt 0.1 (RESULTS.md)
         config = self._uvicorn.Config(
-            _app(self), log_level="warning", lifespan="off", ws=ws, timeout_graceful_shutdown=2
-        )
+            _app(self), log_level="warning", lifespan="off", ws=ws, timeout_graceful_shutdown=2,
+            ws_per_message_deflate=False,
+        )  # fmt: skip
         self._server = self._uvicorn.Server(config)
         self._thread = threading.Thread(
             target=self._server.run, kwargs={"sockets": [self._socket]}, name="pavnav-viewer", daemon=True
