@@ -51,6 +51,10 @@ def test_degenerate_raises(run, tmp_path):
     (tmp_path / "junk.npz").write_bytes(b"not a zip")
     with pytest.raises(RunFileError, match="is not a readable pavnav-run file"):
         load_run(tmp_path / "junk.npz")
+    (tmp_path / "notes.txt").write_text("root:x:0:0:root:/root:/bin/bash\n")  # regression: numpy's pickle
+    with pytest.raises(RunFileError, match=r"not an \.npz archive") as err:  # advice to load it unsafely
+        load_run(tmp_path / "notes.txt")
+    assert "pickle" not in str(err.value)
     np.savez(tmp_path / "other.npz", meta=np.array(json.dumps({"format": "something"})))
     with pytest.raises(RunFileError, match="is not a pavnav-run file"):
         load_run(tmp_path / "other.npz")

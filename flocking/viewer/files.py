@@ -120,6 +120,8 @@ def load_run(path: str | os.PathLike[str], /) -> tuple[Trajectory, Scene]:
     path = Path(path)
     if not path.is_file():
         raise RunFileError(f"`path` must be a saved run file, but found {str(path)!r}, which does not exist.")
+    if not zipfile.is_zipfile(path):  # else numpy takes it for a pickle and suggests loading it unsafely
+        raise RunFileError(f"`path` {str(path)!r} is not a readable {FORMAT} file: not an .npz archive.")
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
@@ -138,7 +140,8 @@ def load_run(path: str | os.PathLike[str], /) -> tuple[Trajectory, Scene]:
     except RunFileError:
         raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
-        raise RunFileError(f"`path` {str(path)!r} is not a readable {FORMAT} file: {err}.") from err
+        reason = str(err).rstrip(".")
+        raise RunFileError(f"`path` {str(path)!r} is not a readable {FORMAT} file: {reason}.") from err
     t, n = len(arrays["times"]), len(arrays["ids"])
     if arrays["positions"].shape[:2] != (t, n) or arrays["velocities"].shape != arrays["positions"].shape:
         raise RunFileError(
