@@ -72,7 +72,8 @@ def test_real_map(shared_data):
         (["view", "--steps", "-2"], "--steps must be non-negative, but found -2"),
         (["view", "--trajectory", "missing.npz"], "does not exist"),
         (["view", "--trajectory", "t.npz", "--agents", "3"], "--agents is for a live run"),
-        # regression: 3 flew 2 PAVs, silently
+        # regressions: 3 flew 2 PAVs, and an encounter ignored --seed, silently
+        (["view", "--scenario", "encounter", "--seed", "4"], "--seed is for the random scenarios"),
         (["view", "--scenario", "two-streams", "--agents", "3"], "--agents must be even and at least 2"),
     ],
 )

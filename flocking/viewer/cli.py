@@ -136,6 +136,10 @@ def build_scenario(args: argparse.Namespace) -> Any:
         return scenarios.two_streams(per_stream=(agents or 10) // 2, seed=args.seed or 0)
     if agents not in (None, 2):
         raise InvalidParameterError(f"--agents must be 2 for an encounter, but found {agents}.")
+    if args.seed is not None:  # it was ignored silently
+        raise InvalidParameterError(
+            f"--seed is for the random scenarios, not an encounter, but found {args.seed}."
+        )
     return scenarios.encounter(90.0)
 
 
