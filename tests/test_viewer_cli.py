@@ -39,6 +39,20 @@ def test_scenarios(kw, n):
     assert len(cli.build_scenario(_args(**kw)).routes) == n
 
 
+def test_random_traffic_area_grows_with_the_agents(monkeypatch):
+    """Regression: ``--scenario random-traffic --agents 10000`` searched for minutes, then failed: 10,000
+    PAVs 3 d apart do not fit in the default square. Past the density the side grows as sqrt(agents)
+    (checked at a density lowered to 100 to stay fast)."""
+    from flocking.vehicles import PAV
+
+    side = 1600.0 * PAV.length_scale
+    monkeypatch.setattr(cli, "RANDOM_TRAFFIC_DENSITY", 100)
+    small = cli.build_scenario(_args(scenario="random-traffic", agents=100)).routes.waypoints[:, 0]
+    assert small.max() <= side
+    start = cli.build_scenario(_args(scenario="random-traffic", agents=400)).routes.waypoints[:, 0]
+    assert len(start) == 400 and start.max() <= 2 * side and start.max() > 1.5 * side
+
+
 def test_real_map(shared_data):
     sc = cli.build_scenario(_args(agents=4, zones=str(shared_data / "ch_lake_geneva_flyland2016.geojson"),
                                   start="6.55,46.50", goal="6.70,46.58"))  # fmt: skip
@@ -58,11 +72,42 @@ def test_real_map(shared_data):
         (["view", "--steps", "-2"], "--steps must be non-negative, but found -2"),
         (["view", "--trajectory", "missing.npz"], "does not exist"),
         (["view", "--trajectory", "t.npz", "--agents", "3"], "--agents is for a live run"),
+        # regressions: 3 flew 2 PAVs, and an encounter ignored --seed, silently
+        (["view", "--scenario", "encounter", "--seed", "4"], "--seed is for the random scenarios"),
+        (["view", "--scenario", "two-streams", "--agents", "3"], "--agents must be even and at least 2"),
     ],
 )
 def test_bad_arguments_exit_2(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["view", "--port", "70000"], "--port must be in [0, 65535], but found 70000"),
+        (["view", "--save", "no/such/dir/run.npz"], "the folder 'no/such/dir' does not exist"),
+    ],
+)
+def test_port_and_save_are_refused_before_building(argv, message, capsys):
+    """Regression: the port and the save folder were checked only after building (and, for --save, after
+    flying) the run."""
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert message in captured.err and "building" not in captured.out
+
+
+def test_serve_checks_the_save_path_before_the_run(tmp_path):
+    """Regression: ``serve(..., save=...)`` into a missing folder flew the whole run, then failed to save."""
+    from flocking import scenarios
+    from flocking.viewer import RunFileError, serve
+
+    sc = scenarios.encounter(90.0)
+    with pytest.raises(RunFileError, match="does not exist"):
+        serve(sc, save=tmp_path / "missing" / "run.npz", steps=3)
+    (tmp_path / "dir.npz").mkdir()
+    with pytest.raises(RunFileError, match="a folder"):
+        serve(sc, save=tmp_path / "dir.npz", steps=3)
 
 
 def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):

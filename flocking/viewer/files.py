@@ -81,6 +81,30 @@ def save_run(path: str | os.PathLike[str], trajectory: Trajectory, /, scene: Sce
     return path
 
 
+def _writable(path: str | os.PathLike[str]) -> Path:
+    """The file :func:`save_run` would write for `path`, checked before a run starts: its folder exists
+    and can be written, and it is not a folder itself.
+
+    Raises
+    ------
+    RunFileError
+        If the file could not be written.
+    """
+    path = Path(path)
+    if path.suffix != ".npz":
+        path = path.with_name(path.name + ".npz")
+    folder = path.parent
+    if path.is_dir():
+        raise RunFileError(f"`save` must be a file to write, but found {str(path)!r}, a folder.")
+    if not folder.is_dir():
+        raise RunFileError(
+            f"`save` {str(path)!r} cannot be written: the folder {str(folder)!r} does not exist."
+        )
+    if not os.access(folder, os.W_OK | os.X_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise RunFileError(f"`save` {str(path)!r} cannot be written: permission denied.")
+    return path
+
+
 def load_run(path: str | os.PathLike[str], /) -> tuple[Trajectory, Scene]:
     """Read a file written by :func:`save_run`.
 
@@ -96,6 +120,8 @@ def load_run(path: str | os.PathLike[str], /) -> tuple[Trajectory, Scene]:
     path = Path(path)
     if not path.is_file():
         raise RunFileError(f"`path` must be a saved run file, but found {str(path)!r}, which does not exist.")
+    if not zipfile.is_zipfile(path):  # else numpy takes it for a pickle and suggests loading it unsafely
+        raise RunFileError(f"`path` {str(path)!r} is not a readable {FORMAT} file: not an .npz archive.")
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
@@ -114,7 +140,8 @@ def load_run(path: str | os.PathLike[str], /) -> tuple[Trajectory, Scene]:
     except RunFileError:
         raise
     except (OSError, ValueError, KeyError, zipfile.BadZipFile, json.JSONDecodeError) as err:
-        raise RunFileError(f"`path` {str(path)!r} is not a readable {FORMAT} file: {err}.") from err
+        reason = str(err).rstrip(".")
+        raise RunFileError(f"`path` {str(path)!r} is not a readable {FORMAT} file: {reason}.") from err
     t, n = len(arrays["times"]), len(arrays["ids"])
     if arrays["positions"].shape[:2] != (t, n) or arrays["velocities"].shape != arrays["positions"].shape:
         raise RunFileError(
