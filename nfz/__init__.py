@@ -4,6 +4,7 @@ Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, `
 """
 
 from . import io
+from .airspace import Airspace, AirspaceFileError, TripOutcome
 from .errors import (
     EndpointInZoneError,
     InflationError,
@@ -38,6 +39,8 @@ from .zones import Zone, as_zones, inflate
 from .zoneset import NearestBoundary, ZoneSet
 
 __all__ = [
+    "Airspace",
+    "AirspaceFileError",
     "Applicability",
     "DailyWindow",
     "EndpointInZoneError",
@@ -58,6 +61,7 @@ __all__ = [
     "RoadmapStep",
     "RoadmapTrace",
     "Route",
+    "TripOutcome",
     "UnsafeRouteError",
     "Violation",
     "VisibilityGraph",

@@ -354,8 +354,12 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
     (x0, y0), (x1, y1) = dense.min(axis=0) - pad, dense.max(axis=0) + pad
     lon0 = (float(dense[:, 0].mean()) + 180.0) % 360.0 - 180.0
     lat0 = float(y0 + y1) / 2
-    crs = CRS.from_proj4(f"+proj=tmerc +lat_0={lat0!r} +lon_0={lon0!r} +k=1 +datum=WGS84 +units=m +no_defs")
-    tm = Transformer.from_crs("EPSG:4326", crs, always_xy=True)
+    # The pipeline of Transformer.from_crs("EPSG:4326", tmerc on WGS84, always_xy=True), bit for bit, built
+    # without the CRS database look-up (8 ms a call, which dominated checking a short route).
+    tm = Transformer.from_pipeline(
+        "+proj=pipeline +step +proj=unitconvert +xy_in=deg +xy_out=rad "
+        f"+step +proj=tmerc +lat_0={lat0!r} +lon_0={lon0!r} +k=1 +x_0=0 +y_0=0 +ellps=WGS84"
+    )
 
     def to_tm(c: NDArray[np.float64]) -> NDArray[np.float64]:
         return np.column_stack(tm.transform(c[:, 0], c[:, 1]))

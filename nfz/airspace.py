@@ -1,0 +1,773 @@
+"""A prepared airspace: zones read, filtered, projected, inflated and prepared once, then many routes.
+
+:class:`Airspace` holds lon/lat zones (a whole country's file) and plans routes on them with the exact
+visibility planner, returning the same :class:`~nfz.GeoRoute` as :func:`~nfz.plan_lonlat`, verified the
+same two ways (exact margins in the planning frame, :func:`~nfz.check_lonlat_route` against the zones
+as given).  What is prepared once:
+
+- the zones, filtered once (altitude, time, restriction types as :func:`nfz.filter_zones`, then an
+  optional ``select`` callable ``zones -> zones``; a ``profile=``/``authorised=`` pass-through of the
+  zone-semantics work fits there);
+- an index: the zones' vertices in Earth-centred (ECEF) metres, whose chord distance is a lower bound of
+  the geodesic distance, so the zones that can matter to a planning disk are found without a geodesic
+  computation per vertex of the country;
+- **tiles**: planning frames on a fixed global grid.  A tile is a :class:`~nfz.LocalFrame` (azimuthal
+  equidistant) at a grid point with a disk of radius ``tile_radius`` around it; its zones are projected,
+  inflated by the planar margin and prepared once into a :class:`~nfz.VisibilityGraph` (lazily, on the
+  first trip that needs it, and cached).
+
+Margins in true metres over the whole map: a tile's planar margin is ``margin * k + sag`` where ``k`` is
+:meth:`LocalFrame.scale_bound` at 1.01 times the tile radius (the projection stretches distances by at
+most ``k``, ``k - 1 ~ (r/R)^2 / 6``: 9.4e-5 at the default 150 km, 1.4 cm of a 150 m margin) and ``sag``
+the largest bend of a zone edge in the frame (edges are split until it is below 1 m), exactly as
+:func:`~nfz.plan_lonlat` does in its frame centred on the trip.  So every tile holds the margin in true
+metres, whatever its place on the map; one frame over a whole country would not (the UK needs a 700 km
+disk: ``k - 1 = 2e-3``, and lengths up to that much too long).
+
+Which frame a trip uses: the grid spacing is half the tile radius and a trip goes to the tile nearest
+its geodesic midpoint when that tile's disk holds the disk :func:`~nfz.plan_lonlat` would plan in
+(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``): then the route may use everything
+plan_lonlat's may, the optimum is no longer (up to the frames' distortion) and it stays in the tile.
+Longer trips, or ``tiles=False``, are planned by :func:`~nfz.plan_lonlat` itself on the zones the index
+finds near the trip: bit for bit the route plan_lonlat gives on the whole file (``info["frame"]`` says
+``"trip"``; tile routes say ``"tile"``).
+
+A prepared airspace is saved with :meth:`Airspace.save` and read with :meth:`Airspace.load` (a versioned
+file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Batches are planned by
+:meth:`Airspace.routes`, in this process, on local worker processes or on a Dask cluster
+(:mod:`nfz.fleet`); every trip gets a :class:`TripOutcome`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import itertools
+import json
+import math
+import pickle
+import time
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import shapely
+from numpy.typing import ArrayLike, NDArray
+from pyproj import Transformer
+from shapely.geometry import Polygon
+from shapely.geometry.base import BaseGeometry
+
+from ._checks import as_lonlat, check_margin
+from .errors import (
+    EndpointInZoneError,
+    InvalidArgumentError,
+    InvalidTypeError,
+    NFZError,
+    NoPathError,
+    ProjectionError,
+    UnsafeRouteError,
+)
+from .filters import filter_zones
+from .geo import _GEOD, MAX_RADIUS, GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
+from .predicates import orient2d_many
+from .route import Route
+from .validation import validate_route
+from .visibility import VisibilityGraph
+from .zones import Zone, as_zones
+
+__all__ = ["FORMAT_VERSION", "REASONS", "Airspace", "AirspaceFileError", "TripOutcome"]
+
+#: Version of the file format of :meth:`Airspace.save`.
+FORMAT_VERSION = 1
+_MAGIC = b"PAVNAV-AIRSPACE\n"
+#: The values of :attr:`TripOutcome.reason`.
+REASONS = ("no-path", "endpoint-in-zone", "bad-input", "too-far", "unsafe", "error")
+#: Modules whose objects a saved airspace holds: a file prepared by other code is stale.
+_FINGERPRINTED = (
+    "airspace",
+    "geo",
+    "visibility",
+    "_rings",
+    "_tangency",
+    "zones",
+    "predicates",
+    "route",
+    "validation",
+    "_checks",
+)
+_SAG_TOLERANCE = 1.0  # as nfz.geo: zone edges bending more than this (metres) are split
+_ECEF = Transformer.from_crs("EPSG:4326", "EPSG:4978", always_xy=True)
+_M_PER_DEG = 111_320.0
+
+
+class AirspaceFileError(NFZError, ValueError):
+    """A saved airspace file is foreign, corrupted or stale (written by another version)."""
+
+
+@dataclass(frozen=True, eq=False)
+class TripOutcome:
+    """What became of one trip of a batch: a route, or the typed reason it was refused.
+
+    Attributes
+    ----------
+    id : object
+        The trip's id (its index in the batch unless ids were given).
+    start, goal : (lon, lat) tuple, or None when not readable
+    route : GeoRoute or None
+        The route when one was planned.
+    reason : str or None
+        ``None`` for a route, else one of :data:`REASONS`: ``"no-path"`` (zones separate the ends),
+        ``"endpoint-in-zone"`` (inside or within the margin of a zone), ``"bad-input"`` (not finite
+        lon/lat), ``"too-far"`` (beyond one frame's ``max_radius``), ``"unsafe"`` (a route failed the
+        independent check: a defect), ``"error"`` (any other exception: a defect).
+    message : str
+        The error's message ("" for a route).
+    seconds : float
+        Wall time spent on the trip.
+    """
+
+    id: Any
+    start: tuple[float, float] | None
+    goal: tuple[float, float] | None
+    route: GeoRoute | None = None
+    reason: str | None = None
+    message: str = ""
+    seconds: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return self.route is not None
+
+
+def _reason(err: BaseException) -> str:
+    if isinstance(err, EndpointInZoneError):
+        return "endpoint-in-zone"
+    if isinstance(err, NoPathError):
+        return "no-path"
+    if isinstance(err, ProjectionError):
+        return "too-far"
+    if isinstance(err, UnsafeRouteError):
+        return "unsafe"
+    if isinstance(err, InvalidArgumentError | InvalidTypeError):
+        return "bad-input"
+    return "error"
+
+
+def _region_radius(half: float) -> float:
+    """The radius of :func:`plan_lonlat`'s default planning disk for a trip of length ``2 * half``."""
+    return half + max(half, 20_000.0)
+
+
+def _reach(z: Zone) -> float:
+    """The longest edge of a zone in (approximate) metres, computed as :func:`plan_lonlat` does."""
+    verts = shapely.get_coordinates(z.geometry)
+    edges = np.diff(verts, axis=0)
+    return float(
+        np.max(
+            np.hypot(edges[:, 0] * _M_PER_DEG * np.cos(np.radians(verts[:-1, 1])), edges[:, 1] * _M_PER_DEG)
+        )
+    )
+
+
+@dataclass(eq=False)
+class _Tile:
+    """A planning frame prepared once: projected zones, planar margin, visibility graph."""
+
+    key: tuple[int, int]
+    frame: LocalFrame
+    radius: float
+    region: Polygon
+    planar_margin: float
+    scale_bound: float
+    sag: float
+    zones: tuple[Zone, ...]  # lon/lat, the obstacles of this tile
+    projected: tuple[Zone, ...]  # the same in the frame's metres (not inflated)
+    graph: VisibilityGraph
+    seconds: float
+    _tree: Any = field(default=None, repr=False)
+
+    @property
+    def tree(self) -> shapely.STRtree:
+        if self._tree is None:
+            self._tree = shapely.STRtree([z.geometry for z in self.projected])
+        return self._tree
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_tree": None}
+
+
+class Airspace:
+    """Lon/lat zones prepared once for many exact routes: filtered, indexed, projected, inflated.
+
+    Parameters
+    ----------
+    zones : iterable of Zone (for example a :class:`nfz.io.ZoneFile`), in lon/lat degrees
+    margin : float, default 0.0
+        Clearance in true metres, held over the whole map.
+    altitude, altitude_ref, ground, when, restrictions :
+        Filters of :func:`nfz.filter_zones`, applied once (``None``: every zone is an obstacle, as for
+        :func:`plan_lonlat` given the whole file).
+    select : callable, optional
+        ``zones -> zones``, applied after the filters (for example operation profiles and
+        authorisations).
+    tiles : bool, default True
+        Plan in prepared tiles; ``False`` plans each trip with :func:`plan_lonlat` in its own frame (the
+        index still finds the zones near it).
+    tile_radius : float, default 150,000
+        Metres: a tile's planning disk; tiles are ``tile_radius / 2`` apart, so trips up to about
+        ``tile_radius * 0.64`` long plan in a tile.
+    densify : float, default 1000.0
+        Longest segment (metres) of the lon/lat output, as :func:`plan_lonlat`.
+    max_radius : float, default 1,000 km
+        As :func:`plan_lonlat`, for the trips planned in their own frame.
+
+    Raises
+    ------
+    InvalidArgumentError
+        For a bad margin, tile radius or densify step, or filter arguments.
+    InvalidTypeError
+        If ``select`` is not callable.
+
+    Time complexity: O(V) to index V zone vertices; a tile costs what :class:`VisibilityGraph` costs on
+    its zones, once; a query in a tile is :meth:`VisibilityGraph.waypoints` plus an exact check on the
+    zones near the route.
+
+    Examples
+    --------
+    >>> box = Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52), (6.60, 46.52)], name="box")
+    >>> air = Airspace([box], margin=100)
+    >>> r = air.route((6.59, 46.51), (6.63, 46.51))
+    >>> round(r.geodesic_length) > 3100, r.planner, r.info["frame"]
+    (True, 'visibility', 'tile')
+    """
+
+    def __init__(
+        self,
+        zones: Any,
+        /,
+        *,
+        margin: float = 0.0,
+        altitude: float | tuple[float, float] | None = None,
+        altitude_ref: str = "AGL",
+        ground: Any = None,
+        when: datetime | None = None,
+        restrictions: Iterable[str] | None = None,
+        select: Callable[[tuple[Zone, ...]], Iterable[Zone]] | None = None,
+        tiles: bool = True,
+        tile_radius: float = 150_000.0,
+        densify: float = 1000.0,
+        max_radius: float = MAX_RADIUS,
+    ) -> None:
+        t0 = time.perf_counter()
+        self.margin = check_margin(margin)
+        for name, value in (("tile_radius", tile_radius), ("densify", densify), ("max_radius", max_radius)):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < math.inf:
+                raise InvalidArgumentError(
+                    f"`{name}` must be a positive finite number of metres, but found {value!r}."
+                )
+        if not 20_000.0 <= tile_radius <= max_radius:
+            raise InvalidArgumentError(
+                f"`tile_radius` must be between 20 km and `max_radius` ({max_radius:g} m), "
+                f"but found {tile_radius!r}."
+            )
+        if select is not None and not callable(select):
+            raise InvalidTypeError(f"`select` must be a callable zones -> zones, but found {select!r}.")
+        self.tiles = bool(tiles)
+        self.tile_radius = float(tile_radius)
+        self.densify = float(densify)
+        self.max_radius = float(max_radius)
+        zs = filter_zones(
+            as_zones(zones),
+            altitude=altitude,
+            altitude_ref=altitude_ref,
+            ground=ground,
+            when=when,
+            restrictions=restrictions,
+        )
+        if select is not None:
+            zs = as_zones(select(zs), argument="select(zones)")
+        self.zones: tuple[Zone, ...] = tuple(zs)
+        coords = [shapely.get_coordinates(z.geometry) for z in self.zones]
+        self._offsets = np.cumsum([0, *(len(c) for c in coords)])[:-1].astype(np.intp)
+        allc = np.concatenate(coords) if coords else np.zeros((0, 2))
+        x, y, zc = _ECEF.transform(allc[:, 0], allc[:, 1], np.zeros(len(allc)))
+        self._ecef = np.column_stack([x, y, zc])
+        self._reach = np.array([_reach(z) for z in self.zones], dtype=np.float64)
+        self._tiles: dict[tuple[int, int], _Tile] = {}
+        self._tree_ll: shapely.STRtree | None = None
+        self.timings = {"index": time.perf_counter() - t0}
+
+    # ----------------------------------------------------------------------------------------------
+    # Pickling (worker shipping, save/load): the STRtrees are rebuilt on demand.
+
+    def __getstate__(self) -> dict[str, Any]:
+        return {**self.__dict__, "_tree_ll": None}
+
+    def __repr__(self) -> str:
+        mode = f"tiles of {self.tile_radius / 1e3:g} km" if self.tiles else "a frame per trip"
+        return (
+            f"Airspace({len(self.zones)} zones, margin {self.margin:g} m, {mode}, "
+            f"{len(self._tiles)} tiles prepared)"
+        )
+
+    @property
+    def prepared(self) -> tuple[tuple[int, int], ...]:
+        """The keys of the tiles prepared so far."""
+        return tuple(self._tiles)
+
+    @property
+    def _lonlat_tree(self) -> shapely.STRtree:
+        if self._tree_ll is None:
+            self._tree_ll = shapely.STRtree([z.geometry for z in self.zones])
+        return self._tree_ll
+
+    # ----------------------------------------------------------------------------------------------
+    # The index
+
+    def _near(self, centre: NDArray[np.float64], radius: float, k: float) -> list[int]:
+        """Indices, in order, of the zones that :func:`plan_lonlat`'s test could keep for a disk of
+        ``radius`` around ``centre`` (scale bound ``k``): a superset of them, never missing one."""
+        if not self.zones:
+            return []
+        x, y, zc = _ECEF.transform(centre[0], centre[1], 0.0)
+        d2 = np.sum((self._ecef - np.array([x, y, zc])) ** 2, axis=1)
+        chord = np.sqrt(np.minimum.reduceat(d2, self._offsets))
+        # Chords are shorter than geodesics: a zone is far for plan_lonlat when its nearest vertex is
+        # farther (geodesically) than this; its nearest chord being farther still (with 1 m for rounding)
+        # makes it so.
+        limit = radius + self.margin * k * 1.01 + self._reach * 1.01 + 1_000.0 + 1.0
+        keep = chord <= limit
+        for turn in (-360.0, 0.0, 360.0):  # zones holding the whole disk hold its centre
+            pt = shapely.Point(centre[0] + turn, centre[1])
+            keep[self._lonlat_tree.query(pt, predicate="covered_by")] = True
+        return np.flatnonzero(keep).tolist()
+
+    def _nearby_lonlat(self, lonlat: NDArray[np.float64]) -> list[Zone]:
+        """The zones whose lon/lat box meets the route's box grown by more than
+        :func:`check_lonlat_route` clips to: checking only these is checking all."""
+        (x0, y0), (x1, y1) = lonlat.min(axis=0), lonlat.max(axis=0)
+        lat = max(abs(y0), abs(y1)) + 0.1
+        pad = 0.05 + 4.0 / (_M_PER_DEG * max(math.cos(math.radians(min(lat, 89.9))), 1e-3))
+        found: set[int] = set()
+        for turn in (-360.0, 0.0, 360.0):
+            box = shapely.box(x0 - pad + turn, y0 - pad, x1 + pad + turn, y1 + pad)
+            found.update(self._lonlat_tree.query(box).tolist())
+        return [self.zones[i] for i in sorted(found)]
+
+    # ----------------------------------------------------------------------------------------------
+    # Tiles
+
+    def _key(self, lon: float, lat: float) -> tuple[int, int]:
+        """The grid point nearest (lon, lat): rows every ``tile_radius / 2`` of latitude, columns every
+        ``tile_radius / 2`` along the row's parallel."""
+        step = self.tile_radius / 2 / _M_PER_DEG
+        i = round(lat / step)
+        lat_c = max(min(i * step, 89.0), -89.0)
+        dlon = step / math.cos(math.radians(lat_c))
+        lon = (lon + 180.0) % 360.0 - 180.0
+        return i, round(lon / dlon)
+
+    def _centre(self, key: tuple[int, int]) -> tuple[float, float]:
+        step = self.tile_radius / 2 / _M_PER_DEG
+        lat_c = max(min(key[0] * step, 89.0), -89.0)
+        dlon = step / math.cos(math.radians(lat_c))
+        return key[1] * dlon, lat_c
+
+    def tile(self, key: tuple[int, int], /) -> _Tile:
+        """The tile at grid ``key``, prepared on first use."""
+        found = self._tiles.get(key)
+        if found is None:
+            found = self._tiles[key] = self._prepare_tile(key)
+        return found
+
+    def _prepare_tile(self, key: tuple[int, int]) -> _Tile:
+        t0 = time.perf_counter()
+        frame = LocalFrame(*self._centre(key))
+        radius = self.tile_radius
+        k = frame.scale_bound(radius * 1.01)
+        region = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
+        candidates: list[tuple[Zone, BaseGeometry]] = []
+        sag = 0.0
+        for i in self._near(frame.centre, radius, k):
+            z = self.zones[i]
+            fine, bend = z.geometry, frame.edge_sag(z.geometry)
+            if bend > _SAG_TOLERANCE:
+                fine = frame.straighten(z.geometry, tolerance=_SAG_TOLERANCE)
+                bend = frame.edge_sag(fine)
+            metric = frame.project(fine)
+            if (
+                not metric.is_valid
+                and metric.geom_type == "MultiPolygon"
+                and all(p.is_valid for p in metric.geoms)
+            ):
+                metric = shapely.union_all(list(metric.geoms))  # parts split at 180 degrees meet here
+            sag = max(sag, bend)
+            candidates.append((z, metric))
+        planar_margin = self.margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
+        reach = planar_margin * 1.01 + 1e-6 * radius
+        used, projected = [], []
+        for z, geom in candidates:
+            if shapely.dwithin(geom, region, reach):
+                used.append(z)
+                projected.append(Zone(geom, name=z.name, properties=z.properties))
+        graph = VisibilityGraph(projected, margin=planar_margin, boundary=region)
+        return _Tile(
+            key,
+            frame,
+            radius,
+            region,
+            planar_margin,
+            k,
+            sag,
+            tuple(used),
+            tuple(projected),
+            graph,
+            time.perf_counter() - t0,
+        )
+
+    def _tile_for(self, p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[int, int] | None:
+        """The key of the tile a trip plans in, or ``None`` when it needs a frame of its own."""
+        if not self.tiles:
+            return None
+        az, _, dist = _GEOD.inv(p0[0], p0[1], p1[0], p1[1])
+        lon, lat, _ = _GEOD.fwd(p0[0], p0[1], az, dist / 2)
+        key = self._key(lon, lat)
+        c = self._centre(key)
+        off = float(_GEOD.inv(c[0], c[1], lon, lat)[2])
+        return key if off + _region_radius(dist / 2) <= self.tile_radius * (1 - 1e-9) else None
+
+    def prepare(self, pairs: Iterable[tuple[ArrayLike, ArrayLike]] | None = None, /) -> Airspace:
+        """Prepare the tiles that these trips need (every tile meeting the zones' extent if ``None``);
+        returns ``self``.  Trips that are malformed or plan in a frame of their own are passed over."""
+        keys: dict[tuple[int, int], None] = {}
+        if pairs is None:
+            if self.tiles and self.zones:
+                x0, y0, x1, y1 = shapely.total_bounds([z.geometry for z in self.zones])
+                step = self.tile_radius / 2 / _M_PER_DEG
+                for i in range(math.floor(y0 / step), math.ceil(y1 / step) + 1):
+                    lat = max(min(i * step, 89.0), -89.0)
+                    dlon = step / math.cos(math.radians(lat))
+                    for j in range(math.floor(x0 / dlon), math.ceil(x1 / dlon) + 1):
+                        keys[(i, j)] = None
+        else:
+            for a, b in pairs:
+                try:
+                    key = self._tile_for(as_lonlat(a, "start"), as_lonlat(b, "goal"))
+                except NFZError:
+                    continue
+                if key is not None:
+                    keys[key] = None
+        for key in keys:
+            self.tile(key)
+        return self
+
+    # ----------------------------------------------------------------------------------------------
+    # Routes
+
+    def route(self, start: ArrayLike, goal: ArrayLike, /) -> GeoRoute:
+        """The exact shortest route from ``start`` to ``goal`` (lon/lat), margins held in true metres.
+
+        Returns
+        -------
+        GeoRoute
+            As :func:`plan_lonlat`'s; ``info["frame"]`` is ``"tile"`` (with ``info["tile"]``, its key)
+            or ``"trip"`` (planned by :func:`plan_lonlat` in a frame centred on the trip).
+
+        Raises
+        ------
+        InvalidArgumentError
+            For endpoints that are not finite lon/lat.
+        EndpointInZoneError
+            If an endpoint lies in a zone or within the margin of one (named, in lon/lat).
+        NoPathError
+            If zones separate the endpoints within the planning disk.
+        ProjectionError
+            For a trip too long for one frame (``max_radius``).
+        UnsafeRouteError
+            If the route fails :func:`check_lonlat_route` (a defect).
+        """
+        p0, p1 = as_lonlat(start, "start"), as_lonlat(goal, "goal")
+        key = self._tile_for(p0, p1)
+        if key is None:
+            return self._route_trip(p0, p1)
+        return self._route_tile(self.tile(key), p0, p1)
+
+    def _route_trip(self, p0: NDArray[np.float64], p1: NDArray[np.float64]) -> GeoRoute:
+        frame = LocalFrame.between(p0, p1)
+        half = float(frame.distance(p0)[0])
+        radius = _region_radius(half)
+        if radius > self.max_radius:  # plan_lonlat raises it; without scanning the zones first
+            return plan_lonlat(p0, p1, [], margin=self.margin, max_radius=self.max_radius)
+        near = [self.zones[i] for i in self._near(frame.centre, radius, frame.scale_bound(radius * 1.01))]
+        route = plan_lonlat(
+            p0, p1, near, margin=self.margin, densify=self.densify, max_radius=self.max_radius
+        )
+        return GeoRoute(
+            route.waypoints,
+            route.metric,
+            route.frame,
+            route.margin,
+            route.zones,
+            route.region,
+            {**route.info, "frame": "trip"},
+        )
+
+    def _route_tile(self, tile: _Tile, p0: NDArray[np.float64], p1: NDArray[np.float64]) -> GeoRoute:
+        frame = tile.frame
+        s, g = frame.forward(np.stack([p0, p1]))
+        t0 = time.perf_counter()
+        try:
+            waypoints = tile.graph.waypoints(s, g)
+        except EndpointInZoneError as err:
+            which = err.endpoint or "endpoint"
+            where = tuple((p0 if which == "start" else p1).tolist())
+            zone = err.zone
+            if zone in tile.graph.zones:
+                zone = tile.zones[tile.graph.zones.index(zone)]
+            label = zone.label if zone is not None else "the planning region"
+            if err.reason == "inside":
+                detail = f"{where} lies inside zone {label}."
+            elif err.reason == "boundary":
+                detail = f"{where} lies outside {label}."
+            else:
+                detail = f"{where} lies within the {self.margin:g} m margin of zone {label}."
+            raise EndpointInZoneError(
+                f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
+            ) from err
+        except NoPathError as err:
+            raise NoPathError(
+                f"no route inside the {tile.radius / 1e3:.0f} km tile {tile.key} with margin "
+                f"{self.margin:g} m ({len(tile.zones)} zones): {err}"
+            ) from err
+        t1 = time.perf_counter()
+        # Exact verification against the zones within reach of the route (the others are farther than
+        # the margin by more than 1 % and 1 m, in floating point).
+        line = shapely.LineString(waypoints) if len(waypoints) > 1 else shapely.Point(waypoints[0])
+        near = tile.tree.query(line, predicate="dwithin", distance=tile.planar_margin * 1.01 + 1.0)
+        near = np.sort(near)
+        checked = [tile.projected[i] for i in near]
+        violations = validate_route(waypoints, checked, margin=tile.planar_margin)
+        if violations:
+            raise NoPathError(
+                f"the tile's visibility graph returned an invalid route: {violations[0].detail}",
+                zones=tuple(dict.fromkeys(v.zone for v in violations)),
+            )
+        # The region is a convex polygon (counter-clockwise): the route stays in it when its waypoints
+        # do, decided exactly (orientation of each waypoint against each edge).
+        ring = shapely.get_coordinates(tile.region.exterior)
+        if not tile.region.exterior.is_ccw:
+            ring = ring[::-1]
+        sides = orient2d_many(ring[:-1, None, :], ring[1:, None, :], waypoints[None, :, :])
+        if np.any(sides < 0):
+            raise NoPathError(f"the tile's visibility graph returned a route leaving the tile {tile.key}")
+        t2 = time.perf_counter()
+        metric = Route(
+            waypoints,
+            planner="visibility",
+            timings={"plan": t1 - t0, "verify": t2 - t1},
+            info={"nodes": len(tile.graph.nodes), "violations": []},
+        )
+        dense = _densify(metric.waypoints, self.densify)
+        lonlat = frame.inverse(dense)
+        lon0 = frame.centre[0]
+        for i, p in ((0, p0), (-1, p1)):  # the endpoints bit for bit, longitude unwrapped like the rest
+            lonlat[i] = p
+            if abs(p[0] - lon0) > 180.0:
+                lonlat[i, 0] = lon0 + (p[0] - lon0 + 180.0) % 360.0 - 180.0
+        t3 = time.perf_counter()
+        check_lonlat_route(lonlat, self._nearby_lonlat(lonlat))  # the zones as given, in a frame of its own
+        info = {
+            "frame": "tile",
+            "tile": tile.key,
+            "check_seconds": time.perf_counter() - t3,
+            "planar_margin": tile.planar_margin,
+            "scale_bound": tile.scale_bound,
+            "edge_sag": tile.sag,
+            "region_radius": tile.radius,
+            "zones": len(checked),
+        }
+        used = tuple(tile.zones[i] for i in near)
+        return GeoRoute(lonlat, metric, frame, self.margin, used, tile.region, info)
+
+    def outcome(self, trip_id: Any, start: Any, goal: Any, /) -> TripOutcome:
+        """:meth:`route` for one trip of a batch, never raising: the route or the typed reason."""
+        t0 = time.perf_counter()
+        ends: list[tuple[float, float] | None] = []
+        for value in (start, goal):
+            try:
+                ends.append(tuple(float(v) for v in value))  # type: ignore[arg-type]
+            except (TypeError, ValueError):
+                ends.append(None)
+        try:
+            route = self.route(start, goal)
+        except Exception as err:  # one trip's failure never loses the others
+            reason = _reason(err)
+            message = str(err) if reason != "error" else f"{type(err).__name__}: {err}"
+            return TripOutcome(trip_id, ends[0], ends[1], None, reason, message, time.perf_counter() - t0)
+        return TripOutcome(trip_id, ends[0], ends[1], route, None, "", time.perf_counter() - t0)
+
+    def routes(
+        self,
+        pairs: Iterable[Any],
+        /,
+        *,
+        ids: Sequence[Any] | None = None,
+        workers: int = 1,
+        scheduler: Any = None,
+        chunksize: int | None = None,
+    ) -> list[TripOutcome]:
+        """Plan a batch of trips; one :class:`TripOutcome` per trip, in the order given.
+
+        Parameters
+        ----------
+        pairs : iterable of (start, goal)
+            Lon/lat endpoints; a malformed trip gets reason ``"bad-input"``, the others still plan.
+        ids : sequence, optional
+            One id per trip (default: its index).
+        workers : int, default 1
+            Local processes (1: this process).  Ignored with ``scheduler``.
+        scheduler : str or distributed.Client, optional
+            A Dask scheduler address (``"tcp://host:8786"``) or client: the trips run on that cluster.
+        chunksize : int, optional
+            Trips per task (default: about 4 tasks per worker, at most 200 trips).
+
+        Returns
+        -------
+        list of TripOutcome
+            The same whatever the executor: each trip's result depends only on the prepared airspace.
+
+        Raises
+        ------
+        InvalidArgumentError
+            For ``ids`` of another length than ``pairs`` or repeated, or a bad ``workers``/``chunksize``.
+
+        The airspace is prepared here for every tile the trips need (:meth:`prepare`) and shipped once to
+        each worker (process initialiser, or a Dask broadcast).
+        """
+        from .fleet import iter_batch
+
+        trips = _as_trips(pairs, ids)
+        done = iter_batch(self, trips, workers=workers, scheduler=scheduler, chunksize=chunksize)
+        found = {o.id: o for o in done}
+        return [found[t[0]] for t in trips]
+
+    # ----------------------------------------------------------------------------------------------
+    # Files
+
+    def save(self, path: str | Path, /) -> None:
+        """Write the prepared airspace (zones, index and every tile prepared so far) to ``path``.
+
+        The file is a header line, a JSON line (format version, code fingerprint, payload digest) and a
+        pickle.  Load only files you trust: reading a pickle can run code.
+        """
+        payload = pickle.dumps(self, protocol=pickle.HIGHEST_PROTOCOL)
+        header = {
+            "format": FORMAT_VERSION,
+            "code": _fingerprint(),
+            "sha256": hashlib.sha256(payload).hexdigest(),
+            "zones": len(self.zones),
+            "tiles": len(self._tiles),
+            "margin": self.margin,
+        }
+        with open(path, "wb") as f:
+            f.write(_MAGIC + json.dumps(header).encode() + b"\n" + payload)
+
+    @classmethod
+    def load(cls, path: str | Path, /) -> Airspace:
+        """Read an airspace written by :meth:`save`.
+
+        Raises
+        ------
+        AirspaceFileError
+            If the file is not an airspace file, is corrupted, or was written by another format version
+            or by other code (stale: prepare it again).
+        OSError
+            If it cannot be read.
+        """
+        with open(path, "rb") as f:
+            data = f.read()
+        if not data.startswith(_MAGIC):
+            raise AirspaceFileError(
+                f"`path` {str(path)!r} is not a pavnav airspace file: it starts with {data[:16]!r}, "
+                f"not {_MAGIC!r}."
+            )
+        line, _, payload = data[len(_MAGIC) :].partition(b"\n")
+        try:
+            header = json.loads(line)
+            version, code, digest = header["format"], header["code"], header["sha256"]
+        except (ValueError, KeyError, TypeError) as err:
+            raise AirspaceFileError(
+                f"`path` {str(path)!r}: corrupted airspace header {line[:80]!r}."
+            ) from err
+        if version != FORMAT_VERSION:
+            raise AirspaceFileError(
+                f"`path` {str(path)!r} has airspace format {version!r}, but this nfz reads format "
+                f"{FORMAT_VERSION}: prepare it again."
+            )
+        if code != _fingerprint():
+            raise AirspaceFileError(
+                f"`path` {str(path)!r} is stale: it was prepared by other nfz code (fingerprint "
+                f"{str(code)[:12]}, this is {_fingerprint()[:12]}): prepare it again."
+            )
+        if hashlib.sha256(payload).hexdigest() != digest:
+            raise AirspaceFileError(
+                f"`path` {str(path)!r} is corrupted: its payload does not match the digest in its header."
+            )
+        try:
+            obj = pickle.load(io.BytesIO(payload))
+        except Exception as err:
+            raise AirspaceFileError(f"`path` {str(path)!r} is corrupted: {err}") from err
+        if not isinstance(obj, cls):
+            raise AirspaceFileError(f"`path` {str(path)!r} holds a {type(obj).__name__}, not an Airspace.")
+        return obj
+
+
+def _fingerprint() -> str:
+    """A digest of the source of the modules whose objects a saved airspace holds."""
+    here = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for name in _FINGERPRINTED:
+        h.update(name.encode() + b"\0" + (here / f"{name}.py").read_bytes())
+    return h.hexdigest()
+
+
+def _densify(xy: NDArray[np.float64], step: float) -> NDArray[np.float64]:
+    out = [xy[:1]]
+    for p, q in itertools.pairwise(xy):
+        n = max(1, math.ceil(float(np.hypot(*(q - p))) / step))
+        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
+        out.append(p + t * (q - p))
+    return np.concatenate(out)
+
+
+def _as_trips(pairs: Iterable[Any], ids: Sequence[Any] | None) -> list[tuple[Any, Any, Any]]:
+    """``(id, start, goal)`` per trip; a trip that is not a pair keeps its place (planned as bad input)."""
+    items = list(pairs)
+    if ids is None:
+        ids = list(range(len(items)))
+    elif len(ids) != len(items):
+        raise InvalidArgumentError(
+            f"`ids` must have one id per trip ({len(items)}), but found {len(ids)} ids."
+        )
+    seen: dict[Any, int] = {}
+    for k, i in enumerate(ids):
+        if i in seen:
+            raise InvalidArgumentError(f"`ids` must be unique, but found {i!r} at {seen[i]} and {k}.")
+        seen[i] = k
+    out = []
+    for i, item in zip(ids, items, strict=True):
+        try:
+            a, b = item
+        except (TypeError, ValueError):
+            a, b = item, None
+        out.append((i, a, b))
+    return out
+
+
+def iter_outcomes(airspace: Airspace, trips: Iterable[tuple[Any, Any, Any]]) -> Iterator[TripOutcome]:
+    """:meth:`Airspace.outcome` over ``(id, start, goal)`` trips, in order (the worker's loop)."""
+    for i, a, b in trips:
+        yield airspace.outcome(i, a, b)

@@ -1,0 +1,270 @@
+"""nfz.airspace: a prepared airspace plans the routes plan_lonlat plans (bit for bit in a trip frame, the
+planar optimum of its tile otherwise), every route keeps the margin in metres in an independent UTM
+projection, save/load round-trips and refuses foreign, corrupted and stale files, batches keep every
+outcome."""
+
+from __future__ import annotations
+
+import math
+import pickle
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import nfz
+from nfz import Airspace, AirspaceFileError, EndpointInZoneError, NoPathError, Zone, plan_lonlat
+from nfz.airspace import _MAGIC, FORMAT_VERSION
+
+from .test_geo import utm_clearance
+
+LONDON = "uk_london_nats_eaip_20221229.geojson"
+CENTRE = (6.57, 46.52)
+
+
+def generated_map(seed: int, k: int = 14) -> list[Zone]:
+    """``k`` random star-shaped zones, 1-6 km across, within 20 km of Lausanne (lon/lat)."""
+    rng = np.random.default_rng(seed)
+    zones = []
+    for n in range(k):
+        c = np.array(CENTRE) + rng.uniform(-0.2, 0.2, 2) * [1.0, 0.5]
+        m = int(rng.integers(5, 10))
+        t = np.sort(rng.uniform(0, 2 * math.pi, m))
+        r = rng.uniform(0.005, 0.03, m)
+        ring = c + np.column_stack([r * np.cos(t) / math.cos(math.radians(c[1])), r * np.sin(t)])
+        poly = shapely.Polygon(ring).convex_hull if n % 2 else shapely.Polygon(ring)
+        if poly.is_valid:
+            zones.append(Zone(poly, name=f"z{n}"))
+    return zones
+
+
+def walls(x0, y0, x1, y1, w):
+    """Four overlapping boxes enclosing ``(x0 + w, y0 + w, x1 - w, y1 - w)``."""
+    boxes = [(x0, y0, x1, y0 + w), (x0, y1 - w, x1, y1), (x0, y0, x0 + w, y1), (x1 - w, y0, x1, y1)]
+    return [Zone(shapely.box(*b), name=f"wall{k}") for k, b in enumerate(boxes)]
+
+
+def free_points(zones, rng, n):
+    """``n`` lon/lat points at least 2 km from every zone, alternately west and east of the map."""
+    union = shapely.union_all([z.geometry for z in zones])
+    out: list[tuple[float, float]] = []
+    while len(out) < n:
+        side = -1 if len(out) % 2 == 0 else 1
+        p = np.array(CENTRE) + np.array([side * rng.uniform(0.15, 0.3), rng.uniform(-0.12, 0.12)])
+        if shapely.distance(shapely.Point(p), union) > 0.03:
+            out.append(tuple(p))
+    return out
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_trip_frames_are_plan_lonlat_bit_for_bit(seed):
+    zones = generated_map(seed)
+    air = Airspace(zones, margin=150, tiles=False)
+    a, b = free_points(zones, np.random.default_rng(seed), 2)
+    mine, theirs = air.route(a, b), plan_lonlat(a, b, zones, margin=150)
+    assert mine.info["frame"] == "trip"
+    assert np.array_equal(mine.waypoints, theirs.waypoints)
+    assert mine.length == pytest.approx(theirs.length, rel=1e-12)
+
+
+@settings(max_examples=6, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_tile_routes_are_the_planar_optimum_and_keep_the_margin(seed):
+    zones = generated_map(seed)
+    air = Airspace(zones, margin=150)
+    a, b = free_points(zones, np.random.default_rng(seed), 2)
+    route = air.route(a, b)
+    assert route.info["frame"] == "tile"
+    tile = air.tile(route.info["tile"])
+    s, g = tile.frame.forward(np.array([a, b]))
+    # The old path: nfz.plan builds its own visibility graph on the tile's projected zones.
+    fresh = nfz.plan(
+        s, g, tile.projected, margin=tile.planar_margin, planner="visibility", boundary=tile.region
+    )
+    assert route.length == pytest.approx(fresh.length, rel=1e-12)
+    assert not nfz.validate_route(
+        route.metric, tile.projected, margin=tile.planar_margin, boundary=tile.region
+    )
+    assert utm_clearance(route, zones) >= 150.0 * (1 - 1e-3)
+    # Against plan_lonlat in its own frame: the frames' distortion (< 1e-4) and the planar margins' bend
+    # allowance (< 1.1 m) apart, the same route.
+    theirs = plan_lonlat(a, b, zones, margin=150)
+    assert abs(route.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
+
+
+def test_london_routes_match_plan_lonlat(shared_data):
+    zones = nfz.read_zones(shared_data / LONDON)
+    tiles, trips = Airspace(zones, margin=150), Airspace(zones, margin=150, tiles=False)
+    rng = np.random.default_rng(7)
+    x0, y0, x1, y1 = zones.bounds
+    planned = 0
+    for _ in range(12):
+        a, b = (tuple(rng.uniform([x0, y0], [x1, y1])) for _ in range(2))
+        try:
+            theirs = plan_lonlat(a, b, zones, margin=150)
+        except EndpointInZoneError:
+            with pytest.raises(EndpointInZoneError):
+                tiles.route(a, b)
+            continue
+        exact, tiled = trips.route(a, b), tiles.route(a, b)
+        assert np.array_equal(exact.waypoints, theirs.waypoints)
+        assert abs(tiled.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
+        assert utm_clearance(tiled, zones) >= 150.0 * (1 - 1e-3)
+        tile = tiles.tile(tiled.info["tile"])
+        s, g = tile.frame.forward(np.array([a, b]))
+        fresh = nfz.plan(
+            s, g, tile.projected, margin=tile.planar_margin, planner="visibility", boundary=tile.region
+        )
+        assert tiled.length == pytest.approx(fresh.length, rel=1e-12)
+        planned += 1
+    assert planned >= 4
+
+
+def test_long_trips_plan_in_a_frame_of_their_own():
+    zones = generated_map(3)
+    air = Airspace(zones, margin=150, tile_radius=20_000)
+    a, b = free_points(zones, np.random.default_rng(3), 2)
+    route = air.route(a, b)
+    assert route.info["frame"] == "trip"
+    assert np.array_equal(route.waypoints, plan_lonlat(a, b, zones, margin=150).waypoints)
+
+
+def test_endpoint_in_a_zone_is_named_in_lonlat():
+    box = Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52), (6.60, 46.52)], name="box")
+    air = Airspace([box], margin=100)
+    with pytest.raises(EndpointInZoneError, match=r"`goal` \(6\.61, 46\.51\) lies inside zone 'box'") as err:
+        air.route((6.5, 46.5), (6.61, 46.51))
+    assert err.value.zone is box and err.value.reason == "inside"
+    with pytest.raises(EndpointInZoneError, match="within the 100 m margin of zone 'box'"):
+        air.route((6.5, 46.5), (6.6 - 0.0005, 46.51))
+
+
+def test_enclosed_goal_has_no_path():
+    air = Airspace(walls(6.50, 46.40, 6.70, 46.60, 0.05), margin=100)
+    with pytest.raises(NoPathError, match="not reachable"):
+        air.route((6.45, 46.5), (6.6, 46.5))
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"margin": -1.0}, "`margin` must be non-negative"),
+        ({"tile_radius": 0}, "`tile_radius` must be a positive finite number"),
+        ({"tile_radius": 5_000.0}, "`tile_radius` must be between 20 km"),
+        ({"densify": math.nan}, "`densify` must be a positive finite number"),
+    ],
+)
+def test_bad_arguments(kwargs, match):
+    with pytest.raises(nfz.InvalidArgumentError, match=match):
+        Airspace(generated_map(1), **kwargs)
+
+
+def test_select_must_be_callable_and_is_applied():
+    zones = generated_map(2)
+    with pytest.raises(nfz.InvalidTypeError, match="`select` must be a callable"):
+        Airspace(zones, select="P,R")
+    air = Airspace(zones, select=lambda zs: [z for z in zs if z.name != "z0"])
+    assert [z.name for z in air.zones] == [z.name for z in zones if z.name != "z0"]
+
+
+def test_filters_are_applied_once():
+    low = Zone(
+        [(6.6, 46.5), (6.62, 46.5), (6.62, 46.52)],
+        name="low",
+        properties={"upper_m": 100.0, "upper_ref": "AGL"},
+    )
+    assert Airspace([low], altitude=120).zones == ()
+    assert Airspace([low], altitude=50).zones == (low,)
+
+
+def test_save_load_round_trip(tmp_path):
+    zones = generated_map(5)
+    air = Airspace(zones, margin=150)
+    a, b = free_points(zones, np.random.default_rng(5), 2)
+    before = air.route(a, b)
+    air.save(tmp_path / "air.pavnav")
+    loaded = Airspace.load(tmp_path / "air.pavnav")
+    assert loaded.prepared == air.prepared and len(loaded.zones) == len(zones)
+    after = loaded.route(a, b)
+    assert np.array_equal(before.waypoints, after.waypoints)
+
+
+def test_foreign_corrupted_and_stale_files_are_refused(tmp_path):
+    air = Airspace(generated_map(4), margin=150)
+    good = tmp_path / "air.pavnav"
+    air.save(good)
+    data = good.read_bytes()
+    foreign = tmp_path / "zones.geojson"
+    foreign.write_text('{"type": "FeatureCollection", "features": []}')
+    with pytest.raises(AirspaceFileError, match="is not a pavnav airspace file"):
+        Airspace.load(foreign)
+    flipped = tmp_path / "flipped.pavnav"
+    flipped.write_bytes(data[:-10] + bytes(b ^ 0xFF for b in data[-10:]))
+    with pytest.raises(AirspaceFileError, match="is corrupted"):
+        Airspace.load(flipped)
+    truncated = tmp_path / "truncated.pavnav"
+    truncated.write_bytes(data[: len(data) // 2])
+    with pytest.raises(AirspaceFileError, match="is corrupted"):
+        Airspace.load(truncated)
+    head, payload = data[len(_MAGIC) :].split(b"\n", 1)
+    header = __import__("json").loads(head)
+    for key, value, match in [
+        ("format", FORMAT_VERSION + 1, "has airspace format"),
+        ("code", "0" * 64, "stale"),
+    ]:
+        stale = tmp_path / f"{key}.pavnav"
+        stale.write_bytes(
+            _MAGIC + __import__("json").dumps({**header, key: value}).encode() + b"\n" + payload
+        )
+        with pytest.raises(AirspaceFileError, match=match):
+            Airspace.load(stale)
+    other = tmp_path / "other.pavnav"
+    blob = pickle.dumps([1, 2])
+    other.write_bytes(
+        _MAGIC
+        + __import__("json")
+        .dumps({**header, "sha256": __import__("hashlib").sha256(blob).hexdigest()})
+        .encode()
+        + b"\n"
+        + blob
+    )
+    with pytest.raises(AirspaceFileError, match="holds a list, not an Airspace"):
+        Airspace.load(other)
+    assert issubclass(AirspaceFileError, nfz.NFZError) and issubclass(AirspaceFileError, ValueError)
+
+
+def test_a_batch_keeps_every_outcome():
+    box = Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52), (6.60, 46.52)], name="box")
+    air = Airspace([box, *walls(6.40, 46.40, 6.48, 46.48, 0.02)], margin=100)
+    pairs = [
+        ((6.59, 46.51), (6.63, 46.51)),  # around the box
+        ((6.59, 46.51), (6.61, 46.51)),  # goal inside the box
+        ((math.nan, 46.5), (6.63, 46.51)),  # bad input
+        ((6.35, 46.44), (6.44, 46.44)),  # goal enclosed by the ring
+        "not a pair",
+        ((0.0, 0.0), (100.0, 10.0)),  # too far for one frame
+        ((6.59, 46.49), (6.63, 46.49)),  # south of the box
+    ]
+    out = air.routes(pairs, ids=list("abcdefg"))
+    assert [o.id for o in out] == list("abcdefg")
+    assert [o.reason for o in out] == [
+        None,
+        "endpoint-in-zone",
+        "bad-input",
+        "no-path",
+        "bad-input",
+        "too-far",
+        None,
+    ]
+    assert out[0].ok and out[-1].ok and not out[1].ok
+    assert "lies inside zone 'box'" in out[1].message
+    assert out[0].route.length == pytest.approx(air.route(*pairs[0]).length, rel=0, abs=0)
+    with pytest.raises(nfz.InvalidArgumentError, match="`ids` must be unique"):
+        air.routes(pairs[:2], ids=["x", "x"])
+    with pytest.raises(nfz.InvalidArgumentError, match="`ids` must have one id per trip"):
+        air.routes(pairs[:2], ids=["x"])
+    with pytest.raises(nfz.InvalidArgumentError, match="`workers` must be a positive integer"):
+        air.routes(pairs[:2], workers=0)
