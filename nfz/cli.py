@@ -160,6 +160,9 @@ def _parser() -> argparse.ArgumentParser:
         "zones", parents=[common], help="summarise a zone file: counts by type, invalid ones, bbox"
     )
     sub.add_parser("planners", help="list the planners")
+    from .cli_batch import add_parser as add_batch  # `pavnav batch`: many trips on one prepared airspace
+
+    add_batch(sub, common)
     return parser
 
 
@@ -380,6 +383,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             for name, description in planners().items():
                 print(f"{name:<24} {description}")
             return 0
+        if args.command == "batch":
+            from .cli_batch import run
+
+            return run(args)
         return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
     except NoPathError as err:
         print(f"pavnav: no route: {err}", file=sys.stderr)
