@@ -24,13 +24,16 @@ the largest bend of a zone edge in the frame (edges are split until it is below 
 metres, whatever its place on the map; one frame over a whole country would not (the UK needs a 700 km
 disk: ``k - 1 = 2e-3``, and lengths up to that much too long).
 
-Which frame a trip uses: the grid spacing is half the tile radius and a trip goes to the tile nearest
-its geodesic midpoint when that tile's disk holds the disk :func:`~nfz.plan_lonlat` would plan in
-(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``): then the route may use everything
-plan_lonlat's may, the optimum is no longer (up to the frames' distortion) and it stays in the tile.
-Longer trips, or ``tiles=False``, are planned by :func:`~nfz.plan_lonlat` itself on the zones the index
-finds near the trip: bit for bit the route plan_lonlat gives on the whole file (``info["frame"]`` says
-``"trip"``; tile routes say ``"tile"``).
+Which frame a trip uses: tiles come in levels (radius ``tile_radius``, half that, ... down to 20 km),
+each level's grid points half its radius apart; a trip goes to the smallest level whose grid point
+nearest its geodesic midpoint has a disk holding the disk :func:`~nfz.plan_lonlat` would plan in
+(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``).  Then the route may use everything
+plan_lonlat's may, the optimum is no longer (up to the frames' distortion) and it stays in the tile;
+and a short trip uses a small tile, quick to prepare on a dense map (the cost of a
+:class:`~nfz.VisibilityGraph` grows faster than its zones).  Longer trips, or ``tiles=False``, are
+planned by :func:`~nfz.plan_lonlat` itself on the zones the index finds near the trip: bit for bit the
+route plan_lonlat gives on the whole file (``info["frame"]`` says ``"trip"``; tile routes say
+``"tile"``).
 
 A prepared airspace is saved with :meth:`Airspace.save` and read with :meth:`Airspace.load` (a versioned
 file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Batches are planned by
@@ -176,7 +179,7 @@ def _reach(z: Zone) -> float:
 class _Tile:
     """A planning frame prepared once: projected zones, planar margin, visibility graph."""
 
-    key: tuple[int, int]
+    key: tuple[int, int, int]
     frame: LocalFrame
     radius: float
     region: Polygon
@@ -217,8 +220,10 @@ class Airspace:
         Plan in prepared tiles; ``False`` plans each trip with :func:`plan_lonlat` in its own frame (the
         index still finds the zones near it).
     tile_radius : float, default 150,000
-        Metres: a tile's planning disk; tiles are ``tile_radius / 2`` apart, so trips up to about
-        ``tile_radius * 0.64`` long plan in a tile.
+        Metres: the planning disk of the largest tiles.  Tiles come in levels of radius ``tile_radius``,
+        half that, and so on down to 20 km, each level's grid points half its radius apart; a trip
+        plans in the smallest tile that holds its planning disk (trips up to about
+        ``0.64 * tile_radius`` long), so short trips use small, quickly prepared tiles.
     densify : float, default 1000.0
         Longest segment (metres) of the lon/lat output, as :func:`plan_lonlat`.
     max_radius : float, default 1,000 km
@@ -296,7 +301,7 @@ class Airspace:
         x, y, zc = _ECEF.transform(allc[:, 0], allc[:, 1], np.zeros(len(allc)))
         self._ecef = np.column_stack([x, y, zc])
         self._reach = np.array([_reach(z) for z in self.zones], dtype=np.float64)
-        self._tiles: dict[tuple[int, int], _Tile] = {}
+        self._tiles: dict[tuple[int, int, int], _Tile] = {}
         self._tree_ll: shapely.STRtree | None = None
         self.timings = {"index": time.perf_counter() - t0}
 
@@ -314,7 +319,7 @@ class Airspace:
         )
 
     @property
-    def prepared(self) -> tuple[tuple[int, int], ...]:
+    def prepared(self) -> tuple[tuple[int, int, int], ...]:
         """The keys of the tiles prepared so far."""
         return tuple(self._tiles)
 
@@ -360,33 +365,41 @@ class Airspace:
     # ----------------------------------------------------------------------------------------------
     # Tiles
 
-    def _key(self, lon: float, lat: float) -> tuple[int, int]:
-        """The grid point nearest (lon, lat): rows every ``tile_radius / 2`` of latitude, columns every
-        ``tile_radius / 2`` along the row's parallel."""
-        step = self.tile_radius / 2 / _M_PER_DEG
+    @property
+    def levels(self) -> tuple[float, ...]:
+        """The tile radii (metres), largest first: ``tile_radius`` halved while it stays >= 20 km."""
+        out = [self.tile_radius]
+        while out[-1] / 2 >= 20_000.0:
+            out.append(out[-1] / 2)
+        return tuple(out)
+
+    def _key(self, level: int, lon: float, lat: float) -> tuple[int, int, int]:
+        """The grid point of ``level`` nearest (lon, lat): rows every half the level's radius of latitude,
+        columns every half its radius along the row's parallel."""
+        step = self.levels[level] / 2 / _M_PER_DEG
         i = round(lat / step)
         lat_c = max(min(i * step, 89.0), -89.0)
         dlon = step / math.cos(math.radians(lat_c))
         lon = (lon + 180.0) % 360.0 - 180.0
-        return i, round(lon / dlon)
+        return level, i, round(lon / dlon)
 
-    def _centre(self, key: tuple[int, int]) -> tuple[float, float]:
-        step = self.tile_radius / 2 / _M_PER_DEG
-        lat_c = max(min(key[0] * step, 89.0), -89.0)
+    def _centre(self, key: tuple[int, int, int]) -> tuple[float, float]:
+        step = self.levels[key[0]] / 2 / _M_PER_DEG
+        lat_c = max(min(key[1] * step, 89.0), -89.0)
         dlon = step / math.cos(math.radians(lat_c))
-        return key[1] * dlon, lat_c
+        return key[2] * dlon, lat_c
 
-    def tile(self, key: tuple[int, int], /) -> _Tile:
-        """The tile at grid ``key``, prepared on first use."""
+    def tile(self, key: tuple[int, int, int], /) -> _Tile:
+        """The tile at grid ``key`` (level, row, column), prepared on first use."""
         found = self._tiles.get(key)
         if found is None:
             found = self._tiles[key] = self._prepare_tile(key)
         return found
 
-    def _prepare_tile(self, key: tuple[int, int]) -> _Tile:
+    def _prepare_tile(self, key: tuple[int, int, int]) -> _Tile:
         t0 = time.perf_counter()
         frame = LocalFrame(*self._centre(key))
-        radius = self.tile_radius
+        radius = self.levels[key[0]]
         k = frame.scale_bound(radius * 1.01)
         region = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
         candidates: list[tuple[Zone, BaseGeometry]] = []
@@ -428,21 +441,27 @@ class Airspace:
             time.perf_counter() - t0,
         )
 
-    def _tile_for(self, p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[int, int] | None:
-        """The key of the tile a trip plans in, or ``None`` when it needs a frame of its own."""
+    def _tile_for(self, p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[int, int, int] | None:
+        """The key of the smallest tile whose disk holds the trip's planning disk, or ``None`` when it
+        needs a frame of its own."""
         if not self.tiles:
             return None
         az, _, dist = _GEOD.inv(p0[0], p0[1], p1[0], p1[1])
         lon, lat, _ = _GEOD.fwd(p0[0], p0[1], az, dist / 2)
-        key = self._key(lon, lat)
-        c = self._centre(key)
-        off = float(_GEOD.inv(c[0], c[1], lon, lat)[2])
-        return key if off + _region_radius(dist / 2) <= self.tile_radius * (1 - 1e-9) else None
+        need = _region_radius(dist / 2)
+        for level in range(len(self.levels) - 1, -1, -1):
+            key = self._key(level, lon, lat)
+            c = self._centre(key)
+            off = float(_GEOD.inv(c[0], c[1], lon, lat)[2])
+            if off + need <= self.levels[level] * (1 - 1e-9):
+                return key
+        return None
 
     def prepare(self, pairs: Iterable[tuple[ArrayLike, ArrayLike]] | None = None, /) -> Airspace:
-        """Prepare the tiles that these trips need (every tile meeting the zones' extent if ``None``);
-        returns ``self``.  Trips that are malformed or plan in a frame of their own are passed over."""
-        keys: dict[tuple[int, int], None] = {}
+        """Prepare the tiles that these trips need (with ``None``, every tile of the largest level
+        meeting the zones' extent); returns ``self``.  Trips that are malformed or plan in a frame of
+        their own are passed over."""
+        keys: dict[tuple[int, int, int], None] = {}
         if pairs is None:
             if self.tiles and self.zones:
                 x0, y0, x1, y1 = shapely.total_bounds([z.geometry for z in self.zones])
@@ -451,7 +470,7 @@ class Airspace:
                     lat = max(min(i * step, 89.0), -89.0)
                     dlon = step / math.cos(math.radians(lat))
                     for j in range(math.floor(x0 / dlon), math.ceil(x1 / dlon) + 1):
-                        keys[(i, j)] = None
+                        keys[(0, i, j)] = None
         else:
             for a, b in pairs:
                 try:
