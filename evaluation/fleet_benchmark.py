@@ -11,6 +11,8 @@ Run ``python -m evaluation.fleet_benchmark`` from the repository root (needs ``.
    scheduler`` and ``dask worker`` processes started here), each checked identical to the first;
 4. the whole UK file: read and filtered once, indexed, and the tiles that ``--uk-trips`` random 5-40 km
    trips need prepared (``--uk-trips 0`` to skip).
+
+``--write-trips trips.csv`` only writes the London trips as a ``pavnav batch`` trips file.
 """
 
 from __future__ import annotations
@@ -106,12 +108,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=2026)
     parser.add_argument("--no-dask", action="store_true", help="skip the two Dask runs")
     parser.add_argument("--tiny", action="store_true", help="60 trips, 10 compared, 20 UK trips")
+    parser.add_argument("--write-trips", metavar="CSV", help="only write the London trips for pavnav batch")
     args = parser.parse_args(argv)
     if args.tiny:
         args.trips, args.compare, args.uk_trips = 60, 10, 20
     if not DATA.is_dir():
         print(f"shared data not found at {DATA}", file=sys.stderr)
         return 2
+    if args.write_trips:
+        pairs = random_trips(nfz.read_zones(DATA / LONDON).bounds, args.trips, args.seed)
+        with open(args.write_trips, "w") as f:
+            f.write("id,from_lon,from_lat,to_lon,to_lat\n")
+            f.writelines(f"t{k},{a[0]!r},{a[1]!r},{b[0]!r},{b[1]!r}\n" for k, (a, b) in enumerate(pairs))
+        print(f"{len(pairs)} random London trips -> {args.write_trips}")
+        return 0
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     t0 = time.perf_counter()
     london = nfz.read_zones(DATA / LONDON)
@@ -148,10 +158,13 @@ def main(argv: list[str] | None = None) -> int:
     local = air.routes(pairs, workers=args.workers)
     t_local = time.perf_counter() - t0
     tiles = collections.Counter(k[0] for k in air.prepared)
+    cpu = sum(o.cpu_seconds for o in local)
+    t_tiles = sum(t.seconds for t in air._tiles.values())
     print(
         f"{len(pairs)} trips on {args.workers} local processes: {t_local:.1f} s "
         f"({len(pairs) / t_local:.0f} trips/s; {summary(local)}; {len(air.prepared)} tiles by level "
-        f"{dict(sorted(tiles.items()))})"
+        f"{dict(sorted(tiles.items()))} prepared in {t_tiles:.1f} s); the workers' CPU time on the trips "
+        f"{cpu:.1f} s, {cpu / args.workers:.1f} s per worker"
     )
     if not args.no_dask:
         from distributed import Client, LocalCluster

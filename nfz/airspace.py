@@ -130,6 +130,8 @@ class TripOutcome:
         The error's message ("" for a route).
     seconds : float
         Wall time spent on the trip.
+    cpu_seconds : float
+        CPU time of the planning process spent on the trip (what it costs on a machine of one's own).
     """
 
     id: Any
@@ -139,6 +141,7 @@ class TripOutcome:
     reason: str | None = None
     message: str = ""
     seconds: float = 0.0
+    cpu_seconds: float = 0.0
 
     @property
     def ok(self) -> bool:
@@ -613,20 +616,21 @@ class Airspace:
 
     def outcome(self, trip_id: Any, start: Any, goal: Any, /) -> TripOutcome:
         """:meth:`route` for one trip of a batch, never raising: the route or the typed reason."""
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         ends: list[tuple[float, float] | None] = []
         for value in (start, goal):
             try:
                 ends.append(tuple(float(v) for v in value))  # type: ignore[arg-type]
             except (TypeError, ValueError):
                 ends.append(None)
+        route, reason, message = None, None, ""
         try:
             route = self.route(start, goal)
         except Exception as err:  # one trip's failure never loses the others
             reason = _reason(err)
             message = str(err) if reason != "error" else f"{type(err).__name__}: {err}"
-            return TripOutcome(trip_id, ends[0], ends[1], None, reason, message, time.perf_counter() - t0)
-        return TripOutcome(trip_id, ends[0], ends[1], route, None, "", time.perf_counter() - t0)
+        t, c = time.perf_counter() - t0, time.process_time() - c0
+        return TripOutcome(trip_id, ends[0], ends[1], route, reason, message, t, c)
 
     def routes(
         self,
