@@ -43,6 +43,7 @@ file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Ba
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import io
 import itertools
@@ -306,13 +307,42 @@ class Airspace:
         self._reach = np.array([_reach(z) for z in self.zones], dtype=np.float64)
         self._tiles: dict[tuple[int, int, int], _Tile] = {}
         self._tree_ll: shapely.STRtree | None = None
+        self._index: dict[int, int] | None = None
         self.timings = {"index": time.perf_counter() - t0}
 
     # ----------------------------------------------------------------------------------------------
     # Pickling (worker shipping, save/load): the STRtrees are rebuilt on demand.
 
     def __getstate__(self) -> dict[str, Any]:
-        return {**self.__dict__, "_tree_ll": None}
+        return {**self.__dict__, "_tree_ll": None, "_index": None}
+
+    # Outcomes cross process boundaries without their frames and zones (a pyproj frame costs ~10 ms to
+    # unpickle): the receiving side, which holds the same prepared airspace, puts its own back.
+
+    def _pack(self, o: TripOutcome) -> tuple[TripOutcome, tuple[Any, ...] | None]:
+        r = o.route
+        if r is None:
+            return o, None
+        if self._index is None:
+            self._index = {id(z): i for i, z in enumerate(self.zones)}
+        ids = [self._index[id(z)] for z in r.zones]
+        tiled = r.info.get("frame") == "tile"
+        bare = TripOutcome(o.id, o.start, o.goal, None, o.reason, o.message, o.seconds, o.cpu_seconds)
+        centre = None if tiled else tuple(r.frame.centre.tolist())
+        return bare, (r.waypoints, r.metric, r.margin, ids, None if tiled else r.region, dict(r.info), centre)
+
+    def _unpack(self, packed: tuple[TripOutcome, tuple[Any, ...] | None]) -> TripOutcome:
+        bare, data = packed
+        if data is None:
+            return bare
+        waypoints, metric, margin, ids, region, info, centre = data
+        if centre is None:
+            tile = self.tile(info["tile"])
+            frame, region = tile.frame, tile.region
+        else:
+            frame = LocalFrame(*centre)
+        route = GeoRoute(waypoints, metric, frame, margin, tuple(self.zones[i] for i in ids), region, info)
+        return dataclasses.replace(bare, route=route)
 
     def __repr__(self) -> str:
         mode = f"tiles of {self.tile_radius / 1e3:g} km" if self.tiles else "a frame per trip"

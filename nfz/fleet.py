@@ -33,16 +33,15 @@ def _init_worker(payload: bytes) -> None:
     _WORKER["airspace"] = pickle.loads(payload)
 
 
-def _run_local(trips: Sequence[Trip]) -> list[TripOutcome]:
+def _run_local(trips: Sequence[Trip]) -> list[Any]:
+    return _run_dask(_WORKER["airspace"], trips)
+
+
+def _run_dask(airspace: Airspace, trips: Sequence[Trip]) -> list[Any]:
+    """The outcomes packed for the trip home (without frames and zones: the caller has them)."""
     from .airspace import iter_outcomes
 
-    return list(iter_outcomes(_WORKER["airspace"], trips))
-
-
-def _run_dask(airspace: Airspace, trips: Sequence[Trip]) -> list[TripOutcome]:
-    from .airspace import iter_outcomes
-
-    return list(iter_outcomes(airspace, trips))
+    return [airspace._pack(o) for o in iter_outcomes(airspace, trips)]
 
 
 def _lost(trips: Sequence[Trip], err: BaseException) -> list[TripOutcome]:
@@ -119,9 +118,11 @@ def iter_batch(
             for fut in done:
                 chunk = pending.pop(fut)
                 try:
-                    yield from fut.result()
+                    packed = fut.result()
                 except Exception as err:  # a lost worker: its trips are recorded, the rest go on
                     yield from _lost(chunk, err)
+                else:
+                    yield from (airspace._unpack(p) for p in packed)
 
 
 def _iter_dask(
@@ -148,10 +149,11 @@ def _iter_dask(
         which = {f.key: c for f, c in zip(futures, chunks, strict=True)}
         for fut in as_completed(futures):
             try:
-                result = fut.result()
+                packed = fut.result()
             except Exception as err:
-                result = _lost(which[fut.key], err)
-            yield from result
+                yield from _lost(which[fut.key], err)
+            else:
+                yield from (airspace._unpack(p) for p in packed)
     finally:
         if own:
             client.close()

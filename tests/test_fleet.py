@@ -21,6 +21,7 @@ def _batch() -> tuple[Airspace, list]:
     rng = np.random.default_rng(11)
     pairs: list = [tuple(map(tuple, rng.uniform([6.3, 46.4], [6.85, 46.65], (2, 2)))) for _ in range(14)]
     pairs += [
+        ((5.9, 46.45), (8.5, 46.5)),  # 200 km: planned in a frame of its own
         ((math.nan, 46.5), (6.5, 46.5)),  # bad input
         ((6.24, 46.64), (6.2, 46.5)),  # start enclosed by the walls
         "not a pair",
@@ -36,6 +37,13 @@ def _same(a: list[nfz.TripOutcome], b: list[nfz.TripOutcome]) -> None:
         if x.ok:
             assert np.array_equal(x.route.waypoints, y.route.waypoints)
             assert x.route.length == y.route.length
+            assert x.route.geodesic_length == y.route.geodesic_length
+            assert x.route.info.keys() == y.route.info.keys()
+            # Routes come home with this process's own zones and frames, not copies.
+            assert all(z is w for z, w in zip(x.route.zones, y.route.zones, strict=True))
+            assert np.array_equal(
+                x.route.frame.forward(x.route.waypoints), y.route.frame.forward(x.route.waypoints)
+            )
 
 
 @pytest.fixture(scope="module")
@@ -48,6 +56,7 @@ def test_the_batch_has_every_kind_of_outcome(batch):
     _, pairs, here = batch
     assert len(here) == len(pairs)
     assert sum(o.ok for o in here) >= 5
+    assert here[-4].ok and here[-4].route.info["frame"] == "trip"
     assert [o.reason for o in here[-3:]] == ["bad-input", "no-path", "bad-input"]
 
 
