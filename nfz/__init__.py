@@ -4,8 +4,9 @@ Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, `
 """
 
 from . import io
-from .airspace import Airspace, AirspaceFileError, TripOutcome
+from .airspace import Airspace, TripOutcome
 from .errors import (
+    AirspaceFileError,
     EndpointInZoneError,
     InflationError,
     InvalidArgumentError,

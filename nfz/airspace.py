@@ -66,6 +66,7 @@ from shapely.geometry.base import BaseGeometry
 
 from ._checks import as_lonlat, check_margin
 from .errors import (
+    AirspaceFileError,
     EndpointInZoneError,
     InvalidArgumentError,
     InvalidTypeError,
@@ -105,10 +106,6 @@ _FINGERPRINTED = (
 _SAG_TOLERANCE = 1.0  # as nfz.geo: zone edges bending more than this (metres) are split
 _ECEF = Transformer.from_crs("EPSG:4326", "EPSG:4978", always_xy=True)
 _M_PER_DEG = 111_320.0
-
-
-class AirspaceFileError(NFZError, ValueError):
-    """A saved airspace file is foreign, corrupted or stale (written by another version)."""
 
 
 @dataclass(frozen=True, eq=False)

@@ -15,6 +15,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ENDPOINT_REASONS",
+    "AirspaceFileError",
     "EndpointInZoneError",
     "InflationError",
     "InvalidArgumentError",
@@ -35,6 +36,10 @@ ENDPOINT_REASONS = ("inside", "margin", "boundary")
 
 class NFZError(Exception):
     """Base class of every exception raised by :mod:`nfz`."""
+
+
+class AirspaceFileError(NFZError, ValueError):
+    """A saved airspace file (:meth:`nfz.Airspace.save`) is foreign, corrupted or stale."""
 
 
 class InvalidArgumentError(NFZError, ValueError):
