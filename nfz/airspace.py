@@ -191,6 +191,7 @@ class _Tile:
     projected: tuple[Zone, ...]  # the same in the frame's metres (not inflated)
     graph: VisibilityGraph
     seconds: float
+    ids: tuple[int, ...] = ()  # the indices of ``zones`` in the airspace's zones
     _tree: Any = field(default=None, repr=False)
 
     @property
@@ -432,7 +433,7 @@ class Airspace:
         radius = self.levels[key[0]]
         k = frame.scale_bound(radius * 1.01)
         region = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
-        candidates: list[tuple[Zone, BaseGeometry]] = []
+        candidates: list[tuple[int, BaseGeometry]] = []
         sag = 0.0
         for i in self._near(frame.centre, radius, k):
             z = self.zones[i]
@@ -448,13 +449,14 @@ class Airspace:
             ):
                 metric = shapely.union_all(list(metric.geoms))  # parts split at 180 degrees meet here
             sag = max(sag, bend)
-            candidates.append((z, metric))
+            candidates.append((i, metric))
         planar_margin = self.margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
         reach = planar_margin * 1.01 + 1e-6 * radius
         used, projected = [], []
-        for z, geom in candidates:
+        for i, geom in candidates:
             if shapely.dwithin(geom, region, reach):
-                used.append(z)
+                z = self.zones[i]
+                used.append(i)
                 projected.append(Zone(geom, name=z.name, properties=z.properties))
         graph = VisibilityGraph(projected, margin=planar_margin, boundary=region)
         return _Tile(
@@ -465,11 +467,17 @@ class Airspace:
             planar_margin,
             k,
             sag,
-            tuple(used),
+            tuple(self.zones[i] for i in used),
             tuple(projected),
             graph,
             time.perf_counter() - t0,
+            tuple(used),
         )
+
+    def _adopt(self, tile: _Tile) -> None:
+        """Keep a tile prepared elsewhere (by a worker), with this airspace's own zone objects."""
+        tile.zones = tuple(self.zones[i] for i in tile.ids)
+        self._tiles[tile.key] = tile
 
     def _tile_for(self, p0: NDArray[np.float64], p1: NDArray[np.float64]) -> tuple[int, int, int] | None:
         """The key of the smallest tile whose disk holds the trip's planning disk, or ``None`` when it
@@ -490,7 +498,15 @@ class Airspace:
     def prepare(self, pairs: Iterable[tuple[ArrayLike, ArrayLike]] | None = None, /) -> Airspace:
         """Prepare the tiles that these trips need (with ``None``, every tile of the largest level
         meeting the zones' extent); returns ``self``.  Trips that are malformed or plan in a frame of
-        their own are passed over."""
+        their own are passed over.  (:meth:`routes` on several workers prepares them there.)"""
+        for key in self.missing(pairs):
+            self.tile(key)
+        return self
+
+    def missing(
+        self, pairs: Iterable[tuple[ArrayLike, ArrayLike]] | None = None, /
+    ) -> list[tuple[int, int, int]]:
+        """The keys of the tiles :meth:`prepare` would prepare, in that order."""
         keys: dict[tuple[int, int, int], None] = {}
         if pairs is None:
             if self.tiles and self.zones:
@@ -509,9 +525,7 @@ class Airspace:
                     continue
                 if key is not None:
                     keys[key] = None
-        for key in keys:
-            self.tile(key)
-        return self
+        return [k for k in keys if k not in self._tiles]
 
     # ----------------------------------------------------------------------------------------------
     # Routes

@@ -1,11 +1,12 @@
 """Batches of trips on a prepared :class:`~nfz.Airspace`: in this process, on local worker processes, or
 on a Dask cluster (``dask[distributed]``, imported only when asked for).
 
-The airspace is prepared for every tile the trips need before anything is shipped, then sent once per
-worker: as the initialiser's argument of each local process, or as one Dask ``scatter(broadcast=True)``
-whose in-memory copy every task on a worker shares.  A task plans a chunk of trips and returns one
-:class:`~nfz.TripOutcome` per trip; a trip's failure is its outcome, never an exception, and a chunk whose
-task fails as a whole (a worker lost) gives each of its trips the reason ``"error"``.
+Every tile the trips need is prepared first (on the workers when there are several, gathered back),
+then the airspace is sent once per worker: as the initialiser's argument of each local process, or as
+one Dask ``scatter(broadcast=True)`` whose in-memory copy every task on a worker shares.  A task plans a
+chunk of trips and returns one :class:`~nfz.TripOutcome` per trip; a trip's failure is its outcome, never
+an exception, and a chunk whose task fails as a whole (a worker lost) gives each of its trips the reason
+``"error"``.
 """
 
 from __future__ import annotations
@@ -31,6 +32,14 @@ Trip = tuple[Any, Any, Any]
 
 def _init_worker(payload: bytes) -> None:
     _WORKER["airspace"] = pickle.loads(payload)
+
+
+def _prepare_local(key: tuple[int, int, int]) -> Any:
+    return _WORKER["airspace"]._prepare_tile(key)
+
+
+def _prepare_dask(airspace: Airspace, key: tuple[int, int, int]) -> Any:
+    return airspace._prepare_tile(key)
 
 
 def _run_local(trips: Sequence[Trip]) -> list[Any]:
@@ -97,18 +106,27 @@ def iter_batch(
     trips = list(trips)
     if not trips:
         return
-    airspace.prepare([(a, b) for _, a, b in trips])
+    missing = airspace.missing([(a, b) for _, a, b in trips])
     if scheduler is not None:
-        yield from _iter_dask(airspace, trips, scheduler, chunksize)
+        yield from _iter_dask(airspace, trips, scheduler, chunksize, missing)
         return
     if workers == 1:
         from .airspace import iter_outcomes
 
+        airspace.prepare([(a, b) for _, a, b in trips])
         yield from iter_outcomes(airspace, trips)
         return
+    ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent (pyproj, BLAS)
+    if len(missing) == 1:
+        airspace.tile(missing[0])
+    elif missing:  # the tiles are prepared on the workers, gathered here, then shipped whole
+        payload = pickle.dumps(airspace, protocol=pickle.HIGHEST_PROTOCOL)
+        n = min(workers, len(missing))
+        with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker, initargs=(payload,)) as pool:
+            for tile in pool.map(_prepare_local, missing):
+                airspace._adopt(tile)
     payload = pickle.dumps(airspace, protocol=pickle.HIGHEST_PROTOCOL)
     chunks = _chunks(trips, workers, chunksize)
-    ctx = multiprocessing.get_context("spawn")  # no fork of a threaded parent (pyproj, BLAS)
     with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker, initargs=(payload,)) as pool:
         pending: dict[Future[list[TripOutcome]], Sequence[Trip]] = {
             pool.submit(_run_local, c): c for c in chunks
@@ -126,7 +144,11 @@ def iter_batch(
 
 
 def _iter_dask(
-    airspace: Airspace, trips: Sequence[Trip], scheduler: Any, chunksize: int | None
+    airspace: Airspace,
+    trips: Sequence[Trip],
+    scheduler: Any,
+    chunksize: int | None,
+    missing: Sequence[tuple[int, int, int]],
 ) -> Iterator[TripOutcome]:
     try:
         from distributed import Client, as_completed
@@ -143,6 +165,12 @@ def _iter_dask(
     client = Client(scheduler) if own else scheduler
     try:
         n = max(1, len(client.scheduler_info().get("workers", {})))
+        if missing:  # the tiles are prepared on the workers, gathered here, then shipped whole
+            bare = client.scatter(airspace, broadcast=True, hash=False)
+            futures = [client.submit(_prepare_dask, bare, key, pure=False) for key in missing]
+            for tile in client.gather(futures):
+                airspace._adopt(tile)
+            del bare, futures
         shipped = client.scatter(airspace, broadcast=True, hash=False)
         chunks = _chunks(trips, n, chunksize)
         futures = [client.submit(_run_dask, shipped, c, pure=False) for c in chunks]

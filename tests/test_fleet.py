@@ -29,7 +29,10 @@ def _batch() -> tuple[Airspace, list]:
     return air, pairs
 
 
-def _same(a: list[nfz.TripOutcome], b: list[nfz.TripOutcome]) -> None:
+def _same(a: list[nfz.TripOutcome], b: list[nfz.TripOutcome], owner: Airspace | None = None) -> None:
+    """``b`` has the outcomes of ``a``; its routes hold the zone objects of ``owner``, the airspace that
+    planned them (not copies)."""
+    own = {id(z) for z in owner.zones} if owner is not None else None
     assert [o.id for o in a] == [o.id for o in b]
     assert [o.reason for o in a] == [o.reason for o in b]
     assert [o.message for o in a] == [o.message for o in b]
@@ -39,8 +42,8 @@ def _same(a: list[nfz.TripOutcome], b: list[nfz.TripOutcome]) -> None:
             assert x.route.length == y.route.length
             assert x.route.geodesic_length == y.route.geodesic_length
             assert x.route.info.keys() == y.route.info.keys()
-            # Routes come home with this process's own zones and frames, not copies.
-            assert all(z is w for z, w in zip(x.route.zones, y.route.zones, strict=True))
+            assert [z.label for z in x.route.zones] == [z.label for z in y.route.zones]
+            assert own is None or all(id(z) in own for z in y.route.zones)
             assert np.array_equal(
                 x.route.frame.forward(x.route.waypoints), y.route.frame.forward(x.route.waypoints)
             )
@@ -62,7 +65,11 @@ def test_the_batch_has_every_kind_of_outcome(batch):
 
 def test_local_processes_give_the_same_outcomes(batch):
     air, pairs, here = batch
-    _same(here, air.routes(pairs, workers=2, chunksize=3))
+    _same(here, air.routes(pairs, workers=2, chunksize=3), air)
+    fresh, _ = _batch()  # its tiles are prepared on the workers, then gathered
+    assert fresh.prepared == ()
+    _same(here, fresh.routes(pairs, workers=2), fresh)
+    assert fresh.prepared == air.prepared
 
 
 def test_dask_local_cluster_gives_the_same_outcomes(batch):
@@ -72,8 +79,11 @@ def test_dask_local_cluster_gives_the_same_outcomes(batch):
         distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster,
         distributed.Client(cluster) as client,
     ):
-        _same(here, air.routes(pairs, scheduler=cluster.scheduler_address, chunksize=4))
-        _same(here, air.routes(pairs, scheduler=client))
+        _same(here, air.routes(pairs, scheduler=cluster.scheduler_address, chunksize=4), air)
+        _same(here, air.routes(pairs, scheduler=client), air)
+        fresh, _ = _batch()
+        _same(here, fresh.routes(pairs, scheduler=client), fresh)
+        assert fresh.prepared == air.prepared
         assert client.status == "running"  # a client that was given is not closed
 
 
