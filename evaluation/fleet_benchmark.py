@@ -9,8 +9,8 @@ Run ``python -m evaluation.fleet_benchmark`` from the repository root (needs ``.
 3. the whole batch through ``.routes(workers=--workers)`` (process start, shipping and preparation
    included), then on a Dask ``LocalCluster`` (client) and through a scheduler address (a ``dask
    scheduler`` and ``dask worker`` processes started here), each checked identical to the first;
-4. the whole UK file: read and filtered once, indexed, and the tiles that ``--uk-trips`` random 5-40 km
-   trips need prepared (``--uk-trips 0`` to skip).
+4. the whole UK file: read and filtered once, indexed, then ``--uk-trips`` random 5-40 km trips through
+   ``.routes(workers=--workers)``, the tiles they need prepared on the workers (``--uk-trips 0`` skips).
 
 ``--write-trips trips.csv`` only writes the London trips as a ``pavnav batch`` trips file.
 """
@@ -195,19 +195,16 @@ def main(argv: list[str] | None = None) -> int:
         t_idx = time.perf_counter() - t0
         trips = short_trips(uk_file.bounds, args.uk_trips, args.seed)
         t0 = time.perf_counter()
-        uk.prepare(trips)
-        t_tiles = time.perf_counter() - t0
+        out = uk.routes(trips, workers=args.workers)
+        t_batch = time.perf_counter() - t0
         times = sorted(t.seconds for t in uk._tiles.values())
-        t0 = time.perf_counter()
-        out = uk.routes(trips)
-        t_route = time.perf_counter() - t0
         planned = [o.seconds for o in out if o.ok]
         print(
             f"UK: {len(uk_file)} zones read in {t_read:.2f} s, {len(uk.zones)} obstacles at 120 m AGL "
-            f"indexed in {t_idx:.2f} s; {len(times)} tiles for {len(trips)} trips of 5-40 km prepared in "
-            f"{t_tiles:.1f} s (median {statistics.median(times):.2f} s, max {times[-1]:.2f} s); the trips "
-            f"in {t_route:.1f} s, one process ({summary(out)}; planned median "
-            f"{statistics.median(planned) * 1e3:.1f} ms)"
+            f"indexed in {t_idx:.2f} s; {len(trips)} trips of 5-40 km on {args.workers} local processes in "
+            f"{t_batch:.1f} s, preparation included: {len(times)} tiles (each median "
+            f"{statistics.median(times):.2f} s, max {times[-1]:.2f} s, {sum(times):.1f} s in all); "
+            f"{summary(out)}; planned median {statistics.median(planned) * 1e3:.1f} ms"
             if times and planned
             else f"UK: {len(uk.zones)} obstacles; nothing planned ({summary(out)})"
         )

@@ -14,4 +14,4 @@ def test_tiny_run_prints_every_figure(shared_data, capsys):
     ratio = re.search(r"plan_lonlat / Airspace = ([0-9.]+)x", out)
     assert ratio and float(ratio.group(1)) > 0
     assert re.search(r"60 trips on 2 local processes: [0-9.]+ s", out)
-    assert re.search(r"UK: 924 zones read .* tiles for 20 trips of 5-40 km prepared", out)
+    assert re.search(r"UK: 924 zones read .* 20 trips of 5-40 km on 2 local processes in", out)
