@@ -12,7 +12,7 @@ as given).  What is prepared once:
   the geodesic distance, so the zones that can matter to a planning disk are found without a geodesic
   computation per vertex of the country;
 - **tiles**: planning frames on a fixed global grid.  A tile is a :class:`~nfz.LocalFrame` (azimuthal
-  equidistant) at a grid point with a disk of radius ``tile_radius`` around it; its zones are projected,
+  equidistant) at a grid point with a disk around it (radius: its level's, below); its zones are projected,
   inflated by the planar margin and prepared once into a :class:`~nfz.VisibilityGraph` (lazily, on the
   first trip that needs it, and cached).
 
@@ -33,7 +33,7 @@ and a short trip uses a small tile, quick to prepare on a dense map (the cost of
 :class:`~nfz.VisibilityGraph` grows faster than its zones).  Longer trips, or ``tiles=False``, are
 planned by :func:`~nfz.plan_lonlat` itself on the zones the index finds near the trip: bit for bit the
 route plan_lonlat gives on the whole file (``info["frame"]`` says ``"trip"``; tile routes say
-``"tile"``).
+``"tile"``; a tile route's ``zones`` are those within reach of the route, not every zone of the tile).
 
 A prepared airspace is saved with :meth:`Airspace.save` and read with :meth:`Airspace.load` (a versioned
 file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Batches are planned by
@@ -708,8 +708,9 @@ class Airspace:
         InvalidArgumentError
             For ``ids`` of another length than ``pairs`` or repeated, or a bad ``workers``/``chunksize``.
 
-        The airspace is prepared here for every tile the trips need (:meth:`prepare`) and shipped once to
-        each worker (process initialiser, or a Dask broadcast).
+        Every tile the trips need is prepared first (on the workers when there are several, then gathered
+        here, so this airspace keeps them) and the airspace is shipped once to each worker (process
+        initialiser, or a Dask broadcast).
         """
         from .fleet import iter_batch
 
