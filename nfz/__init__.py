@@ -6,7 +6,9 @@ Everything public is re-exported here, so it reads ``nfz.plan``, ``nfz.Zone``, `
 import logging
 
 from . import io
+from .airspace import Airspace, TripOutcome
 from .errors import (
+    AirspaceFileError,
     EndpointInZoneError,
     InflationError,
     InvalidArgumentError,
@@ -52,6 +54,8 @@ from .zoneset import NearestBoundary, ZoneSet
 __all__ = [
     "CATEGORIES",
     "PROFILES",
+    "Airspace",
+    "AirspaceFileError",
     "Applicability",
     "DailyWindow",
     "EndpointInZoneError",
@@ -74,6 +78,7 @@ __all__ = [
     "RoadmapStep",
     "RoadmapTrace",
     "Route",
+    "TripOutcome",
     "UnsafeRouteError",
     "Violation",
     "VisibilityGraph",

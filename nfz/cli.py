@@ -179,6 +179,9 @@ def _parser() -> argparse.ArgumentParser:
     from flocking.viewer.cli import add_parser as add_view_parser
 
     add_view_parser(sub)
+    from .cli_batch import add_parser as add_batch  # `pavnav batch`: many trips on one prepared airspace
+
+    add_batch(sub, common)
     return parser
 
 
@@ -427,6 +430,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             from flocking.viewer.cli import run as view
 
             return view(args)
+        if args.command == "batch":
+            from .cli_batch import run
+
+            return run(args)
         return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
     except NoPathError as err:
         print(f"pavnav: no route: {err}", file=sys.stderr)
