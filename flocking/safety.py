@@ -68,30 +68,46 @@ acceleration ``a`` is ``v + dt a / k``). For agents with constraints it adds a s
 ``max_speed`` so that the actuator's speed clip never undoes the filter.
 
 Jerk: with a finite ``params.max_jerk`` ``J`` the actuator moves the acceleration from the last applied one
-``a_prev`` (:attr:`~flocking.State.accelerations`, sensed as ``Observations.accelerations``) by at most
-``J dt`` per step, so the QP's feasible set is the intersection of the disk ``||a|| <= a_max`` and the disk
-``||a - a_prev|| <= J dt`` (:func:`solve_qp` handles both exactly), and the nominal is predicted through
-the same clip. Braking can then no longer start at once: in the worst case the current acceleration
-points the wrong way (closing at ``a_max``) and needs the ramp time ``T = 2 a_max / J`` to reverse, during
-which the closing speed first grows and is back to ``c`` at the end, having covered ``c T + (2/3)
-a_max^3 / J^2`` (the integral of ``c + a_max t - J t^2 / 2`` over ``[0, T]``; twice the second term for
-a pair, whose two agents ramp at once). The barrier inflates the braking distance by that ramp distance::
+``a_prev`` (:attr:`~flocking.State.accelerations`, sensed as ``Observations.accelerations``; a
+neighbour's is assumed broadcast with its state) by at most ``J dt`` per step, so the QP's feasible set
+is the intersection of the disk ``||a|| <= a_max`` and the disk ``||a - a_prev|| <= J dt``
+(:func:`solve_qp` handles both exactly), and the nominal is predicted through the same clip. Braking can
+then no longer start at once, so the barrier is built on the full state ``(q, v, a)`` (a backup, or
+high-order, barrier; :mod:`flocking._braking`). Along a unit direction ``m`` a pair is a one-dimensional
+discrete system: gap ``s = m . (q_i - q_j) - Ds``, closing speed ``c`` and the contributions ``alpha_i =
+-m . a_i``, ``alpha_j = m . a_j`` of the last accelerations. The *braking plan* of each agent ramps its
+contribution down by ``delta`` per step to ``min(alpha, -beta)`` and holds it (``beta = share a_b``);
+``D`` is the largest closing distance under both plans (in closed form, checked against the plan run step
+by step) and the barrier is ``h_m = s - D``. The argument:
 
-    S_J = { f - Ds - E >= max(c, 0)^2 / (2 A) + T max(c, 0) },    E = (2/3) a_max^3 / J^2 (2 E for a pair)
+- *the plan is always admissible*: from any ``||a_prev|| <= a_max``, moving ``a`` straight towards
+  ``a_max m`` raises ``m . a`` by at least ``sqrt((a_max - x) / (2 a_max))`` per unit of length while
+  ``x = m . a < beta`` (:func:`~flocking._braking.backup_rate`), and the segment stays in the disk, so
+  ``delta = 0.99 rho J dt`` per step, ``rho = sqrt((a_max - beta) / (2 a_max))``, is reachable within
+  both disks of the QP (tested on random accelerations and directions);
+- *the step constraint is linear and shared*: the state after the step decreases in both new
+  contributions, so each agent takes ``alpha_k' <= B_k + lam`` with ``B_k`` its plan's next contribution
+  and the same slack ``lam >= 0``, the largest (bisection, rounded down) for which ``h_m >= 0`` after
+  the step with the contributions ``min(B_k + lam, what agent k can reach)``; both agents compute the
+  same ``lam`` from the same measurements, and any pair of commands within their rows keeps ``h_m >= 0``;
+- *feasible from the safe set*: the plan is time-consistent (after one planned step the plan from the new
+  state is the rest of the old one) and monotone, so ``h_m >= 0`` now makes ``lam = 0`` feasible;
+- *invariant without rotation errors*: ``m`` stays fixed across the step (the projection is linear, so
+  no convexity argument is needed), and each pair keeps the direction it used (the filter remembers it)
+  unless the current direction ``(q_i - q_j) / |q_i - q_j|`` has a larger ``h``; any direction gives a
+  valid certificate, since ``|q_i - q_j| - Ds >= s >= h_m``;
+- *safe*: ``h_m >= 0`` gives ``|q_i - q_j| >= Ds``.
 
-with the step constraint ``c+ <= c*``, ``c*`` the root of ``c^2 / (2A) + (dt + T) c = f - Ds - E``
-(``T = E = 0`` without a jerk bound: the argument above, bit for bit). The invariance half of the
-argument carries over (convexity, as above). The feasibility half does not: from the boundary of ``S_J``
-the step constraint asks for a deceleration of up to ``c / (T + c / A)`` at once, which the jerk disk may
-not reach, so the QP can be infeasible (a fallback, counted) and the guarantee is then not proved. Measured
-on random two- and three-agent encounters from feasible starts (``J`` reversing ``a_max`` in 0.2-2 s):
-no loss of separation in 350 runs (closest 1.012 ``Ds``), but fallbacks in 29 of 200 two-agent and 60
-of 150 three-agent runs. At lattice density the worst-case ramp is far too conservative: in
-``python -m evaluation.safety_benchmark --max-jerk 5`` (lattice 7 m, protected radius 3 m, 2.5 m/s^2, a
-1 s ramp) the filter changed 27% of the agent-steps at N = 1e4 with 44,341 fallbacks, and cost 18.5x
-(1e4) and 41x (1e5) the run without it (1.3x and 1.7x without a jerk bound). A barrier on the state
-including the acceleration (each agent knows its own; a neighbour's would have to be sensed or
-broadcast) would close the gap and ramp only as far as the current acceleration needs.
+So with a jerk bound every agent with a single row (a pair, or an agent and a zone edge) always has a
+feasible QP and keeps ``Ds`` (or the margin) on the whole trajectory, with ``|a| <= a_max`` and jerk ``<=
+J``. An agent with several rows can still be squeezed (two neighbours whose plans ask it to brake in
+opposite directions at once); its QP is then infeasible, the fallback is used and counted, and the
+guarantee is not proved. The speed row (below) can also conflict with a plan that brakes along the
+velocity of an agent at ``max_speed``. Measured on random two-, three- and six-agent encounters
+(``J`` reversing ``a_max`` in 0.2-2 s; the hypothesis tests): no fallback. The previous barrier (a
+worst-case ramp ``T = 2 a_max / J`` added to the braking distance, which the jerk disk could not always
+follow) fell back in 29 of 200 two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64
+PAVs.
 
 Dense swaps (``python -m evaluation.safety_benchmark --swaps 32 64``: 300 m circle, 25 m/s, 2.5 m/s^2,
 protected radius 15 m, no jerk bound): 32 agents keep separation without fallbacks; 64 lose it (35 pairs,
@@ -131,6 +147,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._braking import JerkPlan
 from .errors import FlockingError, InvalidParameterError
 from .neighbours import select_neighbours
 from .obstacles import Obstacles
@@ -539,6 +556,9 @@ class SafetyFilter:
             raise InvalidParameterError(f"`fallback` must be one of {valid}, but found {fallback!r}.")
         self.fallback = fallback
         self.record = SafetyRecord()
+        self._plans: tuple[tuple[float, float, float], JerkPlan] | None = None
+        # (n, sorted keys i * n + j, directions): the pair directions certified in the last step
+        self._memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         # guard bands (module docstring)
         self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6
         self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6
@@ -593,6 +613,8 @@ class SafetyFilter:
         a_max dt)`` and ``w`` the largest deviation of an agent's velocity from the mean velocity: a bound on
         any relative speed after the step, so that farther pairs cannot bind (and flocks flying together
         need not look far)."""
+        if math.isfinite(params.max_jerk):
+            return self._jerk_pair_rows(o, params)
         a_max, brake, _ = self._limits(params)
         q, v = o.positions, o.velocities
         n, dim = q.shape
@@ -634,6 +656,89 @@ class SafetyFilter:
             b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
         return i, -unit, b, rel, dist, n_outside, short
 
+    def _plan(self, params: Params) -> JerkPlan:
+        """The jerk-limited braking plan of `params` (cached)."""
+        key = (params.max_accel, params.max_jerk, params.dt)
+        if self._plans is None or self._plans[0] != key:
+            _, brake, _ = self._limits(params)
+            self._plans = (key, JerkPlan(*key, brake=brake, share=self.share, disk=_DISK))
+        return self._plans[1]
+
+    def _jerk_pair_rows(
+        self, o: Observations, params: Params
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
+        """:meth:`_pair_rows` with a jerk bound: the rows of the jerk-limited braking barrier (module
+        docstring) along each pair's certified direction, the better of the current one and the one used
+        in the last step."""
+        a_max, _, _ = self._limits(params)
+        plan = self._plan(params)
+        q, v = o.positions, o.velocities
+        n, dim = q.shape
+        acc = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
+        ds = self._ds
+        spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
+        top = (float(_norms(acc).max()) if n else 0.0) + params.max_jerk * params.dt
+        need = plan.reach(2.0 * (spread + a_max * params.dt), ds, top=top)
+        radius = min(params.sensor_range, need)
+        short = params.sensor_range < need
+        i, j = o.i, o.j
+        dq, dv = -o.dq, -o.dp  # q_i - q_j, v_i - v_j as agent i measures them
+        if o.mutual and radius > params.selection_radius:
+            fi, fj = self._far_pairs(o, params, radius, 0.0)
+            i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
+            dq = np.concatenate([dq, q[fi] - q[fj]])
+            dv = np.concatenate([dv, v[fi] - v[fj]])
+        dist = _norms(dq)
+        unit = dq / np.where(dist > 0.0, dist, 1.0)[:, None]
+        unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
+        keys = i.astype(np.int64) * n + j
+        d = unit
+        h = self._jerk_pair_barrier(plan, unit, dq, dv, acc[i], acc[j])
+        mem = self._memory
+        if mem is not None and mem[0] == n and len(mem[1]) and len(keys):
+            at = np.minimum(np.searchsorted(mem[1], keys), len(mem[1]) - 1)
+            hit = np.flatnonzero(mem[1][at] == keys)
+            if len(hit):
+                old = mem[2][at[hit]]
+                h_old = self._jerk_pair_barrier(plan, old, dq[hit], dv[hit], acc[i[hit]], acc[j[hit]])
+                better = h_old > h[hit]
+                d = unit.copy()
+                d[hit[better]] = old[better]
+        s = np.einsum("md,md->m", d, dq) - ds
+        c = -np.einsum("md,md->m", d, dv)
+        alpha_i = -np.einsum("md,md->m", d, acc[i])
+        alpha_j = np.einsum("md,md->m", d, acc[j])
+        b_i, b_j, outside, free = plan.rows(s, c, alpha_i, alpha_j)
+        assert params.r is not None
+        slow = _norms(v) < a_max * 1.0
+        keep = ~free | ((dist < params.r) & (slow[i] | slow[j]))
+        b_i, b_j = np.where(free, np.inf, b_i), np.where(free, np.inf, b_j)
+        n_outside = int(outside.sum()) * (2 if o.mutual else 1)
+        if o.mutual:  # both observations of each pair, and the directions to remember
+            agent = np.concatenate([i, j])
+            g = np.concatenate([-d, d])
+            b = np.concatenate([b_i, b_j])
+            rel, dd = np.concatenate([dv, -dv]), np.concatenate([dist, dist])
+            all_keys = np.concatenate([keys, j.astype(np.int64) * n + i])
+            all_dirs = np.concatenate([d, -d])
+            keep = np.concatenate([keep, keep])
+        else:
+            agent, g, b, rel, dd = i, -d, b_i, dv, dist
+            all_keys, all_dirs = keys, d
+        order = np.argsort(all_keys, kind="stable")
+        self._memory = (n, all_keys[order], all_dirs[order])
+        rows = np.flatnonzero(keep)
+        return agent[rows], g[rows], b[rows], rel[rows], dd[rows], n_outside, short
+
+    @staticmethod
+    def _jerk_pair_barrier(
+        plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
+    ) -> FloatArray:
+        """The barrier ``h`` (without the protected radius) of pairs along the directions `d`."""
+        s = np.einsum("md,md->m", d, dq)
+        c = -np.einsum("md,md->m", d, dv)
+        return plan.barrier(s, c, -np.einsum("md,md->m", d, a_i), np.einsum("md,md->m", d, a_j))
+
     def _far_pairs(
         self, o: Observations, params: Params, radius: float, big: float
     ) -> tuple[IntArray, IntArray]:
@@ -648,9 +753,11 @@ class SafetyFilter:
         q, v = o.positions, o.velocities
         a_max, dt = params.max_accel, params.dt
         sel = params.selection_radius
-        ramp, extra = self._ramp(params)
-        gap = np.float64(sel - self._ds - 2.0 * extra)
-        w0 = 0.5 * (float(_closing_bound(gap, big, dt + ramp)) - 2.0 * a_max * dt)
+        if math.isfinite(params.max_jerk):
+            w0 = 0.5 * self._plan(params).closing_within(sel, self._ds) - a_max * dt
+        else:
+            gap = np.float64(sel - self._ds)
+            w0 = 0.5 * (float(_closing_bound(gap, big, dt)) - 2.0 * a_max * dt)
         fast = np.flatnonzero(_norms(v - v.mean(axis=0)) > w0)
         if w0 <= 0.0 or 4 * len(fast) > len(q):
             i, j = select_neighbours(q, radius)
@@ -723,16 +830,19 @@ class SafetyFilter:
         return _clip(push * (self.bias * a_max), self.bias * a_max)
 
     def _zone_rows(
-        self, q: FloatArray, v: FloatArray, params: Params, vmax: float
+        self, q: FloatArray, v: FloatArray, params: Params, vmax: float, acc: FloatArray | None = None
     ) -> tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]:
         """Rows of the zone constraints, one per (agent, zone) whose boundary is closer than the distance
         needed, from the nearest boundary point (:meth:`Obstacles.nearest`); agents inside a zone are
-        outside the safe set."""
+        outside the safe set. With a jerk bound, the rows of the jerk-limited braking barrier from the
+        last accelerations `acc` (zero if ``None``)."""
         obs = self.obstacles
         dim = q.shape[1]
         if obs is None or len(q) == 0:
             return np.zeros(0, dtype=np.intp), np.zeros((0, dim)), np.zeros(0), np.zeros(0, dtype=bool)
         a_max, brake, _ = self._limits(params)
+        if math.isfinite(params.max_jerk):
+            return self._jerk_zone_rows(q, v, params, vmax, np.zeros_like(q) if acc is None else acc)
         ramp, extra = self._ramp(params)
         margin, horizon = self._margin + extra, params.dt + ramp
         within = _reach(vmax + a_max * params.dt, margin, brake, horizon)
@@ -749,6 +859,30 @@ class SafetyFilter:
         outside = gap < closing**2 / (2.0 * brake) + ramp * closing - 1e-9 * max(1.0, self.zone_margin)
         b = (_closing_bound(gap, brake, horizon) - c) / params.dt
         return agent, -n, b, outside
+
+    def _jerk_zone_rows(
+        self, q: FloatArray, v: FloatArray, params: Params, vmax: float, acc: FloatArray
+    ) -> tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+        """:meth:`_zone_rows` with a jerk bound: the agent takes the whole row of the braking barrier."""
+        obs = self.obstacles
+        assert obs is not None
+        dim = q.shape[1]
+        plan = self._plan(params)
+        margin = self._margin
+        top = (float(_norms(acc).max()) if len(q) else 0.0) + params.max_jerk * params.dt
+        within = plan.reach(vmax + params.max_accel * params.dt, margin, static=True, top=top)
+        found = obs.nearest(q, within=within)
+        walls, normal, wall_dist = self._facing_walls(q, within)
+        agent = np.concatenate([found.agent, walls])
+        n = np.zeros((len(agent), dim))
+        n[:, :2] = np.concatenate([found.outward, normal])
+        dist = np.concatenate([found.distance, wall_dist])
+        inside = np.concatenate([found.inside, np.zeros(len(walls), dtype=bool)])
+        s = np.where(inside, -dist, dist) - margin
+        c = -np.einsum("md,md->m", n, v[agent])
+        alpha = -np.einsum("md,md->m", n, acc[agent])
+        b, _, outside, free = plan.rows(s, c, alpha, np.zeros_like(alpha), static=True)
+        return agent, -n, np.where(free, np.inf, b), outside | inside
 
     def _facing_walls(self, q: FloatArray, within: float) -> tuple[IntArray, FloatArray, FloatArray]:
         """(agent, outward normal, distance) of every edge closer than `within` that the agent faces: on the
@@ -803,7 +937,7 @@ class SafetyFilter:
         vmax = float(_norms(v).max()) if n else 0.0
         agent, g, b, dv, dist, infeasible_pairs, short = self._pair_rows(o, params)
         n_pairs = len(agent)
-        za, zg, zb, zout = self._zone_rows(q, v, params, vmax)
+        za, zg, zb, zout = self._zone_rows(q, v, params, vmax, previous)
         infeasible_zones = int(zout.sum())
         if self.on_infeasible == "raise" and (infeasible_pairs or infeasible_zones):
             raise InfeasibleStartError(
@@ -931,22 +1065,30 @@ class SafetyFilter:
             With ``on_infeasible="raise"``, if any.
         """
         _, brake, _ = self._limits(params)
-        ramp, extra = self._ramp(params)
-        ds = self._ds + 2.0 * extra
-        q, v = state.positions, state.velocities
+        ds = self._ds
+        q, v, acc = state.positions, state.velocities, state.accelerations
         vmax = float(_norms(v).max()) if state.n else 0.0
-        need = _reach(2.0 * vmax, ds, 2.0 * brake * self.share, ramp) * (1.0 + 1e-9)
+        jerk = math.isfinite(params.max_jerk)
+        if jerk:
+            need = self._plan(params).reach(2.0 * vmax, ds) * (1.0 + 1e-9)
+        else:
+            need = _reach(2.0 * vmax, ds, 2.0 * brake * self.share, 0.0) * (1.0 + 1e-9)
         i, j = select_neighbours(q, need) if state.n else (np.zeros(0, np.intp),) * 2
         dq, dv = q[i] - q[j], v[i] - v[j]
         dist = _norms(dq)
-        c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
-        closing = np.maximum(c, 0.0)
-        bad = dist - ds < closing**2 / (4.0 * brake * self.share) + ramp * closing
+        if jerk:
+            unit = dq / np.where(dist > 0.0, dist, 1.0)[:, None]
+            h = self._jerk_pair_barrier(self._plan(params), unit, dq, dv, acc[i], acc[j])
+            bad = h - ds < -1e-9 * max(1.0, self.protected_radius)
+        else:
+            c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
+            closing = np.maximum(c, 0.0)
+            bad = dist - ds < closing**2 / (4.0 * brake * self.share)
         pairs = np.column_stack([i[bad], j[bad]]).astype(np.intp)
         zone_agents = np.zeros(0, dtype=np.intp)
         if self.obstacles is not None and state.n:
             inside = self.obstacles.contains(q).any(axis=1)
-            za, _, _, zout = self._zone_rows(q, v, params, vmax)
+            za, _, _, zout = self._zone_rows(q, v, params, vmax, acc)
             zone_agents = np.union1d(np.flatnonzero(inside), za[zout]).astype(np.intp)
         result = Feasibility(pairs, zone_agents)
         if self.on_infeasible == "raise" and result.count:

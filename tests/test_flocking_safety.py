@@ -26,6 +26,7 @@ from flocking import (
     simulate,
     step,
 )
+from flocking._braking import JerkPlan, plan_distance
 from flocking.safety import solve_qp
 from flocking.sim import select_stage, sense
 
@@ -100,10 +101,11 @@ def test_pairs_keep_protected_radius(case):
 @EXAMPLES
 @given(encounters(2, jerk=True))
 def test_pairs_keep_protected_radius_with_jerk_bound(case):
-    # measured, not proved: with a jerk bound the QP can be infeasible (fallbacks are recorded, see the
-    # module docstring of flocking.safety); the distance and the bounds are checked on the whole run
+    # proved (module docstring): each agent has one row, whose braking plan is always admissible
     state, params, filt = case
     traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
@@ -112,11 +114,40 @@ def test_pairs_keep_protected_radius_with_jerk_bound(case):
 @EXAMPLES
 @given(encounters(3, jerk=True))
 def test_three_agents_keep_protected_radius_with_jerk_bound(case):
+    # every row's plan is admissible on its own; only an agent squeezed between two neighbours can have
+    # jointly infeasible rows (a fallback), and then the guarantee is not proved: none is expected here
     state, params, filt = case
     traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+@settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+@given(encounters(6, jerk=True))
+def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
+    assert filt.record.short_range == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+def test_pav_circle_swap_keeps_separation_within_the_bounds():
+    sc = scenarios.circle_swap(8)
+    traj = sc.run()
+    record = sc.pipeline.safety.record
+    assert traj.all_arrived
+    assert record.fallbacks == 0
+    assert record.infeasible_pairs == 0
+    assert _min_pair_distance(traj.positions) >= sc.protected_radius
+    assert _peak_accel(traj, sc.params.dt) <= sc.params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, sc.params.dt) <= sc.params.max_jerk * (1 + 1e-9) + 1e-9
 
 
 @settings(max_examples=30, deadline=None)
@@ -292,6 +323,67 @@ def test_stopped_head_on_pair_resolves():
     assert _min_pair_distance(traj.positions) >= 2.0
 
 
+def _plan_by_steps(c, alpha, delta, beta, dt):
+    """The largest closing distance of the braking plans, step by step (oracle of plan_distance)."""
+    hold = [a if d == 0.0 else min(a, -beta) for a, d in zip(alpha, delta, strict=True)]
+    best = total = 0.0
+    for step_ in range(1, 1_000_000):
+        acc = sum(max(a - step_ * d, k) for a, d, k in zip(alpha, delta, hold, strict=True))
+        c += dt * acc
+        total += dt * c
+        best = max(best, total)
+        if c < 0.0 and acc < 0.0:  # the contributions never rise again: closing is over
+            return best
+    raise AssertionError("the plan does not stop closing")
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    c=st.floats(-60.0, 60.0),
+    alpha=st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0)),
+    delta=st.tuples(st.floats(1e-3, 1.0), st.sampled_from([0.0, 0.01, 0.1, 0.5])),
+    beta=st.floats(0.1, 3.0),
+    dt=st.sampled_from([0.05, 0.1, 0.25, 1.0]),
+)
+def test_plan_distance_matches_plan_step_by_step(c, alpha, delta, beta, dt):
+    alpha = (alpha[0], alpha[1] if delta[1] > 0.0 else 0.0)  # a static partner contributes nothing
+    expected = _plan_by_steps(c, alpha, delta, beta, dt)
+    one = np.ones(1)
+    got = plan_distance(one * c, one * alpha[0], one * alpha[1], one * delta[0], one * delta[1], beta, dt)
+    assert got[0] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    a_max=st.floats(0.5, 5.0),
+    jerk=st.floats(0.1, 50.0),
+    share=st.floats(0.05, 1.0),
+    dim=st.sampled_from([2, 3]),
+)
+def test_braking_plan_step_is_admissible(seed, a_max, jerk, share, dim):
+    # the lemma behind feasibility: from any acceleration within the bound, the plan's next contribution
+    # along any direction is reachable within the acceleration disk and the jerk disk of the QP
+    rng = np.random.default_rng(seed)
+    dt = 0.1
+    plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=share, disk=1 - 1e-9)
+    m = 8
+    previous = rng.normal(size=(m, dim))
+    previous *= (a_max * rng.uniform(0.0, 1.0, m) ** 0.2 / np.linalg.norm(previous, axis=1))[:, None]
+    previous[0] = -previous[0] / np.linalg.norm(previous[0]) * a_max  # on the bound
+    unit = rng.normal(size=(m, dim))
+    unit /= np.linalg.norm(unit, axis=1)[:, None]
+    alpha = -np.einsum("md,md->m", unit, previous)
+    kappa = np.minimum(alpha, -plan.beta)
+    bound = np.maximum(alpha - plan.delta, kappa)
+    g = -unit[:, None, :]
+    _, ok = solve_qp(
+        rng.normal(size=(m, dim)), g, bound[:, None], a_max * (1 - 1e-9),
+        centre=previous, step=jerk * dt * (1 - 1e-9),
+    )  # fmt: skip
+    assert ok.all()
+
+
 def _oracle(nominal, g, b, radius, centre=None, step=math.inf):
     cons = [{"type": "ineq", "fun": lambda u, r=r: b[r] - g[r] @ u} for r in range(len(b))]
     cons.append({"type": "ineq", "fun": lambda u: radius**2 - u @ u})
@@ -387,7 +479,7 @@ def test_brake_fallback_brakes_within_the_bounds(max_jerk):
     # an agent squeezed between two others closing on it: its QP is infeasible; it brakes towards a stop
     params = Params(max_accel=1.0, max_jerk=max_jerk, sensor_range=1e4)
     q = [[0.0, 0.0], [-12.0, 0.0], [12.0, 0.0]]
-    v = [[3.0, 1.0], [6.0, 0.0], [-6.0, 0.0]]
+    v = [[0.5, 1.0], [6.0, 0.0], [-6.0, 0.0]]
     previous = np.array([[0.0, 0.9], [0.0, 0.0], [0.0, 0.0]])
     state = State(q, v, q, accelerations=previous)
     filt = SafetyFilter(2.0, fallback="brake")

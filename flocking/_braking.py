@@ -1,0 +1,243 @@
+"""The jerk-limited braking plan behind :class:`~flocking.SafetyFilter`'s barrier with a jerk bound.
+
+Along a fixed unit direction ``m`` a pair (or an agent and a static zone's edge) is a one-dimensional
+discrete-time system: the gap ``s`` (projection of the separation on ``m`` minus the protected radius),
+the closing speed ``c`` and each agent's contribution ``alpha_k`` to the closing acceleration, the
+projection of the acceleration it applied in the last step. One step with new contributions ``alpha'``
+is (semi-implicit Euler, exactly as :func:`~flocking.integrate`)::
+
+    c' = c + dt (alpha_i' + alpha_j'),    s' = s - dt c'.
+
+The *braking plan* of agent ``k`` ramps its contribution down by ``delta_k`` per step to the hold level
+``kappa_k = min(alpha_k, -beta)`` and holds it: ``alpha_k,l = max(alpha_k - l delta_k, kappa_k)`` for the
+steps ``l = 1, 2, ...`` (``delta_k = 0`` is a static partner that contributes nothing). The plan is
+time-consistent: after one planned step, the plan from the new state is the rest of the old one, and it
+is monotone: a smaller contribution now gives smaller contributions in every later step. Under the plan
+``c_n`` is concave in ``n`` and eventually decreasing, so the largest closing distance
+``D = max_n dt (c_1 + ... + c_n)`` is reached at the last step with ``c_n > 0``; :func:`plan_distance`
+finds it in closed form (the sums are polynomials in ``n`` on at most three pieces). The barrier is
+``h = s - D``: ``h >= 0`` means the gap stays non-negative for ever under the plan.
+
+Time complexity: O(m) for m rows; :func:`row_bounds` O(m k) for k bisection steps.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+__all__: list[str] = []  # private: used by flocking.safety
+
+
+def backup_rate(beta: float, a_max: float) -> float:
+    """The fraction ``rho`` of the jerk bound by which an agent can always move its acceleration's
+    component along any unit ``m`` towards ``beta`` (``0 <= beta < a_max``) in one step, from any
+    acceleration within ``a_max``: moving straight towards ``a_max m`` (inside the disk by convexity)
+    raises the component by ``(a_max - x) / |a_max m - a|`` per unit of length, and ``|a_max m - a|^2 <=
+    (a_max - x)^2 + a_max^2 - x^2 = 2 a_max (a_max - x)`` so the rate is at least ``sqrt((a_max - x) /
+    (2 a_max)) >= sqrt((a_max - beta) / (2 a_max))`` while ``x < beta``."""
+    return math.sqrt((a_max - beta) / (2.0 * a_max))
+
+
+def _agent_sums(
+    alpha: FloatArray, delta: FloatArray, kappa: FloatArray, last: FloatArray, n: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """``A(n) = sum_{l<=n} alpha_l`` and ``B(n) = sum_{l<=n} A(l)`` of one agent's plan at integer `n`
+    (as floats), with the ramp over the steps ``l <= last``."""
+    ramp = np.minimum(n, last)
+    a_ramp = ramp * alpha - delta * ramp * (ramp + 1.0) / 2.0
+    b_ramp = alpha * ramp * (ramp + 1.0) / 2.0 - delta * ramp * (ramp + 1.0) * (ramp + 2.0) / 6.0
+    rest = n - ramp
+    return a_ramp + rest * kappa, b_ramp + rest * a_ramp + kappa * rest * (rest + 1.0) / 2.0
+
+
+def _plan(alpha: FloatArray, delta: FloatArray, beta: float) -> tuple[FloatArray, FloatArray]:
+    """Hold level and number of ramp steps of each agent's plan."""
+    static = delta == 0.0
+    kappa = np.where(static, alpha, np.minimum(alpha, -beta))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        steps = np.ceil((alpha - kappa) / np.where(static, 1.0, delta)) - 1.0
+    last = np.where(static | ~np.isfinite(steps), 0.0, np.maximum(steps, 0.0))
+    return kappa, last
+
+
+def plan_distance(
+    c: FloatArray,
+    alpha_i: FloatArray,
+    alpha_j: FloatArray,
+    delta_i: FloatArray,
+    delta_j: FloatArray,
+    beta: float,
+    dt: float,
+) -> FloatArray:
+    """The largest closing distance ``max_n dt (c_1 + ... + c_n)`` (``n >= 0``) under both braking plans
+    (module docstring), for (m,) rows; `beta` > 0, `delta` >= 0 (0: a static partner with contribution
+    `alpha` = 0).
+
+    Time complexity: O(m).
+    """
+    c = np.asarray(c, dtype=np.float64)
+    ki, li = _plan(alpha_i, delta_i, beta)
+    kj, lj = _plan(alpha_j, delta_j, beta)
+    lo_l, hi_l = np.minimum(li, lj), np.maximum(li, lj)
+    best = np.full(c.shape, -1.0)
+    for lo, hi in ((np.ones_like(c), lo_l), (lo_l + 1.0, hi_l), (hi_l + 1.0, np.full_like(c, np.inf))):
+        # c_n = a2 n^2 + a1 n + a0 on this piece
+        a2 = np.zeros_like(c)
+        a1 = np.zeros_like(c)
+        a0 = c.copy()
+        for alpha, delta, kappa, last in ((alpha_i, delta_i, ki, li), (alpha_j, delta_j, kj, lj)):
+            ramping = lo <= last
+            at_last = last * alpha - delta * last * (last + 1.0) / 2.0
+            a2 += np.where(ramping, -dt * delta / 2.0, 0.0)
+            a1 += dt * np.where(ramping, alpha - delta / 2.0, kappa)
+            a0 += np.where(ramping, 0.0, dt * (at_last - last * kappa))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            disc = a1 * a1 - 4.0 * a2 * a0
+            quad = (a1 + np.sqrt(np.maximum(disc, 0.0))) / (-2.0 * a2)
+            root = np.where(a2 < 0.0, np.where(disc >= 0.0, quad, -np.inf), -a0 / a1)
+        root = np.where((a2 == 0.0) & (a1 >= 0.0), np.where(a0 > 0.0, np.inf, -np.inf), root)
+        cand = np.minimum(hi, np.ceil(root) - 1.0)
+        valid = (cand >= lo) & np.isfinite(cand)
+        best = np.where(valid, np.maximum(best, cand), best)
+    out = np.zeros_like(c)
+    for shift in (-1.0, 0.0, 1.0):  # the root's rounding may be off by one step either way
+        n = np.maximum(best + shift, 0.0)
+        _, bi = _agent_sums(alpha_i, delta_i, ki, li, n)
+        _, bj = _agent_sums(alpha_j, delta_j, kj, lj, n)
+        d = dt * (n * c + dt * (bi + bj))
+        out = np.where(best >= 0.0, np.maximum(out, d), out)
+    return out
+
+
+def row_bounds(
+    s: FloatArray,
+    c: FloatArray,
+    alpha_i: FloatArray,
+    alpha_j: FloatArray,
+    top_i: FloatArray,
+    top_j: FloatArray,
+    delta_i: FloatArray,
+    delta_j: FloatArray,
+    beta: float,
+    dt: float,
+    *,
+    iterations: int = 24,
+) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
+    """The bounds ``alpha_i' <= b_i``, ``alpha_j' <= b_j`` of the step, shared between the two agents, that
+    keep the barrier ``h >= 0`` after it, for (m,) rows.
+
+    Each agent's bound is its planned next contribution ``B_k = max(alpha_k - delta_k, kappa_k)`` plus the
+    same slack ``lam >= 0``, the largest (to the bisection's resolution, rounding down) for which the
+    state after the step with contributions ``min(B_k + lam, top_k)`` (``top_k`` what agent ``k`` can
+    reach at most: its jerk and acceleration bounds) still has ``h >= 0``. ``h`` after the step decreases
+    with both contributions, so any contributions within the bounds keep ``h >= 0``; ``lam = 0`` is the
+    plan itself, which keeps ``h >= 0`` whenever it holds now (time consistency).
+
+    Returns
+    -------
+    b_i, b_j : (m,) ndarray
+        The bounds.
+    outside : (m,) bool ndarray
+        Rows where even the plan fails (``h < 0`` now, outside the safe set): the bounds are the plan's.
+    free : (m,) bool ndarray
+        Rows that cannot bind (``h >= 0`` after any reachable contributions).
+    """
+    ki, _ = _plan(alpha_i, delta_i, beta)
+    kj, _ = _plan(alpha_j, delta_j, beta)
+    plan_i = np.maximum(alpha_i - delta_i, ki)
+    plan_j = np.maximum(alpha_j - delta_j, kj)
+
+    def h_after(lam: FloatArray) -> FloatArray:
+        ai = np.minimum(plan_i + lam, np.maximum(top_i, plan_i))
+        aj = np.minimum(plan_j + lam, np.maximum(top_j, plan_j))
+        c1 = c + dt * (ai + aj)
+        return s - dt * c1 - plan_distance(c1, ai, aj, delta_i, delta_j, beta, dt)
+
+    hi = np.maximum(np.maximum(top_i - plan_i, top_j - plan_j), 0.0)
+    free = h_after(hi) >= 0.0
+    outside = ~free & (h_after(np.zeros_like(hi)) < 0.0)
+    lo = np.zeros_like(hi)
+    work = np.flatnonzero(~free & ~outside)
+    if len(work):
+        wl, wh = lo[work], hi[work]
+        pi, pj, ti, tj = plan_i[work], plan_j[work], top_i[work], top_j[work]
+        cw, sw, di, dj = c[work], s[work], delta_i[work], delta_j[work]
+        for _ in range(iterations):
+            mid = 0.5 * (wl + wh)
+            ai = np.minimum(pi + mid, np.maximum(ti, pi))
+            aj = np.minimum(pj + mid, np.maximum(tj, pj))
+            c1 = cw + dt * (ai + aj)
+            ok = sw - dt * c1 - plan_distance(c1, ai, aj, di, dj, beta, dt) >= 0.0
+            wl = np.where(ok, mid, wl)
+            wh = np.where(ok, wh, mid)
+        lo[work] = wl
+    return plan_i + lo, plan_j + lo, outside, free
+
+
+class JerkPlan:
+    """The braking plan of agents with acceleration bound `a_max` and jerk bound `jerk` (steps of `dt`):
+    hold level ``beta = share * brake`` (``brake`` slightly below `a_max`), ramp ``delta = 0.99 rho jerk
+    dt * disk`` per step with ``rho`` from :func:`backup_rate` (``disk`` the QP's jerk disk as a fraction).
+    """
+
+    def __init__(self, a_max: float, jerk: float, dt: float, *, brake: float, share: float, disk: float):
+        self.a_max, self.dt = a_max, dt
+        self.beta = share * brake
+        self.top = jerk * dt  # how far a contribution can rise in one step
+        self.delta = 0.99 * backup_rate(self.beta, a_max * disk) * jerk * dt * disk
+        self._inverse: dict[tuple[float, float, bool], float] = {}
+
+    def _deltas(self, m: int, static: bool) -> tuple[FloatArray, FloatArray]:
+        return np.full(m, self.delta), np.full(m, 0.0 if static else self.delta)
+
+    def barrier(
+        self, s: FloatArray, c: FloatArray, alpha_i: FloatArray, alpha_j: FloatArray, *, static: bool = False
+    ) -> FloatArray:
+        """``h = s - D`` of (m,) rows (`static`: the partner is a zone, `alpha_j` = 0)."""
+        di, dj = self._deltas(len(s), static)
+        return s - plan_distance(c, alpha_i, alpha_j, di, dj, self.beta, self.dt)
+
+    def rows(
+        self, s: FloatArray, c: FloatArray, alpha_i: FloatArray, alpha_j: FloatArray, *, static: bool = False
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
+        """:func:`row_bounds` of (m,) rows, each agent reaching at most ``min(a_max, alpha + jerk dt)``."""
+        di, dj = self._deltas(len(s), static)
+        top_i = np.minimum(self.a_max, alpha_i + self.top)
+        top_j = np.zeros_like(alpha_j) if static else np.minimum(self.a_max, alpha_j + self.top)
+        return row_bounds(s, c, alpha_i, alpha_j, top_i, top_j, di, dj, self.beta, self.dt)
+
+    def reach(
+        self, closing: float, protected: float, *, static: bool = False, top: float | None = None
+    ) -> float:
+        """Distance beyond which a row cannot bind in the step when the closing speed after the step is at
+        most `closing` and every contribution after it at most `top` (default ``a_max``): ``protected +
+        dt closing + D(closing, top, top)``."""
+        top = self.a_max if top is None else min(top, self.a_max)
+        one = np.ones(1)
+        partner = 0.0 if static else top
+        d = plan_distance(
+            one * closing, one * top, one * partner, *self._deltas(1, static), self.beta, self.dt
+        )
+        return protected + self.dt * closing + float(d[0])
+
+    def closing_within(self, distance: float, protected: float) -> float:
+        """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by
+        bisection (cached)."""
+        key = (distance, protected, False)
+        if key not in self._inverse:
+            if self.reach(0.0, protected) > distance:
+                self._inverse[key] = 0.0
+            else:
+                lo, hi = 0.0, 1.0
+                while self.reach(hi, protected) <= distance:
+                    lo, hi = hi, 2.0 * hi
+                for _ in range(60):
+                    mid = 0.5 * (lo + hi)
+                    lo, hi = (mid, hi) if self.reach(mid, protected) <= distance else (lo, mid)
+                self._inverse[key] = lo
+        return self._inverse[key]
