@@ -32,6 +32,10 @@ FloatArray = NDArray[np.float64]
 
 __all__: list[str] = []  # private: used by flocking.safety
 
+_TABLE_CLOSING = 256.0  # closing speeds of JerkPlan.clear's table, m/s
+_TABLE_ROWS = 1025
+_TABLE_COLUMNS = 33
+
 
 def backup_rate(beta: float, a_max: float) -> float:
     """The fraction ``rho`` of the jerk bound by which an agent can always move its acceleration's
@@ -126,7 +130,7 @@ def row_bounds(
     beta: float,
     dt: float,
     *,
-    iterations: int = 24,
+    iterations: int = 16,
 ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
     """The bounds ``alpha_i' <= b_i``, ``alpha_j' <= b_j`` of the step, shared between the two agents, that
     keep the barrier ``h >= 0`` after it, for (m,) rows.
@@ -191,6 +195,7 @@ class JerkPlan:
         self.top = jerk * dt  # how far a contribution can rise in one step
         self.delta = 0.99 * backup_rate(self.beta, a_max * disk) * jerk * dt * disk
         self._inverse: dict[tuple[float, float, bool], float] = {}
+        self._tables: dict[bool, FloatArray] = {}
 
     def _deltas(self, m: int, static: bool) -> tuple[FloatArray, FloatArray]:
         return np.full(m, self.delta), np.full(m, 0.0 if static else self.delta)
@@ -224,6 +229,30 @@ class JerkPlan:
             one * closing, one * top, one * partner, *self._deltas(1, static), self.beta, self.dt
         )
         return protected + self.dt * closing + float(d[0])
+
+    def clear(self, closing: FloatArray, top: FloatArray, *, static: bool = False) -> FloatArray:
+        """A distance beyond which (gap without the protected radius) rows cannot bind in the step, for
+        (m,) rows whose closing speed after the step is at most `closing` and whose contributions after
+        it are at most `top` each: ``dt C + D(C, T, T)`` read from a table at the grid point above
+        (``C``, ``T``) (``D`` grows with both; ``inf`` beyond the table's closing speeds).
+
+        Time complexity: O(m) (the table, once: O(1) plan evaluations of ``1025 x 33`` rows).
+        """
+        if static not in self._tables:
+            grid_c = np.linspace(0.0, _TABLE_CLOSING, _TABLE_ROWS)
+            grid_t = np.linspace(0.0, self.a_max, _TABLE_COLUMNS)
+            cc, tt = (x.ravel() for x in np.meshgrid(grid_c, grid_t, indexing="ij"))
+            partner = np.zeros_like(tt) if static else tt
+            di, dj = self._deltas(len(cc), static)
+            d = plan_distance(cc, tt, partner, di, dj, self.beta, self.dt)
+            self._tables[static] = (self.dt * cc + d).reshape(len(grid_c), len(grid_t))
+        table = self._tables[static]
+        kc = np.ceil(np.maximum(closing, 0.0) * ((_TABLE_ROWS - 1) / _TABLE_CLOSING))
+        kt = np.ceil(np.clip(top, 0.0, self.a_max) * ((_TABLE_COLUMNS - 1) / self.a_max))
+        inside = kc < _TABLE_ROWS
+        kc = np.where(inside, kc, 0).astype(np.intp)
+        kt = np.minimum(kt, _TABLE_COLUMNS - 1).astype(np.intp)
+        return np.where(inside, table[kc, kt] * (1.0 + 1e-12), np.inf)
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

@@ -146,6 +146,7 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
 from ._braking import JerkPlan
 from .errors import FlockingError, InvalidParameterError
@@ -684,7 +685,7 @@ class SafetyFilter:
         i, j = o.i, o.j
         dq, dv = -o.dq, -o.dp  # q_i - q_j, v_i - v_j as agent i measures them
         if o.mutual and radius > params.selection_radius:
-            fi, fj = self._far_pairs(o, params, radius, 0.0)
+            fi, fj = self._jerk_far_pairs(o, params, plan, radius, top)
             i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
             dq = np.concatenate([dq, q[fi] - q[fj]])
             dv = np.concatenate([dv, v[fi] - v[fj]])
@@ -692,43 +693,86 @@ class SafetyFilter:
         unit = dq / np.where(dist > 0.0, dist, 1.0)[:, None]
         unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
         keys = i.astype(np.int64) * n + j
+        # rows that cannot bind whatever either agent does in the step, from a table (most of a flock)
+        an = _norms(acc)
+        pair_top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, a_max)
+        c = -np.einsum("md,md->m", unit, dv)
+        free = dist - ds >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
+        near = np.flatnonzero(~free)
         d = unit
-        h = self._jerk_pair_barrier(plan, unit, dq, dv, acc[i], acc[j])
-        mem = self._memory
-        if mem is not None and mem[0] == n and len(mem[1]) and len(keys):
-            at = np.minimum(np.searchsorted(mem[1], keys), len(mem[1]) - 1)
-            hit = np.flatnonzero(mem[1][at] == keys)
-            if len(hit):
-                old = mem[2][at[hit]]
-                h_old = self._jerk_pair_barrier(plan, old, dq[hit], dv[hit], acc[i[hit]], acc[j[hit]])
-                better = h_old > h[hit]
-                d = unit.copy()
-                d[hit[better]] = old[better]
-        s = np.einsum("md,md->m", d, dq) - ds
-        c = -np.einsum("md,md->m", d, dv)
-        alpha_i = -np.einsum("md,md->m", d, acc[i])
-        alpha_j = np.einsum("md,md->m", d, acc[j])
-        b_i, b_j, outside, free = plan.rows(s, c, alpha_i, alpha_j)
+        b_i, b_j = np.full(len(i), np.inf), np.full(len(i), np.inf)
+        outside = np.zeros(len(i), dtype=bool)
+        if len(near):
+            d = unit.copy()
+            dn, vn, ai, aj = unit[near], dv[near], acc[i[near]], acc[j[near]]
+            h = self._jerk_pair_barrier(plan, dn, dq[near], vn, ai, aj)
+            mem = self._memory
+            if mem is not None and mem[0] == n and len(mem[1]):
+                at = np.minimum(np.searchsorted(mem[1], keys[near]), len(mem[1]) - 1)
+                hit = np.flatnonzero(mem[1][at] == keys[near])
+                if len(hit):
+                    old = mem[2][at[hit]]
+                    h_old = self._jerk_pair_barrier(plan, old, dq[near[hit]], vn[hit], ai[hit], aj[hit])
+                    better = h_old > h[hit]
+                    dn = dn.copy()
+                    dn[hit[better]] = old[better]
+            d[near] = dn
+            s = np.einsum("md,md->m", dn, dq[near]) - ds
+            cn = -np.einsum("md,md->m", dn, vn)
+            alpha_i = -np.einsum("md,md->m", dn, ai)
+            alpha_j = np.einsum("md,md->m", dn, aj)
+            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
+            b_i[near] = np.where(fr, np.inf, bi)
+            b_j[near] = np.where(fr, np.inf, bj)
+            outside[near] = out
+            free[near] = fr
         assert params.r is not None
         slow = _norms(v) < a_max * 1.0
         keep = ~free | ((dist < params.r) & (slow[i] | slow[j]))
-        b_i, b_j = np.where(free, np.inf, b_i), np.where(free, np.inf, b_j)
         n_outside = int(outside.sum()) * (2 if o.mutual else 1)
         if o.mutual:  # both observations of each pair, and the directions to remember
             agent = np.concatenate([i, j])
             g = np.concatenate([-d, d])
             b = np.concatenate([b_i, b_j])
             rel, dd = np.concatenate([dv, -dv]), np.concatenate([dist, dist])
-            all_keys = np.concatenate([keys, j.astype(np.int64) * n + i])
-            all_dirs = np.concatenate([d, -d])
+            all_keys = np.concatenate([keys[near], j[near].astype(np.int64) * n + i[near]])
+            all_dirs = np.concatenate([d[near], -d[near]])
             keep = np.concatenate([keep, keep])
         else:
             agent, g, b, rel, dd = i, -d, b_i, dv, dist
-            all_keys, all_dirs = keys, d
+            all_keys, all_dirs = keys[near], d[near]
+        # remembered: the rows that could bind (the others are certified along the current direction
+        # after any step)
         order = np.argsort(all_keys, kind="stable")
         self._memory = (n, all_keys[order], all_dirs[order])
         rows = np.flatnonzero(keep)
         return agent[rows], g[rows], b[rows], rel[rows], dd[rows], n_outside, short
+
+    def _jerk_far_pairs(
+        self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float
+    ) -> tuple[IntArray, IntArray]:
+        """:meth:`_far_pairs` with a jerk bound: each unordered pair farther than the selection radius
+        that could bind, found from its agent whose velocity deviates more from the mean (``w``), within
+        that agent's own reach ``Ds + clear(2 (w + top dt), top)`` (the pair's relative speed after the
+        step is at most twice the larger deviation plus ``2 top dt``), by a k-d tree.
+
+        Time complexity: O(n log n + c) for c candidate pairs.
+        """
+        q, v = o.positions, o.velocities
+        sel = params.selection_radius
+        w = _norms(v - v.mean(axis=0))
+        reach = self._ds + plan.clear(2.0 * (w + top * params.dt), np.full(len(q), top))
+        reach = np.minimum(reach, radius)
+        fast = np.flatnonzero(reach > sel)
+        if not len(fast):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        found = cKDTree(q).query_ball_point(q[fast], reach[fast], return_sorted=False)
+        counts = np.fromiter((len(x) for x in found), dtype=np.intp, count=len(found))
+        f = np.repeat(fast, counts)
+        j = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(counts.sum()))
+        d = _norms(q[f] - q[j])
+        extra = (d > sel) & ((w[j] < w[f]) | ((w[j] == w[f]) & (f < j)))  # not observed, each pair once
+        return f[extra], j[extra]
 
     @staticmethod
     def _jerk_pair_barrier(
