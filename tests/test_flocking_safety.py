@@ -34,6 +34,7 @@ from .strategies import star_polygons
 
 # whole simulations: no shrinking (minutes per failing example); a failure prints its example
 EXAMPLES = settings(max_examples=15, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+ZONE_EXAMPLES = settings(EXAMPLES, max_examples=6)
 
 
 def _observe(state: State, params: Params) -> Observations:
@@ -222,6 +223,66 @@ def test_zones_margin_never_entered(zone, margin, angle, speed, a_max):
     assert min(poly.distance(Point(p)) for p in points) >= margin
     assert not any(poly.contains(Point(p)) for p in points)
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+
+
+def _zone_run(zone, margin, angle, speed, a_max, jerk):
+    """An agent flying straight at `zone` (goal on the far side) with the filter and a jerk bound of
+    `jerk` times `a_max`: (clearance from the margin over the run, the filter), or None if the start is
+    infeasible."""
+    direction = np.array([math.cos(angle), math.sin(angle)])
+    start = direction * 80.0
+    params = Params(max_accel=a_max, max_jerk=jerk * a_max, c1=0.2, c2=0.5, sensor_range=1e4)
+    state = State([start], [-speed * direction], [-start])
+    filt = SafetyFilter(1.0, zones=[np.asarray(zone.exterior.coords)], zone_margin=margin)
+    if filt.check(state, params).count:
+        return None
+    traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt), save_every=1)
+    points = traj.positions[:, 0]
+    points = points[np.isfinite(points).all(axis=1)]
+    poly = Polygon(zone.exterior.coords)
+    clearance = min(poly.distance(Point(p)) for p in points) - margin
+    assert not any(poly.contains(Point(p)) for p in points) or clearance < 0.0
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    return clearance, filt
+
+
+@ZONE_EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30, convex=True),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+    st.floats(1.0, 10.0),
+)
+def test_zones_margin_never_entered_with_jerk_bound(zone, margin, angle, speed, a_max, jerk):
+    # a convex zone is one piece, one row: proved (module docstring)
+    run = _zone_run(zone, margin, angle, speed, a_max, jerk)
+    assume(run is not None)
+    clearance, filt = run
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_zones == 0
+    assert clearance >= 0.0
+
+
+@ZONE_EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+    st.floats(1.0, 10.0),
+)
+def test_nonconvex_zones_margin_never_entered_without_fallback(zone, margin, angle, speed, a_max, jerk):
+    # each convex piece (triangle) is a valid row; rows of several pieces can squeeze an agent in a notch
+    # (a fallback, counted: 3 of 187 adversarial runs, see the module docstring), otherwise the margin holds
+    run = _zone_run(zone, margin, angle, speed, a_max, jerk)
+    assume(run is not None)
+    clearance, filt = run
+    if filt.record.fallbacks == 0:
+        assert clearance >= 0.0
 
 
 @EXAMPLES
