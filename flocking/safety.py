@@ -109,6 +109,18 @@ worst-case ramp ``T = 2 a_max / J`` added to the braking distance, which the jer
 follow) fell back in 29 of 200 two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64
 PAVs.
 
+Sensor errors: with ``position_error`` ``e_p`` and ``velocity_error`` ``e_v`` (bounds on the error of each
+measured relative position and velocity) the filter plans with ``Ds + e_p`` (and the margin ``+ e_p``) and
+every closing speed ``+ e_v``. Along a fixed direction the true gap is then at least the planned one and
+the true closing speed at most the planned one, and the barrier grows with the gap and shrinks with the
+closing speed, so each agent's own bounds are no looser than those of the true state (the shared slack
+computed from the true state is at least either agent's). What is not covered: the two agents of a pair
+measure slightly different directions (by up to ``2 e_p / |q_i - q_j|``), which the shared argument
+assumes equal. Pairs beyond the flocking range (which the sensors report only within ``r``) are taken from
+the broadcast states (``Observations.positions``, ``velocities``). Measured: random three-agent
+encounters with errors uniform in disks of 0.1-2 m and 0.1-2 m/s keep the protected radius (the
+hypothesis test).
+
 Dense swaps (``python -m evaluation.safety_benchmark --swaps 32 64``: 300 m circle, 25 m/s, 2.5 m/s^2,
 protected radius 15 m, no jerk bound): 32 agents keep separation without fallbacks; 64 lose it (35 pairs,
 closest 11.4 m, 963 fallbacks). The ``fallback="brake"`` option (an infeasible agent brakes towards a
@@ -491,6 +503,13 @@ class SafetyFilter:
         clipped to ``max_accel``, within the jerk bound), the manoeuvre every agent can always fly, so
         that agents in conflict all slow down together (measured in the module docstring).
 
+    position_error, velocity_error : float, keyword-only
+        Bounds on the error of each sensed relative position and velocity of a neighbour (and of the
+        agent's own position and velocity against the zones), >= 0 (default 0: exact sensors). The
+        filter plans with the protected radius and the zone margin inflated by `position_error` and every
+        closing speed by `velocity_error`, the worst the sensors can hide (module docstring, "Sensor
+        errors").
+
     Attributes
     ----------
     record : SafetyRecord
@@ -529,6 +548,8 @@ class SafetyFilter:
         share: float = 0.5,
         on_infeasible: str = "record",
         fallback: str = "least-violation",
+        position_error: float = 0.0,
+        velocity_error: float = 0.0,
     ) -> None:
         self.protected_radius = _positive("protected_radius", protected_radius)
         self.zone_margin = _positive("zone_margin", zone_margin, allow_zero=True)
@@ -557,6 +578,8 @@ class SafetyFilter:
             valid = ", ".join(repr(c) for c in _FALLBACK_CHOICES)
             raise InvalidParameterError(f"`fallback` must be one of {valid}, but found {fallback!r}.")
         self.fallback = fallback
+        self.position_error = _positive("position_error", position_error, allow_zero=True)
+        self.velocity_error = _positive("velocity_error", velocity_error, allow_zero=True)
         self.record = SafetyRecord()
         self._plans: tuple[tuple[float, float, float], JerkPlan] | None = None
         # (n, sorted keys i * n + j, directions): the pair directions certified in the last step
@@ -564,8 +587,8 @@ class SafetyFilter:
         self._pieces: ZonePieces | None = None
         self._memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         # guard bands (module docstring)
-        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6
-        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6
+        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6 + self.position_error
+        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6 + self.position_error
 
     def __repr__(self) -> str:
         return (
@@ -640,7 +663,7 @@ class SafetyFilter:
             dv = [np.concatenate([x, v[fi, d] - v[fj, d]]) for d, x in enumerate(dv)]
         dist = np.sqrt(sum(x * x for x in dq))
         safe_dist = np.where(dist > 0.0, dist, 1.0)
-        c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist
+        c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist + self.velocity_error
         gap = dist - ds
         b = (_closing_bound(gap, big, horizon) - c) / (2.0 * params.dt)
         assert params.r is not None
@@ -687,8 +710,10 @@ class SafetyFilter:
         short = params.sensor_range < need
         i, j = o.i, o.j
         dq, dv = -o.dq, -o.dp  # q_i - q_j, v_i - v_j as agent i measures them
-        if o.mutual and radius > params.selection_radius:
+        if radius > params.selection_radius:
             fi, fj = self._jerk_far_pairs(o, params, plan, radius, top)
+            if not o.mutual:  # each agent's own row (from the broadcast states, see Sensor errors)
+                fi, fj = np.concatenate([fi, fj]), np.concatenate([fj, fi])
             i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
             dq = np.concatenate([dq, q[fi] - q[fj]])
             dv = np.concatenate([dv, v[fi] - v[fj]])
@@ -699,7 +724,7 @@ class SafetyFilter:
         # rows that cannot bind whatever either agent does in the step, from a table (most of a flock)
         an = _norms(acc)
         pair_top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, a_max)
-        c = -np.einsum("md,md->m", unit, dv)
+        c = -np.einsum("md,md->m", unit, dv) + self.velocity_error
         free = dist - ds >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
         near = np.flatnonzero(~free)
         d = unit
@@ -721,7 +746,7 @@ class SafetyFilter:
                     dn[hit[better]] = old[better]
             d[near] = dn
             s = np.einsum("md,md->m", dn, dq[near]) - ds
-            cn = -np.einsum("md,md->m", dn, vn)
+            cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error
             alpha_i = -np.einsum("md,md->m", dn, ai)
             alpha_j = np.einsum("md,md->m", dn, aj)
             bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
@@ -777,13 +802,12 @@ class SafetyFilter:
         extra = (d > sel) & ((w[j] < w[f]) | ((w[j] == w[f]) & (f < j)))  # not observed, each pair once
         return f[extra], j[extra]
 
-    @staticmethod
     def _jerk_pair_barrier(
-        plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
+        self, plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
     ) -> FloatArray:
         """The barrier ``h`` (without the protected radius) of pairs along the directions `d`."""
         s = np.einsum("md,md->m", d, dq)
-        c = -np.einsum("md,md->m", d, dv)
+        c = -np.einsum("md,md->m", d, dv) + self.velocity_error
         return plan.barrier(s, c, -np.einsum("md,md->m", d, a_i), np.einsum("md,md->m", d, a_j))
 
     def _far_pairs(
@@ -939,7 +963,8 @@ class SafetyFilter:
         def gap(m: FloatArray, r: IntArray) -> tuple[FloatArray, FloatArray, FloatArray]:
             """(s, c, alpha) of the rows `r` along the directions `m`."""
             s = np.einsum("rd,rd->r", m, q2[r]) - pieces.support(piece[r], m) - margin
-            return s, -np.einsum("rd,rd->r", m, v2[r]), -np.einsum("rd,rd->r", m, a2[r])
+            c = -np.einsum("rd,rd->r", m, v2[r]) + self.velocity_error
+            return s, c, -np.einsum("rd,rd->r", m, a2[r])
 
         def barrier(m: FloatArray, r: IntArray) -> FloatArray:
             s, c, alpha = gap(m, r)

@@ -139,6 +139,40 @@ def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
 
 
+def _bounded_sense(position_error, velocity_error):
+    """A sense stage whose every relative measurement errs by at most the given bounds (uniform in the
+    disk): each agent measures each neighbour on its own."""
+
+    def stage(state, pairs, params, *, rng=None):
+        o = sense(state, pairs, params)
+        i, j = np.concatenate([o.i, o.j]), np.concatenate([o.j, o.i])
+        dq, dp = np.concatenate([o.dq, -o.dq]), np.concatenate([o.dp, -o.dp])
+
+        def disk(n, radius):
+            x = rng.normal(size=(n, 2))
+            x /= np.linalg.norm(x, axis=1)[:, None]
+            return x * radius * rng.uniform(0.0, 1.0, (n, 1)) ** 0.5
+
+        dq, dp = dq + disk(len(i), position_error), dp + disk(len(i), velocity_error)
+        return Observations(o.positions, o.velocities, o.targets, i, j, dq, dp, False, o.accelerations)
+
+    return stage
+
+
+@EXAMPLES
+@given(encounters(3, jerk=True), st.floats(0.1, 2.0), st.floats(0.1, 2.0), st.integers(0, 2**32 - 1))
+def test_bounded_sensor_errors_keep_protected_radius(case, position_error, velocity_error, seed):
+    state, params, plain = case
+    filt = SafetyFilter(plain.protected_radius, position_error=position_error, velocity_error=velocity_error)
+    assume(filt.check(state, params).count == 0)
+    pipeline = Pipeline(safety=filt, sense=_bounded_sense(position_error, velocity_error))
+    rng = np.random.default_rng(seed)
+    traj = simulate(state, params, steps=150, pipeline=pipeline, stop_when_arrived=True, rng=rng)
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
 def test_pav_circle_swap_keeps_separation_within_the_bounds():
     sc = scenarios.circle_swap(8)
     traj = sc.run()
@@ -574,6 +608,11 @@ def test_start_inside_zone_recorded():
         ({"k": 0}, "`k` must be a positive integer, but found 0."),
         ({"bias": 2.0}, "`bias` must be in [0, 1], but found 2.0."),
         ({"share": 0.0}, "`share` must be finite and positive, but found 0.0."),
+        (
+            {"position_error": -1.0},
+            "`position_error` must be finite and non-negative, but found -1.0.",
+        ),
+        ({"velocity_error": math.inf}, "`velocity_error` must be finite and non-negative, but found inf."),
         ({"on_infeasible": "x"}, "`on_infeasible` must be one of 'record', 'raise', but found 'x'."),
         (
             {"fallback": "stop"},
