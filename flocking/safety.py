@@ -50,7 +50,17 @@ edge to another), so the argument holds for convex zones only. For non-convex on
 constraint for every edge the agent faces (each edge's distance is convex), but the walls of a notch can
 still demand more than ``a_max`` together: measured on 79 random star-shaped zones with an agent pulled
 straight through them by its goal, 29 runs entered the margin (31 with fallbacks, which are counted).
-Convex zones (or a convex decomposition of the zones) are safe.
+Convex zones (or a convex decomposition of the zones) are safe. With a jerk bound (below) the filter
+uses such a decomposition (:mod:`flocking._pieces`): convex rings whole, the others cut into constrained
+Delaunay triangles, one row per (agent, piece) along a supporting line of the piece (the same
+one-dimensional barrier as a pair with a static partner; the direction is the one from the piece's
+nearest point, the one used in the last step, braking along the velocity, or the mean of the agent's
+nearest directions, whichever has the larger barrier, and one direction for all the rows of an agent
+wherever one certifies them all, so that they cannot squeeze it). A convex zone is then one row: proved.
+An agent in a notch with rows of several pieces can still be squeezed (a fallback): measured on 187
+random star-shaped zones with the agent pulled straight through (``J`` reversing ``a_max`` in 0.2-2 s),
+3 runs entered the margin (by at most 0.22 m, all after fallbacks); the previous barrier with the same
+jerk bounds entered it in 23 of 78, with fallbacks in all 78.
 
 A pair or a zone farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
 possible closing speed after the step (``2 (w + a_max dt)`` with ``w`` the largest deviation of an
