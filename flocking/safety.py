@@ -50,7 +50,17 @@ edge to another), so the argument holds for convex zones only. For non-convex on
 constraint for every edge the agent faces (each edge's distance is convex), but the walls of a notch can
 still demand more than ``a_max`` together: measured on 79 random star-shaped zones with an agent pulled
 straight through them by its goal, 29 runs entered the margin (31 with fallbacks, which are counted).
-Convex zones (or a convex decomposition of the zones) are safe.
+Convex zones (or a convex decomposition of the zones) are safe. With a jerk bound (below) the filter
+uses such a decomposition (:mod:`flocking._pieces`): convex rings whole, the others cut into constrained
+Delaunay triangles, one row per (agent, piece) along a supporting line of the piece (the same
+one-dimensional barrier as a pair with a static partner; the direction is the one from the piece's
+nearest point, the one used in the last step, braking along the velocity, or the mean of the agent's
+nearest directions, whichever has the larger barrier, and one direction for all the rows of an agent
+wherever one certifies them all, so that they cannot squeeze it). A convex zone is then one row: proved.
+An agent in a notch with rows of several pieces can still be squeezed (a fallback): measured on 187
+random star-shaped zones with the agent pulled straight through (``J`` reversing ``a_max`` in 0.2-2 s),
+3 runs entered the margin (by at most 0.22 m, all after fallbacks); the previous barrier with the same
+jerk bounds entered it in 23 of 78, with fallbacks in all 78.
 
 A pair or a zone farther than ``Ds + (c + A dt)^2 / (2A) + dt (c + A dt)``, with ``c`` the largest
 possible closing speed after the step (``2 (w + a_max dt)`` with ``w`` the largest deviation of an
@@ -68,30 +78,58 @@ acceleration ``a`` is ``v + dt a / k``). For agents with constraints it adds a s
 ``max_speed`` so that the actuator's speed clip never undoes the filter.
 
 Jerk: with a finite ``params.max_jerk`` ``J`` the actuator moves the acceleration from the last applied one
-``a_prev`` (:attr:`~flocking.State.accelerations`, sensed as ``Observations.accelerations``) by at most
-``J dt`` per step, so the QP's feasible set is the intersection of the disk ``||a|| <= a_max`` and the disk
-``||a - a_prev|| <= J dt`` (:func:`solve_qp` handles both exactly), and the nominal is predicted through
-the same clip. Braking can then no longer start at once: in the worst case the current acceleration
-points the wrong way (closing at ``a_max``) and needs the ramp time ``T = 2 a_max / J`` to reverse, during
-which the closing speed first grows and is back to ``c`` at the end, having covered ``c T + (2/3)
-a_max^3 / J^2`` (the integral of ``c + a_max t - J t^2 / 2`` over ``[0, T]``; twice the second term for
-a pair, whose two agents ramp at once). The barrier inflates the braking distance by that ramp distance::
+``a_prev`` (:attr:`~flocking.State.accelerations`, sensed as ``Observations.accelerations``; a
+neighbour's is assumed broadcast with its state) by at most ``J dt`` per step, so the QP's feasible set
+is the intersection of the disk ``||a|| <= a_max`` and the disk ``||a - a_prev|| <= J dt``
+(:func:`solve_qp` handles both exactly), and the nominal is predicted through the same clip. Braking can
+then no longer start at once, so the barrier is built on the full state ``(q, v, a)`` (a backup, or
+high-order, barrier; :mod:`flocking._braking`). Along a unit direction ``m`` a pair is a one-dimensional
+discrete system: gap ``s = m . (q_i - q_j) - Ds``, closing speed ``c`` and the contributions ``alpha_i =
+-m . a_i``, ``alpha_j = m . a_j`` of the last accelerations. The *braking plan* of each agent ramps its
+contribution down by ``delta`` per step to ``min(alpha, -beta)`` and holds it (``beta = share a_b``);
+``D`` is the largest closing distance under both plans (in closed form, checked against the plan run step
+by step) and the barrier is ``h_m = s - D``. The argument:
 
-    S_J = { f - Ds - E >= max(c, 0)^2 / (2 A) + T max(c, 0) },    E = (2/3) a_max^3 / J^2 (2 E for a pair)
+- *the plan is always admissible*: from any ``||a_prev|| <= a_max``, moving ``a`` straight towards
+  ``a_max m`` raises ``m . a`` by at least ``sqrt((a_max - x) / (2 a_max))`` per unit of length while
+  ``x = m . a < beta`` (:func:`~flocking._braking.backup_rate`), and the segment stays in the disk, so
+  ``delta = 0.99 rho J dt`` per step, ``rho = sqrt((a_max - beta) / (2 a_max))``, is reachable within
+  both disks of the QP (tested on random accelerations and directions);
+- *the step constraint is linear and shared*: the state after the step decreases in both new
+  contributions, so each agent takes ``alpha_k' <= B_k + lam`` with ``B_k`` its plan's next contribution
+  and the same slack ``lam >= 0``, the largest (bisection, rounded down) for which ``h_m >= 0`` after
+  the step with the contributions ``min(B_k + lam, what agent k can reach)``; both agents compute the
+  same ``lam`` from the same measurements, and any pair of commands within their rows keeps ``h_m >= 0``;
+- *feasible from the safe set*: the plan is time-consistent (after one planned step the plan from the new
+  state is the rest of the old one) and monotone, so ``h_m >= 0`` now makes ``lam = 0`` feasible;
+- *invariant without rotation errors*: ``m`` stays fixed across the step (the projection is linear, so
+  no convexity argument is needed), and each pair keeps the direction it used (the filter remembers it)
+  unless the current direction ``(q_i - q_j) / |q_i - q_j|`` has a larger ``h``; any direction gives a
+  valid certificate, since ``|q_i - q_j| - Ds >= s >= h_m``;
+- *safe*: ``h_m >= 0`` gives ``|q_i - q_j| >= Ds``.
 
-with the step constraint ``c+ <= c*``, ``c*`` the root of ``c^2 / (2A) + (dt + T) c = f - Ds - E``
-(``T = E = 0`` without a jerk bound: the argument above, bit for bit). The invariance half of the
-argument carries over (convexity, as above). The feasibility half does not: from the boundary of ``S_J``
-the step constraint asks for a deceleration of up to ``c / (T + c / A)`` at once, which the jerk disk may
-not reach, so the QP can be infeasible (a fallback, counted) and the guarantee is then not proved. Measured
-on random two- and three-agent encounters from feasible starts (``J`` reversing ``a_max`` in 0.2-2 s):
-no loss of separation in 350 runs (closest 1.012 ``Ds``), but fallbacks in 29 of 200 two-agent and 60
-of 150 three-agent runs. At lattice density the worst-case ramp is far too conservative: in
-``python -m evaluation.safety_benchmark --max-jerk 5`` (lattice 7 m, protected radius 3 m, 2.5 m/s^2, a
-1 s ramp) the filter changed 27% of the agent-steps at N = 1e4 with 44,341 fallbacks, and cost 18.5x
-(1e4) and 41x (1e5) the run without it (1.3x and 1.7x without a jerk bound). A barrier on the state
-including the acceleration (each agent knows its own; a neighbour's would have to be sensed or
-broadcast) would close the gap and ramp only as far as the current acceleration needs.
+So with a jerk bound every agent with a single row (a pair, or an agent and a zone edge) always has a
+feasible QP and keeps ``Ds`` (or the margin) on the whole trajectory, with ``|a| <= a_max`` and jerk ``<=
+J``. An agent with several rows can still be squeezed (two neighbours whose plans ask it to brake in
+opposite directions at once); its QP is then infeasible, the fallback is used and counted, and the
+guarantee is not proved. The speed row (below) can also conflict with a plan that brakes along the
+velocity of an agent at ``max_speed``. Measured on random two-, three- and six-agent encounters
+(``J`` reversing ``a_max`` in 0.2-2 s; the hypothesis tests): no fallback. The previous barrier (a
+worst-case ramp ``T = 2 a_max / J`` added to the braking distance, which the jerk disk could not always
+follow) fell back in 29 of 200 two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64
+PAVs.
+
+Sensor errors: with ``position_error`` ``e_p`` and ``velocity_error`` ``e_v`` (bounds on the error of each
+measured relative position and velocity) the filter plans with ``Ds + e_p`` (and the margin ``+ e_p``) and
+every closing speed ``+ e_v``. Along a fixed direction the true gap is then at least the planned one and
+the true closing speed at most the planned one, and the barrier grows with the gap and shrinks with the
+closing speed, so each agent's own bounds are no looser than those of the true state (the shared slack
+computed from the true state is at least either agent's). What is not covered: the two agents of a pair
+measure slightly different directions (by up to ``2 e_p / |q_i - q_j|``), which the shared argument
+assumes equal. Pairs beyond the flocking range (which the sensors report only within ``r``) are taken from
+the broadcast states (``Observations.positions``, ``velocities``). Measured: random three-agent
+encounters with errors uniform in disks of 0.1-2 m and 0.1-2 m/s keep the protected radius (the
+hypothesis test).
 
 Dense swaps (``python -m evaluation.safety_benchmark --swaps 32 64``: 300 m circle, 25 m/s, 2.5 m/s^2,
 protected radius 15 m, no jerk bound): 32 agents keep separation without fallbacks; 64 lose it (35 pairs,
@@ -124,13 +162,16 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial import cKDTree
 
+from ._braking import JerkPlan
+from ._pieces import ZonePieces
 from .errors import FlockingError, InvalidParameterError
 from .neighbours import select_neighbours
 from .obstacles import Obstacles
@@ -472,6 +513,13 @@ class SafetyFilter:
         clipped to ``max_accel``, within the jerk bound), the manoeuvre every agent can always fly, so
         that agents in conflict all slow down together (measured in the module docstring).
 
+    position_error, velocity_error : float, keyword-only
+        Bounds on the error of each sensed relative position and velocity of a neighbour (and of the
+        agent's own position and velocity against the zones), >= 0 (default 0: exact sensors). The
+        filter plans with the protected radius and the zone margin inflated by `position_error` and every
+        closing speed by `velocity_error`, the worst the sensors can hide (module docstring, "Sensor
+        errors").
+
     Attributes
     ----------
     record : SafetyRecord
@@ -510,6 +558,8 @@ class SafetyFilter:
         share: float = 0.5,
         on_infeasible: str = "record",
         fallback: str = "least-violation",
+        position_error: float = 0.0,
+        velocity_error: float = 0.0,
     ) -> None:
         self.protected_radius = _positive("protected_radius", protected_radius)
         self.zone_margin = _positive("zone_margin", zone_margin, allow_zero=True)
@@ -538,10 +588,17 @@ class SafetyFilter:
             valid = ", ".join(repr(c) for c in _FALLBACK_CHOICES)
             raise InvalidParameterError(f"`fallback` must be one of {valid}, but found {fallback!r}.")
         self.fallback = fallback
+        self.position_error = _positive("position_error", position_error, allow_zero=True)
+        self.velocity_error = _positive("velocity_error", velocity_error, allow_zero=True)
         self.record = SafetyRecord()
+        self._plans: tuple[tuple[float, float, float], JerkPlan] | None = None
+        # (n, sorted keys i * n + j, directions): the pair directions certified in the last step
+        self._zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
+        self._pieces: ZonePieces | None = None
+        self._memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         # guard bands (module docstring)
-        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6
-        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6
+        self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6 + self.position_error
+        self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6 + self.position_error
 
     def __repr__(self) -> str:
         return (
@@ -593,6 +650,8 @@ class SafetyFilter:
         a_max dt)`` and ``w`` the largest deviation of an agent's velocity from the mean velocity: a bound on
         any relative speed after the step, so that farther pairs cannot bind (and flocks flying together
         need not look far)."""
+        if math.isfinite(params.max_jerk):
+            return self._jerk_pair_rows(o, params)
         a_max, brake, _ = self._limits(params)
         q, v = o.positions, o.velocities
         n, dim = q.shape
@@ -614,7 +673,7 @@ class SafetyFilter:
             dv = [np.concatenate([x, v[fi, d] - v[fj, d]]) for d, x in enumerate(dv)]
         dist = np.sqrt(sum(x * x for x in dq))
         safe_dist = np.where(dist > 0.0, dist, 1.0)
-        c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist
+        c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist + self.velocity_error
         gap = dist - ds
         b = (_closing_bound(gap, big, horizon) - c) / (2.0 * params.dt)
         assert params.r is not None
@@ -634,6 +693,133 @@ class SafetyFilter:
             b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
         return i, -unit, b, rel, dist, n_outside, short
 
+    def _plan(self, params: Params) -> JerkPlan:
+        """The jerk-limited braking plan of `params` (cached)."""
+        key = (params.max_accel, params.max_jerk, params.dt)
+        if self._plans is None or self._plans[0] != key:
+            _, brake, _ = self._limits(params)
+            self._plans = (key, JerkPlan(*key, brake=brake, share=self.share, disk=_DISK))
+        return self._plans[1]
+
+    def _jerk_pair_rows(
+        self, o: Observations, params: Params
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
+        """:meth:`_pair_rows` with a jerk bound: the rows of the jerk-limited braking barrier (module
+        docstring) along each pair's certified direction, the better of the current one and the one used
+        in the last step."""
+        a_max, _, _ = self._limits(params)
+        plan = self._plan(params)
+        q, v = o.positions, o.velocities
+        n, dim = q.shape
+        acc = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
+        ds = self._ds
+        spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
+        top = (float(_norms(acc).max()) if n else 0.0) + params.max_jerk * params.dt
+        need = plan.reach(2.0 * (spread + a_max * params.dt), ds, top=top)
+        radius = min(params.sensor_range, need)
+        short = params.sensor_range < need
+        i, j = o.i, o.j
+        dq, dv = -o.dq, -o.dp  # q_i - q_j, v_i - v_j as agent i measures them
+        if radius > params.selection_radius:
+            fi, fj = self._jerk_far_pairs(o, params, plan, radius, top)
+            if not o.mutual:  # each agent's own row (from the broadcast states, see Sensor errors)
+                fi, fj = np.concatenate([fi, fj]), np.concatenate([fj, fi])
+            i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
+            dq = np.concatenate([dq, q[fi] - q[fj]])
+            dv = np.concatenate([dv, v[fi] - v[fj]])
+        dist = _norms(dq)
+        unit = dq / np.where(dist > 0.0, dist, 1.0)[:, None]
+        unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
+        keys = i.astype(np.int64) * n + j
+        # rows that cannot bind whatever either agent does in the step, from a table (most of a flock)
+        an = _norms(acc)
+        pair_top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, a_max)
+        c = -np.einsum("md,md->m", unit, dv) + self.velocity_error
+        free = dist - ds >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
+        near = np.flatnonzero(~free)
+        d = unit
+        b_i, b_j = np.full(len(i), np.inf), np.full(len(i), np.inf)
+        outside = np.zeros(len(i), dtype=bool)
+        if len(near):
+            d = unit.copy()
+            dn, vn, ai, aj = unit[near], dv[near], acc[i[near]], acc[j[near]]
+            h = self._jerk_pair_barrier(plan, dn, dq[near], vn, ai, aj)
+            mem = self._memory
+            if mem is not None and mem[0] == n and len(mem[1]):
+                at = np.minimum(np.searchsorted(mem[1], keys[near]), len(mem[1]) - 1)
+                hit = np.flatnonzero(mem[1][at] == keys[near])
+                if len(hit):
+                    old = mem[2][at[hit]]
+                    h_old = self._jerk_pair_barrier(plan, old, dq[near[hit]], vn[hit], ai[hit], aj[hit])
+                    better = h_old > h[hit]
+                    dn = dn.copy()
+                    dn[hit[better]] = old[better]
+            d[near] = dn
+            s = np.einsum("md,md->m", dn, dq[near]) - ds
+            cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error
+            alpha_i = -np.einsum("md,md->m", dn, ai)
+            alpha_j = np.einsum("md,md->m", dn, aj)
+            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
+            b_i[near] = np.where(fr, np.inf, bi)
+            b_j[near] = np.where(fr, np.inf, bj)
+            outside[near] = out
+            free[near] = fr
+        assert params.r is not None
+        slow = _norms(v) < a_max * 1.0
+        keep = ~free | ((dist < params.r) & (slow[i] | slow[j]))
+        n_outside = int(outside.sum()) * (2 if o.mutual else 1)
+        if o.mutual:  # both observations of each pair, and the directions to remember
+            agent = np.concatenate([i, j])
+            g = np.concatenate([-d, d])
+            b = np.concatenate([b_i, b_j])
+            rel, dd = np.concatenate([dv, -dv]), np.concatenate([dist, dist])
+            all_keys = np.concatenate([keys[near], j[near].astype(np.int64) * n + i[near]])
+            all_dirs = np.concatenate([d[near], -d[near]])
+            keep = np.concatenate([keep, keep])
+        else:
+            agent, g, b, rel, dd = i, -d, b_i, dv, dist
+            all_keys, all_dirs = keys[near], d[near]
+        # remembered: the rows that could bind (the others are certified along the current direction
+        # after any step)
+        order = np.argsort(all_keys, kind="stable")
+        self._memory = (n, all_keys[order], all_dirs[order])
+        rows = np.flatnonzero(keep)
+        return agent[rows], g[rows], b[rows], rel[rows], dd[rows], n_outside, short
+
+    def _jerk_far_pairs(
+        self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float
+    ) -> tuple[IntArray, IntArray]:
+        """:meth:`_far_pairs` with a jerk bound: each unordered pair farther than the selection radius
+        that could bind, found from its agent whose velocity deviates more from the mean (``w``), within
+        that agent's own reach ``Ds + clear(2 (w + top dt), top)`` (the pair's relative speed after the
+        step is at most twice the larger deviation plus ``2 top dt``), by a k-d tree.
+
+        Time complexity: O(n log n + c) for c candidate pairs.
+        """
+        q, v = o.positions, o.velocities
+        sel = params.selection_radius
+        w = _norms(v - v.mean(axis=0))
+        reach = self._ds + plan.clear(2.0 * (w + top * params.dt), np.full(len(q), top))
+        reach = np.minimum(reach, radius)
+        fast = np.flatnonzero(reach > sel)
+        if not len(fast):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        found = cKDTree(q).query_ball_point(q[fast], reach[fast], return_sorted=False)
+        counts = np.fromiter((len(x) for x in found), dtype=np.intp, count=len(found))
+        f = np.repeat(fast, counts)
+        j = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(counts.sum()))
+        d = _norms(q[f] - q[j])
+        extra = (d > sel) & ((w[j] < w[f]) | ((w[j] == w[f]) & (f < j)))  # not observed, each pair once
+        return f[extra], j[extra]
+
+    def _jerk_pair_barrier(
+        self, plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
+    ) -> FloatArray:
+        """The barrier ``h`` (without the protected radius) of pairs along the directions `d`."""
+        s = np.einsum("md,md->m", d, dq)
+        c = -np.einsum("md,md->m", d, dv) + self.velocity_error
+        return plan.barrier(s, c, -np.einsum("md,md->m", d, a_i), np.einsum("md,md->m", d, a_j))
+
     def _far_pairs(
         self, o: Observations, params: Params, radius: float, big: float
     ) -> tuple[IntArray, IntArray]:
@@ -648,9 +834,11 @@ class SafetyFilter:
         q, v = o.positions, o.velocities
         a_max, dt = params.max_accel, params.dt
         sel = params.selection_radius
-        ramp, extra = self._ramp(params)
-        gap = np.float64(sel - self._ds - 2.0 * extra)
-        w0 = 0.5 * (float(_closing_bound(gap, big, dt + ramp)) - 2.0 * a_max * dt)
+        if math.isfinite(params.max_jerk):
+            w0 = 0.5 * self._plan(params).closing_within(sel, self._ds) - a_max * dt
+        else:
+            gap = np.float64(sel - self._ds)
+            w0 = 0.5 * (float(_closing_bound(gap, big, dt)) - 2.0 * a_max * dt)
         fast = np.flatnonzero(_norms(v - v.mean(axis=0)) > w0)
         if w0 <= 0.0 or 4 * len(fast) > len(q):
             i, j = select_neighbours(q, radius)
@@ -723,16 +911,19 @@ class SafetyFilter:
         return _clip(push * (self.bias * a_max), self.bias * a_max)
 
     def _zone_rows(
-        self, q: FloatArray, v: FloatArray, params: Params, vmax: float
+        self, q: FloatArray, v: FloatArray, params: Params, vmax: float, acc: FloatArray | None = None
     ) -> tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]:
         """Rows of the zone constraints, one per (agent, zone) whose boundary is closer than the distance
         needed, from the nearest boundary point (:meth:`Obstacles.nearest`); agents inside a zone are
-        outside the safe set."""
+        outside the safe set. With a jerk bound, the rows of the jerk-limited braking barrier from the
+        last accelerations `acc` (zero if ``None``)."""
         obs = self.obstacles
         dim = q.shape[1]
         if obs is None or len(q) == 0:
             return np.zeros(0, dtype=np.intp), np.zeros((0, dim)), np.zeros(0), np.zeros(0, dtype=bool)
         a_max, brake, _ = self._limits(params)
+        if math.isfinite(params.max_jerk):
+            return self._jerk_zone_rows(q, v, params, vmax, np.zeros_like(q) if acc is None else acc)
         ramp, extra = self._ramp(params)
         margin, horizon = self._margin + extra, params.dt + ramp
         within = _reach(vmax + a_max * params.dt, margin, brake, horizon)
@@ -749,6 +940,109 @@ class SafetyFilter:
         outside = gap < closing**2 / (2.0 * brake) + ramp * closing - 1e-9 * max(1.0, self.zone_margin)
         b = (_closing_bound(gap, brake, horizon) - c) / params.dt
         return agent, -n, b, outside
+
+    def _jerk_zone_rows(
+        self, q: FloatArray, v: FloatArray, params: Params, vmax: float, acc: FloatArray
+    ) -> tuple[IntArray, FloatArray, FloatArray, NDArray[np.bool_]]:
+        """:meth:`_zone_rows` with a jerk bound: the agent takes the whole row of the braking barrier."""
+        obs = self.obstacles
+        assert obs is not None
+        dim = q.shape[1]
+        plan = self._plan(params)
+        margin = self._margin
+        if self._pieces is None:
+            self._pieces = ZonePieces(obs.rings)
+        pieces = self._pieces
+        top = (float(_norms(acc).max()) if len(q) else 0.0) + params.max_jerk * params.dt
+        within = plan.reach(vmax + params.max_accel * params.dt, margin, static=True, top=top)
+        point, edge, foot, dist, _, _ = pieces.zoneset.edges_near(q[:, :2], within=within)
+        piece = pieces.edge_piece[edge]
+        keys = point.astype(np.int64) * pieces.n_pieces + piece
+        # one row per (agent, piece), from the piece's nearest edge
+        order = np.lexsort((dist, keys))
+        first = np.ones(len(order), dtype=bool)
+        first[1:] = keys[order][1:] != keys[order][:-1]
+        pick = order[first]
+        agent, piece, keys, foot, dist = point[pick], piece[pick], keys[pick], foot[pick], dist[pick]
+        q2, v2, a2 = q[agent, :2], v[agent, :2], acc[agent, :2]
+        # candidate directions: from the nearest point (the best separating line), and the last one used
+        away = q2 - foot
+        m = np.divide(away, dist[:, None], out=np.zeros_like(away), where=dist[:, None] > 0.0)
+        m[dist == 0.0] = np.array([1.0, 0.0])
+
+        def gap(m: FloatArray, r: IntArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+            """(s, c, alpha) of the rows `r` along the directions `m`."""
+            s = np.einsum("rd,rd->r", m, q2[r]) - pieces.support(piece[r], m) - margin
+            c = -np.einsum("rd,rd->r", m, v2[r]) + self.velocity_error
+            return s, c, -np.einsum("rd,rd->r", m, a2[r])
+
+        def barrier(m: FloatArray, r: IntArray) -> FloatArray:
+            s, c, alpha = gap(m, r)
+            return plan.barrier(s, c, alpha, np.zeros_like(alpha), static=True)
+
+        # one direction for all the rows of an agent cannot squeeze it (the plan of every row is then the
+        # same command): braking along the velocity (the walls of a notch ahead) or the mean of the
+        # nearest directions, where it certifies every row of the agent; otherwise each row's best
+        if len(agent):
+            m[:] = self._common_directions(agent, m, v2, dist, len(q), barrier)
+        mem = self._zone_memory
+        if mem is not None and mem[0] == len(q) and len(mem[1]) and len(keys):
+            at = np.minimum(np.searchsorted(mem[1], keys), len(mem[1]) - 1)
+            hit = np.flatnonzero(mem[1][at] == keys)
+            if len(hit):
+                old = mem[2][at[hit]]
+                better = barrier(old, hit) > barrier(m[hit], hit)
+                m[hit[better]] = old[better]
+        self._zone_memory = (len(q), keys, m)  # sorted by key already
+        s, c, alpha = gap(m, np.arange(len(agent)))
+        b, _, outside, free = plan.rows(s, c, alpha, np.zeros_like(alpha), static=True)
+        n = np.zeros((len(agent), dim))
+        n[:, :2] = m
+        return agent, -n, np.where(free, np.inf, b), outside
+
+    @staticmethod
+    def _common_directions(
+        agent: IntArray,
+        m: FloatArray,
+        v2: FloatArray,
+        dist: FloatArray,
+        n: int,
+        barrier: Callable[[FloatArray, IntArray], FloatArray],
+    ) -> FloatArray:
+        """The directions of the (r,) zone rows: for each agent, one direction for all its rows where one
+        certifies them all (``h >= 0``): braking along its velocity (the walls of a notch ahead) or the
+        weighted mean of the rows' nearest directions `m`; the rows' own `m` elsewhere."""
+        speed = _norms(v2)
+        w = 1.0 / (1.0 + dist)
+        mean = np.column_stack(
+            [np.bincount(agent, weights=w * m[:, k], minlength=n)[agent] for k in range(2)]
+        )
+        rev = np.divide(-v2, speed[:, None], out=np.zeros_like(v2), where=speed[:, None] > 0.0)
+        every = np.arange(len(agent))
+        first_row = np.full(n, -1)
+        first_row[agent[::-1]] = every[::-1]
+        best = np.full(n, -np.inf)
+        common = np.zeros((n, 2))
+        for cand in (mean, rev):
+            cn = _norms(cand)
+            unit = np.divide(cand, cn[:, None], out=np.zeros_like(cand), where=cn[:, None] > 0.0)
+            h = np.where(cn > 0.0, barrier(unit, every), -np.inf)
+            low = np.full(n, np.inf)
+            np.minimum.at(low, agent, h)
+            take = np.flatnonzero((low >= 0.0) & (low > best))
+            best[take] = low[take]
+            common[take] = unit[first_row[take]]
+        out = m.copy()
+        h_out = barrier(out, every)
+        for cand in (mean, rev):  # elsewhere each row's best of the three
+            cn = _norms(cand)
+            unit = np.divide(cand, cn[:, None], out=np.zeros_like(cand), where=cn[:, None] > 0.0)
+            h = np.where(cn > 0.0, barrier(unit, every), -np.inf)
+            better = h > h_out
+            out[better], h_out[better] = unit[better], h[better]
+        shared = best[agent] >= 0.0
+        out[shared] = common[agent[shared]]
+        return out
 
     def _facing_walls(self, q: FloatArray, within: float) -> tuple[IntArray, FloatArray, FloatArray]:
         """(agent, outward normal, distance) of every edge closer than `within` that the agent faces: on the
@@ -803,7 +1097,7 @@ class SafetyFilter:
         vmax = float(_norms(v).max()) if n else 0.0
         agent, g, b, dv, dist, infeasible_pairs, short = self._pair_rows(o, params)
         n_pairs = len(agent)
-        za, zg, zb, zout = self._zone_rows(q, v, params, vmax)
+        za, zg, zb, zout = self._zone_rows(q, v, params, vmax, previous)
         infeasible_zones = int(zout.sum())
         if self.on_infeasible == "raise" and (infeasible_pairs or infeasible_zones):
             raise InfeasibleStartError(
@@ -931,22 +1225,30 @@ class SafetyFilter:
             With ``on_infeasible="raise"``, if any.
         """
         _, brake, _ = self._limits(params)
-        ramp, extra = self._ramp(params)
-        ds = self._ds + 2.0 * extra
-        q, v = state.positions, state.velocities
+        ds = self._ds
+        q, v, acc = state.positions, state.velocities, state.accelerations
         vmax = float(_norms(v).max()) if state.n else 0.0
-        need = _reach(2.0 * vmax, ds, 2.0 * brake * self.share, ramp) * (1.0 + 1e-9)
+        jerk = math.isfinite(params.max_jerk)
+        if jerk:
+            need = self._plan(params).reach(2.0 * vmax, ds) * (1.0 + 1e-9)
+        else:
+            need = _reach(2.0 * vmax, ds, 2.0 * brake * self.share, 0.0) * (1.0 + 1e-9)
         i, j = select_neighbours(q, need) if state.n else (np.zeros(0, np.intp),) * 2
         dq, dv = q[i] - q[j], v[i] - v[j]
         dist = _norms(dq)
-        c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
-        closing = np.maximum(c, 0.0)
-        bad = dist - ds < closing**2 / (4.0 * brake * self.share) + ramp * closing
+        if jerk:
+            unit = dq / np.where(dist > 0.0, dist, 1.0)[:, None]
+            h = self._jerk_pair_barrier(self._plan(params), unit, dq, dv, acc[i], acc[j])
+            bad = h - ds < -1e-9 * max(1.0, self.protected_radius)
+        else:
+            c = -np.divide(np.einsum("md,md->m", dq, dv), dist, out=np.zeros(len(i)), where=dist > 0)
+            closing = np.maximum(c, 0.0)
+            bad = dist - ds < closing**2 / (4.0 * brake * self.share)
         pairs = np.column_stack([i[bad], j[bad]]).astype(np.intp)
         zone_agents = np.zeros(0, dtype=np.intp)
         if self.obstacles is not None and state.n:
             inside = self.obstacles.contains(q).any(axis=1)
-            za, _, _, zout = self._zone_rows(q, v, params, vmax)
+            za, _, _, zout = self._zone_rows(q, v, params, vmax, acc)
             zone_agents = np.union1d(np.flatnonzero(inside), za[zout]).astype(np.intp)
         result = Feasibility(pairs, zone_agents)
         if self.on_infeasible == "raise" and result.count:

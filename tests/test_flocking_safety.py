@@ -26,6 +26,7 @@ from flocking import (
     simulate,
     step,
 )
+from flocking._braking import JerkPlan, plan_distance
 from flocking.safety import solve_qp
 from flocking.sim import select_stage, sense
 
@@ -33,6 +34,7 @@ from .strategies import star_polygons
 
 # whole simulations: no shrinking (minutes per failing example); a failure prints its example
 EXAMPLES = settings(max_examples=15, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+ZONE_EXAMPLES = settings(EXAMPLES, max_examples=6)
 
 
 def _observe(state: State, params: Params) -> Observations:
@@ -100,10 +102,11 @@ def test_pairs_keep_protected_radius(case):
 @EXAMPLES
 @given(encounters(2, jerk=True))
 def test_pairs_keep_protected_radius_with_jerk_bound(case):
-    # measured, not proved: with a jerk bound the QP can be infeasible (fallbacks are recorded, see the
-    # module docstring of flocking.safety); the distance and the bounds are checked on the whole run
+    # proved (module docstring): each agent has one row, whose braking plan is always admissible
     state, params, filt = case
     traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
@@ -112,11 +115,74 @@ def test_pairs_keep_protected_radius_with_jerk_bound(case):
 @EXAMPLES
 @given(encounters(3, jerk=True))
 def test_three_agents_keep_protected_radius_with_jerk_bound(case):
+    # every row's plan is admissible on its own; only an agent squeezed between two neighbours can have
+    # jointly infeasible rows (a fallback), and then the guarantee is not proved: none is expected here
     state, params, filt = case
     traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+@settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+@given(encounters(6, jerk=True))
+def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
+    assert filt.record.short_range == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+def _bounded_sense(position_error, velocity_error):
+    """A sense stage whose every relative measurement errs by at most the given bounds (uniform in the
+    disk): each agent measures each neighbour on its own."""
+
+    def stage(state, pairs, params, *, rng=None):
+        o = sense(state, pairs, params)
+        i, j = np.concatenate([o.i, o.j]), np.concatenate([o.j, o.i])
+        dq, dp = np.concatenate([o.dq, -o.dq]), np.concatenate([o.dp, -o.dp])
+
+        def disk(n, radius):
+            x = rng.normal(size=(n, 2))
+            x /= np.linalg.norm(x, axis=1)[:, None]
+            return x * radius * rng.uniform(0.0, 1.0, (n, 1)) ** 0.5
+
+        dq, dp = dq + disk(len(i), position_error), dp + disk(len(i), velocity_error)
+        return Observations(o.positions, o.velocities, o.targets, i, j, dq, dp, False, o.accelerations)
+
+    return stage
+
+
+@EXAMPLES
+@given(encounters(3, jerk=True), st.floats(0.1, 2.0), st.floats(0.1, 2.0), st.integers(0, 2**32 - 1))
+def test_bounded_sensor_errors_keep_protected_radius(case, position_error, velocity_error, seed):
+    state, params, plain = case
+    filt = SafetyFilter(plain.protected_radius, position_error=position_error, velocity_error=velocity_error)
+    assume(filt.check(state, params).count == 0)
+    pipeline = Pipeline(safety=filt, sense=_bounded_sense(position_error, velocity_error))
+    rng = np.random.default_rng(seed)
+    traj = simulate(state, params, steps=150, pipeline=pipeline, stop_when_arrived=True, rng=rng)
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+def test_pav_circle_swap_keeps_separation_within_the_bounds():
+    sc = scenarios.circle_swap(8)
+    traj = sc.run()
+    record = sc.pipeline.safety.record
+    assert traj.all_arrived
+    assert record.fallbacks == 0
+    assert record.infeasible_pairs == 0
+    assert _min_pair_distance(traj.positions) >= sc.protected_radius
+    assert _peak_accel(traj, sc.params.dt) <= sc.params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, sc.params.dt) <= sc.params.max_jerk * (1 + 1e-9) + 1e-9
 
 
 @settings(max_examples=30, deadline=None)
@@ -191,6 +257,66 @@ def test_zones_margin_never_entered(zone, margin, angle, speed, a_max):
     assert min(poly.distance(Point(p)) for p in points) >= margin
     assert not any(poly.contains(Point(p)) for p in points)
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+
+
+def _zone_run(zone, margin, angle, speed, a_max, jerk):
+    """An agent flying straight at `zone` (goal on the far side) with the filter and a jerk bound of
+    `jerk` times `a_max`: (clearance from the margin over the run, the filter), or None if the start is
+    infeasible."""
+    direction = np.array([math.cos(angle), math.sin(angle)])
+    start = direction * 80.0
+    params = Params(max_accel=a_max, max_jerk=jerk * a_max, c1=0.2, c2=0.5, sensor_range=1e4)
+    state = State([start], [-speed * direction], [-start])
+    filt = SafetyFilter(1.0, zones=[np.asarray(zone.exterior.coords)], zone_margin=margin)
+    if filt.check(state, params).count:
+        return None
+    traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt), save_every=1)
+    points = traj.positions[:, 0]
+    points = points[np.isfinite(points).all(axis=1)]
+    poly = Polygon(zone.exterior.coords)
+    clearance = min(poly.distance(Point(p)) for p in points) - margin
+    assert not any(poly.contains(Point(p)) for p in points) or clearance < 0.0
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    return clearance, filt
+
+
+@ZONE_EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30, convex=True),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+    st.floats(1.0, 10.0),
+)
+def test_zones_margin_never_entered_with_jerk_bound(zone, margin, angle, speed, a_max, jerk):
+    # a convex zone is one piece, one row: proved (module docstring)
+    run = _zone_run(zone, margin, angle, speed, a_max, jerk)
+    assume(run is not None)
+    clearance, filt = run
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_zones == 0
+    assert clearance >= 0.0
+
+
+@ZONE_EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+    st.floats(1.0, 10.0),
+)
+def test_nonconvex_zones_margin_never_entered_without_fallback(zone, margin, angle, speed, a_max, jerk):
+    # each convex piece (triangle) is a valid row; rows of several pieces can squeeze an agent in a notch
+    # (a fallback, counted: 3 of 187 adversarial runs, see the module docstring), otherwise the margin holds
+    run = _zone_run(zone, margin, angle, speed, a_max, jerk)
+    assume(run is not None)
+    clearance, filt = run
+    if filt.record.fallbacks == 0:
+        assert clearance >= 0.0
 
 
 @EXAMPLES
@@ -292,6 +418,67 @@ def test_stopped_head_on_pair_resolves():
     assert _min_pair_distance(traj.positions) >= 2.0
 
 
+def _plan_by_steps(c, alpha, delta, beta, dt):
+    """The largest closing distance of the braking plans, step by step (oracle of plan_distance)."""
+    hold = [a if d == 0.0 else min(a, -beta) for a, d in zip(alpha, delta, strict=True)]
+    best = total = 0.0
+    for step_ in range(1, 1_000_000):
+        acc = sum(max(a - step_ * d, k) for a, d, k in zip(alpha, delta, hold, strict=True))
+        c += dt * acc
+        total += dt * c
+        best = max(best, total)
+        if c < 0.0 and acc < 0.0:  # the contributions never rise again: closing is over
+            return best
+    raise AssertionError("the plan does not stop closing")
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    c=st.floats(-60.0, 60.0),
+    alpha=st.tuples(st.floats(-5.0, 5.0), st.floats(-5.0, 5.0)),
+    delta=st.tuples(st.floats(1e-3, 1.0), st.sampled_from([0.0, 0.01, 0.1, 0.5])),
+    beta=st.floats(0.1, 3.0),
+    dt=st.sampled_from([0.05, 0.1, 0.25, 1.0]),
+)
+def test_plan_distance_matches_plan_step_by_step(c, alpha, delta, beta, dt):
+    alpha = (alpha[0], alpha[1] if delta[1] > 0.0 else 0.0)  # a static partner contributes nothing
+    expected = _plan_by_steps(c, alpha, delta, beta, dt)
+    one = np.ones(1)
+    got = plan_distance(one * c, one * alpha[0], one * alpha[1], one * delta[0], one * delta[1], beta, dt)
+    assert got[0] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    a_max=st.floats(0.5, 5.0),
+    jerk=st.floats(0.1, 50.0),
+    share=st.floats(0.05, 1.0),
+    dim=st.sampled_from([2, 3]),
+)
+def test_braking_plan_step_is_admissible(seed, a_max, jerk, share, dim):
+    # the lemma behind feasibility: from any acceleration within the bound, the plan's next contribution
+    # along any direction is reachable within the acceleration disk and the jerk disk of the QP
+    rng = np.random.default_rng(seed)
+    dt = 0.1
+    plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=share, disk=1 - 1e-9)
+    m = 8
+    previous = rng.normal(size=(m, dim))
+    previous *= (a_max * rng.uniform(0.0, 1.0, m) ** 0.2 / np.linalg.norm(previous, axis=1))[:, None]
+    previous[0] = -previous[0] / np.linalg.norm(previous[0]) * a_max  # on the bound
+    unit = rng.normal(size=(m, dim))
+    unit /= np.linalg.norm(unit, axis=1)[:, None]
+    alpha = -np.einsum("md,md->m", unit, previous)
+    kappa = np.minimum(alpha, -plan.beta)
+    bound = np.maximum(alpha - plan.delta, kappa)
+    g = -unit[:, None, :]
+    _, ok = solve_qp(
+        rng.normal(size=(m, dim)), g, bound[:, None], a_max * (1 - 1e-9),
+        centre=previous, step=jerk * dt * (1 - 1e-9),
+    )  # fmt: skip
+    assert ok.all()
+
+
 def _oracle(nominal, g, b, radius, centre=None, step=math.inf):
     cons = [{"type": "ineq", "fun": lambda u, r=r: b[r] - g[r] @ u} for r in range(len(b))]
     cons.append({"type": "ineq", "fun": lambda u: radius**2 - u @ u})
@@ -387,7 +574,7 @@ def test_brake_fallback_brakes_within_the_bounds(max_jerk):
     # an agent squeezed between two others closing on it: its QP is infeasible; it brakes towards a stop
     params = Params(max_accel=1.0, max_jerk=max_jerk, sensor_range=1e4)
     q = [[0.0, 0.0], [-12.0, 0.0], [12.0, 0.0]]
-    v = [[3.0, 1.0], [6.0, 0.0], [-6.0, 0.0]]
+    v = [[0.5, 1.0], [6.0, 0.0], [-6.0, 0.0]]
     previous = np.array([[0.0, 0.9], [0.0, 0.0], [0.0, 0.0]])
     state = State(q, v, q, accelerations=previous)
     filt = SafetyFilter(2.0, fallback="brake")
@@ -421,6 +608,11 @@ def test_start_inside_zone_recorded():
         ({"k": 0}, "`k` must be a positive integer, but found 0."),
         ({"bias": 2.0}, "`bias` must be in [0, 1], but found 2.0."),
         ({"share": 0.0}, "`share` must be finite and positive, but found 0.0."),
+        (
+            {"position_error": -1.0},
+            "`position_error` must be finite and non-negative, but found -1.0.",
+        ),
+        ({"velocity_error": math.inf}, "`velocity_error` must be finite and non-negative, but found inf."),
         ({"on_infeasible": "x"}, "`on_infeasible` must be one of 'record', 'raise', but found 'x'."),
         (
             {"fallback": "stop"},
