@@ -79,6 +79,7 @@ from .filters import filter_zones
 from .geo import _GEOD, MAX_RADIUS, GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
 from .predicates import orient2d_many
 from .route import Route
+from .semantics import authorised_zones, obstacles
 from .validation import validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones
@@ -215,9 +216,14 @@ class Airspace:
     altitude, altitude_ref, ground, when, restrictions :
         Filters of :func:`nfz.filter_zones`, applied once (``None``: every zone is an obstacle, as for
         :func:`plan_lonlat` given the whole file).
+    profile : str, default "strict"
+        Operation profile (:data:`nfz.PROFILES`): which zone categories are obstacles, as in
+        :func:`nfz.obstacles`.
+    authorised : iterable of str
+        Zone names, identifiers or categories made passable (:func:`nfz.obstacles`); each must match a
+        zone of ``zones`` (before the filters: an authorised zone the filters leave out is no error).
     select : callable, optional
-        ``zones -> zones``, applied after the filters (for example operation profiles and
-        authorisations).
+        ``zones -> zones``, applied last, after the filters, the profile and the authorisations.
     tiles : bool, default True
         Plan in prepared tiles; ``False`` plans each trip with :func:`plan_lonlat` in its own frame (the
         index still finds the zones near it).
@@ -262,6 +268,8 @@ class Airspace:
         ground: Any = None,
         when: datetime | None = None,
         restrictions: Iterable[str] | None = None,
+        profile: str = "strict",
+        authorised: Iterable[str] = (),
         select: Callable[[tuple[Zone, ...]], Iterable[Zone]] | None = None,
         tiles: bool = True,
         tile_radius: float = 150_000.0,
@@ -286,14 +294,21 @@ class Airspace:
         self.tile_radius = float(tile_radius)
         self.densify = float(densify)
         self.max_radius = float(max_radius)
+        given = as_zones(zones)
+        if isinstance(authorised, str):
+            authorised = [authorised]
+        authorised = tuple(authorised)
+        passable = {id(given[i]) for i in authorised_zones(given, authorised)} if authorised else set()
         zs = filter_zones(
-            as_zones(zones),
+            given,
             altitude=altitude,
             altitude_ref=altitude_ref,
             ground=ground,
             when=when,
             restrictions=restrictions,
         )
+        zs = tuple(z for z in obstacles(zs, profile=profile) if id(z) not in passable)
+        self.profile, self.authorised = str(profile), authorised
         if select is not None:
             zs = as_zones(select(zs), argument="select(zones)")
         self.zones: tuple[Zone, ...] = tuple(zs)

@@ -25,8 +25,10 @@ from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
+from . import _cliopts
 from .airspace import _MAGIC, Airspace, TripOutcome
-from .cli import UsageError, _band, _notes, _read, _when
+from .cli import UsageError, _notes, _read, _when
+from .semantics import PROFILES, authorised_zones
 
 __all__ = ["add_parser", "run"]
 
@@ -52,9 +54,24 @@ def add_parser(sub: Any, common: argparse.ArgumentParser) -> None:
     p.add_argument("trips", metavar="TRIPS.csv", help="CSV with columns id,from_lon,from_lat,to_lon,to_lat")
     p.add_argument("-o", "--output", required=True, metavar="ROUTES", help="routes.csv, .geojson or .gpkg")
     p.add_argument("--margin", type=float, default=150.0, help="clearance from every zone, metres (150)")
-    p.add_argument("--altitude", metavar="M|LOW,HIGH", help="flight altitude or band, metres (see plan)")
-    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], default="AGL", help="reference of --altitude")
-    p.add_argument("--ground", metavar="M|MIN,MAX", help="ground elevation, metres AMSL (see plan)")
+    p.add_argument(
+        "--altitude", metavar="H|LOW,HIGH", help="flight altitude or band: 120, 120m, 400ft, FL65 (see plan)"
+    )
+    p.add_argument("--altitude-ref", choices=["AGL", "AMSL"], help="reference of --altitude (AGL)")
+    p.add_argument("--ground", metavar="M|MIN,MAX", help="ground elevation AMSL, m or ft (see plan)")
+    p.add_argument(
+        "--profile",
+        choices=sorted(PROFILES),
+        default="strict",
+        help="which zone categories are obstacles (see plan)",
+    )
+    p.add_argument(
+        "--authorised",
+        action="append",
+        default=[],
+        metavar="NAME|ID|CATEGORY",
+        help="passable zone; repeatable",
+    )
     p.add_argument("--time", metavar="ISO", help="keep zones active then (see plan)")
     p.add_argument("--restrictions", metavar="T1,T2", help="only zones of these restriction types")
     p.add_argument("--workers", type=int, default=1, help="local worker processes (1)")
@@ -304,6 +321,8 @@ def _airspace(args: argparse.Namespace) -> tuple[Airspace, str]:
         saved = f.read(len(_MAGIC)) == _MAGIC
     if saved:
         given = [f for f in ("altitude", "ground", "time", "restrictions") if getattr(args, f) is not None]
+        given += [f for f in ("authorised",) if getattr(args, f)]
+        given += [f for f in ("profile",) if getattr(args, f) != "strict"]
         if given:
             raise UsageError(
                 f"ZONES {args.zones!r} is a prepared airspace, already filtered: --{given[0]} cannot apply"
@@ -318,16 +337,21 @@ def _airspace(args: argparse.Namespace) -> tuple[Airspace, str]:
     restrictions = None if args.restrictions is None else [r for r in args.restrictions.split(",") if r]
     if restrictions == []:
         raise UsageError(f"--restrictions must name at least one type, but found {args.restrictions!r}")
+    altitude, args.altitude_ref, args.altitude = _cliopts.altitude_arg(args.altitude, args.altitude_ref)
+    ground = _cliopts.ground_arg(args.ground)
     zf = _read(args, "raise")
     _notes(zf)
+    authorised_zones(zf, args.authorised, argument="--authorised")  # unknown names: exit 2, close matches
     air = Airspace(
         zf,
         margin=args.margin,
-        altitude=_band(args.altitude, "--altitude"),
+        altitude=altitude,
         altitude_ref=args.altitude_ref,
-        ground=_band(args.ground, "--ground"),
+        ground=ground,
         when=_when(args.time),
         restrictions=restrictions,
+        profile=args.profile,
+        authorised=args.authorised,
         tile_radius=args.tile_radius * 1e3,
     )
     return air, f"{len(air.zones)} obstacles of {len(zf)} zones"

@@ -268,3 +268,25 @@ def test_a_batch_keeps_every_outcome():
         air.routes(pairs[:2], ids=["x"])
     with pytest.raises(nfz.InvalidArgumentError, match="`workers` must be a positive integer"):
         air.routes(pairs[:2], workers=0)
+
+
+def test_profiles_and_authorisations_decide_the_obstacles(shared_data):
+    zones = nfz.read_zones(shared_data / "ch_flyland2016.openair.txt", invalid="repair")
+    zurich, bern = (8.5402, 47.3782), (7.4391, 46.9488)
+    with pytest.raises(EndpointInZoneError, match="DUEBENDOR CTR"):
+        Airspace(zones, margin=150).route(zurich, bern)
+    atc = Airspace(zones, margin=150, profile="pav-atc", tiles=False)
+    assert len(atc.zones) == len(nfz.obstacles(zones, profile="pav-atc"))
+    theirs = plan_lonlat(zurich, bern, zones, margin=150, profile="pav-atc")
+    ours = atc.route(zurich, bern)
+    assert np.array_equal(ours.waypoints, theirs.waypoints)
+    nfz.check_lonlat_route(ours.waypoints, nfz.obstacles(zones, profile="pav-atc"), tolerance=0.0)
+    # an authorisation by name makes one zone passable; one the filters left out is no error
+    ctr = "BERN CTR 121.025"
+    some = Airspace(zones, margin=150, authorised=[ctr])
+    assert len(some.zones) == len(Airspace(zones, margin=150).zones) - 1
+    assert all(z.name != ctr for z in some.zones)
+    with pytest.raises(nfz.InvalidArgumentError, match="BERN CTR"):
+        Airspace(zones, margin=150, authorised=["BERN CTR 121.02"])
+    with pytest.raises(nfz.InvalidArgumentError, match="profile"):
+        Airspace(zones, margin=150, profile="jet")

@@ -176,3 +176,33 @@ def test_gpkg_output_and_a_saved_airspace(files, capsys):
     assert sum(g is not None for g in geoms) == 3
     assert main(["batch", str(saved), trips, "-o", str(tmp / "b.csv"), "--altitude", "120"]) == 2
     assert "already filtered" in capsys.readouterr().err
+
+
+def test_profile_and_authorisations_reach_the_batch(shared_data, tmp_path, capsys):
+    swiss = str(shared_data / "ch_flyland2016.openair.txt")
+    trips = tmp_path / "trips.csv"
+    trips.write_text("id,from_lon,from_lat,to_lon,to_lat\nsolothurn-bern,7.5379,47.2088,7.4391,46.9488\n")
+    strict, atc = tmp_path / "strict.csv", tmp_path / "atc.csv"
+    common = ["--invalid", "repair", "--no-progress"]
+    assert main(["batch", swiss, str(trips), "-o", str(strict), *common]) == 0
+    assert _csv(strict)["solothurn-bern"]["reason"] == "endpoint-in-zone"
+    assert main(["batch", swiss, str(trips), "-o", str(atc), "--profile", "pav-atc", *common]) == 0
+    row = _csv(atc)["solothurn-bern"]
+    assert row["status"] == "planned" and 29_000 < float(row["length_m"]) < 31_000
+    capsys.readouterr()
+    assert (
+        main(
+            [
+                "batch",
+                swiss,
+                str(trips),
+                "-o",
+                str(tmp_path / "x.csv"),
+                "--authorised",
+                "BERN CTR 12",
+                *common,
+            ]
+        )
+        == 2
+    )
+    assert "--authorised" in capsys.readouterr().err
