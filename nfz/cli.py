@@ -23,6 +23,7 @@ from typing import Any
 
 from . import _cliopts
 from ._climap import annotate_map
+from ._clitrips import restriction_notes
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
@@ -160,7 +161,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--restrictions",
         metavar="T1,T2",
-        help="only zones of these restriction types are obstacles (default: all but NO_RESTRICTION)",
+        help="only zones of these raw restriction types or categories (prohibited, danger, ...) are "
+        "obstacles (default: all but NO_RESTRICTION)",
     )
     p.add_argument(
         "--region", type=float, metavar="KM", help="radius of the planning disk, km (default: auto)"
@@ -317,18 +319,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     for text in check_coverage(
         {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
     ):
-        print(f"pavnav: warning: {text}", file=sys.stderr)
+        if not args.quiet:  # -q: errors only
+            print(f"pavnav: warning: {text}", file=sys.stderr)
     authorised_zones(zf, args.authorised, argument="--authorised")  # unknown names: exit 2, close matches
-    if restrictions is not None:
-        found = {str(z.properties.get("restriction")).upper() for z in zf}
-        missing = [r for r in restrictions if r.upper() not in found]
-        if zf.zones and len(missing) == len(restrictions):
-            raise UsageError(
-                f"--restrictions {args.restrictions!r}: no zone in the file has these types; "
-                f"its types are {sorted(found - {'NONE'})}"
-            )
-        if missing:
-            print(f"pavnav: note: no zone in the file has restriction type {missing}", file=sys.stderr)
+    notes = restriction_notes(zf.zones, restrictions, args.restrictions) if restrictions else []
+    for note in [] if args.quiet else notes:
+        print(f"pavnav: note: {note}", file=sys.stderr)
     zones = filter_zones(
         zf,
         altitude=altitude,

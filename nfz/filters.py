@@ -345,9 +345,21 @@ def applies_at_altitude(
 
 
 def has_restriction(zone: Zone, restrictions: Iterable[str], /) -> bool:
-    """Whether the zone's ``restriction`` property is one of ``restrictions`` (case-insensitive)."""
+    """Whether the zone's raw ``restriction`` property or its normalised category
+    (:func:`nfz.semantics.describe`, such as ``"controlled"``) is one of ``restrictions``
+    (case-insensitive).
+
+    Examples
+    --------
+    >>> ctr = Zone([(0, 0), (1, 0), (1, 1)], name="BERN CTR", properties={"class": "D", "restriction": "D"})
+    >>> has_restriction(ctr, ["D"]), has_restriction(ctr, ["danger"]), has_restriction(ctr, ["Controlled"])
+    (True, False, True)
+    """
+    from .semantics import describe  # semantics imports this module
+
+    wanted = {str(r).upper() for r in restrictions}
     value = zone.properties.get("restriction")
-    return value is not None and str(value).upper() in {str(r).upper() for r in restrictions}
+    return (value is not None and str(value).upper() in wanted) or describe(zone).category.upper() in wanted
 
 
 def filter_zones(
@@ -374,7 +386,9 @@ def filter_zones(
     when : aware datetime, optional
         Keep the zones active then (:func:`active_at`); ``None`` keeps every zone whatever its times.
     restrictions : iterable of str, optional
-        Keep only zones of these restriction types; ``None`` keeps every type but the excluded ones.
+        Keep only zones of these raw restriction types or normalised categories (:func:`has_restriction`,
+        such as ``["prohibited", "restricted", "danger"]``); ``None`` keeps every type but the excluded
+        ones.
     exclude_restrictions : iterable of str, default ("NO_RESTRICTION",)
         Restriction types that are not obstacles when ``restrictions`` is ``None``.
 

@@ -45,7 +45,7 @@ from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, Proj
 from .planning import plan
 from .route import Route
 from .semantics import Profile
-from .trips import LonLatWarning
+from .trips import LonLatWarning, check_swapped
 from .zones import Zone, as_zones
 
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
@@ -503,6 +503,9 @@ def plan_lonlat(
     ------
     InvalidArgumentError
         For bad endpoints, margin, planner or region.
+    OutsideCoverageError
+        If an endpoint lies outside the zones' coverage but would lie inside with latitude and longitude
+        swapped (:func:`nfz.trips.check_swapped`).
     ProjectionError
         If the region is larger than ``max_radius``.
     UnsafeRouteError
@@ -528,6 +531,8 @@ def plan_lonlat(
             max_radius=max_radius, densify=densify, max_depth=max_depth, options=options,
         )  # fmt: skip
     p0, p1 = as_lonlat(start, "start"), as_lonlat(goal, "goal")
+    zs = as_zones(to_lonlat(zones))
+    check_swapped({"start": p0, "goal": p1}, zs)
     if not (isinstance(max_radius, int | float) and max_radius > 0):  # NaN fails the comparison
         raise InvalidArgumentError(
             f"`max_radius` must be a positive number of metres, but found {max_radius!r}."
@@ -548,7 +553,6 @@ def plan_lonlat(
             f"({frame.centre[0]:.4f}, {frame.centre[1]:.4f}), more than `max_radius` "
             f"{max_radius / 1e3:.0f} km: one local metric frame would distort it too much; plan shorter legs"
         )
-    zs = as_zones(to_lonlat(zones))
     disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
     k = frame.scale_bound(radius * 1.01)
     candidates: list[tuple[Zone, BaseGeometry]] = []

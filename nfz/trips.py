@@ -39,6 +39,7 @@ __all__ = [
     "OutsideCoverageError",
     "allow_hint",
     "check_coverage",
+    "check_swapped",
     "plan_trip",
     "warn_if_lonlat",
 ]
@@ -165,7 +166,7 @@ def plan_trip(
     Parameters
     ----------
     start, goal : (lon, lat)
-    zones : iterable of Zone, in lon/lat degrees
+    zones : iterable of Zone in lon/lat degrees, or a GeoDataFrame (reprojected to EPSG:4326)
     profile : str or Profile, default "strict"
     authorised : iterable of str
         Zone names, identifiers or categories (:func:`nfz.semantics.authorised_zones`).
@@ -201,12 +202,14 @@ def plan_trip(
     >>> round(plan_trip((7.45, 46.95), (7.60, 46.95), [ctr], profile="pav-atc").geodesic_length)
     11419
     """
+    from ._geointerface import to_lonlat
     from .filters import _as_utc
     from .geo import plan_lonlat
 
     prof = get_profile(profile)
     names = [authorised] if isinstance(authorised, str) else list(authorised)
-    zs = as_zones(zones)
+    zs = as_zones(to_lonlat(zones))  # a GeoDataFrame in another CRS: reprojected first
+    check_swapped({"start": as_lonlat(start, "start"), "goal": as_lonlat(goal, "goal")}, zs)
     window: tuple[datetime, datetime] | None = None
     if departure is not None:
         departure = _as_utc(departure, "departure")
@@ -337,3 +340,40 @@ def check_coverage(
             raise OutsideCoverageError(f"{text}; pass {flag} to plan anyway")
         warnings.append(text)
     return warnings
+
+
+def check_swapped(endpoints: dict[str, Sequence[float]], zones: Sequence[Zone], /) -> None:
+    """Refuse endpoints that look like swapped latitude and longitude given ``zones``: an endpoint
+    outside the zones' coverage (their bounding box grown as in :func:`check_coverage`) whose swap lies
+    inside it.  Endpoints merely outside are accepted: a list of zones (often already filtered) says
+    nothing of where its file's data ends.
+
+    Parameters
+    ----------
+    endpoints : dict of str to (lon, lat)
+        By argument name, such as ``{"start": (lon, lat), "goal": (lon, lat)}``.
+    zones : sequence of Zone
+        In lon/lat degrees; no zones, no check.
+
+    Raises
+    ------
+    OutsideCoverageError
+        Naming the endpoint, the coverage and the swapped point.
+
+    Time complexity: O(v) for v zone vertices.
+
+    Examples
+    --------
+    >>> box = Zone([(-0.6, 51.3), (0.2, 51.3), (0.2, 51.6)], name="London")
+    >>> check_swapped({"start": (-0.51, 51.434)}, [box])
+    >>> check_swapped({"start": (51.434, -0.51)}, [box])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    nfz.errors.OutsideCoverageError: `start` (51.434, -0.51) looks like LAT,LON: ...
+    """
+    import shapely
+
+    if not zones:
+        return
+    bounds = tuple(float(b) for b in shapely.total_bounds([z.geometry for z in zones]))
+    check_coverage(endpoints, bounds, allow_outside=True)  # type: ignore[arg-type]

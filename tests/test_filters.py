@@ -209,3 +209,19 @@ def test_active_during_matches_sampling_every_boundary_step(days, lo, hi, period
     t0, t1 = t + flight[0] * q, t + (flight[0] + flight[1]) * q
     oracle = any(active_at(z, t0 + k * q) for k in range(flight[1] + 1))
     assert active_during(z, t0, t1) == oracle
+
+
+def test_restrictions_accept_categories_as_well_as_raw_codes():
+    """OpenAir ``D`` (class D, a CTR) and the UK file's ``D`` (danger) share a raw code: the category
+    tells them apart, so ``restrictions=["danger"]`` no longer keeps the control zone."""
+    ctr = Zone(TRI, name="BERN CTR", properties={"class": "D", "restriction": "D"})
+    danger = Zone(TRI, name="D133A", properties={"class": "Danger", "type": "D", "restriction": "D"})
+    info = Zone(TRI, name="open", properties={"restriction": "NO_RESTRICTION"})
+    names = lambda zs: [z.name for z in zs]  # noqa: E731
+    assert names(filter_zones([ctr, danger, info], restrictions=["D"])) == ["BERN CTR", "D133A"]
+    assert names(filter_zones([ctr, danger, info], restrictions=["danger"])) == ["D133A"]
+    assert names(filter_zones([ctr, danger, info], restrictions=["Controlled", "information"])) == [
+        "BERN CTR",
+        "open",
+    ]
+    assert names(filter_zones([ctr, danger, info], exclude_restrictions=["controlled"])) == ["D133A", "open"]

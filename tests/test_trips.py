@@ -365,3 +365,48 @@ def test_readme_zurich_to_bern_command_runs(shared_data, capsys):
     argv = [str(shared_data / Path(a).name) if a.endswith(".openair.txt") else a for a in argv]
     code, out, err = run(capsys, *argv)
     assert code == 0 and "--profile" in argv and "km" in out, err
+
+
+def test_cli_restrictions_by_category(shared_data, capsys):
+    """`--restrictions P,R,D` on the Swiss file keeps the class D control zones (raw code D), and says
+    so; the categories select by meaning: Zurich to Bern then plans, clear of every kept zone."""
+    base = ["plan", str(shared_data / CH), "--invalid", "repair", "--from", "8.5402,47.3782"]
+    base += ["--to", "7.4391,46.9488"]
+    code, out, err = run(capsys, *base, "--restrictions", "P,R,D")
+    assert code == 2 and "zone 'DUEBENDOR CTR 118.975' (controlled: class D CTR)" in err
+    assert (
+        "--restrictions 'D' selects the zones whose raw code is D, here of categories ['controlled']" in err
+    )
+    code, out, err = run(capsys, *base, "--restrictions", "prohibited,restricted,danger")
+    assert code == 0 and "km" in out and "--restrictions" not in err, err
+    kept = nfz.filter_zones(_zones(CH), restrictions=["prohibited", "restricted", "danger"])
+    assert {nfz.semantics.describe(z).category for z in kept} == {"prohibited", "restricted", "danger"}
+    route = nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], kept, margin=150)
+    assert f"{route.length / 1e3:.2f} km" in out
+    assert_clear(route, kept, 150.0)
+    code, _, err = run(capsys, *base, "--restrictions", "forbidden")
+    assert code == 2 and "its categories ['prohibited', 'restricted', 'danger'," in err
+
+
+def test_api_swapped_coordinates_are_refused():
+    """nfz.plan_lonlat (with or without a profile) refuses lat,lon endpoints whose swap lies among the
+    zones: the issue's London case planned 66 km in the Indian Ocean through the API."""
+    zones = _zones(LDN)
+    for extra in ({}, {"profile": "drone-open"}, {"authorised": ["danger"]}):
+        with pytest.raises(OutsideCoverageError, match=r"`start` \(51.434, -0.51\) looks like LAT,LON"):
+            nfz.plan_lonlat((51.434, -0.51), (51.536, 0.081), zones, margin=150, **extra)
+    far = nfz.plan_lonlat((11.576, 48.137), (11.6, 48.2), zones, margin=150)  # outside, not swapped: plans
+    assert len(far.turns) == 2  # nothing in the way
+
+
+def test_geodataframe_in_another_crs_with_a_profile_is_reprojected():
+    """A GeoDataFrame in British National Grid with `profile=`: the zones were read in metres as
+    degrees, so the route flew straight through London's zones (42.59 km instead of 44.53 km)."""
+    gpd = pytest.importorskip("geopandas", reason="the optional `gis` extra is not installed")
+    zones = _zones(LDN)
+    frame = gpd.GeoDataFrame.from_features(zones, crs="EPSG:4326").to_crs("EPSG:27700")
+    start, goal = CITY["Staines"], CITY["Barking"]
+    plain = nfz.plan_lonlat(start, goal, zones, margin=150, profile="drone-open")
+    route = nfz.plan_lonlat(start, goal, frame, margin=150, profile="drone-open")
+    assert route.length == pytest.approx(plain.length, rel=1e-6) and route.info["obstacles"] == 39
+    assert_clear(route, tuple(zones), 150.0)
