@@ -371,7 +371,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "from": list(start),
             "to": list(goal),
             "zones_file": str(args.zones),
-            "obstacles": len(zones),
+            "obstacles": route.info["obstacles"],  # after the profile and the flight window
             "obstacles_near": len(route.zones),
             "altitude_m": altitude,
             "altitude_ref": args.altitude_ref if altitude is not None else None,

@@ -24,6 +24,7 @@ from datetime import datetime, timedelta
 from typing import TYPE_CHECKING, Any
 
 from pyproj import Geod
+from shapely.geometry import LineString
 
 from ._checks import as_lonlat
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, OutsideCoverageError
@@ -181,7 +182,10 @@ def plan_trip(
     -------
     GeoRoute
         Its ``info`` adds ``profile``, ``authorised`` (the names given), ``obstacles`` (how many zones
-        were), and with a departure ``window`` (departure, arrival) and ``window_rounds``.
+        were), ``crossed`` ((zone, why) pairs: the zones that were not obstacles and that the route
+        meets, such as the control zones a ``pav-atc`` flight crosses, with ``"profile"``,
+        ``"authorised"`` or ``"inactive"``), and with a departure ``window`` (departure,
+        arrival) and ``window_rounds``.
 
     Raises
     ------
@@ -238,11 +242,43 @@ def plan_trip(
         "profile": prof.name,
         "authorised": tuple(names),
         "obstacles": len(obs),
+        "crossed": _crossed(route, zs, obs, prof, names),
     }
     if window is not None:
         info["window"] = (window[0], window[0] + timedelta(seconds=route.geodesic_length / speed))
         info["window_rounds"] = rounds
     return dataclasses.replace(route, info=info)
+
+
+def _crossed(
+    route: GeoRoute, zones: Sequence[Zone], obstacles: Sequence[Zone], profile: Profile, names: Sequence[str]
+) -> tuple[tuple[Zone, str], ...]:
+    """The zones given that are not obstacles and that the route's densified lon/lat line meets, each
+    with why it is passable: ``"authorised"``, ``"profile"`` (not an obstacle under it) or
+    ``"inactive"`` (outside its times for the whole window).  For the record, not a safety check: the
+    line's 1 km chords may stray by metres from the route near a zone's boundary."""
+    import numpy as np
+    import shapely
+
+    from .semantics import authorised_zones
+
+    kept = {id(z) for z in obstacles}
+    others = [(i, z) for i, z in enumerate(zones) if id(z) not in kept]
+    if not others:
+        return ()
+    hit = shapely.intersects(LineString(route.waypoints), [z.geometry for _, z in others])
+    passable = authorised_zones(zones, names)
+    out = []
+    for i, z in (others[k] for k in np.flatnonzero(hit)):
+        why = (
+            "authorised"
+            if i in passable
+            else "profile"
+            if not profile.is_obstacle(describe(z))
+            else "inactive"
+        )
+        out.append((z, why))
+    return tuple(out)
 
 
 def _explained(

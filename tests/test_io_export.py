@@ -153,3 +153,41 @@ def test_bad_format_or_suffix_raises(route, tmp_path):
     with pytest.raises(ValueError, match=r"`path` must end in one of .*'.gpx'.* but found '.*r.txt'"):
         write_route(route, tmp_path / "r.txt")
     assert not (tmp_path / "r.txt").exists()
+
+
+def test_trip_profile_authorisations_and_crossed_zones_are_recorded_in_every_format():
+    """A trip under a profile records its profile, authorisations, obstacle count and the zones it
+    crosses (with category and why passable) in GeoJSON properties, the GPX <desc> and the KML
+    <description>; a route planned without a profile records none of it."""
+    ctr = Zone(
+        [(6.55, 46.45), (6.65, 46.45), (6.65, 46.55), (6.55, 46.55)],
+        name="TEST CTR",
+        properties={"class": "D"},
+    )
+    danger = Zone(
+        [(6.58, 46.49), (6.59, 46.49), (6.59, 46.50)], name="D1", properties={"class": "Danger", "type": "D"}
+    )
+    far = Zone([(7.0, 46.0), (7.1, 46.0), (7.1, 46.1)], name="FAR", properties={"type": "R"})
+    trip = plan_lonlat(
+        (6.5, 46.5), (6.7, 46.5), [ctr, danger, far], margin=100, profile="pav-atc", authorised=["FAR"]
+    )
+    props = route_to_geojson(trip)["properties"]
+    assert props["profile"] == "pav-atc" and props["authorised"] == ["FAR"] and props["obstacles"] == 1
+    assert props["crossed"] == [
+        {
+            "name": "TEST CTR",
+            "category": "controlled",
+            "airspace_class": "D",
+            "kind": "CTR",
+            "passable": "profile",
+        }
+    ]  # FAR is authorised but not on the way; D1 is an obstacle, and avoided
+    assert shapely.geometry.shape(trip).intersects(ctr.geometry)
+    assert not shapely.geometry.shape(trip).intersects(danger.geometry)
+    desc = ET.fromstring(route_to_gpx(trip)).find(f"{GPX}metadata/{GPX}desc").text
+    assert "profile pav-atc, authorised FAR, crosses TEST CTR (controlled, profile)" in desc
+    kml = ET.fromstring(route_to_kml(trip)).find(f".//{KML}description").text
+    assert kml == desc
+    assert trip.__geo_interface__["properties"]["crossed"][0]["name"] == "TEST CTR"
+    plain = plan_lonlat((6.5, 46.5), (6.7, 46.5), [danger], margin=100)
+    assert "profile" not in route_to_geojson(plain)["properties"] and "profile" not in route_to_gpx(plain)

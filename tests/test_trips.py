@@ -410,3 +410,29 @@ def test_geodataframe_in_another_crs_with_a_profile_is_reprojected():
     route = nfz.plan_lonlat(start, goal, frame, margin=150, profile="drone-open")
     assert route.length == pytest.approx(plain.length, rel=1e-6) and route.info["obstacles"] == 39
     assert_clear(route, tuple(zones), 150.0)
+
+
+def test_cli_written_obstacles_are_those_planned_around(shared_data, tmp_path, capsys):
+    """With --time the GeoJSON said 9 obstacles (the zones before the flight window) while the summary
+    said 8; both are now the zones the route was planned around, and the zones crossed are recorded."""
+    out_path = tmp_path / "r.geojson"
+    code, out, err = run(
+        capsys, "plan", str(shared_data / ED), "--from", "6.8430,46.4628", "--to", "6.6323,46.5197",
+        "--profile", "drone-open", "--time", "2023-01-09T10:00Z", "-o", str(out_path),
+    )  # fmt: skip
+    assert code == 0, err
+    props = json.loads(out_path.read_text())["properties"]
+    zones = _zones(ED)
+    window = tuple(datetime.fromisoformat(t) for t in props["window"])
+    expected = nfz.obstacles(zones, profile="drone-open", window=window)
+    assert props["obstacles"] == len(expected) and f" {len(expected)} obstacles of 10 zones" in out
+    assert len(expected) < len(nfz.obstacles(zones, profile="drone-open"))  # the window matters here
+    assert props["profile"] == "drone-open" and props["time"] == "2023-01-09T10:00:00+00:00"
+
+
+def test_cli_quiet_silences_the_outside_coverage_warning(shared_data, capsys):
+    code, out, err = run(
+        capsys, "plan", str(shared_data / CH), "--invalid", "repair", "--from", "11.576,48.137",
+        "--to", "10.898,48.371", "--allow-outside", "-q",
+    )  # fmt: skip
+    assert code == 0 and out == "" and err == ""

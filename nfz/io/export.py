@@ -34,6 +34,7 @@ __all__ = [
     "export_format",
     "route_to_gpx",
     "route_to_kml",
+    "trip_record",
     "write_route",
 ]
 
@@ -114,6 +115,55 @@ def rounded(xy: NDArray[np.float64], precision: int | None) -> list[list[float]]
     return [[float(v) for v in row] for row in rows]
 
 
+def trip_record(route: GeoRoute, /) -> dict[str, Any]:
+    """What a trip planned under a profile (:func:`nfz.trips.plan_trip`) records beside the route:
+    ``profile``, ``authorised``, ``obstacles`` (how many zones were), ``crossed`` (the zones met that
+    were not obstacles: name, category, airspace_class, kind, and why passable: ``profile``,
+    ``authorised`` or ``inactive``) and ``window`` (departure, arrival in ISO
+    8601) when planned with one; empty for a route planned without a profile."""
+    from ..semantics import describe
+
+    info = route.info
+    if "profile" not in info:
+        return {}
+    out: dict[str, Any] = {
+        "profile": info["profile"],
+        "authorised": list(info.get("authorised", ())),
+        "obstacles": info.get("obstacles"),
+    }
+    if "crossed" in info:
+        out["crossed"] = [
+            {
+                "name": z.name,
+                "category": sem.category,
+                "airspace_class": sem.airspace_class,
+                "kind": sem.kind,
+                "passable": why,
+            }
+            for z, why, sem in ((z, why, describe(z)) for z, why in info["crossed"])
+        ]
+    if "window" in info:
+        out["window"] = [t.isoformat() for t in info["window"]]
+    return out
+
+
+def _description(route: GeoRoute, alt: float | None, altitude_ref: str) -> str:
+    """The GPX ``<desc>`` and KML ``<description>``: planner, length, margin, altitude, profile,
+    authorisations and the zones crossed under them."""
+    text = f"{route.planner}, {route.length:.0f} m, margin {route.margin:g} m"
+    text += "" if alt is None else f", altitude {alt:g} m {altitude_ref}"
+    record = trip_record(route)
+    if record:
+        text += f", profile {record['profile']}"
+        text += f", authorised {'; '.join(record['authorised'])}" if record["authorised"] else ""
+        crossed = [
+            f"{c['name'] or '?'} ({c['category']}, {c['passable']})" for c in record.get("crossed", [])
+        ]
+        text += f", crosses {'; '.join(crossed)}" if crossed else ""
+        text += f", window {record['window'][0]} .. {record['window'][1]}" if "window" in record else ""
+    return text
+
+
 def _number(value: float, precision: int | None) -> str:
     return repr(float(value)) if precision is None else f"{value:.{precision}f}"
 
@@ -162,9 +212,7 @@ def route_to_gpx(
         For a bad ``geometry``, ``altitude``, ``altitude_ref`` or ``precision``.
     """
     alt, precision = check_options(geometry, altitude, altitude_ref, precision)
-    desc = f"{route.planner}, {route.length:.0f} m, margin {route.margin:g} m" + (
-        "" if alt is None else f", altitude {alt:g} m {altitude_ref}"
-    )
+    desc = _description(route, alt, altitude_ref)
     parts = [
         '<?xml version="1.0" encoding="UTF-8"?>',
         '<gpx version="1.1" creator="pavnav" xmlns="http://www.topografix.com/GPX/1/1">',
@@ -222,7 +270,7 @@ def route_to_kml(
         f"<Document><name>{escape(name)}</name>",
     ]
     if geometry in ("line", "both"):
-        desc = f"{route.planner}, {route.length:.0f} m, margin {route.margin:g} m"
+        desc = _description(route, alt, altitude_ref)
         parts.append(
             f" <Placemark><name>{escape(name)}</name><description>{escape(desc)}</description>"
             f"<LineString><tessellate>1</tessellate><altitudeMode>{mode}</altitudeMode>"

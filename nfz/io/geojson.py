@@ -257,8 +257,9 @@ def route_to_geojson(
     route : GeoRoute
     properties : mapping, optional
         Added to the route's properties: ``length_m`` (in the local metric frame), ``geodesic_length_m``
-        (on WGS84), ``planner``, ``margin_m``, ``waypoints`` (the planner's turns, with the endpoints)
-        and ``points`` (after densifying).
+        (on WGS84), ``planner``, ``margin_m``, ``waypoints`` (the planner's turns, with the endpoints),
+        ``points`` (after densifying) and, for a trip planned under a profile, ``profile``,
+        ``authorised``, ``obstacles``, ``crossed`` and ``window`` (:func:`nfz.io.export.trip_record`).
     geometry : {"line", "turns", "both"}, default "line"
         ``"line"``: one Feature, a LineString of the densified route (:attr:`GeoRoute.waypoints`);
         ``"turns"``: one Feature, a LineString of the turn points only (:attr:`GeoRoute.turns`; the legs
@@ -277,7 +278,7 @@ def route_to_geojson(
     InvalidArgumentError
         For a bad ``geometry``, ``altitude``, ``altitude_ref`` or ``precision``.
     """
-    from .export import check_options, rounded
+    from .export import check_options, rounded, trip_record
 
     alt, precision = check_options(geometry, altitude, altitude_ref, precision)
     props = {
@@ -288,6 +289,7 @@ def route_to_geojson(
         "waypoints": len(route.metric.waypoints),
         "points": len(route.waypoints),
         **({} if alt is None else {"altitude_m": alt, "altitude_ref": altitude_ref}),
+        **trip_record(route),  # profile, authorised, obstacles, crossed, window (planned with a profile)
         **_json_value(dict(properties or {})),
     }
 
