@@ -1,7 +1,8 @@
-"""The command line's checks of ``--restrictions`` (private to :mod:`nfz.cli`): raw restriction codes
-and the normalised categories of :mod:`nfz.semantics` are both accepted, and a raw code that names
-something else in this file than the category of the same letter (OpenAir ``D``, airspace class D, is
-``controlled``, not ``danger``) is pointed out.
+"""The command line's checks of ``--restrictions`` and the map's obstacles (private to :mod:`nfz.cli`):
+raw restriction codes and the normalised categories of :mod:`nfz.semantics` are both accepted, and a
+raw code that names something else in this file than the category of the same letter (OpenAir ``D``,
+airspace class D, is ``controlled``, not ``danger``) is pointed out; :func:`passable_zones` tells the
+``--plot`` map which zones the route was allowed to cross.
 
 Errors are :class:`~nfz.InvalidArgumentError` naming the flag and the value (exit status 2).
 """
@@ -9,12 +10,13 @@ Errors are :class:`~nfz.InvalidArgumentError` naming the flag and the value (exi
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 from .errors import InvalidArgumentError
-from .semantics import CATEGORIES, describe
+from .semantics import CATEGORIES, describe, obstacles
 from .zones import Zone
 
-__all__ = ["restriction_notes"]
+__all__ = ["passable_zones", "restriction_notes"]
 
 #: The category a one-letter raw code is usually read as (ICAO P, R, D areas).
 _LETTERS = {"P": "prohibited", "R": "restricted", "D": "danger"}
@@ -60,3 +62,17 @@ def restriction_notes(zones: Sequence[Zone], restrictions: Sequence[str], text: 
                 f"{sorted(found)}; to select {meant} zones by meaning, name the category {meant!r}"
             )
     return notes
+
+
+def passable_zones(route: Any, zones: Sequence[Zone], /) -> set[int]:
+    """The ``id`` of every zone in ``zones`` that was not an obstacle for ``route`` (a
+    :class:`~nfz.GeoRoute` of :func:`nfz.trips.plan_trip`): passable under its profile, authorised, or
+    inactive for its whole flight window; empty for a route planned without a profile."""
+    info = route.info
+    if "profile" not in info:
+        return set()
+    kept = obstacles(
+        zones, profile=info["profile"], authorised=info["authorised"], window=info.get("obstacle_window")
+    )
+    ids = {id(z) for z in kept}
+    return {id(z) for z in zones if id(z) not in ids}

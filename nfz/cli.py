@@ -23,7 +23,7 @@ from typing import Any
 
 from . import _cliopts
 from ._climap import annotate_map
-from ._clitrips import restriction_notes
+from ._clitrips import passable_zones, restriction_notes
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
@@ -259,11 +259,16 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     height = min(9.0, max(4.0, 8.0 * (by1 - by0) * aspect / (bx1 - bx0) + 1.3))
     fig, ax = plt.subplots(figsize=(9, height), dpi=110)
     lon0 = float(route.frame.centre[0])
+    passable = passable_zones(route, zones)  # crossable under the profile, authorised or inactive
+    grey = {"facecolor": "none", "edgecolor": "#7f7f7f", "lw": 0.6, "ls": ":"}
     for z in zones:
         for part in getattr(z.geometry, "geoms", [z.geometry]):
             xy = shapely.get_coordinates(part.exterior)
             xy[:, 0] = lon0 + (xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0  # beside the (unwrapped) route
-            ax.fill(xy[:, 0], xy[:, 1], facecolor="#d62728", alpha=0.25, edgecolor="#a01010", lw=0.7)
+            red = {"facecolor": "#d62728", "alpha": 0.25, "edgecolor": "#a01010", "lw": 0.7}
+            ax.fill(xy[:, 0], xy[:, 1], **(grey if id(z) in passable else red))
+    if passable:
+        ax.fill([], [], **grey, label=f"not obstacles ({route.info['profile']}, authorised, inactive)")
     ax.plot(w[[0, -1], 0], w[[0, -1], 1], ls="--", color="#777777", lw=1.0, label="straight line")
     ax.plot(w[:, 0], w[:, 1], color="#1f3fbf", lw=2.0, label=f"{route.planner}: {route.length / 1e3:.2f} km")
     ax.plot(*w[0], "o", color="#2ca02c", ms=8, label="start")

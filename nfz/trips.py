@@ -247,6 +247,7 @@ def plan_trip(
     if window is not None:
         info["window"] = (window[0], window[0] + timedelta(seconds=route.geodesic_length / speed))
         info["window_rounds"] = rounds
+        info["obstacle_window"] = window  # the window the obstacles were chosen for (contains `window`)
     return dataclasses.replace(route, info=info)
 
 

@@ -436,3 +436,23 @@ def test_cli_quiet_silences_the_outside_coverage_warning(shared_data, capsys):
         "--to", "10.898,48.371", "--allow-outside", "-q",
     )  # fmt: skip
     assert code == 0 and out == "" and err == ""
+
+
+def test_plot_draws_only_the_obstacles_as_walls(shared_data, tmp_path, capsys):
+    """The --plot map filled every zone red, so a pav-atc route seemed to fly through the control zones
+    it may cross; those are now outlines (the passable set: every controlled zone, no obstacle)."""
+    from nfz._clitrips import passable_zones
+
+    zones = _zones(CH)
+    route = nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], zones, margin=150, profile="pav-atc")
+    passable = passable_zones(route, list(zones))
+    controlled = {id(z) for z in zones if nfz.semantics.describe(z).category == "controlled"}
+    assert passable == controlled and len(passable) == len(zones) - route.info["obstacles"]
+    assert not passable & {id(z) for z in route.zones}
+    assert passable_zones(nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], [], margin=150), list(zones)) == set()
+    png = tmp_path / "map.png"
+    code, out, err = run(
+        capsys, "plan", str(shared_data / CH), "--invalid", "repair", "--profile", "pav-atc", "-q",
+        "--from", "8.5402,47.3782", "--to", "7.4391,46.9488", "--plot", str(png),
+    )  # fmt: skip
+    assert code == 0 and out == "" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", err
