@@ -153,7 +153,8 @@ def altitude_arg(
     Raises
     ------
     InvalidArgumentError
-        For a malformed height, an unknown unit, references that disagree, or LOW above HIGH.
+        For a malformed height, an unknown unit, references that disagree, a negative AGL height, or
+        LOW above HIGH.
     """
     if text is None:
         return None, ref or "AGL", None
@@ -170,6 +171,10 @@ def altitude_arg(
         )
     resolved = named.pop() if named else (ref or "AGL")
     values = [v for v, _ in parts]
+    if resolved == "AGL" and min(values) < 0:
+        raise InvalidArgumentError(
+            f"--altitude must be at or above the ground when AGL (non-negative), but found {text!r}."
+        )
     if len(values) == 2 and values[1] < values[0]:
         raise InvalidArgumentError(f"--altitude must be LOW,HIGH with LOW <= HIGH, but found {text!r}.")
     band = values[0] if len(values) == 1 else (values[0], values[1])

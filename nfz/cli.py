@@ -315,7 +315,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             )
     if args.planner.startswith("ompl-") and args.time_limit is not None and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
-    if args.time is not None and not (math.isfinite(args.speed) and args.speed > 0):
+    if not (math.isfinite(args.speed) and args.speed > 0):  # checked with or without --time
         raise UsageError(f"--speed must be a positive number of m/s, but found {args.speed!r}")
     t0 = time.perf_counter()
     zf = _read(args, "raise")

@@ -45,7 +45,7 @@ from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, Proj
 from .planning import plan
 from .route import Route
 from .semantics import Profile
-from .trips import LonLatWarning, check_swapped
+from .trips import LonLatWarning, _check_speed, check_swapped
 from .zones import Zone, as_zones
 
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
@@ -522,6 +522,8 @@ def plan_lonlat(
     >>> round(r.geodesic_length) > 3100, r.planner
     (True, 'visibility')
     """
+    if speed is not None:  # a bad speed is refused even when nothing uses it
+        _check_speed(speed)
     if profile is not None or authorised or departure is not None:  # the semantics: see nfz.trips
         from .trips import DEFAULT_SPEED, plan_trip
 

@@ -215,9 +215,9 @@ def plan_trip(
     zs = as_zones(to_lonlat(zones))  # a GeoDataFrame in another CRS: reprojected first
     check_swapped({"start": as_lonlat(start, "start"), "goal": as_lonlat(goal, "goal")}, zs)
     window: tuple[datetime, datetime] | None = None
+    speed = _check_speed(speed)  # with or without a departure: a bad value is never ignored
     if departure is not None:
         departure = _as_utc(departure, "departure")
-        speed = _check_speed(speed)
         p, q = as_lonlat(start, "start"), as_lonlat(goal, "goal")
         straight = float(_GEOD.inv(p[0], p[1], q[0], q[1])[2])
         window = (departure, departure + timedelta(seconds=straight / speed))

@@ -189,6 +189,9 @@ def test_altitude_units(small_map, tmp_path, capsys, value, extra, metres, ref, 
         (["--ground", "FL10"], r"--ground must be a height such as 420, 420m or 1380ft, but found 'FL10'"),
         (["--ground", "400m AGL"], r"--ground must be metres AMSL"),
         (["--altitude", "nan"], r"--altitude must be a height"),
+        # below the ground was accepted (every AGL zone floor then lay above the flight)
+        (["--altitude", "-5"], r"--altitude must be at or above the ground when AGL .*, but found '-5'"),
+        (["--altitude", "-10ft,100"], r"--altitude must be at or above the ground when AGL"),
     ],
 )
 def test_bad_altitudes_are_usage_errors(small_map, capsys, argv, message):

@@ -456,3 +456,25 @@ def test_plot_draws_only_the_obstacles_as_walls(shared_data, tmp_path, capsys):
         "--from", "8.5402,47.3782", "--to", "7.4391,46.9488", "--plot", str(png),
     )  # fmt: skip
     assert code == 0 and out == "" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", err
+
+
+def test_a_bad_speed_is_refused_even_without_a_departure(shared_data, capsys):
+    """`--speed nan` (or speed=-1 in the API) without a departure was silently ignored."""
+    box = [Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52)])]
+    for speed in (-1.0, float("nan"), 0):
+        with pytest.raises(InvalidArgumentError, match=r"`speed` must be a positive number of m/s"):
+            nfz.plan_lonlat((6.5, 46.5), (6.7, 46.5), box, speed=speed)
+        with pytest.raises(InvalidArgumentError, match=r"`speed` must be a positive number of m/s"):
+            nfz.plan_lonlat((6.5, 46.5), (6.7, 46.5), box, profile="strict", speed=speed)
+    code, out, err = run(
+        capsys,
+        "plan",
+        str(shared_data / LDN),
+        "--from",
+        "-0.51,51.434",
+        "--to",
+        "0.081,51.536",
+        "--speed",
+        "nan",
+    )
+    assert code == 2 and out == "" and "--speed must be a positive number of m/s, but found nan" in err
