@@ -430,7 +430,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return view(args)
         return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
     except NoPathError as err:
-        print(f"pavnav: no route: {err}", file=sys.stderr)
+        hint = ""
+        if getattr(args, "altitude", "") is None:  # every zone was a wall at any height
+            hint = "; --altitude (with --ground) leaves out the zones above or below the flight"
+        print(f"pavnav: no route: {err}{hint}", file=sys.stderr)
         return 1
     except UnsafeRouteError as err:  # a defect caught by the second line of defence: nothing is written
         print(f"pavnav: error: no safe route: {err}", file=sys.stderr)

@@ -626,8 +626,11 @@ def plan_lonlat(
                 f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
             ) from err
         except NoPathError as err:
+            text = str(err)  # the planner's points are in the local frame's metres: shown in lon/lat
+            for key, planar, point in (("goal", g, p1), ("start", s, p0)):
+                text = text.replace(f"{key} {tuple(planar.tolist())}", f"`{key}` {tuple(point.tolist())}")
             raise NoPathError(
-                f"no route inside {what} with margin {margin:g} m ({len(projected)} zones): {err}",
+                f"no route inside {what} with margin {margin:g} m ({len(projected)} zones): {text}",
                 route=err.route,
                 zones=err.zones,
             ) from err

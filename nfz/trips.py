@@ -229,6 +229,13 @@ def plan_trip(
             route = plan_lonlat(start, goal, obs, **options)
         except EndpointInZoneError as err:
             raise _explained(err, prof, obs, (start, goal), float(options.get("margin", 0.0))) from err
+        except NoPathError as err:  # which obstacles were walls: the profile's, at every altitude given
+            raise NoPathError(
+                f"{str(err).rstrip('.')}; under profile {prof.name!r} {len(obs)} of {len(zs)} zones are "
+                "obstacles (a zone counts at every altitude unless the zones were filtered by altitude)",
+                route=err.route,
+                zones=err.zones,
+            ) from err
         if window is None:
             break
         arrival = window[0] + timedelta(seconds=route.geodesic_length / speed)

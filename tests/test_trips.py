@@ -478,3 +478,23 @@ def test_a_bad_speed_is_refused_even_without_a_departure(shared_data, capsys):
         "nan",
     )
     assert code == 2 and out == "" and "--speed must be a positive number of m/s, but found nan" in err
+
+
+def test_no_route_is_told_in_lonlat_with_the_profile(shared_data, capsys):
+    """Zurich to Bern as an open-category drone with the control zones authorised but no --altitude:
+    the TMAs wall it off.  The message showed the local frame's metres ("goal (-41743.50..., ...)");
+    it now shows the endpoints as given, the profile's obstacle count and the --altitude hint."""
+    ctrs = ["DUEBENDOR CTR 118.975", "ZURICH 1 CTR 118.1", "BERN CTR 121.025", "ZURICH 4C TMA 118.1"]
+    ctrs.append("BERN 1 TMA 121.025")
+    with pytest.raises(nfz.NoPathError) as info:
+        nfz.plan_lonlat(
+            CITY["Zurich"], CITY["Bern"], _zones(CH), margin=150, profile="drone-open", authorised=ctrs
+        )
+    text = str(info.value)
+    assert "`goal` (7.4391, 46.9488) is not reachable from `start` (8.5402, 47.3782)" in text
+    assert "under profile 'drone-open' 300 of 315 zones are obstacles" in text
+    argv = ["plan", str(shared_data / CH), "--invalid", "repair", "-q", "--profile", "drone-open"]
+    argv += ["--from", "8.5402,47.3782", "--to", "7.4391,46.9488", *(f"--authorised={c}" for c in ctrs)]
+    code, out, err = run(capsys, *argv)
+    assert code == 1 and out == "" and "(7.4391, 46.9488) is not reachable" in err
+    assert err.rstrip().endswith("--altitude (with --ground) leaves out the zones above or below the flight")
