@@ -13,10 +13,10 @@ from collections.abc import Sequence
 from typing import Any
 
 from .errors import InvalidArgumentError
-from .semantics import CATEGORIES, describe, obstacles
+from .semantics import CATEGORIES, authorised_zones, describe, obstacles
 from .zones import Zone
 
-__all__ = ["passable_zones", "restriction_notes"]
+__all__ = ["authorised_among", "passable_zones", "restriction_notes"]
 
 #: The category a one-letter raw code is usually read as (ICAO P, R, D areas).
 _LETTERS = {"P": "prohibited", "R": "restricted", "D": "danger"}
@@ -76,3 +76,17 @@ def passable_zones(route: Any, zones: Sequence[Zone], /) -> set[int]:
     )
     ids = {id(z) for z in kept}
     return {id(z) for z in zones if id(z) not in ids}
+
+
+def authorised_among(zones: Sequence[Zone], names: Sequence[str], /) -> list[str]:
+    """The ``--authorised`` names that match a zone of ``zones``: the command line checks every name
+    against the whole file first, then ``--altitude``, ``--time`` or ``--restrictions`` may leave a
+    named zone out, and an authorisation for a zone that is not there is no error."""
+    keep = []
+    for name in names:
+        try:
+            authorised_zones(zones, [name])
+        except InvalidArgumentError:
+            continue
+        keep.append(name)
+    return keep

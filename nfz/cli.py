@@ -23,7 +23,7 @@ from typing import Any
 
 from . import _cliopts
 from ._climap import annotate_map
-from ._clitrips import passable_zones, restriction_notes
+from ._clitrips import authorised_among, passable_zones, restriction_notes
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
@@ -348,7 +348,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             region=None if args.region is None else args.region * 1e3,
             options=options,
             profile=args.profile,
-            authorised=args.authorised,
+            authorised=authorised_among(zones, args.authorised),  # checked against the whole file above
             departure=when,
             speed=args.speed,
         )

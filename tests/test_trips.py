@@ -498,3 +498,24 @@ def test_no_route_is_told_in_lonlat_with_the_profile(shared_data, capsys):
     code, out, err = run(capsys, *argv)
     assert code == 1 and out == "" and "(7.4391, 46.9488) is not reachable" in err
     assert err.rstrip().endswith("--altitude (with --ground) leaves out the zones above or below the flight")
+
+
+def test_cli_authorisation_of_a_zone_left_out_by_altitude_is_no_error(shared_data, tmp_path, capsys):
+    """'BALE PART L CTR 118.3' is in the file but above a 120 m flight over 370-1700 m ground: the
+    command said it "matches no zone" (exit 2, with the API's `authorised`); it is now simply not needed.
+    A mistyped name is still refused against the whole file."""
+    assert any(z.name == "BALE PART L CTR 118.3" for z in _zones(CH))
+    base = ["plan", str(shared_data / CH), "--invalid", "repair", "-q", "--from", "6.9106,46.4312"]
+    base += ["--to", "6.2300,46.6100", "--altitude", "120", "--ground", "370,1700"]
+    out_path = tmp_path / "r.geojson"
+    code, _, err = run(capsys, *base, "--authorised", "BALE PART L CTR 118.3", "-o", str(out_path))
+    assert code == 0, err
+    props = json.loads(out_path.read_text())["properties"]
+    assert props["authorised"] == ["BALE PART L CTR 118.3"]  # as given
+    route = nfz.plan_lonlat(
+        (6.9106, 46.4312), (6.23, 46.61), nfz.filter_zones(_zones(CH), altitude=120, ground=(370, 1700)),
+        margin=150,
+    )  # fmt: skip
+    assert props["length_m"] == pytest.approx(route.length, abs=1e-3)  # the same trip
+    code, _, err = run(capsys, *base, "--authorised", "BALE PART L CTR 118")
+    assert code == 2 and "--authorised 'BALE PART L CTR 118' matches no zone" in err
