@@ -45,7 +45,7 @@ from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, Proj
 from .planning import plan
 from .route import Route
 from .semantics import Profile
-from .trips import LonLatWarning, _check_speed, check_swapped
+from .trips import LonLatWarning, _check_speed, check_swapped, warn_if_outside
 from .zones import Zone, as_zones
 
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
@@ -506,6 +506,11 @@ def plan_lonlat(
     OutsideCoverageError
         If an endpoint lies outside the zones' coverage but would lie inside with latitude and longitude
         swapped (:func:`nfz.trips.check_swapped`).
+
+    Warns
+    -----
+    OutsideCoverageWarning
+        When ``zones`` is a :class:`nfz.io.ZoneFile` and an endpoint lies outside its coverage.
     ProjectionError
         If the region is larger than ``max_radius``.
     UnsafeRouteError
@@ -535,6 +540,7 @@ def plan_lonlat(
     p0, p1 = as_lonlat(start, "start"), as_lonlat(goal, "goal")
     zs = as_zones(to_lonlat(zones))
     check_swapped({"start": p0, "goal": p1}, zs)
+    warn_if_outside({"start": p0, "goal": p1}, zones)
     if not (isinstance(max_radius, int | float) and max_radius > 0):  # NaN fails the comparison
         raise InvalidArgumentError(
             f"`max_radius` must be a positive number of metres, but found {max_radius!r}."

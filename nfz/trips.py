@@ -38,11 +38,13 @@ __all__ = [
     "DEFAULT_SPEED",
     "LonLatWarning",
     "OutsideCoverageError",
+    "OutsideCoverageWarning",
     "allow_hint",
     "check_coverage",
     "check_swapped",
     "plan_trip",
     "warn_if_lonlat",
+    "warn_if_outside",
 ]
 
 #: Cruise speed (m/s) assumed for the flight window when none is given: 15 m/s (54 km/h), slow for a
@@ -56,6 +58,22 @@ _GEOD = Geod(ellps="WGS84")
 
 class LonLatWarning(UserWarning):
     """:func:`nfz.plan` was given what looks like lon/lat degrees with a margin in metres."""
+
+
+class OutsideCoverageWarning(UserWarning):
+    """An endpoint lies outside the coverage of the zone file planned on: zones beyond it are unknown."""
+
+
+def warn_if_outside(endpoints: dict[str, Sequence[float]], zones: Any, /) -> None:
+    """Warn (:class:`OutsideCoverageWarning`) when ``zones`` is a whole :class:`nfz.io.ZoneFile` and an
+    endpoint lies outside its coverage (:func:`check_coverage`); the command line refuses such a trip
+    unless ``--allow-outside``.  Other zone lists (often filtered) say nothing of the data's extent."""
+    from .io import ZoneFile
+
+    if not isinstance(zones, ZoneFile) or zones.bounds is None:
+        return
+    for text in check_coverage(endpoints, zones.bounds, allow_outside=True):
+        warnings.warn(text, OutsideCoverageWarning, stacklevel=3)
 
 
 def warn_if_lonlat(points: Any, zones: Sequence[Zone], margin: float) -> None:
@@ -213,7 +231,9 @@ def plan_trip(
     prof = get_profile(profile)
     names = [authorised] if isinstance(authorised, str) else list(authorised)
     zs = as_zones(to_lonlat(zones))  # a GeoDataFrame in another CRS: reprojected first
-    check_swapped({"start": as_lonlat(start, "start"), "goal": as_lonlat(goal, "goal")}, zs)
+    ends = {"start": as_lonlat(start, "start"), "goal": as_lonlat(goal, "goal")}
+    check_swapped(ends, zs)
+    warn_if_outside(ends, zones)
     window: tuple[datetime, datetime] | None = None
     speed = _check_speed(speed)  # with or without a departure: a bad value is never ignored
     if departure is not None:

@@ -395,7 +395,7 @@ def test_api_swapped_coordinates_are_refused():
     for extra in ({}, {"profile": "drone-open"}, {"authorised": ["danger"]}):
         with pytest.raises(OutsideCoverageError, match=r"`start` \(51.434, -0.51\) looks like LAT,LON"):
             nfz.plan_lonlat((51.434, -0.51), (51.536, 0.081), zones, margin=150, **extra)
-    far = nfz.plan_lonlat((11.576, 48.137), (11.6, 48.2), zones, margin=150)  # outside, not swapped: plans
+    far = nfz.plan_lonlat((11.576, 48.137), (11.6, 48.2), tuple(zones), margin=150)  # outside: plans
     assert len(far.turns) == 2  # nothing in the way
 
 
@@ -519,3 +519,21 @@ def test_cli_authorisation_of_a_zone_left_out_by_altitude_is_no_error(shared_dat
     assert props["length_m"] == pytest.approx(route.length, abs=1e-3)  # the same trip
     code, _, err = run(capsys, *base, "--authorised", "BALE PART L CTR 118")
     assert code == 2 and "--authorised 'BALE PART L CTR 118' matches no zone" in err
+
+
+def test_api_outside_the_files_coverage_warns():
+    """nfz.plan_lonlat on a whole ZoneFile from Munich to Augsburg planned without a word; it now warns
+    (the command line refuses it unless --allow-outside).  A filtered zone list says nothing of the
+    data's extent: no warning."""
+    from nfz.trips import OutsideCoverageWarning
+
+    zones = _zones(CH)
+    munich, augsburg = (11.576, 48.137), (10.898, 48.371)
+    for extra in ({}, {"profile": "pav-atc"}):
+        with pytest.warns(OutsideCoverageWarning, match=r"`start` \(11.576, 48.137\) lies outside") as record:
+            nfz.plan_lonlat(munich, augsburg, zones, margin=150, **extra)
+        assert len(record) == 2  # start and goal, once each
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", OutsideCoverageWarning)
+        nfz.plan_lonlat(munich, augsburg, tuple(zones), margin=150)
+        nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], zones, margin=150, profile="pav-atc")
