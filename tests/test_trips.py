@@ -530,9 +530,10 @@ def test_api_outside_the_files_coverage_warns():
     zones = _zones(CH)
     munich, augsburg = (11.576, 48.137), (10.898, 48.371)
     for extra in ({}, {"profile": "pav-atc"}):
-        with pytest.warns(OutsideCoverageWarning, match=r"`start` \(11.576, 48.137\) lies outside") as record:
+        with pytest.warns(OutsideCoverageWarning, match=r"lies outside the zone file's coverage") as record:
             nfz.plan_lonlat(munich, augsburg, zones, margin=150, **extra)
-        assert len(record) == 2  # start and goal, once each
+        texts = sorted(str(w.message)[:25] for w in record)
+        assert texts == ["`goal` (10.898, 48.371) l", "`start` (11.576, 48.137) "]  # once each
     with warnings.catch_warnings():
         warnings.simplefilter("error", OutsideCoverageWarning)
         nfz.plan_lonlat(munich, augsburg, tuple(zones), margin=150)
