@@ -29,13 +29,14 @@ kept: unknown ground never lets a flight under or over a zone.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, time, timedelta
 from typing import Any
 
-from .errors import InvalidArgumentError, InvalidTypeError
+from .errors import InvalidArgumentError, InvalidTypeError, InvalidZoneError
 from .zones import Zone, as_zones
 
 __all__ = [
@@ -239,8 +240,38 @@ def active_at(zone: Zone, when: datetime, /) -> bool:
     >>> active_at(z, saturday), active_at(z, monday)
     (True, False)
     """
-    periods = zone.properties.get("applicability") or ()
+    periods = _periods(zone)
     return not periods or any(p.contains(when, at=_where(zone, periods)) for p in periods)
+
+
+def _periods(zone: Zone) -> tuple[Applicability, ...]:
+    """A zone's ``applicability`` as :class:`Applicability` periods: as the readers set it, or in
+    ED-269's JSON form (a list of dicts, or its text) as a GeoDataFrame or a GDAL file brings it back.
+
+    Raises
+    ------
+    InvalidZoneError
+        For a value that is neither, naming the zone.
+    """
+    value = zone.properties.get("applicability")
+    if value is None or (isinstance(value, list | tuple | str) and not value):
+        return ()
+    if isinstance(value, list | tuple) and all(isinstance(p, Applicability) for p in value):
+        return tuple(value)
+    from .io._times import applicability_from_json  # the io package imports this module
+
+    try:
+        items = json.loads(value) if isinstance(value, str) else value
+        if items is None:
+            return ()
+        if not isinstance(items, list | tuple):
+            raise ValueError(f"a list of periods was expected, but found {items!r}")
+        return applicability_from_json(items)
+    except ValueError as err:  # json's JSONDecodeError and the ED-269 parser's FormatError too
+        raise InvalidZoneError(
+            f"zone {zone.label}: `applicability` must be Applicability periods or ED-269's JSON form of "
+            f"them, but found {value!r:.120} ({err})"
+        ) from err
 
 
 def _where(zone: Zone, periods: Iterable[Applicability]) -> tuple[float, float] | None:
@@ -264,7 +295,7 @@ def active_during(zone: Zone, start: datetime, end: datetime, /) -> bool:
     >>> active_at(z, t), active_during(z, t, t + timedelta(hours=1)), active_during(z, t, t)
     (False, True, False)
     """
-    periods = zone.properties.get("applicability") or ()
+    periods = _periods(zone)
     if not periods:
         _as_utc(start, "start"), _as_utc(end, "end")
         return True

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from datetime import UTC, datetime, time, timedelta, timezone
 
@@ -14,6 +15,7 @@ from nfz import (
     Applicability,
     DailyWindow,
     InvalidArgumentError,
+    InvalidZoneError,
     Zone,
     active_at,
     applies_at_altitude,
@@ -225,3 +227,32 @@ def test_restrictions_accept_categories_as_well_as_raw_codes():
         "open",
     ]
     assert names(filter_zones([ctr, danger, info], exclude_restrictions=["controlled"])) == ["D133A", "open"]
+
+
+def test_applicability_in_ed269_json_form_is_read_like_the_periods():
+    """A GeoDataFrame (or a GDAL file) brings `applicability` back in ED-269's JSON form: a list of
+    dicts or its text.  active_during crashed on it deep inside (AttributeError: 'dict' object has no
+    attribute 'schedule'); it now reads it, and refuses anything else naming the zone."""
+    weekend = [
+        {"permanent": "NO", "schedule": [{"day": ["SAT"], "startTime": "17:00:00Z", "endTime": "18:00:00Z"}]}
+    ]
+    parsed = Zone(TRI, name="p", properties={"applicability": (Applicability(
+        schedule=(DailyWindow(frozenset({5}), time(17), time(18)),)),)})  # fmt: skip
+    as_list = Zone(TRI, name="l", properties={"applicability": weekend})
+    as_text = Zone(TRI, name="t", properties={"applicability": json.dumps(weekend)})
+    saturday = datetime(2026, 12, 12, 16, 30, tzinfo=UTC)
+    for hours in (0.25, 1.0, 30.0):
+        end = saturday + timedelta(hours=hours)
+        assert (
+            active_during(as_list, saturday, end)
+            == active_during(as_text, saturday, end)
+            == active_during(parsed, saturday, end)
+            == (hours > 0.5)
+        )
+    assert active_at(as_text, saturday + timedelta(hours=1)) and not active_at(as_list, saturday)
+    assert active_at(Zone(TRI, properties={"applicability": "[]"}), saturday)
+    for bad in ("always", 7, [{"permanent": "MAYBE"}]):
+        with pytest.raises(
+            InvalidZoneError, match=r"zone 'bad': `applicability` must be Applicability periods"
+        ):
+            active_at(Zone(TRI, name="bad", properties={"applicability": bad}), saturday)

@@ -172,3 +172,36 @@ def test_a_file_geodatabase_folder_is_read(tmp_path):
     same_zones(read_zones(path), ZONES, tol=1e-8)  # FileGDB snaps coordinates to its grid (1e-9 degree)
     with pytest.raises(ZoneFileError, match="a directory, not a file"):
         read_zones(tmp_path)  # any other folder is still refused
+
+
+def test_ed269_times_survive_a_geodataframe_and_a_geopackage(tmp_path):
+    """The ED-269 file's schedules through GeoDataFrame.from_features(zones) and a GeoPackage (the
+    periods as ED-269 JSON text): the same zones are obstacles in the same flight windows.  Both used
+    to fail: a traceback in the filters, and 'applicability must be a list' for the text."""
+    import json
+    from datetime import UTC, datetime, timedelta
+
+    from nfz import obstacles
+
+    from .conftest import SHARED_DATA
+
+    path = SHARED_DATA / "ch_interuss_geo_awareness_synthetic.ed269.json"
+    if not path.exists():
+        pytest.skip("the shared data is absent")
+    zones = read_zones(path)
+    df = gpd.GeoDataFrame.from_features(zones, crs=4326)
+    df["applicability"] = [json.dumps(a) if isinstance(a, list) else None for a in df["applicability"]]
+    for col in df.columns:  # other list values (reason) as text too: GeoPackage columns are scalars
+        if df[col].map(lambda v: isinstance(v, list)).any():
+            df[col] = df[col].map(lambda v: json.dumps(v) if isinstance(v, list) else v)
+    df.to_file(tmp_path / "ed.gpkg")
+    from_gpkg = read_zones(tmp_path / "ed.gpkg")
+    frame = gpd.GeoDataFrame.from_features(zones, crs=4326)
+    saturday = datetime(2023, 1, 14, 16, 30, tzinfo=UTC)  # the evening zone opens at 17:00 on weekends
+    for window in (saturday, (saturday, saturday + timedelta(hours=1)), datetime(2023, 1, 9, 10, tzinfo=UTC)):
+        names = sorted(z.name for z in obstacles(zones, window=window))
+        assert sorted(z.name for z in obstacles(frame, window=window)) == names
+        assert sorted(z.name for z in obstacles(from_gpkg, window=window)) == names
+    assert len(obstacles(zones, window=saturday)) < len(
+        obstacles(zones, window=(saturday, saturday + timedelta(hours=1)))
+    )

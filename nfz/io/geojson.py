@@ -85,6 +85,11 @@ def _normalise(props: dict[str, Any]) -> dict[str, Any]:
                 raise FormatError(f"{key} must be a string, but found {out[key]!r}")
             out["restriction"] = out[key].upper()
             break
+    if isinstance(out.get("applicability"), str) and out["applicability"].lstrip().startswith("["):
+        try:  # ED-269's JSON form as text: how a GeoPackage or Shapefile column holds it
+            out["applicability"] = json.loads(out["applicability"])
+        except ValueError as err:
+            raise FormatError(f"applicability is not valid JSON: {err}") from None
     if isinstance(out.get("applicability"), list):
         out["applicability"] = applicability_from_json(out["applicability"])
     elif out.get("applicability") is not None:  # the filters would fail on it later, with a traceback
