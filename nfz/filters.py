@@ -260,18 +260,19 @@ def _periods(zone: Zone) -> tuple[Applicability, ...]:
         return tuple(value)
     from .io._times import applicability_from_json  # the io package imports this module
 
+    message = (
+        f"zone {zone.label}: `applicability` must be Applicability periods or ED-269's JSON form of them, "
+        f"but found {value!r:.120}"
+    )
     try:
         items = json.loads(value) if isinstance(value, str) else value
-        if items is None:
-            return ()
-        if not isinstance(items, list | tuple):
-            raise ValueError(f"a list of periods was expected, but found {items!r}")
-        return applicability_from_json(items)
-    except ValueError as err:  # json's JSONDecodeError and the ED-269 parser's FormatError too
-        raise InvalidZoneError(
-            f"zone {zone.label}: `applicability` must be Applicability periods or ED-269's JSON form of "
-            f"them, but found {value!r:.120} ({err})"
-        ) from err
+        if items is not None and not isinstance(items, list | tuple):
+            raise InvalidZoneError(f"{message} (not a list of periods)")
+        return () if items is None else applicability_from_json(items)
+    except InvalidZoneError:
+        raise
+    except ValueError as err:  # json's JSONDecodeError and the ED-269 parser's FormatError
+        raise InvalidZoneError(f"{message} ({err})") from err
 
 
 def _where(zone: Zone, periods: Iterable[Applicability]) -> tuple[float, float] | None:
