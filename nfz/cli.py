@@ -23,6 +23,7 @@ from typing import Any
 
 from . import _cliopts
 from ._climap import annotate_map
+from ._clitrips import authorised_among, passable_zones, restriction_notes
 from .errors import EndpointInZoneError, NFZError, NoPathError
 from .filters import filter_zones
 from .geo import GeoRoute, UnsafeRouteError, plan_lonlat
@@ -160,7 +161,8 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--restrictions",
         metavar="T1,T2",
-        help="only zones of these restriction types are obstacles (default: all but NO_RESTRICTION)",
+        help="only zones of these raw restriction types or categories (prohibited, danger, ...) are "
+        "obstacles (default: all but NO_RESTRICTION)",
     )
     p.add_argument(
         "--region", type=float, metavar="KM", help="radius of the planning disk, km (default: auto)"
@@ -260,11 +262,16 @@ def _plot(path: str, route: GeoRoute, zones: Sequence[Zone], title: str) -> None
     height = min(9.0, max(4.0, 8.0 * (by1 - by0) * aspect / (bx1 - bx0) + 1.3))
     fig, ax = plt.subplots(figsize=(9, height), dpi=110)
     lon0 = float(route.frame.centre[0])
+    passable = passable_zones(route, zones)  # crossable under the profile, authorised or inactive
+    grey = {"facecolor": "none", "edgecolor": "#7f7f7f", "lw": 0.6, "ls": ":"}
     for z in zones:
         for part in getattr(z.geometry, "geoms", [z.geometry]):
             xy = shapely.get_coordinates(part.exterior)
             xy[:, 0] = lon0 + (xy[:, 0] - lon0 + 180.0) % 360.0 - 180.0  # beside the (unwrapped) route
-            ax.fill(xy[:, 0], xy[:, 1], facecolor="#d62728", alpha=0.25, edgecolor="#a01010", lw=0.7)
+            red = {"facecolor": "#d62728", "alpha": 0.25, "edgecolor": "#a01010", "lw": 0.7}
+            ax.fill(xy[:, 0], xy[:, 1], **(grey if id(z) in passable else red))
+    if passable:
+        ax.fill([], [], **grey, label=f"not obstacles ({route.info['profile']}, authorised, inactive)")
     ax.plot(w[[0, -1], 0], w[[0, -1], 1], ls="--", color="#777777", lw=1.0, label="straight line")
     ax.plot(w[:, 0], w[:, 1], color="#1f3fbf", lw=2.0, label=f"{route.planner}: {route.length / 1e3:.2f} km")
     ax.plot(*w[0], "o", color="#2ca02c", ms=8, label="start")
@@ -311,7 +318,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             )
     if args.planner.startswith("ompl-") and args.time_limit is not None and not args.time_limit > 0:
         raise UsageError(f"--time-limit must be positive, but found {args.time_limit!r}")
-    if args.time is not None and not (math.isfinite(args.speed) and args.speed > 0):
+    if not (math.isfinite(args.speed) and args.speed > 0):  # checked with or without --time
         raise UsageError(f"--speed must be a positive number of m/s, but found {args.speed!r}")
     t0 = time.perf_counter()
     zf = _read(args, "raise")
@@ -320,18 +327,12 @@ def _cmd_plan(args: argparse.Namespace) -> int:
     for text in check_coverage(
         {"--from": start, "--to": goal}, zf.bounds, allow_outside=args.allow_outside, flag="--allow-outside"
     ):
-        print(f"pavnav: warning: {text}", file=sys.stderr)
+        if not args.quiet:  # -q: errors only
+            print(f"pavnav: warning: {text}", file=sys.stderr)
     authorised_zones(zf, args.authorised, argument="--authorised")  # unknown names: exit 2, close matches
-    if restrictions is not None:
-        found = {str(z.properties.get("restriction")).upper() for z in zf}
-        missing = [r for r in restrictions if r.upper() not in found]
-        if zf.zones and len(missing) == len(restrictions):
-            raise UsageError(
-                f"--restrictions {args.restrictions!r}: no zone in the file has these types; "
-                f"its types are {sorted(found - {'NONE'})}"
-            )
-        if missing:
-            print(f"pavnav: note: no zone in the file has restriction type {missing}", file=sys.stderr)
+    notes = restriction_notes(zf.zones, restrictions, args.restrictions) if restrictions else []
+    for note in [] if args.quiet else notes:
+        print(f"pavnav: note: {note}", file=sys.stderr)
     zones = filter_zones(
         zf,
         altitude=altitude,
@@ -350,7 +351,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             region=None if args.region is None else args.region * 1e3,
             options=options,
             profile=args.profile,
-            authorised=args.authorised,
+            authorised=authorised_among(zones, args.authorised),  # checked against the whole file above
             departure=when,
             speed=args.speed,
         )
@@ -378,7 +379,7 @@ def _cmd_plan(args: argparse.Namespace) -> int:
             "from": list(start),
             "to": list(goal),
             "zones_file": str(args.zones),
-            "obstacles": len(zones),
+            "obstacles": route.info["obstacles"],  # after the profile and the flight window
             "obstacles_near": len(route.zones),
             "altitude_m": altitude,
             "altitude_ref": args.altitude_ref if altitude is not None else None,
@@ -436,7 +437,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             return run(args)
         return _cmd_zones(args) if args.command == "zones" else _cmd_plan(args)
     except NoPathError as err:
-        print(f"pavnav: no route: {err}", file=sys.stderr)
+        hint = ""
+        if getattr(args, "altitude", "") is None:  # every zone was a wall at any height
+            hint = "; --altitude (with --ground) leaves out the zones above or below the flight"
+        print(f"pavnav: no route: {err}{hint}", file=sys.stderr)
         return 1
     except UnsafeRouteError as err:  # a defect caught by the second line of defence: nothing is written
         print(f"pavnav: error: no safe route: {err}", file=sys.stderr)

@@ -29,13 +29,14 @@ kept: unknown ground never lets a flight under or over a zone.
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
 from dataclasses import dataclass
 from datetime import UTC, date, datetime, time, timedelta
 from typing import Any
 
-from .errors import InvalidArgumentError, InvalidTypeError
+from .errors import InvalidArgumentError, InvalidTypeError, InvalidZoneError
 from .zones import Zone, as_zones
 
 __all__ = [
@@ -239,8 +240,39 @@ def active_at(zone: Zone, when: datetime, /) -> bool:
     >>> active_at(z, saturday), active_at(z, monday)
     (True, False)
     """
-    periods = zone.properties.get("applicability") or ()
+    periods = _periods(zone)
     return not periods or any(p.contains(when, at=_where(zone, periods)) for p in periods)
+
+
+def _periods(zone: Zone) -> tuple[Applicability, ...]:
+    """A zone's ``applicability`` as :class:`Applicability` periods: as the readers set it, or in
+    ED-269's JSON form (a list of dicts, or its text) as a GeoDataFrame or a GDAL file brings it back.
+
+    Raises
+    ------
+    InvalidZoneError
+        For a value that is neither, naming the zone.
+    """
+    value = zone.properties.get("applicability")
+    if value is None or (isinstance(value, list | tuple | str) and not value):
+        return ()
+    if isinstance(value, list | tuple) and all(isinstance(p, Applicability) for p in value):
+        return tuple(value)
+    from .io._times import applicability_from_json  # the io package imports this module
+
+    message = (
+        f"zone {zone.label}: `applicability` must be Applicability periods or ED-269's JSON form of them, "
+        f"but found {value!r:.120}"
+    )
+    try:
+        items = json.loads(value) if isinstance(value, str) else value
+        if items is not None and not isinstance(items, list | tuple):
+            raise InvalidZoneError(f"{message} (not a list of periods)")
+        return () if items is None else applicability_from_json(items)
+    except InvalidZoneError:
+        raise
+    except ValueError as err:  # json's JSONDecodeError and the ED-269 parser's FormatError
+        raise InvalidZoneError(f"{message} ({err})") from err
 
 
 def _where(zone: Zone, periods: Iterable[Applicability]) -> tuple[float, float] | None:
@@ -264,7 +296,7 @@ def active_during(zone: Zone, start: datetime, end: datetime, /) -> bool:
     >>> active_at(z, t), active_during(z, t, t + timedelta(hours=1)), active_during(z, t, t)
     (False, True, False)
     """
-    periods = zone.properties.get("applicability") or ()
+    periods = _periods(zone)
     if not periods:
         _as_utc(start, "start"), _as_utc(end, "end")
         return True
@@ -345,9 +377,21 @@ def applies_at_altitude(
 
 
 def has_restriction(zone: Zone, restrictions: Iterable[str], /) -> bool:
-    """Whether the zone's ``restriction`` property is one of ``restrictions`` (case-insensitive)."""
+    """Whether the zone's raw ``restriction`` property or its normalised category
+    (:func:`nfz.semantics.describe`, such as ``"controlled"``) is one of ``restrictions``
+    (case-insensitive).
+
+    Examples
+    --------
+    >>> ctr = Zone([(0, 0), (1, 0), (1, 1)], name="BERN CTR", properties={"class": "D", "restriction": "D"})
+    >>> has_restriction(ctr, ["D"]), has_restriction(ctr, ["danger"]), has_restriction(ctr, ["Controlled"])
+    (True, False, True)
+    """
+    from .semantics import describe  # semantics imports this module
+
+    wanted = {str(r).upper() for r in restrictions}
     value = zone.properties.get("restriction")
-    return value is not None and str(value).upper() in {str(r).upper() for r in restrictions}
+    return (value is not None and str(value).upper() in wanted) or describe(zone).category.upper() in wanted
 
 
 def filter_zones(
@@ -374,7 +418,9 @@ def filter_zones(
     when : aware datetime, optional
         Keep the zones active then (:func:`active_at`); ``None`` keeps every zone whatever its times.
     restrictions : iterable of str, optional
-        Keep only zones of these restriction types; ``None`` keeps every type but the excluded ones.
+        Keep only zones of these raw restriction types or normalised categories (:func:`has_restriction`,
+        such as ``["prohibited", "restricted", "danger"]``); ``None`` keeps every type but the excluded
+        ones.
     exclude_restrictions : iterable of str, default ("NO_RESTRICTION",)
         Restriction types that are not obstacles when ``restrictions`` is ``None``.
 

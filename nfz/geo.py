@@ -45,7 +45,7 @@ from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, Proj
 from .planning import plan
 from .route import Route
 from .semantics import Profile
-from .trips import LonLatWarning
+from .trips import LonLatWarning, _check_speed, check_swapped, warn_if_outside
 from .zones import Zone, as_zones
 
 __all__ = ["GeoRoute", "LocalFrame", "UnsafeRouteError", "check_lonlat_route", "plan_lonlat"]
@@ -507,6 +507,14 @@ def plan_lonlat(
     ------
     InvalidArgumentError
         For bad endpoints, margin, planner or region.
+    OutsideCoverageError
+        If an endpoint lies outside the zones' coverage but would lie inside with latitude and longitude
+        swapped (:func:`nfz.trips.check_swapped`).
+
+    Warns
+    -----
+    OutsideCoverageWarning
+        When ``zones`` is a :class:`nfz.io.ZoneFile` and an endpoint lies outside its coverage.
     ProjectionError
         If the region is larger than ``max_radius``.
     UnsafeRouteError
@@ -523,6 +531,8 @@ def plan_lonlat(
     >>> round(r.geodesic_length) > 3100, r.planner
     (True, 'visibility')
     """
+    if speed is not None:  # a bad speed is refused even when nothing uses it
+        _check_speed(speed)
     if profile is not None or authorised or departure is not None:  # the semantics: see nfz.trips
         from .trips import DEFAULT_SPEED, plan_trip
 
@@ -532,6 +542,9 @@ def plan_lonlat(
             max_radius=max_radius, densify=densify, max_depth=max_depth, options=options,
         )  # fmt: skip
     p0, p1 = as_lonlat(start, "start"), as_lonlat(goal, "goal")
+    zs = as_zones(to_lonlat(zones))
+    check_swapped({"start": p0, "goal": p1}, zs)
+    warn_if_outside({"start": p0, "goal": p1}, zones)
     if not (isinstance(max_radius, int | float) and max_radius > 0):  # NaN fails the comparison
         raise InvalidArgumentError(
             f"`max_radius` must be a positive number of metres, but found {max_radius!r}."
@@ -552,7 +565,6 @@ def plan_lonlat(
             f"({frame.centre[0]:.4f}, {frame.centre[1]:.4f}), more than `max_radius` "
             f"{max_radius / 1e3:.0f} km: one local metric frame would distort it too much; plan shorter legs"
         )
-    zs = as_zones(to_lonlat(zones))
     disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
     k = frame.scale_bound(radius * 1.01)
     candidates: list[tuple[Zone, BaseGeometry]] = []
@@ -624,8 +636,11 @@ def plan_lonlat(
                 f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
             ) from err
         except NoPathError as err:
+            text = str(err)  # the planner's points are in the local frame's metres: shown in lon/lat
+            for key, planar, point in (("goal", g, p1), ("start", s, p0)):
+                text = text.replace(f"{key} {tuple(planar.tolist())}", f"`{key}` {tuple(point.tolist())}")
             raise NoPathError(
-                f"no route inside {what} with margin {margin:g} m ({len(projected)} zones): {err}",
+                f"no route inside {what} with margin {margin:g} m ({len(projected)} zones): {text}",
                 route=err.route,
                 zones=err.zones,
             ) from err

@@ -24,6 +24,7 @@ from datetime import datetime, timedelta
 from typing import TYPE_CHECKING, Any
 
 from pyproj import Geod
+from shapely.geometry import LineString
 
 from ._checks import as_lonlat
 from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, OutsideCoverageError
@@ -37,10 +38,13 @@ __all__ = [
     "DEFAULT_SPEED",
     "LonLatWarning",
     "OutsideCoverageError",
+    "OutsideCoverageWarning",
     "allow_hint",
     "check_coverage",
+    "check_swapped",
     "plan_trip",
     "warn_if_lonlat",
+    "warn_if_outside",
 ]
 
 #: Cruise speed (m/s) assumed for the flight window when none is given: 15 m/s (54 km/h), slow for a
@@ -54,6 +58,22 @@ _GEOD = Geod(ellps="WGS84")
 
 class LonLatWarning(UserWarning):
     """:func:`nfz.plan` was given what looks like lon/lat degrees with a margin in metres."""
+
+
+class OutsideCoverageWarning(UserWarning):
+    """An endpoint lies outside the coverage of the zone file planned on: zones beyond it are unknown."""
+
+
+def warn_if_outside(endpoints: dict[str, Sequence[float]], zones: Any, /) -> None:
+    """Warn (:class:`OutsideCoverageWarning`) when ``zones`` is a whole :class:`nfz.io.ZoneFile` and an
+    endpoint lies outside its coverage (:func:`check_coverage`); the command line refuses such a trip
+    unless ``--allow-outside``.  Other zone lists (often filtered) say nothing of the data's extent."""
+    from .io import ZoneFile
+
+    if not isinstance(zones, ZoneFile) or zones.bounds is None:
+        return
+    for text in check_coverage(endpoints, zones.bounds, allow_outside=True):
+        warnings.warn(text, OutsideCoverageWarning, stacklevel=3)
 
 
 def warn_if_lonlat(points: Any, zones: Sequence[Zone], margin: float) -> None:
@@ -165,7 +185,7 @@ def plan_trip(
     Parameters
     ----------
     start, goal : (lon, lat)
-    zones : iterable of Zone, in lon/lat degrees
+    zones : iterable of Zone in lon/lat degrees, or a GeoDataFrame (reprojected to EPSG:4326)
     profile : str or Profile, default "strict"
     authorised : iterable of str
         Zone names, identifiers or categories (:func:`nfz.semantics.authorised_zones`).
@@ -180,7 +200,10 @@ def plan_trip(
     -------
     GeoRoute
         Its ``info`` adds ``profile``, ``authorised`` (the names given), ``obstacles`` (how many zones
-        were), and with a departure ``window`` (departure, arrival) and ``window_rounds``.
+        were), ``crossed`` ((zone, why) pairs: the zones that were not obstacles and that the route
+        meets, such as the control zones a ``pav-atc`` flight crosses, with ``"profile"``,
+        ``"authorised"`` or ``"inactive"``), and with a departure ``window`` (departure,
+        arrival) and ``window_rounds``.
 
     Raises
     ------
@@ -201,16 +224,20 @@ def plan_trip(
     >>> round(plan_trip((7.45, 46.95), (7.60, 46.95), [ctr], profile="pav-atc").geodesic_length)
     11419
     """
+    from ._geointerface import to_lonlat
     from .filters import _as_utc
     from .geo import plan_lonlat
 
     prof = get_profile(profile)
     names = [authorised] if isinstance(authorised, str) else list(authorised)
-    zs = as_zones(zones)
+    zs = as_zones(to_lonlat(zones))  # a GeoDataFrame in another CRS: reprojected first
+    ends = {"start": as_lonlat(start, "start"), "goal": as_lonlat(goal, "goal")}
+    check_swapped(ends, zs)
+    warn_if_outside(ends, zones)
     window: tuple[datetime, datetime] | None = None
+    speed = _check_speed(speed)  # with or without a departure: a bad value is never ignored
     if departure is not None:
         departure = _as_utc(departure, "departure")
-        speed = _check_speed(speed)
         p, q = as_lonlat(start, "start"), as_lonlat(goal, "goal")
         straight = float(_GEOD.inv(p[0], p[1], q[0], q[1])[2])
         window = (departure, departure + timedelta(seconds=straight / speed))
@@ -222,6 +249,13 @@ def plan_trip(
             route = plan_lonlat(start, goal, obs, **options)
         except EndpointInZoneError as err:
             raise _explained(err, prof, obs, (start, goal), float(options.get("margin", 0.0))) from err
+        except NoPathError as err:  # which obstacles were walls: the profile's, at every altitude given
+            raise NoPathError(
+                f"{str(err).rstrip('.')}; under profile {prof.name!r} {len(obs)} of {len(zs)} zones are "
+                "obstacles (a zone counts at every altitude unless the zones were filtered by altitude)",
+                route=err.route,
+                zones=err.zones,
+            ) from err
         if window is None:
             break
         arrival = window[0] + timedelta(seconds=route.geodesic_length / speed)
@@ -235,11 +269,44 @@ def plan_trip(
         "profile": prof.name,
         "authorised": tuple(names),
         "obstacles": len(obs),
+        "crossed": _crossed(route, zs, obs, prof, names),
     }
     if window is not None:
         info["window"] = (window[0], window[0] + timedelta(seconds=route.geodesic_length / speed))
         info["window_rounds"] = rounds
+        info["obstacle_window"] = window  # the window the obstacles were chosen for (contains `window`)
     return dataclasses.replace(route, info=info)
+
+
+def _crossed(
+    route: GeoRoute, zones: Sequence[Zone], obstacles: Sequence[Zone], profile: Profile, names: Sequence[str]
+) -> tuple[tuple[Zone, str], ...]:
+    """The zones given that are not obstacles and that the route's densified lon/lat line meets, each
+    with why it is passable: ``"authorised"``, ``"profile"`` (not an obstacle under it) or
+    ``"inactive"`` (outside its times for the whole window).  For the record, not a safety check: the
+    line's 1 km chords may stray by metres from the route near a zone's boundary."""
+    import numpy as np
+    import shapely
+
+    from .semantics import authorised_zones
+
+    kept = {id(z) for z in obstacles}
+    others = [(i, z) for i, z in enumerate(zones) if id(z) not in kept]
+    if not others:
+        return ()
+    hit = shapely.intersects(LineString(route.waypoints), [z.geometry for _, z in others])
+    passable = authorised_zones(zones, names)
+    out = []
+    for i, z in (others[k] for k in np.flatnonzero(hit)):
+        why = (
+            "authorised"
+            if i in passable
+            else "profile"
+            if not profile.is_obstacle(describe(z))
+            else "inactive"
+        )
+        out.append((z, why))
+    return tuple(out)
 
 
 def _explained(
@@ -337,3 +404,40 @@ def check_coverage(
             raise OutsideCoverageError(f"{text}; pass {flag} to plan anyway")
         warnings.append(text)
     return warnings
+
+
+def check_swapped(endpoints: dict[str, Sequence[float]], zones: Sequence[Zone], /) -> None:
+    """Refuse endpoints that look like swapped latitude and longitude given ``zones``: an endpoint
+    outside the zones' coverage (their bounding box grown as in :func:`check_coverage`) whose swap lies
+    inside it.  Endpoints merely outside are accepted: a list of zones (often already filtered) says
+    nothing of where its file's data ends.
+
+    Parameters
+    ----------
+    endpoints : dict of str to (lon, lat)
+        By argument name, such as ``{"start": (lon, lat), "goal": (lon, lat)}``.
+    zones : sequence of Zone
+        In lon/lat degrees; no zones, no check.
+
+    Raises
+    ------
+    OutsideCoverageError
+        Naming the endpoint, the coverage and the swapped point.
+
+    Time complexity: O(v) for v zone vertices.
+
+    Examples
+    --------
+    >>> box = Zone([(-0.6, 51.3), (0.2, 51.3), (0.2, 51.6)], name="London")
+    >>> check_swapped({"start": (-0.51, 51.434)}, [box])
+    >>> check_swapped({"start": (51.434, -0.51)}, [box])  # doctest: +ELLIPSIS
+    Traceback (most recent call last):
+    ...
+    nfz.errors.OutsideCoverageError: `start` (51.434, -0.51) looks like LAT,LON: ...
+    """
+    import shapely
+
+    if not zones:
+        return
+    bounds = tuple(float(b) for b in shapely.total_bounds([z.geometry for z in zones]))
+    check_coverage(endpoints, bounds, allow_outside=True)  # type: ignore[arg-type]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 from datetime import UTC, datetime, time, timedelta, timezone
 
@@ -14,6 +15,7 @@ from nfz import (
     Applicability,
     DailyWindow,
     InvalidArgumentError,
+    InvalidZoneError,
     Zone,
     active_at,
     applies_at_altitude,
@@ -209,3 +211,48 @@ def test_active_during_matches_sampling_every_boundary_step(days, lo, hi, period
     t0, t1 = t + flight[0] * q, t + (flight[0] + flight[1]) * q
     oracle = any(active_at(z, t0 + k * q) for k in range(flight[1] + 1))
     assert active_during(z, t0, t1) == oracle
+
+
+def test_restrictions_accept_categories_as_well_as_raw_codes():
+    """OpenAir ``D`` (class D, a CTR) and the UK file's ``D`` (danger) share a raw code: the category
+    tells them apart, so ``restrictions=["danger"]`` no longer keeps the control zone."""
+    ctr = Zone(TRI, name="BERN CTR", properties={"class": "D", "restriction": "D"})
+    danger = Zone(TRI, name="D133A", properties={"class": "Danger", "type": "D", "restriction": "D"})
+    info = Zone(TRI, name="open", properties={"restriction": "NO_RESTRICTION"})
+    names = lambda zs: [z.name for z in zs]  # noqa: E731
+    assert names(filter_zones([ctr, danger, info], restrictions=["D"])) == ["BERN CTR", "D133A"]
+    assert names(filter_zones([ctr, danger, info], restrictions=["danger"])) == ["D133A"]
+    assert names(filter_zones([ctr, danger, info], restrictions=["Controlled", "information"])) == [
+        "BERN CTR",
+        "open",
+    ]
+    assert names(filter_zones([ctr, danger, info], exclude_restrictions=["controlled"])) == ["D133A", "open"]
+
+
+def test_applicability_in_ed269_json_form_is_read_like_the_periods():
+    """A GeoDataFrame (or a GDAL file) brings `applicability` back in ED-269's JSON form: a list of
+    dicts or its text.  active_during crashed on it deep inside (AttributeError: 'dict' object has no
+    attribute 'schedule'); it now reads it, and refuses anything else naming the zone."""
+    weekend = [
+        {"permanent": "NO", "schedule": [{"day": ["SAT"], "startTime": "17:00:00Z", "endTime": "18:00:00Z"}]}
+    ]
+    parsed = Zone(TRI, name="p", properties={"applicability": (Applicability(
+        schedule=(DailyWindow(frozenset({5}), time(17), time(18)),)),)})  # fmt: skip
+    as_list = Zone(TRI, name="l", properties={"applicability": weekend})
+    as_text = Zone(TRI, name="t", properties={"applicability": json.dumps(weekend)})
+    saturday = datetime(2026, 12, 12, 16, 30, tzinfo=UTC)
+    for hours in (0.25, 1.0, 30.0):
+        end = saturday + timedelta(hours=hours)
+        assert (
+            active_during(as_list, saturday, end)
+            == active_during(as_text, saturday, end)
+            == active_during(parsed, saturday, end)
+            == (hours > 0.5)
+        )
+    assert active_at(as_text, saturday + timedelta(hours=1)) and not active_at(as_list, saturday)
+    assert active_at(Zone(TRI, properties={"applicability": "[]"}), saturday)
+    for bad in ("always", 7, [{"permanent": "MAYBE"}]):
+        with pytest.raises(
+            InvalidZoneError, match=r"zone 'bad': `applicability` must be Applicability periods"
+        ):
+            active_at(Zone(TRI, name="bad", properties={"applicability": bad}), saturday)

@@ -365,3 +365,176 @@ def test_readme_zurich_to_bern_command_runs(shared_data, capsys):
     argv = [str(shared_data / Path(a).name) if a.endswith(".openair.txt") else a for a in argv]
     code, out, err = run(capsys, *argv)
     assert code == 0 and "--profile" in argv and "km" in out, err
+
+
+def test_cli_restrictions_by_category(shared_data, capsys):
+    """`--restrictions P,R,D` on the Swiss file keeps the class D control zones (raw code D), and says
+    so; the categories select by meaning: Zurich to Bern then plans, clear of every kept zone."""
+    base = ["plan", str(shared_data / CH), "--invalid", "repair", "--from", "8.5402,47.3782"]
+    base += ["--to", "7.4391,46.9488"]
+    code, out, err = run(capsys, *base, "--restrictions", "P,R,D")
+    assert code == 2 and "zone 'DUEBENDOR CTR 118.975' (controlled: class D CTR)" in err
+    assert (
+        "--restrictions 'D' selects the zones whose raw code is D, here of categories ['controlled']" in err
+    )
+    code, out, err = run(capsys, *base, "--restrictions", "prohibited,restricted,danger")
+    assert code == 0 and "km" in out and "--restrictions" not in err, err
+    kept = nfz.filter_zones(_zones(CH), restrictions=["prohibited", "restricted", "danger"])
+    assert {nfz.semantics.describe(z).category for z in kept} == {"prohibited", "restricted", "danger"}
+    route = nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], kept, margin=150)
+    assert f"{route.length / 1e3:.2f} km" in out
+    assert_clear(route, kept, 150.0)
+    code, _, err = run(capsys, *base, "--restrictions", "forbidden")
+    assert code == 2 and "its categories ['prohibited', 'restricted', 'danger'," in err
+
+
+def test_api_swapped_coordinates_are_refused():
+    """nfz.plan_lonlat (with or without a profile) refuses lat,lon endpoints whose swap lies among the
+    zones: the issue's London case planned 66 km in the Indian Ocean through the API."""
+    zones = _zones(LDN)
+    for extra in ({}, {"profile": "drone-open"}, {"authorised": ["danger"]}):
+        with pytest.raises(OutsideCoverageError, match=r"`start` \(51.434, -0.51\) looks like LAT,LON"):
+            nfz.plan_lonlat((51.434, -0.51), (51.536, 0.081), zones, margin=150, **extra)
+    far = nfz.plan_lonlat((11.576, 48.137), (11.6, 48.2), tuple(zones), margin=150)  # outside: plans
+    assert len(far.turns) == 2  # nothing in the way
+
+
+def test_geodataframe_in_another_crs_with_a_profile_is_reprojected():
+    """A GeoDataFrame in British National Grid with `profile=`: the zones were read in metres as
+    degrees, so the route flew straight through London's zones (42.59 km instead of 44.53 km)."""
+    gpd = pytest.importorskip("geopandas", reason="the optional `gis` extra is not installed")
+    zones = _zones(LDN)
+    frame = gpd.GeoDataFrame.from_features(zones, crs="EPSG:4326").to_crs("EPSG:27700")
+    start, goal = CITY["Staines"], CITY["Barking"]
+    plain = nfz.plan_lonlat(start, goal, zones, margin=150, profile="drone-open")
+    route = nfz.plan_lonlat(start, goal, frame, margin=150, profile="drone-open")
+    assert route.length == pytest.approx(plain.length, rel=1e-6) and route.info["obstacles"] == 39
+    assert_clear(route, tuple(zones), 150.0)
+
+
+def test_cli_written_obstacles_are_those_planned_around(shared_data, tmp_path, capsys):
+    """With --time the GeoJSON said 9 obstacles (the zones before the flight window) while the summary
+    said 8; both are now the zones the route was planned around, and the zones crossed are recorded."""
+    out_path = tmp_path / "r.geojson"
+    code, out, err = run(
+        capsys, "plan", str(shared_data / ED), "--from", "6.8430,46.4628", "--to", "6.6323,46.5197",
+        "--profile", "drone-open", "--time", "2023-01-09T10:00Z", "-o", str(out_path),
+    )  # fmt: skip
+    assert code == 0, err
+    props = json.loads(out_path.read_text())["properties"]
+    zones = _zones(ED)
+    window = tuple(datetime.fromisoformat(t) for t in props["window"])
+    expected = nfz.obstacles(zones, profile="drone-open", window=window)
+    assert props["obstacles"] == len(expected) and f" {len(expected)} obstacles of 10 zones" in out
+    assert len(expected) < len(nfz.obstacles(zones, profile="drone-open"))  # the window matters here
+    assert props["profile"] == "drone-open" and props["time"] == "2023-01-09T10:00:00+00:00"
+
+
+def test_cli_quiet_silences_the_outside_coverage_warning(shared_data, capsys):
+    code, out, err = run(
+        capsys, "plan", str(shared_data / CH), "--invalid", "repair", "--from", "11.576,48.137",
+        "--to", "10.898,48.371", "--allow-outside", "-q",
+    )  # fmt: skip
+    assert code == 0 and out == "" and err == ""
+
+
+def test_plot_draws_only_the_obstacles_as_walls(shared_data, tmp_path, capsys):
+    """The --plot map filled every zone red, so a pav-atc route seemed to fly through the control zones
+    it may cross; those are now outlines (the passable set: every controlled zone, no obstacle)."""
+    from nfz._clitrips import passable_zones
+
+    zones = _zones(CH)
+    route = nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], zones, margin=150, profile="pav-atc")
+    passable = passable_zones(route, list(zones))
+    controlled = {id(z) for z in zones if nfz.semantics.describe(z).category == "controlled"}
+    assert passable == controlled and len(passable) == len(zones) - route.info["obstacles"]
+    assert not passable & {id(z) for z in route.zones}
+    assert passable_zones(nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], [], margin=150), list(zones)) == set()
+    png = tmp_path / "map.png"
+    code, out, err = run(
+        capsys, "plan", str(shared_data / CH), "--invalid", "repair", "--profile", "pav-atc", "-q",
+        "--from", "8.5402,47.3782", "--to", "7.4391,46.9488", "--plot", str(png),
+    )  # fmt: skip
+    assert code == 0 and out == "" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n", err
+
+
+def test_a_bad_speed_is_refused_even_without_a_departure(shared_data, capsys):
+    """`--speed nan` (or speed=-1 in the API) without a departure was silently ignored."""
+    box = [Zone([(6.60, 46.50), (6.62, 46.50), (6.62, 46.52)])]
+    for speed in (-1.0, float("nan"), 0):
+        with pytest.raises(InvalidArgumentError, match=r"`speed` must be a positive number of m/s"):
+            nfz.plan_lonlat((6.5, 46.5), (6.7, 46.5), box, speed=speed)
+        with pytest.raises(InvalidArgumentError, match=r"`speed` must be a positive number of m/s"):
+            nfz.plan_lonlat((6.5, 46.5), (6.7, 46.5), box, profile="strict", speed=speed)
+    code, out, err = run(
+        capsys,
+        "plan",
+        str(shared_data / LDN),
+        "--from",
+        "-0.51,51.434",
+        "--to",
+        "0.081,51.536",
+        "--speed",
+        "nan",
+    )
+    assert code == 2 and out == "" and "--speed must be a positive number of m/s, but found nan" in err
+
+
+def test_no_route_is_told_in_lonlat_with_the_profile(shared_data, capsys):
+    """Zurich to Bern as an open-category drone with the control zones authorised but no --altitude:
+    the TMAs wall it off.  The message showed the local frame's metres ("goal (-41743.50..., ...)");
+    it now shows the endpoints as given, the profile's obstacle count and the --altitude hint."""
+    ctrs = ["DUEBENDOR CTR 118.975", "ZURICH 1 CTR 118.1", "BERN CTR 121.025", "ZURICH 4C TMA 118.1"]
+    ctrs.append("BERN 1 TMA 121.025")
+    with pytest.raises(nfz.NoPathError) as info:
+        nfz.plan_lonlat(
+            CITY["Zurich"], CITY["Bern"], _zones(CH), margin=150, profile="drone-open", authorised=ctrs
+        )
+    text = str(info.value)
+    assert "`goal` (7.4391, 46.9488) is not reachable from `start` (8.5402, 47.3782)" in text
+    assert "under profile 'drone-open' 300 of 315 zones are obstacles" in text
+    argv = ["plan", str(shared_data / CH), "--invalid", "repair", "-q", "--profile", "drone-open"]
+    argv += ["--from", "8.5402,47.3782", "--to", "7.4391,46.9488", *(f"--authorised={c}" for c in ctrs)]
+    code, out, err = run(capsys, *argv)
+    assert code == 1 and out == "" and "(7.4391, 46.9488) is not reachable" in err
+    assert err.rstrip().endswith("--altitude (with --ground) leaves out the zones above or below the flight")
+
+
+def test_cli_authorisation_of_a_zone_left_out_by_altitude_is_no_error(shared_data, tmp_path, capsys):
+    """'BALE PART L CTR 118.3' is in the file but above a 120 m flight over 370-1700 m ground: the
+    command said it "matches no zone" (exit 2, with the API's `authorised`); it is now simply not needed.
+    A mistyped name is still refused against the whole file."""
+    assert any(z.name == "BALE PART L CTR 118.3" for z in _zones(CH))
+    base = ["plan", str(shared_data / CH), "--invalid", "repair", "-q", "--from", "6.9106,46.4312"]
+    base += ["--to", "6.2300,46.6100", "--altitude", "120", "--ground", "370,1700"]
+    out_path = tmp_path / "r.geojson"
+    code, _, err = run(capsys, *base, "--authorised", "BALE PART L CTR 118.3", "-o", str(out_path))
+    assert code == 0, err
+    props = json.loads(out_path.read_text())["properties"]
+    assert props["authorised"] == ["BALE PART L CTR 118.3"]  # as given
+    route = nfz.plan_lonlat(
+        (6.9106, 46.4312), (6.23, 46.61), nfz.filter_zones(_zones(CH), altitude=120, ground=(370, 1700)),
+        margin=150,
+    )  # fmt: skip
+    assert props["length_m"] == pytest.approx(route.length, abs=1e-3)  # the same trip
+    code, _, err = run(capsys, *base, "--authorised", "BALE PART L CTR 118")
+    assert code == 2 and "--authorised 'BALE PART L CTR 118' matches no zone" in err
+
+
+def test_api_outside_the_files_coverage_warns():
+    """nfz.plan_lonlat on a whole ZoneFile from Munich to Augsburg planned without a word; it now warns
+    (the command line refuses it unless --allow-outside).  A filtered zone list says nothing of the
+    data's extent: no warning."""
+    from nfz.trips import OutsideCoverageWarning
+
+    zones = _zones(CH)
+    munich, augsburg = (11.576, 48.137), (10.898, 48.371)
+    for extra in ({}, {"profile": "pav-atc"}):
+        with pytest.warns(OutsideCoverageWarning, match=r"lies outside the zone file's coverage") as record:
+            nfz.plan_lonlat(munich, augsburg, zones, margin=150, **extra)
+        texts = sorted(str(w.message)[:25] for w in record)
+        assert texts == ["`goal` (10.898, 48.371) l", "`start` (11.576, 48.137) "]  # once each
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", OutsideCoverageWarning)
+        nfz.plan_lonlat(munich, augsburg, tuple(zones), margin=150)
+        nfz.plan_lonlat(CITY["Zurich"], CITY["Bern"], zones, margin=150, profile="pav-atc")
