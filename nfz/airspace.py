@@ -76,7 +76,15 @@ from .errors import (
     UnsafeRouteError,
 )
 from .filters import filter_zones
-from .geo import _GEOD, MAX_RADIUS, GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
+from .geo import (
+    _GEOD,
+    MAX_RADIUS,
+    GeoRoute,
+    LocalFrame,
+    _lonlat_endpoint_error,
+    check_lonlat_route,
+    plan_lonlat,
+)
 from .predicates import orient2d_many
 from .route import Route
 from .semantics import authorised_zones, obstacles
@@ -600,21 +608,10 @@ class Airspace:
         try:
             waypoints = tile.graph.waypoints(s, g)
         except EndpointInZoneError as err:
-            which = err.endpoint or "endpoint"
-            where = tuple((p0 if which == "start" else p1).tolist())
             zone = err.zone
             if zone in tile.graph.zones:
                 zone = tile.zones[tile.graph.zones.index(zone)]
-            label = zone.label if zone is not None else "the planning region"
-            if err.reason == "inside":
-                detail = f"{where} lies inside zone {label}."
-            elif err.reason == "boundary":
-                detail = f"{where} lies outside {label}."
-            else:
-                detail = f"{where} lies within the {self.margin:g} m margin of zone {label}."
-            raise EndpointInZoneError(
-                f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
-            ) from err
+            raise _lonlat_endpoint_error(err, p0, p1, zone, self.margin) from err
         except NoPathError as err:
             raise NoPathError(
                 f"no route inside the {tile.radius / 1e3:.0f} km tile {tile.key} with margin "

@@ -444,6 +444,25 @@ def check_lonlat_route(waypoints: ArrayLike, zones: Any, /, *, tolerance: float 
             )
 
 
+def _lonlat_endpoint_error(
+    err: EndpointInZoneError, p0: NDArray[np.float64], p1: NDArray[np.float64], zone: Any, margin: float
+) -> EndpointInZoneError:
+    """The planner's :class:`EndpointInZoneError` (in a local frame's metres, about a projected zone)
+    told again in lon/lat about the zone as given: ``p0``/``p1`` are the lon/lat start and goal."""
+    which = err.endpoint or "endpoint"
+    where = tuple((p0 if which == "start" else p1).tolist())
+    label = zone.label if zone is not None else "the planning region"
+    if err.reason == "inside":
+        detail = f"{where} lies inside zone {label}."
+    elif err.reason == "boundary":
+        detail = f"{where} lies outside {label}."
+    else:
+        detail = f"{where} lies within the {margin:g} m margin of zone {label}."
+    return EndpointInZoneError(
+        f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
+    )
+
+
 def plan_lonlat(
     start: ArrayLike,
     goal: ArrayLike,
@@ -622,19 +641,8 @@ def plan_lonlat(
                     options=options if name == planner else None,
                 )
         except EndpointInZoneError as err:
-            which = err.endpoint or "endpoint"
-            where = tuple((p0 if which == "start" else p1).tolist())
             zone = used[projected.index(err.zone)] if err.zone in projected else err.zone
-            label = zone.label if zone is not None else "the planning region"
-            if err.reason == "inside":
-                detail = f"{where} lies inside zone {label}."
-            elif err.reason == "boundary":
-                detail = f"{where} lies outside {label}."
-            else:
-                detail = f"{where} lies within the {margin:g} m margin of zone {label}."
-            raise EndpointInZoneError(
-                f"`{which}` {detail}", zone=zone, endpoint=which, reason=err.reason, detail=detail
-            ) from err
+            raise _lonlat_endpoint_error(err, p0, p1, zone, margin) from err
         except NoPathError as err:
             text = str(err)  # the planner's points are in the local frame's metres: shown in lon/lat
             for key, planar, point in (("goal", g, p1), ("start", s, p0)):
