@@ -74,6 +74,31 @@ def _areas(geom: BaseGeometry | None) -> Polygon | MultiPolygon | None:
     return polys[0] if len(polys) == 1 else MultiPolygon(polys)
 
 
+def _add_record(
+    builder: ZoneBuilder,
+    geom: BaseGeometry | None,
+    name: str | None,
+    props: dict[str, Any],
+    *,
+    where: str,
+    feature: str,
+) -> None:
+    """One feature (a shapely geometry and its attributes) into ``builder``: its polygonal part as a zone
+    with the :mod:`nfz.filters` keys added to its properties, or a ``not-an-area`` issue when it has none."""
+    from .geojson import _normalise
+
+    area = _areas(geom)
+    if area is None:
+        kind = "no geometry" if geom is None else f"geometry is {geom.geom_type}"
+        builder.issues.append(ReadIssue("not-an-area", where, name, kind))
+        return
+    try:
+        normalised = _normalise(props)
+    except ValueError as err:
+        raise builder.error(str(err), feature=feature) from err
+    builder.add(area, name, normalised, where=where, feature=feature)
+
+
 def _name(props: dict[str, Any]) -> str | None:
     for key in _NAME_FIELDS:
         value = props.get(key)
@@ -143,7 +168,6 @@ def read_ogr(
         For a file GDAL cannot open or read, a malformed attribute, or an invalid polygon under
         ``invalid="raise"`` (naming the layer and feature).
     """
-    from .geojson import _normalise
 
     pyogrio = _import_pyogrio()
     path = str(source) if isinstance(source, str | Path) else getattr(source, "name", None)
@@ -165,16 +189,7 @@ def read_ogr(
             for i, props, geom in _layer_records(pyogrio, data, lay):
                 name = _name(props)
                 label = f"{where_layer}#{i}" + (f" {name!r}" if name else "")
-                area = _areas(geom)
-                if area is None:
-                    kind = "no geometry" if geom is None else f"geometry is {geom.geom_type}"
-                    builder.issues.append(ReadIssue("not-an-area", f"{where_layer}feature #{i}", name, kind))
-                    continue
-                try:
-                    normalised = _normalise(props)
-                except ValueError as err:
-                    raise builder.error(str(err), feature=label) from err
-                builder.add(area, name, normalised, where=f"{where_layer}feature #{i}", feature=label)
+                _add_record(builder, geom, name, props, where=f"{where_layer}feature #{i}", feature=label)
             if isinstance(data, io.BytesIO):
                 data.seek(0)
     except pyogrio.errors.DataSourceError as err:
@@ -197,7 +212,6 @@ def from_geodataframe(frame: Any, /, *, invalid: str = "raise") -> ZoneFile:
     ZoneFileError
         For a malformed attribute or an invalid polygon under ``invalid="raise"``, naming the row.
     """
-    from .geojson import _normalise
 
     if not is_feature_source(frame):
         raise InvalidTypeError(
@@ -209,14 +223,5 @@ def from_geodataframe(frame: Any, /, *, invalid: str = "raise") -> ZoneFile:
         feature_records(to_lonlat(frame, "frame"), "frame", missing=True)
     ):
         name = props.get("name") if isinstance(props.get("name"), str) else None
-        area = _areas(geom)
-        if area is None:
-            kind = "no geometry" if geom is None else f"geometry is {geom.geom_type}"
-            builder.issues.append(ReadIssue("not-an-area", f"row #{i}", name, kind))
-            continue
-        try:
-            normalised = _normalise(props)
-        except ValueError as err:
-            raise builder.error(str(err), feature=f"#{i} {label!r}") from err
-        builder.add(area, name, normalised, where=f"row #{i}", feature=f"#{i} {label!r}")
+        _add_record(builder, geom, name, props, where=f"row #{i}", feature=f"#{i} {label!r}")
     return builder.result("geodataframe")
