@@ -10,12 +10,28 @@ import networkx as nx
 import numpy as np
 import pytest
 import shapely
-from shapely.geometry import LineString
+from shapely.geometry import LineString, Polygon
 
 import nfz
 from nfz import Route, Zone
 
 __all__ = ["load_zones", "local_metres", "oracle_route_ok", "oracle_shortest_length", "validate_path"]
+
+
+def assert_ring_filter_sound(table, p, q, p_own, q_own, blocked, near) -> None:
+    """A visibility ring filter's answer checked against GEOS: every segment ``p[s] q[s]`` it calls
+    ``blocked`` does cross a ring's interior, and every ring it left out of ``near`` (a set of (segment,
+    ring) pairs) for an unblocked segment is not crossed, except a convex ring the segment ends on."""
+    rings = [Polygon(x) for x in table.zone_rings]
+    for s in range(len(p)):
+        seg = LineString([p[s], q[s]])
+        if blocked[s]:
+            assert any(seg.relate_pattern(z, "T********") for z in rings), s
+            continue
+        for t, z in enumerate(rings):
+            own = (p_own[s] == t or q_own[s] == t) and table.ring_convex[t]
+            if (s, t) not in near and not own:
+                assert not seg.relate_pattern(z, "T********"), (s, t)
 
 
 def oracle_route_ok(waypoints, polygons, margin=0.0, boundary=None) -> bool:

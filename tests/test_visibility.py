@@ -16,7 +16,7 @@ from nfz._rings import Rings
 from nfz._tangency import Nodes
 from nfz.visibility import shortest_path_brute, shortest_waypoints
 
-from .helpers import oracle_route_ok, oracle_shortest_length, validate_path
+from .helpers import assert_ring_filter_sound, oracle_route_ok, oracle_shortest_length, validate_path
 from .strategies import scenes, star_polygons
 
 SQUARE = [(0, 0), (2, 0), (2, 2), (0, 2)]
@@ -333,16 +333,7 @@ def test_ring_filter_is_sound(scene, scale, offset):
     blocked = np.zeros(len(p), bool)
     k, r = table.near_rings(p, q, p_own, q_own, blocked)
     near = set(zip(k.tolist(), r.tolist(), strict=True))
-    rings = [Polygon(x) for x in table.zone_rings]
-    for s in range(len(p)):
-        seg = LineString([p[s], q[s]])
-        if blocked[s]:
-            assert any(seg.relate_pattern(z, "T********") for z in rings), s
-            continue
-        for t, z in enumerate(rings):
-            own = (p_own[s] == t or q_own[s] == t) and table.ring_convex[t]
-            if (s, t) not in near and not own:
-                assert not seg.relate_pattern(z, "T********"), (s, t)
+    assert_ring_filter_sound(table, p, q, p_own, q_own, blocked, near)
 
 
 @settings(max_examples=15)

@@ -17,7 +17,7 @@ from nfz._rings import Rings
 from nfz._shadow import BINS, Shadows, exit_radii
 from nfz._tangency import Nodes
 
-from .helpers import oracle_route_ok, oracle_shortest_length, validate_path
+from .helpers import assert_ring_filter_sound, oracle_route_ok, oracle_shortest_length, validate_path
 from .strategies import scenes
 
 BOXES = st.integers(1, 40).flatmap(
@@ -84,16 +84,7 @@ def test_grid_and_dense_ring_filters_agree_and_are_sound(scene, scale):
         grid_blocked, grid = _near(table, p, q, p_own, q_own)
     assert np.array_equal(grid_blocked, dense_blocked)
     assert grid <= dense
-    rings = [Polygon(x) for x in table.zone_rings]
-    for s in range(len(p)):
-        seg = LineString([p[s], q[s]])
-        if grid_blocked[s]:
-            assert any(seg.relate_pattern(z, "T********") for z in rings), s
-            continue
-        for t, z in enumerate(rings):
-            own = (p_own[s] == t or q_own[s] == t) and table.ring_convex[t]
-            if (s, t) not in grid and not own:
-                assert not seg.relate_pattern(z, "T********"), (s, t)
+    assert_ring_filter_sound(table, p, q, p_own, q_own, grid_blocked, grid)
 
 
 def test_grid_path_keeps_the_prepared_graph():
