@@ -8,9 +8,13 @@ and derives from it the lengths the model needs:
 - the *braking distance* from cruise ``v^2 / (2 a)``;
 - the *closing stop distance* ``v_max^2 / a + 2 v_max t_r``: two vehicles closing head-on at ``2 v_max``
   that both brake at ``a`` after a response delay ``t_r`` (the time constant) come this much closer;
-- the *sensing range* ``R + closing stop distance`` (at least ``1.2 * 3 R``): a pair first sensed there
-  can still keep the protected radius ``R``; it is the range of the sensors (``Params.sensor_range``),
-  which the safety filter (:class:`~flocking.SafetyFilter`) uses;
+- the *barrier reach* (:meth:`Vehicle.barrier_reach`): how far the safety filter's jerk-aware barrier
+  (:class:`~flocking.SafetyFilter`, :mod:`flocking._braking`) must look for two vehicles closing head-on
+  at their top speed;
+- the *sensing range*, the barrier reach at a 0.25 s step (at least ``1.2 * 3 R``; :func:`physics`
+  takes the larger of it and the reach at its own step): a pair first sensed there can still keep the
+  protected radius ``R`` under the filter's braking plan; it is the range of the sensors
+  (``Params.sensor_range``), which the safety filter uses;
 - the *lattice distance* ``d = 3 R``, the flock's spacing, with Olfati-Saber's interaction range
   ``r = 1.2 d`` (so the flocking sees neighbours within ``r``, the filter within the sensing range).
 
@@ -55,6 +59,8 @@ G = 9.80665
 #: :data:`flocking.scenarios.PAV_PARAMS` and :data:`flocking.scenarios.PAV_MIGRATION`).
 _BASE_D, _BASE_CRUISE, _BASE_EPS, _BASE_A, _BASE_B = 7.0, 5.0, 0.1, 5.0, 20.0
 _BASE_PULL, _BASE_DAMPING = 1.0, 0.2
+#: The step of :attr:`Vehicle.sensing_range`: the longest one :func:`physics` uses by default, s.
+_REACH_DT = 0.25
 
 
 def _positive(name: str, value: object, *, allow_zero: bool = False) -> float:
@@ -100,7 +106,7 @@ class Vehicle:
     closing_stop_distance : float
         ``max_speed^2 / max_accel + 2 max_speed tau``.
     sensing_range : float
-        ``max(3.6 protected_radius, protected_radius + closing_stop_distance)``, the sensors' range.
+        ``max(3.6 protected_radius, barrier_reach(0.25))``, the sensors' range.
     lattice_distance : float
         ``d = 3 protected_radius``, the flock's spacing (the interaction range is ``1.2 d``).
     length_scale, time_scale : float
@@ -116,8 +122,8 @@ class Vehicle:
     --------
     >>> v = Vehicle(name="test", cruise_speed=10.0, max_speed=12.0, max_accel=5.0, tau=0.5,
     ...             max_jerk=10.0, max_climb_rate=3.0, max_vertical_accel=2.0, protected_radius=4.0)
-    >>> v.braking_distance, v.sensing_range, round(v.lattice_distance, 6)
-    (10.0, 70.46666666666667, 12.0)
+    >>> v.braking_distance, round(v.sensing_range, 1), round(v.lattice_distance, 6)
+    (10.0, 151.6, 12.0)
     """
 
     name: str
@@ -155,7 +161,9 @@ class Vehicle:
         """How far two vehicles closing head-on at ``2 v_max`` travel towards each other before both
         have stopped, braking at ``a`` after a delay ``tau`` and after reversing their acceleration at
         the jerk bound ``J`` (worst case: a ramp of ``T = 2 a / J``, as the safety filter's barrier
-        assumes): ``v_max^2 / a + 2 v_max (tau + T) + (4/3) a^3 / J^2``, m."""
+        assumes): ``v_max^2 / a + 2 v_max (tau + T) + (4/3) a^3 / J^2``, m. A continuous-time estimate
+        with full braking by both; the sensing range is the safety filter's :meth:`barrier_reach`,
+        which plans with half of each vehicle's braking and is about twice as long."""
         ramp = 2.0 * self.max_accel / self.max_jerk
         return (
             self.max_speed**2 / self.max_accel
@@ -163,11 +171,55 @@ class Vehicle:
             + 4.0 / 3.0 * self.max_accel**3 / self.max_jerk**2
         )
 
+    def barrier_reach(self, dt: float = _REACH_DT) -> float:
+        """How far the safety filter must see for two of these vehicles closing head-on, m.
+
+        The worst closing speed the vehicle allows after one step is ``C = 2 (v_top + a_max dt)``: both
+        at their top speed ``v_top = v_max + a_max^2 / (2 J)``, head-on, each adding a step at ``a_max``.
+        ``v_top`` is ``max_speed`` plus the overshoot of the jerk ramp: the actuator's speed clip is the
+        target that the acceleration follows at ``J``, so a vehicle reaching ``max_speed`` at ``a_max``
+        still gains ``a_max^2 / (2 J)`` (measured: 37.0 m/s for :data:`PAV`, whose ``v_top`` is 38.2
+        m/s). The filter bounds a pair's closing speed after the step by ``2 (w + a_max dt)`` with ``w``
+        the largest deviation from the mean velocity, which in a swap or crossing is at most the top
+        speed, so there the two agree. A pair farther than
+        ``R' + dt C + D(C, a_max, a_max)`` cannot make the barrier bind within the step, where ``D`` is
+        the largest closing distance under both jerk-limited braking plans starting from the worst
+        contributions ``a_max`` (the jerk ramp down to the hold level ``share * a_max``, see
+        :mod:`flocking._braking`) and ``R'`` the filter's protected radius with its guard band: this is
+        ``JerkPlan.reach(C, R')`` of a default :class:`~flocking.SafetyFilter` (share 1/2).
+
+        Parameters
+        ----------
+        dt : float
+            Time step, s, >= 1e-3 (default 0.25 s, the longest step :func:`physics` and the scenario
+            builders use by default; the reach grows with the step, up to the rounding to whole steps).
+
+        Returns
+        -------
+        float
+            The reach, m.
+
+        Raises
+        ------
+        InvalidParameterError
+            If `dt` is out of range.
+        """
+        from .safety import SafetyFilter  # safety imports the simulator; vehicles stays light
+
+        dt = _positive("dt", dt)
+        if dt < 1e-3:
+            raise InvalidParameterError(f"`dt` must be at least 1e-3 s, but found {dt!r}.")
+        layer = SafetyFilter(self.protected_radius)
+        params = Params(max_accel=self.max_accel, max_jerk=self.max_jerk, dt=dt)
+        top_speed = self.max_speed + self.max_accel**2 / (2.0 * self.max_jerk)
+        closing = 2.0 * (top_speed + self.max_accel * dt)
+        return layer._plan(params).reach(closing, layer._ds)
+
     @property
     def sensing_range(self) -> float:
-        """The sensors' range ``max(1.2 d, R + closing_stop_distance)`` (``1.2 d = 3.6 R``, written as
-        the flocking range ``r`` is, so the two agree to the bit), m."""
-        return max(1.2 * self.lattice_distance, self.protected_radius + self.closing_stop_distance)
+        """The sensors' range ``max(1.2 d, barrier_reach(0.25))`` (``1.2 d = 3.6 R``, written as the
+        flocking range ``r`` is, so the two agree to the bit), m."""
+        return max(1.2 * self.lattice_distance, self.barrier_reach())
 
     @property
     def length_scale(self) -> float:
@@ -204,7 +256,16 @@ class Vehicle:
 #:   wake and sensing; well below the 500 ft (152 m) "near mid-air collision" radius used for manned
 #:   aircraft, because PAVs fly much denser traffic, slower.
 #:
-#: Derived: braking distance 153 m, sensing range 783 m (the jerk ramp adds 220 m), lattice ``d`` 150 m.
+#: Derived: braking distance 153 m, lattice ``d`` 150 m, sensing range 1,612 m, the safety barrier's reach
+#: (:meth:`Vehicle.barrier_reach`) at the 0.25 s step: top speed ``36 + 2.94^2 / (2 * 2) = 38.2`` m/s
+#: (the jerk ramp's overshoot), worst closing speed after a step ``C = 2 (38.2 + 2.94 * 0.25) = 77.8``
+#: m/s; R = 50 m, one step ``dt C = 19.4`` m, and the largest closing distance under both braking plans
+#: 1,542.9 m, of which 1,029.7 m is ``C^2 / (2 * 2 beta)`` at the hold level ``beta = share * 0.999
+#: a_max = 1.47`` m/s^2 each (the filter plans with half of each vehicle's braking, so that it can meet
+#: a second constraint at once) and 513.2 m the jerk ramp: each plan turns its contribution from
+#: ``+a_max`` to ``-beta`` at ``0.99 rho J`` (``rho = 0.5``, :func:`flocking._braking.backup_rate`), in
+#: 4.46 s. (The earlier 783 m, ``R + v_max^2 / a + 2 v_max (tau + 2 a / J) + (4/3) a^3 / J^2``, assumed
+#: full braking by both and was short of the filter's reach in 2,398 of 3,197 steps of a 64-PAV swap.)
 PAV = Vehicle(
     name="PAV",
     cruise_speed=30.0,
@@ -230,7 +291,11 @@ PAV = Vehicle(
 #: - ``protected_radius = 10`` m: order of magnitude, reasoning: a span below 1 m, GNSS errors of a few
 #:   metres per drone, and a buffer for gusts.
 #:
-#: Derived: braking distance 14.7 m, sensing range 95.9 m, lattice ``d`` 30 m.
+#: Derived: braking distance 14.7 m, lattice ``d`` 30 m, sensing range 207.4 m, the barrier's reach at
+#: the 0.25 s step as for :data:`PAV`: top speed ``15 + 4.90^2 / 20 = 16.2`` m/s, ``C = 2 (16.2 + 4.90 *
+#: 0.25) = 34.9`` m/s; R = 10 m, one step 8.7 m, the closing distance 188.7 m (124.0 m braking at
+#: ``beta = 2.45`` m/s^2 each, 64.7 m the jerk ramp of 1.49 s). (Previously 95.9 m, from the formula of
+#: :attr:`Vehicle.closing_stop_distance`.)
 SMALL_DRONE = Vehicle(
     name="small drone",
     cruise_speed=12.0,
@@ -257,7 +322,8 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
     is (it damps relative velocities ``T`` times faster than the stretched model would). The interaction
     range is ``1.2 d``, the sensors' range (``sensor_range``, used by the safety filter) the vehicle's
     sensing range, and the actuators get its ``max_speed``, ``max_accel``,
-    ``tau`` (and ``max_jerk`` where :class:`~flocking.Params` has that field). A vehicle has arrived
+    ``tau`` (and ``max_jerk`` where :class:`~flocking.Params` has that field); the sensing range is at
+    least :meth:`Vehicle.barrier_reach` at `dt`. A vehicle has arrived
     (leaves the en-route simulation for its final approach, which is not modelled) within its braking
     distance plus its protected radius of its destination: with bounded acceleration a vehicle that
     misses a 1 m arrival disc at cruise turns on a circle of radius ``v^2 / a`` (306 m for :data:`PAV`),
@@ -301,7 +367,7 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
         "b": _BASE_B / time**2,
         "d": vehicle.lattice_distance,
         "r": 1.2 * vehicle.lattice_distance,
-        "sensor_range": vehicle.sensing_range,
+        "sensor_range": max(vehicle.sensing_range, vehicle.barrier_reach(max(dt, 1e-3))),
         "c1": 0.0,
         "c2": 0.0,
         "normalise": False,

@@ -10,7 +10,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flocking import InvalidParameterError, Routes, metrics, simulate
+from flocking import InvalidParameterError, Routes, SafetyFilter, metrics, scenarios, simulate
 from flocking.scenarios import PAV_MIGRATION, PAV_PARAMS
 from flocking.vehicles import PAV, SMALL_DRONE, G, Vehicle, physics
 
@@ -66,6 +66,47 @@ def test_sensing_range_covers_a_closing_pair(v):
     assert v.lattice_distance == pytest.approx(3.0 * v.protected_radius)
     assert v.sensing_range >= 1.2 * v.lattice_distance
     assert v.braking_distance == pytest.approx(v.cruise_speed**2 / (2.0 * v.max_accel))
+
+
+def _plan_closing_distance(plan, closing: float, dt: float) -> float:
+    """Independent oracle of the barrier's reach: the two braking plans of :mod:`flocking._braking` run
+    step by step from the worst contributions ``a_max`` (ramp down by ``delta`` a step, hold at
+    ``-beta``), after one step at `closing`; the largest closing distance."""
+    gap, c, alpha, most = dt * closing, closing, plan.a_max, dt * closing
+    while c > 0.0:
+        alpha = max(alpha - plan.delta, -plan.beta)
+        c += 2.0 * dt * alpha
+        gap += dt * c
+        most = max(most, gap)
+    return most
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.one_of(st.sampled_from([PAV, SMALL_DRONE]), vehicles.filter(lambda v: v.tau == 0 or v.tau >= 0.05)))
+def test_sensing_range_covers_the_barrier_reach(v):
+    """The sensors see as far as the safety filter's jerk-aware barrier needs for two vehicles closing
+    head-on at their top speed (max_speed plus the jerk ramp's overshoot) plus a step at a_max."""
+    params, _ = physics(v, dt=min(0.25, v.tau or 0.25))
+    layer = SafetyFilter(v.protected_radius)
+    plan = layer._plan(params)
+    top_speed = v.max_speed + v.max_accel**2 / (2.0 * v.max_jerk)
+    closing = 2.0 * (top_speed + v.max_accel * params.dt)
+    assert params.sensor_range >= plan.reach(closing, layer._ds)
+    assert params.sensor_range >= v.protected_radius + _plan_closing_distance(plan, closing, params.dt)
+    # and for any other admissible step
+    other, _ = physics(v, dt=min(0.1, v.tau) if v.tau > 0 else 0.1)
+    closing = 2.0 * (top_speed + v.max_accel * other.dt)
+    assert other.sensor_range >= layer._plan(other).reach(closing, layer._ds)
+
+
+@pytest.mark.parametrize("n", [8, 16, 32])
+def test_circle_swaps_stay_within_the_sensing_range(n):
+    """In the antipodal swaps of PAVs the safety filter never needs to see beyond the sensors."""
+    sc = scenarios.circle_swap(n)
+    sc.run()
+    record = sc.pipeline.safety.record
+    assert record.steps > 0 and record.short_range == 0
+    assert record.fallbacks == 0
 
 
 def test_report_scale_vehicle_recovers_the_report_physics():
