@@ -82,6 +82,7 @@ COLUMNS = [
     "jerk_max",
     "fallbacks",
     "infeasible",
+    "short_range",
     "wall_s",
 ]
 
@@ -152,13 +153,14 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
     wall = time.perf_counter() - t
     s = sc.summary(traj, baseline=baseline)
     row = {"scenario": sc.name, "method": f"pavnav safety {safety}", "wall_s": wall}
-    for key in COLUMNS[2:-3]:
+    for key in COLUMNS[2:-4]:
         row[key] = s.get(key, math.nan)
     if layer is not None:
         row["fallbacks"] = float(layer.record.fallbacks)
         row["infeasible"] = float(layer.record.infeasible_pairs + layer.record.infeasible_zones)
+        row["short_range"] = float(layer.record.short_range)
     else:
-        row["fallbacks"] = row["infeasible"] = math.nan
+        row["fallbacks"] = row["infeasible"] = row["short_range"] = math.nan
     return row
 
 
@@ -216,7 +218,8 @@ def _bluesky_row(name: str, agents: int, result: dict[str, Any]) -> dict[str, An
 def print_table(rows: list[dict[str, Any]]) -> None:
     head = (
         f"{'scenario':<13}{'method':<19}{'n':>4}{'LoS':>6}{'min sep':>9}{'incur':>6}{'arrived':>8}"
-        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}{'wall s':>8}"
+        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}{'short':>6}"
+        f"{'wall s':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -225,7 +228,8 @@ def print_table(rows: list[dict[str, Any]]) -> None:
             f"{r['scenario']:<13}{r['method']:<19}{r['agents']:>4.0f}{r['los_events']:>6.0f}"
             f"{r['min_separation']:>9.1f}{r['incursions']:>6.0f}{r['arrival_rate']:>8.2f}"
             f"{r['efficiency_mean']:>9.3f}{r['extra_time_mean']:>9.1f}{r['accel_max']:>8.2f}"
-            f"{r['jerk_max']:>9.2f}{r['fallbacks']:>7.0f}{r['infeasible']:>7.0f}{r['wall_s']:>8.1f}"
+            f"{r['jerk_max']:>9.2f}{r['fallbacks']:>7.0f}{r['infeasible']:>7.0f}{r['short_range']:>6.0f}"
+            f"{r['wall_s']:>8.1f}"
         )
 
 
