@@ -1,0 +1,357 @@
+"""The safety filter's pair rows (private; a base of :class:`flocking.safety.SafetyFilter`).
+
+The braking-barrier rows of agent pairs, without a jerk bound (the discrete-time barrier) and with one
+(:mod:`flocking._braking`), the far pairs that can bind beyond the flocking range, and the right-hand
+tie-break; the argument is in the docstring of :mod:`flocking.safety`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial import cKDTree
+
+from ._braking import JerkPlan
+from ._qp import _clip, _norms
+from .errors import InvalidParameterError
+from .neighbours import select_neighbours
+from .params import Params
+from .sim import Observations
+
+FloatArray = NDArray[np.float64]
+IntArray = NDArray[np.intp]
+
+__all__: list[str] = []  # private: used by flocking.safety
+
+_BRAKE = 1.0 - 1e-3  # braking capability assumed by the barrier, as a fraction of max_accel
+_DISK = 1.0 - 1e-9  # radius of the QP's acceleration disk, as a fraction of max_accel
+_HEAD_ON = math.cos(math.radians(15.0))
+
+
+def _closing_bound(gap: FloatArray, brake: float, dt: float) -> FloatArray:
+    """``c*``: the root of ``c^2 / (2 brake) + dt c = gap`` (0 where ``gap <= 0``), computed stably."""
+    gap = np.maximum(gap, 0.0)
+    return 2.0 * gap / (dt + np.sqrt(dt * dt + 2.0 * gap / brake))
+
+
+def _reach(closing: float, protected: float, brake: float, dt: float) -> float:
+    """Distance beyond which a constraint of braking capability `brake` cannot bind within a step at a
+    closing speed of at most `closing` (after the step)."""
+    return protected + closing * closing / (2.0 * brake) + dt * closing
+
+
+class _PairRows:
+    """The limits, braking plans and pair rows of a :class:`~flocking.safety.SafetyFilter` (whose
+    ``__init__`` sets the attributes used here)."""
+
+    share: float
+    bias: float
+    velocity_error: float
+    protected_radius: float
+    _ds: float
+    _plans: tuple[tuple[float, float, float], JerkPlan] | None
+    _memory: tuple[int, NDArray[np.int64], FloatArray] | None
+
+    @staticmethod
+    def _limits(params: Params) -> tuple[float, float, float]:
+        a_max = params.max_accel
+        if not math.isfinite(a_max):
+            raise InvalidParameterError(
+                f"A SafetyFilter needs a finite `max_accel` in `params`, but found {a_max!r}."
+            )
+        return a_max, _BRAKE * a_max, _DISK * a_max
+
+    @staticmethod
+    def _ramp(params: Params) -> tuple[float, float]:
+        """``(T, E)`` of the jerk bound (module docstring): the time ``2 a_max / max_jerk`` to reverse an
+        acceleration, and the extra distance ``(2/3) a_max^3 / max_jerk^2`` one agent covers while it does
+        (0 and 0 without a jerk bound)."""
+        jerk = params.max_jerk
+        if not math.isfinite(jerk):
+            return 0.0, 0.0
+        a_max = params.max_accel
+        return 2.0 * a_max / jerk, (2.0 / 3.0) * a_max**3 / jerk**2
+
+    @staticmethod
+    def _applied(nominal: FloatArray, previous: FloatArray, params: Params) -> FloatArray:
+        """What :func:`~flocking.actuate` makes of the accelerations `nominal` (before its speed clip):
+        clipped to ``max_accel``, then (with a jerk bound) moved from `previous` by at most
+        ``max_jerk dt`` and clipped again."""
+        a = _clip(nominal, params.max_accel)
+        if math.isfinite(params.max_jerk):
+            a = _clip(previous + _clip(a - previous, params.max_jerk * params.dt), params.max_accel)
+        return a
+
+    def _pair_rows(
+        self, o: Observations, params: Params
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
+        """Rows ``g . a_agent <= b`` of the pair constraints that can bind (``b < max_accel``) or take part in
+        the tie-break: (agent, g, b, relative velocity and distance for the tie-break, number of rows
+        outside the safe set, whether the sensors fall short of the distance the guarantee needs).
+
+        The pairs are those within ``min(sensor_range, Ds + (c + A dt)^2 / (2A) + dt c)`` with ``c = 2 (w +
+        a_max dt)`` and ``w`` the largest deviation of an agent's velocity from the mean velocity: a bound on
+        any relative speed after the step, so that farther pairs cannot bind (and flocks flying together
+        need not look far)."""
+        if math.isfinite(params.max_jerk):
+            return self._jerk_pair_rows(o, params)
+        a_max, brake, _ = self._limits(params)
+        q, v = o.positions, o.velocities
+        n, dim = q.shape
+        big = 2.0 * brake * self.share
+        ramp, extra = self._ramp(params)
+        ds, horizon = self._ds + 2.0 * extra, params.dt + ramp
+        spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
+        need = _reach(2.0 * (spread + a_max * params.dt), ds, big, horizon)
+        radius = min(params.sensor_range, need)
+        short = params.sensor_range < need
+        # what the autopilot's sensors report (noisy ones report both directions)
+        i, j = o.i, o.j
+        dq = [-o.dq[:, d] for d in range(dim)]
+        dv = [-o.dp[:, d] for d in range(dim)]
+        if o.mutual and radius > params.selection_radius:  # and the farther pairs that could bind
+            fi, fj = self._far_pairs(o, params, radius, big)
+            i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
+            dq = [np.concatenate([x, q[fi, d] - q[fj, d]]) for d, x in enumerate(dq)]
+            dv = [np.concatenate([x, v[fi, d] - v[fj, d]]) for d, x in enumerate(dv)]
+        dist = np.sqrt(sum(x * x for x in dq))
+        safe_dist = np.where(dist > 0.0, dist, 1.0)
+        c = -sum(x * y for x, y in zip(dq, dv, strict=True)) / safe_dist + self.velocity_error
+        gap = dist - ds
+        b = (_closing_bound(gap, big, horizon) - c) / (2.0 * params.dt)
+        assert params.r is not None
+        slow = _norms(v) < a_max * 1.0
+        keep = (b < a_max) | ((dist < params.r) & (slow[i] | slow[j]))
+        closing = np.maximum(c, 0.0)
+        outside = gap < closing**2 / (2.0 * big) + ramp * closing - 1e-9 * max(1.0, self.protected_radius)
+        n_outside = int(outside.sum()) * (2 if o.mutual else 1)
+        rows = np.flatnonzero(keep)
+        i, j, dist, b = i[rows], j[rows], dist[rows], b[rows]
+        unit = np.column_stack([x[rows] for x in dq]) / np.where(dist > 0.0, dist, 1.0)[:, None]
+        unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
+        rel = np.column_stack([x[rows] for x in dv])
+        if o.mutual:  # the reverse observation of each pair
+            i = np.concatenate([i, j])
+            unit, rel = np.concatenate([unit, -unit]), np.concatenate([rel, -rel])
+            b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
+        return i, -unit, b, rel, dist, n_outside, short
+
+    def _plan(self, params: Params) -> JerkPlan:
+        """The jerk-limited braking plan of `params` (cached)."""
+        key = (params.max_accel, params.max_jerk, params.dt)
+        if self._plans is None or self._plans[0] != key:
+            _, brake, _ = self._limits(params)
+            self._plans = (key, JerkPlan(*key, brake=brake, share=self.share, disk=_DISK))
+        return self._plans[1]
+
+    def _jerk_pair_rows(
+        self, o: Observations, params: Params
+    ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
+        """:meth:`_pair_rows` with a jerk bound: the rows of the jerk-limited braking barrier (module
+        docstring) along each pair's certified direction, the better of the current one and the one used
+        in the last step."""
+        a_max, _, _ = self._limits(params)
+        plan = self._plan(params)
+        q, v = o.positions, o.velocities
+        n, dim = q.shape
+        acc = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
+        ds = self._ds
+        spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
+        top = (float(_norms(acc).max()) if n else 0.0) + params.max_jerk * params.dt
+        need = plan.reach(2.0 * (spread + a_max * params.dt), ds, top=top)
+        radius = min(params.sensor_range, need)
+        short = params.sensor_range < need
+        i, j = o.i, o.j
+        dq, dv = -o.dq, -o.dp  # q_i - q_j, v_i - v_j as agent i measures them
+        if radius > params.selection_radius:
+            fi, fj = self._jerk_far_pairs(o, params, plan, radius, top)
+            if not o.mutual:  # each agent's own row (from the broadcast states, see Sensor errors)
+                fi, fj = np.concatenate([fi, fj]), np.concatenate([fj, fi])
+            i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
+            dq = np.concatenate([dq, q[fi] - q[fj]])
+            dv = np.concatenate([dv, v[fi] - v[fj]])
+        dist = _norms(dq)
+        unit = dq / np.where(dist > 0.0, dist, 1.0)[:, None]
+        unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
+        keys = i.astype(np.int64) * n + j
+        # rows that cannot bind whatever either agent does in the step, from a table (most of a flock)
+        an = _norms(acc)
+        pair_top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, a_max)
+        c = -np.einsum("md,md->m", unit, dv) + self.velocity_error
+        free = dist - ds >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
+        near = np.flatnonzero(~free)
+        d = unit
+        b_i, b_j = np.full(len(i), np.inf), np.full(len(i), np.inf)
+        outside = np.zeros(len(i), dtype=bool)
+        if len(near):
+            d = unit.copy()
+            dn, vn, ai, aj = unit[near], dv[near], acc[i[near]], acc[j[near]]
+            h = self._jerk_pair_barrier(plan, dn, dq[near], vn, ai, aj)
+            mem = self._memory
+            if mem is not None and mem[0] == n and len(mem[1]):
+                at = np.minimum(np.searchsorted(mem[1], keys[near]), len(mem[1]) - 1)
+                hit = np.flatnonzero(mem[1][at] == keys[near])
+                if len(hit):
+                    old = mem[2][at[hit]]
+                    h_old = self._jerk_pair_barrier(plan, old, dq[near[hit]], vn[hit], ai[hit], aj[hit])
+                    better = h_old > h[hit]
+                    dn = dn.copy()
+                    dn[hit[better]] = old[better]
+            d[near] = dn
+            s = np.einsum("md,md->m", dn, dq[near]) - ds
+            cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error
+            alpha_i = -np.einsum("md,md->m", dn, ai)
+            alpha_j = np.einsum("md,md->m", dn, aj)
+            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
+            b_i[near] = np.where(fr, np.inf, bi)
+            b_j[near] = np.where(fr, np.inf, bj)
+            outside[near] = out
+            free[near] = fr
+        assert params.r is not None
+        slow = _norms(v) < a_max * 1.0
+        keep = ~free | ((dist < params.r) & (slow[i] | slow[j]))
+        n_outside = int(outside.sum()) * (2 if o.mutual else 1)
+        if o.mutual:  # both observations of each pair, and the directions to remember
+            agent = np.concatenate([i, j])
+            g = np.concatenate([-d, d])
+            b = np.concatenate([b_i, b_j])
+            rel, dd = np.concatenate([dv, -dv]), np.concatenate([dist, dist])
+            all_keys = np.concatenate([keys[near], j[near].astype(np.int64) * n + i[near]])
+            all_dirs = np.concatenate([d[near], -d[near]])
+            keep = np.concatenate([keep, keep])
+        else:
+            agent, g, b, rel, dd = i, -d, b_i, dv, dist
+            all_keys, all_dirs = keys[near], d[near]
+        # remembered: the rows that could bind (the others are certified along the current direction
+        # after any step)
+        order = np.argsort(all_keys, kind="stable")
+        self._memory = (n, all_keys[order], all_dirs[order])
+        rows = np.flatnonzero(keep)
+        return agent[rows], g[rows], b[rows], rel[rows], dd[rows], n_outside, short
+
+    def _jerk_far_pairs(
+        self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float
+    ) -> tuple[IntArray, IntArray]:
+        """:meth:`_far_pairs` with a jerk bound: each unordered pair farther than the selection radius
+        that could bind, found from its agent whose velocity deviates more from the mean (``w``), within
+        that agent's own reach ``Ds + clear(2 (w + top dt), top)`` (the pair's relative speed after the
+        step is at most twice the larger deviation plus ``2 top dt``), by a k-d tree.
+
+        Time complexity: O(n log n + c) for c candidate pairs.
+        """
+        q, v = o.positions, o.velocities
+        sel = params.selection_radius
+        w = _norms(v - v.mean(axis=0))
+        reach = self._ds + plan.clear(2.0 * (w + top * params.dt), np.full(len(q), top))
+        reach = np.minimum(reach, radius)
+        fast = np.flatnonzero(reach > sel)
+        if not len(fast):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        found = cKDTree(q).query_ball_point(q[fast], reach[fast], return_sorted=False)
+        counts = np.fromiter((len(x) for x in found), dtype=np.intp, count=len(found))
+        f = np.repeat(fast, counts)
+        j = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(counts.sum()))
+        d = _norms(q[f] - q[j])
+        extra = (d > sel) & ((w[j] < w[f]) | ((w[j] == w[f]) & (f < j)))  # not observed, each pair once
+        return f[extra], j[extra]
+
+    def _jerk_pair_barrier(
+        self, plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
+    ) -> FloatArray:
+        """The barrier ``h`` (without the protected radius) of pairs along the directions `d`."""
+        s = np.einsum("md,md->m", d, dq)
+        c = -np.einsum("md,md->m", d, dv) + self.velocity_error
+        return plan.barrier(s, c, -np.einsum("md,md->m", d, a_i), np.einsum("md,md->m", d, a_j))
+
+    def _far_pairs(
+        self, o: Observations, params: Params, radius: float, big: float
+    ) -> tuple[IntArray, IntArray]:
+        """The unordered pairs farther than the selection radius (whose pairs are observed) and within
+        `radius` that could bind: those of the agents whose velocity deviates from the mean by more than
+        ``w0``, half the
+        relative speed that a pair at the selection radius needs to bind (a pair farther away can only bind
+        if one of its agents deviates that much), found among the agents in a slab around each.
+
+        Time complexity: O(n log n + c) for c candidates in the slabs.
+        """
+        q, v = o.positions, o.velocities
+        a_max, dt = params.max_accel, params.dt
+        sel = params.selection_radius
+        if math.isfinite(params.max_jerk):
+            w0 = 0.5 * self._plan(params).closing_within(sel, self._ds) - a_max * dt
+        else:
+            gap = np.float64(sel - self._ds)
+            w0 = 0.5 * (float(_closing_bound(gap, big, dt)) - 2.0 * a_max * dt)
+        fast = np.flatnonzero(_norms(v - v.mean(axis=0)) > w0)
+        if w0 <= 0.0 or 4 * len(fast) > len(q):
+            i, j = select_neighbours(q, radius)
+            far = _norms(q[i] - q[j]) > sel
+            return i[far], j[far]
+        if not len(fast):
+            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+        # candidates in the slab |x - x_f| <= radius of each fast agent, from the agents sorted by x
+        order = np.argsort(q[:, 0], kind="stable")
+        xs = q[order, 0]
+        lo = np.searchsorted(xs, q[fast, 0] - radius, side="left")
+        hi = np.searchsorted(xs, q[fast, 0] + radius, side="right")
+        counts = hi - lo
+        f = np.repeat(fast, counts)
+        j = order[np.repeat(lo - np.cumsum(counts) + counts, counts) + np.arange(int(counts.sum()))]
+        d = _norms(q[f] - q[j])
+        inside = d <= radius
+        f, j, d = f[inside], j[inside], d[inside]
+        is_fast = np.zeros(len(q), dtype=bool)
+        is_fast[fast] = True
+        extra = (d > sel) & (~is_fast[j] | (f < j))  # not observed, each pair once
+        return f[extra], j[extra]
+
+    def _tie_break(
+        self,
+        o: Observations,
+        params: Params,
+        a0: FloatArray,
+        agent: IntArray,
+        towards: FloatArray,
+        violated: NDArray[np.bool_],
+        dv: FloatArray,
+        dist: FloatArray,
+    ) -> FloatArray:
+        """The right-hand bias (n, dim) of the nominal accelerations, from the pair rows (`towards` is the
+        unit vector to the neighbour): where the constraint is violated and the approach (relative
+        velocity, or the nominal when at relative rest) is within 15 degrees of head-on, or where a slow
+        agent (speed below ``max_accel`` times 1 s) has its goal beyond a neighbour within the flocking
+        range ``r`` within 15 degrees (the flocking potential's own head-on equilibrium)."""
+        n, dim = a0.shape
+        push = np.zeros((n, dim))
+        if self.bias == 0.0 or not len(agent) or dim < 2:
+            return push
+        a_max = params.max_accel
+        speed = _norms(dv)
+        ref = np.where((speed > 1e-9 * max(1.0, a_max))[:, None], dv, a0[agent])
+        refn = _norms(ref)
+        cos = np.divide(np.einsum("md,md->m", ref, towards), refn, out=np.zeros(len(agent)), where=refn > 0)
+        active = violated & (cos > _HEAD_ON)
+        goal = o.targets[agent] - o.positions[agent]
+        goal_dist = _norms(goal)
+        cos_goal = np.divide(
+            np.einsum("md,md->m", goal, towards), goal_dist, out=np.zeros(len(agent)), where=goal_dist > 0
+        )
+        assert params.r is not None
+        slow = _norms(o.velocities[agent]) < a_max * 1.0
+        stuck = slow & (dist < params.r) & (goal_dist > dist) & (cos_goal > _HEAD_ON)
+        rows = np.flatnonzero(active | stuck)
+        if not len(rows):
+            return push
+        t = towards[rows]
+        right = np.zeros_like(t)
+        right[:, 0], right[:, 1] = t[:, 1], -t[:, 0]
+        rn = _norms(right)
+        vertical = rn == 0.0
+        right[vertical, 0], rn[vertical] = 1.0, 1.0
+        right /= rn[:, None]
+        for d in range(dim):
+            push[:, d] = np.bincount(agent[rows], weights=right[:, d], minlength=n)
+        return _clip(push * (self.bias * a_max), self.bias * a_max)
