@@ -49,6 +49,7 @@ class _PairRows:
 
     share: float
     bias: float
+    position_error: float
     velocity_error: float
     protected_radius: float
     _ds: float
@@ -181,7 +182,10 @@ class _PairRows:
         an = _norms(acc)
         pair_top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, a_max)
         c = -np.einsum("md,md->m", unit, dv) + self.velocity_error
-        free = dist - ds >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
+        noisy = len(o.i) if not o.mutual else 0  # rows measured by each agent on its own
+        gap_error, closing_error = self._direction_error(dist[:noisy], dv[:noisy], a_max, params.dt, len(i))
+        c = c + closing_error
+        free = dist - ds - gap_error >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
         near = np.flatnonzero(~free)
         d = unit
         b_i, b_j = np.full(len(i), np.inf), np.full(len(i), np.inf)
@@ -201,8 +205,8 @@ class _PairRows:
                     dn = dn.copy()
                     dn[hit[better]] = old[better]
             d[near] = dn
-            s = np.einsum("md,md->m", dn, dq[near]) - ds
-            cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error
+            s = np.einsum("md,md->m", dn, dq[near]) - ds - gap_error[near]
+            cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error + closing_error[near]
             alpha_i = -np.einsum("md,md->m", dn, ai)
             alpha_j = np.einsum("md,md->m", dn, aj)
             bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
@@ -231,6 +235,26 @@ class _PairRows:
         self._memory = (n, all_keys[order], all_dirs[order])
         rows = np.flatnonzero(keep)
         return agent[rows], g[rows], b[rows], rel[rows], dd[rows], n_outside, short
+
+    def _direction_error(
+        self, dist: FloatArray, dv: FloatArray, a_max: float, dt: float, rows: int
+    ) -> tuple[FloatArray, FloatArray]:
+        """What the two agents of a noisy pair can disagree on by measuring its direction each on its own
+        (module docstring, "Sensor errors"), for the measured distances and relative velocities of the
+        first rows, zero for the other `rows`: the gap ``(rho + e_p) (1 - cos phi)`` and the closing speed
+        ``theta (|w| + e_v) + 2 theta a_max dt``, with ``phi = asin(e_p / (rho - e_p))`` (``pi`` where
+        ``rho <= 2 e_p``) and ``theta = 2 phi``."""
+        gap, closing = np.zeros(rows), np.zeros(rows)
+        e_p = self.position_error
+        if e_p == 0.0 or not len(dist):
+            return gap, closing
+        low = dist - e_p
+        with np.errstate(divide="ignore", invalid="ignore"):
+            phi = np.where(low > e_p, np.arcsin(np.minimum(e_p / low, 1.0)), math.pi)
+        theta = np.minimum(2.0 * phi, math.pi)
+        gap[: len(dist)] = (dist + e_p) * (1.0 - np.cos(phi))
+        closing[: len(dist)] = theta * (_norms(dv) + self.velocity_error + 2.0 * a_max * dt)
+        return gap, closing
 
     def _jerk_far_pairs(
         self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float

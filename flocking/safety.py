@@ -124,12 +124,41 @@ measured relative position and velocity) the filter plans with ``Ds + e_p`` (and
 every closing speed ``+ e_v``. Along a fixed direction the true gap is then at least the planned one and
 the true closing speed at most the planned one, and the barrier grows with the gap and shrinks with the
 closing speed, so each agent's own bounds are no looser than those of the true state (the shared slack
-computed from the true state is at least either agent's). What is not covered: the two agents of a pair
-measure slightly different directions (by up to ``2 e_p / |q_i - q_j|``), which the shared argument
-assumes equal. Pairs beyond the flocking range (which the sensors report only within ``r``) are taken from
-the broadcast states (``Observations.positions``, ``velocities``). Measured: random three-agent
-encounters with errors uniform in disks of 0.1-2 m and 0.1-2 m/s keep the protected radius (the
-hypothesis test).
+computed from the true state is at least either agent's). Pairs beyond the flocking range (which the
+sensors report only within ``r``) are taken from the broadcast states (``Observations.positions``,
+``velocities``), which both agents see alike.
+
+The two agents of a noisy pair (``Observations.mutual`` false, each measuring the other on its own)
+measure different directions, while the shared argument needs one. With the jerk bound the filter covers
+the difference in the barrier's margin. A measured relative position within ``e_p`` of the true ``x``
+points within ``phi = asin(e_p / |x|)`` of it, and ``|x| >= rho - e_p`` for the measured distance
+``rho``. So both agents' directions lie within ``phi`` of ``x`` (``phi = pi`` where ``rho <= 2 e_p``),
+and within ``theta = 2 phi`` of each other. Along the other agent's direction:
+
+- the gap differs by at most ``|x| (1 - cos phi) <= (rho + e_p) (1 - cos phi)``: both projections of
+  ``x`` lie in ``[|x| cos phi, |x|]``;
+- the closing speed differs by at most ``theta |w| <= theta (|w~| + e_v)`` (``w`` the relative
+  velocity, ``w~`` the measured one);
+- each agent's acceleration in the step projects differently by at most ``theta a_max``. Over the step
+  this adds at most ``2 theta a_max dt`` to the closing speed after it (the step takes ``c' = c + dt
+  (alpha_i' + alpha_j')``, ``s' = s - dt c'``), which is added to the closing speed now.
+
+Each noisy row adds these to its gap and closing-speed errors. Then its gap and closing speed are no
+better than the true ones along the other agent's direction as well.
+
+Not covered:
+
+- the shift of the slack itself: each agent's last contribution, from which its plan starts, also
+  differs by up to ``theta a_max`` between the two directions;
+- a direction remembered from an earlier step, which can lie farther from the current one;
+- the free-row test, which is made along the agent's own direction.
+
+The bounds are absolute. For Gaussian noise, :func:`flocking.scenarios.with_sensor_noise` derives them
+at ``k`` standard deviations, which makes the guarantee a probabilistic one.
+
+Measured: random three-agent encounters with errors uniform in disks of 0.1-2 m and 0.1-2 m/s keep the
+protected radius, and so do two and three agents with errors uniform within the ``k``-sigma bounds
+(the hypothesis tests).
 
 Dense swaps (``python -m evaluation.safety_benchmark --swaps 32 64``: 300 m circle, 25 m/s, 2.5 m/s^2,
 protected radius 15 m, no jerk bound): 32 agents keep separation without fallbacks; 64 lose it (35 pairs,

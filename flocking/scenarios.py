@@ -63,6 +63,7 @@ from .tiebreak import RightHandRule
 from .vehicles import PAV, Vehicle, physics
 
 __all__ = [
+    "NOISE_SIGMAS",
     "PAV_MIGRATION",
     "PAV_PARAMS",
     "REPORT_SLACK",
@@ -76,6 +77,7 @@ __all__ = [
     "random_traffic",
     "random_zones",
     "two_streams",
+    "with_sensor_noise",
 ]
 
 FloatArray = NDArray[np.float64]
@@ -825,3 +827,77 @@ def random_traffic(
         vehicle=vehicle,
         unbounded=unbounded,
     )
+
+
+#: Standard deviations at which :func:`with_sensor_noise` bounds Gaussian sensor errors.
+NOISE_SIGMAS = 4.0
+
+
+def with_sensor_noise(
+    scenario: Scenario, position_noise: float, velocity_noise: float, /, *, sigmas: float = NOISE_SIGMAS
+) -> Scenario:
+    """`scenario` with Gaussian sensor noise, and its safety layer planning with bounds derived from it.
+
+    The sensors add independent Gaussian errors of standard deviation `position_noise` (m) and
+    `velocity_noise` (m/s) per coordinate to each relative position and velocity an agent measures
+    (``Params.position_noise``, ``velocity_noise``). The scenario's :class:`~flocking.SafetyFilter` is
+    replaced by the same filter with ``position_error = sigmas * position_noise`` and ``velocity_error =
+    sigmas * velocity_noise``, and the sensing range is raised to the barrier's reach with those errors
+    (for a scenario with a vehicle). A Gaussian error is not bounded, so the filter's guarantee becomes a
+    probabilistic one: the norm of a measurement's error exceeds ``k`` standard deviations with
+    probability ``exp(-k^2 / 2)`` in 2-D (3.4e-4 at the default ``k = 4``) and ``2 (1 - Phi(k)) + k
+    sqrt(2 / pi) exp(-k^2 / 2)`` in 3-D (1.1e-3 at ``k = 4``), independently in each step; such a
+    measurement can loosen that agent's row in that step.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    position_noise, velocity_noise : float
+        Standard deviations, >= 0.
+    sigmas : float, keyword-only
+        The bounds in standard deviations, > 0 (default :data:`NOISE_SIGMAS`).
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    InvalidParameterError
+        If a value is out of range.
+
+    Examples
+    --------
+    >>> sc = with_sensor_noise(circle_swap(4), 10.0, 1.0)
+    >>> sc.params.position_noise, sc.pipeline.safety.position_error, sc.pipeline.safety.velocity_error
+    (10.0, 40.0, 4.0)
+    """
+    if not isinstance(scenario, Scenario):
+        raise InvalidParameterError(
+            f"`scenario` must be a flocking.scenarios.Scenario, but found {scenario!r}."
+        )
+    position_noise = _real("position_noise", position_noise, low=0.0, strict=False)
+    velocity_noise = _real("velocity_noise", velocity_noise, low=0.0, strict=False)
+    sigmas = _real("sigmas", sigmas, low=0.0, strict=True)
+    params = replace(scenario.params, position_noise=position_noise, velocity_noise=velocity_noise)
+    layer = scenario.pipeline.safety
+    if not isinstance(layer, SafetyFilter):
+        return replace(scenario, params=params)
+    noisy = SafetyFilter(
+        layer.protected_radius,
+        zones=layer.obstacles,
+        zone_margin=layer.zone_margin,
+        k=layer.k,
+        bias=layer.bias,
+        share=layer.share,
+        on_infeasible=layer.on_infeasible,
+        fallback=layer.fallback,
+        position_error=sigmas * position_noise,
+        velocity_error=sigmas * velocity_noise,
+    )
+    if scenario.vehicle is not None:
+        reach = scenario.vehicle.barrier_reach(
+            max(params.dt, 1e-3), position_error=noisy.position_error, velocity_error=noisy.velocity_error
+        )
+        params = replace(params, sensor_range=max(params.sensor_range, reach))
+    return replace(scenario, params=params, pipeline=replace(scenario.pipeline, safety=noisy))

@@ -171,7 +171,9 @@ class Vehicle:
             + 4.0 / 3.0 * self.max_accel**3 / self.max_jerk**2
         )
 
-    def barrier_reach(self, dt: float = _REACH_DT) -> float:
+    def barrier_reach(
+        self, dt: float = _REACH_DT, *, position_error: float = 0.0, velocity_error: float = 0.0
+    ) -> float:
         """How far the safety filter must see for two of these vehicles closing head-on, m.
 
         The worst closing speed the vehicle allows after one step is ``C = 2 (v_top + a_max dt)``: both
@@ -193,6 +195,9 @@ class Vehicle:
         dt : float
             Time step, s, >= 1e-3 (default 0.25 s, the longest step :func:`physics` and the scenario
             builders use by default; the reach grows with the step, up to the rounding to whole steps).
+        position_error, velocity_error : float, keyword-only
+            The sensor error bounds the filter plans with (:class:`~flocking.SafetyFilter`), >= 0: they
+            add to ``R'`` and to ``C`` (default 0).
 
         Returns
         -------
@@ -202,17 +207,19 @@ class Vehicle:
         Raises
         ------
         InvalidParameterError
-            If `dt` is out of range.
+            If `dt` or an error bound is out of range.
         """
         from .safety import SafetyFilter  # safety imports the simulator; vehicles stays light
 
         dt = _positive("dt", dt)
         if dt < 1e-3:
             raise InvalidParameterError(f"`dt` must be at least 1e-3 s, but found {dt!r}.")
-        layer = SafetyFilter(self.protected_radius)
+        layer = SafetyFilter(
+            self.protected_radius, position_error=position_error, velocity_error=velocity_error
+        )
         params = Params(max_accel=self.max_accel, max_jerk=self.max_jerk, dt=dt)
         top_speed = self.max_speed + self.max_accel**2 / (2.0 * self.max_jerk)
-        closing = 2.0 * (top_speed + self.max_accel * dt)
+        closing = 2.0 * (top_speed + self.max_accel * dt) + layer.velocity_error
         return layer._plan(params).reach(closing, layer._ds)
 
     @property

@@ -651,3 +651,62 @@ def test_pairs_keep_protected_radius_in_3d(seed):
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     speeds = np.linalg.norm(traj.velocities, axis=2)
     assert np.nanmax(speeds[1:]) <= params.max_speed * (1 + 1e-12)
+
+
+@settings(max_examples=200, deadline=None)
+@given(
+    st.floats(0.0, 2.0 * math.pi),
+    st.floats(0.1, 200.0),
+    st.floats(0.01, 30.0),
+    st.floats(0.0, 5.0),
+    st.integers(0, 2**32 - 1),
+)
+def test_direction_error_bounds_what_the_two_agents_disagree_on(angle, length, e_p, e_v, seed):
+    """Oracle: two agents measure the same pair with their own errors within the bounds; the gap and
+    closing-speed inflation of either agent's row covers the difference between the projections of the
+    true relative position, the true relative velocity and any acceleration within a_max on their two
+    directions."""
+    rng = np.random.default_rng(seed)
+    a_max, dt = 3.0, 0.25
+
+    def within(radius):
+        x = rng.normal(size=2)
+        return x / np.linalg.norm(x) * radius * rng.uniform() ** 0.5
+
+    x = length * np.array([math.cos(angle), math.sin(angle)])
+    w = rng.uniform(-40.0, 40.0, 2)
+    x_i, x_j = x + within(e_p), x + within(e_p)
+    assume(np.linalg.norm(x_i) > 0.0 and np.linalg.norm(x_j) > 0.0)
+    m_i, m_j = x_i / np.linalg.norm(x_i), x_j / np.linalg.norm(x_j)
+    filt = SafetyFilter(1.0, position_error=e_p, velocity_error=e_v)
+    w_i = w + within(e_v)
+    gap, closing = filt._direction_error(np.array([np.linalg.norm(x_i)]), w_i[None, :], a_max, dt, 1)
+    assert abs(m_i @ x - m_j @ x) <= gap[0] * (1 + 1e-9) + 1e-9
+    diff = np.linalg.norm(m_i - m_j)
+    assert abs((m_i - m_j) @ w) + 2.0 * diff * a_max * dt <= closing[0] * (1 + 1e-9) + 1e-9
+    exact = SafetyFilter(1.0, velocity_error=e_v)
+    exact = exact._direction_error(np.array([length]), w[None, :], a_max, dt, 2)
+    assert not np.any(exact[0]) and not np.any(exact[1])  # exact positions: one direction for both
+
+
+@EXAMPLES
+@given(
+    st.one_of(encounters(2, jerk=True), encounters(3, jerk=True)),
+    st.floats(0.05, 0.5),
+    st.floats(0.02, 0.5),
+    st.integers(0, 2**32 - 1),
+)
+def test_noise_within_the_k_sigma_bounds_keeps_protected_radius(case, position_noise, velocity_noise, seed):
+    """Errors uniform within the bounds that flocking.scenarios.with_sensor_noise derives from Gaussian
+    noise (k = NOISE_SIGMAS standard deviations, up to 2 protected radii): no loss of separation."""
+    state, params, plain = case
+    k = scenarios.NOISE_SIGMAS
+    e_p, e_v = k * position_noise * plain.protected_radius, k * velocity_noise
+    filt = SafetyFilter(plain.protected_radius, position_error=e_p, velocity_error=e_v)
+    assume(filt.check(state, params).count == 0)
+    pipeline = Pipeline(safety=filt, sense=_bounded_sense(e_p, e_v))
+    rng = np.random.default_rng(seed)
+    traj = simulate(state, params, steps=150, pipeline=pipeline, stop_when_arrived=True, rng=rng)
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9

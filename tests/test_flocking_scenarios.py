@@ -8,6 +8,7 @@ default, the PAV preset, is checked for its scales and its limits.
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import replace
 from functools import cache
@@ -368,3 +369,36 @@ def test_circle_swap_of_eight_resolves():
     sc = scenarios.circle_swap(8)
     assert sc.params.dt == 0.25
     _check_resolved(sc, _safe_swap(sc).run())
+
+
+def test_with_sensor_noise_gives_the_filter_k_sigma_bounds():
+    sc = scenarios.circle_swap(4, zones=[[(-100.0, 900.0), (100.0, 900.0), (0.0, 1000.0)]], margin=60.0)
+    noisy = scenarios.with_sensor_noise(sc, 10.0, 1.0, sigmas=3.0)
+    layer, old = noisy.pipeline.safety, sc.pipeline.safety
+    assert (noisy.params.position_noise, noisy.params.velocity_noise) == (10.0, 1.0)
+    assert (layer.position_error, layer.velocity_error) == (30.0, 3.0)
+    assert layer is not old and (old.position_error, old.velocity_error) == (0.0, 0.0)
+    for name in ("protected_radius", "obstacles", "zone_margin", "k", "bias", "share", "fallback"):
+        assert getattr(layer, name) == getattr(old, name), name
+    # the sensors still cover the barrier's reach, now with the errors
+    reach = PAV.barrier_reach(sc.params.dt, position_error=30.0, velocity_error=3.0)
+    assert noisy.params.sensor_range >= reach > sc.params.sensor_range
+    default = scenarios.with_sensor_noise(sc, 10.0, 1.0)
+    assert default.pipeline.safety.position_error == scenarios.NOISE_SIGMAS * 10.0
+    report = scenarios.with_sensor_noise(scenarios.circle_swap(4, vehicle=None), 0.1, 0.0)
+    assert report.pipeline.safety is None and report.params.position_noise == 0.1
+
+
+@pytest.mark.parametrize(
+    ("args", "kwargs", "match"),
+    [
+        ((-1.0, 0.0), {}, "`position_noise` must be finite >= 0, but found -1.0"),
+        ((0.0, math.nan), {}, "`velocity_noise`"),
+        ((1.0, 1.0), {"sigmas": 0.0}, "`sigmas` must be finite > 0"),
+    ],
+)
+def test_with_sensor_noise_bad_values_raise(args, kwargs, match):
+    with pytest.raises(InvalidParameterError, match=match):
+        scenarios.with_sensor_noise(scenarios.circle_swap(2), *args, **kwargs)
+    with pytest.raises(InvalidParameterError, match="`scenario`"):
+        scenarios.with_sensor_noise("circle", 1.0, 1.0)  # type: ignore[arg-type]

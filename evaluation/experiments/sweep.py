@@ -17,7 +17,8 @@ Variants: the full grid of the ``c_d`` reading (``heading``, ``bearing``, ``none
 lattice distance ``d`` in metres (``r = 1.2 d``), plus one-at-a-time changes from the baseline
 (heading, the preset's ``d = 150`` m): a longer range ``r = 1.5 d``, twice the density (twice the PAVs
 on the same map), speed bounds of 30 and 40 m/s (the preset's is 36), and noisy sensors (10 m on
-relative positions, 1 m/s on relative velocities: GNSS-class errors at PAV scale).
+relative positions, 1 m/s on relative velocities: GNSS-class errors at PAV scale), with the safety layer
+planning with their 4-sigma bounds (:func:`flocking.scenarios.with_sensor_noise`: 40 m and 4 m/s).
 
 Each task is one (scenario, variant, seed) run; its row holds :meth:`flocking.scenarios.Scenario.summary`.
 :func:`summarise` gives the mean of each metric over seeds with a 95 % bootstrap confidence interval
@@ -41,6 +42,9 @@ from .base import Experiment
 __all__ = ["EXPERIMENT", "METRICS", "SCENARIOS", "report", "run", "summarise", "tasks", "variants"]
 
 SCENARIOS = ("fig18", "opposite-streams")
+
+#: The ``noise`` variant's sensor noise: standard deviations of relative positions (m) and velocities (m/s).
+NOISE = (10.0, 1.0)
 
 #: The metrics reported, with the direction that is better (+1 higher, -1 lower).
 METRICS = {
@@ -136,17 +140,17 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
         )
     else:
         sc = scenarios.two_streams(per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed)
-    layer = sc.pipeline.safety  # the builders' layer: zone margin = the protected radius
     params = replace(
         sc.params,
         direction=v["direction"],
         d=v["d"],
         r=v["r_factor"] * v["d"],
         max_speed=sc.params.max_speed if v["max_speed"] is None else v["max_speed"],
-        position_noise=10.0 if v["noise"] else 0.0,
-        velocity_noise=1.0 if v["noise"] else 0.0,
     )
     sc = replace(sc, params=params)
+    if v["noise"]:  # and the safety layer plans with 4-sigma bounds of it
+        sc = scenarios.with_sensor_noise(sc, *NOISE)
+    layer = sc.pipeline.safety  # the builders' layer: zone margin = the protected radius
     traj = sc.run(save_every=5, rng=np.random.default_rng([seed, 99]))
     summary = sc.summary(traj)
     safety = {"fallbacks": layer.record.fallbacks, "short_range": layer.record.short_range}
