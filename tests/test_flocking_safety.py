@@ -188,22 +188,26 @@ def test_pav_circle_swap_keeps_separation_within_the_bounds():
 @settings(max_examples=30, deadline=None)
 @given(
     st.integers(0, 10_000),
-    st.floats(0.1, 20.0),
+    st.floats(0.02, 0.9),
     st.sampled_from([0.0, 0.5]),
     st.sampled_from([math.inf, 6.0]),
 )
-def test_jerk_never_exceeds_bound(seed, max_jerk, tau, max_speed):
-    # the actuator alone, without a filter: any commands (the flocking control of a dense random crowd)
+def test_jerk_never_exceeds_bound(seed, fraction, tau, max_speed):
+    # the actuator alone, without a filter: any commands (the flocking control of a dense random crowd),
+    # with a jerk bound below the unbounded run's peak so that it binds (a bound drawn on its own could
+    # lie above that peak: hypothesis found one at 18 m/s^3 against a peak of 17.75)
     rng = np.random.default_rng(seed)
     q = rng.uniform(-20, 20, (6, 2))
     v = rng.uniform(-5, 5, (6, 2))
-    params = Params(max_accel=4.0, max_jerk=max_jerk, tau=tau, max_speed=max_speed, c1=0.3)
+    params = Params(max_accel=4.0, tau=tau, max_speed=max_speed, c1=0.3)
     goals = rng.uniform(-40, 40, (6, 2))
+    loose = simulate(State(q, v, goals), params, steps=100)
+    max_jerk = fraction * _peak_jerk(loose, params.dt)
+    assume(max_jerk > 0.0)
+    params = replace(params, max_jerk=max_jerk)
     traj = simulate(State(q, v, goals), params, steps=100)
     assert _peak_jerk(traj, params.dt) <= max_jerk * (1 + 1e-9) + 1e-9
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
-    loose = simulate(State(q, v, goals), replace(params, max_jerk=math.inf), steps=100)
-    assert _peak_jerk(loose, params.dt) > max_jerk  # the bound binds
 
 
 @pytest.mark.parametrize("safety", [False, True])
