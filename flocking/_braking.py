@@ -208,9 +208,18 @@ class JerkPlan:
         return s - plan_distance(c, alpha_i, alpha_j, di, dj, self.beta, self.dt)
 
     def rows(
-        self, s: FloatArray, c: FloatArray, alpha_i: FloatArray, alpha_j: FloatArray, *, static: bool = False
+        self,
+        s: FloatArray,
+        c: FloatArray,
+        alpha_i: FloatArray,
+        alpha_j: FloatArray,
+        *,
+        static: bool = False,
+        own: FloatArray | None = None,
     ) -> tuple[FloatArray, FloatArray, NDArray[np.bool_], NDArray[np.bool_]]:
-        """:func:`row_bounds` of (m,) rows, each agent reaching at most ``min(a_max, alpha + jerk dt)``."""
+        """:func:`row_bounds` of (m,) rows, each agent reaching at most ``min(a_max, alpha + jerk dt)``
+        (`own`, agent ``i``'s part of the closing speed, is not needed: the plans depend on the
+        contributions only)."""
         di, dj = self._deltas(len(s), static)
         top_i = np.minimum(self.a_max, alpha_i + self.top)
         top_j = np.zeros_like(alpha_j) if static else np.minimum(self.a_max, alpha_j + self.top)

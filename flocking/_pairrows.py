@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from ._backup import StopPlan
 from ._braking import JerkPlan
 from ._qp import _clip, _norms
 from .errors import InvalidParameterError
@@ -52,7 +53,8 @@ class _PairRows:
     velocity_error: float
     protected_radius: float
     _ds: float
-    _plans: tuple[tuple[float, float, float], JerkPlan] | None
+    _plans: tuple[tuple[float | None, ...], JerkPlan | StopPlan] | None
+    backup: str
     _memory: tuple[int, NDArray[np.int64], FloatArray] | None
 
     @staticmethod
@@ -139,13 +141,34 @@ class _PairRows:
             b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
         return i, -unit, b, rel, dist, n_outside, short
 
-    def _plan(self, params: Params) -> JerkPlan:
-        """The jerk-limited braking plan of `params` (cached)."""
-        key = (params.max_accel, params.max_jerk, params.dt)
+    def _plan(self, params: Params) -> JerkPlan | StopPlan:
+        """The jerk-limited plan of `params` (cached): the common stop backup
+        (:class:`~flocking._backup.StopPlan`) with ``backup="stop"``, or with ``"auto"`` and a finite
+        ``max_speed``; the per-pair braking plans (:class:`~flocking._braking.JerkPlan`) otherwise.
+
+        Raises
+        ------
+        InvalidParameterError
+            With ``backup="stop"`` and an infinite ``params.max_speed``, or bounds no stop backup can keep.
+        """
+        stop = self.backup == "stop" or (self.backup == "auto" and math.isfinite(params.max_speed))
+        key = (params.max_accel, params.max_jerk, params.dt, params.max_speed if stop else None)
         if self._plans is None or self._plans[0] != key:
-            _, brake, _ = self._limits(params)
-            self._plans = (key, JerkPlan(*key, brake=brake, share=self.share, disk=_DISK))
+            self._plans = (key, self._new_plan(params, stop))
         return self._plans[1]
+
+    def _new_plan(self, params: Params, stop: bool) -> JerkPlan | StopPlan:
+        a_max, brake, _ = self._limits(params)
+        if not stop:
+            return JerkPlan(a_max, params.max_jerk, params.dt, brake=brake, share=self.share, disk=_DISK)
+        if not math.isfinite(params.max_speed):
+            raise InvalidParameterError(
+                f"`backup='stop'` needs a finite `max_speed` in `params`, but found {params.max_speed!r}."
+            )
+        try:
+            return StopPlan(a_max, params.max_jerk, params.dt, params.max_speed)
+        except ValueError as err:
+            raise InvalidParameterError(f"{err}; use `backup='pair'`.") from err
 
     def _jerk_pair_rows(
         self, o: Observations, params: Params
@@ -205,7 +228,8 @@ class _PairRows:
             cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error
             alpha_i = -np.einsum("md,md->m", dn, ai)
             alpha_j = np.einsum("md,md->m", dn, aj)
-            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
+            own = -np.einsum("md,md->m", dn, v[i[near]])  # agent i's part of the closing speed
+            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j, own=own)
             b_i[near] = np.where(fr, np.inf, bi)
             b_j[near] = np.where(fr, np.inf, bj)
             outside[near] = out
@@ -259,7 +283,13 @@ class _PairRows:
         return f[extra], j[extra]
 
     def _jerk_pair_barrier(
-        self, plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
+        self,
+        plan: JerkPlan | StopPlan,
+        d: FloatArray,
+        dq: FloatArray,
+        dv: FloatArray,
+        a_i: FloatArray,
+        a_j: FloatArray,
     ) -> FloatArray:
         """The barrier ``h`` (without the protected radius) of pairs along the directions `d`."""
         s = np.einsum("md,md->m", d, dq)

@@ -168,6 +168,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._backup import StopPlan
 from ._braking import JerkPlan
 from ._pairrows import _DISK, _reach
 from ._pieces import ZonePieces
@@ -194,6 +195,7 @@ IntArray = NDArray[np.intp]
 
 _ON_CHOICES = ("record", "raise")
 _FALLBACK_CHOICES = ("least-violation", "brake")
+_BACKUP_CHOICES = ("auto", "stop", "pair")
 
 
 class InfeasibleStartError(FlockingError, ValueError):
@@ -219,6 +221,10 @@ class SafetyRecord:
         Constraints beyond the cap ``k`` of an agent that could bind and were left out.
     short_range : int
         Steps where the sensor range was shorter than the distance the guarantee needs.
+    backups : int
+        Agent-steps that flew the common stop backup's command (``backup="stop"``) because their QP,
+        with its speed row, had no solution: the command satisfies every pair and zone row (proved), so
+        these are not fallbacks.
     """
 
     steps: int = 0
@@ -228,6 +234,7 @@ class SafetyRecord:
     infeasible_zones: int = 0
     dropped: int = 0
     short_range: int = 0
+    backups: int = 0
 
     def reset(self) -> None:
         """Set every count to zero."""
@@ -317,6 +324,12 @@ class SafetyFilter(_ZoneRows):
         that least violates the worst of its constraints; ``"brake"`` brake towards a stop (``-v / dt``
         clipped to ``max_accel``, within the jerk bound), the manoeuvre every agent can always fly, so
         that agents in conflict all slow down together (measured in the module docstring).
+    backup : str, keyword-only
+        The barrier with a jerk bound: ``"stop"`` the common stop backup of every agent
+        (:mod:`flocking._backup`; needs a finite ``max_speed``), under which the QP of every agent in
+        the safe set is feasible whatever its number of rows; ``"pair"`` the per-pair braking plans
+        (:mod:`flocking._braking`), under which an agent with several rows can be squeezed (a fallback);
+        ``"auto"`` (default) ``"stop"`` when ``params.max_speed`` is finite, ``"pair"`` otherwise.
 
     position_error, velocity_error : float, keyword-only
         Bounds on the error of each sensed relative position and velocity of a neighbour (and of the
@@ -365,6 +378,7 @@ class SafetyFilter(_ZoneRows):
         fallback: str = "least-violation",
         position_error: float = 0.0,
         velocity_error: float = 0.0,
+        backup: str = "auto",
     ) -> None:
         self.protected_radius = _positive("protected_radius", protected_radius)
         self.zone_margin = _positive("zone_margin", zone_margin, allow_zero=True)
@@ -393,10 +407,14 @@ class SafetyFilter(_ZoneRows):
             valid = ", ".join(repr(c) for c in _FALLBACK_CHOICES)
             raise InvalidParameterError(f"`fallback` must be one of {valid}, but found {fallback!r}.")
         self.fallback = fallback
+        if backup not in _BACKUP_CHOICES:
+            valid = ", ".join(repr(c) for c in _BACKUP_CHOICES)
+            raise InvalidParameterError(f"`backup` must be one of {valid}, but found {backup!r}.")
+        self.backup = backup
         self.position_error = _positive("position_error", position_error, allow_zero=True)
         self.velocity_error = _positive("velocity_error", velocity_error, allow_zero=True)
         self.record = SafetyRecord()
-        self._plans: tuple[tuple[float, float, float], JerkPlan] | None = None
+        self._plans: tuple[tuple[float | None, ...], JerkPlan | StopPlan] | None = None
         # (n, sorted keys i * n + j, directions): the pair directions certified in the last step
         self._zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         self._pieces: ZonePieces | None = None
@@ -478,9 +496,13 @@ class SafetyFilter(_ZoneRows):
             violated = np.einsum("md,md->m", g, nominal_b[agent]) > b
         need = np.zeros(n, dtype=bool)
         need[agent[violated]] = True
+        plan = self._plan(params) if math.isfinite(params.max_jerk) else None
+        stop = plan if isinstance(plan, StopPlan) else None
+        if stop is not None:  # the backup is admissible from speeds within v_row (flocking._backup)
+            need |= _norms(v + params.dt * nominal_b) > stop.v_row
         result = a0.copy()
         fallback = np.zeros(n, dtype=bool)
-        dropped = 0
+        dropped = backups = 0
         rows = np.flatnonzero(need)
         if len(rows):
             mine = need[agent]
@@ -498,7 +520,7 @@ class SafetyFilter(_ZoneRows):
             bk = np.full((len(rows), self.k + 1), np.inf)
             gk[slot[agent], rank] = g
             bk[slot[agent], rank] = b
-            vmax_p = params.max_speed
+            vmax_p = params.max_speed if stop is None else stop.v_row
             if math.isfinite(vmax_p) and vmax_p > 2.0 * a_max * params.dt:
                 vr = v[rows]
                 speed = _norms(vr)
@@ -509,6 +531,17 @@ class SafetyFilter(_ZoneRows):
             prev = previous[rows]
             u, ok = solve_qp(nominal_b[rows], gk, bk, disk, centre=prev, step=step * _DISK)
             bad = np.flatnonzero(~ok)
+            if len(bad) and stop is not None:  # the backup command satisfies every row but the speed's
+                cmd = stop.command(v[rows[bad]], prev[bad])
+                tol = 1e-9 * a_max
+                fits = (np.einsum("mkd,md->mk", gk[bad, : self.k], cmd) <= bk[bad, : self.k] + tol).all(
+                    axis=1
+                )
+                fits &= _norms(cmd) <= disk + tol
+                fits &= _norms(cmd - prev[bad]) <= step * _DISK + tol
+                u[bad[fits]] = _clip(cmd[fits], disk)
+                backups += int(fits.sum())
+                bad = bad[~fits]
             if len(bad) and self.fallback == "brake":
                 stop = _clip(-v[rows[bad]] / params.dt, disk)
                 u[bad] = self._applied(stop, prev[bad], params)
@@ -529,6 +562,7 @@ class SafetyFilter(_ZoneRows):
         rec.infeasible_zones += infeasible_zones
         rec.dropped += dropped
         rec.short_range += int(short)
+        rec.backups += backups
         return out
 
     def commands(self, observations: Observations, commands: FloatArray, params: Params, /) -> FloatArray:

@@ -26,6 +26,7 @@ from flocking import (
     simulate,
     step,
 )
+from flocking._backup import StopPlan
 from flocking._braking import JerkPlan, plan_distance
 from flocking.safety import solve_qp
 from flocking.sim import select_stage, sense
@@ -651,3 +652,168 @@ def test_pairs_keep_protected_radius_in_3d(seed):
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     speeds = np.linalg.norm(traj.velocities, axis=2)
     assert np.nanmax(speeds[1:]) <= params.max_speed * (1 + 1e-12)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the common stop backup (flocking._backup)
+
+
+def _backup_plan(a_max, jerk_factor, max_speed, dt=0.1):
+    return StopPlan(a_max, a_max * jerk_factor, dt, max_speed)
+
+
+@settings(EXAMPLES, max_examples=40)
+@given(
+    a_max=st.floats(0.5, 5.0),
+    jerk_factor=st.floats(1.0, 10.0),
+    max_speed=st.floats(2.0, 40.0),
+    dt=st.sampled_from([0.1, 0.25]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_stop_backup_keeps_the_bounds(a_max, jerk_factor, max_speed, dt, seed):
+    # the law run step by step from random states within v_row and a_max (some aligned, the worst case):
+    # acceleration, jerk and speed stay within the bounds on the whole backup, and the agent stops.
+    # (An agent at full acceleration along its velocity gains a_max^2 / (2 J) before it can reverse:
+    # max_speed must leave room for that.)
+    max_speed += 2.0 * a_max / jerk_factor
+    plan = _backup_plan(a_max, jerk_factor, max_speed, dt)
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(16, 2))
+    v *= (plan.v_row * rng.uniform(0.0, 1.0, 16) ** 0.2 / np.linalg.norm(v, axis=1))[:, None]
+    a = rng.normal(size=(16, 2))
+    a *= (a_max * rng.uniform(0.0, 1.0, 16) ** 0.2 / np.linalg.norm(a, axis=1))[:, None]
+    v[0] *= plan.v_row / np.linalg.norm(v[0])
+    a[0] = v[0] / np.linalg.norm(v[0]) * a_max  # full speed, full acceleration along it
+    a[1] = -a[0]
+    v[1] = v[0]
+    steps = int(60.0 / -math.log(plan.l1)) + 10  # 60 time constants
+    for _ in range(steps):
+        new = plan.command(v, a)
+        assert (np.linalg.norm(new, axis=1) <= a_max).all()
+        assert (np.linalg.norm(new - a, axis=1) <= a_max * jerk_factor * dt).all()
+        a, v = new, v + dt * new
+        assert (np.linalg.norm(v, axis=1) <= max_speed).all()
+    assert np.abs(v).max() < 1e-6 * max(1.0, max_speed)
+
+
+def _backup_by_steps(plan, c, alpha):
+    """The largest closing distance under both backups, step by step (oracle of StopPlan.distance)."""
+    m = np.array([[1.0 - plan.q * plan.dt, plan.p * plan.dt], [-plan.q, plan.p]])
+    x = np.array([c, alpha], dtype=np.float64)
+    best = total = 0.0
+    for _ in range(int(80.0 / -math.log(plan.l1)) + 10):
+        x = m @ x
+        total += plan.dt * x[0]
+        best = max(best, total)
+    return best
+
+
+@settings(EXAMPLES, max_examples=200)
+@given(
+    a_max=st.sampled_from([1.0, 2.94, 4.9]),
+    jerk_factor=st.sampled_from([0.68, 2.0, 5.0]),
+    max_speed=st.sampled_from([10.0, 36.0]),
+    c=st.floats(-80.0, 80.0),
+    alpha=st.floats(-10.0, 10.0),
+)
+def test_stop_backup_distance_matches_steps(a_max, jerk_factor, max_speed, c, alpha):
+    plan = _backup_plan(a_max, max(jerk_factor, 1.0), max_speed, 0.25)
+    got = float(plan.distance(np.array([c]), np.array([alpha]))[0])
+    scale = abs(c) * plan.g1 + abs(alpha) * plan.g2 + 1.0
+    assert got == pytest.approx(_backup_by_steps(plan, c, alpha), rel=0, abs=1e-10 * scale)
+
+
+@settings(EXAMPLES, max_examples=60)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.sampled_from([2, 3]))
+def test_backup_command_satisfies_every_row(seed, k, dim):
+    # the lemma behind joint feasibility: an agent with k rows in random directions, each in the safe
+    # set (h >= 0 now): its backup command satisfies all its rows at once, and both disks of its QP
+    rng = np.random.default_rng(seed)
+    a_max, jerk, dt, vmax = 2.5, 5.0, 0.1, 20.0
+    plan = StopPlan(a_max, jerk, dt, vmax)
+
+    def within(n, radius):
+        x = rng.normal(size=(n, dim))
+        return x * (radius * rng.uniform(0.0, 1.0, n) / np.linalg.norm(x, axis=1))[:, None]
+
+    v_i, a_i = within(1, plan.v_row)[0], within(1, a_max)[0]
+    v_j, a_j = within(k, plan.v_row), within(k, a_max)
+    m = rng.normal(size=(k, dim))
+    m /= np.linalg.norm(m, axis=1)[:, None]
+    c_i, c_j = -m @ v_i, np.einsum("kd,kd->k", m, v_j)
+    alpha_i, alpha_j = -m @ a_i, np.einsum("kd,kd->k", m, a_j)
+    c = c_i + c_j
+    s = plan.distance(c, alpha_i + alpha_j) + rng.uniform(0.0, 5.0, k) * rng.integers(0, 2, k)
+    b_i, b_j, outside, _ = plan.rows(s, c, alpha_i, alpha_j, own=c_i)
+    assert not outside.any()
+    cmd = plan.command(v_i, a_i)
+    assert (-m @ cmd <= b_i + 1e-12).all()
+    assert (np.einsum("kd,kd->k", m, plan.command(v_j, a_j)) <= b_j + 1e-12).all()
+    g = -m[None]
+    _, ok = solve_qp(
+        rng.normal(size=(1, dim)) * 3, g, b_i[None], a_max * (1 - 1e-9), centre=a_i[None],
+        step=jerk * dt * (1 - 1e-9),
+    )  # fmt: skip
+    assert ok.all()
+    # any commands within the rows keep h >= 0 after the step (the shared slack)
+    for _ in range(20):
+        ai_new = -(b_i - rng.uniform(0.0, 1.0, k))
+        aj_new = b_j - rng.uniform(0.0, 1.0, k)
+        sigma = -ai_new + aj_new
+        c1 = c + dt * sigma
+        assert (s - dt * c1 - plan.distance(c1, sigma) >= -1e-9).all()
+
+
+@st.composite
+def squeezes(draw, n: int):
+    """`n` agents with a speed bound, the first one between two neighbours closing on it from opposite
+    sides (a squeeze), the others random; a random acceleration, jerk and speed bound and protected
+    radius; starting inside the filter's safe set."""
+    a_max = draw(st.floats(1.0, 5.0))
+    max_jerk = a_max * draw(st.floats(1.0, 10.0))
+    max_speed = draw(st.floats(6.0, 14.0))
+    ds = draw(st.floats(1.0, 8.0))
+    tau = draw(st.sampled_from([0.0, 0.3]))
+    gap = draw(st.floats(10.0, 120.0))
+    angle = draw(st.floats(0.0, math.pi))
+    axis = np.array([math.cos(angle), math.sin(angle)])
+    closing = draw(st.floats(0.0, 0.6)) * max_speed
+    q = [np.zeros(2), -gap * axis, gap * axis]
+    v = [np.zeros(2), closing * axis, -closing * axis]
+    coords = st.floats(-100.0, 100.0)
+    speed = st.floats(-0.6 * max_speed / math.sqrt(2), 0.6 * max_speed / math.sqrt(2))
+    for _ in range(n - 3):
+        q.append(np.array([draw(coords), draw(coords)]))
+        v.append(np.array([draw(speed), draw(speed)]))
+    # goals pull the outer agents through the middle one
+    goals = np.array([[draw(coords), draw(coords)], *(-2 * p for p in q[1:3])] + [
+        [draw(coords), draw(coords)] for _ in range(n - 3)
+    ])  # fmt: skip
+    params = Params(
+        max_accel=a_max, max_jerk=max_jerk, max_speed=max_speed, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3
+    )
+    state = State(np.array(q), np.array(v), goals)
+    filt = SafetyFilter(ds, backup="stop")
+    assume(filt.check(state, params).count == 0)
+    return state, params, filt
+
+
+def _assert_within_the_bounds(traj, params):
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    speeds = np.linalg.norm(traj.velocities, axis=2)
+    assert np.nanmax(speeds) <= params.max_speed * (1 + 1e-12)
+
+
+@EXAMPLES
+@given(st.integers(3, 6).flatmap(squeezes))
+def test_squeezed_agents_keep_protected_radius_with_stop_backup(case):
+    # proved (flocking._backup): the backup command satisfies all of an agent's rows, so no QP of an agent
+    # in the safe set is infeasible, whatever its number of rows
+    state, params, filt = case
+    traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt), save_every=1)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
+    assert filt.record.short_range == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
