@@ -110,14 +110,37 @@ by step) and the barrier is ``h_m = s - D``. The argument:
 
 So with a jerk bound every agent with a single row (a pair, or an agent and a zone edge) always has a
 feasible QP and keeps ``Ds`` (or the margin) on the whole trajectory, with ``|a| <= a_max`` and jerk ``<=
-J``. An agent with several rows can still be squeezed (two neighbours whose plans ask it to brake in
-opposite directions at once); its QP is then infeasible, the fallback is used and counted, and the
-guarantee is not proved. The speed row (below) can also conflict with a plan that brakes along the
-velocity of an agent at ``max_speed``. Measured on random two-, three- and six-agent encounters
-(``J`` reversing ``a_max`` in 0.2-2 s; the hypothesis tests): no fallback. The previous barrier (a
-worst-case ramp ``T = 2 a_max / J`` added to the braking distance, which the jerk disk could not always
-follow) fell back in 29 of 200 two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64
-PAVs.
+J``. With these per-pair plans (``backup="pair"``) an agent with several rows can still be squeezed (two
+neighbours whose plans ask it to brake in opposite directions at once); its QP is then infeasible, the
+fallback is used and counted, and the guarantee is not proved (the common stop backup below closes it).
+With them the speed row (below) can also conflict with a plan that brakes along the velocity of an agent
+at ``max_speed``. Measured on random two-, three- and six-agent encounters (``J`` reversing ``a_max`` in
+0.2-2 s; the hypothesis tests): no fallback. The previous barrier (a worst-case ramp ``T = 2 a_max / J``
+added to the braking distance, which the jerk disk could not always follow) fell back in 29 of 200
+two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64 PAVs.
+
+Common stop backup (``backup="stop"``, the default ``"auto"`` with a finite ``max_speed``): the rows of
+*every* pair and zone piece are instead barriers under one manoeuvre per agent, a linear jerk-limited stop
+``a+ = p a - q v`` (:mod:`flocking._backup`, where the argument is): linear, so along any direction a
+pair's relative motion under both backups is a 1-D system with a closed-form largest closing distance, and
+time-consistent, so the backup command of an agent satisfies all of its rows at once, whatever their
+number and directions, and lies in both disks of its QP. The QP of an agent in the safe set is then never
+infeasible for lack of a common point: squeezes between neighbours, or in a notch between zone pieces, are
+covered. The speed row keeps agents within the speed ``v_row`` the backup's bounds are proved from (0.9
+``max_speed`` for the presets); agents whose nominal would exceed it get a QP too, and where the speed row
+cannot be met with the others the filter flies the backup command (counted in
+:attr:`SafetyRecord.backups`, not a fallback), which keeps ``|v| <= max_speed``. What remains outside the
+proof: starts outside the safe set (:meth:`SafetyFilter.check`, with the agents faster than ``v_row`` in
+:attr:`Feasibility.fast_agents`), rows beyond the cap ``k``, sensors shorter than the reach (the stop
+backup closes about ``11 c`` metres at a closing speed ``c`` for the PAV preset, more than the per-pair
+plans' ``c^2 / (2 a_max)`` below about 65 m/s), and rounding on the boundary (a tolerance of 1e-12 of the
+gap's scale, well within the guard bands). Measured (``python -m evaluation.backup_compare``, PAV preset,
+stop against the per-pair plans): no fallback in any encounter (2 in circle-64 with the pair plans), no
+loss of separation, every PAV arrives, minimum separation 97-134 m (61-94 m), extra time -16 % to +12 %
+(circle-8 204 s against 217 s, circle-64 470 s against 421 s); on the settled jittered 1e4 lattice of
+:mod:`evaluation.safety_benchmark`, whose start is outside the stop backup's safe set, 139 fallbacks in 50
+steps (1,080), none after the first 20 steps, but the backup's rows bind for 64 % of the agents and the
+run takes about 3.9 times as long.
 
 Sensor errors: with ``position_error`` ``e_p`` and ``velocity_error`` ``e_v`` (bounds on the error of each
 measured relative position and velocity) the filter plans with ``Ds + e_p`` (and the margin ``+ e_p``) and
@@ -280,15 +303,20 @@ class Feasibility:
         protected radius).
     zone_agents : (z,) int ndarray
         Rows of the agents inside a zone, or within braking distance of its margin.
+    fast_agents : (f,) int ndarray
+        With the common stop backup (``backup="stop"``), rows of the agents faster than the speed its
+        bounds are proved from (:attr:`flocking._backup.StopPlan.v_row`, 0.9 ``max_speed`` for the presets)
+        or accelerating beyond ``max_accel``.
     """
 
     pairs: IntArray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.intp))
     zone_agents: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    fast_agents: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
 
     @property
     def count(self) -> int:
-        """Number of infeasible pairs plus infeasible agents near zones."""
-        return len(self.pairs) + len(self.zone_agents)
+        """Number of infeasible pairs plus infeasible agents near zones and too fast agents."""
+        return len(self.pairs) + len(self.zone_agents) + len(self.fast_agents)
 
 
 def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
@@ -616,7 +644,7 @@ class SafetyFilter(_ZoneRows):
         InfeasibleStartError
             With ``on_infeasible="raise"``, if any.
         """
-        _, brake, _ = self._limits(params)
+        a_max, brake, _ = self._limits(params)
         ds = self._ds
         q, v, acc = state.positions, state.velocities, state.accelerations
         vmax = float(_norms(v).max()) if state.n else 0.0
@@ -642,11 +670,18 @@ class SafetyFilter(_ZoneRows):
             inside = self.obstacles.contains(q).any(axis=1)
             za, _, _, zout = self._zone_rows(q, v, params, vmax, acc)
             zone_agents = np.union1d(np.flatnonzero(inside), za[zout]).astype(np.intp)
-        result = Feasibility(pairs, zone_agents)
+        fast_agents = np.zeros(0, dtype=np.intp)
+        if jerk and isinstance(self._plan(params), StopPlan) and state.n:
+            plan = self._plan(params)
+            assert isinstance(plan, StopPlan)
+            fast = (_norms(v) > plan.v_row) | (_norms(acc) > a_max)
+            fast_agents = np.flatnonzero(fast).astype(np.intp)
+        result = Feasibility(pairs, zone_agents, fast_agents)
         if self.on_infeasible == "raise" and result.count:
             raise InfeasibleStartError(
                 f"{len(pairs)} pairs start inside each other's braking distance and {len(zone_agents)} "
-                f"agents inside a zone or its margin's braking distance (first pairs "
-                f"{pairs[:5].tolist()}, agents {zone_agents[:5].tolist()})."
+                f"agents inside a zone or its margin's braking distance, {len(fast_agents)} agents too fast "
+                f"for the stop backup (first pairs {pairs[:5].tolist()}, agents {zone_agents[:5].tolist()}, "
+                f"{fast_agents[:5].tolist()})."
             )
         return result

@@ -260,15 +260,18 @@ def test_zones_margin_never_entered(zone, margin, angle, speed, a_max):
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
 
 
-def _zone_run(zone, margin, angle, speed, a_max, jerk):
+def _zone_run(zone, margin, angle, speed, a_max, jerk, max_speed=math.inf, backup="auto"):
     """An agent flying straight at `zone` (goal on the far side) with the filter and a jerk bound of
     `jerk` times `a_max`: (clearance from the margin over the run, the filter), or None if the start is
     infeasible."""
     direction = np.array([math.cos(angle), math.sin(angle)])
     start = direction * 80.0
-    params = Params(max_accel=a_max, max_jerk=jerk * a_max, c1=0.2, c2=0.5, sensor_range=1e4)
+    params = Params(
+        max_accel=a_max, max_jerk=jerk * a_max, max_speed=max_speed, c1=0.2, c2=0.5, sensor_range=1e4
+    )
     state = State([start], [-speed * direction], [-start])
-    filt = SafetyFilter(1.0, zones=[np.asarray(zone.exterior.coords)], zone_margin=margin)
+    zones = [np.asarray(zone.exterior.coords)]
+    filt = SafetyFilter(1.0, zones=zones, zone_margin=margin, backup=backup)
     if filt.check(state, params).count:
         return None
     traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt), save_every=1)
@@ -279,6 +282,8 @@ def _zone_run(zone, margin, angle, speed, a_max, jerk):
     assert not any(poly.contains(Point(p)) for p in points) or clearance < 0.0
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    speeds = np.linalg.norm(traj.velocities, axis=2)
+    assert np.nanmax(speeds) <= params.max_speed * (1 + 1e-12)
     return clearance, filt
 
 
@@ -817,3 +822,107 @@ def test_squeezed_agents_keep_protected_radius_with_stop_backup(case):
     assert filt.record.short_range == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     _assert_within_the_bounds(traj, params)
+
+
+@ZONE_EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+    st.floats(1.0, 10.0),
+)
+def test_nonconvex_zones_margin_never_entered_with_stop_backup(zone, margin, angle, speed, a_max, jerk):
+    # in a notch the rows of several pieces all hold under the one backup command: no fallback, proved
+    run = _zone_run(zone, margin, angle, speed, a_max, jerk, max_speed=2.0 * speed + 4.0 * a_max / jerk)
+    assume(run is not None)
+    clearance, filt = run
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_zones == 0
+    assert clearance >= 0.0
+
+
+def test_pav_head_on_resolves_with_stop_backup():
+    # two PAVs exactly head-on on one line (the preset: jerk and speed bounds, so the stop backup)
+    sc = scenarios.circle_swap(2)
+    traj = sc.run()
+    record = sc.pipeline.safety.record
+    assert sc.pipeline.safety.backup == "auto" and math.isfinite(sc.params.max_speed)
+    assert traj.all_arrived
+    assert record.fallbacks == 0
+    assert record.infeasible_pairs == 0
+    assert _min_pair_distance(traj.positions) >= sc.protected_radius
+    _assert_within_the_bounds(traj, sc.params)
+
+
+def _stop_params():
+    return Params(max_accel=2.5, max_jerk=6.0, max_speed=10.0, sensor_range=1e4)
+
+
+@EXAMPLES
+@given(st.integers(0, 10_000), st.integers(2, 7))
+def test_permutations_with_stop_backup(seed, n):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-30, 30, (n, 2))
+    v = rng.uniform(-4, 4, (n, 2))
+    acc = rng.uniform(-1.5, 1.5, (n, 2))
+    goals = rng.uniform(-50, 50, (n, 2))
+    nominal = rng.uniform(-3, 3, (n, 2))
+    params = _stop_params()
+    perm = rng.permutation(n)
+    a = SafetyFilter(1.0, k=8, backup="stop").filter(
+        _observe(State(q, v, goals, accelerations=acc), params), nominal, params
+    )
+    b = SafetyFilter(1.0, k=8, backup="stop").filter(
+        _observe(State(q[perm], v[perm], goals[perm], accelerations=acc[perm]), params), nominal[perm], params
+    )
+    np.testing.assert_allclose(b.accelerations, a.accelerations[perm], rtol=0, atol=1e-9)
+    assert np.array_equal(b.changed, a.changed[perm])
+
+
+@EXAMPLES
+@given(
+    st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=1, max_size=6),
+    st.floats(0.0, 1.0),
+)
+def test_safe_command_unchanged_with_stop_backup(points, fraction):
+    # agents far apart (beyond the backup's reach), slower than v_row, and a nominal within the jerk
+    # step: the filter returns it as the actuators would apply it
+    q = np.array(points)
+    keep = [0]
+    for k in range(1, len(q)):
+        if all(np.linalg.norm(q[k] - q[m]) > 900.0 for m in keep):
+            keep.append(k)
+    q = q[keep]
+    rng = np.random.default_rng(len(q))
+    v = rng.uniform(-3, 3, q.shape)
+    params = _stop_params()
+    acc = rng.uniform(-1.0, 1.0, q.shape)
+    state = State(q, v, q + 10.0, accelerations=acc)
+    obs = _observe(state, params)
+    nominal = rng.normal(size=q.shape)
+    nominal *= fraction * params.max_jerk * params.dt / np.linalg.norm(nominal, axis=1)[:, None]
+    nominal += acc
+    filt = SafetyFilter(2.0, backup="stop")
+    assert filt.check(state, params).count == 0
+    out = filt.filter(obs, nominal, params)
+    assert not out.changed.any()
+    expected = filt._applied(nominal, acc, params)
+    np.testing.assert_allclose(out.accelerations, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.accelerations, nominal, rtol=0, atol=1e-12)
+
+
+def test_stop_backup_needs_a_speed_bound():
+    state = State([[0.0, 0.0], [30.0, 0.0]])
+    params = Params(max_accel=2.0, max_jerk=4.0)
+    with pytest.raises(InvalidParameterError, match=r"`backup='stop'` needs a finite `max_speed`"):
+        step(state, params, pipeline=Pipeline(safety=SafetyFilter(1.0, backup="stop")))
+    with pytest.raises(InvalidParameterError, match="`backup` must be one of 'auto', 'stop', 'pair'"):
+        SafetyFilter(1.0, backup="brake")
+    # a start faster than the speed the backup is proved from is reported
+    fast = State([[0.0, 0.0], [3000.0, 0.0]], [[9.5, 0.0], [0.0, 0.0]])
+    found = SafetyFilter(1.0).check(fast, replace(params, max_speed=10.0))
+    assert found.fast_agents.tolist() == [0]
+    assert found.count == 1
+    assert SafetyFilter(1.0, backup="pair").check(fast, replace(params, max_speed=10.0)).count == 0
