@@ -16,6 +16,7 @@ from scipy.spatial import cKDTree
 
 from ._backup import StopPlan
 from ._braking import JerkPlan
+from ._pieces import ZonePieces
 from ._qp import _clip, _norms
 from .errors import InvalidParameterError
 from .neighbours import select_neighbours
@@ -56,6 +57,9 @@ class _PairRows:
     _plans: tuple[tuple[float | None, ...], JerkPlan | StopPlan] | None
     backup: str
     _memory: tuple[int, NDArray[np.int64], FloatArray] | None
+    _zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None
+    _pieces: ZonePieces | None
+    _predicted: FloatArray | None
 
     @staticmethod
     def _limits(params: Params) -> tuple[float, float, float]:
@@ -337,6 +341,46 @@ class _PairRows:
         is_fast[fast] = True
         extra = (d > sel) & (~is_fast[j] | (f < j))  # not observed, each pair once
         return f[extra], j[extra]
+
+    def _remap_memory(self, q: FloatArray) -> None:
+        """Carry the remembered pair and zone directions over a change of the agents' rows (agents that
+        arrived are removed from the state, which shifts the rows): each current row is matched to the
+        row whose position this filter predicted for it after the last step (to 1e-9 of the scale), and
+        the entries of agents that left are dropped. A pair's remembered direction is what keeps its
+        barrier ``h >= 0`` from one step to the next (flocking._braking, flocking._backup), so losing it
+        would let a pair that the filter kept safe be judged along a worse direction.
+
+        Time complexity: O(n log n + m) for m remembered entries.
+        """
+        old = self._predicted
+        if old is None or len(old) == len(q):
+            return
+        self._predicted = None
+        tol = 1e-9 * (1.0 + float(np.abs(old).max(initial=0.0)))
+        new_of_old = np.full(len(old), -1, dtype=np.int64)
+        if len(q) and len(old):
+            dist, at = cKDTree(old).query(q, distance_upper_bound=tol)
+            hit = np.isfinite(dist)
+            new_of_old[at[hit]] = np.flatnonzero(hit)
+        n_old, n_new = len(old), len(q)
+        mem = self._memory
+        if mem is not None and mem[0] == n_old:
+            i, j = new_of_old[mem[1] // n_old], new_of_old[mem[1] % n_old]
+            ok = (i >= 0) & (j >= 0)
+            keys = i[ok] * n_new + j[ok]
+            order = np.argsort(keys, kind="stable")
+            self._memory = (n_new, keys[order], mem[2][ok][order])
+        else:
+            self._memory = None
+        zmem, pieces = self._zone_memory, self._pieces
+        if zmem is not None and zmem[0] == n_old and pieces is not None:
+            agent = new_of_old[zmem[1] // pieces.n_pieces]
+            ok = agent >= 0
+            keys = agent[ok] * pieces.n_pieces + zmem[1][ok] % pieces.n_pieces
+            order = np.argsort(keys, kind="stable")
+            self._zone_memory = (n_new, keys[order], zmem[2][ok][order])
+        else:
+            self._zone_memory = None
 
     def _tie_break(
         self,

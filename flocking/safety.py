@@ -447,6 +447,7 @@ class SafetyFilter(_ZoneRows):
         self._zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         self._pieces: ZonePieces | None = None
         self._memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
+        self._predicted: FloatArray | None = None  # positions after the last filtered step
         # guard bands (module docstring)
         self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6 + self.position_error
         self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6 + self.position_error
@@ -494,6 +495,7 @@ class SafetyFilter(_ZoneRows):
         o = observations
         q, v = o.positions, o.velocities
         n, dim = q.shape
+        self._remap_memory(q)
         nominal = np.asarray(nominal, dtype=np.float64)
         previous = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
         step = params.max_jerk * params.dt
@@ -578,6 +580,7 @@ class SafetyFilter(_ZoneRows):
             fallback[rows[bad]] = True
             result[rows] = u
         result[pushed & ~need] = nominal_b[pushed & ~need]
+        self._predicted = q + params.dt * (v + params.dt * result)  # where the agents will be
         changed = need | pushed
         out = SafetyOutput(
             result, changed, fallback, infeasible_pairs, infeasible_zones, dropped, bool(short)

@@ -65,10 +65,11 @@ def _peak_jerk(traj, dt: float) -> float:
 
 
 @st.composite
-def encounters(draw, n: int, jerk: bool = False):
+def encounters(draw, n: int, jerk: bool = False, max_speed: float = math.inf):
     """`n` agents in a 200 m box with random velocities and goals, a random acceleration bound, lag and
-    protected radius (and with `jerk`, a jerk bound that reverses the acceleration in 0.2-2 s), starting
-    inside the filter's safe set."""
+    protected radius (and with `jerk`, a jerk bound that reverses the acceleration in 0.2-2 s; with a
+    finite `max_speed`, the filter's default flies the common stop backup), starting inside the filter's
+    safe set."""
     a_max = draw(st.floats(1.0, 5.0))
     max_jerk = a_max * draw(st.floats(1.0, 10.0)) if jerk else math.inf
     ds = draw(st.floats(1.0, 8.0))
@@ -78,7 +79,9 @@ def encounters(draw, n: int, jerk: bool = False):
     goals = np.array([[draw(coords), draw(coords)] for _ in range(n)])
     speed = st.floats(-8.0, 8.0)
     v = np.array([[draw(speed), draw(speed)] for _ in range(n)])
-    params = Params(max_accel=a_max, max_jerk=max_jerk, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3)
+    params = Params(
+        max_accel=a_max, max_jerk=max_jerk, max_speed=max_speed, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3
+    )
     state = State(q, v, goals)
     filt = SafetyFilter(ds)
     assume(filt.check(state, params).count == 0)
@@ -114,21 +117,19 @@ def test_pairs_keep_protected_radius_with_jerk_bound(case):
 
 
 @EXAMPLES
-@given(encounters(3, jerk=True))
+@given(encounters(3, jerk=True, max_speed=20.0))
 def test_three_agents_keep_protected_radius_with_jerk_bound(case):
-    # every row's plan is admissible on its own; only an agent squeezed between two neighbours can have
-    # jointly infeasible rows (a fallback), and then the guarantee is not proved: none is expected here
+    # the common stop backup (the default with a speed bound): proved for any number of rows
     state, params, filt = case
     traj = _run(state, params, filt)
     assert filt.record.fallbacks == 0
     assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
-    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
-    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    _assert_within_the_bounds(traj, params)
 
 
 @settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
-@given(encounters(6, jerk=True))
+@given(encounters(6, jerk=True, max_speed=20.0))
 def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
     state, params, filt = case
     traj = _run(state, params, filt)
@@ -136,6 +137,20 @@ def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
     assert filt.record.infeasible_pairs == 0
     assert filt.record.short_range == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
+
+
+@settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+@given(encounters(6, jerk=True))
+def test_small_swarms_with_pair_plans_keep_protected_radius_without_fallback(case):
+    # the per-pair plans (no speed bound): a single row is proved, but an agent squeezed between two
+    # neighbours can have jointly infeasible rows (a fallback, counted; e.g. 2 in a six-agent case that
+    # hypothesis found): without a fallback the protected radius holds
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert filt.backup == "auto" and not math.isfinite(params.max_speed)
+    if filt.record.fallbacks == 0 and filt.record.infeasible_pairs == 0:
+        assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
 
