@@ -941,3 +941,26 @@ def test_stop_backup_needs_a_speed_bound():
     assert found.fast_agents.tolist() == [0]
     assert found.count == 1
     assert SafetyFilter(1.0, backup="pair").check(fast, replace(params, max_speed=10.0)).count == 0
+
+
+def test_arrivals_keep_remembered_directions():
+    # an agent that arrives leaves the state and shifts the rows: the pairs' remembered directions follow
+    # their agents (a hypothesis case in which a pair's barrier dropped to -5e-5 m when they were lost)
+    q = [[-51.8769654, 100.0], [56.3514591, 25.0137821], [-18.6262899, 0.0], [0.0, 9.27834616],
+         [0.0, -52.1048723], [28.7627644, 61.0666776]]  # fmt: skip
+    v = [[-4.17475676, 4.72461855], [6.57163235, 0.0], [0.0, 4.6314966], [2.72615369, -2.32477999],
+         [6.49780886, 0.0], [-2.30010609, 5.6128312]]  # fmt: skip
+    goals = [[66.1280094, 18.8547708], [-94.2417523, 38.893214], [0.0, 100.0], [56.531744, 60.4078153],
+             [-31.7258674, -52.8619532], [0.0, 0.0]]  # fmt: skip
+    params = Params(
+        max_accel=2.0, max_jerk=9.862439337393141, max_speed=20.0, sensor_range=1e4, c1=0.1, c2=0.3
+    )
+    filt = SafetyFilter(2.407084254481246)
+    state = State(q, v, goals)
+    assert filt.check(state, params).count == 0
+    traj = simulate(state, params, steps=150, pipeline=Pipeline(safety=filt), save_every=1)
+    assert np.isnan(traj.positions[-1]).any()  # an agent arrived on the way
+    assert filt.record.infeasible_pairs == 0
+    assert filt.record.fallbacks == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
