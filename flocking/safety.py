@@ -135,12 +135,13 @@ proof: starts outside the safe set (:meth:`SafetyFilter.check`, with the agents 
 backup closes about ``11 c`` metres at a closing speed ``c`` for the PAV preset, more than the per-pair
 plans' ``c^2 / (2 a_max)`` below about 65 m/s), and rounding on the boundary (a tolerance of 1e-12 of the
 gap's scale, well within the guard bands). Measured (``python -m evaluation.backup_compare``, PAV preset,
-stop against the per-pair plans): no fallback in any encounter (2 in circle-64 with the pair plans), no
-loss of separation, every PAV arrives, minimum separation 97-134 m (61-94 m), extra time -16 % to +12 %
-(circle-8 204 s against 217 s, circle-64 470 s against 421 s); on the settled jittered 1e4 lattice of
-:mod:`evaluation.safety_benchmark`, whose start is outside the stop backup's safe set, 139 fallbacks in 50
-steps (1,080), none after the first 20 steps, but the backup's rows bind for 64 % of the agents and the
-run takes about 3.9 times as long.
+stop against the per-pair plans): no fallback and no observation outside the safe set in any encounter (2
+fallbacks and 28 such observations in circle-64 with the pair plans), no loss of separation, every PAV
+arrives, minimum separation 97-134 m (61-94 m), extra time -16 % to +12 % (circle-8 204 s against 217 s,
+circle-64 470 s against 421 s); on the settled jittered 1e4 lattice of :mod:`evaluation.safety_benchmark`,
+whose start is outside the stop backup's safe set, 139 fallbacks in 50 steps (1,080), none after the first
+20 steps, but the backup's rows bind for 64 % of the agents and the run takes 3.9-4.6 times as long (two
+runs on a loaded machine).
 
 Sensor errors: with ``position_error`` ``e_p`` and ``velocity_error`` ``e_v`` (bounds on the error of each
 measured relative position and velocity) the filter plans with ``Ds + e_p`` (and the margin ``+ e_p``) and
