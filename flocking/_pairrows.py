@@ -14,7 +14,9 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from ._backup import StopPlan
 from ._braking import JerkPlan
+from ._pieces import ZonePieces
 from ._qp import _clip, _norms
 from .errors import InvalidParameterError
 from .neighbours import select_neighbours
@@ -53,8 +55,12 @@ class _PairRows:
     velocity_error: float
     protected_radius: float
     _ds: float
-    _plans: tuple[tuple[float, float, float], JerkPlan] | None
+    _plans: tuple[tuple[float | None, ...], JerkPlan | StopPlan] | None
+    backup: str
     _memory: tuple[int, NDArray[np.int64], FloatArray] | None
+    _zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None
+    _pieces: ZonePieces | None
+    _predicted: FloatArray | None
 
     @staticmethod
     def _limits(params: Params) -> tuple[float, float, float]:
@@ -140,13 +146,34 @@ class _PairRows:
             b, dist = np.concatenate([b, b]), np.concatenate([dist, dist])
         return i, -unit, b, rel, dist, n_outside, short
 
-    def _plan(self, params: Params) -> JerkPlan:
-        """The jerk-limited braking plan of `params` (cached)."""
-        key = (params.max_accel, params.max_jerk, params.dt)
+    def _plan(self, params: Params) -> JerkPlan | StopPlan:
+        """The jerk-limited plan of `params` (cached): the common stop backup
+        (:class:`~flocking._backup.StopPlan`) with ``backup="stop"``, or with ``"auto"`` and a finite
+        ``max_speed``; the per-pair braking plans (:class:`~flocking._braking.JerkPlan`) otherwise.
+
+        Raises
+        ------
+        InvalidParameterError
+            With ``backup="stop"`` and an infinite ``params.max_speed``, or bounds no stop backup can keep.
+        """
+        stop = self.backup == "stop" or (self.backup == "auto" and math.isfinite(params.max_speed))
+        key = (params.max_accel, params.max_jerk, params.dt, params.max_speed if stop else None)
         if self._plans is None or self._plans[0] != key:
-            _, brake, _ = self._limits(params)
-            self._plans = (key, JerkPlan(*key, brake=brake, share=self.share, disk=_DISK))
+            self._plans = (key, self._new_plan(params, stop))
         return self._plans[1]
+
+    def _new_plan(self, params: Params, stop: bool) -> JerkPlan | StopPlan:
+        a_max, brake, _ = self._limits(params)
+        if not stop:
+            return JerkPlan(a_max, params.max_jerk, params.dt, brake=brake, share=self.share, disk=_DISK)
+        if not math.isfinite(params.max_speed):
+            raise InvalidParameterError(
+                f"`backup='stop'` needs a finite `max_speed` in `params`, but found {params.max_speed!r}."
+            )
+        try:
+            return StopPlan(a_max, params.max_jerk, params.dt, params.max_speed)
+        except ValueError as err:
+            raise InvalidParameterError(f"{err}; use `backup='pair'`.") from err
 
     def _jerk_pair_rows(
         self, o: Observations, params: Params
@@ -209,7 +236,8 @@ class _PairRows:
             cn = -np.einsum("md,md->m", dn, vn) + self.velocity_error + closing_error[near]
             alpha_i = -np.einsum("md,md->m", dn, ai)
             alpha_j = np.einsum("md,md->m", dn, aj)
-            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j)
+            own = -np.einsum("md,md->m", dn, v[i[near]])  # agent i's part of the closing speed
+            bi, bj, out, fr = plan.rows(s, cn, alpha_i, alpha_j, own=own)
             b_i[near] = np.where(fr, np.inf, bi)
             b_j[near] = np.where(fr, np.inf, bj)
             outside[near] = out
@@ -283,7 +311,13 @@ class _PairRows:
         return f[extra], j[extra]
 
     def _jerk_pair_barrier(
-        self, plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
+        self,
+        plan: JerkPlan | StopPlan,
+        d: FloatArray,
+        dq: FloatArray,
+        dv: FloatArray,
+        a_i: FloatArray,
+        a_j: FloatArray,
     ) -> FloatArray:
         """The barrier ``h`` (without the protected radius) of pairs along the directions `d`."""
         s = np.einsum("md,md->m", d, dq)
@@ -331,6 +365,46 @@ class _PairRows:
         is_fast[fast] = True
         extra = (d > sel) & (~is_fast[j] | (f < j))  # not observed, each pair once
         return f[extra], j[extra]
+
+    def _remap_memory(self, q: FloatArray) -> None:
+        """Carry the remembered pair and zone directions over a change of the agents' rows (agents that
+        arrived are removed from the state, which shifts the rows): each current row is matched to the
+        row whose position this filter predicted for it after the last step (to 1e-9 of the scale), and
+        the entries of agents that left are dropped. A pair's remembered direction is what keeps its
+        barrier ``h >= 0`` from one step to the next (flocking._braking, flocking._backup), so losing it
+        would let a pair that the filter kept safe be judged along a worse direction.
+
+        Time complexity: O(n log n + m) for m remembered entries.
+        """
+        old = self._predicted
+        if old is None or len(old) == len(q):
+            return
+        self._predicted = None
+        tol = 1e-9 * (1.0 + float(np.abs(old).max(initial=0.0)))
+        new_of_old = np.full(len(old), -1, dtype=np.int64)
+        if len(q) and len(old):
+            dist, at = cKDTree(old).query(q, distance_upper_bound=tol)
+            hit = np.isfinite(dist)
+            new_of_old[at[hit]] = np.flatnonzero(hit)
+        n_old, n_new = len(old), len(q)
+        mem = self._memory
+        if mem is not None and mem[0] == n_old:
+            i, j = new_of_old[mem[1] // n_old], new_of_old[mem[1] % n_old]
+            ok = (i >= 0) & (j >= 0)
+            keys = i[ok] * n_new + j[ok]
+            order = np.argsort(keys, kind="stable")
+            self._memory = (n_new, keys[order], mem[2][ok][order])
+        else:
+            self._memory = None
+        zmem, pieces = self._zone_memory, self._pieces
+        if zmem is not None and zmem[0] == n_old and pieces is not None:
+            agent = new_of_old[zmem[1] // pieces.n_pieces]
+            ok = agent >= 0
+            keys = agent[ok] * pieces.n_pieces + zmem[1][ok] % pieces.n_pieces
+            order = np.argsort(keys, kind="stable")
+            self._zone_memory = (n_new, keys[order], zmem[2][ok][order])
+        else:
+            self._zone_memory = None
 
     def _tie_break(
         self,
