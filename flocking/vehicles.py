@@ -39,13 +39,17 @@ actuator limits. The presets are :data:`PAV` and :data:`SMALL_DRONE`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, fields, replace
+
+import numpy as np
 
 from .errors import InvalidParameterError
+from .model import phi_alpha, sigma_grad, sigma_norm
 from .params import Params
 from .routes import Migration
 
 __all__ = [
+    "LATTICE_SHARE",
     "PAV",
     "SMALL_DRONE",
     "Vehicle",
@@ -59,6 +63,15 @@ G = 9.80665
 #: :data:`flocking.scenarios.PAV_PARAMS` and :data:`flocking.scenarios.PAV_MIGRATION`).
 _BASE_D, _BASE_CRUISE, _BASE_EPS, _BASE_A, _BASE_B = 7.0, 5.0, 0.1, 5.0, 20.0
 _BASE_PULL, _BASE_DAMPING = 1.0, 0.2
+#: The share of ``max_accel`` that the lattice (gradient) term of :func:`physics` takes at most for an
+#: agent within one transition width (:data:`_TRANSITION` ``d``) of its site in a hexagonal lattice; the
+#: rest is headroom for the migration, the right-hand rule and the safety filter.
+LATTICE_SHARE = 0.5
+#: The width of the gradient term's transition at ``d``, as a share of ``d``: the report-scale model's
+#: (``sqrt(1 + eps d^2) / d`` at ``d = 7``, ``eps = 0.1``: 0.35 m, 5.0 % of ``d``).
+_TRANSITION = 0.05
+#: Directions of :func:`_hexagon_peak`'s displacement, over the lattice's symmetry cell [0, 30] degrees.
+_HEXAGON_ANGLES = np.linspace(0.0, math.pi / 6.0, 61)
 #: The step of :attr:`Vehicle.sensing_range`: the longest one :func:`physics` uses by default, s.
 _REACH_DT = 0.25
 
@@ -316,19 +329,65 @@ SMALL_DRONE = Vehicle(
 )
 
 
+def _hexagon_peak(params: Params, shift: float) -> float:
+    """The largest norm of the gradient term (``normalise=False``) of an agent displaced by `shift` metres
+    from its site among the six neighbours at ``d`` of a hexagonal lattice, over the directions of
+    :data:`_HEXAGON_ANGLES`.
+
+    Time complexity: O(1) (6 x 61 pairs).
+    """
+    sites = np.arange(6) * (math.pi / 3.0)
+    neighbours = params.d * np.column_stack([np.cos(sites), np.sin(sites)])
+    offsets = shift * np.column_stack([np.cos(_HEXAGON_ANGLES), np.sin(_HEXAGON_ANGLES)])
+    dq = neighbours[None, :, :] - offsets[:, None, :]
+    z = sigma_norm(dq, eps=params.eps)
+    term = (phi_alpha(z, params=params)[..., None] * sigma_grad(dq, eps=params.eps)).sum(axis=1)
+    return float(np.max(np.hypot(term[:, 0], term[:, 1])))
+
+
 def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration]:
     """The flocking parameters and the migration term that fly `vehicle` within its limits.
 
     The report-scale physics (:data:`flocking.scenarios.PAV_PARAMS`: lattice 7 m, ``eps = 0.1``,
     ``a = 5``, ``b = 20``, no normalisation; :data:`flocking.scenarios.PAV_MIGRATION`: 1 m/s^2 pull,
     0.2 1/s damping, 5 m/s cruise) is stretched by the vehicle's :attr:`Vehicle.length_scale` ``L`` and
-    :attr:`Vehicle.time_scale` ``T``: ``d = 7 L``, ``eps = 0.1 / L^2`` (the sigma-norm stays a squared
-    length), ``a`` and ``b`` divided by ``T^2`` (the gradient term, ``~ b / sqrt(eps)``, then scales like
-    an acceleration, ``L / T^2``), the pull times ``L / T^2`` and the damping divided by ``T``, so that a
-    lone vehicle cruises at ``cruise_speed``. The velocity-consensus term has no gain and is left as it
-    is (it damps relative velocities ``T`` times faster than the stretched model would). The interaction
-    range is ``1.2 d``, the sensors' range (``sensor_range``, used by the safety filter) the vehicle's
-    sensing range, and the actuators get its ``max_speed``, ``max_accel``,
+    :attr:`Vehicle.time_scale` ``T``: ``d = 7 L``, the pull times ``L / T^2`` and the damping divided by
+    ``T``, so that a lone vehicle cruises at ``cruise_speed``. The velocity-consensus term has no gain and
+    is left as it is (it damps relative velocities ``T`` times faster than the stretched model would).
+
+    The lattice (gradient) term is not stretched but derived from the vehicle's limits (a deviation from
+    the report's values and Olfati-Saber's (2006) examples, issue 13). A neighbour's term
+    ``phi_alpha n_ij`` is at most ``b / sqrt(eps)``, and ``phi``'s sigmoid has unit width in the
+    sigma-norm, i.e. ``sqrt(1 + eps d^2) / d`` metres at ``d``:
+
+    - ``eps = (0.05 d)^2`` makes that width ``sqrt((0.05 d)^2 + 1 / d^2)``, 5 % of ``d`` at a vehicle's
+      scale like the report-scale model's (0.35 m at 7 m); for :data:`PAV` 7.5 m (``eps = 56.25``).
+    - ``a = b / 4`` keeps the report's ratio, and ``b`` is chosen so that an agent displaced by up to one
+      transition width (``0.05 d``) from its site in a hexagonal lattice, among its six neighbours, gets
+      at most :data:`LATTICE_SHARE` (0.5) ``max_accel`` from them (computed over the directions of the
+      lattice's symmetry cell). The other half is headroom for the migration (whose pull, 0.57
+      ``max_accel`` for :data:`PAV`, acts fully only away from cruise), the right-hand rule (0.5
+      ``max_accel``, only when blocked) and the safety filter's braking. A settled lattice deviates
+      from ``d`` by 3-5 % on average, so it stays well within that share.
+
+    For :data:`PAV` that is ``a = 21.0``, ``b = 84.1``: a neighbour's repulsion ``b / sqrt(eps)`` is at
+    most 11.2 m/s^2 (3.8 ``max_accel``), reached only well inside ``d`` (the bump ``rho_h`` already
+    weighs ``d`` by about 0.1); an agent 10 % of ``d`` off its site gets 1.1 ``max_accel`` and one
+    compressed to half of ``d`` saturates, as it should: the flock's repulsion must outweigh the
+    migration's pull of the agents pressing behind it. A weaker lattice (``b / sqrt(eps) = 0.2
+    max_accel``, measured with the stop-backup filter in ``python -m evaluation.encounters``) let the
+    antipodal swaps of 16-64 PAVs collapse into a jam that only the safety filter held and the
+    right-hand rule could not unwind: 0 % arrived in circle-16 and circle-32.
+
+    The stretched report values (``eps = 0.1 / L^2``, ``a = 5 / T^2``, ``b = 20 / T^2``) gave
+    ``b / sqrt(eps) = 106`` m/s^2, 36 times ``max_accel``, with a transition at ``d`` 1.6 cm wide
+    (-17.4 m/s^2 at 0.999 ``d``, +4.2 at 1.001 ``d``): every agent's command saturated the actuator
+    whichever way its neighbours sat, and the jerk bound turned that relay into a limit cycle (a
+    settled 400-agent lattice had 77 % of PAVs above half of ``max_accel`` and neighbours 10.9 m/s
+    apart; with these gains 0 % and under 1 m/s; ``python -m evaluation.lattice_calm``).
+
+    The interaction range is ``1.2 d``, the sensors' range (``sensor_range``, used by the safety filter)
+    the vehicle's sensing range, and the actuators get its ``max_speed``, ``max_accel``,
     ``tau`` (and ``max_jerk`` where :class:`~flocking.Params` has that field); the sensing range is at
     least :meth:`Vehicle.barrier_reach` at `dt`. A vehicle has arrived
     (leaves the en-route simulation for its final approach, which is not modelled) within its braking
@@ -368,11 +427,12 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
             f"`dt` must be at most the vehicle's tau={vehicle.tau!r}, but found {dt!r}."
         )
     scale, time = vehicle.length_scale, vehicle.time_scale
+    d = vehicle.lattice_distance
     options = {
-        "eps": _BASE_EPS / scale**2,
-        "a": _BASE_A / time**2,
-        "b": _BASE_B / time**2,
-        "d": vehicle.lattice_distance,
+        "eps": (_TRANSITION * d) ** 2,
+        "a": _BASE_A / _BASE_B,
+        "b": 1.0,
+        "d": d,
         "r": 1.2 * vehicle.lattice_distance,
         "sensor_range": max(vehicle.sensing_range, vehicle.barrier_reach(max(dt, 1e-3))),
         "c1": 0.0,
@@ -385,6 +445,9 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
         "tau": vehicle.tau,
         "max_jerk": vehicle.max_jerk,
     }
-    params = Params(**options)  # type: ignore[arg-type]
+    unit = Params(**options)  # type: ignore[arg-type]
+    # phi is linear in b at a fixed ratio a / b (its offset c depends on the ratio only)
+    b = LATTICE_SHARE * vehicle.max_accel / _hexagon_peak(unit, _TRANSITION * d)
+    params = replace(unit, a=b * _BASE_A / _BASE_B, b=b)
     migration = Migration(c1=_BASE_PULL * scale / time**2, c2=_BASE_DAMPING / time)
     return params, migration

@@ -10,9 +10,20 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flocking import InvalidParameterError, Routes, SafetyFilter, metrics, scenarios, simulate
+from flocking import (
+    InvalidParameterError,
+    Pipeline,
+    RightHandRule,
+    Routes,
+    SafetyFilter,
+    State,
+    metrics,
+    scenarios,
+    simulate,
+)
+from flocking.model import phi_alpha, sigma_grad, sigma_norm
 from flocking.scenarios import PAV_MIGRATION, PAV_PARAMS
-from flocking.vehicles import PAV, SMALL_DRONE, G, Vehicle, physics
+from flocking.vehicles import LATTICE_SHARE, PAV, SMALL_DRONE, G, Vehicle, physics
 
 vehicles = st.builds(
     lambda cruise, extra, accel, tau, radius: Vehicle(
@@ -87,7 +98,10 @@ def test_sensing_range_covers_the_barrier_reach(v):
     """The sensors see as far as the safety filter's jerk-aware barrier needs for two vehicles closing
     head-on at their top speed (max_speed plus the jerk ramp's overshoot) plus a step at a_max."""
     params, _ = physics(v, dt=min(0.25, v.tau or 0.25))
-    layer = SafetyFilter(v.protected_radius)
+    # the per-pair jerk barrier, which Vehicle.barrier_reach models (the default stop backup of
+    # flocking._backup may need farther for a drawn vehicle, and may not exist for one: see
+    # test_presets_cover_the_stop_backups_reach)
+    layer = SafetyFilter(v.protected_radius, backup="pair")
     plan = layer._plan(params)
     top_speed = v.max_speed + v.max_accel**2 / (2.0 * v.max_jerk)
     closing = 2.0 * (top_speed + v.max_accel * params.dt)
@@ -97,6 +111,17 @@ def test_sensing_range_covers_the_barrier_reach(v):
     other, _ = physics(v, dt=min(0.1, v.tau) if v.tau > 0 else 0.1)
     closing = 2.0 * (top_speed + v.max_accel * other.dt)
     assert other.sensor_range >= layer._plan(other).reach(closing, layer._ds)
+
+
+@pytest.mark.parametrize("v", [PAV, SMALL_DRONE])
+def test_presets_cover_the_stop_backups_reach(v):
+    """The presets' sensors also see as far as the default filter (the common stop backup) needs for two
+    vehicles head-on at their top speed."""
+    params, _ = physics(v)
+    layer = SafetyFilter(v.protected_radius)
+    top_speed = v.max_speed + v.max_accel**2 / (2.0 * v.max_jerk)
+    closing = 2.0 * (top_speed + v.max_accel * params.dt)
+    assert params.sensor_range >= layer._plan(params).reach(closing, layer._ds)
 
 
 @pytest.mark.parametrize("n", [8, 16, 32])
@@ -110,16 +135,87 @@ def test_circle_swaps_stay_within_the_sensing_range(n):
 
 
 def test_report_scale_vehicle_recovers_the_report_physics():
-    """A vehicle with lattice 7 m and cruise 5 m/s is the report-scale model, gains unchanged."""
+    """A vehicle with lattice 7 m and cruise 5 m/s is the report-scale model; only the lattice gains are
+    derived from the vehicle's limits (their shape at d, a 0.35 m wide transition, is the report's)."""
     # d = 3 R = 7
     v = Vehicle(name="report", cruise_speed=5.0, max_speed=5.0, max_accel=25.0 / 6.4, tau=0.0,
                 max_jerk=1.0, max_climb_rate=1.0, max_vertical_accel=1.0,
                 protected_radius=7.0 / 3.0)  # fmt: skip
     assert v.length_scale == pytest.approx(1.0) and v.time_scale == pytest.approx(1.0)
     params, migration = physics(v, dt=0.1)
-    for name in ("eps", "a", "b", "d", "r", "normalise", "c1", "c2"):
+    for name in ("d", "r", "normalise", "c1", "c2"):
         assert getattr(params, name) == pytest.approx(getattr(PAV_PARAMS, name)), name
     assert (migration.c1, migration.c2) == pytest.approx((PAV_MIGRATION.c1, PAV_MIGRATION.c2))
+    width = math.sqrt(1.0 + params.eps * params.d**2) / params.d
+    report = math.sqrt(1.0 + PAV_PARAMS.eps * PAV_PARAMS.d**2) / PAV_PARAMS.d
+    assert width == pytest.approx(report, rel=0.1)
+    assert params.a / params.b == pytest.approx(PAV_PARAMS.a / PAV_PARAMS.b)
+
+
+def _hexagon_term(params, offset):
+    """Independent oracle: the gradient term of an agent displaced by `offset` from its site among the
+    six neighbours of a hexagonal lattice of spacing d, from the model's elementwise functions."""
+    angles = np.arange(6) * math.pi / 3.0
+    dq = params.d * np.column_stack([np.cos(angles), np.sin(angles)]) - offset
+    z = sigma_norm(dq, eps=params.eps)
+    return (phi_alpha(z, params=params)[:, None] * sigma_grad(dq, eps=params.eps)).sum(axis=0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.sampled_from([PAV, SMALL_DRONE]) | vehicles.filter(lambda v: v.tau == 0 or v.tau >= 0.05),
+    st.floats(0.0, 2.0 * math.pi),
+    st.floats(0.0, 1.0),
+)
+def test_lattice_term_stays_within_its_share_of_max_accel(v, angle, shift):
+    """An agent displaced by up to 5 % of d (one transition width) from its site in a hexagonal lattice
+    gets at most LATTICE_SHARE max_accel from its six neighbours, the bound is reached, and a neighbour's
+    term never exceeds b / sqrt(eps)."""
+    params, _ = physics(v, dt=min(0.25, v.tau) if v.tau > 0 else 0.25)
+    share = LATTICE_SHARE * v.max_accel
+    assert params.a / params.b == pytest.approx(PAV_PARAMS.a / PAV_PARAMS.b)
+    assert params.eps == pytest.approx((0.05 * params.d) ** 2)
+    offset = shift * 0.05 * params.d * np.array([math.cos(angle), math.sin(angle)])
+    assert np.linalg.norm(_hexagon_term(params, offset)) <= share * (1 + 1e-3)
+    rim = [np.linalg.norm(_hexagon_term(params, 0.05 * params.d * np.array([math.cos(t), math.sin(t)])))
+           for t in np.linspace(0.0, 2.0 * math.pi, 73)]  # fmt: skip
+    assert max(rim) == pytest.approx(share, rel=1e-3)
+    s = np.linspace(1e-3, 1.5, 2001)[:, None] * params.d * np.array([[1.0, 0.0]])
+    term = phi_alpha(sigma_norm(s, eps=params.eps), params=params)[:, None] * sigma_grad(s, eps=params.eps)
+    assert np.max(np.abs(term)) <= params.b / math.sqrt(params.eps) * (1 + 1e-9)
+
+
+def _preset_lattice(vehicle, n, seed=0):
+    """`n` agents of `vehicle` on a hexagonal lattice at its d jittered by a tenth of d, flying east at
+    cruise with a 10 % velocity spread (as :func:`evaluation.safety_benchmark.lattice`)."""
+    params, migration = physics(vehicle)
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(n))
+    j, i = np.divmod(np.arange(n), side)
+    q = np.column_stack([(i + 0.5 * (j % 2)) * params.d, j * params.d * math.sqrt(3) / 2])
+    q += rng.uniform(-0.1, 0.1, q.shape) * params.d
+    v = np.column_stack([np.full(n, vehicle.cruise_speed), np.zeros(n)])
+    v += rng.normal(0.0, 0.1 * vehicle.cruise_speed, (n, 2))
+    terms = (migration, RightHandRule(cruise_speed=migration.cruise_speed))
+    return State(q, v, q + np.array([1000.0 * params.d, 0.0])), params, Pipeline(terms=terms)
+
+
+@pytest.mark.parametrize("vehicle", [PAV, SMALL_DRONE])
+def test_settled_preset_lattice_is_calm(vehicle):
+    """After 100 steps a 300-agent lattice of the preset holds still: at most 2 % of the agents accelerate
+    at more than half the bound and neighbours fly within 2 m/s of each other on average (PAVs: 0 % and
+    0.75 m/s). The stretched report gains (a = 5 / T^2, b = 20 / T^2, eps = 0.1 / L^2) fail it: they
+    left 75 % of PAVs and 45 % of small drones above half the bound and neighbours 11.1 and 6.5 m/s
+    apart, a relay on the actuator."""
+    state, params, pipeline = _preset_lattice(vehicle, 300)
+    final = simulate(state, params, steps=100, pipeline=pipeline, save_every=100).final
+    accel = np.linalg.norm(final.accelerations, axis=1)
+    assert np.mean(accel > 0.5 * vehicle.max_accel) <= 0.02
+    i, j = np.nonzero(
+        np.triu(np.linalg.norm(final.positions[:, None] - final.positions, axis=2) < params.r, 1)
+    )
+    assert len(i) > 2 * len(accel)  # still a lattice: about three neighbour pairs an agent
+    assert np.mean(np.linalg.norm(final.velocities[i] - final.velocities[j], axis=1)) < 2.0
 
 
 @pytest.mark.parametrize("vehicle", [PAV, SMALL_DRONE])
