@@ -25,11 +25,12 @@ through ``evaluation/peers/run_bluesky.py`` on the same routes and speeds: MVP r
 horizontal plane, protected zone = the preset's radius, conflict look-ahead 60 s (BlueSky's default,
 300 s, is made for airliners at 5 NM), no zones (MVP does not know them; the routes already avoid them).
 
-Measured (2026-12-16, safety on): every scenario arrives (rate 1.00) with 0 LoS and 0 incursions, peak
-acceleration at the 0.3 g bound (2.94 m/s^2); the swaps resolve through slow roundabouts (circle-16 to
--64: flown/planned 1.6-3.4, 400-450 s extra), and jerk peaks at 23.5 m/s^3, above the preset's 2 m/s^3
-(nothing bounds the jerk yet). Safety off loses separation in circle-8, circle-64 and cross-90 (the
-150 m lattice relies on the filter). BlueSky's MVP: 11-74 LoS in circle-16 to -64, 0 elsewhere.
+Measured (2026-12-16, safety on, sensing range 1,612 m from the barrier's reach): every scenario arrives
+(rate 1.00) with 0 LoS and 0 incursions (closest 52.4 m, circle-64), peak acceleration and jerk at the
+preset's bounds (2.94 m/s^2, 2.00 m/s^3), the sensors never short of the reach the filter needs
+(``short_range`` 0); the swaps resolve through slow roundabouts (circle-16 to -64: flown/planned 1.7-3.4,
+374-435 s extra). Safety off loses separation in circle-8, circle-64 and cross-90 (the 150 m lattice
+relies on the filter). BlueSky's MVP: 11-74 LoS in circle-16 to -64, 0 elsewhere.
 """
 
 from __future__ import annotations
@@ -82,6 +83,7 @@ COLUMNS = [
     "jerk_max",
     "fallbacks",
     "infeasible",
+    "short_range",
     "wall_s",
 ]
 
@@ -152,13 +154,14 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
     wall = time.perf_counter() - t
     s = sc.summary(traj, baseline=baseline)
     row = {"scenario": sc.name, "method": f"pavnav safety {safety}", "wall_s": wall}
-    for key in COLUMNS[2:-3]:
+    for key in COLUMNS[2:-4]:
         row[key] = s.get(key, math.nan)
     if layer is not None:
         row["fallbacks"] = float(layer.record.fallbacks)
         row["infeasible"] = float(layer.record.infeasible_pairs + layer.record.infeasible_zones)
+        row["short_range"] = float(layer.record.short_range)
     else:
-        row["fallbacks"] = row["infeasible"] = math.nan
+        row["fallbacks"] = row["infeasible"] = row["short_range"] = math.nan
     return row
 
 
@@ -216,7 +219,8 @@ def _bluesky_row(name: str, agents: int, result: dict[str, Any]) -> dict[str, An
 def print_table(rows: list[dict[str, Any]]) -> None:
     head = (
         f"{'scenario':<13}{'method':<19}{'n':>4}{'LoS':>6}{'min sep':>9}{'incur':>6}{'arrived':>8}"
-        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}{'wall s':>8}"
+        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}{'short':>6}"
+        f"{'wall s':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -225,7 +229,8 @@ def print_table(rows: list[dict[str, Any]]) -> None:
             f"{r['scenario']:<13}{r['method']:<19}{r['agents']:>4.0f}{r['los_events']:>6.0f}"
             f"{r['min_separation']:>9.1f}{r['incursions']:>6.0f}{r['arrival_rate']:>8.2f}"
             f"{r['efficiency_mean']:>9.3f}{r['extra_time_mean']:>9.1f}{r['accel_max']:>8.2f}"
-            f"{r['jerk_max']:>9.2f}{r['fallbacks']:>7.0f}{r['infeasible']:>7.0f}{r['wall_s']:>8.1f}"
+            f"{r['jerk_max']:>9.2f}{r['fallbacks']:>7.0f}{r['infeasible']:>7.0f}{r['short_range']:>6.0f}"
+            f"{r['wall_s']:>8.1f}"
         )
 
 
