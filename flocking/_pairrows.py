@@ -7,14 +7,13 @@ tie-break; the argument is in the docstring of :mod:`flocking.safety`.
 
 from __future__ import annotations
 
-import itertools
 import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.spatial import cKDTree
 
 from ._braking import JerkPlan
+from ._farpairs import FarList, jerk_far_pairs
 from ._qp import _clip, _norms
 from .errors import InvalidParameterError
 from .neighbours import select_neighbours
@@ -54,6 +53,7 @@ class _PairRows:
     _ds: float
     _plans: tuple[tuple[float, float, float], JerkPlan] | None
     _memory: tuple[int, NDArray[np.int64], FloatArray] | None
+    _far: FarList | None = None  # the far pairs' Verlet list (flocking._farpairs)
 
     @staticmethod
     def _limits(params: Params) -> tuple[float, float, float]:
@@ -236,27 +236,25 @@ class _PairRows:
         self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float
     ) -> tuple[IntArray, IntArray]:
         """:meth:`_far_pairs` with a jerk bound: each unordered pair farther than the selection radius
-        that could bind, found from its agent whose velocity deviates more from the mean (``w``), within
-        that agent's own reach ``Ds + clear(2 (w + top dt), top)`` (the pair's relative speed after the
-        step is at most twice the larger deviation plus ``2 top dt``), by a k-d tree.
+        that can bind, from the Verlet list the filter keeps (:func:`flocking._farpairs.jerk_far_pairs`).
 
-        Time complexity: O(n log n + c) for c candidate pairs.
+        Time complexity: O(n + c) for c listed pairs, O(n log n + c) when the list is rebuilt.
         """
-        q, v = o.positions, o.velocities
-        sel = params.selection_radius
-        w = _norms(v - v.mean(axis=0))
-        reach = self._ds + plan.clear(2.0 * (w + top * params.dt), np.full(len(q), top))
-        reach = np.minimum(reach, radius)
-        fast = np.flatnonzero(reach > sel)
-        if not len(fast):
-            return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-        found = cKDTree(q).query_ball_point(q[fast], reach[fast], return_sorted=False)
-        counts = np.fromiter((len(x) for x in found), dtype=np.intp, count=len(found))
-        f = np.repeat(fast, counts)
-        j = np.fromiter(itertools.chain.from_iterable(found), dtype=np.intp, count=int(counts.sum()))
-        d = _norms(q[f] - q[j])
-        extra = (d > sel) & ((w[j] < w[f]) | ((w[j] == w[f]) & (f < j)))  # not observed, each pair once
-        return f[extra], j[extra]
+        self._far, f, j = jerk_far_pairs(
+            self._far,
+            o.positions,
+            o.velocities,
+            o.accelerations,
+            plan=plan,
+            protected=self._ds,
+            low=params.selection_radius,
+            radius=radius,
+            top=top,
+            dt=params.dt,
+            max_jerk=params.max_jerk,
+            velocity_error=self.velocity_error,
+        )
+        return f, j
 
     def _jerk_pair_barrier(
         self, plan: JerkPlan, d: FloatArray, dq: FloatArray, dv: FloatArray, a_i: FloatArray, a_j: FloatArray
