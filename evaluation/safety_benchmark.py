@@ -14,7 +14,16 @@ seconds per step, and what the filter did in the last round's ``on`` run (the sh
 changed, its fallbacks, the pair rows found outside the safe set, and the steps that run covered: the
 runs continue from the state they reached, so a longer run shows a later, more evolved flock).
 ``--settle K`` first flies the lattice K steps with the filter on, so that all three are timed on the
-same evolved flock.
+same evolved flock. Beside the wall-clock rates it prints the CPU seconds per step of the three (of the
+same timed runs: on a shared machine the wall clock also counts other processes) with their ratios,
+and the rebuilds per step of the filter's far-pair list (:mod:`flocking._farpairs`) in the ``on`` run.
+
+``--gain-scale S`` multiplies the preset's lattice gains ``a`` and ``b`` by ``S`` (default 1: the
+preset as it is). It is a diagnostic of the settled flock's jitter, not a setting the results use: the
+PAV preset's gradient term reaches about 100 m/s^2, some 36 times ``max_accel``, so each agent's
+command saturates the actuator and, with the 2 m/s^3 jerk bound, the lattice settles into a limit
+cycle (neighbours' relative speeds grow from 5 to 11 m/s in 100 steps with the filter off, and from
+0.5 m/s with ``--spread 0.01``); with ``S = 0.1`` the same lattice calms (0.3 m/s after 200 steps).
 
 ``--vehicle report`` is the older run at the report-scale physics of
 :func:`flocking.scenarios.pav_physics` stretched by ``--scale``: the acceleration bounded at 0.25 g
@@ -32,6 +41,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import time
 from collections.abc import Sequence
 from dataclasses import replace
 
@@ -163,6 +173,12 @@ def plain_step(state: State, params: Params, terms: Sequence[flocking.ControlTer
     return State(state.positions + params.dt * v, v, state.goals, state.ids, state.time + params.dt, accel)
 
 
+def _builds(filt: SafetyFilter) -> int:
+    """Builds so far of the filter's far-pair list (:class:`flocking._farpairs.FarList`), 0 if none."""
+    far = getattr(filt, "_far", None)
+    return far.builds if far is not None else 0
+
+
 def swap(n: int, fallback: str, max_jerk: float = math.inf) -> dict[str, float]:
     """One dense antipodal swap of `n` agents (module docstring) with the filter's `fallback`."""
     params, migration = scenarios.pav_physics(5.0)
@@ -204,7 +220,12 @@ def main(argv: list[str] | None = None) -> int:
         "--settle", type=int, default=0, help="steps flown with the filter on before timing (default 0)"
     )
     parser.add_argument("--swaps", type=int, nargs="*", default=None, help="run dense swaps of these sizes")
+    parser.add_argument(
+        "--gain-scale", type=float, default=1.0, help="diagnostic: lattice gains a, b times this (default 1)"
+    )
     args = parser.parse_args(argv)
+    if not (math.isfinite(args.gain_scale) and args.gain_scale > 0.0):
+        parser.error(f"`--gain-scale` must be positive and finite, but found {args.gain_scale!r}.")
     if args.swaps:
         head = ("N", 4), ("fallback", 16), ("min sep", 8), ("lost", 5), ("arrived", 8), ("steps", 6)
         print(" ".join(f"{name:>{width}}" for name, width in head), f"{'fallbacks':>9}")
@@ -222,6 +243,9 @@ def main(argv: list[str] | None = None) -> int:
         cruise = migration.cruise_speed
     else:
         params, terms, cruise, filt = setup_vehicle(VEHICLES[args.vehicle])
+    if args.gain_scale != 1.0:
+        params = replace(params, a=params.a * args.gain_scale, b=params.b * args.gain_scale)
+        print(f"diagnostic: lattice gains a, b of the preset times {args.gain_scale:g}")
     print(
         f"{args.vehicle} density: d = {params.d:g} m, cruise {cruise:g} m/s, max_accel "
         f"{params.max_accel:g} m/s^2, max_jerk {params.max_jerk:g} m/s^3, tau {params.tau:g} s, sensor "
@@ -231,7 +255,8 @@ def main(argv: list[str] | None = None) -> int:
     print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(
         f"{'N':>8} {'on (ag-st/s)':>13} {'off (ag-st/s)':>14} {'plain (ag-st/s)':>16} {'on/off':>7} "
-        f"{'off/plain':>9} {'changed':>8} {'fallbacks':>9} {'infeasible':>10} {'steps':>6}"
+        f"{'off/plain':>9} {'on/plain':>8} {'changed':>8} {'fallbacks':>9} {'infeasible':>10} {'steps':>6} "
+        f"{'cpu ms on/off/plain':>20} {'cpu on/off':>10} {'cpu on/plain':>12} {'rebuilds':>8}"
     )
     for n in args.sizes:
         state = lattice(n, params, cruise, args.spread)
@@ -246,21 +271,31 @@ def main(argv: list[str] | None = None) -> int:
             "plain": None,
         }
         best = {name: math.inf for name in runs}
-        changed, fallbacks, infeasible, steps = 0.0, 0, 0, 0
+        cpu = {name: math.inf for name in runs}  # CPU seconds per step of the run that was fastest
+        changed, fallbacks, infeasible, steps, rebuilds = 0.0, 0, 0, 0, 0.0
         for _ in range(args.repeat):
             for name, pipe in runs.items():
                 filt.record.reset()
+                calls: list[tuple[float, float]] = []  # (wall, cpu) seconds per step of each call
+                builds = _builds(filt)
 
-                def run(s: State, k: int, pipe: Pipeline | None = pipe) -> State:
+                def run(
+                    s: State, k: int, pipe: Pipeline | None = pipe, calls: list[tuple[float, float]] = calls
+                ) -> State:
+                    wall, clock = time.perf_counter(), time.process_time()
                     if pipe is None:
                         for _ in range(k):
                             s = plain_step(s, params, terms)
-                        return s
-                    return flocking.simulate(s, params, steps=k, pipeline=pipe, save_every=k).final
+                    else:
+                        s = flocking.simulate(s, params, steps=k, pipeline=pipe, save_every=k).final
+                    calls.append(((time.perf_counter() - wall) / k, (time.process_time() - clock) / k))
+                    return s
 
                 seconds, _ = rate(run, state, args.budget)
-                best[name] = min(best[name], seconds)
+                if seconds < best[name]:
+                    best[name], cpu[name] = seconds, min(calls)[1]
                 if name == "on":
+                    rebuilds = (_builds(filt) - builds) / max(1, filt.record.steps)
                     rec = filt.record
                     changed, fallbacks, infeasible = (
                         rec.changed / max(1, rec.steps * n),
@@ -271,7 +306,9 @@ def main(argv: list[str] | None = None) -> int:
         print(
             f"{n:>8} {n / best['on']:>13.3g} {n / best['off']:>14.3g} {n / best['plain']:>16.3g} "
             f"{best['on'] / best['off']:>6.2f}x {best['off'] / best['plain']:>8.2f}x "
-            f"{changed:>8.2%} {fallbacks:>9} {infeasible:>10} {steps:>6}"
+            f"{best['on'] / best['plain']:>7.2f}x {changed:>8.2%} {fallbacks:>9} {infeasible:>10} {steps:>6} "
+            f"{'/'.join(f'{1e3 * cpu[k]:.3g}' for k in runs):>20} {cpu['on'] / cpu['off']:>9.2f}x "
+            f"{cpu['on'] / cpu['plain']:>11.2f}x {rebuilds:>8.2f}"
         )
     print("load average after (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0

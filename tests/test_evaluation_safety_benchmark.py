@@ -60,3 +60,27 @@ def test_main_prints_three_columns(capsys: pytest.CaptureFixture[str]) -> None:
     assert "load average" in out and "plain" in out and "PAV density: d = 150 m" in out
     row = [line.split() for line in out.splitlines() if line.split()[:1] == ["200"]]
     assert len(row) == 1 and row[0][4].endswith("x") and row[0][5].endswith("x")
+
+
+def test_main_prints_cpu_columns_and_rebuilds(capsys: pytest.CaptureFixture[str]) -> None:
+    """The row also carries the CPU milliseconds of the three runs, their ratios and the far-pair list's
+    rebuilds per step of the ``on`` run (a fraction of the steps, at most one per step)."""
+    assert (
+        safety_benchmark.main(["--sizes", "300", "--budget", "0.01", "--repeat", "1", "--spread", "0.5"]) == 0
+    )
+    row = next(line.split() for line in capsys.readouterr().out.splitlines() if line.split()[:1] == ["300"])
+    on, off, plain = (float(x) for x in row[11].split("/"))
+    assert min(on, off, plain) > 0.0 and row[12].endswith("x") and row[13].endswith("x")
+    assert 0.0 <= float(row[14]) <= 1.0
+
+
+def test_gain_scale_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--gain-scale`` must be positive; a valid one is announced as a diagnostic."""
+    with pytest.raises(SystemExit):
+        safety_benchmark.main(["--gain-scale", "0"])
+    assert "`--gain-scale` must be positive and finite, but found 0.0." in capsys.readouterr().err
+    assert (
+        safety_benchmark.main(["--sizes", "100", "--budget", "0.01", "--repeat", "1", "--gain-scale", "0.1"])
+        == 0
+    )
+    assert "lattice gains a, b of the preset times 0.1" in capsys.readouterr().out
