@@ -44,8 +44,8 @@ __all__: list[str] = []  # private: used by flocking._pairrows
 #: with the square of the speed, so a margin of speed gives the fast agents, whose reaches grow fastest,
 #: the larger margin of distance). Measured in ``evaluation.safety_benchmark`` (a smaller skin and
 #: margin rebuild more often, larger ones list more pairs).
-SKIN = 0.05
-SPEED_MARGIN = 2.0
+SKIN = 0.1
+SPEED_MARGIN = 3.0
 
 _BIN = 1.25  # ratio of the query radii of one batch of the build (few tree queries, few extra pairs)
 _ROUND = 1e-9  # relative slack for rounding in the distance and speed bounds
@@ -65,6 +65,8 @@ class FarList:
         The list's skin, m.
     i, j : (m,) int ndarray
         The listed pairs, each unordered pair once.
+    distance : (m,) ndarray
+        Their distances at the build.
     builds : int
         Builds so far, this one included (for measurements).
     """
@@ -74,6 +76,7 @@ class FarList:
     skin: float
     i: IntArray
     j: IntArray
+    distance: FloatArray
     builds: int = 1
 
 
@@ -94,11 +97,11 @@ def allocate(
     search = np.flatnonzero(radius > low)
     empty = np.zeros(0, dtype=np.intp)
     if not len(search):
-        return FarList(positions.copy(), reach.copy(), skin, empty, empty, builds)
+        return FarList(positions.copy(), reach.copy(), skin, empty, empty, np.zeros(0), builds)
     tree = cKDTree(positions)
     r = radius[search] * (1.0 + _ROUND)
     batch = np.floor(np.log(r / r.min()) / math.log(_BIN)).astype(np.intp)
-    found_i, found_j = [], []
+    found_i, found_j, found_d = [], [], []
     for b in np.unique(batch):
         rows = search[batch == b]
         m = cKDTree(positions[rows]).sparse_distance_matrix(
@@ -110,9 +113,10 @@ def allocate(
         mine = (m["v"] <= rf * (1.0 + _ROUND)) & ((rj < rf) | ((rj == rf) & (f < j)))
         found_i.append(f[mine])
         found_j.append(j[mine])
-    i, j = np.concatenate(found_i), np.concatenate(found_j)
+        found_d.append(m["v"][mine])
+    i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
     assert n == len(reach)
-    return FarList(positions.copy(), reach.copy(), skin, i, j, builds)
+    return FarList(positions.copy(), reach.copy(), skin, i, j, d, builds)
 
 
 def covers(far: FarList, positions: FloatArray, reach: FloatArray, /) -> bool:
@@ -122,12 +126,20 @@ def covers(far: FarList, positions: FloatArray, reach: FloatArray, /) -> bool:
     """
     if far.positions.shape != positions.shape or not len(positions):
         return False
-    moved = positions - far.positions
-    e = _norms(moved - moved.mean(axis=0))
+    e = _moves(far, positions)
     grown = reach - far.reach
-    # rounding in the distances: a relative 1e-9 of the coordinates' extent
-    slack = _ROUND * (1.0 + float(np.abs(positions).max()) + far.skin)
-    return bool(float(np.max(grown + e)) + float(e.max()) <= far.skin - slack)
+    return bool(float(np.max(grown + e)) + float(e.max()) <= far.skin - _slack(far, positions))
+
+
+def _moves(far: FarList, positions: FloatArray) -> FloatArray:
+    """``e_k``: each agent's displacement since the build relative to the mean displacement."""
+    moved = positions - far.positions
+    return _norms(moved - moved.mean(axis=0))
+
+
+def _slack(far: FarList, positions: FloatArray) -> float:
+    """Rounding in the distances: a relative 1e-9 of the coordinates' extent."""
+    return _ROUND * (1.0 + float(np.abs(positions).max()) + far.skin)
 
 
 def update(
@@ -146,10 +158,17 @@ def candidates(
     """The pairs ``(i, j, distance)`` of `far` farther than `low` and within ``max(reach_i, reach_j)``:
     all such pairs of `positions` if `far` :func:`covers` them.
 
+    Only the listed pairs farther than ``low - 2 max_k e_k`` at the build are looked at: the others are
+    still within `low` (``|q_i - q_j| >= |q_i^b - q_j^b| - e_i - e_j``).
+
     Time complexity: O(m) for the m listed pairs.
     """
-    i, j = far.i, far.j
-    d = _norms(positions[i] - positions[j])
+    if not len(far.i):
+        return far.i, far.j, far.distance
+    near = low - 2.0 * float(_moves(far, positions).max()) - _slack(far, positions)
+    look = far.distance > near
+    i, j = far.i[look], far.j[look]
+    d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
     keep = (d > low) & (d <= np.maximum(reach[i], reach[j]))
     return i[keep], j[keep], d[keep]
 

@@ -81,6 +81,17 @@ def test_partner_move_counts():
     assert (0, 1) in _unordered(*fp.candidates(far, q, reach, low=5.0)[:2])
 
 
+def test_pairs_leaving_the_selection_radius_are_found():
+    # a pair 7 m apart at the build (inside `low` = 10 m) whose agents move 2 m apart each is now 11 m
+    # apart: the list looks at the pairs down to low - 2 max e at the build, and finds it
+    q = np.vstack([[0.0, 0.0], [7.0, 0.0], np.column_stack([np.full(8, 500.0), 50.0 * np.arange(8)])])
+    reach = np.concatenate([[20.0, 20.0], np.zeros(8)])
+    far = fp.allocate(q, reach, skin=10.0, low=10.0)
+    q[0, 0], q[1, 0] = -2.0, 9.0
+    assert fp.update(far, q, reach, skin=10.0, low=10.0) is far
+    assert _unordered(*fp.candidates(far, q, reach, low=10.0)[:2]) == {(0, 1)}
+
+
 def test_wrong_shape_rebuilds():
     q = np.zeros((3, 2))
     far = fp.allocate(q, np.ones(3), skin=1.0, low=0.5)
