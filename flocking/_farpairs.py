@@ -1,30 +1,34 @@
-"""The safety filter's far pairs: a Verlet list over per-agent reaches (private).
+"""The safety filter's far pairs: a Verlet list with a skin in position and in velocity (private).
 
 The filter needs every pair farther than the selection radius (whose pairs the sensing stage reports)
-that could still bind in the step. Each agent has a *reach* (a distance beyond which none of its pairs
-can bind, from a bound on its relative speeds); a pair is a candidate when it lies within the larger of
-its two agents' reaches, and a pair test then keeps those that can bind by its own relative speed.
+that could still bind in the step. A pair can bind only within its *reach* ``Ds + clear(C, T)``
+(:meth:`~flocking._braking.JerkPlan.clear`), a distance that grows with a bound ``C`` on its closing
+speed after the step (``|v_i - v_j|``, plus what the step can add) and with its agents' accelerations.
 
-Searching a k-d tree for the candidates at every step dominated the filter's cost in jittery flocks
-(reaches of hundreds of metres), so :func:`update` keeps a *Verlet list* in the manner of molecular
-dynamics (jax-md's ``partition.neighbor_list``, with separate allocate and update): the pairs within
-``max(R_i, R_j) + skin`` of the positions at the last build, ``R`` the reaches then. It stays valid as
-long as, with ``e_k = |(q_k - q_k^b) - mean displacement|`` each agent's displacement since the build
-relative to the mean one and ``g_k = reach_k - R_k`` the growth of its reach,
+Searching a k-d tree for these pairs at every step dominated the filter's cost in jittery flocks
+(reaches of hundreds of metres), so the filter keeps a *Verlet list* in the manner of molecular dynamics
+(jax-md's ``partition.neighbor_list``, with separate :func:`allocate` and update): at a build it lists
+each pair whose distance ``d^b`` could still come within its reach while
 
-    max_k (g_k + e_k) + max_k e_k <= skin.
+    2 max_k e_k <= skin     and     max_k u_k <= speed,
 
-Then it holds every pair within the larger of the current reaches: if ``|q_i - q_j| <= reach_i`` (the
-larger) then ``|q_i^b - q_j^b| <= |q_i - q_j| + e_i + e_j <= R_i + (g_i + e_i) + e_j <= R_i + skin``
-(the common translation cancels in a difference). So the list is exact, not a heuristic, whatever the
-agents do between builds (it never asks who they are: index ``k`` is whatever is in row ``k``); only
-the row count and dimension must stay. A step filters the list's pairs by their current distance:
-O(m) for m listed pairs, against O(n log n + m) and a Python list per agent for the tree search.
+with ``e_k = |(q_k - q_k^b) - mean displacement|`` and ``u_k = |(v_k - v_k^b) - mean change of
+velocity|`` each agent's displacement and change of velocity since the build relative to the mean ones
+(:func:`covers`). As long as both hold, a pair's distance is at least ``d^b - skin`` and its relative
+speed at most ``|v_i^b - v_j^b| + 2 speed`` (the common translation and acceleration cancel in a
+difference), so the pairs that can bind now are among those the build kept: those within
+``skin + Ds + clear(|v_i^b - v_j^b| + 2 speed + ..., a_max)`` and beyond ``low - skin``. The build finds
+them with a k-d tree from the agent whose velocity deviates more from the mean velocity (``w``; the
+pair's relative speed is at most ``2 w``), and a step tests the listed pairs against their current
+state: O(m) for m listed pairs, against O(n log n + m) and a Python list per agent for a tree search.
+So the list is exact, not a heuristic, whatever the agents do between builds: it never asks who they are
+(index ``k`` is whatever is in row ``k``; only the row count and dimension must stay).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -39,102 +43,113 @@ IntArray = NDArray[np.intp]
 
 __all__: list[str] = []  # private: used by flocking._pairrows
 
-#: The list's skin, m, as a fraction of the largest reach at the build, and the margin of speed, m/s,
-#: added to each agent's deviation from the mean velocity for its reach at the build (a reach grows
-#: with the square of the speed, so a margin of speed gives the fast agents, whose reaches grow fastest,
-#: the larger margin of distance). Measured in ``evaluation.safety_benchmark`` (a smaller skin and
-#: margin rebuild more often, larger ones list more pairs).
-SKIN = 0.1
-SPEED_MARGIN = 3.0
+#: The list's skin in position as a fraction of the largest query radius at the build, and its skin in
+#: velocity, m/s. Measured on the settled lattice of ``evaluation.safety_benchmark``: smaller skins
+#: rebuild more often, larger ones list more pairs.
+SKIN = 0.05
+SPEED = 3.0
 
-_BIN = 1.25  # ratio of the query radii of one batch of the build (few tree queries, few extra pairs)
+_GROUPS = 8  # groups of agents by speed of the build (few tree queries, few extra pairs)
 _ROUND = 1e-9  # relative slack for rounding in the distance and speed bounds
 
 
 @dataclass(frozen=True)
 class FarList:
-    """A Verlet list of the pairs within ``max(R_i, R_j) + skin`` of the positions at the build.
+    """A Verlet list of pairs, and the state at its build that decides how long it is valid.
 
     Attributes
     ----------
-    positions : (n, dim) ndarray
-        The positions at the build.
-    reach : (n,) ndarray
-        The reaches ``R`` at the build.
-    skin : float
-        The list's skin, m.
+    positions, velocities : (n, dim) ndarray
+        The agents at the build.
+    skin, speed : float
+        The skins in position (m) and in velocity (m/s).
     i, j : (m,) int ndarray
         The listed pairs, each unordered pair once.
     distance : (m,) ndarray
         Their distances at the build.
+    key : tuple
+        What the pairs were chosen with (a list built with another key is not reused).
     builds : int
         Builds so far, this one included (for measurements).
     """
 
     positions: FloatArray
-    reach: FloatArray
+    velocities: FloatArray
     skin: float
+    speed: float
     i: IntArray
     j: IntArray
     distance: FloatArray
+    key: tuple[float, ...] = ()
     builds: int = 1
 
 
 def allocate(
-    positions: FloatArray, reach: FloatArray, /, *, skin: float, low: float, builds: int = 1
+    positions: FloatArray,
+    velocities: FloatArray,
+    groups: Sequence[IntArray],
+    radius: FloatArray,
+    /,
+    *,
+    skin: float,
+    speed: float,
+    keep: Callable[[IntArray, IntArray, FloatArray], NDArray[np.bool_]] | None = None,
+    key: tuple[float, ...] = (),
+    builds: int = 1,
 ) -> FarList:
-    """A new :class:`FarList` of `positions` (n, dim) with reaches `reach` (n,) and `skin`.
+    """A new :class:`FarList` of the pairs of `positions` (n, dim) within ``radius[a, b]`` ((g, g),
+    symmetric) of each other for agents of ``groups[a]`` and ``groups[b]`` (disjoint index arrays),
+    for which ``keep(i, j, distance)`` holds (default: all).
 
-    Only agents whose ``reach + skin`` exceeds `low` (the selection radius) search: a pair of two
-    others lies within `low` while the list is valid. The search runs in batches of agents whose radii
-    are within a factor of ``1.25``, one :meth:`scipy.spatial.cKDTree.sparse_distance_matrix` per batch
-    (array output, no Python list per agent).
+    One k-d tree per group, and one :meth:`scipy.spatial.cKDTree.sparse_distance_matrix` (or
+    :meth:`~scipy.spatial.cKDTree.query_pairs` within a group) per pair of groups with a positive
+    radius: array output, no Python list per agent.
 
-    Time complexity: O(n log n + m) for m listed pairs (and the extra pairs of the batches' radii).
+    Time complexity: O(n log n + g^2 + m) for the m pairs within the radii.
     """
-    n = len(positions)
-    radius = reach + skin
-    search = np.flatnonzero(radius > low)
     empty = np.zeros(0, dtype=np.intp)
-    if not len(search):
-        return FarList(positions.copy(), reach.copy(), skin, empty, empty, np.zeros(0), builds)
-    tree = cKDTree(positions)
-    r = radius[search] * (1.0 + _ROUND)
-    batch = np.floor(np.log(r / r.min()) / math.log(_BIN)).astype(np.intp)
-    found_i, found_j, found_d = [], [], []
-    for b in np.unique(batch):
-        rows = search[batch == b]
-        m = cKDTree(positions[rows]).sparse_distance_matrix(
-            tree, float(r[batch == b].max()), output_type="ndarray"
-        )
-        f, j = rows[m["i"]], m["j"].astype(np.intp)
-        rf, rj = radius[f], radius[j]
-        # within f's radius, and each pair once: from the agent with the larger radius (then the lower index)
-        mine = (m["v"] <= rf * (1.0 + _ROUND)) & ((rj < rf) | ((rj == rf) & (f < j)))
-        found_i.append(f[mine])
-        found_j.append(j[mine])
-        found_d.append(m["v"][mine])
+    found_i, found_j, found_d = [empty], [empty], [np.zeros(0)]
+    trees = [cKDTree(positions[g]) if len(g) else None for g in groups]
+    for a, tree_a in enumerate(trees):
+        for b in range(a, len(trees)):
+            r, tree_b = float(radius[a, b]) * (1.0 + _ROUND), trees[b]
+            if r <= 0.0 or tree_a is None or tree_b is None:
+                continue
+            if a == b:
+                pairs = tree_a.query_pairs(r, output_type="ndarray").reshape(-1, 2)
+                f, j = groups[a][pairs[:, 0]], groups[a][pairs[:, 1]]
+                d = _norms(positions[f] - positions[j])
+            else:
+                m = tree_a.sparse_distance_matrix(tree_b, r, output_type="ndarray")
+                f, j, d = groups[a][m["i"]], groups[b][m["j"]], m["v"]
+            if keep is not None:
+                ok = keep(f, j, d)
+                f, j, d = f[ok], j[ok], d[ok]
+            found_i.append(f)
+            found_j.append(j)
+            found_d.append(d)
     i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
-    assert n == len(reach)
-    return FarList(positions.copy(), reach.copy(), skin, i, j, d, builds)
+    return FarList(positions.copy(), velocities.copy(), skin, speed, i, j, d, key, builds)
 
 
-def covers(far: FarList, positions: FloatArray, reach: FloatArray, /) -> bool:
-    """Whether `far` still lists every pair within the larger of its agents' `reach` (module docstring).
+def covers(
+    far: FarList, positions: FloatArray, velocities: FloatArray, /, key: tuple[float, ...] = ()
+) -> bool:
+    """Whether `far` is still valid for `positions` and `velocities` (module docstring): the same shape
+    and `key`, and the agents' displacements and changes of velocity within its skins.
 
     Time complexity: O(n).
     """
-    if far.positions.shape != positions.shape or not len(positions):
+    if far.positions.shape != positions.shape or far.key != key or not len(positions):
         return False
-    e = _moves(far, positions)
-    grown = reach - far.reach
-    return bool(float(np.max(grown + e)) + float(e.max()) <= far.skin - _slack(far, positions))
+    e = float(_relative(positions - far.positions).max())
+    u = float(_relative(velocities - far.velocities).max())
+    return 2.0 * e <= far.skin - _slack(far, positions) and u <= far.speed * (1.0 - _ROUND)
 
 
-def _moves(far: FarList, positions: FloatArray) -> FloatArray:
-    """``e_k``: each agent's displacement since the build relative to the mean displacement."""
-    moved = positions - far.positions
-    return _norms(moved - moved.mean(axis=0))
+def _relative(change: FloatArray) -> FloatArray:
+    """Each agent's change relative to the mean change (norms)."""
+    return _norms(change - change.mean(axis=0))
 
 
 def _slack(far: FarList, positions: FloatArray) -> float:
@@ -142,21 +157,10 @@ def _slack(far: FarList, positions: FloatArray) -> float:
     return _ROUND * (1.0 + float(np.abs(positions).max()) + far.skin)
 
 
-def update(
-    far: FarList | None, positions: FloatArray, reach: FloatArray, /, *, skin: float, low: float
-) -> FarList:
-    """`far` if it still :func:`covers` `positions` and `reach`, else a new list (:func:`allocate`) with
-    `skin`."""
-    if far is not None and covers(far, positions, reach):
-        return far
-    return allocate(positions, reach, skin=skin, low=low, builds=1 if far is None else far.builds + 1)
-
-
 def candidates(
-    far: FarList, positions: FloatArray, reach: FloatArray, /, *, low: float
+    far: FarList, positions: FloatArray, /, *, low: float
 ) -> tuple[IntArray, IntArray, FloatArray]:
-    """The pairs ``(i, j, distance)`` of `far` farther than `low` and within ``max(reach_i, reach_j)``:
-    all such pairs of `positions` if `far` :func:`covers` them.
+    """The pairs ``(i, j, distance)`` of `far` now farther than `low`.
 
     Only the listed pairs farther than ``low - 2 max_k e_k`` at the build are looked at: the others are
     still within `low` (``|q_i - q_j| >= |q_i^b - q_j^b| - e_i - e_j``).
@@ -165,11 +169,11 @@ def candidates(
     """
     if not len(far.i):
         return far.i, far.j, far.distance
-    near = low - 2.0 * float(_moves(far, positions).max()) - _slack(far, positions)
+    near = low - 2.0 * float(_relative(positions - far.positions).max()) - _slack(far, positions)
     look = far.distance > near
     i, j = far.i[look], far.j[look]
     d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
-    keep = (d > low) & (d <= np.maximum(reach[i], reach[j]))
+    keep = d > low
     return i[keep], j[keep], d[keep]
 
 
@@ -184,44 +188,62 @@ def jerk_far_pairs(
     protected: float,
     low: float,
     radius: float,
-    top: float,
+    sensor_range: float,
     dt: float,
     max_jerk: float,
     velocity_error: float = 0.0,
     skin: float = SKIN,
-    speed_margin: float = SPEED_MARGIN,
+    speed: float = SPEED,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
 
     A pair can bind only within ``protected + clear(C, T)`` (:meth:`JerkPlan.clear`) with ``T =
     min(max(|a_f|, |a_j|) + max_jerk dt, a_max)`` its largest contribution after the step and ``C = |v_f -
     v_j| + 2 dt T + velocity_error`` a bound on its closing speed after the step (rounded up by a relative
-    1e-9), and only within `radius` (what the sensors reach); those farther than `low` are returned, each
-    unordered pair once, from the agent whose velocity deviates more from the mean (``w``; then the lower
-    index), sorted by ``(f, j)``. The candidates come from :func:`update` with each agent's reach
-    ``min(radius, protected + clear(2 (w + top dt) + velocity_error, top))``, which bounds that of
-    every pair it is the faster agent of (``|v_f - v_j| <= w_f + w_j``).
+    1e-9), and only within `radius` (what the sensors reach, at most `sensor_range`); those farther than
+    `low` are returned, each unordered pair once, from the agent whose velocity deviates more from the
+    mean (``w``; then the lower index), sorted by ``(f, j)``. They come from the list `far` while it
+    :func:`covers` the agents, else from a new one (:func:`allocate`) of the pairs beyond ``low - skin``
+    within ``skin + protected + clear(|v_f - v_j| + 2 speed + 2 dt a_max + velocity_error, a_max)`` and
+    ``sensor_range + skin``, found within the same bound with ``2 w_f`` for ``|v_f - v_j|``.
 
-    Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m) to rebuild it.
+    Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
+    for the m' pairs within the agents' query radii.
     """
     q, v = positions, velocities
     n = len(q)
+    a_max = plan.a_max
     w = _norms(v - v.mean(axis=0))
-    tops = np.full(n, top)
+    # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
+    # list is only valid for the current `radius`
+    cap = sensor_range if math.isfinite(sensor_range) else radius
+    key = (plan.a_max, plan.dt, plan.beta, plan.delta, protected, velocity_error, cap)
+    if far is None or not covers(far, q, v, key):
 
-    def reach_at(w: FloatArray) -> FloatArray:
-        closing = (2.0 * (w + top * dt) + velocity_error) * (1.0 + _ROUND) + _ROUND
-        return np.minimum(radius, protected + plan.clear(closing, tops))
+        def reach(closing: FloatArray) -> FloatArray:
+            """What a pair whose relative speed is at most `closing` at the build can reach before the
+            list is rebuilt (without the skin)."""
+            c = (closing + 2.0 * speed + 2.0 * dt * a_max + velocity_error) * (1.0 + _ROUND) + _ROUND
+            return protected + plan.clear(c, np.full(c.shape, a_max))
 
-    reach = reach_at(w)
-    if far is None or not covers(far, q, reach):
-        bound = reach_at(w + speed_margin)
+        # groups by the deviation w from the mean velocity: a pair's relative speed is at most the sum
+        # of its two agents' deviations, so the groups of slow agents search a smaller radius
+        groups = np.array_split(np.argsort(w, kind="stable"), min(_GROUPS, n))
+        top = np.array([w[g].max() for g in groups])
+        bound = np.minimum(reach((top[:, None] + top[None, :]) * (1.0 + _ROUND) + _ROUND), cap)
+        gap = skin * float(bound.max()) if n else 0.0
+
+        def keep(i: IntArray, j: IntArray, d: FloatArray) -> NDArray[np.bool_]:
+            near = np.minimum(reach(_norms(v[i] - v[j])), cap)
+            return (d > low - gap) & (d <= near + gap)
+
+        radius_q = np.where(bound + gap > low - gap, bound + gap, 0.0)
         builds = 1 if far is None else far.builds + 1
-        far = allocate(q, bound, skin=skin * float(bound.max()), low=low, builds=builds)
-    i, j, d = candidates(far, q, reach, low=low)
+        far = allocate(q, v, groups, radius_q, skin=gap, speed=speed, keep=keep, key=key, builds=builds)
+    i, j, d = candidates(far, q, low=low)
     if len(i):
         an = np.zeros(n) if accelerations is None else _norms(accelerations)
-        pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, plan.a_max)
+        pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, a_max)
         c = (_norms(v[i] - v[j]) + 2.0 * dt * pair_top + velocity_error) * (1.0 + _ROUND) + _ROUND
         can = (d <= radius) & (d - protected < plan.clear(c, pair_top))
         i, j = i[can], j[can]

@@ -249,7 +249,7 @@ class _PairRows:
             protected=self._ds,
             low=params.selection_radius,
             radius=radius,
-            top=top,
+            sensor_range=params.sensor_range,
             dt=params.dt,
             max_jerk=params.max_jerk,
             velocity_error=self.velocity_error,

@@ -3,6 +3,8 @@ brute-force search finds, on random moving agents, and the filter's results do n
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -17,11 +19,11 @@ from flocking.sim import Pipeline, select_stage, sense
 LISTS = settings(max_examples=60, deadline=None)
 
 
-def _brute_candidates(q, reach, low):
-    """All pairs i < j with ``low < |q_i - q_j| <= max(reach_i, reach_j)``, O(n^2)."""
+def _pairs_within(q, group, radius, low=-np.inf):
+    """All pairs i < j with ``low < |q_i - q_j| <= radius[group_i, group_j]``, O(n^2)."""
     i, j = np.triu_indices(len(q), 1)
     d = _norms(q[i] - q[j])
-    keep = (d > low) & (d <= np.maximum(reach[i], reach[j]))
+    keep = (d > low) & (d <= radius[group[i], group[j]])
     return set(zip(i[keep].tolist(), j[keep].tolist(), strict=True))
 
 
@@ -30,78 +32,124 @@ def _unordered(i, j):
 
 
 @LISTS
-@given(st.integers(0, 2**32 - 1), st.integers(2, 80), st.floats(0.02, 0.3), st.floats(1.0, 20.0))
-def test_list_holds_every_pair_a_fresh_search_finds(seed, n, step_size, skin):
-    # random agents moving by random amounts (a fraction of the skin, heavy-tailed, sometimes permuted):
-    # after every update the list's candidates are exactly the brute-force pairs, rebuilt or kept
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(2, 80),
+    st.floats(0.02, 0.5),
+    st.floats(1.0, 20.0),
+    st.floats(0.5, 5.0),
+    st.integers(1, 4),
+)
+def test_list_holds_every_pair_while_it_covers_the_agents(seed, n, step_size, skin, speed, n_groups):
+    # random agents moving and accelerating by random amounts (a fraction of the skins, heavy-tailed, with
+    # a common drift, sometimes permuted): while the list covers them it lists every pair within the
+    # build radii less the skin, and a step returns exactly its listed pairs now beyond `low`
     rng = np.random.default_rng(seed)
     q = rng.uniform(0.0, 100.0, (n, 2))
-    reach = rng.uniform(0.0, 40.0, n)
+    v = rng.normal(0.0, 5.0, (n, 2))
+    groups = np.array_split(rng.permutation(n), n_groups)
+    group = np.zeros(n, dtype=np.intp)
+    for k, g in enumerate(groups):
+        group[g] = k
+    radius = rng.uniform(0.0, 40.0, (n_groups, n_groups))
+    radius = np.maximum(radius, radius.T)
     low = 10.0
-    far = None
+    far = fp.allocate(q, v, groups, radius, skin=skin, speed=speed)
+    within = _pairs_within(q, group, radius)
+    assert _unordered(far.i, far.j) == within and len(far.i) == len(within)
     for _ in range(12):
-        far = fp.update(far, q, reach, skin=skin, low=low)
-        i, j, d = fp.candidates(far, q, reach, low=low)
-        assert _unordered(i, j) == _brute_candidates(q, reach, low)
-        assert len(_unordered(i, j)) == len(i)  # each pair once
-        np.testing.assert_allclose(d, _norms(q[i] - q[j]))
-        # a few agents move far more than the others, and all of them drift together
-        scale = step_size * skin * rng.exponential(1.0, (n, 1)) ** 2
-        q = q + rng.normal(0.0, 1.0, q.shape) * scale + rng.normal(0.0, 50.0, 2)
-        reach = np.maximum(reach + rng.normal(0.0, 1.0, n) * scale[:, 0], 0.0)
+        scale = step_size * rng.exponential(1.0, (n, 1)) ** 2
+        q = q + rng.normal(0.0, 1.0, q.shape) * scale * skin + rng.normal(0.0, 50.0, 2)
+        v = v + rng.normal(0.0, 1.0, v.shape) * scale * speed + rng.normal(0.0, 5.0, 2)
         if rng.uniform() < 0.1:
             order = rng.permutation(n)
-            q, reach = q[order], reach[order]
+            q, v, group = q[order], v[order], group[order]
+            groups = [np.flatnonzero(group == k) for k in range(n_groups)]
+        if not fp.covers(far, q, v):
+            far = fp.allocate(q, v, groups, radius, skin=skin, speed=speed)
+            continue
+        i, j, d = fp.candidates(far, q, low=low)
+        beyond = _norms(q[far.i] - q[far.j]) > low
+        assert _unordered(i, j) == _unordered(far.i[beyond], far.j[beyond])
+        np.testing.assert_allclose(d, _norms(q[i] - q[j]))
+        assert _pairs_within(q, group, radius - skin, low) <= _unordered(i, j)
 
 
 def test_small_moves_keep_the_list():
-    # the point of the list: moves within the skin neither rebuild it nor lose a pair
+    # the point of the list: moves within the skins do not rebuild it
     rng = np.random.default_rng(1)
     q = rng.uniform(0.0, 1000.0, (300, 2))
-    reach = rng.uniform(50.0, 150.0, 300)
-    far = fp.allocate(q, reach, skin=20.0, low=60.0)
+    v = rng.normal(0.0, 3.0, (300, 2))
+    far = fp.allocate(q, v, [np.arange(300)], np.array([[100.0]]), skin=20.0, speed=2.0)
     for _ in range(5):
         q = q + rng.normal(0.0, 0.5, q.shape) + np.array([7.5, 0.0])
-        assert fp.update(far, q, reach, skin=20.0, low=60.0) is far
-        assert _unordered(*fp.candidates(far, q, reach, low=60.0)[:2]) == _brute_candidates(q, reach, 60.0)
-    # a move beyond half the skin relative to the others rebuilds it
-    q[0] += 11.0
-    assert fp.update(far, q, reach, skin=20.0, low=60.0) is not far
-
-
-def test_partner_move_counts():
-    # the list keeps the pair (0, 1) within agent 0's grown reach although neither agent's own move and
-    # growth exceed the skin: it is their sum that must not
-    q = np.vstack([[0.0, 0.0], [41.0, 0.0], np.column_stack([np.full(8, 500.0), 50.0 * np.arange(8)])])
-    reach = np.concatenate([[30.0], np.zeros(9)])
-    far = fp.allocate(q, reach, skin=10.0, low=5.0)
-    q[1, 0] -= 6.0  # 35 m from agent 0
-    reach[0] = 35.0
-    far = fp.update(far, q, reach, skin=10.0, low=5.0)
-    assert (0, 1) in _unordered(*fp.candidates(far, q, reach, low=5.0)[:2])
+        v = v + rng.normal(0.0, 0.1, v.shape) + np.array([1.0, 0.0])
+        assert fp.covers(far, q, v)
+    moved, turned = q.copy(), v.copy()
+    moved[0] += 11.0  # beyond half the position skin relative to the others
+    turned[0] += 2.1  # beyond the velocity skin
+    assert not fp.covers(far, moved, v) and not fp.covers(far, q, turned)
+    assert not fp.covers(far, q, v, key=(1.0,))  # built for other parameters
 
 
 def test_pairs_leaving_the_selection_radius_are_found():
     # a pair 7 m apart at the build (inside `low` = 10 m) whose agents move 2 m apart each is now 11 m
-    # apart: the list looks at the pairs down to low - 2 max e at the build, and finds it
+    # apart: a step looks at the pairs down to low - 2 max e at the build, and finds it
     q = np.vstack([[0.0, 0.0], [7.0, 0.0], np.column_stack([np.full(8, 500.0), 50.0 * np.arange(8)])])
-    reach = np.concatenate([[20.0, 20.0], np.zeros(8)])
-    far = fp.allocate(q, reach, skin=10.0, low=10.0)
+    v = np.zeros_like(q)
+    groups = [np.array([0, 1]), np.arange(2, 10)]
+    far = fp.allocate(q, v, groups, np.array([[20.0, 0.0], [0.0, 0.0]]), skin=10.0, speed=1.0)
     q[0, 0], q[1, 0] = -2.0, 9.0
-    assert fp.update(far, q, reach, skin=10.0, low=10.0) is far
-    assert _unordered(*fp.candidates(far, q, reach, low=10.0)[:2]) == {(0, 1)}
+    assert fp.covers(far, q, v)
+    assert _unordered(*fp.candidates(far, q, low=10.0)[:2]) == {(0, 1)}
 
 
 def test_wrong_shape_rebuilds():
     q = np.zeros((3, 2))
-    far = fp.allocate(q, np.ones(3), skin=1.0, low=0.5)
-    assert not fp.covers(far, np.zeros((4, 2)), np.ones(4))
-    assert not fp.covers(far, np.zeros((3, 3)), np.ones(3))
+    far = fp.allocate(q, q, [np.arange(3)], np.ones((1, 1)), skin=1.0, speed=1.0)
+    assert not fp.covers(far, np.zeros((4, 2)), np.zeros((4, 2)))
+    assert not fp.covers(far, np.zeros((3, 3)), np.zeros((3, 3)))
 
 
-def _brute_far_pairs(q, v, acc, plan, *, protected, low, radius, top, dt, max_jerk, velocity_error):
-    """The old search, O(n^2): pairs farther than `low` within the reach of the agent whose velocity
-    deviates more from the mean, ``min(radius, protected + clear(2 (w + top dt), top))``."""
+def _brute_far_pairs(q, v, acc, plan, *, protected, low, radius, sensor_range, dt, max_jerk, velocity_error):
+    """The far pairs by brute force, O(n^2): all pairs farther than `low` and within `radius` that the
+    pair test of :func:`flocking._farpairs.jerk_far_pairs` keeps."""
+    i, j = np.triu_indices(len(q), 1)
+    d = _norms(q[i] - q[j])
+    an = np.zeros(len(q)) if acc is None else _norms(acc)
+    pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, plan.a_max)
+    c = (_norms(v[i] - v[j]) + 2.0 * dt * pair_top + velocity_error) * (1.0 + 1e-9) + 1e-9
+    keep = (d > low) & (d <= radius) & (d - protected < plan.clear(c, pair_top))
+    return i[keep], j[keep]
+
+
+def test_pairs_at_the_edge_of_both_skins_are_found():
+    # two agents at rest, beyond the reach of their relative speed at the build by half the position
+    # skin, then close 0.98 of it and speed up towards each other by 0.99 of twice the velocity skin:
+    # the list, kept, holds them, and they can bind
+    a_max, jerk, dt, protected, low = 2.0, 4.0, 0.25, 5.0, 20.0
+    plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
+    rest = np.column_stack([np.full(10, 5000.0), 300.0 * np.arange(10)])
+    options = {"plan": plan, "protected": protected, "low": low, "radius": 1e4, "sensor_range": 1e4}
+    options |= {"dt": dt, "max_jerk": jerk, "skin": 0.5, "speed": 3.0}
+    q = np.vstack([[0.0, 0.0], [0.0, 2000.0], rest])
+    v = np.zeros_like(q)
+    acc = np.zeros_like(q)
+    gap = fp.jerk_far_pairs(None, q, v, acc, **options)[0].skin
+    edge = gap / 0.5  # the skin is half the largest query radius without it; all agents at rest
+    q[1] = edge + 0.5 * gap, 0.0
+    far, f, _ = fp.jerk_far_pairs(None, q, v, acc, **options)
+    assert far.skin == gap and len(f) == 0
+    q[0, 0], q[1, 0] = 0.49 * gap, edge + 0.01 * gap
+    v[0, 0], v[1, 0] = 0.99 * 3.0, -0.99 * 3.0
+    acc[0, 0], acc[1, 0] = a_max, -a_max
+    kept, f, j = fp.jerk_far_pairs(far, q, v, acc, **options)
+    assert kept is far and _unordered(f, j) == {(0, 1)}
+
+
+def _old_far_pairs(q, v, plan, *, protected, low, radius, top, dt, velocity_error):
+    """The search before the list, O(n^2): pairs farther than `low` within the reach ``min(radius,
+    protected + clear(2 (w + top dt), top))`` of the agent whose velocity deviates more from the mean."""
     n = len(q)
     w = _norms(v - v.mean(axis=0))
     reach = np.minimum(radius, protected + plan.clear(2.0 * (w + top * dt) + velocity_error, np.full(n, top)))
@@ -112,36 +160,50 @@ def _brute_far_pairs(q, v, acc, plan, *, protected, low, radius, top, dt, max_je
 
 
 @LISTS
-@given(st.integers(0, 2**32 - 1), st.integers(2, 60), st.floats(0.5, 3.0), st.floats(0.0, 1.0))
-def test_far_pairs_are_the_binding_ones_of_a_brute_force_search(seed, n, a_max, velocity_error):
-    # the pairs returned are those of a brute-force search that pass the pair test, and every pair the
-    # test drops is one that the filter's free test drops too (it cannot bind in the step)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(2, 60),
+    st.floats(0.5, 3.0),
+    st.floats(0.0, 1.0),
+    st.sampled_from([300.0, math.inf]),
+    st.floats(0.01, 1.0),
+)
+def test_far_pairs_equal_a_fresh_brute_force_search(seed, n, a_max, velocity_error, sensor_range, wobble):
+    # random agents moving and accelerating over several steps (the list kept or rebuilt): the far pairs
+    # are exactly those of a brute-force search, each from the agent whose velocity deviates more from
+    # the mean; they are among those the search before the list found, and the ones that search found
+    # beyond them cannot bind (the filter's own test drops them)
     rng = np.random.default_rng(seed)
     jerk, dt, protected, low = 2.0 * a_max, 0.25, 5.0, 20.0
     plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
     q = rng.uniform(0.0, 400.0, (n, 2))
     v = rng.normal(0.0, 6.0, (n, 2))
-    acc = rng.normal(0.0, a_max / 2, (n, 2))
-    acc *= np.minimum(1.0, a_max / np.maximum(_norms(acc), 1e-300))[:, None]
     far = None
-    options = {
-        "plan": plan,
-        "protected": protected,
-        "low": low,
-        "radius": 300.0,
-        "top": float(_norms(acc).max()) + jerk * dt,
-        "dt": dt,
-        "max_jerk": jerk,
-        "velocity_error": velocity_error,
-    }
-    for _ in range(5):
-        far, f, j = fp.jerk_far_pairs(far, q, v, acc, **options)
-        bi, bj = _brute_far_pairs(q, v, acc, **options)
-        found, brute = _unordered(f, j), _unordered(bi, bj)
-        assert found <= brute and len(found) == len(f)
+    for _ in range(8):
+        acc = rng.normal(0.0, a_max / 2, (n, 2))
+        acc *= np.minimum(1.0, a_max / np.maximum(_norms(acc), 1e-300))[:, None]
+        top = float(_norms(acc).max()) + jerk * dt
+        radius = min(sensor_range, 250.0 + rng.uniform(0.0, 50.0))
+        common = {
+            "protected": protected,
+            "low": low,
+            "radius": radius,
+            "dt": dt,
+            "velocity_error": velocity_error,
+        }
+        far, f, j = fp.jerk_far_pairs(
+            far, q, v, acc, plan=plan, sensor_range=sensor_range, max_jerk=jerk, **common
+        )
+        found = _unordered(f, j)
+        assert found == _unordered(
+            *_brute_far_pairs(q, v, acc, plan, sensor_range=sensor_range, max_jerk=jerk, **common)
+        )
+        assert len(found) == len(f) and np.all(np.lexsort((j, f)) == np.arange(len(f)))
         w = _norms(v - v.mean(axis=0))
-        assert np.all((w[f] > w[j]) | ((w[f] == w[j]) & (f < j)))  # from the faster agent
-        dropped = np.array(sorted(brute - found), dtype=np.intp).reshape(-1, 2)
+        assert np.all((w[f] > w[j]) | ((w[f] == w[j]) & (f < j)))
+        old = _unordered(*_old_far_pairs(q, v, plan, top=top, **common))
+        assert found <= old
+        dropped = np.array(sorted(old - found), dtype=np.intp).reshape(-1, 2)
         a, b = dropped[:, 0], dropped[:, 1]
         dq, dv = q[a] - q[b], v[a] - v[b]
         dist = _norms(dq)
@@ -149,25 +211,24 @@ def test_far_pairs_are_the_binding_ones_of_a_brute_force_search(seed, n, a_max, 
         an = _norms(acc)
         pair_top = np.minimum(np.maximum(an[a], an[b]) + jerk * dt, a_max)
         assert np.all(dist - protected >= plan.clear(c + 2.0 * dt * pair_top, pair_top))
-        q = q + dt * v + rng.normal(0.0, 2.0, q.shape)
-        v = v + rng.normal(0.0, 1.0, v.shape)
+        q = q + dt * v + rng.normal(0.0, 2.0 * wobble, q.shape) * rng.exponential(1.0, (n, 1)) ** 2
+        v = v + rng.normal(0.0, wobble, v.shape) * rng.exponential(1.0, (n, 1)) ** 2
 
 
 def _old_jerk_far_pairs(self, o, params, plan, radius, top):
-    """The filter's far pairs from the brute-force search above (the reference), each from the agent whose
-    velocity deviates more from the mean and sorted, as :func:`flocking._farpairs.jerk_far_pairs` gives
-    them (the order of the rows changes the last bit of a QP's solution)."""
-    i, j = _brute_far_pairs(
+    """The filter's far pairs from the search before the list (the reference, a superset), each from the
+    agent whose velocity deviates more from the mean and sorted, as
+    :func:`flocking._farpairs.jerk_far_pairs` gives them (the order of the rows changes the last bit of a
+    QP's solution)."""
+    i, j = _old_far_pairs(
         o.positions,
         o.velocities,
-        o.accelerations,
         plan,
         protected=self._ds,
         low=params.selection_radius,
         radius=radius,
         top=top,
         dt=params.dt,
-        max_jerk=params.max_jerk,
         velocity_error=self.velocity_error,
     )
     w = _norms(o.velocities - o.velocities.mean(axis=0))
