@@ -18,9 +18,10 @@ velocity|`` each agent's displacement and change of velocity since the build rel
 speed at most ``|v_i^b - v_j^b| + 2 speed`` (the common translation and acceleration cancel in a
 difference), so the pairs that can bind now are among those the build kept: those within
 ``skin + Ds + clear(|v_i^b - v_j^b| + 2 speed + ..., a_max)`` and beyond ``low - skin``. The build finds
-them with a k-d tree from the agent whose velocity deviates more from the mean velocity (``w``; the
-pair's relative speed is at most ``2 w``), and a step tests the listed pairs against their current
-state: O(m) for m listed pairs, against O(n log n + m) and a Python list per agent for a tree search.
+them with k-d trees over groups of agents by their deviation ``w`` from the mean velocity (a pair's
+relative speed is at most ``w_i + w_j``, so two groups search within the bound of their largest
+deviations' sum), and a step tests the listed pairs against their current state: O(m) for m listed
+pairs, against O(n log n + m) and a Python list per agent for a tree search at every step.
 So the list is exact, not a heuristic, whatever the agents do between builds: it never asks who they are
 (index ``k`` is whatever is in row ``k``; only the row count and dimension must stay).
 """
@@ -205,7 +206,8 @@ def jerk_far_pairs(
     mean (``w``; then the lower index), sorted by ``(f, j)``. They come from the list `far` while it
     :func:`covers` the agents, else from a new one (:func:`allocate`) of the pairs beyond ``low - skin``
     within ``skin + protected + clear(|v_f - v_j| + 2 speed + 2 dt a_max + velocity_error, a_max)`` and
-    ``sensor_range + skin``, found within the same bound with ``2 w_f`` for ``|v_f - v_j|``.
+    ``sensor_range + skin``, found between 8 groups of agents by ``w`` within the same bound with the sum
+    of the two groups' largest ``w`` for ``|v_f - v_j|``.
 
     Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
     for the m' pairs within the agents' query radii.
@@ -213,6 +215,9 @@ def jerk_far_pairs(
     q, v = positions, velocities
     n = len(q)
     a_max = plan.a_max
+    if n < 2:  # no pairs
+        empty = np.zeros(0, dtype=np.intp)
+        return allocate(q, v, [], np.zeros((0, 0)), skin=0.0, speed=0.0), empty, empty
     w = _norms(v - v.mean(axis=0))
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`
@@ -228,10 +233,10 @@ def jerk_far_pairs(
 
         # groups by the deviation w from the mean velocity: a pair's relative speed is at most the sum
         # of its two agents' deviations, so the groups of slow agents search a smaller radius
-        groups = np.array_split(np.argsort(w, kind="stable"), min(_GROUPS, n))
-        top = np.array([w[g].max() for g in groups])
+        groups = np.array_split(np.argsort(w, kind="stable"), _GROUPS)
+        top = np.array([w[g].max() if len(g) else 0.0 for g in groups])
         bound = np.minimum(reach((top[:, None] + top[None, :]) * (1.0 + _ROUND) + _ROUND), cap)
-        gap = skin * float(bound.max()) if n else 0.0
+        gap = skin * float(bound.max())
 
         def keep(i: IntArray, j: IntArray, d: FloatArray) -> NDArray[np.bool_]:
             near = np.minimum(reach(_norms(v[i] - v[j])), cap)

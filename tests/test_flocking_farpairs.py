@@ -104,6 +104,15 @@ def test_pairs_leaving_the_selection_radius_are_found():
     assert _unordered(*fp.candidates(far, q, low=10.0)[:2]) == {(0, 1)}
 
 
+def test_no_pairs_of_fewer_than_two_agents():
+    plan = JerkPlan(2.0, 4.0, 0.25, brake=2.0 * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
+    options = {"plan": plan, "protected": 5.0, "low": 10.0, "radius": 100.0, "sensor_range": 100.0}
+    for n in (0, 1):
+        q = np.zeros((n, 2))
+        far, f, j = fp.jerk_far_pairs(None, q, q, None, dt=0.25, max_jerk=4.0, **options)
+        assert len(f) == len(j) == len(far.i) == 0
+
+
 def test_wrong_shape_rebuilds():
     q = np.zeros((3, 2))
     far = fp.allocate(q, q, [np.arange(3)], np.ones((1, 1)), skin=1.0, speed=1.0)
