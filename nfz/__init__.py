@@ -34,6 +34,7 @@ from .filters import (
 from .geo import GeoRoute, LocalFrame, check_lonlat_route, plan_lonlat
 from .hull import GrahamStep, GrahamTrace, graham_scan, graham_scan_trace
 from .io import ReadIssue, ZoneFile, read_zones
+from .ondemand import OnDemandGraph
 from .planning import plan, planners
 from .predicates import (
     orient2d,
@@ -70,6 +71,7 @@ __all__ = [
     "NFZError",
     "NearestBoundary",
     "NoPathError",
+    "OnDemandGraph",
     "OutsideCoverageError",
     "Profile",
     "ProjectionError",

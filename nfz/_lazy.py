@@ -1,0 +1,365 @@
+"""Private engine of :class:`nfz.OnDemandGraph`: A* over the visibility graph whose edges are found
+only when a search needs them.
+
+A search from ``start`` to ``goal`` keeps, for every node it has *expanded* (closed with its exact
+distance from ``start``), a sorted list of candidate edges to the nodes it may see, keyed by
+``f = g(u) + |uv| + |vt|`` (``t`` the goal, Euclidean heuristic).  The candidates of ``u`` are generated
+in *rounds* of growing confocal ellipses ``|uv| + |vt| <= M_k`` around ``u`` and ``t``, from the cells of
+a grid of the nodes (:class:`NodeGrid`) that can meet them; the rest of ``u``'s candidates are one
+deferred queue entry of key ``g(u) + M_k``, a lower bound of all their keys.  An edge's exact visibility
+(:meth:`nfz._rings.Rings.visible`, batched per node) is decided only when the edge reaches the head of
+the queue (lazy A*), and node-to-node results are cached across queries.
+"""
+
+from __future__ import annotations
+
+import heapq
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from ._rings import Rings
+from ._tangency import Nodes
+
+__all__ = ["NodeGrid", "Search"]
+
+#: Nodes per occupied grid cell, about (the grid only bounds the candidate rounds' cost).
+_CELL_NODES = 8
+#: Relative slack of the float bounds that select grid cells (far above their rounding error).
+_SLACK = 1e-9
+#: First ellipse of a node's candidates: ``|uv| + |vt| <= h(u) * (1 + _FIRST) + 2 * cell``; each later round
+#: doubles the excess over ``h(u)``.
+_FIRST = 0.125
+#: Candidate edges of a node whose visibility is decided in its first batch; later batches double, up to
+#: ``_BATCH_MAX``.
+_BATCH, _BATCH_MAX = 128, 1024
+#: Node-to-node visibility results kept across queries (the cache is cleared when it grows past this).
+_CACHE_MAX = 4_000_000
+#: Closed nodes of a search before the search from the other end is given the same budget (see
+#: :func:`shortest_chain`); the budgets double.
+_BUDGET = 256
+
+
+class NodeGrid:
+    """The nodes bucketed in a uniform grid; only the occupied cells are kept, each with the tight box of
+    its nodes.
+
+    Parameters
+    ----------
+    xy : (n, 2) float64 ndarray
+
+    Attributes
+    ----------
+    side : float
+        The cell side.
+    lo, hi : (c, 2) float64 ndarray
+        Each occupied cell's box (the bounds of its nodes).
+    start : (c + 1,) int ndarray
+        Cell ``k`` holds nodes ``order[start[k] : start[k + 1]]``.
+    order : (n,) int ndarray
+
+    Time complexity: O(n log n) to build.
+    """
+
+    def __init__(self, xy: NDArray[np.float64]) -> None:
+        n = len(xy)
+        if not n:
+            self.side = 1.0
+            self.lo = self.hi = np.empty((0, 2))
+            self.start, self.order = np.zeros(1, np.intp), np.empty(0, np.intp)
+            return
+        lo, hi = xy.min(axis=0), xy.max(axis=0)
+        span = hi - lo
+        tiny = max(float(span.max()), 1.0) / max(n, 1)
+        area = float(max(span[0], tiny) * max(span[1], tiny))
+        self.side = float(np.sqrt(area * _CELL_NODES / n))
+        ij = np.floor((xy - lo) / self.side).astype(np.int64)
+        key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
+        self.order = np.argsort(key, kind="stable").astype(np.intp)
+        sk = key[self.order]
+        first = np.flatnonzero(np.append(True, sk[1:] != sk[:-1]))
+        self.start = np.append(first, n).astype(np.intp)
+        pts = xy[self.order]
+        self.lo = np.minimum.reduceat(pts, first, axis=0)
+        self.hi = np.maximum.reduceat(pts, first, axis=0)
+        self.extent = float(np.abs(np.concatenate((lo, hi))).max()) + float(span.max())
+
+    def ellipse_cells(
+        self, u: NDArray[np.float64], t: NDArray[np.float64], inner: float, outer: float
+    ) -> tuple[NDArray[np.intp], bool]:
+        """The nodes of the cells that may hold a point ``v`` with ``inner < |uv| + |vt| <= outer``
+        (float bounds with a relative slack: a superset), and whether any node may lie beyond ``outer``.
+        """
+        if not len(self.lo):
+            return np.empty(0, np.intp), False
+        lo_sum = _box_dist(u, self.lo, self.hi, far=False) + _box_dist(t, self.lo, self.hi, far=False)
+        hi_sum = _box_dist(u, self.lo, self.hi, far=True) + _box_dist(t, self.lo, self.hi, far=True)
+        pad = _SLACK * (self.extent + outer)
+        take = (lo_sum <= outer + pad) & (hi_sum >= inner - pad)
+        more = bool(np.any(hi_sum > outer - pad))
+        cells = np.flatnonzero(take)
+        counts = self.start[cells + 1] - self.start[cells]
+        run_first = np.cumsum(counts) - counts
+        pos = np.arange(int(counts.sum())) - np.repeat(run_first - self.start[cells], counts)
+        return self.order[pos], more
+
+
+def _box_dist(
+    p: NDArray[np.float64], lo: NDArray[np.float64], hi: NDArray[np.float64], *, far: bool
+) -> NDArray[np.float64]:
+    """Float distances from point ``p`` to the nearest (or, with ``far``, the farthest) point of boxes."""
+    if far:
+        d = np.maximum(np.abs(p - lo), np.abs(hi - p))
+    else:
+        d = np.maximum(np.maximum(lo - p, p - hi), 0.0)
+    return np.hypot(d[:, 0], d[:, 1])
+
+
+@dataclass
+class _Slot:
+    """An expanded vertex ``u`` (node index, or ``-1`` for the start) and its candidate edges: targets
+    (node indices, ``n`` for the goal), their lengths ``d`` and keys ``f``, sorted by key, visibility
+    ``vis`` (``-1`` not decided yet), the next candidate ``ptr`` and the ellipse bound ``m`` reached."""
+
+    u: int
+    xy: NDArray[np.float64]
+    own: int
+    g: float
+    h: float
+    m: float
+    more: bool = True
+    batch: int = _BATCH
+    ptr: int = 0
+    targets: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, np.intp))
+    d: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
+    f: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
+    vis: NDArray[np.int8] = field(default_factory=lambda: np.empty(0, np.int8))
+
+
+class Search:
+    """One lazy A* search from ``start`` to ``goal`` over the visibility graph of ``nodes``; it can be
+    run in slices (:meth:`run` with a budget) and resumed.
+
+    Parameters
+    ----------
+    nodes, rings, grid
+        The map's tables.
+    cache : dict of int to bool
+        Node-to-node visibility results (key ``i * n + j`` for ``i < j``), shared across searches.
+    start, goal : (2,) float64 ndarray
+        Distinct points outside every zone's interior and inside the boundary.
+    own_start, own_goal : int
+        ``-2`` for a point strictly outside every zone and inside the boundary, else ``-1``.
+    """
+
+    def __init__(
+        self,
+        nodes: Nodes,
+        rings: Rings,
+        grid: NodeGrid,
+        cache: dict[int, bool],
+        start: NDArray[np.float64],
+        goal: NDArray[np.float64],
+        own_start: int,
+        own_goal: int,
+    ) -> None:
+        self.nodes, self.rings, self.grid, self.cache = nodes, rings, grid, cache
+        self.xy = nodes.nodes
+        n = self.n = len(self.xy)
+        self.start, self.goal, self.own_goal = start, goal, own_goal
+        self.closed = np.zeros(n, bool)
+        self.parent = np.full(n, -2, np.intp)
+        self.slots: list[_Slot] = []
+        self.heap: list[tuple[float, int, int, bool]] = []
+        self.seq = 0
+        self.expanded = 0
+        self.visibility_tests = 0
+        self.result: list[int] | None = None
+        self.done = False
+        h = float(np.hypot(*(goal - start)))
+        self._expand(-1, start, own_start, 0.0, h)
+
+    # ----------------------------------------------------------------------------------------------
+
+    def _push(self, key: float, slot: int, deferred: bool) -> None:
+        heapq.heappush(self.heap, (key, self.seq, slot, deferred))
+        self.seq += 1
+
+    def _expand(self, u: int, xy: NDArray[np.float64], own: int, g: float, h: float) -> None:
+        """Close ``u`` and queue its first round of candidates."""
+        if u >= 0:
+            self.closed[u] = True
+            self.expanded += 1
+        slot = _Slot(u, xy, own, g, h, m=-np.inf)
+        self.slots.append(slot)
+        self._round(len(self.slots) - 1)
+
+    def _round(self, k: int) -> None:
+        """The next ellipse of slot ``k``'s candidates, merged into its sorted list; queues the slot's
+        head and, when nodes remain beyond the ellipse, the deferred entry of the next round."""
+        s = self.slots[k]
+        inner = s.m
+        excess = s.h * _FIRST + 2 * self.grid.side if inner == -np.inf else 2 * (inner - s.h)
+        outer = s.h + excess
+        idx, s.more = self.grid.ellipse_cells(s.xy, self.goal, inner, outer)
+        s.m = outer
+        pv = self.xy[idx]
+        d = np.hypot(pv[:, 0] - s.xy[0], pv[:, 1] - s.xy[1])
+        key = d + np.hypot(self.goal[0] - pv[:, 0], self.goal[1] - pv[:, 1])
+        keep = (key > inner) & (key <= outer) & ~self.closed[idx]
+        if s.u >= 0:
+            keep &= idx != s.u
+        else:
+            keep &= ~((pv[:, 0] == s.xy[0]) & (pv[:, 1] == s.xy[1]))
+        idx, d, key = idx[keep], d[keep], key[keep]
+        if idx.size:
+            tangent = self.nodes.tangent_at(np.broadcast_to(s.xy, (len(idx), 2)), idx)
+            if s.u >= 0:
+                tangent &= self.nodes.tangent_at(self.xy[idx], np.full(len(idx), s.u))
+            idx, d, key = idx[tangent], d[tangent], key[tangent]
+        if inner == -np.inf and self._sees_goal_along_tangent(s):
+            idx = np.append(idx, self.n)
+            d = np.append(d, s.h)
+            key = np.append(key, s.h)
+        f = s.g + key
+        rest = slice(s.ptr, None)
+        had_rest = s.ptr < len(s.targets)
+        targets = np.concatenate((s.targets[rest], idx))
+        order = np.argsort(np.concatenate((s.f[rest], f)), kind="stable")
+        s.targets = targets[order]
+        s.d = np.concatenate((s.d[rest], d))[order]
+        s.f = np.concatenate((s.f[rest], f))[order]
+        s.vis = np.concatenate((s.vis[rest], np.full(len(idx), -1, np.int8)))[order]
+        s.ptr = 0
+        # A slot with candidates left already has its head queued (the new ones all come after it).
+        if len(s.targets) and not had_rest:
+            self._push(float(s.f[0]), k, False)
+        if s.more:
+            self._push(s.g + outer, k, True)
+
+    def _sees_goal_along_tangent(self, s: _Slot) -> bool:
+        """Whether the edge ``u -> goal`` is a candidate: ``u`` is the start, or a node not at the goal
+        that the line from the goal is tangent at."""
+        if s.u < 0:
+            return True
+        if self.xy[s.u, 0] == self.goal[0] and self.xy[s.u, 1] == self.goal[1]:
+            return False
+        return bool(self.nodes.tangent_at(self.goal[None], np.array([s.u]))[0])
+
+    def _decide(self, s: _Slot, i: int) -> None:
+        """Exact visibility of slot ``s``'s candidates from ``i`` on (the next ``s.batch`` undecided ones
+        whose target is still open), from the cache where known."""
+        stop = min(len(s.targets), i + s.batch)
+        s.batch = min(2 * s.batch, _BATCH_MAX)
+        pos = np.arange(i, stop)
+        tg = s.targets[pos]
+        open_ = s.vis[pos] < 0
+        node = tg < self.n
+        open_[node] &= ~self.closed[tg[node]]
+        open_[0] = True
+        pos, tg = pos[open_], tg[open_]
+        todo = []
+        n = self.n
+        for p, v in zip(pos.tolist(), tg.tolist(), strict=True):
+            if s.u >= 0 and v < n:
+                known = self.cache.get(min(s.u, v) * n + max(s.u, v))
+                if known is not None:
+                    s.vis[p] = known
+                    continue
+            todo.append((p, v))
+        if not todo:
+            return
+        p_idx = np.array([p for p, _ in todo], np.intp)
+        v_idx = np.array([v for _, v in todo], np.intp)
+        goal = v_idx == n
+        q = np.empty((len(v_idx), 2))
+        q[goal] = self.goal
+        q[~goal] = self.xy[v_idx[~goal]]
+        q_own = np.full(len(v_idx), self.own_goal, np.intp)
+        q_own[~goal] = self.nodes.owner[v_idx[~goal]]
+        p = np.broadcast_to(s.xy, (len(v_idx), 2))
+        seen = self.rings.visible(p, q, np.full(len(v_idx), s.own), q_own)
+        self.visibility_tests += len(v_idx)
+        s.vis[p_idx] = seen
+        if s.u >= 0:
+            if len(self.cache) > _CACHE_MAX:
+                self.cache.clear()
+            for v, ok in zip(v_idx[~goal].tolist(), seen[~goal].tolist(), strict=True):
+                self.cache[min(s.u, v) * n + max(s.u, v)] = ok
+
+    def run(self, budget: int) -> bool:
+        """Advance until the goal is reached, the queue runs dry, or ``budget`` more nodes are closed;
+        returns whether the search is finished (then :attr:`result` is the node chain, or None when the
+        goal cannot be reached)."""
+        stop = self.expanded + budget
+        heap = self.heap
+        while heap and self.expanded < stop:
+            _, _, k, deferred = heapq.heappop(heap)
+            s = self.slots[k]
+            if deferred:
+                self._round(k)
+                continue
+            i = s.ptr
+            s.ptr += 1
+            if s.ptr < len(s.targets):
+                self._push(float(s.f[s.ptr]), k, False)
+            v = int(s.targets[i])
+            if v < self.n and self.closed[v]:
+                continue
+            if s.vis[i] < 0:
+                self._decide(s, i)
+            if not s.vis[i]:
+                continue
+            if v == self.n:
+                chain, u = [], s.u
+                while u >= 0:
+                    chain.append(u)
+                    u = int(self.parent[u])
+                self.result = chain[::-1]
+                self.done = True
+                return True
+            self.parent[v] = s.u
+            xy = self.xy[v]
+            h = float(np.hypot(self.goal[0] - xy[0], self.goal[1] - xy[1]))
+            self._expand(v, xy, int(self.nodes.owner[v]), s.g + float(s.d[i]), h)
+        if not heap:
+            self.done = True
+        return self.done
+
+
+def shortest_chain(
+    nodes: Nodes,
+    rings: Rings,
+    grid: NodeGrid,
+    cache: dict[int, bool],
+    start: NDArray[np.float64],
+    goal: NDArray[np.float64],
+    own_start: int,
+    own_goal: int,
+) -> tuple[list[int] | None, dict[str, int]]:
+    """The node chain of a shortest route from ``start`` to ``goal`` (None when there is none) and the
+    searches' work (``expanded`` nodes, ``visibility_tests``).
+
+    A search from ``start`` and one from ``goal`` (the graph is symmetric) run in turn with doubling
+    budgets of closed nodes; the first to finish answers.  Both are exact, so this only bounds the cost
+    of a goal (or start) cut off in a small pocket by that pocket's size.
+    """
+    fwd = Search(nodes, rings, grid, cache, start, goal, own_start, own_goal)
+    budget = _BUDGET
+    bwd: Search | None = None
+    while True:
+        if fwd.run(budget):
+            found = fwd.result
+            break
+        if bwd is None:
+            bwd = Search(nodes, rings, grid, cache, goal, start, own_goal, own_start)
+        if bwd.run(budget):
+            found = None if bwd.result is None else bwd.result[::-1]
+            break
+        budget *= 2
+    work = {
+        "expanded": fwd.expanded + (bwd.expanded if bwd else 0),
+        "visibility_tests": fwd.visibility_tests + (bwd.visibility_tests if bwd else 0),
+    }
+    return found, work
