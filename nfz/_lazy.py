@@ -19,10 +19,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ._rings import Rings
+from ._rings import Rings, _orient
 from ._tangency import Nodes
 
-__all__ = ["NodeGrid", "Search"]
+__all__ = ["NodeGrid", "Search", "Tables", "shortest_chain"]
 
 #: Nodes per occupied grid cell, about (the grid only bounds the candidate rounds' cost).
 _CELL_NODES = 8
@@ -75,7 +75,8 @@ class NodeGrid:
         area = float(max(span[0], tiny) * max(span[1], tiny))
         self.side = float(np.sqrt(area * _CELL_NODES / n))
         ij = np.floor((xy - lo) / self.side).astype(np.int64)
-        key = ij[:, 0] * (int(ij[:, 1].max()) + 1) + ij[:, 1]
+        shape = (int(ij[:, 0].max()) + 1, int(ij[:, 1].max()) + 1)
+        key = ij[:, 0] * shape[1] + ij[:, 1]
         self.order = np.argsort(key, kind="stable").astype(np.intp)
         sk = key[self.order]
         first = np.flatnonzero(np.append(True, sk[1:] != sk[:-1]))
@@ -84,6 +85,10 @@ class NodeGrid:
         self.lo = np.minimum.reduceat(pts, first, axis=0)
         self.hi = np.maximum.reduceat(pts, first, axis=0)
         self.extent = float(np.abs(np.concatenate((lo, hi))).max()) + float(span.max())
+        self.origin = lo
+        # Occupied cell ids on the dense grid (-1 for an empty cell), to find the cells in a box.
+        self.cell_id = np.full(shape, -1, np.intp)
+        self.cell_id.flat[sk[first]] = np.arange(len(first))
 
     def ellipse_cells(
         self, u: NDArray[np.float64], t: NDArray[np.float64], inner: float, outer: float
@@ -93,12 +98,27 @@ class NodeGrid:
         """
         if not len(self.lo):
             return np.empty(0, np.intp), False
-        lo_sum = _box_dist(u, self.lo, self.hi, far=False) + _box_dist(t, self.lo, self.hi, far=False)
-        hi_sum = _box_dist(u, self.lo, self.hi, far=True) + _box_dist(t, self.lo, self.hi, far=True)
         pad = _SLACK * (self.extent + outer)
+        # The ellipse's box (semi-axes a, b about the foci's midpoint), padded, then its occupied cells.
+        focal = float(np.hypot(*(t - u)))
+        a = 0.5 * outer
+        b = np.sqrt(max(a * a - 0.25 * focal * focal, 0.0))
+        e = (t - u) / focal if focal > 0 else np.array([1.0, 0.0])
+        half = np.hypot(a * e, b * e[::-1]) * (1 + _SLACK) + pad
+        mid = 0.5 * (u + t)
+        i0 = np.floor((mid - half - self.origin) / self.side).astype(np.int64)
+        i1 = np.floor((mid + half - self.origin) / self.side).astype(np.int64)
+        shape = np.array(self.cell_id.shape)
+        i0, i1 = np.clip(i0, 0, shape - 1), np.clip(i1, 0, shape - 1)
+        block = self.cell_id[i0[0] : i1[0] + 1, i0[1] : i1[1] + 1].ravel()
+        cand = block[block >= 0]
+        lo, hi = self.lo[cand], self.hi[cand]
+        lo_sum = _box_dist(u, lo, hi, far=False) + _box_dist(t, lo, hi, far=False)
+        hi_sum = _box_dist(u, lo, hi, far=True) + _box_dist(t, lo, hi, far=True)
         take = (lo_sum <= outer + pad) & (hi_sum >= inner - pad)
-        more = bool(np.any(hi_sum > outer - pad))
-        cells = np.flatnonzero(take)
+        # Nodes beyond the ellipse: in a cell outside its box, or in one reaching past it.
+        more = len(cand) < len(self.lo) or bool(np.any(hi_sum > outer - pad))
+        cells = cand[take]
         counts = self.start[cells + 1] - self.start[cells]
         run_first = np.cumsum(counts) - counts
         pos = np.arange(int(counts.sum())) - np.repeat(run_first - self.start[cells], counts)
@@ -114,6 +134,55 @@ def _box_dist(
     else:
         d = np.maximum(np.maximum(lo - p, p - hi), 0.0)
     return np.hypot(d[:, 0], d[:, 1])
+
+
+class Tables:
+    """A map's tables for on-demand searches: rings, nodes, their grid, and the cache of node-to-node
+    visibility results that queries fill.
+
+    Parameters
+    ----------
+    rings : Rings
+    nodes : Nodes
+
+    Attributes
+    ----------
+    cache : dict of int to bool
+        Node-to-node visibility results, key ``i * n + j`` for ``i < j``.
+    """
+
+    def __init__(self, rings: Rings, nodes: Nodes) -> None:
+        self.rings, self.nodes = rings, nodes
+        self.grid = NodeGrid(nodes.nodes)
+        self.cache: dict[int, bool] = {}
+
+    def clear(self) -> None:
+        """Forget the visibility results that queries found."""
+        self.cache.clear()
+
+    def __getstate__(self) -> dict[str, object]:
+        state = dict(self.__dict__)
+        state["cache"] = {}  # a cache is not shipped (to workers, or into a saved airspace)
+        return state
+
+
+def _tangent_both(nodes: Nodes, u: int, xy: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.bool_]:
+    """For segments from ``xy`` (node ``u``, or ``-1`` for a free point) to nodes ``idx``: whether the
+    line is tangent at both ends (:meth:`nfz._tangency.Nodes.tangent_at` at each node end), with the
+    four exact orientations per segment in one call."""
+    m = len(idx)
+    v, pv, nv = nodes.nodes[idx], nodes.prev[idx], nodes.next[idx]
+    a = np.broadcast_to(xy, (m, 2))
+    if u >= 0:
+        pu, nu = np.broadcast_to(nodes.prev[u], (m, 2)), np.broadcast_to(nodes.next[u], (m, 2))
+        ax, bx, cx = (np.concatenate(z) for z in ((a, a, v, v), (v, v, a, a), (pv, nv, pu, nu)))
+    else:
+        ax, bx, cx = (np.concatenate(z) for z in ((a, a), (v, v), (pv, nv)))
+    o = _orient(ax[:, 0], ax[:, 1], bx[:, 0], bx[:, 1], cx[:, 0], cx[:, 1]).astype(np.int16)
+    ok = (o[:m] * o[m : 2 * m] >= 0) | ~nodes.simple[idx]
+    if u >= 0 and nodes.simple[u]:
+        ok &= o[2 * m : 3 * m] * o[3 * m :] >= 0
+    return ok
 
 
 @dataclass
@@ -155,17 +224,15 @@ class Search:
 
     def __init__(
         self,
-        nodes: Nodes,
-        rings: Rings,
-        grid: NodeGrid,
-        cache: dict[int, bool],
+        tables: Tables,
         start: NDArray[np.float64],
         goal: NDArray[np.float64],
         own_start: int,
         own_goal: int,
     ) -> None:
-        self.nodes, self.rings, self.grid, self.cache = nodes, rings, grid, cache
-        self.xy = nodes.nodes
+        self.tables = tables
+        self.nodes, self.rings, self.grid, self.cache = tables.nodes, tables.rings, tables.grid, tables.cache
+        self.xy = tables.nodes.nodes
         n = self.n = len(self.xy)
         self.start, self.goal, self.own_goal = start, goal, own_goal
         self.closed = np.zeros(n, bool)
@@ -214,10 +281,8 @@ class Search:
             keep &= ~((pv[:, 0] == s.xy[0]) & (pv[:, 1] == s.xy[1]))
         idx, d, key = idx[keep], d[keep], key[keep]
         if idx.size:
-            tangent = self.nodes.tangent_at(np.broadcast_to(s.xy, (len(idx), 2)), idx)
-            if s.u >= 0:
-                tangent &= self.nodes.tangent_at(self.xy[idx], np.full(len(idx), s.u))
-            idx, d, key = idx[tangent], d[tangent], key[tangent]
+            keep = _tangent_both(self.nodes, s.u, s.xy, idx)
+            idx, d, key = idx[keep], d[keep], key[keep]
         if inner == -np.inf and self._sees_goal_along_tangent(s):
             idx = np.append(idx, self.n)
             d = np.append(d, s.h)
@@ -329,10 +394,7 @@ class Search:
 
 
 def shortest_chain(
-    nodes: Nodes,
-    rings: Rings,
-    grid: NodeGrid,
-    cache: dict[int, bool],
+    tables: Tables,
     start: NDArray[np.float64],
     goal: NDArray[np.float64],
     own_start: int,
@@ -345,7 +407,7 @@ def shortest_chain(
     budgets of closed nodes; the first to finish answers.  Both are exact, so this only bounds the cost
     of a goal (or start) cut off in a small pocket by that pocket's size.
     """
-    fwd = Search(nodes, rings, grid, cache, start, goal, own_start, own_goal)
+    fwd = Search(tables, start, goal, own_start, own_goal)
     budget = _BUDGET
     bwd: Search | None = None
     while True:
@@ -353,7 +415,7 @@ def shortest_chain(
             found = fwd.result
             break
         if bwd is None:
-            bwd = Search(nodes, rings, grid, cache, goal, start, own_goal, own_start)
+            bwd = Search(tables, goal, start, own_goal, own_start)
         if bwd.run(budget):
             found = None if bwd.result is None else bwd.result[::-1]
             break

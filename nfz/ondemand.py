@@ -14,7 +14,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from ._checks import check_margin
-from ._lazy import NodeGrid, shortest_chain
+from ._lazy import Tables, shortest_chain
 from ._rings import Rings
 from ._tangency import Nodes
 from .route import Route
@@ -114,8 +114,7 @@ class OnDemandGraph(VisibilityGraph):
         self._rings = Rings(self.inflated, self.boundary)
         self._nodes = Nodes(self._rings)
         self.nodes = self._nodes.nodes
-        self._grid = NodeGrid(self.nodes)
-        self._cache: dict[int, bool] = {}
+        self._tables = Tables(self._rings, self._nodes)
         self._pruned = None
         self.all_pairs = False
         self.work = {"expanded": 0, "visibility_tests": 0}
@@ -131,9 +130,7 @@ class OnDemandGraph(VisibilityGraph):
         if simple is None:
             simple = self._rings.free_points(np.stack((start, goal)))
         own_s, own_g = (int(o) for o in np.where(simple, -2, -1))
-        chain, self.work = shortest_chain(
-            self._nodes, self._rings, self._grid, self._cache, start, goal, own_s, own_g
-        )
+        chain, self.work = shortest_chain(self._tables, start, goal, own_s, own_g)
         if chain is None:
             raise self._no_path(start, goal)
         return np.concatenate(
@@ -155,7 +152,7 @@ class OnDemandGraph(VisibilityGraph):
     def _pairs(self) -> tuple[NDArray[np.intp], NDArray[np.intp]]:  # type: ignore[override]
         """The node pairs ``i < j`` found visible so far (the queries' cache)."""
         n = max(len(self.nodes), 1)
-        keys = np.array(sorted(k for k, ok in self._cache.items() if ok), np.int64)
+        keys = np.array(sorted(k for k, ok in self._tables.cache.items() if ok), np.int64)
         return (keys // n).astype(np.intp), (keys % n).astype(np.intp)
 
     @property
