@@ -85,6 +85,7 @@ from .geo import (
     check_lonlat_route,
     plan_lonlat,
 )
+from .ondemand import OnDemandGraph
 from .predicates import orient2d_many
 from .route import Route
 from .semantics import authorised_zones, obstacles
@@ -92,7 +93,7 @@ from .validation import validate_route
 from .visibility import VisibilityGraph
 from .zones import Zone, as_zones
 
-__all__ = ["FORMAT_VERSION", "REASONS", "Airspace", "AirspaceFileError", "TripOutcome"]
+__all__ = ["FORMAT_VERSION", "GRAPHS", "REASONS", "Airspace", "AirspaceFileError", "TripOutcome"]
 
 #: Version of the file format of :meth:`Airspace.save`.
 FORMAT_VERSION = 1
@@ -104,6 +105,8 @@ _FINGERPRINTED = (
     "airspace",
     "geo",
     "visibility",
+    "ondemand",
+    "_lazy",
     "_rings",
     "_tangency",
     "zones",
@@ -112,6 +115,11 @@ _FINGERPRINTED = (
     "validation",
     "_checks",
 )
+#: The values of ``Airspace(graph=...)``.
+GRAPHS = ("auto", "eager", "lazy")
+#: With ``graph="auto"``, a tile of more nodes than this gets an :class:`OnDemandGraph` (measured:
+#: ``evaluation/prepare_scaling.py``, see RESULTS.md "Preparation that scales").
+_LAZY_MIN_NODES = 3000
 _SAG_TOLERANCE = 1.0  # as nfz.geo: zone edges bending more than this (metres) are split
 _ECEF = Transformer.from_crs("EPSG:4326", "EPSG:4978", always_xy=True)
 _M_PER_DEG = 111_320.0
@@ -244,11 +252,17 @@ class Airspace:
         Longest segment (metres) of the lon/lat output, as :func:`plan_lonlat`.
     max_radius : float, default 1,000 km
         As :func:`plan_lonlat`, for the trips planned in their own frame.
+    graph : {"auto", "eager", "lazy"}, default "auto"
+        A tile's planner: ``"eager"`` a :class:`VisibilityGraph` (every edge built with the tile, then
+        quick queries), ``"lazy"`` an :class:`OnDemandGraph` (edges found per query: no preparation to
+        speak of, slower queries), ``"auto"`` the lazy one for tiles of more than ``_LAZY_MIN_NODES``
+        nodes (dense tiles, whose eager preparation would take minutes).  The routes' lengths are the
+        same either way.
 
     Raises
     ------
     InvalidArgumentError
-        For a bad margin, tile radius or densify step, or filter arguments.
+        For a bad margin, tile radius, densify step or ``graph``, or filter arguments.
     InvalidTypeError
         If ``select`` is not callable.
 
@@ -283,9 +297,15 @@ class Airspace:
         tile_radius: float = 150_000.0,
         densify: float = 1000.0,
         max_radius: float = MAX_RADIUS,
+        graph: str = "auto",
     ) -> None:
         t0 = time.perf_counter()
         self.margin = check_margin(margin)
+        if graph not in GRAPHS:
+            raise InvalidArgumentError(
+                f"`graph` must be one of {', '.join(map(repr, GRAPHS))}, but found {graph!r}."
+            )
+        self.graph = graph
         for name, value in (("tile_radius", tile_radius), ("densify", densify), ("max_radius", max_radius)):
             if isinstance(value, bool) or not isinstance(value, int | float) or not 0 < value < math.inf:
                 raise InvalidArgumentError(
@@ -481,7 +501,7 @@ class Airspace:
                 z = self.zones[i]
                 used.append(i)
                 projected.append(Zone(geom, name=z.name, properties=z.properties))
-        graph = VisibilityGraph(projected, margin=planar_margin, boundary=region)
+        graph = _tile_graph(projected, planar_margin, region, self.graph)
         return _Tile(
             key,
             frame,
@@ -800,6 +820,16 @@ class Airspace:
         if not isinstance(obj, cls):
             raise AirspaceFileError(f"`path` {str(path)!r} holds a {type(obj).__name__}, not an Airspace.")
         return obj
+
+
+def _tile_graph(zones: Sequence[Zone], margin: float, region: Polygon, choice: str) -> VisibilityGraph:
+    """A tile's planner as ``Airspace(graph=choice)`` says: eager, lazy, or by the node count."""
+    if choice == "eager":
+        return VisibilityGraph(zones, margin=margin, boundary=region)
+    lazy = OnDemandGraph(zones, margin=margin, boundary=region)
+    if choice == "lazy" or len(lazy.nodes) > _LAZY_MIN_NODES:
+        return lazy
+    return VisibilityGraph(zones, margin=margin, boundary=region)
 
 
 def _fingerprint() -> str:

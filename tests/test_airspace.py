@@ -155,6 +155,7 @@ def test_enclosed_goal_has_no_path():
         ({"tile_radius": 0}, "`tile_radius` must be a positive finite number"),
         ({"tile_radius": 5_000.0}, "`tile_radius` must be between 20 km"),
         ({"densify": math.nan}, "`densify` must be a positive finite number"),
+        ({"graph": "fast"}, "`graph` must be one of 'auto', 'eager', 'lazy', but found 'fast'"),
     ],
 )
 def test_bad_arguments(kwargs, match):
@@ -290,3 +291,39 @@ def test_profiles_and_authorisations_decide_the_obstacles(shared_data):
         Airspace(zones, margin=150, authorised=["BERN CTR 121.02"])
     with pytest.raises(nfz.InvalidArgumentError, match="profile"):
         Airspace(zones, margin=150, profile="jet")
+
+
+@settings(max_examples=4, deadline=None)
+@given(seed=st.integers(0, 2**31 - 1))
+def test_lazy_tiles_give_the_eager_tiles_routes(tmp_path_factory, seed):
+    """``graph="lazy"`` tiles (OnDemandGraph) plan the eager tiles' lengths, pass the same checks, and
+    survive save/load (without their visibility cache)."""
+    zones = generated_map(seed)
+    eager, lazy = Airspace(zones, margin=150, graph="eager"), Airspace(zones, margin=150, graph="lazy")
+    rng = np.random.default_rng(seed)
+    for a, b in zip(*[iter(free_points(zones, rng, 6))] * 2, strict=True):
+        want, got = eager.route(a, b), lazy.route(a, b)
+        assert got.info["tile"] == want.info["tile"]
+        assert got.length == pytest.approx(want.length, rel=1e-12)
+        assert utm_clearance(got, zones) >= 150.0 * (1 - 1e-3)
+    tile = lazy.tile(got.info["tile"])
+    assert isinstance(tile.graph, nfz.OnDemandGraph) and tile.graph._tables.cache
+    path = tmp_path_factory.mktemp("air") / "lazy.pavnav"
+    lazy.save(path)
+    loaded = Airspace.load(path)
+    assert not loaded.tile(got.info["tile"]).graph._tables.cache
+    assert loaded.route(a, b).length == pytest.approx(want.length, rel=1e-12)
+
+
+def test_auto_graph_is_lazy_only_on_dense_tiles(monkeypatch):
+    from nfz import airspace
+
+    zones = generated_map(3)
+    a, b = free_points(zones, np.random.default_rng(3), 2)
+    air = Airspace(zones, margin=150)
+    route = air.route(a, b)
+    assert type(air.tile(route.info["tile"]).graph) is nfz.VisibilityGraph
+    monkeypatch.setattr(airspace, "_LAZY_MIN_NODES", 10)
+    dense = Airspace(zones, margin=150)
+    assert dense.route(a, b).length == pytest.approx(route.length, rel=1e-12)
+    assert type(dense.tile(route.info["tile"]).graph) is nfz.OnDemandGraph
