@@ -10,12 +10,20 @@ UK file (every one of its zones, projected to one :class:`nfz.LocalFrame` at its
 with ``--pairs`` random free start/goal pairs each.  Every preparation runs in a fresh process (spawned),
 so that its peak resident memory is its own; each is timed in wall-clock and CPU seconds.
 
+A third kind of map is the densest 150 km tile of :class:`nfz.Airspace` on the UK file (Manchester: its
+zones in the tile's frame, the tile's planar margin and disk boundary), with ``--pairs`` trips of
+5-40 km inside it.
+
 Rows: ``pruned`` is :class:`nfz.VisibilityGraph` as shipped (candidate pruning by shadow radii on maps of
-at least 400 nodes); ``dense`` is its reference path (every node pair's tangency, then the same exact
-visibility test), run up to ``--dense-max-nodes``; extremitypathfinder and pyvisgraph run in their own
+at least 2,000 nodes); ``dense`` is its reference path (every node pair's tangency, then the same exact
+visibility test), run up to ``--dense-max-nodes``; ``ondemand`` is :class:`nfz.OnDemandGraph` (edges
+found per query by lazy A*; its "preparation" is only rings, nodes and a grid, so its queries carry the
+cost: compare query medians and p95 too, and ``even at``, the query count below which it costs less CPU
+in all than ``pruned``); extremitypathfinder and pyvisgraph run in their own
 venv (:func:`evaluation.planner_benchmark.ensure_peers_venv`) under a time cap of ``--peer-cap`` seconds
 per map, and are not tried on larger maps once they exceeded it.  Every pavnav route is checked exactly
-(:func:`nfz.validate_route`, margin held); ``dense`` and peer lengths are compared with ``pruned``'s.
+(:func:`nfz.validate_route`, margin held); ``dense``, ``ondemand`` and peer lengths are compared with
+``pruned``'s.
 The machine's load average is printed with each row, since the machine may be shared.
 """
 
@@ -46,11 +54,15 @@ from . import scenes
 from .planner_benchmark import PEERS_DIR, ensure_peers_venv
 from .real_maps import data_dir
 
-__all__ = ["fit_exponent", "main", "measure", "scaled_map", "uk_map"]
+__all__ = ["IMPLS", "fit_exponent", "main", "measure", "scaled_map", "uk_map", "uk_tile_map"]
 
 UK_FILE = "uk_nats_eaip_20221229.geojson"
 UK_MARGIN = 150.0  # metres
 DEFAULT_ZONES = (80, 320, 1000, 2000, 5000)
+#: The pavnav planners measured: the eager graph as shipped, its dense reference, the on-demand graph.
+IMPLS = ("pruned", "dense", "ondemand")
+#: The densest 150 km tile of the UK file (its grid point nearest Manchester).
+UK_TILE = (-2.2426, 53.4808)
 OUT = Path(__file__).resolve().parent.parent / "docs" / "results"
 
 
@@ -111,12 +123,42 @@ def uk_map(pairs: int, seed: int) -> dict[str, Any] | None:
     }
 
 
+def uk_tile_map(pairs: int, seed: int) -> dict[str, Any] | None:
+    """The 150 km :class:`nfz.Airspace` tile of the UK file nearest Manchester (margin 150 m): its
+    projected zones, planar margin and disk, with ``pairs`` trips of 5-40 km between points of the disk
+    clear of every zone by twice the margin; None when the file is absent."""
+    path = data_dir() / UK_FILE
+    if not path.is_file():
+        return None
+    air = nfz.Airspace(nfz.read_zones(path, invalid="repair"), margin=UK_MARGIN, graph="lazy")
+    tile = air.tile(air._key(0, *UK_TILE))
+    parts = [p for z in tile.projected for p in getattr(z.geometry, "geoms", [z.geometry])]
+    rings = [np.asarray(p.exterior.coords)[:-1].tolist() for p in parts]
+    rng = np.random.default_rng([seed, 16])
+    region = tile.region.buffer(-45e3)  # trips of up to 40 km keep to the tile's disk
+    ends: list[list[float]] = []
+    while len(ends) < 2 * pairs:
+        a = scenes.free_points(rng, 1, parts, clearance=2 * UK_MARGIN, region=region)[0]
+        d, th = rng.uniform(5e3, 40e3), rng.uniform(0, 2 * math.pi)
+        b = [a[0] + d * math.cos(th), a[1] + d * math.sin(th)]
+        if not len(tile.tree.query(shapely.Point(b), predicate="dwithin", distance=2 * UK_MARGIN)):
+            ends += [a, b]
+    return {
+        "name": f"UK tile ({len(tile.projected)} zones)",
+        "k": len(tile.projected),
+        "margin": tile.planar_margin,
+        "boundary": np.asarray(tile.region.exterior.coords)[:-1].tolist(),
+        "zones": rings,
+        "pairs": [[ends[2 * i], ends[2 * i + 1]] for i in range(pairs)],
+    }
+
+
 @contextlib.contextmanager
 def _path(name: str) -> Iterator[None]:
     """Force the visibility graph's preparation path: ``"pruned"`` (whatever the map's size) or
-    ``"dense"`` (every node pair, the reference)."""
+    ``"dense"`` (every node pair, the reference); ``"ondemand"`` builds no edges at all."""
     old = visibility._PRUNE_MIN_NODES
-    visibility._PRUNE_MIN_NODES = 0 if name == "pruned" else 10**12
+    visibility._PRUNE_MIN_NODES = 10**12 if name == "dense" else 0
     try:
         yield
     finally:
@@ -128,37 +170,47 @@ def measure(scene: dict[str, Any], path: str) -> dict[str, Any]:
     seconds of the preparation, peak resident memory (MiB), graph size, query times and lengths, and
     how many routes failed the exact check."""
     zones = nfz.as_zones(scene["zones"])
+    boundary = scene.get("boundary")
+    kw = {"margin": scene["margin"], "boundary": boundary}
     base = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    planner = nfz.OnDemandGraph if path == "ondemand" else nfz.VisibilityGraph
     with _path(path):
         t0, c0 = time.perf_counter(), time.process_time()
-        vg = nfz.VisibilityGraph(zones, margin=scene["margin"])
+        vg = planner(zones, **kw)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    times, lengths, invalid = [], [], 0
+    peak_prepared = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    times, cpu_times, lengths, invalid = [], [], [], 0
     for s, g in scene["pairs"]:
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.process_time()
         try:
             route = vg.shortest_path(s, g)
         except nfz.NoPathError:
             times.append(time.perf_counter() - t)
+            cpu_times.append(time.process_time() - c)
             lengths.append(None)
             continue
         times.append(time.perf_counter() - t)
+        cpu_times.append(time.process_time() - c)
         lengths.append(route.length)
-        if nfz.validate_route(route, zones, margin=scene["margin"]):
+        if nfz.validate_route(route, zones, **kw):
             invalid += 1
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     pruned = getattr(vg, "_pruned", None)
     return {
         "path": path,
         "prepare_s": wall,
         "prepare_cpu_s": cpu,
         "peak_mib": peak,
+        "peak_prepared_mib": peak_prepared,
         "base_mib": base,
         "nodes": len(vg.nodes),
         "edges": len(vg.edges),
         "candidates": None if pruned is None else int(pruned.pairs.shape[1]),
         "query_median_ms": 1e3 * float(np.median(times)) if times else math.nan,
         "query_p95_ms": 1e3 * float(np.percentile(times, 95)) if times else math.nan,
+        "query_cpu_median_ms": 1e3 * float(np.median(cpu_times)) if times else math.nan,
+        "query_cpu_p95_ms": 1e3 * float(np.percentile(cpu_times, 95)) if times else math.nan,
+        "query_cpu_total_s": float(np.sum(cpu_times)),
         "lengths": lengths,
         "invalid": invalid,
         "load": os.getloadavg()[0],
@@ -210,6 +262,16 @@ def _length(route: list | None) -> float | None:
     return float(np.sum(np.hypot(*np.diff(w, axis=0).T)))
 
 
+def _break_even(eager: dict[str, Any], other: dict[str, Any]) -> float:
+    """The query count (by median CPU times) below which ``other`` (cheaper to prepare) costs less CPU in
+    all than ``eager``: ``inf`` when its queries are not slower, ``nan`` without CPU times."""
+    extra = other.get("query_cpu_median_ms", math.nan) - eager.get("query_cpu_median_ms", math.nan)
+    saved = eager["prepare_cpu_s"] - other["prepare_cpu_s"]
+    if not (math.isfinite(extra) and math.isfinite(saved)):
+        return math.nan
+    return math.inf if extra <= 0 else max(saved, 0.0) / (1e-3 * extra)
+
+
 def _deviation(ours: list, theirs: list) -> tuple[float, int]:
     """Largest relative length difference over the pairs both solved, and how many both solved."""
     both = [(a, b) for a, b in zip(ours, theirs, strict=True) if a is not None and b is not None]
@@ -228,6 +290,7 @@ def _plot(rows: list[dict[str, Any]], out: Path) -> None:
     for impl, style in (
         ("pruned", "o-"),
         ("dense", "s--"),
+        ("ondemand", "D-"),
         ("extremitypathfinder", "^:"),
         ("pyvisgraph", "v:"),
     ):
@@ -258,7 +321,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--dense-max-nodes", type=int, default=15_000)
     parser.add_argument("--peer-cap", type=float, default=180.0, help="seconds per peer and map")
     parser.add_argument("--no-peers", action="store_true")
-    parser.add_argument("--no-uk", action="store_true")
+    parser.add_argument("--no-uk", action="store_true", help="no UK file, neither whole nor its tile")
+    parser.add_argument("--no-ondemand", action="store_true", help="leave out nfz.OnDemandGraph")
     parser.add_argument("--tiny", action="store_true", help="K = 20, 40; 4 pairs; no peers, no UK file")
     parser.add_argument("--out", type=Path, default=OUT, help="folder of prepare_scaling.{json,png}")
     args = parser.parse_args(argv)
@@ -266,22 +330,23 @@ def main(argv: list[str] | None = None) -> int:
         args.zones, args.pairs, args.no_peers, args.no_uk = [20, 40], 4, True, True
     print(f"load average at start (1, 5, 15 min): {os.getloadavg()} on {os.cpu_count()} cpus")
     maps = [scaled_map(k, args.pairs, seed=k) for k in args.zones]
-    uk = None if args.no_uk else uk_map(args.pairs, seed=1)
-    if uk is not None:
-        maps.append(uk)
+    real = [] if args.no_uk else [uk_map(args.pairs, seed=1), uk_tile_map(args.pairs, seed=1)]
+    maps += [m for m in real if m is not None]
     rows: list[dict[str, Any]] = []
     peers_left = set() if args.no_peers else {"extremitypathfinder", "pyvisgraph"}
     head = (
         f"{'map':<20}{'impl':<21}{'nodes':>7}{'prep s':>9}{'cpu s':>8}{'MiB':>7}{'q med ms':>9}"
-        f"{'q p95 ms':>9}{'x faster':>9}{'len dev':>9}{'load':>6}"
+        f"{'q p95 ms':>9}{'x prep':>9}{'x query':>9}{'even at':>9}{'len dev':>9}{'load':>6}"
     )
     print(head + "\n" + "-" * len(head))
     for sc in maps:
-        random_map = sc is not uk
+        random_map = sc["name"].startswith("random")
         ours = _in_fresh_process(sc, "pruned")
         results = [("pruned", ours)]
         if ours["nodes"] <= args.dense_max_nodes:
             results.append(("dense", _in_fresh_process(sc, "dense")))
+        if not args.no_ondemand:
+            results.append(("ondemand", _in_fresh_process(sc, "ondemand")))
         for peer in sorted(peers_left):
             t0 = time.perf_counter()
             res = run_peer(sc, peer, args.peer_cap)
@@ -315,24 +380,35 @@ def main(argv: list[str] | None = None) -> int:
                 "length_dev": dev,
                 "solved_both": both,
                 "ratio": res["prepare_s"] / ours["prepare_s"],
+                "query_ratio": res["query_median_ms"] / ours["query_median_ms"],
+                "break_even": _break_even(ours, res) if impl == "ondemand" else math.nan,
             }
             rows.append(row)
             print(
                 f"{sc['name']:<20}{impl:<21}{row['nodes']:>7}{row['prepare_s']:>9.3f}"
                 f"{row['prepare_cpu_s']:>8.2f}{row['peak_mib']:>7.0f}{row['query_median_ms']:>9.2f}"
-                f"{row['query_p95_ms']:>9.2f}{row['ratio']:>9.1f}{dev:>9.1e}{row['load']:>6.2f}"
+                f"{row['query_p95_ms']:>9.2f}{row['ratio']:>9.3g}{row['query_ratio']:>9.3g}"
+                f"{row['break_even']:>9.3g}{dev:>9.1e}{row['load']:>6.2f}"
             )
-    fitted = [r for r in rows if r["impl"] == "pruned" and r["random"] and r["nodes"] >= 1000]
-    slope = (
-        fit_exponent([r["nodes"] for r in fitted], [r["prepare_s"] for r in fitted])
-        if len(fitted) > 1
-        else None
-    )
-    if slope is not None:
-        print(f"\nfitted preparation exponent of pruned (random maps of >= 1,000 nodes): {slope:.2f}")
+    slopes = {}
+    for impl in ("pruned", "ondemand"):
+        fitted = [r for r in rows if r["impl"] == impl and r["random"] and r["nodes"] >= 1000]
+        if len(fitted) > 1:
+            nodes = [r["nodes"] for r in fitted]
+            slopes[impl] = {
+                "prepare_cpu": fit_exponent(nodes, [r["prepare_cpu_s"] for r in fitted]),
+                "query_cpu_median": fit_exponent(nodes, [r["query_cpu_median_ms"] for r in fitted]),
+            }
+            print(
+                f"\nfitted exponents of {impl} (random maps of >= 1,000 nodes, CPU): preparation "
+                f"{slopes[impl]['prepare_cpu']:.2f}, median query {slopes[impl]['query_cpu_median']:.2f}"
+            )
+    slope = slopes.get("pruned", {}).get("prepare_cpu")
     print(f"load average at end (1, 5, 15 min): {os.getloadavg()}")
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "prepare_scaling.json").write_text(json.dumps({"rows": rows, "slope": slope}, indent=1))
+    (args.out / "prepare_scaling.json").write_text(
+        json.dumps({"rows": rows, "slope": slope, "slopes": slopes}, indent=1)
+    )
     _plot([r for r in rows if "prepare_s" in r], args.out / "prepare_scaling.png")
     return 0
 

@@ -1,5 +1,6 @@
 """evaluation.prepare_scaling: its maps are the benchmark's, and its tiny run compares the shipped
-(pruned) preparation with the dense reference on the same maps, with identical results."""
+(pruned) preparation with the dense reference and the on-demand graph on the same maps, with identical
+results."""
 
 from __future__ import annotations
 
@@ -50,3 +51,18 @@ def test_tiny_run_agrees_with_the_dense_reference(tmp_path):
         assert (pruned["nodes"], pruned["edges"]) == (dense["nodes"], dense["edges"])
         assert dense["length_dev"] == 0.0 and dense["solved_both"] > 0
         assert pruned["invalid"] == dense["invalid"] == 0
+        lazy = impls["ondemand"]
+        assert lazy["nodes"] == pruned["nodes"] and lazy["edges"] <= pruned["edges"]
+        assert lazy["length_dev"] <= 1e-12 and lazy["solved_both"] == dense["solved_both"]
+        assert lazy["invalid"] == 0 and lazy["prepare_cpu_s"] >= 0 and lazy["break_even"] >= 0
+
+
+def test_uk_tile_map_is_the_dense_manchester_tile(shared_data):
+    sc = prepare_scaling.uk_tile_map(3, seed=1)
+    assert sc is not None and sc["k"] > 200 and sc["margin"] > prepare_scaling.UK_MARGIN
+    disk = shapely.Polygon(sc["boundary"])
+    union = shapely.union_all([shapely.Polygon(z) for z in sc["zones"]])
+    for s, g in sc["pairs"]:
+        assert 5e3 <= np.hypot(*np.subtract(g, s)) <= 40e3
+        for p in (s, g):
+            assert disk.contains(shapely.Point(p)) and not union.contains(shapely.Point(p))
