@@ -54,7 +54,7 @@ from . import scenes
 from .planner_benchmark import PEERS_DIR, ensure_peers_venv
 from .real_maps import data_dir
 
-__all__ = ["IMPLS", "fit_exponent", "main", "measure", "scaled_map", "uk_map", "uk_tile_map"]
+__all__ = ["IMPLS", "fit_exponent", "local_pairs", "main", "measure", "scaled_map", "uk_map", "uk_tile_map"]
 
 UK_FILE = "uk_nats_eaip_20221229.geojson"
 UK_MARGIN = 150.0  # metres
@@ -165,10 +165,12 @@ def _path(name: str) -> Iterator[None]:
         visibility._PRUNE_MIN_NODES = old
 
 
-def measure(scene: dict[str, Any], path: str) -> dict[str, Any]:
-    """Prepare ``scene`` on one path and answer its pairs (meant for a fresh process): wall and CPU
-    seconds of the preparation, peak resident memory (MiB), graph size, query times and lengths, and
-    how many routes failed the exact check."""
+def measure(scene: dict[str, Any], path: str, budget: float = math.inf) -> dict[str, Any]:
+    """Prepare ``scene`` on one path and answer its pairs and its ``"local"`` pairs, if any (meant for
+    a fresh process): wall and CPU seconds of the preparation, peak resident memory (MiB, after the
+    queries), graph size, query times and lengths, and how many routes failed the exact check.  Each
+    pair list stops once its queries took ``budget`` CPU seconds (``answered`` says how many ran; the
+    pairs are in random order, so those are a fair sample)."""
     zones = nfz.as_zones(scene["zones"])
     boundary = scene.get("boundary")
     kw = {"margin": scene["margin"], "boundary": boundary}
@@ -179,21 +181,8 @@ def measure(scene: dict[str, Any], path: str) -> dict[str, Any]:
         vg = planner(zones, **kw)
         wall, cpu = time.perf_counter() - t0, time.process_time() - c0
     peak_prepared = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    times, cpu_times, lengths, invalid = [], [], [], 0
-    for s, g in scene["pairs"]:
-        t, c = time.perf_counter(), time.process_time()
-        try:
-            route = vg.shortest_path(s, g)
-        except nfz.NoPathError:
-            times.append(time.perf_counter() - t)
-            cpu_times.append(time.process_time() - c)
-            lengths.append(None)
-            continue
-        times.append(time.perf_counter() - t)
-        cpu_times.append(time.process_time() - c)
-        lengths.append(route.length)
-        if nfz.validate_route(route, zones, **kw):
-            invalid += 1
+    answers = _answer(vg, scene["pairs"], zones, kw, budget)
+    local = _answer(vg, scene.get("local", []), zones, kw, budget)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     pruned = getattr(vg, "_pruned", None)
     return {
@@ -206,20 +195,71 @@ def measure(scene: dict[str, Any], path: str) -> dict[str, Any]:
         "nodes": len(vg.nodes),
         "edges": len(vg.edges),
         "candidates": None if pruned is None else int(pruned.pairs.shape[1]),
-        "query_median_ms": 1e3 * float(np.median(times)) if times else math.nan,
-        "query_p95_ms": 1e3 * float(np.percentile(times, 95)) if times else math.nan,
-        "query_cpu_median_ms": 1e3 * float(np.median(cpu_times)) if times else math.nan,
-        "query_cpu_p95_ms": 1e3 * float(np.percentile(cpu_times, 95)) if times else math.nan,
-        "query_cpu_total_s": float(np.sum(cpu_times)),
-        "lengths": lengths,
-        "invalid": invalid,
+        **{k: v for k, v in answers.items()},
+        **{f"local_{k}": v for k, v in local.items() if k != "lengths"},
+        "local_lengths": local["lengths"],
+        "invalid": answers["invalid"] + local["invalid"],
         "load": os.getloadavg()[0],
     }
 
 
-def _in_fresh_process(scene: dict[str, Any], path: str) -> dict[str, Any]:
+def _answer(
+    vg: nfz.VisibilityGraph, pairs: list, zones: Any, kw: dict[str, Any], budget: float
+) -> dict[str, Any]:
+    """Plan ``pairs`` on ``vg`` until their CPU time exceeds ``budget``: wall and CPU medians and p95
+    (ms), lengths (None for no path or not run), routes failing :func:`nfz.validate_route`."""
+    times, cpu_times, lengths, invalid = [], [], [], 0
+    for s, g in pairs:
+        if sum(cpu_times) > budget:
+            lengths.append(None)
+            continue
+        t, c = time.perf_counter(), time.process_time()
+        try:
+            route = vg.shortest_path(s, g)
+        except nfz.NoPathError:
+            route = None
+        times.append(time.perf_counter() - t)
+        cpu_times.append(time.process_time() - c)
+        lengths.append(None if route is None else route.length)
+        if route is not None and nfz.validate_route(route, zones, **kw):
+            invalid += 1
+
+    def ms(x: list[float], q: float) -> float:
+        return 1e3 * float(np.percentile(x, q)) if x else math.nan
+
+    return {
+        "query_median_ms": ms(times, 50),
+        "query_p95_ms": ms(times, 95),
+        "query_cpu_median_ms": ms(cpu_times, 50),
+        "query_cpu_p95_ms": ms(cpu_times, 95),
+        "query_cpu_total_s": float(np.sum(cpu_times)),
+        "answered": len(times),
+        "lengths": lengths,
+        "invalid": invalid,
+    }
+
+
+def local_pairs(scene: dict[str, Any], count: int, seed: int) -> list[list[list[float]]]:
+    """``count`` trips of 10-30 km on ``scene``'s map between points clear of every zone by twice its
+    margin (plus 1 m): the queries whose ellipse stays small whatever the map's size."""
+    polys = [shapely.Polygon(z) for z in scene["zones"]]
+    tree = shapely.STRtree(polys)
+    lo, hi = np.min([p.bounds[:2] for p in polys], axis=0), np.max([p.bounds[2:] for p in polys], axis=0)
+    rng = np.random.default_rng([seed, 17])
+    clear = 2 * scene["margin"] + 1.0
+    out: list[list[list[float]]] = []
+    while len(out) < count:
+        a = rng.uniform(lo, hi)
+        d, th = rng.uniform(10e3, 30e3), rng.uniform(0, 2 * math.pi)
+        b = a + d * np.array([math.cos(th), math.sin(th)])
+        if not len(tree.query(shapely.points([a, b]), predicate="dwithin", distance=clear)[0]):
+            out.append([a.tolist(), b.tolist()])
+    return out
+
+
+def _in_fresh_process(scene: dict[str, Any], path: str, budget: float = math.inf) -> dict[str, Any]:
     with multiprocessing.get_context("spawn").Pool(1) as pool:
-        return pool.apply(measure, (scene, path))
+        return pool.apply(measure, (scene, path, budget))
 
 
 def run_peer(scene: dict[str, Any], peer: str, cap: float) -> dict[str, Any] | None:
@@ -323,20 +363,28 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--no-peers", action="store_true")
     parser.add_argument("--no-uk", action="store_true", help="no UK file, neither whole nor its tile")
     parser.add_argument("--no-ondemand", action="store_true", help="leave out nfz.OnDemandGraph")
+    parser.add_argument("--local-pairs", type=int, default=20, help="10-30 km trips per map (not the tile)")
+    parser.add_argument(
+        "--query-budget", type=float, default=120.0, help="CPU seconds of OnDemandGraph queries per pair list"
+    )
     parser.add_argument("--tiny", action="store_true", help="K = 20, 40; 4 pairs; no peers, no UK file")
     parser.add_argument("--out", type=Path, default=OUT, help="folder of prepare_scaling.{json,png}")
     args = parser.parse_args(argv)
     if args.tiny:
-        args.zones, args.pairs, args.no_peers, args.no_uk = [20, 40], 4, True, True
+        args.zones, args.pairs, args.no_peers, args.no_uk, args.local_pairs = [20, 40], 4, True, True, 3
     print(f"load average at start (1, 5, 15 min): {os.getloadavg()} on {os.cpu_count()} cpus")
     maps = [scaled_map(k, args.pairs, seed=k) for k in args.zones]
     real = [] if args.no_uk else [uk_map(args.pairs, seed=1), uk_tile_map(args.pairs, seed=1)]
     maps += [m for m in real if m is not None]
+    for sc in maps:
+        if "boundary" not in sc:  # the tile's pairs are local already
+            sc["local"] = local_pairs(sc, args.local_pairs, seed=sc["k"])
     rows: list[dict[str, Any]] = []
     peers_left = set() if args.no_peers else {"extremitypathfinder", "pyvisgraph"}
     head = (
         f"{'map':<20}{'impl':<21}{'nodes':>7}{'prep s':>9}{'cpu s':>8}{'MiB':>7}{'q med ms':>9}"
-        f"{'q p95 ms':>9}{'x prep':>9}{'x query':>9}{'even at':>9}{'len dev':>9}{'load':>6}"
+        f"{'q p95 ms':>9}{'x prep':>9}{'x query':>9}{'even at':>9}{'len dev':>9}{'local ms':>9}{'l p95':>8}"
+        f"{'x local':>8}{'load':>6}"
     )
     print(head + "\n" + "-" * len(head))
     for sc in maps:
@@ -346,7 +394,7 @@ def main(argv: list[str] | None = None) -> int:
         if ours["nodes"] <= args.dense_max_nodes:
             results.append(("dense", _in_fresh_process(sc, "dense")))
         if not args.no_ondemand:
-            results.append(("ondemand", _in_fresh_process(sc, "ondemand")))
+            results.append(("ondemand", _in_fresh_process(sc, "ondemand", args.query_budget)))
         for peer in sorted(peers_left):
             t0 = time.perf_counter()
             res = run_peer(sc, peer, args.peer_cap)
@@ -371,24 +419,30 @@ def main(argv: list[str] | None = None) -> int:
             results.append((peer, res))
         for impl, res in results:
             dev, both = _deviation(ours["lengths"], res["lengths"])
+            if "local_lengths" in res:
+                local_dev, _ = _deviation(ours["local_lengths"], res["local_lengths"])
+                dev = max(dev, local_dev) if math.isfinite(local_dev) else dev
             row = {
                 "map": sc["name"],
                 "k": sc["k"],
                 "impl": impl,
                 "random": random_map,
-                **{k: v for k, v in res.items() if k != "lengths"},
+                **{k: v for k, v in res.items() if k not in ("lengths", "local_lengths")},
                 "length_dev": dev,
                 "solved_both": both,
                 "ratio": res["prepare_s"] / ours["prepare_s"],
                 "query_ratio": res["query_median_ms"] / ours["query_median_ms"],
                 "break_even": _break_even(ours, res) if impl == "ondemand" else math.nan,
+                "local_ratio": res.get("local_query_median_ms", math.nan) / ours["local_query_median_ms"],
             }
             rows.append(row)
             print(
                 f"{sc['name']:<20}{impl:<21}{row['nodes']:>7}{row['prepare_s']:>9.3f}"
                 f"{row['prepare_cpu_s']:>8.2f}{row['peak_mib']:>7.0f}{row['query_median_ms']:>9.2f}"
                 f"{row['query_p95_ms']:>9.2f}{row['ratio']:>9.3g}{row['query_ratio']:>9.3g}"
-                f"{row['break_even']:>9.3g}{dev:>9.1e}{row['load']:>6.2f}"
+                f"{row['break_even']:>9.3g}{dev:>9.1e}{row.get('local_query_median_ms', math.nan):>9.2f}"
+                f"{row.get('local_query_p95_ms', math.nan):>8.1f}{row['local_ratio']:>8.3g}"
+                f"{row['load']:>6.2f}"
             )
     slopes = {}
     for impl in ("pruned", "ondemand"):

@@ -30,10 +30,10 @@ _CELL_NODES = 8
 _SLACK = 1e-9
 #: First ellipse of a node's candidates: ``|uv| + |vt| <= h(u) * (1 + _FIRST) + 2 * cell``; each later round
 #: doubles the excess over ``h(u)``.
-_FIRST = 0.125
+_FIRST = 0.02
 #: Candidate edges of a node whose visibility is decided in its first batch; later batches double, up to
 #: ``_BATCH_MAX``.
-_BATCH, _BATCH_MAX = 128, 1024
+_BATCH, _BATCH_MAX = 32, 128
 #: Node-to-node visibility results kept across queries (the cache is cleared when it grows past this).
 _CACHE_MAX = 4_000_000
 #: Closed nodes of a search before the search from the other end is given the same budget (see
