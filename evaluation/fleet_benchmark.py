@@ -106,6 +106,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--compare", type=int, default=100, help="trips timed against plan_lonlat (100)")
     parser.add_argument("--uk-trips", type=int, default=1000, help="UK trips whose tiles are prepared (1000)")
     parser.add_argument("--seed", type=int, default=2026)
+    parser.add_argument("--graph", default="auto", choices=nfz.airspace.GRAPHS, help="tiles' planner (auto)")
     parser.add_argument("--no-dask", action="store_true", help="skip the two Dask runs")
     parser.add_argument("--tiny", action="store_true", help="60 trips, 10 compared, 20 UK trips")
     parser.add_argument("--write-trips", metavar="CSV", help="only write the London trips for pavnav batch")
@@ -125,7 +126,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     t0 = time.perf_counter()
     london = nfz.read_zones(DATA / LONDON)
-    air = nfz.Airspace(london, margin=150)
+    air = nfz.Airspace(london, margin=150, graph=args.graph)
     pairs = random_trips(london.bounds, args.trips, args.seed)
     t_index = time.perf_counter() - t0
     print(f"London: {len(london)} zones read and indexed in {t_index:.2f} s; {len(pairs)} random trips")
@@ -191,7 +192,7 @@ def main(argv: list[str] | None = None) -> int:
         uk_file = nfz.read_zones(DATA / UK, invalid="repair")
         t_read = time.perf_counter() - t0
         t0 = time.perf_counter()
-        uk = nfz.Airspace(uk_file, margin=150, altitude=120.0, ground=(0.0, 700.0))
+        uk = nfz.Airspace(uk_file, margin=150, altitude=120.0, ground=(0.0, 700.0), graph=args.graph)
         t_idx = time.perf_counter() - t0
         trips = short_trips(uk_file.bounds, args.uk_trips, args.seed)
         t0 = time.perf_counter()
