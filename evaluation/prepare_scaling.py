@@ -327,24 +327,46 @@ def _plot(rows: list[dict[str, Any]], out: Path) -> None:
     import matplotlib.pyplot as plt
 
     fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.2))
-    for impl, style in (
-        ("pruned", "o-"),
-        ("dense", "s--"),
-        ("ondemand", "D-"),
-        ("extremitypathfinder", "^:"),
-        ("pyvisgraph", "v:"),
+
+    def cpu_or_wall(r: dict[str, Any], cpu: str, wall: str) -> float:
+        """CPU time where measured (steadier on a shared machine), else wall (the peers)."""
+        v = r.get(cpu, math.nan)
+        return r[wall] if v is None or not math.isfinite(v) else v
+
+    for impl, style, colour in (
+        ("pruned", "o-", "C0"),
+        ("dense", "s--", "C1"),
+        ("ondemand", "D-", "C3"),
+        ("extremitypathfinder", "^:", "C4"),
+        ("pyvisgraph", "v:", "C5"),
     ):
-        pts = sorted((r["nodes"], r["prepare_s"]) for r in rows if r["impl"] == impl and r["random"])
+        mine = [r for r in rows if r["impl"] == impl]
+        pts = sorted((r["nodes"], cpu_or_wall(r, "prepare_cpu_s", "prepare_s")) for r in mine if r["random"])
         if pts:
-            ax1.loglog(*zip(*pts, strict=True), style, label=impl)
-        uk = [(r["nodes"], r["prepare_s"]) for r in rows if r["impl"] == impl and not r["random"]]
-        if uk:
-            ax1.loglog(*zip(*uk, strict=True), style[0], mfc="none", ms=11, label=f"{impl} (UK file)")
-        q = sorted((r["nodes"], r["query_median_ms"]) for r in rows if r["impl"] == impl and r["random"])
+            ax1.loglog(*zip(*pts, strict=True), style, color=colour, label=impl)
+        real = [(r["nodes"], cpu_or_wall(r, "prepare_cpu_s", "prepare_s")) for r in mine if not r["random"]]
+        if real:
+            ax1.loglog(
+                *zip(*real, strict=True), style[0], color=colour, mfc="none", ms=11, label=f"{impl} (UK)"
+            )
+        q = sorted(
+            (r["nodes"], cpu_or_wall(r, "query_cpu_median_ms", "query_median_ms"))
+            for r in mine
+            if r["random"]
+        )
         if q:
-            ax2.loglog(*zip(*q, strict=True), style, label=impl)
-    ax1.set(xlabel="graph nodes (zone vertices kept)", ylabel="preparation, s (wall)", title="Preparation")
-    ax2.set(xlabel="graph nodes", ylabel="median query, ms", title="Queries")
+            ax2.loglog(*zip(*q, strict=True), style, color=colour, label=f"{impl}, map-wide")
+        local = sorted(
+            (r["nodes"], r["local_query_cpu_median_ms"])
+            for r in mine
+            if r["random"] and math.isfinite(r.get("local_query_cpu_median_ms", math.nan))
+        )
+        if local:
+            ax2.loglog(
+                *zip(*local, strict=True), style[0] + ":", color=colour, mfc="none", label=f"{impl}, 10-30 km"
+            )
+    ax1.set(xlabel="graph nodes (zone vertices kept)", ylabel="preparation, CPU s", title="Preparation")
+    ax2.set(xlabel="graph nodes", ylabel="median query, CPU ms", title="Queries (random maps)")
     for ax in (ax1, ax2):
         ax.grid(True, which="both", alpha=0.3)
         if ax.get_legend_handles_labels()[0]:
