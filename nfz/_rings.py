@@ -80,6 +80,32 @@ def _expand(starts: NDArray[np.intp], counts: NDArray[np.intp]) -> tuple[NDArray
     return run, np.arange(int(counts.sum())) - first[run] + starts[run]
 
 
+def _wedge_enters(
+    c: NDArray[np.float64],
+    w0: NDArray[np.float64],
+    w1: NDArray[np.float64],
+    t: NDArray[np.float64],
+    turn: NDArray,
+) -> NDArray[np.bool_]:
+    """Whether the ray ``c[k] -> t[k]`` leaves vertex ``c[k]`` of a counter-clockwise ring (neighbours
+    ``w0[k] -> c[k] -> w1[k]``, exact turn ``turn[k]``) into the ring's open interior (not along an
+    incident edge): the vectorised wedge test of :func:`nfz.predicates.segment_sides`, exact.
+
+    Along an incident edge the ray and the edge are collinear, and they point the same way exactly
+    when their coordinate differences have the same signs (float subtraction keeps the sign).
+    """
+    o_in = _orient(w0[:, 0], w0[:, 1], c[:, 0], c[:, 1], t[:, 0], t[:, 1])
+    o_out = _orient(c[:, 0], c[:, 1], w1[:, 0], w1[:, 1], t[:, 0], t[:, 1])
+    d = np.sign(t - c)
+    forward = np.einsum("ij,ij->i", d, np.sign(w1 - c)) > 0
+    backward = np.einsum("ij,ij->i", d, np.sign(w0 - c)) > 0
+    along = ((o_out == 0) & forward) | ((o_in == 0) & backward)
+    inside = np.where(
+        turn > 0, (o_in > 0) & (o_out > 0), np.where(turn < 0, (o_in > 0) | (o_out > 0), o_out > 0)
+    )
+    return inside & ~along
+
+
 @dataclass(frozen=True)
 class _Segments:
     """Segments relative to the map's centre, as :meth:`Rings.near_rings` filters them: start ``sp``,
@@ -306,6 +332,14 @@ class Rings:
         return BoxGrid(self.ring_centre - reach, self.ring_centre + reach)
 
     @cached_property
+    def ring_boxes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """((r, 2), (r, 2)) float64: each zone ring's exact bounding box, lower and upper corners."""
+        zv, off = self.verts[: self.n_zone_edges], self.ring_off
+        if not self.n_rings:
+            return np.empty((0, 2)), np.empty((0, 2))
+        return np.minimum.reduceat(zv, off, axis=0), np.maximum.reduceat(zv, off, axis=0)
+
+    @cached_property
     def vert_cols(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Contiguous x and y coordinates of every ring vertex."""
         return np.ascontiguousarray(self.verts[:, 0]), np.ascontiguousarray(self.verts[:, 1])
@@ -382,21 +416,92 @@ class Rings:
             harmless = (at_p & p_simple[k]) | (at_q & q_simple[k]) | along
             degenerate[k[touch & ~harmless]] = True
         todo = np.flatnonzero(degenerate & ~blocked)
-        if todo.size:
-            # Only the zones of rings near the segment can hold part of it (the others' rings are
-            # certainly missed, or are its endpoint's own convex ring, left tangentially).
-            mine = np.isin(near_k, todo)
-            key = np.unique(
-                near_k[mine].astype(np.int64) * (len(self.index) + 1) + self.ring_zone[near_r[mine]]
+        if todo.size and self.n_rings:
+            # The degenerate contacts with zone rings, decided exactly and at once (no edge is crossed).
+            seg, vert, o_a, o_b = parts[0]
+            pending = np.zeros(m, bool)
+            pending[todo] = True
+            rows, mine = pending[seg], pending[near_k]
+            enters = self._enters_touching(
+                p, q, todo, (seg[rows], vert[rows], o_a[rows], o_b[rows]), near_k[mine], near_r[mine]
             )
-            seg, zone = np.divmod(key, len(self.index) + 1)
-            starts = np.searchsorted(seg, todo)
-            stops = np.searchsorted(seg, todo, side="right")
-        for t, k in enumerate(todo):
-            self.scalar_checks += 1
-            crossed = any(self.index.enters(p[k], q[k], int(z)) for z in zone[starts[t] : stops[t]])
-            blocked[k] = crossed or leaves_boundary(p[k], q[k], self.boundary)
+            blocked[todo[enters]] = True
+            todo = todo[~enters]
+        if self.boundary is not None:
+            for k in todo:
+                self.scalar_checks += 1
+                blocked[k] = leaves_boundary(p[k], q[k], self.boundary)
         return ~blocked
+
+    def _enters_touching(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        todo: NDArray[np.intp],
+        contacts: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8], NDArray[np.int8]],
+        pair_k: NDArray[np.intp],
+        pair_r: NDArray[np.intp],
+    ) -> NDArray[np.bool_]:
+        """(t,) bool: whether each closed segment ``p[todo[t]] q[todo[t]]``, which properly crosses no
+        edge of its near rings, meets the interior of one of them (exact, vectorised).
+
+        ``contacts`` holds the segments' near ring edges ``(seg, vert, o_a, o_b)``: segment, the edge's
+        start vertex and the exact orientations ``orient(p, q, .)`` of its start and its end;
+        ``(pair_k, pair_r)`` the segments' near rings.
+
+        A segment that crosses no edge of a ring meets the ring's boundary only at *contacts*: the
+        ring's vertices on it, and its endpoints when they lie on an edge.  Between two consecutive
+        contacts it stays in one face, which the ring's wedge at either contact decides exactly
+        (:func:`nfz.predicates.segment_sides` does the same for one segment, contact by contact); so it
+        meets the interior when, at some contact, the direction to ``p`` or to ``q`` enters the ring, or,
+        touching nothing, when ``p`` lies strictly inside.
+        """
+        pos = np.full(len(p), -1, np.intp)
+        pos[todo] = np.arange(len(todo))
+        enters = np.zeros(len(todo), bool)
+        seg, vert, o_v, o_w = contacts
+        v = self.verts
+        # A ring vertex on the closed segment: the ring's wedge at it, towards p and towards q.
+        c = v[vert]
+        on = (o_v == 0) & np.all(
+            (np.minimum(p[seg], q[seg]) <= c) & (c <= np.maximum(p[seg], q[seg])), axis=1
+        )
+        k, c_idx = seg[on], vert[on]
+        for t in (p[k], q[k]):
+            away = np.any(t != v[c_idx], axis=1)
+            hit = _wedge_enters(
+                v[c_idx[away]],
+                v[self.vprev[c_idx[away]]],
+                v[self.vnext[c_idx[away]]],
+                t[away],
+                self.turn[c_idx[away]],
+            )
+            enters[pos[k[away][hit]]] = True
+        # An endpoint inside an edge (not at its ends): the edge's side of the other endpoint.
+        nxt = self.vnext[vert]
+        straddle = o_v.astype(np.int16) * o_w <= 0
+        k, a, b = seg[straddle], vert[straddle], nxt[straddle]
+        ax, ay, bx, by = v[a, 0], v[a, 1], v[b, 0], v[b, 1]
+        for s, t in ((p[k], q[k]), (q[k], p[k])):
+            o_s = _orient(ax, ay, bx, by, s[:, 0], s[:, 1])
+            inside_edge = (
+                (o_s == 0)
+                & np.all((np.minimum(v[a], v[b]) <= s) & (s <= np.maximum(v[a], v[b])), axis=1)
+                & np.any(s != v[a], axis=1)
+                & np.any(s != v[b], axis=1)
+            )
+            i = np.flatnonzero(inside_edge)
+            o_t = _orient(ax[i], ay[i], bx[i], by[i], t[i, 0], t[i, 1])
+            enters[pos[k[i[o_t > 0]]]] = True
+        # p strictly inside a ring (possible only when the segment touches nothing of it): exact location
+        # against the rings whose exact bounding box holds p.
+        lo, hi = self.ring_boxes
+        pk = p[pair_k]
+        inbox = np.all((lo[pair_r] <= pk) & (pk <= hi[pair_r]), axis=1)
+        kk, rr = pair_k[inbox], pair_r[inbox]
+        inside = self.locate(kk, rr, points=p) > 0
+        enters[pos[kk[inside]]] = True
+        return enters
 
     def free_points(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(m,) bool: whether each point lies strictly outside every zone and strictly inside the

@@ -18,7 +18,7 @@ from nfz._shadow import BINS, Shadows, exit_radii
 from nfz._tangency import Nodes
 
 from .helpers import assert_ring_filter_sound, oracle_route_ok, oracle_shortest_length, validate_path
-from .strategies import scenes
+from .strategies import scenes, small_scenes
 
 BOXES = st.integers(1, 40).flatmap(
     lambda n: st.tuples(
@@ -226,3 +226,50 @@ def test_pruned_and_dense_paths_agree_on_generated_maps(monkeypatch, seed, margi
         want, got = dense.shortest_path(a, b), pruned.shortest_path(a, b)
         assert got.length == want.length
         assert np.array_equal(got.waypoints, want.waypoints)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Touching segments (shared vertices, collinear runs, endpoints on edges): the vectorised exact decision
+
+
+def _nudged(x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """``x`` moved by ``steps`` ulps along each coordinate (nearly-degenerate copies of vertices)."""
+    out = x.copy()
+    for axis in (0, 1):
+        for _ in range(int(abs(steps[axis]))):
+            out[axis] = np.nextafter(out[axis], np.inf if steps[axis] > 0 else -np.inf)
+    return out
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    small_scenes(max_zones=3, max_vertices=6, span=12),
+    st.lists(st.tuples(st.integers(-14, 14), st.integers(-14, 14)), max_size=4),
+    st.lists(st.tuples(st.integers(0, 40), st.integers(-2, 2), st.integers(-2, 2)), max_size=4),
+    st.sampled_from([1.0, 2.0**-400, 1e6]),
+)
+def test_touching_segments_are_decided_as_the_scalar_test(scene, extra, nudges, scale):
+    """Segments between zone vertices, grid points and vertices nudged by an ulp or two, with endpoints
+    not known to be nodes (so every contact goes to the exact decision of touching segments): each is
+    visible exactly when it meets no zone interior by the scalar :func:`nfz.predicates.segment_sides`,
+    and on the unnudged points, by GEOS relate."""
+    _, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    table, _ = _tables(polys)
+    verts = np.unique(table.verts, axis=0)
+    grid = np.array(extra, float).reshape(-1, 2) * scale
+    nudged = np.array([_nudged(verts[i % len(verts)], np.array(s)) for i, *s in nudges]).reshape(-1, 2)
+    pts = np.unique(np.concatenate((verts, grid, nudged)), axis=0)
+    i, j = np.triu_indices(len(pts), 1)
+    p, q = pts[i], pts[j]
+    flag = np.full(len(p), -1, np.intp)
+    got = table.visible(p, q, flag, flag)
+    want = [
+        not any(table.index.enters(a, b, z) for z in range(len(polys))) for a, b in zip(p, q, strict=True)
+    ]
+    assert got.tolist() == want
+    exact = {tuple(x) for x in np.concatenate((verts, grid))}
+    for s in range(len(p)):
+        if tuple(p[s]) in exact and tuple(q[s]) in exact:
+            seg = LineString([p[s], q[s]])
+            assert got[s] == (not any(seg.relate_pattern(z, "T********") for z in polys)), s
