@@ -252,7 +252,8 @@ def test_touching_segments_are_decided_as_the_scalar_test(scene, extra, nudges, 
     """Segments between zone vertices, grid points and vertices nudged by an ulp or two, with endpoints
     not known to be nodes (so every contact goes to the exact decision of touching segments): each is
     visible exactly when it meets no zone interior by the scalar :func:`nfz.predicates.segment_sides`,
-    and on the unnudged points, by GEOS relate."""
+    and on the unnudged points at unit scale or more, by GEOS relate (whose answers at 2**-400 are not
+    reliable)."""
     _, _, polys = scene
     polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
     table, _ = _tables(polys)
@@ -269,7 +270,7 @@ def test_touching_segments_are_decided_as_the_scalar_test(scene, extra, nudges, 
     ]
     assert got.tolist() == want
     exact = {tuple(x) for x in np.concatenate((verts, grid))}
-    for s in range(len(p)):
+    for s in range(len(p) if scale >= 1 else 0):
         if tuple(p[s]) in exact and tuple(q[s]) in exact:
             seg = LineString([p[s], q[s]])
             assert got[s] == (not any(seg.relate_pattern(z, "T********") for z in polys)), s
