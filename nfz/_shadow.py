@@ -26,8 +26,6 @@ radius (capped by where the wedge leaves the nodes' bounding box).
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import shapely
 from numpy.typing import NDArray
@@ -70,13 +68,6 @@ def _runs(counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]
     run = np.repeat(np.arange(len(counts)), counts)
     first = np.cumsum(counts) - counts
     return run, np.arange(len(run)) - first[run]
-
-
-def _flatten(lists: list[list[int]] | NDArray[np.object_]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """k-d tree ball answers as (query, item) arrays."""
-    lens = np.fromiter(map(len, lists), np.intp, count=len(lists))
-    items = np.fromiter(itertools.chain.from_iterable(lists), np.intp, count=int(lens.sum()))
-    return np.repeat(np.arange(len(lists)), lens), items
 
 
 def _angle(v: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -205,12 +196,13 @@ class Shadows:
         self.star = star
 
     def _intervals(
-        self, points: NDArray[np.float64], pt: NDArray[np.intp], ring: NDArray[np.intp], r: float
-    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64]]:
-        """Angular intervals ``(point, start, half-width)`` blocked beyond distance ``r`` from
-        ``points[pt[t]]`` by ring ``ring[t]`` (centre within ``r``): its inner disk's, and for a ring
-        star-shaped about its centre and wholly within ``r`` its own angular extent, both shrunk by the
-        slack."""
+        self, points: NDArray[np.float64], pt: NDArray[np.intp], ring: NDArray[np.intp]
+    ) -> tuple[NDArray[np.intp], NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Angular intervals ``(point, middle, half-width, reach)`` blocked by occluder ``ring[t]`` for
+        the segments from ``points[pt[t]]`` longer than ``reach``: its inner disk's (reach: the centre's
+        distance), and for a ring star-shaped about its centre (within ``_POLYGON_REACH`` of its outer
+        radius) its own angular extent (reach: its farthest vertex), both shrunk by the slack and the
+        polygon's reach grown by it."""
         rel = self.centre[ring] - points[pt]
         d = np.hypot(rel[:, 0], rel[:, 1])
         phi = _angle(rel)
@@ -219,7 +211,7 @@ class Shadows:
         far = d > self.radius[ring] * (1 + 1e-6)
         with np.errstate(divide="ignore", invalid="ignore"):
             half = np.where(far, np.arcsin(np.minimum(self.radius[ring] / d, 1.0)), 0.0) - _ANGLE_SLACK
-        out_pt, out_mid, out_half = [pt], [phi], [half]
+        out_pt, out_mid, out_half, out_reach = [pt], [phi], [half], [d]
         # Star-shaped rings: every fan triangle (centre, edge) holds the centre's direction in its angular
         # extent, so a ray strictly inside the extent of the vertices is strictly inside one triangle's
         # (or runs along a fan edge through the interior) and enters the zone before the farthest vertex.
@@ -235,71 +227,120 @@ class Shadows:
             first = np.cumsum(self.len[ring[cv]]) - self.len[ring[cv]]
             amin, amax = np.minimum.reduceat(a, first), np.maximum.reduceat(a, first)
             dmax = np.maximum.reduceat(np.hypot(w[:, 0], w[:, 1]), first)
-            ok = (np.maximum(dmax, d[cv]) * (1 + 1e-6) < r) & (amax - amin < np.pi - 1e-6)
-            cv, amin, amax = cv[ok], amin[ok], amax[ok]
+            ok = amax - amin < np.pi - 1e-6
+            cv, amin, amax, dmax = cv[ok], amin[ok], amax[ok], dmax[ok]
             out_pt.append(pt[cv])
             out_mid.append(phi[cv] + 0.5 * (amin + amax))
             out_half.append(0.5 * (amax - amin) - _ANGLE_SLACK)
-        pt, mid, half = np.concatenate(out_pt), np.concatenate(out_mid), np.concatenate(out_half)
+            out_reach.append(np.maximum(dmax, d[cv]) * (1 + 1e-6))
+        pt, mid, half, reach = (np.concatenate(x) for x in (out_pt, out_mid, out_half, out_reach))
         good = half > 0
-        return pt[good], mid[good], half[good]
+        return pt[good], mid[good], half[good], reach[good]
 
     def radii(
         self, points: NDArray[np.float64], needed: NDArray[np.bool_], cap: NDArray[np.float64]
     ) -> NDArray[np.float32]:
-        """Shadow radii of ``points`` (relative to the map's centre, (m, 2)) in every bin.
+        """Shadow radii of ``points`` (relative to the map's centre, (m, 2)) in their needed bins.
+
+        The search radius ``r`` grows by ``_GROWTH`` from half the occluders' spacing; a bin's radius
+        is (just over) the first ``r`` at which the intervals of the occluders that block beyond ``r``
+        cover it.  Each round looks up only the occluders new to the annulus it adds, and keeps only the
+        intervals that meet a bin still open (needed, uncovered, ``cap`` beyond ``r``): a bin's cover
+        needs no interval that misses it.
 
         Parameters
         ----------
         points : (m, 2) float64 ndarray
         needed : (m, BINS) bool ndarray
-            The bins that matter for each point; the others may be left infinite.
+            The bins that matter for each point; the others are left infinite.
         cap : (m, BINS) float64 ndarray
-            Stop growing a point's search once its uncovered needed bins all have ``cap <= r``.
+            Stop searching a bin once ``cap <= r`` there (it is then left infinite).
 
         Returns
         -------
         (m, BINS) float32 ndarray
-            Each bin's shadow radius, rounded up; ``inf`` where no disk within reach covers it.
+            Each needed bin's shadow radius, rounded up; ``inf`` where no occluder within reach covers it.
 
-        Time complexity: O(p log p) for the p (point, disk) pairs within the final search radii.
+        Time complexity: O(p log p) for the p (point, occluder) pairs within the final search radii.
         """
         m = len(points)
         out = np.full((m, BINS), np.inf, np.float32)
         if not (self.usable and m):
             return out
         todo = np.arange(m)
-        r = 0.5 * self.spacing
+        # Intervals carried from round to round: point (index into ``points``), start, end, reach.
+        keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
+        inner, r = -np.inf, 0.5 * self.spacing
         while todo.size and r < _MAX_SEARCH * self.spacing:
-            pt, ring = _flatten(self.tree.query_ball_point(points[todo], r, return_sorted=False))
-            pt, phi, half = self._intervals(points[todo], pt, ring, r)
-            if not pt.size:
-                r *= _GROWTH
-                continue
+            open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > inner)
+            alive = open_.any(axis=1)
+            todo, open_ = todo[alive], open_[alive]
+            if not todo.size:
+                break
+            pos = np.full(m, -1, np.intp)
+            pos[todo] = np.arange(len(todo))
+            # The occluders whose centres entered the search disk this round (the annulus, padded inwards
+            # far beyond the k-d tree's rounding, so none is missed; a repeat is harmless).
+            pairs = cKDTree(points[todo]).sparse_distance_matrix(self.tree, r, output_type="ndarray")
+            new = pairs["v"] > inner * (1 - 1e-9)
+            pt, phi, half, reach = self._intervals(points, todo[pairs["i"][new]], pairs["j"][new])
             lo = np.mod(phi - half, _TWO_PI)
             hi = lo + 2 * half
             wrap = hi > _TWO_PI
-            pt = np.concatenate((pt, pt[wrap]))
-            lo = np.concatenate((lo, np.zeros(int(wrap.sum()))))
-            hi = np.concatenate((np.minimum(hi, _TWO_PI), hi[wrap] - _TWO_PI))
-            # The union of each point's intervals: sort by start; a new run starts past the running end.
-            order = np.lexsort((lo, pt))
-            pt, lo, hi = pt[order], lo[order], hi[order]
-            shift = pt * 8.0  # groups apart: every interval lies in [0, 2 pi]
-            reach = np.maximum.accumulate(hi + shift) - shift
-            start = np.ones(len(pt), bool)
-            start[1:] = (pt[1:] != pt[:-1]) | (lo[1:] > reach[:-1])
-            s = np.flatnonzero(start)
-            e = np.append(s[1:], len(pt)) - 1
-            b0 = np.ceil((lo[s] + _ANGLE_SLACK) / _W).astype(np.intp)
-            b1 = np.floor((reach[e] - _ANGLE_SLACK) / _W).astype(np.intp) - 1
-            run, k = _runs(np.maximum(b1 - b0 + 1, 0))
-            rows, cols = todo[pt[s][run]], (b0[run] + k) % BINS
-            out[rows, cols] = np.minimum(out[rows, cols], np.float32(r * (1 + 1e-6)))
-            open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > r)
-            todo = todo[open_.any(axis=1)]
-            r *= _GROWTH
+            pt = np.concatenate((keep[0], pt, pt[wrap]))
+            lo = np.concatenate((keep[1], lo, np.zeros(int(wrap.sum()))))
+            hi = np.concatenate((keep[2], np.minimum(hi, _TWO_PI), hi[wrap] - _TWO_PI))
+            reach = np.concatenate((keep[3], reach, reach[wrap]))
+            row = pos[pt]
+            live = row >= 0
+            pt, lo, hi, reach, row = pt[live], lo[live], hi[live], reach[live], row[live]
+            # Only intervals meeting an open bin matter (to it or to any other open bin).
+            count = np.zeros((len(todo), BINS + 1), np.int16)
+            np.cumsum(open_, axis=1, out=count[:, 1:])
+            b_lo = np.minimum(np.floor(lo / _W).astype(np.intp), BINS - 1)
+            b_hi = np.minimum(np.floor(hi / _W).astype(np.intp), BINS - 1)
+            meets = count[row, b_hi + 1] > count[row, b_lo]
+            pt, lo, hi, reach, row = pt[meets], lo[meets], hi[meets], reach[meets], row[meets]
+            act = reach < r
+            self._cover(out, todo, open_, row[act], lo[act], hi[act], r)
+            keep = (pt, lo, hi, reach)
+            inner, r = r, r * _GROWTH
         return out
+
+    @staticmethod
+    def _cover(
+        out: NDArray[np.float32],
+        todo: NDArray[np.intp],
+        open_: NDArray[np.bool_],
+        row: NDArray[np.intp],
+        lo: NDArray[np.float64],
+        hi: NDArray[np.float64],
+        r: float,
+    ) -> None:
+        """Sets ``out[todo[t], b] = r`` (rounded up) for each open bin ``open_[t, b]`` that the union of
+        the intervals ``lo .. hi`` of row ``t`` covers, shrunk by the angular slack."""
+        if not row.size:
+            return
+        # The union of each row's intervals: sort by start; a new run starts past the running end.
+        order = np.lexsort((lo, row))
+        row, lo, hi = row[order], lo[order], hi[order]
+        shift = row * 8.0  # rows apart: every interval lies in [0, 2 pi]
+        reach = np.maximum.accumulate(hi + shift) - shift
+        start = np.ones(len(row), bool)
+        start[1:] = (row[1:] != row[:-1]) | (lo[1:] > reach[:-1])
+        s = np.flatnonzero(start)
+        e = np.append(s[1:], len(row)) - 1
+        b0 = np.ceil((lo[s] + _ANGLE_SLACK) / _W).astype(np.intp)
+        b1 = np.floor((reach[e] - _ANGLE_SLACK) / _W).astype(np.intp) - 1
+        ok = b1 >= b0
+        rs, b0, b1 = row[s][ok], b0[ok], b1[ok]
+        # Covered bins by a difference table: +1 where a run starts, -1 past its end.
+        width = BINS + 1
+        size = len(todo) * width
+        diff = np.bincount(rs * width + b0, minlength=size) - np.bincount(rs * width + b1 + 1, minlength=size)
+        covered = np.cumsum(diff.reshape(len(todo), width)[:, :BINS], axis=1) > 0
+        t, b = np.nonzero(covered & open_)
+        out[todo[t], b] = np.float32(r * (1 + 1e-6))
 
 
 def exit_radii(
@@ -361,17 +402,27 @@ def _check_pairs(
     ri: NDArray[np.float32],
     rj: NDArray[np.float32] | None,
     extent: float,
+    *,
+    needed_i: NDArray[np.bool_] | None = None,
+    needed_j: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.bool_]:
     """Pairs ``(pi[t], pj[t])`` not pruned: closer than ``_NEAR`` of the extent, or within the shadow
-    radii ``ri[i]`` (of ``pi``, towards ``pj``) and ``rj[j]`` (of ``pj``, towards ``pi``)."""
+    radii ``ri[i]`` (of ``pi``, towards ``pj``) and ``rj[j]`` (of ``pj``, towards ``pi``) and, when
+    given, in a needed bin (:func:`_wedge_of_cones`: the only directions in which a line can be
+    tangent at the node) of ``needed_i[i]`` and ``needed_j[j]``."""
     rel = pj - pi
     dist = np.hypot(rel[:, 0], rel[:, 1])
     theta = _angle(rel)
     b1, b2 = _bins_of(theta)
     keep = dist * (1 - _REL_SLACK) <= np.maximum(ri[i, b1], ri[i, b2])
-    if rj is not None:
+    if needed_i is not None:
+        keep &= needed_i[i, b1] | needed_i[i, b2]
+    if rj is not None or needed_j is not None:
         c1, c2 = _bins_of(np.mod(theta + np.pi, _TWO_PI))
-        keep &= dist * (1 - _REL_SLACK) <= np.maximum(rj[j, c1], rj[j, c2])
+        if rj is not None:
+            keep &= dist * (1 - _REL_SLACK) <= np.maximum(rj[j, c1], rj[j, c2])
+        if needed_j is not None:
+            keep &= needed_j[j, c1] | needed_j[j, c2]
     return keep | (dist < _NEAR * extent)
 
 
@@ -394,7 +445,9 @@ class Pruned:
         Candidate node pairs ``i < j``, each once, tangent at both ends by the float directions (with
         slack), not shadowed at either end.
     radii : (n, BINS) float32 ndarray
-        The nodes' shadow radii.
+        The nodes' shadow radii (infinite in the bins not needed).
+    needed : (n, BINS) bool ndarray
+        The bins in which a line can be tangent at each node (all of them for a node not simple).
     """
 
     def __init__(self, nodes: Nodes, rings: Rings, shadows: Shadows | None = None) -> None:
@@ -408,6 +461,7 @@ class Pruned:
         needed[~nodes.simple] = True
         self.box = (p.min(axis=0), p.max(axis=0))
         cap = exit_radii(p, *self.box).astype(np.float32)
+        self.needed = needed
         self.radii = self.shadows.radii(p, needed, cap)
         reach = np.where(needed, np.minimum(self.radii, cap), 0.0).astype(np.float32)
         per = BINS // WEDGES
@@ -439,8 +493,14 @@ class Pruned:
                 found_a.append(sel[pairs["i"]])
                 found_b.append(pairs["j"])
             a, b = np.concatenate(found_a), np.concatenate(found_b)
+            # Each candidate pair is found from both its ends (each end's wedge towards the other holds
+            # it, within its reach): keep it from its lower end only.
             i, j = q[a], tgt[b]
-            keep = (i != j) & _check_pairs(i, j, p[i], p[j], self.radii, self.radii, self.extent)
+            low = i < j
+            i, j = i[low], j[low]
+            keep = _check_pairs(
+                i, j, p[i], p[j], self.radii, self.radii, self.extent, needed_i=needed, needed_j=needed
+            )
             found_i.append(i[keep])
             found_j.append(j[keep])
         near = cKDTree(p).query_pairs(2 * _NEAR * self.extent, output_type="ndarray")
@@ -454,7 +514,8 @@ class Pruned:
         self, points: NDArray[np.float64], cand: list[NDArray[np.intp]]
     ) -> list[NDArray[np.bool_]]:
         """For each endpoint ``points[t]`` (absolute coordinates, outside every zone's interior): which
-        nodes ``cand[t]`` it may see, not shadowed at either end."""
+        nodes ``cand[t]`` it may see, not shadowed at either end and in a direction that can be
+        tangent at the node."""
         s = points - self.origin
         lo, hi = self.box
         corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
@@ -468,7 +529,14 @@ class Pruned:
             row = np.full(len(c), t, np.intp)
             out.append(
                 _check_pairs(
-                    row, c, np.broadcast_to(s[t], (len(c), 2)), self.points[c], rs, self.radii, self.extent
+                    row,
+                    c,
+                    np.broadcast_to(s[t], (len(c), 2)),
+                    self.points[c],
+                    rs,
+                    self.radii,
+                    self.extent,
+                    needed_j=self.needed,
                 )
             )
         return out

@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 from shapely.geometry import LineString, Polygon
 
 import nfz
-from nfz import _rings, orient2d, visibility
+from nfz import _rings, _shadow, orient2d, visibility
 from nfz._grid import BoxGrid
 from nfz._rings import Rings
 from nfz._shadow import BINS, Shadows, exit_radii
@@ -274,3 +274,61 @@ def test_touching_segments_are_decided_as_the_scalar_test(scene, extra, nudges, 
         if tuple(p[s]) in exact and tuple(q[s]) in exact:
             seg = LineString([p[s], q[s]])
             assert got[s] == (not any(seg.relate_pattern(z, "T********") for z in polys)), s
+
+
+def _reference_radii(shadows, points, needed, cap):
+    """Shadow radii the plain way: every round recomputes every occluder's intervals within its radius
+    (no annulus, no carried or dropped intervals) and scans each open bin against the merged runs."""
+    width, slack = 2 * np.pi / BINS, _shadow._ANGLE_SLACK
+    out = np.full((len(points), BINS), np.inf)
+    for k in range(len(points)):
+        d = np.hypot(*(shadows.centre - points[k]).T)
+        inner, r = -np.inf, 0.5 * shadows.spacing
+        while r < _shadow._MAX_SEARCH * shadows.spacing:
+            open_ = needed[k] & np.isinf(out[k]) & (cap[k] > inner)
+            if not open_.any():
+                break
+            ring = np.flatnonzero(d <= r)
+            _, mid, half, reach = shadows._intervals(points, np.full(len(ring), k), ring)
+            spans = []
+            for a, h in zip(mid[reach < r], half[reach < r], strict=True):
+                lo = (a - h) % (2 * np.pi)
+                hi = lo + 2 * h
+                spans += [(lo, min(hi, 2 * np.pi))] + ([(0.0, hi - 2 * np.pi)] if hi > 2 * np.pi else [])
+            runs = []
+            for lo, hi in sorted(spans):
+                if runs and lo <= runs[-1][1]:
+                    runs[-1][1] = max(runs[-1][1], hi)
+                else:
+                    runs.append([lo, hi])
+            for b in np.flatnonzero(open_):
+                if any(lo + slack <= b * width and (b + 1) * width <= hi - slack for lo, hi in runs):
+                    out[k, b] = np.float32(r * (1 + 1e-6))
+            inner, r = r, r * _shadow._GROWTH
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    scenes(min_zones=3, max_zones=8),
+    st.lists(st.tuples(st.floats(-90, 90), st.floats(-90, 90)), min_size=1, max_size=5),
+    st.integers(0, 2**32 - 1),
+)
+def test_incremental_radii_match_the_plain_search(scene, points, seed):
+    """The rounds of :meth:`Shadows.radii` (annulus look-ups, intervals kept only while they meet an open
+    bin, covers by a difference table) give every needed bin the radius of the plain search, for random
+    needed bins and caps."""
+    _, _, polys = scene
+    rings, nodes = _tables(polys)
+    shadows = Shadows(rings)
+    if not shadows.usable:
+        return
+    pts = np.concatenate((np.array(points, float), nodes.nodes)) - rings.origin
+    rng = np.random.default_rng(seed)
+    needed = rng.uniform(size=(len(pts), BINS)) < rng.uniform(0.05, 1.0)
+    cap = rng.choice([np.inf, 20.0, 60.0], size=(len(pts), BINS))
+    got = shadows.radii(pts, needed, cap)
+    want = _reference_radii(shadows, pts, needed, cap)
+    event("some bin shadowed" if np.isfinite(want[needed]).any() else "no bin shadowed")
+    assert np.array_equal(got[needed], want[needed].astype(np.float32))
+    assert np.isinf(got[~needed]).all()
