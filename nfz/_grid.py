@@ -83,6 +83,65 @@ class BoxGrid:
         per_cell = len(self.items) / (self.shape[0] * self.shape[1])
         return np.prod(i1 - i0 + 1, axis=1) * per_cell
 
+    def along(
+        self, a: NDArray[np.float64], b: NDArray[np.float64], pad: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(query, item)`` pairs for segments ``a[k] b[k]`` ((m, 2) each) grown by ``pad[k]`` in every
+        direction: a superset of the items whose boxes meet a grown segment, found in the cells it
+        passes through (not every cell of its box), so a long diagonal segment meets only the items
+        near it.  A pair may repeat (once per cell it shares).
+
+        Returns
+        -------
+        query, item : (p,) int ndarray
+
+        Time complexity: O(m + c + k) for the c cells the grown segments pass through and the k
+        (cell, item) incidences there.
+        """
+        m = len(a)
+        if not (m and self.n_items):
+            return np.empty(0, np.intp), np.empty(0, np.intp)
+        nx, ny = self.shape
+        # In cell units; the extra millionth of a cell covers the rounding of everything below.
+        u, w = (a - self.origin) / self.cell, (b - self.origin) / self.cell
+        grow = pad / self.cell + 1e-6
+        x0, x1 = np.minimum(u[:, 0], w[:, 0]) - grow, np.maximum(u[:, 0], w[:, 0]) + grow
+        with np.errstate(invalid="ignore"):
+            miss = (x1 < 0) | (x0 >= nx) | ~np.isfinite(x0 + x1)
+        c0 = np.clip(np.floor(np.where(miss, 0, x0)), 0, nx - 1).astype(np.intp)
+        c1 = np.clip(np.floor(np.where(miss, 0, x1)), 0, nx - 1).astype(np.intp)
+        q, off = _runs(np.where(miss, 0, c1 - c0 + 1))
+        col = c0[q] + off
+        # The part of each segment within the column widened by the growth: its y extent, grown.
+        ux, uy, d = u[q, 0], u[q, 1], (w - u)[q]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ta = np.clip((col - grow[q] - ux) / d[:, 0], 0.0, 1.0)
+            tb = np.clip((col + 1 + grow[q] - ux) / d[:, 0], 0.0, 1.0)
+        flat_x = d[:, 0] == 0
+        ta, tb = np.where(flat_x, 0.0, ta), np.where(flat_x, 1.0, tb)
+        ya, yb = uy + ta * d[:, 1], uy + tb * d[:, 1]
+        y0, y1 = np.minimum(ya, yb) - grow[q], np.maximum(ya, yb) + grow[q]
+        inside = (y1 >= 0) & (y0 < ny)
+        q, col, y0, y1 = q[inside], col[inside], y0[inside], y1[inside]
+        r0 = np.clip(np.floor(y0), 0, ny - 1).astype(np.intp)
+        r1 = np.clip(np.floor(y1), 0, ny - 1).astype(np.intp)
+        run, k = _runs(r1 - r0 + 1)
+        flat = col[run] * ny + r0[run] + k
+        n_in = self.start[flat + 1] - self.start[flat]
+        run2, k2 = _runs(n_in)
+        return q[run][run2], self.items[self.start[flat][run2] + k2]
+
+    def along_incidences(
+        self, a: NDArray[np.float64], b: NDArray[np.float64], pad: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
+        """(m,) float: about how many (cell, item) incidences :meth:`along` meets for each segment (the
+        cells it passes through times the mean items per cell): its cost."""
+        if not self.n_items:
+            return np.zeros(len(a))
+        per_cell = len(self.items) / (self.shape[0] * self.shape[1])
+        span = np.abs(b - a).sum(axis=1) + 4 * pad
+        return (np.minimum(span / self.cell, self.shape[0] + self.shape[1]) + 3) * 3 * per_cell
+
     def pairs(
         self, lo: NDArray[np.float64], hi: NDArray[np.float64]
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:

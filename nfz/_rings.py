@@ -263,7 +263,24 @@ class Rings:
             k, r = self._near_pairs(good_s[sl][kk], rr, seg, blocked)
             out_k.append(k)
             out_r.append(r)
-        k, r = self._near_dense(good[~short], seg, blocked)
+        # Long segments: the rings of the cells along them (each pair once), unless that costs more
+        # than the dense matrices.
+        long, pad_l = good[~short], pad[~short, 0]
+        cost = grid.along_incidences(sp[long], sq[long], pad_l)
+        line = cost * _GRID_COST < nr
+        long_l, pad_l, cost = long[line], pad_l[line], cost[line]
+        edges = np.searchsorted(
+            np.cumsum(cost), np.arange(1, int(cost.sum() // (4 * _CHUNK)) + 1) * 4 * _CHUNK
+        )
+        for part in np.split(np.arange(len(long_l)), edges):
+            if not part.size:
+                continue
+            kk, rr = grid.along(sp[long_l[part]], sq[long_l[part]], pad_l[part])
+            k, r = self._near_pairs(long_l[part][kk], rr, seg, blocked)
+            key = np.unique(k.astype(np.int64) * nr + r)
+            out_k.append((key // nr).astype(np.intp))
+            out_r.append((key % nr).astype(np.intp))
+        k, r = self._near_dense(long[~line], seg, blocked)
         out_k.append(k)
         out_r.append(r)
         k, r = np.concatenate(out_k), np.concatenate(out_r)

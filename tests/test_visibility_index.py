@@ -332,3 +332,87 @@ def test_incremental_radii_match_the_plain_search(scene, points, seed):
     event("some bin shadowed" if np.isfinite(want[needed]).any() else "no bin shadowed")
     assert np.array_equal(got[needed], want[needed].astype(np.float32))
     assert np.isinf(got[~needed]).all()
+
+
+#: Many tiny boxes: grid cells much smaller than the growth of the segments.
+TINY_BOXES = st.integers(50, 200).flatmap(
+    lambda n: st.tuples(
+        arrays(np.float64, (n, 2), elements=st.floats(-100, 100)),
+        arrays(np.float64, (n, 2), elements=st.floats(0, 0.5)),
+    )
+)
+
+
+@settings(max_examples=80)
+@given(
+    st.one_of(BOXES, TINY_BOXES),
+    arrays(np.float64, (6, 4), elements=st.floats(-150, 150)),
+    st.sampled_from([0.0, 1e-9, 2.5, 12.0, 30.0]),
+    st.sampled_from([None, 0.0, 1e-3, -0.7]),
+)
+def test_grid_cells_along_a_segment_find_every_box_it_meets(items, ends, pad, steep):
+    """Every item whose closed box meets a segment grown by ``pad`` (a box around each of its points)
+    is found among the cells along it (brute force: the box grown by ``pad`` against the segment)."""
+    lo, size = items
+    grid = BoxGrid(lo, lo + size)
+    a, b = ends[:, :2], ends[:, 2:].copy()
+    if steep is not None:  # vertical or nearly vertical segments
+        b[:3, 0] = a[:3, 0] + steep
+    k, r = grid.along(a, b, np.full(len(a), pad))
+    found = set(zip(k.tolist(), r.tolist(), strict=True))
+    for s in range(len(a)):
+        seg = LineString([a[s], b[s]]) if np.any(a[s] != b[s]) else shapely.Point(a[s])
+        for t in range(len(lo)):
+            box = shapely.box(*(lo[t] - pad), *(lo[t] + size[t] + pad))
+            if box.intersects(seg):
+                assert (s, t) in found, (s, t)
+
+
+@settings(max_examples=30, deadline=None)
+@given(scenes(max_zones=6), st.sampled_from([1.0, 1e5, 2.0**-400]))
+def test_line_and_dense_ring_filters_agree_and_are_sound(scene, scale):
+    """Forcing every segment through the cells along it gives a ring filter that is still sound (GEOS),
+    blocks the same segments as the dense matrices and keeps no pair twice."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    table, nodes = _tables(polys)
+    n = len(nodes.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = np.concatenate((nodes.nodes[i], np.broadcast_to(start * scale, (n, 2))))
+    q = np.concatenate((nodes.nodes[j], nodes.nodes))
+    p_own = np.concatenate((nodes.owner[i], np.full(n, -1)))
+    q_own = np.concatenate((nodes.owner[j], nodes.owner))
+    dense_blocked, dense = _near(table, p, q, p_own, q_own)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(BoxGrid, "incidences", lambda self, lo, hi: np.full(len(lo), np.inf))
+        mp.setattr(BoxGrid, "along_incidences", lambda self, a, b, pad: np.zeros(len(a)))
+        line_blocked = np.zeros(len(p), bool)
+        k, r = table.near_rings(p, q, p_own, q_own, line_blocked)
+    line = set(zip(k.tolist(), r.tolist(), strict=True))
+    assert len(line) == len(k)
+    assert np.array_equal(line_blocked, dense_blocked)
+    assert line <= dense
+    assert_ring_filter_sound(table, p, q, p_own, q_own, line_blocked, line)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "pad"),
+    [
+        ((50.3, 0.0), (50.301, 99.0), 3.0),  # nearly vertical, up
+        ((50.3, 99.0), (50.299, 0.0), 3.0),  # nearly vertical, down
+        ((0.0, 40.2), (99.0, 40.2005), 2.5),  # nearly horizontal
+        ((50.3, 10.0), (50.3, 90.0), 3.0),  # vertical
+        ((3.0, 97.0), (96.0, 1.0), 1.5),  # diagonal
+    ],
+)
+def test_grid_cells_along_steep_segments_find_every_box_within_the_growth(a, b, pad):
+    """On a lattice of point boxes with cells smaller than the growth, every box within the grown
+    segment is found (brute force)."""
+    xs, ys = np.meshgrid(np.arange(0, 100, 2.0), np.arange(0, 100, 2.0))
+    lo = np.column_stack((xs.ravel(), ys.ravel()))
+    grid = BoxGrid(lo, lo)
+    assert grid.cell < pad
+    _, r = grid.along(np.array([a]), np.array([b]), np.array([pad]))
+    seg = LineString([a, b])
+    want = {t for t in range(len(lo)) if shapely.box(*(lo[t] - pad), *(lo[t] + pad)).intersects(seg)}
+    assert want <= set(r.tolist())
