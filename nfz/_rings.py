@@ -34,6 +34,9 @@ _SLACK = 1e-9
 #: that many times the (cell, ring) incidences its box meets is below the number of rings (a measured
 #: cost ratio of the pair filters to the dense matrix ones).
 _GRID_COST = 16
+#: Edges per ring chunk: the exact test of a segment near a ring looks only at the chunks of the ring
+#: whose own bounding circles it meets (a long segment passing a large ring meets few of them).
+_CHUNK_EDGES = 8
 #: The float filters are used only for coordinates (relative to the map's centre) and segment lengths
 #: within these magnitudes, where nothing they compute can under- or overflow.
 _FILTER_LO, _FILTER_HI = 1e-100, 1e100
@@ -181,12 +184,67 @@ class Rings:
             # within it certainly meets the interior.
             self.ring_inner = np.where(inside, (1 - _SLACK) * dist, 0.0)
             self.ring_centre = centre
+            self._chunks(sv)
         nb = nze
         self.bnd_tree = (
             shapely.STRtree(shapely.linestrings(np.stack((v[nb:], v[nxt[nb:]]), axis=1))) if brings else None
         )
 
         self.ring_tree = shapely.STRtree([shapely.Polygon(r) for r in rings]) if self.n_rings else None
+
+    def _chunks(self, sv: NDArray[np.float64]) -> None:
+        """Each zone ring's edges cut into runs of at most ``_CHUNK_EDGES`` consecutive ones: per chunk
+        its ring, first edge (the index of its start vertex), edge count and the bounding circle of its
+        vertices (the last edge's end included), relative to the map's centre like :attr:`ring_centre`."""
+        lens, off = self.ring_len, self.ring_off
+        count = (lens + _CHUNK_EDGES - 1) // _CHUNK_EDGES
+        ring, k = _expand(np.zeros(len(lens), np.intp), count)
+        first = off[ring] + k * _CHUNK_EDGES
+        n_edges = np.minimum(_CHUNK_EDGES, off[ring] + lens[ring] - first)
+        self.chunk_ring, self.chunk_off, self.chunk_len = ring, first, n_edges
+        chunk, vert = self._chunk_vertices(np.arange(len(ring)))
+        centre = (
+            np.add.reduceat(sv[vert], np.cumsum(n_edges + 1) - n_edges - 1, axis=0) / (n_edges + 1)[:, None]
+        )
+        self.chunk_centre = centre
+        self.chunk_radius = np.maximum.reduceat(
+            np.hypot(*(sv[vert] - centre[chunk]).T), np.cumsum(n_edges + 1) - n_edges - 1
+        )
+
+    def _chunk_vertices(self, chunks: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """For chunks ``chunks``: each of their vertices (edge starts in order, then the last edge's end)
+        as ``(position in chunks, vertex index)``."""
+        n_edges = self.chunk_len[chunks]
+        run, vert = _expand(self.chunk_off[chunks], n_edges + 1)
+        ends = np.cumsum(n_edges + 1) - 1
+        vert[ends] = self.vnext[vert[ends] - 1]
+        return run, vert
+
+    def near_chunks(
+        self, p: NDArray[np.float64], q: NDArray[np.float64], k: NDArray[np.intp], r: NDArray[np.intp]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(segment, chunk)`` pairs: the chunks of the near rings ``(k, r)`` (from :meth:`near_rings`)
+        whose bounding circles the segments ``p[k] q[k]`` may meet, by the float filter of
+        :meth:`near_rings` with its slack (every chunk of a segment the filter cannot judge).  Every
+        edge of ring ``r`` that meets the closed segment is in one of them."""
+        o = self.origin
+        first = np.searchsorted(self.chunk_ring, r)
+        count = np.searchsorted(self.chunk_ring, r, side="right") - first
+        pair, c = _expand(first, count)
+        g = k[pair]
+        sp, sq = p[g] - o, q[g] - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
+        ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
+        slack = _SLACK * dl * (self.extent + mag)
+        rel = self.chunk_centre[c] - sp
+        cross = np.abs(d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0])
+        dot = d[:, 0] * rel[:, 0] + d[:, 1] * rel[:, 1]
+        reach = dl * self.chunk_radius[c] + slack
+        far = ok & ((cross > reach) | (dot < -reach) | (dot > dl2 + reach))
+        return g[~far], c[~far]
 
     def locate(
         self,
@@ -379,16 +437,17 @@ class Rings:
         parts = []  # (segment, edge start vertex, orientation of edge start, of edge end)
         near_k = near_r = np.empty(0, np.intp)
         if self.n_rings:
-            k, r = near_k, near_r = self.near_rings(p, q, p_own, q_own, blocked)
-            # Orientation of every vertex of each near ring once; an edge takes those of its two ends.
-            pair, vert = _expand(self.ring_off[r], self.ring_len[r])
+            near_k, near_r = self.near_rings(p, q, p_own, q_own, blocked)
+            k, c = self.near_chunks(p, q, near_k, near_r)
+            # Orientation of every vertex of each near chunk once; an edge takes those of its two ends.
+            pair, vert = self._chunk_vertices(c)
             seg = k[pair]
-            px, py, qx, qy = (c[seg] for c in cols)
+            px, py, qx, qy = (col[seg] for col in cols)
             o_v = _orient(px, py, qx, qy, vx_all[vert], vy_all[vert])
-            nxt = np.arange(1, len(vert) + 1)
-            ends = np.cumsum(self.ring_len[r]) - 1
-            nxt[ends] = ends - self.ring_len[r] + 1
-            parts.append((seg, vert, o_v, o_v[nxt]))
+            edge = np.ones(len(vert), bool)
+            edge[np.cumsum(self.chunk_len[c] + 1) - 1] = False
+            at = np.flatnonzero(edge)
+            parts.append((seg[at], vert[at], o_v[at], o_v[at + 1]))
         if self.bnd_tree is not None:
             alive = np.flatnonzero(~blocked)
             lines = shapely.linestrings(np.stack((p[alive], q[alive]), axis=1))

@@ -58,6 +58,9 @@ _POLYGON_REACH = 4.0
 #: Shadow radii are searched up to this many times the median spacing of the zone centres; a bin still
 #: open there stays open (its pairs are then left to the exact test).
 _MAX_SEARCH = 8.0
+#: Ratio of the largest to the smallest reach of the points that share one box query of the candidate
+#: enumeration (smaller: more queries, less waste).
+_GROUP = 2**0.5
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
 #: than the distance its cover needs).
 _GROWTH = 1.5
@@ -482,8 +485,8 @@ class Pruned:
             frame = np.column_stack((p @ e, (p @ f) * scale))
             tree = cKDTree(frame[tgt])
             reach_q = reach_w[q, w].astype(np.float64) * (1 + 1e-6) + pad
-            # Queries grouped by radius (within a factor 2), each group one sparse distance matrix.
-            group = np.floor(np.log2(np.maximum(reach_q, 1e-300))).astype(np.int64)
+            # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix.
+            group = np.floor(np.log2(np.maximum(reach_q, 1e-300)) / np.log2(_GROUP)).astype(np.int64)
             found_a, found_b = [], []
             for g in np.unique(group):
                 sel = np.flatnonzero(group == g)

@@ -416,3 +416,58 @@ def test_grid_cells_along_steep_segments_find_every_box_within_the_growth(a, b, 
     seg = LineString([a, b])
     want = {t for t in range(len(lo)) if shapely.box(*(lo[t] - pad), *(lo[t] + pad)).intersects(seg)}
     assert want <= set(r.tolist())
+
+
+# ---------------------------------------------------------------------------------------------------
+# Ring chunks: the exact test looks only at the chunks of a ring near a segment
+
+
+@settings(max_examples=30, deadline=None)
+@given(scenes(max_zones=5), st.sampled_from([1.0, 1e5, 2.0**-400]), st.sampled_from([1, 3, 8]))
+def test_near_chunks_hold_every_edge_a_segment_meets(scene, scale, size):
+    """For every near ring of a segment, each of the ring's edges that meets the closed segment (GEOS)
+    lies in a chunk :meth:`Rings.near_chunks` keeps, whatever the chunk size."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_rings, "_CHUNK_EDGES", size)
+        table, nodes = _tables(polys)
+    assert np.all(table.chunk_len <= size) and table.chunk_len.sum() == table.n_zone_edges
+    n = len(nodes.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = np.concatenate((nodes.nodes[i], np.broadcast_to(start * scale, (n, 2))))
+    q = np.concatenate((nodes.nodes[j], nodes.nodes))
+    own = np.full(len(p), -1)
+    k, r = table.near_rings(p, q, own, own, np.zeros(len(p), bool))
+    kc, c = table.near_chunks(p, q, k, r)
+    kept = set(zip(kc.tolist(), c.tolist(), strict=True))
+    v, nxt = table.verts, table.vnext
+    for s, ring in zip(k.tolist(), r.tolist(), strict=True):
+        seg = LineString([p[s], q[s]])
+        for chunk in np.flatnonzero(table.chunk_ring == ring):
+            for e in range(table.chunk_off[chunk], table.chunk_off[chunk] + table.chunk_len[chunk]):
+                if LineString([v[e], v[nxt[e]]]).intersects(seg):
+                    assert (s, chunk) in kept, (s, ring, e)
+
+
+@settings(max_examples=25, deadline=None)
+@given(scenes(max_zones=5), st.sampled_from([1.0, 2.0**-400]))
+def test_visibility_does_not_depend_on_the_chunk_size(scene, scale):
+    """Rings.visible gives the same answers with chunks of 1, 3 and 8 edges and with whole rings, for
+    node pairs (simple ends) and for segments from a point on no node (touching contacts)."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    answers = []
+    for size in (1, 3, 8, 10**6):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(_rings, "_CHUNK_EDGES", size)
+            table, nodes = _tables(polys)
+        n = len(nodes.nodes)
+        i, j = np.triu_indices(n, 1)
+        p = np.concatenate((nodes.nodes[i], np.broadcast_to(start * scale, (n, 2)), nodes.nodes[i]))
+        q = np.concatenate((nodes.nodes[j], nodes.nodes, nodes.nodes[j]))
+        p_own = np.concatenate((nodes.owner[i], np.full(n, -2), np.full(len(i), -1)))
+        q_own = np.concatenate((nodes.owner[j], nodes.owner, np.full(len(i), -1)))
+        answers.append(table.visible(p, q, p_own, q_own))
+    for got in answers[1:]:
+        assert np.array_equal(got, answers[0])
