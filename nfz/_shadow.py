@@ -497,9 +497,16 @@ class Pruned:
                 found_b.append(pairs["j"])
             a, b = np.concatenate(found_a), np.concatenate(found_b)
             # Each candidate pair is found from both its ends (each end's wedge towards the other holds
-            # it, within its reach): keep it from its lower end only.
+            # it, within its reach): keep it from its lower end only, and only when it lies in the
+            # query's sector (the wedge widened far beyond rounding, up to its reach), which the box
+            # holds with about as much again around it.  A pair closer than ``_NEAR`` is kept below.
             i, j = q[a], tgt[b]
-            low = i < j
+            dx = frame[j, 0] - frame[i, 0]
+            dy = (frame[j, 1] - frame[i, 1]) / scale
+            inside = (
+                (dx > -pad) & (np.abs(dy) <= dx * t + pad) & (dx * dx + dy * dy <= (reach_q[a] + pad) ** 2)
+            )
+            low = (i < j) & inside
             i, j = i[low], j[low]
             keep = _check_pairs(
                 i, j, p[i], p[j], self.radii, self.radii, self.extent, needed_i=needed, needed_j=needed
