@@ -313,7 +313,9 @@ class Rings:
         pad = (2 * _SLACK * (self.extent + mag[good]))[:, None]
         lo = np.minimum(sp[good], sq[good]) - pad
         hi = np.maximum(sp[good], sq[good]) + pad
-        short = grid.incidences(lo, hi) * _GRID_COST < nr
+        box_cost = grid.incidences(lo, hi)
+        line_cost = grid.along_incidences(sp[good], sq[good], pad[:, 0])
+        short = (box_cost * _GRID_COST < nr) & (box_cost <= line_cost)
         lo_s, hi_s, good_s = lo[short], hi[short], good[short]
         for s in range(0, len(good_s), _CHUNK):
             sl = slice(s, s + _CHUNK)
@@ -321,10 +323,9 @@ class Rings:
             k, r = self._near_pairs(good_s[sl][kk], rr, seg, blocked)
             out_k.append(k)
             out_r.append(r)
-        # Long segments: the rings of the cells along them (each pair once), unless that costs more
+        # Longer segments: the rings of the cells along them (each pair once), unless that costs more
         # than the dense matrices.
-        long, pad_l = good[~short], pad[~short, 0]
-        cost = grid.along_incidences(sp[long], sq[long], pad_l)
+        long, pad_l, cost = good[~short], pad[~short, 0], line_cost[~short]
         line = cost * _GRID_COST < nr
         long_l, pad_l, cost = long[line], pad_l[line], cost[line]
         edges = np.searchsorted(

@@ -337,13 +337,15 @@ class Shadows:
         b1 = np.floor((reach[e] - _ANGLE_SLACK) / _W).astype(np.intp) - 1
         ok = b1 >= b0
         rs, b0, b1 = row[s][ok], b0[ok], b1[ok]
-        # Covered bins by a difference table: +1 where a run starts, -1 past its end.
+        # Covered bins by a difference table over the rows with a run: +1 where a run starts, -1 past
+        # its end.
+        rows, rs = np.unique(rs, return_inverse=True)
         width = BINS + 1
-        size = len(todo) * width
+        size = len(rows) * width
         diff = np.bincount(rs * width + b0, minlength=size) - np.bincount(rs * width + b1 + 1, minlength=size)
-        covered = np.cumsum(diff.reshape(len(todo), width)[:, :BINS], axis=1) > 0
-        t, b = np.nonzero(covered & open_)
-        out[todo[t], b] = np.float32(r * (1 + 1e-6))
+        covered = np.cumsum(diff.reshape(len(rows), width)[:, :BINS], axis=1) > 0
+        t, b = np.nonzero(covered & open_[rows])
+        out[todo[rows[t]], b] = np.float32(r * (1 + 1e-6))
 
 
 def exit_radii(
