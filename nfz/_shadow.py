@@ -57,10 +57,12 @@ _OCCLUDER = 12
 _POLYGON_REACH = 4.0
 #: Shadow radii are searched up to this many times the median spacing of the zone centres; a bin still
 #: open there stays open (its pairs are then left to the exact test).
-_MAX_SEARCH = 8.0
+_MAX_SEARCH = 16.0
 #: Ratio of the largest to the smallest reach of the points that share one box query of the candidate
 #: enumeration (smaller: more queries, less waste).
 _GROUP = 2**0.5
+#: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
+_RADII_BLOCK = 2048
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
 #: than the distance its cover needs).
 _GROWTH = 1.5
@@ -270,6 +272,21 @@ class Shadows:
         out = np.full((m, BINS), np.inf, np.float32)
         if not (self.usable and m):
             return out
+        # In blocks of points (each point's radii are its own), which bounds the tables of a round.
+        for s in range(0, m, _RADII_BLOCK):
+            b = slice(s, s + _RADII_BLOCK)
+            self._radii_block(points[b], needed[b], cap[b], out[b])
+        return out
+
+    def _radii_block(
+        self,
+        points: NDArray[np.float64],
+        needed: NDArray[np.bool_],
+        cap: NDArray[np.float64],
+        out: NDArray[np.float32],
+    ) -> None:
+        """:meth:`radii` of a block of points, written into ``out`` (its rows, all infinite)."""
+        m = len(points)
         todo = np.arange(m)
         # Intervals carried from round to round: point (index into ``points``), start, end, reach.
         keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
@@ -308,7 +325,6 @@ class Shadows:
             self._cover(out, todo, open_, row[act], lo[act], hi[act], r)
             keep = (pt, lo, hi, reach)
             inner, r = r, r * _GROWTH
-        return out
 
     @staticmethod
     def _cover(

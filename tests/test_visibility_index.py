@@ -328,6 +328,9 @@ def test_incremental_radii_match_the_plain_search(scene, points, seed):
     needed = rng.uniform(size=(len(pts), BINS)) < rng.uniform(0.05, 1.0)
     cap = rng.choice([np.inf, 20.0, 60.0], size=(len(pts), BINS))
     got = shadows.radii(pts, needed, cap)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_shadow, "_RADII_BLOCK", 3)
+        assert np.array_equal(shadows.radii(pts, needed, cap), got)
     want = _reference_radii(shadows, pts, needed, cap)
     event("some bin shadowed" if np.isfinite(want[needed]).any() else "no bin shadowed")
     assert np.array_equal(got[needed], want[needed].astype(np.float32))
