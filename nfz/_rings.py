@@ -143,7 +143,8 @@ class Rings:
         Number of zone rings (the boundary's rings follow them).
     zone_rings : list of (m, 2) ndarray
     scalar_checks : int
-        How many segments :meth:`visible` had to decide with the exact scalar test so far.
+        How many segments :meth:`visible` had to decide with the exact scalar test so far (only
+        against the boundary: touching contacts with zones are decided vectorised).
     """
 
     def __init__(self, zones: Sequence[Zone], boundary: Zone | None) -> None:

@@ -98,7 +98,10 @@ class VisibilityGraph:
     crossing of an edge (strict orientations, exact) blocks a segment; a segment leaving a node is
     checked against that node's own wedge by the tangency test; the rare degenerate contacts (a vertex
     strictly inside the segment, a segment along an edge, an endpoint on another zone's boundary) are
-    decided by the exact scalar :func:`nfz.predicates.segment_sides`.  Zones are open sets: routes may
+    decided exactly and all at once by the zones' wedges at the contact points (as the scalar
+    :func:`nfz.predicates.segment_sides` does one segment at a time; the boundary's by it).  A segment is
+    compared with the vertices of only those chunks of 8 edges of a near ring whose own bounding
+    circles it meets.  Zones are open sets: routes may
     run along edges and through a vertex shared by two zones.  No tolerance decides anything, so the
     result does not depend on the coordinate scale.
 
@@ -106,7 +109,8 @@ class VisibilityGraph:
     *shadow radii* (:mod:`nfz._shadow`: per angular bin, the distance beyond which inner disks and
     star-shaped zones certainly block every segment) bound which pairs can see each other, and only
     those pairs are enumerated (per direction wedge, by k-d trees) and tested as above; the edges are the
-    same as when every pair is tested.  Segments then meet only the rings a uniform grid finds near them.
+    same as when every pair is tested.  Segments then meet only the rings a uniform grid finds near them
+    (in the cells of their boxes, or for long segments the cells they pass through).
 
     All-pairs distances are not precomputed by default: at 1,166 nodes they cost about 0.3 s (more than
     the rest of the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
