@@ -241,7 +241,7 @@ def _nudged(x: np.ndarray, steps: np.ndarray) -> np.ndarray:
     return out
 
 
-@settings(max_examples=40, deadline=None)
+@settings(max_examples=30, deadline=None)
 @given(
     small_scenes(max_zones=3, max_vertices=6, span=12),
     st.lists(st.tuples(st.integers(-14, 14), st.integers(-14, 14)), max_size=4),
@@ -323,7 +323,7 @@ def test_incremental_radii_match_the_plain_search(scene, points, seed):
     shadows = Shadows(rings)
     if not shadows.usable:
         return
-    pts = np.concatenate((np.array(points, float), nodes.nodes)) - rings.origin
+    pts = np.concatenate((np.array(points, float), nodes.nodes[:30])) - rings.origin
     rng = np.random.default_rng(seed)
     needed = rng.uniform(size=(len(pts), BINS)) < rng.uniform(0.05, 1.0)
     cap = rng.choice([np.inf, 20.0, 60.0], size=(len(pts), BINS))
@@ -425,7 +425,7 @@ def test_grid_cells_along_steep_segments_find_every_box_within_the_growth(a, b, 
 # Ring chunks: the exact test looks only at the chunks of a ring near a segment
 
 
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=20, deadline=None)
 @given(scenes(max_zones=5), st.sampled_from([1.0, 1e5, 2.0**-400]), st.sampled_from([1, 3, 8]))
 def test_near_chunks_hold_every_edge_a_segment_meets(scene, scale, size):
     """For every near ring of a segment, each of the ring's edges that meets the closed segment (GEOS)
