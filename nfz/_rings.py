@@ -34,6 +34,9 @@ _SLACK = 1e-9
 #: that many times the (cell, ring) incidences its box meets is below the number of rings (a measured
 #: cost ratio of the pair filters to the dense matrix ones).
 _GRID_COST = 16
+#: Edges per ring chunk: the exact test of a segment near a ring looks only at the chunks of the ring
+#: whose own bounding circles it meets (a long segment passing a large ring meets few of them).
+_CHUNK_EDGES = 8
 #: The float filters are used only for coordinates (relative to the map's centre) and segment lengths
 #: within these magnitudes, where nothing they compute can under- or overflow.
 _FILTER_LO, _FILTER_HI = 1e-100, 1e100
@@ -80,6 +83,32 @@ def _expand(starts: NDArray[np.intp], counts: NDArray[np.intp]) -> tuple[NDArray
     return run, np.arange(int(counts.sum())) - first[run] + starts[run]
 
 
+def _wedge_enters(
+    c: NDArray[np.float64],
+    w0: NDArray[np.float64],
+    w1: NDArray[np.float64],
+    t: NDArray[np.float64],
+    turn: NDArray,
+) -> NDArray[np.bool_]:
+    """Whether the ray ``c[k] -> t[k]`` leaves vertex ``c[k]`` of a counter-clockwise ring (neighbours
+    ``w0[k] -> c[k] -> w1[k]``, exact turn ``turn[k]``) into the ring's open interior (not along an
+    incident edge): the vectorised wedge test of :func:`nfz.predicates.segment_sides`, exact.
+
+    Along an incident edge the ray and the edge are collinear, and they point the same way exactly
+    when their coordinate differences have the same signs (float subtraction keeps the sign).
+    """
+    o_in = _orient(w0[:, 0], w0[:, 1], c[:, 0], c[:, 1], t[:, 0], t[:, 1])
+    o_out = _orient(c[:, 0], c[:, 1], w1[:, 0], w1[:, 1], t[:, 0], t[:, 1])
+    d = np.sign(t - c)
+    forward = np.einsum("ij,ij->i", d, np.sign(w1 - c)) > 0
+    backward = np.einsum("ij,ij->i", d, np.sign(w0 - c)) > 0
+    along = ((o_out == 0) & forward) | ((o_in == 0) & backward)
+    inside = np.where(
+        turn > 0, (o_in > 0) & (o_out > 0), np.where(turn < 0, (o_in > 0) | (o_out > 0), o_out > 0)
+    )
+    return inside & ~along
+
+
 @dataclass(frozen=True)
 class _Segments:
     """Segments relative to the map's centre, as :meth:`Rings.near_rings` filters them: start ``sp``,
@@ -114,7 +143,8 @@ class Rings:
         Number of zone rings (the boundary's rings follow them).
     zone_rings : list of (m, 2) ndarray
     scalar_checks : int
-        How many segments :meth:`visible` had to decide with the exact scalar test so far.
+        How many segments :meth:`visible` had to decide with the exact scalar test so far (only
+        against the boundary: touching contacts with zones are decided vectorised).
     """
 
     def __init__(self, zones: Sequence[Zone], boundary: Zone | None) -> None:
@@ -155,12 +185,67 @@ class Rings:
             # within it certainly meets the interior.
             self.ring_inner = np.where(inside, (1 - _SLACK) * dist, 0.0)
             self.ring_centre = centre
+            self._chunks(sv)
         nb = nze
         self.bnd_tree = (
             shapely.STRtree(shapely.linestrings(np.stack((v[nb:], v[nxt[nb:]]), axis=1))) if brings else None
         )
 
         self.ring_tree = shapely.STRtree([shapely.Polygon(r) for r in rings]) if self.n_rings else None
+
+    def _chunks(self, sv: NDArray[np.float64]) -> None:
+        """Each zone ring's edges cut into runs of at most ``_CHUNK_EDGES`` consecutive ones: per chunk
+        its ring, first edge (the index of its start vertex), edge count and the bounding circle of its
+        vertices (the last edge's end included), relative to the map's centre like :attr:`ring_centre`."""
+        lens, off = self.ring_len, self.ring_off
+        count = (lens + _CHUNK_EDGES - 1) // _CHUNK_EDGES
+        ring, k = _expand(np.zeros(len(lens), np.intp), count)
+        first = off[ring] + k * _CHUNK_EDGES
+        n_edges = np.minimum(_CHUNK_EDGES, off[ring] + lens[ring] - first)
+        self.chunk_ring, self.chunk_off, self.chunk_len = ring, first, n_edges
+        chunk, vert = self._chunk_vertices(np.arange(len(ring)))
+        centre = (
+            np.add.reduceat(sv[vert], np.cumsum(n_edges + 1) - n_edges - 1, axis=0) / (n_edges + 1)[:, None]
+        )
+        self.chunk_centre = centre
+        self.chunk_radius = np.maximum.reduceat(
+            np.hypot(*(sv[vert] - centre[chunk]).T), np.cumsum(n_edges + 1) - n_edges - 1
+        )
+
+    def _chunk_vertices(self, chunks: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """For chunks ``chunks``: each of their vertices (edge starts in order, then the last edge's end)
+        as ``(position in chunks, vertex index)``."""
+        n_edges = self.chunk_len[chunks]
+        run, vert = _expand(self.chunk_off[chunks], n_edges + 1)
+        ends = np.cumsum(n_edges + 1) - 1
+        vert[ends] = self.vnext[vert[ends] - 1]
+        return run, vert
+
+    def near_chunks(
+        self, p: NDArray[np.float64], q: NDArray[np.float64], k: NDArray[np.intp], r: NDArray[np.intp]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(segment, chunk)`` pairs: the chunks of the near rings ``(k, r)`` (from :meth:`near_rings`)
+        whose bounding circles the segments ``p[k] q[k]`` may meet, by the float filter of
+        :meth:`near_rings` with its slack (every chunk of a segment the filter cannot judge).  Every
+        edge of ring ``r`` that meets the closed segment is in one of them."""
+        o = self.origin
+        first = np.searchsorted(self.chunk_ring, r)
+        count = np.searchsorted(self.chunk_ring, r, side="right") - first
+        pair, c = _expand(first, count)
+        g = k[pair]
+        sp, sq = p[g] - o, q[g] - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
+        ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
+        slack = _SLACK * dl * (self.extent + mag)
+        rel = self.chunk_centre[c] - sp
+        cross = np.abs(d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0])
+        dot = d[:, 0] * rel[:, 0] + d[:, 1] * rel[:, 1]
+        reach = dl * self.chunk_radius[c] + slack
+        far = ok & ((cross > reach) | (dot < -reach) | (dot > dl2 + reach))
+        return g[~far], c[~far]
 
     def locate(
         self,
@@ -229,7 +314,9 @@ class Rings:
         pad = (2 * _SLACK * (self.extent + mag[good]))[:, None]
         lo = np.minimum(sp[good], sq[good]) - pad
         hi = np.maximum(sp[good], sq[good]) + pad
-        short = grid.incidences(lo, hi) * _GRID_COST < nr
+        box_cost = grid.incidences(lo, hi)
+        line_cost = grid.along_incidences(sp[good], sq[good], pad[:, 0])
+        short = (box_cost * _GRID_COST < nr) & (box_cost <= line_cost)
         lo_s, hi_s, good_s = lo[short], hi[short], good[short]
         for s in range(0, len(good_s), _CHUNK):
             sl = slice(s, s + _CHUNK)
@@ -237,7 +324,23 @@ class Rings:
             k, r = self._near_pairs(good_s[sl][kk], rr, seg, blocked)
             out_k.append(k)
             out_r.append(r)
-        k, r = self._near_dense(good[~short], seg, blocked)
+        # Longer segments: the rings of the cells along them (each pair once), unless that costs more
+        # than the dense matrices.
+        long, pad_l, cost = good[~short], pad[~short, 0], line_cost[~short]
+        line = cost * _GRID_COST < nr
+        long_l, pad_l, cost = long[line], pad_l[line], cost[line]
+        edges = np.searchsorted(
+            np.cumsum(cost), np.arange(1, int(cost.sum() // (4 * _CHUNK)) + 1) * 4 * _CHUNK
+        )
+        for part in np.split(np.arange(len(long_l)), edges):
+            if not part.size:
+                continue
+            kk, rr = grid.along(sp[long_l[part]], sq[long_l[part]], pad_l[part])
+            k, r = self._near_pairs(long_l[part][kk], rr, seg, blocked)
+            key = np.unique(k.astype(np.int64) * nr + r)
+            out_k.append((key // nr).astype(np.intp))
+            out_r.append((key % nr).astype(np.intp))
+        k, r = self._near_dense(long[~line], seg, blocked)
         out_k.append(k)
         out_r.append(r)
         k, r = np.concatenate(out_k), np.concatenate(out_r)
@@ -306,6 +409,14 @@ class Rings:
         return BoxGrid(self.ring_centre - reach, self.ring_centre + reach)
 
     @cached_property
+    def ring_boxes(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """((r, 2), (r, 2)) float64: each zone ring's exact bounding box, lower and upper corners."""
+        zv, off = self.verts[: self.n_zone_edges], self.ring_off
+        if not self.n_rings:
+            return np.empty((0, 2)), np.empty((0, 2))
+        return np.minimum.reduceat(zv, off, axis=0), np.maximum.reduceat(zv, off, axis=0)
+
+    @cached_property
     def vert_cols(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """Contiguous x and y coordinates of every ring vertex."""
         return np.ascontiguousarray(self.verts[:, 0]), np.ascontiguousarray(self.verts[:, 1])
@@ -328,16 +439,17 @@ class Rings:
         parts = []  # (segment, edge start vertex, orientation of edge start, of edge end)
         near_k = near_r = np.empty(0, np.intp)
         if self.n_rings:
-            k, r = near_k, near_r = self.near_rings(p, q, p_own, q_own, blocked)
-            # Orientation of every vertex of each near ring once; an edge takes those of its two ends.
-            pair, vert = _expand(self.ring_off[r], self.ring_len[r])
+            near_k, near_r = self.near_rings(p, q, p_own, q_own, blocked)
+            k, c = self.near_chunks(p, q, near_k, near_r)
+            # Orientation of every vertex of each near chunk once; an edge takes those of its two ends.
+            pair, vert = self._chunk_vertices(c)
             seg = k[pair]
-            px, py, qx, qy = (c[seg] for c in cols)
+            px, py, qx, qy = (col[seg] for col in cols)
             o_v = _orient(px, py, qx, qy, vx_all[vert], vy_all[vert])
-            nxt = np.arange(1, len(vert) + 1)
-            ends = np.cumsum(self.ring_len[r]) - 1
-            nxt[ends] = ends - self.ring_len[r] + 1
-            parts.append((seg, vert, o_v, o_v[nxt]))
+            edge = np.ones(len(vert), bool)
+            edge[np.cumsum(self.chunk_len[c] + 1) - 1] = False
+            at = np.flatnonzero(edge)
+            parts.append((seg[at], vert[at], o_v[at], o_v[at + 1]))
         if self.bnd_tree is not None:
             alive = np.flatnonzero(~blocked)
             lines = shapely.linestrings(np.stack((p[alive], q[alive]), axis=1))
@@ -382,21 +494,92 @@ class Rings:
             harmless = (at_p & p_simple[k]) | (at_q & q_simple[k]) | along
             degenerate[k[touch & ~harmless]] = True
         todo = np.flatnonzero(degenerate & ~blocked)
-        if todo.size:
-            # Only the zones of rings near the segment can hold part of it (the others' rings are
-            # certainly missed, or are its endpoint's own convex ring, left tangentially).
-            mine = np.isin(near_k, todo)
-            key = np.unique(
-                near_k[mine].astype(np.int64) * (len(self.index) + 1) + self.ring_zone[near_r[mine]]
+        if todo.size and self.n_rings:
+            # The degenerate contacts with zone rings, decided exactly and at once (no edge is crossed).
+            seg, vert, o_a, o_b = parts[0]
+            pending = np.zeros(m, bool)
+            pending[todo] = True
+            rows, mine = pending[seg], pending[near_k]
+            enters = self._enters_touching(
+                p, q, todo, (seg[rows], vert[rows], o_a[rows], o_b[rows]), near_k[mine], near_r[mine]
             )
-            seg, zone = np.divmod(key, len(self.index) + 1)
-            starts = np.searchsorted(seg, todo)
-            stops = np.searchsorted(seg, todo, side="right")
-        for t, k in enumerate(todo):
-            self.scalar_checks += 1
-            crossed = any(self.index.enters(p[k], q[k], int(z)) for z in zone[starts[t] : stops[t]])
-            blocked[k] = crossed or leaves_boundary(p[k], q[k], self.boundary)
+            blocked[todo[enters]] = True
+            todo = todo[~enters]
+        if self.boundary is not None:
+            for k in todo:
+                self.scalar_checks += 1
+                blocked[k] = leaves_boundary(p[k], q[k], self.boundary)
         return ~blocked
+
+    def _enters_touching(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        todo: NDArray[np.intp],
+        contacts: tuple[NDArray[np.intp], NDArray[np.intp], NDArray[np.int8], NDArray[np.int8]],
+        pair_k: NDArray[np.intp],
+        pair_r: NDArray[np.intp],
+    ) -> NDArray[np.bool_]:
+        """(t,) bool: whether each closed segment ``p[todo[t]] q[todo[t]]``, which properly crosses no
+        edge of its near rings, meets the interior of one of them (exact, vectorised).
+
+        ``contacts`` holds the segments' near ring edges ``(seg, vert, o_a, o_b)``: segment, the edge's
+        start vertex and the exact orientations ``orient(p, q, .)`` of its start and its end;
+        ``(pair_k, pair_r)`` the segments' near rings.
+
+        A segment that crosses no edge of a ring meets the ring's boundary only at *contacts*: the
+        ring's vertices on it, and its endpoints when they lie on an edge.  Between two consecutive
+        contacts it stays in one face, which the ring's wedge at either contact decides exactly
+        (:func:`nfz.predicates.segment_sides` does the same for one segment, contact by contact); so it
+        meets the interior when, at some contact, the direction to ``p`` or to ``q`` enters the ring, or,
+        touching nothing, when ``p`` lies strictly inside.
+        """
+        pos = np.full(len(p), -1, np.intp)
+        pos[todo] = np.arange(len(todo))
+        enters = np.zeros(len(todo), bool)
+        seg, vert, o_v, o_w = contacts
+        v = self.verts
+        # A ring vertex on the closed segment: the ring's wedge at it, towards p and towards q.
+        c = v[vert]
+        on = (o_v == 0) & np.all(
+            (np.minimum(p[seg], q[seg]) <= c) & (c <= np.maximum(p[seg], q[seg])), axis=1
+        )
+        k, c_idx = seg[on], vert[on]
+        for t in (p[k], q[k]):
+            away = np.any(t != v[c_idx], axis=1)
+            hit = _wedge_enters(
+                v[c_idx[away]],
+                v[self.vprev[c_idx[away]]],
+                v[self.vnext[c_idx[away]]],
+                t[away],
+                self.turn[c_idx[away]],
+            )
+            enters[pos[k[away][hit]]] = True
+        # An endpoint inside an edge (not at its ends): the edge's side of the other endpoint.
+        nxt = self.vnext[vert]
+        straddle = o_v.astype(np.int16) * o_w <= 0
+        k, a, b = seg[straddle], vert[straddle], nxt[straddle]
+        ax, ay, bx, by = v[a, 0], v[a, 1], v[b, 0], v[b, 1]
+        for s, t in ((p[k], q[k]), (q[k], p[k])):
+            o_s = _orient(ax, ay, bx, by, s[:, 0], s[:, 1])
+            inside_edge = (
+                (o_s == 0)
+                & np.all((np.minimum(v[a], v[b]) <= s) & (s <= np.maximum(v[a], v[b])), axis=1)
+                & np.any(s != v[a], axis=1)
+                & np.any(s != v[b], axis=1)
+            )
+            i = np.flatnonzero(inside_edge)
+            o_t = _orient(ax[i], ay[i], bx[i], by[i], t[i, 0], t[i, 1])
+            enters[pos[k[i[o_t > 0]]]] = True
+        # p strictly inside a ring (possible only when the segment touches nothing of it): exact location
+        # against the rings whose exact bounding box holds p.
+        lo, hi = self.ring_boxes
+        pk = p[pair_k]
+        inbox = np.all((lo[pair_r] <= pk) & (pk <= hi[pair_r]), axis=1)
+        kk, rr = pair_k[inbox], pair_r[inbox]
+        inside = self.locate(kk, rr, points=p) > 0
+        enters[pos[kk[inside]]] = True
+        return enters
 
     def free_points(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
         """(m,) bool: whether each point lies strictly outside every zone and strictly inside the

@@ -11,14 +11,14 @@ from hypothesis.extra.numpy import arrays
 from shapely.geometry import LineString, Polygon
 
 import nfz
-from nfz import _rings, orient2d, visibility
+from nfz import _rings, _shadow, orient2d, visibility
 from nfz._grid import BoxGrid
 from nfz._rings import Rings
 from nfz._shadow import BINS, Shadows, exit_radii
 from nfz._tangency import Nodes
 
 from .helpers import assert_ring_filter_sound, oracle_route_ok, oracle_shortest_length, validate_path
-from .strategies import scenes
+from .strategies import scenes, small_scenes
 
 BOXES = st.integers(1, 40).flatmap(
     lambda n: st.tuples(
@@ -226,3 +226,251 @@ def test_pruned_and_dense_paths_agree_on_generated_maps(monkeypatch, seed, margi
         want, got = dense.shortest_path(a, b), pruned.shortest_path(a, b)
         assert got.length == want.length
         assert np.array_equal(got.waypoints, want.waypoints)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Touching segments (shared vertices, collinear runs, endpoints on edges): the vectorised exact decision
+
+
+def _nudged(x: np.ndarray, steps: np.ndarray) -> np.ndarray:
+    """``x`` moved by ``steps`` ulps along each coordinate (nearly-degenerate copies of vertices)."""
+    out = x.copy()
+    for axis in (0, 1):
+        for _ in range(int(abs(steps[axis]))):
+            out[axis] = np.nextafter(out[axis], np.inf if steps[axis] > 0 else -np.inf)
+    return out
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    small_scenes(max_zones=3, max_vertices=6, span=12),
+    st.lists(st.tuples(st.integers(-14, 14), st.integers(-14, 14)), max_size=4),
+    st.lists(st.tuples(st.integers(0, 40), st.integers(-2, 2), st.integers(-2, 2)), max_size=4),
+    st.sampled_from([1.0, 2.0**-400, 1e6]),
+)
+def test_touching_segments_are_decided_as_the_scalar_test(scene, extra, nudges, scale):
+    """Segments between zone vertices, grid points and vertices nudged by an ulp or two, with endpoints
+    not known to be nodes (so every contact goes to the exact decision of touching segments): each is
+    visible exactly when it meets no zone interior by the scalar :func:`nfz.predicates.segment_sides`,
+    and on the unnudged points at unit scale or more, by GEOS relate (whose answers at 2**-400 are not
+    reliable)."""
+    _, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    table, _ = _tables(polys)
+    verts = np.unique(table.verts, axis=0)
+    grid = np.array(extra, float).reshape(-1, 2) * scale
+    nudged = np.array([_nudged(verts[i % len(verts)], np.array(s)) for i, *s in nudges]).reshape(-1, 2)
+    pts = np.unique(np.concatenate((verts, grid, nudged)), axis=0)
+    i, j = np.triu_indices(len(pts), 1)
+    p, q = pts[i], pts[j]
+    flag = np.full(len(p), -1, np.intp)
+    got = table.visible(p, q, flag, flag)
+    want = [
+        not any(table.index.enters(a, b, z) for z in range(len(polys))) for a, b in zip(p, q, strict=True)
+    ]
+    assert got.tolist() == want
+    exact = {tuple(x) for x in np.concatenate((verts, grid))}
+    for s in range(len(p) if scale >= 1 else 0):
+        if tuple(p[s]) in exact and tuple(q[s]) in exact:
+            seg = LineString([p[s], q[s]])
+            assert got[s] == (not any(seg.relate_pattern(z, "T********") for z in polys)), s
+
+
+def _reference_radii(shadows, points, needed, cap):
+    """Shadow radii the plain way: every round recomputes every occluder's intervals within its radius
+    (no annulus, no carried or dropped intervals) and scans each open bin against the merged runs."""
+    width, slack = 2 * np.pi / BINS, _shadow._ANGLE_SLACK
+    out = np.full((len(points), BINS), np.inf)
+    for k in range(len(points)):
+        d = np.hypot(*(shadows.centre - points[k]).T)
+        inner, r = -np.inf, 0.5 * shadows.spacing
+        while r < _shadow._MAX_SEARCH * shadows.spacing:
+            open_ = needed[k] & np.isinf(out[k]) & (cap[k] > inner)
+            if not open_.any():
+                break
+            ring = np.flatnonzero(d <= r)
+            _, mid, half, reach = shadows._intervals(points, np.full(len(ring), k), ring)
+            spans = []
+            for a, h in zip(mid[reach < r], half[reach < r], strict=True):
+                lo = (a - h) % (2 * np.pi)
+                hi = lo + 2 * h
+                spans += [(lo, min(hi, 2 * np.pi))] + ([(0.0, hi - 2 * np.pi)] if hi > 2 * np.pi else [])
+            runs = []
+            for lo, hi in sorted(spans):
+                if runs and lo <= runs[-1][1]:
+                    runs[-1][1] = max(runs[-1][1], hi)
+                else:
+                    runs.append([lo, hi])
+            for b in np.flatnonzero(open_):
+                if any(lo + slack <= b * width and (b + 1) * width <= hi - slack for lo, hi in runs):
+                    out[k, b] = np.float32(r * (1 + 1e-6))
+            inner, r = r, r * _shadow._GROWTH
+    return out
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    scenes(min_zones=3, max_zones=8),
+    st.lists(st.tuples(st.floats(-90, 90), st.floats(-90, 90)), min_size=1, max_size=5),
+    st.integers(0, 2**32 - 1),
+)
+def test_incremental_radii_match_the_plain_search(scene, points, seed):
+    """The rounds of :meth:`Shadows.radii` (annulus look-ups, intervals kept only while they meet an open
+    bin, covers by a difference table) give every needed bin the radius of the plain search, for random
+    needed bins and caps."""
+    _, _, polys = scene
+    rings, nodes = _tables(polys)
+    shadows = Shadows(rings)
+    if not shadows.usable:
+        return
+    pts = np.concatenate((np.array(points, float), nodes.nodes[:30])) - rings.origin
+    rng = np.random.default_rng(seed)
+    needed = rng.uniform(size=(len(pts), BINS)) < rng.uniform(0.05, 1.0)
+    cap = rng.choice([np.inf, 20.0, 60.0], size=(len(pts), BINS))
+    got = shadows.radii(pts, needed, cap)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_shadow, "_RADII_BLOCK", 3)
+        assert np.array_equal(shadows.radii(pts, needed, cap), got)
+    want = _reference_radii(shadows, pts, needed, cap)
+    event("some bin shadowed" if np.isfinite(want[needed]).any() else "no bin shadowed")
+    assert np.array_equal(got[needed], want[needed].astype(np.float32))
+    assert np.isinf(got[~needed]).all()
+
+
+#: Many tiny boxes: grid cells much smaller than the growth of the segments.
+TINY_BOXES = st.integers(50, 200).flatmap(
+    lambda n: st.tuples(
+        arrays(np.float64, (n, 2), elements=st.floats(-100, 100)),
+        arrays(np.float64, (n, 2), elements=st.floats(0, 0.5)),
+    )
+)
+
+
+@settings(max_examples=80)
+@given(
+    st.one_of(BOXES, TINY_BOXES),
+    arrays(np.float64, (6, 4), elements=st.floats(-150, 150)),
+    st.sampled_from([0.0, 1e-9, 2.5, 12.0, 30.0]),
+    st.sampled_from([None, 0.0, 1e-3, -0.7]),
+)
+def test_grid_cells_along_a_segment_find_every_box_it_meets(items, ends, pad, steep):
+    """Every item whose closed box meets a segment grown by ``pad`` (a box around each of its points)
+    is found among the cells along it (brute force: the box grown by ``pad`` against the segment)."""
+    lo, size = items
+    grid = BoxGrid(lo, lo + size)
+    a, b = ends[:, :2], ends[:, 2:].copy()
+    if steep is not None:  # vertical or nearly vertical segments
+        b[:3, 0] = a[:3, 0] + steep
+    k, r = grid.along(a, b, np.full(len(a), pad))
+    found = set(zip(k.tolist(), r.tolist(), strict=True))
+    for s in range(len(a)):
+        seg = LineString([a[s], b[s]]) if np.any(a[s] != b[s]) else shapely.Point(a[s])
+        for t in range(len(lo)):
+            box = shapely.box(*(lo[t] - pad), *(lo[t] + size[t] + pad))
+            if box.intersects(seg):
+                assert (s, t) in found, (s, t)
+
+
+@settings(max_examples=30, deadline=None)
+@given(scenes(max_zones=6), st.sampled_from([1.0, 1e5, 2.0**-400]))
+def test_line_and_dense_ring_filters_agree_and_are_sound(scene, scale):
+    """Forcing every segment through the cells along it gives a ring filter that is still sound (GEOS),
+    blocks the same segments as the dense matrices and keeps no pair twice."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    table, nodes = _tables(polys)
+    n = len(nodes.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = np.concatenate((nodes.nodes[i], np.broadcast_to(start * scale, (n, 2))))
+    q = np.concatenate((nodes.nodes[j], nodes.nodes))
+    p_own = np.concatenate((nodes.owner[i], np.full(n, -1)))
+    q_own = np.concatenate((nodes.owner[j], nodes.owner))
+    dense_blocked, dense = _near(table, p, q, p_own, q_own)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(BoxGrid, "incidences", lambda self, lo, hi: np.full(len(lo), np.inf))
+        mp.setattr(BoxGrid, "along_incidences", lambda self, a, b, pad: np.zeros(len(a)))
+        line_blocked = np.zeros(len(p), bool)
+        k, r = table.near_rings(p, q, p_own, q_own, line_blocked)
+    line = set(zip(k.tolist(), r.tolist(), strict=True))
+    assert len(line) == len(k)
+    assert np.array_equal(line_blocked, dense_blocked)
+    assert line <= dense
+    assert_ring_filter_sound(table, p, q, p_own, q_own, line_blocked, line)
+
+
+@pytest.mark.parametrize(
+    ("a", "b", "pad"),
+    [
+        ((50.3, 0.0), (50.301, 99.0), 3.0),  # nearly vertical, up
+        ((50.3, 99.0), (50.299, 0.0), 3.0),  # nearly vertical, down
+        ((0.0, 40.2), (99.0, 40.2005), 2.5),  # nearly horizontal
+        ((50.3, 10.0), (50.3, 90.0), 3.0),  # vertical
+        ((3.0, 97.0), (96.0, 1.0), 1.5),  # diagonal
+    ],
+)
+def test_grid_cells_along_steep_segments_find_every_box_within_the_growth(a, b, pad):
+    """On a lattice of point boxes with cells smaller than the growth, every box within the grown
+    segment is found (brute force)."""
+    xs, ys = np.meshgrid(np.arange(0, 100, 2.0), np.arange(0, 100, 2.0))
+    lo = np.column_stack((xs.ravel(), ys.ravel()))
+    grid = BoxGrid(lo, lo)
+    assert grid.cell < pad
+    _, r = grid.along(np.array([a]), np.array([b]), np.array([pad]))
+    seg = LineString([a, b])
+    want = {t for t in range(len(lo)) if shapely.box(*(lo[t] - pad), *(lo[t] + pad)).intersects(seg)}
+    assert want <= set(r.tolist())
+
+
+# ---------------------------------------------------------------------------------------------------
+# Ring chunks: the exact test looks only at the chunks of a ring near a segment
+
+
+@settings(max_examples=20, deadline=None)
+@given(scenes(max_zones=5), st.sampled_from([1.0, 1e5, 2.0**-400]), st.sampled_from([1, 3, 8]))
+def test_near_chunks_hold_every_edge_a_segment_meets(scene, scale, size):
+    """For every near ring of a segment, each of the ring's edges that meets the closed segment (GEOS)
+    lies in a chunk :meth:`Rings.near_chunks` keeps, whatever the chunk size."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_rings, "_CHUNK_EDGES", size)
+        table, nodes = _tables(polys)
+    assert np.all(table.chunk_len <= size) and table.chunk_len.sum() == table.n_zone_edges
+    n = len(nodes.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = np.concatenate((nodes.nodes[i], np.broadcast_to(start * scale, (n, 2))))
+    q = np.concatenate((nodes.nodes[j], nodes.nodes))
+    own = np.full(len(p), -1)
+    k, r = table.near_rings(p, q, own, own, np.zeros(len(p), bool))
+    kc, c = table.near_chunks(p, q, k, r)
+    kept = set(zip(kc.tolist(), c.tolist(), strict=True))
+    v, nxt = table.verts, table.vnext
+    for s, ring in zip(k.tolist(), r.tolist(), strict=True):
+        seg = LineString([p[s], q[s]])
+        for chunk in np.flatnonzero(table.chunk_ring == ring):
+            for e in range(table.chunk_off[chunk], table.chunk_off[chunk] + table.chunk_len[chunk]):
+                if LineString([v[e], v[nxt[e]]]).intersects(seg):
+                    assert (s, chunk) in kept, (s, ring, e)
+
+
+@settings(max_examples=25, deadline=None)
+@given(scenes(max_zones=5), st.sampled_from([1.0, 2.0**-400]))
+def test_visibility_does_not_depend_on_the_chunk_size(scene, scale):
+    """Rings.visible gives the same answers with chunks of 1, 3 and 8 edges and with whole rings, for
+    node pairs (simple ends) and for segments from a point on no node (touching contacts)."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    answers = []
+    for size in (1, 3, 8, 10**6):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(_rings, "_CHUNK_EDGES", size)
+            table, nodes = _tables(polys)
+        n = len(nodes.nodes)
+        i, j = np.triu_indices(n, 1)
+        p = np.concatenate((nodes.nodes[i], np.broadcast_to(start * scale, (n, 2)), nodes.nodes[i]))
+        q = np.concatenate((nodes.nodes[j], nodes.nodes, nodes.nodes[j]))
+        p_own = np.concatenate((nodes.owner[i], np.full(n, -2), np.full(len(i), -1)))
+        q_own = np.concatenate((nodes.owner[j], nodes.owner, np.full(len(i), -1)))
+        answers.append(table.visible(p, q, p_own, q_own))
+    for got in answers[1:]:
+        assert np.array_equal(got, answers[0])
