@@ -25,12 +25,12 @@ through ``evaluation/peers/run_bluesky.py`` on the same routes and speeds: MVP r
 horizontal plane, protected zone = the preset's radius, conflict look-ahead 60 s (BlueSky's default,
 300 s, is made for airliners at 5 NM), no zones (MVP does not know them; the routes already avoid them).
 
-Measured (2026-12-16, safety on, sensing range 1,612 m from the barrier's reach): every scenario arrives
-(rate 1.00) with 0 LoS and 0 incursions (closest 52.4 m, circle-64), peak acceleration and jerk at the
-preset's bounds (2.94 m/s^2, 2.00 m/s^3), the sensors never short of the reach the filter needs
-(``short_range`` 0); the swaps resolve through slow roundabouts (circle-16 to -64: flown/planned 1.7-3.4,
-374-435 s extra). Safety off loses separation in circle-8, circle-64 and cross-90 (the 150 m lattice
-relies on the filter). BlueSky's MVP: 11-74 LoS in circle-16 to -64, 0 elsewhere.
+Measured (2026-12-16, safety on, the lattice gains derived from the PAV's limits, the stop backup and the
+far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest 50.9 m,
+circle-64), peak acceleration and jerk within the preset's bounds (2.94 m/s^2, 2.00 m/s^3), the sensors
+never short of the reach the filter needs (``short_range`` 0); the swaps resolve in 99-265 s extra
+(circle-8 to -64, flown/planned 1.2-1.4). Safety off loses separation in every swap and in cross-90 (the
+150 m lattice relies on the filter). BlueSky's MVP: 11-74 LoS in circle-16 to -64, 0 elsewhere.
 """
 
 from __future__ import annotations

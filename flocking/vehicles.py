@@ -32,8 +32,9 @@ degrees flew on together, away from both their goals, in a trial with ``r = 3.7 
 
 :func:`physics` turns a vehicle into the model's :class:`~flocking.Params` and
 :class:`~flocking.Migration`, by scaling the report-scale physics of :mod:`flocking.scenarios` in length
-and time so that its lattice becomes ``d`` and its cruise the vehicle's, and adding the vehicle's
-actuator limits. The presets are :data:`PAV` and :data:`SMALL_DRONE`.
+and time so that its lattice becomes ``d`` and its cruise the vehicle's, deriving the lattice gains from
+the vehicle's acceleration bound (a deviation from the report's values, see :func:`physics`), and adding
+the vehicle's actuator limits. The presets are :data:`PAV` and :data:`SMALL_DRONE`.
 """
 
 from __future__ import annotations
