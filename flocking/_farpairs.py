@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
+from ._backup import StopPlan
 from ._braking import JerkPlan
 from ._qp import _norms
 
@@ -81,7 +82,7 @@ class FarList:
     i: IntArray
     j: IntArray
     distance: FloatArray
-    key: tuple[float, ...] = ()
+    key: tuple[object, ...] = ()
     builds: int = 1
 
 
@@ -95,7 +96,7 @@ def allocate(
     skin: float,
     speed: float,
     keep: Callable[[IntArray, IntArray, FloatArray], NDArray[np.bool_]] | None = None,
-    key: tuple[float, ...] = (),
+    key: tuple[object, ...] = (),
     builds: int = 1,
 ) -> FarList:
     """A new :class:`FarList` of the pairs of `positions` (n, dim) within ``radius[a, b]`` ((g, g),
@@ -134,7 +135,7 @@ def allocate(
 
 
 def covers(
-    far: FarList, positions: FloatArray, velocities: FloatArray, /, key: tuple[float, ...] = ()
+    far: FarList, positions: FloatArray, velocities: FloatArray, /, key: tuple[object, ...] = ()
 ) -> bool:
     """Whether `far` is still valid for `positions` and `velocities` (module docstring): the same shape
     and `key`, and the agents' displacements and changes of velocity within its skins.
@@ -185,7 +186,7 @@ def jerk_far_pairs(
     accelerations: FloatArray | None,
     /,
     *,
-    plan: JerkPlan,
+    plan: JerkPlan | StopPlan,
     protected: float,
     low: float,
     radius: float,
@@ -222,7 +223,10 @@ def jerk_far_pairs(
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`
     cap = sensor_range if math.isfinite(sensor_range) else radius
-    key = (plan.a_max, plan.dt, plan.beta, plan.delta, protected, velocity_error, cap)
+    # the plan's numbers (a per-pair JerkPlan or the common StopPlan: both bound a pair's closing distance
+    # by `clear`)
+    shape = (plan.beta, plan.delta) if isinstance(plan, JerkPlan) else (plan.p, plan.q, plan.v_row)
+    key = (type(plan).__name__, plan.a_max, plan.dt, plan.top, *shape, protected, velocity_error, cap)
     if far is None or not covers(far, q, v, key):
 
         def reach(closing: FloatArray) -> FloatArray:

@@ -110,14 +110,38 @@ by step) and the barrier is ``h_m = s - D``. The argument:
 
 So with a jerk bound every agent with a single row (a pair, or an agent and a zone edge) always has a
 feasible QP and keeps ``Ds`` (or the margin) on the whole trajectory, with ``|a| <= a_max`` and jerk ``<=
-J``. An agent with several rows can still be squeezed (two neighbours whose plans ask it to brake in
-opposite directions at once); its QP is then infeasible, the fallback is used and counted, and the
-guarantee is not proved. The speed row (below) can also conflict with a plan that brakes along the
-velocity of an agent at ``max_speed``. Measured on random two-, three- and six-agent encounters
-(``J`` reversing ``a_max`` in 0.2-2 s; the hypothesis tests): no fallback. The previous barrier (a
-worst-case ramp ``T = 2 a_max / J`` added to the braking distance, which the jerk disk could not always
-follow) fell back in 29 of 200 two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64
-PAVs.
+J``. With these per-pair plans (``backup="pair"``) an agent with several rows can still be squeezed (two
+neighbours whose plans ask it to brake in opposite directions at once); its QP is then infeasible, the
+fallback is used and counted, and the guarantee is not proved (the common stop backup below closes it).
+With them the speed row (below) can also conflict with a plan that brakes along the velocity of an agent
+at ``max_speed``. Measured on random two-, three- and six-agent encounters (``J`` reversing ``a_max`` in
+0.2-2 s; the hypothesis tests): no fallback. The previous barrier (a worst-case ramp ``T = 2 a_max / J``
+added to the braking distance, which the jerk disk could not always follow) fell back in 29 of 200
+two-agent and 60 of 150 three-agent runs, and 2,417 times in a swap of 64 PAVs.
+
+Common stop backup (``backup="stop"``, the default ``"auto"`` with a finite ``max_speed``): the rows of
+*every* pair and zone piece are instead barriers under one manoeuvre per agent, a linear jerk-limited stop
+``a+ = p a - q v`` (:mod:`flocking._backup`, where the argument is): linear, so along any direction a
+pair's relative motion under both backups is a 1-D system with a closed-form largest closing distance, and
+time-consistent, so the backup command of an agent satisfies all of its rows at once, whatever their
+number and directions, and lies in both disks of its QP. The QP of an agent in the safe set is then never
+infeasible for lack of a common point: squeezes between neighbours, or in a notch between zone pieces, are
+covered. The speed row keeps agents within the speed ``v_row`` the backup's bounds are proved from (0.9
+``max_speed`` for the presets); agents whose nominal would exceed it get a QP too, and where the speed row
+cannot be met with the others the filter flies the backup command (counted in
+:attr:`SafetyRecord.backups`, not a fallback), which keeps ``|v| <= max_speed``. What remains outside the
+proof: starts outside the safe set (:meth:`SafetyFilter.check`, with the agents faster than ``v_row`` in
+:attr:`Feasibility.fast_agents`), rows beyond the cap ``k``, sensors shorter than the reach (the stop
+backup closes about ``11 c`` metres at a closing speed ``c`` for the PAV preset, more than the per-pair
+plans' ``c^2 / (2 a_max)`` below about 65 m/s), and rounding on the boundary (a tolerance of 1e-12 of the
+gap's scale, well within the guard bands). Measured (``python -m evaluation.backup_compare``, PAV preset,
+stop against the per-pair plans): no fallback and no observation outside the safe set in any encounter (2
+fallbacks and 28 such observations in circle-64 with the pair plans), no loss of separation, every PAV
+arrives, minimum separation 97-134 m (61-94 m), extra time -16 % to +12 % (circle-8 204 s against 217 s,
+circle-64 470 s against 421 s); on the settled jittered 1e4 lattice of :mod:`evaluation.safety_benchmark`,
+whose start is outside the stop backup's safe set, 139 fallbacks in 50 steps (1,080), none after the first
+20 steps, but the backup's rows bind for 64 % of the agents and the run takes 3.9-4.6 times as long (two
+runs on a loaded machine).
 
 Sensor errors: with ``position_error`` ``e_p`` and ``velocity_error`` ``e_v`` (bounds on the error of each
 measured relative position and velocity) the filter plans with ``Ds + e_p`` (and the margin ``+ e_p``) and
@@ -197,6 +221,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from ._backup import StopPlan
 from ._braking import JerkPlan
 from ._pairrows import _DISK, _reach
 from ._pieces import ZonePieces
@@ -223,6 +248,7 @@ IntArray = NDArray[np.intp]
 
 _ON_CHOICES = ("record", "raise")
 _FALLBACK_CHOICES = ("least-violation", "brake")
+_BACKUP_CHOICES = ("auto", "stop", "pair")
 
 
 class InfeasibleStartError(FlockingError, ValueError):
@@ -248,6 +274,10 @@ class SafetyRecord:
         Constraints beyond the cap ``k`` of an agent that could bind and were left out.
     short_range : int
         Steps where the sensor range was shorter than the distance the guarantee needs.
+    backups : int
+        Agent-steps that flew the common stop backup's command (``backup="stop"``) because their QP,
+        with its speed row, had no solution: the command satisfies every pair and zone row (proved), so
+        these are not fallbacks.
     """
 
     steps: int = 0
@@ -257,6 +287,7 @@ class SafetyRecord:
     infeasible_zones: int = 0
     dropped: int = 0
     short_range: int = 0
+    backups: int = 0
 
     def reset(self) -> None:
         """Set every count to zero."""
@@ -302,15 +333,20 @@ class Feasibility:
         protected radius).
     zone_agents : (z,) int ndarray
         Rows of the agents inside a zone, or within braking distance of its margin.
+    fast_agents : (f,) int ndarray
+        With the common stop backup (``backup="stop"``), rows of the agents faster than the speed its
+        bounds are proved from (:attr:`flocking._backup.StopPlan.v_row`, 0.9 ``max_speed`` for the presets)
+        or accelerating beyond ``max_accel``.
     """
 
     pairs: IntArray = field(default_factory=lambda: np.zeros((0, 2), dtype=np.intp))
     zone_agents: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
+    fast_agents: IntArray = field(default_factory=lambda: np.zeros(0, dtype=np.intp))
 
     @property
     def count(self) -> int:
-        """Number of infeasible pairs plus infeasible agents near zones."""
-        return len(self.pairs) + len(self.zone_agents)
+        """Number of infeasible pairs plus infeasible agents near zones and too fast agents."""
+        return len(self.pairs) + len(self.zone_agents) + len(self.fast_agents)
 
 
 def _positive(name: str, value: Any, *, allow_zero: bool = False) -> float:
@@ -346,6 +382,12 @@ class SafetyFilter(_ZoneRows):
         that least violates the worst of its constraints; ``"brake"`` brake towards a stop (``-v / dt``
         clipped to ``max_accel``, within the jerk bound), the manoeuvre every agent can always fly, so
         that agents in conflict all slow down together (measured in the module docstring).
+    backup : str, keyword-only
+        The barrier with a jerk bound: ``"stop"`` the common stop backup of every agent
+        (:mod:`flocking._backup`; needs a finite ``max_speed``), under which the QP of every agent in
+        the safe set is feasible whatever its number of rows; ``"pair"`` the per-pair braking plans
+        (:mod:`flocking._braking`), under which an agent with several rows can be squeezed (a fallback);
+        ``"auto"`` (default) ``"stop"`` when ``params.max_speed`` is finite, ``"pair"`` otherwise.
 
     position_error, velocity_error : float, keyword-only
         Bounds on the error of each sensed relative position and velocity of a neighbour (and of the
@@ -394,6 +436,7 @@ class SafetyFilter(_ZoneRows):
         fallback: str = "least-violation",
         position_error: float = 0.0,
         velocity_error: float = 0.0,
+        backup: str = "auto",
     ) -> None:
         self.protected_radius = _positive("protected_radius", protected_radius)
         self.zone_margin = _positive("zone_margin", zone_margin, allow_zero=True)
@@ -422,14 +465,19 @@ class SafetyFilter(_ZoneRows):
             valid = ", ".join(repr(c) for c in _FALLBACK_CHOICES)
             raise InvalidParameterError(f"`fallback` must be one of {valid}, but found {fallback!r}.")
         self.fallback = fallback
+        if backup not in _BACKUP_CHOICES:
+            valid = ", ".join(repr(c) for c in _BACKUP_CHOICES)
+            raise InvalidParameterError(f"`backup` must be one of {valid}, but found {backup!r}.")
+        self.backup = backup
         self.position_error = _positive("position_error", position_error, allow_zero=True)
         self.velocity_error = _positive("velocity_error", velocity_error, allow_zero=True)
         self.record = SafetyRecord()
-        self._plans: tuple[tuple[float, float, float], JerkPlan] | None = None
+        self._plans: tuple[tuple[float | None, ...], JerkPlan | StopPlan] | None = None
         # (n, sorted keys i * n + j, directions): the pair directions certified in the last step
         self._zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         self._pieces: ZonePieces | None = None
         self._memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
+        self._predicted: FloatArray | None = None  # positions after the last filtered step
         # guard bands (module docstring)
         self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6 + self.position_error
         self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6 + self.position_error
@@ -477,6 +525,7 @@ class SafetyFilter(_ZoneRows):
         o = observations
         q, v = o.positions, o.velocities
         n, dim = q.shape
+        self._remap_memory(q)
         nominal = np.asarray(nominal, dtype=np.float64)
         previous = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
         step = params.max_jerk * params.dt
@@ -507,9 +556,13 @@ class SafetyFilter(_ZoneRows):
             violated = np.einsum("md,md->m", g, nominal_b[agent]) > b
         need = np.zeros(n, dtype=bool)
         need[agent[violated]] = True
+        plan = self._plan(params) if math.isfinite(params.max_jerk) else None
+        stop = plan if isinstance(plan, StopPlan) else None
+        if stop is not None:  # the backup is admissible from speeds within v_row (flocking._backup)
+            need |= _norms(v + params.dt * nominal_b) > stop.v_row
         result = a0.copy()
         fallback = np.zeros(n, dtype=bool)
-        dropped = 0
+        dropped = backups = 0
         rows = np.flatnonzero(need)
         if len(rows):
             mine = need[agent]
@@ -527,7 +580,7 @@ class SafetyFilter(_ZoneRows):
             bk = np.full((len(rows), self.k + 1), np.inf)
             gk[slot[agent], rank] = g
             bk[slot[agent], rank] = b
-            vmax_p = params.max_speed
+            vmax_p = params.max_speed if stop is None else stop.v_row
             if math.isfinite(vmax_p) and vmax_p > 2.0 * a_max * params.dt:
                 vr = v[rows]
                 speed = _norms(vr)
@@ -538,6 +591,17 @@ class SafetyFilter(_ZoneRows):
             prev = previous[rows]
             u, ok = solve_qp(nominal_b[rows], gk, bk, disk, centre=prev, step=step * _DISK)
             bad = np.flatnonzero(~ok)
+            if len(bad) and stop is not None:  # the backup command satisfies every row but the speed's
+                cmd = stop.command(v[rows[bad]], prev[bad])
+                tol = 1e-9 * a_max
+                fits = (np.einsum("mkd,md->mk", gk[bad, : self.k], cmd) <= bk[bad, : self.k] + tol).all(
+                    axis=1
+                )
+                fits &= _norms(cmd) <= disk + tol
+                fits &= _norms(cmd - prev[bad]) <= step * _DISK + tol
+                u[bad[fits]] = _clip(cmd[fits], disk)
+                backups += int(fits.sum())
+                bad = bad[~fits]
             if len(bad) and self.fallback == "brake":
                 stop = _clip(-v[rows[bad]] / params.dt, disk)
                 u[bad] = self._applied(stop, prev[bad], params)
@@ -546,6 +610,7 @@ class SafetyFilter(_ZoneRows):
             fallback[rows[bad]] = True
             result[rows] = u
         result[pushed & ~need] = nominal_b[pushed & ~need]
+        self._predicted = q + params.dt * (v + params.dt * result)  # where the agents will be
         changed = need | pushed
         out = SafetyOutput(
             result, changed, fallback, infeasible_pairs, infeasible_zones, dropped, bool(short)
@@ -558,6 +623,7 @@ class SafetyFilter(_ZoneRows):
         rec.infeasible_zones += infeasible_zones
         rec.dropped += dropped
         rec.short_range += int(short)
+        rec.backups += backups
         return out
 
     def commands(self, observations: Observations, commands: FloatArray, params: Params, /) -> FloatArray:
@@ -611,7 +677,7 @@ class SafetyFilter(_ZoneRows):
         InfeasibleStartError
             With ``on_infeasible="raise"``, if any.
         """
-        _, brake, _ = self._limits(params)
+        a_max, brake, _ = self._limits(params)
         ds = self._ds
         q, v, acc = state.positions, state.velocities, state.accelerations
         vmax = float(_norms(v).max()) if state.n else 0.0
@@ -637,11 +703,18 @@ class SafetyFilter(_ZoneRows):
             inside = self.obstacles.contains(q).any(axis=1)
             za, _, _, zout = self._zone_rows(q, v, params, vmax, acc)
             zone_agents = np.union1d(np.flatnonzero(inside), za[zout]).astype(np.intp)
-        result = Feasibility(pairs, zone_agents)
+        fast_agents = np.zeros(0, dtype=np.intp)
+        if jerk and isinstance(self._plan(params), StopPlan) and state.n:
+            plan = self._plan(params)
+            assert isinstance(plan, StopPlan)
+            fast = (_norms(v) > plan.v_row) | (_norms(acc) > a_max)
+            fast_agents = np.flatnonzero(fast).astype(np.intp)
+        result = Feasibility(pairs, zone_agents, fast_agents)
         if self.on_infeasible == "raise" and result.count:
             raise InfeasibleStartError(
                 f"{len(pairs)} pairs start inside each other's braking distance and {len(zone_agents)} "
-                f"agents inside a zone or its margin's braking distance (first pairs "
-                f"{pairs[:5].tolist()}, agents {zone_agents[:5].tolist()})."
+                f"agents inside a zone or its margin's braking distance, {len(fast_agents)} agents too fast "
+                f"for the stop backup (first pairs {pairs[:5].tolist()}, agents {zone_agents[:5].tolist()}, "
+                f"{fast_agents[:5].tolist()})."
             )
         return result

@@ -188,7 +188,9 @@ class Vehicle:
         the largest closing distance under both jerk-limited braking plans starting from the worst
         contributions ``a_max`` (the jerk ramp down to the hold level ``share * a_max``, see
         :mod:`flocking._braking`) and ``R'`` the filter's protected radius with its guard band: this is
-        ``JerkPlan.reach(C, R')`` of a default :class:`~flocking.SafetyFilter` (share 1/2).
+        ``JerkPlan.reach(C, R')`` of a :class:`~flocking.SafetyFilter` with the per-pair plans (share 1/2);
+        the common stop backup (``backup="stop"``, the default with a speed bound; :mod:`flocking._backup`)
+        has a reach of its own, and the larger of the two is returned.
 
         Parameters
         ----------
@@ -214,13 +216,23 @@ class Vehicle:
         dt = _positive("dt", dt)
         if dt < 1e-3:
             raise InvalidParameterError(f"`dt` must be at least 1e-3 s, but found {dt!r}.")
-        layer = SafetyFilter(
-            self.protected_radius, position_error=position_error, velocity_error=velocity_error
-        )
-        params = Params(max_accel=self.max_accel, max_jerk=self.max_jerk, dt=dt)
+        params = Params(max_accel=self.max_accel, max_jerk=self.max_jerk, max_speed=self.max_speed, dt=dt)
         top_speed = self.max_speed + self.max_accel**2 / (2.0 * self.max_jerk)
-        closing = 2.0 * (top_speed + self.max_accel * dt) + layer.velocity_error
-        return layer._plan(params).reach(closing, layer._ds)
+        reaches = []
+        for backup in ("pair", "stop"):  # the larger of the two barriers' reaches (either may be chosen)
+            layer = SafetyFilter(
+                self.protected_radius,
+                position_error=position_error,
+                velocity_error=velocity_error,
+                backup=backup,
+            )
+            try:
+                plan = layer._plan(params)
+            except InvalidParameterError:  # no admissible stop backup within these limits
+                continue
+            closing = 2.0 * (top_speed + self.max_accel * dt) + layer.velocity_error
+            reaches.append(plan.reach(closing, layer._ds))
+        return max(reaches)
 
     @property
     def sensing_range(self) -> float:

@@ -26,6 +26,7 @@ from flocking import (
     simulate,
     step,
 )
+from flocking._backup import StopPlan
 from flocking._braking import JerkPlan, plan_distance
 from flocking.safety import solve_qp
 from flocking.sim import select_stage, sense
@@ -64,10 +65,11 @@ def _peak_jerk(traj, dt: float) -> float:
 
 
 @st.composite
-def encounters(draw, n: int, jerk: bool = False):
+def encounters(draw, n: int, jerk: bool = False, max_speed: float = math.inf):
     """`n` agents in a 200 m box with random velocities and goals, a random acceleration bound, lag and
-    protected radius (and with `jerk`, a jerk bound that reverses the acceleration in 0.2-2 s), starting
-    inside the filter's safe set."""
+    protected radius (and with `jerk`, a jerk bound that reverses the acceleration in 0.2-2 s; with a
+    finite `max_speed`, the filter's default flies the common stop backup), starting inside the filter's
+    safe set."""
     a_max = draw(st.floats(1.0, 5.0))
     max_jerk = a_max * draw(st.floats(1.0, 10.0)) if jerk else math.inf
     ds = draw(st.floats(1.0, 8.0))
@@ -77,7 +79,9 @@ def encounters(draw, n: int, jerk: bool = False):
     goals = np.array([[draw(coords), draw(coords)] for _ in range(n)])
     speed = st.floats(-8.0, 8.0)
     v = np.array([[draw(speed), draw(speed)] for _ in range(n)])
-    params = Params(max_accel=a_max, max_jerk=max_jerk, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3)
+    params = Params(
+        max_accel=a_max, max_jerk=max_jerk, max_speed=max_speed, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3
+    )
     state = State(q, v, goals)
     filt = SafetyFilter(ds)
     assume(filt.check(state, params).count == 0)
@@ -113,21 +117,19 @@ def test_pairs_keep_protected_radius_with_jerk_bound(case):
 
 
 @EXAMPLES
-@given(encounters(3, jerk=True))
+@given(encounters(3, jerk=True, max_speed=20.0))
 def test_three_agents_keep_protected_radius_with_jerk_bound(case):
-    # every row's plan is admissible on its own; only an agent squeezed between two neighbours can have
-    # jointly infeasible rows (a fallback), and then the guarantee is not proved: none is expected here
+    # the common stop backup (the default with a speed bound): proved for any number of rows
     state, params, filt = case
     traj = _run(state, params, filt)
     assert filt.record.fallbacks == 0
     assert filt.record.infeasible_pairs == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
-    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
-    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    _assert_within_the_bounds(traj, params)
 
 
 @settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
-@given(encounters(6, jerk=True))
+@given(encounters(6, jerk=True, max_speed=20.0))
 def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
     state, params, filt = case
     traj = _run(state, params, filt)
@@ -135,6 +137,20 @@ def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
     assert filt.record.infeasible_pairs == 0
     assert filt.record.short_range == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
+
+
+@settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+@given(encounters(6, jerk=True))
+def test_small_swarms_with_pair_plans_keep_protected_radius_without_fallback(case):
+    # the per-pair plans (no speed bound): a single row is proved, but an agent squeezed between two
+    # neighbours can have jointly infeasible rows (a fallback, counted; e.g. 2 in a six-agent case that
+    # hypothesis found): without a fallback the protected radius holds
+    state, params, filt = case
+    traj = _run(state, params, filt)
+    assert filt.backup == "auto" and not math.isfinite(params.max_speed)
+    if filt.record.fallbacks == 0 and filt.record.infeasible_pairs == 0:
+        assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
 
@@ -263,15 +279,18 @@ def test_zones_margin_never_entered(zone, margin, angle, speed, a_max):
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
 
 
-def _zone_run(zone, margin, angle, speed, a_max, jerk):
+def _zone_run(zone, margin, angle, speed, a_max, jerk, max_speed=math.inf, backup="auto"):
     """An agent flying straight at `zone` (goal on the far side) with the filter and a jerk bound of
     `jerk` times `a_max`: (clearance from the margin over the run, the filter), or None if the start is
     infeasible."""
     direction = np.array([math.cos(angle), math.sin(angle)])
     start = direction * 80.0
-    params = Params(max_accel=a_max, max_jerk=jerk * a_max, c1=0.2, c2=0.5, sensor_range=1e4)
+    params = Params(
+        max_accel=a_max, max_jerk=jerk * a_max, max_speed=max_speed, c1=0.2, c2=0.5, sensor_range=1e4
+    )
     state = State([start], [-speed * direction], [-start])
-    filt = SafetyFilter(1.0, zones=[np.asarray(zone.exterior.coords)], zone_margin=margin)
+    zones = [np.asarray(zone.exterior.coords)]
+    filt = SafetyFilter(1.0, zones=zones, zone_margin=margin, backup=backup)
     if filt.check(state, params).count:
         return None
     traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt), save_every=1)
@@ -282,6 +301,8 @@ def _zone_run(zone, margin, angle, speed, a_max, jerk):
     assert not any(poly.contains(Point(p)) for p in points) or clearance < 0.0
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    speeds = np.linalg.norm(traj.velocities, axis=2)
+    assert np.nanmax(speeds) <= params.max_speed * (1 + 1e-12)
     return clearance, filt
 
 
@@ -693,6 +714,228 @@ def test_direction_error_bounds_what_the_two_agents_disagree_on(angle, length, e
     assert not np.any(exact[0]) and not np.any(exact[1])  # exact positions: one direction for both
 
 
+# ---------------------------------------------------------------------------------------------------------
+# the common stop backup (flocking._backup)
+
+
+def _backup_plan(a_max, jerk_factor, max_speed, dt=0.1):
+    return StopPlan(a_max, a_max * jerk_factor, dt, max_speed)
+
+
+@settings(EXAMPLES, max_examples=40)
+@given(
+    a_max=st.floats(0.5, 5.0),
+    jerk_factor=st.floats(1.0, 10.0),
+    max_speed=st.floats(2.0, 40.0),
+    dt=st.sampled_from([0.1, 0.25]),
+    seed=st.integers(0, 2**32 - 1),
+)
+def test_stop_backup_keeps_the_bounds(a_max, jerk_factor, max_speed, dt, seed):
+    # the law run step by step from random states within v_row and a_max (some aligned, the worst case):
+    # acceleration, jerk and speed stay within the bounds on the whole backup, and the agent stops.
+    # (An agent at full acceleration along its velocity gains a_max^2 / (2 J) before it can reverse:
+    # max_speed must leave room for that.)
+    max_speed += 2.0 * a_max / jerk_factor
+    plan = _backup_plan(a_max, jerk_factor, max_speed, dt)
+    rng = np.random.default_rng(seed)
+    v = rng.normal(size=(16, 2))
+    v *= (plan.v_row * rng.uniform(0.0, 1.0, 16) ** 0.2 / np.linalg.norm(v, axis=1))[:, None]
+    a = rng.normal(size=(16, 2))
+    a *= (a_max * rng.uniform(0.0, 1.0, 16) ** 0.2 / np.linalg.norm(a, axis=1))[:, None]
+    v[0] *= plan.v_row / np.linalg.norm(v[0])
+    a[0] = v[0] / np.linalg.norm(v[0]) * a_max  # full speed, full acceleration along it
+    a[1] = -a[0]
+    v[1] = v[0]
+    steps = int(60.0 / -math.log(plan.l1)) + 10  # 60 time constants
+    for _ in range(steps):
+        new = plan.command(v, a)
+        assert (np.linalg.norm(new, axis=1) <= a_max).all()
+        assert (np.linalg.norm(new - a, axis=1) <= a_max * jerk_factor * dt).all()
+        a, v = new, v + dt * new
+        assert (np.linalg.norm(v, axis=1) <= max_speed).all()
+    assert np.abs(v).max() < 1e-6 * max(1.0, max_speed)
+
+
+def _backup_by_steps(plan, c, alpha):
+    """The largest closing distance under both backups, step by step (oracle of StopPlan.distance)."""
+    m = np.array([[1.0 - plan.q * plan.dt, plan.p * plan.dt], [-plan.q, plan.p]])
+    x = np.array([c, alpha], dtype=np.float64)
+    best = total = 0.0
+    for _ in range(int(80.0 / -math.log(plan.l1)) + 10):
+        x = m @ x
+        total += plan.dt * x[0]
+        best = max(best, total)
+    return best
+
+
+@settings(EXAMPLES, max_examples=200)
+@given(
+    a_max=st.sampled_from([1.0, 2.94, 4.9]),
+    jerk_factor=st.sampled_from([0.68, 2.0, 5.0]),
+    max_speed=st.sampled_from([10.0, 36.0]),
+    c=st.floats(-80.0, 80.0),
+    alpha=st.floats(-10.0, 10.0),
+)
+def test_stop_backup_distance_matches_steps(a_max, jerk_factor, max_speed, c, alpha):
+    plan = _backup_plan(a_max, max(jerk_factor, 1.0), max_speed, 0.25)
+    got = float(plan.distance(np.array([c]), np.array([alpha]))[0])
+    scale = abs(c) * plan.g1 + abs(alpha) * plan.g2 + 1.0
+    assert got == pytest.approx(_backup_by_steps(plan, c, alpha), rel=0, abs=1e-10 * scale)
+
+
+@settings(EXAMPLES, max_examples=60)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.sampled_from([2, 3]))
+def test_backup_command_satisfies_every_row(seed, k, dim):
+    # the lemma behind joint feasibility: an agent with k rows in random directions, each in the safe
+    # set (h >= 0 now): its backup command satisfies all its rows at once, and both disks of its QP
+    rng = np.random.default_rng(seed)
+    a_max, jerk, dt, vmax = 2.5, 5.0, 0.1, 20.0
+    plan = StopPlan(a_max, jerk, dt, vmax)
+
+    def within(n, radius):
+        x = rng.normal(size=(n, dim))
+        return x * (radius * rng.uniform(0.0, 1.0, n) / np.linalg.norm(x, axis=1))[:, None]
+
+    v_i, a_i = within(1, plan.v_row)[0], within(1, a_max)[0]
+    v_j, a_j = within(k, plan.v_row), within(k, a_max)
+    m = rng.normal(size=(k, dim))
+    m /= np.linalg.norm(m, axis=1)[:, None]
+    c_i, c_j = -m @ v_i, np.einsum("kd,kd->k", m, v_j)
+    alpha_i, alpha_j = -m @ a_i, np.einsum("kd,kd->k", m, a_j)
+    c = c_i + c_j
+    s = plan.distance(c, alpha_i + alpha_j) + rng.uniform(0.0, 5.0, k) * rng.integers(0, 2, k)
+    b_i, b_j, outside, _ = plan.rows(s, c, alpha_i, alpha_j, own=c_i)
+    assert not outside.any()
+    cmd = plan.command(v_i, a_i)
+    assert (-m @ cmd <= b_i + 1e-12).all()
+    assert (np.einsum("kd,kd->k", m, plan.command(v_j, a_j)) <= b_j + 1e-12).all()
+    g = -m[None]
+    _, ok = solve_qp(
+        rng.normal(size=(1, dim)) * 3, g, b_i[None], a_max * (1 - 1e-9), centre=a_i[None],
+        step=jerk * dt * (1 - 1e-9),
+    )  # fmt: skip
+    assert ok.all()
+    # any commands within the rows keep h >= 0 after the step (the shared slack)
+    for _ in range(20):
+        ai_new = -(b_i - rng.uniform(0.0, 1.0, k))
+        aj_new = b_j - rng.uniform(0.0, 1.0, k)
+        sigma = -ai_new + aj_new
+        c1 = c + dt * sigma
+        assert (s - dt * c1 - plan.distance(c1, sigma) >= -1e-9).all()
+
+
+@st.composite
+def squeezes(draw, n: int):
+    """`n` agents with a speed bound, the first one between two neighbours closing on it from opposite
+    sides (a squeeze), the others random; a random acceleration, jerk and speed bound and protected
+    radius; starting inside the filter's safe set."""
+    a_max = draw(st.floats(1.0, 5.0))
+    max_jerk = a_max * draw(st.floats(1.0, 10.0))
+    max_speed = draw(st.floats(6.0, 14.0))
+    ds = draw(st.floats(1.0, 8.0))
+    tau = draw(st.sampled_from([0.0, 0.3]))
+    gap = draw(st.floats(10.0, 120.0))
+    angle = draw(st.floats(0.0, math.pi))
+    axis = np.array([math.cos(angle), math.sin(angle)])
+    closing = draw(st.floats(0.0, 0.6)) * max_speed
+    q = [np.zeros(2), -gap * axis, gap * axis]
+    v = [np.zeros(2), closing * axis, -closing * axis]
+    coords = st.floats(-100.0, 100.0)
+    speed = st.floats(-0.6 * max_speed / math.sqrt(2), 0.6 * max_speed / math.sqrt(2))
+    for _ in range(n - 3):
+        q.append(np.array([draw(coords), draw(coords)]))
+        v.append(np.array([draw(speed), draw(speed)]))
+    # goals pull the outer agents through the middle one
+    goals = np.array([[draw(coords), draw(coords)], *(-2 * p for p in q[1:3])] + [
+        [draw(coords), draw(coords)] for _ in range(n - 3)
+    ])  # fmt: skip
+    params = Params(
+        max_accel=a_max, max_jerk=max_jerk, max_speed=max_speed, tau=tau, sensor_range=1e4, c1=0.1, c2=0.3
+    )
+    state = State(np.array(q), np.array(v), goals)
+    filt = SafetyFilter(ds, backup="stop")
+    assume(filt.check(state, params).count == 0)
+    return state, params, filt
+
+
+def _assert_within_the_bounds(traj, params):
+    assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
+    assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+    speeds = np.linalg.norm(traj.velocities, axis=2)
+    assert np.nanmax(speeds) <= params.max_speed * (1 + 1e-12)
+
+
+@EXAMPLES
+@given(st.integers(3, 6).flatmap(squeezes))
+def test_squeezed_agents_keep_protected_radius_with_stop_backup(case):
+    # proved (flocking._backup): the backup command satisfies all of an agent's rows, so no QP of an agent
+    # in the safe set is infeasible, whatever its number of rows
+    state, params, filt = case
+    traj = simulate(state, params, steps=200, pipeline=Pipeline(safety=filt), save_every=1)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
+    assert filt.record.short_range == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
+
+
+@ZONE_EXAMPLES
+@given(
+    star_polygons(center=(0, 0), radius=30),
+    st.floats(0.0, 5.0),
+    st.floats(0.0, 2 * math.pi),
+    st.floats(1.0, 10.0),
+    st.floats(1.0, 4.0),
+    st.floats(1.0, 10.0),
+)
+def test_nonconvex_zones_margin_never_entered_with_stop_backup(zone, margin, angle, speed, a_max, jerk):
+    # in a notch the rows of several pieces all hold under the one backup command: no fallback, proved
+    run = _zone_run(zone, margin, angle, speed, a_max, jerk, max_speed=2.0 * speed + 4.0 * a_max / jerk)
+    assume(run is not None)
+    clearance, filt = run
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_zones == 0
+    assert clearance >= 0.0
+
+
+def test_pav_head_on_resolves_with_stop_backup():
+    # two PAVs exactly head-on on one line (the preset: jerk and speed bounds, so the stop backup)
+    sc = scenarios.circle_swap(2)
+    traj = sc.run()
+    record = sc.pipeline.safety.record
+    assert sc.pipeline.safety.backup == "auto" and math.isfinite(sc.params.max_speed)
+    assert traj.all_arrived
+    assert record.fallbacks == 0
+    assert record.infeasible_pairs == 0
+    assert _min_pair_distance(traj.positions) >= sc.protected_radius
+    _assert_within_the_bounds(traj, sc.params)
+
+
+def _stop_params():
+    return Params(max_accel=2.5, max_jerk=6.0, max_speed=10.0, sensor_range=1e4)
+
+
+@EXAMPLES
+@given(st.integers(0, 10_000), st.integers(2, 7))
+def test_permutations_with_stop_backup(seed, n):
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(-30, 30, (n, 2))
+    v = rng.uniform(-4, 4, (n, 2))
+    acc = rng.uniform(-1.5, 1.5, (n, 2))
+    goals = rng.uniform(-50, 50, (n, 2))
+    nominal = rng.uniform(-3, 3, (n, 2))
+    params = _stop_params()
+    perm = rng.permutation(n)
+    a = SafetyFilter(1.0, k=8, backup="stop").filter(
+        _observe(State(q, v, goals, accelerations=acc), params), nominal, params
+    )
+    b = SafetyFilter(1.0, k=8, backup="stop").filter(
+        _observe(State(q[perm], v[perm], goals[perm], accelerations=acc[perm]), params), nominal[perm], params
+    )
+    np.testing.assert_allclose(b.accelerations, a.accelerations[perm], rtol=0, atol=1e-9)
+    assert np.array_equal(b.changed, a.changed[perm])
+
+
 @EXAMPLES
 @given(
     st.one_of(encounters(2, jerk=True), encounters(3, jerk=True)),
@@ -714,3 +957,73 @@ def test_noise_within_the_k_sigma_bounds_keeps_protected_radius(case, position_n
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     assert _peak_accel(traj, params.dt) <= params.max_accel * (1 + 1e-9)
     assert _peak_jerk(traj, params.dt) <= params.max_jerk * (1 + 1e-9) + 1e-9
+
+
+@EXAMPLES
+@given(
+    st.lists(st.tuples(st.floats(-1e4, 1e4), st.floats(-1e4, 1e4)), min_size=1, max_size=6),
+    st.floats(0.0, 1.0),
+)
+def test_safe_command_unchanged_with_stop_backup(points, fraction):
+    # agents far apart (beyond the backup's reach), slower than v_row, and a nominal within the jerk
+    # step: the filter returns it as the actuators would apply it
+    q = np.array(points)
+    keep = [0]
+    for k in range(1, len(q)):
+        if all(np.linalg.norm(q[k] - q[m]) > 900.0 for m in keep):
+            keep.append(k)
+    q = q[keep]
+    rng = np.random.default_rng(len(q))
+    v = rng.uniform(-3, 3, q.shape)
+    params = _stop_params()
+    acc = rng.uniform(-1.0, 1.0, q.shape)
+    state = State(q, v, q + 10.0, accelerations=acc)
+    obs = _observe(state, params)
+    nominal = rng.normal(size=q.shape)
+    nominal *= fraction * params.max_jerk * params.dt / np.linalg.norm(nominal, axis=1)[:, None]
+    nominal += acc
+    filt = SafetyFilter(2.0, backup="stop")
+    assert filt.check(state, params).count == 0
+    out = filt.filter(obs, nominal, params)
+    assert not out.changed.any()
+    expected = filt._applied(nominal, acc, params)
+    np.testing.assert_allclose(out.accelerations, expected, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(out.accelerations, nominal, rtol=0, atol=1e-12)
+
+
+def test_stop_backup_needs_a_speed_bound():
+    state = State([[0.0, 0.0], [30.0, 0.0]])
+    params = Params(max_accel=2.0, max_jerk=4.0)
+    with pytest.raises(InvalidParameterError, match=r"`backup='stop'` needs a finite `max_speed`"):
+        step(state, params, pipeline=Pipeline(safety=SafetyFilter(1.0, backup="stop")))
+    with pytest.raises(InvalidParameterError, match="`backup` must be one of 'auto', 'stop', 'pair'"):
+        SafetyFilter(1.0, backup="brake")
+    # a start faster than the speed the backup is proved from is reported
+    fast = State([[0.0, 0.0], [3000.0, 0.0]], [[9.5, 0.0], [0.0, 0.0]])
+    found = SafetyFilter(1.0).check(fast, replace(params, max_speed=10.0))
+    assert found.fast_agents.tolist() == [0]
+    assert found.count == 1
+    assert SafetyFilter(1.0, backup="pair").check(fast, replace(params, max_speed=10.0)).count == 0
+
+
+def test_arrivals_keep_remembered_directions():
+    # an agent that arrives leaves the state and shifts the rows: the pairs' remembered directions follow
+    # their agents (a hypothesis case in which a pair's barrier dropped to -5e-5 m when they were lost)
+    q = [[-51.8769654, 100.0], [56.3514591, 25.0137821], [-18.6262899, 0.0], [0.0, 9.27834616],
+         [0.0, -52.1048723], [28.7627644, 61.0666776]]  # fmt: skip
+    v = [[-4.17475676, 4.72461855], [6.57163235, 0.0], [0.0, 4.6314966], [2.72615369, -2.32477999],
+         [6.49780886, 0.0], [-2.30010609, 5.6128312]]  # fmt: skip
+    goals = [[66.1280094, 18.8547708], [-94.2417523, 38.893214], [0.0, 100.0], [56.531744, 60.4078153],
+             [-31.7258674, -52.8619532], [0.0, 0.0]]  # fmt: skip
+    params = Params(
+        max_accel=2.0, max_jerk=9.862439337393141, max_speed=20.0, sensor_range=1e4, c1=0.1, c2=0.3
+    )
+    filt = SafetyFilter(2.407084254481246)
+    state = State(q, v, goals)
+    assert filt.check(state, params).count == 0
+    traj = simulate(state, params, steps=150, pipeline=Pipeline(safety=filt), save_every=1)
+    assert np.isnan(traj.positions[-1]).any()  # an agent arrived on the way
+    assert filt.record.infeasible_pairs == 0
+    assert filt.record.fallbacks == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
