@@ -58,10 +58,10 @@ class _PairRows:
     _plans: tuple[tuple[float | None, ...], JerkPlan | StopPlan] | None
     backup: str
     _memory: tuple[int, NDArray[np.int64], FloatArray] | None
+    _far: FarList | None = None  # the far pairs' Verlet list (flocking._farpairs)
     _zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None
     _pieces: ZonePieces | None
     _predicted: FloatArray | None
-    _far: FarList | None = None  # the far pairs' Verlet list (flocking._farpairs)
 
     @staticmethod
     def _limits(params: Params) -> tuple[float, float, float]:
@@ -286,7 +286,7 @@ class _PairRows:
         return gap, closing
 
     def _jerk_far_pairs(
-        self, o: Observations, params: Params, plan: JerkPlan | StopPlan, radius: float, top: float
+        self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float
     ) -> tuple[IntArray, IntArray]:
         """:meth:`_far_pairs` with a jerk bound: each unordered pair farther than the selection radius
         that can bind, from the Verlet list the filter keeps (:func:`flocking._farpairs.jerk_far_pairs`).

@@ -95,22 +95,27 @@ def _plan_closing_distance(plan, closing: float, dt: float) -> float:
 @settings(max_examples=10, deadline=None)
 @given(st.one_of(st.sampled_from([PAV, SMALL_DRONE]), vehicles.filter(lambda v: v.tau == 0 or v.tau >= 0.05)))
 def test_sensing_range_covers_the_barrier_reach(v):
-    """The sensors see as far as the safety filter's jerk-aware barrier needs for two vehicles closing
-    head-on at their top speed (max_speed plus the jerk ramp's overshoot) plus a step at a_max."""
+    """The sensors see as far as either safety barrier (the per-pair plans and the common stop backup)
+    needs for two vehicles closing head-on at their top speed (max_speed plus the jerk ramp's overshoot)
+    plus a step at a_max."""
     params, _ = physics(v, dt=min(0.25, v.tau or 0.25))
-    # the per-pair jerk barrier, which Vehicle.barrier_reach models (the default stop backup of
-    # flocking._backup may need farther for a drawn vehicle, and may not exist for one: see
-    # test_presets_cover_the_stop_backups_reach)
-    layer = SafetyFilter(v.protected_radius, backup="pair")
-    plan = layer._plan(params)
-    top_speed = v.max_speed + v.max_accel**2 / (2.0 * v.max_jerk)
-    closing = 2.0 * (top_speed + v.max_accel * params.dt)
-    assert params.sensor_range >= plan.reach(closing, layer._ds)
-    assert params.sensor_range >= v.protected_radius + _plan_closing_distance(plan, closing, params.dt)
-    # and for any other admissible step
     other, _ = physics(v, dt=min(0.1, v.tau) if v.tau > 0 else 0.1)
-    closing = 2.0 * (top_speed + v.max_accel * other.dt)
-    assert other.sensor_range >= layer._plan(other).reach(closing, layer._ds)
+    top_speed = v.max_speed + v.max_accel**2 / (2.0 * v.max_jerk)
+    for backup in ("pair", "stop"):
+        layer = SafetyFilter(v.protected_radius, backup=backup)
+        try:
+            plan = layer._plan(params)
+        except InvalidParameterError:  # no admissible stop backup within these limits
+            assert backup == "stop"
+            continue
+        closing = 2.0 * (top_speed + v.max_accel * params.dt)
+        assert params.sensor_range >= plan.reach(closing, layer._ds)
+        if backup == "pair":
+            most = _plan_closing_distance(plan, closing, params.dt)
+            assert params.sensor_range >= v.protected_radius + most
+        # and for any other admissible step
+        closing = 2.0 * (top_speed + v.max_accel * other.dt)
+        assert other.sensor_range >= layer._plan(other).reach(closing, layer._ds)
 
 
 @pytest.mark.parametrize("v", [PAV, SMALL_DRONE])
