@@ -381,7 +381,7 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
       lattice's symmetry cell). The other half is headroom for the migration (whose pull, 0.57
       ``max_accel`` for :data:`PAV`, acts fully only away from cruise), the right-hand rule (0.5
       ``max_accel``, only when blocked) and the safety filter's braking. A settled lattice deviates
-      from ``d`` by 3-5 % on average, so it stays well within that share.
+      from ``d`` by 1-4 % on average (``python -m evaluation.lattice_calm``), so it stays within that share.
 
     For :data:`PAV` that is ``a = 21.0``, ``b = 84.1``: a neighbour's repulsion ``b / sqrt(eps)`` is at
     most 11.2 m/s^2 (3.8 ``max_accel``), reached only well inside ``d`` (the bump ``rho_h`` already
