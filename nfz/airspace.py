@@ -82,6 +82,7 @@ from .geo import (
     GeoRoute,
     LocalFrame,
     _lonlat_endpoint_error,
+    _project_zone,
     check_lonlat_route,
     plan_lonlat,
 )
@@ -120,7 +121,6 @@ GRAPHS = ("auto", "eager", "lazy")
 #: With ``graph="auto"``, a tile of more nodes than this gets an :class:`OnDemandGraph` (measured:
 #: ``evaluation/prepare_scaling.py``, see RESULTS.md "Preparation that scales").
 _LAZY_MIN_NODES = 3000
-_SAG_TOLERANCE = 1.0  # as nfz.geo: zone edges bending more than this (metres) are split
 _ECEF = Transformer.from_crs("EPSG:4326", "EPSG:4978", always_xy=True)
 _M_PER_DEG = 111_320.0
 
@@ -479,18 +479,7 @@ class Airspace:
         candidates: list[tuple[int, BaseGeometry]] = []
         sag = 0.0
         for i in self._near(frame.centre, radius, k):
-            z = self.zones[i]
-            fine, bend = z.geometry, frame.edge_sag(z.geometry)
-            if bend > _SAG_TOLERANCE:
-                fine = frame.straighten(z.geometry, tolerance=_SAG_TOLERANCE)
-                bend = frame.edge_sag(fine)
-            metric = frame.project(fine)
-            if (
-                not metric.is_valid
-                and metric.geom_type == "MultiPolygon"
-                and all(p.is_valid for p in metric.geoms)
-            ):
-                metric = shapely.union_all(list(metric.geoms))  # parts split at 180 degrees meet here
+            metric, bend = _project_zone(frame, self.zones[i].geometry)
             sag = max(sag, bend)
             candidates.append((i, metric))
         planar_margin = self.margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)

@@ -183,6 +183,30 @@ def _polygons(geom: BaseGeometry) -> list[Polygon]:
     return [p for g in getattr(geom, "geoms", []) for p in _polygons(g)]
 
 
+def _project_zone(frame: LocalFrame, geometry: BaseGeometry) -> tuple[BaseGeometry, float]:
+    """A lon/lat zone's geometry in `frame`'s metres and the largest sag of its projected edges.
+
+    Edges that bend by more than ``_SAG_TOLERANCE`` in the frame are split first.  A zone split at 180
+    degrees (RFC 7946) comes back as the union of its parts.  A valid zone can also project to a polygon
+    that is not valid: edges that nearly touch in lon/lat may cross by a rounding-sized amount in
+    metres (found by hypothesis on a star-shaped zone near Lausanne).  Such a polygon is repaired with
+    ``shapely.make_valid`` (the union of every face its rings enclose, so no covered point is lost); the
+    routes planned around it are still checked against the zones as given, in lon/lat
+    (:func:`check_lonlat_route`).
+    """
+    fine, bend = geometry, frame.edge_sag(geometry)
+    if bend > _SAG_TOLERANCE:  # long edges bend in the frame: split those first
+        fine = frame.straighten(geometry, tolerance=_SAG_TOLERANCE)
+        bend = frame.edge_sag(fine)
+    metric = frame.project(fine)
+    if metric.is_valid:
+        return metric, bend
+    if metric.geom_type == "MultiPolygon" and all(p.is_valid for p in metric.geoms):
+        return shapely.union_all(list(metric.geoms)), bend  # parts split at 180 degrees meet here
+    parts = [q for part in shapely.get_parts(shapely.make_valid(metric)) for q in _polygons(part)]
+    return shapely.union_all(parts), bend
+
+
 def _rings(geom: BaseGeometry) -> list[Any]:
     return [r for p in getattr(geom, "geoms", [geom]) for r in [p.exterior, *p.interiors]]
 
@@ -600,18 +624,8 @@ def plan_lonlat(
         far = float(np.min(frame.distance(verts))) > radius + margin * k * 1.01 + reach * 1.01 + 1_000.0
         if far and not any(z.geometry.covers(shapely.Point(lon, lat)) for lon, lat in centres):
             continue
-        fine, bend = z.geometry, frame.edge_sag(z.geometry)
-        if bend > _SAG_TOLERANCE:  # long edges bend in the frame: split those first
-            fine = frame.straighten(z.geometry, tolerance=_SAG_TOLERANCE)
-            bend = frame.edge_sag(fine)
+        metric, bend = _project_zone(frame, z.geometry)
         sag = max(sag, bend)
-        metric = frame.project(fine)
-        if (
-            not metric.is_valid
-            and metric.geom_type == "MultiPolygon"
-            and all(p.is_valid for p in metric.geoms)
-        ):
-            metric = shapely.union_all(list(metric.geoms))  # parts split at 180 deg (RFC 7946) meet here
         candidates.append((z, metric))
     planar_margin = margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
     s, g = frame.forward(p0)[0], frame.forward(p1)[0]

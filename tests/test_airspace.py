@@ -11,7 +11,7 @@ import pickle
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 import nfz
@@ -72,6 +72,7 @@ def test_trip_frames_are_plan_lonlat_bit_for_bit(seed):
 
 @settings(max_examples=6, deadline=None)
 @given(st.integers(0, 2**31 - 1))
+@example(175)  # a valid star-shaped zone whose projection into the tile crossed itself (now repaired)
 def test_tile_routes_are_the_planar_optimum_and_keep_the_margin(seed):
     zones = generated_map(seed)
     air = Airspace(zones, margin=150)
