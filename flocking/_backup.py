@@ -57,6 +57,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from ._braking import largest_within
+
 FloatArray = NDArray[np.float64]
 
 __all__: list[str] = []  # private: used by flocking.safety
@@ -292,14 +294,5 @@ class StopPlan:
         bisection (cached)."""
         key = (distance, protected)
         if key not in self._inverse:
-            if self.reach(0.0, protected) > distance:
-                self._inverse[key] = 0.0
-            else:
-                lo, hi = 0.0, 1.0
-                while self.reach(hi, protected) <= distance:
-                    lo, hi = hi, 2.0 * hi
-                for _ in range(60):
-                    mid = 0.5 * (lo + hi)
-                    lo, hi = (mid, hi) if self.reach(mid, protected) <= distance else (lo, mid)
-                self._inverse[key] = lo
+            self._inverse[key] = largest_within(lambda c: self.reach(c, protected), distance)
         return self._inverse[key]

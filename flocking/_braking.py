@@ -24,6 +24,7 @@ Time complexity: O(m) for m rows; :func:`row_bounds` O(m k) for k bisection step
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numpy.typing import NDArray
@@ -183,6 +184,21 @@ def row_bounds(
     return plan_i + lo, plan_j + lo, outside, free
 
 
+def largest_within(reach: Callable[[float], float], distance: float) -> float:
+    """The largest closing speed ``c >= 0`` with ``reach(c) <= distance`` for a non-decreasing `reach`
+    (0 if none): doubling, then 60 bisection steps, rounded down (so ``reach`` of the result is within
+    `distance`)."""
+    if reach(0.0) > distance:
+        return 0.0
+    lo, hi = 0.0, 1.0
+    while reach(hi) <= distance:
+        lo, hi = hi, 2.0 * hi
+    for _ in range(60):
+        mid = 0.5 * (lo + hi)
+        lo, hi = (mid, hi) if reach(mid) <= distance else (lo, mid)
+    return lo
+
+
 class JerkPlan:
     """The braking plan of agents with acceleration bound `a_max` and jerk bound `jerk` (steps of `dt`):
     hold level ``beta = share * brake`` (``brake`` slightly below `a_max`), ramp ``delta = 0.99 rho jerk
@@ -268,14 +284,5 @@ class JerkPlan:
         bisection (cached)."""
         key = (distance, protected, False)
         if key not in self._inverse:
-            if self.reach(0.0, protected) > distance:
-                self._inverse[key] = 0.0
-            else:
-                lo, hi = 0.0, 1.0
-                while self.reach(hi, protected) <= distance:
-                    lo, hi = hi, 2.0 * hi
-                for _ in range(60):
-                    mid = 0.5 * (lo + hi)
-                    lo, hi = (mid, hi) if self.reach(mid, protected) <= distance else (lo, mid)
-                self._inverse[key] = lo
+            self._inverse[key] = largest_within(lambda c: self.reach(c, protected), distance)
         return self._inverse[key]

@@ -28,18 +28,6 @@ def _clip(x: FloatArray, bound: float) -> FloatArray:
     return x * scale[..., None]
 
 
-def _closing_bound(gap: FloatArray, brake: float, dt: float) -> FloatArray:
-    """``c*``: the root of ``c^2 / (2 brake) + dt c = gap`` (0 where ``gap <= 0``), computed stably."""
-    gap = np.maximum(gap, 0.0)
-    return 2.0 * gap / (dt + np.sqrt(dt * dt + 2.0 * gap / brake))
-
-
-def _reach(closing: float, protected: float, brake: float, dt: float) -> float:
-    """Distance beyond which a constraint of braking capability `brake` cannot bind within a step at a
-    closing speed of at most `closing` (after the step)."""
-    return protected + closing * closing / (2.0 * brake) + dt * closing
-
-
 def _on_sphere(
     nominal: FloatArray,
     centre: FloatArray,
