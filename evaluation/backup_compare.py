@@ -59,19 +59,7 @@ COLUMNS = [
 
 def with_backup(filt: SafetyFilter, backup: str) -> SafetyFilter:
     """A fresh filter with the options of `filt` and the barrier `backup`."""
-    return SafetyFilter(
-        filt.protected_radius,
-        zones=filt.obstacles,
-        zone_margin=filt.zone_margin,
-        k=filt.k,
-        bias=filt.bias,
-        share=filt.share,
-        on_infeasible=filt.on_infeasible,
-        fallback=filt.fallback,
-        position_error=filt.position_error,
-        velocity_error=filt.velocity_error,
-        backup=backup,
-    )
+    return filt.replace(backup=backup)
 
 
 def scenario_row(name: str, backup: str) -> dict[str, Any]:

@@ -488,6 +488,40 @@ class SafetyFilter(_ZoneRows):
             f"zone_margin={self.zone_margin}, k={self.k})"
         )
 
+    def replace(self, **changes: Any) -> SafetyFilter:
+        """A new filter with this one's options except `changes` (keyword arguments of the constructor,
+        ``protected_radius`` included); its :attr:`record` and remembered directions start empty.
+
+        Raises
+        ------
+        InvalidParameterError
+            For an option the constructor does not take, or a value out of range.
+
+        Examples
+        --------
+        >>> SafetyFilter(2.0, k=4).replace(backup="pair").k
+        4
+        """
+        options = {
+            "protected_radius": self.protected_radius,
+            "zones": self.obstacles,
+            "zone_margin": self.zone_margin,
+            "k": self.k,
+            "bias": self.bias,
+            "share": self.share,
+            "on_infeasible": self.on_infeasible,
+            "fallback": self.fallback,
+            "position_error": self.position_error,
+            "velocity_error": self.velocity_error,
+            "backup": self.backup,
+        }
+        unknown = sorted(set(changes) - set(options))
+        if unknown:
+            valid = ", ".join(options)
+            raise InvalidParameterError(f"`replace` takes the options {valid}, but found {unknown!r}.")
+        options.update(changes)
+        return SafetyFilter(options.pop("protected_radius"), **options)
+
     # ------------------------------------------------------------------------------------------------
     # constraints
 

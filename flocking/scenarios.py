@@ -883,18 +883,7 @@ def with_sensor_noise(
     layer = scenario.pipeline.safety
     if not isinstance(layer, SafetyFilter):
         return replace(scenario, params=params)
-    noisy = SafetyFilter(
-        layer.protected_radius,
-        zones=layer.obstacles,
-        zone_margin=layer.zone_margin,
-        k=layer.k,
-        bias=layer.bias,
-        share=layer.share,
-        on_infeasible=layer.on_infeasible,
-        fallback=layer.fallback,
-        position_error=sigmas * position_noise,
-        velocity_error=sigmas * velocity_noise,
-    )
+    noisy = layer.replace(position_error=sigmas * position_noise, velocity_error=sigmas * velocity_noise)
     if scenario.vehicle is not None:
         reach = scenario.vehicle.barrier_reach(
             max(params.dt, 1e-3), position_error=noisy.position_error, velocity_error=noisy.velocity_error

@@ -1027,3 +1027,49 @@ def test_arrivals_keep_remembered_directions():
     assert filt.record.fallbacks == 0
     assert _min_pair_distance(traj.positions) >= filt.protected_radius
     _assert_within_the_bounds(traj, params)
+
+
+def test_replace_keeps_every_option_but_the_changed_ones():
+    zones = [[(0.0, 0.0), (10.0, 0.0), (10.0, 10.0), (0.0, 10.0)]]
+    old = SafetyFilter(
+        3.0,
+        zones=zones,
+        zone_margin=2.0,
+        k=4,
+        bias=0.25,
+        share=0.75,
+        on_infeasible="raise",
+        fallback="brake",
+        position_error=0.5,
+        velocity_error=0.25,
+        backup="pair",
+    )
+    old.record.steps = 7
+    new = old.replace(velocity_error=1.0)
+    names = (
+        "protected_radius",
+        "obstacles",
+        "zone_margin",
+        "k",
+        "bias",
+        "share",
+        "on_infeasible",
+        "fallback",
+        "position_error",
+        "backup",
+    )
+    assert all(getattr(new, n) == getattr(old, n) for n in names)
+    assert new.velocity_error == 1.0 and new.record.steps == 0
+    assert old.replace(protected_radius=5.0).protected_radius == 5.0
+    with pytest.raises(InvalidParameterError, match=r"`replace` takes the options .*\['radius'\]"):
+        old.replace(radius=1.0)
+    with pytest.raises(InvalidParameterError, match="`k`"):
+        old.replace(k=0)
+
+
+def test_with_sensor_noise_keeps_the_filters_barrier():
+    sc = scenarios.circle_swap(8)
+    sc = replace(sc, pipeline=replace(sc.pipeline, safety=sc.pipeline.safety.replace(backup="pair")))
+    noisy = scenarios.with_sensor_noise(sc, 0.1, 0.1)
+    assert noisy.pipeline.safety.backup == "pair"
+    assert noisy.pipeline.safety.position_error > 0.0
