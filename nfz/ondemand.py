@@ -13,13 +13,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from ._checks import check_margin
 from ._lazy import Tables, shortest_chain
-from ._rings import Rings
-from ._tangency import Nodes
 from .route import Route
 from .visibility import VisibilityGraph
-from .zones import as_zones, inflate
 
 __all__ = ["OnDemandGraph"]
 
@@ -106,14 +102,7 @@ class OnDemandGraph(VisibilityGraph):
         quad_segs: int = 8,
     ) -> None:
         t0 = time.perf_counter()
-        margin = check_margin(margin)
-        self.zones = as_zones(zones)
-        self.margin = margin
-        self.inflated = tuple(inflate(z, margin, quad_segs=quad_segs) for z in self.zones)
-        self.boundary = None if boundary is None else as_zones([boundary], argument="boundary")[0]
-        self._rings = Rings(self.inflated, self.boundary)
-        self._nodes = Nodes(self._rings)
-        self.nodes = self._nodes.nodes
+        self._prepare_nodes(zones, margin, boundary, quad_segs)
         self._tables = Tables(self._rings, self._nodes)
         self._pruned = None
         self.all_pairs = False

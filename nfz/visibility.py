@@ -146,14 +146,7 @@ class VisibilityGraph:
         all_pairs: bool = False,
     ) -> None:
         t0 = time.perf_counter()
-        margin = check_margin(margin)
-        self.zones = as_zones(zones)
-        self.margin = margin
-        self.inflated = tuple(inflate(z, margin, quad_segs=quad_segs) for z in self.zones)
-        self.boundary = None if boundary is None else as_zones([boundary], argument="boundary")[0]
-        self._rings = Rings(self.inflated, self.boundary)
-        self._nodes = Nodes(self._rings)
-        self.nodes = self._nodes.nodes
+        self._prepare_nodes(zones, margin, boundary, quad_segs)
         t1 = time.perf_counter()
         self._pairs, self._weights = self._visible_pairs()
         self._prepare_csr()
@@ -171,6 +164,18 @@ class VisibilityGraph:
 
     # ----------------------------------------------------------------------------------------------
     # Preparation
+
+    def _prepare_nodes(self, zones: Any, margin: float, boundary: Any, quad_segs: int) -> None:
+        """The zones (validated), their inflation by the margin, the boundary, the rings and the nodes:
+        the preparation every visibility planner shares (:class:`nfz.OnDemandGraph` stops here)."""
+        margin = check_margin(margin)
+        self.zones = as_zones(zones)
+        self.margin = margin
+        self.inflated = tuple(inflate(z, margin, quad_segs=quad_segs) for z in self.zones)
+        self.boundary = None if boundary is None else as_zones([boundary], argument="boundary")[0]
+        self._rings = Rings(self.inflated, self.boundary)
+        self._nodes = Nodes(self._rings)
+        self.nodes = self._nodes.nodes
 
     def _visible_pairs(self) -> tuple[tuple[NDArray[np.intp], NDArray[np.intp]], NDArray[np.float64]]:
         """The visibility edges: among the pruned candidates (:class:`nfz._shadow.Pruned`) on maps of
