@@ -57,7 +57,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ._braking import largest_within
+from ._braking import largest_within, tabled_clear
 
 FloatArray = NDArray[np.float64]
 
@@ -170,6 +170,7 @@ class StopPlan:
         self._ab = basis[0, :, None] * inv  # (A, B) = _ab @ (c, alpha)
         self.g1, self.g2 = (float(x) for x in self.distance(np.array([1.0, 0.0]), np.array([0.0, 1.0])))
         self._inverse: dict[tuple[float, float], float] = {}
+        self._tables: dict[bool, FloatArray] = {}
 
     def command(self, v: FloatArray, a: FloatArray) -> FloatArray:
         """The backup's next acceleration ``p a - q v`` of (n, dim) agents."""
@@ -282,12 +283,17 @@ class StopPlan:
     def clear(self, closing: FloatArray, top: FloatArray, *, static: bool = False) -> FloatArray:
         """A distance beyond which (gap without the protected radius) rows cannot bind in the step, for
         (m,) rows whose closing speed after the step is at most `closing` and whose contributions after it
-        are at most `top` each: ``dt C + D(C, 2 T)`` (``D(C, T)`` for a static partner), with a relative
-        guard of 1e-12."""
-        closing = np.maximum(closing, 0.0)
-        top = np.clip(top, 0.0, self.a_max)
-        alpha = top if static else 2.0 * top
-        return (self.dt * closing + self.distance(closing, alpha)) * (1.0 + 1e-12)
+        are at most `top` each: ``dt C + D(C, 2 T)`` (``D(C, T)`` for a static partner), read from a table at
+        the grid point above (``C``, ``T``) (:func:`flocking._braking.tabled_clear`: ``D`` grows with both;
+        ``inf`` beyond the table's closing speeds).
+
+        Time complexity: O(m) (the table once).
+        """
+
+        def exact(cc: FloatArray, tt: FloatArray) -> FloatArray:
+            return self.dt * cc + self.distance(cc, tt if static else 2.0 * tt)
+
+        return tabled_clear(self._tables, static, exact, closing, top, self.a_max)
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

@@ -184,6 +184,35 @@ def row_bounds(
     return plan_i + lo, plan_j + lo, outside, free
 
 
+def tabled_clear(
+    tables: dict[bool, FloatArray],
+    static: bool,
+    exact: Callable[[FloatArray, FloatArray], FloatArray],
+    closing: FloatArray,
+    top: FloatArray,
+    a_max: float,
+) -> FloatArray:
+    """An upper bound of ``exact(closing, top)``, a distance non-decreasing in both arguments, read from a
+    table (made once in ``tables[static]``) at the grid point above each row: closing speeds up to 256
+    m/s in 1,024 steps, `top` up to `a_max` in 32; ``inf`` beyond the table.  Both plans' ``clear`` use
+    it to drop rows that cannot bind, where an upper bound only keeps a few more rows.
+
+    Time complexity: O(m) for m rows (the table once: 1025 x 33 exact evaluations).
+    """
+    if static not in tables:
+        grid_c = np.linspace(0.0, _TABLE_CLOSING, _TABLE_ROWS)
+        grid_t = np.linspace(0.0, a_max, _TABLE_COLUMNS)
+        cc, tt = (x.ravel() for x in np.meshgrid(grid_c, grid_t, indexing="ij"))
+        tables[static] = exact(cc, tt).reshape(len(grid_c), len(grid_t))
+    table = tables[static]
+    kc = np.ceil(np.maximum(closing, 0.0) * ((_TABLE_ROWS - 1) / _TABLE_CLOSING))
+    kt = np.ceil(np.clip(top, 0.0, a_max) * ((_TABLE_COLUMNS - 1) / a_max))
+    inside = kc < _TABLE_ROWS
+    kc = np.where(inside, kc, 0).astype(np.intp)
+    kt = np.minimum(kt, _TABLE_COLUMNS - 1).astype(np.intp)
+    return np.where(inside, table[kc, kt] * (1.0 + 1e-12), np.inf)
+
+
 def largest_within(reach: Callable[[float], float], distance: float) -> float:
     """The largest closing speed ``c >= 0`` with ``reach(c) <= distance`` for a non-decreasing `reach`
     (0 if none): doubling, then 60 bisection steps, rounded down (so ``reach`` of the result is within
@@ -263,21 +292,13 @@ class JerkPlan:
 
         Time complexity: O(m) (the table, once: O(1) plan evaluations of ``1025 x 33`` rows).
         """
-        if static not in self._tables:
-            grid_c = np.linspace(0.0, _TABLE_CLOSING, _TABLE_ROWS)
-            grid_t = np.linspace(0.0, self.a_max, _TABLE_COLUMNS)
-            cc, tt = (x.ravel() for x in np.meshgrid(grid_c, grid_t, indexing="ij"))
+
+        def exact(cc: FloatArray, tt: FloatArray) -> FloatArray:
             partner = np.zeros_like(tt) if static else tt
             di, dj = self._deltas(len(cc), static)
-            d = plan_distance(cc, tt, partner, di, dj, self.beta, self.dt)
-            self._tables[static] = (self.dt * cc + d).reshape(len(grid_c), len(grid_t))
-        table = self._tables[static]
-        kc = np.ceil(np.maximum(closing, 0.0) * ((_TABLE_ROWS - 1) / _TABLE_CLOSING))
-        kt = np.ceil(np.clip(top, 0.0, self.a_max) * ((_TABLE_COLUMNS - 1) / self.a_max))
-        inside = kc < _TABLE_ROWS
-        kc = np.where(inside, kc, 0).astype(np.intp)
-        kt = np.minimum(kt, _TABLE_COLUMNS - 1).astype(np.intp)
-        return np.where(inside, table[kc, kt] * (1.0 + 1e-12), np.inf)
+            return self.dt * cc + plan_distance(cc, tt, partner, di, dj, self.beta, self.dt)
+
+        return tabled_clear(self._tables, static, exact, closing, top, self.a_max)
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

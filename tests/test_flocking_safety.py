@@ -1073,3 +1073,35 @@ def test_with_sensor_noise_keeps_the_filters_barrier():
     noisy = scenarios.with_sensor_noise(sc, 0.1, 0.1)
     assert noisy.pipeline.safety.backup == "pair"
     assert noisy.pipeline.safety.position_error > 0.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    st.floats(0.5, 6.0),
+    st.floats(0.5, 10.0),
+    st.sampled_from([0.1, 0.25]),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+)
+def test_tabled_clear_bounds_the_exact_distance_from_above(a_max, jerk, dt, static, seed):
+    """Both plans' `clear` (a table read at the grid point above) is at least the exact distance, and
+    close to it; beyond the table it is inf (every row kept)."""
+    rng = np.random.default_rng(seed)
+    closing, top = rng.uniform(0.0, 300.0, 200), rng.uniform(0.0, a_max, 200)
+    plans = [JerkPlan(a_max, jerk, dt, brake=0.999 * a_max, share=0.5, disk=1 - 1e-9)]
+    try:
+        plans.append(StopPlan(a_max, jerk, dt, max_speed=36.0))
+    except ValueError:  # no admissible stop backup within these limits
+        pass
+    for plan in plans:
+        bound = plan.clear(closing, top, static=static)
+        if isinstance(plan, StopPlan):
+            exact = dt * closing + plan.distance(closing, top if static else 2.0 * top)
+        else:
+            partner = np.zeros_like(top) if static else top
+            di, dj = plan._deltas(len(top), static)
+            exact = dt * closing + plan_distance(closing, top, partner, di, dj, plan.beta, dt)
+        inside = closing <= 256.0
+        assert np.all(bound[inside] >= exact[inside])
+        assert np.all(np.isinf(bound[~inside]))
+        assert np.all(bound[inside] <= exact[inside] * 1.2 + 60.0 * dt + 50.0)
