@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import tempfile
 import time
-from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -27,6 +26,7 @@ import shapely
 from pyproj import Geod
 
 import nfz
+from evaluation.hull_benchmark import best_time
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 GEOD = Geod(ellps="WGS84")
@@ -43,15 +43,6 @@ TRIPS = [
     ),
     ("Staines-Peak", "uk_nats_eaip_20221229.geojson", (-0.51, 51.434), (-1.8, 53.3), {}, {}),
 ]
-
-
-def best_time(fn: Callable[[], object], repeat: int) -> float:
-    best = float("inf")
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t)
-    return best
 
 
 def reading(repeat: int) -> None:

@@ -46,7 +46,6 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import io
-import itertools
 import json
 import math
 import pickle
@@ -81,6 +80,7 @@ from .geo import (
     MAX_RADIUS,
     GeoRoute,
     LocalFrame,
+    _densify,
     _lonlat_endpoint_error,
     _project_zone,
     check_lonlat_route,
@@ -828,15 +828,6 @@ def _fingerprint() -> str:
     for name in _FINGERPRINTED:
         h.update(name.encode() + b"\0" + (here / f"{name}.py").read_bytes())
     return h.hexdigest()
-
-
-def _densify(xy: NDArray[np.float64], step: float) -> NDArray[np.float64]:
-    out = [xy[:1]]
-    for p, q in itertools.pairwise(xy):
-        n = max(1, math.ceil(float(np.hypot(*(q - p))) / step))
-        t = np.linspace(0.0, 1.0, n + 1)[1:, None]
-        out.append(p + t * (q - p))
-    return np.concatenate(out)
 
 
 def _as_trips(pairs: Iterable[Any], ids: Sequence[Any] | None) -> list[tuple[Any, Any, Any]]:
