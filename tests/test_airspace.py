@@ -11,7 +11,7 @@ import pickle
 import numpy as np
 import pytest
 import shapely
-from hypothesis import example, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import nfz
@@ -296,17 +296,24 @@ def test_profiles_and_authorisations_decide_the_obstacles(shared_data):
 
 @settings(max_examples=4, deadline=None)
 @given(seed=st.integers(0, 2**31 - 1))
+@example(seed=15664)
 def test_lazy_tiles_give_the_eager_tiles_routes(tmp_path_factory, seed):
     """``graph="lazy"`` tiles (OnDemandGraph) plan the eager tiles' lengths, pass the same checks, and
     survive save/load (without their visibility cache)."""
     zones = generated_map(seed)
     eager, lazy = Airspace(zones, margin=150, graph="eager"), Airspace(zones, margin=150, graph="lazy")
     rng = np.random.default_rng(seed)
+    trips = []
     for a, b in zip(*[iter(free_points(zones, rng, 6))] * 2, strict=True):
         want, got = eager.route(a, b), lazy.route(a, b)
         assert got.info["tile"] == want.info["tile"]
         assert got.length == pytest.approx(want.length, rel=1e-12)
         assert utm_clearance(got, zones) >= 150.0 * (1 - 1e-3)
+        trips.append((len(got.metric.waypoints), a, b, want, got))
+    # the trip with the most turns: one with a node-to-node leg has filled its tile's visibility cache (a
+    # straight trip tests no node pair; seed 15664 ended on one)
+    turns, a, b, want, got = max(trips, key=lambda t: t[0])
+    assume(turns > 3)
     tile = lazy.tile(got.info["tile"])
     assert isinstance(tile.graph, nfz.OnDemandGraph) and tile.graph._tables.cache
     path = tmp_path_factory.mktemp("air") / "lazy.pavnav"
