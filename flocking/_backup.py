@@ -163,6 +163,8 @@ class StopPlan:
         l1, l2, self.v_row = design(a_max, jerk, dt, max_speed)
         self.l1, self.l2 = l1, l2
         self.p, self.q = l1 * l2, (1.0 - l1) * (1.0 - l2) / dt
+        #: what the plan's bounds depend on (a cache built with another key is not reused)
+        self.key = ("stop", a_max, dt, self.top, self.p, self.q, self.v_row)
         # eigenvectors of M: c_l = A l1^l + B l2^l with (A, B) = (e1 . P)(P^-1 (c, alpha))
         m = _matrix(l1, l2, dt)
         basis = np.array([[m[0, 1], m[0, 1]], [l1 - m[0, 0], l2 - m[0, 0]]])  # columns: eigenvectors

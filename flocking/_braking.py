@@ -239,6 +239,8 @@ class JerkPlan:
         self.beta = share * brake
         self.top = jerk * dt  # how far a contribution can rise in one step
         self.delta = 0.99 * backup_rate(self.beta, a_max * disk) * jerk * dt * disk
+        #: what the plan's bounds depend on (a cache built with another key is not reused)
+        self.key = ("pair", a_max, dt, self.top, self.beta, self.delta)
         self._inverse: dict[tuple[float, float, bool], float] = {}
         self._tables: dict[bool, FloatArray] = {}
 

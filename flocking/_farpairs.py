@@ -223,10 +223,7 @@ def jerk_far_pairs(
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`
     cap = sensor_range if math.isfinite(sensor_range) else radius
-    # the plan's numbers (a per-pair JerkPlan or the common StopPlan: both bound a pair's closing distance
-    # by `clear`)
-    shape = (plan.beta, plan.delta) if isinstance(plan, JerkPlan) else (plan.p, plan.q, plan.v_row)
-    key = (type(plan).__name__, plan.a_max, plan.dt, plan.top, *shape, protected, velocity_error, cap)
+    key = (*plan.key, protected, velocity_error, cap)
     if far is None or not covers(far, q, v, key):
 
         def reach(closing: FloatArray) -> FloatArray:
