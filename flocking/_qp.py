@@ -54,56 +54,51 @@ def _on_sphere(
     return x, ok
 
 
-def solve_qp(
+def _into(x: FloatArray, radius: float, centre: FloatArray | None, step: float) -> FloatArray:
+    """`x` clipped to the disk of `radius`, then (with a finite `step`) to the disk of `step` around
+    `centre`."""
+    x = _clip(x, radius)
+    if math.isfinite(step):
+        assert centre is not None
+        x = centre + _clip(x - centre, step)
+    return x
+
+
+def _surely_infeasible(
+    g: FloatArray, b: FloatArray, radius: float, centre: FloatArray | None, step: float
+) -> NDArray[np.bool_]:
+    """The (m,) problems with a row ``g_r . u <= b_r`` that no point of the first disk, or none of the
+    second, meets even within the tolerance ``tol`` of :func:`_enumerate`'s feasibility test: there
+    ``g_r . u >= -|g_r| (radius + tol)`` and ``g_r . u >= g_r . centre - |g_r| (step + tol)``, and a slack of
+    a relative 1e-12 covers the rounding of both sides (some 1e-15). :func:`_enumerate` finds no feasible
+    candidate for them."""
+    tol = 1e-9 * max(radius, 1e-300)
+    gn = _norms(g)
+    with np.errstate(invalid="ignore", over="ignore"):
+        extra = 0.0 if centre is None else _norms(centre)[:, None]
+        slack = 1e-12 * gn * (radius + (step if math.isfinite(step) else 0.0) + extra)
+        low = -gn * (radius + tol)
+        if centre is not None and math.isfinite(step):
+            low = np.maximum(low, np.einsum("mkd,md->mk", g, centre) - gn * (step + tol))
+        return (b + tol < low - slack).any(axis=1)
+
+
+def _enumerate(
     nominal: FloatArray,
     g: FloatArray,
     b: FloatArray,
     radius: float,
-    /,
-    *,
-    centre: FloatArray | None = None,
-    step: float = math.inf,
+    centre: FloatArray | None,
+    step: float,
 ) -> tuple[FloatArray, NDArray[np.bool_]]:
-    """Batched exact least-squares projection, ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= r``
-    and, with a finite `step`, ``||u - centre|| <= step`` (a jerk bound around the last acceleration).
-
-    The optimum of this strictly convex problem is the point nearest to `nominal` of the face of one active
-    set: at most ``dim`` planes, or one sphere and at most ``dim - 1`` planes, or both spheres and at most
-    ``dim - 2`` planes (the two spheres meet on a sphere within their radical plane
-    ``2 centre . u = r^2 - step^2 + |centre|^2``). Every such candidate is computed for every problem at
-    once; the feasible one nearest to `nominal` is returned.
-
-    Parameters
-    ----------
-    nominal : (m, dim) ndarray
-        The points to project.
-    g : (m, k, dim) ndarray
-        Constraint normals; rows of zeros with ``b = inf`` are padding.
-    b : (m, k) ndarray
-        Constraint bounds.
-    radius : float
-        Radius of the disk, > 0.
-    centre : (m, dim) ndarray or None, keyword-only
-        Centre of the second disk (needed with a finite `step`).
-    step : float, keyword-only
-        Radius of the second disk, > 0, may be ``inf`` (default: no second disk).
-
-    Returns
-    -------
-    u : (m, dim) ndarray
-        The solutions (where infeasible, `nominal` clipped to the disk, then to the second one).
-    feasible : (m,) bool ndarray
-        Whether each problem had a feasible point (to a relative tolerance of 1e-9).
-
-    Time complexity: O(m C(k + 1, dim) dim^3).
-    """
+    """The general solver behind :func:`solve_qp`, every active set of every problem (its arguments,
+    without the final clip into the disk)."""
     m, k, dim = g.shape
     scale = max(radius, 1e-300)
     tol = 1e-9 * scale
     two = math.isfinite(step)
     if two:
         assert centre is not None
-        centre = np.asarray(centre, dtype=np.float64)
         # the radical plane of the two spheres, as a unit row (none for concentric ones)
         cn = _norms(centre)
         g_rad = np.divide(centre, cn[:, None], out=np.zeros_like(centre), where=cn[:, None] > 0.0)
@@ -117,14 +112,7 @@ def solve_qp(
     origin = np.zeros((m, dim))
     best = np.full(m, np.inf)
 
-    def into(x: FloatArray) -> FloatArray:
-        x = _clip(x, radius)
-        if two:
-            assert centre is not None
-            x = centre + _clip(x - centre, step)
-        return x
-
-    out = into(nominal)
+    out = _into(nominal, radius, centre, step)
     found = np.zeros(m, dtype=bool)
 
     def consider(x: FloatArray, valid: NDArray[np.bool_]) -> None:
@@ -167,12 +155,87 @@ def solve_qp(
                 if two:
                     assert centre is not None
                     consider(*_on_sphere(nominal, centre, step, gs, hs, gram, valid))
-    # candidates may sit on the sphere up to rounding: put them within it (a few ulps inside)
+    return out, found
+
+
+def solve_qp(
+    nominal: FloatArray,
+    g: FloatArray,
+    b: FloatArray,
+    radius: float,
+    /,
+    *,
+    centre: FloatArray | None = None,
+    step: float = math.inf,
+) -> tuple[FloatArray, NDArray[np.bool_]]:
+    """Batched exact least-squares projection, ``argmin ||u - nominal||`` s.t. ``g u <= b``, ``||u|| <= r``
+    and, with a finite `step`, ``||u - centre|| <= step`` (a jerk bound around the last acceleration).
+
+    The optimum of this strictly convex problem is the point nearest to `nominal` of the face of one active
+    set: at most ``dim`` planes, or one sphere and at most ``dim - 1`` planes, or both spheres and at most
+    ``dim - 2`` planes (the two spheres meet on a sphere within their radical plane
+    ``2 centre . u = r^2 - step^2 + |centre|^2``). Every such candidate is computed for every problem at
+    once; the feasible one nearest to `nominal` is returned.
+
+    Parameters
+    ----------
+    nominal : (m, dim) ndarray
+        The points to project.
+    g : (m, k, dim) ndarray
+        Constraint normals; rows of zeros with ``b = inf`` are padding.
+    b : (m, k) ndarray
+        Constraint bounds.
+    radius : float
+        Radius of the disk, > 0.
+    centre : (m, dim) ndarray or None, keyword-only
+        Centre of the second disk (needed with a finite `step`).
+    step : float, keyword-only
+        Radius of the second disk, > 0, may be ``inf`` (default: no second disk).
+
+    Returns
+    -------
+    u : (m, dim) ndarray
+        The solutions (where infeasible, `nominal` clipped to the disk, then to the second one).
+    feasible : (m,) bool ndarray
+        Whether each problem had a feasible point (to a relative tolerance of 1e-9).
+
+    Time complexity: O(m C(k' + 2, dim) dim^3) for at most k' rows that are not padding per problem.
+    """
+    nominal = np.asarray(nominal, dtype=np.float64)
+    g = np.asarray(g, dtype=np.float64)
+    b = np.asarray(b, dtype=np.float64)
+    m, _, dim = g.shape
+    two = math.isfinite(step)
+    if two:
+        assert centre is not None
+        centre = np.asarray(centre, dtype=np.float64)
+    else:
+        centre = None
+    out = np.empty((m, dim))
+    found = np.zeros(m, dtype=bool)
+    hopeless = _surely_infeasible(g, b, radius, centre, step)
+    if hopeless.any():  # what the enumeration gives them: no candidate, the nominal put into the disks
+        out[hopeless] = _into(nominal[hopeless], radius, None if centre is None else centre[hopeless], step)
+    # padding (b = inf with a finite normal) takes part in no active set and every point meets it
+    live = ~(np.isposinf(b) & np.isfinite(g).all(axis=2))
+    count = live.sum(axis=1)
+    for c in np.unique(count[~hopeless]):
+        sel = np.flatnonzero(~hopeless & (count == c))
+        order = np.argsort(~live[sel], axis=1, kind="stable")[:, :c]  # the live rows, in their order
+        gs = np.take_along_axis(g[sel], order[:, :, None], axis=1)
+        bs = np.take_along_axis(b[sel], order, axis=1)
+        cs = None if centre is None else centre[sel]
+        out[sel], found[sel] = _enumerate(nominal[sel], gs, bs, radius, cs, step)
+    return _within(out, radius), found
+
+
+def _within(out: FloatArray, radius: float) -> FloatArray:
+    """Candidates that may sit on the sphere up to rounding, put within it (a few ulps inside)."""
     out = _clip(out, radius)
     norms = _norms(out)
     over = norms > radius * (1.0 - 2.0**-50)
     out[over] *= (radius * (1.0 - 2.0**-49) / norms[over])[:, None]
-    return out, found
+    return out
 
 
 def _least_violation(

@@ -1,0 +1,83 @@
+"""The safety filter's solver (:mod:`flocking._qp`): its shortcuts against the general enumeration."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from flocking._qp import _enumerate, _surely_infeasible, _within
+from flocking.safety import solve_qp
+
+
+def _problems(seed, m, k, dim, jerk):
+    """`m` random problems of `k` rows: unit normals, bounds from slack to hopeless (some within 1e-8 of
+    the disks' reach, where the shortcut must not cut), padding anywhere among the rows."""
+    rng = np.random.default_rng(seed)
+    radius = float(rng.uniform(0.5, 3.0))
+    g = rng.normal(size=(m, k, dim))
+    g /= np.linalg.norm(g, axis=2, keepdims=True)
+    b = rng.uniform(-1.3, 1.0, (m, k)) * radius
+    centre = step = None
+    if jerk:
+        centre = rng.normal(size=(m, dim))
+        centre *= (rng.uniform(0.0, 1.0, m) * radius / np.linalg.norm(centre, axis=1))[:, None]
+        step = float(rng.uniform(0.05, 1.5)) * radius
+    kind = rng.integers(0, 6, (m, k))
+    edge = rng.uniform(-1e-8, 1e-8, (m, k)) * radius
+    b = np.where(kind == 1, -radius + edge, b)  # at the first disk's reach
+    if jerk:
+        reach = np.einsum("mkd,md->mk", g, centre) - step
+        b = np.where(kind == 2, reach + edge, b)  # at the second disk's reach
+    b = np.where(kind == 3, -5.0 * radius, b)  # far beyond both
+    pad = kind == 4
+    g[pad], b[pad] = 0.0, np.inf
+    nominal = rng.uniform(-2.0, 2.0, (m, dim)) * radius
+    return nominal, g, b, radius, centre, math.inf if step is None else step
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(1, 12),
+    st.integers(0, 6),
+    st.sampled_from([2, 3]),
+    st.booleans(),
+)
+def test_shortcuts_are_bit_identical_to_the_enumeration(seed, m, k, dim, jerk):
+    nominal, g, b, radius, centre, step = _problems(seed, m, k, dim, jerk)
+    u, ok = solve_qp(nominal, g, b, radius, centre=centre, step=step)
+    ref, ref_ok = _enumerate(nominal, g, b, radius, centre, step)
+    np.testing.assert_array_equal(ok, ref_ok)
+    np.testing.assert_array_equal(u, _within(ref, radius))
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 6), st.sampled_from([2, 3]), st.booleans())
+def test_surely_infeasible_only_where_no_point_of_a_disk_fits(seed, k, dim, jerk):
+    # the exact reach of a disk along a unit row is -r (first) or g . c - s (second); a flagged problem
+    # has a row beyond one of them
+    nominal, g, b, radius, centre, step = _problems(seed, 20, k, dim, jerk)
+    flagged = _surely_infeasible(g, b, radius, centre, step)
+    beyond = b < -radius
+    if jerk:
+        beyond |= b < np.einsum("mkd,md->mk", g, centre) - step
+    assert not (flagged & ~beyond.any(axis=1)).any()
+    _, ok = solve_qp(nominal, g, b, radius, centre=centre, step=step)
+    assert not (flagged & ok).any()
+
+
+def test_padding_between_rows_is_dropped():
+    # the same problem with its rows spread over six slots among padding, and packed into two
+    nominal = np.array([[1.0, 0.2]])
+    g = np.zeros((1, 6, 2))
+    b = np.full((1, 6), np.inf)
+    g[0, 1], b[0, 1] = (1.0, 0.0), 0.3
+    g[0, 4], b[0, 4] = (0.0, 1.0), -0.1
+    u, ok = solve_qp(nominal, g, b, 1.0)
+    packed, packed_ok = solve_qp(nominal, g[:, [1, 4]], b[:, [1, 4]], 1.0)
+    assert ok[0] and packed_ok[0]
+    np.testing.assert_array_equal(u, packed)
+    np.testing.assert_allclose(u, [[0.3, -0.1]], rtol=0, atol=1e-15)
