@@ -190,19 +190,23 @@ class StopPlan:
         a = self._ab[0, 0] * c + self._ab[0, 1] * alpha
         b = self._ab[1, 0] * c + self._ab[1, 1] * alpha
         w1, w2 = l1 / (1.0 - l1), l2 / (1.0 - l2)
-
-        def partial(n: FloatArray) -> FloatArray:
-            return dt * (a * w1 * -np.expm1(n * math.log(l1)) + b * w2 * -np.expm1(n * math.log(l2)))
-
         out = np.maximum(dt * (a * w1 + b * w2), 0.0)  # the limit, and n = 0
         with np.errstate(divide="ignore", invalid="ignore"):
             ratio = -b / a
             root = np.log(ratio) / math.log(l1 / l2)
         ok = (ratio > 0.0) & np.isfinite(root) & (root >= 0.0)
-        base = np.floor(np.where(ok, np.minimum(root, 1e12), 0.0))
-        for shift in (-1.0, 0.0, 1.0):  # the root's rounding may be off by one step either way
-            n = np.maximum(base + shift, 0.0)
-            out = np.where(ok, np.maximum(out, partial(n)), out)
+        at = np.flatnonzero(ok)  # the rows whose closing speed changes sign (the others: the limit or 0)
+        if len(at):
+            a, b = a.ravel()[at], b.ravel()[at]
+            base = np.floor(np.minimum(root.ravel()[at], 1e12))
+            flat = np.array(out, dtype=np.float64).reshape(-1)  # a copy
+            best = flat[at]
+            for shift in (-1.0, 0.0, 1.0):  # the root's rounding may be off by one step either way
+                n = np.maximum(base + shift, 0.0)
+                part = dt * (a * w1 * -np.expm1(n * math.log(l1)) + b * w2 * -np.expm1(n * math.log(l2)))
+                best = np.maximum(best, part)
+            flat[at] = best
+            out = flat.reshape(np.shape(out))
         return out
 
     def barrier(
@@ -258,7 +262,11 @@ class StopPlan:
         # on the boundary (h = 0) rounding can put the backup's own step a few ulps outside: within
         # 1e-12 of the gap's scale the bounds are the backups' (the guard bands of the filter absorb it)
         tol = 1e-12 * (np.abs(s) + self.dt * np.abs(c) + 1.0)
-        outside = ~free & (h_after(np.zeros_like(hi), plan_i, plan_j, top_i, top_j, c, s) < -tol)
+        outside = np.zeros_like(free)
+        bind = np.flatnonzero(~free)
+        if len(bind):
+            args0 = (plan_i[bind], plan_j[bind], top_i[bind], top_j[bind], c[bind], s[bind])
+            outside[bind] = h_after(np.zeros(len(bind)), *args0) < -tol[bind]
         lo = np.zeros_like(hi)
         work = np.flatnonzero(~free & ~outside)
         if len(work):

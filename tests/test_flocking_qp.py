@@ -8,6 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from flocking._backup import StopPlan
 from flocking._qp import _enumerate, _surely_infeasible, _within
 from flocking.safety import solve_qp
 
@@ -81,3 +82,58 @@ def test_padding_between_rows_is_dropped():
     assert ok[0] and packed_ok[0]
     np.testing.assert_array_equal(u, packed)
     np.testing.assert_allclose(u, [[0.3, -0.1]], rtol=0, atol=1e-15)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the stop backup's batches (flocking._backup): the rows whose closing speed changes sign, and the rows
+# that can bind, are computed on their own; a batch must give what each row gives alone
+
+
+def _by_steps(plan, c, alpha):
+    """The largest closing distance under both backups, step by step (an oracle of StopPlan.distance)."""
+    m = np.array([[1.0 - plan.q * plan.dt, plan.p * plan.dt], [-plan.q, plan.p]])
+    x = np.array([c, alpha], dtype=np.float64)
+    best = total = 0.0
+    for _ in range(int(80.0 / -math.log(plan.l1)) + 10):
+        x = m @ x
+        total += plan.dt * x[0]
+        best = max(best, total)
+    return best
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.sampled_from([(2.94, 2.0, 0.25, 36.0), (4.9, 9.8, 0.1, 15.0)]))
+def test_backup_distance_of_a_batch_is_each_rows(seed, vehicle):
+    plan = StopPlan(*vehicle)
+    rng = np.random.default_rng(seed)
+    c = rng.uniform(-40.0, 40.0, 24)
+    alpha = rng.uniform(-6.0, 6.0, 24)
+    c[:4], alpha[:4] = 0.0, [0.0, 1.0, -1.0, 0.0]  # no motion, pure acceleration
+    got = plan.distance(c, alpha)
+    alone = np.array([plan.distance(c[[r]], alpha[[r]])[0] for r in range(24)])
+    np.testing.assert_array_equal(got, alone)
+    scale = np.abs(c) * plan.g1 + np.abs(alpha) * plan.g2 + 1.0
+    oracle = np.array([_by_steps(plan, x, y) for x, y in zip(c, alpha, strict=True)])
+    np.testing.assert_allclose(got, oracle, rtol=0, atol=1e-10 * scale.max())
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans())
+def test_backup_rows_of_a_batch_are_each_rows(seed, static):
+    plan = StopPlan(2.94, 2.0, 0.25, 36.0)
+    rng = np.random.default_rng(seed)
+    m = 16
+    s = rng.uniform(-100.0, 900.0, m)  # inside and outside the safe set, bound and free
+    c = rng.uniform(-20.0, 40.0, m)
+    alpha_i, alpha_j = rng.uniform(-2.9, 2.9, (2, m))
+    own = c * rng.uniform(0.0, 1.0, m)
+    got = plan.rows(s, c, alpha_i, alpha_j, static=static, own=own)
+    for r in range(m):
+        one = plan.rows(s[[r]], c[[r]], alpha_i[[r]], alpha_j[[r]], static=static, own=own[[r]])
+        for x, y in zip(got, one, strict=True):
+            np.testing.assert_array_equal(x[[r]], y)
+    _, _, outside, free = got
+    # outside: not free, and even both backups' step leaves h' < 0, so h < 0 (time-consistency)
+    h = plan.barrier(s, c, alpha_i, alpha_j, static=static)
+    assert not (outside & free).any()
+    assert (h[outside] < 0.0).all()
