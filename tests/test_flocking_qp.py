@@ -1,4 +1,4 @@
-"""The safety filter's solver (:mod:`flocking._qp`): its shortcuts against the general enumeration."""
+"""The safety filter's shortcuts (flocking._qp, flocking._backup) against the general computation."""
 
 from __future__ import annotations
 
@@ -8,6 +8,9 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import flocking
+from evaluation.safety_benchmark import lattice, setup_vehicle
+from flocking import Pipeline, safety, vehicles
 from flocking._backup import StopPlan
 from flocking._qp import _enumerate, _surely_infeasible, _within
 from flocking.safety import solve_qp
@@ -137,3 +140,25 @@ def test_backup_rows_of_a_batch_are_each_rows(seed, static):
     h = plan.barrier(s, c, alpha_i, alpha_j, static=static)
     assert not (outside & free).any()
     assert (h[outside] < 0.0).all()
+
+
+def test_filter_is_bit_identical_with_the_plain_enumeration(monkeypatch):
+    # a fresh jittered PAV lattice (agents faster than the backup's v_row, pairs outside the safe set,
+    # agents with 0-3 rows): the filter's trajectory with the shortcuts and with every problem enumerated
+    def plain(nominal, g, b, radius, /, *, centre=None, step=math.inf):
+        out, found = _enumerate(nominal, g, b, radius, centre if math.isfinite(step) else None, step)
+        return _within(out, radius), found
+
+    params, terms, cruise, _ = setup_vehicle(vehicles.PAV)
+    start = lattice(400, params, cruise, 0.1)
+    runs = []
+    for solver in (solve_qp, plain):
+        monkeypatch.setattr(safety, "solve_qp", solver)
+        filt = safety.SafetyFilter(vehicles.PAV.protected_radius)
+        traj = flocking.simulate(start, params, steps=12, pipeline=Pipeline(terms=terms, safety=filt))
+        runs.append((traj, filt.record))
+    (ours, rec), (theirs, ref) = runs
+    assert rec.backups > 0 and rec.infeasible_pairs > 0 and rec.changed > 0  # the shortcuts were taken
+    assert rec == ref
+    np.testing.assert_array_equal(ours.positions, theirs.positions)
+    np.testing.assert_array_equal(ours.final.accelerations, theirs.final.accelerations)
