@@ -61,7 +61,6 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from pyproj import Transformer
 from shapely.geometry import Polygon
-from shapely.geometry.base import BaseGeometry
 
 from ._checks import as_lonlat, check_margin
 from .errors import (
@@ -81,8 +80,10 @@ from .geo import (
     GeoRoute,
     LocalFrame,
     _densify,
+    _frame_zones,
     _lonlat_endpoint_error,
-    _project_zone,
+    _planar_margin,
+    _within_reach,
     check_lonlat_route,
     plan_lonlat,
 )
@@ -476,20 +477,17 @@ class Airspace:
         radius = self.levels[key[0]]
         k = frame.scale_bound(radius * 1.01)
         region = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
-        candidates: list[tuple[int, BaseGeometry]] = []
-        sag = 0.0
-        for i in self._near(frame.centre, radius, k):
-            metric, bend = _project_zone(frame, self.zones[i].geometry)
-            sag = max(sag, bend)
-            candidates.append((i, metric))
-        planar_margin = self.margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
-        reach = planar_margin * 1.01 + 1e-6 * radius
+        # plan_lonlat's own choice of zones (nfz.geo._frame_zones) on the index's superset of them: the
+        # tile's planar problem is plan_lonlat(..., frame=frame, region=radius)'s, bit for bit.
+        near = self._near(frame.centre, radius, k)
+        kept, metrics, sag = _frame_zones(frame, radius, tuple(self.zones[i] for i in near), self.margin, k)
+        planar_margin = _planar_margin(self.margin, k, sag)
         used, projected = [], []
-        for i, geom in candidates:
-            if shapely.dwithin(geom, region, reach):
-                z = self.zones[i]
-                used.append(i)
-                projected.append(Zone(geom, name=z.name, properties=z.properties))
+        for j in _within_reach(metrics, region, planar_margin, radius):
+            i = near[kept[j]]
+            z = self.zones[i]
+            used.append(i)
+            projected.append(Zone(metrics[j], name=z.name, properties=z.properties))
         graph = _tile_graph(projected, planar_margin, region, self.graph)
         return _Tile(
             key,

@@ -41,7 +41,14 @@ from shapely.geometry.base import BaseGeometry
 
 from ._checks import as_lonlat, as_points, check_margin
 from ._geointerface import feature_records, is_feature_source, to_lonlat
-from .errors import EndpointInZoneError, InvalidArgumentError, NoPathError, ProjectionError, UnsafeRouteError
+from .errors import (
+    EndpointInZoneError,
+    InvalidArgumentError,
+    InvalidTypeError,
+    NoPathError,
+    ProjectionError,
+    UnsafeRouteError,
+)
 from .planning import plan
 from .route import Route
 from .semantics import Profile
@@ -487,6 +494,89 @@ def _lonlat_endpoint_error(
     )
 
 
+def _frame_zones(
+    frame: LocalFrame, radius: float, zones: tuple[Zone, ...], margin: float, k: float
+) -> tuple[list[int], list[BaseGeometry], float]:
+    """The zones that can matter to the disk of ``radius`` metres around ``frame``'s centre: their
+    indices in ``zones`` (in order), their geometries in the frame's metres (:func:`_project_zone`) and
+    the largest sag of their projected edges.
+
+    A zone is passed over when every vertex is farther (geodesically) from the centre than ``radius``
+    plus its margin (``margin * k``, 1 % more), its longest edge (1 % more) and 1 km, and it does not
+    cover the centre: then its boundary stays outside the disk and so does the zone.  :func:`plan_lonlat`
+    and :class:`nfz.Airspace`'s tiles both choose their zones here, so the same frame, disk and zones give
+    the same planar problem, bit for bit.
+
+    Time complexity: O(V) geodesic distances for V vertices, plus the projection of the zones kept.
+    """
+    if not zones:
+        return [], [], 0.0
+    geoms = np.empty(len(zones), dtype=object)
+    geoms[:] = [z.geometry for z in zones]
+    counts = shapely.get_num_coordinates(geoms)
+    verts = shapely.get_coordinates(geoms)
+    starts = np.cumsum(counts) - counts
+    nearest = np.minimum.reduceat(frame.distance(verts), starts)
+    edges = np.diff(verts, axis=0)
+    lengths = np.hypot(edges[:, 0] * 111_320 * np.cos(np.radians(verts[:-1, 1])), edges[:, 1] * 111_320)
+    lengths[(starts + counts - 1)[:-1]] = -np.inf  # the step from one zone's last vertex to the next zone
+    reach = np.maximum.reduceat(lengths, starts)
+    far = nearest > radius + margin * k * 1.01 + reach * 1.01 + 1_000.0
+    if np.any(far):  # a far zone still counts if it holds the whole disk (then it covers the centre)
+        holds = np.zeros(int(np.count_nonzero(far)), dtype=bool)
+        for turn in (-360.0, 0.0, 360.0):
+            holds |= shapely.covers(geoms[far], shapely.Point(frame.centre[0] + turn, frame.centre[1]))
+        far[np.flatnonzero(far)[holds]] = False
+    kept = np.flatnonzero(~far).tolist()
+    metrics, sag = [], 0.0
+    for i in kept:
+        metric, bend = _project_zone(frame, zones[i].geometry)
+        sag = max(sag, bend)
+        metrics.append(metric)
+    return kept, metrics, sag
+
+
+def _planar_margin(margin: float, k: float, sag: float) -> float:
+    """The clearance asked of the planar planner so that ``margin`` holds in true metres: the frame's
+    stretch ``k`` and the zone edges' bend ``sag`` (5 % and 1 mm more) on top."""
+    return margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
+
+
+def _within_reach(
+    geoms: list[BaseGeometry], boundary: BaseGeometry, planar_margin: float, radius: float
+) -> list[int]:
+    """The indices of the projected zones that a route inside ``boundary`` (in a disk of ``radius``) could
+    enter or come within ``planar_margin`` of (1 % and ``1e-6 * radius`` more, for rounding)."""
+    if not geoms:
+        return []
+    reach = planar_margin * 1.01 + 1e-6 * radius
+    arr = np.empty(len(geoms), dtype=object)
+    arr[:] = geoms
+    return np.flatnonzero(shapely.dwithin(arr, boundary, reach)).tolist()
+
+
+def _frame_radius(frame: Any, p0: NDArray[np.float64], p1: NDArray[np.float64], region: Any) -> float:
+    """The radius of :func:`plan_lonlat`'s planning disk around a given ``frame``'s centre: ``region``,
+    checked to hold both endpoints, or by default the smallest disk there holding the trip's own default
+    disk (its distance from the trip's geodesic midpoint plus ``d/2 + max(d/2, 20 km)`` for a trip of
+    length ``d``: what :class:`nfz.Airspace` asks of the tile it gives a trip)."""
+    if not isinstance(frame, LocalFrame):
+        raise InvalidTypeError(f"`frame` must be a nfz.LocalFrame, but found {frame!r}.")
+    far = float(np.max(frame.distance(np.stack([p0, p1]))))
+    if region is None:
+        az, _, dist = _GEOD.inv(p0[0], p0[1], p1[0], p1[1])
+        lon, lat, _ = _GEOD.fwd(p0[0], p0[1], az, dist / 2)
+        off = float(frame.distance([(lon, lat)])[0])
+        return off + dist / 2 + max(dist / 2, 20_000.0)
+    radius = float(region) if isinstance(region, int | float) and not isinstance(region, bool) else math.nan
+    if not (math.isfinite(radius) and radius > far):
+        raise InvalidArgumentError(
+            f"`region` must be a radius in metres larger than {far:.0f} (the farther endpoint's distance "
+            f"from the centre of `frame`), but found {region!r}."
+        )
+    return radius
+
+
 def plan_lonlat(
     start: ArrayLike,
     goal: ArrayLike,
@@ -496,6 +586,7 @@ def plan_lonlat(
     margin: float = 0.0,
     planner: str = "visibility",
     region: float | None = None,
+    frame: LocalFrame | None = None,
     max_radius: float = MAX_RADIUS,
     densify: float = 1000.0,
     max_depth: int = 64,
@@ -517,11 +608,21 @@ def plan_lonlat(
     planner : str, default "visibility"
         Any of :func:`nfz.planners`.
     region : float, optional
-        Radius in metres of the disk (around the geodesic midpoint) the route must stay in; zones
+        Radius in metres of the disk (around the frame's centre) the route must stay in; zones
         farther than the margin from it are not considered.  Default: half the distance plus
-        ``max(half the distance, 20 km)``; then for ``planner="visibility"`` the region shrinks, exactly, to
-        the part of that disk in the ellipse with foci start and goal whose major axis is the length of a
-        quick ``"furthest-vertex-robust"`` route (``timings["prune"]``): the shortest route lies inside it.
+        ``max(half the distance, 20 km)`` (with ``frame``: that disk around the geodesic midpoint, grown
+        to be centred on the frame's centre); then for ``planner="visibility"`` the region shrinks,
+        exactly, to the part of that disk in the ellipse with foci start and goal whose major axis is the
+        length of a quick ``"furthest-vertex-robust"`` route (``timings["prune"]``): the shortest route
+        lies inside it.  A ``region`` given is planned in whole.
+    frame : LocalFrame, optional
+        The planning frame.  Default: ``LocalFrame.between(start, goal)``, centred on the trip.  Given,
+        the route is planned in that frame's metres, in the disk of ``region`` around its centre (which
+        must hold both endpoints); the planar margin is ``margin * k + sag`` for that frame and disk.
+        With ``frame=tile.frame, region=tile.radius`` for a tile of :class:`nfz.Airspace` (and its
+        ``zones``) this is the planar problem of that tile: the same route, bit for bit, as
+        :meth:`nfz.Airspace.route` on an eager tile.  The frame fixes the horizontal metric only; a
+        vertical profile would come as an argument of its own.
     max_radius : float, default 1,000 km
         Refuse a larger region (the frame's scale error grows as ``(r/R)^2 / 6``).
     densify : float, default 1000.0
@@ -549,7 +650,9 @@ def plan_lonlat(
     Raises
     ------
     InvalidArgumentError
-        For bad endpoints, margin, planner or region.
+        For bad endpoints, margin, planner or region (with ``frame``, a region not holding both ends).
+    InvalidTypeError
+        If ``frame`` is not a :class:`LocalFrame`.
     OutsideCoverageError
         If an endpoint lies outside the zones' coverage but would lie inside with latitude and longitude
         swapped (:func:`nfz.trips.check_swapped`).
@@ -595,13 +698,16 @@ def plan_lonlat(
     margin = check_margin(margin)
     if not (isinstance(densify, int | float) and densify > 0):
         raise InvalidArgumentError(f"`densify` must be a positive number of metres, but found {densify!r}.")
-    frame = LocalFrame.between(p0, p1)
-    half = float(frame.distance(p0)[0])
-    radius = half + max(half, 20_000.0) if region is None else float(region)
-    if not (math.isfinite(radius) and radius > half):
-        raise InvalidArgumentError(
-            f"`region` must be a radius in metres larger than {half:.0f}, but found {region!r}."
-        )
+    if frame is None:
+        frame = LocalFrame.between(p0, p1)
+        half = float(frame.distance(p0)[0])
+        radius = half + max(half, 20_000.0) if region is None else float(region)
+        if not (math.isfinite(radius) and radius > half):
+            raise InvalidArgumentError(
+                f"`region` must be a radius in metres larger than {half:.0f}, but found {region!r}."
+            )
+    else:
+        radius = _frame_radius(frame, p0, p1, region)
     if radius > max_radius:
         raise ProjectionError(
             f"the planning region needs a radius of {radius / 1e3:.0f} km around "
@@ -610,34 +716,19 @@ def plan_lonlat(
         )
     disk = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
     k = frame.scale_bound(radius * 1.01)
-    candidates: list[tuple[Zone, BaseGeometry]] = []
-    centres = [(frame.centre[0] + turn, frame.centre[1]) for turn in (-360.0, 0.0, 360.0)]
-    sag = 0.0
-    for z in zs:
-        verts = shapely.get_coordinates(z.geometry)
-        edges = np.diff(verts, axis=0)
-        reach = float(
-            np.max(np.hypot(edges[:, 0] * 111_320 * np.cos(np.radians(verts[:-1, 1])), edges[:, 1] * 111_320))
-        )
-        # Every vertex farther than radius + longest edge: the boundary stays outside the region, so the
-        # zone misses it unless it holds the whole region (then it holds the centre).
-        far = float(np.min(frame.distance(verts))) > radius + margin * k * 1.01 + reach * 1.01 + 1_000.0
-        if far and not any(z.geometry.covers(shapely.Point(lon, lat)) for lon, lat in centres):
-            continue
-        metric, bend = _project_zone(frame, z.geometry)
-        sag = max(sag, bend)
-        candidates.append((z, metric))
-    planar_margin = margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
+    kept, metrics, sag = _frame_zones(frame, radius, zs, margin, k)
+    candidates = [(zs[i], metric) for i, metric in zip(kept, metrics, strict=True)]
+    planar_margin = _planar_margin(margin, k, sag)
     s, g = frame.forward(p0)[0], frame.forward(p1)[0]
 
     def select(boundary: BaseGeometry) -> tuple[list[Zone], list[Zone]]:
         """The zones a route inside ``boundary`` could enter or come within the margin of."""
-        reach = planar_margin * 1.01 + 1e-6 * radius
-        used, projected = [], []
-        for z, geom in candidates:
-            if shapely.dwithin(geom, boundary, reach):
-                used.append(z)
-                projected.append(Zone(geom, name=z.name, properties=z.properties))
+        near = _within_reach([geom for _, geom in candidates], boundary, planar_margin, radius)
+        used = [candidates[i][0] for i in near]
+        projected = [
+            Zone(candidates[i][1], name=z.name, properties=z.properties)
+            for i, z in zip(near, used, strict=True)
+        ]
         return used, projected
 
     def run(name: str, boundary: BaseGeometry, projected: list[Zone], used: list[Zone], what: str) -> Route:

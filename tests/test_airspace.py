@@ -18,7 +18,7 @@ import nfz
 from nfz import Airspace, AirspaceFileError, EndpointInZoneError, NoPathError, Zone, plan_lonlat
 from nfz.airspace import _MAGIC, FORMAT_VERSION
 
-from .test_geo import utm_clearance
+from .test_geo import GEOD, utm_clearance
 
 LONDON = "uk_london_nats_eaip_20221229.geojson"
 CENTRE = (6.57, 46.52)
@@ -90,10 +90,75 @@ def test_tile_routes_are_the_planar_optimum_and_keep_the_margin(seed):
         route.metric, tile.projected, margin=tile.planar_margin, boundary=tile.region
     )
     assert utm_clearance(route, zones) >= 150.0 * (1 - 1e-3)
+    # plan_lonlat in the tile's frame and disk: the same planar problem, the same route bit for bit
+    theirs = plan_lonlat(a, b, air.zones, margin=150, frame=tile.frame, region=tile.radius)
+    assert np.array_equal(route.waypoints, theirs.waypoints)
+    assert theirs.info["planar_margin"] == tile.planar_margin and theirs.zones == tile.zones
     # Against plan_lonlat in its own frame: the frames' distortion (< 1e-4) and the planar margins' bend
     # allowance (< 1.1 m) apart, the same route.
     theirs = plan_lonlat(a, b, zones, margin=150)
     assert abs(route.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
+
+
+#: The real maps: file, how to read it, and the trips' box (lon0, lat0, lon1, lat1), where zones are.
+REAL_MAPS = {
+    "switzerland": ("ch_flyland2016.openair.txt", {"invalid": "repair"}, (6.0, 46.2, 9.5, 47.7)),
+    "uk": ("uk_nats_eaip_20221229.geojson", {}, (-5.0, 50.5, 1.5, 55.0)),
+    "london": (LONDON, {}, None),
+}
+
+
+def crossing_trips(zones, rng, n, box=None):
+    """``n`` random trips across zones of the map (lon/lat pairs): through the centre of a zone at most
+    5 km in radius with its centre in ``box`` (default: anywhere), from 0.5-2.5 km beyond it on one side to
+    as far on the other, both ends outside every zone; so most routes turn around zones."""
+    union = shapely.union_all([z.geometry for z in zones])
+    shapely.prepare(union)
+    x0, y0, x1, y1 = box or (-180.0, -90.0, 180.0, 90.0)
+    small = []
+    for z in zones:
+        c = z.geometry.centroid
+        r = max(GEOD.inv(np.full(len(z.vertices), c.x), np.full(len(z.vertices), c.y), *z.vertices.T)[2])
+        if r <= 5_000.0 and x0 <= c.x <= x1 and y0 <= c.y <= y1:
+            small.append((c.x, c.y, r))
+    out = []
+    while len(out) < n:
+        cx, cy, r = small[rng.integers(len(small))]
+        az = rng.uniform(0, 360)
+        ends = [GEOD.fwd(cx, cy, az + turn, r + rng.uniform(500, 2_500))[:2] for turn in (0.0, 180.0)]
+        a, b = ((float(lon), float(lat)) for lon, lat in ends)
+        if not (shapely.intersects_xy(union, *a) or shapely.intersects_xy(union, *b)):
+            out.append((a, b))
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(REAL_MAPS))
+def test_real_tile_routes_are_plan_lonlat_in_the_tile_frame(shared_data, name):
+    """On the real maps: a tile route is plan_lonlat's in the tile's frame and disk, bit for bit (eager
+    tiles; plan_lonlat runs the old graph, nfz.plan, on the tile's projected zones) or to 1e-12 (lazy
+    tiles); each keeps the margin exactly in the tile's metres and in an independent UTM projection."""
+    file, kwargs, box = REAL_MAPS[name]
+    zones = nfz.read_zones(shared_data / file, **kwargs)
+    eager, lazy = Airspace(zones, margin=150, graph="eager"), Airspace(zones, margin=150, graph="lazy")
+    planned = 0
+    for a, b in crossing_trips(zones, np.random.default_rng(11), 6, box):
+        try:
+            route = eager.route(a, b)
+        except (EndpointInZoneError, NoPathError) as err:
+            with pytest.raises(type(err)):
+                lazy.route(a, b)
+            continue
+        assert route.info["frame"] == "tile"
+        tile = eager.tile(route.info["tile"])
+        theirs = plan_lonlat(a, b, eager.zones, margin=150, frame=tile.frame, region=tile.radius)
+        assert np.array_equal(route.waypoints, theirs.waypoints)
+        assert lazy.route(a, b).length == pytest.approx(route.length, rel=1e-12)
+        assert not nfz.validate_route(
+            route.metric, tile.projected, margin=tile.planar_margin, boundary=tile.region
+        )
+        assert utm_clearance(route, route.zones or zones) >= 150.0 * (1 - 1e-3)
+        planned += 1
+    assert planned >= 3
 
 
 def test_london_routes_match_plan_lonlat(shared_data):

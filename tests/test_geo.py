@@ -213,6 +213,54 @@ def test_bad_arguments(kwargs, match):
         plan_lonlat(args.pop("start"), args.pop("goal"), [], **args)
 
 
+def test_a_given_frame_plans_in_its_disk_with_its_scale_bound():
+    """``frame=``: the route is planned in that frame's metres, inside the disk of ``region`` around its
+    centre, with the margin grown by that disk's scale bound; the default is centred on the trip."""
+    zones = [box(6.60, 46.50, 6.62, 46.52, "box"), box(6.64, 46.49, 6.65, 46.53, "wall")]
+    a, b = (6.59, 46.51), (6.67, 46.51)
+    frame = LocalFrame(6.2, 46.9)  # about 50 km north-west of the trip
+    route = plan_lonlat(a, b, zones, margin=200.0, frame=frame, region=120_000.0)
+    assert route.frame is frame and route.info["region_radius"] == 120_000.0
+    k = LocalFrame.scale_bound(120_000.0 * 1.01)
+    assert route.info["scale_bound"] == k and route.info["planar_margin"] >= 200.0 * k
+    assert validate_route(route.metric, route.info["metric_zones"], margin=route.info["planar_margin"]) == []
+    assert np.all(np.hypot(*frame.forward(route.turns).T) <= 120_000.0)
+    assert utm_clearance(route, zones) >= 200.0 * (1 - 1e-3)
+    trip = plan_lonlat(a, b, zones, margin=200.0)
+    assert trip.frame.centre == pytest.approx(LocalFrame.between(a, b).centre, abs=1e-12)
+    # the same route to the frames' scale (both under 1e-6 here) and the margins' difference
+    assert route.geodesic_length == pytest.approx(trip.geodesic_length, rel=1e-4)
+    # by default, the disk around the frame's centre holding the trip's own default disk
+    default = plan_lonlat(a, b, zones, margin=200.0, frame=frame)
+    half = GEOD.inv(*a, *b)[2] / 2
+    lon, lat = moved(a, GEOD.inv(*a, *b)[0], half)
+    off = GEOD.inv(*frame.centre, lon, lat)[2]
+    assert default.info["region_radius"] == pytest.approx(off + half + 20_000.0, rel=1e-12)
+    assert "prune" in default.timings  # a default region is pruned to the ellipse, exactly:
+    whole = plan_lonlat(a, b, zones, margin=200.0, frame=frame, region=default.info["region_radius"])
+    assert "prune" not in whole.timings
+    assert default.length == pytest.approx(whole.length, rel=1e-12)
+
+
+def test_a_given_frame_is_checked():
+    frame = LocalFrame(6.2, 46.9)
+    with pytest.raises(
+        nfz.InvalidTypeError, match=r"`frame` must be a nfz.LocalFrame, but found \(6.2, 46.9\)"
+    ):
+        plan_lonlat((6.0, 46.0), (6.1, 46.0), [], frame=(6.2, 46.9))
+    far = GEOD.inv(6.2, 46.9, 6.0, 46.0)[2]
+    with pytest.raises(
+        nfz.InvalidArgumentError,
+        match=rf"`region` must be a radius in metres larger than {far:.0f} \(the farther endpoint",
+    ):
+        plan_lonlat((6.0, 46.0), (6.1, 46.0), [], frame=frame, region=90_000.0)
+    for bad in (math.nan, "big", True):
+        with pytest.raises(nfz.InvalidArgumentError, match="`region` must be a radius"):
+            plan_lonlat((6.0, 46.0), (6.1, 46.0), [], frame=frame, region=bad)
+    with pytest.raises(ProjectionError, match="max_radius"):
+        plan_lonlat((6.0, 46.0), (6.1, 46.0), [], frame=LocalFrame(20.0, 46.0))
+
+
 # ---------------------------------------------------------------------------------------------------
 # The real routes of ../shared/data/README.md with every planner (skipped when the data is absent)
 
