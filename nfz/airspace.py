@@ -27,13 +27,42 @@ disk: ``k - 1 = 2e-3``, and lengths up to that much too long).
 Which frame a trip uses: tiles come in levels (radius ``tile_radius``, half that, ... down to 20 km),
 each level's grid points half its radius apart; a trip goes to the smallest level whose grid point
 nearest its geodesic midpoint has a disk holding the disk :func:`~nfz.plan_lonlat` would plan in
-(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``).  Then the route may use everything
-plan_lonlat's may, the optimum is no longer (up to the frames' distortion) and it stays in the tile;
-and a short trip uses a small tile, quick to prepare on a dense map (the cost of a
-:class:`~nfz.VisibilityGraph` grows faster than its zones).  Longer trips, or ``tiles=False``, are
-planned by :func:`~nfz.plan_lonlat` itself on the zones the index finds near the trip: bit for bit the
-route plan_lonlat gives on the whole file (``info["frame"]`` says ``"trip"``; tile routes say
-``"tile"``; a tile route's ``zones`` are those within reach of the route, not every zone of the tile).
+(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``).  So a short trip uses a small tile, quick
+to prepare on a dense map (the cost of a :class:`~nfz.VisibilityGraph` grows faster than its zones).
+Longer trips, or ``tiles=False``, are planned by :func:`~nfz.plan_lonlat` itself on the zones the index
+finds near the trip: bit for bit the route plan_lonlat gives on the whole file (``info["frame"]`` says
+``"trip"``; tile routes say ``"tile"``; a tile route's ``zones`` are those within reach of the route, not
+every zone of the tile).
+
+What :meth:`Airspace.route` promises.  A tile route is the exact optimum of its tile's planar problem:
+the shortest route in the tile's frame (``tile.frame``, centred on the grid point) inside its disk
+(``tile.region``, radius ``tile.radius``) around the tile's zones inflated by ``tile.planar_margin``.  That
+is the problem ``plan_lonlat(start, goal, airspace.zones, margin=margin, frame=tile.frame,
+region=tile.radius)`` solves: the zones are chosen by the same function (``nfz.geo._frame_zones``, here
+on the index's superset), so on an eager tile the two routes are equal bit for bit, and on a lazy tile
+(:class:`~nfz.OnDemandGraph`) their lengths agree to 1e-12 (ties may pick other turns).  A trip-frame
+route is plan_lonlat's own.  Either route keeps the margin in true metres.
+
+How a tile route T compares with plan_lonlat's trip-centred route P (a derived bound, not a tolerance).
+Write ``k_T``, ``k_P`` for the frames' scale bounds (``info["scale_bound"]``, :meth:`LocalFrame.scale_bound`
+at 1.01 times the disk's radius), ``len`` for a route's planar length (``GeoRoute.length``).  Within its
+disk a frame never shortens a curve and stretches it by at most ``k``; a projected zone's edges are within
+``1.05 * sag`` of the zone's; and :func:`nfz.inflate` grows a zone by at most ``planar_margin / cos(3 pi /
+64)``.  So a curve keeping the true clearance ``m_T = _feasible_margin(tile.planar_margin, tile.sag)``
+(about ``1.011 * margin * k_T + 2.1 * sag``, :func:`nfz.geo._feasible_margin`) from every zone, inside
+the tile's disk, is feasible in the tile's planar problem, and its planar length there is at most ``k_T``
+times its true length.  Let ``P+`` be plan_lonlat's route with margin ``m_T`` and ``T+`` the tile's with
+margin ``m_P`` (the same of the trip frame); each is a curve of true length at most its planar length.
+Then, whenever ``P+`` lies in the tile's disk and ``T+`` in the trip's:
+
+    geodesic_length(T) <= len(T) <= k_T * len(P+)     and     geodesic_length(P) <= len(P) <= k_P * len(T+).
+
+At a single margin no such bound holds: the two frames ask for planar margins that differ by the
+frames' stretch and edge bend (centimetres to a metre), so a corridor between zones can be open in one
+frame and closed in the other, and the routes differ by a detour.  Measured on trips across zones of
+the real maps (margin 150 m; 28 in London, 28 in Switzerland, 26 in the UK file): T is longer than P by
+at most 1.0e-4, 2.0e-5 and 1.9e-4 relative; the bound holds with at least 2.0e-4 to spare; the naive
+``len(T) <= k_T * len(P)`` fails on 2, 6 and 7 of them.
 
 A prepared airspace is saved with :meth:`Airspace.save` and read with :meth:`Airspace.load` (a versioned
 file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Batches are planned by
@@ -567,7 +596,11 @@ class Airspace:
         -------
         GeoRoute
             As :func:`plan_lonlat`'s; ``info["frame"]`` is ``"tile"`` (with ``info["tile"]``, its key)
-            or ``"trip"`` (planned by :func:`plan_lonlat` in a frame centred on the trip).
+            or ``"trip"`` (planned by :func:`plan_lonlat` in a frame centred on the trip).  A tile route is
+            the exact optimum in the tile's frame and disk: ``plan_lonlat(start, goal, self.zones,
+            margin=self.margin, frame=tile.frame, region=tile.radius)``, bit for bit on an eager tile, to
+            1e-12 in length on a lazy one; against plan_lonlat's trip-centred route it obeys the bound
+            between frames of the module docstring.  Either kind keeps the margin in true metres.
 
         Raises
         ------

@@ -542,6 +542,16 @@ def _planar_margin(margin: float, k: float, sag: float) -> float:
     return margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
 
 
+def _feasible_margin(planar_margin: float, sag: float) -> float:
+    """A true clearance (metres) that makes a curve feasible in a frame's planar problem of
+    ``planar_margin`` and edge bend ``sag``: a curve that keeps it from every zone, in true metres, keeps
+    ``planar_margin / cos(3 pi / 64)`` (the radius to which :func:`nfz.inflate` grows a zone, its
+    rounding allowances included) from the projected zones in the frame's metres, where distances are
+    never shorter than true ones and a projected zone's edges are within ``1.05 * sag`` of the zone's.
+    The comparison margin of :class:`nfz.Airspace`'s bound between frames."""
+    return planar_margin / math.cos(0.75 * math.pi / 16) * (1 + 1e-5) + 1e-6 + 1.05 * sag
+
+
 def _within_reach(
     geoms: list[BaseGeometry], boundary: BaseGeometry, planar_margin: float, radius: float
 ) -> list[int]:

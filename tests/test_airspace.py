@@ -1,5 +1,6 @@
-"""nfz.airspace: a prepared airspace plans the routes plan_lonlat plans (bit for bit in a trip frame, the
-planar optimum of its tile otherwise), every route keeps the margin in metres in an independent UTM
+"""nfz.airspace: a prepared airspace plans the routes plan_lonlat plans (bit for bit in a trip frame, and
+in a tile's frame and region with ``plan_lonlat(frame=, region=)``; against the trip-centred frame, within
+the derived bound between frames), every route keeps the margin in metres in an independent UTM
 projection, save/load round-trips and refuses foreign, corrupted and stale files, batches keep every
 outcome."""
 
@@ -17,6 +18,7 @@ from hypothesis import strategies as st
 import nfz
 from nfz import Airspace, AirspaceFileError, EndpointInZoneError, NoPathError, Zone, plan_lonlat
 from nfz.airspace import _MAGIC, FORMAT_VERSION
+from nfz.geo import _feasible_margin
 
 from .test_geo import GEOD, utm_clearance
 
@@ -58,6 +60,46 @@ def free_points(zones, rng, n):
     return out
 
 
+def inside(frame, region, lonlat, spare=10.0):
+    """Whether the lon/lat points lie in the metric ``region`` of ``frame`` with ``spare`` metres to spare
+    (the points are 1 km apart or less: the curve between them bends by millimetres)."""
+    xy = frame.forward(lonlat)
+    return bool(np.all(shapely.contains_xy(region.buffer(-spare), xy[:, 0], xy[:, 1])))
+
+
+def frames_bound_each_other(air, a, b):
+    """Check the bound between a tile route and plan_lonlat's trip-centred route (Airspace's docstring)
+    for one trip: returns how many of its two sides applied (their premises hold), or None when a route
+    at the comparison margin does not exist."""
+    tiled = air.route(a, b)
+    tile = air.tile(tiled.info["tile"])
+    trip = plan_lonlat(a, b, air.zones, margin=air.margin)
+    try:
+        # the trip frame's route keeping what makes it feasible in the tile's planar problem, and back
+        trip_plus = plan_lonlat(a, b, air.zones, margin=_feasible_margin(tile.planar_margin, tile.sag))
+        tile_plus = plan_lonlat(
+            a,
+            b,
+            air.zones,
+            margin=_feasible_margin(trip.info["planar_margin"], trip.info["edge_sag"]),
+            frame=tile.frame,
+            region=tile.radius,
+        )
+    except (EndpointInZoneError, NoPathError):
+        return None  # a corridor or an endpoint's clearance between the two margins: no bound to test
+    applied = 0
+    for route in (tiled, trip, trip_plus, tile_plus):  # geodesic <= true curve <= planar
+        assert route.geodesic_length <= route.length * (1 + 1e-9)
+    if inside(tile.frame, tile.region, trip_plus.waypoints):
+        assert tiled.length <= tile.scale_bound * trip_plus.length * (1 + 1e-12)
+        applied += 1
+    disk = shapely.Point(0.0, 0.0).buffer(trip.info["region_radius"], quad_segs=16)
+    if inside(trip.frame, disk, tile_plus.waypoints):
+        assert trip.length <= trip.info["scale_bound"] * tile_plus.length * (1 + 1e-12)
+        applied += 1
+    return applied
+
+
 @settings(max_examples=6, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_trip_frames_are_plan_lonlat_bit_for_bit(seed):
@@ -94,10 +136,8 @@ def test_tile_routes_are_the_planar_optimum_and_keep_the_margin(seed):
     theirs = plan_lonlat(a, b, air.zones, margin=150, frame=tile.frame, region=tile.radius)
     assert np.array_equal(route.waypoints, theirs.waypoints)
     assert theirs.info["planar_margin"] == tile.planar_margin and theirs.zones == tile.zones
-    # Against plan_lonlat in its own frame: the frames' distortion (< 1e-4) and the planar margins' bend
-    # allowance (< 1.1 m) apart, the same route.
-    theirs = plan_lonlat(a, b, zones, margin=150)
-    assert abs(route.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
+    # Against plan_lonlat in its own frame: the derived bound, both ways (the premises hold on these maps)
+    assert frames_bound_each_other(air, a, b) in (None, 2)
 
 
 #: The real maps: file, how to read it, and the trips' box (lon0, lat0, lon1, lat1), where zones are.
@@ -161,6 +201,24 @@ def test_real_tile_routes_are_plan_lonlat_in_the_tile_frame(shared_data, name):
     assert planned >= 3
 
 
+@pytest.mark.parametrize("name", sorted(REAL_MAPS))
+def test_tile_and_trip_frames_bound_each_other(shared_data, name):
+    """The derived bound between frames, on the real maps: a tile route T is at most k_T times plan_lonlat's
+    trip-centred route at the comparison margin (``_feasible_margin`` of the tile), and plan_lonlat's
+    route P at most k_P times the tile's at the trip frame's comparison margin."""
+    file, kwargs, box = REAL_MAPS[name]
+    zones = nfz.read_zones(shared_data / file, **kwargs)
+    air = Airspace(zones, margin=150, graph="eager")
+    applied = 0
+    for a, b in crossing_trips(zones, np.random.default_rng(12), 4, box):
+        try:
+            found = frames_bound_each_other(air, a, b)
+        except (EndpointInZoneError, NoPathError):
+            continue
+        applied += found or 0
+    assert applied >= 4
+
+
 def test_london_routes_match_plan_lonlat(shared_data):
     zones = nfz.read_zones(shared_data / LONDON)
     tiles, trips = Airspace(zones, margin=150), Airspace(zones, margin=150, tiles=False)
@@ -177,9 +235,10 @@ def test_london_routes_match_plan_lonlat(shared_data):
             continue
         exact, tiled = trips.route(a, b), tiles.route(a, b)
         assert np.array_equal(exact.waypoints, theirs.waypoints)
-        assert abs(tiled.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
         assert utm_clearance(tiled, zones) >= 150.0 * (1 - 1e-3)
         tile = tiles.tile(tiled.info["tile"])
+        framed = plan_lonlat(a, b, zones, margin=150, frame=tile.frame, region=tile.radius)
+        assert np.array_equal(tiled.waypoints, framed.waypoints)
         s, g = tile.frame.forward(np.array([a, b]))
         fresh = nfz.plan(
             s, g, tile.projected, margin=tile.planar_margin, planner="visibility", boundary=tile.region
