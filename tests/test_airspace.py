@@ -219,6 +219,23 @@ def test_tile_and_trip_frames_bound_each_other(shared_data, name):
     assert applied >= 4
 
 
+def test_one_margin_bounds_nothing(shared_data):
+    """Why the bound between frames compares at a larger margin: at the same margin a tile route can be
+    longer than k_T times plan_lonlat's trip-centred route (the frames' planar margins differ by their
+    stretch and edge bend), as on these trips across Swiss zones."""
+    file, kwargs, box = REAL_MAPS["switzerland"]
+    zones = nfz.read_zones(shared_data / file, **kwargs)
+    air = Airspace(zones, margin=150, graph="eager")
+    over = 0
+    for a, b in crossing_trips(zones, np.random.default_rng(12), 4, box):
+        try:
+            tiled, trip = air.route(a, b), plan_lonlat(a, b, air.zones, margin=150)
+        except (EndpointInZoneError, NoPathError):
+            continue
+        over += tiled.length > air.tile(tiled.info["tile"]).scale_bound * trip.length
+    assert over >= 1
+
+
 def test_london_routes_match_plan_lonlat(shared_data):
     zones = nfz.read_zones(shared_data / LONDON)
     tiles, trips = Airspace(zones, margin=150), Airspace(zones, margin=150, tiles=False)
