@@ -43,17 +43,19 @@ on the index's superset), so on an eager tile the two routes are equal bit for b
 (:class:`~nfz.OnDemandGraph`) their lengths agree to 1e-12 (ties may pick other turns).  A trip-frame
 route is plan_lonlat's own.  Either route keeps the margin in true metres.
 
-How a tile route T compares with plan_lonlat's trip-centred route P (a derived bound, not a tolerance).
-Write ``k_T``, ``k_P`` for the frames' scale bounds (``info["scale_bound"]``, :meth:`LocalFrame.scale_bound`
-at 1.01 times the disk's radius), ``len`` for a route's planar length (``GeoRoute.length``).  Within its
-disk a frame never shortens a curve and stretches it by at most ``k``; a projected zone's edges are within
-``1.05 * sag`` of the zone's; and :func:`nfz.inflate` grows a zone by at most ``planar_margin / cos(3 pi /
-64)``.  So a curve keeping the true clearance ``m_T = _feasible_margin(tile.planar_margin, tile.sag)``
-(about ``1.011 * margin * k_T + 2.1 * sag``, :func:`nfz.geo._feasible_margin`) from every zone, inside
-the tile's disk, is feasible in the tile's planar problem, and its planar length there is at most ``k_T``
-times its true length.  Let ``P+`` be plan_lonlat's route with margin ``m_T`` and ``T+`` the tile's with
-margin ``m_P`` (the same of the trip frame); each is a curve of true length at most its planar length.
-Then, whenever ``P+`` lies in the tile's disk and ``T+`` in the trip's:
+How a tile route T compares with plan_lonlat's trip-centred route P: a derived bound, not a tolerance.
+Write ``k_T``, ``k_P`` for the two frames' scale bounds (``info["scale_bound"]``:
+:meth:`LocalFrame.scale_bound` at 1.01 times the disk's radius) and ``len`` for a route's planar length
+(``GeoRoute.length``).  Three facts: within its disk a frame never shortens a curve and stretches it by at
+most ``k``; a projected zone's edges lie within ``1.05 * sag`` of the zone's (the assumption the margin
+itself rests on); and :func:`nfz.inflate` grows a zone by at most ``planar_margin / cos(3 pi / 64)`` (1.1
+% more).  So a curve inside a frame's disk that keeps the true clearance ``info["comparison_margin"]`` of
+that frame's route (about ``1.011 * margin * k + 2.1 * sag``; ``nfz.geo._feasible_margin``) from every
+zone is feasible in that frame's planar problem, and there its planar length is at most ``k`` times its
+true length, which is at most its planar length in the frame it was planned in.  Let ``P+`` be
+plan_lonlat's route with margin ``T.info["comparison_margin"]``, and ``T+`` the tile's route with margin
+``P.info["comparison_margin"]``.  Then, whenever ``P+`` lies in the tile's disk and ``T+`` in the trip's
+(the trip's disk holds its ellipse-pruned region, which only drops curves longer than P's quick route):
 
     geodesic_length(T) <= len(T) <= k_T * len(P+)     and     geodesic_length(P) <= len(P) <= k_P * len(T+).
 
@@ -109,6 +111,7 @@ from .geo import (
     GeoRoute,
     LocalFrame,
     _densify,
+    _feasible_margin,
     _frame_zones,
     _lonlat_endpoint_error,
     _planar_margin,
@@ -701,6 +704,7 @@ class Airspace:
             "planar_margin": tile.planar_margin,
             "scale_bound": tile.scale_bound,
             "edge_sag": tile.sag,
+            "comparison_margin": _feasible_margin(tile.planar_margin, tile.sag),
             "region_radius": tile.radius,
             "zones": len(checked),
         }

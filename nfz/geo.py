@@ -654,8 +654,10 @@ def plan_lonlat(
     -------
     GeoRoute
         ``info`` holds ``planar_margin``, ``scale_bound``, ``edge_sag``, ``region_radius``, the number of
-        zones used, the projected zones (``metric_zones``) and ``check_seconds``, the time of the final
-        :func:`check_lonlat_route`; ``region`` is the region planned in.
+        zones used, the projected zones (``metric_zones``), ``comparison_margin`` (a true clearance that
+        makes a route feasible in this frame's planar problem: the margin of the bound between frames,
+        :mod:`nfz.airspace`) and ``check_seconds``, the time of the final :func:`check_lonlat_route`;
+        ``region`` is the region planned in.
 
     Raises
     ------
@@ -818,6 +820,7 @@ def plan_lonlat(
         "planar_margin": planar_margin,
         "scale_bound": k,
         "edge_sag": sag,
+        "comparison_margin": _feasible_margin(planar_margin, sag),
         "region_radius": radius,
         "zones": len(projected),
         "metric_zones": tuple(projected),

@@ -74,16 +74,13 @@ def frames_bound_each_other(air, a, b):
     tiled = air.route(a, b)
     tile = air.tile(tiled.info["tile"])
     trip = plan_lonlat(a, b, air.zones, margin=air.margin)
+    assert tiled.info["comparison_margin"] == _feasible_margin(tile.planar_margin, tile.sag)
+    assert tiled.info["comparison_margin"] >= air.margin / math.cos(3 * math.pi / 64) + 2 * tile.sag
     try:
         # the trip frame's route keeping what makes it feasible in the tile's planar problem, and back
-        trip_plus = plan_lonlat(a, b, air.zones, margin=_feasible_margin(tile.planar_margin, tile.sag))
+        trip_plus = plan_lonlat(a, b, air.zones, margin=tiled.info["comparison_margin"])
         tile_plus = plan_lonlat(
-            a,
-            b,
-            air.zones,
-            margin=_feasible_margin(trip.info["planar_margin"], trip.info["edge_sag"]),
-            frame=tile.frame,
-            region=tile.radius,
+            a, b, air.zones, margin=trip.info["comparison_margin"], frame=tile.frame, region=tile.radius
         )
     except (EndpointInZoneError, NoPathError):
         return None  # a corridor or an endpoint's clearance between the two margins: no bound to test
