@@ -16,11 +16,12 @@ from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import nfz
+from evaluation.frame_bound import crossing_trips
 from nfz import Airspace, AirspaceFileError, EndpointInZoneError, NoPathError, Zone, plan_lonlat
 from nfz.airspace import _MAGIC, FORMAT_VERSION
 from nfz.geo import _feasible_margin
 
-from .test_geo import GEOD, utm_clearance
+from .test_geo import utm_clearance
 
 LONDON = "uk_london_nats_eaip_20221229.geojson"
 CENTRE = (6.57, 46.52)
@@ -143,30 +144,6 @@ REAL_MAPS = {
     "uk": ("uk_nats_eaip_20221229.geojson", {}, (-5.0, 50.5, 1.5, 55.0)),
     "london": (LONDON, {}, None),
 }
-
-
-def crossing_trips(zones, rng, n, box=None):
-    """``n`` random trips across zones of the map (lon/lat pairs): through the centre of a zone at most
-    5 km in radius with its centre in ``box`` (default: anywhere), from 0.5-2.5 km beyond it on one side to
-    as far on the other, both ends outside every zone; so most routes turn around zones."""
-    union = shapely.union_all([z.geometry for z in zones])
-    shapely.prepare(union)
-    x0, y0, x1, y1 = box or (-180.0, -90.0, 180.0, 90.0)
-    small = []
-    for z in zones:
-        c = z.geometry.centroid
-        r = max(GEOD.inv(np.full(len(z.vertices), c.x), np.full(len(z.vertices), c.y), *z.vertices.T)[2])
-        if r <= 5_000.0 and x0 <= c.x <= x1 and y0 <= c.y <= y1:
-            small.append((c.x, c.y, r))
-    out = []
-    while len(out) < n:
-        cx, cy, r = small[rng.integers(len(small))]
-        az = rng.uniform(0, 360)
-        ends = [GEOD.fwd(cx, cy, az + turn, r + rng.uniform(500, 2_500))[:2] for turn in (0.0, 180.0)]
-        a, b = ((float(lon), float(lat)) for lon, lat in ends)
-        if not (shapely.intersects_xy(union, *a) or shapely.intersects_xy(union, *b)):
-            out.append((a, b))
-    return out
 
 
 @pytest.mark.parametrize("name", sorted(REAL_MAPS))
