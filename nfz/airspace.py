@@ -59,12 +59,13 @@ plan_lonlat's route with margin ``T.info["comparison_margin"]``, and ``T+`` the 
 
     geodesic_length(T) <= len(T) <= k_T * len(P+)     and     geodesic_length(P) <= len(P) <= k_P * len(T+).
 
-At a single margin no such bound holds: the two frames ask for planar margins that differ by the
-frames' stretch and edge bend (centimetres to a metre), so a corridor between zones can be open in one
-frame and closed in the other, and the routes differ by a detour.  Measured on trips across zones of
-the real maps (margin 150 m; 28 in London, 28 in Switzerland, 26 in the UK file): T is longer than P by
-at most 1.0e-4, 2.0e-5 and 1.9e-4 relative; the bound holds with at least 2.0e-4 to spare; the naive
-``len(T) <= k_T * len(P)`` fails on 2, 6 and 7 of them.
+At a single margin no such bound holds: the two frames ask for planar margins that differ by the frames'
+stretch and edge bend (millimetres to a metre), so the route of the frame asking more can be longer by
+more than the stretch, and by a whole detour where a corridor between zones is open in one frame and
+closed in the other.  Measured on trips across zones of the real maps (``python -m
+evaluation.frame_bound``, margin 150 m; 28 in London, 28 in Switzerland, 26 in the UK file): T and P
+differ by at most 1.0e-4, 2.0e-5 and 1.9e-4 relative (T the longer, but for 1.4e-8); the bound holds with
+at least 2.0e-4 to spare; the naive ``len(T) <= k_T * len(P)`` fails on 2, 6 and 7 of them.
 
 A prepared airspace is saved with :meth:`Airspace.save` and read with :meth:`Airspace.load` (a versioned
 file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Batches are planned by
