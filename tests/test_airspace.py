@@ -210,6 +210,42 @@ def test_one_margin_bounds_nothing(shared_data):
     assert over >= 1
 
 
+def corridor(width):
+    """Two 1 x 3 km boxes north and south of a 5 km east-west trip near Lausanne, ``width`` metres apart,
+    and a 12 km wide strip 40 km north: its long lon/lat edges bend by 0.74 m in a 37.5 km tile's frame,
+    but it lies beyond the trip's own 22.5 km disk (so the two frames' planar margins differ by 0.76 m)."""
+    lon0, lat0 = CENTRE[0], 46.5
+    dlat, dlon = 1 / 111_200.0, 1 / (111_320.0 * math.cos(math.radians(lat0)))
+    h = width / 2 * dlat
+    zones = [
+        Zone(shapely.box(lon0 - 500 * dlon, lat0 + h, lon0 + 500 * dlon, lat0 + h + 3000 * dlat), name="n"),
+        Zone(shapely.box(lon0 - 500 * dlon, lat0 - h - 3000 * dlat, lon0 + 500 * dlon, lat0 - h), name="s"),
+        Zone(shapely.box(lon0 - 6000 * dlon, lat0 + 0.36, lon0 + 6000 * dlon, lat0 + 0.363), name="far"),
+    ]
+    return zones, (lon0 - 2500 * dlon, lat0), (lon0 + 2500 * dlon, lat0)
+
+
+def test_a_corridor_open_in_one_frame_only():
+    """Why no bound between frames holds at one margin: a corridor just wide enough for plan_lonlat's
+    trip-centred frame is too narrow for the tile's (whose zones bend more), so the tile route detours by
+    3.8 km around a box while plan_lonlat's goes straight; the derived bound, at the comparison margin,
+    still holds both ways."""
+    lo, hi = 300.0, 320.0  # the narrowest corridor plan_lonlat's route passes, to 5 mm
+    for _ in range(12):
+        mid = (lo + hi) / 2
+        zones, a, b = corridor(mid)
+        straight = len(plan_lonlat(a, b, zones, margin=150).metric.waypoints) == 2
+        lo, hi = (lo, mid) if straight else (mid, hi)
+    zones, a, b = corridor(hi + 0.25)
+    air = Airspace(zones, margin=150, graph="eager")
+    tiled, trip = air.route(a, b), plan_lonlat(a, b, zones, margin=150)
+    tile = air.tile(tiled.info["tile"])
+    assert tile.planar_margin > trip.info["planar_margin"] + 0.7
+    assert len(trip.metric.waypoints) == 2 and tiled.length > trip.length + 3_000.0
+    assert tiled.length > 1.5 * tile.scale_bound * trip.length  # the naive bound, far off
+    assert frames_bound_each_other(air, a, b) == 2
+
+
 def test_london_routes_match_plan_lonlat(shared_data):
     zones = nfz.read_zones(shared_data / LONDON)
     tiles, trips = Airspace(zones, margin=150), Airspace(zones, margin=150, tiles=False)
