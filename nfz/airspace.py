@@ -27,13 +27,45 @@ disk: ``k - 1 = 2e-3``, and lengths up to that much too long).
 Which frame a trip uses: tiles come in levels (radius ``tile_radius``, half that, ... down to 20 km),
 each level's grid points half its radius apart; a trip goes to the smallest level whose grid point
 nearest its geodesic midpoint has a disk holding the disk :func:`~nfz.plan_lonlat` would plan in
-(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``).  Then the route may use everything
-plan_lonlat's may, the optimum is no longer (up to the frames' distortion) and it stays in the tile;
-and a short trip uses a small tile, quick to prepare on a dense map (the cost of a
-:class:`~nfz.VisibilityGraph` grows faster than its zones).  Longer trips, or ``tiles=False``, are
-planned by :func:`~nfz.plan_lonlat` itself on the zones the index finds near the trip: bit for bit the
-route plan_lonlat gives on the whole file (``info["frame"]`` says ``"trip"``; tile routes say
-``"tile"``; a tile route's ``zones`` are those within reach of the route, not every zone of the tile).
+(radius ``d/2 + max(d/2, 20 km)`` for a trip of length ``d``).  So a short trip uses a small tile, quick
+to prepare on a dense map (the cost of a :class:`~nfz.VisibilityGraph` grows faster than its zones).
+Longer trips, or ``tiles=False``, are planned by :func:`~nfz.plan_lonlat` itself on the zones the index
+finds near the trip: bit for bit the route plan_lonlat gives on the whole file (``info["frame"]`` says
+``"trip"``; tile routes say ``"tile"``; a tile route's ``zones`` are those within reach of the route, not
+every zone of the tile).
+
+What :meth:`Airspace.route` promises.  A tile route is the exact optimum of its tile's planar problem:
+the shortest route in the tile's frame (``tile.frame``, centred on the grid point) inside its disk
+(``tile.region``, radius ``tile.radius``) around the tile's zones inflated by ``tile.planar_margin``.  That
+is the problem ``plan_lonlat(start, goal, airspace.zones, margin=margin, frame=tile.frame,
+region=tile.radius)`` solves: the zones are chosen by the same function (``nfz.geo._frame_zones``, here
+on the index's superset), so on an eager tile the two routes are equal bit for bit, and on a lazy tile
+(:class:`~nfz.OnDemandGraph`) their lengths agree to 1e-12 (ties may pick other turns).  A trip-frame
+route is plan_lonlat's own.  Either route keeps the margin in true metres.
+
+How a tile route T compares with plan_lonlat's trip-centred route P: a derived bound, not a tolerance.
+Write ``k_T``, ``k_P`` for the two frames' scale bounds (``info["scale_bound"]``:
+:meth:`LocalFrame.scale_bound` at 1.01 times the disk's radius) and ``len`` for a route's planar length
+(``GeoRoute.length``).  Three facts: within its disk a frame never shortens a curve and stretches it by at
+most ``k``; a projected zone's edges lie within ``1.05 * sag`` of the zone's (the assumption the margin
+itself rests on); and :func:`nfz.inflate` grows a zone by at most ``planar_margin / cos(3 pi / 64)`` (1.1
+% more).  So a curve inside a frame's disk that keeps the true clearance ``info["comparison_margin"]`` of
+that frame's route (about ``1.011 * margin * k + 2.1 * sag``; ``nfz.geo._feasible_margin``) from every
+zone is feasible in that frame's planar problem, and there its planar length is at most ``k`` times its
+true length, which is at most its planar length in the frame it was planned in.  Let ``P+`` be
+plan_lonlat's route with margin ``T.info["comparison_margin"]``, and ``T+`` the tile's route with margin
+``P.info["comparison_margin"]``.  Then, whenever ``P+`` lies in the tile's disk and ``T+`` in the trip's
+(the trip's disk holds its ellipse-pruned region, which only drops curves longer than P's quick route):
+
+    geodesic_length(T) <= len(T) <= k_T * len(P+)     and     geodesic_length(P) <= len(P) <= k_P * len(T+).
+
+At a single margin no such bound holds: the two frames ask for planar margins that differ by the frames'
+stretch and edge bend (millimetres to a metre), so the route of the frame asking more can be longer by
+more than the stretch, and by a whole detour where a corridor between zones is open in one frame and
+closed in the other.  Measured on trips across zones of the real maps (``python -m
+evaluation.frame_bound``, margin 150 m; 28 in London, 28 in Switzerland, 26 in the UK file): T and P
+differ by at most 1.0e-4, 2.0e-5 and 1.9e-4 relative (T the longer, but for 1.4e-8); the bound holds with
+at least 2.0e-4 to spare; the naive ``len(T) <= k_T * len(P)`` fails on 2, 6 and 7 of them.
 
 A prepared airspace is saved with :meth:`Airspace.save` and read with :meth:`Airspace.load` (a versioned
 file; a foreign, corrupted or stale file raises :class:`AirspaceFileError`).  Batches are planned by
@@ -61,7 +93,6 @@ import shapely
 from numpy.typing import ArrayLike, NDArray
 from pyproj import Transformer
 from shapely.geometry import Polygon
-from shapely.geometry.base import BaseGeometry
 
 from ._checks import as_lonlat, check_margin
 from .errors import (
@@ -81,8 +112,11 @@ from .geo import (
     GeoRoute,
     LocalFrame,
     _densify,
+    _feasible_margin,
+    _frame_zones,
     _lonlat_endpoint_error,
-    _project_zone,
+    _planar_margin,
+    _within_reach,
     check_lonlat_route,
     plan_lonlat,
 )
@@ -476,20 +510,17 @@ class Airspace:
         radius = self.levels[key[0]]
         k = frame.scale_bound(radius * 1.01)
         region = shapely.Point(0.0, 0.0).buffer(radius, quad_segs=16)
-        candidates: list[tuple[int, BaseGeometry]] = []
-        sag = 0.0
-        for i in self._near(frame.centre, radius, k):
-            metric, bend = _project_zone(frame, self.zones[i].geometry)
-            sag = max(sag, bend)
-            candidates.append((i, metric))
-        planar_margin = self.margin * k + (sag * 1.05 + 1e-3 if sag > 0 else 0.0)
-        reach = planar_margin * 1.01 + 1e-6 * radius
+        # plan_lonlat's own choice of zones (nfz.geo._frame_zones) on the index's superset of them: the
+        # tile's planar problem is plan_lonlat(..., frame=frame, region=radius)'s, bit for bit.
+        near = self._near(frame.centre, radius, k)
+        kept, metrics, sag = _frame_zones(frame, radius, tuple(self.zones[i] for i in near), self.margin, k)
+        planar_margin = _planar_margin(self.margin, k, sag)
         used, projected = [], []
-        for i, geom in candidates:
-            if shapely.dwithin(geom, region, reach):
-                z = self.zones[i]
-                used.append(i)
-                projected.append(Zone(geom, name=z.name, properties=z.properties))
+        for j in _within_reach(metrics, region, planar_margin, radius):
+            i = near[kept[j]]
+            z = self.zones[i]
+            used.append(i)
+            projected.append(Zone(metrics[j], name=z.name, properties=z.properties))
         graph = _tile_graph(projected, planar_margin, region, self.graph)
         return _Tile(
             key,
@@ -569,7 +600,11 @@ class Airspace:
         -------
         GeoRoute
             As :func:`plan_lonlat`'s; ``info["frame"]`` is ``"tile"`` (with ``info["tile"]``, its key)
-            or ``"trip"`` (planned by :func:`plan_lonlat` in a frame centred on the trip).
+            or ``"trip"`` (planned by :func:`plan_lonlat` in a frame centred on the trip).  A tile route is
+            the exact optimum in the tile's frame and disk: ``plan_lonlat(start, goal, self.zones,
+            margin=self.margin, frame=tile.frame, region=tile.radius)``, bit for bit on an eager tile, to
+            1e-12 in length on a lazy one; against plan_lonlat's trip-centred route it obeys the bound
+            between frames of the module docstring.  Either kind keeps the margin in true metres.
 
         Raises
         ------
@@ -670,6 +705,7 @@ class Airspace:
             "planar_margin": tile.planar_margin,
             "scale_bound": tile.scale_bound,
             "edge_sag": tile.sag,
+            "comparison_margin": _feasible_margin(tile.planar_margin, tile.sag),
             "region_radius": tile.radius,
             "zones": len(checked),
         }

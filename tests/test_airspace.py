@@ -1,5 +1,6 @@
-"""nfz.airspace: a prepared airspace plans the routes plan_lonlat plans (bit for bit in a trip frame, the
-planar optimum of its tile otherwise), every route keeps the margin in metres in an independent UTM
+"""nfz.airspace: a prepared airspace plans the routes plan_lonlat plans (bit for bit in a trip frame, and
+in a tile's frame and region with ``plan_lonlat(frame=, region=)``; against the trip-centred frame, within
+the derived bound between frames), every route keeps the margin in metres in an independent UTM
 projection, save/load round-trips and refuses foreign, corrupted and stale files, batches keep every
 outcome."""
 
@@ -15,8 +16,10 @@ from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 import nfz
+from evaluation.frame_bound import crossing_trips
 from nfz import Airspace, AirspaceFileError, EndpointInZoneError, NoPathError, Zone, plan_lonlat
 from nfz.airspace import _MAGIC, FORMAT_VERSION
+from nfz.geo import _feasible_margin
 
 from .test_geo import utm_clearance
 
@@ -58,6 +61,43 @@ def free_points(zones, rng, n):
     return out
 
 
+def inside(frame, region, lonlat, spare=10.0):
+    """Whether the lon/lat points lie in the metric ``region`` of ``frame`` with ``spare`` metres to spare
+    (the points are 1 km apart or less: the curve between them bends by millimetres)."""
+    xy = frame.forward(lonlat)
+    return bool(np.all(shapely.contains_xy(region.buffer(-spare), xy[:, 0], xy[:, 1])))
+
+
+def frames_bound_each_other(air, a, b):
+    """Check the bound between a tile route and plan_lonlat's trip-centred route (Airspace's docstring)
+    for one trip: returns how many of its two sides applied (their premises hold), or None when a route
+    at the comparison margin does not exist."""
+    tiled = air.route(a, b)
+    tile = air.tile(tiled.info["tile"])
+    trip = plan_lonlat(a, b, air.zones, margin=air.margin)
+    assert tiled.info["comparison_margin"] == _feasible_margin(tile.planar_margin, tile.sag)
+    assert tiled.info["comparison_margin"] >= air.margin / math.cos(3 * math.pi / 64) + 2 * tile.sag
+    try:
+        # the trip frame's route keeping what makes it feasible in the tile's planar problem, and back
+        trip_plus = plan_lonlat(a, b, air.zones, margin=tiled.info["comparison_margin"])
+        tile_plus = plan_lonlat(
+            a, b, air.zones, margin=trip.info["comparison_margin"], frame=tile.frame, region=tile.radius
+        )
+    except (EndpointInZoneError, NoPathError):
+        return None  # a corridor or an endpoint's clearance between the two margins: no bound to test
+    applied = 0
+    for route in (tiled, trip, trip_plus, tile_plus):  # geodesic <= true curve <= planar
+        assert route.geodesic_length <= route.length * (1 + 1e-9)
+    if inside(tile.frame, tile.region, trip_plus.waypoints):
+        assert tiled.length <= tile.scale_bound * trip_plus.length * (1 + 1e-12)
+        applied += 1
+    disk = shapely.Point(0.0, 0.0).buffer(trip.info["region_radius"], quad_segs=16)
+    if inside(trip.frame, disk, tile_plus.waypoints):
+        assert trip.length <= trip.info["scale_bound"] * tile_plus.length * (1 + 1e-12)
+        applied += 1
+    return applied
+
+
 @settings(max_examples=6, deadline=None)
 @given(st.integers(0, 2**31 - 1))
 def test_trip_frames_are_plan_lonlat_bit_for_bit(seed):
@@ -90,10 +130,120 @@ def test_tile_routes_are_the_planar_optimum_and_keep_the_margin(seed):
         route.metric, tile.projected, margin=tile.planar_margin, boundary=tile.region
     )
     assert utm_clearance(route, zones) >= 150.0 * (1 - 1e-3)
-    # Against plan_lonlat in its own frame: the frames' distortion (< 1e-4) and the planar margins' bend
-    # allowance (< 1.1 m) apart, the same route.
-    theirs = plan_lonlat(a, b, zones, margin=150)
-    assert abs(route.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
+    # plan_lonlat in the tile's frame and disk: the same planar problem, the same route bit for bit
+    theirs = plan_lonlat(a, b, air.zones, margin=150, frame=tile.frame, region=tile.radius)
+    assert np.array_equal(route.waypoints, theirs.waypoints)
+    assert theirs.info["planar_margin"] == tile.planar_margin and theirs.zones == tile.zones
+    # Against plan_lonlat in its own frame: the derived bound, both ways (the premises hold on these maps)
+    assert frames_bound_each_other(air, a, b) in (None, 2)
+
+
+#: The real maps: file, how to read it, and the trips' box (lon0, lat0, lon1, lat1), where zones are.
+REAL_MAPS = {
+    "switzerland": ("ch_flyland2016.openair.txt", {"invalid": "repair"}, (6.0, 46.2, 9.5, 47.7)),
+    "uk": ("uk_nats_eaip_20221229.geojson", {}, (-5.0, 50.5, 1.5, 55.0)),
+    "london": (LONDON, {}, None),
+}
+
+
+@pytest.mark.parametrize("name", sorted(REAL_MAPS))
+def test_real_tile_routes_are_plan_lonlat_in_the_tile_frame(shared_data, name):
+    """On the real maps: a tile route is plan_lonlat's in the tile's frame and disk, bit for bit (eager
+    tiles; plan_lonlat runs the old graph, nfz.plan, on the tile's projected zones) or to 1e-12 (lazy
+    tiles); each keeps the margin exactly in the tile's metres and in an independent UTM projection."""
+    file, kwargs, box = REAL_MAPS[name]
+    zones = nfz.read_zones(shared_data / file, **kwargs)
+    eager, lazy = Airspace(zones, margin=150, graph="eager"), Airspace(zones, margin=150, graph="lazy")
+    planned = 0
+    for a, b in crossing_trips(zones, np.random.default_rng(11), 6, box):
+        try:
+            route = eager.route(a, b)
+        except (EndpointInZoneError, NoPathError) as err:
+            with pytest.raises(type(err)):
+                lazy.route(a, b)
+            continue
+        assert route.info["frame"] == "tile"
+        tile = eager.tile(route.info["tile"])
+        theirs = plan_lonlat(a, b, eager.zones, margin=150, frame=tile.frame, region=tile.radius)
+        assert np.array_equal(route.waypoints, theirs.waypoints)
+        assert lazy.route(a, b).length == pytest.approx(route.length, rel=1e-12)
+        assert not nfz.validate_route(
+            route.metric, tile.projected, margin=tile.planar_margin, boundary=tile.region
+        )
+        assert utm_clearance(route, route.zones or zones) >= 150.0 * (1 - 1e-3)
+        planned += 1
+    assert planned >= 3
+
+
+@pytest.mark.parametrize("name", sorted(REAL_MAPS))
+def test_tile_and_trip_frames_bound_each_other(shared_data, name):
+    """The derived bound between frames, on the real maps: a tile route T is at most k_T times plan_lonlat's
+    trip-centred route at the comparison margin (``_feasible_margin`` of the tile), and plan_lonlat's
+    route P at most k_P times the tile's at the trip frame's comparison margin."""
+    file, kwargs, box = REAL_MAPS[name]
+    zones = nfz.read_zones(shared_data / file, **kwargs)
+    air = Airspace(zones, margin=150, graph="eager")
+    applied = 0
+    for a, b in crossing_trips(zones, np.random.default_rng(12), 4, box):
+        try:
+            found = frames_bound_each_other(air, a, b)
+        except (EndpointInZoneError, NoPathError):
+            continue
+        applied += found or 0
+    assert applied >= 4
+
+
+def test_one_margin_bounds_nothing(shared_data):
+    """Why the bound between frames compares at a larger margin: at the same margin a tile route can be
+    longer than k_T times plan_lonlat's trip-centred route (the frames' planar margins differ by their
+    stretch and edge bend), as on these trips across Swiss zones."""
+    file, kwargs, box = REAL_MAPS["switzerland"]
+    zones = nfz.read_zones(shared_data / file, **kwargs)
+    air = Airspace(zones, margin=150, graph="eager")
+    over = 0
+    for a, b in crossing_trips(zones, np.random.default_rng(12), 4, box):
+        try:
+            tiled, trip = air.route(a, b), plan_lonlat(a, b, air.zones, margin=150)
+        except (EndpointInZoneError, NoPathError):
+            continue
+        over += tiled.length > air.tile(tiled.info["tile"]).scale_bound * trip.length
+    assert over >= 1
+
+
+def corridor(width):
+    """Two 1 x 3 km boxes north and south of a 5 km east-west trip near Lausanne, ``width`` metres apart,
+    and a 12 km wide strip 40 km north: its long lon/lat edges bend by 0.74 m in a 37.5 km tile's frame,
+    but it lies beyond the trip's own 22.5 km disk (so the two frames' planar margins differ by 0.76 m)."""
+    lon0, lat0 = CENTRE[0], 46.5
+    dlat, dlon = 1 / 111_200.0, 1 / (111_320.0 * math.cos(math.radians(lat0)))
+    h = width / 2 * dlat
+    zones = [
+        Zone(shapely.box(lon0 - 500 * dlon, lat0 + h, lon0 + 500 * dlon, lat0 + h + 3000 * dlat), name="n"),
+        Zone(shapely.box(lon0 - 500 * dlon, lat0 - h - 3000 * dlat, lon0 + 500 * dlon, lat0 - h), name="s"),
+        Zone(shapely.box(lon0 - 6000 * dlon, lat0 + 0.36, lon0 + 6000 * dlon, lat0 + 0.363), name="far"),
+    ]
+    return zones, (lon0 - 2500 * dlon, lat0), (lon0 + 2500 * dlon, lat0)
+
+
+def test_a_corridor_open_in_one_frame_only():
+    """Why no bound between frames holds at one margin: a corridor just wide enough for plan_lonlat's
+    trip-centred frame is too narrow for the tile's (whose zones bend more), so the tile route detours by
+    3.8 km around a box while plan_lonlat's goes straight; the derived bound, at the comparison margin,
+    still holds both ways."""
+    lo, hi = 300.0, 320.0  # the narrowest corridor plan_lonlat's route passes, to 5 mm
+    for _ in range(12):
+        mid = (lo + hi) / 2
+        zones, a, b = corridor(mid)
+        straight = len(plan_lonlat(a, b, zones, margin=150).metric.waypoints) == 2
+        lo, hi = (lo, mid) if straight else (mid, hi)
+    zones, a, b = corridor(hi + 0.25)
+    air = Airspace(zones, margin=150, graph="eager")
+    tiled, trip = air.route(a, b), plan_lonlat(a, b, zones, margin=150)
+    tile = air.tile(tiled.info["tile"])
+    assert tile.planar_margin > trip.info["planar_margin"] + 0.7
+    assert len(trip.metric.waypoints) == 2 and tiled.length > trip.length + 3_000.0
+    assert tiled.length > 1.5 * tile.scale_bound * trip.length  # the naive bound, far off
+    assert frames_bound_each_other(air, a, b) == 2
 
 
 def test_london_routes_match_plan_lonlat(shared_data):
@@ -112,9 +262,10 @@ def test_london_routes_match_plan_lonlat(shared_data):
             continue
         exact, tiled = trips.route(a, b), tiles.route(a, b)
         assert np.array_equal(exact.waypoints, theirs.waypoints)
-        assert abs(tiled.geodesic_length - theirs.geodesic_length) <= 3e-4 * theirs.geodesic_length + 10.0
         assert utm_clearance(tiled, zones) >= 150.0 * (1 - 1e-3)
         tile = tiles.tile(tiled.info["tile"])
+        framed = plan_lonlat(a, b, zones, margin=150, frame=tile.frame, region=tile.radius)
+        assert np.array_equal(tiled.waypoints, framed.waypoints)
         s, g = tile.frame.forward(np.array([a, b]))
         fresh = nfz.plan(
             s, g, tile.projected, margin=tile.planar_margin, planner="visibility", boundary=tile.region
