@@ -48,6 +48,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import shapely
 
 import flocking
@@ -59,13 +60,16 @@ from flocking.vehicles import PAV, Vehicle
 from . import real_maps
 from .planner_benchmark import ensure_venv
 
-__all__ = ["COLUMNS", "build", "main", "run_bluesky", "run_pavnav", "scenario_names"]
+__all__ = ["BLUESKY_VARIANTS", "COLUMNS", "build", "main", "run_bluesky", "run_pavnav", "scenario_names"]
 
 ROOT = Path(__file__).resolve().parent.parent
 BLUESKY_DIR = Path(__file__).resolve().parent / "peers" / "bluesky"
 BLUESKY_VENV = BLUESKY_DIR / ".venv"
 BLUESKY_PACKAGES = ["bluesky-simulator==1.1.1"]
 LOOKAHEAD = 60.0  # s
+G0 = 9.80665  # m/s^2
+#: BlueSky's resolution variants (see :func:`bluesky_input`).
+BLUESKY_VARIANTS = ("mvp", "mvp-pav")
 MAP_MARGIN, MAP_REPULSION = 300.0, 200.0  # m
 MAP_FAMILIES = {"lake-geneva": "real-lake-geneva", "london": "real-london"}
 
@@ -79,6 +83,7 @@ COLUMNS = [
     "arrival_rate",
     "efficiency_mean",
     "extra_time_mean",
+    "speed_max",
     "accel_max",
     "jerk_max",
     "fallbacks",
@@ -156,6 +161,7 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
     row = {"scenario": sc.name, "method": f"pavnav safety {safety}", "wall_s": wall}
     for key in COLUMNS[2:-4]:
         row[key] = s.get(key, math.nan)
+    row["speed_max"] = float(np.nanmax(np.linalg.norm(traj.velocities, axis=-1)))
     if layer is not None:
         row["fallbacks"] = float(layer.record.fallbacks)
         row["infeasible"] = float(layer.record.infeasible_pairs + layer.record.infeasible_zones)
@@ -170,11 +176,18 @@ def _bluesky_python() -> Path:
     return ensure_venv(BLUESKY_VENV, BLUESKY_PACKAGES)
 
 
-def bluesky_input(sc: Scenario, ref: tuple[float, float], *, actype: str = "EC35") -> dict[str, Any]:
+def bluesky_input(
+    sc: Scenario, ref: tuple[float, float], *, actype: str = "EC35", variant: str = "mvp"
+) -> dict[str, Any]:
     """The JSON scenario of ``run_bluesky.py`` for `sc`: its routes, cruise speed and radii.
 
     ``EC35`` (OpenAP's Eurocopter EC135 rotorcraft, up to 72 m/s) stands in for a PAV: BlueSky's
-    fixed-wing types cannot fly at 30 m/s."""
+    fixed-wing types cannot fly at 30 m/s. `variant` is one of :data:`BLUESKY_VARIANTS`: ``"mvp"``
+    resolves with heading and speed within the EC135's own limits; ``"mvp-pav"`` with heading only (the
+    speed stays at cruise, below the PAV's ``max_speed``) and a bank limit of ``atan(max_accel / g)``
+    (16.7 degrees for the PAV: its turns stay within ``max_accel``)."""
+    if variant not in BLUESKY_VARIANTS:
+        raise ValueError(f"`variant` must be one of {BLUESKY_VARIANTS}, but found {variant!r}")
     routes = [sc.routes.waypoints[k, : sc.routes.counts[k]].tolist() for k in range(len(sc.routes))]
     return {
         "name": sc.name,
@@ -188,6 +201,8 @@ def bluesky_input(sc: Scenario, ref: tuple[float, float], *, actype: str = "EC35
         "lookahead": LOOKAHEAD,
         "actype": actype,
         "alone": True,
+        "method": "BOTH" if variant == "mvp" else "HDG",
+        "bank": None if variant == "mvp" else math.degrees(math.atan(sc.params.max_accel / G0)),
     }
 
 
@@ -201,17 +216,19 @@ def run_bluesky(items: list[dict[str, Any]]) -> dict[str, dict[str, Any]]:
         return json.loads(dst.read_text())
 
 
-def _bluesky_row(name: str, agents: int, result: dict[str, Any]) -> dict[str, Any]:
+def _bluesky_row(name: str, variant: str, agents: int, result: dict[str, Any]) -> dict[str, Any]:
     row = dict.fromkeys(COLUMNS, math.nan)
     row.update(
         scenario=name,
-        method="bluesky mvp",
+        method=f"bluesky {variant}",
         agents=float(agents),
         los_events=float(result["los_events"]),
         min_separation=math.nan if result["min_separation"] is None else result["min_separation"],
         arrival_rate=result["arrived"],
         extra_time_mean=math.nan if result.get("extra_time_mean") is None else result["extra_time_mean"],
         wall_s=result["wall"],
+        speed_max=result.get("speed_max", math.nan),
+        accel_max=result.get("accel_max", math.nan),
     )
     return row
 
@@ -219,8 +236,8 @@ def _bluesky_row(name: str, agents: int, result: dict[str, Any]) -> dict[str, An
 def print_table(rows: list[dict[str, Any]]) -> None:
     head = (
         f"{'scenario':<13}{'method':<19}{'n':>4}{'LoS':>6}{'min sep':>9}{'incur':>6}{'arrived':>8}"
-        f"{'flown/pl':>9}{'extra s':>9}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}{'short':>6}"
-        f"{'wall s':>8}"
+        f"{'flown/pl':>9}{'extra s':>9}{'spd max':>8}{'acc max':>8}{'jerk max':>9}{'fallbk':>7}{'infeas':>7}"
+        f"{'short':>6}{'wall s':>8}"
     )
     print(head)
     print("-" * len(head))
@@ -228,7 +245,7 @@ def print_table(rows: list[dict[str, Any]]) -> None:
         print(
             f"{r['scenario']:<13}{r['method']:<19}{r['agents']:>4.0f}{r['los_events']:>6.0f}"
             f"{r['min_separation']:>9.1f}{r['incursions']:>6.0f}{r['arrival_rate']:>8.2f}"
-            f"{r['efficiency_mean']:>9.3f}{r['extra_time_mean']:>9.1f}{r['accel_max']:>8.2f}"
+            f"{r['efficiency_mean']:>9.3f}{r['extra_time_mean']:>9.1f}{r['speed_max']:>8.1f}{r['accel_max']:>8.2f}"
             f"{r['jerk_max']:>9.2f}{r['fallbacks']:>7.0f}{r['infeasible']:>7.0f}{r['short_range']:>6.0f}"
             f"{r['wall_s']:>8.1f}"
         )
@@ -265,11 +282,13 @@ def main(argv: list[str] | None = None) -> int:
         for mode in safety:
             rows.append(run_pavnav(sc, mode, baseline=baseline))
             print(f"  {name} safety {mode}: done in {rows[-1]['wall_s']:.1f} s", file=sys.stderr, flush=True)
-        inputs.append(bluesky_input(sc, ref))
+        for variant in BLUESKY_VARIANTS:
+            inputs.append((variant, {**bluesky_input(sc, ref, variant=variant), "name": f"{name}/{variant}"}))
     if not args.no_bluesky:
-        results = run_bluesky(inputs)
-        for item in inputs:
-            rows.append(_bluesky_row(item["name"], len(item["routes"]), results[item["name"]]))
+        results = run_bluesky([item for _, item in inputs])
+        for variant, item in inputs:
+            name = item["name"].rsplit("/", 1)[0]
+            rows.append(_bluesky_row(name, variant, len(item["routes"]), results[item["name"]]))
     order = {n: k for k, n in enumerate(names)}
     rows.sort(key=lambda r: (order.get(r["scenario"], len(order)), r["method"]))
     print_table(rows)

@@ -75,11 +75,46 @@ def test_bluesky_frame_round_trip():
     assert (lat[2] - ref[0]) * math.pi / 180 * rb.R_EARTH == pytest.approx(1_000.0)
 
 
-def test_bluesky_head_on(tmp_path):
-    """Only where BlueSky's venv exists (it is created by ``python -m evaluation.encounters``)."""
+def _needs_bluesky() -> None:
     if not (encounters.BLUESKY_VENV / "bin" / "python").exists():
         pytest.skip("BlueSky's venv is absent (evaluation/peers/bluesky/.venv)")
+
+
+def test_bluesky_head_on(tmp_path):
+    """Only where BlueSky's venv exists (it is created by ``python -m evaluation.encounters``); the
+    ``mvp-pav`` variant keeps the PAV's speed bound."""
+    _needs_bluesky()
     sc = scenarios.encounter(180.0, length=1_500.0)
-    (result,) = encounters.run_bluesky([encounters.bluesky_input(sc, (46.5, 6.6))]).values()
-    assert result["arrived"] == 1.0
-    assert result["los_events"] == 0 and result["min_separation"] > 0.9 * PAV.protected_radius
+    items = [
+        {**encounters.bluesky_input(sc, (46.5, 6.6), variant=v), "name": v, "alone": False}
+        for v in encounters.BLUESKY_VARIANTS
+    ]
+    results = encounters.run_bluesky(items)
+    for result in results.values():
+        assert result["arrived"] == 1.0
+        assert result["los_events"] == 0 and result["min_separation"] > 0.9 * PAV.protected_radius
+    assert results["mvp-pav"]["speed_max"] <= PAV.max_speed
+
+
+def test_bluesky_variants_fly_within_the_pav_bounds_or_say_not():
+    sc = scenarios.crossing_streams(2, angle=60.0)
+    mvp = encounters.bluesky_input(sc, (46.5, 6.6))
+    pav = encounters.bluesky_input(sc, (46.5, 6.6), variant="mvp-pav")
+    assert mvp["method"] == "BOTH" and mvp["bank"] is None
+    assert pav["method"] == "HDG"
+    # a coordinated turn at bank phi pulls g tan(phi): the bank limit is the PAV's max_accel
+    assert encounters.G0 * math.tan(math.radians(pav["bank"])) == pytest.approx(PAV.max_accel)
+    with pytest.raises(ValueError, match="`variant` must be one of"):
+        encounters.bluesky_input(sc, (46.5, 6.6), variant="orca")
+
+
+def test_bluesky_runs_do_not_depend_on_order():
+    """A BlueSky run gives the same result first or after another run (BlueSky's timers keep their
+    phase across ``sim.reset()``, so the peer starts each run in a fresh process; in one process this
+    swap had 9 LoS first and 11 after)."""
+    _needs_bluesky()
+    swap = {**encounters.bluesky_input(scenarios.circle_swap(16), (46.5, 6.6)), "alone": False}
+    results = encounters.run_bluesky([{**swap, "name": "first"}, {**swap, "name": "again"}])
+    first, again = results["first"], results["again"]
+    for key in ("los_events", "min_separation", "times", "speed_max", "accel_max"):
+        assert first[key] == again[key], key
