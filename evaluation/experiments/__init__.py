@@ -5,7 +5,8 @@ An :class:`Experiment` turns a size (``"tiny"`` for the tests, ``"quick"`` for t
 rows read back from the results folder into its section of the report.  Each module owns its
 experiments: :mod:`~evaluation.experiments.planners` (``planners``),
 :mod:`~evaluation.experiments.scaling` (``hull``, ``maps``, ``flocking-scaling``) and
-:mod:`~evaluation.experiments.sweep` (``sweep``); this package only lists them.
+:mod:`~evaluation.experiments.sweep` (``sweep``) and :mod:`~evaluation.experiments.cd_ablation` (``cd``);
+this package only lists them.
 """
 
 from __future__ import annotations
@@ -13,14 +14,22 @@ from __future__ import annotations
 from typing import Any
 
 from ..runner import Task
-from . import planners, scaling, sweep
+from . import cd_ablation, planners, scaling, sweep
 from .base import SIZES, Experiment
 from .scaling import PEERS_MAX_K
 
 __all__ = ["EXPERIMENTS", "PEERS_MAX_K", "SIZES", "Experiment", "tasks_for"]
 
 EXPERIMENTS: dict[str, Experiment] = {
-    e.name: e for e in (planners.EXPERIMENT, scaling.HULL, scaling.MAPS, scaling.FLOCKING, sweep.EXPERIMENT)
+    e.name: e
+    for e in (
+        planners.EXPERIMENT,
+        scaling.HULL,
+        scaling.MAPS,
+        scaling.FLOCKING,
+        sweep.EXPERIMENT,
+        cd_ablation.EXPERIMENT,
+    )
 }
 
 
