@@ -5,12 +5,19 @@ two-stream scenario (joining and leaving flocks, with and without the direction 
 ``fig18_many_pavs.gif`` (and ``fig18_follow.gif``, following one PAV); ``fig18_streams`` also writes
 ``fig18_streams.gif`` (agents coloured by flock). Every run flies the PAV preset
 (:data:`flocking.vehicles.PAV`: 30 m/s, 0.3 g) with the safety layer, on the report's geometry stretched
-by its length scale.
+by its length scale. Every caption gives the closest approach beside the protected radius and the peak
+acceleration and jerk beside the vehicle's bounds, measured on every step (the drawings use every fifth).
+
+The two streams are the ``merge`` (same way) and ``head-on`` (opposite) scenarios of
+:mod:`evaluation.experiments.cd_ablation`, whose flocks meet: in :func:`flocking.scenarios.two_streams`
+at PAV scale each stream overshoots its 45 degree corner by about 1.2 km, and the opposite streams pass
+1.8 km apart, out of each other's flocking range.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 from functools import cache
 from pathlib import Path
 
@@ -20,6 +27,7 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 
+from evaluation.experiments import cd_ablation
 from flocking import Trajectory, animation, scenarios
 from flocking.scenarios import Scenario
 from flocking.vehicles import PAV
@@ -37,36 +45,59 @@ FIG18 = {"n": 30, "n_zones": 6, "extent": 1600.0 * PAV.length_scale, "min_trip":
 STRIDE = 1
 
 
+#: Recorded frames per drawn frame: the runs record every step (so that the peak acceleration and jerk
+#: resolve single steps), the drawings and animations use every fifth.
+DRAW_EVERY = 5
+
+
+def _drawn(traj: Trajectory) -> Trajectory:
+    """Every :data:`DRAW_EVERY`-th frame of `traj` (and its last), for drawing."""
+    keep = sorted({*range(0, len(traj.times), DRAW_EVERY), len(traj.times) - 1})
+    return replace(
+        traj, times=traj.times[keep], positions=traj.positions[keep], velocities=traj.velocities[keep]
+    )
+
+
+def caption(sc: Scenario, summary: dict[str, float]) -> str:
+    """The closest approach against the protected radius and the peak acceleration and jerk against the
+    vehicle's bounds, for a figure's caption."""
+    return (
+        f"min sep {summary['min_separation']:.1f} m (protected {sc.protected_radius:g} m), peak accel "
+        f"{summary['accel_max']:.2f} m/s^2 (bound {sc.params.max_accel:.2f}), peak jerk "
+        f"{summary['jerk_max']:.2f} m/s^3 (bound {sc.params.max_jerk:.2f})"
+    )
+
+
 @cache
 def _fig18() -> tuple[Scenario, Trajectory]:
     sc = scenarios.random_traffic(FIG18["n"], n_zones=FIG18["n_zones"], extent=FIG18["extent"],
                                   min_trip=FIG18["min_trip"], seed=FIG18["seed"])  # fmt: skip
-    return sc, sc.run(save_every=5)
+    return sc, sc.run()
 
 
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
-    sc = scenarios.two_streams(opposite=opposite, direction=direction)  # PAV preset, safety layer on
-    longest = float(sc.routes.lengths.max())
-    return sc, sc.run(steps=int(1.7 * longest / sc.migration.cruise_speed / sc.params.dt), save_every=2)
+    """The head-on (`opposite`) or merging streams of :mod:`evaluation.experiments.cd_ablation`, seed 0."""
+    sc = cd_ablation.build("head-on" if opposite else "merge", direction, 0)  # PAV preset, safety layer on
+    return sc, sc.run()
 
 
 def fig18_many_pavs(path: Path) -> None:
     """Fig. 18: paths of 30 PAVs among 6 zones (margins dashed, routes thin, flocked stretches coloured);
     also writes the animation of the run and one following a single PAV."""
-    sc, traj = _fig18()
+    sc, full = _fig18()
+    traj = _drawn(full)
     assert sc.params.r is not None
     fig, ax = plt.subplots(figsize=(7.5, 7.5))
     animation.draw_paths(
         traj, ax, zones=sc.zones, margin=sc.margin, routes=sc.routes, flock_radius=1.5 * sc.params.r
     )
-    summary = sc.summary(traj)
+    summary = sc.summary(full)
     ax.set_title(
         f"Fig. 18 - {sc.name}: all arrived {summary['arrival_rate'] == 1.0}, "
-        f"{summary['incursions']:.0f} incursions, {summary['los_events']:.0f} LoS,\nmin separation "
-        f"{summary['min_separation']:.1f} m (protected {sc.protected_radius:g} m), route efficiency "
-        f"{summary['efficiency_mean']:.3f}, peak accel {summary['accel_max']:.2f} m/s^2 (safety layer on)",
-        fontsize=9,
+        f"{summary['incursions']:.0f} incursions, {summary['los_events']:.0f} LoS, route efficiency "
+        f"{summary['efficiency_mean']:.3f} (safety layer on),\n{caption(sc, summary)}",
+        fontsize=8,
     )
     fig.tight_layout()
     fig.savefig(path, dpi=120)
@@ -87,26 +118,27 @@ def fig18_metrics(path: Path) -> None:
     sc, traj = _fig18()
     assert sc.params.r is not None
     animation.plot_metrics(
-        traj, path, protected_radius=sc.protected_radius, flock_radius=1.5 * sc.params.r, title=sc.name
-    )
+        _drawn(traj), path, protected_radius=sc.protected_radius, flock_radius=1.5 * sc.params.r,
+        title=f"{sc.name}\n{caption(sc, sc.summary(traj))}",
+    )  # fmt: skip
 
 
 def fig18_streams(path: Path) -> None:
-    """§3.2: two streams sharing a leg, the same way (top) and opposite ways (bottom), with the direction
+    """§3.2: two streams sharing a leg, the same way (top) and head-on (bottom), with the direction
     coefficient c_d (left) and without it (c_d = 1, right); flocked stretches coloured by flock."""
-    fig, axes = plt.subplots(2, 2, figsize=(12, 7), sharex=True, sharey=True)
+    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5))
     for row, opposite in enumerate((False, True)):
         for col, direction in enumerate(("heading", "none")):
-            sc, traj = _streams(opposite, direction)
+            sc, full = _streams(opposite, direction)
             assert sc.params.r is not None
             ax = axes[row, col]
-            animation.draw_paths(traj, ax, routes=sc.routes, flock_radius=1.5 * sc.params.r)
-            s = sc.summary(traj)
+            animation.draw_paths(_drawn(full), ax, routes=sc.routes, flock_radius=1.5 * sc.params.r)
+            s = sc.summary(full)
             cd = "on" if direction == "heading" else "off (= 1)"
             ax.set_title(
-                f"{'opposite' if opposite else 'same way'}, c_d {cd}: "
-                f"arrived {s['arrival_rate']:.0%}, min sep {s['min_separation']:.1f} m",
-                fontsize=9,
+                f"{'head-on' if opposite else 'same way'}, c_d {cd}: arrived {s['arrival_rate']:.0%}, "
+                f"{s['los_events']:.0f} LoS\n{caption(sc, s)}",
+                fontsize=8,
             )
     fig.suptitle("Two streams on a shared leg (flocks coloured, alone grey)")
     fig.tight_layout()
@@ -115,24 +147,31 @@ def fig18_streams(path: Path) -> None:
     sc, traj = _streams(True, "heading")
     assert sc.params.r is not None
     animation.animate(
-        traj, path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r, every=10 * STRIDE,
-        fps=12, title="opposite streams, c_d on", dpi=60,
+        _drawn(traj), path.with_suffix(".gif"), routes=sc.routes, flock_radius=1.5 * sc.params.r,
+        every=4 * STRIDE, fps=12, title="head-on streams, c_d on", dpi=60,
     )  # fmt: skip
 
 
 def fig18_streams_metrics(path: Path) -> None:
-    """Flock count and separation over time of the two opposite streams, c_d on (solid) and off (dashed)."""
-    sc, on = _streams(True, "heading")
+    """Flock count and separation over time of the two streams: same way (c_d on), head-on with c_d on
+    and off (dashed)."""
+    sc, same = _streams(False, "heading")
+    _, on = _streams(True, "heading")
     _, off = _streams(True, "none")
-    _, same = _streams(False, "heading")
     assert sc.params.r is not None
+    peaks = ", ".join(f"{sc.summary(t)['accel_max']:.2f}" for t in (same, on, off))
+    seps = ", ".join(f"{sc.summary(t)['min_separation']:.1f}" for t in (same, on, off))
     animation.plot_metrics(
-        same,
+        _drawn(same),
         path,
         protected_radius=sc.protected_radius,
         flock_radius=1.5 * sc.params.r,
-        title="two streams: same way (c_d on), opposite (c_d on), opposite (c_d off)",
-        compare={"opposite, c_d on": on, "opposite, c_d off": off},
+        title=(
+            "two streams: same way (c_d on), head-on (c_d on), head-on (c_d off)\n"
+            f"min sep {seps} m (protected {sc.protected_radius:g} m); peak accel {peaks} m/s^2 "
+            f"(bound {sc.params.max_accel:.2f})"
+        ),
+        compare={"head-on, c_d on": _drawn(on), "head-on, c_d off": _drawn(off)},
     )
 
 
