@@ -107,3 +107,17 @@ def test_tiny_run_rows():
     assert row["arrival_rate"] == 1.0 and row["los_events"] == 0.0
     assert row["accel_max"] <= PAV.max_accel * (1 + 1e-9)
     assert len(cd.tasks("tiny")) == 2 * 2 * 2
+
+
+def test_sweep_opposite_streams_meet():
+    """The sweep's opposite streams come within the flocking range of each other, where c_d acts (they
+    used to be two_streams' opposite streams, which pass 1.8 km apart at PAV scale)."""
+    from evaluation.experiments import sweep
+
+    sc = sweep.build("opposite-streams", "none-d=150", 0, size="tiny")
+    assert sc.params.direction.value == "none"
+    same = cd.build("head-on", "none", 0, per_stream=sweep._SIZES["tiny"]["per_stream"])
+    assert np.array_equal(sc.routes.waypoints, same.routes.waypoints)
+    traj = sc.run()
+    cross = cd.cross_metrics(traj, sc.groups, radius=sc.params.r)
+    assert cross["inter_min"] < sc.params.r and cross["near_time_mean"] > 0

@@ -39,8 +39,7 @@ import numpy as np
 
 from ..runner import Task
 from ..tables import markdown_table
-from .base import Experiment
-from .sweep import _interval
+from .base import Experiment, bootstrap_interval
 
 __all__ = ["DIRECTIONS", "EXPERIMENT", "KINDS", "METRICS", "build", "cross_metrics", "report", "run", "tasks"]
 
@@ -67,7 +66,7 @@ METRICS = (
 _SIZES = {
     "tiny": {"seeds": 2, "per_stream": 3, "kinds": ("merge", "head-on"), "directions": ("heading", "none")},
     "quick": {"seeds": 4, "per_stream": 5, "kinds": KINDS, "directions": DIRECTIONS},
-    "full": {"seeds": 12, "per_stream": 5, "kinds": KINDS, "directions": DIRECTIONS},
+    "full": {"seeds": 10, "per_stream": 5, "kinds": KINDS, "directions": ("heading", "none")},
 }
 
 MERGE_ANGLE = 20.0  # degrees
@@ -236,7 +235,7 @@ def _paired(rows: list[dict[str, Any]], kind: str, direction: str, m: str) -> tu
     ref = {r["seed"]: r.get(m, math.nan) for r in rows if r["kind"] == kind and r["direction"] == "heading"}
     diff = [r.get(m, math.nan) - ref[r["seed"]] for r in rows
             if r["kind"] == kind and r["direction"] == direction and r["seed"] in ref]  # fmt: skip
-    return _interval(np.array(diff, dtype=float))
+    return bootstrap_interval(np.array(diff, dtype=float))
 
 
 def _fmt(mean: float, lo: float, hi: float) -> str:
@@ -256,7 +255,7 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             sel = [r for r in rows if r["kind"] == kind and r["direction"] == direction]
             row: dict[str, Any] = {"kind": kind, "direction": direction, "runs": len(sel)}
             for m in METRICS:
-                row[m], row[f"{m}_lo"], row[f"{m}_hi"] = _interval(
+                row[m], row[f"{m}_lo"], row[f"{m}_hi"] = bootstrap_interval(
                     np.array([r.get(m, math.nan) for r in sel], dtype=float)
                 )
                 if direction != "heading":

@@ -5,9 +5,12 @@ Scenarios (:mod:`flocking.scenarios`):
 - ``fig18``: PAVs with random origins and destinations among four random no-fly zones in a square of
   600-800 m times the PAV's length scale (13-17 km), dense enough that they meet, flying the exact
   shortest routes around the zones (the report's Fig 18, :func:`flocking.scenarios.random_traffic`);
-- ``opposite-streams``: two streams flying a shared leg in opposite directions
-  (:func:`flocking.scenarios.two_streams` with ``opposite=True``), where the direction coefficient
-  ``c_d`` is meant to keep opposite traffic from flocking together.
+- ``opposite-streams``: two flocks flying head-on along one lane (the ``head-on`` scenario of
+  :mod:`evaluation.experiments.cd_ablation`), where the direction coefficient ``c_d`` is meant to keep
+  opposite traffic from flocking together. (Until 2026-12-16 this was
+  :func:`flocking.scenarios.two_streams` with ``opposite=True``, whose streams at PAV scale overshoot
+  their 45 degree corners by about 1.2 km, each to its own side, and pass 1.8 km apart: they never came
+  within the flocking range of each other, so ``c_d`` could not act.)
 
 Every run flies the PAV preset (:data:`flocking.vehicles.PAV`: 30 m/s cruise, 0.3 g, 50 m protected
 radius, lattice 150 m, the right-hand rule of :mod:`flocking.tiebreak`) with the safety layer
@@ -28,7 +31,6 @@ Each task is one (scenario, variant, seed) run; its row holds :meth:`flocking.sc
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -37,9 +39,10 @@ import numpy as np
 
 from ..runner import Task
 from ..tables import markdown_table, save_figure
-from .base import Experiment
+from . import cd_ablation
+from .base import Experiment, bootstrap_interval
 
-__all__ = ["EXPERIMENT", "METRICS", "SCENARIOS", "report", "run", "summarise", "tasks", "variants"]
+__all__ = ["EXPERIMENT", "METRICS", "SCENARIOS", "build", "report", "run", "summarise", "tasks", "variants"]
 
 SCENARIOS = ("fig18", "opposite-streams")
 
@@ -126,8 +129,8 @@ def tasks(size: str) -> list[Task]:
     ]
 
 
-def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dict[str, Any]]:
-    """One run: the scenario's metrics summary with the variant's settings."""
+def build(scenario: str, variant: str, seed: int, size: str = "quick") -> Any:
+    """The :class:`flocking.scenarios.Scenario` of one task: `scenario` with the variant's settings."""
     from flocking import scenarios
     from flocking.vehicles import PAV
 
@@ -139,7 +142,7 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
             cfg["agents"] * v["density"], extent=cfg["extent"] * PAV.length_scale, n_zones=4, seed=seed
         )
     else:
-        sc = scenarios.two_streams(per_stream=cfg["per_stream"] * v["density"], opposite=True, seed=seed)
+        sc = cd_ablation.build("head-on", v["direction"], seed, per_stream=cfg["per_stream"] * v["density"])
     params = replace(
         sc.params,
         direction=v["direction"],
@@ -150,30 +153,18 @@ def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dic
     sc = replace(sc, params=params)
     if v["noise"]:  # and the safety layer plans with 4-sigma bounds of it
         sc = scenarios.with_sensor_noise(sc, *NOISE)
+    return sc
+
+
+def run(scenario: str, variant: str, seed: int, size: str = "quick") -> list[dict[str, Any]]:
+    """One run: the scenario's metrics summary with the variant's settings."""
+    sc = build(scenario, variant, seed, size)
+    v = variants(size)[variant]
     layer = sc.pipeline.safety  # the builders' layer: zone margin = the protected radius
     traj = sc.run(save_every=5, rng=np.random.default_rng([seed, 99]))
     summary = sc.summary(traj)
     safety = {"fallbacks": layer.record.fallbacks, "short_range": layer.record.short_range}
     return [{"scenario": scenario, "variant": variant, "seed": seed, **v, **summary, **safety}]
-
-
-def _interval(values: np.ndarray) -> tuple[float, float, float]:
-    """(mean, low, high): the mean over seeds with its 95 % bootstrap (BCa) confidence interval."""
-    from scipy.stats import bootstrap
-
-    x = values[np.isfinite(values)]
-    if len(x) == 0:
-        return math.nan, math.nan, math.nan
-    mean = float(x.mean())
-    if len(x) < 2 or np.ptp(x) == 0:
-        return mean, mean, mean
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # BCa warns on tiny, near-degenerate samples; we fall back below
-        res = bootstrap((x,), np.mean, confidence_level=0.95, n_resamples=2000, method="BCa", random_state=0)
-    lo, hi = float(res.confidence_interval.low), float(res.confidence_interval.high)
-    if not (math.isfinite(lo) and math.isfinite(hi)):
-        lo, hi = float(x.min()), float(x.max())
-    return mean, lo, hi
 
 
 def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -184,7 +175,7 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             sel = [r for r in rows if r["scenario"] == scenario and r["variant"] == variant]
             row: dict[str, Any] = {"scenario": scenario, "variant": variant, "runs": len(sel)}
             for m in METRICS:
-                mean, lo, hi = _interval(np.array([r.get(m, math.nan) for r in sel], dtype=float))
+                mean, lo, hi = bootstrap_interval(np.array([r.get(m, math.nan) for r in sel], dtype=float))
                 row[m], row[f"{m}_lo"], row[f"{m}_hi"] = mean, lo, hi
             out.append(row)
     return out
