@@ -16,21 +16,24 @@ protected radius, 150 m lattice, the right-hand rule of :mod:`flocking.tiebreak`
   ``v^2 / a = 306`` m) and zone repulsion within 200 m.
 
 Safety ``off`` is the flocking pipeline with the preset's acceleration bound; ``on`` adds
-``flocking.SafetyFilter`` (when this checkout has it) as the pipeline's safety stage. Each pavnav row
-also uses the run of every PAV alone without the safety layer (:func:`flocking.metrics.alone`) for the
-extra time. The metrics are those of
-:meth:`flocking.scenarios.Scenario.summary` (``save_every=1``, so accelerations and jerks resolve single
-steps). BlueSky 1.1.1 runs in a venv of its own (``evaluation/peers/bluesky/.venv``, created on demand)
-through ``evaluation/peers/run_bluesky.py`` on the same routes and speeds: MVP resolution in the
-horizontal plane, protected zone = the preset's radius, conflict look-ahead 60 s (BlueSky's default,
-300 s, is made for airliners at 5 NM), no zones (MVP does not know them; the routes already avoid them).
+``flocking.SafetyFilter`` (when this checkout has it) as the pipeline's safety stage. Each pavnav row also
+uses the run of every PAV alone without the safety layer (:func:`flocking.metrics.alone`) for the extra
+time. The metrics are those of :meth:`flocking.scenarios.Scenario.summary` (``save_every=1``, so
+accelerations and jerks resolve single steps). BlueSky 1.1.1 runs in a venv of its own
+(``evaluation/peers/bluesky/.venv``, created on demand) through ``evaluation/peers/run_bluesky.py`` on the
+same routes and speeds, each run in a fresh process, in the variants of :data:`BLUESKY_VARIANTS` (see
+:func:`bluesky_input`): MVP resolution in the horizontal plane, protected zone = the preset's radius,
+conflict look-ahead 60 s (BlueSky's default, 300 s, is made for airliners at 5 NM), no zones (MVP does not
+know them; the routes already avoid them).
 
-Measured (2026-12-16, safety on, the lattice gains derived from the PAV's limits, the stop backup and the
-far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest 50.9 m,
-circle-64), peak acceleration and jerk within the preset's bounds (2.94 m/s^2, 2.00 m/s^3), the sensors
-never short of the reach the filter needs (``short_range`` 0); the swaps resolve in 99-265 s extra
-(circle-8 to -64, flown/planned 1.2-1.4). Safety off loses separation in every swap and in cross-90 (the
-150 m lattice relies on the filter). BlueSky's MVP: 11-74 LoS in circle-16 to -64, 0 elsewhere.
+Measured (2026-12-16, 14:04 UTC, safety on, the lattice gains derived from the PAV's limits, the stop backup
+and the far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest
+50.9 m, circle-64), peak acceleration and jerk within the preset's bounds (2.94 m/s^2, 2.00 m/s^3), the
+sensors never short of the reach the filter needs (``short_range`` 0); the swaps resolve in 99-265 s extra
+(circle-8 to -64, flown/planned 1.2-1.4). Safety off loses separation in every swap and in cross-90.
+BlueSky's MVP (``mvp``): 9-74 LoS in circle-16 to -64, 0 elsewhere, resolving at up to 72 m/s and 5.9 m/s^2;
+held to heading-only resolution and the PAV's bank limit (``mvp-pav``): 1-86 LoS in every swap, 91-94 %
+arrived in circle-32 and -64.
 """
 
 from __future__ import annotations
