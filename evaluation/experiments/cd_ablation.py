@@ -8,7 +8,11 @@ a compact hexagonal patch at lattice spacing ``d`` (jittered by up to ``0.1 d``)
 - ``merge``: the streams converge at 20 degrees onto a shared leg of ``40 d`` (6 km), fly it the same
   way and diverge at 20 degrees to destinations spread three times wider (joining and leaving, §3.2).
   The second stream starts up to ``3 d`` further back (random per seed), so the streams meet at a random
-  phase.
+  phase. The PAV preset's route following is slow to turn onto a leg (its migration damps the velocity
+  across the leg at ``c2 = 0.056`` 1/s): flying alone, each stream keeps on average 417 m to its own side
+  of the shared leg between 1 and 5 km along it, so the streams fly it about 800 m apart, beyond ``r``.
+- ``merge-shallow``: the same at 5 degrees, where the streams alone fly the leg about 210 m apart (107 m
+  to each side), close to ``r``.
 - ``head-on``: the streams fly straight at each other on one lane, ``50 d`` (7.5 km) each.
 - ``side-by-side``: the same on parallel lanes whose nearest agents start ``0.8 d`` apart (120 m: the
   repulsion pushes them out to between the lattice distance and the range ``r = 1.2 d``, where the
@@ -43,7 +47,7 @@ from .base import Experiment, bootstrap_interval
 
 __all__ = ["DIRECTIONS", "EXPERIMENT", "KINDS", "METRICS", "build", "cross_metrics", "report", "run", "tasks"]
 
-KINDS = ("merge", "head-on", "side-by-side")
+KINDS = ("merge", "merge-shallow", "head-on", "side-by-side")
 DIRECTIONS = ("heading", "bearing", "none")
 
 #: The metrics compared, in table order.
@@ -69,7 +73,8 @@ _SIZES = {
     "full": {"seeds": 10, "per_stream": 5, "kinds": KINDS, "directions": ("heading", "none")},
 }
 
-MERGE_ANGLE = 20.0  # degrees
+#: The angle in degrees at which each stream joins and leaves the shared leg, by scenario.
+MERGE_ANGLES = {"merge": 20.0, "merge-shallow": 5.0}
 SIDE_GAP = 0.8  # lattice distances between the nearest agents of the two lanes
 
 
@@ -98,8 +103,8 @@ def build(kind: str, direction: str, seed: int, *, per_stream: int = 5) -> Any:
     offsets = [_patch(per_stream, d, rng, 0.1 * d) for _ in range(2)]
     delay = rng.uniform(0.0, 3.0 * d)
     routes = []
-    if kind == "merge":
-        a, shared, t = 20.0 * d, 40.0 * d, math.radians(MERGE_ANGLE)
+    if kind in MERGE_ANGLES:
+        a, shared, t = 20.0 * d, 40.0 * d, math.radians(MERGE_ANGLES[kind])
         for stream, side in ((0, -1.0), (1, 1.0)):
             w = np.array([(-a * math.cos(t), side * a * math.sin(t)), (0.0, 0.0), (shared, 0.0),
                           (shared + a * math.cos(t), side * a * math.sin(t))])  # fmt: skip
@@ -222,7 +227,7 @@ def run(kind: str, direction: str, seed: int, per_stream: int = 5) -> list[dict[
     summary = sc.summary(traj, baseline=baseline)
     w, counts = sc.routes.waypoints, sc.routes.counts
     k = np.arange(len(counts))
-    forks = w[k, counts - 2] if kind == "merge" else None
+    forks = w[k, counts - 2] if kind in MERGE_ANGLES else None
     assert sc.params.r is not None
     cross = cross_metrics(traj, sc.groups, radius=sc.params.r, forks=forks, destinations=w[k, counts - 1])
     layer = sc.pipeline.safety
