@@ -8,10 +8,10 @@ two-stream scenario (joining and leaving flocks, with and without the direction 
 by its length scale. Every caption gives the closest approach beside the protected radius and the peak
 acceleration and jerk beside the vehicle's bounds, measured on every step (the drawings use every fifth).
 
-The two streams are the ``merge`` (same way) and ``head-on`` (opposite) scenarios of
-:mod:`evaluation.experiments.cd_ablation`, whose flocks meet: in :func:`flocking.scenarios.two_streams`
-at PAV scale each stream overshoots its 45 degree corner by about 1.2 km, and the opposite streams pass
-1.8 km apart, out of each other's flocking range.
+The two streams are the ``merge-shallow`` (same way, joining at 5 degrees) and ``head-on`` (opposite)
+scenarios of :mod:`evaluation.experiments.cd_ablation`, whose flocks meet: in
+:func:`flocking.scenarios.two_streams` at PAV scale each stream overshoots its 45 degree corner by about
+1.2 km, and the opposite streams pass 1.8 km apart, out of each other's flocking range.
 """
 
 from __future__ import annotations
@@ -58,11 +58,11 @@ def _drawn(traj: Trajectory) -> Trajectory:
     )
 
 
-def caption(sc: Scenario, summary: dict[str, float]) -> str:
+def caption(sc: Scenario, summary: dict[str, float], *, sep: str = ", ") -> str:
     """The closest approach against the protected radius and the peak acceleration and jerk against the
-    vehicle's bounds, for a figure's caption."""
+    vehicle's bounds, for a figure's caption (`sep` between the separation and the peaks)."""
     return (
-        f"min sep {summary['min_separation']:.1f} m (protected {sc.protected_radius:g} m), peak accel "
+        f"min sep {summary['min_separation']:.1f} m (protected {sc.protected_radius:g} m){sep}peak accel "
         f"{summary['accel_max']:.2f} m/s^2 (bound {sc.params.max_accel:.2f}), peak jerk "
         f"{summary['jerk_max']:.2f} m/s^3 (bound {sc.params.max_jerk:.2f})"
     )
@@ -77,8 +77,9 @@ def _fig18() -> tuple[Scenario, Trajectory]:
 
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
-    """The head-on (`opposite`) or merging streams of :mod:`evaluation.experiments.cd_ablation`, seed 0."""
-    sc = cd_ablation.build("head-on" if opposite else "merge", direction, 0)  # PAV preset, safety layer on
+    """The head-on (`opposite`) or shallow merging streams of :mod:`evaluation.experiments.cd_ablation`,
+    seed 0."""
+    sc = cd_ablation.build("head-on" if opposite else "merge-shallow", direction, 0)  # PAV preset, safety on
     return sc, sc.run()
 
 
@@ -117,16 +118,17 @@ def fig18_metrics(path: Path) -> None:
     """Metrics over time of the Fig. 18 run: flocks, minimum separation, order, agents flying."""
     sc, traj = _fig18()
     assert sc.params.r is not None
+    numbers = caption(sc, sc.summary(traj), sep="\n")
     animation.plot_metrics(
         _drawn(traj), path, protected_radius=sc.protected_radius, flock_radius=1.5 * sc.params.r,
-        title=f"{sc.name}\n{caption(sc, sc.summary(traj))}",
+        title=f"{sc.name}: {numbers}",
     )  # fmt: skip
 
 
 def fig18_streams(path: Path) -> None:
     """§3.2: two streams sharing a leg, the same way (top) and head-on (bottom), with the direction
     coefficient c_d (left) and without it (c_d = 1, right); flocked stretches coloured by flock."""
-    fig, axes = plt.subplots(2, 2, figsize=(12, 7.5))
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8))
     for row, opposite in enumerate((False, True)):
         for col, direction in enumerate(("heading", "none")):
             sc, full = _streams(opposite, direction)
@@ -135,9 +137,10 @@ def fig18_streams(path: Path) -> None:
             animation.draw_paths(_drawn(full), ax, routes=sc.routes, flock_radius=1.5 * sc.params.r)
             s = sc.summary(full)
             cd = "on" if direction == "heading" else "off (= 1)"
+            numbers = caption(sc, s, sep="\n")
             ax.set_title(
                 f"{'head-on' if opposite else 'same way'}, c_d {cd}: arrived {s['arrival_rate']:.0%}, "
-                f"{s['los_events']:.0f} LoS\n{caption(sc, s)}",
+                f"{s['los_events']:.0f} LoS\n{numbers}",
                 fontsize=8,
             )
     fig.suptitle("Two streams on a shared leg (flocks coloured, alone grey)")
