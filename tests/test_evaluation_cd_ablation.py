@@ -96,6 +96,11 @@ def test_paired_differences_and_their_verdict():
     assert none["extra_time_mean_diff"] == pytest.approx(2.0)
     assert cd.measurable(none, "extra_time_mean")
     assert none["min_separation_diff"] == 0.0 and not cd.measurable(none, "min_separation")
+    # a consistent but rounding-level difference is not measurable: 1e-6 on a mean of 2
+    for r in rows:
+        r["accel_max"] = 2.0 + (1e-6 if r["direction"] == "none" else 0.0) + 1e-3 * r["seed"]
+    none = next(r for r in cd.summarise(rows) if r["direction"] == "none")
+    assert none["accel_max_diff_lo"] > 0 and not cd.measurable(none, "accel_max")
     text, files = cd.report(rows, None)  # type: ignore[arg-type]
     assert "**merge**" in text and "2.000*" in text and files == []
 

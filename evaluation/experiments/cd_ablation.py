@@ -29,7 +29,7 @@ alone) and the cross-stream metrics of :func:`cross_metrics` (who joins the othe
 how long after the fork it leaves, how long it flies within ``r`` of the other stream).
 :func:`report` gives, per scenario, the mean of each metric with a 95 % bootstrap confidence interval, and
 the paired difference of each reading from ``heading`` with its interval: a difference is called
-measurable when its interval excludes 0.
+measurable when its interval excludes 0 and it is at least 1 % of the ``heading`` mean (:func:`measurable`).
 """
 
 from __future__ import annotations
@@ -45,7 +45,20 @@ from ..runner import Task
 from ..tables import markdown_table
 from .base import Experiment, bootstrap_interval
 
-__all__ = ["DIRECTIONS", "EXPERIMENT", "KINDS", "METRICS", "build", "cross_metrics", "report", "run", "tasks"]
+__all__ = [
+    "DIRECTIONS",
+    "EXPERIMENT",
+    "KINDS",
+    "METRICS",
+    "RESOLUTION",
+    "build",
+    "cross_metrics",
+    "measurable",
+    "report",
+    "run",
+    "summarise",
+    "tasks",
+]
 
 KINDS = ("merge", "merge-shallow", "head-on", "side-by-side")
 DIRECTIONS = ("heading", "bearing", "none")
@@ -264,6 +277,10 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
                     np.array([r.get(m, math.nan) for r in sel], dtype=float)
                 )
                 if direction != "heading":
+                    ref = [
+                        r.get(m, math.nan) for r in rows if r["kind"] == kind and r["direction"] == "heading"
+                    ]
+                    row[f"{m}_ref"] = float(np.nanmean(ref)) if np.isfinite(ref).any() else math.nan
                     row[f"{m}_diff"], row[f"{m}_diff_lo"], row[f"{m}_diff_hi"] = _paired(
                         rows, kind, direction, m
                     )
@@ -271,20 +288,28 @@ def summarise(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return out
 
 
+#: The smallest paired difference called measurable, as a fraction of the ``heading`` mean.
+RESOLUTION = 0.01
+
+
 def measurable(row: dict[str, Any], m: str) -> bool:
-    """Whether the paired difference of `m` from ``heading`` has a 95 % interval that excludes 0."""
+    """Whether the paired difference of `m` from ``heading`` has a 95 % interval that excludes 0 and a mean
+    of at least :data:`RESOLUTION` times the ``heading`` mean (so that rounding-level differences, such as
+    a peak acceleration at the bound in both runs, do not count)."""
     lo, hi = row.get(f"{m}_diff_lo", math.nan), row.get(f"{m}_diff_hi", math.nan)
-    return bool(math.isfinite(lo) and math.isfinite(hi) and (lo > 0 or hi < 0))
+    diff, ref = row.get(f"{m}_diff", math.nan), row.get(f"{m}_ref", math.nan)
+    floor = RESOLUTION * abs(ref) if math.isfinite(ref) else 0.0
+    return bool(math.isfinite(lo) and math.isfinite(hi) and (lo > 0 or hi < 0) and abs(diff) >= floor)
 
 
 def report(rows: list[dict[str, Any]], plots: Path) -> tuple[str, list[Path]]:
     """Markdown: per scenario, the mean [95 % CI] of each metric by reading, then the paired differences
-    from ``heading`` (a ``*`` marks an interval that excludes 0)."""
+    from ``heading`` (a ``*`` marks a measurable one, :func:`measurable`)."""
     table = summarise(rows)
     parts = [
         "Mean over seeds [95 % bootstrap CI]; `none` is c_d ablated (c_d = 1). Differences are paired by "
-        "seed (same geometry), reading minus `heading`; `*`: the interval excludes 0. PAV preset, safety "
-        "layer on.\n"
+        "seed (same geometry), reading minus `heading`; `*`: measurable, the interval excludes 0 and the "
+        "mean is at least 1 % of the `heading` mean. PAV preset, safety layer on.\n"
     ]
     for kind in dict.fromkeys(t["kind"] for t in table):
         sel = [t for t in table if t["kind"] == kind]
