@@ -24,13 +24,20 @@ deviations' sum), and a step tests the listed pairs against their current state:
 pairs, against O(n log n + m) and a Python list per agent for a tree search at every step.
 So the list is exact, not a heuristic, whatever the agents do between builds: it never asks who they are
 (index ``k`` is whatever is in row ``k``; only the row count and dimension must stay).
+
+A third skin bounds the pairs' accelerations: the list stays valid while no agent's acceleration norm
+exceeds its norm at the build by more than ``accel``, so a pair's contribution ``T`` is bounded by its
+agents' accelerations at the build rather than by ``a_max`` (in a settled flock the reach of a pair at
+relative rest falls from 226 m to about 100 m for the PAV). And when the observations carry the agents'
+ids, the list follows them to new rows (:func:`follow`: :func:`flocking.simulate` re-sorts the rows every
+25 steps and arrivals shift them), instead of being rebuilt.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,6 +57,8 @@ __all__: list[str] = []  # private: used by flocking._pairrows
 #: rebuild more often, larger ones list more pairs.
 SKIN = 0.05
 SPEED = 3.0
+#: The list's skin in acceleration, m/s^2 (:func:`jerk_far_pairs`).
+ACCEL = 0.5
 
 _GROUPS = 8  # groups of agents by speed of the build (few tree queries, few extra pairs)
 _ROUND = 1e-9  # relative slack for rounding in the distance and speed bounds
@@ -73,6 +82,16 @@ class FarList:
         What the pairs were chosen with (a list built with another key is not reused).
     builds : int
         Builds so far, this one included (for measurements).
+    accelerations : (n,) ndarray or None
+        The norms of the agents' accelerations at the build, or ``None`` (no skin in acceleration).
+    accel : float
+        The skin in acceleration, m/s^2: the list stays valid while no agent's acceleration norm exceeds
+        its norm at the build by more (``inf``: not checked).
+    ids : (n,) int ndarray or None
+        The agents' ids at the build, row by row (``None``: rows are taken to be the same agents); a list
+        with ids follows its agents to their new rows (:func:`follow`).
+    follows : int
+        Times the list was kept by following its agents to new rows (for measurements).
     """
 
     positions: FloatArray
@@ -84,6 +103,10 @@ class FarList:
     distance: FloatArray
     key: tuple[object, ...] = ()
     builds: int = 1
+    accelerations: FloatArray | None = None
+    accel: float = math.inf
+    ids: IntArray | None = None
+    follows: int = 0
 
 
 def allocate(
@@ -98,10 +121,14 @@ def allocate(
     keep: Callable[[IntArray, IntArray, FloatArray], NDArray[np.bool_]] | None = None,
     key: tuple[object, ...] = (),
     builds: int = 1,
+    accelerations: FloatArray | None = None,
+    accel: float = math.inf,
+    ids: IntArray | None = None,
 ) -> FarList:
     """A new :class:`FarList` of the pairs of `positions` (n, dim) within ``radius[a, b]`` ((g, g),
     symmetric) of each other for agents of ``groups[a]`` and ``groups[b]`` (disjoint index arrays),
-    for which ``keep(i, j, distance)`` holds (default: all).
+    for which ``keep(i, j, distance)`` holds (default: all); `accelerations` (n,) (their norms), `accel`
+    and `ids` (n,) are kept as :class:`FarList` describes.
 
     One k-d tree per group, and one :meth:`scipy.spatial.cKDTree.sparse_distance_matrix` (or
     :meth:`~scipy.spatial.cKDTree.query_pairs` within a group) per pair of groups with a positive
@@ -131,19 +158,83 @@ def allocate(
             found_j.append(j)
             found_d.append(d)
     i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
-    return FarList(positions.copy(), velocities.copy(), skin, speed, i, j, d, key, builds)
+    return FarList(
+        positions.copy(),
+        velocities.copy(),
+        skin,
+        speed,
+        i,
+        j,
+        d,
+        key,
+        builds,
+        None if accelerations is None else accelerations.copy(),
+        accel,
+        None if ids is None else ids.copy(),
+    )
+
+
+def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
+    """`far` with its rows moved to where the agents of `ids` (n,) now are, or ``None`` if an agent of
+    `ids` was not there at the build (the list must be rebuilt).
+
+    The rows change when :func:`flocking.simulate` puts them in spatial order or agents arrive: the
+    agents' build states and the listed pairs follow their ids, and the pairs of agents that left are
+    dropped. A list is complete for the agents' build states whatever their rows, and so is its part for
+    the agents that remain, so :func:`covers` and :func:`candidates` stay exact. Without ids (in `far` or
+    in `ids`) the rows are taken to be the same agents, as they are for any list: `far` is returned.
+
+    Time complexity: O(n log n + m) for m listed pairs, O(n) when the rows did not change.
+    """
+    if ids is None or far.ids is None or (len(ids) == len(far.ids) and np.array_equal(ids, far.ids)):
+        return far
+    order = np.argsort(far.ids, kind="stable")
+    at = np.minimum(np.searchsorted(far.ids, ids, sorter=order), max(len(order) - 1, 0))
+    if not len(order) or not np.array_equal(far.ids[order[at]], ids):
+        return None  # an agent that was not there at the build
+    old = order[at]  # the build row of each current row
+    new = np.full(len(far.ids), -1, dtype=np.intp)
+    new[old] = np.arange(len(ids))
+    i, j = new[far.i], new[far.j]
+    kept = (i >= 0) & (j >= 0)
+    return FarList(
+        far.positions[old],
+        far.velocities[old],
+        far.skin,
+        far.speed,
+        i[kept],
+        j[kept],
+        far.distance[kept],
+        far.key,
+        far.builds,
+        None if far.accelerations is None else far.accelerations[old],
+        far.accel,
+        ids.copy(),
+        far.follows + 1,
+    )
 
 
 def covers(
-    far: FarList, positions: FloatArray, velocities: FloatArray, /, key: tuple[object, ...] = ()
+    far: FarList,
+    positions: FloatArray,
+    velocities: FloatArray,
+    /,
+    key: tuple[object, ...] = (),
+    *,
+    accelerations: FloatArray | None = None,
 ) -> bool:
     """Whether `far` is still valid for `positions` and `velocities` (module docstring): the same shape
-    and `key`, and the agents' displacements and changes of velocity within its skins.
+    and `key`, the agents' displacements and changes of velocity within its skins and, if `far` has a
+    skin in acceleration, the norms `accelerations` (n,) (``None``: all zero) within it of theirs at the
+    build.
 
     Time complexity: O(n).
     """
     if far.positions.shape != positions.shape or far.key != key or not len(positions):
         return False
+    if far.accelerations is not None and accelerations is not None:
+        if not np.all(accelerations <= far.accelerations + far.accel):
+            return False
     e = float(_relative(positions - far.positions).max())
     u = float(_relative(velocities - far.velocities).max())
     return 2.0 * e <= far.skin - _slack(far, positions) and u <= far.speed * (1.0 - _ROUND)
@@ -196,6 +287,8 @@ def jerk_far_pairs(
     velocity_error: float = 0.0,
     skin: float = SKIN,
     speed: float = SPEED,
+    accel: float = ACCEL,
+    ids: IntArray | None = None,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
 
@@ -204,11 +297,14 @@ def jerk_far_pairs(
     v_j| + 2 dt T + velocity_error`` a bound on its closing speed after the step (rounded up by a relative
     1e-9), and only within `radius` (what the sensors reach, at most `sensor_range`); those farther than
     `low` are returned, each unordered pair once, from the agent whose velocity deviates more from the
-    mean (``w``; then the lower index), sorted by ``(f, j)``. They come from the list `far` while it
-    :func:`covers` the agents, else from a new one (:func:`allocate`) of the pairs beyond ``low - skin``
-    within ``skin + protected + clear(|v_f - v_j| + 2 speed + 2 dt a_max + velocity_error, a_max)`` and
-    ``sensor_range + skin``, found between 8 groups of agents by ``w`` within the same bound with the sum
-    of the two groups' largest ``w`` for ``|v_f - v_j|``.
+    mean (``w``; then the lower index), sorted by ``(f, j)``. They come from the list `far` (moved to the
+    rows of `ids` by :func:`follow`) while it :func:`covers` the agents, else from a new one
+    (:func:`allocate`) of the pairs beyond ``low - skin`` within ``skin + protected + clear(|v_f - v_j| +
+    2 speed + 2 dt T' + velocity_error, T')`` and ``sensor_range + skin``, with ``T' = min(max(|a_f|,
+    |a_j|) + accel + max_jerk dt, a_max)`` the largest ``T`` while the agents' accelerations stay within
+    the skin `accel` of theirs at the build; found between 8 groups of agents by ``w`` within the same
+    bound with the sum of the two groups' largest ``w`` for ``|v_f - v_j|`` and the largest ``|a|`` for
+    both agents.
 
     Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
     for the m' pairs within the agents' query radii.
@@ -220,35 +316,58 @@ def jerk_far_pairs(
         empty = np.zeros(0, dtype=np.intp)
         return allocate(q, v, [], np.zeros((0, 0)), skin=0.0, speed=0.0), empty, empty
     w = _norms(v - v.mean(axis=0))
+    an = np.zeros(n) if accelerations is None else _norms(accelerations)
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`
     cap = sensor_range if math.isfinite(sensor_range) else radius
     key = (*plan.key, protected, velocity_error, cap)
-    if far is None or not covers(far, q, v, key):
+    old = far
+    far = None if far is None else follow(far, ids)
+    if far is None or not covers(far, q, v, key, accelerations=an):
 
-        def reach(closing: FloatArray) -> FloatArray:
-            """What a pair whose relative speed is at most `closing` at the build can reach before the
-            list is rebuilt (without the skin)."""
-            c = (closing + 2.0 * speed + 2.0 * dt * a_max + velocity_error) * (1.0 + _ROUND) + _ROUND
-            return protected + plan.clear(c, np.full(c.shape, a_max))
+        def top(an_i: FloatArray, an_j: FloatArray) -> FloatArray:
+            """The largest ``T`` of a step of two agents whose accelerations were `an_i` and `an_j` at the
+            build, while the list is valid (evaluated as the step's ``T``, so that it bounds it in floats)."""
+            return np.minimum(np.maximum(an_i, an_j) + accel + max_jerk * dt, a_max)
+
+        def reach(closing: FloatArray, t: FloatArray) -> FloatArray:
+            """What a pair whose relative speed is at most `closing` at the build, and whose ``T`` is at
+            most `t` while the list is valid, can reach before the list is rebuilt (without the skin)."""
+            c = (closing + 2.0 * speed + 2.0 * dt * t + velocity_error) * (1.0 + _ROUND) + _ROUND
+            return protected + plan.clear(c, t)
 
         # groups by the deviation w from the mean velocity: a pair's relative speed is at most the sum
         # of its two agents' deviations, so the groups of slow agents search a smaller radius
         groups = np.array_split(np.argsort(w, kind="stable"), _GROUPS)
-        top = np.array([w[g].max() if len(g) else 0.0 for g in groups])
-        bound = np.minimum(reach((top[:, None] + top[None, :]) * (1.0 + _ROUND) + _ROUND), cap)
+        top_w = np.array([w[g].max() if len(g) else 0.0 for g in groups])
+        t_all = top(np.array([an.max()]), np.array([an.max()]))
+        closing = (top_w[:, None] + top_w[None, :]) * (1.0 + _ROUND) + _ROUND
+        bound = np.minimum(reach(closing, np.broadcast_to(t_all, closing.shape)), cap)
         gap = skin * float(bound.max())
 
         def keep(i: IntArray, j: IntArray, d: FloatArray) -> NDArray[np.bool_]:
-            near = np.minimum(reach(_norms(v[i] - v[j])), cap)
+            near = np.minimum(reach(_norms(v[i] - v[j]), top(an[i], an[j])), cap)
             return (d > low - gap) & (d <= near + gap)
 
         radius_q = np.where(bound + gap > low - gap, bound + gap, 0.0)
-        builds = 1 if far is None else far.builds + 1
-        far = allocate(q, v, groups, radius_q, skin=gap, speed=speed, keep=keep, key=key, builds=builds)
+        builds, follows = (1, 0) if old is None else (old.builds + 1, old.follows)
+        far = allocate(
+            q,
+            v,
+            groups,
+            radius_q,
+            skin=gap,
+            speed=speed,
+            keep=keep,
+            key=key,
+            builds=builds,
+            accelerations=an if math.isfinite(accel) else None,
+            accel=accel,
+            ids=ids,
+        )
+        far = replace(far, follows=follows)
     i, j, d = candidates(far, q, low=low)
     if len(i):
-        an = np.zeros(n) if accelerations is None else _norms(accelerations)
         pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, a_max)
         c = (_norms(v[i] - v[j]) + 2.0 * dt * pair_top + velocity_error) * (1.0 + _ROUND) + _ROUND
         can = (d <= radius) & (d - protected < plan.clear(c, pair_top))

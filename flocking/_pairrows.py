@@ -306,6 +306,7 @@ class _PairRows:
             dt=params.dt,
             max_jerk=params.max_jerk,
             velocity_error=self.velocity_error,
+            ids=o.ids,
         )
         return f, j
 

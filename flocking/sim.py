@@ -75,6 +75,9 @@ class Observations:
     accelerations : (n, dim) ndarray or None
         Each agent's own acceleration in the last step (what a jerk bound starts from); ``None`` means
         all zero.
+    ids : (n,) int ndarray or None
+        Each agent's id (:attr:`State.ids`), which lets a safety filter follow its agents when the rows
+        are reordered or agents leave; ``None`` means unknown.
     """
 
     positions: FloatArray
@@ -86,6 +89,7 @@ class Observations:
     dp: FloatArray
     mutual: bool
     accelerations: FloatArray | None = None
+    ids: IntArray | None = None
 
 
 class ControlTerm(Protocol):
@@ -214,7 +218,9 @@ def sense(
     dq = _differences(q, i, j)
     dp = _differences(p, i, j)
     if params.position_noise == 0.0 and params.velocity_noise == 0.0:
-        return Observations(q, p, state.goals, i, j, dq, dp, mutual=True, accelerations=state.accelerations)
+        return Observations(
+            q, p, state.goals, i, j, dq, dp, mutual=True, accelerations=state.accelerations, ids=state.ids
+        )
     if not isinstance(rng, np.random.Generator):
         raise InvalidTypeError(
             f"`rng` must be a numpy.random.Generator when sensors are noisy, but found {rng!r}."
@@ -226,7 +232,9 @@ def sense(
         dq += rng.normal(0.0, params.position_noise, dq.shape)
     if params.velocity_noise:
         dp += rng.normal(0.0, params.velocity_noise, dp.shape)
-    return Observations(q, p, state.goals, i, j, dq, dp, mutual=False, accelerations=state.accelerations)
+    return Observations(
+        q, p, state.goals, i, j, dq, dp, mutual=False, accelerations=state.accelerations, ids=state.ids
+    )
 
 
 def _differences(x: FloatArray, i: IntArray, j: IntArray) -> FloatArray:

@@ -4,13 +4,15 @@ brute-force search finds, on random moving agents, and the filter's results do n
 from __future__ import annotations
 
 import math
+from dataclasses import replace as dataclass_replace
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from flocking import Params, SafetyFilter, State, step
+from flocking import Params, SafetyFilter, State, simulate, step
 from flocking import _farpairs as fp
+from flocking import sim as sim_module
 from flocking._braking import JerkPlan
 from flocking._pairrows import _PairRows
 from flocking._qp import _norms
@@ -132,15 +134,16 @@ def _brute_far_pairs(q, v, acc, plan, *, protected, low, radius, sensor_range, d
     return i[keep], j[keep]
 
 
-def test_pairs_at_the_edge_of_both_skins_are_found():
+def test_pairs_at_the_edge_of_the_skins_are_found():
     # two agents at rest, beyond the reach of their relative speed at the build by half the position
-    # skin, then close 0.98 of it and speed up towards each other by 0.99 of twice the velocity skin:
-    # the list, kept, holds them, and they can bind
+    # skin, then close 0.98 of it, speed up towards each other by 0.99 of twice the velocity skin and
+    # accelerate towards each other by 0.99 of the acceleration skin: the list, kept, holds them, and
+    # they can bind
     a_max, jerk, dt, protected, low = 2.0, 4.0, 0.25, 5.0, 20.0
     plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
     rest = np.column_stack([np.full(10, 5000.0), 300.0 * np.arange(10)])
     options = {"plan": plan, "protected": protected, "low": low, "radius": 1e4, "sensor_range": 1e4}
-    options |= {"dt": dt, "max_jerk": jerk, "skin": 0.5, "speed": 3.0}
+    options |= {"dt": dt, "max_jerk": jerk, "skin": 0.5, "speed": 3.0, "accel": 0.5}
     q = np.vstack([[0.0, 0.0], [0.0, 2000.0], rest])
     v = np.zeros_like(q)
     acc = np.zeros_like(q)
@@ -151,9 +154,11 @@ def test_pairs_at_the_edge_of_both_skins_are_found():
     assert far.skin == gap and len(f) == 0
     q[0, 0], q[1, 0] = 0.49 * gap, edge + 0.01 * gap
     v[0, 0], v[1, 0] = 0.99 * 3.0, -0.99 * 3.0
-    acc[0, 0], acc[1, 0] = a_max, -a_max
+    acc[0, 0], acc[1, 0] = 0.99 * 0.5, -0.99 * 0.5
     kept, f, j = fp.jerk_far_pairs(far, q, v, acc, **options)
     assert kept is far and _unordered(f, j) == {(0, 1)}
+    acc[0, 0] = 0.51  # beyond the acceleration skin: rebuilt
+    assert fp.jerk_far_pairs(far, q, v, acc, **options)[0].builds == 2
 
 
 def _old_far_pairs(q, v, plan, *, protected, low, radius, top, dt, velocity_error):
@@ -284,3 +289,121 @@ def test_filter_results_unchanged_by_the_list(monkeypatch):
     # far pairs were found, the pair test dropped some, and the list was kept across steps
     assert 0 < found["list"] < found["reference"]
     assert with_list._far is not None and with_list._far.builds < 12
+
+
+def _far_options(a_max, velocity_error, sensor_range, radius):
+    jerk, dt = 2.0 * a_max, 0.25
+    plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
+    return {
+        "plan": plan,
+        "protected": 5.0,
+        "low": 20.0,
+        "radius": radius,
+        "sensor_range": sensor_range,
+        "dt": dt,
+        "max_jerk": jerk,
+        "velocity_error": velocity_error,
+    }
+
+
+@LISTS
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(2, 60),
+    st.floats(0.5, 3.0),
+    st.floats(0.0, 1.0),
+    st.sampled_from([300.0, math.inf]),
+    st.floats(0.0, 0.3),
+)
+def test_followed_list_equals_a_fresh_brute_force_search(
+    seed, n, a_max, velocity_error, sensor_range, wobble
+):
+    # agents flying on with small random changes of velocity and acceleration, their rows permuted
+    # (simulate's spatial order), some leaving (arrivals) and now and then a new one joining: the far
+    # pairs of the list that follows the ids are exactly those of a brute-force search on the current
+    # rows, and exactly those of a list without ids (rebuilt at each change of rows)
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(0.0, 400.0, (n, 2))
+    v = rng.normal(0.0, 3.0, (n, 2))
+    acc = rng.normal(0.0, a_max / 4, (n, 2))
+    ids = np.arange(n, dtype=np.int64)
+    options = _far_options(a_max, velocity_error, sensor_range, min(sensor_range, 280.0))
+    far = plain = None
+    for _ in range(10):
+        acc = acc + rng.normal(0.0, wobble, acc.shape)
+        acc *= np.minimum(1.0, a_max / np.maximum(_norms(acc), 1e-300))[:, None]
+        far, f, j = fp.jerk_far_pairs(far, q, v, acc, ids=ids, **options)
+        plain, pf, pj = fp.jerk_far_pairs(plain, q, v, acc, **options)
+        np.testing.assert_array_equal(f, pf)
+        np.testing.assert_array_equal(j, pj)
+        assert _unordered(f, j) == _unordered(*_brute_far_pairs(q, v, acc, **options))
+        dt = options["dt"]
+        v = v + dt * acc
+        q = q + dt * v
+        change = rng.uniform()
+        if change < 0.3:  # re-sorted rows
+            rows = rng.permutation(len(q))
+        elif change < 0.5 and len(q) > 2:  # some agents arrived
+            rows = np.sort(rng.choice(len(q), len(q) - int(rng.integers(1, 3)), replace=False))
+        else:
+            rows = np.arange(len(q))
+        q, v, acc, ids = q[rows], v[rows], acc[rows], ids[rows]
+        if rng.uniform() < 0.1:  # a new agent joins
+            q = np.vstack([q, rng.uniform(0.0, 400.0, (1, 2))])
+            v, acc = np.vstack([v, np.zeros((1, 2))]), np.vstack([acc, np.zeros((1, 2))])
+            ids = np.append(ids, ids.max() + 1)
+
+
+def test_list_follows_its_agents_to_new_rows():
+    # a re-sort and an arrival move the rows: the list follows them (no rebuild), with the pairs of the
+    # agent that left dropped; an agent it has not seen rebuilds it
+    rng = np.random.default_rng(5)
+    n = 40
+    q = rng.uniform(0.0, 400.0, (n, 2))
+    v = rng.normal(0.0, 6.0, (n, 2))
+    acc = np.zeros((n, 2))
+    ids = np.arange(100, 100 + n, dtype=np.int64)
+    options = _far_options(2.0, 0.0, 300.0, 280.0)
+    far, f, j = fp.jerk_far_pairs(None, q, v, acc, ids=ids, **options)
+    rows = rng.permutation(np.setdiff1d(np.arange(n), far.i[:1]))  # a listed agent leaves
+    gone = int(ids[far.i[0]])
+    kept, f2, j2 = fp.jerk_far_pairs(far, q[rows], v[rows], acc[rows], ids=ids[rows], **options)
+    assert kept.builds == 1 and kept.follows == 1 and len(kept.i) < len(far.i)
+    assert gone not in ids[rows][np.concatenate([kept.i, kept.j])]
+    moved = {(int(ids[rows][a]), int(ids[rows][b])) for a, b in zip(f2, j2, strict=True)}
+    before = {(int(ids[a]), int(ids[b])) for a, b in zip(f, j, strict=True) if gone not in (ids[a], ids[b])}
+    assert before and {tuple(sorted(p)) for p in moved} == {tuple(sorted(p)) for p in before}
+    new_ids = ids[rows].copy()
+    new_ids[0] = 7  # not there at the build
+    assert fp.follow(kept, new_ids) is None
+    assert fp.jerk_far_pairs(kept, q[rows], v[rows], acc[rows], ids=new_ids, **options)[0].builds == 2
+
+
+def test_simulate_results_unchanged_by_following(monkeypatch):
+    # a jittery flock re-sorted at every step (simulate's spatial order, forced at this size) with agents
+    # arriving: the filter whose observations carry ids (its list follows the rows) and one whose
+    # observations carry none (its list is rebuilt at each change of rows) fly the same trajectory, bit
+    # for bit, and the first rebuilds less
+    monkeypatch.setattr(sim_module, "_RESORT_MIN", 0)
+    rng = np.random.default_rng(4)
+    side, d = 10, 30.0
+    x, y = np.meshgrid(np.arange(side) * d, np.arange(side) * d)
+    q = np.column_stack([x.ravel(), y.ravel()]) + rng.uniform(-3.0, 3.0, (side * side, 2))
+    v = np.array([10.0, 0.0]) + rng.normal(0.0, 1.0, q.shape)
+    goals = q + np.array([120.0, 0.0]) + rng.uniform(0.0, 300.0, (side * side, 1)) * [1.0, 0.0]
+    params = Params(d=30.0, max_accel=2.0, max_jerk=4.0, dt=0.25, sensor_range=400.0, arrival_radius=10.0)
+    state = State(q, v, goals)
+
+    def blind(state, pairs, params, /, *, rng):
+        return dataclass_replace(sense(state, pairs, params, rng=rng), ids=None)
+
+    runs = {}
+    for name, stage in (("ids", sense), ("blind", blind)):
+        filt = SafetyFilter(5.0)
+        pipe = Pipeline(safety=filt, sense=stage)
+        runs[name] = (simulate(state, params, steps=40, pipeline=pipe, resort_every=1), filt)
+    (a, with_ids), (b, without) = runs["ids"], runs["blind"]
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.arrival_times, b.arrival_times)
+    assert np.isfinite(a.arrival_times).any()  # agents arrived
+    assert with_ids._far.follows > 0 and with_ids._far.builds < without._far.builds
