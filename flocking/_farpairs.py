@@ -25,6 +25,13 @@ pairs, against O(n log n + m) and a Python list per agent for a tree search at e
 So the list is exact, not a heuristic, whatever the agents do between builds: it never asks who they are
 (index ``k`` is whatever is in row ``k``; only the row count and dimension must stay).
 
+With a *horizon* ``H`` the build extrapolates each agent along its velocity at the build, and the drift
+is measured from there: ``e_k = |(q_k - q_k^b - v_k^b t) - mean|`` for the common ``t`` in ``[0, H]``
+that fits the displacements best, and a pair is listed if its extrapolation ``|dq^b + dv^b t|`` comes
+within its reach (plus the skin) for some ``t`` in ``[0, H]``. An agent whose velocity deviates from the
+mean then drifts only by what its velocity changed, not by the deviation itself, so the position skin
+no longer runs out within a few steps of the fastest agent (``H = 0`` is the plain list).
+
 A third skin bounds the pairs' accelerations: the list stays valid while no agent's acceleration norm
 exceeds its norm at the build by more than ``accel``, so a pair's contribution ``T`` is bounded by its
 agents' accelerations at the build rather than by ``a_max`` (in a settled flock the reach of a pair at
@@ -57,10 +64,12 @@ __all__: list[str] = []  # private: used by flocking._pairrows
 #: rebuild more often, larger ones list more pairs.
 SKIN = 0.05
 SPEED = 3.0
-#: The list's skin in acceleration, m/s^2 (:func:`jerk_far_pairs`).
+#: The list's skin in acceleration, m/s^2, and its horizon, s (:func:`jerk_far_pairs`).
 ACCEL = 0.5
+HORIZON = 5.0
 
 _GROUPS = 8  # groups of agents by speed of the build (few tree queries, few extra pairs)
+_HOT = 16  # agents beyond a skin whose pairs are searched by brute force before the list is rebuilt
 _ROUND = 1e-9  # relative slack for rounding in the distance and speed bounds
 
 
@@ -77,7 +86,8 @@ class FarList:
     i, j : (m,) int ndarray
         The listed pairs, each unordered pair once.
     distance : (m,) ndarray
-        Their distances at the build.
+        Their distances at the build, or with a `horizon` the largest distance of their extrapolation
+        over it.
     key : tuple
         What the pairs were chosen with (a list built with another key is not reused).
     builds : int
@@ -107,6 +117,7 @@ class FarList:
     accel: float = math.inf
     ids: IntArray | None = None
     follows: int = 0
+    horizon: float = 0.0
 
 
 def allocate(
@@ -118,17 +129,20 @@ def allocate(
     *,
     skin: float,
     speed: float,
-    keep: Callable[[IntArray, IntArray, FloatArray], NDArray[np.bool_]] | None = None,
+    keep: Callable[[IntArray, IntArray, FloatArray, FloatArray], NDArray[np.bool_]] | None = None,
     key: tuple[object, ...] = (),
     builds: int = 1,
     accelerations: FloatArray | None = None,
     accel: float = math.inf,
     ids: IntArray | None = None,
+    horizon: float = 0.0,
 ) -> FarList:
     """A new :class:`FarList` of the pairs of `positions` (n, dim) within ``radius[a, b]`` ((g, g),
     symmetric) of each other for agents of ``groups[a]`` and ``groups[b]`` (disjoint index arrays),
-    for which ``keep(i, j, distance)`` holds (default: all); `accelerations` (n,) (their norms), `accel`
-    and `ids` (n,) are kept as :class:`FarList` describes.
+    for which ``keep(i, j, nearest, farthest)`` holds (default: all), with ``nearest`` and ``farthest``
+    the least and largest distance of the pair's extrapolation ``q + v t`` over ``0 <= t <= horizon``
+    (both its distance without a horizon); `accelerations` (n,) (their norms), `accel` and `ids` (n,)
+    are kept as :class:`FarList` describes.
 
     One k-d tree per group, and one :meth:`scipy.spatial.cKDTree.sparse_distance_matrix` (or
     :meth:`~scipy.spatial.cKDTree.query_pairs` within a group) per pair of groups with a positive
@@ -151,8 +165,9 @@ def allocate(
             else:
                 m = tree_a.sparse_distance_matrix(tree_b, r, output_type="ndarray")
                 f, j, d = groups[a][m["i"]], groups[b][m["j"]], m["v"]
+            nearest, d = _swept(positions, velocities, f, j, d, horizon)
             if keep is not None:
-                ok = keep(f, j, d)
+                ok = keep(f, j, nearest, d)
                 f, j, d = f[ok], j[ok], d[ok]
             found_i.append(f)
             found_j.append(j)
@@ -171,7 +186,25 @@ def allocate(
         None if accelerations is None else accelerations.copy(),
         accel,
         None if ids is None else ids.copy(),
+        0,
+        horizon,
     )
+
+
+def _swept(
+    q: FloatArray, v: FloatArray, i: IntArray, j: IntArray, d: FloatArray, horizon: float
+) -> tuple[FloatArray, FloatArray]:
+    """The least and the largest distance of the pairs ``(i, j)`` (now `d` apart) over the extrapolation
+    ``q + v t``, ``0 <= t <= horizon``: at the closest approach clipped to the interval, and at one of its
+    ends (the distance is convex in ``t``)."""
+    if horizon == 0.0 or not len(i):
+        return d, d
+    dq, dv = q[j] - q[i], v[j] - v[i]
+    s = np.einsum("md,md->m", dv, dv)
+    t = np.clip(
+        np.divide(-np.einsum("md,md->m", dq, dv), s, out=np.zeros(len(i)), where=s > 0.0), 0.0, horizon
+    )
+    return _norms(dq + t[:, None] * dv), np.maximum(d, _norms(dq + horizon * dv))
 
 
 def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
@@ -211,6 +244,7 @@ def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
         far.accel,
         ids.copy(),
         far.follows + 1,
+        far.horizon,
     )
 
 
@@ -230,19 +264,83 @@ def covers(
 
     Time complexity: O(n).
     """
+    return _valid(far, positions, velocities, key, accelerations, hot=0) is not None
+
+
+def _valid(
+    far: FarList,
+    positions: FloatArray,
+    velocities: FloatArray,
+    key: tuple[object, ...],
+    accelerations: FloatArray | None,
+    *,
+    hot: int = 0,
+) -> tuple[float, IntArray] | None:
+    """``(largest drift, hot agents)`` if `far` is valid for all agents but at most `hot` of them (their
+    rows, *hot*: beyond one of the skins), with the largest drift ``max e_k`` (:func:`_drifts`) of the
+    others; ``None`` if the list must be rebuilt.
+
+    The list holds every pair of two agents within the skins that can bind, whatever the others do (the
+    bounds of the module docstring are per pair), so only the pairs of the hot agents must be searched
+    otherwise (:func:`_hot_pairs`).
+    """
     if far.positions.shape != positions.shape or far.key != key or not len(positions):
-        return False
+        return None
+    beyond = _norms_sq(velocities - far.velocities) > (far.speed * (1.0 - _ROUND)) ** 2
     if far.accelerations is not None and accelerations is not None:
-        if not np.all(accelerations <= far.accelerations + far.accel):
-            return False
-    e = float(_relative(positions - far.positions).max())
-    u = float(_relative(velocities - far.velocities).max())
-    return 2.0 * e <= far.skin - _slack(far, positions) and u <= far.speed * (1.0 - _ROUND)
+        beyond |= accelerations > far.accelerations + far.accel
+    e = _drifts(far, positions)
+    beyond |= 2.0 * e > far.skin - _slack(far, positions)
+    rows = np.flatnonzero(beyond)
+    if len(rows) > hot:
+        return None
+    if len(rows):
+        e[rows] = 0.0
+    return float(e.max()), rows
 
 
-def _relative(change: FloatArray) -> FloatArray:
-    """Each agent's change relative to the mean change (norms)."""
-    return _norms(change - change.mean(axis=0))
+def _norms_sq(change: FloatArray) -> FloatArray:
+    """The squared norms of the rows of `change` less their mean (any common translation keeps the bounds
+    of the module docstring; the mean keeps the largest small)."""
+    c = change - _mean(change)
+    return np.einsum("ij,ij->i", c, c)
+
+
+def _drifts(far: FarList, positions: FloatArray) -> FloatArray:
+    """Each agent's drift ``e_k``: its displacement since the build less a common one (their mean), and
+    with a horizon also less ``v_k^b t`` (its velocity at the build times a common ``t`` in ``[0,
+    horizon]``, the least-squares fit)."""
+    change = positions - far.positions
+    if far.horizon > 0.0:
+        v = far.velocities - _mean(far.velocities)
+        spread = float(np.einsum("ij,ij->", v, v))
+        if spread > 0.0:
+            fit = float(np.einsum("ij,ij->", change, v)) / spread  # v sums to zero: no mean needed
+            change = change - min(max(fit, 0.0), far.horizon) * far.velocities
+    return np.sqrt(_norms_sq(change))
+
+
+def _hot_pairs(
+    rows: IntArray, positions: FloatArray, /, *, low: float, radius: float
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The pairs ``(i, j, distance)`` of the agents `rows` with any agent farther than `low` and within
+    `radius`, each once, by brute force (the distances computed as :func:`candidates` does).
+
+    Time complexity: O(h n) for h rows.
+    """
+    d = np.sqrt(sum((x[None, :] - x[rows, None]) ** 2 for x in positions.T))  # (h, n)
+    hot = np.zeros(len(positions), dtype=bool)
+    hot[rows] = True
+    ok = (d > low) & (d <= radius)
+    ok &= ~hot[None, :] | (rows[:, None] < np.arange(len(positions))[None, :])  # a hot pair once
+    h, j = np.nonzero(ok)
+    return rows[h], j, d[h, j]
+
+
+def _mean(x: FloatArray) -> FloatArray:
+    """The mean row of `x` (n, dim), n > 0, as a matrix-vector product (``x.mean(axis=0)`` is slow on
+    narrow rows; only used where any common translation would do)."""
+    return np.ones(len(x)) @ x / len(x)
 
 
 def _slack(far: FarList, positions: FloatArray) -> float:
@@ -251,19 +349,35 @@ def _slack(far: FarList, positions: FloatArray) -> float:
 
 
 def candidates(
-    far: FarList, positions: FloatArray, /, *, low: float
+    far: FarList,
+    positions: FloatArray,
+    /,
+    *,
+    low: float,
+    drift: float | None = None,
+    hot: IntArray | None = None,
 ) -> tuple[IntArray, IntArray, FloatArray]:
     """The pairs ``(i, j, distance)`` of `far` now farther than `low`.
 
-    Only the listed pairs farther than ``low - 2 max_k e_k`` at the build are looked at: the others are
-    still within `low` (``|q_i - q_j| >= |q_i^b - q_j^b| - e_i - e_j``).
+    Only the listed pairs farther than ``low - 2 max_k e_k`` at the build (with a horizon: at the farthest
+    point of their extrapolation) are looked at: the others are still within `low` (``|q_i - q_j| <=
+    |q_i^b - q_j^b| + e_i + e_j``, with ``e_k`` the drift of :func:`covers`).
+
+    `drift` is that largest ``e_k`` if known (:func:`_valid`); the pairs of the agents `hot` (rows) are
+    left out.
 
     Time complexity: O(m) for the m listed pairs.
     """
     if not len(far.i):
         return far.i, far.j, far.distance
-    near = low - 2.0 * float(_relative(positions - far.positions).max()) - _slack(far, positions)
+    if drift is None:
+        drift = float(_drifts(far, positions).max())
+    near = low - 2.0 * drift - _slack(far, positions)
     look = far.distance > near
+    if hot is not None and len(hot):
+        is_hot = np.zeros(len(positions), dtype=bool)
+        is_hot[hot] = True
+        look &= ~(is_hot[far.i] | is_hot[far.j])
     i, j = far.i[look], far.j[look]
     d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
     keep = d > low
@@ -288,6 +402,7 @@ def jerk_far_pairs(
     skin: float = SKIN,
     speed: float = SPEED,
     accel: float = ACCEL,
+    horizon: float = HORIZON,
     ids: IntArray | None = None,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
@@ -323,7 +438,8 @@ def jerk_far_pairs(
     key = (*plan.key, protected, velocity_error, cap)
     old = far
     far = None if far is None else follow(far, ids)
-    if far is None or not covers(far, q, v, key, accelerations=an):
+    valid = None if far is None else _valid(far, q, v, key, an, hot=_HOT)
+    if far is None or valid is None:
 
         def top(an_i: FloatArray, an_j: FloatArray) -> FloatArray:
             """The largest ``T`` of a step of two agents whose accelerations were `an_i` and `an_j` at the
@@ -336,20 +452,24 @@ def jerk_far_pairs(
             c = (closing + 2.0 * speed + 2.0 * dt * t + velocity_error) * (1.0 + _ROUND) + _ROUND
             return protected + plan.clear(c, t)
 
-        # groups by the deviation w from the mean velocity: a pair's relative speed is at most the sum
-        # of its two agents' deviations, so the groups of slow agents search a smaller radius
-        groups = np.array_split(np.argsort(w, kind="stable"), _GROUPS)
+        # groups by each agent's own reach: a pair's relative speed is at most the sum of its two agents'
+        # deviations w from the mean velocity and its T the larger of theirs, so the groups of slow, calm
+        # agents search a smaller radius
+        t = top(an, an)
+        groups = np.array_split(np.argsort(reach(2.0 * w, t), kind="stable"), _GROUPS)
         top_w = np.array([w[g].max() if len(g) else 0.0 for g in groups])
-        t_all = top(np.array([an.max()]), np.array([an.max()]))
+        top_t = np.array([t[g].max() if len(g) else 0.0 for g in groups])
         closing = (top_w[:, None] + top_w[None, :]) * (1.0 + _ROUND) + _ROUND
-        bound = np.minimum(reach(closing, np.broadcast_to(t_all, closing.shape)), cap)
+        bound = np.minimum(reach(closing, np.maximum(top_t[:, None], top_t[None, :])), cap)
         gap = skin * float(bound.max())
 
-        def keep(i: IntArray, j: IntArray, d: FloatArray) -> NDArray[np.bool_]:
+        def keep(i: IntArray, j: IntArray, nearest: FloatArray, farthest: FloatArray) -> NDArray[np.bool_]:
             near = np.minimum(reach(_norms(v[i] - v[j]), top(an[i], an[j])), cap)
-            return (d > low - gap) & (d <= near + gap)
+            return (farthest > low - gap) & (nearest <= near + gap)
 
-        radius_q = np.where(bound + gap > low - gap, bound + gap, 0.0)
+        # a pair's extrapolation over the horizon moves it by at most its relative speed times the horizon
+        sweep = (top_w[:, None] + top_w[None, :]) * (horizon * (1.0 + _ROUND))
+        radius_q = np.where(bound + gap > low - gap, bound + gap + sweep, 0.0)
         builds, follows = (1, 0) if old is None else (old.builds + 1, old.follows)
         far = allocate(
             q,
@@ -364,9 +484,14 @@ def jerk_far_pairs(
             accelerations=an if math.isfinite(accel) else None,
             accel=accel,
             ids=ids,
+            horizon=horizon,
         )
-        far = replace(far, follows=follows)
-    i, j, d = candidates(far, q, low=low)
+        far, valid = replace(far, follows=follows), (0.0, np.zeros(0, dtype=np.intp))
+    drift, hot = valid
+    i, j, d = candidates(far, q, low=low, drift=drift, hot=hot)
+    if len(hot):  # the pairs of the agents beyond a skin, by brute force
+        hi, hj, hd = _hot_pairs(hot, q, low=low, radius=radius)
+        i, j, d = np.concatenate([i, hi]), np.concatenate([j, hj]), np.concatenate([d, hd])
     if len(i):
         pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, a_max)
         c = (_norms(v[i] - v[j]) + 2.0 * dt * pair_top + velocity_error) * (1.0 + _ROUND) + _ROUND

@@ -247,23 +247,24 @@ class _PairRows:
         slow = _norms(v) < a_max * 1.0
         keep = ~free | ((dist < params.r) & (slow[i] | slow[j]))
         n_outside = int(outside.sum()) * (2 if o.mutual else 1)
+        near_i, near_j, near_d = i[near], j[near], d[near]
+        rows = np.flatnonzero(keep)  # the kept pairs, taken before the rows are made (most are free)
+        i, j, d, b_i, b_j, dv, dist = i[rows], j[rows], d[rows], b_i[rows], b_j[rows], dv[rows], dist[rows]
         if o.mutual:  # both observations of each pair, and the directions to remember
             agent = np.concatenate([i, j])
             g = np.concatenate([-d, d])
             b = np.concatenate([b_i, b_j])
             rel, dd = np.concatenate([dv, -dv]), np.concatenate([dist, dist])
-            all_keys = np.concatenate([keys[near], j[near].astype(np.int64) * n + i[near]])
-            all_dirs = np.concatenate([d[near], -d[near]])
-            keep = np.concatenate([keep, keep])
+            all_keys = np.concatenate([keys[near], near_j.astype(np.int64) * n + near_i])
+            all_dirs = np.concatenate([near_d, -near_d])
         else:
             agent, g, b, rel, dd = i, -d, b_i, dv, dist
-            all_keys, all_dirs = keys[near], d[near]
+            all_keys, all_dirs = keys[near], near_d
         # remembered: the rows that could bind (the others are certified along the current direction
         # after any step)
         order = np.argsort(all_keys, kind="stable")
         self._memory = (n, all_keys[order], all_dirs[order])
-        rows = np.flatnonzero(keep)
-        return agent[rows], g[rows], b[rows], rel[rows], dd[rows], n_outside, short
+        return agent, g, b, rel, dd, n_outside, short
 
     def _direction_error(
         self, dist: FloatArray, dv: FloatArray, a_max: float, dt: float, rows: int

@@ -157,8 +157,9 @@ def test_pairs_at_the_edge_of_the_skins_are_found():
     acc[0, 0], acc[1, 0] = 0.99 * 0.5, -0.99 * 0.5
     kept, f, j = fp.jerk_far_pairs(far, q, v, acc, **options)
     assert kept is far and _unordered(f, j) == {(0, 1)}
-    acc[0, 0] = 0.51  # beyond the acceleration skin: rebuilt
-    assert fp.jerk_far_pairs(far, q, v, acc, **options)[0].builds == 2
+    acc[0, 0] = 0.51  # beyond the acceleration skin: kept, the agent's pairs searched apart
+    kept, f, j = fp.jerk_far_pairs(far, q, v, acc, **options)
+    assert kept.builds == 1 and _unordered(f, j) == {(0, 1)}
 
 
 def _old_far_pairs(q, v, plan, *, protected, low, radius, top, dt, velocity_error):
@@ -318,10 +319,10 @@ def _far_options(a_max, velocity_error, sensor_range, radius):
 def test_followed_list_equals_a_fresh_brute_force_search(
     seed, n, a_max, velocity_error, sensor_range, wobble
 ):
-    # agents flying on with small random changes of velocity and acceleration, their rows permuted
-    # (simulate's spatial order), some leaving (arrivals) and now and then a new one joining: the far
-    # pairs of the list that follows the ids are exactly those of a brute-force search on the current
-    # rows, and exactly those of a list without ids (rebuilt at each change of rows)
+    # agents flying on with small random changes of velocity and acceleration, a few now and then
+    # kicked beyond the skins, their rows permuted (simulate's spatial order), some leaving (arrivals)
+    # and now and then a new one joining: the far pairs of the list that follows the ids are exactly
+    # those of a brute-force search on the current rows, and exactly those of a list without ids
     rng = np.random.default_rng(seed)
     q = rng.uniform(0.0, 400.0, (n, 2))
     v = rng.normal(0.0, 3.0, (n, 2))
@@ -340,6 +341,11 @@ def test_followed_list_equals_a_fresh_brute_force_search(
         dt = options["dt"]
         v = v + dt * acc
         q = q + dt * v
+        if rng.uniform() < 0.3:  # a few agents kicked beyond the skins (searched apart from the list)
+            kicked = rng.choice(len(q), min(len(q), int(rng.integers(1, 20))), replace=False)
+            v[kicked] += rng.normal(0.0, 4.0, (len(kicked), 2))
+            q[kicked] += rng.normal(0.0, 10.0, (len(kicked), 2))
+            acc[kicked] = rng.normal(0.0, a_max / 2, (len(kicked), 2))
         change = rng.uniform()
         if change < 0.3:  # re-sorted rows
             rows = rng.permutation(len(q))
@@ -407,3 +413,51 @@ def test_simulate_results_unchanged_by_following(monkeypatch):
     np.testing.assert_array_equal(a.arrival_times, b.arrival_times)
     assert np.isfinite(a.arrival_times).any()  # agents arrived
     assert with_ids._far.follows > 0 and with_ids._far.builds < without._far.builds
+
+
+def test_list_follows_agents_along_their_velocities_over_its_horizon():
+    # two agents flying head-on at 5 m/s each towards each other, far apart among agents at rest: the
+    # list extrapolates them along their velocities at the build, so it is kept for the whole horizon
+    # although they fly 25 m each, and it gives the pair (exactly as a brute-force search) once it
+    # can bind
+    options = _far_options(2.0, 0.0, math.inf, 1e4)
+    rest = np.column_stack([np.full(10, 5000.0), 400.0 * np.arange(10)])
+    t = options["max_jerk"] * options["dt"]  # the pair's T: at rest, no acceleration
+    c = (10.0 + 2.0 * options["dt"] * t) * (1.0 + 1e-9) + 1e-9
+    binds = options["protected"] + float(options["plan"].clear(np.array([c]), np.array([t]))[0])
+    q = np.vstack([[0.0, 0.0], [binds + 40.0, 0.0], rest])  # they close 50 m in the 5 s
+    v = np.zeros_like(q)
+    v[0, 0], v[1, 0] = 5.0, -5.0
+    acc = np.zeros_like(q)
+    far, f, j = fp.jerk_far_pairs(None, q, v, acc, horizon=5.0, **options)
+    found = []
+    for _ in range(20):  # 5 s
+        q = q + options["dt"] * v
+        far, f, j = fp.jerk_far_pairs(far, q, v, acc, horizon=5.0, **options)
+        assert _unordered(f, j) == _unordered(*_brute_far_pairs(q, v, acc, **options))
+        found.append(len(f))
+    assert far.builds == 1 and found[0] == 0 and found[-1] == 1
+    assert len(fp._valid(far, q, v, far.key, _norms(acc), hot=fp._HOT)[1]) == 0  # nobody beyond a skin
+    still = fp.jerk_far_pairs(None, q, v, acc, horizon=0.0, **options)[0]
+    for _ in range(20):  # without a horizon the two drift beyond the position skin
+        q = q + options["dt"] * v
+    assert fp._valid(still, q, v, still.key, _norms(acc), hot=fp._HOT)[1].tolist() == [0, 1]
+
+
+def test_agents_beyond_the_skins_are_searched_apart_until_too_many():
+    # a settled grid flying east: one agent swerves beyond the velocity skin towards a neighbour far
+    # away; the list is kept and the pair found (by brute force, exactly as a fresh search), until more
+    # agents than fp._HOT are beyond a skin, which rebuilds it
+    options = _far_options(2.0, 0.0, math.inf, 1e4)
+    x, y = np.meshgrid(np.arange(8) * 150.0, np.arange(8) * 150.0)
+    q = np.column_stack([x.ravel(), y.ravel()])
+    v = np.tile([30.0, 0.0], (len(q), 1))
+    acc = np.zeros_like(q)
+    far, f, _ = fp.jerk_far_pairs(None, q, v, acc, **options)
+    assert len(f) == 0
+    v[0] = [30.0, 40.0]  # towards row 8 (150 m north) and beyond it
+    far, f, j = fp.jerk_far_pairs(far, q, v, acc, **options)
+    assert far.builds == 1 and len(f) > 0
+    assert _unordered(f, j) == _unordered(*_brute_far_pairs(q, v, acc, **options))
+    v[1 : fp._HOT + 1] += [0.0, 15.0]
+    assert fp.jerk_far_pairs(far, q, v, acc, **options)[0].builds == 2
