@@ -5,18 +5,22 @@ N agents at the vehicle's density: a jittered hexagonal lattice at the lattice d
 sensor range 783 m, 0.3 g, 2 m/s^3, tau 1 s), flying east at the preset's cruise speed with a velocity
 spread of ``--spread`` times it (default 0.1), with the preset's physics, the
 :class:`flocking.RightHandRule` term its scenarios fly with, and ``SafetyFilter(protected_radius)``.
-Three steps of the same model are timed in one process, interleaved, best of `repeat` rounds of
-:func:`evaluation.flocking_scaling.rate`: ``on`` (:func:`flocking.simulate` with the filter), ``off``
-(without it) and ``plain`` (:func:`plain_step`: a :class:`scipy.spatial.cKDTree` pair query and the
-flocking control written in numpy from the model's elementwise functions, no cell list, no filter). It
-prints the load average, agent-steps per second of the three, the ratios on/off and off/plain of their
-seconds per step, and what the filter did in the last round's ``on`` run (the share of agent-steps it
-changed, its fallbacks, the pair rows found outside the safe set, and the steps that run covered: the
-runs continue from the state they reached, so a longer run shows a later, more evolved flock).
+Three runs of the same model are timed in one process, interleaved, best of `repeat` rounds: ``on``
+(:func:`flocking.simulate` with the filter), ``off`` (without it) and ``plain`` (:func:`plain_step`: a
+:class:`scipy.spatial.cKDTree` pair query and the flocking control written in numpy from the model's
+elementwise functions, no cell list, no filter). Each run flies ``--steps`` steps (default 50) from the
+same start as a user's run does: calls of :func:`flocking.simulate` of ``--call`` steps each (default
+25, its re-sort period; each call re-sorts the rows), the filter carried from call to call, and the
+time of the whole run is divided by its steps, so the far-pair list's rebuilds and everything else a
+run does are counted. Every round starts again from the same state with a copy of the same filter
+(:func:`timed_run`). It prints the load average, agent-steps per second of the three, the ratios
+on/off and off/plain of their seconds per step, and what the filter did in the ``on`` run (the share
+of agent-steps it changed, its fallbacks, the pair rows found outside the safe set, and its steps).
 ``--settle K`` first flies the lattice K steps with the filter on, so that all three are timed on the
-same evolved flock. Beside the wall-clock rates it prints the CPU seconds per step of the three (of the
-same timed runs: on a shared machine the wall clock also counts other processes) with their ratios,
-and the rebuilds per step of the filter's far-pair list (:mod:`flocking._farpairs`) in the ``on`` run.
+same evolved flock (and the filter starts with what it learnt). Beside the wall-clock rates it prints
+the CPU seconds per step of the three (on a shared machine the wall clock also counts other
+processes) with their ratios, and the rebuilds per step of the filter's far-pair list
+(:mod:`flocking._farpairs`) in the ``on`` run and the times it followed its agents to new rows.
 
 ``--gain-scale S`` multiplies the preset's lattice gains ``a`` and ``b`` by ``S`` (default 1: the
 preset as it is). It is a diagnostic of the settled flock's jitter, not a setting the results use: the
@@ -39,6 +43,7 @@ separation, the arrivals and the filter's counts.
 from __future__ import annotations
 
 import argparse
+import copy
 import math
 import os
 import time
@@ -50,7 +55,6 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 import flocking
-from evaluation.flocking_scaling import rate
 from flocking import Direction, Observations, Params, Pipeline, SafetyFilter, State, scenarios, vehicles
 from flocking.model import bump, direction_coefficient, phi_alpha, sigma_grad, sigma_norm
 
@@ -173,10 +177,38 @@ def plain_step(state: State, params: Params, terms: Sequence[flocking.ControlTer
     return State(state.positions + params.dt * v, v, state.goals, state.ids, state.time + params.dt, accel)
 
 
-def _builds(filt: SafetyFilter) -> int:
-    """Builds so far of the filter's far-pair list (:class:`flocking._farpairs.FarList`), 0 if none."""
+def _builds(filt: SafetyFilter) -> tuple[int, int]:
+    """Builds and follows so far of the filter's far-pair list (:class:`flocking._farpairs.FarList`),
+    zeros if none."""
     far = getattr(filt, "_far", None)
-    return far.builds if far is not None else 0
+    return (far.builds, far.follows) if far is not None else (0, 0)
+
+
+def timed_run(
+    state: State,
+    params: Params,
+    terms: Sequence[flocking.ControlTerm],
+    filt: SafetyFilter | None,
+    *,
+    steps: int,
+    call: int,
+    plain: bool = False,
+) -> tuple[float, float, State]:
+    """(Wall, CPU seconds per step, final state) of a run of `steps` steps from `state` in calls of
+    :func:`flocking.simulate` of `call` steps each, with `filt` (``None``: off), or of
+    :func:`plain_step` with `plain`."""
+    pipe = Pipeline(terms=tuple(terms), safety=filt)
+    wall, clock = time.perf_counter(), time.process_time()
+    left = steps
+    while left > 0 and state.n:
+        k = min(call, left)
+        if plain:
+            for _ in range(k):
+                state = plain_step(state, params, terms)
+        else:
+            state = flocking.simulate(state, params, steps=k, pipeline=pipe, save_every=k).final
+        left -= k
+    return (time.perf_counter() - wall) / steps, (time.process_time() - clock) / steps, state
 
 
 def swap(n: int, fallback: str, max_jerk: float = math.inf) -> dict[str, float]:
@@ -211,7 +243,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sizes", type=int, nargs="*", default=[10_000, 100_000])
     parser.add_argument("--scale", type=float, default=1.0, help="report-scale stretch (--vehicle report)")
     parser.add_argument("--spread", type=float, default=0.1, help="velocity spread, fraction of cruise")
-    parser.add_argument("--budget", type=float, default=2.0, help="seconds of timing per measurement")
+    parser.add_argument("--steps", type=int, default=50, help="steps of each timed run (default 50)")
+    parser.add_argument(
+        "--call", type=int, default=25, help="steps of each simulate call of a run (default 25)"
+    )
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument(
         "--max-jerk", type=float, default=math.inf, help="jerk bound, m/s^3 (--vehicle report)"
@@ -224,6 +259,9 @@ def main(argv: list[str] | None = None) -> int:
         "--gain-scale", type=float, default=1.0, help="diagnostic: lattice gains a, b times this (default 1)"
     )
     args = parser.parse_args(argv)
+    for name in ("steps", "call"):
+        if getattr(args, name) < 1:
+            parser.error(f"`--{name}` must be positive, but found {getattr(args, name)!r}.")
     if not (math.isfinite(args.gain_scale) and args.gain_scale > 0.0):
         parser.error(f"`--gain-scale` must be positive and finite, but found {args.gain_scale!r}.")
     if args.swaps:
@@ -256,7 +294,7 @@ def main(argv: list[str] | None = None) -> int:
     print(
         f"{'N':>8} {'on (ag-st/s)':>13} {'off (ag-st/s)':>14} {'plain (ag-st/s)':>16} {'on/off':>7} "
         f"{'off/plain':>9} {'on/plain':>8} {'changed':>8} {'fallbacks':>9} {'infeasible':>10} {'steps':>6} "
-        f"{'cpu ms on/off/plain':>20} {'cpu on/off':>10} {'cpu on/plain':>12} {'rebuilds':>8}"
+        f"{'cpu ms on/off/plain':>20} {'cpu on/off':>10} {'cpu on/plain':>12} {'rebuilds':>8} {'follows':>7}"
     )
     for n in args.sizes:
         state = lattice(n, params, cruise, args.spread)
@@ -265,38 +303,24 @@ def main(argv: list[str] | None = None) -> int:
             state = flocking.simulate(
                 state, params, steps=args.settle, pipeline=on, save_every=args.settle
             ).final
-        runs = {
-            "on": Pipeline(terms=terms, safety=filt),
-            "off": Pipeline(terms=terms),
-            "plain": None,
-        }
-        best = {name: math.inf for name in runs}
-        cpu = {name: math.inf for name in runs}  # CPU seconds per step of the run that was fastest
-        changed, fallbacks, infeasible, steps, rebuilds = 0.0, 0, 0, 0, 0.0
+        best = {name: math.inf for name in ("on", "off", "plain")}
+        cpu = dict(best)  # the least CPU seconds per step of the rounds
+        changed, fallbacks, infeasible, steps, rebuilds, follows = 0.0, 0, 0, 0, 0.0, 0.0
         for _ in range(args.repeat):
-            for name, pipe in runs.items():
-                filt.record.reset()
-                calls: list[tuple[float, float]] = []  # (wall, cpu) seconds per step of each call
-                builds = _builds(filt)
-
-                def run(
-                    s: State, k: int, pipe: Pipeline | None = pipe, calls: list[tuple[float, float]] = calls
-                ) -> State:
-                    wall, clock = time.perf_counter(), time.process_time()
-                    if pipe is None:
-                        for _ in range(k):
-                            s = plain_step(s, params, terms)
-                    else:
-                        s = flocking.simulate(s, params, steps=k, pipeline=pipe, save_every=k).final
-                    calls.append(((time.perf_counter() - wall) / k, (time.process_time() - clock) / k))
-                    return s
-
-                seconds, _ = rate(run, state, args.budget)
-                if seconds < best[name]:
-                    best[name], cpu[name] = seconds, min(calls)[1]
-                if name == "on":
-                    rebuilds = (_builds(filt) - builds) / max(1, filt.record.steps)
-                    rec = filt.record
+            for name in best:
+                mine = copy.deepcopy(filt) if name == "on" else None  # as the settling left it
+                if mine is not None:
+                    mine.record.reset()
+                    builds = _builds(mine)
+                seconds, clock, _ = timed_run(
+                    state, params, terms, mine, steps=args.steps, call=args.call, plain=name == "plain"
+                )
+                best[name], cpu[name] = min(best[name], seconds), min(cpu[name], clock)
+                if mine is not None:
+                    rec = mine.record
+                    after = _builds(mine)
+                    rebuilds = (after[0] - builds[0]) / max(1, rec.steps)
+                    follows = (after[1] - builds[1]) / max(1, rec.steps)
                     changed, fallbacks, infeasible = (
                         rec.changed / max(1, rec.steps * n),
                         rec.fallbacks,
@@ -307,8 +331,8 @@ def main(argv: list[str] | None = None) -> int:
             f"{n:>8} {n / best['on']:>13.3g} {n / best['off']:>14.3g} {n / best['plain']:>16.3g} "
             f"{best['on'] / best['off']:>6.2f}x {best['off'] / best['plain']:>8.2f}x "
             f"{best['on'] / best['plain']:>7.2f}x {changed:>8.2%} {fallbacks:>9} {infeasible:>10} {steps:>6} "
-            f"{'/'.join(f'{1e3 * cpu[k]:.3g}' for k in runs):>20} {cpu['on'] / cpu['off']:>9.2f}x "
-            f"{cpu['on'] / cpu['plain']:>11.2f}x {rebuilds:>8.2f}"
+            f"{'/'.join(f'{1e3 * cpu[k]:.3g}' for k in best):>20} {cpu['on'] / cpu['off']:>9.2f}x "
+            f"{cpu['on'] / cpu['plain']:>11.2f}x {rebuilds:>8.2f} {follows:>7.2f}"
         )
     print("load average after (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     return 0

@@ -55,7 +55,7 @@ def test_plain_accelerations_see_pairs() -> None:
 
 def test_main_prints_three_columns(capsys: pytest.CaptureFixture[str]) -> None:
     """A tiny run prints the load average and one row with on, off and plain rates and their ratios."""
-    assert safety_benchmark.main(["--sizes", "200", "--budget", "0.01", "--repeat", "1"]) == 0
+    assert safety_benchmark.main(["--sizes", "200", "--steps", "2", "--repeat", "1"]) == 0
     out = capsys.readouterr().out
     assert "load average" in out and "plain" in out and "PAV density: d = 150 m" in out
     row = [line.split() for line in out.splitlines() if line.split()[:1] == ["200"]]
@@ -66,12 +66,35 @@ def test_main_prints_cpu_columns_and_rebuilds(capsys: pytest.CaptureFixture[str]
     """The row also carries the CPU milliseconds of the three runs, their ratios and the far-pair list's
     rebuilds per step of the ``on`` run (a fraction of the steps, at most one per step)."""
     assert (
-        safety_benchmark.main(["--sizes", "300", "--budget", "0.01", "--repeat", "1", "--spread", "0.5"]) == 0
+        safety_benchmark.main(
+            ["--sizes", "300", "--steps", "3", "--call", "2", "--repeat", "1", "--spread", "0.5"]
+        )
+        == 0
     )
     row = next(line.split() for line in capsys.readouterr().out.splitlines() if line.split()[:1] == ["300"])
     on, off, plain = (float(x) for x in row[11].split("/"))
     assert min(on, off, plain) > 0.0 and row[12].endswith("x") and row[13].endswith("x")
-    assert 0.0 <= float(row[14]) <= 1.0
+    assert 0.0 <= float(row[14]) <= 1.0 and 0.0 <= float(row[15]) <= 1.0
+
+
+def test_timed_run_flies_as_one_simulate_call() -> None:
+    """A timed run in calls of a few steps, the filter carried from call to call, reaches the state that
+    one call of all its steps reaches (below simulate's re-sort size), and the plain run as many steps."""
+    params, terms, cruise, filt = safety_benchmark.setup_vehicle(vehicles.PAV)
+    state = safety_benchmark.lattice(200, params, cruise, spread=0.3, seed=3)
+    wall, cpu, final = safety_benchmark.timed_run(state, params, terms, filt, steps=7, call=3)
+    pipe = Pipeline(terms=terms, safety=filt.replace())
+    one = flocking.simulate(state, params, steps=7, pipeline=pipe, save_every=7).final
+    assert wall > 0.0 and cpu > 0.0 and filt.record.steps == 7
+    np.testing.assert_array_equal(final.positions, one.positions)
+    plain = safety_benchmark.timed_run(state, params, terms, None, steps=7, call=3, plain=True)[2]
+    assert plain.time == one.time
+
+
+def test_steps_and_call_are_checked() -> None:
+    for option in ("--steps", "--call"):
+        with pytest.raises(SystemExit):
+            safety_benchmark.main([option, "0"])
 
 
 def test_gain_scale_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
@@ -80,7 +103,6 @@ def test_gain_scale_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
         safety_benchmark.main(["--gain-scale", "0"])
     assert "`--gain-scale` must be positive and finite, but found 0.0." in capsys.readouterr().err
     assert (
-        safety_benchmark.main(["--sizes", "100", "--budget", "0.01", "--repeat", "1", "--gain-scale", "0.1"])
-        == 0
+        safety_benchmark.main(["--sizes", "100", "--steps", "2", "--repeat", "1", "--gain-scale", "0.1"]) == 0
     )
     assert "lattice gains a, b of the preset times 0.1" in capsys.readouterr().out
