@@ -181,7 +181,7 @@ def _builds(filt: SafetyFilter) -> tuple[int, int]:
     """Builds and follows so far of the filter's far-pair list (:class:`flocking._farpairs.FarList`),
     zeros if none."""
     far = getattr(filt, "_far", None)
-    return (far.builds, far.follows) if far is not None else (0, 0)
+    return (far.builds, getattr(far, "follows", 0)) if far is not None else (0, 0)
 
 
 def timed_run(

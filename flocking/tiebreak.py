@@ -51,6 +51,24 @@ def _fraction(name: str, value: object, *, high: float) -> float:
     return v
 
 
+def _sum_rows(
+    i: NDArray[np.intp], j: NDArray[np.intp] | None, away: FloatArray, shape: tuple[int, int]
+) -> FloatArray:
+    """``push[k] = -sum of away[i == k] + sum of away[j == k]`` (`shape`: (n, dim)), summed in that
+    order (the ``i`` rows first, each in turn) as ``np.add.at(push, i, -away)`` then ``np.add.at(push, j,
+    away)`` sum them, bit for bit: one :func:`numpy.bincount` per coordinate, several times faster.
+
+    Time complexity: O(n + m) for m rows.
+    """
+    index = i if j is None else np.concatenate([i, j])
+    n, dim = shape
+    push = np.empty(shape)
+    for d in range(dim):
+        column = -away[:, d] if j is None else np.concatenate([-away[:, d], away[:, d]])
+        push[:, d] = np.bincount(index, weights=column, minlength=n)
+    return push
+
+
 class RightHandRule:
     """Turn agents blocked by their neighbours to the right of their goal direction (a control term).
 
@@ -112,10 +130,7 @@ class RightHandRule:
         weight = bump(np.maximum(rng - params.d, 0.0) / (params.r - params.d), h=0.0)
         away = np.divide(o.dq, rng[:, None], out=np.zeros_like(o.dq), where=rng[:, None] > 0.0)
         away = weight[:, None] * away  # unit from i towards j, weighted
-        push = np.zeros((n, dim))
-        np.add.at(push, o.i, -away)  # agent i is repelled away from j
-        if o.mutual:
-            np.add.at(push, o.j, away)
+        push = _sum_rows(o.i, o.j if o.mutual else None, away, (n, dim))
         opposing = np.clip(-np.einsum("ij,ij->i", push, g), 0.0, 1.0)
         return stalled * opposing
 

@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from flocking import InvalidParameterError, Params, RightHandRule
 from flocking.sim import Observations
+from flocking.tiebreak import _sum_rows
 
 PARAMS = Params(d=100.0, r=120.0, max_accel=3.0)
 
@@ -117,3 +118,18 @@ def test_agents_making_progress_or_alone_get_nothing():
 def test_bad_options_raise_typed_errors(options, match):
     with pytest.raises(InvalidParameterError, match=match):
         RightHandRule(**options)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(1, 40), st.integers(0, 200), st.booleans())
+def test_sums_equal_add_at_bit_for_bit(seed, n, m, mutual):
+    # the per-agent sums of the blocking directions equal np.add.at's, in the same order, to the bit
+    rng = np.random.default_rng(seed)
+    i, j = rng.integers(0, n, m), rng.integers(0, n, m)
+    away = rng.normal(0.0, 1.0, (m, 2)) * rng.exponential(1.0, (m, 1)) ** 4
+    expected = np.zeros((n, 2))
+    np.add.at(expected, i, -away)
+    if mutual:
+        np.add.at(expected, j, away)
+    got = _sum_rows(i, j if mutual else None, away, (n, 2))
+    np.testing.assert_array_equal(got, expected)
