@@ -69,7 +69,10 @@ ACCEL = 0.5
 HORIZON = 5.0
 
 _GROUPS = 8  # groups of agents by speed of the build (few tree queries, few extra pairs)
-_HOT = 16  # agents beyond a skin whose pairs are searched by brute force before the list is rebuilt
+# agents beyond a skin whose pairs are searched apart before the list is rebuilt: at least _HOT, and up to
+# the share _HOT_SHARE of the agents
+_HOT = 16
+_HOT_SHARE = 0.002
 _ROUND = 1e-9  # relative slack for rounding in the distance and speed bounds
 
 
@@ -102,6 +105,14 @@ class FarList:
         with ids follows its agents to their new rows (:func:`follow`).
     follows : int
         Times the list was kept by following its agents to new rows (for measurements).
+    horizon : float
+        How long the build extrapolates the agents along their velocities, s (module docstring).
+    trees : tuple of (cKDTree, (k,) int ndarray, float)
+        The build's k-d trees over the build positions of each group of agents, with the group's current
+        rows (-1: left) and the largest deviation of its velocities from their mean at the build; the
+        pairs of the agents beyond a skin are searched in them (:func:`_hot_pairs`).
+    mean_velocity : (dim,) ndarray or None
+        That mean (:func:`_mean`) of the velocities at the build.
     """
 
     positions: FloatArray
@@ -118,6 +129,8 @@ class FarList:
     ids: IntArray | None = None
     follows: int = 0
     horizon: float = 0.0
+    trees: tuple[tuple[cKDTree, IntArray, float], ...] = ()
+    mean_velocity: FloatArray | None = None
 
 
 def allocate(
@@ -173,6 +186,13 @@ def allocate(
             found_j.append(j)
             found_d.append(d)
     i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
+    mean_velocity = _mean(velocities) if len(velocities) else None
+    deviation = np.sqrt(_norms_sq(velocities)) if len(velocities) else np.zeros(0)
+    kept = tuple(
+        (tree, np.asarray(g, dtype=np.intp), float(deviation[g].max()))
+        for tree, g in zip(trees, groups, strict=True)
+        if tree is not None
+    )
     return FarList(
         positions.copy(),
         velocities.copy(),
@@ -188,6 +208,8 @@ def allocate(
         None if ids is None else ids.copy(),
         0,
         horizon,
+        kept,
+        mean_velocity,
     )
 
 
@@ -245,6 +267,8 @@ def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
         ids.copy(),
         far.follows + 1,
         far.horizon,
+        tuple((tree, np.where(g >= 0, new[g], -1), top) for tree, g, top in far.trees),
+        far.mean_velocity,
     )
 
 
@@ -275,10 +299,11 @@ def _valid(
     accelerations: FloatArray | None,
     *,
     hot: int = 0,
-) -> tuple[float, IntArray] | None:
-    """``(largest drift, hot agents)`` if `far` is valid for all agents but at most `hot` of them (their
-    rows, *hot*: beyond one of the skins), with the largest drift ``max e_k`` (:func:`_drifts`) of the
-    others; ``None`` if the list must be rebuilt.
+) -> tuple[float, IntArray, float, FloatArray] | None:
+    """``(largest drift, hot agents, t, shift)`` if `far` is valid for all agents but at most `hot` of
+    them (their rows, *hot*: beyond one of the skins), with the largest drift ``max e_k`` of the others
+    and the common time and translation of the drifts (:func:`_drifts`); ``None`` if the list must be
+    rebuilt.
 
     The list holds every pair of two agents within the skins that can bind, whatever the others do (the
     bounds of the module docstring are per pair), so only the pairs of the hot agents must be searched
@@ -289,14 +314,14 @@ def _valid(
     beyond = _norms_sq(velocities - far.velocities) > (far.speed * (1.0 - _ROUND)) ** 2
     if far.accelerations is not None and accelerations is not None:
         beyond |= accelerations > far.accelerations + far.accel
-    e = _drifts(far, positions)
+    e, fit, shift = _drifts(far, positions)
     beyond |= 2.0 * e > far.skin - _slack(far, positions)
     rows = np.flatnonzero(beyond)
     if len(rows) > hot:
         return None
     if len(rows):
         e[rows] = 0.0
-    return float(e.max()), rows
+    return float(e.max()), rows, fit, shift
 
 
 def _norms_sq(change: FloatArray) -> FloatArray:
@@ -306,35 +331,78 @@ def _norms_sq(change: FloatArray) -> FloatArray:
     return np.einsum("ij,ij->i", c, c)
 
 
-def _drifts(far: FarList, positions: FloatArray) -> FloatArray:
-    """Each agent's drift ``e_k``: its displacement since the build less a common one (their mean), and
-    with a horizon also less ``v_k^b t`` (its velocity at the build times a common ``t`` in ``[0,
-    horizon]``, the least-squares fit)."""
+def _drifts(far: FarList, positions: FloatArray) -> tuple[FloatArray, float, FloatArray]:
+    """Each agent's drift ``e_k`` (n,): its displacement since the build less a common one (``shift``,
+    their mean), and with a horizon also less ``v_k^b t`` (its velocity at the build times a common ``t``
+    in ``[0, horizon]``, the least-squares fit); and ``t`` and ``shift`` (so ``q_k = q_k^b + t v_k^b +
+    shift + error`` with ``|error| = e_k``)."""
     change = positions - far.positions
+    t = 0.0
     if far.horizon > 0.0:
         v = far.velocities - _mean(far.velocities)
         spread = float(np.einsum("ij,ij->", v, v))
         if spread > 0.0:
             fit = float(np.einsum("ij,ij->", change, v)) / spread  # v sums to zero: no mean needed
-            change = change - min(max(fit, 0.0), far.horizon) * far.velocities
-    return np.sqrt(_norms_sq(change))
+            t = min(max(fit, 0.0), far.horizon)
+            change = change - t * far.velocities
+    shift = _mean(change)
+    c = change - shift
+    return np.sqrt(np.einsum("ij,ij->i", c, c)), t, shift
 
 
 def _hot_pairs(
-    rows: IntArray, positions: FloatArray, /, *, low: float, radius: float
+    far: FarList,
+    rows: IntArray,
+    positions: FloatArray,
+    /,
+    *,
+    low: float,
+    radius: float,
+    drift: float,
+    fit: float,
+    shift: FloatArray,
 ) -> tuple[IntArray, IntArray, FloatArray]:
-    """The pairs ``(i, j, distance)`` of the agents `rows` with any agent farther than `low` and within
-    `radius`, each once, by brute force (the distances computed as :func:`candidates` does).
+    """The pairs ``(i, j, distance)`` of the agents `rows` (hot) with any agent farther than `low` and
+    within `radius`, each once (the distances computed as :func:`candidates` does).
 
-    Time complexity: O(h n) for h rows.
+    Two hot agents are paired by brute force. The others are within `drift` of their extrapolation
+    ``q_k^b + fit v_k^b + shift`` (:func:`_drifts`), so an agent ``k`` within `radius` of a hot agent at
+    ``q_h`` has ``|q_k^b - (q_h - shift - fit m)| <= radius + fit |v_k^b - m| + drift`` for the mean
+    ``m`` of the build velocities of the agents now there: each build tree is searched around those
+    points within that radius, with the group's largest deviation from the mean at the build plus the
+    shift of the mean for ``|v_k^b - m|``.
+
+    Time complexity: O(h^2 + h g log n + c) for h rows, g groups and c agents found.
     """
-    d = np.sqrt(sum((x[None, :] - x[rows, None]) ** 2 for x in positions.T))  # (h, n)
-    hot = np.zeros(len(positions), dtype=bool)
+    n = len(positions)
+    hot = np.zeros(n, dtype=bool)
     hot[rows] = True
+    a, b = np.triu_indices(len(rows), 1)
+    found_i, found_j = [rows[a]], [rows[b]]
+    if far.trees and far.mean_velocity is not None:
+        m = _mean(far.velocities)
+        moved = float(np.sqrt(np.sum((m - far.mean_velocity) ** 2)))
+        centres = positions[rows] - shift - fit * m
+        for tree, members, top in far.trees:
+            reach = (radius + fit * (top + moved) + drift) * (1.0 + _ROUND) + _slack(far, positions)
+            lists = tree.query_ball_point(centres, reach, return_sorted=False)
+            counts = np.array([len(x) for x in lists], dtype=np.intp)
+            if not counts.sum():
+                continue
+            k = members[np.concatenate([np.asarray(x, dtype=np.intp) for x in lists])]
+            h = np.repeat(rows, counts)
+            ok = k >= 0
+            ok[ok] = ~hot[k[ok]]  # agents that left, and hot pairs (paired above)
+            found_i.append(h[ok])
+            found_j.append(k[ok])
+    else:  # no trees (a list made without groups): brute force
+        h, k = np.nonzero(np.broadcast_to(~hot, (len(rows), n)))
+        found_i.append(rows[h])
+        found_j.append(k)
+    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))
     ok = (d > low) & (d <= radius)
-    ok &= ~hot[None, :] | (rows[:, None] < np.arange(len(positions))[None, :])  # a hot pair once
-    h, j = np.nonzero(ok)
-    return rows[h], j, d[h, j]
+    return i[ok], j[ok], d[ok]
 
 
 def _mean(x: FloatArray) -> FloatArray:
@@ -371,7 +439,7 @@ def candidates(
     if not len(far.i):
         return far.i, far.j, far.distance
     if drift is None:
-        drift = float(_drifts(far, positions).max())
+        drift = float(_drifts(far, positions)[0].max())
     near = low - 2.0 * drift - _slack(far, positions)
     look = far.distance > near
     if hot is not None and len(hot):
@@ -438,7 +506,7 @@ def jerk_far_pairs(
     key = (*plan.key, protected, velocity_error, cap)
     old = far
     far = None if far is None else follow(far, ids)
-    valid = None if far is None else _valid(far, q, v, key, an, hot=_HOT)
+    valid = None if far is None else _valid(far, q, v, key, an, hot=max(_HOT, int(n * _HOT_SHARE)))
     if far is None or valid is None:
 
         def top(an_i: FloatArray, an_j: FloatArray) -> FloatArray:
@@ -486,11 +554,12 @@ def jerk_far_pairs(
             ids=ids,
             horizon=horizon,
         )
-        far, valid = replace(far, follows=follows), (0.0, np.zeros(0, dtype=np.intp))
-    drift, hot = valid
+        far = replace(far, follows=follows)
+        valid = (0.0, np.zeros(0, dtype=np.intp), 0.0, np.zeros(q.shape[1]))
+    drift, hot, fit, shift = valid
     i, j, d = candidates(far, q, low=low, drift=drift, hot=hot)
-    if len(hot):  # the pairs of the agents beyond a skin, by brute force
-        hi, hj, hd = _hot_pairs(hot, q, low=low, radius=radius)
+    if len(hot):  # the pairs of the agents beyond a skin, searched apart
+        hi, hj, hd = _hot_pairs(far, hot, q, low=low, radius=radius, drift=drift, fit=fit, shift=shift)
         i, j, d = np.concatenate([i, hi]), np.concatenate([j, hj]), np.concatenate([d, hd])
     if len(i):
         pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, a_max)

@@ -461,3 +461,38 @@ def test_agents_beyond_the_skins_are_searched_apart_until_too_many():
     assert _unordered(f, j) == _unordered(*_brute_far_pairs(q, v, acc, **options))
     v[1 : fp._HOT + 1] += [0.0, 15.0]
     assert fp.jerk_far_pairs(far, q, v, acc, **options)[0].builds == 2
+
+
+@LISTS
+@given(st.integers(0, 2**32 - 1), st.integers(2, 80), st.integers(1, 30), st.floats(0.0, 5.0))
+def test_hot_pairs_equal_a_brute_force_search(seed, n, kicked, flown):
+    # agents flown on for a while along their velocities, their rows permuted and some gone, a few
+    # kicked: the pairs of the agents beyond a skin found in the build's trees are exactly all their
+    # pairs farther than `low` and within `radius`, each once
+    rng = np.random.default_rng(seed)
+    q = rng.uniform(0.0, 600.0, (n, 2))
+    v = rng.normal(0.0, 4.0, (n, 2))
+    acc = np.zeros((n, 2))
+    ids = np.arange(n, dtype=np.int64)
+    options = _far_options(2.0, 0.0, math.inf, 250.0)
+    far = fp.jerk_far_pairs(None, q, v, acc, ids=ids, **options)[0]
+    q = q + flown * v + rng.normal(0.0, 0.5, q.shape)
+    rows = rng.permutation(n)[: max(2, n - int(rng.integers(0, 4)))]
+    q, v, acc, ids = q[rows], v[rows], acc[rows], ids[rows]
+    kick = rng.choice(len(q), min(kicked, len(q)), replace=False)
+    q[kick] += rng.normal(0.0, 100.0, (len(kick), 2))
+    v[kick] += rng.normal(0.0, 10.0, (len(kick), 2))
+    far = fp.follow(far, ids)
+    valid = fp._valid(far, q, v, far.key, _norms(acc), hot=len(q))
+    assert valid is not None
+    drift, hot, fit, shift = valid
+    assert len(hot) and len(far.trees)
+    low, radius = options["low"], options["radius"]
+    i, j, d = fp._hot_pairs(far, hot, q, low=low, radius=radius, drift=drift, fit=fit, shift=shift)
+    a, b = np.triu_indices(len(q), 1)
+    dist = _norms(q[a] - q[b])
+    mine = np.isin(a, hot) | np.isin(b, hot)
+    expected = (dist > low) & (dist <= radius) & mine
+    assert len(i) == expected.sum()
+    assert _unordered(i, j) == _unordered(a[expected], b[expected])
+    np.testing.assert_allclose(d, _norms(q[i] - q[j]), rtol=1e-12)
