@@ -24,13 +24,27 @@ deviations' sum), and a step tests the listed pairs against their current state:
 pairs, against O(n log n + m) and a Python list per agent for a tree search at every step.
 So the list is exact, not a heuristic, whatever the agents do between builds: it never asks who they are
 (index ``k`` is whatever is in row ``k``; only the row count and dimension must stay).
+
+With a *horizon* ``H`` the build extrapolates each agent along its velocity at the build, and the drift
+is measured from there: ``e_k = |(q_k - q_k^b - v_k^b t) - mean|`` for the common ``t`` in ``[0, H]``
+that fits the displacements best, and a pair is listed if its extrapolation ``|dq^b + dv^b t|`` comes
+within its reach (plus the skin) for some ``t`` in ``[0, H]``. An agent whose velocity deviates from the
+mean then drifts only by what its velocity changed, not by the deviation itself, so the position skin
+no longer runs out within a few steps of the fastest agent (``H = 0`` is the plain list).
+
+A third skin bounds the pairs' accelerations: the list stays valid while no agent's acceleration norm
+exceeds its norm at the build by more than ``accel``, so a pair's contribution ``T`` is bounded by its
+agents' accelerations at the build rather than by ``a_max`` (in a settled flock the reach of a pair at
+relative rest falls from 226 m to about 100 m for the PAV). And when the observations carry the agents'
+ids, the list follows them to new rows (:func:`follow`: :func:`flocking.simulate` re-sorts the rows every
+25 steps and arrivals shift them), instead of being rebuilt.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,8 +64,15 @@ __all__: list[str] = []  # private: used by flocking._pairrows
 #: rebuild more often, larger ones list more pairs.
 SKIN = 0.05
 SPEED = 3.0
+#: The list's skin in acceleration, m/s^2, and its horizon, s (:func:`jerk_far_pairs`).
+ACCEL = 0.5
+HORIZON = 5.0
 
 _GROUPS = 8  # groups of agents by speed of the build (few tree queries, few extra pairs)
+# agents beyond a skin whose pairs are searched apart before the list is rebuilt: at least _HOT, and up to
+# the share _HOT_SHARE of the agents
+_HOT = 16
+_HOT_SHARE = 0.002
 _ROUND = 1e-9  # relative slack for rounding in the distance and speed bounds
 
 
@@ -68,11 +89,30 @@ class FarList:
     i, j : (m,) int ndarray
         The listed pairs, each unordered pair once.
     distance : (m,) ndarray
-        Their distances at the build.
+        Their distances at the build, or with a `horizon` the largest distance of their extrapolation
+        over it.
     key : tuple
         What the pairs were chosen with (a list built with another key is not reused).
     builds : int
         Builds so far, this one included (for measurements).
+    accelerations : (n,) ndarray or None
+        The norms of the agents' accelerations at the build, or ``None`` (no skin in acceleration).
+    accel : float
+        The skin in acceleration, m/s^2: the list stays valid while no agent's acceleration norm exceeds
+        its norm at the build by more (``inf``: not checked).
+    ids : (n,) int ndarray or None
+        The agents' ids at the build, row by row (``None``: rows are taken to be the same agents); a list
+        with ids follows its agents to their new rows (:func:`follow`).
+    follows : int
+        Times the list was kept by following its agents to new rows (for measurements).
+    horizon : float
+        How long the build extrapolates the agents along their velocities, s (module docstring).
+    trees : tuple of (cKDTree, (k,) int ndarray, float)
+        The build's k-d trees over the build positions of each group of agents, with the group's current
+        rows (-1: left) and the largest deviation of its velocities from their mean at the build; the
+        pairs of the agents beyond a skin are searched in them (:func:`_hot_pairs`).
+    mean_velocity : (dim,) ndarray or None
+        That mean (:func:`_mean`) of the velocities at the build.
     """
 
     positions: FloatArray
@@ -84,6 +124,13 @@ class FarList:
     distance: FloatArray
     key: tuple[object, ...] = ()
     builds: int = 1
+    accelerations: FloatArray | None = None
+    accel: float = math.inf
+    ids: IntArray | None = None
+    follows: int = 0
+    horizon: float = 0.0
+    trees: tuple[tuple[cKDTree, IntArray, float], ...] = ()
+    mean_velocity: FloatArray | None = None
 
 
 def allocate(
@@ -95,13 +142,20 @@ def allocate(
     *,
     skin: float,
     speed: float,
-    keep: Callable[[IntArray, IntArray, FloatArray], NDArray[np.bool_]] | None = None,
+    keep: Callable[[IntArray, IntArray, FloatArray, FloatArray], NDArray[np.bool_]] | None = None,
     key: tuple[object, ...] = (),
     builds: int = 1,
+    accelerations: FloatArray | None = None,
+    accel: float = math.inf,
+    ids: IntArray | None = None,
+    horizon: float = 0.0,
 ) -> FarList:
     """A new :class:`FarList` of the pairs of `positions` (n, dim) within ``radius[a, b]`` ((g, g),
     symmetric) of each other for agents of ``groups[a]`` and ``groups[b]`` (disjoint index arrays),
-    for which ``keep(i, j, distance)`` holds (default: all).
+    for which ``keep(i, j, nearest, farthest)`` holds (default: all), with ``nearest`` and ``farthest``
+    the least and largest distance of the pair's extrapolation ``q + v t`` over ``0 <= t <= horizon``
+    (both its distance without a horizon); `accelerations` (n,) (their norms), `accel` and `ids` (n,)
+    are kept as :class:`FarList` describes.
 
     One k-d tree per group, and one :meth:`scipy.spatial.cKDTree.sparse_distance_matrix` (or
     :meth:`~scipy.spatial.cKDTree.query_pairs` within a group) per pair of groups with a positive
@@ -124,34 +178,237 @@ def allocate(
             else:
                 m = tree_a.sparse_distance_matrix(tree_b, r, output_type="ndarray")
                 f, j, d = groups[a][m["i"]], groups[b][m["j"]], m["v"]
+            nearest, d = _swept(positions, velocities, f, j, d, horizon)
             if keep is not None:
-                ok = keep(f, j, d)
+                ok = keep(f, j, nearest, d)
                 f, j, d = f[ok], j[ok], d[ok]
             found_i.append(f)
             found_j.append(j)
             found_d.append(d)
     i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
-    return FarList(positions.copy(), velocities.copy(), skin, speed, i, j, d, key, builds)
+    mean_velocity = _mean(velocities) if len(velocities) else None
+    deviation = np.sqrt(_norms_sq(velocities)) if len(velocities) else np.zeros(0)
+    kept = tuple(
+        (tree, np.asarray(g, dtype=np.intp), float(deviation[g].max()))
+        for tree, g in zip(trees, groups, strict=True)
+        if tree is not None
+    )
+    return FarList(
+        positions.copy(),
+        velocities.copy(),
+        skin,
+        speed,
+        i,
+        j,
+        d,
+        key,
+        builds,
+        None if accelerations is None else accelerations.copy(),
+        accel,
+        None if ids is None else ids.copy(),
+        0,
+        horizon,
+        kept,
+        mean_velocity,
+    )
+
+
+def _swept(
+    q: FloatArray, v: FloatArray, i: IntArray, j: IntArray, d: FloatArray, horizon: float
+) -> tuple[FloatArray, FloatArray]:
+    """The least and the largest distance of the pairs ``(i, j)`` (now `d` apart) over the extrapolation
+    ``q + v t``, ``0 <= t <= horizon``: at the closest approach clipped to the interval, and at one of its
+    ends (the distance is convex in ``t``)."""
+    if horizon == 0.0 or not len(i):
+        return d, d
+    dq, dv = q[j] - q[i], v[j] - v[i]
+    s = np.einsum("md,md->m", dv, dv)
+    t = np.clip(
+        np.divide(-np.einsum("md,md->m", dq, dv), s, out=np.zeros(len(i)), where=s > 0.0), 0.0, horizon
+    )
+    return _norms(dq + t[:, None] * dv), np.maximum(d, _norms(dq + horizon * dv))
+
+
+def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
+    """`far` with its rows moved to where the agents of `ids` (n,) now are, or ``None`` if an agent of
+    `ids` was not there at the build (the list must be rebuilt).
+
+    The rows change when :func:`flocking.simulate` puts them in spatial order or agents arrive: the
+    agents' build states and the listed pairs follow their ids, and the pairs of agents that left are
+    dropped. A list is complete for the agents' build states whatever their rows, and so is its part for
+    the agents that remain, so :func:`covers` and :func:`candidates` stay exact. Without ids (in `far` or
+    in `ids`) the rows are taken to be the same agents, as they are for any list: `far` is returned.
+
+    Time complexity: O(n log n + m) for m listed pairs, O(n) when the rows did not change.
+    """
+    if ids is None or far.ids is None or (len(ids) == len(far.ids) and np.array_equal(ids, far.ids)):
+        return far
+    order = np.argsort(far.ids, kind="stable")
+    at = np.minimum(np.searchsorted(far.ids, ids, sorter=order), max(len(order) - 1, 0))
+    if not len(order) or not np.array_equal(far.ids[order[at]], ids):
+        return None  # an agent that was not there at the build
+    old = order[at]  # the build row of each current row
+    new = np.full(len(far.ids), -1, dtype=np.intp)
+    new[old] = np.arange(len(ids))
+    i, j = new[far.i], new[far.j]
+    kept = (i >= 0) & (j >= 0)
+    return FarList(
+        far.positions[old],
+        far.velocities[old],
+        far.skin,
+        far.speed,
+        i[kept],
+        j[kept],
+        far.distance[kept],
+        far.key,
+        far.builds,
+        None if far.accelerations is None else far.accelerations[old],
+        far.accel,
+        ids.copy(),
+        far.follows + 1,
+        far.horizon,
+        tuple((tree, np.where(g >= 0, new[g], -1), top) for tree, g, top in far.trees),
+        far.mean_velocity,
+    )
 
 
 def covers(
-    far: FarList, positions: FloatArray, velocities: FloatArray, /, key: tuple[object, ...] = ()
+    far: FarList,
+    positions: FloatArray,
+    velocities: FloatArray,
+    /,
+    key: tuple[object, ...] = (),
+    *,
+    accelerations: FloatArray | None = None,
 ) -> bool:
     """Whether `far` is still valid for `positions` and `velocities` (module docstring): the same shape
-    and `key`, and the agents' displacements and changes of velocity within its skins.
+    and `key`, the agents' displacements and changes of velocity within its skins and, if `far` has a
+    skin in acceleration, the norms `accelerations` (n,) (``None``: all zero) within it of theirs at the
+    build.
 
     Time complexity: O(n).
     """
+    return _valid(far, positions, velocities, key, accelerations, hot=0) is not None
+
+
+def _valid(
+    far: FarList,
+    positions: FloatArray,
+    velocities: FloatArray,
+    key: tuple[object, ...],
+    accelerations: FloatArray | None,
+    *,
+    hot: int = 0,
+) -> tuple[float, IntArray, float, FloatArray] | None:
+    """``(largest drift, hot agents, t, shift)`` if `far` is valid for all agents but at most `hot` of
+    them (their rows, *hot*: beyond one of the skins), with the largest drift ``max e_k`` of the others
+    and the common time and translation of the drifts (:func:`_drifts`); ``None`` if the list must be
+    rebuilt.
+
+    The list holds every pair of two agents within the skins that can bind, whatever the others do (the
+    bounds of the module docstring are per pair), so only the pairs of the hot agents must be searched
+    otherwise (:func:`_hot_pairs`).
+    """
     if far.positions.shape != positions.shape or far.key != key or not len(positions):
-        return False
-    e = float(_relative(positions - far.positions).max())
-    u = float(_relative(velocities - far.velocities).max())
-    return 2.0 * e <= far.skin - _slack(far, positions) and u <= far.speed * (1.0 - _ROUND)
+        return None
+    beyond = _norms_sq(velocities - far.velocities) > (far.speed * (1.0 - _ROUND)) ** 2
+    if far.accelerations is not None and accelerations is not None:
+        beyond |= accelerations > far.accelerations + far.accel
+    e, fit, shift = _drifts(far, positions)
+    beyond |= 2.0 * e > far.skin - _slack(far, positions)
+    rows = np.flatnonzero(beyond)
+    if len(rows) > hot:
+        return None
+    if len(rows):
+        e[rows] = 0.0
+    return float(e.max()), rows, fit, shift
 
 
-def _relative(change: FloatArray) -> FloatArray:
-    """Each agent's change relative to the mean change (norms)."""
-    return _norms(change - change.mean(axis=0))
+def _norms_sq(change: FloatArray) -> FloatArray:
+    """The squared norms of the rows of `change` less their mean (any common translation keeps the bounds
+    of the module docstring; the mean keeps the largest small)."""
+    c = change - _mean(change)
+    return np.einsum("ij,ij->i", c, c)
+
+
+def _drifts(far: FarList, positions: FloatArray) -> tuple[FloatArray, float, FloatArray]:
+    """Each agent's drift ``e_k`` (n,): its displacement since the build less a common one (``shift``,
+    their mean), and with a horizon also less ``v_k^b t`` (its velocity at the build times a common ``t``
+    in ``[0, horizon]``, the least-squares fit); and ``t`` and ``shift`` (so ``q_k = q_k^b + t v_k^b +
+    shift + error`` with ``|error| = e_k``)."""
+    change = positions - far.positions
+    t = 0.0
+    if far.horizon > 0.0:
+        v = far.velocities - _mean(far.velocities)
+        spread = float(np.einsum("ij,ij->", v, v))
+        if spread > 0.0:
+            fit = float(np.einsum("ij,ij->", change, v)) / spread  # v sums to zero: no mean needed
+            t = min(max(fit, 0.0), far.horizon)
+            change = change - t * far.velocities
+    shift = _mean(change)
+    c = change - shift
+    return np.sqrt(np.einsum("ij,ij->i", c, c)), t, shift
+
+
+def _hot_pairs(
+    far: FarList,
+    rows: IntArray,
+    positions: FloatArray,
+    /,
+    *,
+    low: float,
+    radius: float,
+    drift: float,
+    fit: float,
+    shift: FloatArray,
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The pairs ``(i, j, distance)`` of the agents `rows` (hot) with any agent farther than `low` and
+    within `radius`, each once (the distances computed as :func:`candidates` does).
+
+    Two hot agents are paired by brute force. The others are within `drift` of their extrapolation
+    ``q_k^b + fit v_k^b + shift`` (:func:`_drifts`), so an agent ``k`` within `radius` of a hot agent at
+    ``q_h`` has ``|q_k^b - (q_h - shift - fit m)| <= radius + fit |v_k^b - m| + drift`` for the mean
+    ``m`` of the build velocities of the agents now there: each build tree is searched around those
+    points within that radius, with the group's largest deviation from the mean at the build plus the
+    shift of the mean for ``|v_k^b - m|``.
+
+    Time complexity: O(h^2 + h g log n + c) for h rows, g groups and c agents found.
+    """
+    n = len(positions)
+    hot = np.zeros(n, dtype=bool)
+    hot[rows] = True
+    a, b = np.triu_indices(len(rows), 1)
+    found_i, found_j = [rows[a]], [rows[b]]
+    if far.trees and far.mean_velocity is not None:
+        m = _mean(far.velocities)
+        moved = float(np.sqrt(np.sum((m - far.mean_velocity) ** 2)))
+        centres = positions[rows] - shift - fit * m
+        for tree, members, top in far.trees:
+            reach = (radius + fit * (top + moved) + drift) * (1.0 + _ROUND) + _slack(far, positions)
+            lists = tree.query_ball_point(centres, reach, return_sorted=False)
+            counts = np.array([len(x) for x in lists], dtype=np.intp)
+            if not counts.sum():
+                continue
+            k = members[np.concatenate([np.asarray(x, dtype=np.intp) for x in lists])]
+            h = np.repeat(rows, counts)
+            ok = k >= 0
+            ok[ok] = ~hot[k[ok]]  # agents that left, and hot pairs (paired above)
+            found_i.append(h[ok])
+            found_j.append(k[ok])
+    else:  # no trees (a list made without groups): brute force
+        h, k = np.nonzero(np.broadcast_to(~hot, (len(rows), n)))
+        found_i.append(rows[h])
+        found_j.append(k)
+    i, j = np.concatenate(found_i), np.concatenate(found_j)
+    d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))
+    ok = (d > low) & (d <= radius)
+    return i[ok], j[ok], d[ok]
+
+
+def _mean(x: FloatArray) -> FloatArray:
+    """The mean row of `x` (n, dim), n > 0, as a matrix-vector product (``x.mean(axis=0)`` is slow on
+    narrow rows; only used where any common translation would do)."""
+    return np.ones(len(x)) @ x / len(x)
 
 
 def _slack(far: FarList, positions: FloatArray) -> float:
@@ -160,19 +417,35 @@ def _slack(far: FarList, positions: FloatArray) -> float:
 
 
 def candidates(
-    far: FarList, positions: FloatArray, /, *, low: float
+    far: FarList,
+    positions: FloatArray,
+    /,
+    *,
+    low: float,
+    drift: float | None = None,
+    hot: IntArray | None = None,
 ) -> tuple[IntArray, IntArray, FloatArray]:
     """The pairs ``(i, j, distance)`` of `far` now farther than `low`.
 
-    Only the listed pairs farther than ``low - 2 max_k e_k`` at the build are looked at: the others are
-    still within `low` (``|q_i - q_j| >= |q_i^b - q_j^b| - e_i - e_j``).
+    Only the listed pairs farther than ``low - 2 max_k e_k`` at the build (with a horizon: at the farthest
+    point of their extrapolation) are looked at: the others are still within `low` (``|q_i - q_j| <=
+    |q_i^b - q_j^b| + e_i + e_j``, with ``e_k`` the drift of :func:`covers`).
+
+    `drift` is that largest ``e_k`` if known (:func:`_valid`); the pairs of the agents `hot` (rows) are
+    left out.
 
     Time complexity: O(m) for the m listed pairs.
     """
     if not len(far.i):
         return far.i, far.j, far.distance
-    near = low - 2.0 * float(_relative(positions - far.positions).max()) - _slack(far, positions)
+    if drift is None:
+        drift = float(_drifts(far, positions)[0].max())
+    near = low - 2.0 * drift - _slack(far, positions)
     look = far.distance > near
+    if hot is not None and len(hot):
+        is_hot = np.zeros(len(positions), dtype=bool)
+        is_hot[hot] = True
+        look &= ~(is_hot[far.i] | is_hot[far.j])
     i, j = far.i[look], far.j[look]
     d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
     keep = d > low
@@ -196,6 +469,9 @@ def jerk_far_pairs(
     velocity_error: float = 0.0,
     skin: float = SKIN,
     speed: float = SPEED,
+    accel: float = ACCEL,
+    horizon: float = HORIZON,
+    ids: IntArray | None = None,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
 
@@ -204,11 +480,14 @@ def jerk_far_pairs(
     v_j| + 2 dt T + velocity_error`` a bound on its closing speed after the step (rounded up by a relative
     1e-9), and only within `radius` (what the sensors reach, at most `sensor_range`); those farther than
     `low` are returned, each unordered pair once, from the agent whose velocity deviates more from the
-    mean (``w``; then the lower index), sorted by ``(f, j)``. They come from the list `far` while it
-    :func:`covers` the agents, else from a new one (:func:`allocate`) of the pairs beyond ``low - skin``
-    within ``skin + protected + clear(|v_f - v_j| + 2 speed + 2 dt a_max + velocity_error, a_max)`` and
-    ``sensor_range + skin``, found between 8 groups of agents by ``w`` within the same bound with the sum
-    of the two groups' largest ``w`` for ``|v_f - v_j|``.
+    mean (``w``; then the lower index), sorted by ``(f, j)``. They come from the list `far` (moved to the
+    rows of `ids` by :func:`follow`) while it :func:`covers` the agents, else from a new one
+    (:func:`allocate`) of the pairs beyond ``low - skin`` within ``skin + protected + clear(|v_f - v_j| +
+    2 speed + 2 dt T' + velocity_error, T')`` and ``sensor_range + skin``, with ``T' = min(max(|a_f|,
+    |a_j|) + accel + max_jerk dt, a_max)`` the largest ``T`` while the agents' accelerations stay within
+    the skin `accel` of theirs at the build; found between 8 groups of agents by ``w`` within the same
+    bound with the sum of the two groups' largest ``w`` for ``|v_f - v_j|`` and the largest ``|a|`` for
+    both agents.
 
     Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
     for the m' pairs within the agents' query radii.
@@ -220,35 +499,69 @@ def jerk_far_pairs(
         empty = np.zeros(0, dtype=np.intp)
         return allocate(q, v, [], np.zeros((0, 0)), skin=0.0, speed=0.0), empty, empty
     w = _norms(v - v.mean(axis=0))
+    an = np.zeros(n) if accelerations is None else _norms(accelerations)
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`
     cap = sensor_range if math.isfinite(sensor_range) else radius
     key = (*plan.key, protected, velocity_error, cap)
-    if far is None or not covers(far, q, v, key):
+    old = far
+    far = None if far is None else follow(far, ids)
+    valid = None if far is None else _valid(far, q, v, key, an, hot=max(_HOT, int(n * _HOT_SHARE)))
+    if far is None or valid is None:
 
-        def reach(closing: FloatArray) -> FloatArray:
-            """What a pair whose relative speed is at most `closing` at the build can reach before the
-            list is rebuilt (without the skin)."""
-            c = (closing + 2.0 * speed + 2.0 * dt * a_max + velocity_error) * (1.0 + _ROUND) + _ROUND
-            return protected + plan.clear(c, np.full(c.shape, a_max))
+        def top(an_i: FloatArray, an_j: FloatArray) -> FloatArray:
+            """The largest ``T`` of a step of two agents whose accelerations were `an_i` and `an_j` at the
+            build, while the list is valid (evaluated as the step's ``T``, so that it bounds it in floats)."""
+            return np.minimum(np.maximum(an_i, an_j) + accel + max_jerk * dt, a_max)
 
-        # groups by the deviation w from the mean velocity: a pair's relative speed is at most the sum
-        # of its two agents' deviations, so the groups of slow agents search a smaller radius
-        groups = np.array_split(np.argsort(w, kind="stable"), _GROUPS)
-        top = np.array([w[g].max() if len(g) else 0.0 for g in groups])
-        bound = np.minimum(reach((top[:, None] + top[None, :]) * (1.0 + _ROUND) + _ROUND), cap)
+        def reach(closing: FloatArray, t: FloatArray) -> FloatArray:
+            """What a pair whose relative speed is at most `closing` at the build, and whose ``T`` is at
+            most `t` while the list is valid, can reach before the list is rebuilt (without the skin)."""
+            c = (closing + 2.0 * speed + 2.0 * dt * t + velocity_error) * (1.0 + _ROUND) + _ROUND
+            return protected + plan.clear(c, t)
+
+        # groups by each agent's own reach: a pair's relative speed is at most the sum of its two agents'
+        # deviations w from the mean velocity and its T the larger of theirs, so the groups of slow, calm
+        # agents search a smaller radius
+        t = top(an, an)
+        groups = np.array_split(np.argsort(reach(2.0 * w, t), kind="stable"), _GROUPS)
+        top_w = np.array([w[g].max() if len(g) else 0.0 for g in groups])
+        top_t = np.array([t[g].max() if len(g) else 0.0 for g in groups])
+        closing = (top_w[:, None] + top_w[None, :]) * (1.0 + _ROUND) + _ROUND
+        bound = np.minimum(reach(closing, np.maximum(top_t[:, None], top_t[None, :])), cap)
         gap = skin * float(bound.max())
 
-        def keep(i: IntArray, j: IntArray, d: FloatArray) -> NDArray[np.bool_]:
-            near = np.minimum(reach(_norms(v[i] - v[j])), cap)
-            return (d > low - gap) & (d <= near + gap)
+        def keep(i: IntArray, j: IntArray, nearest: FloatArray, farthest: FloatArray) -> NDArray[np.bool_]:
+            near = np.minimum(reach(_norms(v[i] - v[j]), top(an[i], an[j])), cap)
+            return (farthest > low - gap) & (nearest <= near + gap)
 
-        radius_q = np.where(bound + gap > low - gap, bound + gap, 0.0)
-        builds = 1 if far is None else far.builds + 1
-        far = allocate(q, v, groups, radius_q, skin=gap, speed=speed, keep=keep, key=key, builds=builds)
-    i, j, d = candidates(far, q, low=low)
+        # a pair's extrapolation over the horizon moves it by at most its relative speed times the horizon
+        sweep = (top_w[:, None] + top_w[None, :]) * (horizon * (1.0 + _ROUND))
+        radius_q = np.where(bound + gap > low - gap, bound + gap + sweep, 0.0)
+        builds, follows = (1, 0) if old is None else (old.builds + 1, old.follows)
+        far = allocate(
+            q,
+            v,
+            groups,
+            radius_q,
+            skin=gap,
+            speed=speed,
+            keep=keep,
+            key=key,
+            builds=builds,
+            accelerations=an if math.isfinite(accel) else None,
+            accel=accel,
+            ids=ids,
+            horizon=horizon,
+        )
+        far = replace(far, follows=follows)
+        valid = (0.0, np.zeros(0, dtype=np.intp), 0.0, np.zeros(q.shape[1]))
+    drift, hot, fit, shift = valid
+    i, j, d = candidates(far, q, low=low, drift=drift, hot=hot)
+    if len(hot):  # the pairs of the agents beyond a skin, searched apart
+        hi, hj, hd = _hot_pairs(far, hot, q, low=low, radius=radius, drift=drift, fit=fit, shift=shift)
+        i, j, d = np.concatenate([i, hi]), np.concatenate([j, hj]), np.concatenate([d, hd])
     if len(i):
-        an = np.zeros(n) if accelerations is None else _norms(accelerations)
         pair_top = np.minimum(np.maximum(an[i], an[j]) + max_jerk * dt, a_max)
         c = (_norms(v[i] - v[j]) + 2.0 * dt * pair_top + velocity_error) * (1.0 + _ROUND) + _ROUND
         can = (d <= radius) & (d - protected < plan.clear(c, pair_top))
