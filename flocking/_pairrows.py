@@ -62,6 +62,7 @@ class _PairRows:
     _zone_memory: tuple[int, NDArray[np.int64], FloatArray] | None
     _pieces: ZonePieces | None
     _predicted: FloatArray | None
+    _ids: NDArray[np.int64] | None
 
     @staticmethod
     def _limits(params: Params) -> tuple[float, float, float]:
@@ -367,26 +368,46 @@ class _PairRows:
         extra = (d > sel) & (~is_fast[j] | (f < j))  # not observed, each pair once
         return f[extra], j[extra]
 
-    def _remap_memory(self, q: FloatArray) -> None:
+    def _remap_memory(self, q: FloatArray, ids: NDArray[np.integer] | None = None) -> None:
         """Carry the remembered pair and zone directions over a change of the agents' rows (agents that
-        arrived are removed from the state, which shifts the rows): each current row is matched to the
+        arrived are removed from the state, which shifts the rows, and :func:`flocking.simulate` re-orders
+        large flocks spatially every ``resort_every`` steps). With the agents' `ids`
+        (:attr:`Observations.ids`, set by :func:`flocking.sim.sense`) in this step and the last, each
+        current row is matched to the last step's row of the same id. Without them, it is matched to the
         row whose position this filter predicted for it after the last step (to 1e-9 of the scale), and
-        the entries of agents that left are dropped. A pair's remembered direction is what keeps its
-        barrier ``h >= 0`` from one step to the next (flocking._braking, flocking._backup), so losing it
-        would let a pair that the filter kept safe be judged along a worse direction.
+        rows are taken as unchanged while their number is (a re-ordering then loses the memory, which is
+        still safe: a remembered direction is used only where it gives a larger barrier). The entries of
+        agents that left are dropped. A pair's remembered direction is what keeps its barrier ``h >= 0``
+        from one step to the next (flocking._braking, flocking._backup), so losing it would let a pair
+        that the filter kept safe be judged along a worse direction.
 
         Time complexity: O(n log n + m) for m remembered entries.
         """
+        old_ids = self._ids
+        self._ids = None if ids is None else np.array(ids, dtype=np.int64)
         old = self._predicted
-        if old is None or len(old) == len(q):
+        if old is None:
             return
-        self._predicted = None
-        tol = 1e-9 * (1.0 + float(np.abs(old).max(initial=0.0)))
-        new_of_old = np.full(len(old), -1, dtype=np.int64)
-        if len(q) and len(old):
-            dist, at = cKDTree(old).query(q, distance_upper_bound=tol)
-            hit = np.isfinite(dist)
-            new_of_old[at[hit]] = np.flatnonzero(hit)
+        if ids is not None and old_ids is not None and len(old_ids) == len(old):
+            if len(old_ids) == len(q) and np.array_equal(old_ids, ids):
+                return
+            self._predicted = None
+            new_ids = self._ids
+            assert new_ids is not None
+            order = np.argsort(new_ids, kind="stable")
+            at = np.minimum(np.searchsorted(new_ids[order], old_ids), max(len(q) - 1, 0))
+            found = (new_ids[order][at] == old_ids) if len(q) else np.zeros(len(old_ids), dtype=bool)
+            new_of_old = np.where(found, order[at] if len(q) else -1, -1).astype(np.int64)
+        else:
+            if len(old) == len(q):
+                return
+            self._predicted = None
+            tol = 1e-9 * (1.0 + float(np.abs(old).max(initial=0.0)))
+            new_of_old = np.full(len(old), -1, dtype=np.int64)
+            if len(q) and len(old):
+                dist, at = cKDTree(old).query(q, distance_upper_bound=tol)
+                hit = np.isfinite(dist)
+                new_of_old[at[hit]] = np.flatnonzero(hit)
         n_old, n_new = len(old), len(q)
         mem = self._memory
         if mem is not None and mem[0] == n_old:

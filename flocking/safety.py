@@ -478,6 +478,7 @@ class SafetyFilter(_ZoneRows):
         self._pieces: ZonePieces | None = None
         self._memory: tuple[int, NDArray[np.int64], FloatArray] | None = None
         self._predicted: FloatArray | None = None  # positions after the last filtered step
+        self._ids: NDArray[np.int64] | None = None  # the agents' ids in the last filtered step's rows
         # guard bands (module docstring)
         self._ds = self.protected_radius * (1.0 + 1e-6) + 1e-6 + self.position_error
         self._margin = self.zone_margin * (1.0 + 1e-6) + 1e-6 + self.position_error
@@ -559,7 +560,7 @@ class SafetyFilter(_ZoneRows):
         o = observations
         q, v = o.positions, o.velocities
         n, dim = q.shape
-        self._remap_memory(q)
+        self._remap_memory(q, o.ids)
         nominal = np.asarray(nominal, dtype=np.float64)
         previous = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
         step = params.max_jerk * params.dt
