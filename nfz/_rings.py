@@ -144,7 +144,8 @@ class Rings:
     zone_rings : list of (m, 2) ndarray
     scalar_checks : int
         How many segments :meth:`visible` had to decide with the exact scalar test so far (only
-        against the boundary: touching contacts with zones are decided vectorised).
+        against the boundary, and only segments touching it other than at a simple end they leave
+        inwards: touching contacts with zones are decided vectorised).
     """
 
     def __init__(self, zones: Sequence[Zone], boundary: Zone | None) -> None:
@@ -450,6 +451,8 @@ class Rings:
             edge[np.cumsum(self.chunk_len[c] + 1) - 1] = False
             at = np.flatnonzero(edge)
             parts.append((seg[at], vert[at], o_v[at], o_v[at + 1]))
+        # Segments with a contact with the boundary that their ends' tangency does not settle.
+        bnd_contact, bnd_part = np.zeros(m, bool), len(parts)
         if self.bnd_tree is not None:
             alive = np.flatnonzero(~blocked)
             lines = shapely.linestrings(np.stack((p[alive], q[alive]), axis=1))
@@ -465,7 +468,7 @@ class Rings:
                     _orient(px, py, qx, qy, vx_all[b], vy_all[b]),
                 )
             )
-        for seg, vert, oa, ob in parts:
+        for part, (seg, vert, oa, ob) in enumerate(parts):
             oa, ob = oa.astype(np.int16), ob.astype(np.int16)
             side = oa * ob
             # The other two orientations are needed only where the edge's ends are not strictly on
@@ -493,6 +496,8 @@ class Rings:
             along = ((a_is_p & b_is_q) | (a_is_q & b_is_p)) & p_simple[k] & q_simple[k]
             harmless = (at_p & p_simple[k]) | (at_q & q_simple[k]) | along
             degenerate[k[touch & ~harmless]] = True
+            if part == bnd_part:
+                bnd_contact[k[touch & ~harmless]] = True
         todo = np.flatnonzero(degenerate & ~blocked)
         if todo.size and self.n_rings:
             # The degenerate contacts with zone rings, decided exactly and at once (no edge is crossed).
@@ -505,7 +510,12 @@ class Rings:
             )
             blocked[todo[enters]] = True
             todo = todo[~enters]
-        if self.boundary is not None:
+        if self.boundary is not None and todo.size:
+            # A segment meeting no boundary edge but at a simple end it leaves inwards stays in one face
+            # of the boundary: inside when an end lies strictly inside a boundary ring (exact location).
+            clear = todo[~bnd_contact[todo]]
+            inside = self.inside_boundary(p[clear]) | self.inside_boundary(q[clear])
+            todo = np.concatenate((todo[bnd_contact[todo]], clear[~inside]))
             for k in todo:
                 self.scalar_checks += 1
                 blocked[k] = leaves_boundary(p[k], q[k], self.boundary)
@@ -598,8 +608,15 @@ class Rings:
             pi, ri = np.nonzero(~far)
             simple[pi[self.locate(pi, ri, points=points) >= 0]] = False
         if self.boundary is not None:
-            nb = len(self.boundary.rings)
-            pi = np.repeat(np.arange(len(points)), nb)
-            ri = np.tile(np.arange(self.n_rings, self.n_rings + nb), len(points))
-            simple &= np.any(self.locate(pi, ri, points=points).reshape(len(points), nb) > 0, axis=1)
+            simple &= self.inside_boundary(points)
         return simple
+
+    def inside_boundary(self, points: NDArray[np.float64]) -> NDArray[np.bool_]:
+        """(m,) bool: whether each point lies strictly inside one of the boundary's rings (exact; all
+        true without a boundary)."""
+        if self.boundary is None or not len(points):
+            return np.ones(len(points), bool)
+        nb = len(self.boundary.rings)
+        pi = np.repeat(np.arange(len(points)), nb)
+        ri = np.tile(np.arange(self.n_rings, self.n_rings + nb), len(points))
+        return np.any(self.locate(pi, ri, points=points).reshape(len(points), nb) > 0, axis=1)

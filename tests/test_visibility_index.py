@@ -16,9 +16,10 @@ from nfz._grid import BoxGrid
 from nfz._rings import Rings
 from nfz._shadow import BINS, Shadows, exit_radii
 from nfz._tangency import Nodes
+from nfz.validation import leaves_boundary
 
 from .helpers import assert_ring_filter_sound, oracle_route_ok, oracle_shortest_length, validate_path
-from .strategies import scenes, small_scenes
+from .strategies import scenes, small_scenes, star_polygons
 
 BOXES = st.integers(1, 40).flatmap(
     lambda n: st.tuples(
@@ -474,3 +475,67 @@ def test_visibility_does_not_depend_on_the_chunk_size(scene, scale):
         answers.append(table.visible(p, q, p_own, q_own))
     for got in answers[1:]:
         assert np.array_equal(got, answers[0])
+
+
+# ---------------------------------------------------------------------------------------------------
+# The boundary: only segments touching it go to the scalar test
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    small_scenes(max_zones=2, max_vertices=6, span=10),
+    star_polygons(center=(0, 0), radius=14, min_vertices=3, max_vertices=9),
+    st.lists(st.tuples(st.integers(-16, 16), st.integers(-16, 16)), max_size=5),
+    st.sampled_from([1.0, 2.0**-400, 1e6]),
+)
+def test_segments_meet_the_boundary_exterior_as_the_scalar_test(scene, corridor, extra, scale):
+    """Segments among a map's nodes (with their rings, as the preparation asks), its free points and
+    any grid points (not known to be nodes): each is visible exactly when it meets no zone interior and
+    does not leave the boundary, by the scalar tests; segments clear of the boundary's edges need no
+    scalar test."""
+    _, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    boundary = nfz.Zone(Polygon(np.asarray(corridor.exterior.coords) * scale))
+    table = Rings(nfz.as_zones(polys), boundary)
+    nodes = Nodes(table)
+    grid = np.unique(np.array(extra, float).reshape(-1, 2) * scale, axis=0)
+    corners = np.unique(boundary.vertices, axis=0)
+    corners = corners[~(corners[:, None] == nodes.nodes[None]).all(axis=2).any(axis=1)]
+    grid = grid[~(grid[:, None] == np.concatenate((nodes.nodes, corners))[None]).all(axis=2).any(axis=1)]
+    pts = np.concatenate((nodes.nodes, grid, corners))
+    own = np.concatenate((nodes.owner, np.where(table.free_points(grid), -2, -1), np.full(len(corners), -1)))
+    i, j = np.triu_indices(len(pts), 1)
+    p, q = pts[i], pts[j]
+    n = len(nodes.nodes)
+    # An end's ring is given only where the segment is tangent there (as the preparation checks first).
+    own_i, own_j = own[i].copy(), own[j].copy()
+    at_i, at_j = np.flatnonzero(i < n), np.flatnonzero(j < n)
+    own_i[at_i[~nodes.tangent_at(q[at_i], i[at_i])]] = -1
+    own_j[at_j[~nodes.tangent_at(p[at_j], j[at_j])]] = -1
+    got = table.visible(p, q, own_i, own_j)
+    want = [
+        not (any(table.index.enters(a, b, z) for z in range(len(polys))) or leaves_boundary(a, b, boundary))
+        for a, b in zip(p, q, strict=True)
+    ]
+    assert got.tolist() == want
+    if scale == 1.0:  # GEOS: only the segments touching the boundary or outside it needed the scalar test
+        lines = shapely.linestrings(np.stack((p, q), axis=1))
+        corridor = shapely.Polygon(boundary.rings[0])
+        needs = shapely.intersects(lines, corridor.exterior) | ~shapely.covered_by(lines, corridor)
+        assert table.scalar_checks <= int(np.count_nonzero(needs))
+
+
+@pytest.mark.parametrize("flag", [-2, -1])
+def test_segment_through_a_notch_of_the_boundary_is_blocked(flag):
+    """A segment between free points that passes through two corners of a notch of the boundary, and
+    between them outside it, touches the boundary without crossing an edge: it is blocked, and the
+    route bends round the notch."""
+    corridor = [(0, 0), (10, 0), (10, 10), (7, 10), (7, 4), (5, 3), (3, 4), (3, 10), (0, 10)]
+    boundary = nfz.Zone(corridor)
+    zone = [(8, 1), (9, 1), (9, 2)]
+    table = Rings(nfz.as_zones([zone]), boundary)
+    p, q = np.array([[1.0, 4.0], [1.0, 4.0]]), np.array([[9.0, 4.0], [2.0, 5.0]])
+    assert table.visible(p, q, np.full(2, flag), np.full(2, flag)).tolist() == [False, True]
+    route = nfz.VisibilityGraph([zone], boundary=boundary).shortest_path((1, 4), (9, 4))
+    assert route.length == pytest.approx(2 * 17**0.5, rel=1e-12)
+    assert oracle_route_ok(route.waypoints, [Polygon(zone)], boundary=Polygon(corridor))
