@@ -40,6 +40,8 @@ _CHUNK_EDGES = 8
 #: The float filters are used only for coordinates (relative to the map's centre) and segment lengths
 #: within these magnitudes, where nothing they compute can under- or overflow.
 _FILTER_LO, _FILTER_HI = 1e-100, 1e100
+#: Rings of more vertices than this are located against by slabs of about ``_SLAB_EDGES`` edges each.
+_SLAB_MIN, _SLAB_EDGES = 32, 4
 
 
 def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy: NDArray) -> NDArray[np.int8]:
@@ -121,6 +123,83 @@ class _Segments:
     slack: NDArray[np.float64]
     p_own: NDArray[np.intp]
     q_own: NDArray[np.intp]
+
+
+class _Slabs:
+    """The edges of each ring of more than ``_SLAB_MIN`` vertices in horizontal slabs of equal height
+    (about ``_SLAB_EDGES`` edges each), so that locating a point against the ring looks only at the edges
+    of its slab.
+
+    An edge is listed in every slab from the one of its lower end's height to the one of its upper end's;
+    a point's slab is found by the same float formula, which is monotone in the height, so every edge
+    whose closed height range holds the point's is in the point's slab (exactly, whatever the rounding).
+
+    Parameters
+    ----------
+    verts : (v, 2) float64 ndarray
+        Every ring vertex; ``vnext`` gives each one's successor on its ring.
+    off, lens : (r,) int ndarray
+        Each ring's first vertex and vertex count.
+
+    Time complexity: building O(v + s) for the s (slab, edge) incidences; :meth:`edges` O(m + k) for m
+    (point, ring) pairs and the k edges listed in their slabs.
+    """
+
+    def __init__(
+        self,
+        verts: NDArray[np.float64],
+        vnext: NDArray[np.intp],
+        off: NDArray[np.intp],
+        lens: NDArray[np.intp],
+    ) -> None:
+        self.off, self.lens = off, lens
+        count = np.zeros(len(lens), np.intp)
+        self.low, self.height = np.zeros(len(lens)), np.ones(len(lens))
+        big = np.flatnonzero(lens > _SLAB_MIN)
+        if big.size:
+            y = verts[:, 1]
+            low = np.minimum.reduceat(y, off[big]) if len(y) else np.empty(0)
+            top = np.maximum.reduceat(y, off[big]) if len(y) else np.empty(0)
+            n = np.maximum(lens[big] // _SLAB_EDGES, 1)
+            with np.errstate(over="ignore", invalid="ignore"):
+                height = (top - low) / n
+            usable = np.isfinite(height) & (height > 0)
+            big, low, height, n = big[usable], low[usable], height[usable], n[usable]
+            count[big], self.low[big], self.height[big] = n, low, height
+        self.count = count
+        self.base = np.cumsum(count) - count
+        ring, e = _expand(off[big], lens[big])
+        ring = big[ring]
+        uy, wy = verts[e, 1], verts[vnext[e], 1]
+        b0 = self._slab(ring, np.minimum(uy, wy))
+        b1 = self._slab(ring, np.maximum(uy, wy))
+        run, slab = _expand(self.base[ring] + b0, b1 - b0 + 1)
+        order = np.argsort(slab, kind="stable")
+        self.items = e[run][order]
+        self.start = np.searchsorted(slab[order], np.arange(int(count.sum()) + 1))
+
+    def _slab(self, ring: NDArray[np.intp], y: NDArray[np.float64]) -> NDArray[np.intp]:
+        """The slab (within its ring) of heights ``y`` on rings ``ring`` that have slabs."""
+        with np.errstate(over="ignore", invalid="ignore"):
+            t = np.floor((y - self.low[ring]) / self.height[ring])
+        return np.clip(np.nan_to_num(t, nan=0.0), 0, self.count[ring] - 1).astype(np.intp)
+
+    def edges(
+        self, point_idx: NDArray[np.intp], ring_idx: NDArray[np.intp], points: NDArray[np.float64]
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """``(pair, edge)``: for each pair ``(points[point_idx[k]], ring_idx[k])`` the edges (start
+        vertices) of its ring that may hold the point's height: those of its slab, or every edge of a
+        ring without slabs."""
+        sliced = self.count[ring_idx] > 0
+        plain = np.flatnonzero(~sliced)
+        run, e = _expand(self.off[ring_idx[plain]], self.lens[ring_idx[plain]])
+        cut = np.flatnonzero(sliced)
+        if not cut.size:
+            return plain[run], e
+        r = ring_idx[cut]
+        slab = self.base[r] + self._slab(r, points[point_idx[cut], 1])
+        run2, k = _expand(self.start[slab], self.start[slab + 1] - self.start[slab])
+        return np.concatenate((plain[run], cut[run2])), np.concatenate((e, self.items[k]))
 
 
 class Rings:
@@ -263,8 +342,14 @@ class Rings:
         out = np.full(len(point_idx), -1, np.int8)
         if not len(point_idx):
             return out
-        pair, e = _expand(self.ring_off_all[ring_idx], self.ring_len_all[ring_idx])
+        if verts is None:
+            pair, e = self.slabs.edges(point_idx, ring_idx, points)
+        else:
+            pair, e = _expand(self.ring_off_all[ring_idx], self.ring_len_all[ring_idx])
         u, w, p = v[e], v[self.vnext[e]], points[point_idx[pair]]
+        # Only an edge whose closed y range holds the point's can hold the point or cross its ray.
+        span = (np.minimum(u[:, 1], w[:, 1]) <= p[:, 1]) & (p[:, 1] <= np.maximum(u[:, 1], w[:, 1]))
+        pair, u, w, p = pair[span], u[span], w[span], p[span]
         o = _orient(u[:, 0], u[:, 1], w[:, 0], w[:, 1], p[:, 0], p[:, 1])
         box = np.all((np.minimum(u, w) <= p) & (p <= np.maximum(u, w)), axis=1)
         on = np.bincount(pair[(o == 0) & box], minlength=len(point_idx)) > 0
@@ -366,18 +451,19 @@ class Rings:
             cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
             dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
             dli, sli, dl2i = seg.dl[idx, None], seg.slack[idx, None], seg.dl2[idx, None]
-            through = (cross < dli * inner - sli) & (dot > sli) & (dot < dl2i - sli)
-            hit = through.any(axis=1)
-            blocked[idx[hit]] = True
-            live = ~hit
-            idx, cross, dot, dli, sli, dl2i = (x[live] for x in (idx, cross, dot, dli, sli, dl2i))
             reach = dli * radius + sli
             far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
             kk, rr = np.divmod(np.flatnonzero(~far), nr)
-            g = idx[kk]
+            # Through an inner disk (as _near_pairs), among the pairs near a bounding circle only: the
+            # inner disk lies in it, so a segment through the disk is near the circle.
+            c_k, d_k, g = cross[kk, rr], dot[kk, rr], idx[kk]
+            sl_k = seg.slack[g]
+            through = (c_k < seg.dl[g] * inner[rr] - sl_k) & (d_k > sl_k) & (d_k < seg.dl2[g] - sl_k)
+            blocked[g[through]] = True
             own = ((seg.p_own[g] == rr) | (seg.q_own[g] == rr)) & convex[rr]
-            out_k.append(g[~own])
-            out_r.append(rr[~own])
+            keep = ~own & ~blocked[g]
+            out_k.append(g[keep])
+            out_r.append(rr[keep])
         return np.concatenate(out_k), np.concatenate(out_r)
 
     def _near_pairs(
@@ -401,6 +487,11 @@ class Rings:
         own = ((seg.p_own[g] == rr) | (seg.q_own[g] == rr)) & self.ring_convex[rr]
         keep = ~far & ~own & ~blocked[g]
         return g[keep], rr[keep]
+
+    @cached_property
+    def slabs(self) -> _Slabs:
+        """The edges of every ring (the boundary's too) bucketed by height, for :meth:`locate`."""
+        return _Slabs(self.verts, self.vnext, self.ring_off_all, self.ring_len_all)
 
     @cached_property
     def ring_grid(self) -> BoxGrid:

@@ -370,16 +370,19 @@ def exit_radii(
     """(m, BINS): for points inside the box ``lo .. hi``, an upper bound on the distance to any point of
     the box in each bin (the farthest of the bin's two edge rays' exits and the box corners in it)."""
     m = len(points)
-    out = np.zeros((m, BINS))
-    x, y = points[:, 0], points[:, 1]
-    for edge in range(BINS):
-        c, s = np.cos(edge * _W), np.sin(edge * _W)
+    out = np.empty((m, BINS))
+    # Each bin edge's ray: its exit from the box, for blocks of points at once (edge-major).
+    edge = np.arange(BINS) * _W
+    c, s = np.cos(edge)[:, None], np.sin(edge)[:, None]
+    wall_x = np.where(c > 0, hi[0], lo[0])
+    wall_y = np.where(s > 0, hi[1], lo[1])
+    for b in range(0, m, _RADII_BLOCK):
+        x, y = points[b : b + _RADII_BLOCK, 0], points[b : b + _RADII_BLOCK, 1]
         with np.errstate(divide="ignore", invalid="ignore"):
-            tx = (hi[0] - x) / c if c > 0 else ((lo[0] - x) / c if c < 0 else np.full(m, np.inf))
-            ty = (hi[1] - y) / s if s > 0 else ((lo[1] - y) / s if s < 0 else np.full(m, np.inf))
-        t = np.minimum(tx, ty)
-        out[:, edge] = np.maximum(out[:, edge], t)
-        out[:, edge - 1] = np.maximum(out[:, edge - 1], t)
+            tx = np.where(c != 0, (wall_x - x) / c, np.inf)
+            ty = np.where(s != 0, (wall_y - y) / s, np.inf)
+        t = np.maximum(np.minimum(tx, ty), 0.0)
+        out[b : b + _RADII_BLOCK] = np.maximum(t, np.roll(t, -1, axis=0)).T
     rows = np.arange(m)
     for cx in (lo[0], hi[0]):
         for cy in (lo[1], hi[1]):

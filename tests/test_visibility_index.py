@@ -539,3 +539,39 @@ def test_segment_through_a_notch_of_the_boundary_is_blocked(flag):
     route = nfz.VisibilityGraph([zone], boundary=boundary).shortest_path((1, 4), (9, 4))
     assert route.length == pytest.approx(2 * 17**0.5, rel=1e-12)
     assert oracle_route_ok(route.waypoints, [Polygon(zone)], boundary=Polygon(corridor))
+
+
+# ---------------------------------------------------------------------------------------------------
+# Point location by slabs
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(star_polygons(min_vertices=3, max_vertices=70), min_size=1, max_size=3),
+    st.lists(st.tuples(st.integers(-75, 75), st.integers(-75, 75)), max_size=30),
+    st.lists(st.tuples(st.integers(0, 300), st.integers(-2, 2), st.integers(-2, 2)), max_size=8),
+    st.sampled_from([1.0, 2.0**-400, 1e6]),
+    st.sampled_from([1, 4]),
+)
+def test_slabs_locate_points_as_every_edge_does(polys, extra, nudges, scale, per_slab):
+    """Locating points (ring vertices, points on edges and grid points on horizontal edges' heights,
+    vertices nudged by an ulp or two) against rings of up to 70 vertices through the slabs gives the
+    plain answer over every edge and that of the scalar :func:`nfz.point_in_rings`."""
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_rings, "_SLAB_EDGES", per_slab)
+        mp.setattr(_rings, "_SLAB_MIN", 2)
+        table = Rings(nfz.as_zones(polys), None)
+        table.slabs  # noqa: B018 (built with the patched sizes)
+    verts = table.verts
+    mid = 0.5 * (verts + verts[table.vnext])
+    grid = np.array(extra, float).reshape(-1, 2) * scale
+    nudged = np.array([_nudged(verts[i % len(verts)], np.array(s)) for i, *s in nudges]).reshape(-1, 2)
+    pts = np.concatenate((verts, mid, grid, nudged))
+    pi, ri = np.meshgrid(np.arange(len(pts)), np.arange(table.n_rings), indexing="ij")
+    pi, ri = pi.ravel(), ri.ravel()
+    got = table.locate(pi, ri, points=pts)
+    assert np.array_equal(got, table.locate(pi, ri, points=pts, verts=table.verts))
+    want = [nfz.point_in_rings(pts[a], [table.zone_rings[b]]) for a, b in zip(pi, ri, strict=True)]
+    assert got.tolist() == want
+    event(f"slabs used: {bool(table.slabs.count.any())}")
