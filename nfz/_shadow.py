@@ -31,8 +31,7 @@ import shapely
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from ._rings import _FILTER_HI, _FILTER_LO, Rings, _point_segments_distance
-from ._rings import _expand as _expand_runs
+from ._rings import _FILTER_HI, _FILTER_LO, Rings
 from ._tangency import Nodes
 
 __all__ = ["BINS", "WEDGES", "Pruned", "Shadows", "exit_radii"]
@@ -58,9 +57,15 @@ _POLYGON_REACH = 4.0
 #: Shadow radii are searched up to this many times the median spacing of the zone centres; a bin still
 #: open there stays open (its pairs are then left to the exact test).
 _MAX_SEARCH = 16.0
+#: The shadow radii of a query's two endpoints are searched this much farther (they are only two points,
+#: and each one bin closed prunes many long candidate segments).
+_ENDPOINT_SEARCH = 8 * _MAX_SEARCH
 #: Ratio of the largest to the smallest reach of the points that share one box query of the candidate
 #: enumeration (smaller: more queries, less waste).
 _GROUP = 2**0.5
+#: Tolerance of GEOS's maximum inscribed circle, relative to the ring's bounding radius (its centre is
+#: only a proposal: the disk's radius is its distance to the ring).
+_MIC_TOLERANCE = 1e-2
 #: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
 _RADII_BLOCK = 2048
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
@@ -133,37 +138,46 @@ class Shadows:
     def _more_disks(self, rings: Rings) -> None:
         """More inner disks for the rings that have no occluding polygon: around the centre of GEOS's
         maximum inscribed circle and of the triangles of a constrained Delaunay triangulation (only
-        proposals), each with radius ``(1 - _SLACK)`` times its float distance to the ring and kept
-        when its centre is exactly inside and the disk not tiny: the ``_MORE_DISKS`` largest per ring.
-        They are appended to the occluder tables as disks without polygon."""
+        proposals), each with radius ``(1 - _SLACK)`` times its float distance to the ring (GEOS's: its
+        rounding is far below that slack wherever the disk is not tiny) and kept when its centre is
+        exactly inside and the disk not tiny: the ``_MORE_DISKS`` largest per ring (among the
+        ``2 * _MORE_DISKS`` largest proposals).  They are appended to the occluder tables as disks
+        without polygon."""
         todo = np.flatnonzero(~self.star)
         if not todo.size:
             return
-        polys = [shapely.Polygon(self.rings.zone_rings[r] - rings.origin) for r in todo]
+        shells = [self.rings.zone_rings[r] - rings.origin for r in todo]
+        polys = [shapely.Polygon(x) for x in shells]
         centres, owner = [], []
         mic = shapely.get_coordinates(
-            shapely.get_point(shapely.maximum_inscribed_circle(polys, 1e-3 * self.outer[todo]), 0)
+            shapely.get_point(shapely.maximum_inscribed_circle(polys, _MIC_TOLERANCE * self.outer[todo]), 0)
         )
         centres.append(mic)
-        owner.append(todo)
+        owner.append(np.arange(len(todo)))
         tri = shapely.constrained_delaunay_triangles(polys)
         parts, index = shapely.get_parts(tri, return_index=True)
         centres.append(shapely.get_coordinates(shapely.centroid(parts)))
-        owner.append(todo[index])
-        c, ring = np.concatenate(centres), np.concatenate(owner)
-        pair, vert = _expand_runs(self.rings.ring_off[ring], self.rings.ring_len[ring])
-        sv = self.rings.verts - rings.origin
-        a, b = sv[vert], sv[self.rings.vnext[vert]]
-        d = _point_segments_distance(c[pair], a, b)
-        first = np.cumsum(self.rings.ring_len[ring]) - self.rings.ring_len[ring]
-        dist = np.minimum.reduceat(d, first) * (1 - 1e-9)
-        inside = rings.locate(np.arange(len(c)), ring, points=c, verts=sv) > 0
-        keep = inside & (dist > max(_NEAR * self.extent, 0.0))
+        owner.append(index)
+        c, k = np.concatenate(centres), np.concatenate(owner)
+        lines = np.array([shapely.LinearRing(x) for x in shells], dtype=object)
+        dist = shapely.distance(shapely.points(c), lines[k]) * (1 - 1e-9)
+        ring = todo[k]
+        keep = np.isfinite(dist) & (dist > max(_NEAR * self.extent, 0.0))
         c, ring, dist = c[keep], ring[keep], dist[keep]
-        order = np.lexsort((-dist, ring))
-        c, ring, dist = c[order], ring[order], dist[order]
-        rank = np.arange(len(ring)) - np.searchsorted(ring, ring)
-        keep = rank < _MORE_DISKS
+
+        def best(count: int) -> NDArray[np.bool_]:
+            order = np.lexsort((-dist, ring))
+            rank = np.arange(len(ring)) - np.searchsorted(ring[order], ring[order])
+            out = np.zeros(len(ring), bool)
+            out[order[rank < count]] = True
+            return out
+
+        keep = best(2 * _MORE_DISKS)
+        c, ring, dist = c[keep], ring[keep], dist[keep]
+        sv = self.rings.verts - rings.origin
+        keep = rings.locate(np.arange(len(c)), ring, points=c, verts=sv) > 0
+        c, ring, dist = c[keep], ring[keep], dist[keep]
+        keep = best(_MORE_DISKS)
         c, dist = c[keep], dist[keep] * (1 - 1e-7)
         m = len(c)
         self.centre = np.concatenate((self.centre, c))
@@ -243,7 +257,12 @@ class Shadows:
         return pt[good], mid[good], half[good], reach[good]
 
     def radii(
-        self, points: NDArray[np.float64], needed: NDArray[np.bool_], cap: NDArray[np.float64]
+        self,
+        points: NDArray[np.float64],
+        needed: NDArray[np.bool_],
+        cap: NDArray[np.float64],
+        *,
+        reach: float = _MAX_SEARCH,
     ) -> NDArray[np.float32]:
         """Shadow radii of ``points`` (relative to the map's centre, (m, 2)) in their needed bins.
 
@@ -260,6 +279,8 @@ class Shadows:
             The bins that matter for each point; the others are left infinite.
         cap : (m, BINS) float64 ndarray
             Stop searching a bin once ``cap <= r`` there (it is then left infinite).
+        reach : float, default ``_MAX_SEARCH``
+            Stop searching at this many times the occluders' spacing (``inf``: only at ``cap``).
 
         Returns
         -------
@@ -275,7 +296,7 @@ class Shadows:
         # In blocks of points (each point's radii are its own), which bounds the tables of a round.
         for s in range(0, m, _RADII_BLOCK):
             b = slice(s, s + _RADII_BLOCK)
-            self._radii_block(points[b], needed[b], cap[b], out[b])
+            self._radii_block(points[b], needed[b], cap[b], out[b], reach * self.spacing)
         return out
 
     def _radii_block(
@@ -284,14 +305,16 @@ class Shadows:
         needed: NDArray[np.bool_],
         cap: NDArray[np.float64],
         out: NDArray[np.float32],
+        limit: float,
     ) -> None:
-        """:meth:`radii` of a block of points, written into ``out`` (its rows, all infinite)."""
+        """:meth:`radii` of a block of points up to the search radius ``limit``, written into ``out`` (its
+        rows, all infinite)."""
         m = len(points)
         todo = np.arange(m)
         # Intervals carried from round to round: point (index into ``points``), start, end, reach.
         keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
         inner, r = -np.inf, 0.5 * self.spacing
-        while todo.size and r < _MAX_SEARCH * self.spacing:
+        while todo.size and r < limit:
             open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > inner)
             alive = open_.any(axis=1)
             todo, open_ = todo[alive], open_[alive]
@@ -542,19 +565,19 @@ class Pruned:
         self.pairs = np.stack((key // n, key % n)).astype(np.intp)
 
     def from_points(
-        self, points: NDArray[np.float64], cand: list[NDArray[np.intp]]
+        self, points: NDArray[np.float64], cand: list[NDArray[np.intp]], *, reach: float = np.inf
     ) -> list[NDArray[np.bool_]]:
         """For each endpoint ``points[t]`` (absolute coordinates, outside every zone's interior): which
-        nodes ``cand[t]`` it may see, not shadowed at either end and in a direction that can be
-        tangent at the node."""
+        nodes ``cand[t]`` (all within ``reach`` of it) it may see, not shadowed at either end and in a
+        direction that can be tangent at the node."""
         s = points - self.origin
         lo, hi = self.box
         corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
         far = np.max(
             np.hypot(corners[None, :, 0] - s[:, None, 0], corners[None, :, 1] - s[:, None, 1]), axis=1
         )
-        cap = np.repeat((far * (1 + 1e-6))[:, None], BINS, axis=1).astype(np.float32)
-        rs = self.shadows.radii(s, np.ones((len(s), BINS), bool), cap)
+        cap = np.repeat((np.minimum(far, reach) * (1 + 1e-6))[:, None], BINS, axis=1).astype(np.float32)
+        rs = self.shadows.radii(s, np.ones((len(s), BINS), bool), cap, reach=_ENDPOINT_SEARCH)
         out = []
         for t, c in enumerate(cand):
             row = np.full(len(c), t, np.intp)

@@ -35,6 +35,8 @@ __all__ = ["VisibilityGraph", "shortest_path_brute", "shortest_waypoints"]
 #: Measured crossover (evaluation/prepare_scaling.py, CPU seconds): dense is 1.75x faster at 1,166 nodes,
 #: pruned 2.3x faster at 4,365 nodes; log-log interpolation puts them level near 2,000.
 _PRUNE_MIN_NODES = 2000
+#: A query's Dijkstra run first settles only the nodes within this many times the straight distance.
+_FIRST_LIMIT = 1.5
 #: Candidate segments per call of the exact visibility test (bounds its temporary tables).
 _BLOCK = 1 << 16
 
@@ -240,60 +242,100 @@ class VisibilityGraph:
         One vectorised visibility test decides the direct segment and the tangent segments from both
         endpoints to the nodes; Dijkstra (scipy.sparse.csgraph) then runs from ``start`` over the
         prepared graph plus its visible nodes, and the goal is joined through the nodes it sees.
+
+        This runs first within the ellipse of routes up to ``_FIRST_LIMIT`` times the straight
+        distance: only the endpoints' candidate nodes inside it (with a relative slack far above
+        rounding), and Dijkstra only up to that length.  Every node of a route no longer than the limit
+        lies in the ellipse and within that distance of ``start``, so a best route found within the
+        limit is the optimum (the same one, but for exact ties); otherwise the remaining candidates are
+        tested and the search runs on the whole graph.
         """
         if np.array_equal(start, goal):
             return np.array([start, goal])
-        n = len(self.nodes)
         if simple is None:
             simple = self._rings.free_points(np.stack((start, goal)))
-        own_s, own_g = np.where(simple, -2, -1)
+        own = np.where(simple, -2, -1)
         cand = self._nodes.tangent_rows(np.stack((start, goal)))
-        cand[0, np.all(self.nodes == start, axis=1)] = False
-        cand[1, np.all(self.nodes == goal, axis=1)] = False
-        cs, cg = np.flatnonzero(cand[0]), np.flatnonzero(cand[1])
-        if self._pruned is not None:  # drop the nodes certainly shadowed from an endpoint
-            keep_s, keep_g = self._pruned.from_points(np.stack((start, goal)), [cs, cg])
-            cs, cg = cs[keep_s], cg[keep_g]
-        p = np.concatenate(
-            (start[None], np.broadcast_to(start, (len(cs), 2)), np.broadcast_to(goal, (len(cg), 2)))
-        )
-        q = np.concatenate((goal[None], self.nodes[cs], self.nodes[cg]))
-        p_own = np.concatenate(([own_s], np.full(len(cs), own_s), np.full(len(cg), own_g)))
-        q_own = np.concatenate(([own_g], self._nodes.owner[cs], self._nodes.owner[cg]))
-        seen = self._rings.visible(p, q, p_own, q_own)
-        if seen[0]:
-            return np.array([start, goal])
-        s_idx, g_idx = cs[seen[1 : 1 + len(cs)]], cg[seen[1 + len(cs) :]]
-        if s_idx.size and g_idx.size:
-            s_dist = np.hypot(*(self.nodes[s_idx] - start).T)
-            g_dist = np.hypot(*(self.nodes[g_idx] - goal).T)
-            if self.all_pairs:
-                total = s_dist[:, None] + self._dist[np.ix_(s_idx, g_idx)] + g_dist
-                a, b = np.unravel_index(int(np.argmin(total)), total.shape)
-                if np.isfinite(total[a, b]):
-                    first, chain = int(s_idx[a]), [int(g_idx[b])]
-                    while chain[-1] != first:
-                        chain.append(int(self._pred[first, chain[-1]]))
-                    return np.concatenate((start[None], self.nodes[chain[::-1]], goal[None]))
-                raise self._no_path(start, goal)
-            data, indices, indptr = self._csr
-            indptr = indptr.copy()
-            indptr[-1] += len(s_idx)
-            csr = scipy.sparse.csr_matrix(
-                (np.concatenate((data, s_dist)), np.concatenate((indices, s_idx.astype(np.int32))), indptr),
-                shape=(n + 1, n + 1),
+        vx, vy = self._nodes.tangent_data[:2]
+        cand[0, (vx == start[0]) & (vy == start[1])] = False
+        cand[1, (vx == goal[0]) & (vy == goal[1])] = False
+        ends = (start, goal)
+        # Per endpoint: its candidate nodes, their distances to it, their ellipse sums, which were tested
+        # and which it sees.
+        idx = [np.flatnonzero(cand[t]) for t in (0, 1)]
+        near = [np.hypot(*(self.nodes[idx[t]] - ends[t]).T) for t in (0, 1)]
+        ellipse = [near[t] + np.hypot(*(self.nodes[idx[t]] - ends[1 - t]).T) for t in (0, 1)]
+        tested = [np.zeros(len(i), bool) for i in idx]
+        seen = [np.zeros(len(i), bool) for i in idx]
+        straight = float(np.hypot(*(goal - start)))
+        for first, limit in ((True, _FIRST_LIMIT * straight), (False, np.inf)):
+            reach = limit * (1 + 1e-9)
+            new = [np.flatnonzero(~tested[t] & (ellipse[t] <= reach)) for t in (0, 1)]
+            for t in (0, 1):
+                tested[t][new[t]] = True
+            if self._pruned is not None:  # drop the nodes certainly shadowed from an endpoint
+                keep = self._pruned.from_points(np.stack(ends), [idx[t][new[t]] for t in (0, 1)], reach=reach)
+                new = [new[t][keep[t]] for t in (0, 1)]
+            c = [idx[t][new[t]] for t in (0, 1)]
+            d = int(first)  # the direct segment, tested once
+            p = np.concatenate(
+                (np.broadcast_to(start, (d + len(c[0]), 2)), np.broadcast_to(goal, (len(c[1]), 2)))
             )
-            dist, pred = scipy.sparse.csgraph.dijkstra(
-                csr, directed=True, indices=n, return_predecessors=True
-            )
-            total = dist[g_idx] + g_dist
-            best = int(np.argmin(total))
-            if np.isfinite(total[best]):
-                chain = [int(g_idx[best])]
-                while pred[chain[-1]] != n:
-                    chain.append(int(pred[chain[-1]]))
-                return np.concatenate((start[None], self.nodes[chain[::-1]], goal[None]))
+            q = np.concatenate((np.broadcast_to(goal, (d, 2)), self.nodes[c[0]], self.nodes[c[1]]))
+            p_own = np.repeat(own, (d + len(c[0]), len(c[1])))
+            q_own = np.concatenate((own[1:].repeat(d), self._nodes.owner[c[0]], self._nodes.owner[c[1]]))
+            vis = self._rings.visible(p, q, p_own, q_own)
+            if first and vis[0]:
+                return np.array([start, goal])
+            vis = vis[d:]
+            seen[0][new[0][vis[: len(c[0])]]] = True
+            seen[1][new[1][vis[len(c[0]) :]]] = True
+            chain = self._search(idx[0][seen[0]], idx[1][seen[1]], near[0][seen[0]], near[1][seen[1]], limit)
+            if chain is not None:
+                return np.concatenate((start[None], self.nodes[chain], goal[None]))
         raise self._no_path(start, goal)
+
+    def _search(
+        self,
+        s_idx: NDArray[np.intp],
+        g_idx: NDArray[np.intp],
+        s_dist: NDArray[np.float64],
+        g_dist: NDArray[np.float64],
+        limit: float,
+    ) -> list[int] | None:
+        """The nodes of the shortest route through the graph from a start seeing nodes ``s_idx`` (at
+        distances ``s_dist``) to a goal seeing ``g_idx`` (at ``g_dist``), if one is no longer than
+        ``limit`` (Dijkstra only up to it, or the all-pairs table); else None."""
+        if not (s_idx.size and g_idx.size):
+            return None
+        n = len(self.nodes)
+        if self.all_pairs:
+            total = s_dist[:, None] + self._dist[np.ix_(s_idx, g_idx)] + g_dist
+            a, b = np.unravel_index(int(np.argmin(total)), total.shape)
+            if not total[a, b] <= limit:
+                return None
+            first, chain = int(s_idx[a]), [int(g_idx[b])]
+            while chain[-1] != first:
+                chain.append(int(self._pred[first, chain[-1]]))
+            return chain[::-1]
+        data, indices, indptr = self._csr
+        indptr = indptr.copy()
+        indptr[-1] += len(s_idx)
+        csr = scipy.sparse.csr_matrix(
+            (np.concatenate((data, s_dist)), np.concatenate((indices, s_idx.astype(np.int32))), indptr),
+            shape=(n + 1, n + 1),
+        )
+        dist, pred = scipy.sparse.csgraph.dijkstra(
+            csr, directed=True, indices=n, return_predecessors=True, limit=limit
+        )
+        total = dist[g_idx] + g_dist
+        best = int(np.argmin(total))
+        if not total[best] <= limit:
+            return None
+        chain = [int(g_idx[best])]
+        while pred[chain[-1]] != n:
+            chain.append(int(pred[chain[-1]]))
+        return chain[::-1]
 
     @staticmethod
     def _no_path(start: NDArray[np.float64], goal: NDArray[np.float64]) -> NoPathError:

@@ -11,7 +11,7 @@ from hypothesis.extra.numpy import arrays
 from shapely.geometry import LineString, Polygon
 
 import nfz
-from nfz import _rings, _shadow, orient2d, visibility
+from nfz import NoPathError, _rings, _shadow, orient2d, visibility
 from nfz._grid import BoxGrid
 from nfz._rings import Rings
 from nfz._shadow import BINS, Shadows, exit_radii
@@ -575,3 +575,81 @@ def test_slabs_locate_points_as_every_edge_does(polys, extra, nudges, scale, per
     want = [nfz.point_in_rings(pts[a], [table.zone_rings[b]]) for a, b in zip(pi, ri, strict=True)]
     assert got.tolist() == want
     event(f"slabs used: {bool(table.slabs.count.any())}")
+
+
+# ---------------------------------------------------------------------------------------------------
+# Queries: a first pass within the ellipse of routes up to _FIRST_LIMIT times the straight distance
+
+
+def _full_search(vg, a, b):
+    """The route without the first pass (its limit 0 admits no candidate node)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(visibility, "_FIRST_LIMIT", 0.0)
+        return vg.shortest_path(a, b)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    scenes(min_zones=2, max_zones=6),
+    st.lists(st.tuples(st.integers(-80, 80), st.integers(-80, 80)), max_size=5),
+    st.sampled_from([1.0, 1.0001, 1.5]),
+    st.booleans(),
+    st.booleans(),
+)
+def test_first_pass_finds_the_full_search_route(scene, points, first_limit, all_pairs, pruned):
+    """Routes found by the first pass (however tight its ellipse) or after it have the full search's
+    length and the oracle's, with pruning and all-pairs tables or without."""
+    start, goal, polys = scene
+    union = shapely.union_all(polys)
+    free = [np.array(p, float) for p in points if not union.intersects(shapely.Point(p))]
+    vg = _pruned(polys, all_pairs=all_pairs) if pruned else nfz.VisibilityGraph(polys, all_pairs=all_pairs)
+    for a, b in zip([start, *free], [goal, *free[::-1]], strict=True):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(visibility, "_FIRST_LIMIT", first_limit)
+            try:
+                route = vg.shortest_path(a, b)
+            except NoPathError:
+                with pytest.raises(NoPathError):
+                    _full_search(vg, a, b)
+                continue
+        full = _full_search(vg, a, b)
+        assert route.length == pytest.approx(full.length, rel=1e-12)
+        assert oracle_route_ok(route.waypoints, polys)
+        if len(free) <= 2:
+            want = oracle_shortest_length(a, b, polys)
+            assert route.length == pytest.approx(want, rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("all_pairs", [False, True])
+def test_route_far_longer_than_the_straight_line_is_found_after_the_first_pass(all_pairs):
+    """From the inside of a cup to just below its bottom, the route climbs out of the cup: far longer
+    than ``_FIRST_LIMIT`` times the straight distance, so the first pass finds nothing and the full
+    search the oracle's route."""
+    cup = [(0, 0), (10, 0), (10, 20), (9, 20), (9, 1), (1, 1), (1, 20), (0, 20)]
+    start, goal = (5.0, 2.0), (5.0, -1.0)
+    vg = nfz.VisibilityGraph([cup], all_pairs=all_pairs)
+    route = vg.shortest_path(start, goal)
+    assert route.length > 5 * visibility._FIRST_LIMIT * 3.0  # straight: 3
+    assert route.length == pytest.approx(oracle_shortest_length(start, goal, [Polygon(cup)]), rel=1e-12)
+    assert oracle_route_ok(route.waypoints, [Polygon(cup)])
+
+
+@pytest.mark.parametrize("all_pairs", [False, True])
+def test_search_refuses_a_route_beyond_its_limit(all_pairs):
+    """The graph search with a limit returns the optimum when it is within the limit, and nothing when
+    it is longer, even where a node it ends on is within the limit."""
+    cup = [(0, 0), (10, 0), (10, 20), (9, 20), (9, 1), (1, 1), (1, 20), (0, 20)]
+    start, goal = np.array([5.0, 2.0]), np.array([5.0, -1.0])
+    vg = nfz.VisibilityGraph([cup], all_pairs=all_pairs)
+    length = vg.shortest_path(start, goal).length
+
+    def at(*points):
+        return np.array([int(np.flatnonzero((vg.nodes == p).all(axis=1))[0]) for p in points])
+
+    s_idx, g_idx = at((1, 20), (9, 20)), at((0, 0), (10, 0))
+    s_dist, g_dist = (np.hypot(*(vg.nodes[i] - e).T) for i, e in ((s_idx, start), (g_idx, goal)))
+    assert length - g_dist.max() < 0.99 * length  # the route's last node is within the tighter limit
+    assert vg._search(s_idx, g_idx, s_dist, g_dist, 0.99 * length) is None
+    chain = vg._search(s_idx, g_idx, s_dist, g_dist, length)
+    waypoints = np.concatenate((start[None], vg.nodes[chain], goal[None]))
+    assert np.hypot(*np.diff(waypoints, axis=0).T).sum() == pytest.approx(length, rel=1e-12)
