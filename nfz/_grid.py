@@ -43,6 +43,7 @@ class BoxGrid:
     def __init__(self, lo: NDArray[np.float64], hi: NDArray[np.float64]) -> None:
         self.n_items = len(lo)
         self.lo, self.hi = lo, hi
+        self.lo_x, self.lo_y, self.hi_x, self.hi_y = (np.ascontiguousarray(a) for a in (*lo.T, *hi.T))
         if not self.n_items:
             self.origin, self.cell, self.shape = np.zeros(2), 1.0, (1, 1)
             self.start = np.zeros(2, np.intp)
@@ -170,11 +171,17 @@ class BoxGrid:
         run, k = _runs(n_in)
         query, cell = q[run], flat[run]
         item = self.items[self.start[flat][run] + k]
-        # Each overlapping pair once: in the cell holding the lower corner of the boxes' intersection.
-        corner = self._cells(np.maximum(lo[query], self.lo[item]))
-        mine = (corner[:, 0] * self.shape[1] + corner[:, 1] == cell) & np.all(
-            (lo[query] <= self.hi[item]) & (self.lo[item] <= hi[query]), axis=1
+        # The pairs whose closed boxes intersect, each once: in the cell holding the lower corner of the
+        # boxes' intersection.
+        lo_x, lo_y = lo[query, 0], lo[query, 1]
+        ilo_x, ilo_y = self.lo_x[item], self.lo_y[item]
+        meet = (lo_x <= self.hi_x[item]) & (ilo_x <= hi[query, 0])
+        meet &= (lo_y <= self.hi_y[item]) & (ilo_y <= hi[query, 1])
+        query, item, cell = query[meet], item[meet], cell[meet]
+        corner = self._cells(
+            np.column_stack((np.maximum(lo_x[meet], ilo_x[meet]), np.maximum(lo_y[meet], ilo_y[meet])))
         )
+        mine = corner[:, 0] * self.shape[1] + corner[:, 1] == cell
         query, item = query[mine], item[mine]
         wide = np.flatnonzero(big)
         if wide.size:

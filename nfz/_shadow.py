@@ -68,9 +68,14 @@ _GROUP = 2**0.5
 _MIC_TOLERANCE = 1e-2
 #: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
 _RADII_BLOCK = 2048
+#: :meth:`Shadows.radii` tells the intervals that meet an open bin bin by bin while their bins are fewer
+#: than this many times its table of open bins (a cumulative count per point).
+_BY_BIN = 1.0
+#: The first search radius of :meth:`Shadows.radii`, in occluder spacings.
+_FIRST_SEARCH = 1.0
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
 #: than the distance its cover needs).
-_GROWTH = 1.5
+_GROWTH = 1.75
 
 
 def _runs(counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
@@ -134,6 +139,9 @@ class Shadows:
         self.usable = bool((self.radius > 0).any() or self.star.any())
         if self.usable:
             self.tree = cKDTree(self.centre)
+        # Contiguous coordinate columns for the gathers of :meth:`_intervals`.
+        self.cx, self.cy = (np.ascontiguousarray(x) for x in self.centre.T)
+        self.vx, self.vy = (np.ascontiguousarray(x) for x in self.verts.T)
 
     def _more_disks(self, rings: Rings) -> None:
         """More inner disks for the rings that have no occluding polygon: around the centre of GEOS's
@@ -222,30 +230,30 @@ class Shadows:
         distance), and for a ring star-shaped about its centre (within ``_POLYGON_REACH`` of its outer
         radius) its own angular extent (reach: its farthest vertex), both shrunk by the slack and the
         polygon's reach grown by it."""
-        rel = self.centre[ring] - points[pt]
-        d = np.hypot(rel[:, 0], rel[:, 1])
-        phi = _angle(rel)
+        rx, ry = self.cx[ring] - points[pt, 0], self.cy[ring] - points[pt, 1]
+        d = np.hypot(rx, ry)
+        phi = np.mod(np.arctan2(ry, rx), _TWO_PI)
         # Inner disks: the segments from the point within asin(radius / d) of the centre's direction
         # and at least d long pass through the disk.
-        far = d > self.radius[ring] * (1 + 1e-6)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            half = np.where(far, np.arcsin(np.minimum(self.radius[ring] / d, 1.0)), 0.0) - _ANGLE_SLACK
-        out_pt, out_mid, out_half, out_reach = [pt], [phi], [half], [d]
+        radius = self.radius[ring]
+        disk = np.flatnonzero((radius > 0) & (d > radius * (1 + 1e-6)))
+        half = np.arcsin(np.minimum(radius[disk] / d[disk], 1.0)) - _ANGLE_SLACK
+        out_pt, out_mid, out_half, out_reach = [pt[disk]], [phi[disk]], [half], [d[disk]]
         # Star-shaped rings: every fan triangle (centre, edge) holds the centre's direction in its angular
         # extent, so a ray strictly inside the extent of the vertices is strictly inside one triangle's
         # (or runs along a fan edge through the interior) and enters the zone before the farthest vertex.
         cv = np.flatnonzero(self.star[ring] & (d > 0) & (d < _POLYGON_REACH * self.outer[ring]))
         if cv.size:
-            run, k = _runs(self.len[ring[cv]])
+            lens = self.len[ring[cv]]
+            run, k = _runs(lens)
             vert = self.off[ring[cv]][run] + k
-            base = rel[cv][run]
-            w = self.verts[vert] - points[pt[cv]][run]
-            a = np.arctan2(
-                base[:, 0] * w[:, 1] - base[:, 1] * w[:, 0], base[:, 0] * w[:, 0] + base[:, 1] * w[:, 1]
-            )
-            first = np.cumsum(self.len[ring[cv]]) - self.len[ring[cv]]
+            bx, by = rx[cv][run], ry[cv][run]
+            p_cv = pt[cv][run]
+            wx, wy = self.vx[vert] - points[p_cv, 0], self.vy[vert] - points[p_cv, 1]
+            a = np.arctan2(bx * wy - by * wx, bx * wx + by * wy)
+            first = np.cumsum(lens) - lens
             amin, amax = np.minimum.reduceat(a, first), np.maximum.reduceat(a, first)
-            dmax = np.maximum.reduceat(np.hypot(w[:, 0], w[:, 1]), first)
+            dmax = np.maximum.reduceat(np.hypot(wx, wy), first)
             ok = amax - amin < np.pi - 1e-6
             cv, amin, amax, dmax = cv[ok], amin[ok], amax[ok], dmax[ok]
             out_pt.append(pt[cv])
@@ -266,7 +274,7 @@ class Shadows:
     ) -> NDArray[np.float32]:
         """Shadow radii of ``points`` (relative to the map's centre, (m, 2)) in their needed bins.
 
-        The search radius ``r`` grows by ``_GROWTH`` from half the occluders' spacing; a bin's radius
+        The search radius ``r`` grows by ``_GROWTH`` from ``_FIRST_SEARCH`` occluder spacings; a bin's radius
         is (just over) the first ``r`` at which the intervals of the occluders that block beyond ``r``
         cover it.  Each round looks up only the occluders new to the annulus it adds, and keeps only the
         intervals that meet a bin still open (needed, uncovered, ``cap`` beyond ``r``): a bin's cover
@@ -313,7 +321,7 @@ class Shadows:
         todo = np.arange(m)
         # Intervals carried from round to round: point (index into ``points``), start, end, reach.
         keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
-        inner, r = -np.inf, 0.5 * self.spacing
+        inner, r = -np.inf, _FIRST_SEARCH * self.spacing
         while todo.size and r < limit:
             open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > inner)
             alive = open_.any(axis=1)
@@ -337,12 +345,19 @@ class Shadows:
             row = pos[pt]
             live = row >= 0
             pt, lo, hi, reach, row = pt[live], lo[live], hi[live], reach[live], row[live]
-            # Only intervals meeting an open bin matter (to it or to any other open bin).
-            count = np.zeros((len(todo), BINS + 1), np.int16)
-            np.cumsum(open_, axis=1, out=count[:, 1:])
+            # Only intervals meeting an open bin matter (to it or to any other open bin): by a table of
+            # each row's open bins so far, or bin by bin when the intervals' bins are fewer.
             b_lo = np.minimum(np.floor(lo / _W).astype(np.intp), BINS - 1)
             b_hi = np.minimum(np.floor(hi / _W).astype(np.intp), BINS - 1)
-            meets = count[row, b_hi + 1] > count[row, b_lo]
+            width = b_hi - b_lo + 1
+            if int(width.sum()) < _BY_BIN * len(todo) * (BINS + 1):
+                run, k = _runs(width)
+                meets = np.zeros(len(row), bool)
+                meets[run[open_[row[run], b_lo[run] + k]]] = True
+            else:
+                count = np.zeros((len(todo), BINS + 1), np.int16)
+                np.cumsum(open_, axis=1, out=count[:, 1:])
+                meets = count[row, b_hi + 1] > count[row, b_lo]
             pt, lo, hi, reach, row = pt[meets], lo[meets], hi[meets], reach[meets], row[meets]
             act = reach < r
             self._cover(out, todo, open_, row[act], lo[act], hi[act], r)
@@ -376,15 +391,11 @@ class Shadows:
         b1 = np.floor((reach[e] - _ANGLE_SLACK) / _W).astype(np.intp) - 1
         ok = b1 >= b0
         rs, b0, b1 = row[s][ok], b0[ok], b1[ok]
-        # Covered bins by a difference table over the rows with a run: +1 where a run starts, -1 past
-        # its end.
-        rows, rs = np.unique(rs, return_inverse=True)
-        width = BINS + 1
-        size = len(rows) * width
-        diff = np.bincount(rs * width + b0, minlength=size) - np.bincount(rs * width + b1 + 1, minlength=size)
-        covered = np.cumsum(diff.reshape(len(rows), width)[:, :BINS], axis=1) > 0
-        t, b = np.nonzero(covered & open_[rows])
-        out[todo[rows[t]], b] = np.float32(r * (1 + 1e-6))
+        # The covered bins, run by run (the runs of a row are disjoint).
+        run, k = _runs(b1 - b0 + 1)
+        t, b = rs[run], b0[run] + k
+        hit = open_[t, b]
+        out[todo[t[hit]], b[hit]] = np.float32(r * (1 + 1e-6))
 
 
 def exit_radii(

@@ -284,7 +284,7 @@ def _reference_radii(shadows, points, needed, cap):
     out = np.full((len(points), BINS), np.inf)
     for k in range(len(points)):
         d = np.hypot(*(shadows.centre - points[k]).T)
-        inner, r = -np.inf, 0.5 * shadows.spacing
+        inner, r = -np.inf, _shadow._FIRST_SEARCH * shadows.spacing
         while r < _shadow._MAX_SEARCH * shadows.spacing:
             open_ = needed[k] & np.isinf(out[k]) & (cap[k] > inner)
             if not open_.any():
@@ -317,8 +317,8 @@ def _reference_radii(shadows, points, needed, cap):
 )
 def test_incremental_radii_match_the_plain_search(scene, points, seed):
     """The rounds of :meth:`Shadows.radii` (annulus look-ups, intervals kept only while they meet an open
-    bin, covers by a difference table) give every needed bin the radius of the plain search, for random
-    needed bins and caps."""
+    bin, told bin by bin or by a table, covers run by run) give every needed bin the radius of the plain
+    search, for random needed bins and caps."""
     _, _, polys = scene
     rings, nodes = _tables(polys)
     shadows = Shadows(rings)
@@ -332,6 +332,10 @@ def test_incremental_radii_match_the_plain_search(scene, points, seed):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(_shadow, "_RADII_BLOCK", 3)
         assert np.array_equal(shadows.radii(pts, needed, cap), got)
+    for by_bin in (0.0, np.inf):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(_shadow, "_BY_BIN", by_bin)
+            assert np.array_equal(shadows.radii(pts, needed, cap), got)
     want = _reference_radii(shadows, pts, needed, cap)
     event("some bin shadowed" if np.isfinite(want[needed]).any() else "no bin shadowed")
     assert np.array_equal(got[needed], want[needed].astype(np.float32))
