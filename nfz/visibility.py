@@ -114,6 +114,10 @@ class VisibilityGraph:
     same as when every pair is tested.  Segments then meet only the rings a uniform grid finds near them
     (in the cells of their boxes, or for long segments the cells they pass through).
 
+    A query first looks only within the ellipse of routes up to ``_FIRST_LIMIT`` (1.5) times the
+    straight distance (the endpoints' candidate nodes inside it, Dijkstra up to that length) and falls
+    back to the whole graph only when no route that short exists; the answer is the same optimum.
+
     All-pairs distances are not precomputed by default: at 1,166 nodes they cost about 0.3 s (more than
     the rest of the preparation), while one Dijkstra run per query costs a fraction of a millisecond.
 
