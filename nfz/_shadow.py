@@ -75,7 +75,7 @@ _BY_BIN = 1.0
 _FIRST_SEARCH = 1.0
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
 #: than the distance its cover needs).
-_GROWTH = 1.75
+_GROWTH = 1.5
 
 
 def _runs(counts: NDArray[np.intp]) -> tuple[NDArray[np.intp], NDArray[np.intp]]:

@@ -316,7 +316,7 @@ class VisibilityGraph:
         if self.all_pairs:
             total = s_dist[:, None] + self._dist[np.ix_(s_idx, g_idx)] + g_dist
             a, b = np.unravel_index(int(np.argmin(total)), total.shape)
-            if not total[a, b] <= limit:
+            if not (np.isfinite(total[a, b]) and total[a, b] <= limit):
                 return None
             first, chain = int(s_idx[a]), [int(g_idx[b])]
             while chain[-1] != first:
@@ -334,7 +334,7 @@ class VisibilityGraph:
         )
         total = dist[g_idx] + g_dist
         best = int(np.argmin(total))
-        if not total[best] <= limit:
+        if not (np.isfinite(total[best]) and total[best] <= limit):
             return None
         chain = [int(g_idx[best])]
         while pred[chain[-1]] != n:

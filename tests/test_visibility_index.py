@@ -657,3 +657,17 @@ def test_search_refuses_a_route_beyond_its_limit(all_pairs):
     chain = vg._search(s_idx, g_idx, s_dist, g_dist, length)
     waypoints = np.concatenate((start[None], vg.nodes[chain], goal[None]))
     assert np.hypot(*np.diff(waypoints, axis=0).T).sum() == pytest.approx(length, rel=1e-12)
+
+
+@pytest.mark.parametrize("all_pairs", [False, True])
+@pytest.mark.parametrize("pruned", [False, True])
+def test_endpoints_seeing_nodes_of_separate_parts_have_no_path(all_pairs, pruned):
+    """Start and goal in two disjoint parts of the boundary, each seeing the nodes of a zone in its
+    part: neither pass finds a route, and the query says there is no path."""
+    boundary = shapely.MultiPolygon([shapely.box(0, 0, 10, 10), shapely.box(20, 0, 30, 10)])
+    zones = [shapely.box(4, 4, 6, 6), shapely.box(24, 4, 26, 6)]
+    options = {"boundary": boundary, "all_pairs": all_pairs}
+    vg = _pruned(zones, **options) if pruned else nfz.VisibilityGraph(zones, **options)
+    with pytest.raises(NoPathError):
+        vg.shortest_path((2.0, 5.0), (28.0, 5.0))
+    assert vg.shortest_path((2.0, 5.0), (8.0, 5.0)).length == pytest.approx(2 + 2 * 5**0.5, rel=1e-12)
