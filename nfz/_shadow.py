@@ -31,8 +31,7 @@ import shapely
 from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
-from ._rings import _FILTER_HI, _FILTER_LO, Rings, _point_segments_distance
-from ._rings import _expand as _expand_runs
+from ._rings import _FILTER_HI, _FILTER_LO, Rings
 from ._tangency import Nodes
 
 __all__ = ["BINS", "WEDGES", "Pruned", "Shadows", "exit_radii"]
@@ -58,11 +57,22 @@ _POLYGON_REACH = 4.0
 #: Shadow radii are searched up to this many times the median spacing of the zone centres; a bin still
 #: open there stays open (its pairs are then left to the exact test).
 _MAX_SEARCH = 16.0
+#: The shadow radii of a query's two endpoints are searched this much farther (they are only two points,
+#: and each one bin closed prunes many long candidate segments).
+_ENDPOINT_SEARCH = 8 * _MAX_SEARCH
 #: Ratio of the largest to the smallest reach of the points that share one box query of the candidate
 #: enumeration (smaller: more queries, less waste).
 _GROUP = 2**0.5
+#: Tolerance of GEOS's maximum inscribed circle, relative to the ring's bounding radius (its centre is
+#: only a proposal: the disk's radius is its distance to the ring).
+_MIC_TOLERANCE = 1e-2
 #: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
 _RADII_BLOCK = 2048
+#: :meth:`Shadows.radii` tells the intervals that meet an open bin bin by bin while their bins are fewer
+#: than this many times its table of open bins (a cumulative count per point).
+_BY_BIN = 1.0
+#: The first search radius of :meth:`Shadows.radii`, in occluder spacings.
+_FIRST_SEARCH = 1.0
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
 #: than the distance its cover needs).
 _GROWTH = 1.5
@@ -129,41 +139,53 @@ class Shadows:
         self.usable = bool((self.radius > 0).any() or self.star.any())
         if self.usable:
             self.tree = cKDTree(self.centre)
+        # Contiguous coordinate columns for the gathers of :meth:`_intervals`.
+        self.cx, self.cy = (np.ascontiguousarray(x) for x in self.centre.T)
+        self.vx, self.vy = (np.ascontiguousarray(x) for x in self.verts.T)
 
     def _more_disks(self, rings: Rings) -> None:
         """More inner disks for the rings that have no occluding polygon: around the centre of GEOS's
         maximum inscribed circle and of the triangles of a constrained Delaunay triangulation (only
-        proposals), each with radius ``(1 - _SLACK)`` times its float distance to the ring and kept
-        when its centre is exactly inside and the disk not tiny: the ``_MORE_DISKS`` largest per ring.
-        They are appended to the occluder tables as disks without polygon."""
+        proposals), each with radius ``(1 - _SLACK)`` times its float distance to the ring (GEOS's: its
+        rounding is far below that slack wherever the disk is not tiny) and kept when its centre is
+        exactly inside and the disk not tiny: the ``_MORE_DISKS`` largest per ring (among the
+        ``2 * _MORE_DISKS`` largest proposals).  They are appended to the occluder tables as disks
+        without polygon."""
         todo = np.flatnonzero(~self.star)
         if not todo.size:
             return
-        polys = [shapely.Polygon(self.rings.zone_rings[r] - rings.origin) for r in todo]
+        shells = [self.rings.zone_rings[r] - rings.origin for r in todo]
+        polys = [shapely.Polygon(x) for x in shells]
         centres, owner = [], []
         mic = shapely.get_coordinates(
-            shapely.get_point(shapely.maximum_inscribed_circle(polys, 1e-3 * self.outer[todo]), 0)
+            shapely.get_point(shapely.maximum_inscribed_circle(polys, _MIC_TOLERANCE * self.outer[todo]), 0)
         )
         centres.append(mic)
-        owner.append(todo)
+        owner.append(np.arange(len(todo)))
         tri = shapely.constrained_delaunay_triangles(polys)
         parts, index = shapely.get_parts(tri, return_index=True)
         centres.append(shapely.get_coordinates(shapely.centroid(parts)))
-        owner.append(todo[index])
-        c, ring = np.concatenate(centres), np.concatenate(owner)
-        pair, vert = _expand_runs(self.rings.ring_off[ring], self.rings.ring_len[ring])
-        sv = self.rings.verts - rings.origin
-        a, b = sv[vert], sv[self.rings.vnext[vert]]
-        d = _point_segments_distance(c[pair], a, b)
-        first = np.cumsum(self.rings.ring_len[ring]) - self.rings.ring_len[ring]
-        dist = np.minimum.reduceat(d, first) * (1 - 1e-9)
-        inside = rings.locate(np.arange(len(c)), ring, points=c, verts=sv) > 0
-        keep = inside & (dist > max(_NEAR * self.extent, 0.0))
+        owner.append(index)
+        c, k = np.concatenate(centres), np.concatenate(owner)
+        lines = np.array([shapely.LinearRing(x) for x in shells], dtype=object)
+        dist = shapely.distance(shapely.points(c), lines[k]) * (1 - 1e-9)
+        ring = todo[k]
+        keep = np.isfinite(dist) & (dist > max(_NEAR * self.extent, 0.0))
         c, ring, dist = c[keep], ring[keep], dist[keep]
-        order = np.lexsort((-dist, ring))
-        c, ring, dist = c[order], ring[order], dist[order]
-        rank = np.arange(len(ring)) - np.searchsorted(ring, ring)
-        keep = rank < _MORE_DISKS
+
+        def best(count: int) -> NDArray[np.bool_]:
+            order = np.lexsort((-dist, ring))
+            rank = np.arange(len(ring)) - np.searchsorted(ring[order], ring[order])
+            out = np.zeros(len(ring), bool)
+            out[order[rank < count]] = True
+            return out
+
+        keep = best(2 * _MORE_DISKS)
+        c, ring, dist = c[keep], ring[keep], dist[keep]
+        sv = self.rings.verts - rings.origin
+        keep = rings.locate(np.arange(len(c)), ring, points=c, verts=sv) > 0
+        c, ring, dist = c[keep], ring[keep], dist[keep]
+        keep = best(_MORE_DISKS)
         c, dist = c[keep], dist[keep] * (1 - 1e-7)
         m = len(c)
         self.centre = np.concatenate((self.centre, c))
@@ -208,30 +230,30 @@ class Shadows:
         distance), and for a ring star-shaped about its centre (within ``_POLYGON_REACH`` of its outer
         radius) its own angular extent (reach: its farthest vertex), both shrunk by the slack and the
         polygon's reach grown by it."""
-        rel = self.centre[ring] - points[pt]
-        d = np.hypot(rel[:, 0], rel[:, 1])
-        phi = _angle(rel)
+        rx, ry = self.cx[ring] - points[pt, 0], self.cy[ring] - points[pt, 1]
+        d = np.hypot(rx, ry)
+        phi = np.mod(np.arctan2(ry, rx), _TWO_PI)
         # Inner disks: the segments from the point within asin(radius / d) of the centre's direction
         # and at least d long pass through the disk.
-        far = d > self.radius[ring] * (1 + 1e-6)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            half = np.where(far, np.arcsin(np.minimum(self.radius[ring] / d, 1.0)), 0.0) - _ANGLE_SLACK
-        out_pt, out_mid, out_half, out_reach = [pt], [phi], [half], [d]
+        radius = self.radius[ring]
+        disk = np.flatnonzero((radius > 0) & (d > radius * (1 + 1e-6)))
+        half = np.arcsin(np.minimum(radius[disk] / d[disk], 1.0)) - _ANGLE_SLACK
+        out_pt, out_mid, out_half, out_reach = [pt[disk]], [phi[disk]], [half], [d[disk]]
         # Star-shaped rings: every fan triangle (centre, edge) holds the centre's direction in its angular
         # extent, so a ray strictly inside the extent of the vertices is strictly inside one triangle's
         # (or runs along a fan edge through the interior) and enters the zone before the farthest vertex.
         cv = np.flatnonzero(self.star[ring] & (d > 0) & (d < _POLYGON_REACH * self.outer[ring]))
         if cv.size:
-            run, k = _runs(self.len[ring[cv]])
+            lens = self.len[ring[cv]]
+            run, k = _runs(lens)
             vert = self.off[ring[cv]][run] + k
-            base = rel[cv][run]
-            w = self.verts[vert] - points[pt[cv]][run]
-            a = np.arctan2(
-                base[:, 0] * w[:, 1] - base[:, 1] * w[:, 0], base[:, 0] * w[:, 0] + base[:, 1] * w[:, 1]
-            )
-            first = np.cumsum(self.len[ring[cv]]) - self.len[ring[cv]]
+            bx, by = rx[cv][run], ry[cv][run]
+            p_cv = pt[cv][run]
+            wx, wy = self.vx[vert] - points[p_cv, 0], self.vy[vert] - points[p_cv, 1]
+            a = np.arctan2(bx * wy - by * wx, bx * wx + by * wy)
+            first = np.cumsum(lens) - lens
             amin, amax = np.minimum.reduceat(a, first), np.maximum.reduceat(a, first)
-            dmax = np.maximum.reduceat(np.hypot(w[:, 0], w[:, 1]), first)
+            dmax = np.maximum.reduceat(np.hypot(wx, wy), first)
             ok = amax - amin < np.pi - 1e-6
             cv, amin, amax, dmax = cv[ok], amin[ok], amax[ok], dmax[ok]
             out_pt.append(pt[cv])
@@ -243,11 +265,16 @@ class Shadows:
         return pt[good], mid[good], half[good], reach[good]
 
     def radii(
-        self, points: NDArray[np.float64], needed: NDArray[np.bool_], cap: NDArray[np.float64]
+        self,
+        points: NDArray[np.float64],
+        needed: NDArray[np.bool_],
+        cap: NDArray[np.float64],
+        *,
+        reach: float = _MAX_SEARCH,
     ) -> NDArray[np.float32]:
         """Shadow radii of ``points`` (relative to the map's centre, (m, 2)) in their needed bins.
 
-        The search radius ``r`` grows by ``_GROWTH`` from half the occluders' spacing; a bin's radius
+        The search radius ``r`` grows by ``_GROWTH`` from ``_FIRST_SEARCH`` occluder spacings; a bin's radius
         is (just over) the first ``r`` at which the intervals of the occluders that block beyond ``r``
         cover it.  Each round looks up only the occluders new to the annulus it adds, and keeps only the
         intervals that meet a bin still open (needed, uncovered, ``cap`` beyond ``r``): a bin's cover
@@ -260,6 +287,8 @@ class Shadows:
             The bins that matter for each point; the others are left infinite.
         cap : (m, BINS) float64 ndarray
             Stop searching a bin once ``cap <= r`` there (it is then left infinite).
+        reach : float, default ``_MAX_SEARCH``
+            Stop searching at this many times the occluders' spacing (``inf``: only at ``cap``).
 
         Returns
         -------
@@ -275,7 +304,7 @@ class Shadows:
         # In blocks of points (each point's radii are its own), which bounds the tables of a round.
         for s in range(0, m, _RADII_BLOCK):
             b = slice(s, s + _RADII_BLOCK)
-            self._radii_block(points[b], needed[b], cap[b], out[b])
+            self._radii_block(points[b], needed[b], cap[b], out[b], reach * self.spacing)
         return out
 
     def _radii_block(
@@ -284,14 +313,16 @@ class Shadows:
         needed: NDArray[np.bool_],
         cap: NDArray[np.float64],
         out: NDArray[np.float32],
+        limit: float,
     ) -> None:
-        """:meth:`radii` of a block of points, written into ``out`` (its rows, all infinite)."""
+        """:meth:`radii` of a block of points up to the search radius ``limit``, written into ``out`` (its
+        rows, all infinite)."""
         m = len(points)
         todo = np.arange(m)
         # Intervals carried from round to round: point (index into ``points``), start, end, reach.
         keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
-        inner, r = -np.inf, 0.5 * self.spacing
-        while todo.size and r < _MAX_SEARCH * self.spacing:
+        inner, r = -np.inf, _FIRST_SEARCH * self.spacing
+        while todo.size and r < limit:
             open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > inner)
             alive = open_.any(axis=1)
             todo, open_ = todo[alive], open_[alive]
@@ -314,12 +345,19 @@ class Shadows:
             row = pos[pt]
             live = row >= 0
             pt, lo, hi, reach, row = pt[live], lo[live], hi[live], reach[live], row[live]
-            # Only intervals meeting an open bin matter (to it or to any other open bin).
-            count = np.zeros((len(todo), BINS + 1), np.int16)
-            np.cumsum(open_, axis=1, out=count[:, 1:])
+            # Only intervals meeting an open bin matter (to it or to any other open bin): by a table of
+            # each row's open bins so far, or bin by bin when the intervals' bins are fewer.
             b_lo = np.minimum(np.floor(lo / _W).astype(np.intp), BINS - 1)
             b_hi = np.minimum(np.floor(hi / _W).astype(np.intp), BINS - 1)
-            meets = count[row, b_hi + 1] > count[row, b_lo]
+            width = b_hi - b_lo + 1
+            if int(width.sum()) < _BY_BIN * len(todo) * (BINS + 1):
+                run, k = _runs(width)
+                meets = np.zeros(len(row), bool)
+                meets[run[open_[row[run], b_lo[run] + k]]] = True
+            else:
+                count = np.zeros((len(todo), BINS + 1), np.int16)
+                np.cumsum(open_, axis=1, out=count[:, 1:])
+                meets = count[row, b_hi + 1] > count[row, b_lo]
             pt, lo, hi, reach, row = pt[meets], lo[meets], hi[meets], reach[meets], row[meets]
             act = reach < r
             self._cover(out, todo, open_, row[act], lo[act], hi[act], r)
@@ -353,15 +391,11 @@ class Shadows:
         b1 = np.floor((reach[e] - _ANGLE_SLACK) / _W).astype(np.intp) - 1
         ok = b1 >= b0
         rs, b0, b1 = row[s][ok], b0[ok], b1[ok]
-        # Covered bins by a difference table over the rows with a run: +1 where a run starts, -1 past
-        # its end.
-        rows, rs = np.unique(rs, return_inverse=True)
-        width = BINS + 1
-        size = len(rows) * width
-        diff = np.bincount(rs * width + b0, minlength=size) - np.bincount(rs * width + b1 + 1, minlength=size)
-        covered = np.cumsum(diff.reshape(len(rows), width)[:, :BINS], axis=1) > 0
-        t, b = np.nonzero(covered & open_[rows])
-        out[todo[rows[t]], b] = np.float32(r * (1 + 1e-6))
+        # The covered bins, run by run (the runs of a row are disjoint).
+        run, k = _runs(b1 - b0 + 1)
+        t, b = rs[run], b0[run] + k
+        hit = open_[t, b]
+        out[todo[t[hit]], b[hit]] = np.float32(r * (1 + 1e-6))
 
 
 def exit_radii(
@@ -370,16 +404,19 @@ def exit_radii(
     """(m, BINS): for points inside the box ``lo .. hi``, an upper bound on the distance to any point of
     the box in each bin (the farthest of the bin's two edge rays' exits and the box corners in it)."""
     m = len(points)
-    out = np.zeros((m, BINS))
-    x, y = points[:, 0], points[:, 1]
-    for edge in range(BINS):
-        c, s = np.cos(edge * _W), np.sin(edge * _W)
+    out = np.empty((m, BINS))
+    # Each bin edge's ray: its exit from the box, for blocks of points at once (edge-major).
+    edge = np.arange(BINS) * _W
+    c, s = np.cos(edge)[:, None], np.sin(edge)[:, None]
+    wall_x = np.where(c > 0, hi[0], lo[0])
+    wall_y = np.where(s > 0, hi[1], lo[1])
+    for b in range(0, m, _RADII_BLOCK):
+        x, y = points[b : b + _RADII_BLOCK, 0], points[b : b + _RADII_BLOCK, 1]
         with np.errstate(divide="ignore", invalid="ignore"):
-            tx = (hi[0] - x) / c if c > 0 else ((lo[0] - x) / c if c < 0 else np.full(m, np.inf))
-            ty = (hi[1] - y) / s if s > 0 else ((lo[1] - y) / s if s < 0 else np.full(m, np.inf))
-        t = np.minimum(tx, ty)
-        out[:, edge] = np.maximum(out[:, edge], t)
-        out[:, edge - 1] = np.maximum(out[:, edge - 1], t)
+            tx = np.where(c != 0, (wall_x - x) / c, np.inf)
+            ty = np.where(s != 0, (wall_y - y) / s, np.inf)
+        t = np.maximum(np.minimum(tx, ty), 0.0)
+        out[b : b + _RADII_BLOCK] = np.maximum(t, np.roll(t, -1, axis=0)).T
     rows = np.arange(m)
     for cx in (lo[0], hi[0]):
         for cy in (lo[1], hi[1]):
@@ -539,19 +576,19 @@ class Pruned:
         self.pairs = np.stack((key // n, key % n)).astype(np.intp)
 
     def from_points(
-        self, points: NDArray[np.float64], cand: list[NDArray[np.intp]]
+        self, points: NDArray[np.float64], cand: list[NDArray[np.intp]], *, reach: float = np.inf
     ) -> list[NDArray[np.bool_]]:
         """For each endpoint ``points[t]`` (absolute coordinates, outside every zone's interior): which
-        nodes ``cand[t]`` it may see, not shadowed at either end and in a direction that can be
-        tangent at the node."""
+        nodes ``cand[t]`` (all within ``reach`` of it) it may see, not shadowed at either end and in a
+        direction that can be tangent at the node."""
         s = points - self.origin
         lo, hi = self.box
         corners = np.array([[lo[0], lo[1]], [lo[0], hi[1]], [hi[0], lo[1]], [hi[0], hi[1]]])
         far = np.max(
             np.hypot(corners[None, :, 0] - s[:, None, 0], corners[None, :, 1] - s[:, None, 1]), axis=1
         )
-        cap = np.repeat((far * (1 + 1e-6))[:, None], BINS, axis=1).astype(np.float32)
-        rs = self.shadows.radii(s, np.ones((len(s), BINS), bool), cap)
+        cap = np.repeat((np.minimum(far, reach) * (1 + 1e-6))[:, None], BINS, axis=1).astype(np.float32)
+        rs = self.shadows.radii(s, np.ones((len(s), BINS), bool), cap, reach=_ENDPOINT_SEARCH)
         out = []
         for t, c in enumerate(cand):
             row = np.full(len(c), t, np.intp)

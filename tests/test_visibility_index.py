@@ -11,14 +11,15 @@ from hypothesis.extra.numpy import arrays
 from shapely.geometry import LineString, Polygon
 
 import nfz
-from nfz import _rings, _shadow, orient2d, visibility
+from nfz import NoPathError, _rings, _shadow, orient2d, visibility
 from nfz._grid import BoxGrid
 from nfz._rings import Rings
 from nfz._shadow import BINS, Shadows, exit_radii
 from nfz._tangency import Nodes
+from nfz.validation import leaves_boundary
 
 from .helpers import assert_ring_filter_sound, oracle_route_ok, oracle_shortest_length, validate_path
-from .strategies import scenes, small_scenes
+from .strategies import scenes, small_scenes, star_polygons
 
 BOXES = st.integers(1, 40).flatmap(
     lambda n: st.tuples(
@@ -283,7 +284,7 @@ def _reference_radii(shadows, points, needed, cap):
     out = np.full((len(points), BINS), np.inf)
     for k in range(len(points)):
         d = np.hypot(*(shadows.centre - points[k]).T)
-        inner, r = -np.inf, 0.5 * shadows.spacing
+        inner, r = -np.inf, _shadow._FIRST_SEARCH * shadows.spacing
         while r < _shadow._MAX_SEARCH * shadows.spacing:
             open_ = needed[k] & np.isinf(out[k]) & (cap[k] > inner)
             if not open_.any():
@@ -316,8 +317,8 @@ def _reference_radii(shadows, points, needed, cap):
 )
 def test_incremental_radii_match_the_plain_search(scene, points, seed):
     """The rounds of :meth:`Shadows.radii` (annulus look-ups, intervals kept only while they meet an open
-    bin, covers by a difference table) give every needed bin the radius of the plain search, for random
-    needed bins and caps."""
+    bin, told bin by bin or by a table, covers run by run) give every needed bin the radius of the plain
+    search, for random needed bins and caps."""
     _, _, polys = scene
     rings, nodes = _tables(polys)
     shadows = Shadows(rings)
@@ -331,6 +332,10 @@ def test_incremental_radii_match_the_plain_search(scene, points, seed):
     with pytest.MonkeyPatch.context() as mp:
         mp.setattr(_shadow, "_RADII_BLOCK", 3)
         assert np.array_equal(shadows.radii(pts, needed, cap), got)
+    for by_bin in (0.0, np.inf):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(_shadow, "_BY_BIN", by_bin)
+            assert np.array_equal(shadows.radii(pts, needed, cap), got)
     want = _reference_radii(shadows, pts, needed, cap)
     event("some bin shadowed" if np.isfinite(want[needed]).any() else "no bin shadowed")
     assert np.array_equal(got[needed], want[needed].astype(np.float32))
@@ -474,3 +479,195 @@ def test_visibility_does_not_depend_on_the_chunk_size(scene, scale):
         answers.append(table.visible(p, q, p_own, q_own))
     for got in answers[1:]:
         assert np.array_equal(got, answers[0])
+
+
+# ---------------------------------------------------------------------------------------------------
+# The boundary: only segments touching it go to the scalar test
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    small_scenes(max_zones=2, max_vertices=6, span=10),
+    star_polygons(center=(0, 0), radius=14, min_vertices=3, max_vertices=9),
+    st.lists(st.tuples(st.integers(-16, 16), st.integers(-16, 16)), max_size=5),
+    st.sampled_from([1.0, 2.0**-400, 1e6]),
+)
+def test_segments_meet_the_boundary_exterior_as_the_scalar_test(scene, corridor, extra, scale):
+    """Segments among a map's nodes (with their rings, as the preparation asks), its free points and
+    any grid points (not known to be nodes): each is visible exactly when it meets no zone interior and
+    does not leave the boundary, by the scalar tests; segments clear of the boundary's edges need no
+    scalar test."""
+    _, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    boundary = nfz.Zone(Polygon(np.asarray(corridor.exterior.coords) * scale))
+    table = Rings(nfz.as_zones(polys), boundary)
+    nodes = Nodes(table)
+    grid = np.unique(np.array(extra, float).reshape(-1, 2) * scale, axis=0)
+    corners = np.unique(boundary.vertices, axis=0)
+    corners = corners[~(corners[:, None] == nodes.nodes[None]).all(axis=2).any(axis=1)]
+    grid = grid[~(grid[:, None] == np.concatenate((nodes.nodes, corners))[None]).all(axis=2).any(axis=1)]
+    pts = np.concatenate((nodes.nodes, grid, corners))
+    own = np.concatenate((nodes.owner, np.where(table.free_points(grid), -2, -1), np.full(len(corners), -1)))
+    i, j = np.triu_indices(len(pts), 1)
+    p, q = pts[i], pts[j]
+    n = len(nodes.nodes)
+    # An end's ring is given only where the segment is tangent there (as the preparation checks first).
+    own_i, own_j = own[i].copy(), own[j].copy()
+    at_i, at_j = np.flatnonzero(i < n), np.flatnonzero(j < n)
+    own_i[at_i[~nodes.tangent_at(q[at_i], i[at_i])]] = -1
+    own_j[at_j[~nodes.tangent_at(p[at_j], j[at_j])]] = -1
+    got = table.visible(p, q, own_i, own_j)
+    want = [
+        not (any(table.index.enters(a, b, z) for z in range(len(polys))) or leaves_boundary(a, b, boundary))
+        for a, b in zip(p, q, strict=True)
+    ]
+    assert got.tolist() == want
+    if scale == 1.0:  # GEOS: only the segments touching the boundary or outside it needed the scalar test
+        lines = shapely.linestrings(np.stack((p, q), axis=1))
+        corridor = shapely.Polygon(boundary.rings[0])
+        needs = shapely.intersects(lines, corridor.exterior) | ~shapely.covered_by(lines, corridor)
+        assert table.scalar_checks <= int(np.count_nonzero(needs))
+
+
+@pytest.mark.parametrize("flag", [-2, -1])
+def test_segment_through_a_notch_of_the_boundary_is_blocked(flag):
+    """A segment between free points that passes through two corners of a notch of the boundary, and
+    between them outside it, touches the boundary without crossing an edge: it is blocked, and the
+    route bends round the notch."""
+    corridor = [(0, 0), (10, 0), (10, 10), (7, 10), (7, 4), (5, 3), (3, 4), (3, 10), (0, 10)]
+    boundary = nfz.Zone(corridor)
+    zone = [(8, 1), (9, 1), (9, 2)]
+    table = Rings(nfz.as_zones([zone]), boundary)
+    p, q = np.array([[1.0, 4.0], [1.0, 4.0]]), np.array([[9.0, 4.0], [2.0, 5.0]])
+    assert table.visible(p, q, np.full(2, flag), np.full(2, flag)).tolist() == [False, True]
+    route = nfz.VisibilityGraph([zone], boundary=boundary).shortest_path((1, 4), (9, 4))
+    assert route.length == pytest.approx(2 * 17**0.5, rel=1e-12)
+    assert oracle_route_ok(route.waypoints, [Polygon(zone)], boundary=Polygon(corridor))
+
+
+# ---------------------------------------------------------------------------------------------------
+# Point location by slabs
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    st.lists(star_polygons(min_vertices=3, max_vertices=70), min_size=1, max_size=3),
+    st.lists(st.tuples(st.integers(-75, 75), st.integers(-75, 75)), max_size=30),
+    st.lists(st.tuples(st.integers(0, 300), st.integers(-2, 2), st.integers(-2, 2)), max_size=8),
+    st.sampled_from([1.0, 2.0**-400, 1e6]),
+    st.sampled_from([1, 4]),
+)
+def test_slabs_locate_points_as_every_edge_does(polys, extra, nudges, scale, per_slab):
+    """Locating points (ring vertices, points on edges and grid points on horizontal edges' heights,
+    vertices nudged by an ulp or two) against rings of up to 70 vertices through the slabs gives the
+    plain answer over every edge and that of the scalar :func:`nfz.point_in_rings`."""
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_rings, "_SLAB_EDGES", per_slab)
+        mp.setattr(_rings, "_SLAB_MIN", 2)
+        table = Rings(nfz.as_zones(polys), None)
+        table.slabs  # noqa: B018 (built with the patched sizes)
+    verts = table.verts
+    mid = 0.5 * (verts + verts[table.vnext])
+    grid = np.array(extra, float).reshape(-1, 2) * scale
+    nudged = np.array([_nudged(verts[i % len(verts)], np.array(s)) for i, *s in nudges]).reshape(-1, 2)
+    pts = np.concatenate((verts, mid, grid, nudged))
+    pi, ri = np.meshgrid(np.arange(len(pts)), np.arange(table.n_rings), indexing="ij")
+    pi, ri = pi.ravel(), ri.ravel()
+    got = table.locate(pi, ri, points=pts)
+    assert np.array_equal(got, table.locate(pi, ri, points=pts, verts=table.verts))
+    want = [nfz.point_in_rings(pts[a], [table.zone_rings[b]]) for a, b in zip(pi, ri, strict=True)]
+    assert got.tolist() == want
+    event(f"slabs used: {bool(table.slabs.count.any())}")
+
+
+# ---------------------------------------------------------------------------------------------------
+# Queries: a first pass within the ellipse of routes up to _FIRST_LIMIT times the straight distance
+
+
+def _full_search(vg, a, b):
+    """The route without the first pass (its limit 0 admits no candidate node)."""
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(visibility, "_FIRST_LIMIT", 0.0)
+        return vg.shortest_path(a, b)
+
+
+@settings(max_examples=25, deadline=None)
+@given(
+    scenes(min_zones=2, max_zones=6),
+    st.lists(st.tuples(st.integers(-80, 80), st.integers(-80, 80)), max_size=5),
+    st.sampled_from([1.0, 1.0001, 1.5]),
+    st.booleans(),
+    st.booleans(),
+)
+def test_first_pass_finds_the_full_search_route(scene, points, first_limit, all_pairs, pruned):
+    """Routes found by the first pass (however tight its ellipse) or after it have the full search's
+    length and the oracle's, with pruning and all-pairs tables or without."""
+    start, goal, polys = scene
+    union = shapely.union_all(polys)
+    free = [np.array(p, float) for p in points if not union.intersects(shapely.Point(p))]
+    vg = _pruned(polys, all_pairs=all_pairs) if pruned else nfz.VisibilityGraph(polys, all_pairs=all_pairs)
+    for a, b in zip([start, *free], [goal, *free[::-1]], strict=True):
+        with pytest.MonkeyPatch.context() as mp:
+            mp.setattr(visibility, "_FIRST_LIMIT", first_limit)
+            try:
+                route = vg.shortest_path(a, b)
+            except NoPathError:
+                with pytest.raises(NoPathError):
+                    _full_search(vg, a, b)
+                continue
+        full = _full_search(vg, a, b)
+        assert route.length == pytest.approx(full.length, rel=1e-12)
+        assert oracle_route_ok(route.waypoints, polys)
+        if len(free) <= 2:
+            want = oracle_shortest_length(a, b, polys)
+            assert route.length == pytest.approx(want, rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("all_pairs", [False, True])
+def test_route_far_longer_than_the_straight_line_is_found_after_the_first_pass(all_pairs):
+    """From the inside of a cup to just below its bottom, the route climbs out of the cup: far longer
+    than ``_FIRST_LIMIT`` times the straight distance, so the first pass finds nothing and the full
+    search the oracle's route."""
+    cup = [(0, 0), (10, 0), (10, 20), (9, 20), (9, 1), (1, 1), (1, 20), (0, 20)]
+    start, goal = (5.0, 2.0), (5.0, -1.0)
+    vg = nfz.VisibilityGraph([cup], all_pairs=all_pairs)
+    route = vg.shortest_path(start, goal)
+    assert route.length > 5 * visibility._FIRST_LIMIT * 3.0  # straight: 3
+    assert route.length == pytest.approx(oracle_shortest_length(start, goal, [Polygon(cup)]), rel=1e-12)
+    assert oracle_route_ok(route.waypoints, [Polygon(cup)])
+
+
+@pytest.mark.parametrize("all_pairs", [False, True])
+def test_search_refuses_a_route_beyond_its_limit(all_pairs):
+    """The graph search with a limit returns the optimum when it is within the limit, and nothing when
+    it is longer, even where a node it ends on is within the limit."""
+    cup = [(0, 0), (10, 0), (10, 20), (9, 20), (9, 1), (1, 1), (1, 20), (0, 20)]
+    start, goal = np.array([5.0, 2.0]), np.array([5.0, -1.0])
+    vg = nfz.VisibilityGraph([cup], all_pairs=all_pairs)
+    length = vg.shortest_path(start, goal).length
+
+    def at(*points):
+        return np.array([int(np.flatnonzero((vg.nodes == p).all(axis=1))[0]) for p in points])
+
+    s_idx, g_idx = at((1, 20), (9, 20)), at((0, 0), (10, 0))
+    s_dist, g_dist = (np.hypot(*(vg.nodes[i] - e).T) for i, e in ((s_idx, start), (g_idx, goal)))
+    assert length - g_dist.max() < 0.99 * length  # the route's last node is within the tighter limit
+    assert vg._search(s_idx, g_idx, s_dist, g_dist, 0.99 * length) is None
+    chain = vg._search(s_idx, g_idx, s_dist, g_dist, length)
+    waypoints = np.concatenate((start[None], vg.nodes[chain], goal[None]))
+    assert np.hypot(*np.diff(waypoints, axis=0).T).sum() == pytest.approx(length, rel=1e-12)
+
+
+@pytest.mark.parametrize("all_pairs", [False, True])
+@pytest.mark.parametrize("pruned", [False, True])
+def test_endpoints_seeing_nodes_of_separate_parts_have_no_path(all_pairs, pruned):
+    """Start and goal in two disjoint parts of the boundary, each seeing the nodes of a zone in its
+    part: neither pass finds a route, and the query says there is no path."""
+    boundary = shapely.MultiPolygon([shapely.box(0, 0, 10, 10), shapely.box(20, 0, 30, 10)])
+    zones = [shapely.box(4, 4, 6, 6), shapely.box(24, 4, 26, 6)]
+    options = {"boundary": boundary, "all_pairs": all_pairs}
+    vg = _pruned(zones, **options) if pruned else nfz.VisibilityGraph(zones, **options)
+    with pytest.raises(NoPathError):
+        vg.shortest_path((2.0, 5.0), (28.0, 5.0))
+    assert vg.shortest_path((2.0, 5.0), (8.0, 5.0)).length == pytest.approx(2 + 2 * 5**0.5, rel=1e-12)
