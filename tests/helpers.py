@@ -5,6 +5,7 @@ shortest length, and the real maps of ``../shared/data`` in a local metric frame
 from __future__ import annotations
 
 import itertools
+import math
 
 import networkx as nx
 import numpy as np
@@ -75,3 +76,17 @@ def load_zones(path, project, *, ground_only=True):
     zones = nfz.read_zones(path, invalid="repair")
     keep = [z for z in zones if not ground_only or z.properties.get("ground_level")]
     return [Zone(project(z.geometry), name=z.name, repair=True) for z in keep]
+
+
+def backup_by_steps(plan, c, alpha):
+    """The largest closing distance of a pair under both agents' stop backups (:class:`flocking._backup.
+    StopPlan`), from closing speed `c` and closing acceleration `alpha`, stepped one ``dt`` at a time: an
+    oracle of ``StopPlan.distance``."""
+    m = np.array([[1.0 - plan.q * plan.dt, plan.p * plan.dt], [-plan.q, plan.p]])
+    x = np.array([c, alpha], dtype=np.float64)
+    best = total = 0.0
+    for _ in range(int(80.0 / -math.log(plan.l1)) + 10):
+        x = m @ x
+        total += plan.dt * x[0]
+        best = max(best, total)
+    return best

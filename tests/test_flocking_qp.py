@@ -15,6 +15,8 @@ from flocking._backup import StopPlan
 from flocking._qp import _enumerate, _surely_infeasible, _within
 from flocking.safety import solve_qp
 
+from .helpers import backup_by_steps
+
 
 def _problems(seed, m, k, dim, jerk):
     """`m` random problems of `k` rows: unit normals, bounds from slack to hopeless (some within 1e-8 of
@@ -92,18 +94,6 @@ def test_padding_between_rows_is_dropped():
 # that can bind, are computed on their own; a batch must give what each row gives alone
 
 
-def _by_steps(plan, c, alpha):
-    """The largest closing distance under both backups, step by step (an oracle of StopPlan.distance)."""
-    m = np.array([[1.0 - plan.q * plan.dt, plan.p * plan.dt], [-plan.q, plan.p]])
-    x = np.array([c, alpha], dtype=np.float64)
-    best = total = 0.0
-    for _ in range(int(80.0 / -math.log(plan.l1)) + 10):
-        x = m @ x
-        total += plan.dt * x[0]
-        best = max(best, total)
-    return best
-
-
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 2**32 - 1), st.sampled_from([(2.94, 2.0, 0.25, 36.0), (4.9, 9.8, 0.1, 15.0)]))
 def test_backup_distance_of_a_batch_is_each_rows(seed, vehicle):
@@ -116,7 +106,7 @@ def test_backup_distance_of_a_batch_is_each_rows(seed, vehicle):
     alone = np.array([plan.distance(c[[r]], alpha[[r]])[0] for r in range(24)])
     np.testing.assert_array_equal(got, alone)
     scale = np.abs(c) * plan.g1 + np.abs(alpha) * plan.g2 + 1.0
-    oracle = np.array([_by_steps(plan, x, y) for x, y in zip(c, alpha, strict=True)])
+    oracle = np.array([backup_by_steps(plan, x, y) for x, y in zip(c, alpha, strict=True)])
     np.testing.assert_allclose(got, oracle, rtol=0, atol=1e-10 * scale.max())
 
 

@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from hypothesis import Phase, assume, given, settings
+from hypothesis import Phase, assume, example, given, settings
 from hypothesis import strategies as st
 from scipy.optimize import minimize
 from shapely.geometry import Point, Polygon
@@ -31,6 +31,7 @@ from flocking._braking import JerkPlan, plan_distance
 from flocking.safety import solve_qp
 from flocking.sim import select_stage, sense
 
+from .helpers import backup_by_steps
 from .strategies import star_polygons
 
 # whole simulations: no shrinking (minutes per failing example); a failure prints its example
@@ -756,18 +757,6 @@ def test_stop_backup_keeps_the_bounds(a_max, jerk_factor, max_speed, dt, seed):
     assert np.abs(v).max() < 1e-6 * max(1.0, max_speed)
 
 
-def _backup_by_steps(plan, c, alpha):
-    """The largest closing distance under both backups, step by step (oracle of StopPlan.distance)."""
-    m = np.array([[1.0 - plan.q * plan.dt, plan.p * plan.dt], [-plan.q, plan.p]])
-    x = np.array([c, alpha], dtype=np.float64)
-    best = total = 0.0
-    for _ in range(int(80.0 / -math.log(plan.l1)) + 10):
-        x = m @ x
-        total += plan.dt * x[0]
-        best = max(best, total)
-    return best
-
-
 @settings(EXAMPLES, max_examples=200)
 @given(
     a_max=st.sampled_from([1.0, 2.94, 4.9]),
@@ -780,11 +769,12 @@ def test_stop_backup_distance_matches_steps(a_max, jerk_factor, max_speed, c, al
     plan = _backup_plan(a_max, max(jerk_factor, 1.0), max_speed, 0.25)
     got = float(plan.distance(np.array([c]), np.array([alpha]))[0])
     scale = abs(c) * plan.g1 + abs(alpha) * plan.g2 + 1.0
-    assert got == pytest.approx(_backup_by_steps(plan, c, alpha), rel=0, abs=1e-10 * scale)
+    assert got == pytest.approx(backup_by_steps(plan, c, alpha), rel=0, abs=1e-10 * scale)
 
 
 @settings(EXAMPLES, max_examples=60)
 @given(st.integers(0, 2**32 - 1), st.integers(2, 6), st.sampled_from([2, 3]))
+@example(201744500, 4, 2)  # a command drawn beyond agent i's jerk reach (the test's own draw was wrong)
 def test_backup_command_satisfies_every_row(seed, k, dim):
     # the lemma behind joint feasibility: an agent with k rows in random directions, each in the safe
     # set (h >= 0 now): its backup command satisfies all its rows at once, and both disks of its QP
@@ -815,11 +805,13 @@ def test_backup_command_satisfies_every_row(seed, k, dim):
         step=jerk * dt * (1 - 1e-9),
     )  # fmt: skip
     assert ok.all()
-    # any commands within the rows keep h >= 0 after the step (the shared slack)
+    # any commands within the rows and within each agent's reach in the step (the jerk bound: ``rows``
+    # assumes ``alpha' <= min(a_max, alpha + jerk dt)``) keep h >= 0 after the step (the shared slack)
+    reach_i, reach_j = np.minimum(a_max, alpha_i + plan.top), np.minimum(a_max, alpha_j + plan.top)
     for _ in range(20):
-        ai_new = -(b_i - rng.uniform(0.0, 1.0, k))
-        aj_new = b_j - rng.uniform(0.0, 1.0, k)
-        sigma = -ai_new + aj_new
+        alpha_i_new = np.minimum(b_i - rng.uniform(0.0, 1.0, k), reach_i)
+        alpha_j_new = np.minimum(b_j - rng.uniform(0.0, 1.0, k), reach_j)
+        sigma = alpha_i_new + alpha_j_new
         c1 = c + dt * sigma
         assert (s - dt * c1 - plan.distance(c1, sigma) >= -1e-9).all()
 
