@@ -121,13 +121,20 @@ def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):
     taken, _ = bind()  # the port asked for is in use: the viewer says so and takes another
     port = taken.getsockname()[1]
     argv = ["view", "--scenario", "encounter", "--speed", "10", "--save", str(out), "--port", str(port)]
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "nfz", *argv],
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        env=env,
-    )
+    # A child inherits an ignored SIGINT across exec (a handler it does not): something earlier in a full
+    # run of the suite leaves SIGINT ignored in this process (found on CI: signal.getsignal gave SIG_IGN
+    # here, and the viewer then never saw the Ctrl-C), so the child is started with Python's own handler.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "nfz", *argv],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
+    finally:
+        signal.signal(signal.SIGINT, previous)
     try:
         assert "building encounter" in proc.stdout.readline()
         note = proc.stdout.readline()
