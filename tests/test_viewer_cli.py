@@ -121,9 +121,9 @@ def test_ctrl_c_ends_cleanly_and_keeps_the_run(tmp_path):
     taken, _ = bind()  # the port asked for is in use: the viewer says so and takes another
     port = taken.getsockname()[1]
     argv = ["view", "--scenario", "encounter", "--speed", "10", "--save", str(out), "--port", str(port)]
-    # A child inherits an ignored SIGINT across exec (a handler it does not): something earlier in a full
-    # run of the suite leaves SIGINT ignored in this process (found on CI: signal.getsignal gave SIG_IGN
-    # here, and the viewer then never saw the Ctrl-C), so the child is started with Python's own handler.
+    # A child inherits an ignored SIGINT across exec (a handler it does not). A suite started in the
+    # background by a non-interactive shell, or under nohup, runs with SIGINT ignored (found so: the
+    # viewer then never saw the Ctrl-C), so the child is started with Python's own handler.
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         proc = subprocess.Popen(
