@@ -229,6 +229,19 @@ def _swept(
     return _norms(dq + t[:, None] * dv), np.maximum(d, _norms(dq + horizon * dv))
 
 
+def moved_rows(old_ids: IntArray, ids: IntArray, /) -> NDArray[np.intp]:
+    """The row in `ids` of each agent of `old_ids` (both (n,) arrays of distinct ids), -1 for the agents
+    no longer there: where rows went when :func:`flocking.simulate` re-ordered them or agents arrived.
+
+    Time complexity: O(n log n).
+    """
+    if not len(ids):
+        return np.full(len(old_ids), -1, dtype=np.intp)
+    order = np.argsort(ids, kind="stable")
+    at = order[np.minimum(np.searchsorted(ids, old_ids, sorter=order), len(ids) - 1)]
+    return np.where(ids[at] == old_ids, at, -1).astype(np.intp)
+
+
 def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
     """`far` with its rows moved to where the agents of `ids` (n,) now are, or ``None`` if an agent of
     `ids` was not there at the build (the list must be rebuilt).
@@ -243,13 +256,12 @@ def follow(far: FarList, ids: IntArray | None, /) -> FarList | None:
     """
     if ids is None or far.ids is None or (len(ids) == len(far.ids) and np.array_equal(ids, far.ids)):
         return far
-    order = np.argsort(far.ids, kind="stable")
-    at = np.minimum(np.searchsorted(far.ids, ids, sorter=order), max(len(order) - 1, 0))
-    if not len(order) or not np.array_equal(far.ids[order[at]], ids):
+    new = moved_rows(far.ids, ids)  # the current row of each build row
+    there = np.flatnonzero(new >= 0)
+    if len(there) != len(ids):
         return None  # an agent that was not there at the build
-    old = order[at]  # the build row of each current row
-    new = np.full(len(far.ids), -1, dtype=np.intp)
-    new[old] = np.arange(len(ids))
+    old = np.empty(len(ids), dtype=np.intp)  # the build row of each current row
+    old[new[there]] = there
     i, j = new[far.i], new[far.j]
     kept = (i >= 0) & (j >= 0)
     return FarList(

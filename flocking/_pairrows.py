@@ -15,7 +15,7 @@ from scipy.spatial import cKDTree
 
 from ._backup import StopPlan
 from ._braking import JerkPlan
-from ._farpairs import FarList, jerk_far_pairs
+from ._farpairs import FarList, jerk_far_pairs, moved_rows
 from ._pieces import ZonePieces
 from ._qp import _clip, _norms
 from .errors import InvalidParameterError
@@ -392,12 +392,7 @@ class _PairRows:
             if len(old_ids) == len(q) and np.array_equal(old_ids, ids):
                 return
             self._predicted = None
-            new_ids = self._ids
-            assert new_ids is not None
-            order = np.argsort(new_ids, kind="stable")
-            at = np.minimum(np.searchsorted(new_ids[order], old_ids), max(len(q) - 1, 0))
-            found = (new_ids[order][at] == old_ids) if len(q) else np.zeros(len(old_ids), dtype=bool)
-            new_of_old = np.where(found, order[at] if len(q) else -1, -1).astype(np.int64)
+            new_of_old = moved_rows(old_ids, np.asarray(ids)).astype(np.int64)
         else:
             if len(old) == len(q):
                 return
