@@ -6,7 +6,7 @@ stages over whole arrays of agents. Everything public is re-exported here.
 """
 
 from . import animation, metrics, scenarios
-from .control import Migration, ZoneRepulsion
+from .control import Migration, RouteFollowing, ZoneRepulsion
 from .errors import FlockingError, InvalidParameterError, InvalidStateError, InvalidTypeError
 from .model import (
     bump,
@@ -59,6 +59,7 @@ __all__ = [
     "Params",
     "Pipeline",
     "RightHandRule",
+    "RouteFollowing",
     "Routes",
     "SafetyFilter",
     "SafetyOutput",

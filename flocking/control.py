@@ -5,6 +5,8 @@ accelerations, built on the model's functions (:func:`~flocking.sigma_norm`, :fu
 ``sigma_1``, the sigma-gradient :func:`~flocking.sigma_grad` with ``eps = 1``):
 
 - :class:`Migration`: Olfati-Saber's bounded navigational feedback towards each agent's current goal;
+- :class:`RouteFollowing`: the same feedback towards a gamma-agent on each agent's route, which holds the
+  legs (the route following of the vehicle presets);
 - :class:`ZoneRepulsion`: Olfati-Saber's beta-agent repulsion from no-fly zones.
 
 The coming safety layer (a filter on the commanded accelerations) belongs here too.
@@ -22,16 +24,19 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from ._checks import gain, unit_interval
-from .errors import InvalidParameterError
+from ._checks import gain as _gain
+from .errors import InvalidParameterError, InvalidStateError
 from .model import bump, sigma_grad, sigma_norm
 from .params import Params
 from .sim import Observations
 
 if TYPE_CHECKING:
     from .obstacles import Obstacles
+    from .routes import Routes
 
 __all__ = [
     "Migration",
+    "RouteFollowing",
     "ZoneRepulsion",
 ]
 
@@ -92,6 +97,154 @@ class Migration:
             )
         towards = _sigma_1(observations.positions - observations.targets)
         return -self.c1 * towards - self.c2 * observations.velocities
+
+
+class RouteFollowing:
+    """Route following that holds the legs: Olfati-Saber's navigational feedback towards a gamma-agent
+    on each agent's route, a control term for vehicles with bounded acceleration.
+
+    Why not :class:`Migration`: its damping ``-c2 p`` acts on the whole velocity, so a velocity across
+    the new leg after a corner decays only at ``c2`` (0.056 1/s for the PAV preset, an 18 s time
+    constant; and the actuators' lag applies ``1 - exp(-dt / tau)`` of each command, 0.22 for the PAV
+    preset at its 0.25 s step, so some 80 s): a 45 degree corner at 30 m/s overshot the leg by 1.1 km.
+    Olfati-Saber's (2006) Algorithm 2 steers towards a *gamma-agent* ``(q_r, p_r)``, a moving
+    reference, with ``-c1 sigma_1(q_i - q_r) - c2 (p_i - p_r)``: the damping acts on the velocity
+    *error*. Here the gamma-agent of agent ``i`` is the point ``q_r`` `lookahead` metres ahead, along
+    its route, of its foot point on its current leg (:meth:`Routes.lookahead`; over the corner onto
+    the next leg when the current one ends sooner), and the position feedback is carried by the
+    reference velocity, which points at it at the cruise speed ``v``::
+
+        p_r = v sigma_1((q_r - q_i) / 1 m),    a_i = clip(k (p_r - p_i), a_turn)
+
+    (``sigma_1`` makes ``p_r`` vanish smoothly at the goal; 1 m, as Olfati-Saber's ``sigma_1``). This
+    is lookahead ("line-of-sight", pure-pursuit) guidance. Near a straight leg at cross-track error
+    ``e`` the heading error is ``e / L`` for a lookahead ``L``, so ``e' = -v e / L`` once the velocity
+    follows ``p_r``, and with the velocity loop ``e'' + k e' + (k v / L) e = 0``. The gains are derived
+    from the vehicle's turn:
+
+    - ``a_turn``, the largest acceleration applied, is the migration's pull ``c1`` (0.57 ``max_accel``
+      for the PAV preset, 1.68 m/s^2; :func:`flocking.vehicles.physics`), so the headroom argument
+      there still holds: the lattice and the right-hand rule keep their shares of ``max_accel``;
+    - the turn radius ``R = v^2 / a_turn`` (536 m for the PAV preset) is the lookahead ``L``: the
+      reference turns onto the next leg a distance ``R`` before the corner, as a fly-by waypoint's turn
+      anticipation ``R tan(theta / 2)`` does at a right angle (earlier than it at smaller turns, whose
+      cut is then shallower, and within ``L`` of the corner at any angle);
+    - ``k = 4 v / L = 4 a_turn / v`` (0.22 1/s for the PAV preset) makes the loop critically damped
+      (``zeta = sqrt(k L / (4 v)) = 1``): no overshoot of the leg in the linear range, and the velocity
+      loop (``1 / k``, 4.5 s) is slower than the vehicle's response (``tau``, 1 s).
+
+    The term returns ``a_i / lag`` with ``lag = 1 - exp(-dt / tau)`` (1 without lag): the actuators
+    (:func:`~flocking.actuate`) apply ``lag`` of a command, so the applied acceleration is ``a_i``, at
+    most ``a_turn`` (the safety filter inverts the lag the same way). It replaces the model's linear
+    migration term, which must be off (``Params.c1 == 0``), and needs the agents' ids in the
+    observations (set by :func:`~flocking.sense`).
+
+    Parameters
+    ----------
+    routes : Routes
+        The agents' routes.
+    cruise_speed : float, keyword-only
+        ``v``, m/s, > 0.
+    accel : float, keyword-only
+        ``a_turn``, the largest acceleration the term applies, m/s^2, > 0.
+    lookahead : float or None, keyword-only
+        ``L``, m, > 0; default the turn radius ``v^2 / a_turn``.
+    gain : float or None, keyword-only
+        ``k``, 1/s, > 0; default ``4 v / L`` (critical damping).
+
+    Raises
+    ------
+    InvalidParameterError
+        If a value is out of range, or (when called) ``params.c1`` is not 0.
+    InvalidStateError
+        When called on observations without ids, or with an agent not on its route.
+
+    Examples
+    --------
+    >>> from flocking import Routes
+    >>> routes = Routes([[(0, 0), (3000, 0), (3000, 3000)]])
+    >>> term = RouteFollowing(routes, cruise_speed=30.0, accel=1.5)
+    >>> round(term.lookahead, 6), round(term.gain, 6)
+    (600.0, 0.2)
+    """
+
+    def __init__(
+        self,
+        routes: Routes,
+        /,
+        *,
+        cruise_speed: float,
+        accel: float,
+        lookahead: float | None = None,
+        gain: float | None = None,
+    ) -> None:
+        from .routes import Routes  # here: routes.py imports this module
+
+        if not isinstance(routes, Routes):
+            raise InvalidParameterError(f"`routes` must be a flocking.Routes, but found {routes!r}.")
+        self.routes = routes
+        self.cruise_speed = _gain("cruise_speed", cruise_speed, positive=True)
+        self.accel = _gain("accel", accel, positive=True)
+        default = self.cruise_speed**2 / self.accel
+        self.lookahead = default if lookahead is None else _gain("lookahead", lookahead, positive=True)
+        k = 4.0 * self.cruise_speed / self.lookahead
+        self.gain = k if gain is None else _gain("gain", gain, positive=True)
+
+    @classmethod
+    def from_migration(cls, routes: Routes, migration: Migration, /) -> RouteFollowing:
+        """The route following with `migration`'s cruise speed ``c1 / c2`` and its pull ``c1`` as
+        ``a_turn`` (the default lookahead and gain).
+
+        Raises
+        ------
+        InvalidParameterError
+            If `migration` is not a :class:`Migration` or its pull is 0.
+        """
+        if not isinstance(migration, Migration):
+            raise InvalidParameterError(f"`migration` must be a flocking.Migration, but found {migration!r}.")
+        return cls(routes, cruise_speed=migration.cruise_speed, accel=migration.c1)
+
+    def for_routes(self, routes: Routes, /) -> RouteFollowing:
+        """The same term (cruise speed, acceleration, lookahead and gain) following other `routes`."""
+        return RouteFollowing(
+            routes, cruise_speed=self.cruise_speed, accel=self.accel, lookahead=self.lookahead, gain=self.gain
+        )
+
+    def __repr__(self) -> str:
+        return (
+            f"RouteFollowing({self.routes!r}, cruise_speed={self.cruise_speed}, accel={self.accel}, "
+            f"lookahead={self.lookahead}, gain={self.gain})"
+        )
+
+    @property
+    def turn_radius(self) -> float:
+        """``v^2 / a_turn``, m: the tightest turn the term flies at cruise."""
+        return self.cruise_speed**2 / self.accel
+
+    def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
+        """The accelerations (n, dim) that follow the agents' routes."""
+        if params.c1 != 0.0:
+            raise InvalidParameterError(
+                "RouteFollowing replaces the linear migration term: use Params(c1=0.0), "
+                f"but found c1={params.c1!r}."
+            )
+        q, p = observations.positions, observations.velocities
+        if len(q) == 0:
+            return np.zeros_like(q, dtype=np.float64)
+        if observations.ids is None:
+            raise InvalidStateError(
+                "RouteFollowing needs the agents' ids in the observations, but found None."
+            )
+        routes = self.routes
+        rows = routes.rows(observations.ids)
+        legs = routes._legs_of(rows, observations.targets, observations.ids)
+        reference = routes._lookahead(rows, legs, q, self.lookahead)
+        p_r = self.cruise_speed * _sigma_1(reference - q)
+        a = self.gain * (p_r - p)
+        norm = np.sqrt(np.einsum("ij,ij->i", a, a))
+        a *= np.divide(self.accel, norm, out=np.ones_like(norm), where=norm > self.accel)[:, None]
+        lag = -np.expm1(-params.dt / params.tau) if params.tau > 0.0 else 1.0
+        return a / lag
 
 
 class ZoneRepulsion:

@@ -27,6 +27,12 @@ Olfati-Saber's (2006, Algorithm 2) bounded form ``-c1 sigma_1(q_i - q_goal_i) - 
 term: the pull never exceeds ``c1``, the cruise speed is ``c1 / c2``, and the repulsion stays in charge at
 close range. Use it with ``Params(c1=0.0, c2=0.0)`` (it refuses to run on top of the linear term).
 
+Holding the legs: :class:`Migration` damps the whole velocity, so at a vehicle's scale (``c2 = 0.056``
+1/s for the PAV preset) a corner's cross-leg velocity dies out over minutes and the agent flies far off
+the new leg. :class:`~flocking.RouteFollowing` (:meth:`Routes.following`) steers towards a gamma-agent
+on the route a turn radius ahead (:meth:`Routes.lookahead`) and damps the velocity *error*; the
+scenario builders fly it with every vehicle preset.
+
 Routes should be planned with a margin wider than the capture radius plus the flock's spread, since a
 captured corner is cut by up to the capture radius. A turn also overshoots, on its outer side (away from
 the zone a route wraps around): with a pull of 1 m/s^2 at 5 m/s a right-angle corner overshoots by about
@@ -45,7 +51,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from ._checks import gain, real
 from ._geometry import swept_gap_sq
-from .control import Migration  # re-exported: its home is flocking.control
+from .control import Migration, RouteFollowing  # re-exported: their home is flocking.control
 from .errors import InvalidParameterError, InvalidStateError
 from .params import Params
 from .sim import DEFAULT_PIPELINE, ControlTerm, Pipeline
@@ -53,6 +59,7 @@ from .state import MAX_MAGNITUDE, State, _bounded
 
 __all__ = [
     "Migration",
+    "RouteFollowing",
     "Routes",
 ]
 
@@ -166,6 +173,8 @@ class Routes:
         self._normals[:, 1:-1] = bis
         self._incoming = np.zeros_like(self.waypoints)  # u_in of each waypoint 1 .. count - 1
         self._incoming[:, 1:] = unit
+        self._leg_lengths = np.zeros(self.waypoints.shape[:2])  # length of the leg into each waypoint
+        self._leg_lengths[:, 1:] = norm[..., 0]
         if ids is None:
             self.ids = np.arange(k, dtype=np.int64)
         else:
@@ -339,17 +348,87 @@ class Routes:
         return self._legs(self.rows(state.ids), state)
 
     def _legs(self, rows: IntArray, state: State) -> IntArray:
+        return self._legs_of(rows, state.goals, state.ids)
+
+    def _legs_of(self, rows: IntArray, goals: FloatArray, ids: IntArray) -> IntArray:
         if not len(rows):
             return np.zeros(0, dtype=np.intp)
-        match = (self.waypoints[rows, 1:] == state.goals[:, None, :]).all(axis=2)
+        match = (self.waypoints[rows, 1:] == goals[:, None, :]).all(axis=2)
         legs = match.argmax(axis=1) + 1
         bad = ~match[np.arange(len(rows)), legs - 1]
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise InvalidStateError(
-                f"agent id {int(state.ids[k])} flies to {state.goals[k].tolist()}, which is not on its route."
+                f"agent id {int(ids[k])} flies to {goals[k].tolist()}, which is not on its route."
             )
         return legs
+
+    def lookahead(
+        self, positions: ArrayLike, goals: ArrayLike, ids: ArrayLike, /, *, distance: float
+    ) -> FloatArray:
+        """The points `distance` ahead along each agent's route from its foot point on its current leg.
+
+        The current leg of an agent is the one into its goal (``goals[k]``, a waypoint of its route, as
+        :attr:`State.goals <flocking.State.goals>`); its foot point is the projection of its position onto
+        that leg, clamped to the leg. The point returned lies on the route `distance` further along it
+        (over the following legs if the current one ends sooner), or is the route's goal.
+
+        Parameters
+        ----------
+        positions, goals : (n, dim) array_like
+            The agents' positions and current goals.
+        ids : (n,) array_like of int
+            The agents' ids.
+        distance : float, keyword-only
+            How far ahead along the route, >= 0.
+
+        Returns
+        -------
+        (n, dim) ndarray
+
+        Raises
+        ------
+        InvalidStateError
+            If an agent has no route or its goal is none of its route's waypoints.
+        InvalidParameterError
+            If `distance` is negative or not finite.
+
+        Time complexity: O(n w dim) for n agents and routes of up to w waypoints.
+
+        Examples
+        --------
+        >>> routes = Routes([[(0, 0), (100, 0), (100, 100)]])
+        >>> routes.lookahead([[30.0, 5.0]], [[100.0, 0.0]], [0], distance=120.0).tolist()
+        [[100.0, 50.0]]
+        """
+        distance = gain("distance", distance)
+        q = np.asarray(positions, dtype=np.float64)
+        goal = np.asarray(goals, dtype=np.float64)
+        ids_ = np.asarray(ids)
+        rows = self.rows(ids_)
+        legs = self._legs_of(rows, goal, ids_)
+        return self._lookahead(rows, legs, q, distance)
+
+    def _lookahead(self, rows: IntArray, legs: IntArray, q: FloatArray, distance: float) -> FloatArray:
+        start = self.waypoints[rows, legs - 1]
+        unit = self._incoming[rows, legs]
+        length = self._leg_lengths[rows, legs]
+        along = np.clip(np.einsum("ij,ij->i", q - start, unit), 0.0, length)
+        ahead = along + distance  # the distance along the current leg to cover
+        point = start + np.minimum(ahead, length)[:, None] * unit
+        left = ahead - length
+        last = self.counts[rows] - 1
+        k = legs.copy()
+        for _ in range(self.waypoints.shape[1]):
+            more = np.flatnonzero((left > 0.0) & (k < last))
+            if not len(more):
+                break
+            k[more] += 1
+            r, kk = rows[more], k[more]
+            step = np.minimum(left[more], self._leg_lengths[r, kk])
+            point[more] = self.waypoints[r, kk - 1] + step[:, None] * self._incoming[r, kk]
+            left[more] -= self._leg_lengths[r, kk]
+        return point
 
     def advance(self, state: State, params: Params, /) -> State:
         """Move each agent's goal on along its route by the advance rule (see the module docstring).
@@ -421,6 +500,16 @@ class Routes:
         swept = swept_gap_sq(state.positions, state.velocities, params.dt, state.goals)
         arrived = final & (swept <= params.arrival_radius**2)
         return state.take(~arrived) if arrived.any() else state
+
+    def following(self, migration: Migration, /) -> RouteFollowing:
+        """The :class:`~flocking.RouteFollowing` term that holds these routes' legs, with `migration`'s
+        cruise speed and pull (:meth:`RouteFollowing.from_migration`).
+
+        Returns
+        -------
+        RouteFollowing
+        """
+        return RouteFollowing.from_migration(self, migration)
 
     def pipeline(
         self, base: Pipeline = DEFAULT_PIPELINE, /, *, terms: Sequence[ControlTerm] = ()

@@ -55,7 +55,7 @@ from ._checks import count as _count
 from .errors import InvalidParameterError
 from .obstacles import Obstacles, ZoneRepulsion
 from .params import Params
-from .routes import Migration, Routes
+from .routes import Migration, RouteFollowing, Routes
 from .safety import SafetyFilter
 from .sim import DEFAULT_PIPELINE, Pipeline, simulate
 from .state import State, Trajectory
@@ -212,6 +212,27 @@ class Scenario:
             rng=rng,
         )
 
+    def with_routes(self, routes: Routes, /, **changes: Any) -> Scenario:
+        """The scenario flying other `routes` (same physics, terms and safety layer), with `changes` to
+        its other fields (as :func:`dataclasses.replace`).
+
+        The pipeline's arrival stage becomes ``routes.arrive`` and its :class:`~flocking.RouteFollowing`
+        terms follow `routes` (a term holds the routes it follows, so replacing only ``routes`` and
+        ``arrive`` would leave it on the old ones).
+
+        Raises
+        ------
+        InvalidParameterError
+            If `routes` is not a :class:`~flocking.Routes`.
+        """
+        if not isinstance(routes, Routes):
+            raise InvalidParameterError(f"`routes` must be a flocking.Routes, but found {routes!r}.")
+        terms = tuple(
+            t.for_routes(routes) if isinstance(t, RouteFollowing) else t for t in self.pipeline.terms
+        )
+        pipeline = replace(self.pipeline, arrive=routes.arrive, terms=terms)
+        return replace(self, routes=routes, pipeline=pipeline, **changes)
+
     def summary(self, traj: Trajectory, /, *, baseline: Trajectory | None = None) -> dict[str, float]:
         """:func:`flocking.metrics.summary` with the scenario's radii, zones and routes."""
         assert self.params.r is not None
@@ -253,9 +274,11 @@ def _pipeline(
     *,
     protected: float | None = None,
 ) -> Pipeline:
-    """The scenario's pipeline; with a vehicle (``protected``: its protected radius) the right-hand rule
-    and the safety filter (pairs keep ``protected``, agents the zones' margin of ``protected``) are on."""
-    terms: list[Any] = [migration]
+    """The scenario's pipeline; with a vehicle (``protected``: its protected radius) the route following
+    holds the legs (:class:`~flocking.RouteFollowing` with `migration`'s cruise and pull, instead of
+    `migration` itself) and the right-hand rule and the safety filter (pairs keep ``protected``, agents
+    the zones' margin of ``protected``) are on."""
+    terms: list[Any] = [migration if protected is None else routes.following(migration)]
     zoned = obstacles is not None and obstacles.n_zones > 0
     if protected is not None:
         terms.append(RightHandRule(cruise_speed=migration.cruise_speed))

@@ -2,13 +2,23 @@
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flocking
-from flocking import InvalidParameterError, InvalidStateError, Migration, Params, Routes, State
+from flocking import (
+    InvalidParameterError,
+    InvalidStateError,
+    Migration,
+    Params,
+    RouteFollowing,
+    Routes,
+    State,
+)
 
 PARAMS = Params(c1=0.0, c2=0.0, max_speed=6.0)
 MIGRATION = Migration(c1=1.0, c2=0.2)
@@ -248,3 +258,142 @@ def test_sharp_turn_is_not_skipped_from_the_outer_side():
     path = traj.positions[:, 0][~np.isnan(traj.positions[:, 0, 0])]
     assert traj.all_arrived
     assert np.linalg.norm(path - route[2], axis=1).min() < 10.0  # was 28 m
+
+
+# --- RouteFollowing: the legs are held within the vehicle's limits (issue 13) --------------------------
+
+
+def _to_route(q: np.ndarray, route: np.ndarray) -> np.ndarray:
+    """Brute-force distance of each point of `q` (t, 2) to the polyline `route` (m, 2)."""
+    best = np.full(len(q), np.inf)
+    for a, b in itertools.pairwise(route):
+        ab = b - a
+        t = np.clip(((q - a) @ ab) / (ab @ ab), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(q - (a + t[:, None] * ab), axis=1))
+    return best
+
+
+def _fly_corner(vehicle, angle_deg: float, legs: tuple[float, float]):
+    """A lone `vehicle` at cruise on the route (-l1, 0) -> (0, 0) -> l2 (cos, sin)(angle), with the
+    preset's physics and route following; returns (trajectory, route, term)."""
+    from flocking import vehicles
+
+    params, migration = vehicles.physics(vehicle, dt=min(0.25, vehicle.tau))
+    term = RouteFollowing.from_migration(Routes([[(0, 0), (1, 0)]]), migration)
+    l1, l2 = legs[0] * term.lookahead, legs[1] * term.lookahead
+    t = np.radians(angle_deg)
+    route = np.array([(-l1, 0.0), (0.0, 0.0), (l2 * np.cos(t), l2 * np.sin(t))])
+    routes = Routes([route], capture_radius=10.0 * vehicle.length_scale)
+    term = routes.following(migration)
+    steps = int(3.0 * (l1 + l2) / term.cruise_speed / params.dt)
+    pipeline = routes.pipeline(terms=[term])
+    traj = flocking.simulate(routes.start(speed=term.cruise_speed), params, steps=steps, pipeline=pipeline)
+    return traj, route, term
+
+
+@settings(max_examples=12, deadline=None)
+@given(
+    vehicle=st.sampled_from(["PAV", "SMALL_DRONE"]),
+    angle=st.floats(-178.0, 178.0).filter(lambda a: abs(a) >= 1.0),
+    legs=st.tuples(st.floats(2.0, 5.0), st.floats(3.0, 5.0)),
+)
+def test_following_holds_a_corner_within_the_limits(vehicle, angle, legs):
+    """A lone vehicle turning a corner of `angle` degrees with the preset's route following: it arrives,
+    its applied acceleration never exceeds the term's ``a_turn`` (the migration's share of max_accel),
+    it turns the corner without orbiting (its heading varies by less than the turn plus 60 degrees; an
+    orbit adds 360), and it stays within ``L sin(|angle| / 2)`` of the route, the depth of the chord
+    between the route's points a lookahead ``L`` before and after the corner (measured: at most 0.57 of
+    it, at small angles)."""
+    from flocking import metrics, vehicles
+
+    traj, route, term = _fly_corner(getattr(vehicles, vehicle), angle, legs)
+    assert traj.all_arrived
+    accel = float(np.nanmax(metrics.comfort(traj).accel_max))
+    assert accel <= term.accel * (1.0 + 1e-9) <= getattr(vehicles, vehicle).max_accel
+    q, v = traj.positions[:, 0], traj.velocities[:, 0]
+    flown = np.isfinite(q[:, 0])
+    heading = np.unwrap(np.arctan2(v[flown, 1], v[flown, 0]))
+    assert np.degrees(np.abs(np.diff(heading)).sum()) < abs(angle) + 60.0
+    bound = term.lookahead * np.sin(np.radians(abs(angle)) / 2.0)
+    assert _to_route(q[flown], route).max() <= bound + 1.0
+
+
+def test_following_settles_on_the_leg_after_a_corner():
+    """After a 45 degree corner the PAV preset is back within 20 m of the new leg within 30 s (the
+    migration alone took 292 s and overshot by 1,063 m; measured with the following: 105 m, 19 s)."""
+    from flocking import vehicles
+
+    traj, route, term = _fly_corner(vehicles.PAV, 45.0, (3.0, 5.0))
+    q = traj.positions[:, 0]
+    flown = np.isfinite(q[:, 0])
+    far = _to_route(q[flown], route) >= 20.0
+    corner = 3.0 * term.lookahead / term.cruise_speed  # when the agent would pass the corner at cruise
+    assert traj.times[flown][far].max() - corner < 30.0
+
+
+@settings(max_examples=20, deadline=None)
+@given(route=polylines(max_points=5), point=st.tuples(st.floats(-50, 150), st.floats(-50, 150)),
+       leg=st.integers(1, 4), distance=st.floats(0.0, 400.0))  # fmt: skip
+def test_lookahead_is_on_the_route_distance_ahead(route, point, leg, distance):
+    """:meth:`Routes.lookahead` against an arc-length oracle: the point at arc length ``s + distance``
+    (``s`` the foot point's, clamped to the leg), clamped to the goal."""
+    leg = min(leg, len(route) - 1)
+    routes = Routes([route])
+    q = np.array([point])
+    got = routes.lookahead(q, route[leg][None], [0], distance=distance)[0]
+    a, b = route[leg - 1], route[leg]
+    u = (b - a) / np.linalg.norm(b - a)
+    lengths = np.linalg.norm(np.diff(route, axis=0), axis=1)
+    s = np.concatenate([[0.0], np.cumsum(lengths)])
+    target = min(s[leg - 1] + np.clip((q[0] - a) @ u, 0.0, lengths[leg - 1]) + distance, s[-1])
+    k = min(int(np.searchsorted(s, target, side="right")), len(route) - 1)
+    expected = route[k - 1] + (target - s[k - 1]) * (route[k] - route[k - 1]) / lengths[k - 1]
+    assert np.allclose(got, expected, atol=1e-9 * (1.0 + s[-1]))
+
+
+def test_following_holds_its_gains_and_refuses_bad_input():
+    routes = Routes([[(0, 0), (3000, 0)]])
+    term = RouteFollowing(routes, cruise_speed=30.0, accel=1.5)
+    assert (term.lookahead, term.turn_radius, term.gain) == (600.0, 600.0, pytest.approx(0.2))
+    assert term.for_routes(Routes([[(0, 0), (1, 0)]])).gain == term.gain
+    for kwargs, name in (
+        ({"cruise_speed": 0.0, "accel": 1.0}, "cruise_speed"),
+        ({"cruise_speed": 1.0, "accel": -1.0}, "accel"),
+        ({"cruise_speed": 1.0, "accel": 1.0, "lookahead": np.nan}, "lookahead"),
+        ({"cruise_speed": 1.0, "accel": 1.0, "gain": 0.0}, "gain"),
+    ):
+        with pytest.raises(InvalidParameterError, match=f"`{name}`"):
+            RouteFollowing(routes, **kwargs)
+    with pytest.raises(InvalidParameterError, match="`routes`"):
+        RouteFollowing([[(0, 0), (1, 0)]], cruise_speed=1.0, accel=1.0)
+    with pytest.raises(InvalidParameterError, match="`migration`"):
+        RouteFollowing.from_migration(routes, "fast")
+    with pytest.raises(InvalidParameterError, match="`distance`"):
+        routes.lookahead([[0.0, 0.0]], [[3000.0, 0.0]], [0], distance=-1.0)
+    q = np.zeros((1, 2))
+    none = np.zeros(0, dtype=np.intp)
+    blind = flocking.Observations(q, q, np.array([[3000.0, 0.0]]), none, none, q[:0], q[:0], True)
+    with pytest.raises(InvalidStateError, match="ids"):
+        term(blind, PARAMS)
+    with pytest.raises(InvalidParameterError, match=r"c1=0\.05"):
+        term(blind, Params())
+
+
+def test_following_is_permutation_invariant_and_follows_ids():
+    """The term's output follows the agents by id whatever the order of the rows."""
+    routes = Routes([[(0, 0), (1000, 0), (1000, 900)], [(0, 50), (-800, 50)], [(5, 5), (5, 700)]])
+    term = RouteFollowing(routes, cruise_speed=10.0, accel=1.0)
+    rng = np.random.default_rng(3)
+    q = rng.uniform(-100, 100, (3, 2))
+    p = rng.uniform(-5, 5, (3, 2))
+    goals = np.array([[1000.0, 0.0], [-800.0, 50.0], [5.0, 700.0]])
+    none = np.zeros(0, dtype=np.intp)
+
+    def call(order):
+        obs = flocking.Observations(q[order], p[order], goals[order], none, none, q[:0], q[:0], True,
+                                    ids=np.arange(3)[order])  # fmt: skip
+        return term(obs, PARAMS)
+
+    base = call(np.arange(3))
+    order = np.array([2, 0, 1])
+    assert np.array_equal(call(order), base[order])

@@ -357,7 +357,8 @@ def test_head_on_on_one_line_resolves():
     # exactly on the x axis (the builder's cos/sin of 180 degrees leave a 4e-13 m offset)
     line = [(-3e3, 0.0), (3e3, 0.0)]
     routes = Routes([line, line[::-1]], capture_radius=sc.routes.capture_radius)
-    sc = replace(sc, routes=routes, pipeline=routes.pipeline(DEFAULT_PIPELINE, terms=sc.pipeline.terms))
+    terms = (routes.following(sc.migration), *sc.pipeline.terms[1:])  # the following holds its routes
+    sc = replace(sc, routes=routes, pipeline=routes.pipeline(DEFAULT_PIPELINE, terms=terms))
     traj = _safe_swap(sc).run()
     _check_resolved(sc, traj)
     stuck = _safe_swap(sc, tie_break=False).run(steps=1_000)
@@ -402,3 +403,40 @@ def test_with_sensor_noise_bad_values_raise(args, kwargs, match):
         scenarios.with_sensor_noise(scenarios.circle_swap(2), *args, **kwargs)
     with pytest.raises(InvalidParameterError, match="`scenario`"):
         scenarios.with_sensor_noise("circle", 1.0, 1.0)  # type: ignore[arg-type]
+
+
+def _mid_leg_and_cross(sc, traj):
+    """The largest distance from the shared leg (the x axis) of the agents on its middle 40 %, and the
+    closest approach of the two streams."""
+    q, g = traj.positions, sc.groups
+    shared = sc.routes.waypoints[0, 2, 0]
+    on = (q[..., 0] > 0.3 * shared) & (q[..., 0] < 0.7 * shared)
+    off = float(np.nanmax(np.where(on, np.abs(q[..., 1]), np.nan)))
+    gap = np.linalg.norm(q[:, g == 0, None] - q[:, None, g == 1], axis=-1)
+    return off, float(np.nanmin(gap))
+
+
+def test_opposite_streams_meet_on_the_shared_leg():
+    """Regression (issue 13): with the migration's whole-velocity damping the opposite streams flew
+    1.1 km off the leg on either side and never came closer than 1,846 m; with the route following
+    they meet on the leg (closest approach below the flocking range, measured 139 m) and keep the
+    protected radius."""
+    sc = scenarios.two_streams(opposite=True, seed=0)
+    traj = sc.run()
+    off, cross = _mid_leg_and_cross(sc, traj)
+    assert traj.all_arrived
+    assert cross < sc.params.r
+    assert sc.summary(traj)["min_separation"] >= sc.protected_radius
+    assert off < 2.0 * sc.params.d  # measured 217 m: the streams pass each other on the leg
+
+
+def test_merging_streams_fly_the_shared_leg_together():
+    """Regression (issue 13): joining the shared leg at 45 degrees from either side, the streams flew
+    up to 526 m to the side of it (means 264 and 203 m); now within one lattice distance (measured
+    63 m)."""
+    sc = scenarios.two_streams(seed=0)
+    traj = sc.run()
+    off, _ = _mid_leg_and_cross(sc, traj)
+    assert traj.all_arrived
+    assert off < sc.params.d
+    assert sc.summary(traj)["min_separation"] >= sc.protected_radius

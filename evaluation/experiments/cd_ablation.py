@@ -35,7 +35,6 @@ measurable when its interval excludes 0 and it is at least 1 % of the ``heading`
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -140,13 +139,7 @@ def build(kind: str, direction: str, seed: int, *, per_stream: int = 5) -> Any:
                 )
     groups = np.repeat([0, 1], per_stream)
     new = Routes(routes, capture_radius=base.routes.capture_radius)
-    return replace(
-        base,
-        name=f"{kind} (c_d {direction}, seed {seed})",
-        routes=new,
-        pipeline=replace(base.pipeline, arrive=new.arrive),
-        groups=groups,
-    )
+    return base.with_routes(new, name=f"{kind} (c_d {direction}, seed {seed})", groups=groups)
 
 
 def cross_metrics(
