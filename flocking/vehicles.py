@@ -409,6 +409,12 @@ def physics(vehicle: Vehicle, /, *, dt: float = 0.25) -> tuple[Params, Migration
     and the migration term, saturated down to 1 m from the goal and weakly damped, then kept two PAVs
     that had crossed at 90 degrees orbiting 150-500 m from their goals for minutes.
 
+    Route following: the returned :class:`~flocking.Migration` damps the whole velocity (at ``0.2 / T``,
+    0.056 1/s for :data:`PAV`), far too slowly to hold a leg after a corner at a vehicle's scale. The
+    scenario builders fly ``routes.following(migration)`` instead (:class:`~flocking.RouteFollowing`:
+    the migration's cruise speed, and its pull ``c1`` as the largest acceleration it applies, so that
+    the shares above still hold), and so should any run of many vehicles on routes.
+
     Parameters
     ----------
     vehicle : Vehicle
