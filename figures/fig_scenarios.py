@@ -8,10 +8,11 @@ two-stream scenario (joining and leaving flocks, with and without the direction 
 by its length scale. Every caption gives the closest approach beside the protected radius and the peak
 acceleration and jerk beside the vehicle's bounds, measured on every step (the drawings use every fifth).
 
-The two streams are the ``merge-shallow`` (same way, joining at 5 degrees) and ``head-on`` (opposite)
-scenarios of :mod:`evaluation.experiments.cd_ablation`, whose flocks meet: in
-:func:`flocking.scenarios.two_streams` at PAV scale each stream overshoots its 45 degree corner by about
-1.2 km, and the opposite streams pass 1.8 km apart, out of each other's flocking range.
+The two streams are :func:`flocking.scenarios.two_streams` (seed 0): each stream turns onto the shared
+leg at 45 degrees, and the second flies it the same way (joining and leaving) or head-on. With the route
+following of the vehicle presets (:class:`flocking.RouteFollowing`) the streams hold the leg, so their
+flocks meet (before it, each overshot its corner by about 1 km and the opposite streams passed 1.8 km
+apart, which is why these figures used :mod:`evaluation.experiments.cd_ablation`'s geometry).
 """
 
 from __future__ import annotations
@@ -27,7 +28,6 @@ matplotlib.use("Agg")
 
 import matplotlib.pyplot as plt
 
-from evaluation.experiments import cd_ablation
 from flocking import Trajectory, animation, scenarios
 from flocking.scenarios import Scenario
 from flocking.vehicles import PAV
@@ -77,9 +77,9 @@ def _fig18() -> tuple[Scenario, Trajectory]:
 
 @cache
 def _streams(opposite: bool, direction: str) -> tuple[Scenario, Trajectory]:
-    """The head-on (`opposite`) or shallow merging streams of :mod:`evaluation.experiments.cd_ablation`,
-    seed 0."""
-    sc = cd_ablation.build("head-on" if opposite else "merge-shallow", direction, 0)  # PAV preset, safety on
+    """The two streams of :func:`flocking.scenarios.two_streams`, head-on if `opposite`, seed 0 (PAV
+    preset, safety layer on)."""
+    sc = scenarios.two_streams(opposite=opposite, direction=direction, seed=0)
     return sc, sc.run()
 
 
