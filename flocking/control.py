@@ -33,6 +33,7 @@ from .sim import Observations
 if TYPE_CHECKING:
     from .obstacles import Obstacles
     from .routes import Routes
+    from .tiebreak import RightHandRule
 
 __all__ = [
     "Migration",
@@ -41,6 +42,12 @@ __all__ = [
 ]
 
 FloatArray = NDArray[np.float64]
+
+
+#: A :class:`RouteFollowing` with ``yield_to`` yields fully once an agent is blocked to half the
+#: degree (``w = min(1, YIELD_GAIN * blocked)``): agents on the ring of a stalled antipodal swap are
+#: blocked to a degree of about 0.59 (their neighbours on the ring sit beside them, not ahead).
+YIELD_GAIN = 2.0
 
 
 def _sigma_1(z: ArrayLike, /) -> FloatArray:
@@ -133,6 +140,15 @@ class RouteFollowing:
       (``zeta = sqrt(k L / (4 v)) = 1``): no overshoot of the leg in the linear range, and the velocity
       loop (``1 / k``, 4.5 s) is slower than the vehicle's response (``tau``, 1 s).
 
+    Yielding to the right-hand rule (`yield_to`): an agent blocked by its neighbours to the degree
+    ``w_i`` in ``[0, 1]`` of :meth:`RightHandRule.blocked <flocking.RightHandRule.blocked>` gets
+    ``(1 - w_i) a_i + w_i m_i`` with ``m_i`` the :class:`Migration` of the same cruise and pull
+    (``c1 = a_turn``, ``c2 = a_turn / v``): a blocked agent seeks its goal as before and lets the rule's
+    roundabout form, where the cross-track feedback (up to ``a_turn``, against the rule's 0.5
+    ``max_accel`` before the lag) would pull it back onto its leg into the jam (measured: antipodal
+    swaps of 32 and 64 PAVs stalled with 0 % arrived without it, as with :class:`Migration` they
+    all arrived). Agents making progress have ``w_i = 0`` and follow their legs.
+
     The term returns ``a_i / lag`` with ``lag = 1 - exp(-dt / tau)`` (1 without lag): the actuators
     (:func:`~flocking.actuate`) apply ``lag`` of a command, so the applied acceleration is ``a_i``, at
     most ``a_turn`` (the safety filter inverts the lag the same way). It replaces the model's linear
@@ -151,6 +167,8 @@ class RouteFollowing:
         ``L``, m, > 0; default the turn radius ``v^2 / a_turn``.
     gain : float or None, keyword-only
         ``k``, 1/s, > 0; default ``4 v / L`` (critical damping).
+    yield_to : RightHandRule or None, keyword-only
+        The right-hand rule whose blocked agents fall back to the migration (see above); ``None``: never.
 
     Raises
     ------
@@ -177,11 +195,18 @@ class RouteFollowing:
         accel: float,
         lookahead: float | None = None,
         gain: float | None = None,
+        yield_to: RightHandRule | None = None,
     ) -> None:
         from .routes import Routes  # here: routes.py imports this module
+        from .tiebreak import RightHandRule
 
         if not isinstance(routes, Routes):
             raise InvalidParameterError(f"`routes` must be a flocking.Routes, but found {routes!r}.")
+        if yield_to is not None and not isinstance(yield_to, RightHandRule):
+            raise InvalidParameterError(
+                f"`yield_to` must be a flocking.RightHandRule or None, but found {yield_to!r}."
+            )
+        self.yield_to = yield_to
         self.routes = routes
         self.cruise_speed = _gain("cruise_speed", cruise_speed, positive=True)
         self.accel = _gain("accel", accel, positive=True)
@@ -189,11 +214,14 @@ class RouteFollowing:
         self.lookahead = default if lookahead is None else _gain("lookahead", lookahead, positive=True)
         k = 4.0 * self.cruise_speed / self.lookahead
         self.gain = k if gain is None else _gain("gain", gain, positive=True)
+        self.migration = Migration(c1=self.accel, c2=self.accel / self.cruise_speed)
 
     @classmethod
-    def from_migration(cls, routes: Routes, migration: Migration, /) -> RouteFollowing:
+    def from_migration(
+        cls, routes: Routes, migration: Migration, /, *, yield_to: RightHandRule | None = None
+    ) -> RouteFollowing:
         """The route following with `migration`'s cruise speed ``c1 / c2`` and its pull ``c1`` as
-        ``a_turn`` (the default lookahead and gain).
+        ``a_turn`` (the default lookahead and gain), yielding to `yield_to`.
 
         Raises
         ------
@@ -202,12 +230,17 @@ class RouteFollowing:
         """
         if not isinstance(migration, Migration):
             raise InvalidParameterError(f"`migration` must be a flocking.Migration, but found {migration!r}.")
-        return cls(routes, cruise_speed=migration.cruise_speed, accel=migration.c1)
+        return cls(routes, cruise_speed=migration.cruise_speed, accel=migration.c1, yield_to=yield_to)
 
     def for_routes(self, routes: Routes, /) -> RouteFollowing:
         """The same term (cruise speed, acceleration, lookahead and gain) following other `routes`."""
         return RouteFollowing(
-            routes, cruise_speed=self.cruise_speed, accel=self.accel, lookahead=self.lookahead, gain=self.gain
+            routes,
+            cruise_speed=self.cruise_speed,
+            accel=self.accel,
+            lookahead=self.lookahead,
+            gain=self.gain,
+            yield_to=self.yield_to,
         )
 
     def __repr__(self) -> str:
@@ -244,7 +277,12 @@ class RouteFollowing:
         norm = np.sqrt(np.einsum("ij,ij->i", a, a))
         a *= np.divide(self.accel, norm, out=np.ones_like(norm), where=norm > self.accel)[:, None]
         lag = -np.expm1(-params.dt / params.tau) if params.tau > 0.0 else 1.0
-        return a / lag
+        a /= lag
+        if self.yield_to is not None:
+            w = np.minimum(YIELD_GAIN * self.yield_to.blocked(observations, params), 1.0)[:, None]
+            if w.any():
+                a = (1.0 - w) * a + w * self.migration(observations, params)
+        return a
 
 
 class ZoneRepulsion:

@@ -501,15 +501,16 @@ class Routes:
         arrived = final & (swept <= params.arrival_radius**2)
         return state.take(~arrived) if arrived.any() else state
 
-    def following(self, migration: Migration, /) -> RouteFollowing:
+    def following(self, migration: Migration, /, *, yield_to: Any = None) -> RouteFollowing:
         """The :class:`~flocking.RouteFollowing` term that holds these routes' legs, with `migration`'s
-        cruise speed and pull (:meth:`RouteFollowing.from_migration`).
+        cruise speed and pull, yielding to the right-hand rule `yield_to` (a
+        :class:`~flocking.RightHandRule` or ``None``; :meth:`RouteFollowing.from_migration`).
 
         Returns
         -------
         RouteFollowing
         """
-        return RouteFollowing.from_migration(self, migration)
+        return RouteFollowing.from_migration(self, migration, yield_to=yield_to)
 
     def pipeline(
         self, base: Pipeline = DEFAULT_PIPELINE, /, *, terms: Sequence[ControlTerm] = ()

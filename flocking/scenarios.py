@@ -276,12 +276,14 @@ def _pipeline(
 ) -> Pipeline:
     """The scenario's pipeline; with a vehicle (``protected``: its protected radius) the route following
     holds the legs (:class:`~flocking.RouteFollowing` with `migration`'s cruise and pull, instead of
-    `migration` itself) and the right-hand rule and the safety filter (pairs keep ``protected``, agents
-    the zones' margin of ``protected``) are on."""
-    terms: list[Any] = [migration if protected is None else routes.following(migration)]
+    `migration` itself, yielding to the right-hand rule), and the right-hand rule and the safety filter
+    (pairs keep ``protected``, agents the zones' margin of ``protected``) are on."""
+    if protected is None:
+        terms: list[Any] = [migration]
+    else:
+        rule = RightHandRule(cruise_speed=migration.cruise_speed)
+        terms = [routes.following(migration, yield_to=rule), rule]
     zoned = obstacles is not None and obstacles.n_zones > 0
-    if protected is not None:
-        terms.append(RightHandRule(cruise_speed=migration.cruise_speed))
     if zoned:
         terms.append(ZoneRepulsion(obstacles, range=repulsion_range))
     pipeline = routes.pipeline(DEFAULT_PIPELINE, terms=terms)

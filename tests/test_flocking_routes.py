@@ -397,3 +397,24 @@ def test_following_is_permutation_invariant_and_follows_ids():
     base = call(np.arange(3))
     order = np.array([2, 0, 1])
     assert np.array_equal(call(order), base[order])
+
+
+def test_following_yields_to_the_right_hand_rule_when_blocked():
+    """A stalled agent with a neighbour between it and its goal (blocked to a degree of 1/2 or more)
+    gets the migration of the same cruise and pull; an agent making progress gets the route following;
+    without `yield_to` both get the route following."""
+    routes = Routes([[(0, 0), (5000, 0)], [(150, 0), (-5000, 0)]])
+    rule = flocking.RightHandRule(cruise_speed=30.0)
+    term = RouteFollowing(routes, cruise_speed=30.0, accel=1.5, yield_to=rule)
+    plain = RouteFollowing(routes, cruise_speed=30.0, accel=1.5)
+    params = Params(c1=0.0, c2=0.0, d=150.0, r=180.0, max_accel=3.0, tau=1.0, dt=0.25)
+    q = np.array([[0.0, 0.0], [120.0, 0.0]])
+    goals = np.array([[5000.0, 0.0], [-5000.0, 0.0]])
+    i, j = np.array([0]), np.array([1])
+    for p, blocked in ((np.zeros((2, 2)), True), (np.array([[30.0, 0.0], [-30.0, 0.0]]), False)):
+        obs = flocking.Observations(q, p, goals, i, j, q[j] - q[i], p[j] - p[i], True, ids=np.arange(2))
+        assert (rule.blocked(obs, params) >= 0.5).all() == blocked
+        expected = term.migration(obs, params) if blocked else plain(obs, params)
+        assert np.allclose(term(obs, params), expected, rtol=0.0, atol=1e-12)
+    with pytest.raises(InvalidParameterError, match="`yield_to`"):
+        RouteFollowing(routes, cruise_speed=30.0, accel=1.5, yield_to="right")

@@ -18,9 +18,9 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import flocking
 from flocking import InvalidParameterError, RightHandRule, Routes, SafetyFilter, metrics, scenarios
 from flocking.scenarios import UnboundedDynamicsWarning
-from flocking.sim import DEFAULT_PIPELINE
 from flocking.vehicles import PAV, SMALL_DRONE
 
 from .helpers import load_zones as _load_zones
@@ -357,8 +357,7 @@ def test_head_on_on_one_line_resolves():
     # exactly on the x axis (the builder's cos/sin of 180 degrees leave a 4e-13 m offset)
     line = [(-3e3, 0.0), (3e3, 0.0)]
     routes = Routes([line, line[::-1]], capture_radius=sc.routes.capture_radius)
-    terms = (routes.following(sc.migration), *sc.pipeline.terms[1:])  # the following holds its routes
-    sc = replace(sc, routes=routes, pipeline=routes.pipeline(DEFAULT_PIPELINE, terms=terms))
+    sc = sc.with_routes(routes)  # the route following holds its routes: rebound to these
     traj = _safe_swap(sc).run()
     _check_resolved(sc, traj)
     stuck = _safe_swap(sc, tie_break=False).run(steps=1_000)
@@ -370,6 +369,16 @@ def test_circle_swap_of_eight_resolves():
     sc = scenarios.circle_swap(8)
     assert sc.params.dt == 0.25
     _check_resolved(sc, _safe_swap(sc).run())
+
+
+def test_circle_swap_of_32_resolves_with_the_route_following_yielding():
+    """Regression (issue 13): with the route following's cross-track feedback at full strength the
+    right-hand rule could not turn a stalled ring into a roundabout, and 0 % of 32 (and 64) PAVs
+    arrived; yielding to the rule when blocked they all arrive, no loss of separation."""
+    sc = scenarios.circle_swap(32)
+    following = sc.pipeline.terms[0]
+    assert isinstance(following, flocking.RouteFollowing) and following.yield_to is sc.pipeline.terms[1]
+    _check_resolved(sc, sc.run())
 
 
 def test_with_sensor_noise_gives_the_filter_k_sigma_bounds():
