@@ -57,7 +57,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ._braking import largest_within, tabled_clear
+from ._braking import clear_lines, largest_within, tabled_clear
 
 FloatArray = NDArray[np.float64]
 
@@ -173,6 +173,7 @@ class StopPlan:
         self.g1, self.g2 = (float(x) for x in self.distance(np.array([1.0, 0.0]), np.array([0.0, 1.0])))
         self._inverse: dict[tuple[float, float], float] = {}
         self._tables: dict[bool, FloatArray] = {}
+        self._lines: dict[bool, tuple[FloatArray, FloatArray]] = {}
 
     def command(self, v: FloatArray, a: FloatArray) -> FloatArray:
         """The backup's next acceleration ``p a - q v`` of (n, dim) agents."""
@@ -304,6 +305,15 @@ class StopPlan:
             return self.dt * cc + self.distance(cc, tt if static else 2.0 * tt)
 
         return tabled_clear(self._tables, static, exact, closing, top, self.a_max)
+
+    def clear_lines(self, *, static: bool = False) -> tuple[FloatArray, FloatArray]:
+        """Lines above :meth:`clear`, one per column of its table (:func:`flocking._braking.clear_lines`):
+        ``intercept[l] + slope[l] * C >= clear(C, T)`` for ``0 <= C <= 256`` and the ``T`` of column ``l``
+        (:func:`flocking._braking.table_column`); cached."""
+        if static not in self._lines:
+            self.clear(np.zeros(0), np.zeros(0), static=static)  # makes the table
+            self._lines[static] = clear_lines(self._tables[static])
+        return self._lines[static]
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

@@ -206,11 +206,40 @@ def tabled_clear(
         tables[static] = exact(cc, tt).reshape(len(grid_c), len(grid_t))
     table = tables[static]
     kc = np.ceil(np.maximum(closing, 0.0) * ((_TABLE_ROWS - 1) / _TABLE_CLOSING))
-    kt = np.ceil(np.clip(top, 0.0, a_max) * ((_TABLE_COLUMNS - 1) / a_max))
+    kt = table_column(top, a_max)
     inside = kc < _TABLE_ROWS
     kc = np.where(inside, kc, 0).astype(np.intp)
-    kt = np.minimum(kt, _TABLE_COLUMNS - 1).astype(np.intp)
     return np.where(inside, table[kc, kt] * (1.0 + 1e-12), np.inf)
+
+
+def table_column(top: FloatArray, a_max: float) -> NDArray[np.intp]:
+    """The column of :func:`tabled_clear`'s table that rows with contributions `top` are read from (the
+    grid point above, in 32 steps up to `a_max`); non-decreasing in `top`, so a pair's column is the larger
+    of its two agents' where its ``top`` is the larger of theirs."""
+    kt = np.ceil(np.clip(top, 0.0, a_max) * ((_TABLE_COLUMNS - 1) / a_max))
+    return np.minimum(kt, _TABLE_COLUMNS - 1).astype(np.intp)
+
+
+def clear_lines(table: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Lines above a :func:`tabled_clear` table, one per column of ``top``: ``(intercept, slope)``, each
+    (33,), such that ``intercept[l] + slope[l] * C >= tabled_clear(C, T)`` for every closing speed ``0 <= C
+    <= 256`` m/s and every ``T`` read from column ``l`` (``ceil(T * 32 / a_max) == l``), so a row is
+    surely clear beyond the line without the table's lookup.
+
+    The table's value at ``C`` is its entry at the grid point above, ``k = ceil(C / h)`` (``h`` = 0.25
+    m/s), with ``C > (k - 1) h`` for ``k >= 1``: the intercept is the larger of the entries at ``k = 0``
+    and ``1`` and the slope the largest ``(entry_k - intercept) / ((k - 1) h)`` over ``k >= 2``, both with
+    the table's factor ``1 + 1e-12`` (a plan whose ``clear`` is linear in ``C``, as the stop backup's is,
+    gets a line within one grid step of the table).
+
+    Time complexity: O(1) (1025 x 33 entries).
+    """
+    entries = table * (1.0 + 1e-12)
+    intercept = np.maximum(entries[0], entries[1])
+    step = _TABLE_CLOSING / (_TABLE_ROWS - 1)
+    run = step * np.arange(1.0, _TABLE_ROWS - 1)[:, None]  # (k - 1) h for k = 2 .. 1024
+    slope = np.maximum(((entries[2:] - intercept) / run).max(axis=0), 0.0)
+    return intercept, slope
 
 
 def largest_within(reach: Callable[[float], float], distance: float) -> float:
@@ -243,6 +272,7 @@ class JerkPlan:
         self.key = ("pair", a_max, dt, self.top, self.beta, self.delta)
         self._inverse: dict[tuple[float, float, bool], float] = {}
         self._tables: dict[bool, FloatArray] = {}
+        self._lines: dict[bool, tuple[FloatArray, FloatArray]] = {}
 
     def _deltas(self, m: int, static: bool) -> tuple[FloatArray, FloatArray]:
         return np.full(m, self.delta), np.full(m, 0.0 if static else self.delta)
@@ -301,6 +331,15 @@ class JerkPlan:
             return self.dt * cc + plan_distance(cc, tt, partner, di, dj, self.beta, self.dt)
 
         return tabled_clear(self._tables, static, exact, closing, top, self.a_max)
+
+    def clear_lines(self, *, static: bool = False) -> tuple[FloatArray, FloatArray]:
+        """Lines above :meth:`clear`, one per column of its table (:func:`flocking._braking.clear_lines`):
+        ``intercept[l] + slope[l] * C >= clear(C, T)`` for ``0 <= C <= 256`` and the ``T`` of column ``l``
+        (:func:`flocking._braking.table_column`); cached."""
+        if static not in self._lines:
+            self.clear(np.zeros(0), np.zeros(0), static=static)  # makes the table
+            self._lines[static] = clear_lines(self._tables[static])
+        return self._lines[static]
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

@@ -338,28 +338,38 @@ def _valid(
 
 def _norms_sq(change: FloatArray) -> FloatArray:
     """The squared norms of the rows of `change` less their mean (any common translation keeps the bounds
-    of the module docstring; the mean keeps the largest small)."""
-    c = change - _mean(change)
-    return np.einsum("ij,ij->i", c, c)
+    of the module docstring; the mean keeps the largest small), a coordinate at a time (numpy's
+    operations on rows of two or three numbers are several times slower than on columns)."""
+    return _centred_sq(change, _mean(change))
+
+
+def _centred_sq(x: FloatArray, centre: FloatArray) -> FloatArray:
+    """``|x_k - centre|^2`` of each row of `x` (n, dim), a coordinate at a time."""
+    out = np.square(x[:, 0] - centre[0])
+    for k in range(1, x.shape[1]):
+        out += np.square(x[:, k] - centre[k])
+    return out
 
 
 def _drifts(far: FarList, positions: FloatArray) -> tuple[FloatArray, float, FloatArray]:
     """Each agent's drift ``e_k`` (n,): its displacement since the build less a common one (``shift``,
     their mean), and with a horizon also less ``v_k^b t`` (its velocity at the build times a common ``t``
     in ``[0, horizon]``, the least-squares fit); and ``t`` and ``shift`` (so ``q_k = q_k^b + t v_k^b +
-    shift + error`` with ``|error| = e_k``)."""
+    shift + error`` with ``|error| = e_k``). Any ``t`` keeps that identity, so the fit's rounding does not
+    matter."""
     change = positions - far.positions
     t = 0.0
     if far.horizon > 0.0:
-        v = far.velocities - _mean(far.velocities)
-        spread = float(np.einsum("ij,ij->", v, v))
+        mean = _mean(far.velocities)
+        v = [far.velocities[:, k] - mean[k] for k in range(change.shape[1])]
+        spread = sum(float(np.dot(x, x)) for x in v)
         if spread > 0.0:
-            fit = float(np.einsum("ij,ij->", change, v)) / spread  # v sums to zero: no mean needed
+            # v sums to zero: no mean of the change needed
+            fit = sum(float(np.dot(change[:, k], x)) for k, x in enumerate(v)) / spread
             t = min(max(fit, 0.0), far.horizon)
             change = change - t * far.velocities
     shift = _mean(change)
-    c = change - shift
-    return np.sqrt(np.einsum("ij,ij->i", c, c)), t, shift
+    return np.sqrt(_centred_sq(change, shift)), t, shift
 
 
 def _hot_pairs(
@@ -458,7 +468,7 @@ def candidates(
         is_hot = np.zeros(len(positions), dtype=bool)
         is_hot[hot] = True
         look &= ~(is_hot[far.i] | is_hot[far.j])
-    i, j = far.i[look], far.j[look]
+    i, j = (far.i, far.j) if look.all() else (far.i[look], far.j[look])
     d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
     keep = d > low
     return i[keep], j[keep], d[keep]
@@ -484,6 +494,7 @@ def jerk_far_pairs(
     accel: float = ACCEL,
     horizon: float = HORIZON,
     ids: IntArray | None = None,
+    deviations: FloatArray | None = None,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
 
@@ -501,6 +512,8 @@ def jerk_far_pairs(
     bound with the sum of the two groups' largest ``w`` for ``|v_f - v_j|`` and the largest ``|a|`` for
     both agents.
 
+    `deviations` (n,) are the ``w``, ``_norms(v - v.mean(axis=0))``, if the caller has them.
+
     Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
     for the m' pairs within the agents' query radii.
     """
@@ -510,7 +523,7 @@ def jerk_far_pairs(
     if n < 2:  # no pairs
         empty = np.zeros(0, dtype=np.intp)
         return allocate(q, v, [], np.zeros((0, 0)), skin=0.0, speed=0.0), empty, empty
-    w = _norms(v - v.mean(axis=0))
+    w = _norms(v - v.mean(axis=0)) if deviations is None else deviations
     an = np.zeros(n) if accelerations is None else _norms(accelerations)
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from ._backup import StopPlan
-from ._braking import JerkPlan
+from ._braking import JerkPlan, table_column
 from ._farpairs import FarList, jerk_far_pairs, moved_rows
 from ._pieces import ZonePieces
 from ._qp import _clip, _norms
@@ -178,26 +178,42 @@ class _PairRows:
             raise InvalidParameterError(f"{err}; use `backup='pair'`.") from err
 
     def _jerk_pair_rows(
-        self, o: Observations, params: Params
+        self, o: Observations, params: Params, *, shortcut: bool = True
     ) -> tuple[IntArray, FloatArray, FloatArray, FloatArray, FloatArray, int, bool]:
         """:meth:`_pair_rows` with a jerk bound: the rows of the jerk-limited braking barrier (module
         docstring) along each pair's certified direction, the better of the current one and the one used
-        in the last step."""
+        in the last step.
+
+        With `shortcut` the observed pairs that :meth:`_surely_clear` finds clear are left out before
+        anything else is computed for them: the table test below would find each of them free, so the
+        result is the same bit for bit (``shortcut=False`` is the plain computation, for tests)."""
         a_max, _, _ = self._limits(params)
         plan = self._plan(params)
         q, v = o.positions, o.velocities
         n, dim = q.shape
         acc = np.zeros((n, dim)) if o.accelerations is None else o.accelerations
         ds = self._ds
-        spread = float(_norms(v - v.mean(axis=0)).max()) if n else 0.0
-        top = (float(_norms(acc).max()) if n else 0.0) + params.max_jerk * params.dt
+        w = _norms(v - v.mean(axis=0)) if n else np.zeros(0)  # each agent's deviation from the mean
+        spread = float(w.max()) if n else 0.0
+        an = _norms(acc)
+        top = (float(an.max()) if n else 0.0) + params.max_jerk * params.dt
         need = plan.reach(2.0 * (spread + a_max * params.dt), ds, top=top)
         radius = min(params.sensor_range, need)
         short = params.sensor_range < need
-        i, j = o.i, o.j
-        dq, dv = -o.dq, -o.dp  # q_i - q_j, v_i - v_j as agent i measures them
+        assert params.r is not None
+        slow = _norms(v) < a_max * 1.0
+        look: IntArray | slice = slice(None)  # the observed rows computed
+        if shortcut:
+            clear = self._surely_clear(o, plan, params, an)
+            if clear is not None:
+                if slow.any():  # rows of slow agents are kept near each other even when free
+                    clear &= ~(slow[o.i] | slow[o.j])
+                look = np.flatnonzero(~clear)
+        i, j = o.i[look], o.j[look]
+        dq, dv = -o.dq[look], -o.dp[look]  # q_i - q_j, v_i - v_j as agent i measures them
+        observed = len(i)
         if radius > params.selection_radius:
-            fi, fj = self._jerk_far_pairs(o, params, plan, radius, top)
+            fi, fj = self._jerk_far_pairs(o, params, plan, radius, top, w)
             if not o.mutual:  # each agent's own row (from the broadcast states, see Sensor errors)
                 fi, fj = np.concatenate([fi, fj]), np.concatenate([fj, fi])
             i, j = np.concatenate([i, fi]), np.concatenate([j, fj])
@@ -208,10 +224,9 @@ class _PairRows:
         unit[dist == 0.0] = np.eye(dim)[0]  # coincident: any direction, deterministically
         keys = i.astype(np.int64) * n + j
         # rows that cannot bind whatever either agent does in the step, from a table (most of a flock)
-        an = _norms(acc)
         pair_top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, a_max)
         c = -np.einsum("md,md->m", unit, dv) + self.velocity_error
-        noisy = len(o.i) if not o.mutual else 0  # rows measured by each agent on its own
+        noisy = observed if not o.mutual else 0  # rows measured by each agent on its own
         gap_error, closing_error = self._direction_error(dist[:noisy], dv[:noisy], a_max, params.dt, len(i))
         c = c + closing_error
         free = dist - ds - gap_error >= plan.clear(c + 2.0 * params.dt * pair_top, pair_top)
@@ -244,8 +259,6 @@ class _PairRows:
             b_j[near] = np.where(fr, np.inf, bj)
             outside[near] = out
             free[near] = fr
-        assert params.r is not None
-        slow = _norms(v) < a_max * 1.0
         keep = ~free | ((dist < params.r) & (slow[i] | slow[j]))
         n_outside = int(outside.sum()) * (2 if o.mutual else 1)
         near_i, near_j, near_d = i[near], j[near], d[near]
@@ -266,6 +279,60 @@ class _PairRows:
         order = np.argsort(all_keys, kind="stable")
         self._memory = (n, all_keys[order], all_dirs[order])
         return agent, g, b, rel, dd, n_outside, short
+
+    def _surely_clear(
+        self, o: Observations, plan: JerkPlan | StopPlan, params: Params, accel_norms: FloatArray
+    ) -> NDArray[np.bool_] | None:
+        """The observed rows ``(o.i, o.j)`` that the table test of :meth:`_jerk_pair_rows` would find free,
+        by a test that needs neither their unit directions nor the table (``None`` where the shortcut does
+        not apply: with a `position_error` the rows' gaps carry the direction errors).
+
+        That test frees a row when ``dist - Ds >= clear(c + e_v + 2 dt T, T)`` with ``c = -u . dv`` its
+        closing speed along the unit direction ``u``, ``T = max(T_i, T_j)``, ``T_k = min(|a_k| + J dt,
+        a_max)`` (the same floats) and ``clear`` read from the table column ``l = max(l_i, l_j)`` of
+        ``T`` (monotone). Above that column's line (:meth:`~flocking._backup.StopPlan.clear_lines`), with
+        ``T <= l a_max / 32`` and ``C = max(-(dq . dv) / dist, 0) + 1e-9 (1 + |dv|^2)`` (the second term
+        exceeds twice ``1e-9 |dv|``, far more than the few ulps of ``|dv|`` by which the two ways of
+        computing ``c`` can differ)::
+
+            dist >= (Ds + I_l + S_l (C + e_v + 2 dt l a_max / 32)) (1 + 1e-9)
+
+        implies it for closing speeds within the table (``C + e_v + 2 dt a_max <= 255``); the relative
+        1e-9 covers the rounding of the distances and lines. Computed a coordinate at a time: no (m, dim)
+        temporaries.
+
+        Time complexity: O(m) for m observed rows.
+        """
+        if self.position_error != 0.0 or not len(o.i):
+            return None
+        a_max, dt = plan.a_max, params.dt
+        intercept, slope = plan.clear_lines()
+        column = table_column(np.minimum(accel_norms + params.max_jerk * dt, a_max), a_max)
+        tops = np.arange(len(intercept)) * (a_max / (len(intercept) - 1))  # the largest T of each column
+        base = (self._ds + intercept + slope * (self.velocity_error + 2.0 * dt * tops)) * (1.0 + 1e-9)
+        slope = slope * (1.0 + 1e-9)
+        lane = np.maximum(column[o.i], column[o.j])
+        # in place, a coordinate at a time (the temporaries are as long as the rows)
+        dq, dp = o.dq.T, o.dp.T
+        dist, closing, speed = dq[0] * dq[0], dq[0] * dp[0], dp[0] * dp[0]
+        for k in range(1, len(dq)):
+            dist += dq[k] * dq[k]
+            closing += dq[k] * dp[k]  # (q_j - q_i) . (v_j - v_i) = dq . dv
+            speed += dp[k] * dp[k]
+        np.sqrt(dist, out=dist)
+        with np.errstate(divide="ignore", invalid="ignore"):  # coincident agents: nan, not clear
+            np.divide(closing, dist, out=closing)
+        np.negative(closing, out=closing)
+        np.maximum(closing, 0.0, out=closing)
+        speed += 1.0
+        speed *= 1e-9
+        closing += speed
+        reach = slope[lane]
+        reach *= closing
+        reach += base[lane]
+        clear = dist >= reach
+        clear &= closing <= 255.0 - self.velocity_error - 2.0 * dt * a_max
+        return clear
 
     def _direction_error(
         self, dist: FloatArray, dv: FloatArray, a_max: float, dt: float, rows: int
@@ -288,7 +355,13 @@ class _PairRows:
         return gap, closing
 
     def _jerk_far_pairs(
-        self, o: Observations, params: Params, plan: JerkPlan, radius: float, top: float
+        self,
+        o: Observations,
+        params: Params,
+        plan: JerkPlan | StopPlan,
+        radius: float,
+        top: float,
+        deviations: FloatArray | None = None,
     ) -> tuple[IntArray, IntArray]:
         """:meth:`_far_pairs` with a jerk bound: each unordered pair farther than the selection radius
         that can bind, from the Verlet list the filter keeps (:func:`flocking._farpairs.jerk_far_pairs`).
@@ -309,6 +382,7 @@ class _PairRows:
             max_jerk=params.max_jerk,
             velocity_error=self.velocity_error,
             ids=o.ids,
+            deviations=deviations,
         )
         return f, j
 

@@ -230,7 +230,7 @@ def test_far_pairs_equal_a_fresh_brute_force_search(seed, n, a_max, velocity_err
         v = v + rng.normal(0.0, wobble, v.shape) * rng.exponential(1.0, (n, 1)) ** 2
 
 
-def _old_jerk_far_pairs(self, o, params, plan, radius, top):
+def _old_jerk_far_pairs(self, o, params, plan, radius, top, deviations=None):
     """The filter's far pairs from the search before the list (the reference, a superset), each from the
     agent whose velocity deviates more from the mean and sorted, as
     :func:`flocking._farpairs.jerk_far_pairs` gives them (the order of the rows changes the last bit of a

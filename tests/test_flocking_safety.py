@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import replace
+from functools import partialmethod
 
 import numpy as np
 import pytest
@@ -25,9 +26,11 @@ from flocking import (
     scenarios,
     simulate,
     step,
+    vehicles,
 )
 from flocking._backup import StopPlan
-from flocking._braking import JerkPlan, plan_distance
+from flocking._braking import JerkPlan, plan_distance, table_column
+from flocking._pairrows import _PairRows
 from flocking.safety import solve_qp
 from flocking.sim import select_stage, sense
 
@@ -1097,3 +1100,163 @@ def test_tabled_clear_bounds_the_exact_distance_from_above(a_max, jerk, dt, stat
         assert np.all(bound[inside] >= exact[inside])
         assert np.all(np.isinf(bound[~inside]))
         assert np.all(bound[inside] <= exact[inside] * 1.2 + 60.0 * dt + 50.0)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# the shortcut of the observed pair rows (flocking._pairrows._PairRows._surely_clear)
+
+
+@st.composite
+def pav_flocks(draw):
+    """A few dozen agents of the PAV preset on a jittered lattice of random spacing, with a random velocity
+    spread, some slow agents, accelerations within the bound (some at it) and random filter options;
+    observed with exact sensors, or each agent on its own with velocity errors (and sometimes position
+    errors, where the shortcut does not apply)."""
+    n = draw(st.integers(2, 40))
+    rng = np.random.default_rng(draw(st.integers(0, 2**32 - 1)))
+    params, _ = vehicles.physics(vehicles.PAV)
+    spacing = draw(st.floats(40.0, 400.0))
+    side = math.ceil(math.sqrt(n))
+    k = np.arange(n)
+    q = np.column_stack([k % side, k // side]) * spacing + rng.uniform(-0.3, 0.3, (n, 2)) * spacing
+    v = np.array([30.0, 0.0]) + rng.normal(0.0, draw(st.floats(0.0, 15.0)), (n, 2))
+    slow = rng.uniform(size=n) < draw(st.sampled_from([0.0, 0.0, 0.3]))
+    v[slow] = rng.normal(0.0, 1.0, (int(slow.sum()), 2))
+    a = rng.normal(size=(n, 2))
+    a *= (params.max_accel * rng.uniform(0.0, 1.0, n) ** 0.3 / np.linalg.norm(a, axis=1))[:, None]
+    a[rng.uniform(size=n) < 0.2] *= params.max_accel / np.linalg.norm(a[0])
+    state = State(q, v, q + np.array([50_000.0, 0.0]), accelerations=a)
+    options = {
+        "backup": draw(st.sampled_from(["auto", "pair"])),
+        "velocity_error": draw(st.sampled_from([0.0, 0.0, 0.7])),
+        "position_error": draw(st.sampled_from([0.0, 0.0, 0.0, 2.0])),
+    }
+    filt = SafetyFilter(draw(st.floats(20.0, 80.0)), **options)
+    mutual = options["velocity_error"] == 0.0 and options["position_error"] == 0.0
+    return state, params, filt, mutual, int(rng.integers(2**32))
+
+
+def _pav_observe(state, params, filt, mutual, seed):
+    if mutual:
+        return _observe(state, params)
+    stage = _bounded_sense(filt.position_error, filt.velocity_error)
+    return stage(state, select_stage(state, params), params, rng=np.random.default_rng(seed))
+
+
+@settings(max_examples=120, deadline=None)
+@given(pav_flocks())
+def test_shortcut_rows_are_bit_identical(case):
+    # two steps (the second reads the directions remembered in the first): the pair rows, the rows
+    # outside the safe set and the remembered directions are the same with and without the shortcut
+    state, params, filt, mutual, seed = case
+    fast, plain = filt.replace(), filt.replace()
+    for _ in range(2):
+        o = _pav_observe(state, params, filt, mutual, seed)
+        got = fast._jerk_pair_rows(o, params)
+        want = plain._jerk_pair_rows(o, params, shortcut=False)
+        for x, y in zip(got, want, strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert fast._memory[0] == plain._memory[0]
+        np.testing.assert_array_equal(fast._memory[1], plain._memory[1])
+        np.testing.assert_array_equal(fast._memory[2], plain._memory[2])
+        state = replace(state, positions=state.positions + params.dt * state.velocities)
+
+
+@settings(max_examples=150, deadline=None)
+@given(
+    seed=st.integers(0, 2**32 - 1),
+    backup=st.sampled_from(["stop", "pair"]),
+    velocity_error=st.sampled_from([0.0, 0.7]),
+    scale=st.floats(20.0, 600.0),
+    speed=st.floats(0.0, 80.0),
+)
+def test_surely_clear_rows_are_free_by_a_margin(seed, backup, velocity_error, scale, speed):
+    # random observed rows (any gaps and relative velocities, coincident agents, accelerations within the
+    # bound): every row the shortcut leaves out passes the table test it stands for, and cannot bind
+    # whatever both agents do within their jerk reach (the plan's own free test, along the current
+    # direction); with a position error the shortcut is off
+    rng = np.random.default_rng(seed)
+    params, _ = vehicles.physics(vehicles.PAV)
+    n, m = 30, 600
+    acc = rng.normal(size=(n, 2))
+    acc *= (params.max_accel * rng.uniform(0.0, 1.0, n) ** 0.5 / np.linalg.norm(acc, axis=1))[:, None]
+    i, j = rng.integers(0, n, m), rng.integers(0, n, m)
+    dq = rng.normal(size=(m, 2)) * scale
+    dq[:5] = 0.0
+    dp = rng.normal(size=(m, 2)) * speed
+    q = rng.uniform(0.0, 1000.0, (n, 2))
+    o = Observations(q, rng.normal(size=(n, 2)), q, i, j, dq, dp, True, acc)
+    filt = SafetyFilter(50.0, backup=backup, velocity_error=velocity_error)
+    plan = filt._plan(params)
+    assert (
+        filt.replace(position_error=1.0)._surely_clear(o, plan, params, np.linalg.norm(acc, axis=1)) is None
+    )
+    clear = filt._surely_clear(o, plan, params, np.linalg.norm(acc, axis=1))
+    assert not clear[:5].any()
+    if not clear.any():
+        return
+    i, j = i[clear], j[clear]
+    dq, dv = -dq[clear], -dp[clear]
+    dist = np.linalg.norm(dq, axis=1)
+    unit = dq / dist[:, None]
+    an = np.linalg.norm(acc, axis=1)
+    top = np.minimum(np.maximum(an[i], an[j]) + params.max_jerk * params.dt, params.max_accel)
+    c = -np.einsum("md,md->m", unit, dv) + velocity_error
+    table = plan.clear(c + 2.0 * params.dt * top, top)
+    assert (dist - filt._ds >= table * (1.0 + 1e-9)).all()
+    alpha_i, alpha_j = -np.einsum("md,md->m", unit, acc[i]), np.einsum("md,md->m", unit, acc[j])
+    own = -np.einsum("md,md->m", unit, o.velocities[i])
+    assert plan.rows(dist - filt._ds, c, alpha_i, alpha_j, own=own)[3].all()
+
+
+@pytest.mark.parametrize("backup", ["stop", "pair"])
+def test_clear_lines_lie_above_the_table(backup):
+    # the lines of each column of the clear table lie above every value read from it, at the grid points,
+    # just above them and in between
+    params, _ = vehicles.physics(vehicles.PAV)
+    plan = SafetyFilter(50.0, backup=backup)._plan(params)
+    intercept, slope = plan.clear_lines()
+    rng = np.random.default_rng(5)
+    grid = np.arange(1025) * 0.25
+    closing = np.concatenate([grid, np.nextafter(grid, np.inf), rng.uniform(0.0, 256.0, 4000)])
+    closing = closing[closing <= 256.0]
+    for t in np.concatenate([np.arange(33) * (params.max_accel / 32), rng.uniform(0, params.max_accel, 8)]):
+        top = np.full(len(closing), t)
+        col = table_column(top, params.max_accel)
+        assert (intercept[col] + slope[col] * closing >= plan.clear(closing, top)).all()
+    if backup == "stop":  # linear in the closing speed: the line is within a grid step of the table
+        top = np.full(len(closing), params.max_accel)
+        col = table_column(top, params.max_accel)
+        assert (intercept[col] + slope[col] * closing <= plan.clear(closing + 0.25, top) * (1 + 1e-9)).all()
+
+
+def test_shortcut_leaves_out_most_rows_of_a_lattice(monkeypatch):
+    # the jittered PAV lattice from its start, flown 12 steps with and without the shortcut: the same
+    # trajectory bit for bit, and the shortcut left out most of the observed rows (fewer in the first
+    # steps, while the accelerations ramp up)
+    from evaluation.safety_benchmark import lattice, setup_vehicle
+
+    params, terms, cruise, filt = setup_vehicle(vehicles.PAV)
+    state = lattice(400, params, cruise, spread=0.03, seed=2)
+    cleared = []
+    surely = _PairRows._surely_clear
+
+    def counted(self, o, *args):
+        out = surely(self, o, *args)
+        cleared.append(out.mean())
+        return out
+
+    runs = []
+    for shortcut in (True, False):
+        with monkeypatch.context() as m:
+            m.setattr(_PairRows, "_surely_clear", counted)
+            if not shortcut:
+                plain = partialmethod(_PairRows._jerk_pair_rows, shortcut=False)
+                m.setattr(_PairRows, "_jerk_pair_rows", plain)
+            f = filt.replace()
+            runs.append((simulate(state, params, steps=12, pipeline=Pipeline(terms=terms, safety=f)), f))
+    (a, fa), (b, fb) = runs
+    np.testing.assert_array_equal(a.positions, b.positions)
+    np.testing.assert_array_equal(a.velocities, b.velocities)
+    assert fa.record == fb.record
+    assert len(cleared) == 12 and np.mean(cleared) > 0.8
