@@ -362,10 +362,10 @@ def _drifts(far: FarList, positions: FloatArray) -> tuple[FloatArray, float, Flo
     if far.horizon > 0.0:
         mean = _mean(far.velocities)
         v = [far.velocities[:, k] - mean[k] for k in range(change.shape[1])]
-        spread = sum(float(np.dot(x, x)) for x in v)
+        spread = sum(float(np.square(x).sum()) for x in v)  # no BLAS (see _mean)
         if spread > 0.0:
             # v sums to zero: no mean of the change needed
-            fit = sum(float(np.dot(change[:, k], x)) for k, x in enumerate(v)) / spread
+            fit = sum(float((change[:, k] * x).sum()) for k, x in enumerate(v)) / spread
             t = min(max(fit, 0.0), far.horizon)
             change = change - t * far.velocities
     shift = _mean(change)
@@ -428,9 +428,10 @@ def _hot_pairs(
 
 
 def _mean(x: FloatArray) -> FloatArray:
-    """The mean row of `x` (n, dim), n > 0, as a matrix-vector product (``x.mean(axis=0)`` is slow on
-    narrow rows; only used where any common translation would do)."""
-    return np.ones(len(x)) @ x / len(x)
+    """The mean row of `x` (n, dim), n > 0, a coordinate at a time (``x.mean(axis=0)`` is slow on narrow
+    rows, and a matrix-vector product goes to a threaded BLAS, which waits for a busy core on a shared
+    machine; only used where any common translation would do)."""
+    return np.array([x[:, k].sum() for k in range(x.shape[1])]) / len(x)
 
 
 def _slack(far: FarList, positions: FloatArray) -> float:
