@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from ._backup import StopPlan
-from ._braking import JerkPlan
+from ._braking import JerkPlan, table_column
 from ._qp import _norms
 
 FloatArray = NDArray[np.float64]
@@ -87,7 +87,7 @@ class FarList:
     skin, speed : float
         The skins in position (m) and in velocity (m/s).
     i, j : (m,) int ndarray
-        The listed pairs, each unordered pair once.
+        The listed pairs, each unordered pair once, sorted by `distance`, farthest first.
     distance : (m,) ndarray
         Their distances at the build, or with a `horizon` the largest distance of their extrapolation
         over it.
@@ -186,6 +186,8 @@ def allocate(
             found_j.append(j)
             found_d.append(d)
     i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
+    order = np.argsort(-d, kind="stable")  # farthest first (:func:`_listed` takes a leading slice)
+    i, j, d = i[order], j[order], d[order]
     mean_velocity = _mean(velocities) if len(velocities) else None
     deviation = np.sqrt(_norms_sq(velocities)) if len(velocities) else np.zeros(0)
     kept = tuple(
@@ -451,28 +453,92 @@ def candidates(
     """The pairs ``(i, j, distance)`` of `far` now farther than `low`.
 
     Only the listed pairs farther than ``low - 2 max_k e_k`` at the build (with a horizon: at the farthest
-    point of their extrapolation) are looked at: the others are still within `low` (``|q_i - q_j| <=
-    |q_i^b - q_j^b| + e_i + e_j``, with ``e_k`` the drift of :func:`covers`).
+    point of their extrapolation) are looked at (:func:`_listed`): the others are still within `low`
+    (``|q_i - q_j| <= |q_i^b - q_j^b| + e_i + e_j``, with ``e_k`` the drift of :func:`covers`).
 
     `drift` is that largest ``e_k`` if known (:func:`_valid`); the pairs of the agents `hot` (rows) are
     left out.
 
     Time complexity: O(m) for the m listed pairs.
     """
+    i, j, d = _listed(far, positions, low=low, drift=drift)
+    return _beyond(i, j, d, low, hot, len(positions))
+
+
+def _listed(
+    far: FarList, positions: FloatArray, /, *, low: float, drift: float | None = None
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The listed pairs farther than ``low - 2 max_k e_k`` at the build, a leading slice of the list (it is
+    sorted farthest first), with their distances now (a coordinate at a time: faster gathers).
+
+    Time complexity: O(m) for the m pairs of the slice, O(log m) to find it.
+    """
     if not len(far.i):
         return far.i, far.j, far.distance
     if drift is None:
         drift = float(_drifts(far, positions)[0].max())
     near = low - 2.0 * drift - _slack(far, positions)
-    look = far.distance > near
-    if hot is not None and len(hot):
-        is_hot = np.zeros(len(positions), dtype=bool)
-        is_hot[hot] = True
-        look &= ~(is_hot[far.i] | is_hot[far.j])
-    i, j = (far.i, far.j) if look.all() else (far.i[look], far.j[look])
-    d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
+    count = len(far.distance) - int(np.searchsorted(far.distance[::-1], near, side="right"))
+    i, j = far.i[:count], far.j[:count]
+    return i, j, np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))
+
+
+def _beyond(
+    i: IntArray, j: IntArray, d: FloatArray, low: float, hot: IntArray | None, n: int
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The pairs farther than `low` of which neither agent is one of the rows `hot` (of `n`)."""
     keep = d > low
-    return i[keep], j[keep], d[keep]
+    if hot is not None and len(hot):
+        is_hot = np.zeros(n, dtype=bool)
+        is_hot[hot] = True
+        keep &= ~(is_hot[i] | is_hot[j])
+    at = np.flatnonzero(keep)
+    return i[at], j[at], d[at]
+
+
+def _surely_clear(
+    plan: JerkPlan | StopPlan,
+    i: IntArray,
+    j: IntArray,
+    d: FloatArray,
+    v: FloatArray,
+    accel_norms: FloatArray,
+    protected: float,
+    max_jerk: float,
+    dt: float,
+    velocity_error: float,
+) -> NDArray[np.bool_]:
+    """The pairs ``(i, j)``, now `d` apart, that :func:`jerk_far_pairs`' table test would drop, by a test
+    without the table: its ``C = (|v_i - v_j| + 2 dt T + e_v) (1 + 1e-9) + 1e-9`` with ``T = max(T_i, T_j)``,
+    ``T_k = min(|a_k| + J dt, a_max)``, is read from the table column ``l = max(l_i, l_j)``
+    (:func:`flocking._braking.table_column`, monotone), with ``T <= l a_max / 32``; the column's line
+    (:meth:`~flocking._backup.StopPlan.clear_lines`) lies above the table for ``C <= 256``, so
+
+        d - protected >= (I_l + S_l C') (1 + 1e-9),    C' = (|v_i - v_j| (1 + 1e-9) + 2 dt l a_max / 32 + e_v)
+        (1 + 1e-9) + 1e-9 <= 255
+
+    drops it too (``C' >= C`` up to rounding that the relative 1e-9 of the line covers). Computed a
+    coordinate at a time.
+
+    Time complexity: O(m) for m pairs.
+    """
+    a_max = plan.a_max
+    intercept, slope = plan.clear_lines()
+    column = table_column(np.minimum(accel_norms + max_jerk * dt, a_max), a_max)
+    tops = np.arange(len(intercept)) * (a_max / (len(intercept) - 1))  # the largest T of each column
+    lane = np.maximum(column[i], column[j])
+    rel = np.square(v[i, 0] - v[j, 0])
+    for k in range(1, v.shape[1]):
+        rel += np.square(v[i, k] - v[j, k])
+    np.sqrt(rel, out=rel)
+    rel *= 1.0 + _ROUND
+    rel += (2.0 * dt * tops + velocity_error)[lane]
+    rel *= 1.0 + _ROUND
+    rel += _ROUND
+    line = slope[lane] * rel
+    line += intercept[lane]
+    line *= 1.0 + _ROUND
+    return (d - protected >= line) & (rel <= 255.0)
 
 
 def jerk_far_pairs(
@@ -496,6 +562,7 @@ def jerk_far_pairs(
     horizon: float = HORIZON,
     ids: IntArray | None = None,
     deviations: FloatArray | None = None,
+    shortcut: bool = True,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
 
@@ -513,7 +580,9 @@ def jerk_far_pairs(
     bound with the sum of the two groups' largest ``w`` for ``|v_f - v_j|`` and the largest ``|a|`` for
     both agents.
 
-    `deviations` (n,) are the ``w``, ``_norms(v - v.mean(axis=0))``, if the caller has them.
+    `deviations` (n,) are the ``w``, ``_norms(v - v.mean(axis=0))``, if the caller has them. With
+    `shortcut` the pairs that :func:`_surely_clear` finds clear skip the table test, which would drop each
+    of them (the same pairs; ``shortcut=False`` is the plain test, for tests).
 
     Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
     for the m' pairs within the agents' query radii.
@@ -583,7 +652,11 @@ def jerk_far_pairs(
         far = replace(far, follows=follows)
         valid = (0.0, np.zeros(0, dtype=np.intp), 0.0, np.zeros(q.shape[1]))
     drift, hot, fit, shift = valid
-    i, j, d = candidates(far, q, low=low, drift=drift, hot=hot)
+    i, j, d = _listed(far, q, low=low, drift=drift)  # candidates(), in the order that does least work
+    if len(i) and shortcut:  # most listed pairs are clear by a margin: found without the table
+        maybe = np.flatnonzero(~_surely_clear(plan, i, j, d, v, an, protected, max_jerk, dt, velocity_error))
+        i, j, d = i[maybe], j[maybe], d[maybe]
+    i, j, d = _beyond(i, j, d, low, hot, n)
     if len(hot):  # the pairs of the agents beyond a skin, searched apart
         hi, hj, hd = _hot_pairs(far, hot, q, low=low, radius=radius, drift=drift, fit=fit, shift=shift)
         i, j, d = np.concatenate([i, hi]), np.concatenate([j, hj]), np.concatenate([d, hd])

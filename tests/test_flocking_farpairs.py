@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from flocking import Params, SafetyFilter, State, simulate, step
 from flocking import _farpairs as fp
 from flocking import sim as sim_module
+from flocking._backup import StopPlan
 from flocking._braking import JerkPlan
 from flocking._pairrows import _PairRows
 from flocking._qp import _norms
@@ -496,3 +497,63 @@ def test_hot_pairs_equal_a_brute_force_search(seed, n, kicked, flown):
     assert len(i) == expected.sum()
     assert _unordered(i, j) == _unordered(a[expected], b[expected])
     np.testing.assert_allclose(d, _norms(q[i] - q[j]), rtol=1e-12)
+
+
+@LISTS
+@given(
+    st.integers(0, 2**32 - 1),
+    st.integers(2, 60),
+    st.floats(0.5, 3.0),
+    st.sampled_from([0.0, 0.7]),
+    st.booleans(),
+    st.floats(0.01, 1.0),
+)
+def test_shortcut_gives_the_same_far_pairs(seed, n, a_max, velocity_error, stop, wobble):
+    # random agents over several steps, each run with its own list: the far pairs with the line test
+    # before the table are those without it, in the same order, for both plans
+    rng = np.random.default_rng(seed)
+    jerk, dt, protected, low = 2.0 * a_max, 0.25, 5.0, 20.0
+    if stop:
+        plan = StopPlan(a_max, jerk, dt, 30.0)
+    else:
+        plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
+    q = rng.uniform(0.0, 600.0, (n, 2))
+    v = rng.normal(0.0, 6.0, (n, 2))
+    lists = {True: None, False: None}
+    for _ in range(8):
+        acc = rng.normal(0.0, a_max / 2, (n, 2))
+        acc *= np.minimum(1.0, a_max / np.maximum(_norms(acc), 1e-300))[:, None]
+        common = {"protected": protected, "low": low, "radius": 500.0, "dt": dt, "max_jerk": jerk}
+        found = {}
+        for shortcut in (True, False):
+            lists[shortcut], f, j = fp.jerk_far_pairs(
+                lists[shortcut], q, v, acc, plan=plan, sensor_range=500.0, velocity_error=velocity_error,
+                shortcut=shortcut, **common,
+            )  # fmt: skip
+            found[shortcut] = (f, j)
+        np.testing.assert_array_equal(found[True][0], found[False][0])
+        np.testing.assert_array_equal(found[True][1], found[False][1])
+        q = q + dt * v + rng.normal(0.0, 2.0 * wobble, q.shape) * rng.exponential(1.0, (n, 1)) ** 2
+        v = v + rng.normal(0.0, wobble, v.shape) * rng.exponential(1.0, (n, 1)) ** 2
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.booleans(), st.sampled_from([0.0, 0.7]), st.floats(1.0, 80.0))
+def test_surely_clear_pairs_fail_the_table_test(seed, stop, velocity_error, speed):
+    # random pairs at random distances and relative speeds: every pair the line test drops is dropped by
+    # the table test it stands for, by a margin
+    rng = np.random.default_rng(seed)
+    a_max, jerk, dt, protected = 2.94, 2.0, 0.25, 50.0
+    if stop:
+        plan = StopPlan(a_max, jerk, dt, 36.0)
+    else:
+        plan = JerkPlan(a_max, jerk, dt, brake=a_max * (1 - 1e-3), share=0.5, disk=1 - 1e-9)
+    n, m = 40, 500
+    v = rng.normal(0.0, speed, (n, 2))
+    an = a_max * rng.uniform(0.0, 1.0, n)
+    i, j = rng.integers(0, n, m), rng.integers(0, n, m)
+    d = rng.uniform(0.0, 3000.0, m)
+    clear = fp._surely_clear(plan, i, j, d, v, an, protected, jerk, dt, velocity_error)
+    top = np.minimum(np.maximum(an[i], an[j]) + jerk * dt, a_max)
+    c = (_norms(v[i] - v[j]) + 2.0 * dt * top + velocity_error) * (1.0 + 1e-9) + 1e-9
+    assert np.all(d[clear] - protected >= plan.clear(c[clear], top[clear]) * (1.0 + 1e-9))
