@@ -1,10 +1,22 @@
 """Cost of the safety filter: ``python -m evaluation.safety_benchmark [--vehicle PAV] [--sizes ...]``.
 
-N agents at the vehicle's density: a jittered hexagonal lattice at the lattice distance ``d`` of
+N agents at the vehicle's density, on a hexagonal lattice at the lattice distance ``d`` of
 :func:`flocking.vehicles.physics` (``--vehicle PAV``, the default, or ``SMALL_DRONE``: PAV d = 150 m,
-sensor range 783 m, 0.3 g, 2 m/s^3, tau 1 s), flying east at the preset's cruise speed with a velocity
-spread of ``--spread`` times it (default 0.1), with the preset's physics, the
-:class:`flocking.RightHandRule` term its scenarios fly with, and ``SafetyFilter(protected_radius)``.
+sensor range 1,612 m, 0.3 g, 2 m/s^3, tau 1 s), flying east at the preset's cruise speed, with the
+preset's physics, the :class:`flocking.RightHandRule` term its scenarios fly with, and
+``SafetyFilter(protected_radius)``. The start (``--start``):
+
+- ``spawn`` (the default, :func:`spawn`): as :mod:`flocking.scenarios` spawns a flock, within the
+  vehicle's limits: positions jittered by up to 0.3 times the vehicle's length scale (6.4 m for the
+  PAV), every agent at the cruise speed (``--spread`` 0 by default; with a spread, speeds capped at the
+  stop backup's ``v_row``, 32.4 m/s for the PAV);
+- ``jittered`` (:func:`lattice`, the start of earlier measurements): positions jittered by a tenth of
+  ``d`` and velocities by ``--spread`` (default 0.1) times the cruise per axis. It is not a start a
+  scenario produces: for the PAV 22 % of the agents start above ``v_row`` and some at 42.7 m/s, above
+  the vehicle's ``max_speed`` of 36 m/s (the line ``start ...`` prints the shares).
+
+A *whole run from a fresh start* as a user sees it is ``--settle 0 --steps 200`` (or more); the first
+steps' transient is ``--settle 0 --steps 20``; the settled flock is ``--settle 50``.
 Three runs of the same model are timed in one process, interleaved, best of `repeat` rounds: ``on``
 (:func:`flocking.simulate` with the filter), ``off`` (without it) and ``plain`` (:func:`plain_step`: a
 :class:`scipy.spatial.cKDTree` pair query and the flocking control written in numpy from the model's
@@ -74,6 +86,34 @@ def lattice(n: int, params: Params, speed: float, spread: float = 0.1, seed: int
     q += rng.uniform(-0.1, 0.1, q.shape) * params.d
     v = np.column_stack([np.full(n, speed), np.zeros(n)]) + rng.normal(0.0, spread * speed, (n, 2))
     return State(q, v, q + np.array([50_000.0, 0.0]))
+
+
+def spawn(
+    n: int, params: Params, speed: float, *, spread: float = 0.0, top: float = math.inf, seed: int = 0
+) -> State:
+    """`n` agents as :mod:`flocking.scenarios` spawns a flock, within the vehicle's limits: a hexagonal
+    lattice of spacing ``params.d`` jittered by up to ``0.3 d / 7`` (the builders' ``0.3`` times the
+    vehicle's length scale ``d / 7``), all flying east at `speed` (the builders' cruise speed along the
+    first leg), with a Gaussian spread of ``spread * speed`` per axis if asked and each speed capped below
+    `top` (the speed the stop backup is proved from, so that :meth:`flocking.SafetyFilter.check` finds no
+    agent too fast), goals 50 km east. Without a spread no pair starts inside each other's braking
+    distance; with one, pairs closing fast enough may (``check`` lists them)."""
+    rng = np.random.default_rng(seed)
+    side = math.ceil(math.sqrt(n))
+    j, i = np.divmod(np.arange(n), side)
+    q = np.column_stack([(i + 0.5 * (j % 2)) * params.d, j * params.d * math.sqrt(3) / 2])
+    q += rng.uniform(-0.3, 0.3, q.shape) * (params.d / 7.0)
+    v = np.column_stack([np.full(n, speed), np.zeros(n)]) + rng.normal(0.0, spread * speed, (n, 2))
+    norms = np.linalg.norm(v, axis=1)
+    v *= np.minimum(1.0, top * (1.0 - 1e-12) / np.maximum(norms, 1e-300))[:, None]
+    return State(q, v, q + np.array([50_000.0, 0.0]))
+
+
+def start_speeds(state: State, params: Params, top: float) -> tuple[float, float, float]:
+    """(share of the agents faster than `top`, share faster than ``params.max_speed``, largest speed) of
+    a start."""
+    speed = np.linalg.norm(state.velocities, axis=1)
+    return float((speed > top).mean()), float((speed > params.max_speed).mean()), float(speed.max())
 
 
 def setup(scale: float, max_jerk: float = math.inf) -> tuple[Params, flocking.Migration, SafetyFilter]:
@@ -242,7 +282,18 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--sizes", type=int, nargs="*", default=[10_000, 100_000])
     parser.add_argument("--scale", type=float, default=1.0, help="report-scale stretch (--vehicle report)")
-    parser.add_argument("--spread", type=float, default=0.1, help="velocity spread, fraction of cruise")
+    parser.add_argument(
+        "--start",
+        choices=["spawn", "jittered"],
+        default="spawn",
+        help="fresh start: as the scenario builders spawn (default), or the older jittered lattice",
+    )
+    parser.add_argument(
+        "--spread",
+        type=float,
+        default=None,
+        help="velocity spread, fraction of cruise (default 0 with --start spawn, 0.1 jittered)",
+    )
     parser.add_argument("--steps", type=int, default=50, help="steps of each timed run (default 50)")
     parser.add_argument(
         "--call", type=int, default=25, help="steps of each simulate call of a run (default 25)"
@@ -296,8 +347,20 @@ def main(argv: list[str] | None = None) -> int:
         f"{'off/plain':>9} {'on/plain':>8} {'changed':>8} {'fallbacks':>9} {'infeasible':>10} {'steps':>6} "
         f"{'cpu ms on/off/plain':>20} {'cpu on/off':>10} {'cpu on/plain':>12} {'rebuilds':>8} {'follows':>7}"
     )
+    spread = args.spread if args.spread is not None else (0.0 if args.start == "spawn" else 0.1)
+    # the speed the stop backup is proved from (flocking._backup; 0.9 max_speed for the presets)
+    plan = filt._plan(params) if math.isfinite(params.max_jerk) else None
+    top = float(getattr(plan, "v_row", params.max_speed))
     for n in args.sizes:
-        state = lattice(n, params, cruise, args.spread)
+        if args.start == "spawn":
+            state = spawn(n, params, cruise, spread=spread, top=top)
+        else:
+            state = lattice(n, params, cruise, spread)
+        fast, over, fastest = start_speeds(state, params, top)
+        print(
+            f"start {args.start} (N {n}, spread {spread:g}): {fast:.1%} of the agents above "
+            f"{top:g} m/s, {over:.1%} above max_speed {params.max_speed:g}, fastest {fastest:.1f} m/s"
+        )
         if args.settle > 0:
             on = Pipeline(terms=terms, safety=filt)
             state = flocking.simulate(

@@ -106,3 +106,38 @@ def test_gain_scale_is_checked(capsys: pytest.CaptureFixture[str]) -> None:
         safety_benchmark.main(["--sizes", "100", "--steps", "2", "--repeat", "1", "--gain-scale", "0.1"]) == 0
     )
     assert "lattice gains a, b of the preset times 0.1" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("spread", [0.0, 0.1])
+def test_spawned_start_is_feasible(spread: float) -> None:
+    """The spawned lattice (as the scenario builders spawn a flock, without a spread) starts inside the
+    filter's safe set: no pair inside each other's braking distance, no agent too fast for the stop
+    backup, the lattice spacing kept within the builders' jitter; a spread is capped below the speed
+    given (no agent too fast; pairs closing fast may start inside their braking distance)."""
+    params, _, cruise, filt = safety_benchmark.setup_vehicle(vehicles.PAV)
+    top = filt._plan(params).v_row
+    state = safety_benchmark.spawn(400, params, cruise, spread=spread, top=top, seed=4)
+    feasibility = filt.check(state, params)
+    assert len(feasibility.fast_agents) == 0
+    assert (len(feasibility.pairs) == 0) == (spread == 0.0)
+    speed = np.linalg.norm(state.velocities, axis=1)
+    assert speed.max() <= top * (1 + 1e-12)
+    assert (speed.max() - speed.min() > 1.0) == (spread > 0.0)
+    fast, over, fastest = safety_benchmark.start_speeds(state, params, top)
+    assert fast == over == 0.0 and fastest == speed.max()
+    gaps = safety_benchmark.cKDTree(state.positions).query(state.positions, k=2)[0][:, 1]
+    assert gaps.min() >= params.d - 2.0 * 0.3 * params.d / 7.0 * np.sqrt(2.0)
+    jittered = safety_benchmark.lattice(400, params, cruise, seed=4)
+    assert safety_benchmark.start_speeds(jittered, params, top)[0] > 0.1  # what the old start does
+
+
+def test_main_labels_the_start(capsys: pytest.CaptureFixture[str]) -> None:
+    """Each start is announced with the shares of agents beyond the backup's speed and max_speed."""
+    assert safety_benchmark.main(["--sizes", "200", "--steps", "2", "--repeat", "1"]) == 0
+    out = capsys.readouterr().out
+    assert "start spawn (N 200, spread 0): 0.0% of the agents above 32.4 m/s, 0.0% above max_speed 36" in out
+    assert (
+        safety_benchmark.main(["--sizes", "200", "--steps", "2", "--repeat", "1", "--start", "jittered"]) == 0
+    )
+    line = next(x for x in capsys.readouterr().out.splitlines() if x.startswith("start jittered"))
+    assert "spread 0.1" in line and not line.split(": ")[1].startswith("0.0%")
