@@ -522,23 +522,81 @@ def _surely_clear(
 
     Time complexity: O(m) for m pairs.
     """
+    lines = _lines(plan, accel_norms, max_jerk, dt, velocity_error)
+    clear = np.empty(len(i), dtype=bool)
+    for start in range(0, len(i), _CHUNK):  # in chunks that stay in the cache
+        rows = slice(start, start + _CHUNK)
+        clear[rows] = _clear_pairs(i[rows], j[rows], d[rows], v, protected, *lines)
+    return clear
+
+
+_CHUNK = 32768  # pairs of _surely_clear's test at a time
+
+
+def _lines(
+    plan: JerkPlan | StopPlan, accel_norms: FloatArray, max_jerk: float, dt: float, velocity_error: float
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:
+    """What :func:`_clear_pairs` needs: each agent's table column, and each column's intercept, slope and
+    the ``2 dt l a_max / 32 + e_v`` added to the pairs' relative speeds."""
     a_max = plan.a_max
     intercept, slope = plan.clear_lines()
     column = table_column(np.minimum(accel_norms + max_jerk * dt, a_max), a_max)
     tops = np.arange(len(intercept)) * (a_max / (len(intercept) - 1))  # the largest T of each column
+    return column, intercept, slope, 2.0 * dt * tops + velocity_error
+
+
+def _clear_pairs(
+    i: IntArray,
+    j: IntArray,
+    d: FloatArray,
+    v: FloatArray,
+    protected: float,
+    column: IntArray,
+    intercept: FloatArray,
+    slope: FloatArray,
+    extra: FloatArray,
+) -> NDArray[np.bool_]:
+    """:func:`_surely_clear`'s test of the pairs ``(i, j)`` (in place, a coordinate at a time)."""
     lane = np.maximum(column[i], column[j])
     rel = np.square(v[i, 0] - v[j, 0])
     for k in range(1, v.shape[1]):
         rel += np.square(v[i, k] - v[j, k])
     np.sqrt(rel, out=rel)
     rel *= 1.0 + _ROUND
-    rel += (2.0 * dt * tops + velocity_error)[lane]
+    rel += extra[lane]
     rel *= 1.0 + _ROUND
     rel += _ROUND
     line = slope[lane] * rel
     line += intercept[lane]
     line *= 1.0 + _ROUND
     return (d - protected >= line) & (rel <= 255.0)
+
+
+def _maybe_binding(
+    far: FarList,
+    positions: FloatArray,
+    velocities: FloatArray,
+    protected: float,
+    lines: tuple[IntArray, FloatArray, FloatArray, FloatArray],
+    /,
+    *,
+    low: float,
+    drift: float,
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The pairs of :func:`_listed` that :func:`_surely_clear` does not find clear, a chunk of the list
+    at a time (their distances and the test stay in the cache)."""
+    if not len(far.i):
+        return far.i, far.j, far.distance
+    near = low - 2.0 * drift - _slack(far, positions)
+    count = len(far.distance) - int(np.searchsorted(far.distance[::-1], near, side="right"))
+    found: list[tuple[IntArray, IntArray, FloatArray]] = [(far.i[:0], far.j[:0], np.zeros(0))]
+    for start in range(0, count, _CHUNK):
+        i, j = far.i[start : min(count, start + _CHUNK)], far.j[start : min(count, start + _CHUNK)]
+        d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))
+        maybe = np.flatnonzero(~_clear_pairs(i, j, d, velocities, protected, *lines))
+        found.append((i[maybe], j[maybe], d[maybe]))
+    i, j, d = (np.concatenate(x) for x in zip(*found, strict=True))
+    return i, j, d
 
 
 def jerk_far_pairs(
@@ -652,10 +710,13 @@ def jerk_far_pairs(
         far = replace(far, follows=follows)
         valid = (0.0, np.zeros(0, dtype=np.intp), 0.0, np.zeros(q.shape[1]))
     drift, hot, fit, shift = valid
-    i, j, d = _listed(far, q, low=low, drift=drift)  # candidates(), in the order that does least work
-    if len(i) and shortcut:  # most listed pairs are clear by a margin: found without the table
-        maybe = np.flatnonzero(~_surely_clear(plan, i, j, d, v, an, protected, max_jerk, dt, velocity_error))
-        i, j, d = i[maybe], j[maybe], d[maybe]
+    # candidates(), in the order that does least work: most listed pairs are clear by a margin, found
+    # without the table
+    if shortcut:
+        lines = _lines(plan, an, max_jerk, dt, velocity_error)
+        i, j, d = _maybe_binding(far, q, v, protected, lines, low=low, drift=drift)
+    else:
+        i, j, d = _listed(far, q, low=low, drift=drift)
     i, j, d = _beyond(i, j, d, low, hot, n)
     if len(hot):  # the pairs of the agents beyond a skin, searched apart
         hi, hj, hd = _hot_pairs(far, hot, q, low=low, radius=radius, drift=drift, fit=fit, shift=shift)

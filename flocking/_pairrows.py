@@ -45,6 +45,46 @@ def _reach(closing: float, protected: float, brake: float, dt: float) -> float:
     return protected + closing * closing / (2.0 * brake) + dt * closing
 
 
+_CHUNK = 32768  # rows of _PairRows._surely_clear's test at a time
+
+
+def _clear_rows(
+    i: IntArray,
+    j: IntArray,
+    dq: FloatArray,
+    dp: FloatArray,
+    column: IntArray,
+    base: FloatArray,
+    slope: FloatArray,
+    cap: float,
+) -> NDArray[np.bool_]:
+    """:meth:`_PairRows._surely_clear`'s test of rows ``(i, j)`` with relative positions and velocities
+    `dq`, `dp` (m, dim), the agents' table columns, and each column's line ``base + slope * C`` (slacks
+    included): ``dist >= base_l + slope_l C`` with ``C = max(-(dq . dp) / dist, 0) + 1e-9 (1 + |dp|^2)
+    <= cap``; in place, a coordinate at a time (the temporaries are as long as the rows)."""
+    lane = np.maximum(column[i], column[j])
+    dq, dp = dq.T, dp.T
+    dist, closing, speed = dq[0] * dq[0], dq[0] * dp[0], dp[0] * dp[0]
+    for k in range(1, len(dq)):
+        dist += dq[k] * dq[k]
+        closing += dq[k] * dp[k]  # (q_j - q_i) . (v_j - v_i) = dq . dv
+        speed += dp[k] * dp[k]
+    np.sqrt(dist, out=dist)
+    with np.errstate(divide="ignore", invalid="ignore"):  # coincident agents: nan, not clear
+        np.divide(closing, dist, out=closing)
+    np.negative(closing, out=closing)
+    np.maximum(closing, 0.0, out=closing)
+    speed += 1.0
+    speed *= 1e-9
+    closing += speed
+    reach = slope[lane]
+    reach *= closing
+    reach += base[lane]
+    clear = dist >= reach
+    clear &= closing <= cap
+    return clear
+
+
 class _PairRows:
     """The limits, braking plans and pair rows of a :class:`~flocking.safety.SafetyFilter` (whose
     ``__init__`` sets the attributes used here)."""
@@ -311,27 +351,11 @@ class _PairRows:
         tops = np.arange(len(intercept)) * (a_max / (len(intercept) - 1))  # the largest T of each column
         base = (self._ds + intercept + slope * (self.velocity_error + 2.0 * dt * tops)) * (1.0 + 1e-9)
         slope = slope * (1.0 + 1e-9)
-        lane = np.maximum(column[o.i], column[o.j])
-        # in place, a coordinate at a time (the temporaries are as long as the rows)
-        dq, dp = o.dq.T, o.dp.T
-        dist, closing, speed = dq[0] * dq[0], dq[0] * dp[0], dp[0] * dp[0]
-        for k in range(1, len(dq)):
-            dist += dq[k] * dq[k]
-            closing += dq[k] * dp[k]  # (q_j - q_i) . (v_j - v_i) = dq . dv
-            speed += dp[k] * dp[k]
-        np.sqrt(dist, out=dist)
-        with np.errstate(divide="ignore", invalid="ignore"):  # coincident agents: nan, not clear
-            np.divide(closing, dist, out=closing)
-        np.negative(closing, out=closing)
-        np.maximum(closing, 0.0, out=closing)
-        speed += 1.0
-        speed *= 1e-9
-        closing += speed
-        reach = slope[lane]
-        reach *= closing
-        reach += base[lane]
-        clear = dist >= reach
-        clear &= closing <= 255.0 - self.velocity_error - 2.0 * dt * a_max
+        cap = 255.0 - self.velocity_error - 2.0 * dt * a_max
+        clear = np.empty(len(o.i), dtype=bool)
+        for start in range(0, len(o.i), _CHUNK):  # in chunks that stay in the cache
+            rows = slice(start, start + _CHUNK)
+            clear[rows] = _clear_rows(o.i[rows], o.j[rows], o.dq[rows], o.dp[rows], column, base, slope, cap)
         return clear
 
     def _direction_error(
