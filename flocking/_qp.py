@@ -23,9 +23,15 @@ def _norms(x: FloatArray) -> FloatArray:
 
 
 def _clip(x: FloatArray, bound: float) -> FloatArray:
+    """A copy of `x` (..., dim) with the rows longer than `bound` scaled to it: only those rows are
+    multiplied (times 1 the others would stay as they are, bit for bit), so a batch of mostly short rows
+    costs a copy and a norm."""
     norms = _norms(x)
-    scale = np.divide(bound, norms, out=np.ones_like(norms), where=norms > bound)
-    return x * scale[..., None]
+    over = norms > bound
+    out = np.array(x, dtype=np.float64)
+    if over.any():
+        out[over] = out[over] * (bound / norms[over])[..., None]
+    return out
 
 
 def _on_sphere(

@@ -12,7 +12,7 @@ import flocking
 from evaluation.safety_benchmark import lattice, setup_vehicle
 from flocking import Pipeline, safety, vehicles
 from flocking._backup import StopPlan
-from flocking._qp import _enumerate, _surely_infeasible, _within
+from flocking._qp import _clip, _enumerate, _surely_infeasible, _within
 from flocking.safety import solve_qp
 
 from .helpers import backup_by_steps
@@ -152,3 +152,25 @@ def test_filter_is_bit_identical_with_the_plain_enumeration(monkeypatch):
     assert rec == ref
     np.testing.assert_array_equal(ours.positions, theirs.positions)
     np.testing.assert_array_equal(ours.final.accelerations, theirs.final.accelerations)
+
+
+@settings(max_examples=100, deadline=None)
+@given(
+    st.integers(0, 2**32 - 1),
+    st.sampled_from([(40, 2), (30, 3), (6, 7, 2), (0, 2)]),
+    st.sampled_from([0.5, 1.0, 2.94, math.inf]),
+)
+def test_clip_scales_only_the_long_rows_bit_for_bit(seed, shape, bound):
+    # the clip multiplies only the rows longer than the bound: the same bits as scaling every row by
+    # min(1, bound / norm), zeros, signed zeros and rows at the bound included; a copy, never `x` itself
+    rng = np.random.default_rng(seed)
+    x = rng.normal(size=shape) * rng.uniform(0.0, 3.0, (*shape[:-1], 1))
+    flat = x.reshape(-1, shape[-1])
+    if len(flat) >= 3:
+        flat[0], flat[1] = 0.0, -0.0
+        flat[2] *= bound / np.linalg.norm(flat[2]) if math.isfinite(bound) else 1.0
+    norms = np.sqrt(np.einsum("...i,...i->...", x, x))
+    scale = np.divide(bound, norms, out=np.ones_like(norms), where=norms > bound)
+    got = _clip(x, bound)
+    assert got is not x and got.shape == x.shape
+    np.testing.assert_array_equal(got.view(np.int64), (x * scale[..., None]).view(np.int64))
