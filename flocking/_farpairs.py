@@ -223,12 +223,15 @@ def _swept(
     ends (the distance is convex in ``t``)."""
     if horizon == 0.0 or not len(i):
         return d, d
-    dq, dv = q[j] - q[i], v[j] - v[i]
-    s = np.einsum("md,md->m", dv, dv)
-    t = np.clip(
-        np.divide(-np.einsum("md,md->m", dq, dv), s, out=np.zeros(len(i)), where=s > 0.0), 0.0, horizon
-    )
-    return _norms(dq + t[:, None] * dv), np.maximum(d, _norms(dq + horizon * dv))
+    dims = range(q.shape[1])  # a coordinate at a time: faster gathers, no (m, dim) temporaries
+    dq = [q[j, k] - q[i, k] for k in dims]
+    dv = [v[j, k] - v[i, k] for k in dims]
+    s = sum(x * x for x in dv)
+    dot = sum(x * y for x, y in zip(dq, dv, strict=True))
+    t = np.clip(np.divide(-dot, s, out=np.zeros(len(i)), where=s > 0.0), 0.0, horizon)
+    nearest = np.sqrt(sum(np.square(x + t * y) for x, y in zip(dq, dv, strict=True)))
+    farthest = np.sqrt(sum(np.square(x + horizon * y) for x, y in zip(dq, dv, strict=True)))
+    return nearest, np.maximum(d, farthest)
 
 
 def moved_rows(old_ids: IntArray, ids: IntArray, /) -> NDArray[np.intp]:
@@ -685,7 +688,8 @@ def jerk_far_pairs(
         gap = skin * float(bound.max())
 
         def keep(i: IntArray, j: IntArray, nearest: FloatArray, farthest: FloatArray) -> NDArray[np.bool_]:
-            near = np.minimum(reach(_norms(v[i] - v[j]), top(an[i], an[j])), cap)
+            rel = np.sqrt(sum(np.square(v[i, k] - v[j, k]) for k in range(v.shape[1])))
+            near = np.minimum(reach(rel, top(an[i], an[j])), cap)
             return (farthest > low - gap) & (nearest <= near + gap)
 
         # a pair's extrapolation over the horizon moves it by at most its relative speed times the horizon
