@@ -51,7 +51,7 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 from ._backup import StopPlan
-from ._braking import JerkPlan
+from ._braking import JerkPlan, table_column
 from ._qp import _norms
 
 FloatArray = NDArray[np.float64]
@@ -87,7 +87,7 @@ class FarList:
     skin, speed : float
         The skins in position (m) and in velocity (m/s).
     i, j : (m,) int ndarray
-        The listed pairs, each unordered pair once.
+        The listed pairs, each unordered pair once, sorted by `distance`, farthest first.
     distance : (m,) ndarray
         Their distances at the build, or with a `horizon` the largest distance of their extrapolation
         over it.
@@ -186,6 +186,8 @@ def allocate(
             found_j.append(j)
             found_d.append(d)
     i, j, d = (np.concatenate(x) for x in (found_i, found_j, found_d))
+    order = np.argsort(-d, kind="stable")  # farthest first (:func:`_listed` takes a leading slice)
+    i, j, d = i[order], j[order], d[order]
     mean_velocity = _mean(velocities) if len(velocities) else None
     deviation = np.sqrt(_norms_sq(velocities)) if len(velocities) else np.zeros(0)
     kept = tuple(
@@ -221,12 +223,15 @@ def _swept(
     ends (the distance is convex in ``t``)."""
     if horizon == 0.0 or not len(i):
         return d, d
-    dq, dv = q[j] - q[i], v[j] - v[i]
-    s = np.einsum("md,md->m", dv, dv)
-    t = np.clip(
-        np.divide(-np.einsum("md,md->m", dq, dv), s, out=np.zeros(len(i)), where=s > 0.0), 0.0, horizon
-    )
-    return _norms(dq + t[:, None] * dv), np.maximum(d, _norms(dq + horizon * dv))
+    dims = range(q.shape[1])  # a coordinate at a time: faster gathers, no (m, dim) temporaries
+    dq = [q[j, k] - q[i, k] for k in dims]
+    dv = [v[j, k] - v[i, k] for k in dims]
+    s = sum(x * x for x in dv)
+    dot = sum(x * y for x, y in zip(dq, dv, strict=True))
+    t = np.clip(np.divide(-dot, s, out=np.zeros(len(i)), where=s > 0.0), 0.0, horizon)
+    nearest = np.sqrt(sum(np.square(x + t * y) for x, y in zip(dq, dv, strict=True)))
+    farthest = np.sqrt(sum(np.square(x + horizon * y) for x, y in zip(dq, dv, strict=True)))
+    return nearest, np.maximum(d, farthest)
 
 
 def moved_rows(old_ids: IntArray, ids: IntArray, /) -> NDArray[np.intp]:
@@ -338,28 +343,38 @@ def _valid(
 
 def _norms_sq(change: FloatArray) -> FloatArray:
     """The squared norms of the rows of `change` less their mean (any common translation keeps the bounds
-    of the module docstring; the mean keeps the largest small)."""
-    c = change - _mean(change)
-    return np.einsum("ij,ij->i", c, c)
+    of the module docstring; the mean keeps the largest small), a coordinate at a time (numpy's
+    operations on rows of two or three numbers are several times slower than on columns)."""
+    return _centred_sq(change, _mean(change))
+
+
+def _centred_sq(x: FloatArray, centre: FloatArray) -> FloatArray:
+    """``|x_k - centre|^2`` of each row of `x` (n, dim), a coordinate at a time."""
+    out = np.square(x[:, 0] - centre[0])
+    for k in range(1, x.shape[1]):
+        out += np.square(x[:, k] - centre[k])
+    return out
 
 
 def _drifts(far: FarList, positions: FloatArray) -> tuple[FloatArray, float, FloatArray]:
     """Each agent's drift ``e_k`` (n,): its displacement since the build less a common one (``shift``,
     their mean), and with a horizon also less ``v_k^b t`` (its velocity at the build times a common ``t``
     in ``[0, horizon]``, the least-squares fit); and ``t`` and ``shift`` (so ``q_k = q_k^b + t v_k^b +
-    shift + error`` with ``|error| = e_k``)."""
+    shift + error`` with ``|error| = e_k``). Any ``t`` keeps that identity, so the fit's rounding does not
+    matter."""
     change = positions - far.positions
     t = 0.0
     if far.horizon > 0.0:
-        v = far.velocities - _mean(far.velocities)
-        spread = float(np.einsum("ij,ij->", v, v))
+        mean = _mean(far.velocities)
+        v = [far.velocities[:, k] - mean[k] for k in range(change.shape[1])]
+        spread = sum(float(np.square(x).sum()) for x in v)  # no BLAS (see _mean)
         if spread > 0.0:
-            fit = float(np.einsum("ij,ij->", change, v)) / spread  # v sums to zero: no mean needed
+            # v sums to zero: no mean of the change needed
+            fit = sum(float((change[:, k] * x).sum()) for k, x in enumerate(v)) / spread
             t = min(max(fit, 0.0), far.horizon)
             change = change - t * far.velocities
     shift = _mean(change)
-    c = change - shift
-    return np.sqrt(np.einsum("ij,ij->i", c, c)), t, shift
+    return np.sqrt(_centred_sq(change, shift)), t, shift
 
 
 def _hot_pairs(
@@ -418,9 +433,10 @@ def _hot_pairs(
 
 
 def _mean(x: FloatArray) -> FloatArray:
-    """The mean row of `x` (n, dim), n > 0, as a matrix-vector product (``x.mean(axis=0)`` is slow on
-    narrow rows; only used where any common translation would do)."""
-    return np.ones(len(x)) @ x / len(x)
+    """The mean row of `x` (n, dim), n > 0, a coordinate at a time (``x.mean(axis=0)`` is slow on narrow
+    rows, and a matrix-vector product goes to a threaded BLAS, which waits for a busy core on a shared
+    machine; only used where any common translation would do)."""
+    return np.array([x[:, k].sum() for k in range(x.shape[1])]) / len(x)
 
 
 def _slack(far: FarList, positions: FloatArray) -> float:
@@ -440,28 +456,150 @@ def candidates(
     """The pairs ``(i, j, distance)`` of `far` now farther than `low`.
 
     Only the listed pairs farther than ``low - 2 max_k e_k`` at the build (with a horizon: at the farthest
-    point of their extrapolation) are looked at: the others are still within `low` (``|q_i - q_j| <=
-    |q_i^b - q_j^b| + e_i + e_j``, with ``e_k`` the drift of :func:`covers`).
+    point of their extrapolation) are looked at (:func:`_listed`): the others are still within `low`
+    (``|q_i - q_j| <= |q_i^b - q_j^b| + e_i + e_j``, with ``e_k`` the drift of :func:`covers`).
 
     `drift` is that largest ``e_k`` if known (:func:`_valid`); the pairs of the agents `hot` (rows) are
     left out.
 
     Time complexity: O(m) for the m listed pairs.
     """
+    i, j, d = _listed(far, positions, low=low, drift=drift)
+    return _beyond(i, j, d, low, hot, len(positions))
+
+
+def _listed(
+    far: FarList, positions: FloatArray, /, *, low: float, drift: float | None = None
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The listed pairs farther than ``low - 2 max_k e_k`` at the build, a leading slice of the list (it is
+    sorted farthest first), with their distances now (a coordinate at a time: faster gathers).
+
+    Time complexity: O(m) for the m pairs of the slice, O(log m) to find it.
+    """
     if not len(far.i):
         return far.i, far.j, far.distance
     if drift is None:
         drift = float(_drifts(far, positions)[0].max())
     near = low - 2.0 * drift - _slack(far, positions)
-    look = far.distance > near
-    if hot is not None and len(hot):
-        is_hot = np.zeros(len(positions), dtype=bool)
-        is_hot[hot] = True
-        look &= ~(is_hot[far.i] | is_hot[far.j])
-    i, j = far.i[look], far.j[look]
-    d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))  # a column at a time: faster gathers
+    count = len(far.distance) - int(np.searchsorted(far.distance[::-1], near, side="right"))
+    i, j = far.i[:count], far.j[:count]
+    return i, j, np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))
+
+
+def _beyond(
+    i: IntArray, j: IntArray, d: FloatArray, low: float, hot: IntArray | None, n: int
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The pairs farther than `low` of which neither agent is one of the rows `hot` (of `n`)."""
     keep = d > low
-    return i[keep], j[keep], d[keep]
+    if hot is not None and len(hot):
+        is_hot = np.zeros(n, dtype=bool)
+        is_hot[hot] = True
+        keep &= ~(is_hot[i] | is_hot[j])
+    at = np.flatnonzero(keep)
+    return i[at], j[at], d[at]
+
+
+def _surely_clear(
+    plan: JerkPlan | StopPlan,
+    i: IntArray,
+    j: IntArray,
+    d: FloatArray,
+    v: FloatArray,
+    accel_norms: FloatArray,
+    protected: float,
+    max_jerk: float,
+    dt: float,
+    velocity_error: float,
+) -> NDArray[np.bool_]:
+    """The pairs ``(i, j)``, now `d` apart, that :func:`jerk_far_pairs`' table test would drop, by a test
+    without the table: its ``C = (|v_i - v_j| + 2 dt T + e_v) (1 + 1e-9) + 1e-9`` with ``T = max(T_i, T_j)``,
+    ``T_k = min(|a_k| + J dt, a_max)``, is read from the table column ``l = max(l_i, l_j)``
+    (:func:`flocking._braking.table_column`, monotone), with ``T <= l a_max / 32``; the column's line
+    (:meth:`~flocking._backup.StopPlan.clear_lines`) lies above the table for ``C <= 256``, so
+
+        d - protected >= (I_l + S_l C') (1 + 1e-9),    C' = (|v_i - v_j| (1 + 1e-9) + 2 dt l a_max / 32 + e_v)
+        (1 + 1e-9) + 1e-9 <= 255
+
+    drops it too (``C' >= C`` up to rounding that the relative 1e-9 of the line covers). Computed a
+    coordinate at a time.
+
+    Time complexity: O(m) for m pairs.
+    """
+    lines = _lines(plan, accel_norms, max_jerk, dt, velocity_error)
+    clear = np.empty(len(i), dtype=bool)
+    for start in range(0, len(i), _CHUNK):  # in chunks that stay in the cache
+        rows = slice(start, start + _CHUNK)
+        clear[rows] = _clear_pairs(i[rows], j[rows], d[rows], v, protected, *lines)
+    return clear
+
+
+_CHUNK = 32768  # pairs of _surely_clear's test at a time
+
+
+def _lines(
+    plan: JerkPlan | StopPlan, accel_norms: FloatArray, max_jerk: float, dt: float, velocity_error: float
+) -> tuple[IntArray, FloatArray, FloatArray, FloatArray]:
+    """What :func:`_clear_pairs` needs: each agent's table column, and each column's intercept, slope and
+    the ``2 dt l a_max / 32 + e_v`` added to the pairs' relative speeds."""
+    a_max = plan.a_max
+    intercept, slope = plan.clear_lines()
+    column = table_column(np.minimum(accel_norms + max_jerk * dt, a_max), a_max)
+    tops = np.arange(len(intercept)) * (a_max / (len(intercept) - 1))  # the largest T of each column
+    return column, intercept, slope, 2.0 * dt * tops + velocity_error
+
+
+def _clear_pairs(
+    i: IntArray,
+    j: IntArray,
+    d: FloatArray,
+    v: FloatArray,
+    protected: float,
+    column: IntArray,
+    intercept: FloatArray,
+    slope: FloatArray,
+    extra: FloatArray,
+) -> NDArray[np.bool_]:
+    """:func:`_surely_clear`'s test of the pairs ``(i, j)`` (in place, a coordinate at a time)."""
+    lane = np.maximum(column[i], column[j])
+    rel = np.square(v[i, 0] - v[j, 0])
+    for k in range(1, v.shape[1]):
+        rel += np.square(v[i, k] - v[j, k])
+    np.sqrt(rel, out=rel)
+    rel *= 1.0 + _ROUND
+    rel += extra[lane]
+    rel *= 1.0 + _ROUND
+    rel += _ROUND
+    line = slope[lane] * rel
+    line += intercept[lane]
+    line *= 1.0 + _ROUND
+    return (d - protected >= line) & (rel <= 255.0)
+
+
+def _maybe_binding(
+    far: FarList,
+    positions: FloatArray,
+    velocities: FloatArray,
+    protected: float,
+    lines: tuple[IntArray, FloatArray, FloatArray, FloatArray],
+    /,
+    *,
+    low: float,
+    drift: float,
+) -> tuple[IntArray, IntArray, FloatArray]:
+    """The pairs of :func:`_listed` that :func:`_surely_clear` does not find clear, a chunk of the list
+    at a time (their distances and the test stay in the cache)."""
+    if not len(far.i):
+        return far.i, far.j, far.distance
+    near = low - 2.0 * drift - _slack(far, positions)
+    count = len(far.distance) - int(np.searchsorted(far.distance[::-1], near, side="right"))
+    found: list[tuple[IntArray, IntArray, FloatArray]] = [(far.i[:0], far.j[:0], np.zeros(0))]
+    for start in range(0, count, _CHUNK):
+        i, j = far.i[start : min(count, start + _CHUNK)], far.j[start : min(count, start + _CHUNK)]
+        d = np.sqrt(sum((x[i] - x[j]) ** 2 for x in positions.T))
+        maybe = np.flatnonzero(~_clear_pairs(i, j, d, velocities, protected, *lines))
+        found.append((i[maybe], j[maybe], d[maybe]))
+    i, j, d = (np.concatenate(x) for x in zip(*found, strict=True))
+    return i, j, d
 
 
 def jerk_far_pairs(
@@ -484,6 +622,8 @@ def jerk_far_pairs(
     accel: float = ACCEL,
     horizon: float = HORIZON,
     ids: IntArray | None = None,
+    deviations: FloatArray | None = None,
+    shortcut: bool = True,
 ) -> tuple[FarList, IntArray, IntArray]:
     """The updated list and the far pairs ``(f, j)`` that can bind with a jerk bound.
 
@@ -501,6 +641,10 @@ def jerk_far_pairs(
     bound with the sum of the two groups' largest ``w`` for ``|v_f - v_j|`` and the largest ``|a|`` for
     both agents.
 
+    `deviations` (n,) are the ``w``, ``_norms(v - v.mean(axis=0))``, if the caller has them. With
+    `shortcut` the pairs that :func:`_surely_clear` finds clear skip the table test, which would drop each
+    of them (the same pairs; ``shortcut=False`` is the plain test, for tests).
+
     Time complexity: O(n + m) for m listed pairs while the list is valid; O(n log n + m') to rebuild it
     for the m' pairs within the agents' query radii.
     """
@@ -510,7 +654,7 @@ def jerk_far_pairs(
     if n < 2:  # no pairs
         empty = np.zeros(0, dtype=np.intp)
         return allocate(q, v, [], np.zeros((0, 0)), skin=0.0, speed=0.0), empty, empty
-    w = _norms(v - v.mean(axis=0))
+    w = _norms(v - v.mean(axis=0)) if deviations is None else deviations
     an = np.zeros(n) if accelerations is None else _norms(accelerations)
     # the sensors' range caps the pairs that can be needed (`radius` <= `sensor_range`); without one the
     # list is only valid for the current `radius`
@@ -544,7 +688,8 @@ def jerk_far_pairs(
         gap = skin * float(bound.max())
 
         def keep(i: IntArray, j: IntArray, nearest: FloatArray, farthest: FloatArray) -> NDArray[np.bool_]:
-            near = np.minimum(reach(_norms(v[i] - v[j]), top(an[i], an[j])), cap)
+            rel = np.sqrt(sum(np.square(v[i, k] - v[j, k]) for k in range(v.shape[1])))
+            near = np.minimum(reach(rel, top(an[i], an[j])), cap)
             return (farthest > low - gap) & (nearest <= near + gap)
 
         # a pair's extrapolation over the horizon moves it by at most its relative speed times the horizon
@@ -569,7 +714,14 @@ def jerk_far_pairs(
         far = replace(far, follows=follows)
         valid = (0.0, np.zeros(0, dtype=np.intp), 0.0, np.zeros(q.shape[1]))
     drift, hot, fit, shift = valid
-    i, j, d = candidates(far, q, low=low, drift=drift, hot=hot)
+    # candidates(), in the order that does least work: most listed pairs are clear by a margin, found
+    # without the table
+    if shortcut:
+        lines = _lines(plan, an, max_jerk, dt, velocity_error)
+        i, j, d = _maybe_binding(far, q, v, protected, lines, low=low, drift=drift)
+    else:
+        i, j, d = _listed(far, q, low=low, drift=drift)
+    i, j, d = _beyond(i, j, d, low, hot, n)
     if len(hot):  # the pairs of the agents beyond a skin, searched apart
         hi, hj, hd = _hot_pairs(far, hot, q, low=low, radius=radius, drift=drift, fit=fit, shift=shift)
         i, j, d = np.concatenate([i, hi]), np.concatenate([j, hj]), np.concatenate([d, hd])
