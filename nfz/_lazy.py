@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from ._bitangents import Bitangents
 from ._rings import Rings, _orient
 from ._tangency import Nodes
 
@@ -34,6 +35,12 @@ _FIRST = 0.02
 #: Candidate edges of a node whose visibility is decided in its first batch; later batches double, up to
 #: ``_BATCH_MAX``.
 _BATCH, _BATCH_MAX = 32, 128
+#: A node more than this many grid cells from the goal takes its candidates from its bitangent list.
+_LIST_FROM = 2.0
+#: A batch of exact visibility tests (see :meth:`Search._decide`): up to ``_HEAD`` next candidates of the
+#: head edge's vertex and ``_PER_SLOT`` of each vertex among the queue's first ``_BATCH_SLOTS`` entries,
+#: of keys at most ``_WINDOW`` of the trip's length above the head edge's.
+_HEAD, _BATCH_SLOTS, _PER_SLOT, _WINDOW = 64, 16, 6, 0.05
 #: Node-to-node visibility results kept across queries (the cache is cleared when it grows past this).
 _CACHE_MAX = 4_000_000
 #: Closed nodes of a search before the search from the other end is given the same budget (see
@@ -154,11 +161,13 @@ class Tables:
     def __init__(self, rings: Rings, nodes: Nodes) -> None:
         self.rings, self.nodes = rings, nodes
         self.grid = NodeGrid(nodes.nodes)
+        self.bitangents = Bitangents(nodes)
         self.cache: dict[int, bool] = {}
 
     def clear(self) -> None:
-        """Forget the visibility results that queries found."""
+        """Forget the visibility results and bitangent lists that queries found."""
         self.cache.clear()
+        self.bitangents.lists.clear()
 
     def __getstate__(self) -> dict[str, object]:
         state = dict(self.__dict__)
@@ -244,7 +253,7 @@ class Search:
         self.visibility_tests = 0
         self.result: list[int] | None = None
         self.done = False
-        h = float(np.hypot(*(goal - start)))
+        h = self.span = float(np.hypot(*(goal - start)))
         self._expand(-1, start, own_start, 0.0, h)
 
     # ----------------------------------------------------------------------------------------------
@@ -260,7 +269,35 @@ class Search:
             self.expanded += 1
         slot = _Slot(u, xy, own, g, h, m=-np.inf)
         self.slots.append(slot)
-        self._round(len(self.slots) - 1)
+        if u >= 0 and self._use_list(h):
+            self._from_list(len(self.slots) - 1)
+        else:
+            self._round(len(self.slots) - 1)
+
+    def _use_list(self, h: float) -> bool:
+        """Whether a node ``h`` from the goal takes its candidates from its bitangent list (kept across
+        queries) rather than from ellipses of the grid: when the first ellipse would be large."""
+        return h > _LIST_FROM * self.grid.side
+
+    def _from_list(self, k: int) -> None:
+        """Slot ``k``'s candidates: its node's bitangents not closed yet (and the goal when the line from
+        the goal is tangent there), sorted by key; queues the slot's head."""
+        s = self.slots[k]
+        idx, d = self.tables.bitangents.of(s.u)
+        keep = ~self.closed[idx]
+        idx, d = idx[keep], d[keep]
+        pv = self.xy[idx]
+        key = d + np.hypot(self.goal[0] - pv[:, 0], self.goal[1] - pv[:, 1])
+        if self._sees_goal_along_tangent(s):
+            idx = np.append(idx, self.n)
+            d = np.append(d, s.h)
+            key = np.append(key, s.h)
+        order = np.argsort(key, kind="stable")
+        s.targets, s.d, s.f = idx[order], d[order], s.g + key[order]
+        s.vis = np.full(len(idx), -1, np.int8)
+        s.more, s.m = False, np.inf
+        if len(s.targets):
+            self._push(float(s.f[0]), k, False)
 
     def _round(self, k: int) -> None:
         """The next ellipse of slot ``k``'s candidates, merged into its sorted list; queues the slot's
@@ -312,46 +349,79 @@ class Search:
             return False
         return bool(self.nodes.tangent_at(self.goal[None], np.array([s.u]))[0])
 
-    def _decide(self, s: _Slot, i: int) -> None:
-        """Exact visibility of slot ``s``'s candidates from ``i`` on (the next ``s.batch`` undecided ones
-        whose target is still open), from the cache where known."""
-        stop = min(len(s.targets), i + s.batch)
-        s.batch = min(2 * s.batch, _BATCH_MAX)
+    def _undecided(
+        self, s: _Slot, i: int, count: int, limit: float, *, first: bool = False
+    ) -> tuple[list[int], list[int]]:
+        """Up to ``count`` positions from ``i`` on of slot ``s``'s candidates (with ``first``, ``i``
+        always) whose
+        visibility is not decided, whose target is open and whose key is at most ``limit``, with their
+        targets; the ones the cache knows are filled in instead."""
+        stop = min(len(s.targets), i + count)
         pos = np.arange(i, stop)
         tg = s.targets[pos]
-        open_ = s.vis[pos] < 0
+        open_ = (s.vis[pos] < 0) & (s.f[pos] <= limit)
         node = tg < self.n
         open_[node] &= ~self.closed[tg[node]]
-        open_[0] = True
-        pos, tg = pos[open_], tg[open_]
-        todo = []
-        n = self.n
-        for p, v in zip(pos.tolist(), tg.tolist(), strict=True):
-            if s.u >= 0 and v < n:
-                known = self.cache.get(min(s.u, v) * n + max(s.u, v))
+        open_[0] |= first
+        out_p, out_v = [], []
+        n, u, cache = self.n, s.u, self.cache
+        for p, v in zip(pos[open_].tolist(), tg[open_].tolist(), strict=True):
+            if u >= 0 and v < n:
+                known = cache.get(u * n + v if u < v else v * n + u)
                 if known is not None:
                     s.vis[p] = known
                     continue
-            todo.append((p, v))
-        if not todo:
+            out_p.append(p)
+            out_v.append(v)
+        return out_p, out_v
+
+    def _decide(self, s: _Slot, i: int) -> None:
+        """Exact visibility of slot ``s``'s candidate ``i``, from the cache or in one batch with the next
+        undecided candidates (keys within ``_WINDOW`` of the trip's length above it) of ``s`` and of the
+        slots at the queue's first entries, which the search is about to need."""
+        limit = float(s.f[i]) + _WINDOW * self.span
+        batch: list[tuple[_Slot, list[int], list[int]]] = []
+        p_idx, v_idx = self._undecided(s, i, _HEAD, limit, first=True)
+        if not p_idx:
             return
-        p_idx = np.array([p for p, _ in todo], np.intp)
-        v_idx = np.array([v for _, v in todo], np.intp)
-        goal = v_idx == n
-        q = np.empty((len(v_idx), 2))
+        batch.append((s, p_idx, v_idx))
+        seen_slots = {id(s)}
+        for _, _, k, deferred in self.heap[:_BATCH_SLOTS]:
+            t = self.slots[k]
+            if deferred or id(t) in seen_slots or t.ptr >= len(t.targets):
+                continue
+            seen_slots.add(id(t))
+            if t.f[t.ptr] > limit:
+                continue
+            pp, vv = self._undecided(t, t.ptr, _PER_SLOT, limit)
+            if pp:
+                batch.append((t, pp, vv))
+        n = self.n
+        v_all = np.array([v for _, _, vv in batch for v in vv], np.intp)
+        src = [t for t, pp, _ in batch for _ in pp]
+        m = len(v_all)
+        p = np.array([t.xy for t in src]).reshape(m, 2)
+        p_own = np.array([t.own for t in src], np.intp)
+        goal = v_all == n
+        q = np.empty((m, 2))
         q[goal] = self.goal
-        q[~goal] = self.xy[v_idx[~goal]]
-        q_own = np.full(len(v_idx), self.own_goal, np.intp)
-        q_own[~goal] = self.nodes.owner[v_idx[~goal]]
-        p = np.broadcast_to(s.xy, (len(v_idx), 2))
-        seen = self.rings.visible(p, q, np.full(len(v_idx), s.own), q_own)
-        self.visibility_tests += len(v_idx)
-        s.vis[p_idx] = seen
-        if s.u >= 0:
-            if len(self.cache) > _CACHE_MAX:
-                self.cache.clear()
-            for v, ok in zip(v_idx[~goal].tolist(), seen[~goal].tolist(), strict=True):
-                self.cache[min(s.u, v) * n + max(s.u, v)] = ok
+        q[~goal] = self.xy[v_all[~goal]]
+        q_own = np.full(m, self.own_goal, np.intp)
+        q_own[~goal] = self.nodes.owner[v_all[~goal]]
+        seen = self.rings.visible(p, q, p_own, q_own)
+        self.visibility_tests += m
+        if len(self.cache) > _CACHE_MAX:
+            self.cache.clear()
+        at = 0
+        for t, pp, vv in batch:
+            ok = seen[at : at + len(pp)]
+            at += len(pp)
+            t.vis[pp] = ok
+            if t.u >= 0:
+                u = t.u
+                for v, o in zip(vv, ok.tolist(), strict=True):
+                    if v < n:
+                        self.cache[u * n + v if u < v else v * n + u] = o
 
     def run(self, budget: int) -> bool:
         """Advance until the goal is reached, the queue runs dry, or ``budget`` more nodes are closed;

@@ -3,6 +3,8 @@ exactly, and the same endpoint rules and errors."""
 
 from __future__ import annotations
 
+import contextlib
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,7 +13,7 @@ from shapely.geometry import Polygon
 
 import nfz
 from evaluation import prepare_scaling, scenes
-from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, _lazy
+from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, _bitangents, _lazy
 from nfz._lazy import NodeGrid
 from nfz.ondemand import OnDemandGraph
 
@@ -39,6 +41,18 @@ def _same_answer(eager, lazy, start, goal) -> None:
     assert got.length == pytest.approx(want.length, rel=1e-12, abs=1e-12), (want.waypoints, got.waypoints)
     assert np.array_equal(got.waypoints[0], want.waypoints[0])
     assert np.array_equal(got.waypoints[-1], want.waypoints[-1])
+
+
+@contextlib.contextmanager
+def _candidates(source):
+    """Force every closed node's candidates to come from its bitangent list (``"lists"``) or from the
+    grid's ellipses (``"ellipses"``), whatever its distance to the goal."""
+    old = _lazy._LIST_FROM
+    _lazy._LIST_FROM = 0.0 if source == "lists" else np.inf
+    try:
+        yield
+    finally:
+        _lazy._LIST_FROM = old
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -71,13 +85,33 @@ def test_every_query_matches_the_eager_graph(scene, points, margin):
         _same_answer(eager, lazy, a, b)
 
 
+@settings(max_examples=25)
+@given(
+    scene_strategy(min_zones=2, max_zones=6),
+    st.lists(st.tuples(st.integers(-80, 80), st.integers(-80, 80)), max_size=6),
+    st.sampled_from([0.0, 0.5, 2.0]),
+    st.sampled_from(["lists", "ellipses"]),
+)
+def test_list_and_ellipse_candidates_match_the_eager_graph(scene, points, margin, source):
+    """Candidates from the bitangent lists only, or from the ellipses only: the eager graph's lengths
+    (small maps never reach the lists' distance by themselves)."""
+    start, goal, polys = scene
+    eager, lazy = VisibilityGraph(polys, margin=margin), OnDemandGraph(polys, margin=margin)
+    pts = [start, goal, *(np.array(p, float) for p in points)]
+    with _candidates(source):
+        for a, b in zip(pts, pts[::-1], strict=True):
+            _same_answer(eager, lazy, a, b)
+
+
+@pytest.mark.parametrize("source", ["default", "lists", "ellipses"])
 @pytest.mark.parametrize("family", sorted(scenes.FAMILIES))
-def test_benchmark_scenes_match_the_eager_graph(family):
+def test_benchmark_scenes_match_the_eager_graph(family, source):
     sc = scenes.scene(family, seed=3, k=12, pairs=6)
     kw = {"margin": sc["margin"], "boundary": sc.get("boundary")}
     eager, lazy = VisibilityGraph(sc["zones"], **kw), OnDemandGraph(sc["zones"], **kw)
-    for s, g in sc["pairs"]:
-        _same_answer(eager, lazy, s, g)
+    with contextlib.nullcontext() if source == "default" else _candidates(source):
+        for s, g in sc["pairs"]:
+            _same_answer(eager, lazy, s, g)
 
 
 def test_random_map_matches_the_eager_graph():
@@ -213,3 +247,46 @@ def test_ellipse_cells_hold_every_node_of_the_ellipse_ring(points, u, t, a, b):
     assert len(set(got.tolist())) == len(got)
     if np.any(key > outer):
         assert more
+
+
+# ---------------------------------------------------------------------------------------------------
+# The bitangent lists
+
+
+def _bitangents_brute(nodes, u):
+    """Every node v != u with the line uv tangent at both ends, by the scalar exact test."""
+    xy = nodes.nodes
+    others = np.array([v for v in range(len(xy)) if v != u], np.intp)
+    if not others.size:
+        return set()
+    at_v = nodes.tangent_at(np.broadcast_to(xy[u], (len(others), 2)), others)
+    at_u = nodes.tangent_at(xy[others], np.full(len(others), u))
+    return set(others[at_v & at_u].tolist())
+
+
+@settings(max_examples=30)
+@given(scene_strategy(min_zones=1, max_zones=6), st.sampled_from([0.0, 0.3, 2.0]), st.sampled_from([1, 8]))
+def test_bitangent_lists_are_every_exact_bitangent(scene, margin, quad_segs):
+    """The line bins keep every bitangent: each node's list is exactly the brute-force set (shared
+    corners, sharp and wide corners, rounded margins with many narrow arcs)."""
+    _, _, polys = scene
+    g = OnDemandGraph(polys, margin=margin, quad_segs=quad_segs)
+    nodes, bit = g._nodes, g._tables.bitangents
+    for u in range(len(g.nodes)):
+        got, d = bit.of(u)
+        assert set(got.tolist()) == _bitangents_brute(nodes, u)
+        assert np.array_equal(d, np.hypot(*(g.nodes[got] - g.nodes[u]).T))
+
+
+def test_bitangent_lists_built_together_equal_the_brute_force_sets():
+    """Inflated zones give narrow arcs: many lists built in one pass still equal the brute-force sets,
+    and a list is an exact subset of the tangency test of the module's own pair function."""
+    sc = prepare_scaling.scaled_map(30, 1, seed=4)
+    g = OnDemandGraph(sc["zones"], margin=300.0)
+    bit = g._tables.bitangents
+    assert bit.wide.mean() < 0.1 and bit.reach < np.pi / 16
+    bit.build(list(range(0, len(g.nodes), 7)))  # many nodes in one pass
+    for u in range(0, len(g.nodes), 7):
+        got = bit.of(u)[0]
+        assert set(got.tolist()) == _bitangents_brute(g._nodes, u)
+        assert _bitangents.tangent_pairs(g._nodes, np.full(len(got), u), got).all()
