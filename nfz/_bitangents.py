@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from ._rings import _orient
 from ._tangency import Nodes
 
-__all__ = ["Bitangents", "tangent_pairs"]
+__all__ = ["Bitangents", "arc_half_widths", "list_size", "tangent_pairs"]
 
 #: Slack (radians) of the float direction tests: far above their rounding error (about 1e-9 rad for the
 #: directions between points at least ``_NEAR`` of the map's extent apart).
@@ -34,6 +34,36 @@ _WIDE = 0.5 * np.pi
 _BINS = 256
 
 _HALF_PI = 0.5 * np.pi
+
+
+def arc_half_widths(nodes: Nodes) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Each node's arc of tangent line directions (modulo pi), in floats: half-width ``(pi - angle) / 2``
+    and centre (the perpendicular of the interior bisector), and its shorter ring edge's length."""
+    xy = nodes.nodes
+    e1, e2 = nodes.prev - xy, nodes.next - xy
+    l1, l2 = np.hypot(e1[:, 0], e1[:, 1]), np.hypot(e2[:, 0], e2[:, 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        a, b = e1 / l1[:, None], e2 / l2[:, None]
+    cross, dot = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(axis=1)
+    # The tangent lines are those not separating the two ring neighbours: a closed arc about the
+    # perpendicular of the interior bisector (the direction of a - b), half-width (pi - angle) / 2.
+    half = 0.5 * (np.pi - np.arctan2(np.abs(cross), dot))
+    centre = np.mod(np.arctan2(a[:, 1] - b[:, 1], a[:, 0] - b[:, 0]), np.pi)
+    return half, centre, np.minimum(l1, l2)
+
+
+def list_size(nodes: Nodes) -> float:
+    """About how many bitangents a node has: ``n p^2`` for the nodes' mean share ``p`` of the directions
+    their arcs cover (a non-simple node counts as covering all).  Measured: 16-26 on the UK file with its
+    margin (31,751 nodes), 270-280 at K = 320 and 870-990 at K = 1,000 on the sharp random maps.
+
+    Time complexity: O(n)."""
+    n = len(nodes.nodes)
+    if not n:
+        return 0.0
+    half = arc_half_widths(nodes)[0]
+    share = np.where(nodes.simple & np.isfinite(half), np.minimum(2 * half / np.pi, 1.0), 1.0)
+    return float(n * share.mean() ** 2)
 
 
 def tangent_pairs(nodes: Nodes, u: NDArray[np.intp], v: NDArray[np.intp]) -> NDArray[np.bool_]:
@@ -88,16 +118,8 @@ class Bitangents:
             self.reach, self.near = 0.0, 0.0
             return
         self.near = _NEAR * float(max(np.abs(a).max() for a in (xy, nodes.prev, nodes.next)))
-        e1, e2 = nodes.prev - xy, nodes.next - xy
-        l1, l2 = np.hypot(e1[:, 0], e1[:, 1]), np.hypot(e2[:, 0], e2[:, 1])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            a, b = e1 / l1[:, None], e2 / l2[:, None]
-        cross, dot = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0], (a * b).sum(axis=1)
-        # The tangent lines are those not separating the two ring neighbours: a closed arc about the
-        # perpendicular of the interior bisector (the direction of a - b), half-width (pi - angle) / 2.
-        self.half = 0.5 * (np.pi - np.arctan2(np.abs(cross), dot))
-        self.centre = np.mod(np.arctan2(a[:, 1] - b[:, 1], a[:, 0] - b[:, 0]), np.pi)
-        self.wide = ~nodes.simple | (l1 < self.near) | (l2 < self.near) | ~(self.half <= _WIDE)
+        self.half, self.centre, edge = arc_half_widths(nodes)
+        self.wide = ~nodes.simple | ~(edge >= self.near) | ~(self.half <= _WIDE)
         narrow = np.flatnonzero(~self.wide)
         order = np.argsort(self.centre[narrow], kind="stable")
         self.narrow, self.narrow_centre = narrow[order], self.centre[narrow[order]]

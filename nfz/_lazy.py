@@ -19,7 +19,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ._bitangents import Bitangents
+from ._bitangents import Bitangents, list_size
 from ._rings import Rings, _orient
 from ._tangency import Nodes
 
@@ -35,12 +35,16 @@ _FIRST = 0.02
 #: Candidate edges of a node whose visibility is decided in its first batch; later batches double, up to
 #: ``_BATCH_MAX``.
 _BATCH, _BATCH_MAX = 32, 128
-#: A node more than this many grid cells from the goal takes its candidates from its bitangent list.
-_LIST_FROM = 2.0
+#: A node more than this many grid cells from the goal takes its candidates from its bitangent list, on a
+#: map whose nodes have at most ``_LIST_MAX`` bitangents each, about (:func:`nfz._bitangents.list_size`;
+#: more, and a list costs more than the ellipses: measured at K = 1,000, about 900 each).
+_LIST_FROM, _LIST_MAX = 2.0, 200.0
 #: A batch of exact visibility tests (see :meth:`Search._decide`): up to ``_HEAD`` next candidates of the
 #: head edge's vertex and ``_PER_SLOT`` of each vertex among the queue's first ``_BATCH_SLOTS`` entries,
 #: of keys at most ``_WINDOW`` of the trip's length above the head edge's.
 _HEAD, _BATCH_SLOTS, _PER_SLOT, _WINDOW = 64, 16, 6, 0.05
+#: Edges of the head edge's far node that join a batch (see :meth:`Search._ahead`).
+_AHEAD = 16
 #: Node-to-node visibility results kept across queries (the cache is cleared when it grows past this).
 _CACHE_MAX = 4_000_000
 #: Closed nodes of a search before the search from the other end is given the same budget (see
@@ -161,18 +165,34 @@ class Tables:
     def __init__(self, rings: Rings, nodes: Nodes) -> None:
         self.rings, self.nodes = rings, nodes
         self.grid = NodeGrid(nodes.nodes)
-        self.bitangents = Bitangents(nodes)
+        self.list_size = list_size(nodes)
+        self._bitangents: Bitangents | None = None
         self.cache: dict[int, bool] = {}
+
+    @property
+    def bitangents(self) -> Bitangents:
+        """The nodes' bitangent lists, their line bins made on first use."""
+        if self._bitangents is None:
+            self._bitangents = Bitangents(self.nodes)
+        return self._bitangents
 
     def clear(self) -> None:
         """Forget the visibility results and bitangent lists that queries found."""
         self.cache.clear()
-        self.bitangents.lists.clear()
+        if self._bitangents is not None:
+            self._bitangents.lists.clear()
 
     def __getstate__(self) -> dict[str, object]:
         state = dict(self.__dict__)
         state["cache"] = {}  # a cache is not shipped (to workers, or into a saved airspace)
+        state["_bitangents"] = None  # nor the lists (remade on first use)
         return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        if "list_size" not in state:  # tables saved before the bitangent lists
+            self.list_size = list_size(self.nodes)
+            self._bitangents = None
 
 
 def _tangent_both(nodes: Nodes, u: int, xy: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.bool_]:
@@ -253,7 +273,10 @@ class Search:
         self.visibility_tests = 0
         self.result: list[int] | None = None
         self.done = False
+        self.lists_on = tables.list_size <= _LIST_MAX
         h = self.span = float(np.hypot(*(goal - start)))
+        # A long trip batches its visibility tests across the queue (a short one only per vertex).
+        self.long = h > _LIST_FROM * self.grid.side
         self._expand(-1, start, own_start, 0.0, h)
 
     # ----------------------------------------------------------------------------------------------
@@ -277,7 +300,7 @@ class Search:
     def _use_list(self, h: float) -> bool:
         """Whether a node ``h`` from the goal takes its candidates from its bitangent list (kept across
         queries) rather than from ellipses of the grid: when the first ellipse would be large."""
-        return h > _LIST_FROM * self.grid.side
+        return self.lists_on and h > _LIST_FROM * self.grid.side
 
     def _from_list(self, k: int) -> None:
         """Slot ``k``'s candidates: its node's bitangents not closed yet (and the goal when the line from
@@ -386,7 +409,7 @@ class Search:
             return
         batch.append((s, p_idx, v_idx))
         seen_slots = {id(s)}
-        for _, _, k, deferred in self.heap[:_BATCH_SLOTS]:
+        for _, _, k, deferred in self.heap[: _BATCH_SLOTS if self.long else 0]:
             t = self.slots[k]
             if deferred or id(t) in seen_slots or t.ptr >= len(t.targets):
                 continue
@@ -396,12 +419,20 @@ class Search:
             pp, vv = self._undecided(t, t.ptr, _PER_SLOT, limit)
             if pp:
                 batch.append((t, pp, vv))
+        ahead = self._ahead(s, i, limit) if self.long else (-1, [])
         n = self.n
-        v_all = np.array([v for _, _, vv in batch for v in vv], np.intp)
-        src = [t for t, pp, _ in batch for _ in pp]
+        v_all = np.array([v for _, _, vv in batch for v in vv] + ahead[1], np.intp)
         m = len(v_all)
-        p = np.array([t.xy for t in src]).reshape(m, 2)
-        p_own = np.array([t.own for t in src], np.intp)
+        p = np.empty((m, 2))
+        p_own = np.empty(m, np.intp)
+        at = 0
+        for t, pp, _ in batch:
+            p[at : at + len(pp)] = t.xy
+            p_own[at : at + len(pp)] = t.own
+            at += len(pp)
+        if ahead[1]:
+            p[at:] = self.xy[ahead[0]]
+            p_own[at:] = self.nodes.owner[ahead[0]]
         goal = v_all == n
         q = np.empty((m, 2))
         q[goal] = self.goal
@@ -413,6 +444,7 @@ class Search:
         if len(self.cache) > _CACHE_MAX:
             self.cache.clear()
         at = 0
+        cache = self.cache
         for t, pp, vv in batch:
             ok = seen[at : at + len(pp)]
             at += len(pp)
@@ -421,7 +453,30 @@ class Search:
                 u = t.u
                 for v, o in zip(vv, ok.tolist(), strict=True):
                     if v < n:
-                        self.cache[u * n + v if u < v else v * n + u] = o
+                        cache[u * n + v if u < v else v * n + u] = o
+        u = ahead[0]
+        for v, o in zip(ahead[1], seen[at:].tolist(), strict=True):
+            cache[u * n + v if u < v else v * n + u] = o
+
+    def _ahead(self, s: _Slot, i: int, limit: float) -> tuple[int, list[int]]:
+        """The node ``v`` of slot ``s``'s candidate ``i`` and up to ``_AHEAD`` of its bitangents not
+        closed, of keys (through ``v``) at most ``limit`` and not in the cache: the edges the search
+        needs next if ``v`` is seen (only for a node that takes its candidates from its list)."""
+        v = int(s.targets[i])
+        if v >= self.n:
+            return -1, []
+        xy = self.xy[v]
+        h = float(np.hypot(self.goal[0] - xy[0], self.goal[1] - xy[1]))
+        if not self._use_list(h):
+            return -1, []
+        idx, d = self.tables.bitangents.of(v)
+        pw = self.xy[idx]
+        key = float(s.g + s.d[i]) + d + np.hypot(self.goal[0] - pw[:, 0], self.goal[1] - pw[:, 1])
+        take = np.flatnonzero((key <= limit) & ~self.closed[idx])
+        take = take[np.argsort(key[take], kind="stable")[:_AHEAD]]
+        n, cache = self.n, self.cache
+        out = [w for w in idx[take].tolist() if w != s.u and (v * n + w if v < w else w * n + v) not in cache]
+        return v, out
 
     def run(self, budget: int) -> bool:
         """Advance until the goal is reached, the queue runs dry, or ``budget`` more nodes are closed;

@@ -47,12 +47,12 @@ def _same_answer(eager, lazy, start, goal) -> None:
 def _candidates(source):
     """Force every closed node's candidates to come from its bitangent list (``"lists"``) or from the
     grid's ellipses (``"ellipses"``), whatever its distance to the goal."""
-    old = _lazy._LIST_FROM
-    _lazy._LIST_FROM = 0.0 if source == "lists" else np.inf
+    old = _lazy._LIST_FROM, _lazy._LIST_MAX
+    _lazy._LIST_FROM, _lazy._LIST_MAX = (0.0, np.inf) if source == "lists" else (np.inf, 0.0)
     try:
         yield
     finally:
-        _lazy._LIST_FROM = old
+        _lazy._LIST_FROM, _lazy._LIST_MAX = old
 
 
 # ---------------------------------------------------------------------------------------------------
