@@ -19,11 +19,12 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from . import _rings
 from ._bitangents import Bitangents, list_size
 from ._rings import Rings, _orient
 from ._tangency import Nodes
 
-__all__ = ["NodeGrid", "Search", "Tables", "shortest_chain"]
+__all__ = ["NodeGrid", "Search", "SmallBatchRings", "Tables", "shortest_chain"]
 
 #: Nodes per occupied grid cell, about (the grid only bounds the candidate rounds' cost).
 _CELL_NODES = 8
@@ -47,6 +48,9 @@ _HEAD, _BATCH_SLOTS, _PER_SLOT, _WINDOW = 64, 16, 6, 0.05
 _AHEAD = 16
 #: Node-to-node visibility results kept across queries (the cache is cleared when it grows past this).
 _CACHE_MAX = 4_000_000
+#: Segments times rings up to which a batch of visibility tests filters its rings densely (see
+#: :class:`SmallBatchRings`).
+_DENSE_MAX = 1 << 16
 #: Closed nodes of a search before the search from the other end is given the same budget (see
 #: :func:`shortest_chain`); the budgets double.
 _BUDGET = 256
@@ -147,6 +151,51 @@ def _box_dist(
     return np.hypot(d[:, 0], d[:, 1])
 
 
+class SmallBatchRings(Rings):
+    """A view of a map's :class:`nfz._rings.Rings` (the same arrays, caches and counters) whose visibility
+    test compares a small batch of segments with every ring at once: the dense matrices of the float ring
+    filter, instead of the grid and its cost estimates, whose fixed cost dominates a batch of a few
+    segments (UK, batches of 7 long segments: 0.26-0.31 ms a call, against 0.56-0.85 ms).
+
+    The filter is the one :meth:`nfz._rings.Rings.near_rings` applies to its longest segments, so the
+    pairs and the blocked segments it gives have the same guarantees (a superset of the rings each
+    segment may meet; blocked only when certainly blocked); the exact tests that follow are the same.
+
+    Parameters
+    ----------
+    rings : Rings
+    """
+
+    def __init__(self, rings: Rings) -> None:
+        self.__dict__ = rings.__dict__  # a view: cached tables and counters are shared
+
+    def near_rings(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        p_own: NDArray[np.intp],
+        q_own: NDArray[np.intp],
+        blocked: NDArray[np.bool_],
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """As :meth:`nfz._rings.Rings.near_rings`; by dense matrices when the batch is small."""
+        if len(p) * self.n_rings > _DENSE_MAX:
+            return super().near_rings(p, q, p_own, q_own, blocked)
+        o = self.origin
+        sp, sq = p - o, q - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
+        lo, hi = _rings._FILTER_LO, _rings._FILTER_HI
+        if not (np.all((dl > lo) & (mag < hi)) and lo < self.extent < hi):
+            return super().near_rings(p, q, p_own, q_own, blocked)
+        slack = _rings._SLACK * dl * (self.extent + mag)
+        seg = _rings._Segments(sp, d, dl, dl2, slack, p_own, q_own)
+        k, r = self._near_dense(np.arange(len(p)), seg, blocked)
+        live = ~blocked[k]
+        return k[live], r[live]
+
+
 class Tables:
     """A map's tables for on-demand searches: rings, nodes, their grid, and the cache of node-to-node
     visibility results that queries fill.
@@ -164,6 +213,7 @@ class Tables:
 
     def __init__(self, rings: Rings, nodes: Nodes) -> None:
         self.rings, self.nodes = rings, nodes
+        self.small = SmallBatchRings(rings)
         self.grid = NodeGrid(nodes.nodes)
         self.list_size = list_size(nodes)
         self._bitangents: Bitangents | None = None
@@ -186,10 +236,12 @@ class Tables:
         state = dict(self.__dict__)
         state["cache"] = {}  # a cache is not shipped (to workers, or into a saved airspace)
         state["_bitangents"] = None  # nor the lists (remade on first use)
+        del state["small"]
         return state
 
     def __setstate__(self, state: dict[str, object]) -> None:
         self.__dict__.update(state)
+        self.small = SmallBatchRings(self.rings)
         if "list_size" not in state:  # tables saved before the bitangent lists
             self.list_size = list_size(self.nodes)
             self._bitangents = None
@@ -260,7 +312,7 @@ class Search:
         own_goal: int,
     ) -> None:
         self.tables = tables
-        self.nodes, self.rings, self.grid, self.cache = tables.nodes, tables.rings, tables.grid, tables.cache
+        self.nodes, self.rings, self.grid, self.cache = tables.nodes, tables.small, tables.grid, tables.cache
         self.xy = tables.nodes.nodes
         n = self.n = len(self.xy)
         self.start, self.goal, self.own_goal = start, goal, own_goal

@@ -290,3 +290,43 @@ def test_bitangent_lists_built_together_equal_the_brute_force_sets():
         got = bit.of(u)[0]
         assert set(got.tolist()) == _bitangents_brute(g._nodes, u)
         assert _bitangents.tangent_pairs(g._nodes, np.full(len(got), u), got).all()
+
+
+# ---------------------------------------------------------------------------------------------------
+# Small visibility batches
+
+
+@settings(max_examples=30)
+@given(
+    scene_strategy(min_zones=1, max_zones=6),
+    st.sampled_from([0.0, 0.5]),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+)
+def test_small_batch_visibility_equals_the_rings_test(scene, margin, corridor, seed):
+    """The dense ring filter of small batches gives the same visibility as :meth:`Rings.visible`, on
+    node-to-node segments (tangent and not), free points and a boundary."""
+    _, _, polys = scene
+    boundary = Polygon([(-120, -120), (120, -120), (120, 120), (-120, 120)]) if corridor else None
+    g = OnDemandGraph(polys, margin=margin, boundary=boundary)
+    n = len(g.nodes)
+    if n < 2:
+        return
+    rng = np.random.default_rng(seed)
+    m = 40
+    i, j = rng.integers(0, n, m), rng.integers(0, n, m)
+    p, q = g.nodes[i].copy(), g.nodes[j].copy()
+    p_own, q_own = g._nodes.owner[i].copy(), g._nodes.owner[j].copy()
+    # A quarter of the ends are free points instead (grid points: on edges and vertices now and then).
+    free = rng.random(m) < 0.25
+    pts = rng.integers(-60, 61, (m, 2)).astype(float)
+    ok = g._rings.free_points(pts)
+    use = free & ok
+    p[use], p_own[use] = pts[use], -2
+    small = _lazy.SmallBatchRings(g._rings)
+    assert small.n_rings * m <= _lazy._DENSE_MAX  # the dense path is the one tested
+    for k in (1, 7, m):
+        assert np.array_equal(
+            small.visible(p[:k], q[:k], p_own[:k], q_own[:k]),
+            g._rings.visible(p[:k], q[:k], p_own[:k], q_own[:k]),
+        )
