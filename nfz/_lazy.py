@@ -21,10 +21,11 @@ from numpy.typing import NDArray
 
 from . import _rings
 from ._bitangents import Bitangents, list_size
+from ._filter import error_bound
 from ._rings import Rings, _orient
 from ._tangency import Nodes
 
-__all__ = ["NodeGrid", "Search", "SmallBatchRings", "Tables", "shortest_chain"]
+__all__ = ["NodeGrid", "Search", "SmallBatchRings", "Tables", "goal_tangent_at", "shortest_chain"]
 
 #: Nodes per occupied grid cell, about (the grid only bounds the candidate rounds' cost).
 _CELL_NODES = 8
@@ -266,6 +267,24 @@ def _tangent_both(nodes: Nodes, u: int, xy: NDArray[np.float64], idx: NDArray[np
     return ok
 
 
+def goal_tangent_at(nodes: Nodes, goal: tuple[float, float], u: int) -> bool:
+    """Whether the line from ``goal`` (not node ``u``'s point) is tangent at node ``u``: as
+    :meth:`nfz._tangency.Nodes.tangent_at` (false when ``goal`` is the node), in scalar floats behind
+    Shewchuk's filter (the signs of ``orient(u, w, goal)`` for the ring neighbours ``w``), the exact test
+    when the filter cannot decide."""
+    vx, vy, e1x, e1y, e2x, e2y = (float(a[u]) for a in nodes.tangent_data)
+    dx, dy = goal[0] - vx, goal[1] - vy
+    if dx == 0 and dy == 0:
+        return False
+    if not nodes.simple[u]:
+        return True
+    a1, b1, a2, b2 = e1x * dy, e1y * dx, e2x * dy, e2y * dx
+    det1, det2 = a1 - b1, a2 - b2
+    if abs(det1) > error_bound(a1, b1) and abs(det2) > error_bound(a2, b2):
+        return (det1 > 0) == (det2 > 0)
+    return bool(nodes.tangent_at(np.array([goal]), np.array([u]))[0])
+
+
 @dataclass
 class _Slot:
     """An expanded vertex ``u`` (node index, or ``-1`` for the start) and its candidate edges: targets
@@ -316,6 +335,7 @@ class Search:
         self.xy = tables.nodes.nodes
         n = self.n = len(self.xy)
         self.start, self.goal, self.own_goal = start, goal, own_goal
+        self.goal_xy = (float(goal[0]), float(goal[1]))
         self.closed = np.zeros(n, bool)
         self.parent = np.full(n, -2, np.intp)
         self.slots: list[_Slot] = []
@@ -420,9 +440,7 @@ class Search:
         that the line from the goal is tangent at."""
         if s.u < 0:
             return True
-        if self.xy[s.u, 0] == self.goal[0] and self.xy[s.u, 1] == self.goal[1]:
-            return False
-        return bool(self.nodes.tangent_at(self.goal[None], np.array([s.u]))[0])
+        return goal_tangent_at(self.nodes, self.goal_xy, s.u)
 
     def _undecided(
         self, s: _Slot, i: int, count: int, limit: float, *, first: bool = False

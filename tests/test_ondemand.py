@@ -330,3 +330,24 @@ def test_small_batch_visibility_equals_the_rings_test(scene, margin, corridor, s
             small.visible(p[:k], q[:k], p_own[:k], q_own[:k]),
             g._rings.visible(p[:k], q[:k], p_own[:k], q_own[:k]),
         )
+
+
+@settings(max_examples=40)
+@given(
+    scene_strategy(min_zones=1, max_zones=6),
+    st.sampled_from([0.0, 0.5]),
+    st.lists(st.tuples(st.integers(-60, 60), st.integers(-60, 60)), min_size=1, max_size=6),
+)
+def test_goal_tangency_equals_the_exact_test(scene, margin, goals):
+    """The scalar filtered test of the goal's tangency gives :meth:`Nodes.tangent_at` at every node (grid
+    goals: on ring edges' lines and at vertices now and then); false where the goal is the node."""
+    _, _, polys = scene
+    g = OnDemandGraph(polys, margin=margin)
+    nodes = g._nodes
+    n = len(g.nodes)
+    for goal in [*map(tuple, g.nodes[:3].tolist()), *goals]:
+        goal = (float(goal[0]), float(goal[1]))
+        want = nodes.tangent_at(np.tile(goal, (n, 1)), np.arange(n))
+        want &= ~np.all(g.nodes == goal, axis=1)
+        got = [_lazy.goal_tangent_at(nodes, goal, u) for u in range(n)]
+        assert got == want.tolist()
