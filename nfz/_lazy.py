@@ -21,8 +21,8 @@ from numpy.typing import NDArray
 
 from . import _rings
 from ._bitangents import Bitangents, list_size
-from ._filter import error_bound
-from ._rings import Rings, _orient
+from ._filter import error_bound, sure_signs
+from ._rings import Rings
 from ._tangency import Nodes
 
 __all__ = ["NodeGrid", "Search", "SmallBatchRings", "Tables", "goal_tangent_at", "shortest_chain"]
@@ -250,20 +250,27 @@ class Tables:
 
 def _tangent_both(nodes: Nodes, u: int, xy: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.bool_]:
     """For segments from ``xy`` (node ``u``, or ``-1`` for a free point) to nodes ``idx``: whether the
-    line is tangent at both ends (:meth:`nfz._tangency.Nodes.tangent_at` at each node end), with the
-    four exact orientations per segment in one call."""
+    line is tangent at both ends (:meth:`nfz._tangency.Nodes.tangent_at` at each node end).
+
+    The test at ``u`` comes first, in floats behind Shewchuk's filter (the signs of ``orient(u, w, v)``
+    for ``u``'s ring neighbours ``w``; the exact orientations where it cannot decide); the exact test
+    at the far ends then runs only on the segments it keeps."""
     m = len(idx)
-    v, pv, nv = nodes.nodes[idx], nodes.prev[idx], nodes.next[idx]
-    a = np.broadcast_to(xy, (m, 2))
-    if u >= 0:
-        pu, nu = np.broadcast_to(nodes.prev[u], (m, 2)), np.broadcast_to(nodes.next[u], (m, 2))
-        ax, bx, cx = (np.concatenate(z) for z in ((a, a, v, v), (v, v, a, a), (pv, nv, pu, nu)))
-    else:
-        ax, bx, cx = (np.concatenate(z) for z in ((a, a), (v, v), (pv, nv)))
-    o = _orient(ax[:, 0], ax[:, 1], bx[:, 0], bx[:, 1], cx[:, 0], cx[:, 1]).astype(np.int16)
-    ok = (o[:m] * o[m : 2 * m] >= 0) | ~nodes.simple[idx]
-    if u >= 0 and nodes.simple[u]:
-        ok &= o[2 * m : 3 * m] * o[3 * m :] >= 0
+    ok = np.ones(m, bool)
+    if u >= 0 and nodes.simple[u] and m:
+        ux, uy, e1x, e1y, e2x, e2y = (float(a[u]) for a in nodes.tangent_data)
+        v = nodes.nodes[idx]
+        dx, dy = v[:, 0] - ux, v[:, 1] - uy
+        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+            det1, sure1 = sure_signs(e1x * dy, e1y * dx)
+            det2, sure2 = sure_signs(e2x * dy, e2y * dx)
+        ok = (det1 > 0) == (det2 > 0)
+        unsure = np.flatnonzero(~(sure1 & sure2))
+        if unsure.size:
+            ok[unsure] = nodes.tangent_at(v[unsure], np.full(unsure.size, u))
+    keep = np.flatnonzero(ok)
+    if keep.size:
+        ok[keep] = nodes.tangent_at(np.broadcast_to(xy, (keep.size, 2)), idx[keep])
     return ok
 
 

@@ -351,3 +351,21 @@ def test_goal_tangency_equals_the_exact_test(scene, margin, goals):
         want &= ~np.all(g.nodes == goal, axis=1)
         got = [_lazy.goal_tangent_at(nodes, goal, u) for u in range(n)]
         assert got == want.tolist()
+
+
+@settings(max_examples=30)
+@given(scene_strategy(min_zones=1, max_zones=6), st.sampled_from([0.0, 0.5]))
+def test_tangent_both_equals_the_exact_test_at_both_ends(scene, margin):
+    """The filtered test at the near end, then the exact one at the far ends: :meth:`Nodes.tangent_at`
+    at both ends for every node pair, and at the far end only from a free point."""
+    start, _, polys = scene
+    g = OnDemandGraph(polys, margin=margin)
+    nodes, n = g._nodes, len(g.nodes)
+    for u in range(n):
+        idx = np.array([v for v in range(n) if v != u], np.intp)
+        want = nodes.tangent_at(np.broadcast_to(g.nodes[u], (len(idx), 2)), idx)
+        want &= nodes.tangent_at(g.nodes[idx], np.full(len(idx), u))
+        assert np.array_equal(_lazy._tangent_both(nodes, u, g.nodes[u], idx), want)
+    idx = np.arange(n)
+    want = nodes.tangent_at(np.broadcast_to(start, (n, 2)), idx)
+    assert np.array_equal(_lazy._tangent_both(nodes, -1, np.asarray(start, float), idx), want)
