@@ -3,12 +3,20 @@ only when a search needs them.
 
 A search from ``start`` to ``goal`` keeps, for every node it has *expanded* (closed with its exact
 distance from ``start``), a sorted list of candidate edges to the nodes it may see, keyed by
-``f = g(u) + |uv| + |vt|`` (``t`` the goal, Euclidean heuristic).  The candidates of ``u`` are generated
-in *rounds* of growing confocal ellipses ``|uv| + |vt| <= M_k`` around ``u`` and ``t``, from the cells of
-a grid of the nodes (:class:`NodeGrid`) that can meet them; the rest of ``u``'s candidates are one
-deferred queue entry of key ``g(u) + M_k``, a lower bound of all their keys.  An edge's exact visibility
-(:meth:`nfz._rings.Rings.visible`, batched per node) is decided only when the edge reaches the head of
-the queue (lazy A*), and node-to-node results are cached across queries.
+``f = g(u) + |uv| + |vt|`` (``t`` the goal, Euclidean heuristic).  The candidates of ``u`` come from one
+of two sources:
+
+- its *bitangent list* (:class:`nfz._bitangents.Bitangents`: every node ``v`` with line ``uv`` tangent at
+  both ends, built on first use and kept across queries), for a node more than ``_LIST_FROM`` grid cells
+  from the goal on a map whose nodes have few bitangents (:func:`nfz._bitangents.list_size`);
+- otherwise *rounds* of growing confocal ellipses ``|uv| + |vt| <= M_k`` around ``u`` and ``t``, from the
+  cells of a grid of the nodes (:class:`NodeGrid`) that can meet them; the rest of ``u``'s candidates are
+  one deferred queue entry of key ``g(u) + M_k``, a lower bound of all their keys.  The start always
+  takes this source.
+
+An edge's exact visibility (:meth:`nfz._rings.Rings.visible`, through :class:`SmallBatchRings`) is decided
+only when the edge reaches the head of the queue (lazy A*), in one batch with the next undecided edges
+the search is about to need, and node-to-node results are cached across queries.
 """
 
 from __future__ import annotations
@@ -34,9 +42,6 @@ _SLACK = 1e-9
 #: First ellipse of a node's candidates: ``|uv| + |vt| <= h(u) * (1 + _FIRST) + 2 * cell``; each later round
 #: doubles the excess over ``h(u)``.
 _FIRST = 0.02
-#: Candidate edges of a node whose visibility is decided in its first batch; later batches double, up to
-#: ``_BATCH_MAX``.
-_BATCH, _BATCH_MAX = 32, 128
 #: A node more than this many grid cells from the goal takes its candidates from its bitangent list, on a
 #: map whose nodes have at most ``_LIST_MAX`` bitangents each, about (:func:`nfz._bitangents.list_size`;
 #: more, and a list costs more than the ellipses: measured at K = 1,000, about 900 each).
@@ -305,7 +310,6 @@ class _Slot:
     h: float
     m: float
     more: bool = True
-    batch: int = _BATCH
     ptr: int = 0
     targets: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, np.intp))
     d: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))

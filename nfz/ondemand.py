@@ -2,7 +2,8 @@
 
 :class:`OnDemandGraph` answers the same queries as :class:`nfz.VisibilityGraph`, with the same lengths,
 but prepares only what costs O(n log n) (inflated zones, ring tables, nodes, a grid of the nodes); each
-query runs A* and tests only the edges its search reaches.  The engine is :mod:`nfz._lazy`.
+query runs A* and tests only the edges its search reaches.  The engine is :mod:`nfz._lazy` (with the
+nodes' bitangent lists of :mod:`nfz._bitangents`).
 """
 
 from __future__ import annotations
@@ -61,28 +62,37 @@ class OnDemandGraph(VisibilityGraph):
     *Algorithm.*  A query runs A* from ``start`` with the Euclidean heuristic ``h(v) = |v goal|``.  When a
     vertex ``u`` is closed, its candidate edges are the nodes ``v`` tangent at both ends (the exact
     orientation test of :class:`nfz.VisibilityGraph`; at ``start`` only at ``v``), plus ``goal`` when
-    the line from the goal is tangent at ``u``.  They are generated in rounds of confocal ellipses
-    ``|uv| + |v goal| <= M_k`` (``M_k`` growing geometrically beyond ``h(u)``) from a grid of the nodes;
-    the ones not generated yet wait behind one queue entry of key ``g(u) + M_k``.  A candidate enters the
-    queue with key ``g(u) + |uv| + h(v)`` *before* its visibility is known; only when it reaches the
-    head is its exact visibility decided (:meth:`nfz._rings.Rings.visible`, in batches of the node's
-    next candidates, cached across queries), and a blocked edge is dropped (lazy A*).  A search from the
-    goal takes turns with it, with doubling budgets, so that an endpoint cut off in a small pocket
-    costs that pocket's size.
+    the line from the goal is tangent at ``u``.  A node far from the goal (more than two cells of the
+    nodes' grid) on a map whose nodes have few bitangents (about ``n p^2`` for the mean share ``p`` of
+    directions their arcs of tangent lines cover; 200 at most) takes them all from its *bitangent
+    list*, which does not depend on the query: it is found once by line bins (tangent lines binned by
+    direction and sorted by offset, binary searches, then the exact test) and kept.  Otherwise they are
+    generated in rounds of confocal ellipses ``|uv| + |v goal| <= M_k`` (``M_k`` growing geometrically
+    beyond ``h(u)``) from a grid of the nodes; the ones not generated yet wait behind one queue entry of
+    key ``g(u) + M_k``.  A candidate enters the queue with key ``g(u) + |uv| + h(v)`` *before* its
+    visibility is known; only when it reaches the head is its exact visibility decided
+    (:meth:`nfz._rings.Rings.visible`, with the dense ring filter for small batches), in one batch with
+    the next candidates of the queue's first vertices and of the head edge's far node within 5 % of the
+    trip's length, cached across queries; a blocked edge is dropped (lazy A*).  A search from the goal
+    takes turns with it, with doubling budgets, so that an endpoint cut off in a small pocket costs
+    that pocket's size.
 
     *Exactness.*  The graph searched is exactly the prepared graph of :class:`nfz.VisibilityGraph`: the
-    same tangency and visibility predicates decide every edge.  The heuristic is consistent, so A* closes
+    same tangency and visibility predicates decide every edge (float filters only where Shewchuk's error
+    bound proves their sign, the exact predicate elsewhere).  The heuristic is consistent, so A* closes
     each node at its shortest distance; lazy evaluation only postpones each edge's test to when its key
     (a lower bound of any route through it) is the smallest in the queue, and a deferred entry's key is
     a lower bound of every candidate not generated yet, so no edge that could shorten the route is
-    skipped.  The grid's cell selection uses float bounds with a relative slack of 1e-9 and so returns a
-    superset of each ellipse round.  Lengths equal those of the eager graph up to the order of the float
-    additions (ties between equally long routes may pick different waypoints).
+    skipped.  The grid's cell selection and the line bins use float bounds padded far above their
+    rounding error and so return supersets, which the exact test decides.  Lengths equal those of the
+    eager graph up to the order of the float additions (ties between equally long routes may pick
+    different waypoints).
 
     Time complexity: preparation O(n log n) for n ring vertices (Rings, Nodes, the grid).  A query
     O(E (C + c_e) + T (r + c)) for the E nodes closed (those with ``g + h`` below the route's length:
-    inside its ellipse), C occupied grid cells, the c_e nodes in each closed node's candidate ellipses,
-    and the T edges tested exactly against r near rings and c candidate vertices.
+    inside its ellipse), C occupied grid cells, the c_e candidates of each closed node (its ellipses'
+    nodes, or its bitangent list, built once in O(b log b) for the b candidates its line bins give), and
+    the T edges tested exactly against r near rings and c candidate vertices.
 
     Examples
     --------
