@@ -4,6 +4,7 @@ exactly, and the same endpoint rules and errors."""
 from __future__ import annotations
 
 import contextlib
+import pickle
 
 import numpy as np
 import pytest
@@ -369,3 +370,17 @@ def test_tangent_both_equals_the_exact_test_at_both_ends(scene, margin):
     idx = np.arange(n)
     want = nodes.tangent_at(np.broadcast_to(start, (n, 2)), idx)
     assert np.array_equal(_lazy._tangent_both(nodes, -1, np.asarray(start, float), idx), want)
+
+
+def test_pickled_graph_answers_alike_and_ships_no_caches():
+    """A graph pickled after queries (as Airspace ships and saves its tiles) carries no lists, no
+    visibility cache and a fresh small-batch view of its own rings, and answers with the same lengths."""
+    sc = prepare_scaling.scaled_map(40, 8, seed=3)
+    g = OnDemandGraph(sc["zones"], margin=20.0)
+    with _candidates("lists"):
+        want = [g.shortest_path(s, t).length for s, t in sc["pairs"]]
+        assert g._tables._bitangents.lists and g._tables.cache
+        h = pickle.loads(pickle.dumps(g))
+        assert h._tables._bitangents is None and not h._tables.cache
+        assert h._tables.small.__dict__ is h._tables.rings.__dict__
+        assert [h.shortest_path(s, t).length for s, t in sc["pairs"]] == want
