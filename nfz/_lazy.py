@@ -3,12 +3,20 @@ only when a search needs them.
 
 A search from ``start`` to ``goal`` keeps, for every node it has *expanded* (closed with its exact
 distance from ``start``), a sorted list of candidate edges to the nodes it may see, keyed by
-``f = g(u) + |uv| + |vt|`` (``t`` the goal, Euclidean heuristic).  The candidates of ``u`` are generated
-in *rounds* of growing confocal ellipses ``|uv| + |vt| <= M_k`` around ``u`` and ``t``, from the cells of
-a grid of the nodes (:class:`NodeGrid`) that can meet them; the rest of ``u``'s candidates are one
-deferred queue entry of key ``g(u) + M_k``, a lower bound of all their keys.  An edge's exact visibility
-(:meth:`nfz._rings.Rings.visible`, batched per node) is decided only when the edge reaches the head of
-the queue (lazy A*), and node-to-node results are cached across queries.
+``f = g(u) + |uv| + |vt|`` (``t`` the goal, Euclidean heuristic).  The candidates of ``u`` come from one
+of two sources:
+
+- its *bitangent list* (:class:`nfz._bitangents.Bitangents`: every node ``v`` with line ``uv`` tangent at
+  both ends, built on first use and kept across queries), for a node more than ``_LIST_FROM`` grid cells
+  from the goal on a map whose nodes have few bitangents (:func:`nfz._bitangents.list_size`);
+- otherwise *rounds* of growing confocal ellipses ``|uv| + |vt| <= M_k`` around ``u`` and ``t``, from the
+  cells of a grid of the nodes (:class:`NodeGrid`) that can meet them; the rest of ``u``'s candidates are
+  one deferred queue entry of key ``g(u) + M_k``, a lower bound of all their keys.  The start always
+  takes this source.
+
+An edge's exact visibility (:meth:`nfz._rings.Rings.visible`, through :class:`SmallBatchRings`) is decided
+only when the edge reaches the head of the queue (lazy A*), in one batch with the next undecided edges
+the search is about to need, and node-to-node results are cached across queries.
 """
 
 from __future__ import annotations
@@ -19,10 +27,13 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from ._rings import Rings, _orient
+from . import _rings
+from ._bitangents import Bitangents, list_size
+from ._filter import error_bound, sure_signs
+from ._rings import Rings
 from ._tangency import Nodes
 
-__all__ = ["NodeGrid", "Search", "Tables", "shortest_chain"]
+__all__ = ["NodeGrid", "Search", "SmallBatchRings", "Tables", "goal_tangent_at", "shortest_chain"]
 
 #: Nodes per occupied grid cell, about (the grid only bounds the candidate rounds' cost).
 _CELL_NODES = 8
@@ -31,11 +42,21 @@ _SLACK = 1e-9
 #: First ellipse of a node's candidates: ``|uv| + |vt| <= h(u) * (1 + _FIRST) + 2 * cell``; each later round
 #: doubles the excess over ``h(u)``.
 _FIRST = 0.02
-#: Candidate edges of a node whose visibility is decided in its first batch; later batches double, up to
-#: ``_BATCH_MAX``.
-_BATCH, _BATCH_MAX = 32, 128
+#: A node more than this many grid cells from the goal takes its candidates from its bitangent list, on a
+#: map whose nodes have at most ``_LIST_MAX`` bitangents each, about (:func:`nfz._bitangents.list_size`;
+#: more, and a list costs more than the ellipses: measured at K = 1,000, about 900 each).
+_LIST_FROM, _LIST_MAX = 2.0, 200.0
+#: A batch of exact visibility tests (see :meth:`Search._decide`): up to ``_HEAD`` next candidates of the
+#: head edge's vertex and ``_PER_SLOT`` of each vertex among the queue's first ``_BATCH_SLOTS`` entries,
+#: of keys at most ``_WINDOW`` of the trip's length above the head edge's.
+_HEAD, _BATCH_SLOTS, _PER_SLOT, _WINDOW = 64, 16, 6, 0.05
+#: Edges of the head edge's far node that join a batch (see :meth:`Search._ahead`).
+_AHEAD = 16
 #: Node-to-node visibility results kept across queries (the cache is cleared when it grows past this).
 _CACHE_MAX = 4_000_000
+#: Segments times rings up to which a batch of visibility tests filters its rings densely (see
+#: :class:`SmallBatchRings`).
+_DENSE_MAX = 1 << 16
 #: Closed nodes of a search before the search from the other end is given the same budget (see
 #: :func:`shortest_chain`); the budgets double.
 _BUDGET = 256
@@ -136,6 +157,51 @@ def _box_dist(
     return np.hypot(d[:, 0], d[:, 1])
 
 
+class SmallBatchRings(Rings):
+    """A view of a map's :class:`nfz._rings.Rings` (the same arrays, caches and counters) whose visibility
+    test compares a small batch of segments with every ring at once: the dense matrices of the float ring
+    filter, instead of the grid and its cost estimates, whose fixed cost dominates a batch of a few
+    segments (UK, batches of 7 long segments: 0.26-0.31 ms a call, against 0.56-0.85 ms).
+
+    The filter is the one :meth:`nfz._rings.Rings.near_rings` applies to its longest segments, so the
+    pairs and the blocked segments it gives have the same guarantees (a superset of the rings each
+    segment may meet; blocked only when certainly blocked); the exact tests that follow are the same.
+
+    Parameters
+    ----------
+    rings : Rings
+    """
+
+    def __init__(self, rings: Rings) -> None:
+        self.__dict__ = rings.__dict__  # a view: cached tables and counters are shared
+
+    def near_rings(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        p_own: NDArray[np.intp],
+        q_own: NDArray[np.intp],
+        blocked: NDArray[np.bool_],
+    ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+        """As :meth:`nfz._rings.Rings.near_rings`; by dense matrices when the batch is small."""
+        if len(p) * self.n_rings > _DENSE_MAX:
+            return super().near_rings(p, q, p_own, q_own, blocked)
+        o = self.origin
+        sp, sq = p - o, q - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
+        lo, hi = _rings._FILTER_LO, _rings._FILTER_HI
+        if not (np.all((dl > lo) & (mag < hi)) and lo < self.extent < hi):
+            return super().near_rings(p, q, p_own, q_own, blocked)
+        slack = _rings._SLACK * dl * (self.extent + mag)
+        seg = _rings._Segments(sp, d, dl, dl2, slack, p_own, q_own)
+        k, r = self._near_dense(np.arange(len(p)), seg, blocked)
+        live = ~blocked[k]
+        return k[live], r[live]
+
+
 class Tables:
     """A map's tables for on-demand searches: rings, nodes, their grid, and the cache of node-to-node
     visibility results that queries fill.
@@ -153,36 +219,82 @@ class Tables:
 
     def __init__(self, rings: Rings, nodes: Nodes) -> None:
         self.rings, self.nodes = rings, nodes
+        self.small = SmallBatchRings(rings)
         self.grid = NodeGrid(nodes.nodes)
+        self.list_size = list_size(nodes)
+        self._bitangents: Bitangents | None = None
         self.cache: dict[int, bool] = {}
 
+    @property
+    def bitangents(self) -> Bitangents:
+        """The nodes' bitangent lists, their line bins made on first use."""
+        if self._bitangents is None:
+            self._bitangents = Bitangents(self.nodes)
+        return self._bitangents
+
     def clear(self) -> None:
-        """Forget the visibility results that queries found."""
+        """Forget the visibility results and bitangent lists that queries found."""
         self.cache.clear()
+        if self._bitangents is not None:
+            self._bitangents.lists.clear()
 
     def __getstate__(self) -> dict[str, object]:
         state = dict(self.__dict__)
         state["cache"] = {}  # a cache is not shipped (to workers, or into a saved airspace)
+        state["_bitangents"] = None  # nor the lists (remade on first use)
+        del state["small"]
         return state
+
+    def __setstate__(self, state: dict[str, object]) -> None:
+        self.__dict__.update(state)
+        self.small = SmallBatchRings(self.rings)
+        if "list_size" not in state:  # tables saved before the bitangent lists
+            self.list_size = list_size(self.nodes)
+            self._bitangents = None
 
 
 def _tangent_both(nodes: Nodes, u: int, xy: NDArray[np.float64], idx: NDArray[np.intp]) -> NDArray[np.bool_]:
     """For segments from ``xy`` (node ``u``, or ``-1`` for a free point) to nodes ``idx``: whether the
-    line is tangent at both ends (:meth:`nfz._tangency.Nodes.tangent_at` at each node end), with the
-    four exact orientations per segment in one call."""
+    line is tangent at both ends (:meth:`nfz._tangency.Nodes.tangent_at` at each node end).
+
+    The test at ``u`` comes first, in floats behind Shewchuk's filter (the signs of ``orient(u, w, v)``
+    for ``u``'s ring neighbours ``w``; the exact orientations where it cannot decide); the exact test
+    at the far ends then runs only on the segments it keeps."""
     m = len(idx)
-    v, pv, nv = nodes.nodes[idx], nodes.prev[idx], nodes.next[idx]
-    a = np.broadcast_to(xy, (m, 2))
-    if u >= 0:
-        pu, nu = np.broadcast_to(nodes.prev[u], (m, 2)), np.broadcast_to(nodes.next[u], (m, 2))
-        ax, bx, cx = (np.concatenate(z) for z in ((a, a, v, v), (v, v, a, a), (pv, nv, pu, nu)))
-    else:
-        ax, bx, cx = (np.concatenate(z) for z in ((a, a), (v, v), (pv, nv)))
-    o = _orient(ax[:, 0], ax[:, 1], bx[:, 0], bx[:, 1], cx[:, 0], cx[:, 1]).astype(np.int16)
-    ok = (o[:m] * o[m : 2 * m] >= 0) | ~nodes.simple[idx]
-    if u >= 0 and nodes.simple[u]:
-        ok &= o[2 * m : 3 * m] * o[3 * m :] >= 0
+    ok = np.ones(m, bool)
+    if u >= 0 and nodes.simple[u] and m:
+        ux, uy, e1x, e1y, e2x, e2y = (float(a[u]) for a in nodes.tangent_data)
+        v = nodes.nodes[idx]
+        dx, dy = v[:, 0] - ux, v[:, 1] - uy
+        with np.errstate(over="ignore", invalid="ignore", under="ignore"):
+            det1, sure1 = sure_signs(e1x * dy, e1y * dx)
+            det2, sure2 = sure_signs(e2x * dy, e2y * dx)
+        ok = (det1 > 0) == (det2 > 0)
+        unsure = np.flatnonzero(~(sure1 & sure2))
+        if unsure.size:
+            ok[unsure] = nodes.tangent_at(v[unsure], np.full(unsure.size, u))
+    keep = np.flatnonzero(ok)
+    if keep.size:
+        ok[keep] = nodes.tangent_at(np.broadcast_to(xy, (keep.size, 2)), idx[keep])
     return ok
+
+
+def goal_tangent_at(nodes: Nodes, goal: tuple[float, float], u: int) -> bool:
+    """Whether the line from ``goal`` (not node ``u``'s point) is tangent at node ``u``: as
+    :meth:`nfz._tangency.Nodes.tangent_at` (false when ``goal`` is the node), in scalar floats behind
+    Shewchuk's filter (the signs of ``orient(u, w, goal)`` for the ring neighbours ``w``), the exact test
+    when the filter cannot decide."""
+    vx, vy, e1x, e1y, e2x, e2y = (float(a[u]) for a in nodes.tangent_data)
+    dx, dy = goal[0] - vx, goal[1] - vy
+    if dx == 0 and dy == 0:
+        return False
+    if not nodes.simple[u]:
+        return True
+    a1, b1, a2, b2 = e1x * dy, e1y * dx, e2x * dy, e2y * dx
+    det1, det2 = a1 - b1, a2 - b2
+    if abs(det1) > error_bound(a1, b1) and abs(det2) > error_bound(a2, b2):
+        return (det1 > 0) == (det2 > 0)
+    return bool(nodes.tangent_at(np.array([goal]), np.array([u]))[0])
 
 
 @dataclass
@@ -198,7 +310,6 @@ class _Slot:
     h: float
     m: float
     more: bool = True
-    batch: int = _BATCH
     ptr: int = 0
     targets: NDArray[np.intp] = field(default_factory=lambda: np.empty(0, np.intp))
     d: NDArray[np.float64] = field(default_factory=lambda: np.empty(0))
@@ -231,10 +342,11 @@ class Search:
         own_goal: int,
     ) -> None:
         self.tables = tables
-        self.nodes, self.rings, self.grid, self.cache = tables.nodes, tables.rings, tables.grid, tables.cache
+        self.nodes, self.rings, self.grid, self.cache = tables.nodes, tables.small, tables.grid, tables.cache
         self.xy = tables.nodes.nodes
         n = self.n = len(self.xy)
         self.start, self.goal, self.own_goal = start, goal, own_goal
+        self.goal_xy = (float(goal[0]), float(goal[1]))
         self.closed = np.zeros(n, bool)
         self.parent = np.full(n, -2, np.intp)
         self.slots: list[_Slot] = []
@@ -244,7 +356,10 @@ class Search:
         self.visibility_tests = 0
         self.result: list[int] | None = None
         self.done = False
-        h = float(np.hypot(*(goal - start)))
+        self.lists_on = tables.list_size <= _LIST_MAX
+        h = self.span = float(np.hypot(*(goal - start)))
+        # A long trip batches its visibility tests across the queue (a short one only per vertex).
+        self.long = h > _LIST_FROM * self.grid.side
         self._expand(-1, start, own_start, 0.0, h)
 
     # ----------------------------------------------------------------------------------------------
@@ -260,7 +375,35 @@ class Search:
             self.expanded += 1
         slot = _Slot(u, xy, own, g, h, m=-np.inf)
         self.slots.append(slot)
-        self._round(len(self.slots) - 1)
+        if u >= 0 and self._use_list(h):
+            self._from_list(len(self.slots) - 1)
+        else:
+            self._round(len(self.slots) - 1)
+
+    def _use_list(self, h: float) -> bool:
+        """Whether a node ``h`` from the goal takes its candidates from its bitangent list (kept across
+        queries) rather than from ellipses of the grid: when the first ellipse would be large."""
+        return self.lists_on and h > _LIST_FROM * self.grid.side
+
+    def _from_list(self, k: int) -> None:
+        """Slot ``k``'s candidates: its node's bitangents not closed yet (and the goal when the line from
+        the goal is tangent there), sorted by key; queues the slot's head."""
+        s = self.slots[k]
+        idx, d = self.tables.bitangents.of(s.u)
+        keep = ~self.closed[idx]
+        idx, d = idx[keep], d[keep]
+        pv = self.xy[idx]
+        key = d + np.hypot(self.goal[0] - pv[:, 0], self.goal[1] - pv[:, 1])
+        if self._sees_goal_along_tangent(s):
+            idx = np.append(idx, self.n)
+            d = np.append(d, s.h)
+            key = np.append(key, s.h)
+        order = np.argsort(key, kind="stable")
+        s.targets, s.d, s.f = idx[order], d[order], s.g + key[order]
+        s.vis = np.full(len(idx), -1, np.int8)
+        s.more, s.m = False, np.inf
+        if len(s.targets):
+            self._push(float(s.f[0]), k, False)
 
     def _round(self, k: int) -> None:
         """The next ellipse of slot ``k``'s candidates, merged into its sorted list; queues the slot's
@@ -308,50 +451,113 @@ class Search:
         that the line from the goal is tangent at."""
         if s.u < 0:
             return True
-        if self.xy[s.u, 0] == self.goal[0] and self.xy[s.u, 1] == self.goal[1]:
-            return False
-        return bool(self.nodes.tangent_at(self.goal[None], np.array([s.u]))[0])
+        return goal_tangent_at(self.nodes, self.goal_xy, s.u)
 
-    def _decide(self, s: _Slot, i: int) -> None:
-        """Exact visibility of slot ``s``'s candidates from ``i`` on (the next ``s.batch`` undecided ones
-        whose target is still open), from the cache where known."""
-        stop = min(len(s.targets), i + s.batch)
-        s.batch = min(2 * s.batch, _BATCH_MAX)
+    def _undecided(
+        self, s: _Slot, i: int, count: int, limit: float, *, first: bool = False
+    ) -> tuple[list[int], list[int]]:
+        """Up to ``count`` positions from ``i`` on of slot ``s``'s candidates (with ``first``, ``i``
+        always) whose
+        visibility is not decided, whose target is open and whose key is at most ``limit``, with their
+        targets; the ones the cache knows are filled in instead."""
+        stop = min(len(s.targets), i + count)
         pos = np.arange(i, stop)
         tg = s.targets[pos]
-        open_ = s.vis[pos] < 0
+        open_ = (s.vis[pos] < 0) & (s.f[pos] <= limit)
         node = tg < self.n
         open_[node] &= ~self.closed[tg[node]]
-        open_[0] = True
-        pos, tg = pos[open_], tg[open_]
-        todo = []
-        n = self.n
-        for p, v in zip(pos.tolist(), tg.tolist(), strict=True):
-            if s.u >= 0 and v < n:
-                known = self.cache.get(min(s.u, v) * n + max(s.u, v))
+        open_[0] |= first
+        out_p, out_v = [], []
+        n, u, cache = self.n, s.u, self.cache
+        for p, v in zip(pos[open_].tolist(), tg[open_].tolist(), strict=True):
+            if u >= 0 and v < n:
+                known = cache.get(u * n + v if u < v else v * n + u)
                 if known is not None:
                     s.vis[p] = known
                     continue
-            todo.append((p, v))
-        if not todo:
+            out_p.append(p)
+            out_v.append(v)
+        return out_p, out_v
+
+    def _decide(self, s: _Slot, i: int) -> None:
+        """Exact visibility of slot ``s``'s candidate ``i``, from the cache or in one batch with the next
+        undecided candidates (keys within ``_WINDOW`` of the trip's length above it) of ``s`` and of the
+        slots at the queue's first entries, which the search is about to need."""
+        limit = float(s.f[i]) + _WINDOW * self.span
+        batch: list[tuple[_Slot, list[int], list[int]]] = []
+        p_idx, v_idx = self._undecided(s, i, _HEAD, limit, first=True)
+        if not p_idx:
             return
-        p_idx = np.array([p for p, _ in todo], np.intp)
-        v_idx = np.array([v for _, v in todo], np.intp)
-        goal = v_idx == n
-        q = np.empty((len(v_idx), 2))
+        batch.append((s, p_idx, v_idx))
+        seen_slots = {id(s)}
+        for _, _, k, deferred in self.heap[: _BATCH_SLOTS if self.long else 0]:
+            t = self.slots[k]
+            if deferred or id(t) in seen_slots or t.ptr >= len(t.targets):
+                continue
+            seen_slots.add(id(t))
+            if t.f[t.ptr] > limit:
+                continue
+            pp, vv = self._undecided(t, t.ptr, _PER_SLOT, limit)
+            if pp:
+                batch.append((t, pp, vv))
+        ahead = self._ahead(s, i, limit) if self.long else (-1, [])
+        n = self.n
+        v_all = np.array([v for _, _, vv in batch for v in vv] + ahead[1], np.intp)
+        m = len(v_all)
+        p = np.empty((m, 2))
+        p_own = np.empty(m, np.intp)
+        at = 0
+        for t, pp, _ in batch:
+            p[at : at + len(pp)] = t.xy
+            p_own[at : at + len(pp)] = t.own
+            at += len(pp)
+        if ahead[1]:
+            p[at:] = self.xy[ahead[0]]
+            p_own[at:] = self.nodes.owner[ahead[0]]
+        goal = v_all == n
+        q = np.empty((m, 2))
         q[goal] = self.goal
-        q[~goal] = self.xy[v_idx[~goal]]
-        q_own = np.full(len(v_idx), self.own_goal, np.intp)
-        q_own[~goal] = self.nodes.owner[v_idx[~goal]]
-        p = np.broadcast_to(s.xy, (len(v_idx), 2))
-        seen = self.rings.visible(p, q, np.full(len(v_idx), s.own), q_own)
-        self.visibility_tests += len(v_idx)
-        s.vis[p_idx] = seen
-        if s.u >= 0:
-            if len(self.cache) > _CACHE_MAX:
-                self.cache.clear()
-            for v, ok in zip(v_idx[~goal].tolist(), seen[~goal].tolist(), strict=True):
-                self.cache[min(s.u, v) * n + max(s.u, v)] = ok
+        q[~goal] = self.xy[v_all[~goal]]
+        q_own = np.full(m, self.own_goal, np.intp)
+        q_own[~goal] = self.nodes.owner[v_all[~goal]]
+        seen = self.rings.visible(p, q, p_own, q_own)
+        self.visibility_tests += m
+        if len(self.cache) > _CACHE_MAX:
+            self.cache.clear()
+        at = 0
+        cache = self.cache
+        for t, pp, vv in batch:
+            ok = seen[at : at + len(pp)]
+            at += len(pp)
+            t.vis[pp] = ok
+            if t.u >= 0:
+                u = t.u
+                for v, o in zip(vv, ok.tolist(), strict=True):
+                    if v < n:
+                        cache[u * n + v if u < v else v * n + u] = o
+        u = ahead[0]
+        for v, o in zip(ahead[1], seen[at:].tolist(), strict=True):
+            cache[u * n + v if u < v else v * n + u] = o
+
+    def _ahead(self, s: _Slot, i: int, limit: float) -> tuple[int, list[int]]:
+        """The node ``v`` of slot ``s``'s candidate ``i`` and up to ``_AHEAD`` of its bitangents not
+        closed, of keys (through ``v``) at most ``limit`` and not in the cache: the edges the search
+        needs next if ``v`` is seen (only for a node that takes its candidates from its list)."""
+        v = int(s.targets[i])
+        if v >= self.n:
+            return -1, []
+        xy = self.xy[v]
+        h = float(np.hypot(self.goal[0] - xy[0], self.goal[1] - xy[1]))
+        if not self._use_list(h):
+            return -1, []
+        idx, d = self.tables.bitangents.of(v)
+        pw = self.xy[idx]
+        key = float(s.g + s.d[i]) + d + np.hypot(self.goal[0] - pw[:, 0], self.goal[1] - pw[:, 1])
+        take = np.flatnonzero((key <= limit) & ~self.closed[idx])
+        take = take[np.argsort(key[take], kind="stable")[:_AHEAD]]
+        n, cache = self.n, self.cache
+        out = [w for w in idx[take].tolist() if w != s.u and (v * n + w if v < w else w * n + v) not in cache]
+        return v, out
 
     def run(self, budget: int) -> bool:
         """Advance until the goal is reached, the queue runs dry, or ``budget`` more nodes are closed;

@@ -3,6 +3,9 @@ exactly, and the same endpoint rules and errors."""
 
 from __future__ import annotations
 
+import contextlib
+import pickle
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -11,7 +14,7 @@ from shapely.geometry import Polygon
 
 import nfz
 from evaluation import prepare_scaling, scenes
-from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, _lazy
+from nfz import EndpointInZoneError, NoPathError, VisibilityGraph, _bitangents, _lazy
 from nfz._lazy import NodeGrid
 from nfz.ondemand import OnDemandGraph
 
@@ -39,6 +42,18 @@ def _same_answer(eager, lazy, start, goal) -> None:
     assert got.length == pytest.approx(want.length, rel=1e-12, abs=1e-12), (want.waypoints, got.waypoints)
     assert np.array_equal(got.waypoints[0], want.waypoints[0])
     assert np.array_equal(got.waypoints[-1], want.waypoints[-1])
+
+
+@contextlib.contextmanager
+def _candidates(source):
+    """Force every closed node's candidates to come from its bitangent list (``"lists"``) or from the
+    grid's ellipses (``"ellipses"``), whatever its distance to the goal."""
+    old = _lazy._LIST_FROM, _lazy._LIST_MAX
+    _lazy._LIST_FROM, _lazy._LIST_MAX = (0.0, np.inf) if source == "lists" else (np.inf, 0.0)
+    try:
+        yield
+    finally:
+        _lazy._LIST_FROM, _lazy._LIST_MAX = old
 
 
 # ---------------------------------------------------------------------------------------------------
@@ -71,13 +86,33 @@ def test_every_query_matches_the_eager_graph(scene, points, margin):
         _same_answer(eager, lazy, a, b)
 
 
+@settings(max_examples=25)
+@given(
+    scene_strategy(min_zones=2, max_zones=6),
+    st.lists(st.tuples(st.integers(-80, 80), st.integers(-80, 80)), max_size=6),
+    st.sampled_from([0.0, 0.5, 2.0]),
+    st.sampled_from(["lists", "ellipses"]),
+)
+def test_list_and_ellipse_candidates_match_the_eager_graph(scene, points, margin, source):
+    """Candidates from the bitangent lists only, or from the ellipses only: the eager graph's lengths
+    (small maps never reach the lists' distance by themselves)."""
+    start, goal, polys = scene
+    eager, lazy = VisibilityGraph(polys, margin=margin), OnDemandGraph(polys, margin=margin)
+    pts = [start, goal, *(np.array(p, float) for p in points)]
+    with _candidates(source):
+        for a, b in zip(pts, pts[::-1], strict=True):
+            _same_answer(eager, lazy, a, b)
+
+
+@pytest.mark.parametrize("source", ["default", "lists", "ellipses"])
 @pytest.mark.parametrize("family", sorted(scenes.FAMILIES))
-def test_benchmark_scenes_match_the_eager_graph(family):
+def test_benchmark_scenes_match_the_eager_graph(family, source):
     sc = scenes.scene(family, seed=3, k=12, pairs=6)
     kw = {"margin": sc["margin"], "boundary": sc.get("boundary")}
     eager, lazy = VisibilityGraph(sc["zones"], **kw), OnDemandGraph(sc["zones"], **kw)
-    for s, g in sc["pairs"]:
-        _same_answer(eager, lazy, s, g)
+    with contextlib.nullcontext() if source == "default" else _candidates(source):
+        for s, g in sc["pairs"]:
+            _same_answer(eager, lazy, s, g)
 
 
 def test_random_map_matches_the_eager_graph():
@@ -213,3 +248,139 @@ def test_ellipse_cells_hold_every_node_of_the_ellipse_ring(points, u, t, a, b):
     assert len(set(got.tolist())) == len(got)
     if np.any(key > outer):
         assert more
+
+
+# ---------------------------------------------------------------------------------------------------
+# The bitangent lists
+
+
+def _bitangents_brute(nodes, u):
+    """Every node v != u with the line uv tangent at both ends, by the scalar exact test."""
+    xy = nodes.nodes
+    others = np.array([v for v in range(len(xy)) if v != u], np.intp)
+    if not others.size:
+        return set()
+    at_v = nodes.tangent_at(np.broadcast_to(xy[u], (len(others), 2)), others)
+    at_u = nodes.tangent_at(xy[others], np.full(len(others), u))
+    return set(others[at_v & at_u].tolist())
+
+
+@settings(max_examples=30)
+@given(scene_strategy(min_zones=1, max_zones=6), st.sampled_from([0.0, 0.3, 2.0]), st.sampled_from([1, 8]))
+def test_bitangent_lists_are_every_exact_bitangent(scene, margin, quad_segs):
+    """The line bins keep every bitangent: each node's list is exactly the brute-force set (shared
+    corners, sharp and wide corners, rounded margins with many narrow arcs)."""
+    _, _, polys = scene
+    g = OnDemandGraph(polys, margin=margin, quad_segs=quad_segs)
+    nodes, bit = g._nodes, g._tables.bitangents
+    for u in range(len(g.nodes)):
+        got, d = bit.of(u)
+        assert set(got.tolist()) == _bitangents_brute(nodes, u)
+        assert np.array_equal(d, np.hypot(*(g.nodes[got] - g.nodes[u]).T))
+
+
+def test_bitangent_lists_built_together_equal_the_brute_force_sets():
+    """Inflated zones give narrow arcs: many lists built in one pass still equal the brute-force sets,
+    and a list is an exact subset of the tangency test of the module's own pair function."""
+    sc = prepare_scaling.scaled_map(30, 1, seed=4)
+    g = OnDemandGraph(sc["zones"], margin=300.0)
+    bit = g._tables.bitangents
+    assert bit.wide.mean() < 0.1 and bit.reach < np.pi / 16
+    bit.build(list(range(0, len(g.nodes), 7)))  # many nodes in one pass
+    for u in range(0, len(g.nodes), 7):
+        got = bit.of(u)[0]
+        assert set(got.tolist()) == _bitangents_brute(g._nodes, u)
+        assert _bitangents.tangent_pairs(g._nodes, np.full(len(got), u), got).all()
+
+
+# ---------------------------------------------------------------------------------------------------
+# Small visibility batches
+
+
+@settings(max_examples=30)
+@given(
+    scene_strategy(min_zones=1, max_zones=6),
+    st.sampled_from([0.0, 0.5]),
+    st.booleans(),
+    st.integers(0, 2**32 - 1),
+)
+def test_small_batch_visibility_equals_the_rings_test(scene, margin, corridor, seed):
+    """The dense ring filter of small batches gives the same visibility as :meth:`Rings.visible`, on
+    node-to-node segments (tangent and not), free points and a boundary."""
+    _, _, polys = scene
+    boundary = Polygon([(-120, -120), (120, -120), (120, 120), (-120, 120)]) if corridor else None
+    g = OnDemandGraph(polys, margin=margin, boundary=boundary)
+    n = len(g.nodes)
+    if n < 2:
+        return
+    rng = np.random.default_rng(seed)
+    m = 40
+    i, j = rng.integers(0, n, m), rng.integers(0, n, m)
+    p, q = g.nodes[i].copy(), g.nodes[j].copy()
+    p_own, q_own = g._nodes.owner[i].copy(), g._nodes.owner[j].copy()
+    # A quarter of the ends are free points instead (grid points: on edges and vertices now and then).
+    free = rng.random(m) < 0.25
+    pts = rng.integers(-60, 61, (m, 2)).astype(float)
+    ok = g._rings.free_points(pts)
+    use = free & ok
+    p[use], p_own[use] = pts[use], -2
+    small = _lazy.SmallBatchRings(g._rings)
+    assert small.n_rings * m <= _lazy._DENSE_MAX  # the dense path is the one tested
+    for k in (1, 7, m):
+        assert np.array_equal(
+            small.visible(p[:k], q[:k], p_own[:k], q_own[:k]),
+            g._rings.visible(p[:k], q[:k], p_own[:k], q_own[:k]),
+        )
+
+
+@settings(max_examples=40)
+@given(
+    scene_strategy(min_zones=1, max_zones=6),
+    st.sampled_from([0.0, 0.5]),
+    st.lists(st.tuples(st.integers(-60, 60), st.integers(-60, 60)), min_size=1, max_size=6),
+)
+def test_goal_tangency_equals_the_exact_test(scene, margin, goals):
+    """The scalar filtered test of the goal's tangency gives :meth:`Nodes.tangent_at` at every node (grid
+    goals: on ring edges' lines and at vertices now and then); false where the goal is the node."""
+    _, _, polys = scene
+    g = OnDemandGraph(polys, margin=margin)
+    nodes = g._nodes
+    n = len(g.nodes)
+    for goal in [*map(tuple, g.nodes[:3].tolist()), *goals]:
+        goal = (float(goal[0]), float(goal[1]))
+        want = nodes.tangent_at(np.tile(goal, (n, 1)), np.arange(n))
+        want &= ~np.all(g.nodes == goal, axis=1)
+        got = [_lazy.goal_tangent_at(nodes, goal, u) for u in range(n)]
+        assert got == want.tolist()
+
+
+@settings(max_examples=30)
+@given(scene_strategy(min_zones=1, max_zones=6), st.sampled_from([0.0, 0.5]))
+def test_tangent_both_equals_the_exact_test_at_both_ends(scene, margin):
+    """The filtered test at the near end, then the exact one at the far ends: :meth:`Nodes.tangent_at`
+    at both ends for every node pair, and at the far end only from a free point."""
+    start, _, polys = scene
+    g = OnDemandGraph(polys, margin=margin)
+    nodes, n = g._nodes, len(g.nodes)
+    for u in range(n):
+        idx = np.array([v for v in range(n) if v != u], np.intp)
+        want = nodes.tangent_at(np.broadcast_to(g.nodes[u], (len(idx), 2)), idx)
+        want &= nodes.tangent_at(g.nodes[idx], np.full(len(idx), u))
+        assert np.array_equal(_lazy._tangent_both(nodes, u, g.nodes[u], idx), want)
+    idx = np.arange(n)
+    want = nodes.tangent_at(np.broadcast_to(start, (n, 2)), idx)
+    assert np.array_equal(_lazy._tangent_both(nodes, -1, np.asarray(start, float), idx), want)
+
+
+def test_pickled_graph_answers_alike_and_ships_no_caches():
+    """A graph pickled after queries (as Airspace ships and saves its tiles) carries no lists, no
+    visibility cache and a fresh small-batch view of its own rings, and answers with the same lengths."""
+    sc = prepare_scaling.scaled_map(40, 8, seed=3)
+    g = OnDemandGraph(sc["zones"], margin=20.0)
+    with _candidates("lists"):
+        want = [g.shortest_path(s, t).length for s, t in sc["pairs"]]
+        assert g._tables._bitangents.lists and g._tables.cache
+        h = pickle.loads(pickle.dumps(g))
+        assert h._tables._bitangents is None and not h._tables.cache
+        assert h._tables.small.__dict__ is h._tables.rings.__dict__
+        assert [h.shortest_path(s, t).length for s, t in sc["pairs"]] == want
