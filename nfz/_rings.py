@@ -436,34 +436,34 @@ class Rings:
     def _near_dense(
         self, long: NDArray[np.intp], seg: _Segments, blocked: NDArray[np.bool_]
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """The filters of :meth:`_near_pairs` for segments ``long`` against every ring, as small matrix
-        products (cheaper than pairs for segments whose boxes cover much of the map)."""
-        nr, sp, d = self.n_rings, seg.sp, seg.d
-        lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
-        lhs_dot = np.column_stack((d[:, 0], d[:, 1], -(d[:, 0] * sp[:, 0] + d[:, 1] * sp[:, 1])))
-        c, one = self.ring_centre, np.ones(nr)
-        rhs_cross, rhs_dot = np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
-        radius, inner, convex = self.ring_radius, self.ring_inner, self.ring_convex
+        """The filters of :meth:`_near_pairs` for segments ``long`` against every ring (cheaper than the
+        grid for segments whose boxes cover much of the map): first only the lateral one, as one small
+        matrix product per block of segments, then :meth:`_near_pairs` on the pairs it keeps.
+
+        The lateral filter compares the distance from each ring's centre to the segment's line, along
+        the unit normal ``d / |d|``, with the ring's radius plus ``slack / |d|`` (the slack of
+        :meth:`_near_pairs` in these units).  Its rounding, like theirs, is far below that slack, so a
+        pair it drops misses the bounding circle; the pairs it keeps get the full filters."""
+        nr, sp, d = self.n_rings, seg.sp[long], seg.d[long]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            n = d / seg.dl[long, None]
+        # |n x (c - sp)| for every ring centre c: (n_x, -n_y, n_y sp_x - n_x sp_y) . (c_y, c_x, 1).
+        lhs = np.column_stack((n[:, 0], -n[:, 1], n[:, 1] * sp[:, 0] - n[:, 0] * sp[:, 1]))
+        c = self.ring_centre
+        rhs = np.vstack((c[:, 1], c[:, 0], np.ones(nr)))
+        tol = seg.slack[long] / seg.dl[long]
+        radius = self.ring_radius
         out_k, out_r = [np.empty(0, np.intp)], [np.empty(0, np.intp)]
         rows = max(1, _CHUNK // max(nr, 1))
         for s in range(0, len(long), rows):
-            idx = long[s : s + rows]
-            cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
-            dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
-            dli, sli, dl2i = seg.dl[idx, None], seg.slack[idx, None], seg.dl2[idx, None]
-            reach = dli * radius + sli
-            far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
-            kk, rr = np.divmod(np.flatnonzero(~far), nr)
-            # Through an inner disk (as _near_pairs), among the pairs near a bounding circle only: the
-            # inner disk lies in it, so a segment through the disk is near the circle.
-            c_k, d_k, g = cross[kk, rr], dot[kk, rr], idx[kk]
-            sl_k = seg.slack[g]
-            through = (c_k < seg.dl[g] * inner[rr] - sl_k) & (d_k > sl_k) & (d_k < seg.dl2[g] - sl_k)
-            blocked[g[through]] = True
-            own = ((seg.p_own[g] == rr) | (seg.q_own[g] == rr)) & convex[rr]
-            keep = ~own & ~blocked[g]
-            out_k.append(g[keep])
-            out_r.append(rr[keep])
+            b = slice(s, s + rows)
+            lateral = lhs[b] @ rhs
+            np.abs(lateral, out=lateral)
+            lateral -= radius
+            kk, rr = np.nonzero(lateral <= tol[b, None])
+            k, r = self._near_pairs(long[b][kk], rr, seg, blocked)
+            out_k.append(k)
+            out_r.append(r)
         return np.concatenate(out_k), np.concatenate(out_r)
 
     def _near_pairs(

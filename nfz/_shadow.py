@@ -68,9 +68,11 @@ _GROUP = 2**0.5
 _MIC_TOLERANCE = 1e-2
 #: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
 _RADII_BLOCK = 2048
+#: Points per block of :func:`exit_radii` (its (point, bin) temporaries stay in cache).
+_EXIT_BLOCK = 256
 #: :meth:`Shadows.radii` tells the intervals that meet an open bin bin by bin while their bins are fewer
 #: than this many times its table of open bins (a cumulative count per point).
-_BY_BIN = 1.0
+_BY_BIN = 0.2
 #: The first search radius of :meth:`Shadows.radii`, in occluder spacings.
 _FIRST_SEARCH = 1.0
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
@@ -405,18 +407,23 @@ def exit_radii(
     the box in each bin (the farthest of the bin's two edge rays' exits and the box corners in it)."""
     m = len(points)
     out = np.empty((m, BINS))
-    # Each bin edge's ray: its exit from the box, for blocks of points at once (edge-major).
+    # Each bin edge's ray: its exit from the box, for small blocks of points at once (point-major, so
+    # that nothing is transposed and the temporaries stay in cache).
     edge = np.arange(BINS) * _W
-    c, s = np.cos(edge)[:, None], np.sin(edge)[:, None]
+    c, s = np.cos(edge), np.sin(edge)
     wall_x = np.where(c > 0, hi[0], lo[0])
     wall_y = np.where(s > 0, hi[1], lo[1])
-    for b in range(0, m, _RADII_BLOCK):
-        x, y = points[b : b + _RADII_BLOCK, 0], points[b : b + _RADII_BLOCK, 1]
+    cx_ok, cy_ok = c != 0, s != 0
+    for b in range(0, m, _EXIT_BLOCK):
+        x, y = points[b : b + _EXIT_BLOCK, 0, None], points[b : b + _EXIT_BLOCK, 1, None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            tx = np.where(c != 0, (wall_x - x) / c, np.inf)
-            ty = np.where(s != 0, (wall_y - y) / s, np.inf)
-        t = np.maximum(np.minimum(tx, ty), 0.0)
-        out[b : b + _RADII_BLOCK] = np.maximum(t, np.roll(t, -1, axis=0)).T
+            tx = np.where(cx_ok, (wall_x - x) / c, np.inf)
+            ty = np.where(cy_ok, (wall_y - y) / s, np.inf)
+        t = np.minimum(tx, ty, out=tx)
+        np.maximum(t, 0.0, out=t)
+        block = out[b : b + _EXIT_BLOCK]
+        np.maximum(t[:, :-1], t[:, 1:], out=block[:, :-1])
+        np.maximum(t[:, -1], t[:, 0], out=block[:, -1])
     rows = np.arange(m)
     for cx in (lo[0], hi[0]):
         for cy in (lo[1], hi[1]):
@@ -424,7 +431,9 @@ def exit_radii(
             d = np.hypot(rel[:, 0], rel[:, 1])
             for b in _bins_of(_angle(rel)):
                 out[rows, b] = np.maximum(out[rows, b], d)
-    return out * (1 + 1e-6) + 1e-9 * float(np.abs(np.concatenate((lo, hi))).max())
+    out *= 1 + 1e-6
+    out += 1e-9 * float(np.abs(np.concatenate((lo, hi))).max())
+    return out
 
 
 def _wedge_of_cones(

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 import shapely
@@ -401,6 +403,70 @@ def test_line_and_dense_ring_filters_agree_and_are_sound(scene, scale):
     assert np.array_equal(line_blocked, dense_blocked)
     assert line <= dense
     assert_ring_filter_sound(table, p, q, p_own, q_own, line_blocked, line)
+
+
+def _line_distance_exceeds(c, sp, d, radius) -> bool:
+    """Exactly (Fraction): whether the line through ``sp`` along ``d`` passes farther than ``radius`` from
+    ``c`` (all float values taken as they are)."""
+    cx, cy, px, py, dx, dy = (Fraction(float(x)) for x in (*c, *sp, *d))
+    cross = dx * (cy - py) - dy * (cx - px)
+    return cross * cross > Fraction(float(radius)) ** 2 * (dx * dx + dy * dy)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    scenes(max_zones=6),
+    st.sampled_from([1.0, 1e5, 3e-7]),
+    st.lists(st.tuples(st.integers(0, 5), st.sampled_from([-1.0, 1.0]), st.floats(0.1, 50)), max_size=8),
+)
+def test_dense_lateral_filter_drops_only_circles_the_line_misses(scene, scale, tangent):
+    """The dense path's lateral filter (one matrix product per block) drops a (segment, ring) pair only
+    when the segment's line passes exactly (Fraction) farther than the ring's bounding radius from its
+    centre; the pairs it keeps get the pair filters, and the result is sound (GEOS) and blocks the same
+    segments as the pair filters applied to every (segment, ring) pair.  Segments along lines tangent to
+    a bounding circle (up to the rounding of their ends) are included."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    table, nodes = _tables(polys)
+    n = len(nodes.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = [nodes.nodes[i], np.broadcast_to(start * scale, (n, 2))]
+    q = [nodes.nodes[j], nodes.nodes]
+    for ring, side, length in tangent:  # horizontal lines at the bounding radius above or below a centre
+        ring %= table.n_rings
+        c, radius = table.ring_centre[ring] + table.origin, table.ring_radius[ring]
+        p.append([[c[0] - length * radius, c[1] + side * radius]])
+        q.append([[c[0] + length * radius, c[1] + side * radius]])
+    p, q = np.concatenate(p), np.concatenate(q)
+    p_own = np.concatenate((nodes.owner[i], np.full(len(p) - len(i), -1)))
+    q_own = np.concatenate((nodes.owner[j], np.full(len(q) - len(j), -1)))
+    kept = []
+    pair_filter = Rings._near_pairs
+
+    def spy(self, g, rr, seg, blocked):
+        kept.append((g, rr, seg))
+        return pair_filter(self, g, rr, seg, blocked)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_rings, "_GRID_COST", 1e300)  # every segment takes the dense path
+        mp.setattr(Rings, "_near_pairs", spy)
+        blocked, dense = _near(table, p, q, p_own, q_own)
+    seg = kept[0][2] if kept else None
+    lateral = {(int(a), int(b)) for g, rr, _ in kept for a, b in zip(g, rr, strict=True)}
+    for s in range(len(p) if seg is not None else 0):
+        if not seg.dl[s] > 0:
+            continue
+        for t in range(table.n_rings):
+            if (s, t) not in lateral:
+                assert _line_distance_exceeds(
+                    table.ring_centre[t], seg.sp[s], seg.d[s], table.ring_radius[t]
+                ), (s, t)
+    every = np.zeros(len(p), bool)
+    g, rr = np.repeat(np.arange(len(p)), table.n_rings), np.tile(np.arange(table.n_rings), len(p))
+    if seg is not None:
+        pair_filter(table, g, rr, seg, every)
+        assert np.array_equal(blocked, every)
+    assert_ring_filter_sound(table, p, q, p_own, q_own, blocked, dense)
 
 
 @pytest.mark.parametrize(
