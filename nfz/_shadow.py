@@ -18,10 +18,11 @@ is exact.  Angles and distances are compared with slacks (1e-9 radians, relative
 rounding errors, and only for point pairs farther apart than ``1e-4`` of the map's extent, so every
 pruning decision is certain; everything not pruned goes to the exact visibility test.
 
-Candidate pairs are enumerated without looking at all ``n^2`` pairs: for each of ``WEDGES`` coarse
-direction wedges, the points that need it (whose tangent directions meet it) query a k-d tree of the
-points that need the opposite wedge, for those inside a thin box around the wedge up to their shadow
-radius (capped by where the wedge leaves the nodes' bounding box).
+Candidate pairs are enumerated without looking at all ``n^2`` pairs: for each of the ``WEDGES / 2`` coarse
+direction wedges of the upper half-plane, the points that need it (whose tangent directions meet it)
+query a k-d tree of the points that need the opposite wedge, for those inside a thin
+box around the wedge up to their shadow radius (capped by where the wedge leaves the nodes' bounding
+box).  Every pair is found from the end whose direction to the other lies in the upper half-plane.
 """
 
 from __future__ import annotations
@@ -539,9 +540,13 @@ class Pruned:
         t = np.tan(half) * (1 + 1e-6) + 1e-9
         scale = 1.0 / (2.0 * t)
         pad = 1e-9 * self.extent * max(1.0, scale)
-        for w in range(WEDGES):
+        # Only the wedges of the upper half-plane.  An edge's true direction from one of its ends lies in
+        # one of them, and that end finds it there: the direction's true bin is needed at that end and
+        # its radius and cap reach the other end (as do those of the opposite bin, in the opposite
+        # wedge, at the other end), and the sector, widened far beyond rounding, holds it.
+        for w in range(WEDGES // 2):
             q = np.flatnonzero(need_w[:, w] & (reach_w[:, w] > 0))
-            tgt = np.flatnonzero(need_w[:, (w + WEDGES // 2) % WEDGES])
+            tgt = np.flatnonzero(need_w[:, w + WEDGES // 2])
             if not (q.size and tgt.size):
                 continue
             phi = (w + 0.5) * 2 * half
@@ -560,18 +565,18 @@ class Pruned:
                 found_a.append(sel[pairs["i"]])
                 found_b.append(pairs["j"])
             a, b = np.concatenate(found_a), np.concatenate(found_b)
-            # Each candidate pair is found from both its ends (each end's wedge towards the other holds
-            # it, within its reach): keep it from its lower end only, and only when it lies in the
-            # query's sector (the wedge widened far beyond rounding, up to its reach), which the box
-            # holds with about as much again around it.  A pair closer than ``_NEAR`` is kept below.
+            # Keep a pair only when it lies in the query's sector (the wedge widened far beyond rounding,
+            # up to its reach), which the box holds with about as much again around it; a pair found
+            # from both ends (directions along a wedge edge) is kept once below.  A pair closer than
+            # ``_NEAR`` is kept below too.
             i, j = q[a], tgt[b]
             dx = frame[j, 0] - frame[i, 0]
             dy = (frame[j, 1] - frame[i, 1]) / scale
             inside = (
                 (dx > -pad) & (np.abs(dy) <= dx * t + pad) & (dx * dx + dy * dy <= (reach_q[a] + pad) ** 2)
             )
-            low = (i < j) & inside
-            i, j = i[low], j[low]
+            inside &= i != j
+            i, j = i[inside], j[inside]
             keep = _check_pairs(
                 i, j, p[i], p[j], self.radii, self.radii, self.extent, needed_i=needed, needed_j=needed
             )

@@ -146,6 +146,26 @@ def test_pruned_graph_is_every_visible_bitangent(scene, scale, offset):
     assert {tuple(e) for e in vg.edges.tolist()} == _brute_edges(vg, polys)
 
 
+@pytest.mark.parametrize("wedge", [0, 1, 15, 16, 31, 32, 47, 63])
+@pytest.mark.parametrize("offset", [0.0, 0.5])
+def test_pruned_graph_keeps_bitangents_along_wedge_edges(wedge, offset):
+    """Rows of squares turned so that their bitangents run along a wedge edge of the candidate
+    enumeration (on the half-plane's edge for wedges 0 and 32), or half a wedge off it, up to rounding:
+    the pruned graph has exactly the dense reference path's edges.  (GEOS's relate is not the oracle
+    here: on such nearly collinear segments it misses crossings that exact arithmetic finds.)"""
+    angle = (wedge + offset) * 2 * np.pi / _shadow.WEDGES
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    unit = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    polys = [Polygon((unit + np.array([3.0 * a, 3.0 * b])) @ rot.T) for a in range(4) for b in range(3)]
+    vg = _pruned(polys)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(visibility, "_PRUNE_MIN_NODES", 10**9)
+        dense = nfz.VisibilityGraph(polys)
+    assert dense._pruned is None
+    assert np.array_equal(vg.edges, dense.edges)
+    assert len(vg.edges) > 100
+
+
 @settings(max_examples=30, deadline=None)
 @given(scenes(max_zones=5))
 def test_pruned_queries_give_the_oracle_length(scene):
