@@ -124,6 +124,22 @@ class _Segments:
     p_own: NDArray[np.intp]
     q_own: NDArray[np.intp]
 
+    @cached_property
+    def spx(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.sp[:, 0])
+
+    @cached_property
+    def spy(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.sp[:, 1])
+
+    @cached_property
+    def dx(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.d[:, 0])
+
+    @cached_property
+    def dy(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.d[:, 1])
+
 
 class _Slabs:
     """The edges of each ring of more than ``_SLAB_MIN`` vertices in horizontal slabs of equal height
@@ -265,6 +281,7 @@ class Rings:
             # within it certainly meets the interior.
             self.ring_inner = np.where(inside, (1 - _SLACK) * dist, 0.0)
             self.ring_centre = centre
+            self.ring_cx, self.ring_cy = (np.ascontiguousarray(x) for x in centre.T)
             self._chunks(sv)
         nb = nze
         self.bnd_tree = (
@@ -288,6 +305,7 @@ class Rings:
             np.add.reduceat(sv[vert], np.cumsum(n_edges + 1) - n_edges - 1, axis=0) / (n_edges + 1)[:, None]
         )
         self.chunk_centre = centre
+        self.chunk_cx, self.chunk_cy = (np.ascontiguousarray(x) for x in centre.T)
         self.chunk_radius = np.maximum.reduceat(
             np.hypot(*(sv[vert] - centre[chunk]).T), np.cumsum(n_edges + 1) - n_edges - 1
         )
@@ -313,18 +331,23 @@ class Rings:
         count = np.searchsorted(self.chunk_ring, r, side="right") - first
         pair, c = _expand(first, count)
         g = k[pair]
-        sp, sq = p[g] - o, q[g] - o
+        # Per segment once (the same values as per pair), then gathered for the (segment, chunk) pairs.
+        sp, sq = p - o, q - o
         d = sq - sp
         dl2 = np.einsum("ij,ij->i", d, d)
         dl = np.sqrt(dl2)
         mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
         ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
         slack = _SLACK * dl * (self.extent + mag)
-        rel = self.chunk_centre[c] - sp
-        cross = np.abs(d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0])
-        dot = d[:, 0] * rel[:, 0] + d[:, 1] * rel[:, 1]
-        reach = dl * self.chunk_radius[c] + slack
-        far = ok & ((cross > reach) | (dot < -reach) | (dot > dl2 + reach))
+        spx, spy, dx, dy = (np.ascontiguousarray(a) for a in (sp[:, 0], sp[:, 1], d[:, 0], d[:, 1]))
+        dx_g, dy_g, dl_g = dx[g], dy[g], dl[g]
+        rel_x = self.chunk_cx[c] - spx[g]
+        rel_y = self.chunk_cy[c] - spy[g]
+        cross = np.abs(dx_g * rel_y - dy_g * rel_x)
+        dot = dx_g * rel_x + dy_g * rel_y
+        reach = dl_g * self.chunk_radius[c] + slack[g]
+        far = (cross > reach) | (dot < -reach) | (dot > dl2[g] + reach)
+        far &= ok[g]
         return g[~far], c[~far]
 
     def locate(
@@ -471,11 +494,11 @@ class Rings:
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """The float filters of :meth:`near_rings` on (segment ``g[t]``, ring ``rr[t]``) pairs: marks
         the segments through an inner disk in ``blocked``; returns the pairs near a bounding circle."""
-        rel = self.ring_centre[rr] - seg.sp[g]
-        dg = seg.d[g]
-        # cross = d x (c - sp) and dot = d . (c - sp) for each pair.
-        cross = np.abs(dg[:, 0] * rel[:, 1] - dg[:, 1] * rel[:, 0])
-        dot = dg[:, 0] * rel[:, 0] + dg[:, 1] * rel[:, 1]
+        # cross = d x (c - sp) and dot = d . (c - sp) for each pair (gathered column by column).
+        rel_x, rel_y = self.ring_cx[rr] - seg.spx[g], self.ring_cy[rr] - seg.spy[g]
+        dx, dy = seg.dx[g], seg.dy[g]
+        cross = np.abs(dx * rel_y - dy * rel_x)
+        dot = dx * rel_x + dy * rel_y
         dli, sli, dl2i = seg.dl[g], seg.slack[g], seg.dl2[g]
         # Through an inner disk: the line passes within it and the foot of the centre lies on the
         # segment, both with the slack.
