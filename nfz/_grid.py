@@ -48,6 +48,7 @@ class BoxGrid:
             self.origin, self.cell, self.shape = np.zeros(2), 1.0, (1, 1)
             self.start = np.zeros(2, np.intp)
             self.items = np.empty(0, np.intp)
+            self.cell_x = self.cell_y = np.empty(0, np.intp)
             return
         origin, top = lo.min(axis=0), hi.max(axis=0)
         span = np.maximum(top - origin, 0.0)
@@ -60,6 +61,8 @@ class BoxGrid:
         cell = max(cell, float(np.max(span / np.array(shape))) * (1 + 1e-12))
         self.origin, self.cell, self.shape = origin, cell, shape
         i0, i1 = self._cells(lo), self._cells(hi)
+        # Each item's lower corner cell, column by column (for :meth:`pairs`).
+        self.cell_x, self.cell_y = (np.ascontiguousarray(a) for a in i0.T)
         counts = np.prod(i1 - i0 + 1, axis=1)
         item, off = _runs(counts)
         width = (i1 - i0 + 1)[item, 0]
@@ -172,16 +175,18 @@ class BoxGrid:
         query, cell = q[run], flat[run]
         item = self.items[self.start[flat][run] + k]
         # The pairs whose closed boxes intersect, each once: in the cell holding the lower corner of the
-        # boxes' intersection.
-        lo_x, lo_y = lo[query, 0], lo[query, 1]
-        ilo_x, ilo_y = self.lo_x[item], self.lo_y[item]
-        meet = (lo_x <= self.hi_x[item]) & (ilo_x <= hi[query, 0])
-        meet &= (lo_y <= self.hi_y[item]) & (ilo_y <= hi[query, 1])
-        query, item, cell = query[meet], item[meet], cell[meet]
-        corner = self._cells(
-            np.column_stack((np.maximum(lo_x[meet], ilo_x[meet]), np.maximum(lo_y[meet], ilo_y[meet])))
+        # boxes' intersection.  That cell is the larger of the two boxes' lower corner cells, axis by
+        # axis, since the cell of a coordinate is a monotone function of it.
+        qlo_x, qlo_y, qhi_x, qhi_y = (
+            np.ascontiguousarray(a) for a in (lo[:, 0], lo[:, 1], hi[:, 0], hi[:, 1])
         )
-        mine = corner[:, 0] * self.shape[1] + corner[:, 1] == cell
+        meet = (qlo_x[query] <= self.hi_x[item]) & (self.lo_x[item] <= qhi_x[query])
+        meet &= (qlo_y[query] <= self.hi_y[item]) & (self.lo_y[item] <= qhi_y[query])
+        query, item, cell = query[meet], item[meet], cell[meet]
+        q0x, q0y = np.ascontiguousarray(i0[:, 0]), np.ascontiguousarray(i0[:, 1])
+        corner = np.maximum(q0x[query], self.cell_x[item]) * self.shape[1]
+        corner += np.maximum(q0y[query], self.cell_y[item])
+        mine = corner == cell
         query, item = query[mine], item[mine]
         wide = np.flatnonzero(big)
         if wide.size:

@@ -477,20 +477,33 @@ def _check_pairs(
     """Pairs ``(pi[t], pj[t])`` not pruned: closer than ``_NEAR`` of the extent, or within the shadow
     radii ``ri[i]`` (of ``pi``, towards ``pj``) and ``rj[j]`` (of ``pj``, towards ``pi``) and, when
     given, in a needed bin (:func:`_wedge_of_cones`: the only directions in which a line can be
-    tangent at the node) of ``needed_i[i]`` and ``needed_j[j]``."""
-    rel = pj - pi
-    dist = np.hypot(rel[:, 0], rel[:, 1])
-    theta = _angle(rel)
+    tangent at the node) of ``needed_i[i]`` and ``needed_j[j]``.
+
+    The bins towards ``pi`` are those towards ``pj`` turned by half a turn: the true direction's bin
+    is among the two bins of the float direction pushed by the angular slack, and so is the true
+    opposite direction's among theirs turned (half a turn is ``BINS / 2`` bins; the float bin width's
+    rounding moves the bin edges by far less than the slack)."""
+    rel_x, rel_y = pj[:, 0] - pi[:, 0], pj[:, 1] - pi[:, 1]
+    dist = np.hypot(rel_x, rel_y)
+    theta = np.mod(np.arctan2(rel_y, rel_x), _TWO_PI)
     b1, b2 = _bins_of(theta)
-    keep = dist * (1 - _REL_SLACK) <= np.maximum(ri[i, b1], ri[i, b2])
+    at = i * BINS
+    near = dist * (1 - _REL_SLACK)
+    flat_i = ri.reshape(-1)
+    keep = near <= np.maximum(flat_i[at + b1], flat_i[at + b2])
     if needed_i is not None:
-        keep &= needed_i[i, b1] | needed_i[i, b2]
+        flat = needed_i.reshape(-1)
+        keep &= flat[at + b1] | flat[at + b2]
     if rj is not None or needed_j is not None:
-        c1, c2 = _bins_of(np.mod(theta + np.pi, _TWO_PI))
+        half = BINS // 2
+        at = j * BINS
+        c1, c2 = at + (b1 + half) % BINS, at + (b2 + half) % BINS
         if rj is not None:
-            keep &= dist * (1 - _REL_SLACK) <= np.maximum(rj[j, c1], rj[j, c2])
+            flat_j = rj.reshape(-1)
+            keep &= near <= np.maximum(flat_j[c1], flat_j[c2])
         if needed_j is not None:
-            keep &= needed_j[j, c1] | needed_j[j, c2]
+            flat = needed_j.reshape(-1)
+            keep &= flat[c1] | flat[c2]
     return keep | (dist < _NEAR * extent)
 
 
@@ -551,7 +564,8 @@ class Pruned:
                 continue
             phi = (w + 0.5) * 2 * half
             e, f = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
-            frame = np.column_stack((p @ e, (p @ f) * scale))
+            fx, fy = p @ e, (p @ f) * scale
+            frame = np.column_stack((fx, fy))
             tree = cKDTree(frame[tgt])
             reach_q = reach_w[q, w].astype(np.float64) * (1 + 1e-6) + pad
             # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix.
@@ -570,8 +584,8 @@ class Pruned:
             # from both ends (directions along a wedge edge) is kept once below.  A pair closer than
             # ``_NEAR`` is kept below too.
             i, j = q[a], tgt[b]
-            dx = frame[j, 0] - frame[i, 0]
-            dy = (frame[j, 1] - frame[i, 1]) / scale
+            dx = fx[j] - fx[i]
+            dy = (fy[j] - fy[i]) / scale
             inside = (
                 (dx > -pad) & (np.abs(dy) <= dx * t + pad) & (dx * dx + dy * dy <= (reach_q[a] + pad) ** 2)
             )

@@ -146,6 +146,37 @@ def test_pruned_graph_is_every_visible_bitangent(scene, scale, offset):
     assert {tuple(e) for e in vg.edges.tolist()} == _brute_edges(vg, polys)
 
 
+@settings(max_examples=100, deadline=None)
+@given(
+    st.integers(0, BINS - 1),
+    st.sampled_from([0.0, 1e-12, -1e-12, 3e-10, -3e-10, 0.5]),
+    st.floats(1e-3, 1e6),
+    st.floats(-1e6, 1e6),
+    st.floats(-1e6, 1e6),
+)
+def test_opposite_bins_hold_the_reversed_direction(edge, nudge, dist, x, y):
+    """The bins :func:`nfz._shadow._check_pairs` takes towards ``pi`` (those towards ``pj`` turned by
+    half a turn) hold every bin of the reversed float direction pushed by a tenth of the angular
+    slack, for directions on, next to and between bin edges."""
+    theta = (edge + nudge) * _shadow._W
+    pi = np.array([[x, y]])
+    pj = pi + dist * np.array([[np.cos(theta), np.sin(theta)]])
+    rel = pj[0] - pi[0]
+    if not np.hypot(*rel) > 1e-6 * max(abs(x), abs(y), 1.0):
+        return  # the ends' rounding moved the direction (such pairs are never pruned)
+    back = np.mod(np.arctan2(-rel[1], -rel[0]), 2 * np.pi)
+    want = {int(np.floor((back + s * _shadow._ANGLE_SLACK / 10) / _shadow._W)) % BINS for s in (-1, 1)}
+    got = set()
+    for b in range(BINS):  # the bins that let the pair through: all infinite but b
+        rj = np.zeros((1, BINS), np.float32)
+        rj[0, b] = np.inf
+        ri = np.full((1, BINS), np.inf, np.float32)
+        zero = np.zeros(1, np.intp)
+        if _shadow._check_pairs(zero, zero, pi, pj, ri, rj, 1e-300)[0]:
+            got.add(b)
+    assert want <= got
+
+
 @pytest.mark.parametrize("wedge", [0, 1, 15, 16, 31, 32, 47, 63])
 @pytest.mark.parametrize("offset", [0.0, 0.5])
 def test_pruned_graph_keeps_bitangents_along_wedge_edges(wedge, offset):
