@@ -233,7 +233,8 @@ class Shadows:
         distance), and for a ring star-shaped about its centre (within ``_POLYGON_REACH`` of its outer
         radius) its own angular extent (reach: its farthest vertex), both shrunk by the slack and the
         polygon's reach grown by it."""
-        rx, ry = self.cx[ring] - points[pt, 0], self.cy[ring] - points[pt, 1]
+        px, py = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
+        rx, ry = self.cx[ring] - px[pt], self.cy[ring] - py[pt]
         d = np.hypot(rx, ry)
         phi = np.mod(np.arctan2(ry, rx), _TWO_PI)
         # Inner disks: the segments from the point within asin(radius / d) of the centre's direction
@@ -252,7 +253,7 @@ class Shadows:
             vert = self.off[ring[cv]][run] + k
             bx, by = rx[cv][run], ry[cv][run]
             p_cv = pt[cv][run]
-            wx, wy = self.vx[vert] - points[p_cv, 0], self.vy[vert] - points[p_cv, 1]
+            wx, wy = self.vx[vert] - px[p_cv], self.vy[vert] - py[p_cv]
             a = np.arctan2(bx * wy - by * wx, bx * wx + by * wy)
             first = np.cumsum(lens) - lens
             amin, amax = np.minimum.reduceat(a, first), np.maximum.reduceat(a, first)
