@@ -326,8 +326,11 @@ class Shadows:
         # Intervals carried from round to round: point (index into ``points``), start, end, reach.
         keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
         inner, r = -np.inf, _FIRST_SEARCH * self.spacing
+        # The open bins of the rows ``todo``: needed, not covered yet (:meth:`_cover` clears them), and
+        # with a cap beyond the search radius so far.
+        open_ = needed & np.isinf(out)
         while todo.size and r < limit:
-            open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > inner)
+            open_ &= cap[todo] > inner
             alive = open_.any(axis=1)
             todo, open_ = todo[alive], open_[alive]
             if not todo.size:
@@ -379,7 +382,8 @@ class Shadows:
         r: float,
     ) -> None:
         """Sets ``out[todo[t], b] = r`` (rounded up) for each open bin ``open_[t, b]`` that the union of
-        the intervals ``lo .. hi`` of row ``t`` covers, shrunk by the angular slack."""
+        the intervals ``lo .. hi`` of row ``t`` covers, shrunk by the angular slack, and closes it in
+        ``open_``."""
         if not row.size:
             return
         # The union of each row's intervals: sort by start; a new run starts past the running end.
@@ -400,6 +404,7 @@ class Shadows:
         t, b = rs[run], b0[run] + k
         hit = open_[t, b]
         out[todo[t[hit]], b[hit]] = np.float32(r * (1 + 1e-6))
+        open_[t[hit], b[hit]] = False
 
 
 def exit_radii(
