@@ -18,11 +18,12 @@ is exact.  Angles and distances are compared with slacks (1e-9 radians, relative
 rounding errors, and only for point pairs farther apart than ``1e-4`` of the map's extent, so every
 pruning decision is certain; everything not pruned goes to the exact visibility test.
 
-Candidate pairs are enumerated without looking at all ``n^2`` pairs: for each of the ``WEDGES / 2`` coarse
-direction wedges of the upper half-plane, the points that need it (whose tangent directions meet it)
-query a k-d tree of the points that need the opposite wedge, for those inside a thin
-box around the wedge up to their shadow radius (capped by where the wedge leaves the nodes' bounding
-box).  Every pair is found from the end whose direction to the other lies in the upper half-plane.
+Candidate pairs are enumerated without looking at all ``n^2`` pairs: for each of ``WEDGES`` coarse
+direction wedges, the points that need it (whose tangent directions meet it) query a k-d tree of the
+points that need the opposite wedge, for those inside a thin box around the wedge up to their shadow
+radius (capped by where the wedge leaves the nodes' bounding box).  Each pair is found only from its end
+of smaller reach in the pair's wedges, so a point whose bin is still open (reach: the box's exit) looks
+only among the points that reach as far back, in nested trees of the points by reach.
 """
 
 from __future__ import annotations
@@ -64,6 +65,8 @@ _ENDPOINT_SEARCH = 8 * _MAX_SEARCH
 #: Ratio of the largest to the smallest reach of the points that share one box query of the candidate
 #: enumeration (smaller: more queries, less waste).
 _GROUP = 2**0.5
+#: Ratio of the reach thresholds of the nested target trees of the candidate enumeration.
+_LEVEL = 4.0
 #: Tolerance of GEOS's maximum inscribed circle, relative to the ring's bounding radius (its centre is
 #: only a proposal: the disk's radius is its distance to the ring).
 _MIC_TOLERANCE = 1e-2
@@ -559,43 +562,65 @@ class Pruned:
         t = np.tan(half) * (1 + 1e-6) + 1e-9
         scale = 1.0 / (2.0 * t)
         pad = 1e-9 * self.extent * max(1.0, scale)
-        # Only the wedges of the upper half-plane.  An edge's true direction from one of its ends lies in
-        # one of them, and that end finds it there: the direction's true bin is needed at that end and
-        # its radius and cap reach the other end (as do those of the opposite bin, in the opposite
-        # wedge, at the other end), and the sector, widened far beyond rounding, holds it.
-        for w in range(WEDGES // 2):
+        # Each edge is enumerated from the end of smaller reach.  An edge's true direction from an end
+        # lies in one wedge ``w``, its opposite in the opposite wedge ``w'`` at the other end; there the
+        # direction's true bin is needed and its reach (radius and cap) gets to the other end, and the
+        # sector, widened far beyond rounding, holds it.  So the end whose key (its reach in that
+        # wedge, then its index) is the smaller finds the pair in that wedge among the targets whose
+        # reach back is at least its own, and keeps it; the other end's key in ``w'`` is the same
+        # comparison, seen from the other side.  A pair found again in a neighbouring wedge is kept once.
+        for w in range(WEDGES):
+            w_back = (w + WEDGES // 2) % WEDGES
             q = np.flatnonzero(need_w[:, w] & (reach_w[:, w] > 0))
-            tgt = np.flatnonzero(need_w[:, w + WEDGES // 2])
+            tgt = np.flatnonzero(need_w[:, w_back] & (reach_w[:, w_back] > 0))
             if not (q.size and tgt.size):
                 continue
             phi = (w + 0.5) * 2 * half
             e, f = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
             fx, fy = p @ e, (p @ f) * scale
             frame = np.column_stack((fx, fy))
-            tree = cKDTree(frame[tgt])
-            reach_q = reach_w[q, w].astype(np.float64) * (1 + 1e-6) + pad
-            # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix.
+            own_q, back = reach_w[q, w], reach_w[tgt, w_back]
+            reach_q = own_q.astype(np.float64) * (1 + 1e-6) + pad
+            # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix
+            # against a tree of the targets whose reach back is at least the group's smallest reach (of
+            # nested levels, a factor _LEVEL apart).
             group = np.floor(np.log2(np.maximum(reach_q, 1e-300)) / np.log2(_GROUP)).astype(np.int64)
+            order = np.argsort(back, kind="stable")
+            back_sorted = back[order]
+            trees: dict[int, tuple[cKDTree, NDArray[np.intp]]] = {}
             found_a, found_b = [], []
             for g in np.unique(group):
                 sel = np.flatnonzero(group == g)
+                low = float(own_q[sel].min())
+                level = max(int(np.floor(np.log2(low / float(back_sorted[0])) / np.log2(_LEVEL))), 0)
+                if level not in trees:
+                    # The level's threshold is at most ``low`` (clamped, as the logarithm may round; and
+                    # rounding it to float32 keeps it so, ``low`` being a float32).
+                    at = min(float(back_sorted[0]) * _LEVEL**level, low)
+                    members = order[np.searchsorted(back_sorted, np.float32(at), side="left") :]
+                    trees[level] = (cKDTree(frame[tgt[members]]) if members.size else None, members)
+                tree, members = trees[level]
+                if tree is None:
+                    continue
                 r = float(reach_q[sel].max()) * 0.5
                 centre = frame[q[sel]] + np.array([r, 0.0])
                 pairs = cKDTree(centre).sparse_distance_matrix(tree, r + pad, p=np.inf, output_type="ndarray")
                 found_a.append(sel[pairs["i"]])
-                found_b.append(pairs["j"])
+                found_b.append(members[pairs["j"]])
+            if not found_a:
+                continue
             a, b = np.concatenate(found_a), np.concatenate(found_b)
-            # Keep a pair only when it lies in the query's sector (the wedge widened far beyond rounding,
-            # up to its reach), which the box holds with about as much again around it; a pair found
-            # from both ends (directions along a wedge edge) is kept once below.  A pair closer than
-            # ``_NEAR`` is kept below too.
+            # Keep a pair only from its end of smaller key, and only when it lies in the query's sector
+            # (the wedge widened far beyond rounding, up to its reach), which the box holds with about
+            # as much again around it.  A pair closer than ``_NEAR`` is kept below.
             i, j = q[a], tgt[b]
+            mine = ((own_q[a] < back[b]) & (i != j)) | ((own_q[a] == back[b]) & (i < j))
+            a, b, i, j = a[mine], b[mine], i[mine], j[mine]
             dx = fx[j] - fx[i]
             dy = (fy[j] - fy[i]) / scale
             inside = (
                 (dx > -pad) & (np.abs(dy) <= dx * t + pad) & (dx * dx + dy * dy <= (reach_q[a] + pad) ** 2)
             )
-            inside &= i != j
             i, j = i[inside], j[inside]
             keep = _check_pairs(
                 i, j, p[i], p[j], self.radii, self.radii, self.extent, needed_i=needed, needed_j=needed

@@ -264,6 +264,27 @@ def _random_map(seed, k, *, spread=400.0):
     return polys, rng
 
 
+@pytest.mark.parametrize("level", [1.01, 4.0, 1e30])
+@pytest.mark.parametrize("group", [1.05, 2**0.5, 1e30])
+def test_pruned_edges_do_not_depend_on_the_enumeration_levels(monkeypatch, level, group):
+    """A dense cluster of zones beside a sparse row (long open bins beside short ones): whatever the
+    query groups and the nested target trees of the enumeration from each pair's end of smaller reach,
+    the pruned graph has exactly the dense path's edges."""
+    rng = np.random.default_rng(5)
+    centres = [*rng.uniform(0, 60, (40, 2)), *((150.0 + 40 * k, 30.0 + 3 * k) for k in range(6))]
+    polys = []
+    for c in centres:
+        p = shapely.Point(c).buffer(float(rng.uniform(1, 4)), quad_segs=2)
+        if not any(p.intersects(o) for o in polys):
+            polys.append(p)
+    monkeypatch.setattr(visibility, "_PRUNE_MIN_NODES", 10**9)
+    dense = nfz.VisibilityGraph(polys)
+    monkeypatch.setattr(_shadow, "_LEVEL", level)
+    monkeypatch.setattr(_shadow, "_GROUP", group)
+    pruned = _pruned(polys)
+    assert np.array_equal(pruned.edges, dense.edges)
+
+
 @pytest.mark.parametrize(("seed", "margin"), [(1, 0.0), (2, 3.0)])
 def test_pruned_and_dense_paths_agree_on_generated_maps(monkeypatch, seed, margin):
     """Identical edges, and identical route lengths for random queries, on a map of 150 zones."""
