@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ._filter import sure_signs
+from ._filter import CCW_ERRBOUND, TINY
 from ._grid import BoxGrid
 from .predicates import orient2d_many
 from .validation import leaves_boundary
@@ -48,7 +48,14 @@ def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy:
     """Exact orientation signs from separate coordinate arrays: the float filter of
     :func:`nfz.orient2d_many` inline, and ``orient2d_many`` itself for the triples it cannot decide."""
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        det, sure = sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+        # sure_signs in place: det = left - right, sure where |det| > CCW_ERRBOUND (|left| + |right|) + TINY
+        left, right = (bx - ax) * (cy - ay), (by - ay) * (cx - ax)
+        det = left - right
+        bound = np.abs(left, out=left)
+        bound += np.abs(right, out=right)
+        bound *= CCW_ERRBOUND
+        bound += TINY
+        sure = np.abs(det, out=right) > bound
     out = np.sign(det).astype(np.int8)
     unsure = np.flatnonzero(~sure)
     if unsure.size:  # c coinciding with a or b is collinear: common here (shared vertices), and exact

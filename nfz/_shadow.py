@@ -71,7 +71,7 @@ _LEVEL = 4.0
 #: only a proposal: the disk's radius is its distance to the ring).
 _MIC_TOLERANCE = 1e-2
 #: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
-_RADII_BLOCK = 2048
+_RADII_BLOCK = 512
 #: Points per block of :func:`exit_radii` (its (point, bin) temporaries stay in cache).
 _EXIT_BLOCK = 256
 #: :meth:`Shadows.radii` tells the intervals that meet an open bin bin by bin while their bins are fewer

@@ -477,6 +477,52 @@ def test_line_and_dense_ring_filters_agree_and_are_sound(scene, scale):
     assert_ring_filter_sound(table, p, q, p_own, q_own, line_blocked, line)
 
 
+def _exact_orientation(a, b, c) -> int:
+    ax, ay, bx, by, cx, cy = (Fraction(float(x)) for x in (*a, *b, *c))
+    det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    return (det > 0) - (det < 0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(-1e3, 1e3),
+            st.floats(-1e3, 1e3),
+            st.floats(-1e3, 1e3),
+            st.floats(-1e3, 1e3),
+            st.floats(-2.0, 3.0),
+            st.integers(-3, 3),
+            st.sampled_from([1.0, 2.0**-600, 2.0**500, 1e-300]),
+        ),
+        min_size=1,
+        max_size=40,
+    )
+)
+def test_vectorised_orientation_is_exact(triples):
+    """:func:`nfz._rings._orient` (the float filter in place, exact fallback) gives the exact (Fraction)
+    sign on points on, next to (a few ulps off) and away from the line, at any scale, and 0 where the
+    third point is one of the first two."""
+    a, b, c = [], [], []
+    for ax, ay, bx, by, t, ulps, scale in triples:
+        pa, pb = np.array([ax, ay]) * scale, np.array([bx, by]) * scale
+        pc = pa + t * (pb - pa)  # on the line up to rounding
+        pc = _nudged(pc, np.array([ulps, -ulps]))
+        a.append(pa)
+        b.append(pb)
+        c.append(pc if t != 0.0 else pa)
+    # Kettner et al.'s classroom example: a 256 x 256 ulp grid near (0.5, 0.5) against (12, 12) and
+    # (24, 24), where the float determinant is often 0 and at (41, 49) and (44, 49) of the wrong sign.
+    step = np.spacing(0.5)
+    for i, j in ((0, 0), (3, 7), (17, 5), (128, 129), (255, 1), (40, 40), (41, 49), (44, 49)):
+        a.append(np.array([0.5 + i * step, 0.5 + j * step]))
+        b.append(np.array([12.0, 12.0]))
+        c.append(np.array([24.0, 24.0]))
+    a, b, c = np.array(a), np.array(b), np.array(c)
+    got = _rings._orient(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c[:, 0], c[:, 1])
+    assert got.tolist() == [_exact_orientation(*x) for x in zip(a, b, c, strict=True)]
+
+
 def _line_distance_exceeds(c, sp, d, radius) -> bool:
     """Exactly (Fraction): whether the line through ``sp`` along ``d`` passes farther than ``radius`` from
     ``c`` (all float values taken as they are)."""
