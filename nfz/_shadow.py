@@ -555,8 +555,9 @@ class Pruned:
         self.radii = self.shadows.radii(p, needed, cap)
         reach = np.where(needed, np.minimum(self.radii, cap), 0.0).astype(np.float32)
         per = BINS // WEDGES
-        need_w = needed.reshape(n, WEDGES, per).any(axis=2)
-        reach_w = reach.reshape(n, WEDGES, per).max(axis=2)
+        # Wedge-major (each wedge's column contiguous).
+        need_w = np.ascontiguousarray(needed.reshape(n, WEDGES, per).any(axis=2).T)
+        reach_w = np.ascontiguousarray(reach.reshape(n, WEDGES, per).max(axis=2).T)
         found_i, found_j = [], []
         half = np.pi / WEDGES
         t = np.tan(half) * (1 + 1e-6) + 1e-9
@@ -571,15 +572,15 @@ class Pruned:
         # comparison, seen from the other side.  A pair found again in a neighbouring wedge is kept once.
         for w in range(WEDGES):
             w_back = (w + WEDGES // 2) % WEDGES
-            q = np.flatnonzero(need_w[:, w] & (reach_w[:, w] > 0))
-            tgt = np.flatnonzero(need_w[:, w_back] & (reach_w[:, w_back] > 0))
+            q = np.flatnonzero(need_w[w] & (reach_w[w] > 0))
+            tgt = np.flatnonzero(need_w[w_back] & (reach_w[w_back] > 0))
             if not (q.size and tgt.size):
                 continue
             phi = (w + 0.5) * 2 * half
             e, f = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
             fx, fy = p @ e, (p @ f) * scale
             frame = np.column_stack((fx, fy))
-            own_q, back = reach_w[q, w], reach_w[tgt, w_back]
+            own_q, back = reach_w[w, q], reach_w[w_back, tgt]
             reach_q = own_q.astype(np.float64) * (1 + 1e-6) + pad
             # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix
             # against a tree of the targets whose reach back is at least the group's smallest reach (of
