@@ -110,9 +110,10 @@ class VisibilityGraph:
     On maps of at least ``_PRUNE_MIN_NODES`` nodes, node pairs are not all examined: each node's
     *shadow radii* (:mod:`nfz._shadow`: per angular bin, the distance beyond which inner disks and
     star-shaped zones certainly block every segment) bound which pairs can see each other, and only
-    those pairs are enumerated (per direction wedge, by k-d trees) and tested as above; the edges are the
-    same as when every pair is tested.  Segments then meet only the rings a uniform grid finds near them
-    (in the cells of their boxes, or for long segments the cells they pass through).
+    those pairs are enumerated (per direction wedge, by k-d trees, each from its end of smaller reach) and
+    tested as above; the edges are the same as when every pair is tested.  Segments then meet only the
+    rings a uniform grid finds near them (in the cells of their boxes, or for long segments the cells
+    they pass through).
 
     A query first looks only within the ellipse of routes up to ``_FIRST_LIMIT`` (1.5) times the
     straight distance (the endpoints' candidate nodes inside it, Dijkstra up to that length) and falls
@@ -124,7 +125,8 @@ class VisibilityGraph:
     Time complexity: preparation O(n^2 + m r + c) vectorised for n nodes, m bitangent pairs, r rings and
     c (pair, vertex) candidates near them; with pruning O(p log p + m' + c') for the p (node, occluder)
     pairs within the nodes' shadow search radii and the m' unpruned candidate pairs (measured
-    n^1.6 overall on random maps of constant density, see ``evaluation/prepare_scaling.py``); a query
+    n^1.14 overall on random maps of constant density, 13,966 to 70,009 nodes, see
+    ``evaluation/prepare_scaling.py``); a query
     O(n + s r + c_q + (n + e) log n) for the s nodes tangent from the endpoints, their c_q candidates
     and the graph's e edges.
 
