@@ -16,7 +16,7 @@ import numpy as np
 import shapely
 from numpy.typing import NDArray
 
-from ._filter import sure_signs
+from ._filter import CCW_ERRBOUND, TINY
 from ._grid import BoxGrid
 from .predicates import orient2d_many
 from .validation import leaves_boundary
@@ -48,7 +48,14 @@ def _orient(ax: NDArray, ay: NDArray, bx: NDArray, by: NDArray, cx: NDArray, cy:
     """Exact orientation signs from separate coordinate arrays: the float filter of
     :func:`nfz.orient2d_many` inline, and ``orient2d_many`` itself for the triples it cannot decide."""
     with np.errstate(over="ignore", invalid="ignore", under="ignore"):
-        det, sure = sure_signs((bx - ax) * (cy - ay), (by - ay) * (cx - ax))
+        # sure_signs in place: det = left - right, sure where |det| > CCW_ERRBOUND (|left| + |right|) + TINY
+        left, right = (bx - ax) * (cy - ay), (by - ay) * (cx - ax)
+        det = left - right
+        bound = np.abs(left, out=left)
+        bound += np.abs(right, out=right)
+        bound *= CCW_ERRBOUND
+        bound += TINY
+        sure = np.abs(det, out=right) > bound
     out = np.sign(det).astype(np.int8)
     unsure = np.flatnonzero(~sure)
     if unsure.size:  # c coinciding with a or b is collinear: common here (shared vertices), and exact
@@ -123,6 +130,22 @@ class _Segments:
     slack: NDArray[np.float64]
     p_own: NDArray[np.intp]
     q_own: NDArray[np.intp]
+
+    @cached_property
+    def spx(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.sp[:, 0])
+
+    @cached_property
+    def spy(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.sp[:, 1])
+
+    @cached_property
+    def dx(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.d[:, 0])
+
+    @cached_property
+    def dy(self) -> NDArray[np.float64]:
+        return np.ascontiguousarray(self.d[:, 1])
 
 
 class _Slabs:
@@ -265,6 +288,7 @@ class Rings:
             # within it certainly meets the interior.
             self.ring_inner = np.where(inside, (1 - _SLACK) * dist, 0.0)
             self.ring_centre = centre
+            self.ring_cx, self.ring_cy = (np.ascontiguousarray(x) for x in centre.T)
             self._chunks(sv)
         nb = nze
         self.bnd_tree = (
@@ -288,6 +312,7 @@ class Rings:
             np.add.reduceat(sv[vert], np.cumsum(n_edges + 1) - n_edges - 1, axis=0) / (n_edges + 1)[:, None]
         )
         self.chunk_centre = centre
+        self.chunk_cx, self.chunk_cy = (np.ascontiguousarray(x) for x in centre.T)
         self.chunk_radius = np.maximum.reduceat(
             np.hypot(*(sv[vert] - centre[chunk]).T), np.cumsum(n_edges + 1) - n_edges - 1
         )
@@ -313,18 +338,23 @@ class Rings:
         count = np.searchsorted(self.chunk_ring, r, side="right") - first
         pair, c = _expand(first, count)
         g = k[pair]
-        sp, sq = p[g] - o, q[g] - o
+        # Per segment once (the same values as per pair), then gathered for the (segment, chunk) pairs.
+        sp, sq = p - o, q - o
         d = sq - sp
         dl2 = np.einsum("ij,ij->i", d, d)
         dl = np.sqrt(dl2)
         mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
         ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
         slack = _SLACK * dl * (self.extent + mag)
-        rel = self.chunk_centre[c] - sp
-        cross = np.abs(d[:, 0] * rel[:, 1] - d[:, 1] * rel[:, 0])
-        dot = d[:, 0] * rel[:, 0] + d[:, 1] * rel[:, 1]
-        reach = dl * self.chunk_radius[c] + slack
-        far = ok & ((cross > reach) | (dot < -reach) | (dot > dl2 + reach))
+        spx, spy, dx, dy = (np.ascontiguousarray(a) for a in (sp[:, 0], sp[:, 1], d[:, 0], d[:, 1]))
+        dx_g, dy_g, dl_g = dx[g], dy[g], dl[g]
+        rel_x = self.chunk_cx[c] - spx[g]
+        rel_y = self.chunk_cy[c] - spy[g]
+        cross = np.abs(dx_g * rel_y - dy_g * rel_x)
+        dot = dx_g * rel_x + dy_g * rel_y
+        reach = dl_g * self.chunk_radius[c] + slack[g]
+        far = (cross > reach) | (dot < -reach) | (dot > dl2[g] + reach)
+        far &= ok[g]
         return g[~far], c[~far]
 
     def locate(
@@ -436,34 +466,34 @@ class Rings:
     def _near_dense(
         self, long: NDArray[np.intp], seg: _Segments, blocked: NDArray[np.bool_]
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-        """The filters of :meth:`_near_pairs` for segments ``long`` against every ring, as small matrix
-        products (cheaper than pairs for segments whose boxes cover much of the map)."""
-        nr, sp, d = self.n_rings, seg.sp, seg.d
-        lhs_cross = np.column_stack((d[:, 0], -d[:, 1], d[:, 1] * sp[:, 0] - d[:, 0] * sp[:, 1]))
-        lhs_dot = np.column_stack((d[:, 0], d[:, 1], -(d[:, 0] * sp[:, 0] + d[:, 1] * sp[:, 1])))
-        c, one = self.ring_centre, np.ones(nr)
-        rhs_cross, rhs_dot = np.vstack((c[:, 1], c[:, 0], one)), np.vstack((c[:, 0], c[:, 1], one))
-        radius, inner, convex = self.ring_radius, self.ring_inner, self.ring_convex
+        """The filters of :meth:`_near_pairs` for segments ``long`` against every ring (cheaper than the
+        grid for segments whose boxes cover much of the map): first only the lateral one, as one small
+        matrix product per block of segments, then :meth:`_near_pairs` on the pairs it keeps.
+
+        The lateral filter compares the distance from each ring's centre to the segment's line, along
+        the unit normal ``d / |d|``, with the ring's radius plus ``slack / |d|`` (the slack of
+        :meth:`_near_pairs` in these units).  Its rounding, like theirs, is far below that slack, so a
+        pair it drops misses the bounding circle; the pairs it keeps get the full filters."""
+        nr, sp, d = self.n_rings, seg.sp[long], seg.d[long]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            n = d / seg.dl[long, None]
+        # |n x (c - sp)| for every ring centre c: (n_x, -n_y, n_y sp_x - n_x sp_y) . (c_y, c_x, 1).
+        lhs = np.column_stack((n[:, 0], -n[:, 1], n[:, 1] * sp[:, 0] - n[:, 0] * sp[:, 1]))
+        c = self.ring_centre
+        rhs = np.vstack((c[:, 1], c[:, 0], np.ones(nr)))
+        tol = seg.slack[long] / seg.dl[long]
+        radius = self.ring_radius
         out_k, out_r = [np.empty(0, np.intp)], [np.empty(0, np.intp)]
         rows = max(1, _CHUNK // max(nr, 1))
         for s in range(0, len(long), rows):
-            idx = long[s : s + rows]
-            cross = np.abs(np.einsum("ik,kj->ij", lhs_cross[idx], rhs_cross))
-            dot = np.einsum("ik,kj->ij", lhs_dot[idx], rhs_dot)
-            dli, sli, dl2i = seg.dl[idx, None], seg.slack[idx, None], seg.dl2[idx, None]
-            reach = dli * radius + sli
-            far = (cross > reach) | (dot < -reach) | (dot > dl2i + reach)
-            kk, rr = np.divmod(np.flatnonzero(~far), nr)
-            # Through an inner disk (as _near_pairs), among the pairs near a bounding circle only: the
-            # inner disk lies in it, so a segment through the disk is near the circle.
-            c_k, d_k, g = cross[kk, rr], dot[kk, rr], idx[kk]
-            sl_k = seg.slack[g]
-            through = (c_k < seg.dl[g] * inner[rr] - sl_k) & (d_k > sl_k) & (d_k < seg.dl2[g] - sl_k)
-            blocked[g[through]] = True
-            own = ((seg.p_own[g] == rr) | (seg.q_own[g] == rr)) & convex[rr]
-            keep = ~own & ~blocked[g]
-            out_k.append(g[keep])
-            out_r.append(rr[keep])
+            b = slice(s, s + rows)
+            lateral = lhs[b] @ rhs
+            np.abs(lateral, out=lateral)
+            lateral -= radius
+            kk, rr = np.nonzero(lateral <= tol[b, None])
+            k, r = self._near_pairs(long[b][kk], rr, seg, blocked)
+            out_k.append(k)
+            out_r.append(r)
         return np.concatenate(out_k), np.concatenate(out_r)
 
     def _near_pairs(
@@ -471,11 +501,11 @@ class Rings:
     ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
         """The float filters of :meth:`near_rings` on (segment ``g[t]``, ring ``rr[t]``) pairs: marks
         the segments through an inner disk in ``blocked``; returns the pairs near a bounding circle."""
-        rel = self.ring_centre[rr] - seg.sp[g]
-        dg = seg.d[g]
-        # cross = d x (c - sp) and dot = d . (c - sp) for each pair.
-        cross = np.abs(dg[:, 0] * rel[:, 1] - dg[:, 1] * rel[:, 0])
-        dot = dg[:, 0] * rel[:, 0] + dg[:, 1] * rel[:, 1]
+        # cross = d x (c - sp) and dot = d . (c - sp) for each pair (gathered column by column).
+        rel_x, rel_y = self.ring_cx[rr] - seg.spx[g], self.ring_cy[rr] - seg.spy[g]
+        dx, dy = seg.dx[g], seg.dy[g]
+        cross = np.abs(dx * rel_y - dy * rel_x)
+        dot = dx * rel_x + dy * rel_y
         dli, sli, dl2i = seg.dl[g], seg.slack[g], seg.dl2[g]
         # Through an inner disk: the line passes within it and the foot of the centre lies on the
         # segment, both with the slack.

@@ -21,7 +21,9 @@ pruning decision is certain; everything not pruned goes to the exact visibility 
 Candidate pairs are enumerated without looking at all ``n^2`` pairs: for each of ``WEDGES`` coarse
 direction wedges, the points that need it (whose tangent directions meet it) query a k-d tree of the
 points that need the opposite wedge, for those inside a thin box around the wedge up to their shadow
-radius (capped by where the wedge leaves the nodes' bounding box).
+radius (capped by where the wedge leaves the nodes' bounding box).  Each pair is found only from its end
+of smaller reach in the pair's wedges, so a point whose bin is still open (reach: the box's exit) looks
+only among the points that reach as far back, in nested trees of the points by reach.
 """
 
 from __future__ import annotations
@@ -63,14 +65,18 @@ _ENDPOINT_SEARCH = 8 * _MAX_SEARCH
 #: Ratio of the largest to the smallest reach of the points that share one box query of the candidate
 #: enumeration (smaller: more queries, less waste).
 _GROUP = 2**0.5
+#: Ratio of the reach thresholds of the nested target trees of the candidate enumeration.
+_LEVEL = 4.0
 #: Tolerance of GEOS's maximum inscribed circle, relative to the ring's bounding radius (its centre is
 #: only a proposal: the disk's radius is its distance to the ring).
 _MIC_TOLERANCE = 1e-2
 #: Points per block of :meth:`Shadows.radii` (bounds its (point, occluder) tables).
-_RADII_BLOCK = 2048
+_RADII_BLOCK = 512
+#: Points per block of :func:`exit_radii` (its (point, bin) temporaries stay in cache).
+_EXIT_BLOCK = 256
 #: :meth:`Shadows.radii` tells the intervals that meet an open bin bin by bin while their bins are fewer
 #: than this many times its table of open bins (a cumulative count per point).
-_BY_BIN = 1.0
+_BY_BIN = 0.2
 #: The first search radius of :meth:`Shadows.radii`, in occluder spacings.
 _FIRST_SEARCH = 1.0
 #: Ratio of successive search radii of :meth:`Shadows.radii` (a bin's radius is at most this much more
@@ -230,7 +236,8 @@ class Shadows:
         distance), and for a ring star-shaped about its centre (within ``_POLYGON_REACH`` of its outer
         radius) its own angular extent (reach: its farthest vertex), both shrunk by the slack and the
         polygon's reach grown by it."""
-        rx, ry = self.cx[ring] - points[pt, 0], self.cy[ring] - points[pt, 1]
+        px, py = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
+        rx, ry = self.cx[ring] - px[pt], self.cy[ring] - py[pt]
         d = np.hypot(rx, ry)
         phi = np.mod(np.arctan2(ry, rx), _TWO_PI)
         # Inner disks: the segments from the point within asin(radius / d) of the centre's direction
@@ -249,7 +256,7 @@ class Shadows:
             vert = self.off[ring[cv]][run] + k
             bx, by = rx[cv][run], ry[cv][run]
             p_cv = pt[cv][run]
-            wx, wy = self.vx[vert] - points[p_cv, 0], self.vy[vert] - points[p_cv, 1]
+            wx, wy = self.vx[vert] - px[p_cv], self.vy[vert] - py[p_cv]
             a = np.arctan2(bx * wy - by * wx, bx * wx + by * wy)
             first = np.cumsum(lens) - lens
             amin, amax = np.minimum.reduceat(a, first), np.maximum.reduceat(a, first)
@@ -322,8 +329,11 @@ class Shadows:
         # Intervals carried from round to round: point (index into ``points``), start, end, reach.
         keep = (np.empty(0, np.intp), np.empty(0), np.empty(0), np.empty(0))
         inner, r = -np.inf, _FIRST_SEARCH * self.spacing
+        # The open bins of the rows ``todo``: needed, not covered yet (:meth:`_cover` clears them), and
+        # with a cap beyond the search radius so far.
+        open_ = needed & np.isinf(out)
         while todo.size and r < limit:
-            open_ = needed[todo] & np.isinf(out[todo]) & (cap[todo] > inner)
+            open_ &= cap[todo] > inner
             alive = open_.any(axis=1)
             todo, open_ = todo[alive], open_[alive]
             if not todo.size:
@@ -375,7 +385,8 @@ class Shadows:
         r: float,
     ) -> None:
         """Sets ``out[todo[t], b] = r`` (rounded up) for each open bin ``open_[t, b]`` that the union of
-        the intervals ``lo .. hi`` of row ``t`` covers, shrunk by the angular slack."""
+        the intervals ``lo .. hi`` of row ``t`` covers, shrunk by the angular slack, and closes it in
+        ``open_``."""
         if not row.size:
             return
         # The union of each row's intervals: sort by start; a new run starts past the running end.
@@ -396,6 +407,7 @@ class Shadows:
         t, b = rs[run], b0[run] + k
         hit = open_[t, b]
         out[todo[t[hit]], b[hit]] = np.float32(r * (1 + 1e-6))
+        open_[t[hit], b[hit]] = False
 
 
 def exit_radii(
@@ -405,18 +417,23 @@ def exit_radii(
     the box in each bin (the farthest of the bin's two edge rays' exits and the box corners in it)."""
     m = len(points)
     out = np.empty((m, BINS))
-    # Each bin edge's ray: its exit from the box, for blocks of points at once (edge-major).
+    # Each bin edge's ray: its exit from the box, for small blocks of points at once (point-major, so
+    # that nothing is transposed and the temporaries stay in cache).
     edge = np.arange(BINS) * _W
-    c, s = np.cos(edge)[:, None], np.sin(edge)[:, None]
+    c, s = np.cos(edge), np.sin(edge)
     wall_x = np.where(c > 0, hi[0], lo[0])
     wall_y = np.where(s > 0, hi[1], lo[1])
-    for b in range(0, m, _RADII_BLOCK):
-        x, y = points[b : b + _RADII_BLOCK, 0], points[b : b + _RADII_BLOCK, 1]
+    cx_ok, cy_ok = c != 0, s != 0
+    for b in range(0, m, _EXIT_BLOCK):
+        x, y = points[b : b + _EXIT_BLOCK, 0, None], points[b : b + _EXIT_BLOCK, 1, None]
         with np.errstate(divide="ignore", invalid="ignore"):
-            tx = np.where(c != 0, (wall_x - x) / c, np.inf)
-            ty = np.where(s != 0, (wall_y - y) / s, np.inf)
-        t = np.maximum(np.minimum(tx, ty), 0.0)
-        out[b : b + _RADII_BLOCK] = np.maximum(t, np.roll(t, -1, axis=0)).T
+            tx = np.where(cx_ok, (wall_x - x) / c, np.inf)
+            ty = np.where(cy_ok, (wall_y - y) / s, np.inf)
+        t = np.minimum(tx, ty, out=tx)
+        np.maximum(t, 0.0, out=t)
+        block = out[b : b + _EXIT_BLOCK]
+        np.maximum(t[:, :-1], t[:, 1:], out=block[:, :-1])
+        np.maximum(t[:, -1], t[:, 0], out=block[:, -1])
     rows = np.arange(m)
     for cx in (lo[0], hi[0]):
         for cy in (lo[1], hi[1]):
@@ -424,7 +441,9 @@ def exit_radii(
             d = np.hypot(rel[:, 0], rel[:, 1])
             for b in _bins_of(_angle(rel)):
                 out[rows, b] = np.maximum(out[rows, b], d)
-    return out * (1 + 1e-6) + 1e-9 * float(np.abs(np.concatenate((lo, hi))).max())
+    out *= 1 + 1e-6
+    out += 1e-9 * float(np.abs(np.concatenate((lo, hi))).max())
+    return out
 
 
 def _wedge_of_cones(
@@ -467,20 +486,33 @@ def _check_pairs(
     """Pairs ``(pi[t], pj[t])`` not pruned: closer than ``_NEAR`` of the extent, or within the shadow
     radii ``ri[i]`` (of ``pi``, towards ``pj``) and ``rj[j]`` (of ``pj``, towards ``pi``) and, when
     given, in a needed bin (:func:`_wedge_of_cones`: the only directions in which a line can be
-    tangent at the node) of ``needed_i[i]`` and ``needed_j[j]``."""
-    rel = pj - pi
-    dist = np.hypot(rel[:, 0], rel[:, 1])
-    theta = _angle(rel)
+    tangent at the node) of ``needed_i[i]`` and ``needed_j[j]``.
+
+    The bins towards ``pi`` are those towards ``pj`` turned by half a turn: the true direction's bin
+    is among the two bins of the float direction pushed by the angular slack, and so is the true
+    opposite direction's among theirs turned (half a turn is ``BINS / 2`` bins; the float bin width's
+    rounding moves the bin edges by far less than the slack)."""
+    rel_x, rel_y = pj[:, 0] - pi[:, 0], pj[:, 1] - pi[:, 1]
+    dist = np.hypot(rel_x, rel_y)
+    theta = np.mod(np.arctan2(rel_y, rel_x), _TWO_PI)
     b1, b2 = _bins_of(theta)
-    keep = dist * (1 - _REL_SLACK) <= np.maximum(ri[i, b1], ri[i, b2])
+    at = i * BINS
+    near = dist * (1 - _REL_SLACK)
+    flat_i = ri.reshape(-1)
+    keep = near <= np.maximum(flat_i[at + b1], flat_i[at + b2])
     if needed_i is not None:
-        keep &= needed_i[i, b1] | needed_i[i, b2]
+        flat = needed_i.reshape(-1)
+        keep &= flat[at + b1] | flat[at + b2]
     if rj is not None or needed_j is not None:
-        c1, c2 = _bins_of(np.mod(theta + np.pi, _TWO_PI))
+        half = BINS // 2
+        at = j * BINS
+        c1, c2 = at + (b1 + half) % BINS, at + (b2 + half) % BINS
         if rj is not None:
-            keep &= dist * (1 - _REL_SLACK) <= np.maximum(rj[j, c1], rj[j, c2])
+            flat_j = rj.reshape(-1)
+            keep &= near <= np.maximum(flat_j[c1], flat_j[c2])
         if needed_j is not None:
-            keep &= needed_j[j, c1] | needed_j[j, c2]
+            flat = needed_j.reshape(-1)
+            keep &= flat[c1] | flat[c2]
     return keep | (dist < _NEAR * extent)
 
 
@@ -523,46 +555,74 @@ class Pruned:
         self.radii = self.shadows.radii(p, needed, cap)
         reach = np.where(needed, np.minimum(self.radii, cap), 0.0).astype(np.float32)
         per = BINS // WEDGES
-        need_w = needed.reshape(n, WEDGES, per).any(axis=2)
-        reach_w = reach.reshape(n, WEDGES, per).max(axis=2)
+        # Wedge-major (each wedge's column contiguous).
+        need_w = np.ascontiguousarray(needed.reshape(n, WEDGES, per).any(axis=2).T)
+        reach_w = np.ascontiguousarray(reach.reshape(n, WEDGES, per).max(axis=2).T)
         found_i, found_j = [], []
         half = np.pi / WEDGES
         t = np.tan(half) * (1 + 1e-6) + 1e-9
         scale = 1.0 / (2.0 * t)
         pad = 1e-9 * self.extent * max(1.0, scale)
+        # Each edge is enumerated from the end of smaller reach.  An edge's true direction from an end
+        # lies in one wedge ``w``, its opposite in the opposite wedge ``w'`` at the other end; there the
+        # direction's true bin is needed and its reach (radius and cap) gets to the other end, and the
+        # sector, widened far beyond rounding, holds it.  So the end whose key (its reach in that
+        # wedge, then its index) is the smaller finds the pair in that wedge among the targets whose
+        # reach back is at least its own, and keeps it; the other end's key in ``w'`` is the same
+        # comparison, seen from the other side.  A pair found again in a neighbouring wedge is kept once.
         for w in range(WEDGES):
-            q = np.flatnonzero(need_w[:, w] & (reach_w[:, w] > 0))
-            tgt = np.flatnonzero(need_w[:, (w + WEDGES // 2) % WEDGES])
+            w_back = (w + WEDGES // 2) % WEDGES
+            q = np.flatnonzero(need_w[w] & (reach_w[w] > 0))
+            tgt = np.flatnonzero(need_w[w_back] & (reach_w[w_back] > 0))
             if not (q.size and tgt.size):
                 continue
             phi = (w + 0.5) * 2 * half
             e, f = np.array([np.cos(phi), np.sin(phi)]), np.array([-np.sin(phi), np.cos(phi)])
-            frame = np.column_stack((p @ e, (p @ f) * scale))
-            tree = cKDTree(frame[tgt])
-            reach_q = reach_w[q, w].astype(np.float64) * (1 + 1e-6) + pad
-            # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix.
+            fx, fy = p @ e, (p @ f) * scale
+            frame = np.column_stack((fx, fy))
+            own_q, back = reach_w[w, q], reach_w[w_back, tgt]
+            reach_q = own_q.astype(np.float64) * (1 + 1e-6) + pad
+            # Queries grouped by radius (within a factor _GROUP), each group one sparse distance matrix
+            # against a tree of the targets whose reach back is at least the group's smallest reach (of
+            # nested levels, a factor _LEVEL apart).
             group = np.floor(np.log2(np.maximum(reach_q, 1e-300)) / np.log2(_GROUP)).astype(np.int64)
+            order = np.argsort(back, kind="stable")
+            back_sorted = back[order]
+            trees: dict[int, tuple[cKDTree, NDArray[np.intp]]] = {}
             found_a, found_b = [], []
             for g in np.unique(group):
                 sel = np.flatnonzero(group == g)
+                low = float(own_q[sel].min())
+                level = max(int(np.floor(np.log2(low / float(back_sorted[0])) / np.log2(_LEVEL))), 0)
+                if level not in trees:
+                    # The level's threshold is at most ``low`` (clamped, as the logarithm may round; and
+                    # rounding it to float32 keeps it so, ``low`` being a float32).
+                    at = min(float(back_sorted[0]) * _LEVEL**level, low)
+                    members = order[np.searchsorted(back_sorted, np.float32(at), side="left") :]
+                    trees[level] = (cKDTree(frame[tgt[members]]) if members.size else None, members)
+                tree, members = trees[level]
+                if tree is None:
+                    continue
                 r = float(reach_q[sel].max()) * 0.5
                 centre = frame[q[sel]] + np.array([r, 0.0])
                 pairs = cKDTree(centre).sparse_distance_matrix(tree, r + pad, p=np.inf, output_type="ndarray")
                 found_a.append(sel[pairs["i"]])
-                found_b.append(pairs["j"])
+                found_b.append(members[pairs["j"]])
+            if not found_a:
+                continue
             a, b = np.concatenate(found_a), np.concatenate(found_b)
-            # Each candidate pair is found from both its ends (each end's wedge towards the other holds
-            # it, within its reach): keep it from its lower end only, and only when it lies in the
-            # query's sector (the wedge widened far beyond rounding, up to its reach), which the box
-            # holds with about as much again around it.  A pair closer than ``_NEAR`` is kept below.
+            # Keep a pair only from its end of smaller key, and only when it lies in the query's sector
+            # (the wedge widened far beyond rounding, up to its reach), which the box holds with about
+            # as much again around it.  A pair closer than ``_NEAR`` is kept below.
             i, j = q[a], tgt[b]
-            dx = frame[j, 0] - frame[i, 0]
-            dy = (frame[j, 1] - frame[i, 1]) / scale
+            mine = ((own_q[a] < back[b]) & (i != j)) | ((own_q[a] == back[b]) & (i < j))
+            a, b, i, j = a[mine], b[mine], i[mine], j[mine]
+            dx = fx[j] - fx[i]
+            dy = (fy[j] - fy[i]) / scale
             inside = (
                 (dx > -pad) & (np.abs(dy) <= dx * t + pad) & (dx * dx + dy * dy <= (reach_q[a] + pad) ** 2)
             )
-            low = (i < j) & inside
-            i, j = i[low], j[low]
+            i, j = i[inside], j[inside]
             keep = _check_pairs(
                 i, j, p[i], p[j], self.radii, self.radii, self.extent, needed_i=needed, needed_j=needed
             )

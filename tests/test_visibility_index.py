@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from fractions import Fraction
+
 import numpy as np
 import pytest
 import shapely
@@ -144,6 +146,57 @@ def test_pruned_graph_is_every_visible_bitangent(scene, scale, offset):
     assert {tuple(e) for e in vg.edges.tolist()} == _brute_edges(vg, polys)
 
 
+@settings(max_examples=100, deadline=None)
+@given(
+    st.integers(0, BINS - 1),
+    st.sampled_from([0.0, 1e-12, -1e-12, 3e-10, -3e-10, 0.5]),
+    st.floats(1e-3, 1e6),
+    st.floats(-1e6, 1e6),
+    st.floats(-1e6, 1e6),
+)
+def test_opposite_bins_hold_the_reversed_direction(edge, nudge, dist, x, y):
+    """The bins :func:`nfz._shadow._check_pairs` takes towards ``pi`` (those towards ``pj`` turned by
+    half a turn) hold every bin of the reversed float direction pushed by a tenth of the angular
+    slack, for directions on, next to and between bin edges."""
+    theta = (edge + nudge) * _shadow._W
+    pi = np.array([[x, y]])
+    pj = pi + dist * np.array([[np.cos(theta), np.sin(theta)]])
+    rel = pj[0] - pi[0]
+    if not np.hypot(*rel) > 1e-6 * max(abs(x), abs(y), 1.0):
+        return  # the ends' rounding moved the direction (such pairs are never pruned)
+    back = np.mod(np.arctan2(-rel[1], -rel[0]), 2 * np.pi)
+    want = {int(np.floor((back + s * _shadow._ANGLE_SLACK / 10) / _shadow._W)) % BINS for s in (-1, 1)}
+    got = set()
+    for b in range(BINS):  # the bins that let the pair through: all infinite but b
+        rj = np.zeros((1, BINS), np.float32)
+        rj[0, b] = np.inf
+        ri = np.full((1, BINS), np.inf, np.float32)
+        zero = np.zeros(1, np.intp)
+        if _shadow._check_pairs(zero, zero, pi, pj, ri, rj, 1e-300)[0]:
+            got.add(b)
+    assert want <= got
+
+
+@pytest.mark.parametrize("wedge", [0, 1, 15, 16, 31, 32, 47, 63])
+@pytest.mark.parametrize("offset", [0.0, 0.5])
+def test_pruned_graph_keeps_bitangents_along_wedge_edges(wedge, offset):
+    """Rows of squares turned so that their bitangents run along a wedge edge of the candidate
+    enumeration (on the half-plane's edge for wedges 0 and 32), or half a wedge off it, up to rounding:
+    the pruned graph has exactly the dense reference path's edges.  (GEOS's relate is not the oracle
+    here: on such nearly collinear segments it misses crossings that exact arithmetic finds.)"""
+    angle = (wedge + offset) * 2 * np.pi / _shadow.WEDGES
+    rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+    unit = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+    polys = [Polygon((unit + np.array([3.0 * a, 3.0 * b])) @ rot.T) for a in range(4) for b in range(3)]
+    vg = _pruned(polys)
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(visibility, "_PRUNE_MIN_NODES", 10**9)
+        dense = nfz.VisibilityGraph(polys)
+    assert dense._pruned is None
+    assert np.array_equal(vg.edges, dense.edges)
+    assert len(vg.edges) > 100
+
+
 @settings(max_examples=30, deadline=None)
 @given(scenes(max_zones=5))
 def test_pruned_queries_give_the_oracle_length(scene):
@@ -209,6 +262,27 @@ def _random_map(seed, k, *, spread=400.0):
         if p.is_valid and p.area > 1 and not any(p.intersects(o) for o in polys):
             polys.append(p)
     return polys, rng
+
+
+@pytest.mark.parametrize("level", [1.01, 4.0, 1e30])
+@pytest.mark.parametrize("group", [1.05, 2**0.5, 1e30])
+def test_pruned_edges_do_not_depend_on_the_enumeration_levels(monkeypatch, level, group):
+    """A dense cluster of zones beside a sparse row (long open bins beside short ones): whatever the
+    query groups and the nested target trees of the enumeration from each pair's end of smaller reach,
+    the pruned graph has exactly the dense path's edges."""
+    rng = np.random.default_rng(5)
+    centres = [*rng.uniform(0, 60, (40, 2)), *((150.0 + 40 * k, 30.0 + 3 * k) for k in range(6))]
+    polys = []
+    for c in centres:
+        p = shapely.Point(c).buffer(float(rng.uniform(1, 4)), quad_segs=2)
+        if not any(p.intersects(o) for o in polys):
+            polys.append(p)
+    monkeypatch.setattr(visibility, "_PRUNE_MIN_NODES", 10**9)
+    dense = nfz.VisibilityGraph(polys)
+    monkeypatch.setattr(_shadow, "_LEVEL", level)
+    monkeypatch.setattr(_shadow, "_GROUP", group)
+    pruned = _pruned(polys)
+    assert np.array_equal(pruned.edges, dense.edges)
 
 
 @pytest.mark.parametrize(("seed", "margin"), [(1, 0.0), (2, 3.0)])
@@ -401,6 +475,116 @@ def test_line_and_dense_ring_filters_agree_and_are_sound(scene, scale):
     assert np.array_equal(line_blocked, dense_blocked)
     assert line <= dense
     assert_ring_filter_sound(table, p, q, p_own, q_own, line_blocked, line)
+
+
+def _exact_orientation(a, b, c) -> int:
+    ax, ay, bx, by, cx, cy = (Fraction(float(x)) for x in (*a, *b, *c))
+    det = (bx - ax) * (cy - ay) - (by - ay) * (cx - ax)
+    return (det > 0) - (det < 0)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(
+        st.tuples(
+            st.floats(-1e3, 1e3),
+            st.floats(-1e3, 1e3),
+            st.floats(-1e3, 1e3),
+            st.floats(-1e3, 1e3),
+            st.floats(-2.0, 3.0),
+            st.integers(-3, 3),
+            st.sampled_from([1.0, 2.0**-600, 2.0**500, 1e-300]),
+        ),
+        min_size=1,
+        max_size=40,
+    )
+)
+def test_vectorised_orientation_is_exact(triples):
+    """:func:`nfz._rings._orient` (the float filter in place, exact fallback) gives the exact (Fraction)
+    sign on points on, next to (a few ulps off) and away from the line, at any scale, and 0 where the
+    third point is one of the first two."""
+    a, b, c = [], [], []
+    for ax, ay, bx, by, t, ulps, scale in triples:
+        pa, pb = np.array([ax, ay]) * scale, np.array([bx, by]) * scale
+        pc = pa + t * (pb - pa)  # on the line up to rounding
+        pc = _nudged(pc, np.array([ulps, -ulps]))
+        a.append(pa)
+        b.append(pb)
+        c.append(pc if t != 0.0 else pa)
+    # Kettner et al.'s classroom example: a 256 x 256 ulp grid near (0.5, 0.5) against (12, 12) and
+    # (24, 24), where the float determinant is often 0 and at (41, 49) and (44, 49) of the wrong sign.
+    step = np.spacing(0.5)
+    for i, j in ((0, 0), (3, 7), (17, 5), (128, 129), (255, 1), (40, 40), (41, 49), (44, 49)):
+        a.append(np.array([0.5 + i * step, 0.5 + j * step]))
+        b.append(np.array([12.0, 12.0]))
+        c.append(np.array([24.0, 24.0]))
+    a, b, c = np.array(a), np.array(b), np.array(c)
+    got = _rings._orient(a[:, 0], a[:, 1], b[:, 0], b[:, 1], c[:, 0], c[:, 1])
+    assert got.tolist() == [_exact_orientation(*x) for x in zip(a, b, c, strict=True)]
+
+
+def _line_distance_exceeds(c, sp, d, radius) -> bool:
+    """Exactly (Fraction): whether the line through ``sp`` along ``d`` passes farther than ``radius`` from
+    ``c`` (all float values taken as they are)."""
+    cx, cy, px, py, dx, dy = (Fraction(float(x)) for x in (*c, *sp, *d))
+    cross = dx * (cy - py) - dy * (cx - px)
+    return cross * cross > Fraction(float(radius)) ** 2 * (dx * dx + dy * dy)
+
+
+@settings(max_examples=30, deadline=None)
+@given(
+    scenes(max_zones=6),
+    st.sampled_from([1.0, 1e5, 3e-7]),
+    st.lists(st.tuples(st.integers(0, 5), st.sampled_from([-1.0, 1.0]), st.floats(0.1, 50)), max_size=8),
+)
+def test_dense_lateral_filter_drops_only_circles_the_line_misses(scene, scale, tangent):
+    """The dense path's lateral filter (one matrix product per block) drops a (segment, ring) pair only
+    when the segment's line passes exactly (Fraction) farther than the ring's bounding radius from its
+    centre; the pairs it keeps get the pair filters, and the result is sound (GEOS) and blocks the same
+    segments as the pair filters applied to every (segment, ring) pair.  Segments along lines tangent to
+    a bounding circle (up to the rounding of their ends) are included."""
+    start, _, polys = scene
+    polys = [Polygon(np.asarray(p.exterior.coords) * scale) for p in polys]
+    table, nodes = _tables(polys)
+    n = len(nodes.nodes)
+    i, j = np.triu_indices(n, 1)
+    p = [nodes.nodes[i], np.broadcast_to(start * scale, (n, 2))]
+    q = [nodes.nodes[j], nodes.nodes]
+    for ring, side, length in tangent:  # horizontal lines at the bounding radius above or below a centre
+        ring %= table.n_rings
+        c, radius = table.ring_centre[ring] + table.origin, table.ring_radius[ring]
+        p.append([[c[0] - length * radius, c[1] + side * radius]])
+        q.append([[c[0] + length * radius, c[1] + side * radius]])
+    p, q = np.concatenate(p), np.concatenate(q)
+    p_own = np.concatenate((nodes.owner[i], np.full(len(p) - len(i), -1)))
+    q_own = np.concatenate((nodes.owner[j], np.full(len(q) - len(j), -1)))
+    kept = []
+    pair_filter = Rings._near_pairs
+
+    def spy(self, g, rr, seg, blocked):
+        kept.append((g, rr, seg))
+        return pair_filter(self, g, rr, seg, blocked)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(_rings, "_GRID_COST", 1e300)  # every segment takes the dense path
+        mp.setattr(Rings, "_near_pairs", spy)
+        blocked, dense = _near(table, p, q, p_own, q_own)
+    seg = kept[0][2] if kept else None
+    lateral = {(int(a), int(b)) for g, rr, _ in kept for a, b in zip(g, rr, strict=True)}
+    for s in range(len(p) if seg is not None else 0):
+        if not seg.dl[s] > 0:
+            continue
+        for t in range(table.n_rings):
+            if (s, t) not in lateral:
+                assert _line_distance_exceeds(
+                    table.ring_centre[t], seg.sp[s], seg.d[s], table.ring_radius[t]
+                ), (s, t)
+    every = np.zeros(len(p), bool)
+    g, rr = np.repeat(np.arange(len(p)), table.n_rings), np.tile(np.arange(table.n_rings), len(p))
+    if seg is not None:
+        pair_filter(table, g, rr, seg, every)
+        assert np.array_equal(blocked, every)
+    assert_ring_filter_sound(table, p, q, p_own, q_own, blocked, dense)
 
 
 @pytest.mark.parametrize(
