@@ -57,7 +57,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from ._braking import clear_lines, largest_within, tabled_clear
+from ._braking import _TabledPlan, largest_within, tabled_clear
 
 FloatArray = NDArray[np.float64]
 
@@ -143,7 +143,7 @@ def design(a_max: float, jerk: float, dt: float, max_speed: float) -> tuple[floa
     )
 
 
-class StopPlan:
+class StopPlan(_TabledPlan):
     """The common stop backup of agents with acceleration bound `a_max`, jerk bound `jerk` and speed bound
     `max_speed` (steps of `dt`); the same interface as :class:`flocking._braking.JerkPlan`.
 
@@ -305,15 +305,6 @@ class StopPlan:
             return self.dt * cc + self.distance(cc, tt if static else 2.0 * tt)
 
         return tabled_clear(self._tables, static, exact, closing, top, self.a_max)
-
-    def clear_lines(self, *, static: bool = False) -> tuple[FloatArray, FloatArray]:
-        """Lines above :meth:`clear`, one per column of its table (:func:`flocking._braking.clear_lines`):
-        ``intercept[l] + slope[l] * C >= clear(C, T)`` for ``0 <= C <= 256`` and the ``T`` of column ``l``
-        (:func:`flocking._braking.table_column`); cached."""
-        if static not in self._lines:
-            self.clear(np.zeros(0), np.zeros(0), static=static)  # makes the table
-            self._lines[static] = clear_lines(self._tables[static])
-        return self._lines[static]
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

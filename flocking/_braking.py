@@ -257,7 +257,25 @@ def largest_within(reach: Callable[[float], float], distance: float) -> float:
     return lo
 
 
-class JerkPlan:
+class _TabledPlan:
+    """What :class:`JerkPlan` and :class:`flocking._backup.StopPlan` share: the lines above their
+    :meth:`clear` tables. A subclass sets ``_tables`` and ``_lines`` (dicts keyed by ``static``) and
+    defines ``clear(closing, top, *, static=False)``, which fills ``_tables``."""
+
+    _tables: dict[bool, FloatArray]
+    _lines: dict[bool, tuple[FloatArray, FloatArray]]
+
+    def clear_lines(self, *, static: bool = False) -> tuple[FloatArray, FloatArray]:
+        """Lines above :meth:`clear`, one per column of its table (:func:`flocking._braking.clear_lines`):
+        ``intercept[l] + slope[l] * C >= clear(C, T)`` for ``0 <= C <= 256`` and the ``T`` of column ``l``
+        (:func:`flocking._braking.table_column`); cached."""
+        if static not in self._lines:
+            self.clear(np.zeros(0), np.zeros(0), static=static)  # makes the table
+            self._lines[static] = clear_lines(self._tables[static])
+        return self._lines[static]
+
+
+class JerkPlan(_TabledPlan):
     """The braking plan of agents with acceleration bound `a_max` and jerk bound `jerk` (steps of `dt`):
     hold level ``beta = share * brake`` (``brake`` slightly below `a_max`), ramp ``delta = 0.99 rho jerk
     dt * disk`` per step with ``rho`` from :func:`backup_rate` (``disk`` the QP's jerk disk as a fraction).
@@ -331,15 +349,6 @@ class JerkPlan:
             return self.dt * cc + plan_distance(cc, tt, partner, di, dj, self.beta, self.dt)
 
         return tabled_clear(self._tables, static, exact, closing, top, self.a_max)
-
-    def clear_lines(self, *, static: bool = False) -> tuple[FloatArray, FloatArray]:
-        """Lines above :meth:`clear`, one per column of its table (:func:`flocking._braking.clear_lines`):
-        ``intercept[l] + slope[l] * C >= clear(C, T)`` for ``0 <= C <= 256`` and the ``T`` of column ``l``
-        (:func:`flocking._braking.table_column`); cached."""
-        if static not in self._lines:
-            self.clear(np.zeros(0), np.zeros(0), static=static)  # makes the table
-            self._lines[static] = clear_lines(self._tables[static])
-        return self._lines[static]
 
     def closing_within(self, distance: float, protected: float) -> float:
         """The largest closing speed whose pair :meth:`reach` is at most `distance` (0 if none), by

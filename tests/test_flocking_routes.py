@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import itertools
-
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flocking
+from evaluation.corners import to_route as _to_route  # brute-force distance to a polyline
 from flocking import (
     InvalidParameterError,
     InvalidStateError,
@@ -261,16 +260,6 @@ def test_sharp_turn_is_not_skipped_from_the_outer_side():
 
 
 # --- RouteFollowing: the legs are held within the vehicle's limits (issue 13) --------------------------
-
-
-def _to_route(q: np.ndarray, route: np.ndarray) -> np.ndarray:
-    """Brute-force distance of each point of `q` (t, 2) to the polyline `route` (m, 2)."""
-    best = np.full(len(q), np.inf)
-    for a, b in itertools.pairwise(route):
-        ab = b - a
-        t = np.clip(((q - a) @ ab) / (ab @ ab), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(q - (a + t[:, None] * ab), axis=1))
-    return best
 
 
 def _fly_corner(vehicle, angle_deg: float, legs: tuple[float, float]):
