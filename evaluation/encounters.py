@@ -63,7 +63,16 @@ from flocking.vehicles import PAV, Vehicle
 from . import real_maps
 from .planner_benchmark import ensure_venv
 
-__all__ = ["BLUESKY_VARIANTS", "COLUMNS", "build", "main", "run_bluesky", "run_pavnav", "scenario_names"]
+__all__ = [
+    "BLUESKY_VARIANTS",
+    "COLUMNS",
+    "build",
+    "main",
+    "problems",
+    "run_bluesky",
+    "run_pavnav",
+    "scenario_names",
+]
 
 ROOT = Path(__file__).resolve().parent.parent
 BLUESKY_DIR = Path(__file__).resolve().parent / "peers" / "bluesky"
@@ -172,6 +181,35 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
     else:
         row["fallbacks"] = row["infeasible"] = row["short_range"] = math.nan
     return row
+
+
+#: Relative slack on the vehicle's bounds in :func:`problems` (the peaks are finite differences of floats).
+BOUND_SLACK = 1e-9
+
+
+def problems(row: dict[str, Any], vehicle: Vehicle = PAV) -> list[str]:
+    """What is wrong with a pavnav row of :func:`run_pavnav` (empty when the run is sane): a peak speed,
+    acceleration or jerk above `vehicle`'s bound (beyond :data:`BOUND_SLACK`), a PAV that did not arrive,
+    and with the safety layer a loss of separation or a zone incursion. BlueSky's rows are not checked
+    (its MVP variant flies beyond a PAV by design)."""
+    if not str(row["method"]).startswith("pavnav"):
+        return []
+    out = []
+    for key, bound in (
+        ("speed_max", vehicle.max_speed),
+        ("accel_max", vehicle.max_accel),
+        ("jerk_max", vehicle.max_jerk),
+    ):
+        if not row[key] <= bound * (1.0 + BOUND_SLACK):  # NaN is a problem too
+            out.append(f"{key} {row[key]:.4g} above the bound {bound:.4g}")
+    if not row["arrival_rate"] == 1.0:
+        out.append(f"arrival_rate {row['arrival_rate']:.3f}")
+    if row["method"] == "pavnav safety on":
+        if row["los_events"] != 0:
+            out.append(f"{row['los_events']:.0f} LoS with the safety layer")
+        if row["incursions"] > 0:  # NaN: no zones
+            out.append(f"{row['incursions']:.0f} zone incursions with the safety layer")
+    return out
 
 
 def _bluesky_python() -> Path:
@@ -295,6 +333,8 @@ def main(argv: list[str] | None = None) -> int:
     order = {n: k for k, n in enumerate(names)}
     rows.sort(key=lambda r: (order.get(r["scenario"], len(order)), r["method"]))
     print_table(rows)
+    bad = [f"{r['scenario']} {r['method']}: {', '.join(p)}" for r in rows if (p := problems(r))]
+    print("problems: " + ("; ".join(bad) if bad else f"none (every pavnav row within {PAV.name}'s bounds)"))
     write_csv(rows, args.out)
     print(f"wrote {args.out}; load average at end: {os.getloadavg()}")
     return 0

@@ -54,6 +54,26 @@ def test_pavnav_row_and_csv(tmp_path):
     assert float(back["min_separation"]) == pytest.approx(row["min_separation"])
 
 
+def test_problems_flag_bounds_arrival_and_losses():
+    sc = scenarios.circle_swap(3, 1_500.0)
+    row = encounters.run_pavnav(sc, "on")
+    assert encounters.problems(row) == []  # a sane run at the PAV's limits
+    at_bounds = {**row, "speed_max": PAV.max_speed, "accel_max": PAV.max_accel, "jerk_max": PAV.max_jerk}
+    assert encounters.problems(at_bounds) == []
+    above = {**row, "accel_max": PAV.max_accel * (1 + 1e-6), "jerk_max": math.nan}
+    found = encounters.problems(above)
+    assert len(found) == 2 and found[0].startswith("accel_max 2.942 above") and "jerk_max nan" in found[1]
+    lost = {**row, "arrival_rate": 0.75, "los_events": 2.0, "incursions": 1.0}
+    assert encounters.problems(lost) == [
+        "arrival_rate 0.750",
+        "2 LoS with the safety layer",
+        "1 zone incursions with the safety layer",
+    ]
+    # without the layer, losses of separation are the measurement, not a problem; BlueSky is not checked
+    assert encounters.problems({**lost, "method": "pavnav safety off"}) == ["arrival_rate 0.750"]
+    assert encounters.problems({**lost, "method": "bluesky mvp", "accel_max": 5.8}) == []
+
+
 def test_bluesky_input_keeps_routes_speed_and_radii():
     sc = scenarios.crossing_streams(2, angle=60.0)
     item = encounters.bluesky_input(sc, (46.5, 6.6))
