@@ -8,20 +8,18 @@ a compact hexagonal patch at lattice spacing ``d`` (jittered by up to ``0.1 d``)
 - ``merge``: the streams converge at 20 degrees onto a shared leg of ``40 d`` (6 km), fly it the same
   way and diverge at 20 degrees to destinations spread three times wider (joining and leaving, §3.2).
   The second stream starts up to ``3 d`` further back (random per seed), so the streams meet at a random
-  phase. The PAV preset's route following is slow to turn onto a leg (its migration damps the velocity
-  across the leg at ``c2 = 0.056`` 1/s): flying alone, each stream keeps on average 417 m to its own side
-  of the shared leg between 1 and 5 km along it, so the streams fly it about 800 m apart, beyond ``r``.
-- ``merge-shallow``: the same at 5 degrees, where the streams alone fly the leg about 210 m apart (107 m
-  to each side), close to ``r``.
+  phase. The route following (:class:`flocking.RouteFollowing`) holds the shared leg, so the streams fly
+  it together.
+- ``merge-shallow``: the same at 5 degrees.
 - ``head-on``: the streams fly straight at each other on one lane, ``50 d`` (7.5 km) each.
 - ``side-by-side``: the same on parallel lanes whose nearest agents start ``0.8 d`` apart (120 m: the
   repulsion pushes them out to between the lattice distance and the range ``r = 1.2 d``, where the
   attraction and the velocity matching that ``c_d`` weighs act across the streams).
 
-:func:`flocking.scenarios.two_streams` itself is not used for the geometry: at PAV scale its 45 degree
-corners make each stream overshoot the shared leg by about 1.2 km, each to its own side, so its opposite
-streams pass 1.8 km apart, beyond the sensing range of the flocking terms (measured: the same
-trajectories with ``c_d`` on, off, and without the safety layer).
+The geometry is its own, not that of :func:`flocking.scenarios.two_streams` (45 degree corners), so that
+the merge angle, the streams' phase and the lanes' gap are set per scenario and seed. (Before the route
+following, until 2026-12-16, two_streams' streams overshot their corners by about 1.2 km, each to its own
+side, and its opposite streams passed 1.8 km apart, beyond the range of the flocking terms.)
 
 Each task is one (scenario, ``c_d`` reading, seed) run; the readings share the seed's geometry, so they
 are compared pairwise. Per run: :meth:`flocking.scenarios.Scenario.summary` (extra time against every PAV
