@@ -26,14 +26,16 @@ same routes and speeds, each run in a fresh process, in the variants of :data:`B
 conflict look-ahead 60 s (BlueSky's default, 300 s, is made for airliners at 5 NM), no zones (MVP does not
 know them; the routes already avoid them).
 
-Measured (2026-12-16, 14:04 UTC, safety on, the lattice gains derived from the PAV's limits, the stop backup
-and the far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest
-50.9 m, circle-64), peak acceleration and jerk within the preset's bounds (2.94 m/s^2, 2.00 m/s^3), the
-sensors never short of the reach the filter needs (``short_range`` 0); the swaps resolve in 99-265 s extra
-(circle-8 to -64, flown/planned 1.2-1.4). Safety off loses separation in every swap and in cross-90.
-BlueSky's MVP (``mvp``): 9-74 LoS in circle-16 to -64, 0 elsewhere, resolving at up to 72 m/s and 5.9 m/s^2;
-held to heading-only resolution and the PAV's bank limit (``mvp-pav``): 1-86 LoS in every swap, 91-94 %
-arrived in circle-32 and -64.
+Measured (2026-12-16, 17:24 UTC on 6c9b1ab, safety on, the route following of
+:class:`flocking.RouteFollowing`, the lattice gains derived from the PAV's limits, the stop backup and the
+far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest
+50.6 m, circle-64), peak speed, acceleration and jerk within the preset's bounds (34.1 m/s, 2.94 m/s^2,
+2.00 m/s^3; :func:`problems` finds nothing), the sensors never short of the reach the filter needs
+(``short_range`` 0); the swaps resolve in 45-163 s extra (circle-8 to -64, flown/planned 1.04-1.13), the
+crossings in 40 s (cross-90) and 4 s (cross-45). Safety off loses separation in every swap and in both
+crossings. BlueSky's MVP (``mvp``): 9-74 LoS in circle-16 to -64, 0 elsewhere, resolving at up to 72 m/s
+and 5.9 m/s^2; held to heading-only resolution and the PAV's bank limit (``mvp-pav``): 1-86 LoS in every
+swap, 91-94 % arrived in circle-32 and -64.
 """
 
 from __future__ import annotations

@@ -10,7 +10,8 @@ Scenarios (:mod:`flocking.scenarios`):
   opposite traffic from flocking together. (Until 2026-12-16 this was
   :func:`flocking.scenarios.two_streams` with ``opposite=True``, whose streams at PAV scale overshoot
   their 45 degree corners by about 1.2 km, each to its own side, and pass 1.8 km apart: they never came
-  within the flocking range of each other, so ``c_d`` could not act.)
+  within the flocking range of each other, so ``c_d`` could not act. With the route following their
+  streams meet again, 138 m apart at the closest; the sweep keeps the head-on flocks, the direct encounter.)
 
 Every run flies the PAV preset (:data:`flocking.vehicles.PAV`: 30 m/s cruise, 0.3 g, 50 m protected
 radius, lattice 150 m, the right-hand rule of :mod:`flocking.tiebreak`) with the safety layer
