@@ -26,14 +26,16 @@ same routes and speeds, each run in a fresh process, in the variants of :data:`B
 conflict look-ahead 60 s (BlueSky's default, 300 s, is made for airliners at 5 NM), no zones (MVP does not
 know them; the routes already avoid them).
 
-Measured (2026-12-16, 14:04 UTC, safety on, the lattice gains derived from the PAV's limits, the stop backup
-and the far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest
-50.9 m, circle-64), peak acceleration and jerk within the preset's bounds (2.94 m/s^2, 2.00 m/s^3), the
-sensors never short of the reach the filter needs (``short_range`` 0); the swaps resolve in 99-265 s extra
-(circle-8 to -64, flown/planned 1.2-1.4). Safety off loses separation in every swap and in cross-90.
-BlueSky's MVP (``mvp``): 9-74 LoS in circle-16 to -64, 0 elsewhere, resolving at up to 72 m/s and 5.9 m/s^2;
-held to heading-only resolution and the PAV's bank limit (``mvp-pav``): 1-86 LoS in every swap, 91-94 %
-arrived in circle-32 and -64.
+Measured (2026-12-16, 17:24 UTC on 6c9b1ab, safety on, the route following of
+:class:`flocking.RouteFollowing`, the lattice gains derived from the PAV's limits, the stop backup and the
+far-pair list): every scenario arrives (rate 1.00) with 0 LoS, 0 incursions and 0 fallbacks (closest
+50.6 m, circle-64), peak speed, acceleration and jerk within the preset's bounds (34.1 m/s, 2.94 m/s^2,
+2.00 m/s^3; :func:`problems` finds nothing), the sensors never short of the reach the filter needs
+(``short_range`` 0); the swaps resolve in 45-163 s extra (circle-8 to -64, flown/planned 1.04-1.13), the
+crossings in 40 s (cross-90) and 4 s (cross-45). Safety off loses separation in every swap and in both
+crossings. BlueSky's MVP (``mvp``): 9-74 LoS in circle-16 to -64, 0 elsewhere, resolving at up to 72 m/s
+and 5.9 m/s^2; held to heading-only resolution and the PAV's bank limit (``mvp-pav``): 1-86 LoS in every
+swap, 91-94 % arrived in circle-32 and -64.
 """
 
 from __future__ import annotations
@@ -63,7 +65,16 @@ from flocking.vehicles import PAV, Vehicle
 from . import real_maps
 from .planner_benchmark import ensure_venv
 
-__all__ = ["BLUESKY_VARIANTS", "COLUMNS", "build", "main", "run_bluesky", "run_pavnav", "scenario_names"]
+__all__ = [
+    "BLUESKY_VARIANTS",
+    "COLUMNS",
+    "build",
+    "main",
+    "problems",
+    "run_bluesky",
+    "run_pavnav",
+    "scenario_names",
+]
 
 ROOT = Path(__file__).resolve().parent.parent
 BLUESKY_DIR = Path(__file__).resolve().parent / "peers" / "bluesky"
@@ -172,6 +183,35 @@ def run_pavnav(sc: Scenario, safety: str, *, baseline: Trajectory | None = None)
     else:
         row["fallbacks"] = row["infeasible"] = row["short_range"] = math.nan
     return row
+
+
+#: Relative slack on the vehicle's bounds in :func:`problems` (the peaks are finite differences of floats).
+BOUND_SLACK = 1e-9
+
+
+def problems(row: dict[str, Any], vehicle: Vehicle = PAV) -> list[str]:
+    """What is wrong with a pavnav row of :func:`run_pavnav` (empty when the run is sane): a peak speed,
+    acceleration or jerk above `vehicle`'s bound (beyond :data:`BOUND_SLACK`), a PAV that did not arrive,
+    and with the safety layer a loss of separation or a zone incursion. BlueSky's rows are not checked
+    (its MVP variant flies beyond a PAV by design)."""
+    if not str(row["method"]).startswith("pavnav"):
+        return []
+    out = []
+    for key, bound in (
+        ("speed_max", vehicle.max_speed),
+        ("accel_max", vehicle.max_accel),
+        ("jerk_max", vehicle.max_jerk),
+    ):
+        if not row[key] <= bound * (1.0 + BOUND_SLACK):  # NaN is a problem too
+            out.append(f"{key} {row[key]:.4g} above the bound {bound:.4g}")
+    if not row["arrival_rate"] == 1.0:
+        out.append(f"arrival_rate {row['arrival_rate']:.3f}")
+    if row["method"] == "pavnav safety on":
+        if row["los_events"] != 0:
+            out.append(f"{row['los_events']:.0f} LoS with the safety layer")
+        if row["incursions"] > 0:  # NaN: no zones
+            out.append(f"{row['incursions']:.0f} zone incursions with the safety layer")
+    return out
 
 
 def _bluesky_python() -> Path:
@@ -295,6 +335,8 @@ def main(argv: list[str] | None = None) -> int:
     order = {n: k for k, n in enumerate(names)}
     rows.sort(key=lambda r: (order.get(r["scenario"], len(order)), r["method"]))
     print_table(rows)
+    bad = [f"{r['scenario']} {r['method']}: {', '.join(p)}" for r in rows if (p := problems(r))]
+    print("problems: " + ("; ".join(bad) if bad else f"none (every pavnav row within {PAV.name}'s bounds)"))
     write_csv(rows, args.out)
     print(f"wrote {args.out}; load average at end: {os.getloadavg()}")
     return 0
