@@ -2,9 +2,17 @@
 
 N agents at the vehicle's density, on a hexagonal lattice at the lattice distance ``d`` of
 :func:`flocking.vehicles.physics` (``--vehicle PAV``, the default, or ``SMALL_DRONE``: PAV d = 150 m,
-sensor range 1,612 m, 0.3 g, 2 m/s^3, tau 1 s), flying east at the preset's cruise speed, with the
-preset's physics, the :class:`flocking.RightHandRule` term its scenarios fly with, and
-``SafetyFilter(protected_radius)``. The start (``--start``):
+sensor range 1,612 m, 0.3 g, 2 m/s^3, tau 1 s), flying east at the preset's cruise speed, each on a
+straight 50 km route, with the preset's physics, ``SafetyFilter(protected_radius)`` and the control
+terms the scenario builders fly (``--control``, :func:`vehicle_terms`):
+
+- ``following`` (the default, as :mod:`flocking.scenarios` flies every vehicle preset): the
+  :class:`flocking.RouteFollowing` of the routes yielding to the :class:`flocking.RightHandRule`, and the
+  rule, with the routes' arrival stage;
+- ``migration`` (the term of the measurements before the route following, kept to compare with
+  them): :class:`flocking.Migration` and the rule.
+
+The start (``--start``):
 
 - ``spawn`` (the default, :func:`spawn`): as :mod:`flocking.scenarios` spawns a flock, within the
   vehicle's limits: positions jittered by up to 0.3 times the vehicle's length scale (6.4 m for the
@@ -67,13 +75,27 @@ from numpy.typing import NDArray
 from scipy.spatial import cKDTree
 
 import flocking
-from flocking import Direction, Observations, Params, Pipeline, SafetyFilter, State, scenarios, vehicles
+from flocking import (
+    Direction,
+    Observations,
+    Params,
+    Pipeline,
+    RightHandRule,
+    Routes,
+    SafetyFilter,
+    State,
+    scenarios,
+    vehicles,
+)
 from flocking.model import bump, direction_coefficient, phi_alpha, sigma_grad, sigma_norm
 
 FloatArray = NDArray[np.float64]
 
 #: The presets ``--vehicle`` chooses from, by name.
 VEHICLES = {"PAV": vehicles.PAV, "SMALL_DRONE": vehicles.SMALL_DRONE}
+
+#: The control terms ``--control`` chooses from (:func:`vehicle_terms`); the first is the default.
+CONTROLS = ("following", "migration")
 
 
 def lattice(n: int, params: Params, speed: float, spread: float = 0.1, seed: int = 0) -> State:
@@ -134,12 +156,39 @@ def setup(scale: float, max_jerk: float = math.inf) -> tuple[Params, flocking.Mi
 def setup_vehicle(
     vehicle: vehicles.Vehicle,
 ) -> tuple[Params, tuple[flocking.ControlTerm, ...], float, SafetyFilter]:
-    """The physics of `vehicle` (:func:`flocking.vehicles.physics`), the control terms its scenarios fly
-    with (migration and the right-hand rule, as in :mod:`flocking.scenarios`), its cruise speed and
-    ``SafetyFilter(vehicle.protected_radius)``."""
+    """The physics of `vehicle` (:func:`flocking.vehicles.physics`), route-free control terms (the older
+    :class:`~flocking.Migration` and the right-hand rule: not what the scenarios fly now, see
+    :func:`vehicle_terms`), its cruise speed and ``SafetyFilter(vehicle.protected_radius)``."""
     params, migration = vehicles.physics(vehicle)
     terms = (migration, flocking.RightHandRule(cruise_speed=migration.cruise_speed))
     return params, terms, migration.cruise_speed, SafetyFilter(vehicle.protected_radius)
+
+
+def vehicle_terms(
+    vehicle: vehicles.Vehicle, state: State, migration: flocking.Migration, *, control: str = "following"
+) -> tuple[Routes, tuple[flocking.ControlTerm, ...]]:
+    """The routes of `state` and the control terms `vehicle`'s scenarios fly with.
+
+    Each agent's route is the straight leg from its position to its goal (ids ``state.ids``, capture
+    radius ten times the vehicle's length scale, as the scenario builders'). With ``control="following"``
+    the terms are those of :mod:`flocking.scenarios` for a vehicle preset: the route following of the
+    routes with `migration`'s cruise and pull (:meth:`flocking.Routes.following`), yielding to a
+    :class:`~flocking.RightHandRule` of the cruise speed, and that rule; with ``"migration"`` the older
+    `migration` and the rule.
+
+    Raises
+    ------
+    ValueError
+        If `control` is not one of :data:`CONTROLS`.
+    """
+    if control not in CONTROLS:
+        raise ValueError(f"`control` must be one of {CONTROLS}, but found {control!r}.")
+    legs = np.stack([state.positions, state.goals], axis=1)
+    routes = Routes(list(legs), ids=state.ids, capture_radius=10.0 * vehicle.length_scale)
+    rule = RightHandRule(cruise_speed=migration.cruise_speed)
+    if control == "migration":
+        return routes, (migration, rule)
+    return routes, (routes.following(migration, yield_to=rule), rule)
 
 
 def _sum_rows(index: NDArray[np.intp], values: FloatArray, n: int) -> FloatArray:
@@ -186,7 +235,9 @@ def plain_accelerations(
     consensus = _sum_rows(i, (cd_i * a_ij)[:, None] * dp, n) - _sum_rows(j, (cd_j * a_ij)[:, None] * dp, n)
     u = gradient + consensus - params.c1 * (q - g) - params.c2 * p
     if terms:
-        seen = Observations(q, p, g, i, j, dq, dp, mutual=True, accelerations=state.accelerations)
+        seen = Observations(
+            q, p, g, i, j, dq, dp, mutual=True, accelerations=state.accelerations, ids=state.ids
+        )
         for term in terms:
             u = u + term(seen, params)
     gap = params.dt * u  # the command v + u dt, minus v
@@ -233,11 +284,14 @@ def timed_run(
     steps: int,
     call: int,
     plain: bool = False,
+    routes: Routes | None = None,
 ) -> tuple[float, float, State]:
     """(Wall, CPU seconds per step, final state) of a run of `steps` steps from `state` in calls of
     :func:`flocking.simulate` of `call` steps each, with `filt` (``None``: off), or of
-    :func:`plain_step` with `plain`."""
+    :func:`plain_step` with `plain`; with `routes`, their arrival stage (:meth:`flocking.Routes.pipeline`)."""
     pipe = Pipeline(terms=tuple(terms), safety=filt)
+    if routes is not None:
+        pipe = routes.pipeline(Pipeline(safety=filt), terms=terms)
     wall, clock = time.perf_counter(), time.process_time()
     left = steps
     while left > 0 and state.n:
@@ -279,6 +333,12 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument(
         "--vehicle", choices=[*VEHICLES, "report"], default="PAV", help="preset (default PAV)"
+    )
+    parser.add_argument(
+        "--control",
+        choices=CONTROLS,
+        default=CONTROLS[0],
+        help="a preset's control: the scenarios' route following (default), or the older Migration",
     )
     parser.add_argument("--sizes", type=int, nargs="*", default=[10_000, 100_000])
     parser.add_argument("--scale", type=float, default=1.0, help="report-scale stretch (--vehicle report)")
@@ -330,16 +390,19 @@ def main(argv: list[str] | None = None) -> int:
         params, migration, filt = setup(args.scale, args.max_jerk)
         terms: tuple[flocking.ControlTerm, ...] = (migration,)
         cruise = migration.cruise_speed
+        control = "migration, no rule"
     else:
-        params, terms, cruise, filt = setup_vehicle(VEHICLES[args.vehicle])
+        params, migration = vehicles.physics(VEHICLES[args.vehicle])
+        _, _, cruise, filt = setup_vehicle(VEHICLES[args.vehicle])
+        control = args.control
     if args.gain_scale != 1.0:
         params = replace(params, a=params.a * args.gain_scale, b=params.b * args.gain_scale)
         print(f"diagnostic: lattice gains a, b of the preset times {args.gain_scale:g}")
     print(
         f"{args.vehicle} density: d = {params.d:g} m, cruise {cruise:g} m/s, max_accel "
         f"{params.max_accel:g} m/s^2, max_jerk {params.max_jerk:g} m/s^3, tau {params.tau:g} s, sensor "
-        f"range {params.sensor_range:.1f} m, protected radius {filt.protected_radius:g} m, terms "
-        f"{', '.join(type(t).__name__ for t in terms)}"
+        f"range {params.sensor_range:.1f} m, protected radius {filt.protected_radius:g} m, control "
+        f"{control}"
     )
     print("load average (1, 5, 15 min): " + ", ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(
@@ -356,13 +419,19 @@ def main(argv: list[str] | None = None) -> int:
             state = spawn(n, params, cruise, spread=spread, top=top)
         else:
             state = lattice(n, params, cruise, spread)
+        routes = None
+        if args.vehicle != "report":
+            routes, terms = vehicle_terms(VEHICLES[args.vehicle], state, migration, control=args.control)
         fast, over, fastest = start_speeds(state, params, top)
         print(
             f"start {args.start} (N {n}, spread {spread:g}): {fast:.1%} of the agents above "
-            f"{top:g} m/s, {over:.1%} above max_speed {params.max_speed:g}, fastest {fastest:.1f} m/s"
+            f"{top:g} m/s, {over:.1%} above max_speed {params.max_speed:g}, fastest {fastest:.1f} m/s; "
+            f"terms {', '.join(type(t).__name__ for t in terms)}"
         )
         if args.settle > 0:
             on = Pipeline(terms=terms, safety=filt)
+            if routes is not None:
+                on = routes.pipeline(Pipeline(safety=filt), terms=terms)
             state = flocking.simulate(
                 state, params, steps=args.settle, pipeline=on, save_every=args.settle
             ).final
@@ -376,7 +445,14 @@ def main(argv: list[str] | None = None) -> int:
                     mine.record.reset()
                     builds = _builds(mine)
                 seconds, clock, _ = timed_run(
-                    state, params, terms, mine, steps=args.steps, call=args.call, plain=name == "plain"
+                    state,
+                    params,
+                    terms,
+                    mine,
+                    steps=args.steps,
+                    call=args.call,
+                    plain=name == "plain",
+                    routes=routes,
                 )
                 best[name], cpu[name] = min(best[name], seconds), min(cpu[name], clock)
                 if mine is not None:

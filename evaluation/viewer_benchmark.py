@@ -1,10 +1,11 @@
 """Cost of watching a run live: ``python -m evaluation.viewer_benchmark [--sizes 1000 10000] [--seconds 8]``.
 
-For each N, a crowd of N PAVs (:data:`flocking.vehicles.PAV` physics, its right-hand rule and safety
-filter, as the scenario builders fly them): a jittered square grid at twice the lattice distance, each PAV
-on a straight 40 km route heading east within about 10 degrees, so that the flock evolves but the run
-never ends during the measurement; ``--dt`` sets the step (the preset's 0.25 s by default: at real time
-the simulation then makes 4 states a second, ``--dt 0.1`` 10). Two measurements, in one process:
+For each N, a crowd of N PAVs (:data:`flocking.vehicles.PAV` physics, the route following yielding to the
+right-hand rule, the rule and the safety filter, as the scenario builders fly them): a jittered square grid
+at twice the lattice distance, each PAV on a straight 40 km route heading east within about 10 degrees,
+so that the flock evolves but the run never ends during the measurement; ``--dt`` sets the step (the
+preset's 0.25 s by default: at real time the simulation then makes 4 states a second, ``--dt 0.1`` 10).
+Two measurements, in one process:
 
 1. *server cost per frame*, timed in process, best of `repeat` rounds: the simulation step itself (the
    peer every cost is compared with), the live metrics of each step (:class:`flocking.viewer.LiveMetrics`),
@@ -45,7 +46,8 @@ from flocking.viewer import LiveMetrics, LiveRun, Viewer, encode_frame, flock_la
 
 def crowd(n: int, *, dt: float = 0.25, seed: int = 0) -> Scenario:
     """`n` PAVs on a jittered grid at twice the lattice distance, flying 40 km roughly east, stepped at
-    `dt` (the PAV preset's 0.25 s by default)."""
+    `dt` (the PAV preset's 0.25 s by default), with the control terms and safety filter of the scenario
+    builders' PAV preset (:class:`flocking.RouteFollowing` yielding to the right-hand rule, and the rule)."""
     params, migration = physics(PAV, dt=dt)
     rng = np.random.default_rng(seed)
     side = int(np.ceil(np.sqrt(n)))
@@ -54,7 +56,8 @@ def crowd(n: int, *, dt: float = 0.25, seed: int = 0) -> Scenario:
     heading = rng.normal(0.0, np.radians(5.0), n)
     goal = start + 40_000.0 * np.column_stack([np.cos(heading), np.sin(heading)])
     routes = Routes([np.array([a, b]) for a, b in zip(start, goal, strict=True)], capture_radius=150.0)
-    pipeline = routes.pipeline(terms=[migration, RightHandRule(cruise_speed=migration.cruise_speed)])
+    rule = RightHandRule(cruise_speed=migration.cruise_speed)  # as flocking.scenarios flies a preset
+    pipeline = routes.pipeline(terms=[routes.following(migration, yield_to=rule), rule])
     pipeline = replace(pipeline, safety=SafetyFilter(PAV.protected_radius))
     return Scenario(
         name=f"crowd of {n} PAVs",

@@ -9,19 +9,73 @@ import pytest
 
 import flocking
 from evaluation import safety_benchmark
-from flocking import Direction, Pipeline, vehicles
+from flocking import Direction, Pipeline, RightHandRule, RouteFollowing, scenarios, vehicles
+
+
+def control_signature(terms) -> list[tuple[str, dict[str, object]]]:
+    """Each term's type and its scalar settings (gains, speeds, lookahead), and the type and settings of
+    the rule a route following yields to: what two pipelines must share to fly the same control."""
+
+    def scalars(term) -> dict[str, object]:
+        return {k: v for k, v in vars(term).items() if isinstance(v, (bool, int, float, str))}
+
+    out = []
+    for term in terms:
+        settings = scalars(term)
+        if isinstance(term, RouteFollowing):
+            settings["yield_to"] = (type(term.yield_to).__name__, scalars(term.yield_to))
+            settings["migration"] = scalars(term.migration)
+        out.append((type(term).__name__, settings))
+    return out
+
+
+@pytest.mark.parametrize("name", sorted(safety_benchmark.VEHICLES))
+def test_benchmark_flies_the_scenario_builders_control(name: str) -> None:
+    """Regression: the benchmark flew Migration while every vehicle-preset scenario flies the route
+    following yielding to the right-hand rule. Its default terms now have the types and gains of a
+    scenario builder's (two_streams, no zones), its params and protected radius those of the builder,
+    and its route following follows the benchmark's own agents."""
+    vehicle = safety_benchmark.VEHICLES[name]
+    sc = scenarios.two_streams(vehicle=vehicle)
+    params, migration = vehicles.physics(vehicle)
+    _, _, cruise, filt = safety_benchmark.setup_vehicle(vehicle)
+    state = safety_benchmark.spawn(50, params, cruise)
+    routes, terms = safety_benchmark.vehicle_terms(vehicle, state, migration)
+    assert [type(t) for t in terms] == [RouteFollowing, RightHandRule]
+    assert control_signature(terms) == control_signature(sc.pipeline.terms)
+    assert terms[0].yield_to is terms[1] and terms[0].routes is routes
+    assert params == sc.params and filt.protected_radius == sc.pipeline.safety.protected_radius
+    assert routes.capture_radius == sc.routes.capture_radius
+    np.testing.assert_array_equal(routes.ids, state.ids)
+    old = safety_benchmark.vehicle_terms(vehicle, state, migration, control="migration")[1]
+    assert [type(t).__name__ for t in old] == ["Migration", "RightHandRule"]
+    assert control_signature(old) != control_signature(sc.pipeline.terms)
+
+
+def test_vehicle_terms_checks_control() -> None:
+    params, migration = vehicles.physics(vehicles.PAV)
+    state = safety_benchmark.spawn(4, params, 30.0)
+    with pytest.raises(ValueError, match=r"`control` must be one of .*, but found 'gamma'\."):
+        safety_benchmark.vehicle_terms(vehicles.PAV, state, migration, control="gamma")
 
 
 @pytest.mark.parametrize("name", sorted(safety_benchmark.VEHICLES))
 @pytest.mark.parametrize("direction", list(Direction))
 @pytest.mark.parametrize("normalise", [False, True])
-def test_plain_accelerations_equal_step(name: str, direction: Direction, normalise: bool) -> None:
+@pytest.mark.parametrize("control", safety_benchmark.CONTROLS)
+def test_plain_accelerations_equal_step(
+    name: str, direction: Direction, normalise: bool, control: str
+) -> None:
     """On the same state with the same params and terms (safety off), the plain step's accelerations equal
     those of :func:`flocking.step` to 1e-9, for two steps (so the jerk bound starts from a non-zero
-    acceleration) on a lattice with clipped accelerations."""
-    params, terms, cruise, _ = safety_benchmark.setup_vehicle(safety_benchmark.VEHICLES[name])
+    acceleration) on a lattice with clipped accelerations, with either control (the route following
+    needs the ids the plain step now passes)."""
+    vehicle = safety_benchmark.VEHICLES[name]
+    params, migration = vehicles.physics(vehicle)
+    cruise = migration.cruise_speed
     params = replace(params, direction=direction, normalise=normalise)
     state = safety_benchmark.lattice(300, params, cruise, spread=0.3, seed=1)
+    _, terms = safety_benchmark.vehicle_terms(vehicle, state, migration, control=control)
     pipe = Pipeline(terms=terms)
     for _ in range(3):
         ours = flocking.step(state, params, pipeline=pipe)
@@ -60,6 +114,15 @@ def test_main_prints_three_columns(capsys: pytest.CaptureFixture[str]) -> None:
     assert "load average" in out and "plain" in out and "PAV density: d = 150 m" in out
     row = [line.split() for line in out.splitlines() if line.split()[:1] == ["200"]]
     assert len(row) == 1 and row[0][4].endswith("x") and row[0][5].endswith("x")
+    assert "control following" in out and "terms RouteFollowing, RightHandRule" in out
+
+
+def test_main_control_migration_is_labelled(capsys: pytest.CaptureFixture[str]) -> None:
+    """``--control migration`` flies the older term, and says so."""
+    argv = ["--sizes", "100", "--steps", "2", "--repeat", "1", "--control", "migration"]
+    assert safety_benchmark.main(argv) == 0
+    out = capsys.readouterr().out
+    assert "control migration" in out and "terms Migration, RightHandRule" in out
 
 
 def test_main_prints_cpu_columns_and_rebuilds(capsys: pytest.CaptureFixture[str]) -> None:
@@ -89,6 +152,20 @@ def test_timed_run_flies_as_one_simulate_call() -> None:
     np.testing.assert_array_equal(final.positions, one.positions)
     plain = safety_benchmark.timed_run(state, params, terms, None, steps=7, call=3, plain=True)[2]
     assert plain.time == one.time
+
+
+def test_timed_run_with_routes_flies_the_routes_pipeline() -> None:
+    """With `routes`, a timed run of the route following in calls of a few steps reaches the state of one
+    call of the routes' pipeline (their arrival stage), and the agents hold their legs' line."""
+    params, migration = vehicles.physics(vehicles.PAV)
+    _, _, cruise, filt = safety_benchmark.setup_vehicle(vehicles.PAV)
+    state = safety_benchmark.spawn(200, params, cruise, seed=3)
+    routes, terms = safety_benchmark.vehicle_terms(vehicles.PAV, state, migration)
+    final = safety_benchmark.timed_run(state, params, terms, filt, steps=7, call=3, routes=routes)[2]
+    pipe = routes.pipeline(Pipeline(safety=filt.replace()), terms=terms)
+    one = flocking.simulate(state, params, steps=7, pipeline=pipe, save_every=7).final
+    np.testing.assert_array_equal(final.positions, one.positions)
+    assert filt.record.steps == 7 and final.n == state.n
 
 
 def test_steps_and_call_are_checked() -> None:

@@ -5,7 +5,9 @@ from __future__ import annotations
 import numpy as np
 
 from evaluation import viewer_benchmark
+from flocking import RightHandRule, RouteFollowing, scenarios
 from flocking.vehicles import PAV
+from tests.test_evaluation_safety_benchmark import control_signature
 
 
 def test_crowd_is_n_pavs_with_the_safety_layer():
@@ -32,3 +34,13 @@ def test_verdict_counts_distinct_states_not_redraws():
     assert "NOT met" in viewer_benchmark.verdict(redraws | {"received": 10.0, "realtime": 0.9})
     assert "NOT met" in viewer_benchmark.verdict(redraws | {"received": 9.4, "stepped": 10.0})
     assert "target met" in viewer_benchmark.verdict(redraws | {"received": 10.0, "stepped": 10.0})
+
+
+def test_crowd_flies_the_scenario_builders_control():
+    """Regression: the crowd flew Migration; it now flies the PAV preset's terms of the scenario builders
+    (the route following of its own routes yielding to the right-hand rule, and the rule), same gains."""
+    sc = viewer_benchmark.crowd(20)
+    terms = sc.pipeline.terms
+    assert [type(t) for t in terms] == [RouteFollowing, RightHandRule]
+    assert terms[0].routes is sc.routes and terms[0].yield_to is terms[1]
+    assert control_signature(terms) == control_signature(scenarios.two_streams(vehicle=PAV).pipeline.terms)
