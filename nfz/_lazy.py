@@ -27,7 +27,6 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from . import _rings
 from ._bitangents import Bitangents, list_size
 from ._filter import error_bound, sure_signs
 from ._rings import Rings
@@ -186,17 +185,9 @@ class SmallBatchRings(Rings):
         """As :meth:`nfz._rings.Rings.near_rings`; by dense matrices when the batch is small."""
         if len(p) * self.n_rings > _DENSE_MAX:
             return super().near_rings(p, q, p_own, q_own, blocked)
-        o = self.origin
-        sp, sq = p - o, q - o
-        d = sq - sp
-        dl2 = np.einsum("ij,ij->i", d, d)
-        dl = np.sqrt(dl2)
-        mag = np.maximum(np.abs(sp).max(axis=1), np.abs(sq).max(axis=1))
-        lo, hi = _rings._FILTER_LO, _rings._FILTER_HI
-        if not (np.all((dl > lo) & (mag < hi)) and lo < self.extent < hi):
+        *_, ok, seg = self._segments(p, q, p_own, q_own)
+        if not ok.all():
             return super().near_rings(p, q, p_own, q_own, blocked)
-        slack = _rings._SLACK * dl * (self.extent + mag)
-        seg = _rings._Segments(sp, d, dl, dl2, slack, p_own, q_own)
         k, r = self._near_dense(np.arange(len(p)), seg, blocked)
         live = ~blocked[k]
         return k[live], r[live]

@@ -390,6 +390,28 @@ class Rings:
         out[on] = 0
         return out
 
+    def _segments(
+        self,
+        p: NDArray[np.float64],
+        q: NDArray[np.float64],
+        p_own: NDArray[np.intp],
+        q_own: NDArray[np.intp],
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64], NDArray[np.bool_], _Segments]:
+        """The segments ``p -> q`` shifted to the origin, as :meth:`near_rings`' filters use them:
+        ``(sp, sq, mag, ok, seg)`` with ``mag`` the largest coordinate magnitude of each, ``ok`` where the
+        float filter applies (length and magnitudes within its range) and ``seg`` their filter values."""
+        o = self.origin
+        sp, sq = p - o, q - o
+        d = sq - sp
+        dl2 = np.einsum("ij,ij->i", d, d)
+        dl = np.sqrt(dl2)
+        mag = np.maximum(
+            np.maximum(np.abs(sp[:, 0]), np.abs(sp[:, 1])), np.maximum(np.abs(sq[:, 0]), np.abs(sq[:, 1]))
+        )
+        ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
+        slack = _SLACK * dl * (self.extent + mag)  # in units of the cross and dot products
+        return sp, sq, mag, ok, _Segments(sp, d, dl, dl2, slack, p_own, q_own)
+
     def near_rings(
         self,
         p: NDArray[np.float64],
@@ -410,17 +432,7 @@ class Rings:
         Time complexity: O(m + c log c) for m segments and the c (segment, ring) pairs of the grid.
         """
         nr = self.n_rings
-        o = self.origin
-        sp, sq = p - o, q - o
-        d = sq - sp
-        dl2 = np.einsum("ij,ij->i", d, d)
-        dl = np.sqrt(dl2)
-        mag = np.maximum(
-            np.maximum(np.abs(sp[:, 0]), np.abs(sp[:, 1])), np.maximum(np.abs(sq[:, 0]), np.abs(sq[:, 1]))
-        )
-        ok = (dl > _FILTER_LO) & (mag < _FILTER_HI) & (_FILTER_LO < self.extent < _FILTER_HI)
-        slack = _SLACK * dl * (self.extent + mag)  # in units of the cross and dot products below
-        seg = _Segments(sp, d, dl, dl2, slack, p_own, q_own)
+        sp, sq, mag, ok, seg = self._segments(p, q, p_own, q_own)
         bad = np.flatnonzero(~ok)  # no float filter: every ring is a candidate
         out_k, out_r = [np.repeat(bad, nr)], [np.tile(np.arange(nr), bad.size)]
         good = np.flatnonzero(ok)
