@@ -205,8 +205,10 @@ turn into a roundabout. The flocking terms (and so ``c_d``'s joining and leaving
 untouched: a safe nominal is returned exactly.
 
 Solver: each agent keeps its ``k`` most demanding constraints (smallest bound ``b``; constraints with
-``b >= a_max`` can never bind and are dropped first; the count of others dropped is recorded) plus the speed
-constraint. The QP is solved exactly by enumerating its active sets (at most ``dim`` planes, or the disk
+``b >= a_max`` can never bind and are dropped first; the count of others left out is recorded) plus the speed
+constraint. A command that breaks a row left out sends its agent back to a QP with every row it has, so the
+cap ``k`` bounds the batch's width, never the guarantee (before that check, circle-64 at the PAV preset
+left the safe set in 8 constraint-steps with ``k = 6``). The QP is solved exactly by enumerating its active sets (at most ``dim`` planes, or the disk
 and at most ``dim - 1`` planes) in a batch over all agents whose nominal is not safe; the candidate
 closest to the nominal among the feasible ones is the optimum (the problem is strictly convex).
 """
@@ -271,7 +273,9 @@ class SafetyRecord:
         Constraint-steps of a pair (counted once per agent) or an agent and a zone found outside the
         safe set: inside each other's braking distance, or within braking distance of a zone's margin.
     dropped : int
-        Constraints beyond the cap ``k`` of an agent that could bind and were left out.
+        Constraints beyond the cap ``k`` of an agent that could bind and were left out of its first QP
+        (each is checked against the command; an agent whose command breaks one is solved again with
+        all its rows).
     short_range : int
         Steps where the sensor range was shorter than the distance the guarantee needs.
     backups : int
@@ -371,7 +375,8 @@ class SafetyFilter(_ZoneRows):
     zone_margin : float, keyword-only
         Agents keep at least this distance from every zone, >= 0.
     k : int, keyword-only
-        Most constraints kept per agent (the most demanding ones), >= 1 (default 6).
+        Most constraints in an agent's first QP (the most demanding ones), >= 1 (default 6); an agent whose
+        command breaks one left out is solved again with all of them.
     bias : float, keyword-only
         Strength of the right-hand tie-break as a fraction of ``max_accel``, in ``[0, 1]`` (default 0.5).
     on_infeasible : str, keyword-only
@@ -608,41 +613,65 @@ class SafetyFilter(_ZoneRows):
             rank = np.arange(len(agent)) - start
             keep = rank < self.k
             dropped = int((~keep).sum())
-            agent, g, b, rank = agent[keep], g[keep], b[keep], rank[keep]
             slot = np.full(n, -1, dtype=np.intp)
             slot[rows] = np.arange(len(rows))
-            gk = np.zeros((len(rows), self.k + 1, dim))
-            bk = np.full((len(rows), self.k + 1), np.inf)
-            gk[slot[agent], rank] = g
-            bk[slot[agent], rank] = b
             vmax_p = params.max_speed if stop is None else stop.v_row
-            if math.isfinite(vmax_p) and vmax_p > 2.0 * a_max * params.dt:
-                vr = v[rows]
-                speed = _norms(vr)
-                moving = speed > 0.0
-                limit = math.sqrt(vmax_p**2 - (a_max * params.dt) ** 2)
-                gk[moving, self.k] = vr[moving] / speed[moving, None]
-                bk[moving, self.k] = (limit - speed[moving]) / params.dt
-            prev = previous[rows]
-            u, ok = solve_qp(nominal_b[rows], gk, bk, disk, centre=prev, step=step * _DISK)
-            bad = np.flatnonzero(~ok)
-            if len(bad) and stop is not None:  # the backup command satisfies every row but the speed's
-                cmd = stop.command(v[rows[bad]], prev[bad])
-                tol = 1e-9 * a_max
-                fits = (np.einsum("mkd,md->mk", gk[bad, : self.k], cmd) <= bk[bad, : self.k] + tol).all(
-                    axis=1
-                )
-                fits &= _norms(cmd) <= disk + tol
-                fits &= _norms(cmd - prev[bad]) <= step * _DISK + tol
-                u[bad[fits]] = _clip(cmd[fits], disk)
-                backups += int(fits.sum())
-                bad = bad[~fits]
-            if len(bad) and self.fallback == "brake":
-                stop = _clip(-v[rows[bad]] / params.dt, disk)
-                u[bad] = self._applied(stop, prev[bad], params)
-            elif len(bad):
-                u[bad] = _least_violation(gk[bad], bk[bad], disk, prev[bad], step * _DISK)
-            fallback[rows[bad]] = True
+
+            def solve(
+                at: IntArray, sel: NDArray[np.bool_], width: int
+            ) -> tuple[FloatArray, NDArray[np.bool_], int]:
+                """The QP of the agents ``rows[at]`` over their rows ``sel`` (at most `width` each, ranked
+                as kept), with the speed row: commands, fallbacks, stop backups flown."""
+                here = np.full(len(rows), -1, dtype=np.intp)
+                here[at] = np.arange(len(at))
+                ra, rr = here[slot[agent[sel]]], rank[sel]
+                gk = np.zeros((len(at), width + 1, dim))
+                bk = np.full((len(at), width + 1), np.inf)
+                gk[ra, rr] = g[sel]
+                bk[ra, rr] = b[sel]
+                if math.isfinite(vmax_p) and vmax_p > 2.0 * a_max * params.dt:
+                    vr = v[rows[at]]
+                    speed = _norms(vr)
+                    moving = speed > 0.0
+                    limit = math.sqrt(vmax_p**2 - (a_max * params.dt) ** 2)
+                    gk[moving, width] = vr[moving] / speed[moving, None]
+                    bk[moving, width] = (limit - speed[moving]) / params.dt
+                prev = previous[rows[at]]
+                u, ok = solve_qp(nominal_b[rows[at]], gk, bk, disk, centre=prev, step=step * _DISK)
+                bad = np.flatnonzero(~ok)
+                flown = 0
+                if len(bad) and stop is not None:  # the backup command satisfies every row but the speed's
+                    cmd = stop.command(v[rows[at[bad]]], prev[bad])
+                    tol = 1e-9 * a_max
+                    rows_ok = np.einsum("mkd,md->mk", gk[bad, :width], cmd) <= bk[bad, :width] + tol
+                    fits = rows_ok.all(axis=1)
+                    fits &= _norms(cmd) <= disk + tol
+                    fits &= _norms(cmd - prev[bad]) <= step * _DISK + tol
+                    u[bad[fits]] = _clip(cmd[fits], disk)
+                    flown = int(fits.sum())
+                    bad = bad[~fits]
+                if len(bad) and self.fallback == "brake":
+                    u[bad] = self._applied(_clip(-v[rows[at[bad]]] / params.dt, disk), prev[bad], params)
+                elif len(bad):
+                    u[bad] = _least_violation(gk[bad], bk[bad], disk, prev[bad], step * _DISK)
+                failed = np.zeros(len(at), dtype=bool)
+                failed[bad] = True
+                return u, failed, flown
+
+            u, failed, backups = solve(np.arange(len(rows)), keep, self.k)
+            if dropped:
+                # a row left out of an agent's QP may still bind: where the command breaks one, the agent
+                # is solved again with every row it has, so the cap never costs the guarantee
+                at = slot[agent[~keep]]
+                over = np.einsum("md,md->m", g[~keep], u[at]) > b[~keep] + 1e-9 * a_max
+                if over.any():
+                    redo = np.unique(at[over])
+                    mine = np.zeros(len(rows), dtype=bool)
+                    mine[redo] = True
+                    wide = int(rank[mine[slot[agent]]].max()) + 1
+                    u[redo], failed[redo], flown = solve(redo, mine[slot[agent]], wide)
+                    backups += flown
+            fallback[rows[failed]] = True
             result[rows] = u
         result[pushed & ~need] = nominal_b[pushed & ~need]
         self._predicted = q + params.dt * (v + params.dt * result)  # where the agents will be

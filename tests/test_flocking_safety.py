@@ -144,6 +144,21 @@ def test_small_swarms_keep_protected_radius_with_jerk_bound(case):
     _assert_within_the_bounds(traj, params)
 
 
+@settings(max_examples=20, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
+@given(encounters(6, jerk=True, max_speed=20.0))
+def test_rows_beyond_the_cap_of_k_still_hold(case):
+    # with k=1 each agent's first QP keeps one row; a command that breaks a row left out sends the agent
+    # back to a QP with every row it has (circle-64 at the PAV preset left the safe set 8 times with
+    # k=6 before that): the guarantee does not depend on the cap
+    state, params, filt = case
+    filt = SafetyFilter(filt.protected_radius, k=1)
+    traj = _run(state, params, filt)
+    assert filt.record.fallbacks == 0
+    assert filt.record.infeasible_pairs == 0
+    assert _min_pair_distance(traj.positions) >= filt.protected_radius
+    _assert_within_the_bounds(traj, params)
+
+
 @settings(max_examples=8, deadline=None, phases=(Phase.explicit, Phase.reuse, Phase.generate))
 @given(encounters(6, jerk=True))
 def test_small_swarms_with_pair_plans_keep_protected_radius_without_fallback(case):
