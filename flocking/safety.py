@@ -208,9 +208,10 @@ Solver: each agent keeps its ``k`` most demanding constraints (smallest bound ``
 ``b >= a_max`` can never bind and are dropped first; the count of others left out is recorded) plus the speed
 constraint. A command that breaks a row left out sends its agent back to a QP with every row it has, so the
 cap ``k`` bounds the batch's width, never the guarantee (before that check, circle-64 at the PAV preset
-left the safe set in 8 constraint-steps with ``k = 6``). The QP is solved exactly by enumerating its active sets (at most ``dim`` planes, or the disk
-and at most ``dim - 1`` planes) in a batch over all agents whose nominal is not safe; the candidate
-closest to the nominal among the feasible ones is the optimum (the problem is strictly convex).
+left the safe set in 8 constraint-steps with ``k = 6``). The QP is solved exactly by enumerating its active
+sets (at most ``dim`` planes, or the disk and at most ``dim - 1`` planes) in a batch over all agents whose
+nominal is not safe; the candidate closest to the nominal among the feasible ones is the optimum (the
+problem is strictly convex).
 """
 
 from __future__ import annotations
