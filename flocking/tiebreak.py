@@ -110,14 +110,25 @@ class RightHandRule:
             raise InvalidParameterError(f"`cruise_speed` must be finite, but found {cruise_speed!r}.")
         self.strength = _fraction("strength", strength, high=1.0)
         self.stall = _fraction("stall", stall, high=1.0)
+        # the last step's degrees: a RouteFollowing that yields to this rule asks for them in the same
+        # step, with the same observations, before or after the rule itself
+        self._last: tuple[Observations, Params, FloatArray] | None = None
 
     def __repr__(self) -> str:
         return (
             f"RightHandRule(cruise_speed={self.cruise_speed}, strength={self.strength}, stall={self.stall})"
         )
 
+    def __getstate__(self) -> dict[str, object]:
+        return {**self.__dict__, "_last": None}  # a pickled rule carries no step's arrays
+
     def blocked(self, observations: Observations, params: Params, /) -> FloatArray:
-        """The degree ``w`` (n,) in ``[0, 1]`` to which each agent is blocked (module docstring)."""
+        """The degree ``w`` (n,) in ``[0, 1]`` to which each agent is blocked (module docstring); computed
+        once for a step's observations and params (the same objects again give the same array, which the
+        caller must not modify)."""
+        last = self._last
+        if last is not None and last[0] is observations and last[1] is params:
+            return last[2]
         o = observations
         n, dim = o.positions.shape
         to_goal = o.targets - o.positions
@@ -132,7 +143,9 @@ class RightHandRule:
         away = weight[:, None] * away  # unit from i towards j, weighted
         push = _sum_rows(o.i, o.j if o.mutual else None, away, (n, dim))
         opposing = np.clip(-np.einsum("ij,ij->i", push, g), 0.0, 1.0)
-        return stalled * opposing
+        w = stalled * opposing
+        self._last = (observations, params, w)
+        return w
 
     def __call__(self, observations: Observations, params: Params, /) -> FloatArray:
         """The lateral accelerations (n, dim)."""

@@ -133,3 +133,27 @@ def test_sums_equal_add_at_bit_for_bit(seed, n, m, mutual):
         np.add.at(expected, j, away)
     got = _sum_rows(i, j if mutual else None, away, (n, 2))
     np.testing.assert_array_equal(got, expected)
+
+
+def test_blocked_is_computed_once_a_step_and_never_pickled():
+    # RouteFollowing(yield_to=rule) and the rule itself both ask for the degrees in a step: the second
+    # call returns the first's array; other observations or params are computed afresh
+    import pickle
+
+    q = np.array([[0.0, 0.0], [100.0, 0.0]])
+    targets = np.array([[1000.0, 0.0], [-900.0, 0.0]])
+    i, j = np.array([0]), np.array([1])
+    obs = Observations(q, np.zeros((2, 2)), targets, i, j, q[j] - q[i], np.zeros((1, 2)), True)
+    params = Params(d=100.0, r=120.0, max_accel=3.0)
+    rule = RightHandRule(cruise_speed=30.0)
+    w = rule.blocked(obs, params)
+    assert rule.blocked(obs, params) is w
+    assert np.array_equal(w, RightHandRule(cruise_speed=30.0).blocked(obs, params))
+    assert w.tolist() == [1.0, 1.0]
+    moved = Observations(q, np.zeros((2, 2)), -targets, i, j, q[j] - q[i], np.zeros((1, 2)), True)
+    assert rule.blocked(moved, params).tolist() == [0.0, 0.0]  # goals behind: not blocked
+    w = rule.blocked(obs, params)
+    other = Params(d=100.0, r=120.0, max_accel=3.0)
+    w2 = rule.blocked(obs, other)
+    assert w2 is not w and np.array_equal(w2, w)
+    assert pickle.loads(pickle.dumps(rule))._last is None
