@@ -185,10 +185,9 @@ def vehicle_terms(
         raise ValueError(f"`control` must be one of {CONTROLS}, but found {control!r}.")
     legs = np.stack([state.positions, state.goals], axis=1)
     routes = Routes(list(legs), ids=state.ids, capture_radius=10.0 * vehicle.length_scale)
-    rule = RightHandRule(cruise_speed=migration.cruise_speed)
     if control == "migration":
-        return routes, (migration, rule)
-    return routes, (routes.following(migration, yield_to=rule), rule)
+        return routes, (migration, RightHandRule(cruise_speed=migration.cruise_speed))
+    return routes, tuple(scenarios.preset_terms(routes, migration))
 
 
 def _sum_rows(index: NDArray[np.intp], values: FloatArray, n: int) -> FloatArray:

@@ -38,7 +38,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from flocking import RightHandRule, Routes, SafetyFilter, simulate
+from flocking import Routes, SafetyFilter, scenarios, simulate
 from flocking.scenarios import Scenario
 from flocking.vehicles import PAV, physics
 from flocking.viewer import LiveMetrics, LiveRun, Viewer, encode_frame, flock_labels
@@ -56,8 +56,7 @@ def crowd(n: int, *, dt: float = 0.25, seed: int = 0) -> Scenario:
     heading = rng.normal(0.0, np.radians(5.0), n)
     goal = start + 40_000.0 * np.column_stack([np.cos(heading), np.sin(heading)])
     routes = Routes([np.array([a, b]) for a, b in zip(start, goal, strict=True)], capture_radius=150.0)
-    rule = RightHandRule(cruise_speed=migration.cruise_speed)  # as flocking.scenarios flies a preset
-    pipeline = routes.pipeline(terms=[routes.following(migration, yield_to=rule), rule])
+    pipeline = routes.pipeline(terms=scenarios.preset_terms(routes, migration))
     pipeline = replace(pipeline, safety=SafetyFilter(PAV.protected_radius))
     return Scenario(
         name=f"crowd of {n} PAVs",

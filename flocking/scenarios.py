@@ -57,7 +57,7 @@ from .obstacles import Obstacles, ZoneRepulsion
 from .params import Params
 from .routes import Migration, RouteFollowing, Routes
 from .safety import SafetyFilter
-from .sim import DEFAULT_PIPELINE, Pipeline, simulate
+from .sim import DEFAULT_PIPELINE, ControlTerm, Pipeline, simulate
 from .state import State, Trajectory
 from .tiebreak import RightHandRule
 from .vehicles import PAV, Vehicle, physics
@@ -74,6 +74,7 @@ __all__ = [
     "crossing_streams",
     "encounter",
     "pav_physics",
+    "preset_terms",
     "random_traffic",
     "random_zones",
     "two_streams",
@@ -266,6 +267,23 @@ def _length(
     return default if value is None else _real(name, value, low=low, strict=strict)
 
 
+def preset_terms(routes: Routes, migration: Migration, /) -> list[ControlTerm]:
+    """The control terms every builder flies with a vehicle preset: the route following of `routes` with
+    `migration`'s cruise speed and pull (:meth:`Routes.following`), yielding to a
+    :class:`~flocking.RightHandRule` of that cruise speed, and the rule itself (one rule, so its degrees of
+    blocking are computed once a step for both).
+
+    Examples
+    --------
+    >>> from flocking import vehicles
+    >>> _, migration = vehicles.physics(vehicles.PAV)
+    >>> [type(t).__name__ for t in preset_terms(Routes([[(0, 0), (5000, 0)]]), migration)]
+    ['RouteFollowing', 'RightHandRule']
+    """
+    rule = RightHandRule(cruise_speed=migration.cruise_speed)
+    return [routes.following(migration, yield_to=rule), rule]
+
+
 def _pipeline(
     routes: Routes,
     obstacles: Obstacles | None,
@@ -278,11 +296,7 @@ def _pipeline(
     holds the legs (:class:`~flocking.RouteFollowing` with `migration`'s cruise and pull, instead of
     `migration` itself, yielding to the right-hand rule), and the right-hand rule and the safety filter
     (pairs keep ``protected``, agents the zones' margin of ``protected``) are on."""
-    if protected is None:
-        terms: list[Any] = [migration]
-    else:
-        rule = RightHandRule(cruise_speed=migration.cruise_speed)
-        terms = [routes.following(migration, yield_to=rule), rule]
+    terms: list[Any] = [migration] if protected is None else preset_terms(routes, migration)
     zoned = obstacles is not None and obstacles.n_zones > 0
     if zoned:
         terms.append(ZoneRepulsion(obstacles, range=repulsion_range))
